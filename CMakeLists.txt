@@ -1,0 +1,72 @@
+cmake_minimum_required(VERSION 3.20)
+project(kiln VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(KILN_BUILD_TESTS "Build the test suite" ON)
+
+find_package(Vulkan REQUIRED)
+find_package(OpenEXR REQUIRED)
+find_package(glm REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
+find_package(Threads REQUIRED)
+find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
+find_path(STB_INCLUDE_DIR stb/stb_perlin.h REQUIRED)
+
+include(cmake/Shaders.cmake)
+
+# SPIR-V is built into the build tree and embedded into the library; the source tree holds GLSL only.
+kiln_add_shaders(kiln_shaders
+  SOURCES compute/noise.comp
+  INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/compute)
+
+configure_file(src/kiln/core/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/kiln/core/version.h @ONLY)
+
+add_library(kiln_lib STATIC
+  src/kiln/core/error.cpp
+  src/kiln/core/hash.cpp
+  src/kiln/core/text.cpp
+  src/kiln/gpu/context.cpp
+  src/kiln/gpu/resources.cpp
+  src/kiln/gpu/pipeline.cpp
+  src/kiln/io/exr_writer.cpp
+  src/kiln/io/image_reader.cpp
+  src/kiln/job/schema.cpp
+  src/kiln/job/job.cpp
+  src/kiln/job/graph.cpp
+  src/kiln/bakers/noise.cpp
+  src/kiln/bakers/noise_reference.cpp
+  src/kiln/bakers/registry.cpp
+  src/kiln/bench/noise_bench.cpp
+  src/kiln/kiln.cpp)
+target_include_directories(kiln_lib PUBLIC src ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_include_directories(kiln_lib PRIVATE ${STB_INCLUDE_DIR})
+target_link_libraries(kiln_lib
+  PUBLIC Vulkan::Vulkan glm::glm PkgConfig::TOMLPP Threads::Threads
+  PRIVATE kiln_shaders OpenEXR::OpenEXR PkgConfig::OIIO)
+target_compile_options(kiln_lib PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
+
+add_executable(kiln
+  cli/main.cpp
+  cli/options.cpp
+  cli/cmd_bake.cpp
+  cli/cmd_check.cpp
+  cli/cmd_devices.cpp
+  cli/cmd_oneshot.cpp
+  cli/cmd_bench.cpp)
+target_link_libraries(kiln PRIVATE kiln_lib CLI11::CLI11)
+target_compile_options(kiln PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
+install(TARGETS kiln RUNTIME DESTINATION bin)
+
+if(KILN_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,78 @@
+// kiln noise ... -o OUTPUT: one entry, with the kind's keys as flags. The flags are generated from
+// the same schema as job-file keys, so defaults, ranges and help are defined once.
+#include <cstdio>
+#include <map>
+#include <memory>
+
+#include "kiln/bakers/baker.h"
+#include "kiln/core/text.h"
+#include "options.h"
+
+namespace kiln::cli {
+
+namespace {
+
+std::string flag_help(const job::KeyDef& k) {
+  std::string s = k.help;
+  if (!k.units.empty()) s += cat(" [", k.units, "]");
+  s += cat("; ", k.allowed());
+  if (!k.default_text.empty()) s += cat("; default ", k.default_text);
+  return s;
+}
+
+const char* type_name(const job::KeyDef& k) {
+  switch (k.type) {
+    case job::ValueType::Int: return "INT";
+    case job::ValueType::Number: return "NUMBER";
+    case job::ValueType::Bool: return "[BOOL]";
+    case job::ValueType::Enum: return "WORD";
+    case job::ValueType::Size: return "N|W,H";
+    case job::ValueType::Vector: return "X[,Y...]";
+    case job::ValueType::Seed: return "reference|SEED";
+    default: return "TEXT";
+  }
+}
+
+}  // namespace
+
+void add_oneshot_commands(CLI::App& app, Action& action) {
+  for (const auto& baker : bakers::all_bakers()) {
+    struct Args {
+      std::string kind, output;
+      std::map<std::string, std::string> values;
+      std::vector<std::pair<std::string, CLI::Option*>> flags;
+      DeviceOptions device;
+      ReportOptions report;
+    };
+    auto args = std::make_shared<Args>();
+    args->kind = baker.schema.kind;
+    CLI::App* cmd = app.add_subcommand(baker.schema.kind, baker.schema.summary + " (one-shot; same keys as a job entry)");
+    cmd->add_option("-o,--output", args->output, "output EXR path")->required();
+    for (const auto& k : job::kind_keys(baker.schema)) {
+      if (k.name == "kind" || k.name == "output") continue;
+      CLI::Option* opt = cmd->add_option("--" + k.name, args->values[k.name], flag_help(k))->type_name(type_name(k));
+      if (k.type == job::ValueType::Bool) opt->expected(0, 1);  // --tileable alone means true
+      args->flags.emplace_back(k.name, opt);
+    }
+    args->device.add_to(*cmd);
+    args->report.add_to(*cmd);
+    cmd->callback([args, &action] {
+      action = [args] {
+        std::vector<std::pair<std::string, std::string>> given;
+        for (const auto& [name, opt] : args->flags)
+          if (opt->count() > 0) given.emplace_back(name, args->values[name].empty() ? "true" : args->values[name]);
+        job::Job job = oneshot_job(args->kind, given, args->output);
+        Session session(session_options(args->device, args->report));
+        BakeReport report = session.bake(job, {});
+        if (args->report.json) std::fputs(report.to_json().c_str(), stdout);
+        else
+          for (const auto& o : report.tasks.at(0).outputs)
+            session.log().info(cat("wrote ", o.path, " (", human_bytes(double(o.bytes)), ", ",
+                                   static_cast<long long>(report.tasks[0].wall_ms + 0.5), " ms)"));
+        return 0;
+      };
+    });
+  }
+}
+
+}  // namespace kiln::cli

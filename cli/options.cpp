@@ -1,0 +1,82 @@
+#include "options.h"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+
+#include "kiln/core/text.h"
+
+namespace kiln::cli {
+
+void DeviceOptions::add_to(CLI::App& app) {
+  app.add_option("--device", device,
+                 "Vulkan device: an index or a name substring from `kiln devices` (env KILN_DEVICE; default: the "
+                 "best usable device, discrete > integrated > virtual > CPU)");
+  app.add_flag("--validation", validation,
+               "enable VK_LAYER_KHRONOS_validation and fail (exit 4) on any message it reports (env KILN_VALIDATION=1)");
+  app.add_option("--memory-budget", memory_budget,
+                 "device memory kiln may use, e.g. 512MiB or 8GiB (env KILN_MEMORY_BUDGET; default 4 GiB or half the "
+                 "device-local heap, whichever is smaller); a bake that needs more is refused with exit 5");
+}
+
+gpu::ContextOptions DeviceOptions::resolve() const {
+  gpu::ContextOptions o;
+  auto env = [](const char* name) -> std::string {
+    const char* v = std::getenv(name);
+    return v ? v : "";
+  };
+  o.device = !device.empty() ? device : env("KILN_DEVICE");
+  std::string v = env("KILN_VALIDATION");
+  o.validation = validation || (!v.empty() && v != "0" && v != "false");
+  if (!memory_budget.empty()) o.memory_budget = parse_bytes("--memory-budget", memory_budget);
+  else if (!env("KILN_MEMORY_BUDGET").empty()) o.memory_budget = parse_bytes("KILN_MEMORY_BUDGET", env("KILN_MEMORY_BUDGET"));
+  return o;
+}
+
+void ReportOptions::add_to(CLI::App& app, bool with_json) {
+  if (with_json) app.add_flag("--json", json, "print a JSON summary on stdout: per task its outputs, wall, device and encode time, bytes");
+  app.add_flag("-q,--quiet", quiet, "print errors only");
+  app.add_flag("-v,--verbose", verbose, "print the device and per-task timings");
+  app.add_option("-j,--threads", threads, "threads for EXR encoding (default: all cores)")->check(CLI::Range(0, 1024));
+}
+
+Log ReportOptions::log() const {
+  Log l;
+  l.level = quiet ? Verbosity::Quiet : verbose ? Verbosity::Verbose : Verbosity::Normal;
+  l.progress = !json && ::isatty(STDERR_FILENO);
+  return l;
+}
+
+SessionOptions session_options(const DeviceOptions& device, const ReportOptions& report) {
+  SessionOptions s;
+  s.device = device.resolve();
+  s.log = report.log();
+  s.threads = report.threads;
+  return s;
+}
+
+std::uint64_t parse_bytes(const std::string& option, const std::string& text) {
+  std::string t = trim(text);
+  std::size_t end = 0;
+  double v = 0;
+  try {
+    v = std::stod(t, &end);
+  } catch (...) {
+    end = 0;
+  }
+  std::string unit = trim(t.substr(end));
+  double mult = 0;
+  if (unit.empty() || unit == "B") mult = 1;
+  else if (unit == "K" || unit == "KiB" || unit == "k") mult = 1024.0;
+  else if (unit == "M" || unit == "MiB") mult = 1024.0 * 1024;
+  else if (unit == "G" || unit == "GiB") mult = 1024.0 * 1024 * 1024;
+  else if (unit == "KB") mult = 1e3;
+  else if (unit == "MB") mult = 1e6;
+  else if (unit == "GB") mult = 1e9;
+  if (end == 0 || mult == 0 || !(v > 0) || !std::isfinite(v))
+    throw Error(ExitCode::BadUsage, cat(option, " ", text, ": expected a positive size such as 512MiB or 8GiB"));
+  return static_cast<std::uint64_t>(v * mult);
+}
+
+}  // namespace kiln::cli

@@ -1,0 +1,43 @@
+#pragma once
+// Option groups shared by the subcommands, each written once and added where it applies.
+#include <CLI/CLI.hpp>
+
+#include <functional>
+#include <string>
+
+#include "kiln/kiln.h"
+
+namespace kiln::cli {
+
+// --device, --validation, --memory-budget (and their environment variables).
+struct DeviceOptions {
+  std::string device;
+  bool validation = false;
+  std::string memory_budget;
+  void add_to(CLI::App& app);
+  gpu::ContextOptions resolve() const;  // flags over KILN_DEVICE / KILN_VALIDATION / KILN_MEMORY_BUDGET
+};
+
+// --json, -q, -v, -j.
+struct ReportOptions {
+  bool json = false, quiet = false, verbose = false;
+  int threads = 0;
+  void add_to(CLI::App& app, bool with_json = true);
+  Log log() const;
+};
+
+SessionOptions session_options(const DeviceOptions& device, const ReportOptions& report);
+
+// "512MiB", "2G", "1000000" -> bytes; exit 1 naming the option on anything else.
+std::uint64_t parse_bytes(const std::string& option, const std::string& text);
+
+// What a subcommand does once the command line is parsed; returns the exit code.
+using Action = std::function<int()>;
+
+void add_bake_command(CLI::App& app, Action& action);
+void add_check_command(CLI::App& app, Action& action);
+void add_devices_command(CLI::App& app, Action& action);
+void add_oneshot_commands(CLI::App& app, Action& action);
+void add_bench_command(CLI::App& app, Action& action);
+
+}  // namespace kiln::cli

@@ -1,0 +1,40 @@
+#pragma once
+// What every baker provides: its kind's schema and a function that bakes one entry.
+#include <functional>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "kiln/core/log.h"
+#include "kiln/io/image.h"
+#include "kiln/job/job.h"
+
+namespace kiln::gpu {
+class Context;
+}
+
+namespace kiln::bakers {
+
+// The result of one entry, kept in memory for the entries that use it.
+struct TaskResult {
+  io::Image image;
+  double gpu_ms = 0;  // device time of the entry's dispatches
+  std::vector<std::pair<std::string, std::string>> header;  // extra EXR attributes (units, axes)
+};
+
+struct BakeInputs {
+  std::map<std::string, const TaskResult*> entries;  // results of the entries this one uses
+};
+
+struct Baker {
+  job::KindSchema schema;
+  std::function<TaskResult(gpu::Context&, const job::Entry&, const BakeInputs&, const Log&)> bake;
+};
+
+// Every kind kiln bakes, in the order `--help` lists them.
+const std::vector<Baker>& all_bakers();
+const Baker* find_baker(const std::string& kind);
+std::vector<job::KindSchema> all_schemas();
+
+}  // namespace kiln::bakers

@@ -1,0 +1,278 @@
+#include "kiln/bakers/noise.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <memory>
+
+#include "kiln/core/text.h"
+#include "kiln/gpu/context.h"
+#include "kiln/gpu/pipeline.h"
+#include "kiln/gpu/resources.h"
+
+namespace kiln::bakers {
+
+using job::KeyDef;
+using job::ValueType;
+
+namespace {
+
+// float32 indexes lattice cells exactly up to 2^24; keep a factor of two in hand for the carry.
+constexpr double kMaxCellsAcross = 8388608.0;  // 2^23
+
+long double octave_scale(double lacunarity, int k) {
+  long double s = 1.0L;
+  for (int i = 0; i < k; ++i) s *= lacunarity;
+  return s;
+}
+
+// floor-mod for long doubles: result in [0, p).
+long double wrap(long double x, long double p) {
+  long double r = std::fmod(x, p);
+  return r < 0 ? r + p : r;
+}
+
+// Texel coordinate origin along one axis at one octave, split into a cell in [0, period) and a
+// fraction in [0, 1). `origin` is the user's lattice origin (double); the integer part of
+// origin * scale is reduced by the period before any rounding, so far origins lose nothing.
+void split_origin(double origin, long double scale, double offset, long double period, float& cell, float& frac) {
+  long double oi = std::floor(static_cast<long double>(origin));
+  long double of = static_cast<long double>(origin) - oi;
+  long double b = wrap(scale * oi, period) + scale * of + offset;
+  long double c = std::floor(b);
+  long double f = b - c;
+  c = wrap(c, period);
+  frac = static_cast<float>(f);
+  if (frac >= 1.0f) {  // f rounded up to 1 in float: carry into the cell
+    frac = 0.0f;
+    c = wrap(c + 1, period);
+  }
+  cell = static_cast<float>(c);
+}
+
+// Half the lattice step per texel, split so that (2i+1) * hi is exact in float for every texel.
+void split_step(long double half_step, int texels, float& hi, float& lo) {
+  int t_bits = 1;
+  while ((1LL << t_bits) < 2LL * texels) ++t_bits;  // 2i+1 < 2^t_bits
+  int hi_bits = std::max(1, 24 - t_bits);
+  if (half_step == 0) {
+    hi = lo = 0;
+    return;
+  }
+  int e = std::ilogb(static_cast<double>(half_step));
+  long double q = std::ldexp(1.0L, e - hi_bits + 1);
+  long double h_hi = std::nearbyint(half_step / q) * q;
+  hi = static_cast<float>(h_hi);
+  lo = static_cast<float>(half_step - h_hi);
+}
+
+}  // namespace
+
+const std::array<int, 256>& reference_permutation() {
+  static const std::array<int, 256> p = {
+      151, 160, 137, 91,  90,  15,  131, 13,  201, 95,  96,  53,  194, 233, 7,   225, 140, 36,  103, 30,  69,  142,
+      8,   99,  37,  240, 21,  10,  23,  190, 6,   148, 247, 120, 234, 75,  0,   26,  197, 62,  94,  252, 219, 203,
+      117, 35,  11,  32,  57,  177, 33,  88,  237, 149, 56,  87,  174, 20,  125, 136, 171, 168, 68,  175, 74,  165,
+      71,  134, 139, 48,  27,  166, 77,  146, 158, 231, 83,  111, 229, 122, 60,  211, 133, 230, 220, 105, 92,  41,
+      55,  46,  245, 40,  244, 102, 143, 54,  65,  25,  63,  161, 1,   216, 80,  73,  209, 76,  132, 187, 208, 89,
+      18,  169, 200, 196, 135, 130, 116, 188, 159, 86,  164, 100, 109, 198, 173, 186, 3,   64,  52,  217, 226, 250,
+      124, 123, 5,   202, 38,  147, 118, 126, 255, 82,  85,  212, 207, 206, 59,  227, 47,  16,  58,  17,  182, 189,
+      28,  42,  223, 183, 170, 213, 119, 248, 152, 2,   44,  154, 163, 70,  221, 153, 101, 155, 167, 43,  172, 9,
+      129, 22,  39,  253, 19,  98,  108, 110, 79,  113, 224, 232, 178, 185, 112, 104, 218, 246, 97,  228, 251, 34,
+      242, 193, 238, 210, 144, 12,  191, 179, 162, 241, 81,  51,  145, 235, 249, 14,  239, 107, 49,  192, 214, 31,
+      181, 199, 106, 157, 184, 84,  204, 176, 115, 121, 50,  45,  127, 4,   150, 254, 138, 236, 205, 93,  222, 114,
+      67,  29,  24,  72,  243, 141, 128, 195, 78,  66,  215, 61,  156, 180};
+  return p;
+}
+
+std::array<int, 256> seeded_permutation(std::uint64_t seed) {
+  std::array<int, 256> p;
+  for (int i = 0; i < 256; ++i) p[i] = i;
+  std::uint64_t state = seed;
+  auto next = [&state] {  // SplitMix64 (Steele, Lea, Flood 2014)
+    std::uint64_t z = (state += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+  };
+  for (int i = 255; i > 0; --i) std::swap(p[i], p[next() % static_cast<std::uint64_t>(i + 1)]);
+  return p;
+}
+
+std::array<double, 3> octave_offset(int k) {
+  // Multiples of irrational numbers (golden ratio, silver ratio, plastic number), so no two
+  // octaves' lattices coincide and octave 0 is Perlin's noise itself.
+  return {k * 1.6180339887498949, k * 2.4142135623730951, k * 1.3247179572447460};
+}
+
+std::vector<OctaveParams> prepare_octaves(const NoiseSettings& s) {
+  std::vector<OctaveParams> out(s.octaves);
+  double amplitude = 1.0;
+  for (int k = 0; k < s.octaves; ++k) {
+    const long double scale = octave_scale(s.lacunarity, k);
+    const long double cells_x = s.frequency_x * scale, cells_y = s.frequency_y * scale;
+    if (cells_x > kMaxCellsAcross || cells_y > kMaxCellsAcross)
+      throw Error(ExitCode::Unsupported,
+                  cat("noise octave ", k, " spans ", format_double(double(std::max(cells_x, cells_y))),
+                      " lattice cells across the texture; float32 indexes at most 2^23 (lower frequency, "
+                      "lacunarity or octaves)"));
+    const long double px = s.tileable ? std::round(cells_x) : 256.0L;
+    const long double py = s.tileable ? std::round(cells_y) : 256.0L;
+    const auto off = octave_offset(k);
+    OctaveParams& o = out[k];
+    split_origin(s.origin[0], scale, off[0], px, o.cell[0], o.origin[0]);
+    split_origin(s.origin[1], scale, off[1], py, o.cell[1], o.origin[1]);
+    split_origin(s.origin[2], scale, off[2], 256.0L, o.cell[2], o.origin[2]);
+    o.origin[3] = static_cast<float>(amplitude);
+    split_step(cells_x / s.width / 2, s.width, o.step[0], o.step[1]);
+    split_step(cells_y / s.height / 2, s.height, o.step[2], o.step[3]);
+    o.cell[3] = 0;
+    o.period[0] = static_cast<float>(px);
+    o.period[1] = static_cast<float>(py);
+    o.period[2] = 256.0f;
+    o.period[3] = 0;
+    o.scale[0] = static_cast<float>(cells_x);
+    o.scale[1] = static_cast<float>(cells_y);
+    o.scale[2] = o.scale[3] = 0;
+    amplitude *= s.gain;
+  }
+  return out;
+}
+
+std::pair<float, float> normalization(const NoiseSettings& s) {
+  double total = 0, a = 1;
+  for (int k = 0; k < s.octaves; ++k) total += a, a *= s.gain;
+  if (s.normalize == Normalize::None || total == 0) return {1.0f, 0.0f};
+  if (s.normalize == Normalize::Amplitude) return {static_cast<float>(1.0 / total), 0.0f};
+  if (s.fractal == Fractal::Fbm) return {static_cast<float>(0.5 / total), 0.5f};  // [-1,1] -> [0,1]
+  return {static_cast<float>(1.0 / total), 0.0f};
+}
+
+NoiseSettings noise_settings(const job::Entry& e) {
+  NoiseSettings s;
+  s.width = static_cast<int>(e.numbers("size")[0]);
+  s.height = static_cast<int>(e.numbers("size")[1]);
+  s.frequency_x = e.numbers("frequency")[0];
+  s.frequency_y = e.numbers("frequency")[1];
+  for (int i = 0; i < 3; ++i) s.origin[i] = e.numbers("origin")[i];
+  s.octaves = static_cast<int>(e.integer("octaves"));
+  s.lacunarity = e.number("lacunarity");
+  s.gain = e.number("gain");
+  const std::string& f = e.text("fractal");
+  s.fractal = f == "turbulence" ? Fractal::Turbulence : f == "ridged" ? Fractal::Ridged : Fractal::Fbm;
+  s.tileable = e.flag("tileable");
+  const auto& perm = e.setting("permutation").value;
+  s.permutation = perm.text.empty() ? seeded_permutation(static_cast<std::uint64_t>(perm.numbers[0]))
+                                    : reference_permutation();
+  s.derivatives = e.flag("derivatives");
+  const std::string& n = e.text("normalize");
+  s.normalize = n == "amplitude" ? Normalize::Amplitude : n == "unit" ? Normalize::Unit : Normalize::None;
+  return s;
+}
+
+namespace {
+
+void validate_noise(const job::Entry& e) {
+  NoiseSettings s = noise_settings(e);
+  for (int k = 0; k < s.octaves; ++k) {
+    const long double scale = octave_scale(s.lacunarity, k);
+    const double cells[2] = {double(s.frequency_x * scale), double(s.frequency_y * scale)};
+    for (double c : cells) {
+      if (c > kMaxCellsAcross)
+        throw Error(ExitCode::Unsupported,
+                    e.key_error("octaves", cat("reaches ", format_double(c), " lattice cells across the texture at octave ", k,
+                                               "; float32 indexes at most 2^23 cells (8388608): lower frequency, "
+                                               "lacunarity or octaves")).what());
+      if (s.tileable && std::fabs(c - std::round(c)) > 1e-9 * c)
+        throw e.key_error("tileable",
+                          cat("needs an integer period at every octave, but octave ", k, " has ", format_double(c),
+                              " cells across (frequency x lacunarity^", k, "); use an integer frequency and lacunarity"));
+      if (s.tileable && std::round(c) < 1)
+        throw e.key_error("tileable", cat("needs at least one lattice cell across at octave ", k));
+    }
+  }
+}
+
+}  // namespace
+
+TaskResult bake_noise(gpu::Context& ctx, const NoiseSettings& s) {
+  const std::uint32_t channels = s.derivatives ? 3 : 1;
+  const std::uint64_t row_bytes = std::uint64_t(s.width) * channels * sizeof(float);
+  const std::uint64_t band_limit = std::min<std::uint64_t>(ctx.info().limits.max_storage_buffer_range, 64ull << 20);
+  const int rows_per_band = static_cast<int>(std::max<std::uint64_t>(1, band_limit / row_bytes));
+  const int bands = (s.height + rows_per_band - 1) / rows_per_band;
+  const auto octaves = prepare_octaves(s);
+  const std::uint64_t params_bytes = 512 * sizeof(std::int32_t) + octaves.size() * sizeof(OctaveParams);
+  const std::uint64_t image_bytes = row_bytes * s.height;
+  ctx.require_budget(params_bytes + image_bytes, cat("noise ", s.width, "x", s.height, "x", channels, " float"));
+
+  gpu::Buffer params(ctx, params_bytes, "noise parameters", false);
+  auto* perm = static_cast<std::int32_t*>(params.data());
+  for (int i = 0; i < 512; ++i) perm[i] = s.permutation[i & 255];
+  std::memcpy(perm + 512, octaves.data(), octaves.size() * sizeof(OctaveParams));
+
+  gpu::ComputePipeline pipeline(ctx, {"noise", 2, 24, {static_cast<std::uint32_t>(s.fractal), s.derivatives ? 1u : 0u}});
+  std::vector<gpu::Buffer> band_buffers;
+  gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(bands));
+  for (int b = 0; b < bands; ++b) {
+    const int row0 = b * rows_per_band, rows = std::min(rows_per_band, s.height - row0);
+    band_buffers.emplace_back(ctx, row_bytes * rows, "noise band");
+    auto [scale, bias] = normalization(s);
+    struct {
+      std::int32_t width, row0, rows, octave_count;
+      float scale, bias;
+    } push = {s.width, row0, rows, s.octaves, scale, bias};
+    const gpu::Buffer* bind[] = {&params, &band_buffers.back()};
+    rec.dispatch(pipeline, bind, &push, sizeof push, (s.width + 63) / 64, static_cast<std::uint32_t>(rows));
+  }
+  TaskResult result;
+  result.gpu_ms = rec.submit_and_wait();
+  result.image.width = s.width;
+  result.image.height = s.height;
+  result.image.channels = s.derivatives ? std::vector<std::string>{"Y", "dYdu", "dYdv"} : std::vector<std::string>{"Y"};
+  result.image.pixels.resize(std::size_t(image_bytes / sizeof(float)));
+  for (int b = 0; b < bands; ++b)
+    std::memcpy(reinterpret_cast<char*>(result.image.pixels.data()) + std::uint64_t(b) * rows_per_band * row_bytes,
+                band_buffers[b].data(), band_buffers[b].size());
+  result.header = {
+      {"kiln:axes", "u = (i + 0.5) / width rightwards, v = (j + 0.5) / height downwards (row 0 at the top)"},
+      {"kiln:channels", s.derivatives ? "Y: noise value (dimensionless); dYdu, dYdv: its derivatives per unit of "
+                                        "normalised texture coordinate"
+                                      : "Y: noise value (dimensionless)"},
+  };
+  return result;
+}
+
+Baker noise_baker() {
+  const double inf = std::numeric_limits<double>::infinity();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  job::KindSchema schema;
+  schema.kind = "noise";
+  schema.summary = "improved Perlin noise (Perlin 2002): fBm, turbulence or ridged, tileable, with analytic derivatives";
+  schema.keys = {
+      {"size", ValueType::Size, "texture size in texels, N or W,H", "512", 1, 65536, {}, 1, 0, "texels"},
+      {"frequency", ValueType::Vector, "lattice cells across the texture at octave 0, F or Fx,Fy", "4", 1e-6,
+       kMaxCellsAcross, {}, 2, nan, "cells"},
+      {"origin", ValueType::Vector, "lattice coordinates of the texture's top-left corner, x,y[,z] (double precision)",
+       "0,0,0", -1e15, 1e15, {}, 3, 0.0, "cells"},
+      {"octaves", ValueType::Int, "number of octaves summed", "1", 1, 32},
+      {"lacunarity", ValueType::Number, "frequency ratio between successive octaves", "2", 1, 16},
+      {"gain", ValueType::Number, "amplitude ratio between successive octaves", "0.5", 0, 4},
+      {"fractal", ValueType::Enum, "how octaves combine: sum (fbm), sum of |n| (turbulence), sum of (1-|n|)^2 (ridged)",
+       "fbm", -inf, inf, {"fbm", "turbulence", "ridged"}},
+      {"tileable", ValueType::Bool, "wrap the lattice so the texture tiles (needs integer periods)", "false"},
+      {"permutation", ValueType::Seed, "hash permutation: Perlin's reference table or a seed", "reference", 0,
+       9007199254740991.0, {"reference"}},
+      {"derivatives", ValueType::Bool, "add channels dYdu, dYdv: analytic derivatives per unit texture coordinate",
+       "false"},
+      {"normalize", ValueType::Enum,
+       "output scaling: none (raw), amplitude (divide by the sum of octave amplitudes), unit (to [0,1])", "none", -inf,
+       inf, {"none", "amplitude", "unit"}},
+  };
+  schema.validate = validate_noise;
+  return {schema, [](gpu::Context& ctx, const job::Entry& e, const BakeInputs&, const Log&) {
+            return bake_noise(ctx, noise_settings(e));
+          }};
+}
+
+}  // namespace kiln::bakers

@@ -1,0 +1,23 @@
+#include "kiln/bakers/baker.h"
+#include "kiln/bakers/noise.h"
+
+namespace kiln::bakers {
+
+const std::vector<Baker>& all_bakers() {
+  static const std::vector<Baker> bakers = {noise_baker()};
+  return bakers;
+}
+
+const Baker* find_baker(const std::string& kind) {
+  for (const auto& b : all_bakers())
+    if (b.schema.kind == kind) return &b;
+  return nullptr;
+}
+
+std::vector<job::KindSchema> all_schemas() {
+  std::vector<job::KindSchema> out;
+  for (const auto& b : all_bakers()) out.push_back(b.schema);
+  return out;
+}
+
+}  // namespace kiln::bakers

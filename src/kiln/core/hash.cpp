@@ -1,0 +1,27 @@
+#include "kiln/core/hash.h"
+
+#include <cstdio>
+
+namespace kiln {
+
+void Fnv1a64::update(const void* data, std::size_t bytes) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  for (std::size_t i = 0; i < bytes; ++i) {
+    state_ ^= p[i];
+    state_ *= 0x100000001b3ull;
+  }
+}
+
+std::string Fnv1a64::hex() const {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(state_));
+  return buf;
+}
+
+std::string hash_hex(std::string_view s) {
+  Fnv1a64 h;
+  h.update(s);
+  return h.hex();
+}
+
+}  // namespace kiln

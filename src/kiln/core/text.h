@@ -1,0 +1,33 @@
+#pragma once
+// Small text helpers shared by the job parser, the CLI and the reports.
+#include <sstream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace kiln {
+
+// Concatenates its arguments with operator<< (doubles at full round-trip precision).
+template <typename... Args>
+std::string cat(const Args&... args) {
+  std::ostringstream s;
+  s.precision(17);
+  (s << ... << args);
+  return s.str();
+}
+
+// Shortest decimal form that reads back to the same double ("0.5", "8", "1e-07").
+std::string format_double(double v);
+
+// Levenshtein distance, for "did you mean" suggestions.
+std::size_t edit_distance(std::string_view a, std::string_view b);
+
+// The candidate nearest to `word`, or "" when none is close enough to be a plausible typo.
+std::string nearest(std::string_view word, const std::vector<std::string>& candidates);
+
+std::vector<std::string> split(std::string_view s, char sep);
+std::string trim(std::string_view s);
+std::string json_escape(std::string_view s);
+std::string human_bytes(double bytes);  // "1.5 MiB"
+
+}  // namespace kiln

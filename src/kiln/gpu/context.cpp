@@ -1,0 +1,339 @@
+#include "kiln/gpu/context.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <unistd.h>
+
+#include "kiln/core/error.h"
+#include "kiln/core/text.h"
+#include "kiln/gpu/vk_check.h"
+
+namespace kiln::gpu {
+
+const char* vk_result_name(VkResult r) {
+  switch (r) {
+#define KILN_CASE(x) case x: return #x;
+    KILN_CASE(VK_SUCCESS) KILN_CASE(VK_NOT_READY) KILN_CASE(VK_TIMEOUT) KILN_CASE(VK_INCOMPLETE)
+    KILN_CASE(VK_ERROR_OUT_OF_HOST_MEMORY) KILN_CASE(VK_ERROR_OUT_OF_DEVICE_MEMORY)
+    KILN_CASE(VK_ERROR_INITIALIZATION_FAILED) KILN_CASE(VK_ERROR_DEVICE_LOST)
+    KILN_CASE(VK_ERROR_MEMORY_MAP_FAILED) KILN_CASE(VK_ERROR_LAYER_NOT_PRESENT)
+    KILN_CASE(VK_ERROR_EXTENSION_NOT_PRESENT) KILN_CASE(VK_ERROR_FEATURE_NOT_PRESENT)
+    KILN_CASE(VK_ERROR_INCOMPATIBLE_DRIVER) KILN_CASE(VK_ERROR_TOO_MANY_OBJECTS)
+    KILN_CASE(VK_ERROR_FORMAT_NOT_SUPPORTED) KILN_CASE(VK_ERROR_FRAGMENTED_POOL)
+    KILN_CASE(VK_ERROR_UNKNOWN) KILN_CASE(VK_ERROR_OUT_OF_POOL_MEMORY)
+    KILN_CASE(VK_ERROR_INVALID_EXTERNAL_HANDLE) KILN_CASE(VK_ERROR_FRAGMENTATION)
+    KILN_CASE(VK_ERROR_INVALID_OPAQUE_CAPTURE_ADDRESS) KILN_CASE(VK_PIPELINE_COMPILE_REQUIRED)
+#undef KILN_CASE
+    default: return "VkResult(unknown)";
+  }
+}
+
+void vk_check(VkResult r, const char* call) {
+  if (r == VK_SUCCESS) return;
+  const bool oom = r == VK_ERROR_OUT_OF_HOST_MEMORY || r == VK_ERROR_OUT_OF_DEVICE_MEMORY;
+  throw Error(ExitCode::DeviceFailure,
+              cat(call, " failed: ", vk_result_name(r),
+                  oom ? " (the device ran out of memory; lower --memory-budget or the size)" : ""));
+}
+
+namespace {
+
+const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
+constexpr const char* kNoDeviceHelp =
+    "no usable Vulkan device. kiln runs on any Vulkan 1.1 device; on a machine without a GPU install "
+    "Mesa's CPU driver lavapipe (Debian/Ubuntu: apt-get install mesa-vulkan-drivers), then check "
+    "with `kiln devices`";
+
+VKAPI_ATTR VkBool32 VKAPI_CALL on_validation_message(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
+                                                     VkDebugUtilsMessageTypeFlagsEXT type,
+                                                     const VkDebugUtilsMessengerCallbackDataEXT* data,
+                                                     void* user) {
+  // GENERAL messages are the loader's own chatter; only validation and performance count.
+  if (!(type & (VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
+                VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT)))
+    return VK_FALSE;
+  const char* level = severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT ? "error" : "warning";
+  std::string text = cat("validation ", level, ": ", data->pMessage ? data->pMessage : "");
+  std::fprintf(stderr, "kiln: %s\n", text.c_str());
+  auto* log = static_cast<ValidationLog*>(user);
+  std::lock_guard lock(log->mutex);
+  log->messages.push_back(std::move(text));
+  return VK_FALSE;
+}
+
+bool has_layer(const char* name) {
+  std::uint32_t n = 0;
+  KILN_VK(vkEnumerateInstanceLayerProperties, &n, nullptr);
+  std::vector<VkLayerProperties> layers(n);
+  KILN_VK(vkEnumerateInstanceLayerProperties, &n, layers.data());
+  for (const auto& l : layers)
+    if (std::strcmp(l.layerName, name) == 0) return true;
+  return false;
+}
+
+const char* type_name(VkPhysicalDeviceType t) {
+  switch (t) {
+    case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU: return "discrete GPU";
+    case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU: return "integrated GPU";
+    case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU: return "virtual GPU";
+    case VK_PHYSICAL_DEVICE_TYPE_CPU: return "CPU";
+    default: return "other";
+  }
+}
+
+int type_rank(VkPhysicalDeviceType t) {
+  switch (t) {
+    case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU: return 4;
+    case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU: return 3;
+    case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU: return 2;
+    case VK_PHYSICAL_DEVICE_TYPE_CPU: return 1;
+    default: return 0;
+  }
+}
+
+std::int32_t compute_queue_family(VkPhysicalDevice pd, bool* timestamps) {
+  std::uint32_t n = 0;
+  vkGetPhysicalDeviceQueueFamilyProperties(pd, &n, nullptr);
+  std::vector<VkQueueFamilyProperties> families(n);
+  vkGetPhysicalDeviceQueueFamilyProperties(pd, &n, families.data());
+  for (std::uint32_t i = 0; i < n; ++i) {
+    if (families[i].queueFlags & VK_QUEUE_COMPUTE_BIT) {
+      *timestamps = families[i].timestampValidBits > 0;
+      return static_cast<std::int32_t>(i);
+    }
+  }
+  return -1;
+}
+
+DeviceInfo describe(VkPhysicalDevice pd, std::uint32_t index) {
+  VkPhysicalDeviceDriverProperties driver{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES};
+  VkPhysicalDeviceProperties2 props{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2, &driver};
+  vkGetPhysicalDeviceProperties2(pd, &props);
+  const auto& p = props.properties;
+  DeviceInfo d;
+  d.index = index;
+  d.name = p.deviceName;
+  d.type = type_name(p.deviceType);
+  d.driver = cat(driver.driverName, " ", driver.driverInfo);
+  d.api_version = cat(VK_API_VERSION_MAJOR(p.apiVersion), ".", VK_API_VERSION_MINOR(p.apiVersion), ".",
+                      VK_API_VERSION_PATCH(p.apiVersion));
+  d.limits.max_storage_buffer_range = p.limits.maxStorageBufferRange;
+  d.limits.max_workgroup_invocations = p.limits.maxComputeWorkGroupInvocations;
+  d.limits.max_push_constants = p.limits.maxPushConstantsSize;
+  d.limits.max_image_dimension_2d = p.limits.maxImageDimension2D;
+  VkPhysicalDeviceMemoryProperties mem;
+  vkGetPhysicalDeviceMemoryProperties(pd, &mem);
+  for (std::uint32_t h = 0; h < mem.memoryHeapCount; ++h)
+    if (mem.memoryHeaps[h].flags & VK_MEMORY_HEAP_DEVICE_LOCAL_BIT)
+      d.limits.device_local_heap = std::max<std::uint64_t>(d.limits.device_local_heap, mem.memoryHeaps[h].size);
+  bool host_visible = false;
+  for (std::uint32_t t = 0; t < mem.memoryTypeCount; ++t) {
+    auto f = mem.memoryTypes[t].propertyFlags;
+    if ((f & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT) && (f & VK_MEMORY_PROPERTY_HOST_COHERENT_BIT)) host_visible = true;
+  }
+  bool timestamps = false;
+  std::int32_t family = compute_queue_family(pd, &timestamps);
+  if (timestamps && p.limits.timestampComputeAndGraphics) d.limits.timestamp_period_ns = p.limits.timestampPeriod;
+
+  // Each requirement that fails says so; the first one found is the reason reported.
+  if (p.apiVersion < VK_API_VERSION_1_1)
+    d.why_unusable = cat("supports Vulkan ", d.api_version, " only; kiln needs 1.1");
+  else if (family < 0)
+    d.why_unusable = "has no queue family with compute";
+  else if (!host_visible)
+    d.why_unusable = "has no host-visible, host-coherent memory type";
+  else if (p.limits.maxStorageBufferRange < (16u << 20))
+    d.why_unusable = cat("storage buffers are limited to ", human_bytes(p.limits.maxStorageBufferRange),
+                         "; kiln needs 16 MiB");
+  else if (p.limits.maxComputeWorkGroupInvocations < 64)
+    d.why_unusable = "allows fewer than 64 invocations per workgroup";
+  d.usable = d.why_unusable.empty();
+  d.rank = type_rank(p.deviceType);
+  return d;
+}
+
+}  // namespace
+
+Instance::Instance(bool validation) {
+  if (validation && !has_layer(kValidationLayer))
+    throw Error(ExitCode::DeviceFailure,
+                cat("validation was requested but ", kValidationLayer,
+                    " is not installed (Debian/Ubuntu: apt-get install vulkan-validationlayers)"));
+  VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
+  app.pApplicationName = "kiln";
+  app.pEngineName = "kiln";
+  app.apiVersion = VK_API_VERSION_1_1;
+  std::vector<const char*> layers, extensions;
+  if (validation) {
+    layers.push_back(kValidationLayer);
+    extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
+  }
+  VkDebugUtilsMessengerCreateInfoEXT messenger_info{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
+  messenger_info.messageSeverity =
+      VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+  messenger_info.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT |
+                               VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
+                               VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
+  messenger_info.pfnUserCallback = on_validation_message;
+  messenger_info.pUserData = log_.get();
+
+  VkInstanceCreateInfo info{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
+  info.pApplicationInfo = &app;
+  info.enabledLayerCount = static_cast<std::uint32_t>(layers.size());
+  info.ppEnabledLayerNames = layers.data();
+  info.enabledExtensionCount = static_cast<std::uint32_t>(extensions.size());
+  info.ppEnabledExtensionNames = extensions.data();
+  if (validation) info.pNext = &messenger_info;  // also catches messages from vkCreateInstance itself
+  VkResult r = vkCreateInstance(&info, nullptr, &instance_);
+  if (r == VK_ERROR_INCOMPATIBLE_DRIVER) throw Error(ExitCode::DeviceFailure, kNoDeviceHelp);
+  vk_check(r, "vkCreateInstance");
+  if (validation) {
+    auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
+        vkGetInstanceProcAddr(instance_, "vkCreateDebugUtilsMessengerEXT"));
+    if (!create) {
+      vkDestroyInstance(instance_, nullptr);
+      throw Error(ExitCode::DeviceFailure, "vkCreateDebugUtilsMessengerEXT is not available");
+    }
+    r = create(instance_, &messenger_info, nullptr, &messenger_);
+    if (r != VK_SUCCESS) {
+      vkDestroyInstance(instance_, nullptr);
+      vk_check(r, "vkCreateDebugUtilsMessengerEXT");
+    }
+  }
+}
+
+Instance::~Instance() {
+  if (messenger_) {
+    auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
+        vkGetInstanceProcAddr(instance_, "vkDestroyDebugUtilsMessengerEXT"));
+    if (destroy) destroy(instance_, messenger_, nullptr);
+  }
+  if (instance_) vkDestroyInstance(instance_, nullptr);
+}
+
+std::vector<DeviceInfo> Instance::devices() const {
+  std::uint32_t n = 0;
+  KILN_VK(vkEnumeratePhysicalDevices, instance_, &n, nullptr);
+  std::vector<VkPhysicalDevice> pds(n);
+  KILN_VK(vkEnumeratePhysicalDevices, instance_, &n, pds.data());
+  std::vector<DeviceInfo> out;
+  for (std::uint32_t i = 0; i < n; ++i) out.push_back(describe(pds[i], i));
+  return out;
+}
+
+VkPhysicalDevice Instance::physical(std::uint32_t index) const {
+  std::uint32_t n = 0;
+  KILN_VK(vkEnumeratePhysicalDevices, instance_, &n, nullptr);
+  std::vector<VkPhysicalDevice> pds(n);
+  KILN_VK(vkEnumeratePhysicalDevices, instance_, &n, pds.data());
+  return pds.at(index);
+}
+
+std::uint64_t default_memory_budget(const DeviceInfo& device) {
+  const std::uint64_t four_gib = 4ull << 30;
+  // A CPU device's memory is the host's, whatever heap size it reports (lavapipe says 2 GiB and
+  // enforces nothing), so its budget comes from physical memory instead.
+  std::uint64_t heap = device.limits.device_local_heap;
+  if (device.type == "CPU" || heap == 0)
+    heap = std::uint64_t(::sysconf(_SC_PHYS_PAGES)) * std::uint64_t(::sysconf(_SC_PAGE_SIZE));
+  return std::min(four_gib, heap / 2);
+}
+
+namespace {
+
+// Picks the device named by `selector` (an index or a name substring), or the best usable one.
+const DeviceInfo& choose_device(const std::vector<DeviceInfo>& devices, const std::string& selector) {
+  auto reasons = [&] {
+    std::string s;
+    for (const auto& d : devices)
+      s += cat("\n  [", d.index, "] ", d.name, " (", d.type, "): ", d.usable ? "usable" : d.why_unusable);
+    return s;
+  };
+  if (devices.empty()) throw Error(ExitCode::DeviceFailure, kNoDeviceHelp);
+  if (!selector.empty()) {
+    const DeviceInfo* match = nullptr;
+    bool numeric = selector.find_first_not_of("0123456789") == std::string::npos;
+    for (const auto& d : devices) {
+      bool hit = numeric ? std::to_string(d.index) == selector
+                         : d.name.find(selector) != std::string::npos;
+      if (hit) { match = &d; break; }
+    }
+    if (!match) throw Error(ExitCode::DeviceFailure, cat("--device ", selector, ": no such device; devices are:", reasons()));
+    if (!match->usable)
+      throw Error(ExitCode::DeviceFailure, cat("--device ", selector, ": ", match->name, " is unusable: ", match->why_unusable));
+    return *match;
+  }
+  const DeviceInfo* best = nullptr;
+  for (const auto& d : devices)
+    if (d.usable && (!best || d.rank > best->rank)) best = &d;
+  if (!best) throw Error(ExitCode::DeviceFailure, cat(kNoDeviceHelp, ". Devices found:", reasons()));
+  return *best;
+}
+
+}  // namespace
+
+Context::Context(const ContextOptions& options) : instance_(options.validation) {
+  info_ = choose_device(instance_.devices(), options.device);
+  physical_ = instance_.physical(info_.index);
+  bool timestamps = false;
+  queue_family_ = static_cast<std::uint32_t>(compute_queue_family(physical_, &timestamps));
+  vkGetPhysicalDeviceMemoryProperties(physical_, &memory_);
+  budget_ = options.memory_budget ? options.memory_budget : default_memory_budget(info_);
+
+  float priority = 1.0f;
+  VkDeviceQueueCreateInfo queue_info{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
+  queue_info.queueFamilyIndex = queue_family_;
+  queue_info.queueCount = 1;
+  queue_info.pQueuePriorities = &priority;
+  VkDeviceCreateInfo info{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+  info.queueCreateInfoCount = 1;
+  info.pQueueCreateInfos = &queue_info;
+  KILN_VK(vkCreateDevice, physical_, &info, nullptr, &device_);
+  vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
+}
+
+Context::~Context() {
+  if (device_) {
+    vkDeviceWaitIdle(device_);
+    vkDestroyDevice(device_, nullptr);
+  }
+}
+
+std::uint32_t Context::memory_type(std::uint32_t type_bits, bool readback) const {
+  // Host-visible coherent memory is required (results are read by mapping); among those prefer
+  // device-local (lavapipe, integrated GPUs, resizable BAR) and, for read-back, host-cached.
+  int best = -1, best_score = -1;
+  for (std::uint32_t t = 0; t < memory_.memoryTypeCount; ++t) {
+    if (!(type_bits & (1u << t))) continue;
+    auto f = memory_.memoryTypes[t].propertyFlags;
+    if (!(f & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT) || !(f & VK_MEMORY_PROPERTY_HOST_COHERENT_BIT)) continue;
+    int score = 0;
+    if (f & VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT) score += 2;
+    if (readback && (f & VK_MEMORY_PROPERTY_HOST_CACHED_BIT)) score += 1;
+    if (score > best_score) best = static_cast<int>(t), best_score = score;
+  }
+  if (best < 0) throw Error(ExitCode::DeviceFailure, "no host-visible, host-coherent memory type fits this buffer");
+  return static_cast<std::uint32_t>(best);
+}
+
+void Context::require_budget(std::uint64_t bytes, const std::string& what) const {
+  if (in_use_ + bytes <= budget_) return;
+  throw Error(ExitCode::Unsupported,
+              cat(what, " needs ", human_bytes(double(bytes)), " of device memory, ",
+                  in_use_ ? cat("with ", human_bytes(double(in_use_)), " already in use, ") : std::string(),
+                  "over the memory budget of ", human_bytes(double(budget_)),
+                  "; raise it with --memory-budget (or KILN_MEMORY_BUDGET) or bake a smaller size"));
+}
+
+std::size_t Context::validation_message_count() {
+  std::lock_guard lock(instance_.validation_log().mutex);
+  return instance_.validation_log().messages.size();
+}
+
+std::vector<std::string> Context::validation_messages() {
+  std::lock_guard lock(instance_.validation_log().mutex);
+  return instance_.validation_log().messages;
+}
+
+}  // namespace kiln::gpu

@@ -1,0 +1,106 @@
+#pragma once
+// The Vulkan context of a process: one instance, one device, one compute queue.
+// Device choice prefers discrete, then integrated, virtual and CPU (lavapipe) devices, and every
+// device passed over says why.
+#include <vulkan/vulkan.h>
+
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+namespace kiln::gpu {
+
+struct ContextOptions {
+  std::string device;             // "" = best device; else an index or a name substring
+  bool validation = false;        // enable VK_LAYER_KHRONOS_validation and count its messages
+  std::uint64_t memory_budget = 0;  // bytes kiln may allocate on the device; 0 = default
+};
+
+// Device limits kiln relies on, as reported.
+struct DeviceLimits {
+  std::uint64_t max_storage_buffer_range = 0;  // bytes per storage-buffer binding
+  std::uint32_t max_workgroup_invocations = 0;
+  std::uint32_t max_push_constants = 0;        // bytes
+  std::uint32_t max_image_dimension_2d = 0;    // texels
+  double timestamp_period_ns = 0;              // 0 = no compute timestamps
+  std::uint64_t device_local_heap = 0;         // bytes of the largest device-local heap
+};
+
+struct DeviceInfo {
+  std::uint32_t index = 0;
+  std::string name, type, driver, api_version;
+  DeviceLimits limits;
+  bool usable = false;
+  std::string why_unusable;  // empty when usable
+  int rank = 0;              // higher is preferred
+};
+
+// Validation-layer messages seen so far (warnings and errors of the validation and performance
+// types; GENERAL loader chatter is ignored).
+struct ValidationLog {
+  std::mutex mutex;
+  std::vector<std::string> messages;
+};
+
+class Instance {
+ public:
+  explicit Instance(bool validation);
+  ~Instance();
+  Instance(const Instance&) = delete;
+  Instance& operator=(const Instance&) = delete;
+
+  VkInstance handle() const { return instance_; }
+  std::vector<DeviceInfo> devices() const;  // every physical device, with why any is unusable
+  VkPhysicalDevice physical(std::uint32_t index) const;
+  ValidationLog& validation_log() { return *log_; }
+  bool validation() const { return messenger_ != VK_NULL_HANDLE; }
+
+ private:
+  VkInstance instance_ = VK_NULL_HANDLE;
+  VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
+  std::unique_ptr<ValidationLog> log_ = std::make_unique<ValidationLog>();
+};
+
+class Context {
+ public:
+  explicit Context(const ContextOptions& options);
+  ~Context();
+  Context(const Context&) = delete;
+  Context& operator=(const Context&) = delete;
+
+  VkDevice device() const { return device_; }
+  VkPhysicalDevice physical() const { return physical_; }
+  VkQueue queue() const { return queue_; }
+  std::uint32_t queue_family() const { return queue_family_; }
+  const DeviceInfo& info() const { return info_; }
+  std::uint32_t memory_type(std::uint32_t type_bits, bool readback) const;
+
+  // Memory accounting: kiln refuses (exit 5) a bake whose need exceeds the budget, before it
+  // allocates, because lavapipe never refuses an allocation itself.
+  std::uint64_t memory_budget() const { return budget_; }
+  std::uint64_t memory_in_use() const { return in_use_; }
+  void require_budget(std::uint64_t bytes, const std::string& what) const;
+  void account(std::int64_t delta) { in_use_ += delta; }
+
+  std::size_t validation_message_count();
+  std::vector<std::string> validation_messages();
+
+ private:
+  Instance instance_;
+  VkPhysicalDevice physical_ = VK_NULL_HANDLE;
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkQueue queue_ = VK_NULL_HANDLE;
+  std::uint32_t queue_family_ = 0;
+  DeviceInfo info_;
+  VkPhysicalDeviceMemoryProperties memory_{};
+  std::uint64_t budget_ = 0;
+  std::uint64_t in_use_ = 0;
+};
+
+// Default memory budget: 4 GiB, or half the largest device-local heap if that is smaller (half the
+// host's physical memory for CPU devices).
+std::uint64_t default_memory_budget(const DeviceInfo& device);
+
+}  // namespace kiln::gpu

@@ -1,0 +1,64 @@
+#include "kiln/gpu/pipeline.h"
+
+#include <span>
+
+#include "kiln/core/error.h"
+#include "kiln/core/text.h"
+#include "kiln/gpu/context.h"
+#include "kiln/gpu/vk_check.h"
+
+namespace kiln::gpu {
+
+std::span<const std::uint32_t> embedded_spirv(std::string_view name);  // generated at build time
+
+ComputePipeline::ComputePipeline(Context& ctx, const PipelineDesc& desc)
+    : ctx_(ctx), storage_buffers_(desc.storage_buffers) {
+  auto words = embedded_spirv(desc.kernel);
+  if (words.empty()) throw Error(ExitCode::DeviceFailure, cat("no embedded SPIR-V for kernel '", desc.kernel, "'"));
+  VkDevice dev = ctx.device();
+
+  std::vector<VkDescriptorSetLayoutBinding> bindings(desc.storage_buffers);
+  for (std::uint32_t i = 0; i < desc.storage_buffers; ++i)
+    bindings[i] = {i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
+  VkDescriptorSetLayoutCreateInfo set_info{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
+  set_info.bindingCount = desc.storage_buffers;
+  set_info.pBindings = bindings.data();
+  KILN_VK(vkCreateDescriptorSetLayout, dev, &set_info, nullptr, &set_layout_);
+
+  VkPushConstantRange push{VK_SHADER_STAGE_COMPUTE_BIT, 0, desc.push_constant_bytes};
+  VkPipelineLayoutCreateInfo layout_info{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
+  layout_info.setLayoutCount = 1;
+  layout_info.pSetLayouts = &set_layout_;
+  layout_info.pushConstantRangeCount = desc.push_constant_bytes ? 1 : 0;
+  layout_info.pPushConstantRanges = &push;
+  KILN_VK(vkCreatePipelineLayout, dev, &layout_info, nullptr, &layout_);
+
+  VkShaderModuleCreateInfo module_info{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
+  module_info.codeSize = words.size() * sizeof(std::uint32_t);
+  module_info.pCode = words.data();
+  KILN_VK(vkCreateShaderModule, dev, &module_info, nullptr, &module_);
+
+  std::vector<VkSpecializationMapEntry> entries(desc.specialization.size());
+  for (std::uint32_t i = 0; i < entries.size(); ++i)
+    entries[i] = {i, i * std::uint32_t(sizeof(std::uint32_t)), sizeof(std::uint32_t)};
+  VkSpecializationInfo spec{static_cast<std::uint32_t>(entries.size()), entries.data(),
+                            desc.specialization.size() * sizeof(std::uint32_t), desc.specialization.data()};
+  VkComputePipelineCreateInfo info{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
+  info.stage = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO};
+  info.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
+  info.stage.module = module_;
+  info.stage.pName = "main";
+  info.stage.pSpecializationInfo = entries.empty() ? nullptr : &spec;
+  info.layout = layout_;
+  KILN_VK(vkCreateComputePipelines, dev, VK_NULL_HANDLE, 1, &info, nullptr, &pipeline_);
+}
+
+ComputePipeline::~ComputePipeline() {
+  VkDevice dev = ctx_.device();
+  if (pipeline_) vkDestroyPipeline(dev, pipeline_, nullptr);
+  if (module_) vkDestroyShaderModule(dev, module_, nullptr);
+  if (layout_) vkDestroyPipelineLayout(dev, layout_, nullptr);
+  if (set_layout_) vkDestroyDescriptorSetLayout(dev, set_layout_, nullptr);
+}
+
+}  // namespace kiln::gpu

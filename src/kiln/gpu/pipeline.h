@@ -1,0 +1,41 @@
+#pragma once
+// A compute pipeline made from SPIR-V embedded in the binary at build time.
+#include <vulkan/vulkan.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace kiln::gpu {
+
+class Context;
+
+struct PipelineDesc {
+  std::string kernel;                     // name of compute/<kernel>.comp
+  std::uint32_t storage_buffers = 1;      // bindings 0..n-1 of set 0
+  std::uint32_t push_constant_bytes = 0;
+  std::vector<std::uint32_t> specialization;  // constant_id 0..n-1, each a 32-bit value
+};
+
+class ComputePipeline {
+ public:
+  ComputePipeline(Context& ctx, const PipelineDesc& desc);
+  ~ComputePipeline();
+  ComputePipeline(const ComputePipeline&) = delete;
+  ComputePipeline& operator=(const ComputePipeline&) = delete;
+
+  VkPipeline handle() const { return pipeline_; }
+  VkPipelineLayout layout() const { return layout_; }
+  VkDescriptorSetLayout set_layout() const { return set_layout_; }
+  std::uint32_t storage_buffers() const { return storage_buffers_; }
+
+ private:
+  Context& ctx_;
+  VkDescriptorSetLayout set_layout_ = VK_NULL_HANDLE;
+  VkPipelineLayout layout_ = VK_NULL_HANDLE;
+  VkShaderModule module_ = VK_NULL_HANDLE;
+  VkPipeline pipeline_ = VK_NULL_HANDLE;
+  std::uint32_t storage_buffers_ = 0;
+};
+
+}  // namespace kiln::gpu

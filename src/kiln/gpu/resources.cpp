@@ -1,0 +1,183 @@
+#include "kiln/gpu/resources.h"
+
+#include "kiln/core/error.h"
+#include "kiln/core/text.h"
+#include "kiln/gpu/context.h"
+#include "kiln/gpu/pipeline.h"
+#include "kiln/gpu/vk_check.h"
+
+namespace kiln::gpu {
+
+Buffer::Buffer(Context& ctx, std::uint64_t bytes, const std::string& what, bool readback)
+    : ctx_(&ctx), size_(bytes) {
+  if (bytes > ctx.info().limits.max_storage_buffer_range)
+    throw Error(ExitCode::Unsupported, cat(what, ": a ", human_bytes(double(bytes)), " buffer exceeds the device's ",
+                                           human_bytes(double(ctx.info().limits.max_storage_buffer_range)),
+                                           " storage-buffer limit"));
+  ctx.require_budget(bytes, what);
+  VkDevice dev = ctx.device();
+  VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
+  info.size = bytes;
+  info.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+  info.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
+  KILN_VK(vkCreateBuffer, dev, &info, nullptr, &buffer_);
+  VkMemoryRequirements req;
+  vkGetBufferMemoryRequirements(dev, buffer_, &req);
+  VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+  alloc.allocationSize = req.size;
+  try {
+    alloc.memoryTypeIndex = ctx.memory_type(req.memoryTypeBits, readback);
+    KILN_VK(vkAllocateMemory, dev, &alloc, nullptr, &memory_);
+    KILN_VK(vkBindBufferMemory, dev, buffer_, memory_, 0);
+    KILN_VK(vkMapMemory, dev, memory_, 0, VK_WHOLE_SIZE, 0, &mapped_);
+  } catch (...) {
+    if (memory_) vkFreeMemory(dev, memory_, nullptr);
+    vkDestroyBuffer(dev, buffer_, nullptr);
+    throw;
+  }
+  ctx.account(static_cast<std::int64_t>(bytes));
+}
+
+Buffer::Buffer(Buffer&& o) noexcept
+    : ctx_(o.ctx_), buffer_(o.buffer_), memory_(o.memory_), size_(o.size_), mapped_(o.mapped_) {
+  o.buffer_ = VK_NULL_HANDLE;
+  o.memory_ = VK_NULL_HANDLE;
+  o.mapped_ = nullptr;
+  o.size_ = 0;
+}
+
+Buffer::~Buffer() {
+  if (!buffer_) return;
+  VkDevice dev = ctx_->device();
+  if (mapped_) vkUnmapMemory(dev, memory_);
+  vkFreeMemory(dev, memory_, nullptr);
+  vkDestroyBuffer(dev, buffer_, nullptr);
+  ctx_->account(-static_cast<std::int64_t>(size_));
+}
+
+CommandRecorder::CommandRecorder(Context& ctx, std::uint32_t max_dispatches)
+    : ctx_(ctx), max_dispatches_(max_dispatches) {
+  VkDevice dev = ctx.device();
+  VkCommandPoolCreateInfo pool_info{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
+  pool_info.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
+  pool_info.queueFamilyIndex = ctx.queue_family();
+  KILN_VK(vkCreateCommandPool, dev, &pool_info, nullptr, &pool_);
+  VkCommandBufferAllocateInfo cb_info{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
+  cb_info.commandPool = pool_;
+  cb_info.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+  cb_info.commandBufferCount = 1;
+  KILN_VK(vkAllocateCommandBuffers, dev, &cb_info, &cmd_);
+
+  // Each dispatch takes one set; kernels bind at most 8 buffers.
+  VkDescriptorPoolSize size{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, max_dispatches * 8};
+  VkDescriptorPoolCreateInfo dp_info{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+  dp_info.maxSets = max_dispatches;
+  dp_info.poolSizeCount = 1;
+  dp_info.pPoolSizes = &size;
+  KILN_VK(vkCreateDescriptorPool, dev, &dp_info, nullptr, &descriptors_);
+
+  if (ctx.info().limits.timestamp_period_ns > 0) {
+    VkQueryPoolCreateInfo q_info{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
+    q_info.queryType = VK_QUERY_TYPE_TIMESTAMP;
+    q_info.queryCount = 2;
+    KILN_VK(vkCreateQueryPool, dev, &q_info, nullptr, &queries_);
+  }
+  VkFenceCreateInfo f_info{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
+  KILN_VK(vkCreateFence, dev, &f_info, nullptr, &fence_);
+}
+
+CommandRecorder::~CommandRecorder() {
+  VkDevice dev = ctx_.device();
+  if (recording_) vkEndCommandBuffer(cmd_);
+  if (fence_) vkDestroyFence(dev, fence_, nullptr);
+  if (queries_) vkDestroyQueryPool(dev, queries_, nullptr);
+  if (descriptors_) vkDestroyDescriptorPool(dev, descriptors_, nullptr);
+  if (pool_) vkDestroyCommandPool(dev, pool_, nullptr);
+}
+
+void CommandRecorder::begin() {
+  VkCommandBufferBeginInfo info{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+  info.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+  KILN_VK(vkBeginCommandBuffer, cmd_, &info);
+  if (queries_) {
+    vkCmdResetQueryPool(cmd_, queries_, 0, 2);
+    vkCmdWriteTimestamp(cmd_, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, queries_, 0);
+  }
+  recording_ = true;
+}
+
+void CommandRecorder::dispatch(const ComputePipeline& pipeline, std::span<const Buffer* const> buffers,
+                               const void* push, std::uint32_t push_bytes, std::uint32_t groups_x,
+                               std::uint32_t groups_y, std::uint32_t groups_z) {
+  if (dispatches_ == max_dispatches_) throw Error(ExitCode::DeviceFailure, "internal: too many dispatches in one submission");
+  if (buffers.size() != pipeline.storage_buffers() || buffers.size() > 8)
+    throw Error(ExitCode::DeviceFailure, "internal: dispatch binds the wrong number of buffers");
+  if (!recording_) begin();
+  VkDevice dev = ctx_.device();
+  VkDescriptorSetLayout layout = pipeline.set_layout();
+  VkDescriptorSetAllocateInfo alloc{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+  alloc.descriptorPool = descriptors_;
+  alloc.descriptorSetCount = 1;
+  alloc.pSetLayouts = &layout;
+  VkDescriptorSet set;
+  KILN_VK(vkAllocateDescriptorSets, dev, &alloc, &set);
+  VkDescriptorBufferInfo infos[8];
+  VkWriteDescriptorSet writes[8];
+  for (std::size_t i = 0; i < buffers.size(); ++i) {
+    infos[i] = {buffers[i]->handle(), 0, VK_WHOLE_SIZE};
+    writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+    writes[i].dstSet = set;
+    writes[i].dstBinding = static_cast<std::uint32_t>(i);
+    writes[i].descriptorCount = 1;
+    writes[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+    writes[i].pBufferInfo = &infos[i];
+  }
+  vkUpdateDescriptorSets(dev, static_cast<std::uint32_t>(buffers.size()), writes, 0, nullptr);
+  vkCmdBindPipeline(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.handle());
+  vkCmdBindDescriptorSets(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout(), 0, 1, &set, 0, nullptr);
+  if (push_bytes) vkCmdPushConstants(cmd_, pipeline.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes, push);
+  vkCmdDispatch(cmd_, groups_x, groups_y, groups_z);
+  ++dispatches_;
+}
+
+void CommandRecorder::barrier() {
+  if (!recording_) return;
+  VkMemoryBarrier b{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+  b.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+  b.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
+  vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &b,
+                       0, nullptr, 0, nullptr);
+}
+
+double CommandRecorder::submit_and_wait() {
+  if (!recording_) return 0.0;
+  VkDevice dev = ctx_.device();
+  // Results are read on the host by mapping: make shader writes visible to host reads.
+  VkMemoryBarrier b{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+  b.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+  b.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+  vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &b, 0,
+                       nullptr, 0, nullptr);
+  if (queries_) vkCmdWriteTimestamp(cmd_, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, queries_, 1);
+  KILN_VK(vkEndCommandBuffer, cmd_);
+  recording_ = false;
+  VkSubmitInfo submit{VK_STRUCTURE_TYPE_SUBMIT_INFO};
+  submit.commandBufferCount = 1;
+  submit.pCommandBuffers = &cmd_;
+  KILN_VK(vkQueueSubmit, ctx_.queue(), 1, &submit, fence_);
+  KILN_VK(vkWaitForFences, dev, 1, &fence_, VK_TRUE, UINT64_MAX);
+  KILN_VK(vkResetFences, dev, 1, &fence_);
+  double ms = 0.0;
+  if (queries_) {
+    std::uint64_t ticks[2] = {0, 0};
+    KILN_VK(vkGetQueryPoolResults, dev, queries_, 0, 2, sizeof ticks, ticks, sizeof(std::uint64_t),
+            VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT);
+    ms = double(ticks[1] - ticks[0]) * ctx_.info().limits.timestamp_period_ns * 1e-6;
+  }
+  KILN_VK(vkResetCommandBuffer, cmd_, 0);
+  KILN_VK(vkResetDescriptorPool, dev, descriptors_, 0);
+  dispatches_ = 0;
+  return ms;
+}
+
+}  // namespace kiln::gpu

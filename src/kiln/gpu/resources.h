@@ -1,0 +1,69 @@
+#pragma once
+// RAII Vulkan objects: host-visible storage buffers, and a recorder that submits dispatches and
+// times them with timestamp queries.
+#include <vulkan/vulkan.h>
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace kiln::gpu {
+
+class Context;
+class ComputePipeline;
+
+// A storage buffer in host-visible, coherent memory, mapped for its whole life.
+class Buffer {
+ public:
+  Buffer(Context& ctx, std::uint64_t bytes, const std::string& what, bool readback = true);
+  ~Buffer();
+  Buffer(Buffer&& o) noexcept;
+  Buffer& operator=(Buffer&&) = delete;
+  Buffer(const Buffer&) = delete;
+  Buffer& operator=(const Buffer&) = delete;
+
+  VkBuffer handle() const { return buffer_; }
+  std::uint64_t size() const { return size_; }
+  void* data() const { return mapped_; }
+
+ private:
+  Context* ctx_;
+  VkBuffer buffer_ = VK_NULL_HANDLE;
+  VkDeviceMemory memory_ = VK_NULL_HANDLE;
+  std::uint64_t size_ = 0;
+  void* mapped_ = nullptr;
+};
+
+// Records compute dispatches into one command buffer, submits them once, waits, and reports the
+// device time between the first and last dispatch.
+class CommandRecorder {
+ public:
+  explicit CommandRecorder(Context& ctx, std::uint32_t max_dispatches = 256);
+  ~CommandRecorder();
+  CommandRecorder(const CommandRecorder&) = delete;
+  CommandRecorder& operator=(const CommandRecorder&) = delete;
+
+  // Binds `buffers` to bindings 0..n-1 of the pipeline's set 0, pushes `push`, and dispatches.
+  void dispatch(const ComputePipeline& pipeline, std::span<const Buffer* const> buffers,
+                const void* push, std::uint32_t push_bytes, std::uint32_t groups_x,
+                std::uint32_t groups_y, std::uint32_t groups_z = 1);
+  // Makes earlier dispatches' writes visible to later ones.
+  void barrier();
+  // Submits, waits, and returns the device time in milliseconds (0 if timestamps are unsupported).
+  double submit_and_wait();
+
+ private:
+  void begin();
+  Context& ctx_;
+  VkCommandPool pool_ = VK_NULL_HANDLE;
+  VkCommandBuffer cmd_ = VK_NULL_HANDLE;
+  VkDescriptorPool descriptors_ = VK_NULL_HANDLE;
+  VkQueryPool queries_ = VK_NULL_HANDLE;
+  VkFence fence_ = VK_NULL_HANDLE;
+  std::uint32_t max_dispatches_;
+  std::uint32_t dispatches_ = 0;
+  bool recording_ = false;
+};
+
+}  // namespace kiln::gpu

@@ -1,0 +1,120 @@
+#include "kiln/io/exr_writer.h"
+
+#include <half.h>
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfInputFile.h>
+#include <ImfOutputFile.h>
+#include <ImfStringAttribute.h>
+#include <ImfThreading.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "kiln/core/error.h"
+#include "kiln/core/text.h"
+
+namespace kiln::io {
+
+namespace fs = std::filesystem;
+
+const std::vector<std::string>& exr_compressions() {
+  static const std::vector<std::string> names = {"none", "rle", "zips", "zip", "piz",
+                                                 "pxr24", "b44", "b44a", "dwaa", "dwab"};
+  return names;
+}
+
+namespace {
+
+Imf::Compression to_imf(const std::string& name) {
+  static const Imf::Compression values[] = {
+      Imf::NO_COMPRESSION, Imf::RLE_COMPRESSION,   Imf::ZIPS_COMPRESSION, Imf::ZIP_COMPRESSION,
+      Imf::PIZ_COMPRESSION, Imf::PXR24_COMPRESSION, Imf::B44_COMPRESSION, Imf::B44A_COMPRESSION,
+      Imf::DWAA_COMPRESSION, Imf::DWAB_COMPRESSION};
+  const auto& names = exr_compressions();
+  auto it = std::find(names.begin(), names.end(), name);
+  if (it == names.end()) throw Error(ExitCode::BadUsage, cat("unknown EXR compression '", name, "'"));
+  return values[it - names.begin()];
+}
+
+// A name in the destination's folder that no other kiln process uses at the same time.
+fs::path temporary_name(const fs::path& path) {
+  static std::atomic<unsigned> counter{0};
+  return path.parent_path() / cat(".", path.filename().string(), ".kiln-tmp-", ::getpid(), "-", counter++);
+}
+
+}  // namespace
+
+void set_exr_threads(int threads) {
+  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  Imf::setGlobalThreadCount(threads);
+}
+
+ExrWriteReport write_exr(const fs::path& path, const Image& image, const ExrOptions& options) {
+  auto start = std::chrono::steady_clock::now();
+  ExrWriteReport report;
+  const std::size_t nc = image.channel_count();
+  if (options.pixel_type == PixelType::Half)
+    for (float v : image.pixels)
+      if (std::isfinite(v) && std::fabs(v) > 65504.0f) ++report.half_overflows;
+
+  fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) {
+    fs::create_directories(dir, ec);
+    if (ec) throw Error(ExitCode::IoError, cat("cannot create folder ", dir.string(), ": ", ec.message()));
+  }
+  const fs::path tmp = temporary_name(path);
+  try {
+    Imf::Header header(image.width, image.height);
+    header.compression() = to_imf(options.compression);
+    const Imf::PixelType file_type = options.pixel_type == PixelType::Half ? Imf::HALF : Imf::FLOAT;
+    for (const auto& name : image.channels) header.channels().insert(name, Imf::Channel(file_type));
+    for (const auto& [key, value] : options.attributes) header.insert(key, Imf::StringAttribute(value));
+    // OpenEXR writes a frame buffer of the file's own pixel type, so half data is converted here.
+    std::vector<Imath::half> halves;
+    if (file_type == Imf::HALF) halves.assign(image.pixels.begin(), image.pixels.end());
+    Imf::FrameBuffer fb;
+    const std::size_t elem = file_type == Imf::HALF ? sizeof(Imath::half) : sizeof(float);
+    const std::size_t xstride = nc * elem, ystride = xstride * image.width;
+    char* data = file_type == Imf::HALF ? reinterpret_cast<char*>(halves.data())
+                                        : reinterpret_cast<char*>(const_cast<float*>(image.pixels.data()));
+    for (std::size_t c = 0; c < nc; ++c)
+      fb.insert(image.channels[c], Imf::Slice(file_type, data + c * elem, xstride, ystride));
+    {
+      Imf::OutputFile file(tmp.c_str(), header);
+      file.setFrameBuffer(fb);
+      file.writePixels(image.height);
+    }
+    report.bytes = fs::file_size(tmp);
+    fs::rename(tmp, path);
+  } catch (const Error&) {
+    fs::remove(tmp, ec);
+    throw;
+  } catch (const std::exception& e) {
+    fs::remove(tmp, ec);
+    throw Error(ExitCode::IoError, cat("cannot write ", path.string(), ": ", e.what()));
+  }
+  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return report;
+}
+
+std::vector<std::pair<std::string, std::string>> read_exr_string_attributes(const fs::path& path) {
+  std::vector<std::pair<std::string, std::string>> out;
+  try {
+    Imf::InputFile file(path.c_str());
+    for (auto it = file.header().begin(); it != file.header().end(); ++it)
+      if (const auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute()))
+        out.emplace_back(it.name(), s->value());
+  } catch (const std::exception& e) {
+    throw Error(ExitCode::IoError, cat("cannot read ", path.string(), ": ", e.what()));
+  }
+  return out;
+}
+
+}  // namespace kiln::io

@@ -1,0 +1,37 @@
+#pragma once
+// EXR output through OpenEXR. Files are written to a temporary name in the destination folder and
+// renamed into place, so a reader never sees a partial file.
+#include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "kiln/io/image.h"
+
+namespace kiln::io {
+
+enum class PixelType { Half, Float };
+
+struct ExrOptions {
+  PixelType pixel_type = PixelType::Float;
+  std::string compression = "zip";  // one of exr_compressions()
+  std::vector<std::pair<std::string, std::string>> attributes;  // string attributes for the header
+};
+
+struct ExrWriteReport {
+  std::uint64_t bytes = 0;
+  double seconds = 0;
+  std::uint64_t half_overflows = 0;  // values whose magnitude exceeds 65504 (they become inf in half)
+};
+
+const std::vector<std::string>& exr_compressions();
+
+ExrWriteReport write_exr(const std::filesystem::path& path, const Image& image, const ExrOptions& options);
+
+// Sizes OpenEXR's global thread pool (used for compression); 0 = all cores.
+void set_exr_threads(int threads);
+
+// String attributes of an EXR header, for tests and for up-to-date checks.
+std::vector<std::pair<std::string, std::string>> read_exr_string_attributes(const std::filesystem::path& path);
+
+}  // namespace kiln::io

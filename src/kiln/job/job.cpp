@@ -1,0 +1,289 @@
+#include "kiln/job/job.h"
+
+#include <algorithm>
+#include <map>
+#include <set>
+
+#include "kiln/core/hash.h"
+#include "kiln/core/text.h"
+
+namespace kiln::job {
+
+namespace fs = std::filesystem;
+
+bool Entry::has(std::string_view key) const {
+  return std::any_of(settings.begin(), settings.end(), [&](const auto& s) { return s.first == key; });
+}
+
+const Setting& Entry::setting(std::string_view key) const {
+  for (const auto& [k, s] : settings)
+    if (k == key) return s;
+  throw Error(ExitCode::BadUsage, cat("internal: bake.", name, " has no key '", key, "'"));
+}
+
+SourcePos Entry::where(std::string_view key) const {
+  for (const auto& [k, s] : settings)
+    if (k == key && s.pos.line) return s.pos;
+  return pos;
+}
+
+Error Entry::key_error(std::string_view key, const std::string& what) const {
+  for (const auto& [k, s] : settings)
+    if (k == key && s.pos.line == 0 && s.origin != "default" && s.origin != "entry")
+      return Error(ExitCode::BadUsage, cat(s.origin, ": ", what));  // from a flag or --set
+  return job_error(where(key), cat("bake.", name, ".", key, " ", what));
+}
+
+std::string Entry::recipe() const {
+  std::string s = cat("[bake.", name, "]\n");
+  for (const auto& [k, set] : settings) s += cat(k, " = ", set.value.canonical(), "\n");
+  return s;
+}
+
+std::string Entry::recipe_hash() const { return hash_hex(recipe()); }
+
+const Entry* Job::find(std::string_view name) const {
+  for (const auto& e : entries)
+    if (e.name == name) return &e;
+  return nullptr;
+}
+
+fs::path Job::output_path(const Entry& e) const {
+  if (!e.has("output")) return {};
+  fs::path p(e.text("output"));
+  return p.is_absolute() ? p : (output_dir / p).lexically_normal();
+}
+
+Override parse_override(const std::string& spelled) {
+  auto eq = spelled.find('=');
+  auto dot = spelled.find('.');
+  if (eq == std::string::npos || dot == std::string::npos || dot > eq || dot == 0 || dot + 1 == eq)
+    throw Error(ExitCode::BadUsage, cat("--set ", spelled, ": expected NAME.KEY=VALUE"));
+  return {spelled.substr(0, dot), spelled.substr(dot + 1, eq - dot - 1), spelled.substr(eq + 1),
+          "--set " + spelled};
+}
+
+namespace {
+
+SourcePos pos_of(const fs::path& file, const toml::source_region& r) {
+  return {file.string(), static_cast<int>(r.begin.line), static_cast<int>(r.begin.column)};
+}
+
+bool valid_name(const std::string& n) {
+  return !n.empty() && std::all_of(n.begin(), n.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
+  });
+}
+
+std::string kind_names(const std::vector<KindSchema>& kinds) {
+  std::string s;
+  for (const auto& k : kinds) s += (s.empty() ? "" : ", ") + k.kind;
+  return s;
+}
+
+const KindSchema* find_kind(const std::vector<KindSchema>& kinds, const std::string& name) {
+  for (const auto& k : kinds)
+    if (k.kind == name) return &k;
+  return nullptr;
+}
+
+void set(Entry& e, const std::string& key, Setting s) {
+  for (auto& [k, old] : e.settings)
+    if (k == key) {
+      old = std::move(s);
+      return;
+    }
+  e.settings.emplace_back(key, std::move(s));
+}
+
+// Fills defaults, puts settings into schema order, checks the output path, runs the kind's checks.
+void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string, Setting>& job_defaults,
+                  const Job& job) {
+  const auto keys = kind_keys(schema);
+  std::vector<std::pair<std::string, Setting>> ordered;
+  for (const auto& k : keys) {
+    auto it = std::find_if(e.settings.begin(), e.settings.end(), [&](const auto& s) { return s.first == k.name; });
+    if (it != e.settings.end()) {
+      ordered.push_back(std::move(*it));
+    } else if (auto jd = job_defaults.find(k.name); jd != job_defaults.end()) {
+      ordered.emplace_back(k.name, jd->second);
+    } else if (!k.default_text.empty()) {
+      Setting s;
+      s.origin = "default";
+      if (auto err = parse_text(k, k.default_text, s.value))
+        throw Error(ExitCode::BadUsage, cat("internal: default of ", k.name, " ", *err));
+      ordered.emplace_back(k.name, std::move(s));
+    }
+  }
+  e.settings = std::move(ordered);
+
+  if (e.has("output")) {
+    fs::path out(e.text("output"));
+    if (out.extension() != ".exr") throw e.key_error("output", cat("must name an .exr file (got '", out.string(), "')"));
+    if (!job.allow_outside) {
+      fs::path norm = out.lexically_normal();
+      bool escapes = out.is_absolute() || (!norm.empty() && *norm.begin() == "..");
+      if (escapes)
+        throw e.key_error("output", cat("'", out.string(),
+                                        "' leaves the output folder; pass --allow-outside to permit it"));
+    }
+  }
+  for (const auto& k : keys)
+    if (k.type == ValueType::Input && e.has(k.name) && job.find(e.text(k.name)) != nullptr)
+      e.inputs.push_back(e.text(k.name));
+  if (schema.validate) schema.validate(e);
+}
+
+void check_unique_outputs(const Job& job) {
+  std::map<fs::path, const Entry*> seen;
+  for (const auto& e : job.entries) {
+    fs::path p = job.output_path(e);
+    if (p.empty()) continue;
+    auto [it, fresh] = seen.emplace(p, &e);
+    if (!fresh)
+      throw e.key_error("output", cat("writes ", p.string(), ", which bake.", it->second->name, " writes too"));
+  }
+}
+
+}  // namespace
+
+Job parse_job_file(const fs::path& file, const std::vector<KindSchema>& kinds, const ParseOptions& options) {
+  std::error_code ec;
+  if (!fs::is_regular_file(file, ec))
+    throw Error(ExitCode::IoError, cat("cannot read job file ", file.string(), ": no such file"));
+  toml::table root;
+  try {
+    root = toml::parse_file(file.string());
+  } catch (const toml::parse_error& err) {
+    throw job_error(pos_of(file, err.source()), std::string(err.description()));
+  }
+  Job job;
+  job.file = file;
+  job.allow_outside = options.allow_outside;
+  const fs::path base = fs::absolute(file).parent_path();
+
+  static const std::vector<KeyDef> top_keys = {{"job", ValueType::String, ""}, {"bake", ValueType::String, ""}};
+  for (auto&& [k, v] : root)
+    if (!find_key(top_keys, k.str()))
+      throw job_error(pos_of(file, k.source()),
+                      cat("unknown table '", k.str(), "'", suggest(k.str(), top_keys)));
+
+  // [job] defaults.
+  std::map<std::string, Setting> job_defaults;
+  fs::path output_dir = ".";
+  if (auto* jt = root.get("job")) {
+    auto* t = jt->as_table();
+    if (!t) throw job_error(pos_of(file, jt->source()), "job must be a table");
+    for (auto&& [k, v] : *t) {
+      const KeyDef* def = find_key(job_table_keys(), k.str());
+      if (!def)
+        throw job_error(pos_of(file, k.source()),
+                        cat("unknown key 'job.", k.str(), "'", suggest(k.str(), job_table_keys())));
+      Setting s;
+      s.pos = pos_of(file, v.source());
+      s.origin = "[job]";
+      if (auto err = parse_toml(*def, v, s.value)) throw job_error(s.pos, cat("job.", k.str(), " ", *err));
+      if (def->name == "output_dir") output_dir = s.value.text;
+      else job_defaults[std::string(k.str())] = s;
+    }
+  }
+  job.output_dir = options.output_dir ? fs::absolute(*options.output_dir) : (base / output_dir);
+  job.output_dir = job.output_dir.lexically_normal();
+
+  auto* bake = root.get("bake");
+  if (!bake) throw job_error({file.string(), 1, 1}, "the job has no [bake.NAME] entries");
+  auto* bt = bake->as_table();
+  if (!bt) throw job_error(pos_of(file, bake->source()), "bake must be a table of entries");
+
+  // Read every entry's own keys first, so that inputs can name entries defined later.
+  std::vector<const KindSchema*> schemas;
+  for (auto&& [name, node] : *bt) {
+    Entry e;
+    e.name = std::string(name.str());
+    e.pos = pos_of(file, node.source());
+    if (!valid_name(e.name))
+      throw job_error(pos_of(file, name.source()),
+                      cat("entry name '", e.name, "' may use only letters, digits, '_' and '-'"));
+    auto* t = node.as_table();
+    if (!t) throw job_error(e.pos, cat("bake.", e.name, " must be a table"));
+    auto* kind_node = t->get("kind");
+    if (!kind_node || !kind_node->is_string())
+      throw job_error(e.pos, cat("bake.", e.name, " needs kind = \"...\" (one of ", kind_names(kinds), ")"));
+    e.kind = kind_node->as_string()->get();
+    const KindSchema* schema = find_kind(kinds, e.kind);
+    if (!schema) {
+      std::vector<std::string> names;
+      for (const auto& k : kinds) names.push_back(k.kind);
+      std::string near = nearest(e.kind, names);
+      throw job_error(pos_of(file, kind_node->source()),
+                      cat("bake.", e.name, ".kind '", e.kind, "' is not a kind of kiln (kinds: ", kind_names(kinds), ")",
+                          near.empty() ? "" : cat("; did you mean '", near, "'?")));
+    }
+    const auto keys = kind_keys(*schema);
+    for (auto&& [k, v] : *t) {
+      const KeyDef* def = find_key(keys, k.str());
+      if (!def)
+        throw job_error(pos_of(file, k.source()),
+                        cat("unknown key '", k.str(), "' in bake.", e.name, " (kind ", e.kind, ")", suggest(k.str(), keys)));
+      Setting s;
+      s.pos = pos_of(file, v.source());
+      s.origin = "entry";
+      if (auto err = parse_toml(*def, v, s.value))
+        throw job_error(s.pos, cat("bake.", e.name, ".", k.str(), " ", *err));
+      set(e, def->name, std::move(s));
+    }
+    job.entries.push_back(std::move(e));
+    schemas.push_back(schema);
+  }
+
+  for (const auto& o : options.overrides) {
+    auto it = std::find_if(job.entries.begin(), job.entries.end(), [&](const Entry& e) { return e.name == o.entry; });
+    if (it == job.entries.end()) {
+      std::vector<std::string> names;
+      for (const auto& e : job.entries) names.push_back(e.name);
+      std::string near = nearest(o.entry, names);
+      throw Error(ExitCode::BadUsage, cat(o.spelled, ": the job has no entry '", o.entry, "'",
+                                          near.empty() ? "" : cat(" (did you mean '", near, "'?)")));
+    }
+    const auto keys = kind_keys(*schemas[it - job.entries.begin()]);
+    const KeyDef* def = find_key(keys, o.key);
+    if (!def || def->name == "kind")
+      throw Error(ExitCode::BadUsage, cat(o.spelled, ": bake.", o.entry, " (kind ", it->kind, ") has no key '", o.key,
+                                          "'", def ? "" : suggest(o.key, keys)));
+    Setting s;
+    s.origin = o.spelled;
+    if (auto err = parse_text(*def, o.value, s.value)) throw Error(ExitCode::BadUsage, cat(o.spelled, ": ", *err));
+    set(*it, def->name, std::move(s));
+  }
+
+  for (std::size_t i = 0; i < job.entries.size(); ++i) finish_entry(job.entries[i], *schemas[i], job_defaults, job);
+  check_unique_outputs(job);
+  return job;
+}
+
+Job make_oneshot_job(const KindSchema& schema, const std::vector<std::pair<std::string, std::string>>& flags,
+                     const fs::path& output) {
+  Job job;
+  job.allow_outside = true;
+  job.output_dir = fs::current_path();
+  Entry e;
+  e.name = schema.kind;
+  e.kind = schema.kind;
+  const auto keys = kind_keys(schema);
+  auto add = [&](const std::string& key, const std::string& text, const std::string& spelled) {
+    const KeyDef* def = find_key(keys, key);
+    if (!def) throw Error(ExitCode::BadUsage, cat(spelled, ": unknown option", suggest(key, keys)));
+    Setting s;
+    s.origin = spelled;
+    if (auto err = parse_text(*def, text, s.value)) throw Error(ExitCode::BadUsage, cat(spelled, ": ", *err));
+    set(e, key, std::move(s));
+  };
+  add("kind", schema.kind, "kind");
+  for (const auto& [key, text] : flags) add(key, text, cat("--", key, " ", text));
+  add("output", output.string(), cat("-o ", output.string()));
+  job.entries.push_back(std::move(e));
+  finish_entry(job.entries.back(), schema, {}, job);
+  return job;
+}
+
+}  // namespace kiln::job

@@ -1,0 +1,76 @@
+#pragma once
+// A job: entries to bake, each with every key of its kind resolved (defaults, [job] table, the
+// entry's own keys, then --set overrides), remembering where each value came from.
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "kiln/core/error.h"
+#include "kiln/job/schema.h"
+
+namespace kiln::job {
+
+struct Setting {
+  Value value;
+  SourcePos pos;       // where it was written (line 0 for defaults)
+  std::string origin;  // "default", "[job]", "entry", "--set", or the flag that set it
+};
+
+class Entry {
+ public:
+  std::string name;
+  std::string kind;
+  SourcePos pos;  // the [bake.NAME] header
+  std::vector<std::pair<std::string, Setting>> settings;  // in schema order; absent optional keys omitted
+  std::vector<std::string> inputs;  // names of entries this one uses
+
+  bool has(std::string_view key) const;
+  const Setting& setting(std::string_view key) const;
+  SourcePos where(std::string_view key) const;  // the key's position, else the entry's
+  double number(std::string_view key) const { return setting(key).value.numbers.at(0); }
+  long long integer(std::string_view key) const { return static_cast<long long>(number(key)); }
+  bool flag(std::string_view key) const { return number(key) != 0.0; }
+  const std::string& text(std::string_view key) const { return setting(key).value.text; }
+  const std::vector<double>& numbers(std::string_view key) const { return setting(key).value.numbers; }
+
+  // The full recipe as canonical TOML (every key after defaults and overrides), and its hash.
+  std::string recipe() const;
+  std::string recipe_hash() const;
+
+  // A job error about `key` of this entry: "file:line:col: error: bake.NAME.KEY <what>".
+  Error key_error(std::string_view key, const std::string& what) const;
+};
+
+struct Job {
+  std::filesystem::path file;        // the job file; empty for one-shot commands
+  std::filesystem::path output_dir;  // absolute
+  bool allow_outside = false;        // outputs may leave output_dir (one-shot commands, --allow-outside)
+  std::vector<Entry> entries;        // in file order
+
+  const Entry* find(std::string_view name) const;
+  std::filesystem::path output_path(const Entry& e) const;  // "" for an intermediate
+};
+
+struct Override {
+  std::string entry, key, value;
+  std::string spelled;  // as the user wrote it, for messages: "--set a.size=3"
+};
+
+struct ParseOptions {
+  std::optional<std::filesystem::path> output_dir;  // -o: replaces [job].output_dir (relative to cwd)
+  std::vector<Override> overrides;
+  bool allow_outside = false;
+};
+
+// "NAME.KEY=VALUE" -> Override; exit 1 on a malformed one.
+Override parse_override(const std::string& spelled);
+
+Job parse_job_file(const std::filesystem::path& file, const std::vector<KindSchema>& kinds,
+                   const ParseOptions& options);
+
+// A one-shot command's job: one entry named after its kind, from flag values (flag name -> text).
+Job make_oneshot_job(const KindSchema& kind, const std::vector<std::pair<std::string, std::string>>& flags,
+                     const std::filesystem::path& output);
+
+}  // namespace kiln::job

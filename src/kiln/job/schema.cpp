@@ -1,0 +1,303 @@
+#include "kiln/job/schema.h"
+
+#include <charconv>
+#include <cmath>
+
+#include "kiln/core/text.h"
+#include "kiln/io/exr_writer.h"
+
+namespace kiln::job {
+
+namespace {
+
+std::string quote(std::string_view s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+std::string range_text(const KeyDef& k) {
+  auto num = [](double v) { return format_double(v); };
+  bool lo = std::isfinite(k.min), hi = std::isfinite(k.max);
+  if (lo && hi) return cat(num(k.min), "..", num(k.max));
+  if (lo) return cat(">= ", num(k.min));
+  if (hi) return cat("<= ", num(k.max));
+  return "";
+}
+
+std::string join(const std::vector<std::string>& v, const char* sep) {
+  std::string s;
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? sep : "") + v[i];
+  return s;
+}
+
+std::optional<std::string> check_range(const KeyDef& k, double v) {
+  if (!std::isfinite(v)) return cat("must be a finite number (got ", format_double(v), ")");
+  if (v < k.min || v > k.max) return cat("must be ", k.allowed(), " (got ", format_double(v), ")");
+  return std::nullopt;
+}
+
+bool parse_double(std::string_view s, double& out) {
+  std::string t = trim(s);
+  if (t.empty()) return false;
+  const char* b = t.data();
+  if (*b == '+') ++b;
+  auto r = std::from_chars(b, t.data() + t.size(), out);
+  return r.ec == std::errc() && r.ptr == t.data() + t.size();
+}
+
+bool parse_integer(std::string_view s, double& out) {
+  std::string t = trim(s);
+  long long v = 0;
+  const char* b = t.data();
+  if (!t.empty() && *b == '+') ++b;
+  auto r = std::from_chars(b, t.data() + t.size(), v);
+  if (r.ec != std::errc() || r.ptr != t.data() + t.size() || t.empty()) return false;
+  out = static_cast<double>(v);
+  return std::fabs(out) <= 9007199254740992.0;  // exact in a double
+}
+
+// Shared by both front ends once the raw components are known.
+std::optional<std::string> finish_numbers(const KeyDef& k, std::vector<double> nums, Value& out) {
+  out.type = k.type;
+  if (k.type == ValueType::Size) {
+    if (nums.size() == 1) nums.push_back(nums[0]);
+    if (nums.size() != 2) return cat("must be N or W,H (got ", nums.size(), " numbers)");
+  } else if (k.type == ValueType::Vector) {
+    if (nums.empty() || int(nums.size()) > k.max_len)
+      return cat("takes 1 to ", k.max_len, " numbers (got ", nums.size(), ")");
+    while (int(nums.size()) < k.max_len) nums.push_back(std::isnan(k.pad) ? nums.back() : k.pad);
+  }
+  for (double v : nums)
+    if (auto e = check_range(k, v)) return e;
+  out.numbers = std::move(nums);
+  return std::nullopt;
+}
+
+std::optional<std::string> check_choice(const KeyDef& k, const std::string& s, Value& out) {
+  for (const auto& c : k.choices)
+    if (c == s) {
+      out.type = k.type;
+      out.text = s;
+      return std::nullopt;
+    }
+  std::string near = nearest(s, k.choices);
+  return cat("must be ", k.allowed(), " (got '", s, "')", near.empty() ? "" : cat("; did you mean '", near, "'?"));
+}
+
+}  // namespace
+
+std::string Value::canonical() const {
+  switch (type) {
+    case ValueType::Int: return cat(static_cast<long long>(numbers.at(0)));
+    case ValueType::Number: return format_double(numbers.at(0));
+    case ValueType::Bool: return numbers.at(0) != 0 ? "true" : "false";
+    case ValueType::Seed:
+      return text.empty() ? cat(static_cast<long long>(numbers.at(0))) : quote(text);
+    case ValueType::Size:
+      return cat("[", static_cast<long long>(numbers.at(0)), ", ", static_cast<long long>(numbers.at(1)), "]");
+    case ValueType::Vector: {
+      std::string s = "[";
+      for (std::size_t i = 0; i < numbers.size(); ++i) s += (i ? ", " : "") + format_double(numbers[i]);
+      return s + "]";
+    }
+    default: return quote(text);
+  }
+}
+
+std::string KeyDef::allowed() const {
+  switch (type) {
+    case ValueType::Int: return cat("an integer ", range_text(*this));
+    case ValueType::Number: return cat("a number ", range_text(*this));
+    case ValueType::Bool: return "true or false";
+    case ValueType::Enum: return cat("one of ", join(choices, " | "));
+    case ValueType::String: return "a string";
+    case ValueType::Input: return "an entry name or an image path";
+    case ValueType::Size: return cat("N or W,H with integers ", range_text(*this));
+    case ValueType::Vector: return cat("1 to ", max_len, " numbers ", range_text(*this));
+    case ValueType::Seed: return cat("\"", choices.at(0), "\" or an integer seed ", range_text(*this));
+  }
+  return "";
+}
+
+std::optional<std::string> parse_text(const KeyDef& k, std::string_view raw, Value& out) {
+  std::string text = trim(raw);
+  out = Value{};
+  out.type = k.type;
+  switch (k.type) {
+    case ValueType::Int: {
+      double v;
+      if (!parse_integer(text, v)) return cat("must be ", k.allowed(), " (got '", text, "')");
+      return finish_numbers(k, {v}, out);
+    }
+    case ValueType::Number: {
+      double v;
+      if (!parse_double(text, v)) return cat("must be ", k.allowed(), " (got '", text, "')");
+      return finish_numbers(k, {v}, out);
+    }
+    case ValueType::Bool: {
+      if (text == "true" || text == "1" || text == "yes" || text == "on") out.numbers = {1};
+      else if (text == "false" || text == "0" || text == "no" || text == "off") out.numbers = {0};
+      else return cat("must be true or false (got '", text, "')");
+      return std::nullopt;
+    }
+    case ValueType::Enum: return check_choice(k, text, out);
+    case ValueType::String:
+    case ValueType::Input:
+      if (text.empty()) return "must not be empty";
+      out.text = text;
+      return std::nullopt;
+    case ValueType::Size:
+    case ValueType::Vector: {
+      std::string t = text;
+      if (k.type == ValueType::Size)
+        for (char& c : t)
+          if (c == 'x' || c == 'X') c = ',';
+      std::vector<double> nums;
+      for (const auto& part : split(t, ',')) {
+        double v;
+        bool ok = k.type == ValueType::Size ? parse_integer(part, v) : parse_double(part, v);
+        if (!ok) return cat("must be ", k.allowed(), " (got '", text, "')");
+        nums.push_back(v);
+      }
+      return finish_numbers(k, std::move(nums), out);
+    }
+    case ValueType::Seed: {
+      if (text == k.choices.at(0)) {
+        out.text = text;
+        return std::nullopt;
+      }
+      double v;
+      if (!parse_integer(text, v)) return cat("must be ", k.allowed(), " (got '", text, "')");
+      return finish_numbers(k, {v}, out);
+    }
+  }
+  return "unsupported key type";
+}
+
+std::optional<std::string> parse_toml(const KeyDef& k, const toml::node& node, Value& out) {
+  out = Value{};
+  out.type = k.type;
+  auto type_name = [&]() -> std::string {
+    switch (node.type()) {
+      case toml::node_type::string: return "a string";
+      case toml::node_type::integer: return "an integer";
+      case toml::node_type::floating_point: return "a float";
+      case toml::node_type::boolean: return "a boolean";
+      case toml::node_type::array: return "an array";
+      case toml::node_type::table: return "a table";
+      default: return "a date or time";
+    }
+  };
+  auto wrong = [&] { return cat("must be ", k.allowed(), " (got ", type_name(), ")"); };
+  auto number_of = [&](const toml::node& n, bool integer, double& v) -> bool {
+    if (auto i = n.as_integer()) {
+      v = static_cast<double>(i->get());
+      return true;
+    }
+    if (auto f = n.as_floating_point(); f && !integer) {
+      v = f->get();
+      return true;
+    }
+    return false;
+  };
+  switch (k.type) {
+    case ValueType::Int: {
+      double v;
+      if (!number_of(node, true, v)) return wrong();
+      return finish_numbers(k, {v}, out);
+    }
+    case ValueType::Number: {
+      double v;
+      if (!number_of(node, false, v)) return wrong();
+      return finish_numbers(k, {v}, out);
+    }
+    case ValueType::Bool:
+      if (auto b = node.as_boolean()) {
+        out.numbers = {b->get() ? 1.0 : 0.0};
+        return std::nullopt;
+      }
+      return wrong();
+    case ValueType::Enum:
+      if (auto s = node.as_string()) return check_choice(k, s->get(), out);
+      return wrong();
+    case ValueType::String:
+    case ValueType::Input:
+      if (auto s = node.as_string()) {
+        if (s->get().empty()) return "must not be empty";
+        out.text = s->get();
+        return std::nullopt;
+      }
+      return wrong();
+    case ValueType::Size:
+    case ValueType::Vector: {
+      const bool integer = k.type == ValueType::Size;
+      std::vector<double> nums;
+      double v;
+      if (number_of(node, integer, v)) {
+        nums.push_back(v);
+      } else if (auto arr = node.as_array()) {
+        for (const auto& el : *arr) {
+          if (!number_of(el, integer, v)) return wrong();
+          nums.push_back(v);
+        }
+      } else {
+        return wrong();
+      }
+      return finish_numbers(k, std::move(nums), out);
+    }
+    case ValueType::Seed: {
+      if (auto s = node.as_string()) {
+        if (s->get() == k.choices.at(0)) {
+          out.text = s->get();
+          return std::nullopt;
+        }
+        return cat("must be ", k.allowed(), " (got '", s->get(), "')");
+      }
+      double v;
+      if (!number_of(node, true, v)) return wrong();
+      return finish_numbers(k, {v}, out);
+    }
+  }
+  return "unsupported key type";
+}
+
+std::vector<KeyDef> kind_keys(const KindSchema& schema) {
+  std::vector<KeyDef> keys = {
+      {"kind", ValueType::String, "what this entry bakes", "", {}, {}, {}, 1, 0, ""},
+      {"output", ValueType::String,
+       "output EXR path, relative to output_dir; an entry without one is an intermediate", ""},
+      {"format", ValueType::Enum, "pixel type of the output EXR", "float", {}, {}, {"half", "float"}},
+      {"compression", ValueType::Enum, "EXR compression of the output", "zip", {}, {}, io::exr_compressions()},
+  };
+  keys.insert(keys.end(), schema.keys.begin(), schema.keys.end());
+  return keys;
+}
+
+const std::vector<KeyDef>& job_table_keys() {
+  static const std::vector<KeyDef> keys = {
+      {"output_dir", ValueType::String, "folder for outputs, relative to the job file", "."},
+      {"format", ValueType::Enum, "default pixel type of every output", "float", {}, {}, {"half", "float"}},
+      {"compression", ValueType::Enum, "default EXR compression of every output", "zip", {}, {},
+       io::exr_compressions()},
+  };
+  return keys;
+}
+
+const KeyDef* find_key(const std::vector<KeyDef>& keys, std::string_view name) {
+  for (const auto& k : keys)
+    if (k.name == name) return &k;
+  return nullptr;
+}
+
+std::string suggest(std::string_view name, const std::vector<KeyDef>& keys) {
+  std::vector<std::string> names;
+  for (const auto& k : keys) names.push_back(k.name);
+  std::string near = nearest(name, names);
+  return near.empty() ? cat("; valid keys: ", join(names, ", ")) : cat(" (did you mean '", near, "'?)");
+}
+
+}  // namespace kiln::job

@@ -1,0 +1,79 @@
+#pragma once
+// The schema of job entries: every key of every kind, with its type, default, range and help.
+// Job files, `--set`, and the one-shot commands' flags all parse through these definitions, so a
+// key is defined, defaulted and range-checked in exactly one place.
+#include <toml++/toml.h>
+
+#include <functional>
+#include <limits>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "kiln/core/error.h"
+
+namespace kiln::job {
+
+enum class ValueType {
+  Int,     // integer in [min, max]
+  Number,  // finite real in [min, max], held in double precision
+  Bool,
+  Enum,    // one of `choices`
+  String,
+  Size,    // N or [W, H], integers in [min, max]; always held as two numbers
+  Vector,  // 1..max_len reals in [min, max]; shorter lists are padded with `pad`
+  Seed,    // the word choices[0] (e.g. "reference") or an integer in [min, max]
+  Input,   // the name of another entry, or a file path relative to the job file
+};
+
+struct Value {
+  ValueType type = ValueType::String;
+  std::vector<double> numbers;  // Int, Number, Bool (0/1), Size, Vector, Seed (when numeric)
+  std::string text;             // Enum, String, Input, Seed (when a word)
+
+  // The value as TOML, for recipes: integers plainly, reals at round-trip precision.
+  std::string canonical() const;
+};
+
+struct KeyDef {
+  std::string name;
+  ValueType type;
+  std::string help;           // one line, for --help, docs and error messages
+  std::string default_text;   // parsed like a command-line value; "" = no default (optional key)
+  double min = -std::numeric_limits<double>::infinity();
+  double max = std::numeric_limits<double>::infinity();
+  std::vector<std::string> choices;  // Enum choices, or Seed's word
+  int max_len = 1;                   // Vector
+  double pad = 0.0;                  // Vector: value of missing trailing components (NaN: repeat the last)
+  std::string units;                 // shown in help
+
+  // "integer 1..32", "one of fbm | turbulence | ridged", ... for help and errors.
+  std::string allowed() const;
+};
+
+class Entry;
+
+struct KindSchema {
+  std::string kind;
+  std::string summary;
+  std::vector<KeyDef> keys;  // the kind's own keys; common keys are added by kind_keys()
+  // Checks that span several keys (e.g. tiling needs integer periods); throws job errors.
+  std::function<void(const Entry&)> validate;
+};
+
+// Keys every entry has (kind, output, format, compression), then the kind's own.
+std::vector<KeyDef> kind_keys(const KindSchema& schema);
+// Keys of the [job] table.
+const std::vector<KeyDef>& job_table_keys();
+
+// Parse a command-line or --set value. Returns an error text (without location) on failure.
+std::optional<std::string> parse_text(const KeyDef& key, std::string_view text, Value& out);
+// Parse a TOML value. Returns an error text (without location) on failure.
+std::optional<std::string> parse_toml(const KeyDef& key, const toml::node& node, Value& out);
+
+const KeyDef* find_key(const std::vector<KeyDef>& keys, std::string_view name);
+// "unknown key 'octave' in bake.n (did you mean 'octaves'?)" style suggestion text, or "".
+std::string suggest(std::string_view name, const std::vector<KeyDef>& keys);
+
+}  // namespace kiln::job

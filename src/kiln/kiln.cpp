@@ -1,0 +1,175 @@
+#include "kiln/kiln.h"
+
+#include <chrono>
+#include <map>
+
+#include "kiln/bakers/baker.h"
+#include "kiln/core/text.h"
+#include "kiln/core/version.h"
+#include "kiln/io/exr_writer.h"
+#include "kiln/job/graph.h"
+
+namespace kiln {
+
+namespace {
+
+double ms_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+}
+
+std::string json_number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3f", v);
+  return buf;
+}
+
+}  // namespace
+
+job::Job load_job(const std::filesystem::path& file, const job::ParseOptions& options) {
+  return job::parse_job_file(file, bakers::all_schemas(), options);
+}
+
+job::Job oneshot_job(const std::string& kind, const std::vector<std::pair<std::string, std::string>>& flags,
+                     const std::filesystem::path& output) {
+  const bakers::Baker* b = bakers::find_baker(kind);
+  if (!b) throw Error(ExitCode::BadUsage, cat("unknown kind '", kind, "'"));
+  return job::make_oneshot_job(b->schema, flags, output);
+}
+
+std::vector<std::string> check_job(const job::Job& job, const std::vector<std::string>& targets) {
+  std::vector<std::string> names;
+  for (std::size_t i : job::plan(job, targets).order) names.push_back(job.entries[i].name);
+  return names;
+}
+
+std::vector<gpu::DeviceInfo> list_devices(bool validation) {
+  gpu::Instance instance(validation);
+  return instance.devices();
+}
+
+Session::Session(SessionOptions options) : options_(std::move(options)) { io::set_exr_threads(options_.threads); }
+
+Session::~Session() = default;
+
+gpu::Context& Session::gpu() {
+  if (!context_) {
+    context_ = std::make_unique<gpu::Context>(options_.device);
+    options_.log.verbose(cat("device: ", context_->info().name, " (", context_->info().type, ", ",
+                             context_->info().driver, "); memory budget ",
+                             human_bytes(double(context_->memory_budget()))));
+  }
+  return *context_;
+}
+
+void Session::check_validation() {
+  if (!context_ || !options_.device.validation) return;
+  auto messages = context_->validation_messages();
+  if (!messages.empty())
+    throw Error(ExitCode::DeviceFailure, cat("the Vulkan validation layer reported ", messages.size(),
+                                             " message(s); the first: ", messages.front()));
+}
+
+void Session::run(const job::Job& job, const std::vector<std::size_t>& order,
+                  const std::function<void(const job::Entry&, bakers::TaskResult&, double)>& sink) {
+  gpu::Context& ctx = gpu();
+  // How many planned entries still need each result; a result is dropped when none do.
+  std::map<std::string, int> consumers;
+  for (std::size_t i : order)
+    for (const auto& in : job.entries[i].inputs) ++consumers[in];
+  std::map<std::string, bakers::TaskResult> results;
+  int step = 0;
+  for (std::size_t i : order) {
+    const job::Entry& entry = job.entries[i];
+    const auto start = std::chrono::steady_clock::now();
+    options_.log.status(cat("[", ++step, "/", order.size(), "] baking ", entry.name));
+    bakers::BakeInputs inputs;
+    for (const auto& in : entry.inputs) inputs.entries[in] = &results.at(in);
+    bakers::TaskResult result = bakers::find_baker(entry.kind)->bake(ctx, entry, inputs, options_.log);
+    sink(entry, result, ms_since(start));
+    for (const auto& in : entry.inputs)
+      if (--consumers[in] == 0) results.erase(in);
+    if (consumers[entry.name] > 0) results.emplace(entry.name, std::move(result));
+  }
+  options_.log.end_status();
+}
+
+io::Image Session::compute(const job::Job& job, const std::string& name) {
+  io::Image image;
+  run(job, job::plan(job, {name}).order, [&](const job::Entry& e, bakers::TaskResult& r, double) {
+    if (e.name == name) image = std::move(r.image);
+  });
+  check_validation();
+  return image;
+}
+
+BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& targets) {
+  const auto start = std::chrono::steady_clock::now();
+  const job::Plan plan = job::plan(job, targets);
+  BakeReport report;
+  std::map<std::string, TaskReport> by_name;
+  for (const auto& skipped : plan.skipped) {
+    auto colon = skipped.find(':');
+    TaskReport t;
+    t.name = skipped.substr(0, colon);
+    t.kind = job.find(t.name)->kind;
+    t.status = "skipped";
+    t.reason = skipped.substr(colon + 2);
+    by_name[t.name] = t;
+  }
+  report.device = gpu().info().name;
+  run(job, plan.order, [&](const job::Entry& entry, bakers::TaskResult& result, double compute_ms) {
+    TaskReport t;
+    t.name = entry.name;
+    t.kind = entry.kind;
+    t.status = "baked";
+    t.gpu_ms = result.gpu_ms;
+    t.compute_ms = compute_ms;
+    if (auto path = job.output_path(entry); !path.empty()) {
+      io::ExrOptions exr;
+      exr.pixel_type = entry.text("format") == "half" ? io::PixelType::Half : io::PixelType::Float;
+      exr.compression = entry.text("compression");
+      exr.attributes = {{"kiln:version", kVersion},
+                        {"kiln:recipe", entry.recipe()},
+                        {"kiln:recipeHash", entry.recipe_hash()},
+                        {"kiln:device", report.device}};
+      exr.attributes.insert(exr.attributes.end(), result.header.begin(), result.header.end());
+      io::ExrWriteReport w = io::write_exr(path, result.image, exr);
+      if (w.half_overflows)
+        options_.log.warn(cat(path.string(), ": ", w.half_overflows,
+                              " values exceed half's largest finite value 65504 and were stored as infinity; use "
+                              "format = \"float\""));
+      t.outputs.push_back({path.string(), w.bytes, w.seconds * 1e3});
+      t.encode_ms += w.seconds * 1e3;
+    }
+    t.wall_ms = compute_ms + t.encode_ms;
+    options_.log.verbose(cat(entry.name, ": ", json_number(t.wall_ms), " ms (device ", json_number(t.gpu_ms),
+                             " ms, encode ", json_number(t.encode_ms), " ms)"));
+    by_name[t.name] = t;
+  });
+  for (const auto& e : job.entries) report.tasks.push_back(by_name.at(e.name));
+  report.wall_ms = ms_since(start);
+  check_validation();
+  return report;
+}
+
+std::string BakeReport::to_json() const {
+  std::string s = cat("{\n  \"device\": \"", json_escape(device), "\",\n  \"wall_ms\": ", json_number(wall_ms),
+                      ",\n  \"tasks\": [");
+  for (std::size_t i = 0; i < tasks.size(); ++i) {
+    const auto& t = tasks[i];
+    s += cat(i ? "," : "", "\n    {\"name\": \"", json_escape(t.name), "\", \"kind\": \"", t.kind, "\", \"status\": \"",
+             t.status, "\"");
+    if (!t.reason.empty()) s += cat(", \"reason\": \"", json_escape(t.reason), "\"");
+    if (t.status == "baked") {
+      s += cat(", \"wall_ms\": ", json_number(t.wall_ms), ", \"gpu_ms\": ", json_number(t.gpu_ms),
+               ", \"compute_ms\": ", json_number(t.compute_ms), ", \"encode_ms\": ", json_number(t.encode_ms));
+    }
+    s += ", \"outputs\": [";
+    for (std::size_t o = 0; o < t.outputs.size(); ++o)
+      s += cat(o ? ", " : "", "{\"path\": \"", json_escape(t.outputs[o].path), "\", \"bytes\": ", t.outputs[o].bytes, "}");
+    s += "]}";
+  }
+  return s + "\n  ]\n}\n";
+}
+
+}  // namespace kiln

@@ -1,0 +1,86 @@
+#pragma once
+// The one entry point of the kiln library, called by the CLI and the tests alike.
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "kiln/core/error.h"
+#include "kiln/core/log.h"
+#include "kiln/gpu/context.h"
+#include "kiln/io/image.h"
+#include "kiln/job/job.h"
+
+namespace kiln {
+
+namespace bakers {
+struct TaskResult;
+}
+
+struct SessionOptions {
+  gpu::ContextOptions device;
+  Log log;
+  int threads = 0;  // OpenEXR encoding threads; 0 = all cores
+};
+
+struct OutputReport {
+  std::string path;
+  std::uint64_t bytes = 0;
+  double encode_ms = 0;
+};
+
+struct TaskReport {
+  std::string name, kind;
+  std::string status;  // "baked" or "skipped"
+  std::string reason;  // why it was skipped
+  std::vector<OutputReport> outputs;
+  double wall_ms = 0, gpu_ms = 0, compute_ms = 0, encode_ms = 0;
+};
+
+struct BakeReport {
+  std::string device;
+  double wall_ms = 0;
+  std::vector<TaskReport> tasks;  // every entry of the job, baked or skipped
+  std::string to_json() const;
+};
+
+// Loads a job file with every kind's schema; `check` is this plus planning.
+job::Job load_job(const std::filesystem::path& file, const job::ParseOptions& options);
+// A one-shot command's job (kiln noise ...): flag name -> value text.
+job::Job oneshot_job(const std::string& kind, const std::vector<std::pair<std::string, std::string>>& flags,
+                     const std::filesystem::path& output);
+
+// Validates a job without touching the device: schema, paths, graph. Returns the planned entries.
+std::vector<std::string> check_job(const job::Job& job, const std::vector<std::string>& targets);
+
+// Every Vulkan device, with why any is unusable. Needs no device to be usable.
+std::vector<gpu::DeviceInfo> list_devices(bool validation);
+
+// A session owns the device; it is opened on first use and closed with the session.
+class Session {
+ public:
+  explicit Session(SessionOptions options);
+  ~Session();
+
+  gpu::Context& gpu();
+  const Log& log() const { return options_.log; }
+
+  BakeReport bake(const job::Job& job, const std::vector<std::string>& targets);
+
+  // Bakes what entry `name` needs and returns its result in memory, writing no file.
+  io::Image compute(const job::Job& job, const std::string& name);
+
+  // With validation on: throws (exit 4) if the validation layer reported anything.
+  void check_validation();
+
+ private:
+  // Runs the planned entries in order; `sink` gets each result (and may keep it).
+  void run(const job::Job& job, const std::vector<std::size_t>& order,
+           const std::function<void(const job::Entry&, bakers::TaskResult&, double compute_ms)>& sink);
+
+  SessionOptions options_;
+  std::unique_ptr<gpu::Context> context_;
+};
+
+}  // namespace kiln

@@ -1,0 +1,28 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Unit tests: no device needed.
+add_executable(kiln_unit_tests
+  unit/test_schema.cpp
+  unit/test_job.cpp
+  unit/test_noise_host.cpp)
+target_link_libraries(kiln_unit_tests PRIVATE kiln_lib GTest::gtest_main)
+gtest_discover_tests(kiln_unit_tests DISCOVERY_TIMEOUT 60)
+
+# Bakers on the device (lavapipe in CI), against independent references, validation layer on.
+add_executable(kiln_gpu_tests
+  gpu/gpu_environment.cpp
+  gpu/perlin_reference.cpp
+  gpu/test_noise.cpp
+  gpu/test_bake.cpp)
+target_link_libraries(kiln_gpu_tests PRIVATE kiln_lib GTest::gtest)
+gtest_discover_tests(kiln_gpu_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "KILN_VALIDATION=1")
+
+# The kiln binary: arguments, exit codes, messages, and what is (not) written.
+add_executable(kiln_cli_tests cli/test_cli.cpp)
+target_link_libraries(kiln_cli_tests PRIVATE kiln_lib GTest::gtest_main)
+target_compile_definitions(kiln_cli_tests PRIVATE
+  KILN_BINARY="$<TARGET_FILE:kiln>"
+  KILN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(kiln_cli_tests kiln)
+gtest_discover_tests(kiln_cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "KILN_VALIDATION=1")

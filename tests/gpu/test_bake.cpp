@@ -1,0 +1,109 @@
+// Whole bakes through Session::bake: files, headers, determinism, targets, budget.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+#include "gpu_environment.h"
+#include "kiln/io/exr_writer.h"
+#include "kiln/io/image_reader.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path fresh_dir(const std::string& name) {
+  fs::path d = fs::temp_directory_path() / ("kiln_bake_test_" + std::to_string(::getpid()) + "_" + name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::string bytes_of(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(f), {}};
+}
+
+kiln::job::Job job_in(const fs::path& dir, const std::string& text) {
+  std::ofstream(dir / "job.toml") << text;
+  return kiln::load_job(dir / "job.toml", {});
+}
+
+}  // namespace
+
+TEST(Bake, SameJobTwiceGivesByteIdenticalFiles) {
+  fs::path dir = fresh_dir("determinism");
+  const std::string text = "[bake.a]\nkind = \"noise\"\nsize = 200\noctaves = 5\nderivatives = true\noutput = \"a.exr\"\n";
+  auto job = job_in(dir, text);
+  test_session().bake(job, {});
+  std::string first = bytes_of(dir / "a.exr");
+  fs::remove(dir / "a.exr");
+  test_session().bake(job, {});
+  EXPECT_FALSE(first.empty());
+  EXPECT_EQ(first, bytes_of(dir / "a.exr"));
+}
+
+TEST(Bake, HeaderCarriesVersionRecipeAndItsHash) {
+  fs::path dir = fresh_dir("header");
+  auto job = job_in(dir, "[bake.a]\nkind = \"noise\"\nsize = 32\noctaves = 2\noutput = \"a.exr\"\n");
+  test_session().bake(job, {});
+  auto attrs = kiln::io::read_exr_string_attributes(dir / "a.exr");
+  std::map<std::string, std::string> m(attrs.begin(), attrs.end());
+  ASSERT_TRUE(m.count("kiln:recipe"));
+  EXPECT_NE(m["kiln:recipe"].find("octaves = 2\n"), std::string::npos);
+  EXPECT_NE(m["kiln:recipe"].find("gain = 0.5\n"), std::string::npos);  // defaults are written out
+  EXPECT_EQ(m["kiln:recipeHash"], job.entries[0].recipe_hash());
+  EXPECT_FALSE(m["kiln:version"].empty());
+  EXPECT_NE(m["kiln:axes"].find("downwards"), std::string::npos);
+}
+
+TEST(Bake, WrittenFileReadsBackAsTheComputedImage) {
+  fs::path dir = fresh_dir("readback");
+  auto job = job_in(dir, "[bake.f]\nkind = \"noise\"\nsize = 64\noutput = \"f.exr\"\n"
+                         "[bake.h]\nkind = \"noise\"\nsize = 64\nformat = \"half\"\ncompression = \"piz\"\noutput = \"h.exr\"\n");
+  test_session().bake(job, {});
+  auto expect = test_session().compute(job, "f");
+  auto f = kiln::io::read_image(dir / "f.exr");
+  auto h = kiln::io::read_image(dir / "h.exr");
+  EXPECT_EQ(f.pixels, expect.pixels);
+  ASSERT_EQ(h.pixels.size(), expect.pixels.size());
+  for (std::size_t k = 0; k < h.pixels.size(); ++k)  // half keeps 11 significant bits
+    EXPECT_NEAR(h.pixels[k], expect.pixels[k], std::fabs(expect.pixels[k]) * 4.9e-4 + 6e-8);
+}
+
+TEST(Bake, TargetsBakeOnlyWhatTheyNeedAndTheReportSaysSo) {
+  fs::path dir = fresh_dir("targets");
+  auto job = job_in(dir, "[bake.a]\nkind = \"noise\"\nsize = 16\noutput = \"a.exr\"\n"
+                         "[bake.b]\nkind = \"noise\"\nsize = 16\noutput = \"b.exr\"\n"
+                         "[bake.c]\nkind = \"noise\"\nsize = 16\n");
+  auto report = test_session().bake(job, {"b"});
+  ASSERT_EQ(report.tasks.size(), 3u);
+  EXPECT_EQ(report.tasks[0].status, "skipped");
+  EXPECT_EQ(report.tasks[1].status, "baked");
+  EXPECT_EQ(report.tasks[2].status, "skipped");
+  EXPECT_FALSE(fs::exists(dir / "a.exr"));
+  EXPECT_TRUE(fs::exists(dir / "b.exr"));
+  std::string json = report.to_json();
+  EXPECT_NE(json.find("\"name\": \"a\", \"kind\": \"noise\", \"status\": \"skipped\""), std::string::npos) << json;
+}
+
+TEST(Bake, OverBudgetIsRefusedBeforeAnythingIsWritten) {
+  fs::path dir = fresh_dir("budget");
+  auto job = job_in(dir, "[bake.a]\nkind = \"noise\"\nsize = 1024\noutput = \"a.exr\"\n");
+  kiln::SessionOptions o;
+  o.device.validation = true;
+  o.device.memory_budget = 1 << 20;
+  o.log.level = kiln::Verbosity::Quiet;
+  kiln::Session small(o);
+  try {
+    small.bake(job, {});
+    FAIL() << "a 4 MiB bake fit a 1 MiB budget";
+  } catch (const kiln::Error& e) {
+    EXPECT_EQ(e.code(), kiln::ExitCode::Unsupported);
+    EXPECT_NE(std::string(e.what()).find("memory budget"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(fs::is_empty(dir / "") || !fs::exists(dir / "a.exr"));
+  EXPECT_FALSE(fs::exists(dir / "a.exr"));
+  EXPECT_TRUE(small.gpu().validation_messages().empty());
+}
