@@ -2,12 +2,14 @@
 // Bakes one band of rows of a 2D slice of improved Perlin noise: fBm, turbulence or ridged, with
 // optional analytic derivatives per unit of normalised texture coordinate. SPEC section 1.
 #extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
 #include "perlin.glsl"
 
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
 layout(constant_id = 0) const int FRACTAL = 0;         // 0 fbm, 1 turbulence, 2 ridged
 layout(constant_id = 1) const bool DERIVATIVES = false;
+layout(constant_id = 2) const bool TILEABLE = false;
 
 // One octave, prepared on the host in double precision: each texel coordinate is an exact
 // integer lattice origin plus a small float fraction, so accuracy does not depend on the origin.
@@ -19,11 +21,14 @@ struct Octave {
   vec4 scale;    // cells per unit texture coordinate: du, dv (for derivatives); unused
 };
 
-layout(std430, binding = 0) readonly buffer Params {
-  int perm[512];
-  Octave octaves[];
-};
-layout(std430, binding = 1) writeonly buffer Band { float texels[]; };
+// The corner hashes of every octave, precomputed on the host from the permutation: for lattice
+// cell (X, Y) (already reduced by the period and to 0..255) byte X + 256 Y of octave k holds the
+// gradient index (hash & 15) of corner (X, Y, Z) in its low nibble and of (X, Y, Z + 1) in its
+// high nibble, Z being that octave's fixed slice cell. Four loads per sample instead of
+// fourteen dependent permutation lookups; the hashes are Perlin's, bit for bit.
+layout(std140, binding = 0) uniform Octaves { Octave octaves[32]; };
+layout(std430, binding = 1) readonly buffer Lattice { uint lattice[]; };  // 16384 words per octave
+layout(std430, binding = 2) writeonly buffer Band { float texels[]; };
 
 layout(push_constant) uniform Push {
   int width;
@@ -53,68 +58,88 @@ void texel_coordinate(float t, float hi, float lo, float frac0, float cell0, out
   f = r;
 }
 
-void main() {
-  int i = int(gl_GlobalInvocationID.x);
-  int jb = int(gl_GlobalInvocationID.y);
-  if (i >= pc.width || jb >= pc.rows) return;
-  int j = pc.row0 + jb;
-  float ti = float(2 * i + 1);
-  float tj = float(2 * j + 1);
+uint lattice_byte(uint index) { return (lattice[index >> 2] >> ((index & 3u) * 8u)) & 0xffu; }
 
-  float value = 0.0;
-  vec2 deriv = vec2(0.0);
+// Each invocation bakes TEXELS texels of one row, 64 apart so that a SIMD batch of invocations
+// writes contiguous memory. On CPU drivers this pays the per-invocation overhead, and the work
+// that depends only on the row (the y and z parts of every octave), once per TEXELS texels.
+const int TEXELS = 4;
+
+void main() {
+  int jb = int(gl_GlobalInvocationID.y);
+  if (jb >= pc.rows) return;
+  int j = pc.row0 + jb;
+  float tj = float(2 * j + 1);
+  int first = int(gl_WorkGroupID.x) * 64 * TEXELS + int(gl_LocalInvocationID.x);
+
+  float value[TEXELS];
+  vec2 deriv[TEXELS];
+  [[unroll]] for (int r = 0; r < TEXELS; ++r) {
+    value[r] = 0.0;
+    deriv[r] = vec2(0.0);
+  }
   for (int k = 0; k < pc.octave_count; ++k) {
     Octave o = octaves[k];
-    float cx, fx, cy, fy;
-    texel_coordinate(ti, o.step.x, o.step.y, o.origin.x, o.cell.x, cx, fx);
+    // The row's share: y and z are the same for all of this invocation's texels.
+    float cy, fy;
     texel_coordinate(tj, o.step.z, o.step.w, o.origin.y, o.cell.y, cy, fy);
-    ivec2 X = lattice_axis(cx, o.period.x);
-    ivec2 Y = lattice_axis(cy, o.period.y);
-    ivec2 Z = lattice_axis(o.cell.z, o.period.z);
+    ivec2 Y = lattice_axis(cy, o.period.y, TILEABLE);
+    uint row_lo = uint(k) * 65536u + uint(256 * Y.x), row_hi = uint(k) * 65536u + uint(256 * Y.y);
     float fz = o.origin.z;
-
-    int A = perm[X.x] + Y.x, B = perm[X.y] + Y.x;
-    int A1 = perm[X.x] + Y.y, B1 = perm[X.y] + Y.y;
-    int AA = perm[A] + Z.x, BA = perm[B] + Z.x, AB = perm[A1] + Z.x, BB = perm[B1] + Z.x;
-    int AA1 = perm[A] + Z.y, BA1 = perm[B] + Z.y, AB1 = perm[A1] + Z.y, BB1 = perm[B1] + Z.y;
-    vec3 g000 = perlin_gradient(perm[AA]), g100 = perlin_gradient(perm[BA]);
-    vec3 g010 = perlin_gradient(perm[AB]), g110 = perlin_gradient(perm[BB]);
-    vec3 g001 = perlin_gradient(perm[AA1]), g101 = perlin_gradient(perm[BA1]);
-    vec3 g011 = perlin_gradient(perm[AB1]), g111 = perlin_gradient(perm[BB1]);
-    float x1 = fx - 1.0, y1 = fy - 1.0, z1 = fz - 1.0;
-    float d000 = dot(g000, vec3(fx, fy, fz)), d100 = dot(g100, vec3(x1, fy, fz));
-    float d010 = dot(g010, vec3(fx, y1, fz)), d110 = dot(g110, vec3(x1, y1, fz));
-    float d001 = dot(g001, vec3(fx, fy, z1)), d101 = dot(g101, vec3(x1, fy, z1));
-    float d011 = dot(g011, vec3(fx, y1, z1)), d111 = dot(g111, vec3(x1, y1, z1));
-    float u = fade(fx), v = fade(fy), w = fade(fz);
-    float n = lerp_p(w, lerp_p(v, lerp_p(u, d000, d100), lerp_p(u, d010, d110)),
-                        lerp_p(v, lerp_p(u, d001, d101), lerp_p(u, d011, d111)));
+    float y1 = fy - 1.0, z1 = fz - 1.0;
+    float v = fade(fy), w = fade(fz);
+    float dv = DERIVATIVES ? fade_derivative(fy) : 0.0;
     float amp = o.origin.w;
-    vec2 dn = vec2(0.0);
-    if (DERIVATIVES) {
-      // d/dx of the trilinear blend: the blended gradients plus S'(fx) times the blended x-steps.
-      vec3 g = mix(mix(mix(g000, g100, u), mix(g010, g110, u), v), mix(mix(g001, g101, u), mix(g011, g111, u), v), w);
-      float du = fade_derivative(fx), dv = fade_derivative(fy);
-      float sx = mix(mix(d100 - d000, d110 - d010, v), mix(d101 - d001, d111 - d011, v), w);
-      float sy = mix(mix(d010 - d000, d110 - d100, u), mix(d011 - d001, d111 - d101, u), w);
-      dn = vec2(g.x + du * sx, g.y + dv * sy) * o.scale.xy;
-    }
-    if (FRACTAL == 0) {
-      value += amp * n;
-      deriv += amp * dn;
-    } else if (FRACTAL == 1) {
-      value += amp * abs(n);
-      deriv += amp * sign(n) * dn;
-    } else {
-      float r = 1.0 - abs(n);
-      value += amp * r * r;
-      deriv += amp * (-2.0 * r * sign(n)) * dn;
+
+    [[unroll]] for (int r = 0; r < TEXELS; ++r) {
+      float cx, fx;
+      texel_coordinate(float(2 * (first + 64 * r) + 1), o.step.x, o.step.y, o.origin.x, o.cell.x, cx, fx);
+      ivec2 X = lattice_axis(cx, o.period.x, TILEABLE);
+      uint c00 = lattice_byte(row_lo + uint(X.x)), c10 = lattice_byte(row_lo + uint(X.y));
+      uint c01 = lattice_byte(row_hi + uint(X.x)), c11 = lattice_byte(row_hi + uint(X.y));
+      float x1 = fx - 1.0;
+      int h000 = int(c00 & 15u), h100 = int(c10 & 15u), h010 = int(c01 & 15u), h110 = int(c11 & 15u);
+      int h001 = int(c00 >> 4), h101 = int(c10 >> 4), h011 = int(c01 >> 4), h111 = int(c11 >> 4);
+      float d000 = perlin_grad(h000, fx, fy, fz), d100 = perlin_grad(h100, x1, fy, fz);
+      float d010 = perlin_grad(h010, fx, y1, fz), d110 = perlin_grad(h110, x1, y1, fz);
+      float d001 = perlin_grad(h001, fx, fy, z1), d101 = perlin_grad(h101, x1, fy, z1);
+      float d011 = perlin_grad(h011, fx, y1, z1), d111 = perlin_grad(h111, x1, y1, z1);
+      float u = fade(fx);
+      float n = lerp_p(w, lerp_p(v, lerp_p(u, d000, d100), lerp_p(u, d010, d110)),
+                          lerp_p(v, lerp_p(u, d001, d101), lerp_p(u, d011, d111)));
+      vec2 dn = vec2(0.0);
+      if (DERIVATIVES) {
+        // d/dx of the trilinear blend: the blended gradients plus S'(fx) times the blended x-steps.
+        vec3 g = mix(mix(mix(perlin_gradient(h000), perlin_gradient(h100), u),
+                         mix(perlin_gradient(h010), perlin_gradient(h110), u), v),
+                     mix(mix(perlin_gradient(h001), perlin_gradient(h101), u),
+                         mix(perlin_gradient(h011), perlin_gradient(h111), u), v), w);
+        float du = fade_derivative(fx);
+        float sx = mix(mix(d100 - d000, d110 - d010, v), mix(d101 - d001, d111 - d011, v), w);
+        float sy = mix(mix(d010 - d000, d110 - d100, u), mix(d011 - d001, d111 - d101, u), w);
+        dn = vec2(g.x + du * sx, g.y + dv * sy) * o.scale.xy;
+      }
+      if (FRACTAL == 0) {
+        value[r] += amp * n;
+        deriv[r] += amp * dn;
+      } else if (FRACTAL == 1) {
+        value[r] += amp * abs(n);
+        deriv[r] += amp * sign(n) * dn;
+      } else {
+        float ridge = 1.0 - abs(n);
+        value[r] += amp * ridge * ridge;
+        deriv[r] += amp * (-2.0 * ridge * sign(n)) * dn;
+      }
     }
   }
-  uint base = (uint(jb) * uint(pc.width) + uint(i)) * (DERIVATIVES ? 3u : 1u);
-  texels[base] = value * pc.value_scale + pc.value_bias;
-  if (DERIVATIVES) {
-    texels[base + 1u] = deriv.x * pc.value_scale;
-    texels[base + 2u] = deriv.y * pc.value_scale;
+  [[unroll]] for (int r = 0; r < TEXELS; ++r) {
+    int i = first + 64 * r;
+    if (i >= pc.width) continue;
+    uint base = (uint(jb) * uint(pc.width) + uint(i)) * (DERIVATIVES ? 3u : 1u);
+    texels[base] = value[r] * pc.value_scale + pc.value_bias;
+    if (DERIVATIVES) {
+      texels[base + 1u] = deriv[r].x * pc.value_scale;
+      texels[base + 2u] = deriv[r].y * pc.value_scale;
+    }
   }
 }

@@ -26,24 +26,28 @@ vec3 perlin_gradient(int h) {
   return g;
 }
 
-// x - p * floor(x / p) on integer-valued floats below 2^24: exact, and SIMD-friendly (integer % has
-// no vector form on CPU drivers). The fix-ups cover a quotient rounded across an integer.
-float floor_mod(float x, float p) {
-  float r = x - p * floor(x / p);
-  r = r < 0.0 ? r + p : r;
-  return r >= p ? r - p : r;
+// Perlin's grad(): the dot of the gradient chosen by hash & 15 with (x, y, z), as he writes it.
+// Signs flip through the sign bit; the terms are exact, so this equals the vector form's dot.
+float perlin_grad(int h, float x, float y, float z) {
+  float u = h < 8 ? x : y;
+  float v = h < 4 ? y : (h == 12 || h == 14 ? x : z);
+  uint su = uint(h & 1) << 31, sv = uint(h & 2) << 30;
+  return uintBitsToFloat(floatBitsToUint(u) ^ su) + uintBitsToFloat(floatBitsToUint(v) ^ sv);
 }
 
-// One lattice axis for a sample: the cell (reduced by the period, then to the 256-entry table) of
-// the lower and upper corner.
-ivec2 lattice_axis(float cell, float period) {
-  float c0 = floor_mod(cell, period);
-  float c1 = c0 + 1.0 >= period ? 0.0 : c0 + 1.0;
-  if (period > 256.0) {
-    c0 = floor_mod(c0, 256.0);
-    c1 = floor_mod(c1, 256.0);
-  }
-  return ivec2(c0, c1);
+// One lattice axis of a sample: the table cells (0..255) of its lower and upper corner. `cell`
+// lies in [-1, 2 period] by construction (the origin cell is reduced on the host, and a texture
+// spans one period when tiled), so the period's wrap needs no division: integer % and / have no
+// SIMD form on CPU drivers, compare-and-subtract does. Untiled, the period is the table's 256.
+ivec2 lattice_axis(float cell, float period, bool tiled) {
+  int c = int(cell);
+  if (!tiled) return ivec2(c & 255, (c + 1) & 255);
+  int p = int(period);
+  c = c < 0 ? c + p : c;
+  c = c >= p ? c - p : c;
+  c = c >= p ? c - p : c;
+  int c1 = c + 1 == p ? 0 : c + 1;
+  return ivec2(c & 255, c1 & 255);
 }
 
 #endif

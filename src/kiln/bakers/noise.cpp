@@ -17,6 +17,9 @@ using job::ValueType;
 
 namespace {
 
+// Texels each kernel invocation bakes (compute/noise.comp TEXELS); measured in docs/BENCHMARKS.md.
+constexpr std::uint32_t kTexelsPerInvocation = 4;
+
 // float32 indexes lattice cells exactly up to 2^24; keep a factor of two in hand for the carry.
 constexpr double kMaxCellsAcross = 8388608.0;  // 2^23
 
@@ -139,6 +142,22 @@ std::vector<OctaveParams> prepare_octaves(const NoiseSettings& s) {
   return out;
 }
 
+std::vector<std::uint32_t> lattice_hashes(const std::array<int, 256>& perm, const std::vector<OctaveParams>& octaves) {
+  std::vector<std::uint32_t> words(octaves.size() * 16384, 0);
+  auto P = [&](int i) { return perm[i & 255]; };
+  for (std::size_t k = 0; k < octaves.size(); ++k) {
+    const int z0 = static_cast<int>(octaves[k].cell[2]), z1 = (z0 + 1) & 255;
+    for (int y = 0; y < 256; ++y)
+      for (int x = 0; x < 256; ++x) {
+        const int a = P(P(x) + y);
+        const std::uint32_t byte = std::uint32_t(P(a + z0) & 15) | std::uint32_t(P(a + z1) & 15) << 4;
+        const int index = x + 256 * y;
+        words[k * 16384 + index / 4] |= byte << (8 * (index % 4));
+      }
+  }
+  return words;
+}
+
 std::pair<float, float> normalization(const NoiseSettings& s) {
   double total = 0, a = 1;
   for (int k = 0; k < s.octaves; ++k) total += a, a *= s.gain;
@@ -202,16 +221,21 @@ TaskResult bake_noise(gpu::Context& ctx, const NoiseSettings& s) {
   const int rows_per_band = static_cast<int>(std::max<std::uint64_t>(1, band_limit / row_bytes));
   const int bands = (s.height + rows_per_band - 1) / rows_per_band;
   const auto octaves = prepare_octaves(s);
-  const std::uint64_t params_bytes = 512 * sizeof(std::int32_t) + octaves.size() * sizeof(OctaveParams);
+  const auto lattice = lattice_hashes(s.permutation, octaves);
+  const std::uint64_t octave_bytes = kMaxOctaves * sizeof(OctaveParams);
+  const std::uint64_t lattice_bytes = lattice.size() * sizeof(std::uint32_t);
   const std::uint64_t image_bytes = row_bytes * s.height;
-  ctx.require_budget(params_bytes + image_bytes, cat("noise ", s.width, "x", s.height, "x", channels, " float"));
+  ctx.require_budget(octave_bytes + lattice_bytes + image_bytes,
+                     cat("noise ", s.width, "x", s.height, "x", channels, " float"));
 
-  gpu::Buffer params(ctx, params_bytes, "noise parameters", false);
-  auto* perm = static_cast<std::int32_t*>(params.data());
-  for (int i = 0; i < 512; ++i) perm[i] = s.permutation[i & 255];
-  std::memcpy(perm + 512, octaves.data(), octaves.size() * sizeof(OctaveParams));
+  gpu::Buffer octave_buffer(ctx, octave_bytes, "noise octaves", false);
+  std::memcpy(octave_buffer.data(), octaves.data(), octaves.size() * sizeof(OctaveParams));
+  gpu::Buffer lattice_buffer(ctx, lattice_bytes, "noise lattice hashes", false);
+  std::memcpy(lattice_buffer.data(), lattice.data(), lattice_bytes);
 
-  gpu::ComputePipeline pipeline(ctx, {"noise", 2, 24, {static_cast<std::uint32_t>(s.fractal), s.derivatives ? 1u : 0u}});
+  using gpu::Binding;
+  gpu::ComputePipeline pipeline(ctx, {"noise", {Binding::Uniform, Binding::Storage, Binding::Storage}, 24,
+                                      {static_cast<std::uint32_t>(s.fractal), s.derivatives ? 1u : 0u, s.tileable ? 1u : 0u}});
   std::vector<gpu::Buffer> band_buffers;
   gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(bands));
   for (int b = 0; b < bands; ++b) {
@@ -222,8 +246,10 @@ TaskResult bake_noise(gpu::Context& ctx, const NoiseSettings& s) {
       std::int32_t width, row0, rows, octave_count;
       float scale, bias;
     } push = {s.width, row0, rows, s.octaves, scale, bias};
-    const gpu::Buffer* bind[] = {&params, &band_buffers.back()};
-    rec.dispatch(pipeline, bind, &push, sizeof push, (s.width + 63) / 64, static_cast<std::uint32_t>(rows));
+    const gpu::Buffer* bind[] = {&octave_buffer, &lattice_buffer, &band_buffers.back()};
+    const std::uint32_t texels_per_group = 64 * kTexelsPerInvocation;
+    rec.dispatch(pipeline, bind, &push, sizeof push, (s.width + texels_per_group - 1) / texels_per_group,
+                 static_cast<std::uint32_t>(rows));
   }
   TaskResult result;
   result.gpu_ms = rec.submit_and_wait();

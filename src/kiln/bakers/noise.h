@@ -48,6 +48,13 @@ static_assert(sizeof(OctaveParams) == 80);
 // Throws (exit 5) when an octave has more cells across than float32 can index.
 std::vector<OctaveParams> prepare_octaves(const NoiseSettings& s);
 
+inline constexpr int kMaxOctaves = 32;
+
+// Perlin's corner hashes P[P[P[X] + Y] + Z] & 15 for every lattice cell (X, Y) in 0..255 of each
+// octave's slice cells Z and Z + 1, packed a byte per cell (low nibble Z, high nibble Z + 1),
+// four cells per word: the table compute/noise.comp reads.
+std::vector<std::uint32_t> lattice_hashes(const std::array<int, 256>& perm, const std::vector<OctaveParams>& octaves);
+
 // Output scale and bias for the normalisation option.
 std::pair<float, float> normalization(const NoiseSettings& s);
 

@@ -11,17 +11,21 @@ namespace kiln::gpu {
 
 std::span<const std::uint32_t> embedded_spirv(std::string_view name);  // generated at build time
 
+VkDescriptorType descriptor_type(Binding b) {
+  return b == Binding::Uniform ? VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+}
+
 ComputePipeline::ComputePipeline(Context& ctx, const PipelineDesc& desc)
-    : ctx_(ctx), storage_buffers_(desc.storage_buffers) {
+    : ctx_(ctx), bindings_(desc.bindings) {
   auto words = embedded_spirv(desc.kernel);
   if (words.empty()) throw Error(ExitCode::DeviceFailure, cat("no embedded SPIR-V for kernel '", desc.kernel, "'"));
   VkDevice dev = ctx.device();
 
-  std::vector<VkDescriptorSetLayoutBinding> bindings(desc.storage_buffers);
-  for (std::uint32_t i = 0; i < desc.storage_buffers; ++i)
-    bindings[i] = {i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
+  std::vector<VkDescriptorSetLayoutBinding> bindings(desc.bindings.size());
+  for (std::uint32_t i = 0; i < bindings.size(); ++i)
+    bindings[i] = {i, descriptor_type(desc.bindings[i]), 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
   VkDescriptorSetLayoutCreateInfo set_info{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
-  set_info.bindingCount = desc.storage_buffers;
+  set_info.bindingCount = static_cast<std::uint32_t>(bindings.size());
   set_info.pBindings = bindings.data();
   KILN_VK(vkCreateDescriptorSetLayout, dev, &set_info, nullptr, &set_layout_);
 

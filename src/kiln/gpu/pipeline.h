@@ -10,12 +10,18 @@ namespace kiln::gpu {
 
 class Context;
 
+// Uniform buffers suit small read-only data read at the same address by every invocation (CPU
+// drivers load them once per SIMD batch, where a storage-buffer load is a per-lane gather).
+enum class Binding { Uniform, Storage };
+
 struct PipelineDesc {
   std::string kernel;                     // name of compute/<kernel>.comp
-  std::uint32_t storage_buffers = 1;      // bindings 0..n-1 of set 0
+  std::vector<Binding> bindings;          // bindings 0..n-1 of set 0
   std::uint32_t push_constant_bytes = 0;
   std::vector<std::uint32_t> specialization;  // constant_id 0..n-1, each a 32-bit value
 };
+
+VkDescriptorType descriptor_type(Binding b);
 
 class ComputePipeline {
  public:
@@ -27,7 +33,7 @@ class ComputePipeline {
   VkPipeline handle() const { return pipeline_; }
   VkPipelineLayout layout() const { return layout_; }
   VkDescriptorSetLayout set_layout() const { return set_layout_; }
-  std::uint32_t storage_buffers() const { return storage_buffers_; }
+  const std::vector<Binding>& bindings() const { return bindings_; }
 
  private:
   Context& ctx_;
@@ -35,7 +41,7 @@ class ComputePipeline {
   VkPipelineLayout layout_ = VK_NULL_HANDLE;
   VkShaderModule module_ = VK_NULL_HANDLE;
   VkPipeline pipeline_ = VK_NULL_HANDLE;
-  std::uint32_t storage_buffers_ = 0;
+  std::vector<Binding> bindings_;
 };
 
 }  // namespace kiln::gpu

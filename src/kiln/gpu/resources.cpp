@@ -18,7 +18,8 @@ Buffer::Buffer(Context& ctx, std::uint64_t bytes, const std::string& what, bool 
   VkDevice dev = ctx.device();
   VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
   info.size = bytes;
-  info.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+  info.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT |
+               VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
   info.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
   KILN_VK(vkCreateBuffer, dev, &info, nullptr, &buffer_);
   VkMemoryRequirements req;
@@ -69,11 +70,12 @@ CommandRecorder::CommandRecorder(Context& ctx, std::uint32_t max_dispatches)
   KILN_VK(vkAllocateCommandBuffers, dev, &cb_info, &cmd_);
 
   // Each dispatch takes one set; kernels bind at most 8 buffers.
-  VkDescriptorPoolSize size{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, max_dispatches * 8};
+  VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, max_dispatches * 8},
+                                   {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, max_dispatches * 8}};
   VkDescriptorPoolCreateInfo dp_info{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
   dp_info.maxSets = max_dispatches;
-  dp_info.poolSizeCount = 1;
-  dp_info.pPoolSizes = &size;
+  dp_info.poolSizeCount = 2;
+  dp_info.pPoolSizes = sizes;
   KILN_VK(vkCreateDescriptorPool, dev, &dp_info, nullptr, &descriptors_);
 
   if (ctx.info().limits.timestamp_period_ns > 0) {
@@ -110,7 +112,7 @@ void CommandRecorder::dispatch(const ComputePipeline& pipeline, std::span<const 
                                const void* push, std::uint32_t push_bytes, std::uint32_t groups_x,
                                std::uint32_t groups_y, std::uint32_t groups_z) {
   if (dispatches_ == max_dispatches_) throw Error(ExitCode::DeviceFailure, "internal: too many dispatches in one submission");
-  if (buffers.size() != pipeline.storage_buffers() || buffers.size() > 8)
+  if (buffers.size() != pipeline.bindings().size() || buffers.size() > 8)
     throw Error(ExitCode::DeviceFailure, "internal: dispatch binds the wrong number of buffers");
   if (!recording_) begin();
   VkDevice dev = ctx_.device();
@@ -129,7 +131,7 @@ void CommandRecorder::dispatch(const ComputePipeline& pipeline, std::span<const 
     writes[i].dstSet = set;
     writes[i].dstBinding = static_cast<std::uint32_t>(i);
     writes[i].descriptorCount = 1;
-    writes[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+    writes[i].descriptorType = descriptor_type(pipeline.bindings()[i]);
     writes[i].pBufferInfo = &infos[i];
   }
   vkUpdateDescriptorSets(dev, static_cast<std::uint32_t>(buffers.size()), writes, 0, nullptr);

@@ -13,7 +13,7 @@ namespace kiln::gpu {
 class Context;
 class ComputePipeline;
 
-// A storage buffer in host-visible, coherent memory, mapped for its whole life.
+// A storage or uniform buffer in host-visible, coherent memory, mapped for its whole life.
 class Buffer {
  public:
   Buffer(Context& ctx, std::uint64_t bytes, const std::string& what, bool readback = true);
