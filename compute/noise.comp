@@ -21,13 +21,14 @@ struct Octave {
   vec4 scale;    // cells per unit texture coordinate: du, dv (for derivatives); unused
 };
 
-// The corner hashes of every octave, precomputed on the host from the permutation: for lattice
-// cell (X, Y) (already reduced by the period and to 0..255) byte X + 256 Y of octave k holds the
-// gradient index (hash & 15) of corner (X, Y, Z) in its low nibble and of (X, Y, Z + 1) in its
-// high nibble, Z being that octave's fixed slice cell. Four loads per sample instead of
-// fourteen dependent permutation lookups; the hashes are Perlin's, bit for bit.
+// The corner hashes of every octave, precomputed on the host from the permutation. Word
+// x + 256 y of octave k packs four bytes, for the cell's corners (x, y), (x+1, y), (x, y+1) and
+// (x+1, y+1) in that order, "+1" being the next cell of the period. Each byte holds the gradient
+// index (hash & 15) of the corner at the octave's slice cell Z in its low nibble and at Z + 1 in
+// its high nibble. One load per sample instead of fourteen dependent permutation lookups; the
+// hashes are Perlin's, bit for bit.
 layout(std140, binding = 0) uniform Octaves { Octave octaves[32]; };
-layout(std430, binding = 1) readonly buffer Lattice { uint lattice[]; };  // 16384 words per octave
+layout(std430, binding = 1) readonly buffer Lattice { uint lattice[]; };  // 65536 words per octave
 layout(std430, binding = 2) writeonly buffer Band { float texels[]; };
 
 layout(push_constant) uniform Push {
@@ -58,7 +59,15 @@ void texel_coordinate(float t, float hi, float lo, float frac0, float cell0, out
   f = r;
 }
 
-uint lattice_byte(uint index) { return (lattice[index >> 2] >> ((index & 3u) * 8u)) & 0xffu; }
+// The corner word of table cell (x, y) of the octave whose table starts at `base`, where the
+// table's neighbours are wrong for this sample (rare: see lattice_axis) rebuilt from four loads.
+uint corner_word(uint base, ivec2 X, ivec2 Y) {
+  uint word = lattice[base + uint(X.x + 256 * Y.x)];
+  if ((X.y | Y.y) == 0) return word;
+  int x1 = X.y != 0 ? 0 : (X.x + 1) & 255, y1 = Y.y != 0 ? 0 : (Y.x + 1) & 255;
+  return (word & 0xffu) | (lattice[base + uint(x1 + 256 * Y.x)] & 0xffu) << 8 |
+         (lattice[base + uint(X.x + 256 * y1)] & 0xffu) << 16 | (lattice[base + uint(x1 + 256 * y1)] & 0xffu) << 24;
+}
 
 // Each invocation bakes TEXELS texels of one row, 64 apart so that a SIMD batch of invocations
 // writes contiguous memory. On CPU drivers this pays the per-invocation overhead, and the work
@@ -84,7 +93,7 @@ void main() {
     float cy, fy;
     texel_coordinate(tj, o.step.z, o.step.w, o.origin.y, o.cell.y, cy, fy);
     ivec2 Y = lattice_axis(cy, o.period.y, TILEABLE);
-    uint row_lo = uint(k) * 65536u + uint(256 * Y.x), row_hi = uint(k) * 65536u + uint(256 * Y.y);
+    uint base = uint(k) * 65536u;
     float fz = o.origin.z;
     float y1 = fy - 1.0, z1 = fz - 1.0;
     float v = fade(fy), w = fade(fz);
@@ -95,8 +104,8 @@ void main() {
       float cx, fx;
       texel_coordinate(float(2 * (first + 64 * r) + 1), o.step.x, o.step.y, o.origin.x, o.cell.x, cx, fx);
       ivec2 X = lattice_axis(cx, o.period.x, TILEABLE);
-      uint c00 = lattice_byte(row_lo + uint(X.x)), c10 = lattice_byte(row_lo + uint(X.y));
-      uint c01 = lattice_byte(row_hi + uint(X.x)), c11 = lattice_byte(row_hi + uint(X.y));
+      uint word = corner_word(base, X, Y);
+      uint c00 = word & 0xffu, c10 = (word >> 8) & 0xffu, c01 = (word >> 16) & 0xffu, c11 = word >> 24;
       float x1 = fx - 1.0;
       int h000 = int(c00 & 15u), h100 = int(c10 & 15u), h010 = int(c01 & 15u), h110 = int(c11 & 15u);
       int h001 = int(c00 >> 4), h101 = int(c10 >> 4), h011 = int(c01 >> 4), h111 = int(c11 >> 4);

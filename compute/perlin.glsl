@@ -35,19 +35,20 @@ float perlin_grad(int h, float x, float y, float z) {
   return uintBitsToFloat(floatBitsToUint(u) ^ su) + uintBitsToFloat(floatBitsToUint(v) ^ sv);
 }
 
-// One lattice axis of a sample: the table cells (0..255) of its lower and upper corner. `cell`
-// lies in [-1, 2 period] by construction (the origin cell is reduced on the host, and a texture
-// spans one period when tiled), so the period's wrap needs no division: integer % and / have no
-// SIMD form on CPU drivers, compare-and-subtract does. Untiled, the period is the table's 256.
+// One lattice axis of a sample: its cell reduced by the period, as an index into the 256-wide
+// corner table. `cell` lies in [-1, 2 period] by construction (the origin cell is reduced on the
+// host, and a tiled texture spans one period), so the wrap needs no division: integer % and /
+// have no SIMD form on CPU drivers, compare-and-subtract does. Untiled, the period is 256.
+// `.y` is 1 where the table's neighbour rule, (index + 1) & 255, is wrong: the last cell of a
+// period above 256 that is not a multiple of 256, whose upper neighbour is cell 0.
 ivec2 lattice_axis(float cell, float period, bool tiled) {
   int c = int(cell);
-  if (!tiled) return ivec2(c & 255, (c + 1) & 255);
+  if (!tiled) return ivec2(c & 255, 0);
   int p = int(period);
   c = c < 0 ? c + p : c;
   c = c >= p ? c - p : c;
   c = c >= p ? c - p : c;
-  int c1 = c + 1 == p ? 0 : c + 1;
-  return ivec2(c & 255, c1 & 255);
+  return ivec2(c & 255, (p > 256 && (p & 255) != 0 && c == p - 1) ? 1 : 0);
 }
 
 #endif

@@ -113,6 +113,23 @@ TEST(Noise, TileableMatchesThePeriodicReference) {
   EXPECT_LE(max_error(img, g, [&](double x, double y) { return ref::perlin_periodic(table, x, y, 0.5, 4, 3); }), 3e-7);
 }
 
+// Periods above 256 that are not multiples of 256 wrap where the 256-entry hash table does not:
+// the kernel's corner table needs its patch path at the last cell of each period.
+TEST(Noise, TileablePeriodsAbove256MatchThePeriodicReference) {
+  int table[256];
+  std::copy(ref::kPerlinPermutation, ref::kPerlinPermutation + 256, table);
+  auto img = bake_noise_flags({{"size", "1200,512"}, {"frequency", "300,256"}, {"tileable", "true"}, {"origin", "0,0,0.5"}});
+  Grid g{1200, 512, 300, 256, 0, 0, 0.5};
+  EXPECT_LE(max_error(img, g, [&](double x, double y) { return ref::perlin_periodic(table, x, y, 0.5, 300, 256); }), 3e-7);
+  // The seam between the last and first column is an ordinary neighbour step.
+  double seam = 0, interior = 0;
+  for (int j = 0; j < 512; ++j) {
+    seam = std::max(seam, double(std::fabs(img.at(0, j, 0) - img.at(1199, j, 0))));
+    for (int i = 0; i + 1 < 1200; ++i) interior = std::max(interior, double(std::fabs(img.at(i + 1, j, 0) - img.at(i, j, 0))));
+  }
+  EXPECT_LE(seam, interior);
+}
+
 TEST(Noise, TileableTextureShiftedByOnePeriodIsIdentical) {
   Flags base = {{"size", "128,96"}, {"frequency", "4,3"}, {"octaves", "3"}, {"tileable", "true"}};
   auto a = bake_noise_flags(base);

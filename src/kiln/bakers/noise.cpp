@@ -143,16 +143,24 @@ std::vector<OctaveParams> prepare_octaves(const NoiseSettings& s) {
 }
 
 std::vector<std::uint32_t> lattice_hashes(const std::array<int, 256>& perm, const std::vector<OctaveParams>& octaves) {
-  std::vector<std::uint32_t> words(octaves.size() * 16384, 0);
+  std::vector<std::uint32_t> words(octaves.size() * 65536);
   auto P = [&](int i) { return perm[i & 255]; };
+  std::uint32_t bytes[256][256];
   for (std::size_t k = 0; k < octaves.size(); ++k) {
     const int z0 = static_cast<int>(octaves[k].cell[2]), z1 = (z0 + 1) & 255;
     for (int y = 0; y < 256; ++y)
       for (int x = 0; x < 256; ++x) {
         const int a = P(P(x) + y);
-        const std::uint32_t byte = std::uint32_t(P(a + z0) & 15) | std::uint32_t(P(a + z1) & 15) << 4;
-        const int index = x + 256 * y;
-        words[k * 16384 + index / 4] |= byte << (8 * (index % 4));
+        bytes[y][x] = std::uint32_t(P(a + z0) & 15) | std::uint32_t(P(a + z1) & 15) << 4;
+      }
+    // The next cell of the period, in table indices (the kernel patches the one case this gets
+    // wrong: the last cell of a period above 256 that is not a multiple of 256).
+    const int px = static_cast<int>(octaves[k].period[0]), py = static_cast<int>(octaves[k].period[1]);
+    auto next = [](int c, int p) { return p < 256 ? (c + 1) % p : (c + 1) & 255; };
+    for (int y = 0; y < 256; ++y)
+      for (int x = 0; x < 256; ++x) {
+        const int x1 = next(x, px), y1 = next(y, py);
+        words[k * 65536 + y * 256 + x] = bytes[y][x] | bytes[y][x1] << 8 | bytes[y1][x] << 16 | bytes[y1][x1] << 24;
       }
   }
   return words;

@@ -50,9 +50,10 @@ std::vector<OctaveParams> prepare_octaves(const NoiseSettings& s);
 
 inline constexpr int kMaxOctaves = 32;
 
-// Perlin's corner hashes P[P[P[X] + Y] + Z] & 15 for every lattice cell (X, Y) in 0..255 of each
-// octave's slice cells Z and Z + 1, packed a byte per cell (low nibble Z, high nibble Z + 1),
-// four cells per word: the table compute/noise.comp reads.
+// Perlin's corner hashes P[P[P[X] + Y] + Z] & 15 of every lattice cell (X, Y) in 0..255 at each
+// octave's slice cells Z (low nibble) and Z + 1 (high nibble), a byte per corner; word X + 256 Y
+// packs the bytes of the cell's four corners (X,Y), (X+1,Y), (X,Y+1), (X+1,Y+1), "+1" wrapping
+// by the octave's period: the table compute/noise.comp reads.
 std::vector<std::uint32_t> lattice_hashes(const std::array<int, 256>& perm, const std::vector<OctaveParams>& octaves);
 
 // Output scale and bias for the normalisation option.
