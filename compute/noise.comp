@@ -10,6 +10,9 @@ layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 layout(constant_id = 0) const int FRACTAL = 0;         // 0 fbm, 1 turbulence, 2 ridged
 layout(constant_id = 1) const bool DERIVATIVES = false;
 layout(constant_id = 2) const bool TILEABLE = false;
+// Every octave's slice lies on a lattice plane (z fraction 0, as for the default integer origin z):
+// the corners at Z + 1 then have weight fade(0) = 0 exactly, so skipping them changes no bit.
+layout(constant_id = 3) const bool FLAT_SLICE = false;
 
 // One octave, prepared on the host in double precision: each texel coordinate is an exact
 // integer lattice origin plus a small float fraction, so accuracy does not depend on the origin.
@@ -72,7 +75,7 @@ uint corner_word(uint base, ivec2 X, ivec2 Y) {
 // Each invocation bakes TEXELS texels of one row, 64 apart so that a SIMD batch of invocations
 // writes contiguous memory. On CPU drivers this pays the per-invocation overhead, and the work
 // that depends only on the row (the y and z parts of every octave), once per TEXELS texels.
-const int TEXELS = 4;
+const int TEXELS = 8;
 
 void main() {
   int jb = int(gl_GlobalInvocationID.y);
@@ -109,23 +112,30 @@ void main() {
       float x1 = fx - 1.0;
       int h000 = int(c00 & 15u), h100 = int(c10 & 15u), h010 = int(c01 & 15u), h110 = int(c11 & 15u);
       int h001 = int(c00 >> 4), h101 = int(c10 >> 4), h011 = int(c01 >> 4), h111 = int(c11 >> 4);
+      float u = fade(fx);
       float d000 = perlin_grad(h000, fx, fy, fz), d100 = perlin_grad(h100, x1, fy, fz);
       float d010 = perlin_grad(h010, fx, y1, fz), d110 = perlin_grad(h110, x1, y1, fz);
-      float d001 = perlin_grad(h001, fx, fy, z1), d101 = perlin_grad(h101, x1, fy, z1);
-      float d011 = perlin_grad(h011, fx, y1, z1), d111 = perlin_grad(h111, x1, y1, z1);
-      float u = fade(fx);
-      float n = lerp_p(w, lerp_p(v, lerp_p(u, d000, d100), lerp_p(u, d010, d110)),
-                          lerp_p(v, lerp_p(u, d001, d101), lerp_p(u, d011, d111)));
+      float n = lerp_p(v, lerp_p(u, d000, d100), lerp_p(u, d010, d110));
+      float d001 = 0.0, d101 = 0.0, d011 = 0.0, d111 = 0.0;
+      if (!FLAT_SLICE) {
+        d001 = perlin_grad(h001, fx, fy, z1), d101 = perlin_grad(h101, x1, fy, z1);
+        d011 = perlin_grad(h011, fx, y1, z1), d111 = perlin_grad(h111, x1, y1, z1);
+        n = lerp_p(w, n, lerp_p(v, lerp_p(u, d001, d101), lerp_p(u, d011, d111)));
+      }
       vec2 dn = vec2(0.0);
       if (DERIVATIVES) {
         // d/dx of the trilinear blend: the blended gradients plus S'(fx) times the blended x-steps.
-        vec3 g = mix(mix(mix(perlin_gradient(h000), perlin_gradient(h100), u),
-                         mix(perlin_gradient(h010), perlin_gradient(h110), u), v),
-                     mix(mix(perlin_gradient(h001), perlin_gradient(h101), u),
-                         mix(perlin_gradient(h011), perlin_gradient(h111), u), v), w);
+        vec3 g = mix(mix(perlin_gradient(h000), perlin_gradient(h100), u),
+                     mix(perlin_gradient(h010), perlin_gradient(h110), u), v);
         float du = fade_derivative(fx);
-        float sx = mix(mix(d100 - d000, d110 - d010, v), mix(d101 - d001, d111 - d011, v), w);
-        float sy = mix(mix(d010 - d000, d110 - d100, u), mix(d011 - d001, d111 - d101, u), w);
+        float sx = mix(d100 - d000, d110 - d010, v);
+        float sy = mix(d010 - d000, d110 - d100, u);
+        if (!FLAT_SLICE) {
+          g = mix(g, mix(mix(perlin_gradient(h001), perlin_gradient(h101), u),
+                         mix(perlin_gradient(h011), perlin_gradient(h111), u), v), w);
+          sx = mix(sx, mix(d101 - d001, d111 - d011, v), w);
+          sy = mix(sy, mix(d011 - d001, d111 - d101, u), w);
+        }
         dn = vec2(g.x + du * sx, g.y + dv * sy) * o.scale.xy;
       }
       if (FRACTAL == 0) {

@@ -12,9 +12,9 @@ using Flags = std::vector<std::pair<std::string, std::string>>;
 
 namespace {
 
-// Octave offsets as docs/CONVENTIONS.md defines them: k times (golden, silver, plastic ratio).
+// Octave offsets as docs/CONVENTIONS.md defines them: k times (golden ratio, silver ratio, 37).
 double offset(int k, int axis) {
-  const double c[3] = {1.6180339887498949, 2.4142135623730951, 1.3247179572447460};
+  const double c[3] = {1.6180339887498949, 2.4142135623730951, 37.0};
   return k * c[axis];
 }
 

@@ -52,8 +52,12 @@ TEST(NoiseHost, FarOriginsSplitIntoExactCellsAndFractions) {
 
 TEST(NoiseHost, OctaveZeroIsUnshiftedAndLaterOctavesAreOffset) {
   EXPECT_EQ(octave_offset(0), (std::array<double, 3>{0, 0, 0}));
-  for (int k = 1; k < 8; ++k)
-    for (double c : octave_offset(k)) EXPECT_GT(std::fabs(c - std::round(c)), 0.01) << k;
+  for (int k = 1; k < 8; ++k) {
+    auto o = octave_offset(k);
+    EXPECT_GT(std::fabs(o[0] - std::round(o[0])), 0.01) << k;  // x, y lattices never line up
+    EXPECT_GT(std::fabs(o[1] - std::round(o[1])), 0.01) << k;
+    EXPECT_EQ(o[2], 37.0 * k);  // a whole-cell z shift keeps integer slices on lattice planes
+  }
 }
 
 TEST(NoiseHost, TooManyCellsForFloatIsRefusedAsUnsupported) {

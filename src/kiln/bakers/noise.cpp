@@ -18,7 +18,7 @@ using job::ValueType;
 namespace {
 
 // Texels each kernel invocation bakes (compute/noise.comp TEXELS); measured in docs/BENCHMARKS.md.
-constexpr std::uint32_t kTexelsPerInvocation = 4;
+constexpr std::uint32_t kTexelsPerInvocation = 8;
 
 // float32 indexes lattice cells exactly up to 2^24; keep a factor of two in hand for the carry.
 constexpr double kMaxCellsAcross = 8388608.0;  // 2^23
@@ -103,9 +103,11 @@ std::array<int, 256> seeded_permutation(std::uint64_t seed) {
 }
 
 std::array<double, 3> octave_offset(int k) {
-  // Multiples of irrational numbers (golden ratio, silver ratio, plastic number), so no two
-  // octaves' lattices coincide and octave 0 is Perlin's noise itself.
-  return {k * 1.6180339887498949, k * 2.4142135623730951, k * 1.3247179572447460};
+  // x, y: multiples of irrational numbers (golden and silver ratio), so no two octaves' lattices
+  // line up and octave 0 is Perlin's noise itself. z: a whole number of cells (a different hash
+  // plane per octave), so a slice at an integer z stays on lattice planes at every octave and
+  // the kernel's flat-slice path applies.
+  return {k * 1.6180339887498949, k * 2.4142135623730951, k * 37.0};
 }
 
 std::vector<OctaveParams> prepare_octaves(const NoiseSettings& s) {
@@ -164,6 +166,10 @@ std::vector<std::uint32_t> lattice_hashes(const std::array<int, 256>& perm, cons
       }
   }
   return words;
+}
+
+bool flat_slice(const std::vector<OctaveParams>& octaves) {
+  return std::all_of(octaves.begin(), octaves.end(), [](const OctaveParams& o) { return o.origin[2] == 0.0f; });
 }
 
 std::pair<float, float> normalization(const NoiseSettings& s) {
@@ -243,7 +249,8 @@ TaskResult bake_noise(gpu::Context& ctx, const NoiseSettings& s) {
 
   using gpu::Binding;
   gpu::ComputePipeline pipeline(ctx, {"noise", {Binding::Uniform, Binding::Storage, Binding::Storage}, 24,
-                                      {static_cast<std::uint32_t>(s.fractal), s.derivatives ? 1u : 0u, s.tileable ? 1u : 0u}});
+                                      {static_cast<std::uint32_t>(s.fractal), s.derivatives ? 1u : 0u, s.tileable ? 1u : 0u,
+                                       flat_slice(octaves) ? 1u : 0u}});
   std::vector<gpu::Buffer> band_buffers;
   gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(bands));
   for (int b = 0; b < bands; ++b) {

@@ -56,6 +56,10 @@ inline constexpr int kMaxOctaves = 32;
 // by the octave's period: the table compute/noise.comp reads.
 std::vector<std::uint32_t> lattice_hashes(const std::array<int, 256>& perm, const std::vector<OctaveParams>& octaves);
 
+// True when every octave's slice lies on a lattice plane (z fraction 0): the kernel then skips
+// the corners at Z + 1, whose weight is exactly 0.
+bool flat_slice(const std::vector<OctaveParams>& octaves);
+
 // Output scale and bias for the normalisation option.
 std::pair<float, float> normalization(const NoiseSettings& s);
 
