@@ -128,6 +128,7 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
       io::ExrOptions exr;
       exr.pixel_type = entry.text("format") == "half" ? io::PixelType::Half : io::PixelType::Float;
       exr.compression = entry.text("compression");
+      if (exr.compression == "auto") exr.compression = exr.pixel_type == io::PixelType::Half ? "piz" : "none";
       exr.attributes = {{"kiln:version", kVersion},
                         {"kiln:recipe", entry.recipe()},
                         {"kiln:recipeHash", entry.recipe_hash()},

@@ -7,6 +7,9 @@
 #include <chrono>
 #include <cmath>
 #include <functional>
+#include <unistd.h>
+
+#include <filesystem>
 #include <glm/gtc/noise.hpp>
 #include <thread>
 
@@ -82,9 +85,18 @@ std::vector<BenchRow> bench_noise(Session& session, const BenchOptions& options)
   for (const auto& w : workloads) {
     const NoiseSettings& s = w.settings;
     const double samples = double(s.width) * s.height * s.octaves;
-    for (bool derivatives : {false, true}) {
+    struct Variant {
+      const char* name;
+      bool derivatives;
+      double z;
+    };
+    // z = 0 is the default slice (on a lattice plane: 4 corners per sample); z = 0.5 is a general
+    // slice (8 corners), as an animated or offset texture would take.
+    for (const Variant& variant : {Variant{"kiln, slice z=0", false, 0.0}, Variant{"kiln, slice z=0.5", false, 0.5},
+                                   Variant{"kiln, slice z=0, value + derivatives", true, 0.0}}) {
       NoiseSettings sd = s;
-      sd.derivatives = derivatives;
+      sd.derivatives = variant.derivatives;
+      sd.origin[2] = variant.z;
       bakers::TaskResult warm = bakers::bake_noise(ctx, sd);  // compiles the pipeline once
       std::vector<double> walls, gpus;
       for (int r = 0; r < options.repeats; ++r) {
@@ -92,7 +104,7 @@ std::vector<BenchRow> bench_noise(Session& session, const BenchOptions& options)
         walls.push_back(time_ms([&] { g = bakers::bake_noise(ctx, sd).gpu_ms; }));
         gpus.push_back(g);
       }
-      BenchRow row{w.name, derivatives ? "kiln (value + derivatives)" : "kiln"};
+      BenchRow row{w.name, variant.name};
       row.gpu_ms = median(gpus);
       row.wall_ms = median(walls);
       row.msamples_per_s = samples / (row.wall_ms * 1e3);
@@ -126,18 +138,40 @@ std::vector<BenchRow> bench_noise(Session& session, const BenchOptions& options)
       return sum;
     });
   }
+  // C: what a warm `kiln noise --size 256 -o x.exr` does, in process: open the device, compile
+  // the pipeline (from Mesa's shader cache once warm), bake, write the EXR.
+  {
+    const std::filesystem::path out =
+        std::filesystem::temp_directory_path() / cat("kiln-bench-", ::getpid(), ".exr");
+    job::Job job = oneshot_job("noise", {{"size", "256"}}, out);
+    std::vector<double> walls;
+    for (int r = 0; r < options.repeats + 1; ++r) {
+      walls.push_back(time_ms([&] {
+        SessionOptions o;
+        o.log.level = Verbosity::Quiet;
+        Session fresh(o);
+        fresh.bake(job, {});
+      }));
+    }
+    walls.erase(walls.begin());  // the first run warms the shader cache
+    std::filesystem::remove(out);
+    BenchRow row{"C: 256^2 end to end", "kiln: new device + bake + EXR write"};
+    row.wall_ms = median(walls);
+    row.msamples_per_s = 256.0 * 256 / (row.wall_ms * 1e3);
+    rows.push_back(row);
+  }
   return rows;
 }
 
 std::string bench_table(const std::vector<BenchRow>& rows) {
   std::string s = cat("| workload | implementation | device ms | wall ms | Msamples/s | max error |\n",
                       "|---|---|---:|---:|---:|---:|\n");
-  char buf[256];
+  char buf[512], device[32], error[32];
   for (const auto& r : rows) {
-    std::snprintf(buf, sizeof buf, "| %s | %s | %s | %.1f | %.0f | %s |\n", r.workload.c_str(),
-                  r.implementation.c_str(), r.gpu_ms < 0 ? "-" : cat(std::round(r.gpu_ms * 10) / 10).c_str(),
-                  r.wall_ms, r.msamples_per_s,
-                  r.max_error < 0 ? "n/a (other noise)" : cat(format_double(double(float(r.max_error)))).c_str());
+    std::snprintf(device, sizeof device, r.gpu_ms < 0 ? "-" : "%.1f", r.gpu_ms);
+    std::snprintf(error, sizeof error, r.max_error < 0 ? "n/a (other noise)" : "%.2e", r.max_error);
+    std::snprintf(buf, sizeof buf, "| %s | %s | %s | %.1f | %.0f | %s |\n", r.workload.c_str(), r.implementation.c_str(),
+                  device, r.wall_ms, r.msamples_per_s, error);
     s += buf;
   }
   return s;

@@ -14,7 +14,7 @@ enum class PixelType { Half, Float };
 
 struct ExrOptions {
   PixelType pixel_type = PixelType::Float;
-  std::string compression = "zip";  // one of exr_compressions()
+  std::string compression = "none";  // one of exr_compressions()
   std::vector<std::pair<std::string, std::string>> attributes;  // string attributes for the header
 };
 

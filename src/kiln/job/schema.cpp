@@ -265,13 +265,28 @@ std::optional<std::string> parse_toml(const KeyDef& k, const toml::node& node, V
   return "unsupported key type";
 }
 
+namespace {
+
+// Shared by entries and the [job] table, which gives every entry its defaults.
+KeyDef format_key() { return {"format", ValueType::Enum, "pixel type of the output EXR", "float", {}, {}, {"half", "float"}}; }
+
+KeyDef compression_key() {
+  std::vector<std::string> choices = {"auto"};
+  choices.insert(choices.end(), io::exr_compressions().begin(), io::exr_compressions().end());
+  return {"compression", ValueType::Enum,
+          "EXR compression; auto = none for float (zip saves ~5% at ~5x the time), piz for half", "auto", {}, {},
+          choices};
+}
+
+}  // namespace
+
 std::vector<KeyDef> kind_keys(const KindSchema& schema) {
   std::vector<KeyDef> keys = {
       {"kind", ValueType::String, "what this entry bakes", "", {}, {}, {}, 1, 0, ""},
       {"output", ValueType::String,
        "output EXR path, relative to output_dir; an entry without one is an intermediate", ""},
-      {"format", ValueType::Enum, "pixel type of the output EXR", "float", {}, {}, {"half", "float"}},
-      {"compression", ValueType::Enum, "EXR compression of the output", "zip", {}, {}, io::exr_compressions()},
+      format_key(),
+      compression_key(),
   };
   keys.insert(keys.end(), schema.keys.begin(), schema.keys.end());
   return keys;
@@ -280,9 +295,8 @@ std::vector<KeyDef> kind_keys(const KindSchema& schema) {
 const std::vector<KeyDef>& job_table_keys() {
   static const std::vector<KeyDef> keys = {
       {"output_dir", ValueType::String, "folder for outputs, relative to the job file", "."},
-      {"format", ValueType::Enum, "default pixel type of every output", "float", {}, {}, {"half", "float"}},
-      {"compression", ValueType::Enum, "default EXR compression of every output", "zip", {}, {},
-       io::exr_compressions()},
+      format_key(),
+      compression_key(),
   };
   return keys;
 }
