@@ -63,12 +63,7 @@ void add_oneshot_commands(CLI::App& app, Action& action) {
           if (opt->count() > 0) given.emplace_back(name, args->values[name].empty() ? "true" : args->values[name]);
         job::Job job = oneshot_job(args->kind, given, args->output);
         Session session(session_options(args->device, args->report));
-        BakeReport report = session.bake(job, {});
-        if (args->report.json) std::fputs(report.to_json().c_str(), stdout);
-        else
-          for (const auto& o : report.tasks.at(0).outputs)
-            session.log().info(cat("wrote ", o.path, " (", human_bytes(double(o.bytes)), ", ",
-                                   static_cast<long long>(report.tasks[0].wall_ms + 0.5), " ms)"));
+        print_report(session, session.bake(job, {}), args->report.json);
         return 0;
       };
     });

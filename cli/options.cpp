@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 
 #include "kiln/core/text.h"
@@ -46,6 +47,33 @@ Log ReportOptions::log() const {
   l.level = quiet ? Verbosity::Quiet : verbose ? Verbosity::Verbose : Verbosity::Normal;
   l.progress = !json && ::isatty(STDERR_FILENO);
   return l;
+}
+
+void JobOptions::add_to(CLI::App& app, bool with_output_dir) {
+  app.add_option("job", job, "the job file (TOML)")->required();
+  app.add_option("targets", targets, "entries to bake; their inputs are baked too (default: every entry with an output)");
+  if (with_output_dir) app.add_option("-o,--output-dir", output_dir, "write outputs here instead of the job's output_dir");
+  app.add_option("--set", sets, "override a key: NAME.KEY=VALUE (repeatable; lists comma-separated)");
+  app.add_flag("--allow-outside", allow_outside, "allow output paths that leave the output folder (.., absolute)");
+}
+
+job::Job JobOptions::load() const {
+  job::ParseOptions parse;
+  if (!output_dir.empty()) parse.output_dir = output_dir;
+  for (const auto& s : sets) parse.overrides.push_back(job::parse_override(s));
+  parse.allow_outside = allow_outside;
+  return load_job(job, parse);
+}
+
+void print_report(const Session& session, const BakeReport& report, bool json) {
+  if (json) {
+    std::fputs(report.to_json().c_str(), stdout);
+    return;
+  }
+  for (const auto& t : report.tasks)
+    for (const auto& o : t.outputs)
+      session.log().info(cat("wrote ", o.path, " (", human_bytes(double(o.bytes)), ", ",
+                             static_cast<long long>(t.wall_ms + 0.5), " ms)"));
 }
 
 SessionOptions session_options(const DeviceOptions& device, const ReportOptions& report) {

@@ -26,6 +26,19 @@ struct ReportOptions {
   Log log() const;
 };
 
+// JOB [TARGET...] --set ... --allow-outside (and -o DIR for bake).
+struct JobOptions {
+  std::string job;
+  std::vector<std::string> targets, sets;
+  std::string output_dir;
+  bool allow_outside = false;
+  void add_to(CLI::App& app, bool with_output_dir);
+  job::Job load() const;
+};
+
+// After a bake: the JSON summary on stdout with --json, else a line per written file on stderr.
+void print_report(const Session& session, const BakeReport& report, bool json);
+
 SessionOptions session_options(const DeviceOptions& device, const ReportOptions& report);
 
 // "512MiB", "2G", "1000000" -> bytes; exit 1 naming the option on anything else.

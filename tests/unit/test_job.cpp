@@ -126,6 +126,16 @@ TEST(Job, DefaultsJobTableEntryAndOverridesStackInThatOrder) {
   EXPECT_NE(a.recipe_hash(), j.find("b")->recipe_hash());
 }
 
+TEST(Job, EntriesKeepFileOrderAndTheFirstErrorInTheFileIsReported) {
+  fs::path p = write_job("[bake.zeta]\nkind = \"noise\"\noutput = \"z.exr\"\n[bake.alpha]\nkind = \"noise\"\noutput = \"a.exr\"\n");
+  Job j = parse_job_file(p, kinds(), {});
+  ASSERT_EQ(j.entries.size(), 2u);
+  EXPECT_EQ(j.entries[0].name, "zeta");
+  EXPECT_EQ(j.entries[1].name, "alpha");
+  std::string e = error_of("[bake.a]\nkind = \"noise\"\nzz = 1\naa = 2\n");
+  EXPECT_NE(e.find("unknown key 'zz'"), std::string::npos) << e;
+}
+
 TEST(Job, OverridesAreCheckedLikeFileKeys) {
   fs::path p = write_job("[bake.a]\nkind = \"noise\"\noutput = \"a.exr\"\n");
   auto fails = [&](const std::string& set, const std::string& want) {

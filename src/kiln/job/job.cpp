@@ -87,6 +87,22 @@ const KindSchema* find_kind(const std::vector<KindSchema>& kinds, const std::str
   return nullptr;
 }
 
+// A table's key-value pairs in the order the file wrote them.
+struct Item {
+  const toml::key* key;
+  const toml::node* node;
+};
+
+std::vector<Item> in_file_order(const toml::table& t) {
+  std::vector<Item> items;
+  for (auto&& [k, v] : t) items.push_back({&k, &v});
+  std::stable_sort(items.begin(), items.end(), [](const Item& a, const Item& b) {
+    const auto &pa = a.key->source().begin, &pb = b.key->source().begin;
+    return pa.line != pb.line ? pa.line < pb.line : pa.column < pb.column;
+  });
+  return items;
+}
+
 void set(Entry& e, const std::string& key, Setting s) {
   for (auto& [k, old] : e.settings)
     if (k == key) {
@@ -174,7 +190,9 @@ Job parse_job_file(const fs::path& file, const std::vector<KindSchema>& kinds, c
   if (auto* jt = root.get("job")) {
     auto* t = jt->as_table();
     if (!t) throw job_error(pos_of(file, jt->source()), "job must be a table");
-    for (auto&& [k, v] : *t) {
+    for (const Item& item : in_file_order(*t)) {
+      const toml::key& k = *item.key;
+      const toml::node& v = *item.node;
       const KeyDef* def = find_key(job_table_keys(), k.str());
       if (!def)
         throw job_error(pos_of(file, k.source()),
@@ -195,9 +213,12 @@ Job parse_job_file(const fs::path& file, const std::vector<KindSchema>& kinds, c
   auto* bt = bake->as_table();
   if (!bt) throw job_error(pos_of(file, bake->source()), "bake must be a table of entries");
 
-  // Read every entry's own keys first, so that inputs can name entries defined later.
+  // Read every entry's own keys first, so that inputs can name entries defined later. toml++
+  // keeps keys sorted; kiln works (and reports the first error) in file order.
   std::vector<const KindSchema*> schemas;
-  for (auto&& [name, node] : *bt) {
+  for (const Item& item : in_file_order(*bt)) {
+    const toml::key& name = *item.key;
+    const toml::node& node = *item.node;
     Entry e;
     e.name = std::string(name.str());
     e.pos = pos_of(file, node.source());
@@ -220,7 +241,9 @@ Job parse_job_file(const fs::path& file, const std::vector<KindSchema>& kinds, c
                           near.empty() ? "" : cat("; did you mean '", near, "'?")));
     }
     const auto keys = kind_keys(*schema);
-    for (auto&& [k, v] : *t) {
+    for (const Item& item : in_file_order(*t)) {
+      const toml::key& k = *item.key;
+      const toml::node& v = *item.node;
       const KeyDef* def = find_key(keys, k.str());
       if (!def)
         throw job_error(pos_of(file, k.source()),
