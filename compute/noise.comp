@@ -31,7 +31,7 @@ struct Octave {
 // its high nibble. One load per sample instead of fourteen dependent permutation lookups; the
 // hashes are Perlin's, bit for bit.
 layout(std140, binding = 0) uniform Octaves { Octave octaves[32]; };
-layout(std430, binding = 1) readonly buffer Lattice { uint lattice[]; };  // 65536 words per octave
+layout(binding = 1) uniform utextureBuffer lattice;  // 65536 words per octave
 layout(std430, binding = 2) writeonly buffer Band { float texels[]; };
 
 layout(push_constant) uniform Push {
@@ -65,11 +65,11 @@ void texel_coordinate(float t, float hi, float lo, float frac0, float cell0, out
 // The corner word of table cell (x, y) of the octave whose table starts at `base`, where the
 // table's neighbours are wrong for this sample (rare: see lattice_axis) rebuilt from four loads.
 uint corner_word(uint base, ivec2 X, ivec2 Y) {
-  uint word = lattice[base + uint(X.x + 256 * Y.x)];
+  uint word = texelFetch(lattice, int(base) + X.x + 256 * Y.x).x;
   if ((X.y | Y.y) == 0) return word;
   int x1 = X.y != 0 ? 0 : (X.x + 1) & 255, y1 = Y.y != 0 ? 0 : (Y.x + 1) & 255;
-  return (word & 0xffu) | (lattice[base + uint(x1 + 256 * Y.x)] & 0xffu) << 8 |
-         (lattice[base + uint(X.x + 256 * y1)] & 0xffu) << 16 | (lattice[base + uint(x1 + 256 * y1)] & 0xffu) << 24;
+  return (word & 0xffu) | (texelFetch(lattice, int(base) + x1 + 256 * Y.x).x & 0xffu) << 8 |
+         (texelFetch(lattice, int(base) + X.x + 256 * y1).x & 0xffu) << 16 | (texelFetch(lattice, int(base) + x1 + 256 * y1).x & 0xffu) << 24;
 }
 
 // Each invocation bakes TEXELS texels of one row, 64 apart so that a SIMD batch of invocations

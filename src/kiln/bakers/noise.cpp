@@ -248,7 +248,7 @@ TaskResult bake_noise(gpu::Context& ctx, const NoiseSettings& s) {
   std::memcpy(lattice_buffer.data(), lattice.data(), lattice_bytes);
 
   using gpu::Binding;
-  gpu::ComputePipeline pipeline(ctx, {"noise", {Binding::Uniform, Binding::Storage, Binding::Storage}, 24,
+  gpu::ComputePipeline pipeline(ctx, {"noise", {Binding::Uniform, Binding::UintTexels, Binding::Storage}, 24,
                                       {static_cast<std::uint32_t>(s.fractal), s.derivatives ? 1u : 0u, s.tileable ? 1u : 0u,
                                        flat_slice(octaves) ? 1u : 0u}});
   std::vector<gpu::Buffer> band_buffers;

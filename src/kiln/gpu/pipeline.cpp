@@ -12,7 +12,11 @@ namespace kiln::gpu {
 std::span<const std::uint32_t> embedded_spirv(std::string_view name);  // generated at build time
 
 VkDescriptorType descriptor_type(Binding b) {
-  return b == Binding::Uniform ? VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+  switch (b) {
+    case Binding::Uniform: return VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER;
+    case Binding::UintTexels: return VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
+    default: return VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+  }
 }
 
 ComputePipeline::ComputePipeline(Context& ctx, const PipelineDesc& desc)

@@ -11,8 +11,9 @@ namespace kiln::gpu {
 class Context;
 
 // Uniform buffers suit small read-only data read at the same address by every invocation (CPU
-// drivers load them once per SIMD batch, where a storage-buffer load is a per-lane gather).
-enum class Binding { Uniform, Storage };
+// drivers load them once per SIMD batch). Texel buffers (32-bit unsigned texels) suit read-only
+// tables read at scattered addresses: lavapipe gathers from them faster than from storage buffers.
+enum class Binding { Uniform, Storage, UintTexels };
 
 struct PipelineDesc {
   std::string kernel;                     // name of compute/<kernel>.comp

@@ -19,7 +19,8 @@ Buffer::Buffer(Context& ctx, std::uint64_t bytes, const std::string& what, bool 
   VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
   info.size = bytes;
   info.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT |
-               VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+               VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
+               VK_BUFFER_USAGE_TRANSFER_DST_BIT;
   info.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
   KILN_VK(vkCreateBuffer, dev, &info, nullptr, &buffer_);
   VkMemoryRequirements req;
@@ -70,11 +71,12 @@ CommandRecorder::CommandRecorder(Context& ctx, std::uint32_t max_dispatches)
   KILN_VK(vkAllocateCommandBuffers, dev, &cb_info, &cmd_);
 
   // Each dispatch takes one set; kernels bind at most 8 buffers.
-  VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, max_dispatches * 8},
-                                   {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, max_dispatches * 8}};
+  VkDescriptorPoolSize sizes[3] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, max_dispatches * 8},
+                                   {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, max_dispatches * 8},
+                                   {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, max_dispatches * 8}};
   VkDescriptorPoolCreateInfo dp_info{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
   dp_info.maxSets = max_dispatches;
-  dp_info.poolSizeCount = 2;
+  dp_info.poolSizeCount = 3;
   dp_info.pPoolSizes = sizes;
   KILN_VK(vkCreateDescriptorPool, dev, &dp_info, nullptr, &descriptors_);
 
@@ -91,6 +93,8 @@ CommandRecorder::CommandRecorder(Context& ctx, std::uint32_t max_dispatches)
 CommandRecorder::~CommandRecorder() {
   VkDevice dev = ctx_.device();
   if (recording_) vkEndCommandBuffer(cmd_);
+  if (!views_.empty()) vkDeviceWaitIdle(dev);  // a failed submission may still use them
+  for (VkBufferView v : views_) vkDestroyBufferView(dev, v, nullptr);
   if (fence_) vkDestroyFence(dev, fence_, nullptr);
   if (queries_) vkDestroyQueryPool(dev, queries_, nullptr);
   if (descriptors_) vkDestroyDescriptorPool(dev, descriptors_, nullptr);
@@ -124,15 +128,26 @@ void CommandRecorder::dispatch(const ComputePipeline& pipeline, std::span<const 
   VkDescriptorSet set;
   KILN_VK(vkAllocateDescriptorSets, dev, &alloc, &set);
   VkDescriptorBufferInfo infos[8];
+  VkBufferView views[8];
   VkWriteDescriptorSet writes[8];
   for (std::size_t i = 0; i < buffers.size(); ++i) {
-    infos[i] = {buffers[i]->handle(), 0, VK_WHOLE_SIZE};
     writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
     writes[i].dstSet = set;
     writes[i].dstBinding = static_cast<std::uint32_t>(i);
     writes[i].descriptorCount = 1;
     writes[i].descriptorType = descriptor_type(pipeline.bindings()[i]);
-    writes[i].pBufferInfo = &infos[i];
+    if (pipeline.bindings()[i] == Binding::UintTexels) {
+      VkBufferViewCreateInfo view_info{VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO};
+      view_info.buffer = buffers[i]->handle();
+      view_info.format = VK_FORMAT_R32_UINT;
+      view_info.range = VK_WHOLE_SIZE;
+      KILN_VK(vkCreateBufferView, dev, &view_info, nullptr, &views[i]);
+      views_.push_back(views[i]);
+      writes[i].pTexelBufferView = &views[i];
+    } else {
+      infos[i] = {buffers[i]->handle(), 0, VK_WHOLE_SIZE};
+      writes[i].pBufferInfo = &infos[i];
+    }
   }
   vkUpdateDescriptorSets(dev, static_cast<std::uint32_t>(buffers.size()), writes, 0, nullptr);
   vkCmdBindPipeline(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.handle());
@@ -178,6 +193,8 @@ double CommandRecorder::submit_and_wait() {
   }
   KILN_VK(vkResetCommandBuffer, cmd_, 0);
   KILN_VK(vkResetDescriptorPool, dev, descriptors_, 0);
+  for (VkBufferView v : views_) vkDestroyBufferView(dev, v, nullptr);
+  views_.clear();
   dispatches_ = 0;
   return ms;
 }

@@ -61,6 +61,7 @@ class CommandRecorder {
   VkDescriptorPool descriptors_ = VK_NULL_HANDLE;
   VkQueryPool queries_ = VK_NULL_HANDLE;
   VkFence fence_ = VK_NULL_HANDLE;
+  std::vector<VkBufferView> views_;  // texel-buffer views of this submission
   std::uint32_t max_dispatches_;
   std::uint32_t dispatches_ = 0;
   bool recording_ = false;
