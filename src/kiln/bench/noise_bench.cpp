@@ -47,7 +47,7 @@ void parallel_rows(int height, const std::function<void(int)>& row) {
   for (auto& th : pool) th.join();
 }
 
-double max_error_vs_reference(const NoiseSettings& s, const std::vector<float>& pixels) {
+double max_error_vs_reference(const NoiseSettings& s, const io::Pixels& pixels) {
   // A strided sample of about 2^18 texels keeps the double reference to a fraction of a second.
   const int stride = std::max(1, static_cast<int>(std::sqrt(double(s.width) * s.height / 262144.0)));
   const int channels = s.derivatives ? 3 : 1;

@@ -1,15 +1,56 @@
 #pragma once
 // Images as kiln holds them on the host: float32, channels interleaved, rows top to bottom.
+#include <sys/mman.h>
+
 #include <cstdint>
+#include <cstdlib>
+#include <new>
 #include <string>
 #include <vector>
 
 namespace kiln::io {
 
+// Allocates pixel storage without zero-filling it (every texel is written by a bake or a read)
+// and, for large images, on transparent huge pages: a 4096^2 x 3 float result otherwise spends
+// more time in page faults and memset than in its copy from the device.
+template <typename T>
+struct PixelAllocator {
+  using value_type = T;
+  static constexpr std::size_t kHuge = std::size_t(2) << 20;
+  PixelAllocator() = default;
+  template <typename U>
+  PixelAllocator(const PixelAllocator<U>&) {}
+  T* allocate(std::size_t n) {
+    std::size_t bytes = n * sizeof(T);
+    if (bytes < kHuge) {
+      if (void* p = std::malloc(bytes ? bytes : 1)) return static_cast<T*>(p);
+      throw std::bad_alloc();
+    }
+    bytes = (bytes + kHuge - 1) / kHuge * kHuge;
+    void* p = std::aligned_alloc(kHuge, bytes);
+    if (!p) throw std::bad_alloc();
+    ::madvise(p, bytes, MADV_HUGEPAGE);  // advice only: failure costs speed, not correctness
+    return static_cast<T*>(p);
+  }
+  void deallocate(T* p, std::size_t) noexcept { std::free(p); }
+  template <typename U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;  // default-initialise: no zero fill
+  }
+  template <typename U, typename... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+  template <typename U>
+  bool operator==(const PixelAllocator<U>&) const { return true; }
+};
+
+using Pixels = std::vector<float, PixelAllocator<float>>;
+
 struct Image {
   int width = 0, height = 0;
   std::vector<std::string> channels;  // names, in storage order
-  std::vector<float> pixels;          // width * height * channels.size()
+  Pixels pixels;                      // width * height * channels.size()
 
   std::size_t channel_count() const { return channels.size(); }
   float& at(int x, int y, int c) { return pixels[(std::size_t(y) * width + x) * channels.size() + c]; }
