@@ -72,6 +72,10 @@ void Session::check_validation() {
 void Session::run(const job::Job& job, const std::vector<std::size_t>& order,
                   const std::function<void(const job::Entry&, bakers::TaskResult&, double)>& sink) {
   gpu::Context& ctx = gpu();
+  for (std::size_t i : order) {
+    const job::Entry& entry = job.entries[i];
+    ctx.require_budget(bakers::find_baker(entry.kind)->device_bytes(entry), cat("bake.", entry.name));
+  }
   // How many planned entries still need each result; a result is dropped when none do.
   std::map<std::string, int> consumers;
   for (std::size_t i : order)

@@ -165,6 +165,16 @@ TEST(Cli, OverBudgetIsExit5AndWritesNothing) {
   EXPECT_CONTAINS(r.err, "--memory-budget lots");
 }
 
+TEST(Cli, AJobWhoseLaterEntryIsOverBudgetWritesNothingAtAll) {
+  fs::path d = scratch("budgetjob");
+  write(d / "job.toml", "[bake.small]\nkind = \"noise\"\nsize = 16\noutput = \"small.exr\"\n"
+                        "[bake.big]\nkind = \"noise\"\nsize = 4096\noutput = \"big.exr\"\n");
+  Outcome r = kiln({"bake", "job.toml", "--memory-budget", "16MiB"}, d);
+  EXPECT_EQ(r.code, 5);
+  EXPECT_CONTAINS(r.err, "bake.big needs 64.3 MiB of device memory");
+  EXPECT_EQ(listing(d), (std::vector<std::string>{"job.toml"}));
+}
+
 TEST(Cli, TooManyLatticeCellsForFloatIsExit5) {
   fs::path d = scratch("cells");
   Outcome r = kiln({"noise", "--frequency", "1000000", "--octaves", "5", "-o", "n.exr"}, d);

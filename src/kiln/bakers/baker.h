@@ -30,6 +30,9 @@ struct BakeInputs {
 struct Baker {
   job::KindSchema schema;
   std::function<TaskResult(gpu::Context&, const job::Entry&, const BakeInputs&, const Log&)> bake;
+  // Device memory the entry's bake needs at most: checked against the budget for every planned
+  // entry before the first one runs, so a job that cannot finish writes nothing.
+  std::function<std::uint64_t(const job::Entry&)> device_bytes;
 };
 
 // Every kind kiln bakes, in the order `--help` lists them.

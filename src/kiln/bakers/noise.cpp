@@ -228,6 +228,12 @@ void validate_noise(const job::Entry& e) {
 
 }  // namespace
 
+std::uint64_t noise_device_bytes(const NoiseSettings& s) {
+  const std::uint64_t channels = s.derivatives ? 3 : 1;
+  return kMaxOctaves * sizeof(OctaveParams) + std::uint64_t(s.octaves) * 65536 * sizeof(std::uint32_t) +
+         std::uint64_t(s.width) * s.height * channels * sizeof(float);
+}
+
 TaskResult bake_noise(gpu::Context& ctx, const NoiseSettings& s) {
   const std::uint32_t channels = s.derivatives ? 3 : 1;
   const std::uint64_t row_bytes = std::uint64_t(s.width) * channels * sizeof(float);
@@ -239,8 +245,7 @@ TaskResult bake_noise(gpu::Context& ctx, const NoiseSettings& s) {
   const std::uint64_t octave_bytes = kMaxOctaves * sizeof(OctaveParams);
   const std::uint64_t lattice_bytes = lattice.size() * sizeof(std::uint32_t);
   const std::uint64_t image_bytes = row_bytes * s.height;
-  ctx.require_budget(octave_bytes + lattice_bytes + image_bytes,
-                     cat("noise ", s.width, "x", s.height, "x", channels, " float"));
+  ctx.require_budget(noise_device_bytes(s), cat("noise ", s.width, "x", s.height, "x", channels, " float"));
 
   gpu::Buffer octave_buffer(ctx, octave_bytes, "noise octaves", false);
   std::memcpy(octave_buffer.data(), octaves.data(), octaves.size() * sizeof(OctaveParams));
@@ -311,9 +316,11 @@ Baker noise_baker() {
        inf, {"none", "amplitude", "unit"}},
   };
   schema.validate = validate_noise;
-  return {schema, [](gpu::Context& ctx, const job::Entry& e, const BakeInputs&, const Log&) {
+  return {schema,
+          [](gpu::Context& ctx, const job::Entry& e, const BakeInputs&, const Log&) {
             return bake_noise(ctx, noise_settings(e));
-          }};
+          },
+          [](const job::Entry& e) { return noise_device_bytes(noise_settings(e)); }};
 }
 
 }  // namespace kiln::bakers

@@ -66,6 +66,9 @@ std::pair<float, float> normalization(const NoiseSettings& s);
 NoiseSettings noise_settings(const job::Entry& e);
 Baker noise_baker();
 
+// Device memory a bake needs (tables and the result), for the budget check before any bake.
+std::uint64_t noise_device_bytes(const NoiseSettings& s);
+
 // Bakes on the device; the image has channels Y (and dYdu, dYdv with derivatives).
 TaskResult bake_noise(gpu::Context& ctx, const NoiseSettings& s);
 

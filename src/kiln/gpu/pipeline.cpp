@@ -21,9 +21,18 @@ VkDescriptorType descriptor_type(Binding b) {
 
 ComputePipeline::ComputePipeline(Context& ctx, const PipelineDesc& desc)
     : ctx_(ctx), bindings_(desc.bindings) {
+  try {
+    create(desc);
+  } catch (...) {
+    destroy();  // the destructor does not run for a constructor that throws
+    throw;
+  }
+}
+
+void ComputePipeline::create(const PipelineDesc& desc) {
   auto words = embedded_spirv(desc.kernel);
   if (words.empty()) throw Error(ExitCode::DeviceFailure, cat("no embedded SPIR-V for kernel '", desc.kernel, "'"));
-  VkDevice dev = ctx.device();
+  VkDevice dev = ctx_.device();
 
   std::vector<VkDescriptorSetLayoutBinding> bindings(desc.bindings.size());
   for (std::uint32_t i = 0; i < bindings.size(); ++i)
@@ -61,7 +70,9 @@ ComputePipeline::ComputePipeline(Context& ctx, const PipelineDesc& desc)
   KILN_VK(vkCreateComputePipelines, dev, VK_NULL_HANDLE, 1, &info, nullptr, &pipeline_);
 }
 
-ComputePipeline::~ComputePipeline() {
+ComputePipeline::~ComputePipeline() { destroy(); }
+
+void ComputePipeline::destroy() {
   VkDevice dev = ctx_.device();
   if (pipeline_) vkDestroyPipeline(dev, pipeline_, nullptr);
   if (module_) vkDestroyShaderModule(dev, module_, nullptr);

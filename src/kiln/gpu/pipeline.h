@@ -37,6 +37,8 @@ class ComputePipeline {
   const std::vector<Binding>& bindings() const { return bindings_; }
 
  private:
+  void create(const PipelineDesc& desc);
+  void destroy();
   Context& ctx_;
   VkDescriptorSetLayout set_layout_ = VK_NULL_HANDLE;
   VkPipelineLayout layout_ = VK_NULL_HANDLE;

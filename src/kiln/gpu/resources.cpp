@@ -59,6 +59,16 @@ Buffer::~Buffer() {
 
 CommandRecorder::CommandRecorder(Context& ctx, std::uint32_t max_dispatches)
     : ctx_(ctx), max_dispatches_(max_dispatches) {
+  try {
+    create();
+  } catch (...) {
+    destroy();  // the destructor does not run for a constructor that throws
+    throw;
+  }
+}
+
+void CommandRecorder::create() {
+  Context& ctx = ctx_;
   VkDevice dev = ctx.device();
   VkCommandPoolCreateInfo pool_info{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
   pool_info.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
@@ -71,11 +81,11 @@ CommandRecorder::CommandRecorder(Context& ctx, std::uint32_t max_dispatches)
   KILN_VK(vkAllocateCommandBuffers, dev, &cb_info, &cmd_);
 
   // Each dispatch takes one set; kernels bind at most 8 buffers.
-  VkDescriptorPoolSize sizes[3] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, max_dispatches * 8},
-                                   {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, max_dispatches * 8},
-                                   {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, max_dispatches * 8}};
+  VkDescriptorPoolSize sizes[3] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, max_dispatches_ * 8},
+                                   {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, max_dispatches_ * 8},
+                                   {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, max_dispatches_ * 8}};
   VkDescriptorPoolCreateInfo dp_info{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
-  dp_info.maxSets = max_dispatches;
+  dp_info.maxSets = max_dispatches_;
   dp_info.poolSizeCount = 3;
   dp_info.pPoolSizes = sizes;
   KILN_VK(vkCreateDescriptorPool, dev, &dp_info, nullptr, &descriptors_);
@@ -90,7 +100,9 @@ CommandRecorder::CommandRecorder(Context& ctx, std::uint32_t max_dispatches)
   KILN_VK(vkCreateFence, dev, &f_info, nullptr, &fence_);
 }
 
-CommandRecorder::~CommandRecorder() {
+CommandRecorder::~CommandRecorder() { destroy(); }
+
+void CommandRecorder::destroy() {
   VkDevice dev = ctx_.device();
   if (recording_) vkEndCommandBuffer(cmd_);
   if (!views_.empty()) vkDeviceWaitIdle(dev);  // a failed submission may still use them

@@ -54,6 +54,8 @@ class CommandRecorder {
   double submit_and_wait();
 
  private:
+  void create();
+  void destroy();
   void begin();
   Context& ctx_;
   VkCommandPool pool_ = VK_NULL_HANDLE;
