@@ -34,6 +34,7 @@ add_library(kiln_lib STATIC
   src/kiln/core/error.cpp
   src/kiln/core/hash.cpp
   src/kiln/core/text.cpp
+  src/kiln/core/parallel.cpp
   src/kiln/gpu/context.cpp
   src/kiln/gpu/resources.cpp
   src/kiln/gpu/pipeline.cpp

@@ -74,7 +74,8 @@ void Session::run(const job::Job& job, const std::vector<std::size_t>& order,
   gpu::Context& ctx = gpu();
   for (std::size_t i : order) {
     const job::Entry& entry = job.entries[i];
-    ctx.require_budget(bakers::find_baker(entry.kind)->device_bytes(entry), cat("bake.", entry.name));
+    ctx.require_budget(bakers::find_baker(entry.kind)->device_bytes(entry),
+                       job.file.empty() ? cat("kiln ", entry.kind) : cat("bake.", entry.name));
   }
   // How many planned entries still need each result; a result is dropped when none do.
   std::map<std::string, int> consumers;

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <memory>
 
+#include "kiln/core/parallel.h"
 #include "kiln/core/text.h"
 #include "kiln/gpu/context.h"
 #include "kiln/gpu/pipeline.h"
@@ -278,8 +279,8 @@ TaskResult bake_noise(gpu::Context& ctx, const NoiseSettings& s) {
   result.image.channels = s.derivatives ? std::vector<std::string>{"Y", "dYdu", "dYdv"} : std::vector<std::string>{"Y"};
   result.image.pixels.resize(std::size_t(image_bytes / sizeof(float)));
   for (int b = 0; b < bands; ++b)
-    std::memcpy(reinterpret_cast<char*>(result.image.pixels.data()) + std::uint64_t(b) * rows_per_band * row_bytes,
-                band_buffers[b].data(), band_buffers[b].size());
+    parallel_copy(reinterpret_cast<char*>(result.image.pixels.data()) + std::uint64_t(b) * rows_per_band * row_bytes,
+                  band_buffers[b].data(), band_buffers[b].size());
   result.header = {
       {"kiln:axes", "u = (i + 0.5) / width rightwards, v = (j + 0.5) / height downwards (row 0 at the top)"},
       {"kiln:channels", s.derivatives ? "Y: noise value (dimensionless); dYdu, dYdv: its derivatives per unit of "

@@ -1,0 +1,25 @@
+#include "kiln/core/parallel.h"
+
+#include <algorithm>
+#include <cstring>
+#include <thread>
+#include <vector>
+
+namespace kiln {
+
+void parallel_copy(void* dst, const void* src, std::size_t bytes) {
+  const std::size_t threads = std::max(1u, std::thread::hardware_concurrency());
+  if (bytes < (std::size_t(16) << 20) || threads == 1) {
+    std::memcpy(dst, src, bytes);
+    return;
+  }
+  const std::size_t chunk = (bytes / threads + 4095) / 4096 * 4096;
+  std::vector<std::thread> pool;
+  for (std::size_t start = 0; start < bytes; start += chunk) {
+    const std::size_t n = std::min(chunk, bytes - start);
+    pool.emplace_back([=] { std::memcpy(static_cast<char*>(dst) + start, static_cast<const char*>(src) + start, n); });
+  }
+  for (auto& t : pool) t.join();
+}
+
+}  // namespace kiln
