@@ -41,6 +41,8 @@ void add_oneshot_commands(CLI::App& app, Action& action) {
       std::string kind, output;
       std::map<std::string, std::string> values;
       std::vector<std::pair<std::string, CLI::Option*>> flags;
+      std::string positional_input;
+      CLI::Option* positional = nullptr;
       DeviceOptions device;
       ReportOptions report;
     };
@@ -54,11 +56,14 @@ void add_oneshot_commands(CLI::App& app, Action& action) {
       if (k.type == job::ValueType::Bool) opt->expected(0, 1);  // --tileable alone means true
       args->flags.emplace_back(k.name, opt);
     }
+    if (job::find_key(baker.schema.keys, "input"))
+      args->positional = cmd->add_option("INPUT", args->positional_input, "the input image (same as --input)");
     args->device.add_to(*cmd);
     args->report.add_to(*cmd);
     cmd->callback([args, &action] {
       action = [args] {
         std::vector<std::pair<std::string, std::string>> given;
+        if (args->positional && args->positional->count() > 0) given.emplace_back("input", args->positional_input);
         for (const auto& [name, opt] : args->flags)
           if (opt->count() > 0) given.emplace_back(name, args->values[name].empty() ? "true" : args->values[name]);
         job::Job job = oneshot_job(args->kind, given, args->output);

@@ -14,7 +14,8 @@ add_executable(kiln_gpu_tests
   gpu/gpu_environment.cpp
   gpu/perlin_reference.cpp
   gpu/test_noise.cpp
-  gpu/test_bake.cpp)
+  gpu/test_bake.cpp
+  gpu/test_bump.cpp)
 target_link_libraries(kiln_gpu_tests PRIVATE kiln_lib GTest::gtest)
 gtest_discover_tests(kiln_gpu_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "KILN_VALIDATION=1")
 

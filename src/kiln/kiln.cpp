@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <map>
+#include <set>
 
 #include "kiln/bakers/baker.h"
 #include "kiln/core/text.h"
@@ -69,38 +70,60 @@ void Session::check_validation() {
                                              " message(s); the first: ", messages.front()));
 }
 
-void Session::run(const job::Job& job, const std::vector<std::size_t>& order,
-                  const std::function<void(const job::Entry&, bakers::TaskResult&, double)>& sink) {
+std::vector<std::pair<std::string, std::string>> Session::run(
+    const job::Job& job, const std::vector<std::size_t>& order, const std::set<std::string>& wanted,
+    const std::function<void(const job::Entry&, bakers::TaskResult&, double)>& sink) {
   gpu::Context& ctx = gpu();
+  // How many planned entries need each result; a result is dropped when none still do. An input
+  // that its consumer fuses (evaluates itself) needs no result, and is not baked for it.
+  std::map<std::string, int> consumers;
+  std::map<std::string, std::string> fused_into;
+  for (std::size_t i : order) {
+    const job::Entry& consumer = job.entries[i];
+    const bakers::Baker* baker = bakers::find_baker(consumer.kind);
+    for (const auto& in : consumer.inputs) {
+      if (baker->fuses && baker->fuses(*job.find(in))) fused_into[in] = consumer.name;
+      else ++consumers[in];
+    }
+  }
+  auto needed = [&](const job::Entry& e) { return wanted.count(e.name) || consumers[e.name] > 0; };
+  std::vector<std::pair<std::string, std::string>> skipped;
   for (std::size_t i : order) {
     const job::Entry& entry = job.entries[i];
-    ctx.require_budget(bakers::find_baker(entry.kind)->device_bytes(entry),
+    if (!needed(entry)) continue;
+    ctx.require_budget(bakers::find_baker(entry.kind)->device_bytes(entry, job),
                        job.file.empty() ? cat("kiln ", entry.kind) : cat("bake.", entry.name));
   }
-  // How many planned entries still need each result; a result is dropped when none do.
-  std::map<std::string, int> consumers;
-  for (std::size_t i : order)
-    for (const auto& in : job.entries[i].inputs) ++consumers[in];
   std::map<std::string, bakers::TaskResult> results;
   int step = 0;
   for (std::size_t i : order) {
     const job::Entry& entry = job.entries[i];
+    if (!needed(entry)) {
+      skipped.emplace_back(entry.name, cat("fused into bake.", fused_into[entry.name], ", which evaluates it itself"));
+      continue;
+    }
     const auto start = std::chrono::steady_clock::now();
     options_.log.status(cat("[", ++step, "/", order.size(), "] baking ", entry.name));
+    const bakers::Baker* baker = bakers::find_baker(entry.kind);
     bakers::BakeInputs inputs;
-    for (const auto& in : entry.inputs) inputs.entries[in] = &results.at(in);
-    bakers::TaskResult result = bakers::find_baker(entry.kind)->bake(ctx, entry, inputs, options_.log);
+    inputs.job = &job;
+    for (const auto& in : entry.inputs) {
+      if (baker->fuses && baker->fuses(*job.find(in))) inputs.fused[in] = job.find(in);
+      else inputs.entries[in] = &results.at(in);
+    }
+    bakers::TaskResult result = baker->bake(ctx, entry, inputs, options_.log);
     sink(entry, result, ms_since(start));
-    for (const auto& in : entry.inputs)
-      if (--consumers[in] == 0) results.erase(in);
+    for (const auto& [name, r] : inputs.entries)
+      if (--consumers[name] == 0) results.erase(name);
     if (consumers[entry.name] > 0) results.emplace(entry.name, std::move(result));
   }
   options_.log.end_status();
+  return skipped;
 }
 
 io::Image Session::compute(const job::Job& job, const std::string& name) {
   io::Image image;
-  run(job, job::plan(job, {name}).order, [&](const job::Entry& e, bakers::TaskResult& r, double) {
+  run(job, job::plan(job, {name}).order, {name}, [&](const job::Entry& e, bakers::TaskResult& r, double) {
     if (e.name == name) image = std::move(r.image);
   });
   check_validation();
@@ -122,7 +145,13 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
     by_name[t.name] = t;
   }
   report.device = gpu().info().name;
-  run(job, plan.order, [&](const job::Entry& entry, bakers::TaskResult& result, double compute_ms) {
+  // What the user asked for: the targets, or every entry with an output. Other planned entries
+  // are baked only where a consumer needs their result.
+  std::set<std::string> wanted(targets.begin(), targets.end());
+  if (targets.empty())
+    for (std::size_t i : plan.order)
+      if (job.entries[i].has("output")) wanted.insert(job.entries[i].name);
+  auto fused = run(job, plan.order, wanted, [&](const job::Entry& entry, bakers::TaskResult& result, double compute_ms) {
     TaskReport t;
     t.name = entry.name;
     t.kind = entry.kind;
@@ -152,6 +181,14 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
                              " ms, encode ", json_number(t.encode_ms), " ms)"));
     by_name[t.name] = t;
   });
+  for (const auto& [name, reason] : fused) {
+    TaskReport t;
+    t.name = name;
+    t.kind = job.find(name)->kind;
+    t.status = "skipped";
+    t.reason = reason;
+    by_name[name] = t;
+  }
   for (const auto& e : job.entries) report.tasks.push_back(by_name.at(e.name));
   report.wall_ms = ms_since(start);
   check_validation();

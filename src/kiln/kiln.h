@@ -2,6 +2,7 @@
 // The one entry point of the kiln library, called by the CLI and the tests alike.
 #include <filesystem>
 #include <functional>
+#include <set>
 #include <memory>
 #include <string>
 #include <vector>
@@ -75,9 +76,12 @@ class Session {
   void check_validation();
 
  private:
-  // Runs the planned entries in order; `sink` gets each result (and may keep it).
-  void run(const job::Job& job, const std::vector<std::size_t>& order,
-           const std::function<void(const job::Entry&, bakers::TaskResult&, double compute_ms)>& sink);
+  // Runs the planned entries in order; `sink` gets each result (and may keep it). Entries that
+  // are neither `wanted` nor needed by another (their consumers fuse them) are not baked: the
+  // returned list names them, each with the reason.
+  std::vector<std::pair<std::string, std::string>> run(
+      const job::Job& job, const std::vector<std::size_t>& order, const std::set<std::string>& wanted,
+      const std::function<void(const job::Entry&, bakers::TaskResult&, double compute_ms)>& sink);
 
   SessionOptions options_;
   std::unique_ptr<gpu::Context> context_;

@@ -96,3 +96,20 @@ TEST(Schema, NumbersCanonicaliseToRoundTripText) {
   ASSERT_FALSE(parse_text(number, "16777216.25", v));
   EXPECT_EQ(std::stod(v.canonical()), 16777216.25);
 }
+
+TEST(Schema, WordsTakeOnePerAxisAndRepeatTheLast) {
+  KeyDef k{"wrap", ValueType::Words, "", "repeat", 0, 0, {"repeat", "clamp", "mirror"}, 2};
+  Value v;
+  ASSERT_FALSE(parse_text(k, "clamp", v));
+  EXPECT_EQ(v.words, (std::vector<std::string>{"clamp", "clamp"}));
+  ASSERT_FALSE(parse_text(k, "repeat,mirror", v));
+  EXPECT_EQ(v.canonical(), "[\"repeat\", \"mirror\"]");
+  auto e = parse_text(k, "repeat,clmp", v);
+  ASSERT_TRUE(e);
+  EXPECT_NE(e->find("did you mean 'clamp'"), std::string::npos) << *e;
+  EXPECT_TRUE(parse_text(k, "repeat,clamp,mirror", v));
+  auto tbl = toml::parse("w = [\"clamp\", \"repeat\"]\nbad = [1]\n");
+  ASSERT_FALSE(parse_toml(k, *tbl.get("w"), v));
+  EXPECT_EQ(v.words, (std::vector<std::string>{"clamp", "repeat"}));
+  EXPECT_TRUE(parse_toml(k, *tbl.get("bad"), v));
+}

@@ -25,6 +25,8 @@ struct TaskResult {
 
 struct BakeInputs {
   std::map<std::string, const TaskResult*> entries;  // results of the entries this one uses
+  std::map<std::string, const job::Entry*> fused;    // entries this baker evaluates itself (see Baker::fuses)
+  const job::Job* job = nullptr;                     // for file inputs and entry lookups
 };
 
 struct Baker {
@@ -32,7 +34,10 @@ struct Baker {
   std::function<TaskResult(gpu::Context&, const job::Entry&, const BakeInputs&, const Log&)> bake;
   // Device memory the entry's bake needs at most: checked against the budget for every planned
   // entry before the first one runs, so a job that cannot finish writes nothing.
-  std::function<std::uint64_t(const job::Entry&)> device_bytes;
+  std::function<std::uint64_t(const job::Entry&, const job::Job&)> device_bytes;
+  // True when this baker computes what it needs from `input`'s recipe itself, in its own pass
+  // (a bump map of noise uses the noise's analytic gradient): `input` is then not baked for it.
+  std::function<bool(const job::Entry& input)> fuses;
 };
 
 // Every kind kiln bakes, in the order `--help` lists them.

@@ -321,7 +321,7 @@ Baker noise_baker() {
           [](gpu::Context& ctx, const job::Entry& e, const BakeInputs&, const Log&) {
             return bake_noise(ctx, noise_settings(e));
           },
-          [](const job::Entry& e) { return noise_device_bytes(noise_settings(e)); }};
+          [](const job::Entry& e, const job::Job&) { return noise_device_bytes(noise_settings(e)); }};
 }
 
 }  // namespace kiln::bakers

@@ -1,10 +1,11 @@
 #include "kiln/bakers/baker.h"
+#include "kiln/bakers/bump.h"
 #include "kiln/bakers/noise.h"
 
 namespace kiln::bakers {
 
 const std::vector<Baker>& all_bakers() {
-  static const std::vector<Baker> bakers = {noise_baker()};
+  static const std::vector<Baker> bakers = {noise_baker(), bump_baker()};
   return bakers;
 }
 

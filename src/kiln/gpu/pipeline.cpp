@@ -14,9 +14,16 @@ std::span<const std::uint32_t> embedded_spirv(std::string_view name);  // genera
 VkDescriptorType descriptor_type(Binding b) {
   switch (b) {
     case Binding::Uniform: return VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER;
-    case Binding::UintTexels: return VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
+    case Binding::UintTexels:
+    case Binding::Vec4Texels: return VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
     default: return VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
   }
+}
+
+bool is_texel_buffer(Binding b) { return b == Binding::UintTexels || b == Binding::Vec4Texels; }
+
+VkFormat texel_format(Binding b) {
+  return b == Binding::Vec4Texels ? VK_FORMAT_R32G32B32A32_SFLOAT : VK_FORMAT_R32_UINT;
 }
 
 ComputePipeline::ComputePipeline(Context& ctx, const PipelineDesc& desc)

@@ -11,9 +11,9 @@ namespace kiln::gpu {
 class Context;
 
 // Uniform buffers suit small read-only data read at the same address by every invocation (CPU
-// drivers load them once per SIMD batch). Texel buffers (32-bit unsigned texels) suit read-only
+// drivers load them once per SIMD batch). Texel buffers (uint or vec4 texels) suit read-only
 // tables read at scattered addresses: lavapipe gathers from them faster than from storage buffers.
-enum class Binding { Uniform, Storage, UintTexels };
+enum class Binding { Uniform, Storage, UintTexels, Vec4Texels };
 
 struct PipelineDesc {
   std::string kernel;                     // name of compute/<kernel>.comp
@@ -23,6 +23,8 @@ struct PipelineDesc {
 };
 
 VkDescriptorType descriptor_type(Binding b);
+bool is_texel_buffer(Binding b);
+VkFormat texel_format(Binding b);
 
 class ComputePipeline {
  public:

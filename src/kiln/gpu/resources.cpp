@@ -148,10 +148,10 @@ void CommandRecorder::dispatch(const ComputePipeline& pipeline, std::span<const 
     writes[i].dstBinding = static_cast<std::uint32_t>(i);
     writes[i].descriptorCount = 1;
     writes[i].descriptorType = descriptor_type(pipeline.bindings()[i]);
-    if (pipeline.bindings()[i] == Binding::UintTexels) {
+    if (is_texel_buffer(pipeline.bindings()[i])) {
       VkBufferViewCreateInfo view_info{VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO};
       view_info.buffer = buffers[i]->handle();
-      view_info.format = VK_FORMAT_R32_UINT;
+      view_info.format = texel_format(pipeline.bindings()[i]);
       view_info.range = VK_WHOLE_SIZE;
       KILN_VK(vkCreateBufferView, dev, &view_info, nullptr, &views[i]);
       views_.push_back(views[i]);

@@ -51,6 +51,7 @@ struct Image {
   int width = 0, height = 0;
   std::vector<std::string> channels;  // names, in storage order
   Pixels pixels;                      // width * height * channels.size()
+  std::string stored_as = "float";    // the source file's pixel type ("uint8", "half", ...)
 
   std::size_t channel_count() const { return channels.size(); }
   float& at(int x, int y, int c) { return pixels[(std::size_t(y) * width + x) * channels.size() + c]; }

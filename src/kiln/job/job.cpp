@@ -54,6 +54,11 @@ fs::path Job::output_path(const Entry& e) const {
   return p.is_absolute() ? p : (output_dir / p).lexically_normal();
 }
 
+fs::path Job::input_path(const Entry& e, std::string_view key) const {
+  fs::path p(e.text(key));
+  return p.is_absolute() ? p : (input_dir / p).lexically_normal();
+}
+
 Override parse_override(const std::string& spelled) {
   auto eq = spelled.find('=');
   auto dot = spelled.find('.');
@@ -206,6 +211,7 @@ Job parse_job_file(const fs::path& file, const std::vector<KindSchema>& kinds, c
     }
   }
   job.output_dir = options.output_dir ? fs::absolute(*options.output_dir) : (base / output_dir);
+  job.input_dir = base;
   job.output_dir = job.output_dir.lexically_normal();
 
   auto* bake = root.get("bake");
@@ -289,6 +295,7 @@ Job make_oneshot_job(const KindSchema& schema, const std::vector<std::pair<std::
   Job job;
   job.allow_outside = true;
   job.output_dir = fs::current_path();
+  job.input_dir = fs::current_path();
   Entry e;
   e.name = schema.kind;
   e.kind = schema.kind;

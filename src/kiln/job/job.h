@@ -45,11 +45,14 @@ class Entry {
 struct Job {
   std::filesystem::path file;        // the job file; empty for one-shot commands
   std::filesystem::path output_dir;  // absolute
+  std::filesystem::path input_dir;   // file inputs are relative to it: the job file's folder, or the cwd
   bool allow_outside = false;        // outputs may leave output_dir (one-shot commands, --allow-outside)
   std::vector<Entry> entries;        // in file order
 
   const Entry* find(std::string_view name) const;
   std::filesystem::path output_path(const Entry& e) const;  // "" for an intermediate
+  // The file an Input key names (when it does not name an entry).
+  std::filesystem::path input_path(const Entry& e, std::string_view key) const;
 };
 
 struct Override {

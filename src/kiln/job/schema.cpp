@@ -1,5 +1,6 @@
 #include "kiln/job/schema.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 
@@ -77,6 +78,21 @@ std::optional<std::string> finish_numbers(const KeyDef& k, std::vector<double> n
   return std::nullopt;
 }
 
+std::optional<std::string> finish_words(const KeyDef& k, std::vector<std::string> words, Value& out) {
+  if (words.empty() || int(words.size()) > k.max_len)
+    return cat("takes 1 to ", k.max_len, " of ", join(k.choices, " | "), " (got ", words.size(), ")");
+  for (const auto& w : words) {
+    if (std::find(k.choices.begin(), k.choices.end(), w) == k.choices.end()) {
+      std::string near = nearest(w, k.choices);
+      return cat("must be ", k.allowed(), " (got '", w, "')", near.empty() ? "" : cat("; did you mean '", near, "'?"));
+    }
+  }
+  while (int(words.size()) < k.max_len) words.push_back(words.back());
+  out.type = k.type;
+  out.words = std::move(words);
+  return std::nullopt;
+}
+
 std::optional<std::string> check_choice(const KeyDef& k, const std::string& s, Value& out) {
   for (const auto& c : k.choices)
     if (c == s) {
@@ -104,6 +120,11 @@ std::string Value::canonical() const {
       for (std::size_t i = 0; i < numbers.size(); ++i) s += (i ? ", " : "") + format_double(numbers[i]);
       return s + "]";
     }
+    case ValueType::Words: {
+      std::string s = "[";
+      for (std::size_t i = 0; i < words.size(); ++i) s += (i ? ", " : "") + quote(words[i]);
+      return s + "]";
+    }
     default: return quote(text);
   }
 }
@@ -116,6 +137,7 @@ std::string KeyDef::allowed() const {
     case ValueType::Enum: return cat("one of ", join(choices, " | "));
     case ValueType::String: return "a string";
     case ValueType::Input: return "an entry name or an image path";
+    case ValueType::Words: return cat("1 to ", max_len, " of ", join(choices, " | "));
     case ValueType::Size: return cat("N or W,H with integers ", range_text(*this));
     case ValueType::Vector: return cat("1 to ", max_len, " numbers ", range_text(*this));
     case ValueType::Seed: return cat("\"", choices.at(0), "\" or an integer seed ", range_text(*this));
@@ -164,6 +186,11 @@ std::optional<std::string> parse_text(const KeyDef& k, std::string_view raw, Val
         nums.push_back(v);
       }
       return finish_numbers(k, std::move(nums), out);
+    }
+    case ValueType::Words: {
+      std::vector<std::string> words;
+      for (const auto& w : split(text, ',')) words.push_back(trim(w));
+      return finish_words(k, std::move(words), out);
     }
     case ValueType::Seed: {
       if (text == k.choices.at(0)) {
@@ -248,6 +275,21 @@ std::optional<std::string> parse_toml(const KeyDef& k, const toml::node& node, V
         return wrong();
       }
       return finish_numbers(k, std::move(nums), out);
+    }
+    case ValueType::Words: {
+      std::vector<std::string> words;
+      if (auto s = node.as_string()) {
+        words.push_back(s->get());
+      } else if (auto arr = node.as_array()) {
+        for (const auto& el : *arr) {
+          auto w = el.as_string();
+          if (!w) return wrong();
+          words.push_back(w->get());
+        }
+      } else {
+        return wrong();
+      }
+      return finish_words(k, std::move(words), out);
     }
     case ValueType::Seed: {
       if (auto s = node.as_string()) {

@@ -25,12 +25,14 @@ enum class ValueType {
   Vector,  // 1..max_len reals in [min, max]; shorter lists are padded with `pad`
   Seed,    // the word choices[0] (e.g. "reference") or an integer in [min, max]
   Input,   // the name of another entry, or a file path relative to the job file
+  Words,   // 1..max_len of `choices` (e.g. one wrap mode per axis); shorter lists repeat the last
 };
 
 struct Value {
   ValueType type = ValueType::String;
   std::vector<double> numbers;  // Int, Number, Bool (0/1), Size, Vector, Seed (when numeric)
   std::string text;             // Enum, String, Input, Seed (when a word)
+  std::vector<std::string> words;  // Words
 
   // The value as TOML, for recipes: integers plainly, reals at round-trip precision.
   std::string canonical() const;

@@ -1,0 +1,85 @@
+#version 450
+// Derivative map of one band of a height map: dD/du and dD/dv per unit of normalised texture
+// coordinate, by central, fourth-order central, Sobel or Scharr differences. SPEC section 2.
+//
+// The host lays each band out with 4 halo rows above and below and 4 halo columns left and right,
+// filled by the wrap mode (repeat, mirror, or the edge value for clamp), so the kernel reads
+// no index outside the band. Under clamp, texels near the edge take one-sided stencils instead.
+#extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
+#include "stencils.glsl"
+
+layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
+
+layout(constant_id = 0) const int FILTER = 1;          // 0 central, 1 central4, 2 sobel, 3 scharr
+layout(constant_id = 1) const bool CLAMP_U = false;     // one-sided stencils at the left and right edges
+layout(constant_id = 2) const bool CLAMP_V = false;     // ... at the top and bottom edges
+
+// Heights as vec4s: each invocation bakes the 4 texels of one vec4, reading whole vec4s only.
+layout(binding = 0) uniform samplerBuffer heights;
+layout(std430, binding = 1) writeonly buffer Derivatives { vec2 derivatives[]; };
+
+layout(push_constant) uniform Push {
+  int width, height;  // the whole map, texels
+  int row0, rows;     // this band
+  int stride4;        // vec4s per input row (with the halo columns)
+  float scale_u;      // height_scale * width: per-texel step -> per unit of u
+  float scale_v;      // height_scale * height
+} pc;
+
+const int HALO = 4;
+
+vec4 fetch(int local_row, int quad) { return texelFetch(heights, local_row * pc.stride4 + quad); }
+
+// The 12 samples around the invocation's quad in one input row: columns 4q-4 .. 4q+7.
+void row_window(int local_row, int q, out float w[12]) {
+  vec4 a = fetch(local_row, q), b = fetch(local_row, q + 1), c = fetch(local_row, q + 2);
+  w = float[12](a.x, a.y, a.z, a.w, b.x, b.y, b.z, b.w, c.x, c.y, c.z, c.w);
+}
+
+void main() {
+  int q = int(gl_GlobalInvocationID.x);
+  int jb = int(gl_GlobalInvocationID.y);
+  if (4 * q >= pc.width || jb >= pc.rows) return;
+  int j = pc.row0 + jb;
+  int l = jb + HALO;
+  const bool fourth = FILTER == 1;
+  const bool smoothed = FILTER >= 2;
+  // Sobel blurs across the axis with (1, 2, 1) / 4, Scharr with (3, 10, 3) / 16.
+  const vec3 blur = FILTER == 3 ? vec3(3.0, 10.0, 3.0) / 16.0 : vec3(1.0, 2.0, 1.0) / 4.0;
+
+  float w0[12], wm[12], wp[12];  // rows j, j-1, j+1
+  row_window(l, q, w0);
+  if (smoothed) {
+    row_window(l - 1, q, wm);
+    row_window(l + 1, q, wp);
+  }
+  // The quad's columns in rows j-4 .. j+4, for the v derivative.
+  float col[4][12];
+  [[unroll]] for (int d = -HALO; d < HALO; ++d) {
+    vec4 v = fetch(l + d, q + 1);
+    col[0][d + HALO] = v.x; col[1][d + HALO] = v.y; col[2][d + HALO] = v.z; col[3][d + HALO] = v.w;
+  }
+  vec4 last = fetch(l + HALO, q + 1);
+  col[0][2 * HALO] = last.x; col[1][2 * HALO] = last.y; col[2][2 * HALO] = last.z; col[3][2 * HALO] = last.w;
+
+  [[unroll]] for (int t = 0; t < 4; ++t) {
+    int i = 4 * q + t;
+    if (i >= pc.width) break;
+    int x = t + HALO;
+    float du, dv;
+    if (smoothed) {
+      du = blur.x * derivative(wm, x, i, pc.width, false, CLAMP_U) + blur.y * derivative(w0, x, i, pc.width, false, CLAMP_U) +
+           blur.z * derivative(wp, x, i, pc.width, false, CLAMP_U);
+      // v differences of the three neighbouring columns, blurred along u.
+      float dm = 0.5 * (wp[x - 1] - wm[x - 1]), d0 = 0.5 * (wp[x] - wm[x]), dp = 0.5 * (wp[x + 1] - wm[x + 1]);
+      dv = blur.x * dm + blur.y * d0 + blur.z * dp;
+      // At a clamped top or bottom edge: one-sided in v, on the texel's own column only.
+      if (CLAMP_V && (j == 0 || j == pc.height - 1)) dv = derivative(col[t], HALO, j, pc.height, false, true);
+    } else {
+      du = derivative(w0, x, i, pc.width, fourth, CLAMP_U);
+      dv = derivative(col[t], HALO, j, pc.height, fourth, CLAMP_V);
+    }
+    derivatives[uint(jb) * uint(pc.width) + uint(i)] = vec2(du * pc.scale_u, dv * pc.scale_v);
+  }
+}

@@ -1,0 +1,322 @@
+#include "kiln/bakers/bump.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "kiln/bakers/noise.h"
+#include "kiln/core/parallel.h"
+#include "kiln/core/text.h"
+#include "kiln/gpu/context.h"
+#include "kiln/gpu/pipeline.h"
+#include "kiln/gpu/resources.h"
+#include "kiln/io/image_reader.h"
+
+namespace kiln::bakers {
+
+using job::KeyDef;
+using job::ValueType;
+
+namespace {
+
+constexpr int kHalo = 4;  // rows and columns around each band (compute/bump.comp HALO)
+constexpr std::uint64_t kBandLimit = 64ull << 20;
+
+Wrap wrap_of(const std::string& w) { return w == "clamp" ? Wrap::Clamp : w == "mirror" ? Wrap::Mirror : Wrap::Repeat; }
+
+const char* axes_text = "u = (i + 0.5) / width rightwards, v = (j + 0.5) / height downwards (row 0 at the top)";
+
+// The device bands a map of `rows` x `width` splits into, each at most kBandLimit bytes per buffer.
+int rows_per_band(gpu::Context& ctx, std::uint64_t bytes_per_row) {
+  const std::uint64_t limit = std::min<std::uint64_t>(ctx.info().limits.max_storage_buffer_range, kBandLimit);
+  return static_cast<int>(std::max<std::uint64_t>(1, limit / bytes_per_row));
+}
+
+// Reads the result bands back into one host image.
+void read_bands(const std::vector<gpu::Buffer>& bands, io::Image& image) {
+  std::uint64_t offset = 0;
+  for (const auto& b : bands) {
+    parallel_copy(reinterpret_cast<char*>(image.pixels.data()) + offset, b.data(), b.size());
+    offset += b.size();
+  }
+}
+
+// The normal map of derivative bands already on the device, recorded after them.
+void record_encode(gpu::Context& ctx, gpu::CommandRecorder& rec, const gpu::ComputePipeline& pipeline,
+                   const gpu::Buffer& derivatives, gpu::Buffer& normals, std::uint32_t texels, const BumpSettings& s) {
+  (void)ctx;
+  struct {
+    std::uint32_t texels;
+    float inv_tile_u, inv_tile_v, green;
+  } push = {texels, float(1.0 / s.tile_u), float(1.0 / s.tile_v), s.green_up ? -1.0f : 1.0f};
+  const gpu::Buffer* bind[] = {&derivatives, &normals};
+  rec.dispatch(pipeline, bind, &push, sizeof push, (texels / 4 + 63) / 64 + 1, 1);
+}
+
+std::vector<std::string> map_channels(const BumpSettings& s) {
+  return s.map == BumpMap::Normal ? std::vector<std::string>{"R", "G", "B"} : std::vector<std::string>{"dDdu", "dDdv"};
+}
+
+std::vector<std::pair<std::string, std::string>> map_header(const BumpSettings& s) {
+  std::string channels =
+      s.map == BumpMap::Normal
+          ? cat("R, G, B: tangent-space normal (", s.unorm ? "unorm n * 0.5 + 0.5" : "signed", "), +X towards +u, +Y towards ",
+                s.green_up ? "the top row (OpenGL)" : "the bottom row (DirectX)", ", tile ", format_double(s.tile_u), " x ",
+                format_double(s.tile_v), " world units")
+          : "dDdu, dDdv: derivatives of the displacement D = height_scale * (h - mid_level), world units per unit of "
+            "normalised texture coordinate";
+  return {{"kiln:axes", axes_text}, {"kiln:channels", channels}};
+}
+
+}  // namespace
+
+int wrap_index(int r, int n, Wrap w) {
+  switch (w) {
+    case Wrap::Clamp: return std::clamp(r, 0, n - 1);
+    case Wrap::Mirror: {  // mirrored repeat, as GL_MIRRORED_REPEAT: ... 1 0 | 0 1 ... n-1 | n-1 ...
+      int m = ((r % (2 * n)) + 2 * n) % (2 * n);
+      return m < n ? m : 2 * n - 1 - m;
+    }
+    default: return ((r % n) + n) % n;
+  }
+}
+
+BumpSettings bump_settings(const job::Entry& e) {
+  BumpSettings s;
+  s.height_scale = e.number("height_scale");
+  s.mid_level = e.number("mid_level");
+  const std::string& f = e.text("filter");
+  s.filter = f == "central" ? BumpFilter::Central
+             : f == "sobel" ? BumpFilter::Sobel
+             : f == "scharr" ? BumpFilter::Scharr
+                             : BumpFilter::Central4;
+  s.wrap_u = wrap_of(e.setting("wrap").value.words.at(0));
+  s.wrap_v = wrap_of(e.setting("wrap").value.words.at(1));
+  s.map = e.text("map") == "normal" ? BumpMap::Normal : BumpMap::Derivatives;
+  s.tile_u = e.numbers("tile_size")[0];
+  s.tile_v = e.numbers("tile_size")[1];
+  s.green_up = e.text("green") == "gl";
+  s.unorm = e.text("encoding") == "unorm";
+  return s;
+}
+
+TaskResult bump_from_heights(gpu::Context& ctx, const io::Image& heights, int channel, const BumpSettings& s) {
+  const int W = heights.width, H = heights.height;
+  const int min_texels = s.filter == BumpFilter::Central4 ? 5 : 3;
+  if ((s.wrap_u == Wrap::Clamp && W < min_texels) || (s.wrap_v == Wrap::Clamp && H < min_texels))
+    throw Error(ExitCode::InvalidInput, cat("a ", W, "x", H, " height map is too small for one-sided stencils under "
+                                            "wrap = clamp (at least ", min_texels, " texels per clamped axis)"));
+  // Contiguous heights of the chosen channel, and the padded column of each input column.
+  std::vector<float> h(std::size_t(W) * H);
+  const std::size_t nc = heights.channel_count();
+  for (std::size_t k = 0; k < h.size(); ++k) h[k] = heights.pixels[k * nc + channel];
+  const int stride4 = (W + 2 * kHalo + 3) / 4;
+  std::vector<int> column(std::size_t(stride4) * 4);
+  for (int p = 0; p < int(column.size()); ++p) column[p] = wrap_index(p - kHalo, W, s.wrap_u);
+
+  const std::uint64_t in_row = std::uint64_t(stride4) * 16, out_row = std::uint64_t(W) * 8;
+  const std::uint64_t map_row = std::uint64_t(W) * (s.map == BumpMap::Normal ? 12 : 8);
+  const int per_band = std::max(1, std::min(rows_per_band(ctx, std::max(out_row, map_row)), rows_per_band(ctx, in_row) - 2 * kHalo));
+  const int bands = (H + per_band - 1) / per_band;
+
+  using gpu::Binding;
+  gpu::ComputePipeline derive(ctx, {"bump", {Binding::Vec4Texels, Binding::Storage}, 28,
+                                    {static_cast<std::uint32_t>(s.filter), s.wrap_u == Wrap::Clamp ? 1u : 0u,
+                                     s.wrap_v == Wrap::Clamp ? 1u : 0u}});
+  std::unique_ptr<gpu::ComputePipeline> encode;
+  if (s.map == BumpMap::Normal)
+    encode = std::make_unique<gpu::ComputePipeline>(
+        ctx, gpu::PipelineDesc{"bump_encode", {Binding::Storage, Binding::Storage}, 16, {s.unorm ? 1u : 0u}});
+
+  std::vector<gpu::Buffer> inputs, derivs, outputs;
+  gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(2 * bands));
+  for (int b = 0; b < bands; ++b) {
+    const int row0 = b * per_band, rows = std::min(per_band, H - row0);
+    inputs.emplace_back(ctx, in_row * (rows + 2 * kHalo), "height band", false);
+    auto* dst = static_cast<float*>(inputs.back().data());
+    for (int lr = 0; lr < rows + 2 * kHalo; ++lr) {
+      const float* src = h.data() + std::size_t(wrap_index(row0 - kHalo + lr, H, s.wrap_v)) * W;
+      float* out = dst + std::size_t(lr) * stride4 * 4;
+      std::memcpy(out + kHalo, src, std::size_t(W) * sizeof(float));
+      for (int p = 0; p < kHalo; ++p) out[p] = src[column[p]];
+      for (int p = kHalo + W; p < stride4 * 4; ++p) out[p] = src[column[p]];
+    }
+    derivs.emplace_back(ctx, out_row * rows, "derivative band");
+    struct {
+      std::int32_t width, height, row0, rows, stride4;
+      float scale_u, scale_v;
+    } push = {W, H, row0, rows, stride4, float(s.height_scale * W), float(s.height_scale * H)};
+    const gpu::Buffer* bind[] = {&inputs.back(), &derivs.back()};
+    rec.dispatch(derive, bind, &push, sizeof push, ((W + 3) / 4 + 63) / 64, static_cast<std::uint32_t>(rows));
+    if (encode) {
+      outputs.emplace_back(ctx, map_row * rows, "normal band");
+      rec.barrier();
+      record_encode(ctx, rec, *encode, derivs.back(), outputs.back(), std::uint32_t(W) * rows, s);
+    }
+  }
+  TaskResult result;
+  result.gpu_ms = rec.submit_and_wait();
+  result.image.width = W;
+  result.image.height = H;
+  result.image.channels = map_channels(s);
+  result.image.pixels.resize(std::size_t(W) * H * result.image.channels.size());
+  read_bands(encode ? outputs : derivs, result.image);
+  result.header = map_header(s);
+  return result;
+}
+
+TaskResult bump_from_derivatives(gpu::Context& ctx, io::Image derivatives, const BumpSettings& s) {
+  TaskResult result;
+  result.header = map_header(s);
+  if (s.map == BumpMap::Derivatives) {
+    result.image = std::move(derivatives);
+    result.image.channels = map_channels(s);
+    return result;
+  }
+  const int W = derivatives.width, H = derivatives.height;
+  const std::uint64_t in_row = std::uint64_t(W) * 8, out_row = std::uint64_t(W) * 12;
+  const int per_band = rows_per_band(ctx, out_row);
+  const int bands = (H + per_band - 1) / per_band;
+  using gpu::Binding;
+  gpu::ComputePipeline encode(ctx, {"bump_encode", {Binding::Storage, Binding::Storage}, 16, {s.unorm ? 1u : 0u}});
+  std::vector<gpu::Buffer> inputs, outputs;
+  gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(bands));
+  for (int b = 0; b < bands; ++b) {
+    const int row0 = b * per_band, rows = std::min(per_band, H - row0);
+    inputs.emplace_back(ctx, in_row * rows, "derivative band", false);
+    parallel_copy(inputs.back().data(), derivatives.pixels.data() + std::size_t(row0) * W * 2, in_row * rows);
+    outputs.emplace_back(ctx, out_row * rows, "normal band");
+    record_encode(ctx, rec, encode, inputs.back(), outputs.back(), std::uint32_t(W) * rows, s);
+  }
+  result.gpu_ms = rec.submit_and_wait();
+  result.image.width = W;
+  result.image.height = H;
+  result.image.channels = map_channels(s);
+  result.image.pixels.resize(std::size_t(W) * H * 3);
+  read_bands(outputs, result.image);
+  return result;
+}
+
+namespace {
+
+// First non-finite texel of a channel, as an error that names it (exit 3).
+void require_finite(const io::Image& img, int channel, const std::string& what) {
+  const std::size_t nc = img.channel_count();
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) {
+      float v = img.pixels[(std::size_t(y) * img.width + x) * nc + channel];
+      if (!std::isfinite(v))
+        throw Error(ExitCode::InvalidInput, cat(what, ": texel (", x, ", ", y, ") of channel ", img.channels[channel], " is ",
+                                                std::isnan(v) ? "NaN" : "infinite", "; a height map must be finite"));
+    }
+}
+
+TaskResult bake_bump(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in, const Log& log) {
+  const BumpSettings s = bump_settings(e);
+  const std::string& source = e.text("input");
+  const int channel = static_cast<int>(e.integer("channel"));
+  if (auto f = in.fused.find(source); f != in.fused.end()) {
+    // The noise's own pass evaluates its exact gradient: no height is baked, nothing differenced.
+    NoiseSettings ns = noise_settings(*f->second);
+    ns.derivatives = true;
+    TaskResult noise = bake_noise(ctx, ns);
+    io::Image d;
+    d.width = noise.image.width;
+    d.height = noise.image.height;
+    d.channels = {"dDdu", "dDdv"};
+    d.pixels.resize(std::size_t(d.width) * d.height * 2);
+    for (std::size_t k = 0; k < std::size_t(d.width) * d.height; ++k) {
+      d.pixels[2 * k] = float(s.height_scale * noise.image.pixels[3 * k + 1]);
+      d.pixels[2 * k + 1] = float(s.height_scale * noise.image.pixels[3 * k + 2]);
+    }
+    TaskResult r = bump_from_derivatives(ctx, std::move(d), s);
+    r.gpu_ms += noise.gpu_ms;
+    r.header.emplace_back("kiln:source", cat("analytic gradient of noise entry '", source, "'"));
+    return r;
+  }
+  const io::Image* heights = nullptr;
+  io::Image file;
+  std::string what;
+  if (auto r = in.entries.find(source); r != in.entries.end()) {
+    heights = &r->second->image;
+    what = cat("bake.", source);
+  } else {
+    const auto path = in.job->input_path(e, "input");
+    file = io::read_image(path);
+    heights = &file;
+    what = path.string();
+    if (file.stored_as == "uint8" || file.stored_as == "half")
+      log.warn(cat(what, " stores heights as ", file.stored_as,
+                   file.stored_as == "half" ? " (11 significant bits: about 10% slope error at 4K)" : " (256 levels)",
+                   ", too coarse to differentiate well; use a 16-bit or float height map"));
+  }
+  if (channel >= int(heights->channel_count()))
+    throw Error(ExitCode::InvalidInput, cat(what, " has ", heights->channel_count(), " channel(s); bake.", e.name,
+                                            ".channel = ", channel, " names none of them"));
+  require_finite(*heights, channel, what);
+  TaskResult r = bump_from_heights(ctx, *heights, channel, s);
+  r.header.emplace_back("kiln:source", cat(e.text("filter"), " differences of ", what));
+  return r;
+}
+
+// Device memory of a bump bake: every band's heights (with halo), derivatives and normals.
+std::uint64_t bump_device_bytes(const job::Entry& e, const job::Job& job) {
+  const BumpSettings s = bump_settings(e);
+  const std::string& source = e.text("input");
+  const std::uint64_t map_bytes = s.map == BumpMap::Normal ? 12 : 0;
+  if (const job::Entry* in = job.find(source)) {
+    const std::uint64_t w = std::uint64_t(in->numbers("size")[0]), h = std::uint64_t(in->numbers("size")[1]);
+    if (in->kind == "noise") {
+      NoiseSettings ns = noise_settings(*in);
+      ns.derivatives = true;
+      return noise_device_bytes(ns) + (map_bytes ? w * h * (8 + map_bytes) : 0);
+    }
+    return h * ((w + 2 * kHalo + 3) / 4 * 16 + w * (8 + map_bytes)) + 4 * (w + 12) * 2 * kHalo * 16;
+  }
+  auto [w, h] = io::image_size(job.input_path(e, "input"));
+  const std::uint64_t in_row = std::uint64_t(w + 2 * kHalo + 3) / 4 * 16;
+  const std::uint64_t bands = std::uint64_t(h) * std::uint64_t(w) * 12 / kBandLimit + 1;
+  return std::uint64_t(h) * (in_row + std::uint64_t(w) * (8 + map_bytes)) + bands * 2 * kHalo * in_row;
+}
+
+}  // namespace
+
+Baker bump_baker() {
+  const double inf = std::numeric_limits<double>::infinity();
+  job::KindSchema schema;
+  schema.kind = "bump";
+  schema.summary = "derivative maps (dD/du, dD/dv) and tangent-space normal maps from a height map or a noise entry";
+  schema.keys = {
+      {"input", ValueType::Input, "height map: an image file, or the name of an entry (a noise entry is differentiated exactly)", ""},
+      {"channel", ValueType::Int, "the input channel holding heights (0 = first)", "0", 0, 63},
+      {"height_scale", ValueType::Number, "displacement per unit of input value: D = height_scale * (h - mid_level)", "1",
+       -1e9, 1e9, {}, 1, 0, "world units"},
+      {"mid_level", ValueType::Number, "input value of zero displacement (does not change derivatives)", "0", -1e9, 1e9},
+      {"filter", ValueType::Enum,
+       "difference stencil: central (2nd order), central4 (4th order), sobel, scharr (2nd order + cross blur)",
+       "central4", -inf, inf, {"central", "central4", "sobel", "scharr"}},
+      {"wrap", ValueType::Words, "edges, for u then v: repeat (tiles), clamp (one-sided stencils), mirror", "repeat",
+       -inf, inf, {"repeat", "clamp", "mirror"}, 2},
+      {"map", ValueType::Enum, "what to write: derivatives (dDdu, dDdv) or a tangent-space normal map (R, G, B)",
+       "derivatives", -inf, inf, {"derivatives", "normal"}},
+      {"tile_size", ValueType::Vector, "world size of the tile, L or Lu,Lv (normal maps)", "1", 1e-12, 1e12, {}, 2,
+       std::numeric_limits<double>::quiet_NaN(), "world units"},
+      {"green", ValueType::Enum, "normal map green: gl (+Y towards the top row) or dx (+Y towards the bottom row)", "gl",
+       -inf, inf, {"gl", "dx"}},
+      {"encoding", ValueType::Enum, "normal map values: signed (n) or unorm (n * 0.5 + 0.5)", "signed", -inf, inf,
+       {"signed", "unorm"}},
+  };
+  schema.validate = [](const job::Entry& e) {
+    if (e.has("input")) return;
+    if (e.pos.file.empty()) throw Error(ExitCode::BadUsage, "kiln bump needs an INPUT: a height image");
+    throw job_error(e.pos, cat("bake.", e.name, " needs input = \"...\": a height image path or the name of an entry"));
+  };
+  Baker b;
+  b.schema = schema;
+  b.bake = bake_bump;
+  b.device_bytes = bump_device_bytes;
+  b.fuses = [](const job::Entry& input) { return input.kind == "noise"; };
+  return b;
+}
+
+}  // namespace kiln::bakers

@@ -1,0 +1,196 @@
+// The bump baker against analytic derivatives, convergence orders, and the noise's own gradient.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+
+#include "gpu_environment.h"
+#include "kiln/core/text.h"
+#include "kiln/io/exr_writer.h"
+
+namespace fs = std::filesystem;
+using Flags = std::vector<std::pair<std::string, std::string>>;
+
+namespace {
+
+const double kPi = 3.14159265358979323846;
+
+fs::path scratch_dir() {
+  fs::path d = fs::temp_directory_path() / ("kiln_bump_test_" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d;
+}
+
+// A float EXR height map h(u, v) sampled at texel centres.
+fs::path height_file(const std::string& name, int w, int h, const std::function<double(double, double)>& f) {
+  kiln::io::Image img;
+  img.width = w;
+  img.height = h;
+  img.channels = {"Y"};
+  img.pixels.resize(std::size_t(w) * h);
+  for (int j = 0; j < h; ++j)
+    for (int i = 0; i < w; ++i) img.at(i, j, 0) = float(f((i + 0.5) / w, (j + 0.5) / h));
+  fs::path p = scratch_dir() / (name + ".exr");
+  kiln::io::write_exr(p, img, {});
+  return p;
+}
+
+kiln::io::Image bump(const fs::path& input, Flags flags) {
+  flags.push_back({"input", input.string()});
+  return test_session().compute(kiln::oneshot_job("bump", flags, "unused.exr"), "bump");
+}
+
+struct Wave {  // A sin(2 pi f u) cos(2 pi g v) and its derivatives per unit u and v
+  double a = 0.1, f = 3, g = 2;
+  double h(double u, double v) const { return a * std::sin(2 * kPi * f * u) * std::cos(2 * kPi * g * v); }
+  double du(double u, double v) const { return a * 2 * kPi * f * std::cos(2 * kPi * f * u) * std::cos(2 * kPi * g * v); }
+  double dv(double u, double v) const { return -a * 2 * kPi * g * std::sin(2 * kPi * f * u) * std::sin(2 * kPi * g * v); }
+};
+
+double wave_error(const std::string& filter, int n) {
+  Wave w;
+  auto img = bump(height_file(kiln::cat("wave", n), n, n, [&](double u, double v) { return w.h(u, v); }), {{"filter", filter}});
+  double worst = 0;
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      double u = (i + 0.5) / n, v = (j + 0.5) / n;
+      worst = std::max({worst, std::fabs(img.at(i, j, 0) - w.du(u, v)), std::fabs(img.at(i, j, 1) - w.dv(u, v))});
+    }
+  return worst;
+}
+
+}  // namespace
+
+// The measured order between 64 and 128 texels: 2 for central differences, 4 for central4
+// (the issue's tolerance: within 0.3). At 128 texels the truncation error (~3e-5 for central4)
+// is still ~20x the float rounding of the differences, so the order is not masked by rounding.
+TEST(Bump, ConvergenceOrderOfEachFilter) {
+  for (auto [filter, order] : std::vector<std::pair<std::string, double>>{
+           {"central", 2}, {"central4", 4}, {"sobel", 2}, {"scharr", 2}}) {
+    double e64 = wave_error(filter, 64), e128 = wave_error(filter, 128);
+    double measured = std::log2(e64 / e128);
+    EXPECT_NEAR(measured, order, 0.3) << filter << ": " << e64 << " -> " << e128;
+  }
+}
+
+TEST(Bump, DerivativesArePerUnitTextureCoordinateAtAnyResolution) {
+  // h = 0.25 u on a clamped ramp: dD/du = 0.25 * height_scale at every resolution.
+  for (int n : {16, 64, 256}) {
+    auto img = bump(height_file(kiln::cat("ramp", n), n, n / 2, [](double u, double) { return 0.25 * u; }),
+                    {{"wrap", "clamp"}, {"height_scale", "2"}});
+    for (int j = 0; j < n / 2; ++j)
+      for (int i = 0; i < n; ++i) {
+        ASSERT_NEAR(img.at(i, j, 0), 0.5, 2e-5) << n;
+        ASSERT_NEAR(img.at(i, j, 1), 0.0, 2e-5) << n;
+      }
+  }
+}
+
+// One-sided stencils at clamped edges keep the true slope; clamped samples would halve it.
+TEST(Bump, ClampedLinearRampHasTheSameSlopeAtItsEdgesAsInside) {
+  for (const char* filter : {"central", "central4", "sobel", "scharr"}) {
+    auto img = bump(height_file("plane", 33, 17, [](double u, double v) { return 3 * u - 2 * v; }),
+                    {{"wrap", "clamp"}, {"filter", filter}});
+    for (int j = 0; j < 17; ++j)
+      for (int i = 0; i < 33; ++i) {
+        // float heights up to ~3 differenced and scaled by 33: a few 1e-5.
+        ASSERT_NEAR(img.at(i, j, 0), 3.0, 1e-4) << filter << " at " << i << "," << j;
+        ASSERT_NEAR(img.at(i, j, 1), -2.0, 1e-4) << filter << " at " << i << "," << j;
+      }
+  }
+}
+
+TEST(Bump, RisingToTheRightGivesPositiveSlopeAndANormalLeaningLeft) {
+  fs::path ramp = height_file("rise", 32, 32, [](double u, double) { return u; });
+  auto d = bump(ramp, {{"wrap", "clamp"}});
+  EXPECT_GT(d.at(16, 16, 0), 0.0f);
+  auto gl = bump(ramp, {{"wrap", "clamp"}, {"map", "normal"}, {"tile_size", "2"}});
+  ASSERT_EQ(gl.channels, (std::vector<std::string>{"R", "G", "B"}));
+  // n = normalize(-D_u / L, 0, 1) with D_u = 1 and L = 2.
+  EXPECT_NEAR(gl.at(16, 16, 0), -0.5 / std::sqrt(1.25), 1e-6);
+  EXPECT_NEAR(gl.at(16, 16, 1), 0.0, 1e-6);
+  EXPECT_NEAR(gl.at(16, 16, 2), 1.0 / std::sqrt(1.25), 1e-6);
+}
+
+TEST(Bump, OpenGLAndDirectXNormalsDifferOnlyInGreen) {
+  Wave w;
+  fs::path wave = height_file("wave_gldx", 64, 64, [&](double u, double v) { return w.h(u, v); });
+  auto gl = bump(wave, {{"map", "normal"}, {"green", "gl"}});
+  auto dx = bump(wave, {{"map", "normal"}, {"green", "dx"}});
+  auto unorm = bump(wave, {{"map", "normal"}, {"green", "gl"}, {"encoding", "unorm"}});
+  int flipped = 0;
+  for (int j = 0; j < 64; ++j)
+    for (int i = 0; i < 64; ++i) {
+      ASSERT_EQ(gl.at(i, j, 0), dx.at(i, j, 0));
+      ASSERT_EQ(gl.at(i, j, 1), -dx.at(i, j, 1));
+      ASSERT_EQ(gl.at(i, j, 2), dx.at(i, j, 2));
+      flipped += gl.at(i, j, 1) != 0;
+      for (int c = 0; c < 3; ++c) ASSERT_NEAR(unorm.at(i, j, c), gl.at(i, j, c) * 0.5 + 0.5, 1e-7);
+      // gl: +Y towards the top row, so a height rising downwards (dD/dv > 0) tilts green up.
+      const float dv = float(w.dv((i + 0.5) / 64, (j + 0.5) / 64));
+      if (std::fabs(dv) > 0.1f) ASSERT_EQ(gl.at(i, j, 1) > 0, dv > 0);
+    }
+  EXPECT_GT(flipped, 1000);
+}
+
+TEST(Bump, RepeatWrappedTileableMapHasNoSeam) {
+  // A periodic wave: the edge columns' derivatives are as exact as the interior's.
+  Wave w;
+  const int n = 96;
+  auto img = bump(height_file("wave_seam", n, n, [&](double u, double v) { return w.h(u, v); }), {{"wrap", "repeat"}});
+  double edge = 0, interior = 0;
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      double e = std::fabs(img.at(i, j, 0) - w.du((i + 0.5) / n, (j + 0.5) / n)) +
+                 std::fabs(img.at(i, j, 1) - w.dv((i + 0.5) / n, (j + 0.5) / n));
+      bool at_edge = i < 2 || i >= n - 2 || j < 2 || j >= n - 2;
+      (at_edge ? edge : interior) = std::max(at_edge ? edge : interior, e);
+    }
+  EXPECT_LE(edge, 1.5 * interior + 1e-6);
+}
+
+// A bump map of a noise entry takes the noise's analytic gradient in the noise's own pass. It
+// must agree with fourth-order differences of the baked noise at fine spacing (1/1024 of the
+// texture: truncation ~ (k h)^4 / 30, below 1e-3 of the slope for 4 cells across).
+TEST(Bump, NoiseInputUsesTheAnalyticGradientAndMatchesDifferences) {
+  const std::string job_text =
+      "[bake.n]\nkind = \"noise\"\nsize = 1024\nfrequency = 4\noctaves = 2\ntileable = true\noutput = \"n.exr\"\n"
+      "[bake.fused]\nkind = \"bump\"\ninput = \"n\"\nheight_scale = 0.5\n"
+      "[bake.differenced]\nkind = \"bump\"\ninput = \"n.exr\"\nheight_scale = 0.5\n";
+  fs::path dir = scratch_dir() / "fused";
+  fs::create_directories(dir);
+  {
+    std::ofstream(dir / "job.toml") << job_text;
+  }
+  auto job = kiln::load_job(dir / "job.toml", {});
+  auto report = test_session().bake(job, {"n"});
+  auto fused = test_session().compute(job, "fused");
+  auto differenced = test_session().compute(job, "differenced");
+  ASSERT_EQ(fused.channels, (std::vector<std::string>{"dDdu", "dDdv"}));
+  double worst = 0, largest = 0;
+  for (std::size_t k = 0; k < fused.pixels.size(); ++k) {
+    worst = std::max(worst, double(std::fabs(fused.pixels[k] - differenced.pixels[k])));
+    largest = std::max(largest, double(std::fabs(fused.pixels[k])));
+  }
+  EXPECT_GT(largest, 1.0);
+  EXPECT_LE(worst, 1e-3 * largest);
+  // The fused bake does not bake the noise's height first: the report says so.
+  auto only_fused = test_session().bake(kiln::load_job(dir / "job.toml", {}), {"fused"});
+  EXPECT_EQ(only_fused.tasks[0].status, "skipped");
+  EXPECT_NE(only_fused.tasks[0].reason.find("fused into bake.fused"), std::string::npos) << only_fused.tasks[0].reason;
+}
+
+TEST(Bump, NaNInTheHeightMapIsInvalidInputNamingTheTexel) {
+  fs::path bad = height_file("nan", 8, 8, [](double u, double v) {
+    return (std::fabs(u - 3.5 / 8) < 1e-9 && std::fabs(v - 5.5 / 8) < 1e-9) ? std::nan("") : u;
+  });
+  try {
+    bump(bad, {});
+    FAIL() << "a NaN height was accepted";
+  } catch (const kiln::Error& e) {
+    EXPECT_EQ(e.code(), kiln::ExitCode::InvalidInput);
+    EXPECT_NE(std::string(e.what()).find("texel (3, 5)"), std::string::npos) << e.what();
+  }
+}
