@@ -14,10 +14,12 @@ layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 layout(constant_id = 0) const int FILTER = 1;          // 0 central, 1 central4, 2 sobel, 3 scharr
 layout(constant_id = 1) const bool CLAMP_U = false;     // one-sided stencils at the left and right edges
 layout(constant_id = 2) const bool CLAMP_V = false;     // ... at the top and bottom edges
+layout(constant_id = 3) const bool WRITE_DISPLACEMENT = false;  // also D itself, for surface maps
 
 // Heights as vec4s: each invocation bakes the 4 texels of one vec4, reading whole vec4s only.
 layout(binding = 0) uniform samplerBuffer heights;
 layout(std430, binding = 1) writeonly buffer Derivatives { vec2 derivatives[]; };
+layout(std430, binding = 2) writeonly buffer Displacements { float displacements[]; };
 
 layout(push_constant) uniform Push {
   int width, height;  // the whole map, texels
@@ -25,6 +27,8 @@ layout(push_constant) uniform Push {
   int stride4;        // vec4s per input row (with the halo columns)
   float scale_u;      // height_scale * width: per-texel step -> per unit of u
   float scale_v;      // height_scale * height
+  float height_scale; // D = height_scale * (h - mid_level), world units
+  float mid_level;
 } pc;
 
 const int HALO = 4;
@@ -80,6 +84,8 @@ void main() {
       du = derivative(w0, x, i, pc.width, fourth, CLAMP_U);
       dv = derivative(col[t], HALO, j, pc.height, fourth, CLAMP_V);
     }
-    derivatives[uint(jb) * uint(pc.width) + uint(i)] = vec2(du * pc.scale_u, dv * pc.scale_v);
+    uint k = uint(jb) * uint(pc.width) + uint(i);
+    derivatives[k] = vec2(du * pc.scale_u, dv * pc.scale_v);
+    if (WRITE_DISPLACEMENT) displacements[k] = pc.height_scale * (w0[x] - pc.mid_level);
   }
 }

@@ -41,31 +41,84 @@ void read_bands(const std::vector<gpu::Buffer>& bands, io::Image& image) {
   }
 }
 
-// The normal map of derivative bands already on the device, recorded after them.
-void record_encode(gpu::Context& ctx, gpu::CommandRecorder& rec, const gpu::ComputePipeline& pipeline,
-                   const gpu::Buffer& derivatives, gpu::Buffer& normals, std::uint32_t texels, const BumpSettings& s) {
-  (void)ctx;
+// Surface dimensions as compute/surface.glsl takes them.
+std::pair<float, float> surface_dimensions(const BumpSettings& s) {
+  switch (s.surface) {
+    case Surface::Sphere: return {float(s.radius), 0.0f};
+    case Surface::Cylinder: return {float(s.radius), float(s.length)};
+    case Surface::Torus: return {float(s.radius), float(s.minor_radius)};
+    default: return {float(s.tile_u), float(s.tile_v)};
+  }
+}
+
+std::uint32_t map_channel_count(const BumpSettings& s) {
+  return s.map == BumpMap::Derivatives ? 2 : 3 + (s.fold ? 1 : 0) + (s.angle ? 1 : 0);
+}
+
+std::unique_ptr<gpu::ComputePipeline> surface_pipeline(gpu::Context& ctx, const BumpSettings& s) {
+  if (s.map == BumpMap::Derivatives) return nullptr;
+  using gpu::Binding;
+  return std::make_unique<gpu::ComputePipeline>(
+      ctx, gpu::PipelineDesc{"bump_surface", {Binding::Storage, Binding::Storage, Binding::Storage}, 28,
+                             {static_cast<std::uint32_t>(s.surface), static_cast<std::uint32_t>(s.map), s.exact ? 1u : 0u,
+                              s.unorm ? 1u : 0u, s.fold ? 1u : 0u, s.angle ? 1u : 0u}});
+}
+
+// The surface map of one band whose derivatives and displacements are on the device.
+void record_surface(gpu::CommandRecorder& rec, const gpu::ComputePipeline& pipeline, const gpu::Buffer& derivatives,
+                    const gpu::Buffer& displacements, gpu::Buffer& out, int width, int height, int row0, int rows,
+                    const BumpSettings& s) {
+  auto [a, b] = surface_dimensions(s);
   struct {
-    std::uint32_t texels;
-    float inv_tile_u, inv_tile_v, green;
-  } push = {texels, float(1.0 / s.tile_u), float(1.0 / s.tile_v), s.green_up ? -1.0f : 1.0f};
-  const gpu::Buffer* bind[] = {&derivatives, &normals};
-  rec.dispatch(pipeline, bind, &push, sizeof push, (texels / 4 + 63) / 64 + 1, 1);
+    std::int32_t width, height, row0, rows;
+    float a, b, green;
+  } push = {width, height, row0, rows, a, b, s.green_up ? -1.0f : 1.0f};
+  const gpu::Buffer* bind[] = {&derivatives, &displacements, &out};
+  rec.dispatch(pipeline, bind, &push, sizeof push, (width + 63) / 64, static_cast<std::uint32_t>(rows));
 }
 
 std::vector<std::string> map_channels(const BumpSettings& s) {
-  return s.map == BumpMap::Normal ? std::vector<std::string>{"R", "G", "B"} : std::vector<std::string>{"dDdu", "dDdv"};
+  if (s.map == BumpMap::Derivatives) return {"dDdu", "dDdv"};
+  std::vector<std::string> c = s.map == BumpMap::Position ? std::vector<std::string>{"X", "Y", "Z"}
+                                                          : std::vector<std::string>{"R", "G", "B"};
+  if (s.fold) c.push_back("fold");
+  if (s.angle) c.push_back("angle");
+  return c;
+}
+
+const char* surface_name(Surface s) {
+  switch (s) {
+    case Surface::Sphere: return "sphere";
+    case Surface::Cylinder: return "cylinder";
+    case Surface::Torus: return "torus";
+    default: return "plane";
+  }
 }
 
 std::vector<std::pair<std::string, std::string>> map_header(const BumpSettings& s) {
-  std::string channels =
-      s.map == BumpMap::Normal
-          ? cat("R, G, B: tangent-space normal (", s.unorm ? "unorm n * 0.5 + 0.5" : "signed", "), +X towards +u, +Y towards ",
-                s.green_up ? "the top row (OpenGL)" : "the bottom row (DirectX)", ", tile ", format_double(s.tile_u), " x ",
-                format_double(s.tile_v), " world units")
-          : "dDdu, dDdv: derivatives of the displacement D = height_scale * (h - mid_level), world units per unit of "
-            "normalised texture coordinate";
-  return {{"kiln:axes", axes_text}, {"kiln:channels", channels}};
+  std::string channels;
+  switch (s.map) {
+    case BumpMap::Derivatives:
+      channels = "dDdu, dDdv: derivatives of the displacement D = height_scale * (h - mid_level), world units per "
+                 "unit of normalised texture coordinate";
+      break;
+    case BumpMap::TangentNormal:
+      channels = cat("R, G, B: tangent-space normal (", s.exact ? "exact" : "Blinn", ", ",
+                     s.unorm ? "unorm n * 0.5 + 0.5" : "signed", "), +X towards +u, +Y towards ",
+                     s.green_up ? "the top row (OpenGL)" : "the bottom row (DirectX)");
+      break;
+    case BumpMap::ObjectNormal:
+      channels = cat("R, G, B: object-space normal (", s.exact ? "exact" : "Blinn", ", ",
+                     s.unorm ? "unorm n * 0.5 + 0.5" : "signed", ")");
+      break;
+    case BumpMap::Position: channels = "X, Y, Z: displaced position p + D n, world units (float32)"; break;
+  }
+  if (s.fold) channels += "; fold: 1 where 1 + D k <= 0 (the displaced surface folds over itself), else 0";
+  if (s.angle) channels += "; angle: degrees between Blinn's and the exact normal";
+  auto [a, b] = surface_dimensions(s);
+  std::string surface = cat(surface_name(s.surface), " (", format_double(a), ", ", format_double(b),
+                            "): see docs/CONVENTIONS.md for its parametrisation");
+  return {{"kiln:axes", axes_text}, {"kiln:channels", channels}, {"kiln:surface", surface}};
 }
 
 }  // namespace
@@ -92,9 +145,23 @@ BumpSettings bump_settings(const job::Entry& e) {
                              : BumpFilter::Central4;
   s.wrap_u = wrap_of(e.setting("wrap").value.words.at(0));
   s.wrap_v = wrap_of(e.setting("wrap").value.words.at(1));
-  s.map = e.text("map") == "normal" ? BumpMap::Normal : BumpMap::Derivatives;
+  const std::string& m = e.text("map");
+  s.map = m == "normal" ? BumpMap::TangentNormal
+          : m == "object_normal" ? BumpMap::ObjectNormal
+          : m == "position" ? BumpMap::Position
+                            : BumpMap::Derivatives;
+  const std::string& surf = e.text("surface");
+  s.surface = surf == "sphere" ? Surface::Sphere : surf == "cylinder" ? Surface::Cylinder
+              : surf == "torus" ? Surface::Torus : Surface::Plane;
   s.tile_u = e.numbers("tile_size")[0];
   s.tile_v = e.numbers("tile_size")[1];
+  s.radius = e.number("radius");
+  s.minor_radius = e.number("minor_radius");
+  s.length = e.number("length");
+  s.exact = e.text("normals") == "exact";
+  s.fold = e.flag("fold");
+  s.angle = e.flag("angle");
+  if (s.surface == Surface::Sphere) s.wrap_u = Wrap::Repeat;  // longitude wraps; v crosses the poles
   s.green_up = e.text("green") == "gl";
   s.unorm = e.text("encoding") == "unorm";
   return s;
@@ -106,6 +173,10 @@ TaskResult bump_from_heights(gpu::Context& ctx, const io::Image& heights, int ch
   if ((s.wrap_u == Wrap::Clamp && W < min_texels) || (s.wrap_v == Wrap::Clamp && H < min_texels))
     throw Error(ExitCode::InvalidInput, cat("a ", W, "x", H, " height map is too small for one-sided stencils under "
                                             "wrap = clamp (at least ", min_texels, " texels per clamped axis)"));
+  const bool over_poles = s.surface == Surface::Sphere;
+  if (over_poles && W % 2 != 0)
+    throw Error(ExitCode::InvalidInput, cat("a sphere's height map needs an even width, so that the neighbour across a "
+                                            "pole (half a turn away) is a texel (got ", W, ")"));
   // Contiguous heights of the chosen channel, and the padded column of each input column.
   std::vector<float> h(std::size_t(W) * H);
   const std::size_t nc = heights.channel_count();
@@ -114,44 +185,51 @@ TaskResult bump_from_heights(gpu::Context& ctx, const io::Image& heights, int ch
   std::vector<int> column(std::size_t(stride4) * 4);
   for (int p = 0; p < int(column.size()); ++p) column[p] = wrap_index(p - kHalo, W, s.wrap_u);
 
+  const bool surface_map = s.map != BumpMap::Derivatives;
   const std::uint64_t in_row = std::uint64_t(stride4) * 16, out_row = std::uint64_t(W) * 8;
-  const std::uint64_t map_row = std::uint64_t(W) * (s.map == BumpMap::Normal ? 12 : 8);
-  const int per_band = std::max(1, std::min(rows_per_band(ctx, std::max(out_row, map_row)), rows_per_band(ctx, in_row) - 2 * kHalo));
+  const std::uint64_t map_row = std::uint64_t(W) * 4 * map_channel_count(s);
+  const int per_band =
+      std::max(1, std::min(rows_per_band(ctx, std::max(out_row, map_row)), rows_per_band(ctx, in_row) - 2 * kHalo));
   const int bands = (H + per_band - 1) / per_band;
 
   using gpu::Binding;
-  gpu::ComputePipeline derive(ctx, {"bump", {Binding::Vec4Texels, Binding::Storage}, 28,
+  gpu::ComputePipeline derive(ctx, {"bump", {Binding::Vec4Texels, Binding::Storage, Binding::Storage}, 36,
                                     {static_cast<std::uint32_t>(s.filter), s.wrap_u == Wrap::Clamp ? 1u : 0u,
-                                     s.wrap_v == Wrap::Clamp ? 1u : 0u}});
-  std::unique_ptr<gpu::ComputePipeline> encode;
-  if (s.map == BumpMap::Normal)
-    encode = std::make_unique<gpu::ComputePipeline>(
-        ctx, gpu::PipelineDesc{"bump_encode", {Binding::Storage, Binding::Storage}, 16, {s.unorm ? 1u : 0u}});
+                                     s.wrap_v == Wrap::Clamp && !over_poles ? 1u : 0u, surface_map ? 1u : 0u}});
+  auto surface = surface_pipeline(ctx, s);
 
-  std::vector<gpu::Buffer> inputs, derivs, outputs;
+  std::vector<gpu::Buffer> inputs, derivs, displacements, outputs;
   gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(2 * bands));
   for (int b = 0; b < bands; ++b) {
     const int row0 = b * per_band, rows = std::min(per_band, H - row0);
     inputs.emplace_back(ctx, in_row * (rows + 2 * kHalo), "height band", false);
     auto* dst = static_cast<float*>(inputs.back().data());
     for (int lr = 0; lr < rows + 2 * kHalo; ++lr) {
-      const float* src = h.data() + std::size_t(wrap_index(row0 - kHalo + lr, H, s.wrap_v)) * W;
+      // A row beyond a sphere's pole is the row as far on the other side, half a turn round.
+      int r = row0 - kHalo + lr, shift = 0;
+      if (over_poles && (r < 0 || r >= H)) {
+        r = r < 0 ? -1 - r : 2 * H - 1 - r;
+        shift = W / 2;
+      } else {
+        r = wrap_index(r, H, s.wrap_v);
+      }
+      const float* src = h.data() + std::size_t(r) * W;
       float* out = dst + std::size_t(lr) * stride4 * 4;
-      std::memcpy(out + kHalo, src, std::size_t(W) * sizeof(float));
-      for (int p = 0; p < kHalo; ++p) out[p] = src[column[p]];
-      for (int p = kHalo + W; p < stride4 * 4; ++p) out[p] = src[column[p]];
+      for (int p = 0; p < stride4 * 4; ++p) out[p] = src[(column[p] + shift) % W];
     }
     derivs.emplace_back(ctx, out_row * rows, "derivative band");
+    displacements.emplace_back(ctx, surface_map ? std::uint64_t(W) * 4 * rows : 4, "displacement band");
     struct {
       std::int32_t width, height, row0, rows, stride4;
-      float scale_u, scale_v;
-    } push = {W, H, row0, rows, stride4, float(s.height_scale * W), float(s.height_scale * H)};
-    const gpu::Buffer* bind[] = {&inputs.back(), &derivs.back()};
+      float scale_u, scale_v, height_scale, mid_level;
+    } push = {W, H, row0, rows, stride4, float(s.height_scale * W), float(s.height_scale * H), float(s.height_scale),
+              float(s.mid_level)};
+    const gpu::Buffer* bind[] = {&inputs.back(), &derivs.back(), &displacements.back()};
     rec.dispatch(derive, bind, &push, sizeof push, ((W + 3) / 4 + 63) / 64, static_cast<std::uint32_t>(rows));
-    if (encode) {
-      outputs.emplace_back(ctx, map_row * rows, "normal band");
+    if (surface) {
+      outputs.emplace_back(ctx, map_row * rows, "surface map band");
       rec.barrier();
-      record_encode(ctx, rec, *encode, derivs.back(), outputs.back(), std::uint32_t(W) * rows, s);
+      record_surface(rec, *surface, derivs.back(), displacements.back(), outputs.back(), W, H, row0, rows, s);
     }
   }
   TaskResult result;
@@ -160,39 +238,50 @@ TaskResult bump_from_heights(gpu::Context& ctx, const io::Image& heights, int ch
   result.image.height = H;
   result.image.channels = map_channels(s);
   result.image.pixels.resize(std::size_t(W) * H * result.image.channels.size());
-  read_bands(encode ? outputs : derivs, result.image);
+  read_bands(surface ? outputs : derivs, result.image);
   result.header = map_header(s);
   return result;
 }
 
-TaskResult bump_from_derivatives(gpu::Context& ctx, io::Image derivatives, const BumpSettings& s) {
+TaskResult bump_from_fields(gpu::Context& ctx, const io::Image& fields, const BumpSettings& s) {
+  const int W = fields.width, H = fields.height;
+  const std::size_t texels = std::size_t(W) * H;
   TaskResult result;
   result.header = map_header(s);
-  if (s.map == BumpMap::Derivatives) {
-    result.image = std::move(derivatives);
-    result.image.channels = map_channels(s);
-    return result;
-  }
-  const int W = derivatives.width, H = derivatives.height;
-  const std::uint64_t in_row = std::uint64_t(W) * 8, out_row = std::uint64_t(W) * 12;
-  const int per_band = rows_per_band(ctx, out_row);
-  const int bands = (H + per_band - 1) / per_band;
-  using gpu::Binding;
-  gpu::ComputePipeline encode(ctx, {"bump_encode", {Binding::Storage, Binding::Storage}, 16, {s.unorm ? 1u : 0u}});
-  std::vector<gpu::Buffer> inputs, outputs;
-  gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(bands));
-  for (int b = 0; b < bands; ++b) {
-    const int row0 = b * per_band, rows = std::min(per_band, H - row0);
-    inputs.emplace_back(ctx, in_row * rows, "derivative band", false);
-    parallel_copy(inputs.back().data(), derivatives.pixels.data() + std::size_t(row0) * W * 2, in_row * rows);
-    outputs.emplace_back(ctx, out_row * rows, "normal band");
-    record_encode(ctx, rec, encode, inputs.back(), outputs.back(), std::uint32_t(W) * rows, s);
-  }
-  result.gpu_ms = rec.submit_and_wait();
   result.image.width = W;
   result.image.height = H;
   result.image.channels = map_channels(s);
-  result.image.pixels.resize(std::size_t(W) * H * 3);
+  if (s.map == BumpMap::Derivatives) {
+    result.image.pixels.resize(texels * 2);
+    for (std::size_t k = 0; k < texels; ++k) {
+      result.image.pixels[2 * k] = fields.pixels[3 * k + 1];
+      result.image.pixels[2 * k + 1] = fields.pixels[3 * k + 2];
+    }
+    return result;
+  }
+  const std::uint64_t map_row = std::uint64_t(W) * 4 * map_channel_count(s);
+  const int per_band = rows_per_band(ctx, std::max<std::uint64_t>(map_row, std::uint64_t(W) * 8));
+  const int bands = (H + per_band - 1) / per_band;
+  auto surface = surface_pipeline(ctx, s);
+  std::vector<gpu::Buffer> derivs, displacements, outputs;
+  gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(bands));
+  for (int b = 0; b < bands; ++b) {
+    const int row0 = b * per_band, rows = std::min(per_band, H - row0);
+    derivs.emplace_back(ctx, std::uint64_t(W) * 8 * rows, "derivative band", false);
+    displacements.emplace_back(ctx, std::uint64_t(W) * 4 * rows, "displacement band", false);
+    auto* d = static_cast<float*>(derivs.back().data());
+    auto* D = static_cast<float*>(displacements.back().data());
+    for (std::size_t k = 0; k < std::size_t(W) * rows; ++k) {
+      const float* f = fields.pixels.data() + (std::size_t(row0) * W + k) * 3;
+      D[k] = f[0];
+      d[2 * k] = f[1];
+      d[2 * k + 1] = f[2];
+    }
+    outputs.emplace_back(ctx, map_row * rows, "surface map band");
+    record_surface(rec, *surface, derivs.back(), displacements.back(), outputs.back(), W, H, row0, rows, s);
+  }
+  result.gpu_ms = rec.submit_and_wait();
+  result.image.pixels.resize(texels * result.image.channels.size());
   read_bands(outputs, result.image);
   return result;
 }
@@ -220,16 +309,14 @@ TaskResult bake_bump(gpu::Context& ctx, const job::Entry& e, const BakeInputs& i
     NoiseSettings ns = noise_settings(*f->second);
     ns.derivatives = true;
     TaskResult noise = bake_noise(ctx, ns);
-    io::Image d;
-    d.width = noise.image.width;
-    d.height = noise.image.height;
-    d.channels = {"dDdu", "dDdv"};
-    d.pixels.resize(std::size_t(d.width) * d.height * 2);
-    for (std::size_t k = 0; k < std::size_t(d.width) * d.height; ++k) {
-      d.pixels[2 * k] = float(s.height_scale * noise.image.pixels[3 * k + 1]);
-      d.pixels[2 * k + 1] = float(s.height_scale * noise.image.pixels[3 * k + 2]);
+    io::Image& fields = noise.image;  // Y, dYdu, dYdv -> D, dD/du, dD/dv in place
+    for (std::size_t k = 0; k < std::size_t(fields.width) * fields.height; ++k) {
+      float* t = fields.pixels.data() + 3 * k;
+      t[0] = float(s.height_scale * (t[0] - s.mid_level));
+      t[1] = float(s.height_scale * t[1]);
+      t[2] = float(s.height_scale * t[2]);
     }
-    TaskResult r = bump_from_derivatives(ctx, std::move(d), s);
+    TaskResult r = bump_from_fields(ctx, fields, s);
     r.gpu_ms += noise.gpu_ms;
     r.header.emplace_back("kiln:source", cat("analytic gradient of noise entry '", source, "'"));
     return r;
@@ -263,7 +350,7 @@ TaskResult bake_bump(gpu::Context& ctx, const job::Entry& e, const BakeInputs& i
 std::uint64_t bump_device_bytes(const job::Entry& e, const job::Job& job) {
   const BumpSettings s = bump_settings(e);
   const std::string& source = e.text("input");
-  const std::uint64_t map_bytes = s.map == BumpMap::Normal ? 12 : 0;
+  const std::uint64_t map_bytes = s.map == BumpMap::Derivatives ? 0 : 4 * map_channel_count(s) + 4;
   if (const job::Entry* in = job.find(source)) {
     const std::uint64_t w = std::uint64_t(in->numbers("size")[0]), h = std::uint64_t(in->numbers("size")[1]);
     if (in->kind == "noise") {
@@ -297,10 +384,23 @@ Baker bump_baker() {
        "central4", -inf, inf, {"central", "central4", "sobel", "scharr"}},
       {"wrap", ValueType::Words, "edges, for u then v: repeat (tiles), clamp (one-sided stencils), mirror", "repeat",
        -inf, inf, {"repeat", "clamp", "mirror"}, 2},
-      {"map", ValueType::Enum, "what to write: derivatives (dDdu, dDdv) or a tangent-space normal map (R, G, B)",
-       "derivatives", -inf, inf, {"derivatives", "normal"}},
-      {"tile_size", ValueType::Vector, "world size of the tile, L or Lu,Lv (normal maps)", "1", 1e-12, 1e12, {}, 2,
+      {"map", ValueType::Enum,
+       "what to write: derivatives (dDdu, dDdv), normal (tangent space, R G B), object_normal, position (X Y Z of p + D n)",
+       "derivatives", -inf, inf, {"derivatives", "normal", "object_normal", "position"}},
+      {"surface", ValueType::Enum, "the surface the map displaces (docs/CONVENTIONS.md gives each parametrisation)",
+       "plane", -inf, inf, {"plane", "sphere", "cylinder", "torus"}},
+      {"normals", ValueType::Enum, "exact (keeps the D n_u, D n_v terms) or Blinn's approximation (exact on a plane)",
+       "exact", -inf, inf, {"exact", "blinn"}},
+      {"tile_size", ValueType::Vector, "plane: world size of the tile, L or Lu,Lv", "1", 1e-12, 1e12, {}, 2,
        std::numeric_limits<double>::quiet_NaN(), "world units"},
+      {"radius", ValueType::Number, "sphere and cylinder radius; torus major radius", "1", 1e-9, 1e12, {}, 1, 0,
+       "world units"},
+      {"minor_radius", ValueType::Number, "torus tube radius", "0.25", 1e-9, 1e12, {}, 1, 0, "world units"},
+      {"length", ValueType::Number, "cylinder length (v runs from +length/2 at the top row down)", "1", 1e-9, 1e12, {}, 1,
+       0, "world units"},
+      {"fold", ValueType::Bool, "add channel fold: 1 where 1 + D k <= 0, the displaced surface folding over itself",
+       "false"},
+      {"angle", ValueType::Bool, "add channel angle: degrees between Blinn's and the exact normal", "false"},
       {"green", ValueType::Enum, "normal map green: gl (+Y towards the top row) or dx (+Y towards the bottom row)", "gl",
        -inf, inf, {"gl", "dx"}},
       {"encoding", ValueType::Enum, "normal map values: signed (n) or unorm (n * 0.5 + 0.5)", "signed", -inf, inf,

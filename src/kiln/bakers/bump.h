@@ -8,7 +8,8 @@ namespace kiln::bakers {
 
 enum class BumpFilter { Central = 0, Central4 = 1, Sobel = 2, Scharr = 3 };
 enum class Wrap { Repeat, Clamp, Mirror };
-enum class BumpMap { Derivatives, Normal };
+enum class BumpMap { Derivatives = -1, TangentNormal = 0, ObjectNormal = 1, Position = 2 };
+enum class Surface { Plane = 0, Sphere = 1, Cylinder = 2, Torus = 3 };
 
 struct BumpSettings {
   double height_scale = 1.0;   // world units of displacement per unit of input value
@@ -16,7 +17,14 @@ struct BumpSettings {
   BumpFilter filter = BumpFilter::Central4;
   Wrap wrap_u = Wrap::Repeat, wrap_v = Wrap::Repeat;
   BumpMap map = BumpMap::Derivatives;
-  double tile_u = 1.0, tile_v = 1.0;  // world size of the tile, for normals
+  Surface surface = Surface::Plane;
+  double tile_u = 1.0, tile_v = 1.0;  // plane: world size of the tile
+  double radius = 1.0;                // sphere, cylinder; torus: major radius
+  double minor_radius = 0.25;         // torus tube
+  double length = 1.0;                // cylinder
+  bool exact = true;                  // exact normals (keep D n_u, D n_v) or Blinn's
+  bool fold = false;                  // add channel `fold`: 1 where 1 + D k <= 0
+  bool angle = false;                 // add channel `angle`: degrees between Blinn and exact
   bool green_up = true;               // OpenGL: +Y towards the top row; DirectX: towards the bottom
   bool unorm = false;                 // normals stored as n * 0.5 + 0.5
 };
@@ -29,7 +37,7 @@ int wrap_index(int r, int n, Wrap w);
 
 // Derivative map (dDdu, dDdv) of channel `channel` of a height image, by finite differences.
 TaskResult bump_from_heights(gpu::Context& ctx, const io::Image& heights, int channel, const BumpSettings& s);
-// The requested map from a derivative map (dDdu, dDdv per unit texture coordinate).
-TaskResult bump_from_derivatives(gpu::Context& ctx, io::Image derivatives, const BumpSettings& s);
+// The requested map from fields D, dD/du, dD/dv (channels in that order, world units).
+TaskResult bump_from_fields(gpu::Context& ctx, const io::Image& fields, const BumpSettings& s);
 
 }  // namespace kiln::bakers
