@@ -194,3 +194,129 @@ TEST(Bump, NaNInTheHeightMapIsInvalidInputNamingTheTexel) {
     EXPECT_NE(std::string(e.what()).find("texel (3, 5)"), std::string::npos) << e.what();
   }
 }
+
+namespace {
+
+// docs/CONVENTIONS.md's torus (major R, minor r): p = (c cos phi, -c sin phi, -r sin psi) with
+// c = R + r cos psi, phi = 2 pi u, psi = 2 pi v; outward normal (cos psi cos phi, -cos psi sin phi, -sin psi).
+struct Vec {
+  double x, y, z;
+  Vec operator+(Vec o) const { return {x + o.x, y + o.y, z + o.z}; }
+  Vec operator-(Vec o) const { return {x - o.x, y - o.y, z - o.z}; }
+  Vec operator*(double s) const { return {x * s, y * s, z * s}; }
+};
+Vec cross(Vec a, Vec b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
+double dot(Vec a, Vec b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+Vec unit(Vec a) { return a * (1 / std::sqrt(dot(a, a))); }
+
+Vec torus_point(double u, double v, double R, double r) {
+  double phi = 2 * kPi * u, psi = 2 * kPi * v, c = R + r * std::cos(psi);
+  return {c * std::cos(phi), -c * std::sin(phi), -r * std::sin(psi)};
+}
+Vec torus_normal(double u, double v) {
+  double phi = 2 * kPi * u, psi = 2 * kPi * v;
+  return {std::cos(psi) * std::cos(phi), -std::cos(psi) * std::sin(phi), -std::sin(psi)};
+}
+
+double angle_degrees(Vec a, Vec b) { return std::atan2(std::sqrt(dot(cross(a, b), cross(a, b))), dot(a, b)) * 180 / kPi; }
+
+}  // namespace
+
+// The exact normal of a displaced torus against the normal of p + D n by central differences of
+// the displaced surface itself, in double: within 1e-4 degrees (the issue's bound). Float trig
+// of 2 pi u (~5e-7 rad) and fourth-order differences at 512 x 256 (~1e-7) stay well inside it.
+TEST(Bump, ExactTorusNormalsMatchTheDisplacedSurface) {
+  const double R = 1, r = 0.25, scale = 0.02;
+  auto h = [](double u, double v) { return std::sin(2 * kPi * 2 * u) * std::cos(2 * kPi * 3 * v); };
+  fs::path file = height_file("torus", 512, 256, h);
+  auto img = bump(file, {{"surface", "torus"}, {"radius", "1"}, {"minor_radius", "0.25"}, {"map", "object_normal"},
+                         {"height_scale", "0.02"}, {"angle", "true"}});
+  auto displaced = [&](double u, double v) {
+    return torus_point(u, v, R, r) + torus_normal(u, v) * (scale * h(u, v));
+  };
+  double worst = 0, blinn_gap = 0;
+  const double d = 1e-5;
+  for (int j = 0; j < 256; j += 3)
+    for (int i = 0; i < 512; i += 5) {
+      double u = (i + 0.5) / 512, v = (j + 0.5) / 256;
+      Vec pu = (displaced(u + d, v) - displaced(u - d, v)) * (0.5 / d);
+      Vec pv = (displaced(u, v + d) - displaced(u, v - d)) * (0.5 / d);
+      Vec ref = unit(cross(pu, pv));
+      Vec got{img.at(i, j, 0), img.at(i, j, 1), img.at(i, j, 2)};
+      worst = std::max(worst, angle_degrees(unit(got), ref));
+      blinn_gap = std::max(blinn_gap, double(img.at(i, j, 3)));
+    }
+  EXPECT_LE(worst, 1e-4);
+  EXPECT_GT(blinn_gap, 0.01);  // Blinn's normal is measurably wrong here, so the test can tell
+}
+
+// Blinn's error for a slope s = |D_v| / |p_v| along a direction of curvature k is
+// atan(s) - atan(s / (1 + D k)), which is |D k| s / (1 + s^2) to first order in D k.
+TEST(Bump, BlinnErrorMatchesItsFirstOrderSize) {
+  const double r = 0.25, scale = 0.005;
+  auto h = [](double, double v) { return std::cos(2 * kPi * 3 * v); };
+  fs::path file = height_file("torus_v", 64, 512, h);
+  auto img = bump(file, {{"surface", "torus"}, {"minor_radius", "0.25"}, {"map", "object_normal"},
+                         {"height_scale", "0.005"}, {"angle", "true"}});
+  int checked = 0;
+  for (int j = 0; j < 512; ++j) {
+    double v = (j + 0.5) / 512;
+    double D = scale * h(0, v), Dv = -scale * 2 * kPi * 3 * std::sin(2 * kPi * 3 * v);
+    double s = std::fabs(Dv) / (2 * kPi * r), Dk = D / r;
+    double predicted = std::fabs(Dk) * s / (1 + s * s) * 180 / kPi;
+    if (predicted < 1e-3) continue;
+    EXPECT_NEAR(img.at(7, j, 3), predicted, 0.05 * predicted + 1e-5) << "row " << j;
+    ++checked;
+  }
+  EXPECT_GT(checked, 200);
+}
+
+// On a sphere, rows next to a pole take their neighbour across it from the same row half a turn
+// away; their error is then no larger than elsewhere. Without that (a plane's repeat) it spikes.
+TEST(Bump, SphereRowsNextToThePoleHaveNoErrorSpike) {
+  const int w = 256, hgt = 128;
+  auto h = [](double u, double v) { return std::sin(kPi * v) * std::cos(2 * kPi * u); };  // x of the direction
+  fs::path file = height_file("sphere_x", w, hgt, h);
+  auto error_rows = [&](const kiln::io::Image& img) {
+    double pole = 0, interior = 0;
+    for (int j = 0; j < hgt; ++j)
+      for (int i = 0; i < w; ++i) {
+        double u = (i + 0.5) / w, v = (j + 0.5) / hgt;
+        double e = std::fabs(img.at(i, j, 1) - kPi * std::cos(kPi * v) * std::cos(2 * kPi * u));
+        (j < 2 || j >= hgt - 2 ? pole : interior) = std::max(j < 2 || j >= hgt - 2 ? pole : interior, e);
+      }
+    return std::pair{pole, interior};
+  };
+  auto [pole, interior] = error_rows(bump(file, {{"surface", "sphere"}}));
+  EXPECT_LE(pole, 2 * interior);
+  auto [plane_pole, plane_interior] = error_rows(bump(file, {{"surface", "plane"}, {"wrap", "repeat"}}));
+  EXPECT_GT(plane_pole, 100 * plane_interior);
+}
+
+TEST(Bump, SphereFoldsWhereTheDisplacementPassesItsCentre) {
+  fs::path flat = height_file("flat1", 32, 16, [](double, double) { return 1.0; });
+  auto folded = bump(flat, {{"surface", "sphere"}, {"map", "normal"}, {"height_scale", "-2"}, {"fold", "true"}});
+  auto fine = bump(flat, {{"surface", "sphere"}, {"map", "normal"}, {"height_scale", "-0.2"}, {"fold", "true"}});
+  ASSERT_EQ(folded.channels, (std::vector<std::string>{"R", "G", "B", "fold"}));
+  for (int j = 0; j < 16; ++j)
+    for (int i = 0; i < 32; ++i) {
+      ASSERT_EQ(folded.at(i, j, 3), 1.0f);
+      ASSERT_EQ(fine.at(i, j, 3), 0.0f);
+    }
+}
+
+TEST(Bump, DisplacedPositionsAreThePointPlusDAlongTheNormal) {
+  // A constant height on a sphere of radius 2: every displaced point lies at radius 2 + D, and
+  // the object-space normal is radial.
+  fs::path flat = height_file("flat05", 64, 32, [](double, double) { return 0.5; });
+  auto pos = bump(flat, {{"surface", "sphere"}, {"radius", "2"}, {"map", "position"}, {"height_scale", "0.5"}});
+  auto nrm = bump(flat, {{"surface", "sphere"}, {"radius", "2"}, {"map", "object_normal"}, {"height_scale", "0.5"}});
+  ASSERT_EQ(pos.channels, (std::vector<std::string>{"X", "Y", "Z"}));
+  for (int j = 0; j < 32; ++j)
+    for (int i = 0; i < 64; ++i) {
+      Vec p{pos.at(i, j, 0), pos.at(i, j, 1), pos.at(i, j, 2)};
+      Vec n{nrm.at(i, j, 0), nrm.at(i, j, 1), nrm.at(i, j, 2)};
+      ASSERT_NEAR(std::sqrt(dot(p, p)), 2.25, 2e-6);
+      ASSERT_LE(angle_degrees(unit(p), n), 1e-3);
+    }
+}
