@@ -39,7 +39,7 @@ add_library(kiln_lib STATIC
   src/kiln/gpu/resources.cpp
   src/kiln/gpu/pipeline.cpp
   src/kiln/io/exr_writer.cpp
-  src/kiln/io/image_reader.cpp
+  src/kiln/io/oiio_images.cpp
   src/kiln/job/schema.cpp
   src/kiln/job/job.cpp
   src/kiln/job/graph.cpp

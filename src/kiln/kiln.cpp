@@ -8,6 +8,7 @@
 #include "kiln/core/text.h"
 #include "kiln/core/version.h"
 #include "kiln/io/exr_writer.h"
+#include "kiln/io/oiio_images.h"
 #include "kiln/job/graph.h"
 
 namespace kiln {
@@ -175,6 +176,13 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
                               "format = \"float\""));
       t.outputs.push_back({path.string(), w.bytes, w.seconds * 1e3});
       t.encode_ms += w.seconds * 1e3;
+    }
+    if (auto path = job.output_path(entry, "export"); !path.empty() && result.export_image) {
+      const auto start = std::chrono::steady_clock::now();
+      std::uint64_t bytes = io::write_integer_image(path, *result.export_image, int(entry.integer("export_bits")));
+      const double ms = ms_since(start);
+      t.outputs.push_back({path.string(), bytes, ms});
+      t.encode_ms += ms;
     }
     t.wall_ms = compute_ms + t.encode_ms;
     options_.log.verbose(cat(entry.name, ": ", json_number(t.wall_ms), " ms (device ", json_number(t.gpu_ms),

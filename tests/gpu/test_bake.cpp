@@ -7,7 +7,7 @@
 
 #include "gpu_environment.h"
 #include "kiln/io/exr_writer.h"
-#include "kiln/io/image_reader.h"
+#include "kiln/io/oiio_images.h"
 
 namespace fs = std::filesystem;
 

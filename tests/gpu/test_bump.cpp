@@ -9,6 +9,7 @@
 #include "gpu_environment.h"
 #include "kiln/core/text.h"
 #include "kiln/io/exr_writer.h"
+#include "kiln/io/oiio_images.h"
 
 namespace fs = std::filesystem;
 using Flags = std::vector<std::pair<std::string, std::string>>;
@@ -319,4 +320,31 @@ TEST(Bump, DisplacedPositionsAreThePointPlusDAlongTheNormal) {
       ASSERT_NEAR(std::sqrt(dot(p, p)), 2.25, 2e-6);
       ASSERT_LE(angle_degrees(unit(p), n), 1e-3);
     }
+}
+
+// Integer exports round: 8-bit stores round(v * 255), 16-bit round(v * 65535), of n * 0.5 + 0.5.
+TEST(Bump, NormalMapExportsRoundToEightAndSixteenBits) {
+  Wave w;
+  fs::path dir = scratch_dir() / "export";
+  fs::create_directories(dir);
+  height_file("export_wave", 48, 40, [&](double u, double v) { return w.h(u, v); });
+  {
+    std::ofstream(dir / "job.toml") << "[bake.n8]\nkind = \"bump\"\ninput = \"../export_wave.exr\"\nmap = \"normal\"\n"
+                                       "output = \"n8.exr\"\nexport = \"n8.png\"\nexport_bits = 8\n"
+                                       "[bake.n16]\nkind = \"bump\"\ninput = \"../export_wave.exr\"\nmap = \"normal\"\n"
+                                       "output = \"n16.exr\"\nexport = \"n16.tif\"\n";
+  }
+  test_session().bake(kiln::load_job(dir / "job.toml", {}), {});
+  auto exr = kiln::io::read_image(dir / "n8.exr");
+  for (auto [file, top] : std::vector<std::pair<std::string, double>>{{"n8.png", 255.0}, {"n16.tif", 65535.0}}) {
+    auto png = kiln::io::read_image(dir / file);
+    ASSERT_EQ(png.pixels.size(), exr.pixels.size()) << file;
+    int halves_up = 0;
+    for (std::size_t k = 0; k < png.pixels.size(); ++k) {
+      double scaled = double(exr.pixels[k] * 0.5f + 0.5f) * top;  // the unorm value is formed in float
+      ASSERT_EQ(std::lround(png.pixels[k] * top), std::lround(std::floor(scaled + 0.5))) << file << " value " << k;
+      halves_up += (scaled - std::floor(scaled)) > 0.5;  // where truncation would differ
+    }
+    EXPECT_GT(halves_up, 100) << file;
+  }
 }

@@ -2,6 +2,7 @@
 // What every baker provides: its kind's schema and a function that bakes one entry.
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -21,6 +22,8 @@ struct TaskResult {
   io::Image image;
   double gpu_ms = 0;  // device time of the entry's dispatches
   std::vector<std::pair<std::string, std::string>> header;  // extra EXR attributes (units, axes)
+  // For entries with an `export` key: the image to store as 8/16-bit integers, values in [0, 1].
+  std::optional<io::Image> export_image;
 };
 
 struct BakeInputs {

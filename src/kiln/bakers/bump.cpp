@@ -10,7 +10,7 @@
 #include "kiln/gpu/context.h"
 #include "kiln/gpu/pipeline.h"
 #include "kiln/gpu/resources.h"
-#include "kiln/io/image_reader.h"
+#include "kiln/io/oiio_images.h"
 
 namespace kiln::bakers {
 
@@ -300,6 +300,22 @@ void require_finite(const io::Image& img, int channel, const std::string& what) 
     }
 }
 
+// The normal's three channels in [0, 1] for an integer export.
+io::Image export_of(const io::Image& normals, const BumpSettings& s) {
+  io::Image out;
+  out.width = normals.width;
+  out.height = normals.height;
+  out.channels = {"R", "G", "B"};
+  out.pixels.resize(std::size_t(out.width) * out.height * 3);
+  const std::size_t nc = normals.channel_count();
+  for (std::size_t k = 0; k < std::size_t(out.width) * out.height; ++k)
+    for (int c = 0; c < 3; ++c) {
+      float v = normals.pixels[k * nc + c];
+      out.pixels[k * 3 + c] = s.unorm ? v : v * 0.5f + 0.5f;
+    }
+  return out;
+}
+
 TaskResult bake_bump(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in, const Log& log) {
   const BumpSettings s = bump_settings(e);
   const std::string& source = e.text("input");
@@ -319,6 +335,7 @@ TaskResult bake_bump(gpu::Context& ctx, const job::Entry& e, const BakeInputs& i
     TaskResult r = bump_from_fields(ctx, fields, s);
     r.gpu_ms += noise.gpu_ms;
     r.header.emplace_back("kiln:source", cat("analytic gradient of noise entry '", source, "'"));
+    if (e.has("export")) r.export_image = export_of(r.image, s);
     return r;
   }
   const io::Image* heights = nullptr;
@@ -343,6 +360,7 @@ TaskResult bake_bump(gpu::Context& ctx, const job::Entry& e, const BakeInputs& i
   require_finite(*heights, channel, what);
   TaskResult r = bump_from_heights(ctx, *heights, channel, s);
   r.header.emplace_back("kiln:source", cat(e.text("filter"), " differences of ", what));
+  if (e.has("export")) r.export_image = export_of(r.image, s);
   return r;
 }
 
@@ -401,12 +419,23 @@ Baker bump_baker() {
       {"fold", ValueType::Bool, "add channel fold: 1 where 1 + D k <= 0, the displaced surface folding over itself",
        "false"},
       {"angle", ValueType::Bool, "add channel angle: degrees between Blinn's and the exact normal", "false"},
+      {"export", ValueType::String,
+       "also write the normal map as an integer image (.png, .tif), relative to output_dir; signed normals are "
+       "stored as n * 0.5 + 0.5",
+       ""},
+      {"export_bits", ValueType::Int, "bits per channel of the export: 8 or 16 (values are rounded, not truncated)", "16",
+       8, 16},
       {"green", ValueType::Enum, "normal map green: gl (+Y towards the top row) or dx (+Y towards the bottom row)", "gl",
        -inf, inf, {"gl", "dx"}},
       {"encoding", ValueType::Enum, "normal map values: signed (n) or unorm (n * 0.5 + 0.5)", "signed", -inf, inf,
        {"signed", "unorm"}},
   };
   schema.validate = [](const job::Entry& e) {
+    const long long bits = e.integer("export_bits");
+    if (bits != 8 && bits != 16) throw e.key_error("export_bits", cat("must be 8 or 16 (got ", bits, ")"));
+    if (e.has("export") && e.text("map") != "normal" && e.text("map") != "object_normal")
+      throw e.key_error("export", cat("exports normal maps only; map = \"", e.text("map"),
+                                      "\" holds values outside [0, 1] (keep them in the EXR)"));
     if (e.has("input")) return;
     if (e.pos.file.empty()) throw Error(ExitCode::BadUsage, "kiln bump needs an INPUT: a height image");
     throw job_error(e.pos, cat("bake.", e.name, " needs input = \"...\": a height image path or the name of an entry"));

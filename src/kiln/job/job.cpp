@@ -48,9 +48,9 @@ const Entry* Job::find(std::string_view name) const {
   return nullptr;
 }
 
-fs::path Job::output_path(const Entry& e) const {
-  if (!e.has("output")) return {};
-  fs::path p(e.text("output"));
+fs::path Job::output_path(const Entry& e, std::string_view key) const {
+  if (!e.has(key)) return {};
+  fs::path p(e.text(key));
   return p.is_absolute() ? p : (output_dir / p).lexically_normal();
 }
 
@@ -138,15 +138,21 @@ void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string
   }
   e.settings = std::move(ordered);
 
-  if (e.has("output")) {
-    fs::path out(e.text("output"));
-    if (out.extension() != ".exr") throw e.key_error("output", cat("must name an .exr file (got '", out.string(), "')"));
+  // Output paths: the EXR, and an integer export where the kind has one.
+  for (const auto& [key, extensions] : std::vector<std::pair<std::string, std::vector<std::string>>>{
+           {"output", {".exr"}}, {"export", {".png", ".tif", ".tiff"}}}) {
+    if (!e.has(key)) continue;
+    fs::path out(e.text(key));
+    if (std::find(extensions.begin(), extensions.end(), out.extension().string()) == extensions.end()) {
+      std::string list;
+      for (const auto& x : extensions) list += (list.empty() ? "" : " or ") + x;
+      throw e.key_error(key, cat("must name a ", list, " file (got '", out.string(), "')"));
+    }
     if (!job.allow_outside) {
       fs::path norm = out.lexically_normal();
       bool escapes = out.is_absolute() || (!norm.empty() && *norm.begin() == "..");
       if (escapes)
-        throw e.key_error("output", cat("'", out.string(),
-                                        "' leaves the output folder; pass --allow-outside to permit it"));
+        throw e.key_error(key, cat("'", out.string(), "' leaves the output folder; pass --allow-outside to permit it"));
     }
   }
   for (const auto& k : keys)

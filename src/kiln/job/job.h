@@ -50,7 +50,8 @@ struct Job {
   std::vector<Entry> entries;        // in file order
 
   const Entry* find(std::string_view name) const;
-  std::filesystem::path output_path(const Entry& e) const;  // "" for an intermediate
+  // Where `key` (output, or export) of an entry writes; "" when it has none.
+  std::filesystem::path output_path(const Entry& e, std::string_view key = "output") const;
   // The file an Input key names (when it does not name an entry).
   std::filesystem::path input_path(const Entry& e, std::string_view key) const;
 };

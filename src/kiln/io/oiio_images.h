@@ -1,0 +1,22 @@
+#pragma once
+// Images through OpenImageIO: any input format it reads (EXR, PNG, TIFF, HDR, JPEG, ...) as float,
+// and 8- or 16-bit integer exports (PNG, TIFF).
+#include <filesystem>
+#include <cstdint>
+#include <utility>
+
+#include "kiln/io/image.h"
+
+namespace kiln::io {
+
+Image read_image(const std::filesystem::path& path);
+
+// An 8- or 16-bit integer copy (PNG, TIFF, ... by the path's extension) of an image whose values lie
+// in [0, 1]: each value v is clamped and stored as round(v * (2^bits - 1)), never truncated.
+// Written to a temporary name and renamed, like EXR outputs. Returns the bytes written.
+std::uint64_t write_integer_image(const std::filesystem::path& path, const Image& image, int bits);
+
+// Width and height from the file's header alone (for sizing a bake before reading it).
+std::pair<int, int> image_size(const std::filesystem::path& path);
+
+}  // namespace kiln::io
