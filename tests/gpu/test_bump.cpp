@@ -348,3 +348,29 @@ TEST(Bump, NormalMapExportsRoundToEightAndSixteenBits) {
     EXPECT_GT(halves_up, 100) << file;
   }
 }
+
+// Spectral differentiation is exact for every frequency below Nyquist: what is left is float32
+// rounding, chiefly the heights' own (ulp(0.1) ~ 7e-9), which differentiating exactly amplifies by
+// up to pi N: ~6e-6 at N = 256, hence 1e-5. At 64 texels, where central4's truncation error
+// still dominates, spectral is more than 10x better.
+TEST(Bump, SpectralFilterReachesFloatPrecision) {
+  Wave w;
+  for (int n : {64, 256}) {
+    auto img = bump(height_file(kiln::cat("wave_spectral", n), n, n / 2, [&](double u, double v) { return w.h(u, v); }),
+                    {{"filter", "spectral"}});
+    double worst = 0;
+    for (int j = 0; j < n / 2; ++j)
+      for (int i = 0; i < n; ++i) {
+        double u = (i + 0.5) / n, v = (j + 0.5) / (n / 2);
+        worst = std::max({worst, std::fabs(img.at(i, j, 0) - w.du(u, v)), std::fabs(img.at(i, j, 1) - w.dv(u, v))});
+      }
+    EXPECT_LE(worst, 1e-5) << n;
+    if (n == 64) EXPECT_LT(worst, wave_error("central4", n) / 10);
+  }
+  try {
+    bump(height_file("wave_odd", 48, 32, [&](double u, double v) { return w.h(u, v); }), {{"filter", "spectral"}});
+    FAIL() << "spectral accepted a width of 48";
+  } catch (const kiln::Error& e) {
+    EXPECT_EQ(e.code(), kiln::ExitCode::Unsupported);
+  }
+}

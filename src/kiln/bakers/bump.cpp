@@ -142,6 +142,7 @@ BumpSettings bump_settings(const job::Entry& e) {
   s.filter = f == "central" ? BumpFilter::Central
              : f == "sobel" ? BumpFilter::Sobel
              : f == "scharr" ? BumpFilter::Scharr
+             : f == "spectral" ? BumpFilter::Spectral
                              : BumpFilter::Central4;
   s.wrap_u = wrap_of(e.setting("wrap").value.words.at(0));
   s.wrap_v = wrap_of(e.setting("wrap").value.words.at(1));
@@ -167,8 +168,86 @@ BumpSettings bump_settings(const job::Entry& e) {
   return s;
 }
 
+namespace {
+
+constexpr int kMaxSpectral = 4096;  // compute/spectral_row.comp keeps a row in 32 KiB of shared memory
+
+// d/dcoordinate of every row of `rows` (n samples each, periodic) by FFT, times `scale`.
+std::vector<float> spectral_rows(gpu::Context& ctx, const std::vector<float>& rows, int n, int count, double scale) {
+  int log2n = 0;
+  while ((1 << log2n) < n) ++log2n;
+  gpu::Buffer twiddles(ctx, std::uint64_t(std::max(1, n / 2)) * 8, "FFT twiddles", false);
+  auto* w = static_cast<float*>(twiddles.data());
+  const double two_pi = 6.283185307179586476925;
+  for (int k = 0; k < n / 2; ++k) {
+    w[2 * k] = float(std::cos(two_pi * k / n));
+    w[2 * k + 1] = float(-std::sin(two_pi * k / n));
+  }
+  using gpu::Binding;
+  gpu::ComputePipeline pipeline(ctx, {"spectral_row", {Binding::Storage, Binding::Storage, Binding::Storage}, 12, {}});
+  const int per_band = rows_per_band(ctx, std::uint64_t(n) * 4);
+  std::vector<gpu::Buffer> ins, outs;
+  gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>((count + per_band - 1) / per_band));
+  for (int r0 = 0; r0 < count; r0 += per_band) {
+    const int rows_here = std::min(per_band, count - r0);
+    ins.emplace_back(ctx, std::uint64_t(n) * 4 * rows_here, "spectral rows", false);
+    std::memcpy(ins.back().data(), rows.data() + std::size_t(r0) * n, std::size_t(n) * 4 * rows_here);
+    outs.emplace_back(ctx, std::uint64_t(n) * 4 * rows_here, "spectral derivatives");
+    struct {
+      std::uint32_t n, log2n;
+      float scale;
+    } push = {std::uint32_t(n), std::uint32_t(log2n), float(scale)};
+    const gpu::Buffer* bind[] = {&ins.back(), &twiddles, &outs.back()};
+    rec.dispatch(pipeline, bind, &push, sizeof push, static_cast<std::uint32_t>(rows_here), 1);
+  }
+  rec.submit_and_wait();
+  std::vector<float> out(rows.size());
+  std::size_t offset = 0;
+  for (const auto& b : outs) {
+    std::memcpy(out.data() + offset, b.data(), b.size());
+    offset += b.size() / 4;
+  }
+  return out;
+}
+
+// Spectral derivatives of a periodic height map, then the requested map from them.
+TaskResult bump_spectral(gpu::Context& ctx, const std::vector<float>& h, int W, int H, const BumpSettings& s) {
+  auto power_of_two = [](int n) { return n > 0 && (n & (n - 1)) == 0; };
+  if (s.wrap_u != Wrap::Repeat || s.wrap_v != Wrap::Repeat || s.surface == Surface::Sphere)
+    throw Error(ExitCode::Unsupported, "filter = \"spectral\" differentiates periodic maps only: it needs wrap = "
+                                       "\"repeat\" on both axes (and no sphere, whose v runs over the poles)");
+  if (!power_of_two(W) || !power_of_two(H) || W > kMaxSpectral || H > kMaxSpectral)
+    throw Error(ExitCode::Unsupported, cat("filter = \"spectral\" takes power-of-two sizes up to ", kMaxSpectral,
+                                           " (got ", W, "x", H, "); use central4 for other sizes"));
+  std::vector<float> du = spectral_rows(ctx, h, W, H, s.height_scale);
+  std::vector<float> t(h.size());  // columns as rows
+  for (int j = 0; j < H; ++j)
+    for (int i = 0; i < W; ++i) t[std::size_t(i) * H + j] = h[std::size_t(j) * W + i];
+  std::vector<float> dv_t = spectral_rows(ctx, t, H, W, s.height_scale);
+  io::Image fields;
+  fields.width = W;
+  fields.height = H;
+  fields.channels = {"D", "dDdu", "dDdv"};
+  fields.pixels.resize(h.size() * 3);
+  for (int j = 0; j < H; ++j)
+    for (int i = 0; i < W; ++i) {
+      const std::size_t k = std::size_t(j) * W + i;
+      fields.pixels[3 * k] = float(s.height_scale * (h[k] - s.mid_level));
+      fields.pixels[3 * k + 1] = du[k];
+      fields.pixels[3 * k + 2] = dv_t[std::size_t(i) * H + j];
+    }
+  return bump_from_fields(ctx, fields, s);
+}
+
+}  // namespace
+
 TaskResult bump_from_heights(gpu::Context& ctx, const io::Image& heights, int channel, const BumpSettings& s) {
   const int W = heights.width, H = heights.height;
+  if (s.filter == BumpFilter::Spectral) {
+    std::vector<float> h(std::size_t(W) * H);
+    for (std::size_t k = 0; k < h.size(); ++k) h[k] = heights.pixels[k * heights.channel_count() + channel];
+    return bump_spectral(ctx, h, W, H, s);
+  }
   const int min_texels = s.filter == BumpFilter::Central4 ? 5 : 3;
   if ((s.wrap_u == Wrap::Clamp && W < min_texels) || (s.wrap_v == Wrap::Clamp && H < min_texels))
     throw Error(ExitCode::InvalidInput, cat("a ", W, "x", H, " height map is too small for one-sided stencils under "
@@ -398,8 +477,9 @@ Baker bump_baker() {
        -1e9, 1e9, {}, 1, 0, "world units"},
       {"mid_level", ValueType::Number, "input value of zero displacement (does not change derivatives)", "0", -1e9, 1e9},
       {"filter", ValueType::Enum,
-       "difference stencil: central (2nd order), central4 (4th order), sobel, scharr (2nd order + cross blur)",
-       "central4", -inf, inf, {"central", "central4", "sobel", "scharr"}},
+       "derivative filter: central (2nd order), central4 (4th order), sobel, scharr (2nd order + cross blur), "
+       "spectral (FFT, exact below Nyquist; periodic maps, power-of-two sizes up to 4096)",
+       "central4", -inf, inf, {"central", "central4", "sobel", "scharr", "spectral"}},
       {"wrap", ValueType::Words, "edges, for u then v: repeat (tiles), clamp (one-sided stencils), mirror", "repeat",
        -inf, inf, {"repeat", "clamp", "mirror"}, 2},
       {"map", ValueType::Enum,

@@ -6,7 +6,7 @@
 
 namespace kiln::bakers {
 
-enum class BumpFilter { Central = 0, Central4 = 1, Sobel = 2, Scharr = 3 };
+enum class BumpFilter { Central = 0, Central4 = 1, Sobel = 2, Scharr = 3, Spectral = 4 };
 enum class Wrap { Repeat, Clamp, Mirror };
 enum class BumpMap { Derivatives = -1, TangentNormal = 0, ObjectNormal = 1, Position = 2 };
 enum class Surface { Plane = 0, Sphere = 1, Cylinder = 2, Torus = 3 };
