@@ -48,6 +48,8 @@ add_library(kiln_lib STATIC
   src/kiln/bakers/bump.cpp
   src/kiln/bakers/registry.cpp
   src/kiln/bench/noise_bench.cpp
+  src/kiln/bench/bump_bench.cpp
+  src/kiln/bench/report.cpp
   src/kiln/kiln.cpp)
 target_include_directories(kiln_lib PUBLIC src ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_include_directories(kiln_lib PRIVATE ${STB_INCLUDE_DIR})

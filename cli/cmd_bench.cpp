@@ -3,7 +3,7 @@
 #include <fstream>
 #include <memory>
 
-#include "kiln/bench/noise_bench.h"
+#include "kiln/bench/bench.h"
 #include "kiln/core/text.h"
 #include "options.h"
 
@@ -29,7 +29,9 @@ void add_bench_command(CLI::App& app, Action& action) {
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand("bench", "measure a baker's run time and error side by side (not a test)");
-  cmd->add_option("baker", args->what, "which baker to measure")->check(CLI::IsMember({"noise"}))->required();
+  cmd->add_option("baker", args->what, "which baker to measure: noise or bump")
+      ->check(CLI::IsMember({"noise", "bump"}))
+      ->required();
   cmd->add_option("--repeats", args->repeats, "timed runs per row; the median is reported")->check(CLI::Range(1, 100));
   cmd->add_flag("--quick", args->quick, "smaller sizes, for a smoke run");
   cmd->add_option("--csv", args->csv, "also write the table as CSV to this file");
@@ -42,11 +44,12 @@ void add_bench_command(CLI::App& app, Action& action) {
       bench::BenchOptions options;
       options.repeats = args->repeats;
       options.quick = args->quick;
-      auto rows = bench::bench_noise(session, options);
-      std::printf("kiln bench noise on %s (repeats %d, median)\n\n%s", session.gpu().info().name.c_str(), args->repeats,
-                  bench::bench_table(rows).c_str());
+      auto rows = args->what == "bump" ? bench::bench_bump(session, options) : bench::bench_noise(session, options);
+      const std::string title = "kiln bench " + args->what;
+      std::printf("%s on %s (repeats %d, median)\n\n%s", title.c_str(), session.gpu().info().name.c_str(),
+                  args->repeats, bench::bench_table(rows).c_str());
       if (!args->csv.empty()) write_text("--csv", args->csv, bench::bench_csv(rows));
-      if (!args->svg.empty()) write_text("--svg", args->svg, bench::bench_svg(rows));
+      if (!args->svg.empty()) write_text("--svg", args->svg, bench::bench_svg(rows, title));
       session.check_validation();
       return 0;
     };

@@ -173,7 +173,8 @@ namespace {
 constexpr int kMaxSpectral = 4096;  // compute/spectral_row.comp keeps a row in 32 KiB of shared memory
 
 // d/dcoordinate of every row of `rows` (n samples each, periodic) by FFT, times `scale`.
-std::vector<float> spectral_rows(gpu::Context& ctx, const std::vector<float>& rows, int n, int count, double scale) {
+std::vector<float> spectral_rows(gpu::Context& ctx, const std::vector<float>& rows, int n, int count, double scale,
+                                 double& gpu_ms) {
   int log2n = 0;
   while ((1 << log2n) < n) ++log2n;
   gpu::Buffer twiddles(ctx, std::uint64_t(std::max(1, n / 2)) * 8, "FFT twiddles", false);
@@ -200,7 +201,7 @@ std::vector<float> spectral_rows(gpu::Context& ctx, const std::vector<float>& ro
     const gpu::Buffer* bind[] = {&ins.back(), &twiddles, &outs.back()};
     rec.dispatch(pipeline, bind, &push, sizeof push, static_cast<std::uint32_t>(rows_here), 1);
   }
-  rec.submit_and_wait();
+  gpu_ms += rec.submit_and_wait();
   std::vector<float> out(rows.size());
   std::size_t offset = 0;
   for (const auto& b : outs) {
@@ -219,11 +220,12 @@ TaskResult bump_spectral(gpu::Context& ctx, const std::vector<float>& h, int W, 
   if (!power_of_two(W) || !power_of_two(H) || W > kMaxSpectral || H > kMaxSpectral)
     throw Error(ExitCode::Unsupported, cat("filter = \"spectral\" takes power-of-two sizes up to ", kMaxSpectral,
                                            " (got ", W, "x", H, "); use central4 for other sizes"));
-  std::vector<float> du = spectral_rows(ctx, h, W, H, s.height_scale);
+  double gpu_ms = 0;
+  std::vector<float> du = spectral_rows(ctx, h, W, H, s.height_scale, gpu_ms);
   std::vector<float> t(h.size());  // columns as rows
   for (int j = 0; j < H; ++j)
     for (int i = 0; i < W; ++i) t[std::size_t(i) * H + j] = h[std::size_t(j) * W + i];
-  std::vector<float> dv_t = spectral_rows(ctx, t, H, W, s.height_scale);
+  std::vector<float> dv_t = spectral_rows(ctx, t, H, W, s.height_scale, gpu_ms);
   io::Image fields;
   fields.width = W;
   fields.height = H;
@@ -236,7 +238,9 @@ TaskResult bump_spectral(gpu::Context& ctx, const std::vector<float>& h, int W, 
       fields.pixels[3 * k + 1] = du[k];
       fields.pixels[3 * k + 2] = dv_t[std::size_t(i) * H + j];
     }
-  return bump_from_fields(ctx, fields, s);
+  TaskResult r = bump_from_fields(ctx, fields, s);
+  r.gpu_ms += gpu_ms;
+  return r;
 }
 
 }  // namespace
@@ -294,7 +298,13 @@ TaskResult bump_from_heights(gpu::Context& ctx, const io::Image& heights, int ch
       }
       const float* src = h.data() + std::size_t(r) * W;
       float* out = dst + std::size_t(lr) * stride4 * 4;
-      for (int p = 0; p < stride4 * 4; ++p) out[p] = src[(column[p] + shift) % W];
+      if (shift == 0) {
+        std::memcpy(out + kHalo, src, std::size_t(W) * sizeof(float));
+        for (int p = 0; p < kHalo; ++p) out[p] = src[column[p]];
+        for (int p = kHalo + W; p < stride4 * 4; ++p) out[p] = src[column[p]];
+      } else {
+        for (int p = 0; p < stride4 * 4; ++p) out[p] = src[(column[p] + shift) % W];
+      }
     }
     derivs.emplace_back(ctx, out_row * rows, "derivative band");
     displacements.emplace_back(ctx, surface_map ? std::uint64_t(W) * 4 * rows : 4, "displacement band");

@@ -1,4 +1,4 @@
-#include "kiln/bench/noise_bench.h"
+#include "kiln/bench/bench.h"
 
 #define STB_PERLIN_IMPLEMENTATION
 #include <stb/stb_perlin.h>
@@ -24,29 +24,6 @@ namespace kiln::bench {
 namespace {
 
 using bakers::NoiseSettings;
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-
-template <typename F>
-double time_ms(F&& f) {
-  auto t = std::chrono::steady_clock::now();
-  f();
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
-}
-
-// Runs rows [0, height) of `row` on every core, as a native CPU library would be used.
-void parallel_rows(int height, const std::function<void(int)>& row) {
-  unsigned n = std::max(1u, std::thread::hardware_concurrency());
-  std::vector<std::thread> pool;
-  for (unsigned t = 0; t < n; ++t)
-    pool.emplace_back([&, t] {
-      for (int j = static_cast<int>(t); j < height; j += static_cast<int>(n)) row(j);
-    });
-  for (auto& th : pool) th.join();
-}
 
 double max_error_vs_reference(const NoiseSettings& s, const io::Pixels& pixels) {
   // A strided sample of about 2^18 texels keeps the double reference to a fraction of a second.
@@ -163,64 +140,6 @@ std::vector<BenchRow> bench_noise(Session& session, const BenchOptions& options)
     rows.push_back(row);
   }
   return rows;
-}
-
-std::string bench_table(const std::vector<BenchRow>& rows) {
-  std::string s = cat("| workload | implementation | device ms | wall ms | Msamples/s | max error |\n",
-                      "|---|---|---:|---:|---:|---:|\n");
-  char buf[512], device[32], error[32];
-  for (const auto& r : rows) {
-    std::snprintf(device, sizeof device, r.gpu_ms < 0 ? "-" : "%.1f", r.gpu_ms);
-    const bool kiln_row = r.implementation.rfind("kiln", 0) == 0;
-    std::snprintf(error, sizeof error, r.max_error >= 0 ? "%.2e" : kiln_row ? "-" : "n/a (other noise)", r.max_error);
-    std::snprintf(buf, sizeof buf, "| %s | %s | %s | %.1f | %.0f | %s |\n", r.workload.c_str(), r.implementation.c_str(),
-                  device, r.wall_ms, r.msamples_per_s, error);
-    s += buf;
-  }
-  return s;
-}
-
-std::string bench_csv(const std::vector<BenchRow>& rows) {
-  std::string s = "workload,implementation,gpu_ms,wall_ms,msamples_per_s,max_error\n";
-  for (const auto& r : rows)
-    s += cat("\"", r.workload, "\",\"", r.implementation, "\",", r.gpu_ms, ",", r.wall_ms, ",", r.msamples_per_s, ",",
-             r.max_error, "\n");
-  return s;
-}
-
-std::string bench_svg(const std::vector<BenchRow>& rows) {
-  // Wall time (log x) against max error (log y). Libraries without a comparable error sit on the
-  // bottom axis, marked as such.
-  const double W = 720, H = 420, L = 70, R = 20, T = 30, B = 60;
-  double tmin = 1e300, tmax = 0;
-  for (const auto& r : rows) tmin = std::min(tmin, r.wall_ms), tmax = std::max(tmax, r.wall_ms);
-  double lt0 = std::floor(std::log10(tmin)), lt1 = std::ceil(std::log10(tmax));
-  if (lt1 <= lt0) lt1 = lt0 + 1;
-  const double le0 = -9, le1 = -4;
-  auto X = [&](double ms) { return L + (std::log10(ms) - lt0) / (lt1 - lt0) * (W - L - R); };
-  auto Y = [&](double e) { return T + (le1 - std::log10(std::max(e, 1e-9))) / (le1 - le0) * (H - T - B); };
-  std::string s = cat("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"", W, "\" height=\"", H,
-                      "\" font-family=\"sans-serif\" font-size=\"11\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n");
-  s += cat("<text x=\"", L, "\" y=\"18\" font-size=\"13\">kiln bench noise: wall time against max error</text>\n");
-  for (double lt = lt0; lt <= lt1; ++lt)
-    s += cat("<line x1=\"", X(std::pow(10, lt)), "\" y1=\"", T, "\" x2=\"", X(std::pow(10, lt)), "\" y2=\"", H - B,
-             "\" stroke=\"#ddd\"/><text x=\"", X(std::pow(10, lt)), "\" y=\"", H - B + 14, "\" text-anchor=\"middle\">",
-             std::pow(10, lt), " ms</text>\n");
-  for (double le = le0; le <= le1; ++le)
-    s += cat("<line x1=\"", L, "\" y1=\"", Y(std::pow(10, le)), "\" x2=\"", W - R, "\" y2=\"", Y(std::pow(10, le)),
-             "\" stroke=\"#ddd\"/><text x=\"", L - 4, "\" y=\"", Y(std::pow(10, le)) + 4, "\" text-anchor=\"end\">1e", le,
-             "</text>\n");
-  s += cat("<text x=\"", (W + L) / 2, "\" y=\"", H - 20, "\" text-anchor=\"middle\">wall time (ms, log)</text>\n");
-  int n = 0;
-  for (const auto& r : rows) {
-    bool comparable = r.max_error >= 0;
-    double x = X(r.wall_ms), y = comparable ? Y(r.max_error) : H - B;
-    const char* colour = r.workload.rfind("A", 0) == 0 ? "#c0392b" : "#2471a3";
-    s += cat("<circle cx=\"", x, "\" cy=\"", y, "\" r=\"4\" fill=\"", comparable ? colour : "none", "\" stroke=\"", colour,
-             "\"/><text x=\"", x + 6, "\" y=\"", y - 6 - 11 * (n++ % 2), "\">", r.workload.substr(0, 1), " ", r.implementation,
-             comparable ? "" : " (other noise)", "</text>\n");
-  }
-  return s + "</svg>\n";
 }
 
 }  // namespace kiln::bench

@@ -1,0 +1,41 @@
+#pragma once
+// `kiln bench`: each baker's run time and error side by side (not tests), as text, CSV and SVG.
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace kiln {
+class Session;
+}
+
+namespace kiln::bench {
+
+struct BenchRow {
+  std::string workload;       // "A: 4096^2 fBm, 8 octaves" ...
+  std::string implementation;
+  double gpu_ms = -1;         // device time (kiln only); -1 = not applicable
+  double wall_ms = 0;         // median wall time
+  double msamples_per_s = 0;  // samples per second / 1e6 (what a sample is, the workload says)
+  double max_error = -1;      // max |result - reference| over the texels compared; -1 = not comparable
+  std::string note;           // e.g. why a row has no figures
+};
+
+struct BenchOptions {
+  int repeats = 3;
+  bool quick = false;  // smaller sizes, for a smoke run
+};
+
+std::vector<BenchRow> bench_noise(Session& session, const BenchOptions& options);
+std::vector<BenchRow> bench_bump(Session& session, const BenchOptions& options);
+
+std::string bench_table(const std::vector<BenchRow>& rows);  // a Markdown table
+std::string bench_csv(const std::vector<BenchRow>& rows);
+std::string bench_svg(const std::vector<BenchRow>& rows, const std::string& title);  // time against error, log-log
+
+// Median of a few timings, and the wall time of a call in milliseconds.
+double median(std::vector<double> v);
+double time_ms(const std::function<void()>& f);
+// Runs rows [0, height) of `row` on every core, as a native CPU implementation would.
+void parallel_rows(int height, const std::function<void(int)>& row);
+
+}  // namespace kiln::bench
