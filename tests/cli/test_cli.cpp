@@ -6,6 +6,9 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
+
+#include "kiln/io/exr_writer.h"
 
 namespace fs = std::filesystem;
 
@@ -35,7 +38,7 @@ fs::path scratch(const std::string& name) {
 }
 
 // Runs kiln with `args` in folder `cwd`, with extra environment assignments `env`.
-Outcome kiln(const std::vector<std::string>& args, const fs::path& cwd, const std::string& env = "") {
+Outcome run_kiln(const std::vector<std::string>& args, const fs::path& cwd, const std::string& env = "") {
   fs::path out = cwd / ".stdout", err = cwd / ".stderr";
   std::string cmd = "cd " + quote(cwd.string()) + " && " + env + " " + quote(KILN_BINARY);
   for (const auto& a : args) cmd += " " + quote(a);
@@ -63,7 +66,7 @@ void write(const fs::path& p, const std::string& text) { std::ofstream(p) << tex
 
 TEST(Cli, NoiseOneShotWritesAnExrAndSaysWhere) {
   fs::path d = scratch("oneshot");
-  Outcome r = kiln({"noise", "--size", "64", "--frequency", "4", "--octaves", "3", "-o", "n.exr"}, d);
+  Outcome r = run_kiln({"noise", "--size", "64", "--frequency", "4", "--octaves", "3", "-o", "n.exr"}, d);
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_TRUE(fs::exists(d / "n.exr"));
   EXPECT_CONTAINS(r.err, "wrote");
@@ -71,7 +74,7 @@ TEST(Cli, NoiseOneShotWritesAnExrAndSaysWhere) {
 }
 
 TEST(Cli, HelpExplainsEveryNoiseKeyWithItsDefault) {
-  Outcome r = kiln({"noise", "--help"}, fs::temp_directory_path());
+  Outcome r = run_kiln({"noise", "--help"}, fs::temp_directory_path());
   EXPECT_EQ(r.code, 0);
   for (const char* key : {"--size", "--frequency", "--origin", "--octaves", "--lacunarity", "--gain", "--fractal",
                           "--tileable", "--permutation", "--derivatives", "--normalize", "--format", "--compression",
@@ -83,10 +86,10 @@ TEST(Cli, HelpExplainsEveryNoiseKeyWithItsDefault) {
 
 TEST(Cli, BadFlagValueNamesTheOptionAndValueAndExits1) {
   fs::path d = scratch("badflag");
-  Outcome r = kiln({"noise", "--octaves", "0", "-o", "n.exr"}, d);
+  Outcome r = run_kiln({"noise", "--octaves", "0", "-o", "n.exr"}, d);
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, "kiln: error: --octaves 0: must be an integer 1..32 (got 0)");
-  r = kiln({"noise", "--size", "12x", "-o", "n.exr"}, d);
+  r = run_kiln({"noise", "--size", "12x", "-o", "n.exr"}, d);
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, "--size 12x");
   EXPECT_TRUE(listing(d).empty());
@@ -94,12 +97,12 @@ TEST(Cli, BadFlagValueNamesTheOptionAndValueAndExits1) {
 
 TEST(Cli, UnknownOptionSuggestsTheNearestAndExits1) {
   fs::path d = scratch("unknown");
-  Outcome r = kiln({"noise", "--octavs", "3", "-o", "n.exr"}, d);
+  Outcome r = run_kiln({"noise", "--octavs", "3", "-o", "n.exr"}, d);
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, "unknown option --octavs");
   EXPECT_CONTAINS(r.err, "did you mean --octaves?");
-  EXPECT_EQ(kiln({"frobnicate"}, d).code, 1);
-  EXPECT_EQ(kiln({"noise", "--size", "8"}, d).code, 1);  // -o is required
+  EXPECT_EQ(run_kiln({"frobnicate"}, d).code, 1);
+  EXPECT_EQ(run_kiln({"noise", "--size", "8"}, d).code, 1);  // -o is required
   EXPECT_TRUE(listing(d).empty());
 }
 
@@ -107,14 +110,14 @@ TEST(Cli, JobFileErrorsHaveFileLineColumnAndWriteNothing) {
   fs::path d = scratch("joberr");
   write(d / "job.toml", "[bake.ok]\nkind = \"noise\"\nsize = 16\noutput = \"ok.exr\"\n"
                         "[bake.bad]\nkind = \"noise\"\nlacunarity = 99\noutput = \"bad.exr\"\n");
-  Outcome r = kiln({"bake", "job.toml"}, d);
+  Outcome r = run_kiln({"bake", "job.toml"}, d);
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, "kiln: error: job.toml:7:14: error: bake.bad.lacunarity must be a number 1..16 (got 99)");
   EXPECT_EQ(listing(d), (std::vector<std::string>{"job.toml"}));
-  r = kiln({"check", "job.toml"}, d);
+  r = run_kiln({"check", "job.toml"}, d);
   EXPECT_EQ(r.code, 1);
   write(d / "job.toml", "[bake.x]\nkind = \"noise\"\nsize = [16, 16\n");
-  r = kiln({"check", "job.toml"}, d);
+  r = run_kiln({"check", "job.toml"}, d);
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, "job.toml:3:");
 }
@@ -122,7 +125,7 @@ TEST(Cli, JobFileErrorsHaveFileLineColumnAndWriteNothing) {
 TEST(Cli, CheckValidatesWithoutBaking) {
   fs::path d = scratch("check");
   write(d / "job.toml", "[bake.a]\nkind = \"noise\"\noutput = \"a.exr\"\n[bake.b]\nkind = \"noise\"\noutput = \"b.exr\"\n");
-  Outcome r = kiln({"check", "job.toml", "b"}, d);
+  Outcome r = run_kiln({"check", "job.toml", "b"}, d);
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_CONTAINS(r.out, "would bake: b\n");
   EXPECT_EQ(listing(d), (std::vector<std::string>{"job.toml"}));
@@ -130,7 +133,7 @@ TEST(Cli, CheckValidatesWithoutBaking) {
 
 TEST(Cli, MissingJobFileIsAnIoErrorExit2) {
   fs::path d = scratch("missing");
-  Outcome r = kiln({"bake", "nope.toml"}, d);
+  Outcome r = run_kiln({"bake", "nope.toml"}, d);
   EXPECT_EQ(r.code, 2);
   EXPECT_CONTAINS(r.err, "kiln: error: cannot read job file nope.toml");
 }
@@ -139,7 +142,7 @@ TEST(Cli, UnwritableOutputFolderIsExit2AndLosesNothing) {
   fs::path d = scratch("unwritable");
   write(d / "blocker", "a file where a folder should be");
   write(d / "job.toml", "[job]\noutput_dir = \"blocker/out\"\n[bake.a]\nkind = \"noise\"\nsize = 8\noutput = \"a.exr\"\n");
-  Outcome r = kiln({"bake", "job.toml"}, d);
+  Outcome r = run_kiln({"bake", "job.toml"}, d);
   EXPECT_EQ(r.code, 2);
   EXPECT_CONTAINS(r.err, "blocker");
   EXPECT_EQ(read_file(d / "blocker"), "a file where a folder should be");
@@ -147,7 +150,7 @@ TEST(Cli, UnwritableOutputFolderIsExit2AndLosesNothing) {
 
 TEST(Cli, NoVulkanDeviceIsExit4WithInstallAdvice) {
   fs::path d = scratch("nodevice");
-  Outcome r = kiln({"noise", "--size", "8", "-o", "n.exr"}, d,
+  Outcome r = run_kiln({"noise", "--size", "8", "-o", "n.exr"}, d,
                "VK_ICD_FILENAMES=/nonexistent/icd.json VK_DRIVER_FILES=/nonexistent/icd.json KILN_VALIDATION=0");
   EXPECT_EQ(r.code, 4) << r.err;
   EXPECT_CONTAINS(r.err, "mesa-vulkan-drivers");
@@ -156,11 +159,11 @@ TEST(Cli, NoVulkanDeviceIsExit4WithInstallAdvice) {
 
 TEST(Cli, OverBudgetIsExit5AndWritesNothing) {
   fs::path d = scratch("budget");
-  Outcome r = kiln({"noise", "--size", "2048", "--memory-budget", "8MiB", "-o", "n.exr"}, d);
+  Outcome r = run_kiln({"noise", "--size", "2048", "--memory-budget", "8MiB", "-o", "n.exr"}, d);
   EXPECT_EQ(r.code, 5);
   EXPECT_CONTAINS(r.err, "over the memory budget of 8.0 MiB");
   EXPECT_TRUE(listing(d).empty());
-  r = kiln({"noise", "--memory-budget", "lots", "-o", "n.exr"}, d);
+  r = run_kiln({"noise", "--memory-budget", "lots", "-o", "n.exr"}, d);
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, "--memory-budget lots");
 }
@@ -169,7 +172,7 @@ TEST(Cli, AJobWhoseLaterEntryIsOverBudgetWritesNothingAtAll) {
   fs::path d = scratch("budgetjob");
   write(d / "job.toml", "[bake.small]\nkind = \"noise\"\nsize = 16\noutput = \"small.exr\"\n"
                         "[bake.big]\nkind = \"noise\"\nsize = 4096\noutput = \"big.exr\"\n");
-  Outcome r = kiln({"bake", "job.toml", "--memory-budget", "16MiB"}, d);
+  Outcome r = run_kiln({"bake", "job.toml", "--memory-budget", "16MiB"}, d);
   EXPECT_EQ(r.code, 5);
   EXPECT_CONTAINS(r.err, "bake.big needs 64.3 MiB of device memory");
   EXPECT_EQ(listing(d), (std::vector<std::string>{"job.toml"}));
@@ -177,7 +180,7 @@ TEST(Cli, AJobWhoseLaterEntryIsOverBudgetWritesNothingAtAll) {
 
 TEST(Cli, TooManyLatticeCellsForFloatIsExit5) {
   fs::path d = scratch("cells");
-  Outcome r = kiln({"noise", "--frequency", "1000000", "--octaves", "5", "-o", "n.exr"}, d);
+  Outcome r = run_kiln({"noise", "--frequency", "1000000", "--octaves", "5", "-o", "n.exr"}, d);
   EXPECT_EQ(r.code, 5);
   EXPECT_CONTAINS(r.err, "2^23");
   EXPECT_TRUE(listing(d).empty());
@@ -188,7 +191,7 @@ TEST(Cli, TargetsAndJsonReportShowWhatWasBakedAndSkipped) {
   write(d / "job.toml", "[job]\noutput_dir = \"out\"\n"
                         "[bake.a]\nkind = \"noise\"\nsize = 16\noutput = \"a.exr\"\n"
                         "[bake.b]\nkind = \"noise\"\nsize = 16\noutput = \"b.exr\"\n");
-  Outcome r = kiln({"bake", "job.toml", "b", "--json"}, d);
+  Outcome r = run_kiln({"bake", "job.toml", "b", "--json"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_CONTAINS(r.out, "\"name\": \"a\", \"kind\": \"noise\", \"status\": \"skipped\", \"reason\": \"not needed by the targets\"");
   EXPECT_CONTAINS(r.out, "\"name\": \"b\", \"kind\": \"noise\", \"status\": \"baked\"");
@@ -201,27 +204,49 @@ TEST(Cli, TargetsAndJsonReportShowWhatWasBakedAndSkipped) {
 TEST(Cli, SetAndOutputDirOverrideTheJob) {
   fs::path d = scratch("overrides");
   write(d / "job.toml", "[bake.a]\nkind = \"noise\"\nsize = 16\noutput = \"a.exr\"\n");
-  Outcome r = kiln({"bake", "job.toml", "--set", "a.size=24,8", "-o", "elsewhere", "--json"}, d);
+  Outcome r = run_kiln({"bake", "job.toml", "--set", "a.size=24,8", "-o", "elsewhere", "--json"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_TRUE(fs::exists(d / "elsewhere" / "a.exr"));
   EXPECT_FALSE(fs::exists(d / "a.exr"));
-  r = kiln({"bake", "job.toml", "--set", "a.size=0"}, d);
+  r = run_kiln({"bake", "job.toml", "--set", "a.size=0"}, d);
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, "--set a.size=0: must be");
 }
 
 TEST(Cli, DevicesListsLavapipeAndItsLimits) {
-  Outcome r = kiln({"devices"}, fs::temp_directory_path());
+  Outcome r = run_kiln({"devices"}, fs::temp_directory_path());
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_CONTAINS(r.out, "storage buffer binding");
   EXPECT_CONTAINS(r.out, "usable");
-  EXPECT_EQ(kiln({"noise", "--device", "no-such-gpu", "-o", "x.exr"}, scratch("dev")).code, 4);
+  EXPECT_EQ(run_kiln({"noise", "--device", "no-such-gpu", "-o", "x.exr"}, scratch("dev")).code, 4);
+}
+
+TEST(Cli, BumpOfANaNHeightIsInvalidInputExit3AndWritesNothing) {
+  fs::path d = scratch("nanheight");
+  kiln::io::Image img;
+  img.width = img.height = 8;
+  img.channels = {"Y"};
+  img.pixels.assign(64, 0.5f);
+  img.at(6, 2, 0) = std::numeric_limits<float>::infinity();
+  kiln::io::write_exr(d / "h.exr", img, {});
+  Outcome r = run_kiln({"bump", "h.exr", "-o", "out/d.exr"}, d);
+  EXPECT_EQ(r.code, 3);
+  EXPECT_CONTAINS(r.err, "texel (6, 2) of channel Y is infinite");
+  EXPECT_FALSE(fs::exists(d / "out"));
+  r = run_kiln({"bump", "-o", "d.exr"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "kiln bump needs an INPUT");
+  r = run_kiln({"bump", "missing.exr", "-o", "d.exr"}, d);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_CONTAINS(r.err, "missing.exr: no such file");
 }
 
 TEST(Cli, ShowcaseSampleBakes) {
   fs::path d = scratch("showcase");
-  Outcome r = kiln({"bake", fs::path(KILN_SOURCE_DIR) / "samples" / "showcase.toml", "-o", d.string(), "--json"}, d);
+  Outcome r = run_kiln({"bake", fs::path(KILN_SOURCE_DIR) / "samples" / "showcase.toml", "-o", d.string(), "--json"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_CONTAINS(r.out, "\"status\": \"baked\"");
-  EXPECT_FALSE(listing(d).empty());
+  for (const char* out : {"perlin.exr", "fbm_height.exr", "ridges.exr", "far_away.exr", "height_derivatives.exr",
+                          "height_normals.exr", "height_normals.png", "torus_normals.exr", "sphere_positions.exr"})
+    EXPECT_TRUE(fs::exists(d / out)) << out;
 }

@@ -58,8 +58,12 @@ std::string bench_svg(const std::vector<BenchRow>& rows, const std::string& titl
   // Wall time (log x) against max error (log y). Libraries without a comparable error sit on the
   // bottom axis, marked as such.
   const double W = 720, H = 420, L = 70, R = 20, T = 30, B = 60;
+  std::vector<BenchRow> timed;  // rows that did not run have no point on a log axis
+  for (const auto& r : rows)
+    if (r.wall_ms > 0) timed.push_back(r);
+  if (timed.empty()) return "<svg xmlns=\"http://www.w3.org/2000/svg\"/>\n";
   double tmin = 1e300, tmax = 0;
-  for (const auto& r : rows) tmin = std::min(tmin, r.wall_ms), tmax = std::max(tmax, r.wall_ms);
+  for (const auto& r : timed) tmin = std::min(tmin, r.wall_ms), tmax = std::max(tmax, r.wall_ms);
   double lt0 = std::floor(std::log10(tmin)), lt1 = std::ceil(std::log10(tmax));
   if (lt1 <= lt0) lt1 = lt0 + 1;
   const double le0 = -9, le1 = -4;
@@ -78,7 +82,7 @@ std::string bench_svg(const std::vector<BenchRow>& rows, const std::string& titl
              "</text>\n");
   s += cat("<text x=\"", (W + L) / 2, "\" y=\"", H - 20, "\" text-anchor=\"middle\">wall time (ms, log)</text>\n");
   int n = 0;
-  for (const auto& r : rows) {
+  for (const auto& r : timed) {
     bool comparable = r.max_error >= 0;
     double x = X(r.wall_ms), y = comparable ? Y(r.max_error) : H - B;
     const char* colour = r.workload.rfind("A", 0) == 0 ? "#c0392b" : "#2471a3";
