@@ -260,10 +260,17 @@ TaskResult bump_from_heights(gpu::Context& ctx, const io::Image& heights, int ch
   if (over_poles && W % 2 != 0)
     throw Error(ExitCode::InvalidInput, cat("a sphere's height map needs an even width, so that the neighbour across a "
                                             "pole (half a turn away) is a texel (got ", W, ")"));
-  // Contiguous heights of the chosen channel, and the padded column of each input column.
-  std::vector<float> h(std::size_t(W) * H);
+  // Contiguous heights of the chosen channel (the image's own, when it has one channel), and the
+  // padded column of each input column.
   const std::size_t nc = heights.channel_count();
-  for (std::size_t k = 0; k < h.size(); ++k) h[k] = heights.pixels[k * nc + channel];
+  std::vector<float> extracted;
+  if (nc > 1) {
+    extracted.resize(std::size_t(W) * H);
+    parallel_for(extracted.size(), [&](std::size_t b, std::size_t e) {
+      for (std::size_t k = b; k < e; ++k) extracted[k] = heights.pixels[k * nc + channel];
+    });
+  }
+  const float* h = nc > 1 ? extracted.data() : heights.pixels.data();
   const int stride4 = (W + 2 * kHalo + 3) / 4;
   std::vector<int> column(std::size_t(stride4) * 4);
   for (int p = 0; p < int(column.size()); ++p) column[p] = wrap_index(p - kHalo, W, s.wrap_u);
@@ -287,25 +294,27 @@ TaskResult bump_from_heights(gpu::Context& ctx, const io::Image& heights, int ch
     const int row0 = b * per_band, rows = std::min(per_band, H - row0);
     inputs.emplace_back(ctx, in_row * (rows + 2 * kHalo), "height band", false);
     auto* dst = static_cast<float*>(inputs.back().data());
-    for (int lr = 0; lr < rows + 2 * kHalo; ++lr) {
-      // A row beyond a sphere's pole is the row as far on the other side, half a turn round.
-      int r = row0 - kHalo + lr, shift = 0;
-      if (over_poles && (r < 0 || r >= H)) {
-        r = r < 0 ? -1 - r : 2 * H - 1 - r;
-        shift = W / 2;
-      } else {
-        r = wrap_index(r, H, s.wrap_v);
+    parallel_for(std::size_t(rows + 2 * kHalo), [&](std::size_t first, std::size_t last) {
+      for (int lr = int(first); lr < int(last); ++lr) {
+        // A row beyond a sphere's pole is the row as far on the other side, half a turn round.
+        int r = row0 - kHalo + lr, shift = 0;
+        if (over_poles && (r < 0 || r >= H)) {
+          r = r < 0 ? -1 - r : 2 * H - 1 - r;
+          shift = W / 2;
+        } else {
+          r = wrap_index(r, H, s.wrap_v);
+        }
+        const float* src = h + std::size_t(r) * W;
+        float* out = dst + std::size_t(lr) * stride4 * 4;
+        if (shift == 0) {
+          std::memcpy(out + kHalo, src, std::size_t(W) * sizeof(float));
+          for (int p = 0; p < kHalo; ++p) out[p] = src[column[p]];
+          for (int p = kHalo + W; p < stride4 * 4; ++p) out[p] = src[column[p]];
+        } else {
+          for (int p = 0; p < stride4 * 4; ++p) out[p] = src[(column[p] + shift) % W];
+        }
       }
-      const float* src = h.data() + std::size_t(r) * W;
-      float* out = dst + std::size_t(lr) * stride4 * 4;
-      if (shift == 0) {
-        std::memcpy(out + kHalo, src, std::size_t(W) * sizeof(float));
-        for (int p = 0; p < kHalo; ++p) out[p] = src[column[p]];
-        for (int p = kHalo + W; p < stride4 * 4; ++p) out[p] = src[column[p]];
-      } else {
-        for (int p = 0; p < stride4 * 4; ++p) out[p] = src[(column[p] + shift) % W];
-      }
-    }
+    });
     derivs.emplace_back(ctx, out_row * rows, "derivative band");
     displacements.emplace_back(ctx, surface_map ? std::uint64_t(W) * 4 * rows : 4, "displacement band");
     struct {

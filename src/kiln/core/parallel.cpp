@@ -22,4 +22,18 @@ void parallel_copy(void* dst, const void* src, std::size_t bytes) {
   for (auto& t : pool) t.join();
 }
 
+void parallel_for(std::size_t n, const std::function<void(std::size_t, std::size_t)>& body) {
+  const std::size_t threads = std::max(1u, std::thread::hardware_concurrency());
+  if (threads == 1 || n < 2) {
+    body(0, n);
+    return;
+  }
+  const std::size_t chunk = (n + threads - 1) / threads;
+  std::vector<std::thread> pool;
+  for (std::size_t start = chunk; start < n; start += chunk)
+    pool.emplace_back([&, start] { body(start, std::min(n, start + chunk)); });
+  body(0, std::min(n, chunk));
+  for (auto& t : pool) t.join();
+}
+
 }  // namespace kiln

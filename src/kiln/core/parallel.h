@@ -1,11 +1,15 @@
 #pragma once
 // Host-side helpers that use every core.
 #include <cstddef>
+#include <functional>
 
 namespace kiln {
 
 // memcpy split across the cores for large copies: reading back a result touches fresh host
 // pages, and page faults (slow in VMs) scale with threads where one memcpy does not.
 void parallel_copy(void* dst, const void* src, std::size_t bytes);
+
+// Runs body(i) for i in [0, n) on every core, in contiguous blocks (n small or one core: inline).
+void parallel_for(std::size_t n, const std::function<void(std::size_t begin, std::size_t end)>& body);
 
 }  // namespace kiln
