@@ -241,6 +241,26 @@ TEST(Cli, BumpOfANaNHeightIsInvalidInputExit3AndWritesNothing) {
   EXPECT_CONTAINS(r.err, "missing.exr: no such file");
 }
 
+TEST(Cli, HalfPrecisionHeightsGetAWarning) {
+  fs::path d = scratch("halfheight");
+  kiln::io::Image img;
+  img.width = img.height = 16;
+  img.channels = {"Y"};
+  img.pixels.resize(256);
+  for (int k = 0; k < 256; ++k) img.pixels[k] = float(k % 16) / 16;
+  kiln::io::ExrOptions half;
+  half.pixel_type = kiln::io::PixelType::Half;
+  kiln::io::write_exr(d / "h.exr", img, half);
+  Outcome r = run_kiln({"bump", "h.exr", "-o", "d.exr"}, d);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_CONTAINS(r.err, "kiln: warning: ");
+  EXPECT_CONTAINS(r.err, "stores heights as half");
+  kiln::io::write_exr(d / "f.exr", img, {});
+  r = run_kiln({"bump", "f.exr", "-o", "d.exr"}, d);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+}
+
 TEST(Cli, ShowcaseSampleBakes) {
   fs::path d = scratch("showcase");
   Outcome r = run_kiln({"bake", fs::path(KILN_SOURCE_DIR) / "samples" / "showcase.toml", "-o", d.string(), "--json"}, d);

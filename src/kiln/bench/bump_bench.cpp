@@ -77,8 +77,6 @@ std::vector<BenchRow> bench_bump(Session& session, const BenchOptions& options) 
   gpu::Context& ctx = session.gpu();
   std::vector<BenchRow> rows;
   const std::filesystem::path out = std::filesystem::temp_directory_path() / cat("kiln-bench-bump-", ::getpid(), ".exr");
-  const double samples = double(n) * n;
-
   for (const char* name : {"central", "central4", "sobel", "scharr", "spectral"}) {
     bakers::BumpSettings s;
     s.filter = std::string(name) == "central" ? bakers::BumpFilter::Central
@@ -86,18 +84,19 @@ std::vector<BenchRow> bench_bump(Session& session, const BenchOptions& options) 
                : std::string(name) == "scharr" ? bakers::BumpFilter::Scharr
                : std::string(name) == "spectral" ? bakers::BumpFilter::Spectral
                                                  : bakers::BumpFilter::Central4;
-    BenchRow row{workload, cat("kiln ", name)};
-    if (s.filter == bakers::BumpFilter::Spectral && n > 4096) {
-      row.note = "not run: spectral takes sizes up to 4096";
-      rows.push_back(row);
-      continue;
-    }
+    // The spectral filter takes power-of-two sizes up to 4096: it runs on a 4096^2 map of the same wave.
+    const bool smaller = s.filter == bakers::BumpFilter::Spectral && n > 4096;
+    const io::Image small = smaller ? wave_image(4096, wave) : io::Image{};
+    const io::Image& input = smaller ? small : heights;
+    const std::string load = smaller ? cat("4096^2 height, A sin(16 pi u) cos(12 pi v)") : workload;
+    const double samples = double(input.width) * input.height;
+    BenchRow row{load, cat("kiln ", name)};
     std::optional<bakers::TaskResult> result;
-    result.emplace(bakers::bump_from_heights(ctx, heights, 0, s));  // compiles the pipeline once
+    result.emplace(bakers::bump_from_heights(ctx, input, 0, s));  // compiles the pipeline once
     std::vector<double> walls, gpus, ends;
     for (int r = 0; r < options.repeats; ++r) {
       result.reset();
-      walls.push_back(time_ms([&] { result.emplace(bakers::bump_from_heights(ctx, heights, 0, s)); }));
+      walls.push_back(time_ms([&] { result.emplace(bakers::bump_from_heights(ctx, input, 0, s)); }));
       gpus.push_back(result->gpu_ms);
       io::ExrOptions exr;  // float, no compression: the default for float outputs
       ends.push_back(walls.back() + time_ms([&] { io::write_exr(out, result->image, exr); }));
@@ -107,7 +106,7 @@ std::vector<BenchRow> bench_bump(Session& session, const BenchOptions& options) 
     row.msamples_per_s = samples / (row.wall_ms * 1e3);
     row.max_error = wave_error(result->image, wave);
     rows.push_back(row);
-    BenchRow end{workload, cat("kiln ", name, ", end to end with the EXR write")};
+    BenchRow end{load, cat("kiln ", name, ", end to end with the EXR write")};
     end.wall_ms = median(ends);
     end.msamples_per_s = samples / (end.wall_ms * 1e3);
     end.max_error = row.max_error;
@@ -124,7 +123,7 @@ std::vector<BenchRow> bench_bump(Session& session, const BenchOptions& options) 
   for (int r = 0; r < options.repeats; ++r) walls.push_back(time_ms([&] { native_central4(heights, native); }));
   BenchRow row{workload, "C++ -O3 loop, central4, all cores"};
   row.wall_ms = median(walls);
-  row.msamples_per_s = samples / (row.wall_ms * 1e3);
+  row.msamples_per_s = double(n) * n / (row.wall_ms * 1e3);
   row.max_error = wave_error(native, wave);
   rows.push_back(row);
   return rows;

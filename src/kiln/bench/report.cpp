@@ -33,7 +33,7 @@ void parallel_rows(int height, const std::function<void(int)>& row) {
 std::string bench_table(const std::vector<BenchRow>& rows) {
   std::string s = cat("| workload | implementation | device ms | wall ms | Msamples/s | max error |\n",
                       "|---|---|---:|---:|---:|---:|\n");
-  char buf[512], device[32], error[32];
+  char buf[512], device[32], error[96];
   for (const auto& r : rows) {
     std::snprintf(device, sizeof device, r.gpu_ms < 0 ? "-" : "%.1f", r.gpu_ms);
     const bool kiln_row = r.implementation.rfind("kiln", 0) == 0;
