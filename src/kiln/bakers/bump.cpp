@@ -20,26 +20,14 @@ using job::ValueType;
 namespace {
 
 constexpr int kHalo = 4;  // rows and columns around each band (compute/bump.comp HALO)
-constexpr std::uint64_t kBandLimit = 64ull << 20;
+constexpr std::uint64_t kBandLimit = 64ull << 20;  // gpu::rows_per_band's band size
 
 Wrap wrap_of(const std::string& w) { return w == "clamp" ? Wrap::Clamp : w == "mirror" ? Wrap::Mirror : Wrap::Repeat; }
 
 const char* axes_text = "u = (i + 0.5) / width rightwards, v = (j + 0.5) / height downwards (row 0 at the top)";
 
-// The device bands a map of `rows` x `width` splits into, each at most kBandLimit bytes per buffer.
-int rows_per_band(gpu::Context& ctx, std::uint64_t bytes_per_row) {
-  const std::uint64_t limit = std::min<std::uint64_t>(ctx.info().limits.max_storage_buffer_range, kBandLimit);
-  return static_cast<int>(std::max<std::uint64_t>(1, limit / bytes_per_row));
-}
-
-// Reads the result bands back into one host image.
-void read_bands(const std::vector<gpu::Buffer>& bands, io::Image& image) {
-  std::uint64_t offset = 0;
-  for (const auto& b : bands) {
-    parallel_copy(reinterpret_cast<char*>(image.pixels.data()) + offset, b.data(), b.size());
-    offset += b.size();
-  }
-}
+using gpu::read_bands;
+using gpu::rows_per_band;
 
 // Surface dimensions as compute/surface.glsl takes them.
 std::pair<float, float> surface_dimensions(const BumpSettings& s) {
@@ -336,7 +324,7 @@ TaskResult bump_from_heights(gpu::Context& ctx, const io::Image& heights, int ch
   result.image.height = H;
   result.image.channels = map_channels(s);
   result.image.pixels.resize(std::size_t(W) * H * result.image.channels.size());
-  read_bands(surface ? outputs : derivs, result.image);
+  read_bands(surface ? outputs : derivs, result.image.pixels.data());
   result.header = map_header(s);
   return result;
 }
@@ -380,7 +368,7 @@ TaskResult bump_from_fields(gpu::Context& ctx, const io::Image& fields, const Bu
   }
   result.gpu_ms = rec.submit_and_wait();
   result.image.pixels.resize(texels * result.image.channels.size());
-  read_bands(outputs, result.image);
+  read_bands(outputs, result.image.pixels.data());
   return result;
 }
 

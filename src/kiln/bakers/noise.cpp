@@ -5,7 +5,6 @@
 #include <cstring>
 #include <memory>
 
-#include "kiln/core/parallel.h"
 #include "kiln/core/text.h"
 #include "kiln/gpu/context.h"
 #include "kiln/gpu/pipeline.h"
@@ -238,8 +237,7 @@ std::uint64_t noise_device_bytes(const NoiseSettings& s) {
 TaskResult bake_noise(gpu::Context& ctx, const NoiseSettings& s) {
   const std::uint32_t channels = s.derivatives ? 3 : 1;
   const std::uint64_t row_bytes = std::uint64_t(s.width) * channels * sizeof(float);
-  const std::uint64_t band_limit = std::min<std::uint64_t>(ctx.info().limits.max_storage_buffer_range, 64ull << 20);
-  const int rows_per_band = static_cast<int>(std::max<std::uint64_t>(1, band_limit / row_bytes));
+  const int rows_per_band = gpu::rows_per_band(ctx, row_bytes);
   const int bands = (s.height + rows_per_band - 1) / rows_per_band;
   const auto octaves = prepare_octaves(s);
   const auto lattice = lattice_hashes(s.permutation, octaves);
@@ -278,9 +276,7 @@ TaskResult bake_noise(gpu::Context& ctx, const NoiseSettings& s) {
   result.image.height = s.height;
   result.image.channels = s.derivatives ? std::vector<std::string>{"Y", "dYdu", "dYdv"} : std::vector<std::string>{"Y"};
   result.image.pixels.resize(std::size_t(image_bytes / sizeof(float)));
-  for (int b = 0; b < bands; ++b)
-    parallel_copy(reinterpret_cast<char*>(result.image.pixels.data()) + std::uint64_t(b) * rows_per_band * row_bytes,
-                  band_buffers[b].data(), band_buffers[b].size());
+  gpu::read_bands(band_buffers, result.image.pixels.data());
   result.header = {
       {"kiln:axes", "u = (i + 0.5) / width rightwards, v = (j + 0.5) / height downwards (row 0 at the top)"},
       {"kiln:channels", s.derivatives ? "Y: noise value (dimensionless); dYdu, dYdv: its derivatives per unit of "

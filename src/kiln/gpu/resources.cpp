@@ -1,6 +1,9 @@
 #include "kiln/gpu/resources.h"
 
+#include <algorithm>
+
 #include "kiln/core/error.h"
+#include "kiln/core/parallel.h"
 #include "kiln/core/text.h"
 #include "kiln/gpu/context.h"
 #include "kiln/gpu/pipeline.h"
@@ -209,6 +212,19 @@ double CommandRecorder::submit_and_wait() {
   views_.clear();
   dispatches_ = 0;
   return ms;
+}
+
+int rows_per_band(const Context& ctx, std::uint64_t bytes_per_row) {
+  const std::uint64_t limit = std::min<std::uint64_t>(ctx.info().limits.max_storage_buffer_range, 64ull << 20);
+  return static_cast<int>(std::max<std::uint64_t>(1, limit / bytes_per_row));
+}
+
+void read_bands(const std::vector<Buffer>& bands, void* dst) {
+  std::uint64_t offset = 0;
+  for (const auto& b : bands) {
+    parallel_copy(static_cast<char*>(dst) + offset, b.data(), b.size());
+    offset += b.size();
+  }
 }
 
 }  // namespace kiln::gpu

@@ -69,4 +69,11 @@ class CommandRecorder {
   bool recording_ = false;
 };
 
+// Images larger than one storage-buffer binding are baked in bands of rows, each band a buffer of
+// at most 64 MiB (or the device's binding limit): how many rows of `bytes_per_row` one band holds.
+int rows_per_band(const Context& ctx, std::uint64_t bytes_per_row);
+
+// Copies bands (in order, each whole) back into one contiguous host array.
+void read_bands(const std::vector<Buffer>& bands, void* dst);
+
 }  // namespace kiln::gpu
