@@ -40,7 +40,18 @@ job::Job oneshot_job(const std::string& kind, const std::vector<std::pair<std::s
 
 std::vector<std::string> check_job(const job::Job& job, const std::vector<std::string>& targets) {
   std::vector<std::string> names;
-  for (std::size_t i : job::plan(job, targets).order) names.push_back(job.entries[i].name);
+  for (std::size_t i : job::plan(job, targets).order) {
+    const job::Entry& e = job.entries[i];
+    names.push_back(e.name);
+    // File inputs must exist: a bake would fail on them (exit 2) before writing anything.
+    if (e.has("input") && !job.find(e.text("input"))) {
+      std::error_code ec;
+      const auto path = job.input_path(e, "input");
+      if (!std::filesystem::is_regular_file(path, ec))
+        throw Error(ExitCode::IoError, job_error(e.where("input"), cat("bake.", e.name, ".input: no such file ",
+                                                                         path.string())).what());
+    }
+  }
   return names;
 }
 

@@ -131,6 +131,17 @@ TEST(Cli, CheckValidatesWithoutBaking) {
   EXPECT_EQ(listing(d), (std::vector<std::string>{"job.toml"}));
 }
 
+TEST(Cli, CheckReportsAMissingInputFileAtItsKey) {
+  fs::path d = scratch("checkinput");
+  write(d / "job.toml", "[bake.b]\nkind = \"bump\"\ninput = \"nowhere.png\"\noutput = \"b.exr\"\n");
+  Outcome r = run_kiln({"check", "job.toml"}, d);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_CONTAINS(r.err, "job.toml:3:9: error: bake.b.input: no such file");
+  r = run_kiln({"bake", "job.toml"}, d);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(listing(d), (std::vector<std::string>{"job.toml"}));
+}
+
 TEST(Cli, MissingJobFileIsAnIoErrorExit2) {
   fs::path d = scratch("missing");
   Outcome r = run_kiln({"bake", "nope.toml"}, d);
