@@ -374,3 +374,24 @@ TEST(Bump, SpectralFilterReachesFloatPrecision) {
     EXPECT_EQ(e.code(), kiln::ExitCode::Unsupported);
   }
 }
+
+// Mirrored repeat extends a map evenly about its edges: a height even about u = 0 and u = 1
+// (cos 2 pi u) then differentiates at its edge columns as exactly as inside.
+TEST(Bump, MirrorWrapIsExactForAMapEvenAboutItsEdges) {
+  const int n = 64;
+  auto h = [](double u, double v) { return 0.1 * std::cos(2 * kPi * u) * std::cos(2 * kPi * v); };
+  auto img = bump(height_file("mirror_cos", n, n, h), {{"wrap", "mirror"}});
+  double edge = 0, interior = 0;
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      double u = (i + 0.5) / n, v = (j + 0.5) / n;
+      double e = std::fabs(img.at(i, j, 0) - (-0.1 * 2 * kPi * std::sin(2 * kPi * u) * std::cos(2 * kPi * v)));
+      bool at_edge = i < 2 || i >= n - 2;
+      (at_edge ? edge : interior) = std::max(at_edge ? edge : interior, e);
+    }
+  EXPECT_LE(edge, 1.5 * interior + 1e-7);
+  // The same map under repeat is also periodic; a ramp under mirror is not smooth at its edges.
+  auto ramp = bump(height_file("mirror_ramp", n, n, [](double u, double) { return u; }), {{"wrap", "mirror"}});
+  EXPECT_LT(ramp.at(0, 5, 0), 0.9f);  // the mirrored extension flattens the slope at the edge
+  EXPECT_NEAR(ramp.at(n / 2, 5, 0), 1.0f, 1e-4);
+}
