@@ -441,8 +441,8 @@ TaskResult bake_bump(gpu::Context& ctx, const job::Entry& e, const BakeInputs& i
                    ", too coarse to differentiate well; use a 16-bit or float height map"));
   }
   if (channel >= int(heights->channel_count()))
-    throw Error(ExitCode::InvalidInput, cat(what, " has ", heights->channel_count(), " channel(s); bake.", e.name,
-                                            ".channel = ", channel, " names none of them"));
+    throw Error(ExitCode::InvalidInput,
+                cat(what, " has ", heights->channel_count(), " channel(s); ", e.spelled("channel"), " names none of them"));
   require_finite(*heights, channel, what);
   TaskResult r = bump_from_heights(ctx, *heights, channel, s);
   r.header.emplace_back("kiln:source", cat(e.text("filter"), " differences of ", what));

@@ -34,6 +34,12 @@ Error Entry::key_error(std::string_view key, const std::string& what) const {
   return job_error(where(key), cat("bake.", name, ".", key, " ", what));
 }
 
+std::string Entry::spelled(std::string_view key) const {
+  const Setting& s = setting(key);
+  if (s.pos.line == 0 && s.origin != "default" && s.origin != "entry") return s.origin;
+  return cat("bake.", name, ".", key, " = ", s.value.canonical());
+}
+
 std::string Entry::recipe() const {
   std::string s = cat("[bake.", name, "]\n");
   for (const auto& [k, set] : settings) s += cat(k, " = ", set.value.canonical(), "\n");

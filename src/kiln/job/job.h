@@ -38,6 +38,9 @@ class Entry {
   std::string recipe() const;
   std::string recipe_hash() const;
 
+  // The key as its user wrote it: "--channel 3" from a flag or --set, else "bake.NAME.channel = 3".
+  std::string spelled(std::string_view key) const;
+
   // A job error about `key` of this entry: "file:line:col: error: bake.NAME.KEY <what>".
   Error key_error(std::string_view key, const std::string& what) const;
 };
