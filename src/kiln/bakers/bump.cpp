@@ -26,7 +26,6 @@ Wrap wrap_of(const std::string& w) { return w == "clamp" ? Wrap::Clamp : w == "m
 
 const char* axes_text = "u = (i + 0.5) / width rightwards, v = (j + 0.5) / height downwards (row 0 at the top)";
 
-using gpu::read_bands;
 using gpu::rows_per_band;
 
 // Surface dimensions as compute/surface.glsl takes them.
@@ -266,9 +265,15 @@ TaskResult bump_from_heights(gpu::Context& ctx, const io::Image& heights, int ch
   const bool surface_map = s.map != BumpMap::Derivatives;
   const std::uint64_t in_row = std::uint64_t(stride4) * 16, out_row = std::uint64_t(W) * 8;
   const std::uint64_t map_row = std::uint64_t(W) * 4 * map_channel_count(s);
-  const int per_band =
-      std::max(1, std::min(rows_per_band(ctx, std::max(out_row, map_row)), rows_per_band(ctx, in_row) - 2 * kHalo));
-  const int bands = (H + per_band - 1) / per_band;
+  // The map is written by the device into the result image's bands; its derivatives too, when
+  // they are the map. A band's heights (with halo) are never larger than its output.
+  TaskResult result;
+  result.image.width = W;
+  result.image.height = H;
+  result.image.channels = map_channels(s);
+  result.image.pixels.resize(std::size_t(W) * H * result.image.channels.size());
+  gpu::ResultBands out(ctx, result.image.pixels.data(), surface_map ? map_row : out_row, H, "bump band");
+  const int per_band = out.rows_per_band(), bands = out.count();
 
   using gpu::Binding;
   gpu::ComputePipeline derive(ctx, {"bump", {Binding::Vec4Texels, Binding::Storage, Binding::Storage}, 36,
@@ -276,7 +281,7 @@ TaskResult bump_from_heights(gpu::Context& ctx, const io::Image& heights, int ch
                                      s.wrap_v == Wrap::Clamp && !over_poles ? 1u : 0u, surface_map ? 1u : 0u}});
   auto surface = surface_pipeline(ctx, s);
 
-  std::vector<gpu::Buffer> inputs, derivs, displacements, outputs;
+  std::vector<gpu::Buffer> inputs, derivs, displacements;
   gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(2 * bands));
   for (int b = 0; b < bands; ++b) {
     const int row0 = b * per_band, rows = std::min(per_band, H - row0);
@@ -303,28 +308,23 @@ TaskResult bump_from_heights(gpu::Context& ctx, const io::Image& heights, int ch
         }
       }
     });
-    derivs.emplace_back(ctx, out_row * rows, "derivative band");
+    if (surface_map) derivs.emplace_back(ctx, out_row * rows, "derivative band");
+    gpu::Buffer& d = surface_map ? derivs.back() : out.band(b);
     displacements.emplace_back(ctx, surface_map ? std::uint64_t(W) * 4 * rows : 4, "displacement band");
     struct {
       std::int32_t width, height, row0, rows, stride4;
       float scale_u, scale_v, height_scale, mid_level;
     } push = {W, H, row0, rows, stride4, float(s.height_scale * W), float(s.height_scale * H), float(s.height_scale),
               float(s.mid_level)};
-    const gpu::Buffer* bind[] = {&inputs.back(), &derivs.back(), &displacements.back()};
+    const gpu::Buffer* bind[] = {&inputs.back(), &d, &displacements.back()};
     rec.dispatch(derive, bind, &push, sizeof push, ((W + 3) / 4 + 63) / 64, static_cast<std::uint32_t>(rows));
     if (surface) {
-      outputs.emplace_back(ctx, map_row * rows, "surface map band");
       rec.barrier();
-      record_surface(rec, *surface, derivs.back(), displacements.back(), outputs.back(), W, H, row0, rows, s);
+      record_surface(rec, *surface, d, displacements.back(), out.band(b), W, H, row0, rows, s);
     }
   }
-  TaskResult result;
   result.gpu_ms = rec.submit_and_wait();
-  result.image.width = W;
-  result.image.height = H;
-  result.image.channels = map_channels(s);
-  result.image.pixels.resize(std::size_t(W) * H * result.image.channels.size());
-  read_bands(surface ? outputs : derivs, result.image.pixels.data());
+  out.finish();
   result.header = map_header(s);
   return result;
 }
@@ -346,10 +346,11 @@ TaskResult bump_from_fields(gpu::Context& ctx, const io::Image& fields, const Bu
     return result;
   }
   const std::uint64_t map_row = std::uint64_t(W) * 4 * map_channel_count(s);
-  const int per_band = rows_per_band(ctx, std::max<std::uint64_t>(map_row, std::uint64_t(W) * 8));
-  const int bands = (H + per_band - 1) / per_band;
+  result.image.pixels.resize(texels * result.image.channels.size());
+  gpu::ResultBands out(ctx, result.image.pixels.data(), map_row, H, "surface map band");
+  const int per_band = out.rows_per_band(), bands = out.count();
   auto surface = surface_pipeline(ctx, s);
-  std::vector<gpu::Buffer> derivs, displacements, outputs;
+  std::vector<gpu::Buffer> derivs, displacements;
   gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(bands));
   for (int b = 0; b < bands; ++b) {
     const int row0 = b * per_band, rows = std::min(per_band, H - row0);
@@ -363,12 +364,10 @@ TaskResult bump_from_fields(gpu::Context& ctx, const io::Image& fields, const Bu
       d[2 * k] = f[1];
       d[2 * k + 1] = f[2];
     }
-    outputs.emplace_back(ctx, map_row * rows, "surface map band");
-    record_surface(rec, *surface, derivs.back(), displacements.back(), outputs.back(), W, H, row0, rows, s);
+    record_surface(rec, *surface, derivs.back(), displacements.back(), out.band(b), W, H, row0, rows, s);
   }
   result.gpu_ms = rec.submit_and_wait();
-  result.image.pixels.resize(texels * result.image.channels.size());
-  read_bands(outputs, result.image.pixels.data());
+  out.finish();
   return result;
 }
 

@@ -237,8 +237,6 @@ std::uint64_t noise_device_bytes(const NoiseSettings& s) {
 TaskResult bake_noise(gpu::Context& ctx, const NoiseSettings& s) {
   const std::uint32_t channels = s.derivatives ? 3 : 1;
   const std::uint64_t row_bytes = std::uint64_t(s.width) * channels * sizeof(float);
-  const int rows_per_band = gpu::rows_per_band(ctx, row_bytes);
-  const int bands = (s.height + rows_per_band - 1) / rows_per_band;
   const auto octaves = prepare_octaves(s);
   const auto lattice = lattice_hashes(s.permutation, octaves);
   const std::uint64_t octave_bytes = kMaxOctaves * sizeof(OctaveParams);
@@ -255,28 +253,27 @@ TaskResult bake_noise(gpu::Context& ctx, const NoiseSettings& s) {
   gpu::ComputePipeline pipeline(ctx, {"noise", {Binding::Uniform, Binding::UintTexels, Binding::Storage}, 24,
                                       {static_cast<std::uint32_t>(s.fractal), s.derivatives ? 1u : 0u, s.tileable ? 1u : 0u,
                                        flat_slice(octaves) ? 1u : 0u}});
-  std::vector<gpu::Buffer> band_buffers;
-  gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(bands));
-  for (int b = 0; b < bands; ++b) {
-    const int row0 = b * rows_per_band, rows = std::min(rows_per_band, s.height - row0);
-    band_buffers.emplace_back(ctx, row_bytes * rows, "noise band");
+  TaskResult result;
+  result.image.width = s.width;
+  result.image.height = s.height;
+  result.image.channels = s.derivatives ? std::vector<std::string>{"Y", "dYdu", "dYdv"} : std::vector<std::string>{"Y"};
+  result.image.pixels.resize(std::size_t(image_bytes / sizeof(float)));
+  gpu::ResultBands bands(ctx, result.image.pixels.data(), row_bytes, s.height, "noise band");
+  gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(bands.count()));
+  for (int b = 0; b < bands.count(); ++b) {
+    const int row0 = b * bands.rows_per_band(), rows = std::min(bands.rows_per_band(), s.height - row0);
     auto [scale, bias] = normalization(s);
     struct {
       std::int32_t width, row0, rows, octave_count;
       float scale, bias;
     } push = {s.width, row0, rows, s.octaves, scale, bias};
-    const gpu::Buffer* bind[] = {&octave_buffer, &lattice_buffer, &band_buffers.back()};
+    const gpu::Buffer* bind[] = {&octave_buffer, &lattice_buffer, &bands.band(b)};
     const std::uint32_t texels_per_group = 64 * kTexelsPerInvocation;
     rec.dispatch(pipeline, bind, &push, sizeof push, (s.width + texels_per_group - 1) / texels_per_group,
                  static_cast<std::uint32_t>(rows));
   }
-  TaskResult result;
   result.gpu_ms = rec.submit_and_wait();
-  result.image.width = s.width;
-  result.image.height = s.height;
-  result.image.channels = s.derivatives ? std::vector<std::string>{"Y", "dYdu", "dYdv"} : std::vector<std::string>{"Y"};
-  result.image.pixels.resize(std::size_t(image_bytes / sizeof(float)));
-  gpu::read_bands(band_buffers, result.image.pixels.data());
+  bands.finish();
   result.header = {
       {"kiln:axes", "u = (i + 0.5) / width rightwards, v = (j + 0.5) / height downwards (row 0 at the top)"},
       {"kiln:channels", s.derivatives ? "Y: noise value (dimensionless); dYdu, dYdv: its derivatives per unit of "

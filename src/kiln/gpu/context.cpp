@@ -286,11 +286,33 @@ Context::Context(const ContextOptions& options) : instance_(options.validation) 
   queue_info.queueFamilyIndex = queue_family_;
   queue_info.queueCount = 1;
   queue_info.pQueuePriorities = &priority;
+  // Where the device can import host memory, results are baked straight into host images.
+  std::vector<const char*> extensions;
+  {
+    std::uint32_t n = 0;
+    KILN_VK(vkEnumerateDeviceExtensionProperties, physical_, nullptr, &n, nullptr);
+    std::vector<VkExtensionProperties> available(n);
+    KILN_VK(vkEnumerateDeviceExtensionProperties, physical_, nullptr, &n, available.data());
+    for (const auto& e : available)
+      if (std::strcmp(e.extensionName, VK_EXT_EXTERNAL_MEMORY_HOST_EXTENSION_NAME) == 0)
+        extensions.push_back(VK_EXT_EXTERNAL_MEMORY_HOST_EXTENSION_NAME);
+  }
   VkDeviceCreateInfo info{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
   info.queueCreateInfoCount = 1;
   info.pQueueCreateInfos = &queue_info;
+  info.enabledExtensionCount = static_cast<std::uint32_t>(extensions.size());
+  info.ppEnabledExtensionNames = extensions.data();
   KILN_VK(vkCreateDevice, physical_, &info, nullptr, &device_);
   vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
+  if (!extensions.empty()) {
+    host_pointer_properties_ = reinterpret_cast<PFN_vkGetMemoryHostPointerPropertiesEXT>(
+        vkGetDeviceProcAddr(device_, "vkGetMemoryHostPointerPropertiesEXT"));
+    VkPhysicalDeviceExternalMemoryHostPropertiesEXT host{
+        VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_EXTERNAL_MEMORY_HOST_PROPERTIES_EXT};
+    VkPhysicalDeviceProperties2 props{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2, &host};
+    vkGetPhysicalDeviceProperties2(physical_, &props);
+    if (host_pointer_properties_) host_import_alignment_ = host.minImportedHostPointerAlignment;
+  }
 }
 
 Context::~Context() {

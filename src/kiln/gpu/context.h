@@ -84,6 +84,10 @@ class Context {
   void require_budget(std::uint64_t bytes, const std::string& what) const;
   void account(std::int64_t delta) { in_use_ += delta; }
 
+  // VK_EXT_external_memory_host: the alignment of importable host pointers, 0 without it.
+  std::uint64_t host_import_alignment() const { return host_import_alignment_; }
+  PFN_vkGetMemoryHostPointerPropertiesEXT host_pointer_properties() const { return host_pointer_properties_; }
+
   std::size_t validation_message_count();
   std::vector<std::string> validation_messages();
 
@@ -97,6 +101,8 @@ class Context {
   VkPhysicalDeviceMemoryProperties memory_{};
   std::uint64_t budget_ = 0;
   std::uint64_t in_use_ = 0;
+  std::uint64_t host_import_alignment_ = 0;
+  PFN_vkGetMemoryHostPointerPropertiesEXT host_pointer_properties_ = nullptr;
 };
 
 // Default memory budget: 4 GiB, or half the largest device-local heap if that is smaller (half the

@@ -43,8 +43,33 @@ Buffer::Buffer(Context& ctx, std::uint64_t bytes, const std::string& what, bool 
   ctx.account(static_cast<std::int64_t>(bytes));
 }
 
+Buffer::Buffer(Context& ctx, const HostImport& memory, std::uint64_t offset, std::uint64_t bytes)
+    : ctx_(&ctx), size_(bytes), owns_memory_(false) {
+  VkDevice dev = ctx.device();
+  VkExternalMemoryBufferCreateInfo external{VK_STRUCTURE_TYPE_EXTERNAL_MEMORY_BUFFER_CREATE_INFO};
+  external.handleTypes = VK_EXTERNAL_MEMORY_HANDLE_TYPE_HOST_ALLOCATION_BIT_EXT;
+  VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO, &external};
+  info.size = bytes;
+  info.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+  info.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
+  KILN_VK(vkCreateBuffer, dev, &info, nullptr, &buffer_);
+  VkMemoryRequirements req;
+  vkGetBufferMemoryRequirements(dev, buffer_, &req);
+  if (offset % req.alignment != 0 || !(req.memoryTypeBits & memory.memory_type_bits())) {
+    vkDestroyBuffer(dev, buffer_, nullptr);
+    throw Error(ExitCode::DeviceFailure, "internal: imported host memory does not fit a band buffer");
+  }
+  VkResult r = vkBindBufferMemory(dev, buffer_, memory.memory(), offset);
+  if (r != VK_SUCCESS) {
+    vkDestroyBuffer(dev, buffer_, nullptr);
+    vk_check(r, "vkBindBufferMemory");
+  }
+  mapped_ = memory.data() + offset;
+}
+
 Buffer::Buffer(Buffer&& o) noexcept
-    : ctx_(o.ctx_), buffer_(o.buffer_), memory_(o.memory_), size_(o.size_), mapped_(o.mapped_) {
+    : ctx_(o.ctx_), buffer_(o.buffer_), memory_(o.memory_), size_(o.size_), mapped_(o.mapped_),
+      owns_memory_(o.owns_memory_) {
   o.buffer_ = VK_NULL_HANDLE;
   o.memory_ = VK_NULL_HANDLE;
   o.mapped_ = nullptr;
@@ -54,10 +79,78 @@ Buffer::Buffer(Buffer&& o) noexcept
 Buffer::~Buffer() {
   if (!buffer_) return;
   VkDevice dev = ctx_->device();
+  vkDestroyBuffer(dev, buffer_, nullptr);
+  if (!owns_memory_) return;
   if (mapped_) vkUnmapMemory(dev, memory_);
   vkFreeMemory(dev, memory_, nullptr);
-  vkDestroyBuffer(dev, buffer_, nullptr);
   ctx_->account(-static_cast<std::int64_t>(size_));
+}
+
+namespace {
+
+std::uint64_t round_up(std::uint64_t v, std::uint64_t a) { return (v + a - 1) / a * a; }
+
+// Band buffers bound inside one allocation start where the device allows; 256 bytes suits every
+// device kiln has met (lavapipe asks 16 or 64), and ResultBands checks the actual requirement.
+constexpr std::uint64_t kBandAlignment = 256;
+
+}  // namespace
+
+bool HostImport::possible(const Context& ctx, const void* data, std::uint64_t bytes) {
+  const std::uint64_t a = ctx.host_import_alignment();
+  // The host allocation must cover the size rounded up to the alignment: kiln's large pixel
+  // arrays are 2 MiB aligned and sized, so they do; smaller ones are copied instead.
+  return a != 0 && bytes >= (std::uint64_t(2) << 20) && reinterpret_cast<std::uintptr_t>(data) % (std::uint64_t(2) << 20) == 0 &&
+         (std::uint64_t(2) << 20) % a == 0;
+}
+
+HostImport::HostImport(Context& ctx, void* data, std::uint64_t bytes)
+    : ctx_(ctx), data_(static_cast<char*>(data)), bytes_(round_up(bytes, ctx.host_import_alignment())) {
+  VkDevice dev = ctx.device();
+  VkMemoryHostPointerPropertiesEXT props{VK_STRUCTURE_TYPE_MEMORY_HOST_POINTER_PROPERTIES_EXT};
+  vk_check(ctx.host_pointer_properties()(dev, VK_EXTERNAL_MEMORY_HANDLE_TYPE_HOST_ALLOCATION_BIT_EXT, data, &props),
+           "vkGetMemoryHostPointerPropertiesEXT");
+  type_bits_ = props.memoryTypeBits;
+  VkImportMemoryHostPointerInfoEXT import{VK_STRUCTURE_TYPE_IMPORT_MEMORY_HOST_POINTER_INFO_EXT};
+  import.handleType = VK_EXTERNAL_MEMORY_HANDLE_TYPE_HOST_ALLOCATION_BIT_EXT;
+  import.pHostPointer = data;
+  VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO, &import};
+  alloc.allocationSize = bytes_;
+  alloc.memoryTypeIndex = ctx.memory_type(type_bits_, true);
+  ctx.require_budget(bytes_, "imported result");
+  KILN_VK(vkAllocateMemory, dev, &alloc, nullptr, &memory_);
+  ctx.account(static_cast<std::int64_t>(bytes_));
+}
+
+HostImport::~HostImport() {
+  vkFreeMemory(ctx_.device(), memory_, nullptr);
+  ctx_.account(-static_cast<std::int64_t>(bytes_));
+}
+
+ResultBands::ResultBands(Context& ctx, void* dst, std::uint64_t row_bytes, int rows, const std::string& what)
+    : dst_(dst) {
+  rows_per_band_ = gpu::rows_per_band(ctx, row_bytes);
+  const std::uint64_t total = row_bytes * std::uint64_t(rows);
+  if (HostImport::possible(ctx, dst, total)) {
+    // Bands must start at aligned offsets: round the rows of a band down to a multiple that does.
+    int step = 1;
+    while ((row_bytes * step) % kBandAlignment != 0) ++step;
+    if (rows_per_band_ >= step || rows_per_band_ >= rows) {
+      if (rows_per_band_ < rows) rows_per_band_ -= rows_per_band_ % step;
+      import_ = std::make_unique<HostImport>(ctx, dst, total);
+      for (int r0 = 0; r0 < rows; r0 += rows_per_band_) {
+        const int n = std::min(rows_per_band_, rows - r0);
+        bands_.emplace_back(ctx, *import_, row_bytes * std::uint64_t(r0), row_bytes * std::uint64_t(n));
+      }
+      return;
+    }
+  }
+  for (int r0 = 0; r0 < rows; r0 += rows_per_band_)
+    bands_.emplace_back(ctx, row_bytes * std::uint64_t(std::min(rows_per_band_, rows - r0)), what);
+}
+
+void ResultBands::finish() {
+  if (!import_) read_bands(bands_, dst_);
 }
 
 CommandRecorder::CommandRecorder(Context& ctx, std::uint32_t max_dispatches)
