@@ -1,7 +1,8 @@
 #pragma once
-// The bump baker: derivative maps and tangent-space normal maps from a height map (SPEC section
-// 2), or from a noise entry's analytic gradient. Kernels: compute/bump.comp (derivatives) and
-// compute/bump_encode.comp (normals).
+// The bump baker (SPEC section 2): derivative maps, normal maps, exact normals and displaced
+// positions of parametric surfaces, from a height map or a noise entry's analytic gradient.
+// Kernels: compute/bump.comp (difference stencils), compute/spectral_row.comp (FFT derivative),
+// compute/bump_surface.comp (normals and positions, with compute/surface.glsl).
 #include "kiln/bakers/baker.h"
 
 namespace kiln::bakers {
