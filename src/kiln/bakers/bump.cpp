@@ -121,16 +121,19 @@ int wrap_index(int r, int n, Wrap w) {
   }
 }
 
+BumpFilter bump_filter(const std::string& f) {
+  return f == "central" ? BumpFilter::Central
+         : f == "sobel" ? BumpFilter::Sobel
+         : f == "scharr" ? BumpFilter::Scharr
+         : f == "spectral" ? BumpFilter::Spectral
+                           : BumpFilter::Central4;
+}
+
 BumpSettings bump_settings(const job::Entry& e) {
   BumpSettings s;
   s.height_scale = e.number("height_scale");
   s.mid_level = e.number("mid_level");
-  const std::string& f = e.text("filter");
-  s.filter = f == "central" ? BumpFilter::Central
-             : f == "sobel" ? BumpFilter::Sobel
-             : f == "scharr" ? BumpFilter::Scharr
-             : f == "spectral" ? BumpFilter::Spectral
-                             : BumpFilter::Central4;
+  s.filter = bump_filter(e.text("filter"));
   s.wrap_u = wrap_of(e.setting("wrap").value.words.at(0));
   s.wrap_v = wrap_of(e.setting("wrap").value.words.at(1));
   const std::string& m = e.text("map");

@@ -30,6 +30,7 @@ struct BumpSettings {
   bool unorm = false;                 // normals stored as n * 0.5 + 0.5
 };
 
+BumpFilter bump_filter(const std::string& name);  // "central4" -> BumpFilter::Central4, ...
 BumpSettings bump_settings(const job::Entry& e);
 Baker bump_baker();
 

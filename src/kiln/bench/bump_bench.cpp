@@ -79,11 +79,7 @@ std::vector<BenchRow> bench_bump(Session& session, const BenchOptions& options) 
   const std::filesystem::path out = std::filesystem::temp_directory_path() / cat("kiln-bench-bump-", ::getpid(), ".exr");
   for (const char* name : {"central", "central4", "sobel", "scharr", "spectral"}) {
     bakers::BumpSettings s;
-    s.filter = std::string(name) == "central" ? bakers::BumpFilter::Central
-               : std::string(name) == "sobel" ? bakers::BumpFilter::Sobel
-               : std::string(name) == "scharr" ? bakers::BumpFilter::Scharr
-               : std::string(name) == "spectral" ? bakers::BumpFilter::Spectral
-                                                 : bakers::BumpFilter::Central4;
+    s.filter = bakers::bump_filter(name);
     // The spectral filter takes power-of-two sizes up to 4096: it runs on a 4096^2 map of the same wave.
     const bool smaller = s.filter == bakers::BumpFilter::Spectral && n > 4096;
     const io::Image small = smaller ? wave_image(4096, wave) : io::Image{};
