@@ -107,3 +107,35 @@ TEST(Bake, OverBudgetIsRefusedBeforeAnythingIsWritten) {
   EXPECT_FALSE(fs::exists(dir / "a.exr"));
   EXPECT_TRUE(small.gpu().validation_messages().empty());
 }
+
+// An intermediate (no output) feeds its consumer from memory. Two chained bump maps of
+// h = u^2 / 2 differentiate twice: d/du (dD/du) = 1 everywhere, edges included (clamped
+// one-sided stencils are exact on polynomials of their order).
+TEST(Bake, IntermediatesFeedTheirConsumersFromMemory) {
+  fs::path dir = fresh_dir("chain");
+  kiln::io::Image h;
+  h.width = 64;
+  h.height = 16;
+  h.channels = {"Y"};
+  h.pixels.resize(64 * 16);
+  for (int j = 0; j < 16; ++j)
+    for (int i = 0; i < 64; ++i) {
+      double u = (i + 0.5) / 64;
+      h.at(i, j, 0) = float(0.5 * u * u);
+    }
+  kiln::io::write_exr(dir / "h.exr", h, {});
+  auto job = job_in(dir, "[bake.slope]\nkind = \"bump\"\ninput = \"h.exr\"\nwrap = \"clamp\"\n"
+                         "[bake.curvature]\nkind = \"bump\"\ninput = \"slope\"\nwrap = \"clamp\"\noutput = \"c.exr\"\n");
+  auto report = test_session().bake(job, {});
+  EXPECT_EQ(report.tasks[0].status, "baked");
+  EXPECT_TRUE(report.tasks[0].outputs.empty());
+  auto c = kiln::io::read_image(dir / "c.exr");
+  for (int j = 0; j < 16; ++j)
+    for (int i = 0; i < 64; ++i) ASSERT_NEAR(c.at(i, j, 0), 1.0, 1e-4) << i;  // float heights (ulp 6e-8) x 64^2
+  EXPECT_EQ(std::vector<std::string>({"c.exr", "h.exr", "job.toml"}), [&] {
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
+    std::sort(names.begin(), names.end());
+    return names;
+  }());
+}

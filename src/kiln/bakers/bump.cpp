@@ -458,6 +458,9 @@ std::uint64_t bump_device_bytes(const job::Entry& e, const job::Job& job) {
   const std::string& source = e.text("input");
   const std::uint64_t map_bytes = s.map == BumpMap::Derivatives ? 0 : 4 * map_channel_count(s) + 4;
   if (const job::Entry* in = job.find(source)) {
+    // An input entry without a size (another bump map, say) is sized when it is baked; the
+    // buffers' own budget checks then still refuse before allocating.
+    if (!in->has("size")) return 0;
     const std::uint64_t w = std::uint64_t(in->numbers("size")[0]), h = std::uint64_t(in->numbers("size")[1]);
     if (in->kind == "noise") {
       NoiseSettings ns = noise_settings(*in);
