@@ -52,11 +52,13 @@ void main() {
   // Sobel blurs across the axis with (1, 2, 1) / 4, Scharr with (3, 10, 3) / 16.
   const vec3 blur = FILTER == 3 ? vec3(3.0, 10.0, 3.0) / 16.0 : vec3(1.0, 2.0, 1.0) / 4.0;
 
-  float w0[12], wm[12], wp[12];  // rows j, j-1, j+1
+  float w0[12], wm[12], wp[12], w2[12];  // rows j, j-1, j+1, and j+2 or j-2 at a clamped edge
   row_window(l, q, w0);
+  const bool v_edge = CLAMP_V && (j == 0 || j == pc.height - 1);  // uniform across the workgroup
   if (smoothed) {
     row_window(l - 1, q, wm);
     row_window(l + 1, q, wp);
+    if (v_edge) row_window(j == 0 ? l + 2 : l - 2, q, w2);
   }
   // The quad's columns in rows j-4 .. j+4, for the v derivative.
   float col[4][12];
@@ -78,8 +80,15 @@ void main() {
       // v differences of the three neighbouring columns, blurred along u.
       float dm = 0.5 * (wp[x - 1] - wm[x - 1]), d0 = 0.5 * (wp[x] - wm[x]), dp = 0.5 * (wp[x + 1] - wm[x + 1]);
       dv = blur.x * dm + blur.y * d0 + blur.z * dp;
-      // At a clamped top or bottom edge: one-sided in v, on the texel's own column only.
-      if (CLAMP_V && (j == 0 || j == pc.height - 1)) dv = derivative(col[t], HALO, j, pc.height, false, true);
+      // At a clamped top or bottom edge: one-sided in v on each of the three columns, blurred.
+      if (v_edge) {
+        float e[3];
+        for (int c = 0; c < 3; ++c) {
+          int xc = x - 1 + c;
+          e[c] = j == 0 ? 0.5 * (-3.0 * w0[xc] + 4.0 * wp[xc] - w2[xc]) : 0.5 * (3.0 * w0[xc] - 4.0 * wm[xc] + w2[xc]);
+        }
+        dv = blur.x * e[0] + blur.y * e[1] + blur.z * e[2];
+      }
     } else {
       du = derivative(w0, x, i, pc.width, fourth, CLAMP_U);
       dv = derivative(col[t], HALO, j, pc.height, fourth, CLAMP_V);

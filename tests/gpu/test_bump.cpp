@@ -395,3 +395,20 @@ TEST(Bump, MirrorWrapIsExactForAMapEvenAboutItsEdges) {
   EXPECT_LT(ramp.at(0, 5, 0), 0.9f);  // the mirrored extension flattens the slope at the edge
   EXPECT_NEAR(ramp.at(n / 2, 5, 0), 1.0f, 1e-4);
 }
+
+// Second-order one-sided stencils are exact on quadratics (and the fourth-order ones too), so a
+// clamped quadratic bowl differentiates exactly at every texel, edges and corners included.
+TEST(Bump, ClampedQuadraticIsExactAtEveryTexel) {
+  const int w = 40, h = 24;
+  auto bowl = [](double u, double v) { return 0.2 * u * u + 0.5 * v * v; };
+  fs::path file = height_file("bowl", w, h, bowl);
+  for (const char* filter : {"central", "central4", "sobel", "scharr"}) {
+    auto img = bump(file, {{"wrap", "clamp"}, {"filter", filter}});
+    for (int j = 0; j < h; ++j)
+      for (int i = 0; i < w; ++i) {
+        double u = (i + 0.5) / w, v = (j + 0.5) / h;
+        ASSERT_NEAR(img.at(i, j, 0), 0.4 * u, 1e-5) << filter << " at " << i << "," << j;
+        ASSERT_NEAR(img.at(i, j, 1), 1.0 * v, 1e-5) << filter << " at " << i << "," << j;
+      }
+  }
+}
