@@ -412,3 +412,56 @@ TEST(Bump, ClampedQuadraticIsExactAtEveryTexel) {
       }
   }
 }
+
+namespace {
+
+// docs/CONVENTIONS.md's cylinder (radius R, length L) and sphere (radius R), in double.
+Vec cylinder_point(double u, double v, double R, double L) {
+  double phi = 2 * kPi * u;
+  return {R * std::cos(phi), -R * std::sin(phi), L * (0.5 - v)};
+}
+Vec cylinder_normal(double u, double) { return {std::cos(2 * kPi * u), -std::sin(2 * kPi * u), 0}; }
+Vec sphere_normal(double u, double v) {
+  double phi = 2 * kPi * u, theta = kPi * v;
+  return {std::sin(theta) * std::cos(phi), -std::sin(theta) * std::sin(phi), std::cos(theta)};
+}
+
+// Worst angle between kiln's exact object-space normal and the normal of the displaced surface
+// p + D n by central differences in double, over a strided sample of texels.
+double worst_exact_normal_error(const kiln::io::Image& img, const std::function<Vec(double, double)>& displaced) {
+  double worst = 0;
+  const double d = 1e-5;
+  for (int j = 0; j < img.height; j += 3)
+    for (int i = 0; i < img.width; i += 5) {
+      double u = (i + 0.5) / img.width, v = (j + 0.5) / img.height;
+      Vec pu = (displaced(u + d, v) - displaced(u - d, v)) * (0.5 / d);
+      Vec pv = (displaced(u, v + d) - displaced(u, v - d)) * (0.5 / d);
+      Vec got{img.at(i, j, 0), img.at(i, j, 1), img.at(i, j, 2)};
+      worst = std::max(worst, angle_degrees(unit(got), unit(cross(pu, pv))));
+    }
+  return worst;
+}
+
+}  // namespace
+
+// The same check as the torus's for the cylinder (open ends: its v is clamped by default) and the
+// sphere, with a height that is smooth on the sphere (a function of the direction, single-valued
+// at the poles): within 1e-4 degrees.
+TEST(Bump, ExactCylinderAndSphereNormalsMatchTheDisplacedSurface) {
+  const double scale = 0.02;
+  auto hc = [](double u, double v) { return std::sin(2 * kPi * 2 * u) * std::cos(kPi * 3 * v); };
+  auto cyl = bump(height_file("cylinder", 512, 256, hc), {{"surface", "cylinder"}, {"radius", "0.5"}, {"length", "2"},
+                                                          {"map", "object_normal"}, {"height_scale", "0.02"}});
+  EXPECT_LE(worst_exact_normal_error(cyl, [&](double u, double v) {
+              return cylinder_point(u, v, 0.5, 2) + cylinder_normal(u, v) * (scale * hc(u, v));
+            }), 1e-4);
+  auto hs = [](double u, double v) {
+    Vec n = sphere_normal(u, v);
+    return n.x * n.z + 0.5 * n.y;
+  };
+  auto sph = bump(height_file("sphere_smooth", 512, 256, hs),
+                  {{"surface", "sphere"}, {"radius", "1.5"}, {"map", "object_normal"}, {"height_scale", "0.02"}});
+  EXPECT_LE(worst_exact_normal_error(sph, [&](double u, double v) {
+              return sphere_normal(u, v) * (1.5 + scale * hs(u, v));
+            }), 1e-4);
+}

@@ -153,6 +153,8 @@ BumpSettings bump_settings(const job::Entry& e) {
   s.fold = e.flag("fold");
   s.angle = e.flag("angle");
   if (s.surface == Surface::Sphere) s.wrap_u = Wrap::Repeat;  // longitude wraps; v crosses the poles
+  // A cylinder's ends are open: unless told otherwise, its v is clamped rather than tiled.
+  if (s.surface == Surface::Cylinder && e.setting("wrap").origin == "default") s.wrap_v = Wrap::Clamp;
   s.green_up = e.text("green") == "gl";
   s.unorm = e.text("encoding") == "unorm";
   return s;
@@ -492,7 +494,9 @@ Baker bump_baker() {
        "derivative filter: central (2nd order), central4 (4th order), sobel, scharr (2nd order + cross blur), "
        "spectral (FFT, exact below Nyquist; periodic maps, power-of-two sizes up to 4096)",
        "central4", -inf, inf, {"central", "central4", "sobel", "scharr", "spectral"}},
-      {"wrap", ValueType::Words, "edges, for u then v: repeat (tiles), clamp (one-sided stencils), mirror", "repeat",
+      {"wrap", ValueType::Words,
+       "edges, for u then v: repeat (tiles), clamp (one-sided stencils), mirror; a cylinder's v defaults to clamp, "
+       "a sphere's u repeats and its v crosses the poles", "repeat",
        -inf, inf, {"repeat", "clamp", "mirror"}, 2},
       {"map", ValueType::Enum,
        "what to write: derivatives (dDdu, dDdv), normal (tangent space, R G B), object_normal, position (X Y Z of p + D n)",
