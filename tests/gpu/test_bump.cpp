@@ -10,6 +10,7 @@
 #include "kiln/core/text.h"
 #include "kiln/io/exr_writer.h"
 #include "kiln/io/oiio_images.h"
+#include "perlin_reference.h"
 
 namespace fs = std::filesystem;
 using Flags = std::vector<std::pair<std::string, std::string>>;
@@ -464,4 +465,48 @@ TEST(Bump, ExactCylinderAndSphereNormalsMatchTheDisplacedSurface) {
   EXPECT_LE(worst_exact_normal_error(sph, [&](double u, double v) {
               return sphere_normal(u, v) * (1.5 + scale * hs(u, v));
             }), 1e-4);
+}
+
+// A normal map of a noise entry, through the fused path: against Perlin's reference noise,
+// differentiated in double, turned into n = normalize(-D_u / L, +D_v / L, 1) (OpenGL green).
+// The noise's float derivatives (~3e-5 of slopes up to ~20) set the bound: 1e-5 per component.
+TEST(Bump, FusedNoiseNormalMapMatchesTheReferenceGradient) {
+  fs::path dir = scratch_dir() / "fused_normal";
+  fs::create_directories(dir);
+  {
+    std::ofstream(dir / "job.toml") << "[bake.n]\nkind = \"noise\"\nsize = 128\nfrequency = 4\norigin = [0, 0, 0.5]\n"
+                                       "[bake.normals]\nkind = \"bump\"\ninput = \"n\"\nmap = \"normal\"\n"
+                                       "height_scale = 0.01\ntile_size = 0.5\n";
+  }
+  auto img = test_session().compute(kiln::load_job(dir / "job.toml", {}), "normals");
+  const double d = 1e-6, scale = 0.01, tile = 0.5;
+  auto D = [&](double u, double v) { return scale * ref::perlin(4 * u, 4 * v, 0.5); };
+  double worst = 0;
+  for (int j = 0; j < 128; ++j)
+    for (int i = 0; i < 128; ++i) {
+      double u = (i + 0.5) / 128, v = (j + 0.5) / 128;
+      double du = (D(u + d, v) - D(u - d, v)) / (2 * d), dv = (D(u, v + d) - D(u, v - d)) / (2 * d);
+      Vec n = unit({-du / tile, dv / tile, 1.0});
+      worst = std::max({worst, std::fabs(img.at(i, j, 0) - n.x), std::fabs(img.at(i, j, 1) - n.y),
+                        std::fabs(img.at(i, j, 2) - n.z)});
+    }
+  EXPECT_LE(worst, 1e-5);
+}
+
+// Displaced positions of a torus against p + D n in double (float32 positions of size ~1.3:
+// a few 1e-7).
+TEST(Bump, TorusPositionsArePPlusDN) {
+  auto h = [](double u, double v) { return std::cos(2 * kPi * 3 * u) * std::sin(2 * kPi * v); };
+  auto img = bump(height_file("torus_pos", 96, 48, h), {{"surface", "torus"}, {"radius", "1"}, {"minor_radius", "0.3"},
+                                                        {"map", "position"}, {"height_scale", "0.05"}, {"mid_level", "0.2"}});
+  double worst = 0;
+  for (int j = 0; j < 48; ++j)
+    for (int i = 0; i < 96; ++i) {
+      double u = (i + 0.5) / 96, v = (j + 0.5) / 48;
+      Vec p = torus_point(u, v, 1, 0.3) + torus_normal(u, v) * (0.05 * (h(u, v) - 0.2));
+      Vec got{img.at(i, j, 0), img.at(i, j, 1), img.at(i, j, 2)};
+      Vec e = got - p;
+      worst = std::max(worst, std::sqrt(dot(e, e)));
+    }
+  EXPECT_LE(worst, 2e-6);
 }
