@@ -35,7 +35,7 @@ std::string unknown_option_message(CLI::App& app, int argc, char** argv) {
 
 int main(int argc, char** argv) {
   using namespace kiln;
-  CLI::App app{"kiln bakes textures with Vulkan compute: Perlin noise (and more to come) to OpenEXR.", "kiln"};
+  CLI::App app{"kiln bakes textures with Vulkan compute to OpenEXR: Perlin noise and bump maps (more to come).", "kiln"};
   app.set_version_flag("--version", kVersion);
   app.require_subcommand(1);
   app.footer(

@@ -483,7 +483,8 @@ Baker bump_baker() {
   const double inf = std::numeric_limits<double>::infinity();
   job::KindSchema schema;
   schema.kind = "bump";
-  schema.summary = "derivative maps (dD/du, dD/dv) and tangent-space normal maps from a height map or a noise entry";
+  schema.summary =
+      "derivative maps (dD/du, dD/dv), normal maps and displaced surfaces from a height map or a noise entry";
   schema.keys = {
       {"input", ValueType::Input, "height map: an image file, or the name of an entry (a noise entry is differentiated exactly)", ""},
       {"channel", ValueType::Int, "the input channel holding heights (0 = first)", "0", 0, 63},
