@@ -5,6 +5,7 @@
 #include <set>
 
 #include "kiln/bakers/baker.h"
+#include "kiln/core/hash.h"
 #include "kiln/core/text.h"
 #include "kiln/core/version.h"
 #include "kiln/io/exr_writer.h"
@@ -23,6 +24,18 @@ std::string json_number(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.3f", v);
   return buf;
+}
+
+// What made an entry's output: its own recipe, then those of the entries it uses, and the content
+// hash of each file it reads, so the header (and its hash) changes whenever the output would.
+std::string full_recipe(const job::Job& job, const job::Entry& e) {
+  std::string s = e.recipe();
+  for (const auto& in : e.inputs) s += full_recipe(job, *job.find(in));
+  if (e.has("input") && !job.find(e.text("input"))) {
+    const std::string path = job.input_path(e, "input").string();
+    s += cat("# bake.", e.name, ".input ", path, ": fnv1a64 ", hash_file(path), "\n");
+  }
+  return s;
 }
 
 }  // namespace
@@ -176,8 +189,8 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
       exr.compression = entry.text("compression");
       if (exr.compression == "auto") exr.compression = exr.pixel_type == io::PixelType::Half ? "piz" : "none";
       exr.attributes = {{"kiln:version", kVersion},
-                        {"kiln:recipe", entry.recipe()},
-                        {"kiln:recipeHash", entry.recipe_hash()},
+                        {"kiln:recipe", full_recipe(job, entry)},
+                        {"kiln:recipeHash", hash_hex(full_recipe(job, entry))},
                         {"kiln:device", report.device}};
       exr.attributes.insert(exr.attributes.end(), result.header.begin(), result.header.end());
       io::ExrWriteReport w = io::write_exr(path, result.image, exr);

@@ -139,3 +139,33 @@ TEST(Bake, IntermediatesFeedTheirConsumersFromMemory) {
     return names;
   }());
 }
+
+// The header's recipe covers what made the output: the entries it uses and the content of the
+// files it reads. A changed input file changes the recipe hash; the same one does not.
+TEST(Bake, RecipeCoversInputEntriesAndFileContents) {
+  fs::path dir = fresh_dir("recipe");
+  kiln::io::Image h;
+  h.width = h.height = 16;
+  h.channels = {"Y"};
+  h.pixels.assign(256, 0.25f);
+  kiln::io::write_exr(dir / "h.exr", h, {});
+  auto job = job_in(dir, "[bake.n]\nkind = \"noise\"\nsize = 16\noctaves = 3\n"
+                         "[bake.from_noise]\nkind = \"bump\"\ninput = \"n\"\noutput = \"a.exr\"\n"
+                         "[bake.from_file]\nkind = \"bump\"\ninput = \"h.exr\"\noutput = \"b.exr\"\n");
+  auto attrs = [&](const char* file) {
+    auto a = kiln::io::read_exr_string_attributes(dir / file);
+    return std::map<std::string, std::string>(a.begin(), a.end());
+  };
+  test_session().bake(job, {});
+  auto a = attrs("a.exr"), b = attrs("b.exr");
+  EXPECT_NE(a["kiln:recipe"].find("[bake.n]\nkind = \"noise\""), std::string::npos) << a["kiln:recipe"];
+  EXPECT_NE(a["kiln:recipe"].find("octaves = 3\n"), std::string::npos);
+  EXPECT_NE(b["kiln:recipe"].find("fnv1a64"), std::string::npos) << b["kiln:recipe"];
+  const std::string before = b["kiln:recipeHash"];
+  test_session().bake(job, {"from_file"});
+  EXPECT_EQ(attrs("b.exr")["kiln:recipeHash"], before);
+  h.pixels[17] = 0.5f;
+  kiln::io::write_exr(dir / "h.exr", h, {});
+  test_session().bake(job, {"from_file"});
+  EXPECT_NE(attrs("b.exr")["kiln:recipeHash"], before);
+}

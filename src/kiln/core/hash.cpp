@@ -1,6 +1,10 @@
 #include "kiln/core/hash.h"
 
 #include <cstdio>
+#include <fstream>
+#include <vector>
+
+#include "kiln/core/error.h"
 
 namespace kiln {
 
@@ -21,6 +25,18 @@ std::string Fnv1a64::hex() const {
 std::string hash_hex(std::string_view s) {
   Fnv1a64 h;
   h.update(s);
+  return h.hex();
+}
+
+std::string hash_file(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw Error(ExitCode::IoError, "cannot read " + path);
+  Fnv1a64 h;
+  std::vector<char> chunk(1 << 20);
+  while (f) {
+    f.read(chunk.data(), static_cast<std::streamsize>(chunk.size()));
+    h.update(chunk.data(), static_cast<std::size_t>(f.gcount()));
+  }
   return h.hex();
 }
 

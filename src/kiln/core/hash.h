@@ -20,4 +20,7 @@ class Fnv1a64 {
 
 std::string hash_hex(std::string_view s);
 
+// The hash of a file's content (exit 2 if it cannot be read).
+std::string hash_file(const std::string& path);
+
 }  // namespace kiln
