@@ -185,12 +185,13 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
     t.compute_ms = compute_ms;
     if (auto path = job.output_path(entry); !path.empty()) {
       io::ExrOptions exr;
+      const std::string recipe = full_recipe(job, entry);  // hashes input files: once per output
       exr.pixel_type = entry.text("format") == "half" ? io::PixelType::Half : io::PixelType::Float;
       exr.compression = entry.text("compression");
       if (exr.compression == "auto") exr.compression = exr.pixel_type == io::PixelType::Half ? "piz" : "none";
       exr.attributes = {{"kiln:version", kVersion},
-                        {"kiln:recipe", full_recipe(job, entry)},
-                        {"kiln:recipeHash", hash_hex(full_recipe(job, entry))},
+                        {"kiln:recipe", recipe},
+                        {"kiln:recipeHash", hash_hex(recipe)},
                         {"kiln:device", report.device}};
       exr.attributes.insert(exr.attributes.end(), result.header.begin(), result.header.end());
       io::ExrWriteReport w = io::write_exr(path, result.image, exr);

@@ -18,6 +18,7 @@
 
 #include "kiln/core/error.h"
 #include "kiln/core/text.h"
+#include "kiln/io/temporary.h"
 
 namespace kiln::io {
 
@@ -42,13 +43,13 @@ Imf::Compression to_imf(const std::string& name) {
   return values[it - names.begin()];
 }
 
-// A name in the destination's folder that no other kiln process uses at the same time.
-fs::path temporary_name(const fs::path& path) {
-  static std::atomic<unsigned> counter{0};
-  return path.parent_path() / cat(".", path.filename().string(), ".kiln-tmp-", ::getpid(), "-", counter++);
-}
-
 }  // namespace
+
+fs::path temporary_path(const fs::path& path) {
+  static std::atomic<unsigned> counter{0};
+  return path.parent_path() /
+         cat(".", path.stem().string(), ".kiln-tmp-", ::getpid(), "-", counter++, path.extension().string());
+}
 
 void set_exr_threads(int threads) {
   if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -69,7 +70,7 @@ ExrWriteReport write_exr(const fs::path& path, const Image& image, const ExrOpti
     fs::create_directories(dir, ec);
     if (ec) throw Error(ExitCode::IoError, cat("cannot create folder ", dir.string(), ": ", ec.message()));
   }
-  const fs::path tmp = temporary_name(path);
+  const fs::path tmp = temporary_path(path);
   try {
     Imf::Header header(image.width, image.height);
     header.compression() = to_imf(options.compression);

@@ -1,7 +1,6 @@
 #include "kiln/io/oiio_images.h"
 
 #include <OpenImageIO/imageio.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -11,6 +10,7 @@
 
 #include "kiln/core/error.h"
 #include "kiln/core/text.h"
+#include "kiln/io/temporary.h"
 
 namespace kiln::io {
 
@@ -64,8 +64,7 @@ std::uint64_t write_integer_image(const std::filesystem::path& path, const Image
   }
   std::error_code ec;
   fs::create_directories(path.parent_path().empty() ? fs::path(".") : path.parent_path(), ec);
-  // The temporary keeps the extension, which is how OIIO picks the format.
-  const fs::path tmp = path.parent_path() / cat(".", path.stem().string(), ".kiln-tmp-", ::getpid(), path.extension().string());
+  const fs::path tmp = temporary_path(path);
   auto out = OIIO::ImageOutput::create(path.string());
   if (!out) throw Error(ExitCode::IoError, cat("cannot write ", path.string(), ": ", OIIO::geterror()));
   const void* data = bits == 16 ? static_cast<const void*>(wide.data()) : static_cast<const void*>(narrow.data());
