@@ -25,7 +25,7 @@ include(cmake/Shaders.cmake)
 
 # SPIR-V is built into the build tree and embedded into the library; the source tree holds GLSL only.
 kiln_add_shaders(kiln_shaders
-  SOURCES compute/noise.comp compute/bump.comp compute/bump_surface.comp compute/spectral_row.comp compute/envmap.comp compute/rd.comp compute/rd_react.comp compute/rd_diffuse.comp
+  SOURCES compute/noise.comp compute/bump.comp compute/bump_surface.comp compute/spectral_row.comp compute/envmap.comp compute/rd.comp compute/rd_react.comp compute/rd_diffuse.comp compute/preview_geometry.comp compute/preview_shade.comp
   INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/compute)
 
 configure_file(src/kiln/core/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/kiln/core/version.h @ONLY)
@@ -40,6 +40,7 @@ add_library(kiln_lib STATIC
   src/kiln/gpu/pipeline.cpp
   src/kiln/io/exr_writer.cpp
   src/kiln/io/oiio_images.cpp
+  src/kiln/io/display.cpp
   src/kiln/job/schema.cpp
   src/kiln/job/job.cpp
   src/kiln/job/graph.cpp
@@ -49,6 +50,8 @@ add_library(kiln_lib STATIC
   src/kiln/bakers/bump.cpp
   src/kiln/bakers/envmap.cpp
   src/kiln/bakers/rd.cpp
+  src/kiln/bakers/preview.cpp
+  src/kiln/bakers/teapot.cpp
   src/kiln/bakers/registry.cpp
   src/kiln/bench/noise_bench.cpp
   src/kiln/bench/bump_bench.cpp

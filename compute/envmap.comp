@@ -56,13 +56,7 @@ vec4 env_texel(ivec2 pixel) {
 }
 
 vec4 sample_input(vec3 d) {
-  switch (SRC_MAP) {
-    case MAP_LATLONG: return sample_latlong(d, params.src_size.xy);
-    case MAP_LATLONG_OPENEXR: return sample_latlong_openexr(d, params.src_size.xy);
-    case MAP_CUBE: return sample_cube(d, params.src_size.z, params.src_faces);
-    case MAP_CUBE_OPENEXR: return sample_cube_openexr(d, params.src_size.z);
-    default: return sample_sphere(d, params.src_size.xy);
-  }
+  return sample_map(SRC_MAP, d, params.src_size.xy, params.src_size.z, params.src_faces);
 }
 
 // The direction through point q (output pixel coordinates) of the output's face `face`, and the

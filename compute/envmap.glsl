@@ -242,3 +242,14 @@ vec4 sample_sphere(vec3 d, ivec2 size) {
   vec2 pos = vec2(st.x, 1.0 - st.y) * vec2(size) - 0.5;
   return bilinear_clamped(pos, ivec2(0), size - 1);
 }
+
+// ---- Any map: `map` is one of the MAP_ constants; size = (width, height), n = cube face size.
+vec4 sample_map(int map, vec3 d, ivec2 size, int n, ivec4 faces[6]) {
+  switch (map) {
+    case MAP_LATLONG: return sample_latlong(d, size);
+    case MAP_LATLONG_OPENEXR: return sample_latlong_openexr(d, size);
+    case MAP_CUBE: return sample_cube(d, n, faces);
+    case MAP_CUBE_OPENEXR: return sample_cube_openexr(d, n);
+    default: return sample_sphere(d, size);
+  }
+}

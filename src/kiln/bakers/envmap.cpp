@@ -219,13 +219,6 @@ namespace {
 
 // ---- Reading the input: what it is, from the keys, the file's header and its size.
 
-struct EnvInput {
-  const io::Image* image = nullptr;
-  io::Image owned;
-  EnvLayout layout;
-  std::string what;  // for messages: the file or the entry
-};
-
 [[noreturn]] void bad_input(const std::string& what, const std::string& why) {
   throw Error(ExitCode::InvalidInput, cat(what, ": ", why));
 }
@@ -257,8 +250,14 @@ std::optional<CubeLayout> cube_by_aspect(int w, int h) {
   return std::nullopt;
 }
 
+// Keys a kind that reads environments may leave out (a preview has no `from`): their defaults.
+const std::string& word_or(const job::Entry& e, std::string_view key, const std::string& fallback) {
+  return e.has(key) ? e.text(key) : fallback;
+}
+bool allow_aspect(const job::Entry& e) { return e.has("allow_aspect") && e.flag("allow_aspect"); }
+
 EnvLayout latlong_checked(const job::Entry& e, int w, int h, bool openexr, const std::string& what) {
-  if (w != 2 * h && !e.flag("allow_aspect"))
+  if (w != 2 * h && !allow_aspect(e))
     bad_input(what, cat("is ", w, "x", h, ", not 2:1 as a lat-long map is; set allow_aspect = true to read it anyway "
                         "(its rows still span pole to pole and its columns a full turn)"));
   if (w < 2 || h < 2) bad_input(what, cat("is ", w, "x", h, ": a lat-long map needs at least 2x2 texels"));
@@ -268,9 +267,10 @@ EnvLayout latlong_checked(const job::Entry& e, int w, int h, bool openexr, const
 // What the input is. `envmap` is the file's OpenEXR envmap attribute; `stacked` marks six faces.
 EnvLayout input_layout(const job::Entry& e, int w, int h, const std::string& envmap, bool stacked,
                        const std::string& what, const Log& log) {
-  const bool openexr = e.text("convention") == "openexr";
-  std::string from = e.text("from");
-  const std::string& given_layout = e.text("input_layout");
+  static const std::string automatic = "auto", gl = "gl";
+  const bool openexr = word_or(e, "convention", gl) == "openexr";
+  std::string from = word_or(e, "from", automatic);
+  const std::string& given_layout = word_or(e, "input_layout", automatic);
   if (stacked) {
     if (from != "auto" && from != "cube") throw e.key_error("from", cat("is \"", from, "\", but ", what, " is six cube faces"));
     return cube_of_size(CubeLayout::Faces, w, h, what);
@@ -360,32 +360,35 @@ io::Image read_faces(const std::vector<std::filesystem::path>& files) {
   return stack;
 }
 
-EnvInput read_input(const job::Entry& e, const BakeInputs& in, const Log& log) {
-  EnvInput src;
-  const std::string& source = e.text("input");
+}  // namespace
+
+EnvSource read_environment(const job::Entry& e, std::string_view key, const BakeInputs& in, const Log& log) {
+  EnvSource src;
+  const std::string& source = e.text(key);
   if (auto r = in.entries.find(source); r != in.entries.end()) {
-    src.image = &r->second->image;
+    src.entry_image = &r->second->image;
     src.what = cat("bake.", source);
     const job::Entry* producer = in.job->find(source);
-    const int w = src.image->width, h = src.image->height;
+    const int w = src.image().width, h = src.image().height;
     if (producer->kind == "envmap") src.layout = produced_layout(*producer, w, h);
     else src.layout = input_layout(e, w, h, "", false, src.what, log);
     return src;
   }
-  const auto files = in.job->input_files(e, "input");
+  const auto files = in.job->input_files(e, key);
   std::string envmap;
   if (files.size() == 6) {
     src.owned = read_faces(files);
-    src.what = in.job->input_path(e, "input").string();
+    src.what = in.job->input_path(e, key).string();
   } else {
     src.owned = io::read_image(files[0]);
     src.what = files[0].string();
     envmap = io::read_exr_envmap(files[0]);
   }
-  src.image = &src.owned;
   src.layout = input_layout(e, src.owned.width, src.owned.height, envmap, files.size() == 6, src.what, log);
   return src;
 }
+
+namespace {
 
 std::string joined(const std::vector<std::string>& words) {
   std::string s;
@@ -429,8 +432,8 @@ const char* axes_of(EnvMapping m) {
 }
 
 TaskResult bake_envmap(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in, const Log& log) {
-  EnvInput src = read_input(e, in, log);
-  require_finite(*src.image, -1, src.what, "an environment map must be finite (kiln never clamps, and cannot filter "
+  const EnvSource src = read_environment(e, "input", in, log);
+  require_finite(src.image(), -1, src.what, "an environment map must be finite (kiln never clamps, and cannot filter "
                                            "NaN or infinity)");
   const EnvLayout to = output_layout(e, src.layout);
   EnvmapOptions options;
@@ -438,13 +441,13 @@ TaskResult bake_envmap(gpu::Context& ctx, const job::Entry& e, const BakeInputs&
     options.taps_per_axis = static_cast<int>(std::lround(std::sqrt(e.number("samples"))));
   options.rotate_degrees = e.number("rotate");
   options.mirror = e.flag("mirror");
-  EnvmapResult r = convert_envmap(ctx, *src.image, src.layout, to, options);
+  EnvmapResult r = convert_envmap(ctx, src.image(), src.layout, to, options);
 
   TaskResult result;
   result.gpu_ms = r.gpu_ms;
   result.header = {{"kiln:axes", axes_of(to.mapping)},
                    {"kiln:envmap", to.describe()},
-                   {"kiln:channels", cat(joined(src.image->channels),
+                   {"kiln:channels", cat(joined(src.image().channels),
                                          ": the input's channels resampled, values as given (never clamped)")},
                    {"kiln:source", cat(src.layout.describe(), " from ", e.text("input"), "; ", r.taps_per_axis, "x",
                                        r.taps_per_axis, " taps per texel, solid-angle weighted; rotate ",

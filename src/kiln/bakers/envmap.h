@@ -61,6 +61,18 @@ struct EnvmapResult {
 EnvmapResult convert_envmap(gpu::Context& ctx, const io::Image& input, const EnvLayout& from, const EnvLayout& to,
                             const EnvmapOptions& options);
 
+// An environment map named by an Input key: an entry's result, or a file (six files where its path
+// holds {face}), with what it is: from its producer, or the file's OpenEXR envmap attribute, {face}
+// and its shape, as the entry's keys from, input_layout, convention and allow_aspect refine it.
+struct EnvSource {
+  const io::Image* entry_image = nullptr;  // another entry's result
+  io::Image owned;                         // else the file, read
+  EnvLayout layout;
+  std::string what;  // for messages: the file or "bake.NAME"
+  const io::Image& image() const { return entry_image ? *entry_image : owned; }
+};
+EnvSource read_environment(const job::Entry& e, std::string_view key, const BakeInputs& in, const Log& log);
+
 Baker envmap_baker();
 
 }  // namespace kiln::bakers

@@ -2,12 +2,13 @@
 #include "kiln/bakers/bump.h"
 #include "kiln/bakers/envmap.h"
 #include "kiln/bakers/noise.h"
+#include "kiln/bakers/preview.h"
 #include "kiln/bakers/rd.h"
 
 namespace kiln::bakers {
 
 const std::vector<Baker>& all_bakers() {
-  static const std::vector<Baker> bakers = {noise_baker(), bump_baker(), envmap_baker(), rd_baker()};
+  static const std::vector<Baker> bakers = {noise_baker(), bump_baker(), envmap_baker(), rd_baker(), preview_baker()};
   return bakers;
 }
 

@@ -11,6 +11,8 @@
 
 namespace kiln::gpu {
 
+constexpr std::uint32_t kMaxBindings = 12;  // buffers one dispatch binds at most (the preview's shading binds 10)
+
 Buffer::Buffer(Context& ctx, std::uint64_t bytes, const std::string& what, bool readback)
     : ctx_(&ctx), size_(bytes) {
   if (bytes > ctx.info().limits.max_storage_buffer_range)
@@ -177,10 +179,10 @@ void CommandRecorder::create() {
   cb_info.commandBufferCount = 1;
   KILN_VK(vkAllocateCommandBuffers, dev, &cb_info, &cmd_);
 
-  // Each dispatch takes one set; kernels bind at most 8 buffers.
-  VkDescriptorPoolSize sizes[3] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, max_dispatches_ * 8},
-                                   {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, max_dispatches_ * 8},
-                                   {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, max_dispatches_ * 8}};
+  // Each dispatch takes one set of at most kMaxBindings buffers.
+  VkDescriptorPoolSize sizes[3] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, max_dispatches_ * kMaxBindings},
+                                   {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, max_dispatches_ * kMaxBindings},
+                                   {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, max_dispatches_ * kMaxBindings}};
   VkDescriptorPoolCreateInfo dp_info{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
   dp_info.maxSets = max_dispatches_;
   dp_info.poolSizeCount = 3;
@@ -225,7 +227,7 @@ void CommandRecorder::dispatch(const ComputePipeline& pipeline, std::span<const 
                                const void* push, std::uint32_t push_bytes, std::uint32_t groups_x,
                                std::uint32_t groups_y, std::uint32_t groups_z) {
   if (dispatches_ == max_dispatches_) throw Error(ExitCode::DeviceFailure, "internal: too many dispatches in one submission");
-  if (buffers.size() != pipeline.bindings().size() || buffers.size() > 8)
+  if (buffers.size() != pipeline.bindings().size() || buffers.size() > kMaxBindings)
     throw Error(ExitCode::DeviceFailure, "internal: dispatch binds the wrong number of buffers");
   if (!recording_) begin();
   VkDevice dev = ctx_.device();
@@ -236,9 +238,9 @@ void CommandRecorder::dispatch(const ComputePipeline& pipeline, std::span<const 
   alloc.pSetLayouts = &layout;
   VkDescriptorSet set;
   KILN_VK(vkAllocateDescriptorSets, dev, &alloc, &set);
-  VkDescriptorBufferInfo infos[8];
-  VkBufferView views[8];
-  VkWriteDescriptorSet writes[8];
+  VkDescriptorBufferInfo infos[kMaxBindings];
+  VkBufferView views[kMaxBindings];
+  VkWriteDescriptorSet writes[kMaxBindings];
   for (std::size_t i = 0; i < buffers.size(); ++i) {
     writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
     writes[i].dstSet = set;

@@ -1,0 +1,135 @@
+#version 450
+// Preview, second pass: shades each sample from the first pass's buffer (preview_geometry.comp)
+// and the environment map. Mirror: the environment in b = 2 (c . n) n - c. Diffuse: irradiance
+// from order-2 spherical harmonics. Glass: reflection and refraction weighted by the Fresnel
+// equations, leaving the object where the first pass saw the view ray leave it (the thickness
+// model in docs/CONVENTIONS.md).
+#extension GL_GOOGLE_include_directive : require
+#include "preview.glsl"
+#include "envmap.glsl"
+
+layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
+
+layout(push_constant) uniform Push {
+  int row0;  // the first sample row of this dispatch's band
+} pc;
+
+layout(constant_id = 0) const int OBJECT = OBJECT_SPHERE;
+layout(constant_id = 1) const int MATERIAL = 0;   // 0 mirror, 1 diffuse, 2 glass
+layout(constant_id = 2) const int ENV_MAP = MAP_LATLONG;
+layout(constant_id = 3) const int BUMP = 0;       // 0 none, 1 Blinn (surface gradient), 2 exact
+layout(constant_id = 4) const int THICKNESS = 0;  // glass: 0 the view ray's, 1 thin shell
+layout(constant_id = 5) const int FRESNEL = 0;    // 0 exact, 1 Schlick
+
+layout(std430, binding = 2) readonly buffer Front { vec4 front_in[]; };
+layout(std430, binding = 3) readonly buffer Back { vec4 back_in[]; };
+layout(std430, binding = 4) readonly buffer Surface { vec4 surface_in[]; };
+layout(binding = 5) uniform samplerBuffer environment_texels;  // RGBA
+layout(binding = 6) uniform samplerBuffer bump_texels;         // D, dD/du, dD/dv, unused
+layout(std430, binding = 7) writeonly buffer Colour { vec4 colour_out[]; };  // RGB, coverage
+layout(std430, binding = 8) writeonly buffer Aov { vec4 aov_out[]; };        // shading normal, distance
+layout(std430, binding = 9) writeonly buffer Aov2 { vec4 aov2_out[]; };      // Fresnel, u, v
+
+vec4 env_texel(ivec2 pixel) { return texelFetch(environment_texels, pixel.y * scene.env_size.x + pixel.x); }
+
+vec3 environment(vec3 w) {
+  mat3 turn = transpose(mat3(scene.turn[0].xyz, scene.turn[1].xyz, scene.turn[2].xyz));
+  return sample_map(ENV_MAP, turn * w, scene.env_size.xy, scene.env_size.z, scene.env_faces).rgb;
+}
+
+// E(n) / pi = sum c_lm Y_lm(n) (Ramamoorthi and Hanrahan 2001), coefficients weighted on the host.
+vec3 irradiance(vec3 w) {
+  mat3 turn = transpose(mat3(scene.turn[0].xyz, scene.turn[1].xyz, scene.turn[2].xyz));
+  vec3 n = turn * w;
+  float basis[9] = float[9](0.282095, 0.488603 * n.y, 0.488603 * n.z, 0.488603 * n.x, 1.092548 * n.x * n.y,
+                            1.092548 * n.y * n.z, 0.315392 * (3.0 * n.z * n.z - 1.0), 1.092548 * n.x * n.z,
+                            0.546274 * (n.x * n.x - n.y * n.y));
+  vec3 e = vec3(0.0);
+  for (int i = 0; i < 9; ++i) e += basis[i] * scene.sh[i].rgb;
+  return max(e, vec3(0.0));
+}
+
+// D, D_u, D_v at (u, v): bilinear, repeating, scaled, per unit of the surface's own (u, v).
+vec3 bump_at(vec2 uv) {
+  ivec2 size = scene.grid.zw;
+  vec2 f = fract(uv * scene.uv_repeat.xy) * vec2(size) - 0.5;
+  vec2 f0 = floor(f), t = f - f0;
+  ivec2 i0 = ivec2(f0);
+  ivec2 a = (i0 + size) % size, b = (i0 + 1 + size) % size;
+  vec4 v = mix(mix(texelFetch(bump_texels, a.y * size.x + a.x), texelFetch(bump_texels, a.y * size.x + b.x), t.x),
+               mix(texelFetch(bump_texels, b.y * size.x + a.x), texelFetch(bump_texels, b.y * size.x + b.x), t.x), t.y);
+  return scene.optics.y * v.xyz * vec3(1.0, scene.uv_repeat.xy);
+}
+
+float fresnel(float cos_i, float n1, float n2) {
+  return FRESNEL == 0 ? fresnel_exact(cos_i, n1, n2) : fresnel_schlick(cos_i, n1, n2);
+}
+
+void main() {
+  ivec2 q = ivec2(gl_GlobalInvocationID.x, int(gl_GlobalInvocationID.y) + pc.row0);
+  if (q.x >= scene.grid.x || q.y >= scene.grid.y) return;
+  int k = q.y * scene.grid.x + q.x;
+  vec3 o, d;
+  camera_ray(sample_ndc(q), o, d);
+  vec4 front = front_in[k];
+  if (front.w == MISS) {
+    colour_out[k] = vec4(scene.background.w > 0.0 ? scene.background.rgb : environment(d), 0.0);
+    aov_out[k] = vec4(0.0);
+    aov2_out[k] = vec4(0.0);
+    return;
+  }
+  vec4 surface = surface_in[k];
+  vec3 n = front.xyz;
+  if (BUMP != 0) {
+    Frame f = object_frame(OBJECT, scene.shape, int(surface.z), surface.xy);
+    vec3 dd = bump_at(surface.xy);
+    n = BUMP == 1 ? blinn_normal(f, dd) : exact_normal(f, dd);
+  }
+  bool entering = dot(d, front.xyz) < 0.0;
+  vec3 facing = entering ? n : -n;  // towards the viewer
+  float ior = scene.optics.x, reflectance = 0.0;
+  vec3 colour;
+  if (MATERIAL == 0) {
+    colour = scene.tint.rgb * environment(reflect(d, facing));
+  } else if (MATERIAL == 1) {
+    colour = scene.tint.rgb * irradiance(facing);
+  } else {
+    float cos1 = min(1.0, abs(dot(d, facing)));
+    vec3 mirrored = environment(reflect(d, facing));
+    if (!entering) {  // the eye is inside: the way out is this crossing
+      reflectance = fresnel(cos1, ior, 1.0);
+      vec3 out_dir = refract(d, facing, ior);
+      vec3 transmitted = reflectance < 1.0 ? environment(out_dir) : vec3(0.0);
+      colour = reflectance * mirrored + (1.0 - reflectance) * scene.tint.rgb * transmitted;
+    } else if (THICKNESS == 1) {  // thin shell: both faces at one angle, inter-reflections summed
+      reflectance = fresnel(cos1, 1.0, ior);
+      float slab = 2.0 * reflectance / (1.0 + reflectance);
+      colour = slab * mirrored + (1.0 - slab) * scene.tint.rgb * environment(d);
+    } else {
+      reflectance = fresnel(cos1, 1.0, ior);
+      vec3 inside = refract(d, facing, 1.0 / ior);
+      // Out where the view ray leaves (the first pass's far crossing), at the normal the first pass
+      // saw where the refracted ray ends up on screen.
+      vec4 back = back_in[k];
+      vec3 exit_point = o + d * front.w + inside * max(back.w - front.w, 0.0);
+      vec2 ndc = camera_ndc(exit_point);
+      ivec2 e = ivec2(floor((vec2(ndc.x, -ndc.y) + 1.0) * 0.5 * vec2(scene.grid.xy)));
+      vec3 exit_normal = back.xyz;
+      if (all(greaterThanEqual(e, ivec2(0))) && all(lessThan(e, scene.grid.xy))) {
+        vec4 there = back_in[e.y * scene.grid.x + e.x];
+        if (there.w != MISS) exit_normal = there.xyz;
+      }
+      if (dot(exit_normal, inside) < 0.0) exit_normal = -exit_normal;  // outwards along the way out
+      float cos2 = min(1.0, dot(inside, exit_normal));
+      float leave = fresnel(cos2, ior, 1.0);
+      vec3 out_dir = refract(inside, -exit_normal, ior);
+      vec3 transmitted = leave < 1.0 ? environment(out_dir) : vec3(0.0);
+      vec3 internal = environment(reflect(inside, -exit_normal));  // one internal bounce, looked up at once
+      colour = reflectance * mirrored +
+               (1.0 - reflectance) * scene.tint.rgb * ((1.0 - leave) * transmitted + leave * internal);
+    }
+  }
+  colour_out[k] = vec4(colour, 1.0);
+  aov_out[k] = vec4(n, front.w);
+  aov2_out[k] = vec4(reflectance, surface.xy, 0.0);
+}

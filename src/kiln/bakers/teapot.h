@@ -1,0 +1,16 @@
+#pragma once
+// The Utah teapot's bicubic Bezier patches, for previews (compute/preview.glsl ray-casts them).
+#include <array>
+
+namespace kiln::bakers {
+
+inline constexpr int kTeapotPatches = 32;
+
+// A patch's 16 control points P[4 * row + column]: p(u, v) = sum B_column(u) B_row(v) P, with
+// Bernstein polynomials B; world units as published (the teapot is 3.15 tall), +y up, the spout
+// towards +x. Every patch's p_u x p_v points outwards.
+using TeapotPatch = std::array<std::array<double, 3>, 16>;
+
+std::array<TeapotPatch, kTeapotPatches> teapot_patches();
+
+}  // namespace kiln::bakers
