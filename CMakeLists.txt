@@ -57,7 +57,9 @@ add_library(kiln_lib STATIC
   src/kiln/bench/bump_bench.cpp
   src/kiln/bench/envmap_bench.cpp
   src/kiln/bench/rd_bench.cpp
+  src/kiln/bench/preview_bench.cpp
   src/kiln/bench/report.cpp
+  src/kiln/thumbnails.cpp
   src/kiln/kiln.cpp)
 target_include_directories(kiln_lib PUBLIC src ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_include_directories(kiln_lib PRIVATE ${STB_INCLUDE_DIR})

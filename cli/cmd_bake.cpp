@@ -63,6 +63,7 @@ void add_bake_command(CLI::App& app, Action& action) {
   struct Args {
     JobOptions job;
     PlanOptions plan;
+    PreviewOptions preview;
     DeviceOptions device;
     ReportOptions report;
   };
@@ -72,12 +73,14 @@ void add_bake_command(CLI::App& app, Action& action) {
               "unchanged are up to date and left alone");
   args->job.add_to(*cmd, true);
   args->plan.add_to(*cmd, true);
+  args->preview.add_to(*cmd);
   args->device.add_to(*cmd);
   args->report.add_to(*cmd);
   cmd->callback([args, &action] {
     action = [args] {
       job::Job job = args->job.load();
-      const BakeOptions options = args->plan.resolve();
+      BakeOptions options = args->plan.resolve();
+      args->preview.apply(options);
       Session session(session_options(args->device, args->report));
       const BakeReport report = session.bake(job, args->job.targets, options);
       if (options.dry_run && !args->report.json) {

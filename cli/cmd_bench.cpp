@@ -29,8 +29,8 @@ void add_bench_command(CLI::App& app, Action& action) {
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand("bench", "measure a baker's run time and error side by side (not a test)");
-  cmd->add_option("baker", args->what, "which baker to measure: noise, bump, envmap or rd")
-      ->check(CLI::IsMember({"noise", "bump", "envmap", "rd"}))
+  cmd->add_option("baker", args->what, "which baker to measure: noise, bump, envmap, rd or preview")
+      ->check(CLI::IsMember({"noise", "bump", "envmap", "rd", "preview"}))
       ->required();
   cmd->add_option("--repeats", args->repeats, "timed runs per row; the median is reported")->check(CLI::Range(1, 100));
   cmd->add_flag("--quick", args->quick, "smaller sizes, for a smoke run");
@@ -47,8 +47,9 @@ void add_bench_command(CLI::App& app, Action& action) {
       auto rows = args->what == "bump"     ? bench::bench_bump(session, options)
                   : args->what == "envmap" ? bench::bench_envmap(session, options)
                   : args->what == "rd"     ? bench::bench_rd(session, options)
+                  : args->what == "preview" ? bench::bench_preview(session, options)
                                            : bench::bench_noise(session, options);
-      const std::string metric = args->what == "envmap" ? "rmse" : args->what == "rd" ? "max difference" : "max error";
+      const std::string metric = args->what == "envmap" || args->what == "preview" ? "rmse" : args->what == "rd" ? "max difference" : "max error";
       const std::string title = "kiln bench " + args->what;
       std::printf("%s on %s (repeats %d, median)\n\n%s", title.c_str(), session.gpu().info().name.c_str(),
                   args->repeats, bench::bench_table(rows, metric).c_str());

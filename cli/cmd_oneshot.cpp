@@ -45,6 +45,7 @@ void add_oneshot_commands(CLI::App& app, Action& action) {
       CLI::Option* positional = nullptr;
       DeviceOptions device;
       ReportOptions report;
+      PreviewOptions preview;
       bool force = false;
     };
     auto args = std::make_shared<Args>();
@@ -60,6 +61,7 @@ void add_oneshot_commands(CLI::App& app, Action& action) {
     }
     if (job::find_key(baker.schema.keys, "input"))
       args->positional = cmd->add_option("INPUT", args->positional_input, "the input image (same as --input)");
+    args->preview.add_to(*cmd);
     args->device.add_to(*cmd);
     args->report.add_to(*cmd);
     cmd->callback([args, &action] {
@@ -72,6 +74,7 @@ void add_oneshot_commands(CLI::App& app, Action& action) {
         Session session(session_options(args->device, args->report));
         BakeOptions options;
         options.force = args->force;
+        args->preview.apply(options);
         print_report(session, session.bake(job, {}, options), args->report.json);
         return 0;
       };

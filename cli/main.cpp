@@ -35,7 +35,8 @@ std::string unknown_option_message(CLI::App& app, int argc, char** argv) {
 
 int main(int argc, char** argv) {
   using namespace kiln;
-  CLI::App app{"kiln bakes textures with Vulkan compute to OpenEXR: Perlin noise and bump maps (more to come).", "kiln"};
+  CLI::App app{"kiln bakes textures with Vulkan compute to OpenEXR: Perlin noise, bump maps, environment maps,\n"
+               "reaction-diffusion sequences, and preview renders of them on a sphere, torus, plane or teapot.", "kiln"};
   app.set_version_flag("--version", kVersion);
   app.require_subcommand(1);
   app.footer(

@@ -65,6 +65,13 @@ job::Job JobOptions::load() const {
   return load_job(job, parse);
 }
 
+void PreviewOptions::add_to(CLI::App& app) {
+  app.add_flag("--preview", preview,
+               "also write a PNG thumbnail beside each EXR (NAME.thumb.png: HDR tonemapped, signed data such as "
+               "derivatives in false colour) and, for a job, OUTPUT_DIR/JOBNAME.contact.png with all of them");
+  app.add_option("--preview-size", size, "the thumbnails' longest side")->check(CLI::Range(16, 4096))->capture_default_str();
+}
+
 void print_report(const Session& session, const BakeReport& report, bool json) {
   if (json) {
     std::fputs(report.to_json().c_str(), stdout);
@@ -76,6 +83,7 @@ void print_report(const Session& session, const BakeReport& report, bool json) {
                              static_cast<long long>(t.wall_ms + 0.5), " ms)"));
     if (t.reason == "up to date") session.log().info(cat(t.name, ": up to date, not rebaked (-f rebakes it)"));
   }
+  for (const auto& o : report.previews) session.log().info(cat("wrote ", o.path, " (", human_bytes(double(o.bytes)), ")"));
 }
 
 SessionOptions session_options(const DeviceOptions& device, const ReportOptions& report) {

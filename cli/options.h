@@ -36,6 +36,14 @@ struct JobOptions {
   job::Job load() const;
 };
 
+// --preview, --preview-size: thumbnails beside each EXR and a contact sheet of the job.
+struct PreviewOptions {
+  bool preview = false;
+  int size = 256;
+  void add_to(CLI::App& app);
+  void apply(BakeOptions& options) const { options.thumbnails = preview ? size : 0; }
+};
+
 // After a bake: the JSON summary on stdout with --json, else a line per written file on stderr.
 void print_report(const Session& session, const BakeReport& report, bool json);
 

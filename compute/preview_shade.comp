@@ -20,6 +20,7 @@ layout(constant_id = 2) const int ENV_MAP = MAP_LATLONG;
 layout(constant_id = 3) const int BUMP = 0;       // 0 none, 1 Blinn (surface gradient), 2 exact
 layout(constant_id = 4) const int THICKNESS = 0;  // glass: 0 the view ray's, 1 thin shell
 layout(constant_id = 5) const int FRESNEL = 0;    // 0 exact, 1 Schlick
+layout(constant_id = 6) const int REFINE = 2;     // glass: steps towards the far surface's plane
 
 layout(std430, binding = 2) readonly buffer Front { vec4 front_in[]; };
 layout(std430, binding = 3) readonly buffer Back { vec4 back_in[]; };
@@ -108,16 +109,26 @@ void main() {
     } else {
       reflectance = fresnel(cos1, 1.0, ior);
       vec3 inside = refract(d, facing, 1.0 / ior);
-      // Out where the view ray leaves (the first pass's far crossing), at the normal the first pass
-      // saw where the refracted ray ends up on screen.
+      // The way out, from the first pass's buffer alone: first guess, as far along the refracted
+      // ray as the view ray runs inside; then, REFINE times, to the plane of the far surface the
+      // first pass saw where that guess lies on screen (its point and normal there).
       vec4 back = back_in[k];
-      vec3 exit_point = o + d * front.w + inside * max(back.w - front.w, 0.0);
-      vec2 ndc = camera_ndc(exit_point);
-      ivec2 e = ivec2(floor((vec2(ndc.x, -ndc.y) + 1.0) * 0.5 * vec2(scene.grid.xy)));
+      vec3 entry = o + d * front.w;
+      vec3 exit_point = entry + inside * max(back.w - front.w, 0.0);
       vec3 exit_normal = back.xyz;
-      if (all(greaterThanEqual(e, ivec2(0))) && all(lessThan(e, scene.grid.xy))) {
+      for (int i = 0; i <= REFINE; ++i) {
+        vec2 ndc = camera_ndc(exit_point);
+        ivec2 e = ivec2(floor((vec2(ndc.x, -ndc.y) + 1.0) * 0.5 * vec2(scene.grid.xy)));
+        if (any(lessThan(e, ivec2(0))) || any(greaterThanEqual(e, scene.grid.xy))) break;
         vec4 there = back_in[e.y * scene.grid.x + e.x];
-        if (there.w != MISS) exit_normal = there.xyz;
+        if (there.w == MISS) break;
+        exit_normal = there.xyz;
+        if (i == REFINE) break;
+        vec3 o2, d2;
+        camera_ray(sample_ndc(e), o2, d2);
+        float along = dot(inside, there.xyz);
+        if (abs(along) < 1e-4) break;
+        exit_point = entry + inside * max(dot(o2 + d2 * there.w - entry, there.xyz) / along, 0.0);
       }
       if (dot(exit_normal, inside) < 0.0) exit_normal = -exit_normal;  // outwards along the way out
       float cos2 = min(1.0, dot(inside, exit_normal));

@@ -1,4 +1,5 @@
 #include "kiln/kiln.h"
+#include "kiln/thumbnails.h"
 
 #include <chrono>
 #include <condition_variable>
@@ -340,11 +341,11 @@ std::vector<PlannedTask> Session::plan(const job::Job& job, const std::vector<st
   std::set<std::string> wanted(targets.begin(), targets.end());
   if (targets.empty())
     for (std::size_t i : p.order)
-      if (job.entries[i].has("output")) wanted.insert(job.entries[i].name);
+      if (job.entries[i].writes_files()) wanted.insert(job.entries[i].name);
   // Recipes hash every file input: all at once, on every core.
   std::map<std::string, std::future<std::string>> recipes;
   for (const auto& e : job.entries)
-    if (planned.count(e.name) && e.has("output"))
+    if (planned.count(e.name) && e.writes_files())
       recipes[e.name] = std::async(std::launch::async, [&job, &e, &device] { return stamped_recipe(job, e, device); });
   std::vector<PlannedTask> tasks;
   std::map<std::string, std::size_t> index;
@@ -356,7 +357,7 @@ std::vector<PlannedTask> Session::plan(const job::Job& job, const std::vector<st
     t.inputs = e.inputs;
     for (const auto& [key, files] : job.file_inputs(e))
       for (const auto& f : files) t.files.push_back(f.string());
-    if (e.has("output")) {
+    if (e.writes_files()) {
       t.shard = with_output++ % options.shards;
       t.outputs = output_files(job, e);
     }
@@ -391,16 +392,17 @@ std::vector<PlannedTask> Session::plan(const job::Job& job, const std::vector<st
             t.reason = cat("missing ", file);
             break;
           }
-          if (std::filesystem::path(file).extension() != ".exr") continue;
+          const bool exr = std::filesystem::path(file).extension() == ".exr";
           std::string old_hash, old_recipe;
           try {
-            for (const auto& [k, v] : io::read_exr_string_attributes(file)) {
+            for (const auto& [k, v] : exr ? io::read_exr_string_attributes(file) : io::read_kiln_attributes(file)) {
               if (k == "kiln:recipeHash") old_hash = v;
               if (k == "kiln:recipe") old_recipe = v;
             }
           } catch (const Error&) {
             old_hash.clear();  // unreadable: rebake it
           }
+          if (!exr && old_recipe.empty()) continue;  // an export in a format without free text: its EXR decides
           if (old_hash != t.hash) {
             t.action = "bake";
             t.reason = old_recipe.empty() ? cat(file, " carries no kiln recipe") : change_reason(old_recipe, recipe, e.name);
@@ -455,17 +457,21 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
   std::map<std::string, std::vector<OutputReport>> frames_written;
   std::mutex reports;  // by_name, shared with the encoder's thread
   EncodeQueue encoder(options.overlap ? 2 : 0);
+  // Every file a bake writes carries the recipe that made it, so the next plan knows if it is current.
+  auto recipe_attributes = [&](const job::Entry& entry) -> std::vector<std::pair<std::string, std::string>> {
+    const std::string& recipe = recipes.at(entry.name);
+    return {{"kiln:version", kVersion},
+            {"kiln:recipe", recipe},
+            {"kiln:recipeHash", hash_hex(recipe)},
+            {"kiln:device", report.device}};
+  };
   auto write_output = [&](const job::Entry& entry, const std::filesystem::path& file, const bakers::TaskResult& result,
                           int first_row, int rows) {
     io::ExrOptions exr;
-    const std::string& recipe = recipes.at(entry.name);
     exr.pixel_type = entry.text("format") == "half" ? io::PixelType::Half : io::PixelType::Float;
     exr.compression = entry.text("compression");
     if (exr.compression == "auto") exr.compression = exr.pixel_type == io::PixelType::Half ? "piz" : "none";
-    exr.attributes = {{"kiln:version", kVersion},
-                      {"kiln:recipe", recipe},
-                      {"kiln:recipeHash", hash_hex(recipe)},
-                      {"kiln:device", report.device}};
+    exr.attributes = recipe_attributes(entry);
     exr.attributes.insert(exr.attributes.end(), result.header.begin(), result.header.end());
     exr.envmap = result.envmap;
     exr.first_row = first_row;
@@ -494,7 +500,8 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
         std::string name = preview.string();
         if (auto at = name.find("{frame}"); at != std::string::npos) name.replace(at, 7, value);
         const auto start = std::chrono::steady_clock::now();
-        const std::uint64_t bytes = io::write_integer_image(name, *exported, int(entry.integer("export_bits")));
+        const std::uint64_t bytes = io::write_integer_image(name, *exported, int(entry.integer("export_bits")),
+                                                            recipe_attributes(entry));
         frames_written[entry.name].push_back({name, bytes, ms_since(start)});
       }
     };
@@ -537,7 +544,8 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
         if (auto at = path.string().find(result.placeholder); !result.placeholder.empty() && at != std::string::npos)
           path = std::string(path.string()).replace(at, result.placeholder.size(), result.parts.back().value);
         const auto start = std::chrono::steady_clock::now();
-        std::uint64_t bytes = io::write_integer_image(path, *result.export_image, int(e.integer("export_bits")));
+        std::uint64_t bytes =
+            io::write_integer_image(path, *result.export_image, int(e.integer("export_bits")), recipe_attributes(e));
         outputs.push_back({path.string(), bytes, ms_since(start)});
       }
       std::lock_guard<std::mutex> lock(reports);
@@ -581,6 +589,8 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
     std::filesystem::rename(tmp, options.depfile, ec);
     if (ec) throw Error(ExitCode::IoError, cat("--depfile ", options.depfile.string(), ": ", ec.message()));
   }
+  if (options.thumbnails > 0 && !options.dry_run)
+    report.previews = write_thumbnails(job, tasks, options.thumbnails, options.shards == 1, options_.log);
   report.wall_ms = ms_since(start);
   check_validation();
   return report;
@@ -606,7 +616,10 @@ std::string BakeReport::to_json() const {
       s += cat(o ? ", " : "", "{\"path\": \"", json_escape(t.outputs[o].path), "\", \"bytes\": ", t.outputs[o].bytes, "}");
     s += "]}";
   }
-  return s + "\n  ]\n}\n";
+  s += "\n  ],\n  \"previews\": [";
+  for (std::size_t o = 0; o < previews.size(); ++o)
+    s += cat(o ? ", " : "", "{\"path\": \"", json_escape(previews[o].path), "\", \"bytes\": ", previews[o].bytes, "}");
+  return s + "]\n}\n";
 }
 
 }  // namespace kiln

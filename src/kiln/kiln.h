@@ -47,6 +47,7 @@ struct BakeReport {
   double encode_wait_ms = 0;  // time the bakes waited for the encoder (a full queue, and at the end)
   bool dry_run = false;
   std::vector<TaskReport> tasks;  // every entry of the job, baked or skipped
+  std::vector<OutputReport> previews;  // thumbnails and the contact sheet written (BakeOptions::thumbnails)
   std::string to_json() const;
 };
 
@@ -56,6 +57,7 @@ struct BakeOptions {
   int shard = 0, shards = 1;  // bake and write only the tasks of this shard (and bake what they need)
   std::filesystem::path depfile;  // write a Make-format depfile: outputs, then the job file and inputs
   bool overlap = true;  // encode outputs on a thread of their own while the next task computes
+  int thumbnails = 0;   // > 0: a PNG thumbnail of at most this many texels a side beside each EXR, and a contact sheet
 };
 
 // One entry of a job as a bake would treat it.

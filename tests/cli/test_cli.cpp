@@ -283,8 +283,10 @@ TEST(Cli, ShowcaseSampleBakes) {
                           "env/courtyard_openexr.exr", "env/courtyard_sphere.exr", "env/courtyard_sphere.png",
                           "env/courtyard_turned.exr", "env/courtyard_hcross.png", "rd/spots_0000.exr",
                           "rd/spots_4000.exr", "rd/stripes_2000.exr", "rd/labyrinth_4000.exr", "rd/labyrinth_4000.png",
-                          "rd/turing_12000.exr", "rd/turing_8000.png"})
+                          "rd/turing_12000.exr", "rd/turing_8000.png", "preview/glass_teapot.exr",
+                          "preview/glass_teapot.png", "preview/bumped_mirror_sphere.exr"})
     EXPECT_TRUE(fs::exists(d / out)) << out;
+  EXPECT_EQ(kiln::io::image_size(d / "preview/bumped_mirror_sphere.exr"), std::make_pair(768, 384));  // Blinn | exact
   // The panorama in every GL layout: each face's texels are the same values wherever it lies (each
   // texel's direction is computed from its position in its face alone), -Z of the vertical cross
   // turned half a turn.
@@ -725,4 +727,84 @@ TEST(Cli, PlaceholdersInExportsMustMatchTheirOutputs) {
   EXPECT_EQ(r.code, 1) << r.err;
   EXPECT_CONTAINS(r.err, "frames are exported beside frames");
   EXPECT_EQ(listing(d), std::vector<std::string>{"pano.exr"});
+}
+
+TEST(Cli, PreviewWritesAnExrAndATonemappedPngAndRefusesBadKeysWritingNothing) {
+  fs::path d = scratch("preview");
+  env_image(d, "pano.exr", 64, 32);
+  Outcome r = run_kiln({"preview", "pano.exr", "-o", "p.exr", "--export", "p.png", "--size", "48", "--samples", "1"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto exr = kiln::io::read_image(d / "p.exr");
+  EXPECT_EQ(exr.channels, (std::vector<std::string>{"R", "G", "B", "A"}));
+  const auto png = kiln::io::read_image(d / "p.png");
+  EXPECT_EQ(png.channels.size(), 3u);
+  bool has_hash = false;
+  for (const auto& [k, v] : kiln::io::read_kiln_attributes(d / "p.png")) has_hash |= k == "kiln:recipeHash" && !v.empty();
+  EXPECT_TRUE(has_hash);
+  const std::string before = read_file(d / "p.exr");
+  struct Bad {
+    std::vector<std::string> args;
+    int code;
+    std::string says;
+  };
+  const std::vector<Bad> bad = {
+      {{"--bump_method", "exact"}, 1, "there is no bump"},
+      {{"--bump", "pano.exr", "--bump_method", "both"}, 1, "needs height"},
+      {{"--samples", "3"}, 1, "must be a square"},
+      {{"--camera", "1,2"}, 1, "three numbers"},
+      {{"--camera", "0,0,0", "--target", "0,0,0"}, 3, "stands on its target"},
+      {{"--object", "cube"}, 1, "one of sphere | torus | plane | teapot"},
+  };
+  for (const auto& b : bad) {
+    std::vector<std::string> args = {"preview", "pano.exr", "-o", "p.exr", "-f"};
+    args.insert(args.end(), b.args.begin(), b.args.end());
+    r = run_kiln(args, d);
+    EXPECT_EQ(r.code, b.code) << b.args[0] << ": " << r.err;
+    EXPECT_CONTAINS(r.err, b.says);
+  }
+  r = run_kiln({"preview", "pano.exr", "-o", "p.png"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "must name a .exr file");
+  EXPECT_EQ(read_file(d / "p.exr"), before);  // nothing lost
+  EXPECT_EQ(listing(d), (std::vector<std::string>{"p.exr", "p.png", "pano.exr"}));
+}
+
+TEST(Cli, APngOnlyPreviewIsUpToDateByTheRecipeItCarries) {
+  fs::path d = scratch("preview_png");
+  env_image(d, "pano.exr", 64, 32);
+  write(d / "job.toml", "[bake.ball]\nkind = \"preview\"\ninput = \"pano.exr\"\nsize = 32\nsamples = 1\nexport = \"ball.png\"\n");
+  Outcome r = run_kiln({"bake", "job.toml", "--json"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(d / "ball.png"));
+  r = run_kiln({"bake", "job.toml", "-n"}, d);
+  EXPECT_CONTAINS(r.out, "ball: up to date");
+  r = run_kiln({"bake", "job.toml", "-n", "--set", "ball.size=40"}, d);
+  EXPECT_CONTAINS(r.out, "ball: bake (key size changed)");
+}
+
+TEST(Cli, PreviewFlagWritesThumbnailsInFalseColourAndAContactSheetOnce) {
+  fs::path d = scratch("thumbs");
+  write(d / "job.toml", "[bake.n]\nkind = \"noise\"\nsize = 64\nfrequency = 4\noutput = \"n.exr\"\n"
+                        "[bake.d]\nkind = \"bump\"\ninput = \"n\"\noutput = \"d.exr\"\n");
+  Outcome r = run_kiln({"bake", "job.toml", "--preview", "--json"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_CONTAINS(r.out, "n.thumb.png");
+  EXPECT_CONTAINS(r.out, "job.contact.png");
+  // Signed noise, shown as is (64 is under the thumbnail size): blue below 0, red above.
+  const auto noise = kiln::io::read_image(d / "n.exr");
+  const auto thumb = kiln::io::read_image(d / "n.thumb.png");
+  ASSERT_EQ(thumb.width, 64);
+  int wrong = 0;
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x) {
+      const float v = noise.at(x, y, 0), red = thumb.at(x, y, 0), blue = thumb.at(x, y, 2);
+      wrong += (v < -0.05f && !(blue > red)) || (v > 0.05f && !(red > blue));
+    }
+  EXPECT_EQ(wrong, 0);
+  const auto sheet = kiln::io::image_size(d / "job.contact.png");
+  EXPECT_GT(sheet.first, 2 * 64);  // two thumbnails side by side
+  // Nothing changed: nothing rewritten, thumbnails and sheet included.
+  r = run_kiln({"bake", "job.toml", "--preview", "--json"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_CONTAINS(r.out, "\"previews\": []");
 }

@@ -273,7 +273,7 @@ PreviewRender render_preview(gpu::Context& ctx, const PreviewScene& scene, const
             4,
             {object, static_cast<std::uint32_t>(scene.material), static_cast<std::uint32_t>(env.layout.mapping),
              static_cast<std::uint32_t>(scene.bump), static_cast<std::uint32_t>(scene.thickness),
-             scene.schlick ? 1u : 0u}});
+             scene.schlick ? 1u : 0u, static_cast<std::uint32_t>(scene.refine_steps)}});
   const int bands = (gh + kBandRows - 1) / kBandRows;
   gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(2 * bands));
   const gpu::Buffer* geometry_bind[] = {&scene_buffer, &teapot_buf, &front, &back, &surface};
@@ -371,6 +371,7 @@ PreviewScene scene_of(const job::Entry& e) {
   s.ior = e.number("ior");
   s.schlick = e.text("fresnel") == "schlick";
   s.thickness = e.text("thickness") == "thin" ? GlassThickness::Thin : GlassThickness::ViewRay;
+  s.refine_steps = int(e.integer("refine"));
   s.bump_scale = e.number("bump_scale");
   s.uv_repeat = {e.numbers("uv_repeat")[0], e.numbers("uv_repeat")[1]};
   s.env_rotate_degrees = e.number("rotate");
@@ -580,6 +581,10 @@ Baker preview_baker() {
        "glass: ray (the light leaves where the first pass saw the view ray leave, through the normal there) or thin "
        "(a thin shell: no bending, reflections between its faces summed)",
        "ray", -inf, inf, {"ray", "thin"}},
+      {"refine", ValueType::Int,
+       "glass, thickness ray: steps from the first guess of the way out towards the far surface's plane, read from the "
+       "first pass (0: the first guess alone)",
+       "2", 0, 8},
       {"size", ValueType::Size, "image size: N or W,H", "512", 1, 16384, {}, 1, 0, "pixels"},
       {"samples", ValueType::Int, "samples per pixel on a regular grid, a square (1, 4, 9, ...)", "4", 1, 64},
       {"camera", ValueType::Vector, "eye position x,y,z; default: in front of the object, a little above and right, "
@@ -636,12 +641,6 @@ Baker preview_baker() {
         throw e.key_error(key, cat("is a point or direction: three numbers x,y,z (got ", e.numbers(key).size(), ")"));
     if (e.has("height") && !e.has("bump"))
       throw e.key_error("height", "needs bump = \"...\" too: the derivative map of the same D");
-    if (e.has("output")) {
-      const std::string ext = std::filesystem::path(e.text("output")).extension().string();
-      if (ext != ".exr")
-        throw e.key_error("output", cat("is an EXR (got \"", ext, "\"); for a PNG or TIFF use export = \"...\" (with or "
-                                        "without an output)"));
-    }
   };
   Baker b;
   b.schema = schema;

@@ -29,6 +29,7 @@ std::vector<BenchRow> bench_noise(Session& session, const BenchOptions& options)
 std::vector<BenchRow> bench_bump(Session& session, const BenchOptions& options);
 std::vector<BenchRow> bench_envmap(Session& session, const BenchOptions& options);  // metric: rmse
 std::vector<BenchRow> bench_rd(Session& session, const BenchOptions& options);  // metric: max difference
+std::vector<BenchRow> bench_preview(Session& session, const BenchOptions& options);  // metric: rmse
 
 // `metric` names what BenchRow::max_error holds for these rows ("max error", "rmse").
 std::string bench_table(const std::vector<BenchRow>& rows, const std::string& metric = "max error");  // Markdown

@@ -47,11 +47,22 @@ Image read_image(const std::filesystem::path& path) {
   return image;
 }
 
-std::uint64_t write_integer_image(const std::filesystem::path& path, const Image& image, int bits) {
+std::vector<std::pair<std::string, std::string>> read_kiln_attributes(const std::filesystem::path& path) {
+  auto in = open_image(path);
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const auto& p : in->spec().extra_attribs)
+    if (p.name().string().rfind("kiln:", 0) == 0 && p.type() == OIIO::TypeDesc::STRING)
+      out.emplace_back(p.name().string(), p.get_string());
+  return out;
+}
+
+std::uint64_t write_integer_image(const std::filesystem::path& path, const Image& image, int bits,
+                                  const std::vector<std::pair<std::string, std::string>>& attributes) {
   namespace fs = std::filesystem;
   const int nc = static_cast<int>(image.channel_count());
   const double top = bits == 16 ? 65535.0 : 255.0;
   OIIO::ImageSpec spec(image.width, image.height, nc, bits == 16 ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::UINT8);
+  for (const auto& [k, v] : attributes) spec.attribute(k, v);
   std::vector<std::uint16_t> wide;
   std::vector<std::uint8_t> narrow;
   auto quantise = [&](float v) { return std::floor(std::clamp(double(v), 0.0, 1.0) * top + 0.5); };

@@ -3,7 +3,9 @@
 // and 8- or 16-bit integer exports (PNG, TIFF).
 #include <filesystem>
 #include <cstdint>
+#include <string>
 #include <utility>
+#include <vector>
 
 #include "kiln/io/image.h"
 
@@ -14,7 +16,12 @@ Image read_image(const std::filesystem::path& path);
 // An 8- or 16-bit integer copy (PNG, TIFF, ... by the path's extension) of an image whose values lie
 // in [0, 1]: each value v is clamped and stored as round(v * (2^bits - 1)), never truncated.
 // Written to a temporary name and renamed, like EXR outputs. Returns the bytes written.
-std::uint64_t write_integer_image(const std::filesystem::path& path, const Image& image, int bits);
+// `attributes` are stored as text (PNG tEXt chunks; formats without free text drop them).
+std::uint64_t write_integer_image(const std::filesystem::path& path, const Image& image, int bits,
+                                  const std::vector<std::pair<std::string, std::string>>& attributes = {});
+
+// The string attributes named kiln:... in any image's header (EXR, PNG, ...); empty if none.
+std::vector<std::pair<std::string, std::string>> read_kiln_attributes(const std::filesystem::path& path);
 
 // Width and height from the file's header alone (for sizing a bake before reading it).
 std::pair<int, int> image_size(const std::filesystem::path& path);

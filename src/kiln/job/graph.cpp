@@ -48,7 +48,7 @@ Plan plan(const Job& job, const std::vector<std::string>& targets) {
   std::vector<std::size_t> roots;
   if (targets.empty()) {
     for (std::size_t i = 0; i < job.entries.size(); ++i)
-      if (job.entries[i].has("output")) roots.push_back(i);
+      if (job.entries[i].writes_files()) roots.push_back(i);
   } else {
     std::vector<std::string> names;
     for (const auto& e : job.entries) names.push_back(e.name);
@@ -72,7 +72,7 @@ Plan plan(const Job& job, const std::vector<std::string>& targets) {
   for (std::size_t i = 0; i < job.entries.size(); ++i) {
     if (w.marks[i] == Mark::Done) continue;
     const Entry& e = job.entries[i];
-    p.skipped.push_back(cat(e.name, ": ", e.has("output") ? "not needed by the targets"
+    p.skipped.push_back(cat(e.name, ": ", e.writes_files() ? "not needed by the targets"
                                                            : "intermediate (no output) that nothing uses"));
   }
   return p;

@@ -31,6 +31,8 @@ class Entry {
   std::vector<std::string> inputs;  // names of entries this one uses
 
   bool has(std::string_view key) const;
+  // Whether a bake writes files for it: an output EXR, or an export alone (a PNG preview).
+  bool writes_files() const { return has("output") || has("export"); }
   const Setting& setting(std::string_view key) const;
   SourcePos where(std::string_view key) const;  // the key's position, else the entry's
   double number(std::string_view key) const { return setting(key).value.numbers.at(0); }
