@@ -22,10 +22,12 @@ layout(std140, binding = 0) uniform Scene {
   ivec4 env_faces[6];
 } scene;
 
-// Control points (xyz) of the 32 patches, then each patch's box (lo, hi), then each cell's.
+// Control points (xyz) of the 32 patches, then boxes (lo, hi): each patch's, each of its four
+// quarters' (4 x 4 cells each), each cell's (quarter by quarter, row by row within one).
 layout(std430, binding = 1) readonly buffer Teapot {
   vec4 teapot_control[32 * 16];
   vec4 teapot_patch_box[32 * 2];
+  vec4 teapot_quarter_box[32 * 4 * 2];
   vec4 teapot_cell_box[32 * 64 * 2];
 };
 
@@ -189,7 +191,9 @@ struct PatchPoint {
   vec3 p, pu, pv, puu, puv, pvv;
 };
 
-PatchPoint patch_point(int patch_index, vec2 uv) {
+// `second`: also the second derivatives (for n_u, n_v); Newton's steps need none, and a constant
+// false lets the compiler drop them.
+PatchPoint patch_point(int patch_index, vec2 uv, bool second) {
   vec4 bu, dbu, ddbu, bv, dbv, ddbv;
   bernstein(uv.x, bu, dbu, ddbu);
   bernstein(uv.y, bv, dbv, ddbv);
@@ -200,14 +204,16 @@ PatchPoint patch_point(int patch_index, vec2 uv) {
       vec3 c = teapot_control[patch_index * 16 + 4 * i + j].xyz;
       row += bu[j] * c;
       row_u += dbu[j] * c;
-      row_uu += ddbu[j] * c;
+      if (second) row_uu += ddbu[j] * c;
     }
     s.p += bv[i] * row;
     s.pu += bv[i] * row_u;
     s.pv += dbv[i] * row;
-    s.puu += bv[i] * row_uu;
-    s.puv += dbv[i] * row_u;
-    s.pvv += ddbv[i] * row;
+    if (second) {
+      s.puu += bv[i] * row_uu;
+      s.puv += dbv[i] * row_u;
+      s.pvv += ddbv[i] * row;
+    }
   }
   return s;
 }
@@ -215,11 +221,11 @@ PatchPoint patch_point(int patch_index, vec2 uv) {
 // The unit normal p_u x p_v; at a patch's collapsed edge (the lid's knob, the base's centre) that
 // is zero, and the normal is the limit from inside the patch.
 vec3 patch_normal(int patch_index, vec2 uv) {
-  PatchPoint s = patch_point(patch_index, uv);
+  PatchPoint s = patch_point(patch_index, uv, false);
   vec3 n = cross(s.pu, s.pv);
   if (dot(n, n) > 1e-12) return normalize(n);
   vec2 inside = uv + 1e-3 * sign(vec2(0.5) - uv);
-  s = patch_point(patch_index, inside);
+  s = patch_point(patch_index, inside, false);
   return normalize(cross(s.pu, s.pv));
 }
 
@@ -230,7 +236,7 @@ bool newton_patch(int patch_index, vec2 uv0, vec2 cell, vec3 o, vec3 d, vec3 n1,
   uv = uv0;
   t = MISS;
   for (int i = 0; i < 8; ++i) {
-    PatchPoint s = patch_point(patch_index, uv);
+    PatchPoint s = patch_point(patch_index, uv, false);
     vec2 f = vec2(dot(n1, s.p) - d1, dot(n2, s.p) - d2);
     if (max(abs(f.x), abs(f.y)) < 1e-5) {
       vec2 lo = uv0 - 0.55 * cell, hi = uv0 + 0.55 * cell;  // this cell's crossing (neighbours find theirs)
@@ -257,17 +263,24 @@ void intersect_teapot(vec3 o, vec3 d, float t_min, bool need_back, inout Hit fro
     vec2 span = ray_box(o, inv_d, teapot_patch_box[2 * pi].xyz, teapot_patch_box[2 * pi + 1].xyz);
     if (span.y < max(span.x, t_min)) continue;
     if (!need_back && front.t != MISS && span.x > front.t) continue;
-    for (int k = 0; k < TEAPOT_CELLS * TEAPOT_CELLS; ++k) {
-      int box = 2 * (pi * TEAPOT_CELLS * TEAPOT_CELLS + k);
+    for (int q = 0; q < 4; ++q) {
+      int qbox = 2 * (pi * 4 + q);
+      vec2 qs = ray_box(o, inv_d, teapot_quarter_box[qbox].xyz, teapot_quarter_box[qbox + 1].xyz);
+      if (qs.y < max(qs.x, t_min)) continue;
+      if (!need_back && front.t != MISS && qs.x > front.t) continue;
+    for (int c = 0; c < 16; ++c) {
+      int box = 2 * (pi * TEAPOT_CELLS * TEAPOT_CELLS + q * 16 + c);
       vec2 cs = ray_box(o, inv_d, teapot_cell_box[box].xyz, teapot_cell_box[box + 1].xyz);
       if (cs.y < max(cs.x, t_min)) continue;
       if (!need_back && front.t != MISS && cs.x > front.t) continue;
-      vec2 uv0 = (vec2(k % TEAPOT_CELLS, k / TEAPOT_CELLS) + 0.5) * cell;
+      ivec2 at = ivec2(q & 1, q >> 1) * 4 + ivec2(c & 3, c >> 2);  // the cell in the patch
+      vec2 uv0 = (vec2(at) + 0.5) * cell;
       vec2 uv;
       float t;
       if (!newton_patch(pi, uv0, vec2(cell), o, d, n1, n2, t_min, uv, t)) continue;
       if (front.t == MISS || t < front.t) front = Hit(t, vec3(0.0), uv, pi);
       if (back.t == MISS || t > back.t) back = Hit(t, vec3(0.0), uv, pi);
+    }
     }
   }
   if (front.t != MISS) front.n = patch_normal(front.patch_index, front.uv);
@@ -294,7 +307,7 @@ struct Frame {
 Frame object_frame(int object, vec4 shape, int patch_index, vec2 uv) {
   Frame f;
   if (object == OBJECT_TEAPOT) {
-    PatchPoint s = patch_point(patch_index, uv);
+    PatchPoint s = patch_point(patch_index, uv, true);
     vec3 m = cross(s.pu, s.pv);
     float len = length(m);
     f.p = s.p;

@@ -63,15 +63,18 @@ void box_of(const std::vector<Vec3>& points, float* out) {
 
 std::vector<float> teapot_buffer() {
   const auto patches = teapot_patches();
-  std::vector<float> buf((kTeapotPatches * 16 + kTeapotPatches * 2 + kTeapotPatches * kCells * kCells * 2) * 4, 0.0f);
+  std::vector<float> buf((kTeapotPatches * 16 + kTeapotPatches * 2 + kTeapotPatches * 4 * 2 +
+                          kTeapotPatches * kCells * kCells * 2) * 4, 0.0f);
   float* control = buf.data();
   float* patch_box = control + kTeapotPatches * 16 * 4;
-  float* cell_box = patch_box + kTeapotPatches * 2 * 4;
+  float* quarter_box = patch_box + kTeapotPatches * 2 * 4;
+  float* cell_box = quarter_box + kTeapotPatches * 4 * 2 * 4;
   for (int p = 0; p < kTeapotPatches; ++p) {
     std::vector<Vec3> all(patches[p].begin(), patches[p].end());
     for (int k = 0; k < 16; ++k)
       for (int c = 0; c < 3; ++c) control[(p * 16 + k) * 4 + c] = float(patches[p][k][c]);
     box_of(all, patch_box + p * 8);
+    std::array<std::vector<Vec3>, 4> quarter_hulls;
     for (int cv = 0; cv < kCells; ++cv)
       for (int cu = 0; cu < kCells; ++cu) {
         const double u0 = double(cu) / kCells, u1 = double(cu + 1) / kCells;
@@ -85,8 +88,12 @@ std::vector<float> teapot_buffer() {
           const Cubic column = sub_cubic({rows[0][j], rows[1][j], rows[2][j], rows[3][j]}, v0, v1);
           hull.insert(hull.end(), column.begin(), column.end());
         }
-        box_of(hull, cell_box + (p * kCells * kCells + cv * kCells + cu) * 8);
+        // Cells quarter by quarter (compute/preview.glsl walks them so), 4 x 4 to a quarter.
+        const int quarter = (cv / 4) * 2 + cu / 4, within = (cv % 4) * 4 + cu % 4;
+        box_of(hull, cell_box + (p * kCells * kCells + quarter * 16 + within) * 8);
+        quarter_hulls[quarter].insert(quarter_hulls[quarter].end(), hull.begin(), hull.end());
       }
+    for (int q = 0; q < 4; ++q) box_of(quarter_hulls[q], quarter_box + (p * 4 + q) * 8);
   }
   return buf;
 }
