@@ -10,6 +10,7 @@
 #include "kiln/gpu/context.h"
 #include "kiln/gpu/pipeline.h"
 #include "kiln/gpu/resources.h"
+#include "kiln/io/display.h"
 #include "kiln/io/exr_writer.h"
 #include "kiln/io/oiio_images.h"
 
@@ -396,22 +397,6 @@ std::string joined(const std::vector<std::string>& words) {
   return s;
 }
 
-// sRGB-encoded copy in [0, 1] for a preview export (alpha stays linear).
-io::Image export_of(const io::Image& image) {
-  io::Image out = image;
-  const std::size_t nc = image.channel_count();
-  parallel_for(std::size_t(image.width) * image.height, [&](std::size_t b, std::size_t e) {
-    for (std::size_t k = b; k < e; ++k)
-      for (std::size_t c = 0; c < nc; ++c) {
-        float& v = out.pixels[k * nc + c];
-        const bool alpha = image.channels[c] == "A" || (nc == 4 && c == 3);
-        v = std::clamp(v, 0.0f, 1.0f);
-        if (!alpha) v = v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
-      }
-  });
-  return out;
-}
-
 const char* axes_of(EnvMapping m) {
   switch (m) {
     case EnvMapping::LatLong:
@@ -458,7 +443,7 @@ TaskResult bake_envmap(gpu::Context& ctx, const job::Entry& e, const BakeInputs&
     result.placeholder = std::string(job::kFacePlaceholder);
     for (int f = 0; f < 6; ++f) result.parts.push_back({job::kFaceNames[f], f * to.face, to.face});
   }
-  if (e.has("export")) result.export_image = export_of(r.image);
+  if (e.has("export")) result.export_image = io::display_image(r.image, {});  // clamped, sRGB
   result.image = std::move(r.image);
   return result;
 }

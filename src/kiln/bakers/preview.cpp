@@ -412,8 +412,8 @@ BumpTexels bump_texels(const job::Entry& e, const BakeInputs& in, bool exact) {
   const io::Image& m = *map.image;
   int cu = 0, cv = 1;
   for (std::size_t c = 0; c < m.channel_count(); ++c) {
-    if (m.channels[c] == "dDdu") cu = int(c);
-    if (m.channels[c] == "dDdv") cv = int(c);
+    if (m.channels[c] == "dDdu" || m.channels[c] == "dYdu") cu = int(c);  // a bump entry's, or a noise entry's
+    if (m.channels[c] == "dDdv" || m.channels[c] == "dYdv") cv = int(c);
   }
   if (m.channel_count() < 2)
     throw Error(ExitCode::InvalidInput, cat(map.what, ": a derivative map has two channels, dD/du and dD/dv (a kind = "
