@@ -84,3 +84,13 @@ if(KILN_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# libFuzzer target for the job parser (clang only; configure the whole build with sanitizer flags,
+# docs/HARDENING.md).
+option(KILN_FUZZ "Build the libFuzzer target kiln_fuzz_job (needs clang)" OFF)
+if(KILN_FUZZ)
+  add_executable(kiln_fuzz_job tests/fuzz/fuzz_job.cpp)
+  target_link_libraries(kiln_fuzz_job PRIVATE kiln_lib)
+  target_compile_options(kiln_fuzz_job PRIVATE -fsanitize=fuzzer)
+  target_link_options(kiln_fuzz_job PRIVATE -fsanitize=fuzzer)
+endif()

@@ -1,6 +1,8 @@
 // kiln: a command-line texture baker. This file is the one place errors become exit codes.
 #include <CLI/CLI.hpp>
 
+#include <csignal>
+
 #include <algorithm>
 #include <cstdio>
 #include <string>
@@ -35,6 +37,9 @@ std::string unknown_option_message(CLI::App& app, int argc, char** argv) {
 
 int main(int argc, char** argv) {
   using namespace kiln;
+  // A file-size limit (ulimit -f) must fail the write (EFBIG: exit 2, nothing left behind), as a
+  // full disk does, not kill the process midway through an output.
+  std::signal(SIGXFSZ, SIG_IGN);
   CLI::App app{"kiln bakes textures with Vulkan compute to OpenEXR: Perlin noise, bump maps, environment maps,\n"
                "reaction-diffusion sequences, and preview renders of them on a sphere, torus, plane or teapot.", "kiln"};
   app.set_version_flag("--version", kVersion);

@@ -5,8 +5,10 @@ include(GoogleTest)
 add_executable(kiln_unit_tests
   unit/test_schema.cpp
   unit/test_job.cpp
-  unit/test_noise_host.cpp)
+  unit/test_noise_host.cpp
+  unit/test_fuzz_corpus.cpp)
 target_link_libraries(kiln_unit_tests PRIVATE kiln_lib GTest::gtest_main)
+target_compile_definitions(kiln_unit_tests PRIVATE KILN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(kiln_unit_tests DISCOVERY_TIMEOUT 60)
 
 # Bakers on the device (lavapipe in CI), against independent references, validation layer on.

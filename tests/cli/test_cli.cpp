@@ -808,3 +808,132 @@ TEST(Cli, PreviewFlagWritesThumbnailsInFalseColourAndAContactSheetOnce) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_CONTAINS(r.out, "\"previews\": []");
 }
+
+// Device faults through KILN_INJECT_FAULT (src/kiln/gpu/vk_check.h): a failed allocation, a failed
+// pipeline creation and a lost device mid-job each stop the bake with exit 4 and a message naming
+// the call; what was written before is whole, and nothing partial or temporary is left.
+TEST(Cli, DeviceFaultsAreExit4WithTheCallNamedAndLeaveNoPartialOutput) {
+  const std::string job = "[bake.a]\nkind = \"noise\"\nsize = 64\noutput = \"a.exr\"\n"
+                          "[bake.b]\nkind = \"noise\"\nsize = 64\nfrequency = 3\noutput = \"b.exr\"\n";
+  fs::path clean = scratch("faults_clean");
+  write(clean / "job.toml", job);
+  ASSERT_EQ(run_kiln({"bake", "job.toml", "-q"}, clean).code, 0);
+  struct Fault {
+    std::string spec, says;
+  };
+  for (const Fault& f : {Fault{"vkAllocateMemory:3", "VK_ERROR_OUT_OF_DEVICE_MEMORY"},
+                         Fault{"vkCreateComputePipelines:2", "VK_ERROR_INITIALIZATION_FAILED"},
+                         Fault{"vkQueueSubmit:2", "VK_ERROR_DEVICE_LOST"}}) {
+    fs::path d = scratch("faults");
+    write(d / "job.toml", job);
+    Outcome r = run_kiln({"bake", "job.toml"}, d, "KILN_INJECT_FAULT=" + f.spec);
+    EXPECT_EQ(r.code, 4) << f.spec << ": " << r.err;
+    EXPECT_CONTAINS(r.err, f.spec.substr(0, f.spec.find(':')) + " failed: " + f.says);
+    for (const auto& name : listing(d)) {
+      EXPECT_EQ(name.find("kiln-tmp"), std::string::npos) << f.spec << ": " << name;
+      if (name == "a.exr" || name == "b.exr")  // whatever was written is whole: the clean bake's bytes
+        EXPECT_EQ(read_file(d / name), read_file(clean / name)) << f.spec << ": " << name;
+    }
+  }
+}
+
+// A full disk, simulated by a file-size limit (ulimit -f): the write fails with exit 2 naming the
+// file, nothing is left under the output's name or as a temporary, and an earlier output is intact.
+TEST(Cli, ADiskFullDuringTheWriteIsExit2AndLosesNothing) {
+  fs::path d = scratch("disk_full");
+  ASSERT_EQ(run_kiln({"noise", "--size", "32", "-o", "small.exr", "-q"}, d).code, 0);
+  const std::string small = read_file(d / "small.exr");
+  Outcome r = run_kiln({"noise", "--size", "1024", "-o", "big.exr"}, d, "ulimit -f 200;");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_CONTAINS(r.err, "cannot write");
+  EXPECT_CONTAINS(r.err, "big.exr");
+  r = run_kiln({"noise", "--size", "1024", "-f", "-o", "small.exr"}, d, "ulimit -f 200;");  // over an existing one
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_EQ(read_file(d / "small.exr"), small);
+  EXPECT_EQ(listing(d), (std::vector<std::string>{"small.exr"}));
+}
+
+namespace {
+
+kiln::io::Image filled(int w, int h, int channels, float value) {
+  kiln::io::Image img;
+  img.width = w;
+  img.height = h;
+  const char* names[] = {"R", "G", "B", "A", "E"};
+  for (int c = 0; c < channels; ++c) img.channels.push_back(channels == 1 ? "Y" : names[c]);
+  img.pixels.assign(std::size_t(w) * h * channels, value);
+  return img;
+}
+
+}  // namespace
+
+// docs/HARDENING.md's bad-input table, row by row: each bad job is baked in a folder holding an
+// earlier good output (keep.exr) and its inputs; it must exit with the row's code and message,
+// leave keep.exr byte for byte, and write nothing else.
+TEST(Cli, BadInputMatrixEachRowHasItsExitCodeAndMessageAndLosesNothing) {
+  const std::string keep = "[bake.keep]\nkind = \"noise\"\nsize = 16\noutput = \"keep.exr\"\n";
+  struct Row {
+    std::string what, job;
+    int code;
+    std::string says;
+  };
+  const std::vector<Row> rows = {
+      {"syntax error", "[bake.a]\nkind = \"noise\"\nsize = [16, 16\n", 1, "job.toml:7:"},
+      {"unknown key", "[bake.a]\nkind = \"noise\"\noctave = 3\noutput = \"a.exr\"\n", 1,
+       "unknown key 'octave' in bake.a (kind noise) (did you mean 'octaves'?)"},
+      {"wrong type", "[bake.a]\nkind = \"noise\"\nsize = \"big\"\noutput = \"a.exr\"\n", 1, "job.toml:7:8: error: bake.a.size"},
+      {"negative size", "[bake.a]\nkind = \"noise\"\nsize = -5\noutput = \"a.exr\"\n", 1, "integers 1..65536 (got -5)"},
+      {"zero size", "[bake.a]\nkind = \"noise\"\nsize = 0\noutput = \"a.exr\"\n", 1, "integers 1..65536 (got 0)"},
+      {"huge size", "[bake.a]\nkind = \"noise\"\nsize = 1000000\noutput = \"a.exr\"\n", 1, "(got 1e+06)"},
+      {"NaN in a numeric key", "[bake.a]\nkind = \"noise\"\nfrequency = nan\noutput = \"a.exr\"\n", 1,
+       "bake.a.frequency must be a finite number (got nan)"},
+      {"infinity in a numeric key", "[bake.a]\nkind = \"noise\"\ngain = inf\noutput = \"a.exr\"\n", 1,
+       "bake.a.gain must be a finite number (got inf)"},
+      {"dependency cycle",
+       "[bake.a]\nkind = \"bump\"\ninput = \"b\"\noutput = \"a.exr\"\n[bake.b]\nkind = \"bump\"\ninput = \"a\"\n", 1, "cycle"},
+      {"input names a missing entry", "[bake.a]\nkind = \"bump\"\ninput = \"keeep\"\noutput = \"a.exr\"\n", 1,
+       "names no entry of this job and no file (did you mean the entry 'keep'?)"},
+      {"missing input image", "[bake.a]\nkind = \"bump\"\ninput = \"nowhere.png\"\noutput = \"a.exr\"\n", 2, "no such file"},
+      {"unreadable input image", "[bake.a]\nkind = \"bump\"\ninput = \"garbage.png\"\noutput = \"a.exr\"\n", 2,
+       "cannot read"},
+      {"truncated input image", "[bake.a]\nkind = \"bump\"\ninput = \"cut.exr\"\noutput = \"a.exr\"\n", 2,
+       "Unexpected end of file"},
+      {"image with NaN", "[bake.a]\nkind = \"bump\"\ninput = \"nan.exr\"\noutput = \"a.exr\"\n", 3, "is NaN"},
+      {"image with infinity", "[bake.a]\nkind = \"envmap\"\ninput = \"inf.exr\"\noutput = \"a.exr\"\n", 3, "is infinite"},
+      {"wrong aspect", "[bake.a]\nkind = \"envmap\"\ninput = \"wide.exr\"\nfrom = \"latlong\"\noutput = \"a.exr\"\n", 3,
+       "not 2:1"},
+      {"wrong channel count",
+       "[bake.a]\nkind = \"preview\"\ninput = \"pano.exr\"\nbump = \"gray.exr\"\nsize = 8\nexport = \"a.png\"\n", 3,
+       "a derivative map has two channels"},
+      {"unwritable output folder", "[bake.a]\nkind = \"noise\"\nsize = 8\noutput = \"blocker/a.exr\"\n", 2, "blocker"},
+      {"output escapes the output folder", "[bake.a]\nkind = \"noise\"\noutput = \"../a.exr\"\n", 1,
+       "leaves the output folder"},
+      {"one output from two entries", "[bake.a]\nkind = \"noise\"\noutput = \"keep.exr\"\n", 1, "keep.exr"},
+  };
+  for (const Row& row : rows) {
+    fs::path d = scratch("matrix");
+    write(d / "job.toml", keep);
+    ASSERT_EQ(run_kiln({"bake", "job.toml", "-q"}, d).code, 0);
+    const std::string before = read_file(d / "keep.exr");
+    kiln::io::Image nan = filled(8, 8, 1, 0.5f), inf = filled(16, 8, 3, 1.0f);
+    nan.at(3, 2, 0) = std::numeric_limits<float>::quiet_NaN();
+    inf.at(5, 1, 2) = std::numeric_limits<float>::infinity();
+    kiln::io::write_exr(d / "nan.exr", nan, {});
+    kiln::io::write_exr(d / "inf.exr", inf, {});
+    kiln::io::write_exr(d / "wide.exr", filled(30, 20, 3, 1.0f), {});
+    kiln::io::write_exr(d / "pano.exr", filled(32, 16, 3, 1.0f), {});
+    kiln::io::write_exr(d / "gray.exr", filled(8, 8, 1, 0.0f), {});
+    kiln::io::write_exr(d / "full.exr", filled(64, 64, 1, 0.25f), {});
+    const std::string full = read_file(d / "full.exr");
+    write(d / "cut.exr", full.substr(0, full.size() / 2));
+    write(d / "garbage.png", "not an image");
+    write(d / "blocker", "a file where a folder should be");
+    const std::vector<std::string> files = listing(d);
+    write(d / "job.toml", keep + row.job);
+    Outcome r = run_kiln({"bake", "job.toml"}, d);
+    EXPECT_EQ(r.code, row.code) << row.what << ": " << r.err;
+    EXPECT_CONTAINS(r.err, row.says) << row.what;
+    EXPECT_EQ(read_file(d / "keep.exr"), before) << row.what;
+    EXPECT_EQ(listing(d), files) << row.what;
+  }
+}

@@ -1,7 +1,9 @@
 #include "kiln/gpu/context.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <unistd.h>
 
@@ -29,12 +31,33 @@ const char* vk_result_name(VkResult r) {
   }
 }
 
+VkResult injected_fault(const char* call) {
+  static const std::string spec = [] {
+    const char* v = std::getenv("KILN_INJECT_FAULT");
+    return std::string(v ? v : "");
+  }();
+  if (spec.empty()) return VK_SUCCESS;
+  const auto colon = spec.find(':');
+  if (spec.compare(0, colon, call) != 0) return VK_SUCCESS;
+  static std::atomic<long> calls{0};
+  const long nth = colon == std::string::npos ? 1 : std::atol(spec.c_str() + colon + 1);
+  if (++calls != nth) return VK_SUCCESS;
+  const std::string name = call;
+  if (name.find("Allocate") != std::string::npos) return VK_ERROR_OUT_OF_DEVICE_MEMORY;
+  if (name.find("Submit") != std::string::npos || name.find("Wait") != std::string::npos) return VK_ERROR_DEVICE_LOST;
+  return VK_ERROR_INITIALIZATION_FAILED;
+}
+
 void vk_check(VkResult r, const char* call) {
   if (r == VK_SUCCESS) return;
   const bool oom = r == VK_ERROR_OUT_OF_HOST_MEMORY || r == VK_ERROR_OUT_OF_DEVICE_MEMORY;
+  const char* injected = std::getenv("KILN_INJECT_FAULT") ? " (injected by KILN_INJECT_FAULT)" : "";
   throw Error(ExitCode::DeviceFailure,
-              cat(call, " failed: ", vk_result_name(r),
-                  oom ? " (the device ran out of memory; lower --memory-budget or the size)" : ""));
+              cat(call, " failed: ", vk_result_name(r), injected,
+                  oom ? "; the device ran out of memory: lower --memory-budget or the size"
+                  : r == VK_ERROR_DEVICE_LOST ? "; the device was lost (a driver reset or a GPU fault); the task's outputs "
+                                                "were not written"
+                                              : ""));
 }
 
 namespace {

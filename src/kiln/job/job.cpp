@@ -1,5 +1,8 @@
 #include "kiln/job/job.h"
 
+#include <fstream>
+#include <iterator>
+
 #include <algorithm>
 #include <map>
 #include <set>
@@ -179,9 +182,25 @@ void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string
         throw e.key_error(key, cat("'", out.string(), "' leaves the output folder; pass --allow-outside to permit it"));
     }
   }
-  for (const auto& k : keys)
-    if (k.type == ValueType::Input && e.has(k.name) && !e.setting(k.name).value.word && job.find(e.text(k.name)) != nullptr)
-      e.inputs.push_back(e.text(k.name));
+  for (const auto& k : keys) {
+    if (k.type != ValueType::Input || !e.has(k.name) || e.setting(k.name).value.word) continue;
+    const std::string& name = e.text(k.name);
+    if (job.find(name)) {
+      e.inputs.push_back(name);
+      continue;
+    }
+    // No entry by that name: a file, then. A name without an extension that is no file either
+    // is most likely a misspelt entry: say so at the key (a missing image is exit 2 when read).
+    std::error_code ec;
+    if (!job.file.empty() && fs::path(name).extension().empty() && name.find(kFacePlaceholder) == std::string::npos &&
+        !fs::exists(job.input_dir / name, ec)) {
+      std::vector<std::string> names;
+      for (const auto& other : job.entries) names.push_back(other.name);
+      const std::string near = nearest(name, names);
+      throw e.key_error(k.name, cat("= \"", name, "\" names no entry of this job and no file",
+                                    near.empty() ? "" : cat(" (did you mean the entry '", near, "'?)")));
+    }
+  }
   if (schema.validate) schema.validate(e);
 }
 
@@ -202,9 +221,17 @@ Job parse_job_file(const fs::path& file, const std::vector<KindSchema>& kinds, c
   std::error_code ec;
   if (!fs::is_regular_file(file, ec))
     throw Error(ExitCode::IoError, cat("cannot read job file ", file.string(), ": no such file"));
+  std::ifstream in(file, std::ios::binary);
+  const std::string text{std::istreambuf_iterator<char>(in), {}};
+  if (!in && !in.eof()) throw Error(ExitCode::IoError, cat("cannot read job file ", file.string()));
+  return parse_job_text(text, file, kinds, options);
+}
+
+Job parse_job_text(std::string_view text, const fs::path& file, const std::vector<KindSchema>& kinds,
+                   const ParseOptions& options) {
   toml::table root;
   try {
-    root = toml::parse_file(file.string());
+    root = toml::parse(text, file.string());
   } catch (const toml::parse_error& err) {
     throw job_error(pos_of(file, err.source()), std::string(err.description()));
   }

@@ -86,6 +86,9 @@ Override parse_override(const std::string& spelled);
 
 Job parse_job_file(const std::filesystem::path& file, const std::vector<KindSchema>& kinds,
                    const ParseOptions& options);
+// The same for job text held in memory; `file` names it in messages and anchors relative paths.
+Job parse_job_text(std::string_view text, const std::filesystem::path& file, const std::vector<KindSchema>& kinds,
+                   const ParseOptions& options);
 
 // A one-shot command's job: one entry named after its kind, from flag values (flag name -> text).
 Job make_oneshot_job(const KindSchema& kind, const std::vector<std::pair<std::string, std::string>>& flags,
