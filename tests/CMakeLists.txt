@@ -20,7 +20,8 @@ add_executable(kiln_gpu_tests
   gpu/test_bump.cpp
   gpu/test_envmap.cpp
   gpu/test_rd.cpp
-  gpu/test_preview.cpp)
+  gpu/test_preview.cpp
+  gpu/test_limits.cpp)
 # OpenEXR's own ImfEnvmap functions are a reference for the openexr convention.
 target_link_libraries(kiln_gpu_tests PRIVATE kiln_lib GTest::gtest OpenEXR::OpenEXR)
 gtest_discover_tests(kiln_gpu_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "KILN_VALIDATION=1")

@@ -1,6 +1,7 @@
 // The kiln binary as scripts use it: arguments, exit codes, messages on stderr, JSON on stdout,
 // and nothing written when a run fails.
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 
 #include <filesystem>
@@ -936,4 +937,39 @@ TEST(Cli, BadInputMatrixEachRowHasItsExitCodeAndMessageAndLosesNothing) {
     EXPECT_EQ(read_file(d / "keep.exr"), before) << row.what;
     EXPECT_EQ(listing(d), files) << row.what;
   }
+}
+
+// The memory budget is honoured: lavapipe's device memory is the process's own, so a bake's peak
+// resident memory over kiln's start-up is at most its host result (64 MiB here) plus the budget;
+// below what the bake needs, it is refused (exit 5) before allocating anything.
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define KILN_TEST_UNDER_ASAN 1
+#endif
+#endif
+#if defined(__SANITIZE_ADDRESS__)
+#define KILN_TEST_UNDER_ASAN 1
+#endif
+
+TEST(Cli, PeakMemoryStaysWithinTheBudget) {
+#ifdef KILN_TEST_UNDER_ASAN
+  GTEST_SKIP() << "AddressSanitizer's shadow memory and quarantine inflate resident memory";
+#endif
+  fs::path d = scratch("budget_rss");
+  auto peak_kib = [] {
+    rusage u{};
+    getrusage(RUSAGE_CHILDREN, &u);
+    return double(u.ru_maxrss);
+  };
+  ASSERT_EQ(run_kiln({"noise", "--size", "16", "-o", "small.exr", "-q"}, d).code, 0);
+  const double start = peak_kib();
+  Outcome r = run_kiln({"noise", "--size", "4096", "--memory-budget", "40MiB", "-o", "big.exr"}, d);
+  EXPECT_EQ(r.code, 5) << r.err;
+  EXPECT_CONTAINS(r.err, "over the memory budget of 40.0 MiB");
+  EXPECT_LE(peak_kib(), start + 16 * 1024);  // refused before the 64 MiB result was allocated
+  r = run_kiln({"noise", "--size", "4096", "--memory-budget", "96MiB", "-o", "big.exr"}, d);
+  EXPECT_EQ(r.code, 0) << r.err;
+  const double used_mib = (peak_kib() - start) / 1024;
+  std::printf("peak over start-up: %.1f MiB (result 64 MiB, budget 96 MiB)\n", used_mib);
+  EXPECT_LE(used_mib, 64 + 96);
 }

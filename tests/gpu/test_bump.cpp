@@ -512,3 +512,47 @@ TEST(Bump, TorusPositionsArePPlusDN) {
     }
   EXPECT_LE(worst, 2e-6);
 }
+
+// Stress (docs/HARDENING.md): a flat map has derivatives exactly 0 and normals exactly (0, 0, 1)
+// with every filter and wrap, at any height scale.
+TEST(BumpStress, AFlatMapIsExactlyFlatWithEveryFilter) {
+  const fs::path flat = height_file("flat", 64, 64, [](double, double) { return 0.7; });
+  for (const char* filter : {"central", "central4", "sobel", "scharr", "spectral"})
+    for (const char* wrap : {"repeat", "clamp", "mirror"}) {
+      if (std::string(filter) == "spectral" && std::string(wrap) != "repeat") continue;  // periodic only
+      for (const char* scale : {"1", "1e9"}) {
+        auto d = bump(flat, {{"filter", filter}, {"wrap", wrap}, {"height_scale", scale}});
+        for (float v : d.pixels) ASSERT_EQ(v, 0.0f) << filter << " " << wrap << " " << scale;
+        auto n = bump(flat, {{"filter", filter}, {"wrap", wrap}, {"height_scale", scale}, {"map", "normal"}});
+        for (std::size_t k = 0; k < n.pixels.size(); ++k) ASSERT_EQ(n.pixels[k], k % 3 == 2 ? 1.0f : 0.0f) << filter;
+      }
+    }
+}
+
+// Extreme height scales: derivatives scale linearly (to float rounding, 2e-6 relative) from 1e-9
+// to 1e9, and normals stay finite unit vectors, nearly flat at one end and nearly horizontal at
+// the other.
+TEST(BumpStress, ExtremeHeightScalesScaleLinearlyAndNormalsStayUnit) {
+  Wave w;
+  const fs::path map = height_file("stress_wave", 64, 64, [&](double u, double v) { return w.h(u, v); });
+  const auto unit = bump(map, {});
+  for (double scale : {1e-9, 1e-3, 1e3, 1e9}) {
+    const auto d = bump(map, {{"height_scale", kiln::cat(scale)}});
+    double worst = 0, largest = 0;
+    for (std::size_t k = 0; k < d.pixels.size(); ++k) {
+      ASSERT_TRUE(std::isfinite(d.pixels[k]));
+      worst = std::max(worst, std::fabs(d.pixels[k] - scale * unit.pixels[k]));
+      largest = std::max(largest, std::fabs(scale * unit.pixels[k]));
+    }
+    EXPECT_LE(worst, 2e-6 * largest) << scale;
+    const auto n = bump(map, {{"height_scale", kiln::cat(scale)}, {"map", "normal"}});
+    double worst_length = 0;
+    for (std::size_t k = 0; k < n.pixels.size(); k += 3) {
+      const double x = n.pixels[k], y = n.pixels[k + 1], z = n.pixels[k + 2];
+      ASSERT_TRUE(std::isfinite(x) && std::isfinite(y) && std::isfinite(z)) << scale;
+      worst_length = std::max(worst_length, std::fabs(std::sqrt(x * x + y * y + z * z) - 1));
+      ASSERT_GE(z, 0.0) << scale;
+    }
+    EXPECT_LE(worst_length, 1e-6) << scale;
+  }
+}

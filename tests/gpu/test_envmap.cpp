@@ -10,8 +10,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
+#include <map>
 
 #include "gpu_environment.h"
+#include "kiln/bakers/envmap.h"
 #include "kiln/core/text.h"
 #include "kiln/io/exr_writer.h"
 #include "kiln/io/oiio_images.h"
@@ -407,4 +409,66 @@ TEST(Envmap, SphereMapFollowsTheGlFormula) {
     for (int c = 0; c < 3; ++c) EXPECT_NEAR(img.at(i, j, c), want[c], 2e-3) << i << "," << j;
   }
   EXPECT_EQ(img.at(2, 2, 0), 0.0f);  // outside the disc
+}
+
+// Stress (docs/HARDENING.md): directions exactly on cube edges, corners and the poles. OpenEXR's
+// layouts are edge-aligned: an OpenEXR cube's border pixels lie exactly on the edges, its corner
+// pixels on the corners, and an OpenEXR lat-long's first and last rows on the poles. Read from a
+// lat-long and from a GL cross: nothing is NaN, every direction that several border pixels share
+// (an edge: 2 faces, a corner: 3) has one value within 1e-5 (a seam no wider than rounding), each
+// pole row is one value within 1e-5, and all are within 2e-3 of the function they sample.
+TEST(EnvmapStress, EdgesCornersAndPolesAreFiniteAndSeamless) {
+  using namespace kiln::bakers;
+  auto& ctx = test_session().gpu();
+  const int w = 256, h = 128;
+  const auto latlong = image_of(w, h, [&](int i, int j) { return smooth(latlong_dir(i, j, w, h)); });
+  const EnvLayout ll = latlong_layout(w, h, false), cross = cube_layout(CubeLayout::HCross, 64);
+  const auto cross_img = convert_envmap(ctx, latlong, ll, cross, {1}).image;
+  struct Source {
+    const kiln::io::Image* image;
+    EnvLayout layout;
+    const char* what;
+  };
+  for (const Source& src : {Source{&latlong, ll, "lat-long"}, Source{&cross_img, cross, "GL cross"}}) {
+    const int n = 33;
+    const auto cube = convert_envmap(ctx, *src.image, src.layout, cube_layout(CubeLayout::OpenExr, n), {1}).image;
+    for (float v : cube.pixels) ASSERT_TRUE(std::isfinite(v)) << src.what;
+    const Imath::Box2i window({0, 0}, {n - 1, 6 * n - 1});
+    std::map<std::array<long, 3>, std::vector<Vec3>> shared;  // border directions, rounded to 1e-6
+    double worst_value = 0;
+    for (int f = 0; f < 6; ++f)
+      for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i) {
+          if (i != 0 && j != 0 && i != n - 1 && j != n - 1) continue;
+          const auto face = Imf::CubeMapFace(f);
+          const Vec3 d = normalized(gl_from_openexr(Imf::CubeMap::direction(face, window, Imath::V2f(i, j))));
+          const Imath::V2f pos = Imf::CubeMap::pixelPosition(face, window, Imath::V2f(i, j));
+          const Vec3 v = {cube.at(int(pos.x + 0.5f), int(pos.y + 0.5f), 0), cube.at(int(pos.x + 0.5f), int(pos.y + 0.5f), 1),
+                          cube.at(int(pos.x + 0.5f), int(pos.y + 0.5f), 2)};
+          shared[{std::lround(d[0] * 1e6), std::lround(d[1] * 1e6), std::lround(d[2] * 1e6)}].push_back(v);
+          const Vec3 want = smooth(d);
+          for (int c = 0; c < 3; ++c) worst_value = std::max(worst_value, std::fabs(v[c] - want[c]));
+        }
+    double worst_seam = 0;
+    int corners = 0;
+    for (const auto& [dir, values] : shared) {
+      corners += values.size() == 3;
+      for (const auto& v : values)
+        for (int c = 0; c < 3; ++c) worst_seam = std::max(worst_seam, std::fabs(v[c] - values[0][c]));
+    }
+    EXPECT_EQ(corners, 8) << src.what;
+    EXPECT_LT(worst_seam, 1e-5) << src.what;
+    EXPECT_LT(worst_value, 2e-3) << src.what;
+
+    const auto poles = convert_envmap(ctx, *src.image, src.layout, latlong_layout(65, 33, true), {1}).image;
+    for (float v : poles.pixels) ASSERT_TRUE(std::isfinite(v)) << src.what;
+    for (int row : {0, 32}) {
+      const Vec3 want = smooth({0, row == 0 ? 1.0 : -1.0, 0});
+      for (int i = 0; i < 65; ++i)
+        for (int c = 0; c < 3; ++c) {
+          EXPECT_NEAR(poles.at(i, row, c), poles.at(0, row, c), 1e-5) << src.what << " pole row " << row;
+          EXPECT_NEAR(poles.at(i, row, c), want[c], 2e-3) << src.what << " pole row " << row;
+        }
+    }
+  }
 }

@@ -233,3 +233,35 @@ TEST(Noise, BandBoundariesAreSeamless) {
     for (int i = 0; i < 2560; i += 3) worst = std::max(worst, std::fabs(img.at(i, j, 0) - ref::perlin(g.x(i), g.y(j), 0.5)));
   EXPECT_LE(worst, 3e-7);
 }
+
+// Stress (docs/HARDENING.md): origins out to +-2^30 cells, on every axis, stay at float precision
+// of the fraction (1e-6 against the double reference, as near the origin) and never NaN.
+TEST(NoiseStress, OriginsOutToTwoToTheThirtyStayExact) {
+  for (double far : {1073741824.0, -1073741824.0, 1073741823.0}) {
+    const double ox = far + 0.375, oy = -far + 0.125, oz = far + 0.5;
+    auto img = bake_noise_flags({{"size", "64"}, {"frequency", "3"}, {"origin", kiln::cat(ox, ",", oy, ",", oz)}});
+    Grid g{64, 64, 3, 3, ox, oy, oz};
+    for (float v : img.pixels) ASSERT_TRUE(std::isfinite(v)) << far;
+    EXPECT_LE(max_error(img, g, [&](double x, double y) { return ref::perlin(x, y, oz); }), 1e-6) << far;
+  }
+}
+
+// Octaves up to where float runs out: the last octave that kiln accepts (2^23 lattice cells
+// across; one more is refused, with the octave named, by the CLI test) is finite everywhere and
+// still matches the double reference: its coordinates reach float's 2^-24 relative spacing, 
+// yet the split into an exact lattice cell and a float fraction keeps every octave at the
+// fraction's precision (measured 4e-7; bound 2e-6).
+TEST(NoiseStress, OctavesToTheFloatLimitStayFiniteAndBounded) {
+  auto img = bake_noise_flags({{"size", "64"}, {"frequency", "4"}, {"octaves", "21"}, {"lacunarity", "2"},
+                               {"gain", "0.5"}, {"origin", "0.25,0.5,0.125"}});
+  Grid g{64, 64, 4, 4, 0.25, 0.5, 0.125};
+  double most = 0;
+  for (float v : img.pixels) {
+    ASSERT_TRUE(std::isfinite(v));
+    most = std::max(most, double(std::fabs(v)));
+  }
+  EXPECT_LT(most, 2.0);  // |noise| <= ~1 per octave, amplitudes sum below 2
+  const double err = max_error(img, g, [&](double x, double y) { return reference_fbm(x, y, 0.125, 21, 2, 0.5); });
+  std::printf("21 octaves: max |value| %.3f, max error against the double reference %.2e\n", most, err);
+  EXPECT_LE(err, 2e-6);
+}

@@ -421,3 +421,49 @@ TEST(Rd, DecayingFieldsAreFlushedNotSubnormal) {
   EXPECT_EQ(subnormal, 0);
   EXPECT_EQ(zero, 256);  // 1e-30 * 0.5^40 ~ 1e-42 is below FLT_MIN: flushed everywhere
 }
+
+// Stress (docs/HARDENING.md): at 0.9999 of the explicit limit the checkerboard (the fastest mode,
+// |g| = 0.9998 per step) stays bounded by its start for 10^4 steps; a stiff decay (b = 1000, a limit
+// of 2e-3) run explicitly at 0.999 of its limit stays bounded and finite; the splitting solver takes
+// a step 500x that limit and lands on the exact steady state R / b; Gray-Scott at 0.999 of its limit
+// keeps U and V within [0, 1] for 5000 steps.
+TEST(RdStress, AtTheStabilityBoundaryAndWithStiffParameters) {
+  const int n = 16;
+  const fs::path checker = state_file("stress_checker", n, n, 1, [&](int x, int y) {
+    return std::pair{(x + y) % 2 ? 1.0 : -1.0, 0.0};
+  });
+  kiln::bakers::RdSettings s;
+  s.model = kiln::bakers::RdModel::Linear;
+  s.diffusion = 1;
+  s.decay = 0.05;
+  auto edge = rd({{"model", "linear"}, {"init", checker.string()}, {"decay", "0.05"},
+                  {"dt", cat(0.9999 * kiln::bakers::rd_stability_limit(s))}, {"steps", "10000"}});
+  for (float v : edge.pixels) ASSERT_TRUE(std::isfinite(v) && std::fabs(v) <= 1.0f);
+
+  s.decay = 1000;
+  const double stiff = kiln::bakers::rd_stability_limit(s);
+  EXPECT_NEAR(stiff, 2.0 / (8 + 1000), 1e-15);
+  auto explicit_run = rd({{"model", "linear"}, {"init", checker.string()}, {"decay", "1000"}, {"source", "5"},
+                          {"dt", cat(0.999 * stiff)}, {"steps", "2000"}});
+  for (float v : explicit_run.pixels) {
+    ASSERT_TRUE(std::isfinite(v) && std::fabs(v) <= 1.0f);
+    ASSERT_TRUE(v == 0.0f || std::fabs(v) >= std::numeric_limits<float>::min());  // flushed, never subnormal
+  }
+  auto split = rd({{"model", "linear"}, {"init", checker.string()}, {"decay", "1000"}, {"source", "5"},
+                   {"dt", cat(500 * stiff)}, {"steps", "3"}, {"solver", "gaussian"}});
+  for (float v : split.pixels) ASSERT_NEAR(v, 5.0 / 1000, 1e-8);  // e^-(b dt) = e^-991: one step reaches R / b
+
+  const fs::path spots = state_file("stress_spots", 32, 32, 2, [&](int x, int y) {
+    const bool seed = std::abs(x - 16) < 3 && std::abs(y - 16) < 3;
+    return std::pair{seed ? 0.5 : 1.0, seed ? 0.25 : 0.0};
+  });
+  kiln::bakers::RdSettings gs;
+  gs.model = kiln::bakers::RdModel::GrayScott;
+  gs.du = 0.2097;
+  gs.dv = 0.105;
+  gs.feed = 0.1;  // the largest feed and kill of the (F, k) atlases
+  gs.kill = 0.07;
+  auto gray = rd({{"model", "gray-scott"}, {"init", spots.string()}, {"du", "0.2097"}, {"dv", "0.105"}, {"feed", "0.1"},
+                  {"kill", "0.07"}, {"dt", cat(0.999 * kiln::bakers::rd_stability_limit(gs))}, {"steps", "5000"}});
+  for (float v : gray.pixels) ASSERT_TRUE(std::isfinite(v) && v >= 0.0f && v <= 1.0f);
+}

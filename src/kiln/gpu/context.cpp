@@ -304,6 +304,7 @@ Context::Context(const ContextOptions& options) : instance_(options.validation) 
   queue_family_ = static_cast<std::uint32_t>(compute_queue_family(physical_, &timestamps));
   vkGetPhysicalDeviceMemoryProperties(physical_, &memory_);
   budget_ = options.memory_budget ? options.memory_budget : default_memory_budget(info_);
+  band_bytes_ = options.band_bytes ? options.band_bytes : (std::uint64_t(64) << 20);
 
   float priority = 1.0f;
   VkDeviceQueueCreateInfo queue_info{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};

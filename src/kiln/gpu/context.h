@@ -16,6 +16,7 @@ struct ContextOptions {
   std::string device;             // "" = best device; else an index or a name substring
   bool validation = false;        // enable VK_LAYER_KHRONOS_validation and count its messages
   std::uint64_t memory_budget = 0;  // bytes kiln may allocate on the device; 0 = default
+  std::uint64_t band_bytes = 0;     // largest band of a banded result; 0 = 64 MiB (or the binding limit)
 };
 
 // Device limits kiln relies on, as reported.
@@ -81,6 +82,7 @@ class Context {
   // Memory accounting: kiln refuses (exit 5) a bake whose need exceeds the budget, before it
   // allocates, because lavapipe never refuses an allocation itself.
   std::uint64_t memory_budget() const { return budget_; }
+  std::uint64_t band_bytes() const { return band_bytes_; }  // results larger than this are baked in bands
   std::uint64_t memory_in_use() const { return in_use_; }
   void require_budget(std::uint64_t bytes, const std::string& what) const;
   void account(std::int64_t delta) { in_use_ += delta; }
@@ -101,6 +103,7 @@ class Context {
   DeviceInfo info_;
   VkPhysicalDeviceMemoryProperties memory_{};
   std::uint64_t budget_ = 0;
+  std::uint64_t band_bytes_ = 0;
   std::uint64_t in_use_ = 0;
   std::uint64_t host_import_alignment_ = 0;
   PFN_vkGetMemoryHostPointerPropertiesEXT host_pointer_properties_ = nullptr;

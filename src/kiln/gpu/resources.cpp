@@ -311,7 +311,7 @@ double CommandRecorder::submit_and_wait() {
 }
 
 int rows_per_band(const Context& ctx, std::uint64_t bytes_per_row) {
-  const std::uint64_t limit = std::min<std::uint64_t>(ctx.info().limits.max_storage_buffer_range, 64ull << 20);
+  const std::uint64_t limit = std::min<std::uint64_t>(ctx.info().limits.max_storage_buffer_range, ctx.band_bytes());
   return static_cast<int>(std::max<std::uint64_t>(1, limit / bytes_per_row));
 }
 
