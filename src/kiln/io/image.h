@@ -21,6 +21,7 @@ struct PixelAllocator {
   template <typename U>
   PixelAllocator(const PixelAllocator<U>&) {}
   T* allocate(std::size_t n) {
+    if (n > (std::size_t(1) << 62) / sizeof(T)) throw std::bad_array_new_length();
     std::size_t bytes = n * sizeof(T);
     if (bytes < kHuge) {
       if (void* p = std::malloc(bytes ? bytes : 1)) return static_cast<T*>(p);
