@@ -80,24 +80,29 @@ double max_difference(const io::Image& a, const io::Image& b, int channels) {
 
 }  // namespace
 
-// A mirror reflects a constant environment as that constant: bilinear taps of equal texels.
+// A mirror reflects a constant environment as that constant: bilinear taps of equal texels, read
+// from a lat-long, a GL cross (taps across face edges) and an OpenEXR cube.
 TEST(Preview, MirrorSphereInConstantEnvironmentIsThatConstant) {
   const io::Image env = latlong_of(64, [](const Vec3&) { return Vec3{0.25, 1.5, 3.0}; });
   PreviewScene s = head_on_sphere(64);
   s.camera.orthographic = false;  // every direction of view
   s.camera.eye = {1.5, 2, 3};
   s.camera.fov_degrees = 60;
-  const PreviewRender r = render(s, env);
-  int hits = 0;
-  for (int y = 0; y < 64; ++y)
-    for (int x = 0; x < 64; ++x) {
-      if (r.colour.at(x, y, 3) < 1) continue;
-      ++hits;
-      EXPECT_NEAR(r.colour.at(x, y, 0), 0.25, 1e-6);
-      EXPECT_NEAR(r.colour.at(x, y, 1), 1.5, 2e-6);
-      EXPECT_NEAR(r.colour.at(x, y, 2), 3.0, 4e-6);
-    }
-  EXPECT_GT(hits, 400);
+  const EnvLayout ll = latlong_layout(64, 32, false);
+  for (const EnvLayout& layout : {ll, cube_layout(CubeLayout::HCross, 16), cube_layout(CubeLayout::OpenExr, 16)}) {
+    const io::Image map = layout.mapping == EnvMapping::LatLong ? env : convert_envmap(test_session().gpu(), env, ll, layout, {1}).image;
+    const PreviewRender r = render_preview(test_session().gpu(), s, map, layout);
+    int hits = 0;
+    for (int y = 0; y < 64; ++y)
+      for (int x = 0; x < 64; ++x) {
+        if (r.colour.at(x, y, 3) < 1) continue;
+        ++hits;
+        EXPECT_NEAR(r.colour.at(x, y, 0), 0.25, 1e-6);
+        EXPECT_NEAR(r.colour.at(x, y, 1), 1.5, 2e-6);
+        EXPECT_NEAR(r.colour.at(x, y, 2), 3.0, 4e-6);
+      }
+    EXPECT_GT(hits, 400) << layout.describe();
+  }
 }
 
 // Normal incidence gives ((n - 1) / (n + 1))^2, and the whole disc follows the equations at the
