@@ -172,6 +172,10 @@ DeviceInfo describe(VkPhysicalDevice pd, std::uint32_t index) {
                          "; kiln needs 16 MiB");
   else if (p.limits.maxComputeWorkGroupInvocations < 64)
     d.why_unusable = "allows fewer than 64 invocations per workgroup";
+  else if (p.limits.maxPerStageDescriptorStorageBuffers < 8 || p.limits.maxPerStageDescriptorSampledImages < 4)
+    d.why_unusable = cat("binds at most ", p.limits.maxPerStageDescriptorStorageBuffers, " storage and ",
+                         p.limits.maxPerStageDescriptorSampledImages,
+                         " texel buffers per kernel; kiln's kernels bind up to 8 and 4");
   d.usable = d.why_unusable.empty();
   d.rank = type_rank(p.deviceType);
   return d;
