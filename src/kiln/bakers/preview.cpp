@@ -11,6 +11,7 @@
 #include "kiln/gpu/pipeline.h"
 #include "kiln/gpu/resources.h"
 #include "kiln/io/display.h"
+#include "kiln/io/oiio_images.h"
 
 namespace kiln::bakers {
 
@@ -546,9 +547,21 @@ TaskResult bake_preview(gpu::Context& ctx, const job::Entry& e, const BakeInputs
   return result;
 }
 
-std::uint64_t preview_device_bytes(const job::Entry& e, const job::Job&) {
+// Device memory: the six 16-byte pass buffers per sample, and the environment as RGBA texels (at
+// most one binding: larger ones are resampled first). An entry's environment is sized when baked.
+std::uint64_t preview_device_bytes(const job::Entry& e, const job::Job& job) {
   const double samples = e.numbers("size")[0] * e.numbers("size")[1] * e.number("samples");
-  return static_cast<std::uint64_t>(samples * 96) + (std::uint64_t(128) << 20);  // + the environment at most
+  std::uint64_t environment = 0;
+  if (!job.find(e.text("input"))) {
+    try {
+      const auto files = job.input_files(e, "input");
+      const auto [w, h] = io::image_size(files[0]);
+      environment = std::min<std::uint64_t>(std::uint64_t(w) * h * files.size() * 16, std::uint64_t(128) << 20);
+    } catch (const Error&) {
+      environment = 0;  // a missing or bad file is reported by the bake itself, with its reason
+    }
+  }
+  return static_cast<std::uint64_t>(samples * 96) + environment;
 }
 
 }  // namespace
