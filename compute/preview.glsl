@@ -11,7 +11,7 @@ layout(std140, binding = 0) uniform Scene {
   vec4 right;       // half the image plane's width: per unit distance (perspective) or in world units
   vec4 up;          // half its height, likewise
   vec4 shape;       // sphere: radius; torus: major, tube radius; plane: tile width, depth
-  vec4 optics;      // ior, bump scale, unused, unused
+  vec4 optics;      // ior, bump scale, glass march step (world units), unused
   vec4 tint;        // mirror tint, diffuse albedo, glass transmittance (rgb)
   vec4 background;  // rgb; w = 1: shown where rays miss, instead of the environment
   vec4 uv_repeat;   // the bump map's repeats over (u, v)

@@ -2,8 +2,8 @@
 // Preview, second pass: shades each sample from the first pass's buffer (preview_geometry.comp)
 // and the environment map. Mirror: the environment in b = 2 (c . n) n - c. Diffuse: irradiance
 // from order-2 spherical harmonics. Glass: reflection and refraction weighted by the Fresnel
-// equations, leaving the object where the first pass saw the view ray leave it (the thickness
-// model in docs/CONVENTIONS.md).
+// equations, leaving the object through the surface the refracted ray, marched through the
+// first pass's depths, crosses (the thickness model in docs/CONVENTIONS.md).
 #extension GL_GOOGLE_include_directive : require
 #include "preview.glsl"
 #include "envmap.glsl"
@@ -21,6 +21,7 @@ layout(constant_id = 3) const int BUMP = 0;       // 0 none, 1 Blinn (surface gr
 layout(constant_id = 4) const int THICKNESS = 0;  // glass: 0 the view ray's, 1 thin shell
 layout(constant_id = 5) const int FRESNEL = 0;    // 0 exact, 1 Schlick
 layout(constant_id = 6) const int REFINE = 2;     // glass: steps towards the far surface's plane
+const int MARCH_STEPS = 48;                       // glass: march steps of optics.z along the way in
 
 layout(std430, binding = 2) readonly buffer Front { vec4 front_in[]; };
 layout(std430, binding = 3) readonly buffer Back { vec4 back_in[]; };
@@ -60,6 +61,25 @@ vec3 bump_at(vec2 uv) {
   vec4 v = mix(mix(texelFetch(bump_texels, a.y * size.x + a.x), texelFetch(bump_texels, a.y * size.x + b.x), t.x),
                mix(texelFetch(bump_texels, b.y * size.x + a.x), texelFetch(bump_texels, b.y * size.x + b.x), t.x), t.y);
   return scene.optics.y * v.xyz * vec3(1.0, scene.uv_repeat.xy);
+}
+
+// Where point p lies against the first pass's buffer, at the sample it projects to (`at`): 0
+// between that sample's near and far crossings (inside the object as the camera sees it), 1 behind
+// the far one, -1 in front of the near one, 2 off the object on screen.
+int outside_of(vec3 p, out int at) {
+  vec2 ndc = camera_ndc(p);
+  ivec2 e = ivec2(floor((vec2(ndc.x, -ndc.y) + 1.0) * 0.5 * vec2(scene.grid.xy)));
+  at = 0;
+  if (any(lessThan(e, ivec2(0))) || any(greaterThanEqual(e, scene.grid.xy))) return 2;
+  at = e.y * scene.grid.x + e.x;
+  vec4 near_crossing = front_in[at];
+  if (near_crossing.w == MISS) return 2;
+  vec3 o2, d2;
+  camera_ray(sample_ndc(e), o2, d2);
+  float t = dot(p - o2, d2), slack = 0.25 * scene.optics.z;
+  if (t > back_in[at].w) return 1;
+  if (t < near_crossing.w - slack) return -1;
+  return 0;
 }
 
 float fresnel(float cos_i, float n1, float n2) {
@@ -109,26 +129,45 @@ void main() {
     } else {
       reflectance = fresnel(cos1, 1.0, ior);
       vec3 inside = refract(d, facing, 1.0 / ior);
-      // The way out, from the first pass's buffer alone: first guess, as far along the refracted
-      // ray as the view ray runs inside; then, REFINE times, to the plane of the far surface the
-      // first pass saw where that guess lies on screen (its point and normal there).
-      vec4 back = back_in[k];
+      // The way out, from the first pass's buffer alone: march along the refracted ray until it
+      // leaves the span between the near and far crossings seen where it lies on screen, halve
+      // the last step 6 times, then REFINE steps to the tangent plane of the far surface there.
       vec3 entry = o + d * front.w;
-      vec3 exit_point = entry + inside * max(back.w - front.w, 0.0);
-      vec3 exit_normal = back.xyz;
-      for (int i = 0; i <= REFINE; ++i) {
-        vec2 ndc = camera_ndc(exit_point);
-        ivec2 e = ivec2(floor((vec2(ndc.x, -ndc.y) + 1.0) * 0.5 * vec2(scene.grid.xy)));
-        if (any(lessThan(e, ivec2(0))) || any(greaterThanEqual(e, scene.grid.xy))) break;
-        vec4 there = back_in[e.y * scene.grid.x + e.x];
-        if (there.w == MISS) break;
-        exit_normal = there.xyz;
-        if (i == REFINE) break;
+      vec3 exit_normal = back_in[k].xyz;
+      vec3 lo = entry, hi = entry;
+      int state = 1, at = k;
+      for (int i = 1; i <= MARCH_STEPS; ++i) {
+        hi = entry + inside * (scene.optics.z * float(i));
+        state = outside_of(hi, at);
+        if (state != 0) break;
+        lo = hi;
+      }
+      int hi_at = at;
+      for (int i = 0; i < 6 && state != 0; ++i) {
+        vec3 mid = 0.5 * (lo + hi);
+        int mid_at;
+        int s = outside_of(mid, mid_at);
+        if (s == 0) {
+          lo = mid;
+        } else {
+          hi = mid;
+          state = s;
+          hi_at = mid_at;
+        }
+      }
+      if (state == 1) exit_normal = back_in[hi_at].xyz;         // out through the far surface
+      else if (state == -1) exit_normal = front_in[hi_at].xyz;  // back out through the near one
+      for (int i = 0; i < REFINE && state == 1; ++i) {
         vec3 o2, d2;
-        camera_ray(sample_ndc(e), o2, d2);
+        camera_ray(sample_ndc(ivec2(hi_at % scene.grid.x, hi_at / scene.grid.x)), o2, d2);
+        vec4 there = back_in[hi_at];
         float along = dot(inside, there.xyz);
         if (abs(along) < 1e-4) break;
-        exit_point = entry + inside * max(dot(o2 + d2 * there.w - entry, there.xyz) / along, 0.0);
+        vec3 p = entry + inside * max(dot(o2 + d2 * there.w - entry, there.xyz) / along, 0.0);
+        int p_at;
+        if (outside_of(p, p_at) == 2) break;
+        hi_at = p_at;
+        exit_normal = back_in[hi_at].xyz;
       }
       if (dot(exit_normal, inside) < 0.0) exit_normal = -exit_normal;  // outwards along the way out
       float cos2 = min(1.0, dot(inside, exit_normal));

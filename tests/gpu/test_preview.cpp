@@ -381,3 +381,47 @@ TEST(Display, ThumbnailsShowSignedDataInFalseColour) {
   EXPECT_LT(h.at(1, 0, 0), h.at(2, 0, 0));
   EXPECT_LE(h.at(2, 0, 0), 1.0f);
 }
+
+// The glass thickness model against exact refraction through a sphere, computed here in double:
+// in at the sample, along the true chord, out at the true normal, with the same Fresnel weights and
+// one internal bounce. What remains is the model's way out (and the environment's texture):
+// measured RMSE 1.2-2.4e-3 by ring inside r = 0.9, 5.0e-3 in the outer tenth (bounds 4e-3, 1e-2).
+TEST(Preview, GlassSphereMatchesExactRefraction) {
+  const io::Image env = latlong_of(1024, smooth_sky);
+  const int n = 128;
+  PreviewScene s = head_on_sphere(n);
+  s.camera.ortho_height = 2.2;
+  s.material = PreviewMaterial::Glass;
+  const PreviewRender r = render(s, env);
+  auto reflect = [](const Vec3& d, const Vec3& m) {
+    const double k = 2 * dot(d, m);
+    return Vec3{d[0] - k * m[0], d[1] - k * m[1], d[2] - k * m[2]};
+  };
+  auto refract = [](const Vec3& d, const Vec3& m, double eta) {
+    const double c = -dot(m, d), k = 1 - eta * eta * (1 - c * c), a = eta * c - std::sqrt(k);
+    return Vec3{eta * d[0] + a * m[0], eta * d[1] + a * m[1], eta * d[2] + a * m[2]};
+  };
+  double inner = 0, outer = 0;
+  int inner_n = 0, outer_n = 0;
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      const double px = ((x + 0.5) / n * 2 - 1) * 1.1, py = (1 - (y + 0.5) / n * 2) * 1.1, r2 = px * px + py * py;
+      if (r2 >= 1) continue;
+      const Vec3 d = {0, 0, -1}, m = {px, py, std::sqrt(1 - r2)};
+      const Vec3 t1 = refract(d, m, 1 / 1.5);
+      const double chord = -2 * dot(m, t1);
+      const Vec3 p2 = {m[0] + chord * t1[0], m[1] + chord * t1[1], m[2] + chord * t1[2]}, inward = {-p2[0], -p2[1], -p2[2]};
+      const double f1 = fresnel(m[2], 1, 1.5), f2 = fresnel(dot(t1, p2), 1.5, 1);
+      const Vec3 a = smooth_sky(reflect(d, m)), b = smooth_sky(refract(t1, inward, 1.5)), c = smooth_sky(reflect(t1, inward));
+      for (int k = 0; k < 3; ++k) {
+        const double want = f1 * a[k] + (1 - f1) * ((1 - f2) * b[k] + f2 * c[k]);
+        const double e = std::pow(r.colour.at(x, y, k) - want, 2);
+        if (r2 < 0.81) inner += e, ++inner_n;
+        else outer += e, ++outer_n;
+      }
+    }
+  const double inner_rmse = std::sqrt(inner / inner_n), outer_rmse = std::sqrt(outer / outer_n);
+  std::printf("glass sphere vs exact refraction: RMSE %.2e inside r = 0.9, %.2e outside\n", inner_rmse, outer_rmse);
+  EXPECT_LT(inner_rmse, 4e-3);
+  EXPECT_LT(outer_rmse, 1e-2);
+}

@@ -141,7 +141,7 @@ SceneBlock scene_block(const PreviewScene& s, int grid_w, int grid_h) {
   put(b.right, scaled(r, half * aspect));
   put(b.up, scaled(u, half));
   put(b.shape, {s.size_a, s.size_b, 0});
-  put(b.optics, {s.ior, s.bump_scale, 0});
+  put(b.optics, {s.ior, s.bump_scale, 2 * bounding_sphere(s).second / 40});  // the march crosses the object in 40 steps
   put(b.tint, s.tint);
   put(b.background, s.background.value_or(Vec3{0, 0, 0}), s.background ? 1 : 0);
   put(b.uv_repeat, {s.uv_repeat[0], s.uv_repeat[1], 0});
@@ -466,7 +466,7 @@ std::string material_text(const PreviewScene& s) {
     case PreviewMaterial::Diffuse: return cat("diffuse, albedo ", vec_text(s.tint), ", irradiance by order-2 spherical harmonics");
     default:
       return cat("glass, ior ", format_double(s.ior), ", ", s.schlick ? "Schlick's" : "exact", " Fresnel, ",
-                 s.thickness == GlassThickness::Thin ? "thin shell" : "exit where the view ray leaves (two passes)",
+                 s.thickness == GlassThickness::Thin ? "thin shell" : "way out marched through the first pass's depths",
                  ", transmittance ", vec_text(s.tint));
   }
 }
@@ -598,12 +598,12 @@ Baker preview_baker() {
       {"fresnel", ValueType::Enum, "glass: exact (the dielectric Fresnel equations, unpolarised) or schlick (his approximation)",
        "exact", -inf, inf, {"exact", "schlick"}},
       {"thickness", ValueType::Enum,
-       "glass: ray (the light leaves where the first pass saw the view ray leave, through the normal there) or thin "
-       "(a thin shell: no bending, reflections between its faces summed)",
+       "glass: ray (the refracted ray is marched through the object as the first pass saw it and leaves through the "
+       "surface it crosses) or thin (a thin shell: no bending, reflections between its faces summed)",
        "ray", -inf, inf, {"ray", "thin"}},
       {"refine", ValueType::Int,
-       "glass, thickness ray: steps from the first guess of the way out towards the far surface's plane, read from the "
-       "first pass (0: the first guess alone)",
+       "glass, thickness ray: steps from the marched way out to the far surface's tangent plane, read from the first "
+       "pass",
        "2", 0, 8},
       {"size", ValueType::Size, "image size: N or W,H", "512", 1, 16384, {}, 1, 0, "pixels"},
       {"samples", ValueType::Int, "samples per pixel on a regular grid, a square (1, 4, 9, ...)", "4", 1, 64},

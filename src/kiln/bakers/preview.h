@@ -42,7 +42,7 @@ struct PreviewScene {
   double ior = 1.5;
   bool schlick = false;
   GlassThickness thickness = GlassThickness::ViewRay;
-  int refine_steps = 2;  // ViewRay: steps from the first guess to the far surface's plane
+  int refine_steps = 2;  // ViewRay: steps from the marched way out to the far surface's tangent plane
   BumpMethod bump = BumpMethod::None;
   double bump_scale = 1;
   std::array<double, 2> uv_repeat{1, 1};

@@ -128,10 +128,10 @@ std::vector<BenchRow> bench_preview(Session& session, const BenchOptions& option
   };
   for (int spp : {1, 2, 4}) cases.push_back({cat("sphere, mirror, ", spp * spp, " spp"), sphere(PreviewMaterial::Mirror, spp), true});
   cases.push_back({"sphere, diffuse (SH irradiance), 4 spp", sphere(PreviewMaterial::Diffuse, 2), true});
-  for (int steps : {0, 1, 2, 4}) {
+  for (int steps : {0, 2}) {
     PreviewScene g = sphere(PreviewMaterial::Glass, 2);
     g.refine_steps = steps;
-    cases.push_back({cat("sphere, glass 1.5, two passes, refine ", steps, ", 4 spp"), g, true});
+    cases.push_back({cat("sphere, glass 1.5, two passes, march + refine ", steps, ", 4 spp"), g, true});
   }
   PreviewScene schlick = sphere(PreviewMaterial::Glass, 2);
   schlick.schlick = true;
