@@ -255,11 +255,11 @@ PreviewRender render_preview(gpu::Context& ctx, const PreviewScene& scene, const
   std::memcpy(teapot_buf.data(), teapot.data(), teapot.size() * 4);
   gpu::Buffer env_buf(ctx, env.rgba.size() * 4, "preview environment", false);
   std::memcpy(env_buf.data(), env.rgba.data(), env.rgba.size() * 4);
-  const std::vector<float> flat = {0, 0, 0, 0};
-  const std::vector<float>& bump_data = bump ? bump->d_du_dv : flat;
-  std::vector<float> bump_rgba(bump_data.size() / (bump ? 3 : 4) * 4, 0.0f);
-  for (std::size_t t = 0; t < bump_rgba.size() / 4; ++t)
-    for (int c = 0; c < 3; ++c) bump_rgba[t * 4 + c] = bump ? bump_data[t * 3 + c] : 0.0f;
+  // The bump map as vec4 texels (D, D_u, D_v, 0); one flat texel when there is none.
+  const std::size_t bump_count = bump ? std::size_t(bump->width) * bump->height : 1;
+  std::vector<float> bump_rgba(bump_count * 4, 0.0f);
+  if (bump)
+    for (std::size_t t = 0; t < bump_count; ++t) std::copy_n(&bump->d_du_dv[t * 3], 3, &bump_rgba[t * 4]);
   gpu::Buffer bump_buf(ctx, bump_rgba.size() * 4, "preview bump map", false);
   std::memcpy(bump_buf.data(), bump_rgba.data(), bump_rgba.size() * 4);
   const std::uint64_t layer = samples * 16;
@@ -529,19 +529,15 @@ TaskResult bake_preview(gpu::Context& ctx, const job::Entry& e, const BakeInputs
     shown.exposure = e.number("exposure");
     const std::string& op = e.text("tonemap");
     shown.tonemap = op == "aces" ? io::Tonemap::Aces : op == "reinhard" ? io::Tonemap::Reinhard : io::Tonemap::Clamp;
-    io::Image rgba = result.image;  // the export shows colour and coverage only
-    if (rgba.channel_count() > 4) {
-      rgba.channels.resize(4);
-      rgba.pixels.resize(std::size_t(rgba.width) * rgba.height * 4);
-      for (std::size_t k = 0; k < std::size_t(rgba.width) * rgba.height; ++k)
-        std::copy_n(&result.image.pixels[k * 11], 4, &rgba.pixels[k * 4]);
-    }
-    if (!e.flag("export_alpha")) {
-      rgba.channels.resize(3);
-      for (std::size_t k = 0; k < std::size_t(rgba.width) * rgba.height; ++k)
-        std::copy_n(&rgba.pixels[k * 4], 3, &rgba.pixels[k * 3]);
-      rgba.pixels.resize(std::size_t(rgba.width) * rgba.height * 3);
-    }
+    // The export shows colour (and coverage, if asked), not the AOVs: the first 3 or 4 channels.
+    const std::size_t nc = result.image.channel_count(), keep = e.flag("export_alpha") ? 4 : 3;
+    const std::size_t texels = std::size_t(result.image.width) * result.image.height;
+    io::Image rgba;
+    rgba.width = result.image.width;
+    rgba.height = result.image.height;
+    rgba.channels.assign(result.image.channels.begin(), result.image.channels.begin() + keep);
+    rgba.pixels.resize(texels * keep);
+    for (std::size_t k = 0; k < texels; ++k) std::copy_n(&result.image.pixels[k * nc], keep, &rgba.pixels[k * keep]);
     result.export_image = io::display_image(rgba, shown);
   }
   return result;
