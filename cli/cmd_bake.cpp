@@ -34,17 +34,21 @@ struct PlanOptions {
                    "bake only shard I of N of the job's outputs (I/N, from 0), plus what they need; auto reads "
                    "JOB_COMPLETION_INDEX (Kubernetes), SLURM_ARRAY_TASK_ID/COUNT (Slurm) or CI_NODE_INDEX/TOTAL "
                    "(GitLab)");
-    cmd.add_option("--shard-count", shard_count, "the shard count for --shard auto where the engine does not say it "
-                                                 "(a Kubernetes Indexed Job's completions)")
+    cmd.add_option("--shard-count", shard_count,
+                   "the shard count for --shard auto where the engine does not say it "
+                   "(a Kubernetes Indexed Job's completions)")
         ->check(CLI::Range(1, 1 << 20));
     cmd.add_flag("-f,--force", force, "rebake outputs that are up to date");
     if (!baking) return;
-    cmd.add_flag("-n,--dry-run", dry_run, "print what would be baked and why (missing, key X changed, input Y "
-                                          "changed, up to date); bake nothing");
-    cmd.add_flag("--no-overlap", no_overlap, "encode each output before the next task starts (for measuring the "
-                                             "overlap; by default encoding runs beside the next task's compute)");
-    cmd.add_option("--depfile", depfile, "also write a Make-format depfile: the outputs, then the job file and every "
-                                         "file they are made from (for Ninja and Make)");
+    cmd.add_flag("-n,--dry-run", dry_run,
+                 "print what would be baked and why (missing, key X changed, input Y "
+                 "changed, up to date); bake nothing");
+    cmd.add_flag("--no-overlap", no_overlap,
+                 "encode each output before the next task starts (for measuring the "
+                 "overlap; by default encoding runs beside the next task's compute)");
+    cmd.add_option("--depfile", depfile,
+                   "also write a Make-format depfile: the outputs, then the job file and every "
+                   "file they are made from (for Ninja and Make)");
   }
   BakeOptions resolve() const {
     BakeOptions o;
@@ -69,8 +73,9 @@ void add_bake_command(CLI::App& app, Action& action) {
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
-      "bake", "bake a job file: every entry with an output, or what the TARGETs need; outputs whose recipe hash is "
-              "unchanged are up to date and left alone");
+      "bake",
+      "bake a job file: every entry with an output, or what the TARGETs need; outputs whose recipe hash is "
+      "unchanged are up to date and left alone");
   args->job.add_to(*cmd, true);
   args->plan.add_to(*cmd, true);
   args->preview.add_to(*cmd);
@@ -104,8 +109,9 @@ void add_plan_command(CLI::App& app, Action& action) {
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
-      "plan", "list a job's tasks with their inputs, outputs, recipe hashes and what a bake would do (for other "
-              "schedulers); bakes nothing");
+      "plan",
+      "list a job's tasks with their inputs, outputs, recipe hashes and what a bake would do (for other "
+      "schedulers); bakes nothing");
   args->job.add_to(*cmd, true);
   args->plan.add_to(*cmd, false);
   args->device.add_to(*cmd);
@@ -125,8 +131,8 @@ void add_plan_command(CLI::App& app, Action& action) {
         for (std::size_t i = 0; i < tasks.size(); ++i) {
           const auto& t = tasks[i];
           s += cat(i ? "," : "", "\n    {\"name\": \"", json_escape(t.name), "\", \"kind\": \"", t.kind,
-                   "\", \"action\": \"", t.action, "\", \"reason\": \"", json_escape(t.reason), "\", \"hash\": \"", t.hash,
-                   "\", \"shard\": ", t.shard, ", \"inputs\": ", list(t.inputs), ", \"files\": ", list(t.files),
+                   "\", \"action\": \"", t.action, "\", \"reason\": \"", json_escape(t.reason), "\", \"hash\": \"",
+                   t.hash, "\", \"shard\": ", t.shard, ", \"inputs\": ", list(t.inputs), ", \"files\": ", list(t.files),
                    ", \"outputs\": ", list(t.outputs), "}");
         }
         std::fputs((s + "\n  ]\n}\n").c_str(), stdout);

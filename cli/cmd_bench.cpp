@@ -44,12 +44,14 @@ void add_bench_command(CLI::App& app, Action& action) {
       bench::BenchOptions options;
       options.repeats = args->repeats;
       options.quick = args->quick;
-      auto rows = args->what == "bump"     ? bench::bench_bump(session, options)
-                  : args->what == "envmap" ? bench::bench_envmap(session, options)
-                  : args->what == "rd"     ? bench::bench_rd(session, options)
+      auto rows = args->what == "bump"      ? bench::bench_bump(session, options)
+                  : args->what == "envmap"  ? bench::bench_envmap(session, options)
+                  : args->what == "rd"      ? bench::bench_rd(session, options)
                   : args->what == "preview" ? bench::bench_preview(session, options)
-                                           : bench::bench_noise(session, options);
-      const std::string metric = args->what == "envmap" || args->what == "preview" ? "rmse" : args->what == "rd" ? "max difference" : "max error";
+                                            : bench::bench_noise(session, options);
+      const std::string metric = args->what == "envmap" || args->what == "preview" ? "rmse"
+                                 : args->what == "rd"                              ? "max difference"
+                                                                                   : "max error";
       const std::string title = "kiln bench " + args->what;
       std::printf("%s on %s (repeats %d, median)\n\n%s", title.c_str(), session.gpu().info().name.c_str(),
                   args->repeats, bench::bench_table(rows, metric).c_str());

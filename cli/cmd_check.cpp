@@ -12,7 +12,8 @@ void add_check_command(CLI::App& app, Action& action) {
     bool quiet = false;
   };
   auto args = std::make_shared<Args>();
-  CLI::App* cmd = app.add_subcommand("check", "validate a job file (keys, types, ranges, paths, dependencies) without baking");
+  CLI::App* cmd =
+      app.add_subcommand("check", "validate a job file (keys, types, ranges, paths, dependencies) without baking");
   args->job.add_to(*cmd, false);
   cmd->add_flag("-q,--quiet", args->quiet, "print nothing on success");
   cmd->callback([args, &action] {

@@ -50,7 +50,8 @@ void add_oneshot_commands(CLI::App& app, Action& action) {
     };
     auto args = std::make_shared<Args>();
     args->kind = baker.schema.kind;
-    CLI::App* cmd = app.add_subcommand(baker.schema.kind, baker.schema.summary + " (one-shot; same keys as a job entry)");
+    CLI::App* cmd =
+        app.add_subcommand(baker.schema.kind, baker.schema.summary + " (one-shot; same keys as a job entry)");
     cmd->add_option("-o,--output", args->output, "output EXR path")->required();
     cmd->add_flag("-f,--force", args->force, "rebake even when the output is up to date (its recipe hash unchanged)");
     for (const auto& k : job::kind_keys(baker.schema)) {

@@ -40,8 +40,10 @@ int main(int argc, char** argv) {
   // A file-size limit (ulimit -f) must fail the write (EFBIG: exit 2, nothing left behind), as a
   // full disk does, not kill the process midway through an output.
   std::signal(SIGXFSZ, SIG_IGN);
-  CLI::App app{"kiln bakes textures with Vulkan compute to OpenEXR: Perlin noise, bump maps, environment maps,\n"
-               "reaction-diffusion sequences, and preview renders of them on a sphere, torus, plane or teapot.", "kiln"};
+  CLI::App app{
+      "kiln bakes textures with Vulkan compute to OpenEXR: Perlin noise, bump maps, environment maps,\n"
+      "reaction-diffusion sequences, and preview renders of them on a sphere, torus, plane or teapot.",
+      "kiln"};
   app.set_version_flag("--version", kVersion);
   app.require_subcommand(1);
   app.footer(

@@ -14,8 +14,9 @@ void DeviceOptions::add_to(CLI::App& app) {
   app.add_option("--device", device,
                  "Vulkan device: an index or a name substring from `kiln devices` (env KILN_DEVICE; default: the "
                  "best usable device, discrete > integrated > virtual > CPU)");
-  app.add_flag("--validation", validation,
-               "enable VK_LAYER_KHRONOS_validation and fail (exit 4) on any message it reports (env KILN_VALIDATION=1)");
+  app.add_flag(
+      "--validation", validation,
+      "enable VK_LAYER_KHRONOS_validation and fail (exit 4) on any message it reports (env KILN_VALIDATION=1)");
   app.add_option("--memory-budget", memory_budget,
                  "device memory kiln may use, e.g. 512MiB or 8GiB (env KILN_MEMORY_BUDGET; default 4 GiB or half the "
                  "device-local heap, whichever is smaller); a bake that needs more is refused with exit 5");
@@ -30,13 +31,17 @@ gpu::ContextOptions DeviceOptions::resolve() const {
   o.device = !device.empty() ? device : env("KILN_DEVICE");
   std::string v = env("KILN_VALIDATION");
   o.validation = validation || (!v.empty() && v != "0" && v != "false");
-  if (!memory_budget.empty()) o.memory_budget = parse_bytes("--memory-budget", memory_budget);
-  else if (!env("KILN_MEMORY_BUDGET").empty()) o.memory_budget = parse_bytes("KILN_MEMORY_BUDGET", env("KILN_MEMORY_BUDGET"));
+  if (!memory_budget.empty())
+    o.memory_budget = parse_bytes("--memory-budget", memory_budget);
+  else if (!env("KILN_MEMORY_BUDGET").empty())
+    o.memory_budget = parse_bytes("KILN_MEMORY_BUDGET", env("KILN_MEMORY_BUDGET"));
   return o;
 }
 
 void ReportOptions::add_to(CLI::App& app, bool with_json) {
-  if (with_json) app.add_flag("--json", json, "print a JSON summary on stdout: per task its outputs, wall, device and encode time, bytes");
+  if (with_json)
+    app.add_flag("--json", json,
+                 "print a JSON summary on stdout: per task its outputs, wall, device and encode time, bytes");
   app.add_flag("-q,--quiet", quiet, "print errors only");
   app.add_flag("-v,--verbose", verbose, "print the device and per-task timings");
   app.add_option("-j,--threads", threads, "threads for EXR encoding (default: all cores)")->check(CLI::Range(0, 1024));
@@ -51,8 +56,10 @@ Log ReportOptions::log() const {
 
 void JobOptions::add_to(CLI::App& app, bool with_output_dir) {
   app.add_option("job", job, "the job file (TOML)")->required();
-  app.add_option("targets", targets, "entries to bake; their inputs are baked too (default: every entry with an output)");
-  if (with_output_dir) app.add_option("-o,--output-dir", output_dir, "write outputs here instead of the job's output_dir");
+  app.add_option("targets", targets,
+                 "entries to bake; their inputs are baked too (default: every entry with an output)");
+  if (with_output_dir)
+    app.add_option("-o,--output-dir", output_dir, "write outputs here instead of the job's output_dir");
   app.add_option("--set", sets, "override a key: NAME.KEY=VALUE (repeatable; lists comma-separated)");
   app.add_flag("--allow-outside", allow_outside, "allow output paths that leave the output folder (.., absolute)");
 }
@@ -69,7 +76,9 @@ void PreviewOptions::add_to(CLI::App& app) {
   app.add_flag("--preview", preview,
                "also write a PNG thumbnail beside each EXR (NAME.thumb.png: HDR tonemapped, signed data such as "
                "derivatives in false colour) and, for a job, OUTPUT_DIR/JOBNAME.contact.png with all of them");
-  app.add_option("--preview-size", size, "the thumbnails' longest side")->check(CLI::Range(16, 4096))->capture_default_str();
+  app.add_option("--preview-size", size, "the thumbnails' longest side")
+      ->check(CLI::Range(16, 4096))
+      ->capture_default_str();
 }
 
 void print_report(const Session& session, const BakeReport& report, bool json) {
@@ -83,7 +92,8 @@ void print_report(const Session& session, const BakeReport& report, bool json) {
                              static_cast<long long>(t.wall_ms + 0.5), " ms)"));
     if (t.reason == "up to date") session.log().info(cat(t.name, ": up to date, not rebaked (-f rebakes it)"));
   }
-  for (const auto& o : report.previews) session.log().info(cat("wrote ", o.path, " (", human_bytes(double(o.bytes)), ")"));
+  for (const auto& o : report.previews)
+    session.log().info(cat("wrote ", o.path, " (", human_bytes(double(o.bytes)), ")"));
 }
 
 SessionOptions session_options(const DeviceOptions& device, const ReportOptions& report) {
@@ -105,13 +115,20 @@ std::uint64_t parse_bytes(const std::string& option, const std::string& text) {
   }
   std::string unit = trim(t.substr(end));
   double mult = 0;
-  if (unit.empty() || unit == "B") mult = 1;
-  else if (unit == "K" || unit == "KiB" || unit == "k") mult = 1024.0;
-  else if (unit == "M" || unit == "MiB") mult = 1024.0 * 1024;
-  else if (unit == "G" || unit == "GiB") mult = 1024.0 * 1024 * 1024;
-  else if (unit == "KB") mult = 1e3;
-  else if (unit == "MB") mult = 1e6;
-  else if (unit == "GB") mult = 1e9;
+  if (unit.empty() || unit == "B")
+    mult = 1;
+  else if (unit == "K" || unit == "KiB" || unit == "k")
+    mult = 1024.0;
+  else if (unit == "M" || unit == "MiB")
+    mult = 1024.0 * 1024;
+  else if (unit == "G" || unit == "GiB")
+    mult = 1024.0 * 1024 * 1024;
+  else if (unit == "KB")
+    mult = 1e3;
+  else if (unit == "MB")
+    mult = 1e6;
+  else if (unit == "GB")
+    mult = 1e9;
   if (end == 0 || mult == 0 || !(v > 0) || !std::isfinite(v))
     throw Error(ExitCode::BadUsage, cat(option, " ", text, ": expected a positive size such as 512MiB or 8GiB"));
   return static_cast<std::uint64_t>(v * mult);

@@ -4,13 +4,13 @@
 #include <chrono>
 #include <condition_variable>
 #include <deque>
-#include <mutex>
-#include <thread>
 #include <fstream>
 #include <future>
-#include <optional>
 #include <map>
+#include <mutex>
+#include <optional>
 #include <set>
+#include <thread>
 
 #include "kiln/bakers/baker.h"
 #include "kiln/core/hash.h"
@@ -47,7 +47,6 @@ std::string full_recipe(const job::Job& job, const job::Entry& e) {
                hash_file(path.string()), "\n");
   return s;
 }
-
 
 // Every file an entry writes: its output and export paths, with a placeholder ({face}, {frame})
 // replaced by each value its baker lists.
@@ -200,8 +199,8 @@ std::vector<std::string> check_job(const job::Job& job, const std::vector<std::s
       std::error_code ec;
       for (const auto& path : files)
         if (!std::filesystem::is_regular_file(path, ec))
-          throw Error(ExitCode::IoError, job_error(e.where(key), cat("bake.", e.name, ".", key, ": no such file ",
-                                                                       path.string())).what());
+          throw Error(ExitCode::IoError,
+                      job_error(e.where(key), cat("bake.", e.name, ".", key, ": no such file ", path.string())).what());
     }
   }
   return names;
@@ -247,8 +246,10 @@ std::vector<std::pair<std::string, std::string>> Session::run(
     const job::Entry& consumer = job.entries[i];
     const bakers::Baker* baker = bakers::find_baker(consumer.kind);
     for (const auto& in : consumer.inputs) {
-      if (baker->fuses && baker->fuses(*job.find(in))) fused_into[in] = consumer.name;
-      else ++consumers[in];
+      if (baker->fuses && baker->fuses(*job.find(in)))
+        fused_into[in] = consumer.name;
+      else
+        ++consumers[in];
     }
   }
   auto needed = [&](const job::Entry& e) { return wanted.count(e.name) || consumers[e.name] > 0; };
@@ -273,8 +274,10 @@ std::vector<std::pair<std::string, std::string>> Session::run(
     bakers::BakeInputs inputs;
     inputs.job = &job;
     for (const auto& in : entry.inputs) {
-      if (baker->fuses && baker->fuses(*job.find(in))) inputs.fused[in] = job.find(in);
-      else inputs.entries[in] = results.at(in).get();
+      if (baker->fuses && baker->fuses(*job.find(in)))
+        inputs.fused[in] = job.find(in);
+      else
+        inputs.entries[in] = results.at(in).get();
     }
     if (prepare) prepare(entry, inputs);
     auto result = std::make_shared<bakers::TaskResult>(baker->bake(ctx, entry, inputs, options_.log));
@@ -313,14 +316,16 @@ std::pair<int, int> shard_from_environment(int count) {
   };
   if (auto i = env("JOB_COMPLETION_INDEX")) {
     if (count < 1)
-      throw Error(ExitCode::BadUsage, "--shard auto: a Kubernetes Indexed Job (JOB_COMPLETION_INDEX) needs the count "
-                                      "as --shard-count N (the Job's completions)");
+      throw Error(ExitCode::BadUsage,
+                  "--shard auto: a Kubernetes Indexed Job (JOB_COMPLETION_INDEX) needs the count "
+                  "as --shard-count N (the Job's completions)");
     return checked(*i, count, "JOB_COMPLETION_INDEX");
   }
   if (auto i = env("SLURM_ARRAY_TASK_ID")) {
     auto n = env("SLURM_ARRAY_TASK_COUNT");
     auto first = env("SLURM_ARRAY_TASK_MIN");
-    if (!n) throw Error(ExitCode::BadUsage, "--shard auto: SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not");
+    if (!n)
+      throw Error(ExitCode::BadUsage, "--shard auto: SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not");
     return checked(*i - first.value_or(0), *n, "SLURM_ARRAY_TASK_ID");
   }
   if (auto i = env("CI_NODE_INDEX")) {
@@ -328,8 +333,9 @@ std::pair<int, int> shard_from_environment(int count) {
     if (!n) throw Error(ExitCode::BadUsage, "--shard auto: CI_NODE_INDEX is set but CI_NODE_TOTAL is not");
     return checked(*i - 1, *n, "CI_NODE_INDEX (counting from 1)");
   }
-  throw Error(ExitCode::BadUsage, "--shard auto: none of JOB_COMPLETION_INDEX (Kubernetes), SLURM_ARRAY_TASK_ID "
-                                  "(Slurm), CI_NODE_INDEX (GitLab) is set; use --shard I/N");
+  throw Error(ExitCode::BadUsage,
+              "--shard auto: none of JOB_COMPLETION_INDEX (Kubernetes), SLURM_ARRAY_TASK_ID "
+              "(Slurm), CI_NODE_INDEX (GitLab) is set; use --shard I/N");
 }
 
 std::vector<PlannedTask> Session::plan(const job::Job& job, const std::vector<std::string>& targets,
@@ -405,7 +411,8 @@ std::vector<PlannedTask> Session::plan(const job::Job& job, const std::vector<st
           if (!exr && old_recipe.empty()) continue;  // an export in a format without free text: its EXR decides
           if (old_hash != t.hash) {
             t.action = "bake";
-            t.reason = old_recipe.empty() ? cat(file, " carries no kiln recipe") : change_reason(old_recipe, recipe, e.name);
+            t.reason =
+                old_recipe.empty() ? cat(file, " carries no kiln recipe") : change_reason(old_recipe, recipe, e.name);
             break;
           }
         }
@@ -500,67 +507,70 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
         std::string name = preview.string();
         if (auto at = name.find("{frame}"); at != std::string::npos) name.replace(at, 7, value);
         const auto start = std::chrono::steady_clock::now();
-        const std::uint64_t bytes = io::write_integer_image(name, *exported, int(entry.integer("export_bits")),
-                                                            recipe_attributes(entry));
+        const std::uint64_t bytes =
+            io::write_integer_image(name, *exported, int(entry.integer("export_bits")), recipe_attributes(entry));
         frames_written[entry.name].push_back({name, bytes, ms_since(start)});
       }
     };
   };
   std::vector<std::pair<std::string, std::string>> fused;
   if (!options.dry_run)
-    fused = run(job, order, wanted,
-                [&](const job::Entry& entry, const std::shared_ptr<bakers::TaskResult>& done, double compute_ms) {
-    TaskReport t = by_name[entry.name];
-    t.status = "baked";
-    t.gpu_ms = done->gpu_ms;
-    t.compute_ms = compute_ms;
-    t.outputs = std::move(frames_written[entry.name]);  // written during the bake: not compute time
-    for (const auto& o : t.outputs) t.compute_ms -= o.encode_ms;
-    report.gpu_ms += t.gpu_ms;
-    {
-      std::lock_guard<std::mutex> lock(reports);
-      by_name[t.name] = t;
-    }
-    if (!write.count(entry.name)) return;
-    // Encoding runs on the queue's thread while the next task computes; the result stays alive
-    // (shared) until its files are written.
-    const auto queued = std::chrono::steady_clock::now();
-    report.encode_wait_ms += encoder.push([&, done, queued, entry_ptr = &entry] {
-      const job::Entry& e = *entry_ptr;
-      const bakers::TaskResult& result = *done;
-      std::vector<OutputReport> outputs;
-      const double waited = ms_since(queued);
-      if (auto path = job.output_path(e); !path.empty()) {
-        // One file, or one per part where the path holds the result's placeholder ({face}, {frame}).
-        const std::string pattern = path.string();
-        if (result.parts.empty()) outputs.push_back(write_output(e, path, result, 0, -1));
-        for (const auto& part : result.parts) {
-          std::string file = pattern;
-          file.replace(pattern.find(result.placeholder), result.placeholder.size(), part.value);
-          outputs.push_back(write_output(e, file, result, part.first_row, part.rows));
-        }
-      }
-      if (auto path = job.output_path(e, "export"); !path.empty() && result.export_image) {
-        if (auto at = path.string().find(result.placeholder); !result.placeholder.empty() && at != std::string::npos)
-          path = std::string(path.string()).replace(at, result.placeholder.size(), result.parts.back().value);
-        const auto start = std::chrono::steady_clock::now();
-        std::uint64_t bytes =
-            io::write_integer_image(path, *result.export_image, int(e.integer("export_bits")), recipe_attributes(e));
-        outputs.push_back({path.string(), bytes, ms_since(start)});
-      }
-      std::lock_guard<std::mutex> lock(reports);
-      TaskReport& r = by_name[e.name];
-      r.wait_ms = waited;
-      for (auto& o : outputs) {
-        r.encode_ms += o.encode_ms;
-        r.outputs.push_back(std::move(o));
-      }
-      r.wall_ms = r.compute_ms + r.encode_ms;
-      options_.log.verbose(cat(e.name, ": ", json_number(r.wall_ms), " ms (device ", json_number(r.gpu_ms),
-                               " ms, encode ", json_number(r.encode_ms), " ms, waited ", json_number(r.wait_ms),
-                               " ms for the encoder)"));
-    });
-  }, prepare);
+    fused = run(
+        job, order, wanted,
+        [&](const job::Entry& entry, const std::shared_ptr<bakers::TaskResult>& done, double compute_ms) {
+          TaskReport t = by_name[entry.name];
+          t.status = "baked";
+          t.gpu_ms = done->gpu_ms;
+          t.compute_ms = compute_ms;
+          t.outputs = std::move(frames_written[entry.name]);  // written during the bake: not compute time
+          for (const auto& o : t.outputs) t.compute_ms -= o.encode_ms;
+          report.gpu_ms += t.gpu_ms;
+          {
+            std::lock_guard<std::mutex> lock(reports);
+            by_name[t.name] = t;
+          }
+          if (!write.count(entry.name)) return;
+          // Encoding runs on the queue's thread while the next task computes; the result stays alive
+          // (shared) until its files are written.
+          const auto queued = std::chrono::steady_clock::now();
+          report.encode_wait_ms += encoder.push([&, done, queued, entry_ptr = &entry] {
+            const job::Entry& e = *entry_ptr;
+            const bakers::TaskResult& result = *done;
+            std::vector<OutputReport> outputs;
+            const double waited = ms_since(queued);
+            if (auto path = job.output_path(e); !path.empty()) {
+              // One file, or one per part where the path holds the result's placeholder ({face}, {frame}).
+              const std::string pattern = path.string();
+              if (result.parts.empty()) outputs.push_back(write_output(e, path, result, 0, -1));
+              for (const auto& part : result.parts) {
+                std::string file = pattern;
+                file.replace(pattern.find(result.placeholder), result.placeholder.size(), part.value);
+                outputs.push_back(write_output(e, file, result, part.first_row, part.rows));
+              }
+            }
+            if (auto path = job.output_path(e, "export"); !path.empty() && result.export_image) {
+              if (auto at = path.string().find(result.placeholder);
+                  !result.placeholder.empty() && at != std::string::npos)
+                path = std::string(path.string()).replace(at, result.placeholder.size(), result.parts.back().value);
+              const auto start = std::chrono::steady_clock::now();
+              std::uint64_t bytes = io::write_integer_image(path, *result.export_image, int(e.integer("export_bits")),
+                                                            recipe_attributes(e));
+              outputs.push_back({path.string(), bytes, ms_since(start)});
+            }
+            std::lock_guard<std::mutex> lock(reports);
+            TaskReport& r = by_name[e.name];
+            r.wait_ms = waited;
+            for (auto& o : outputs) {
+              r.encode_ms += o.encode_ms;
+              r.outputs.push_back(std::move(o));
+            }
+            r.wall_ms = r.compute_ms + r.encode_ms;
+            options_.log.verbose(cat(e.name, ": ", json_number(r.wall_ms), " ms (device ", json_number(r.gpu_ms),
+                                     " ms, encode ", json_number(r.encode_ms), " ms, waited ", json_number(r.wait_ms),
+                                     " ms for the encoder)"));
+          });
+        },
+        prepare);
   report.encode_wait_ms += encoder.close();  // every output written; rethrows a failed write
   for (const auto& [name, reason] : fused) {
     TaskReport& t = by_name[name];
@@ -599,8 +609,7 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
 std::string BakeReport::to_json() const {
   std::string s = cat("{\n  \"device\": \"", json_escape(device), "\",\n  \"dry_run\": ", dry_run ? "true" : "false",
                       ",\n  \"wall_ms\": ", json_number(wall_ms), ",\n  \"gpu_ms\": ", json_number(gpu_ms),
-                      ",\n  \"encode_wait_ms\": ", json_number(encode_wait_ms),
-                      ",\n  \"tasks\": [");
+                      ",\n  \"encode_wait_ms\": ", json_number(encode_wait_ms), ",\n  \"tasks\": [");
   for (std::size_t i = 0; i < tasks.size(); ++i) {
     const auto& t = tasks[i];
     s += cat(i ? "," : "", "\n    {\"name\": \"", json_escape(t.name), "\", \"kind\": \"", t.kind, "\", \"status\": \"",
@@ -613,7 +622,8 @@ std::string BakeReport::to_json() const {
     }
     s += ", \"outputs\": [";
     for (std::size_t o = 0; o < t.outputs.size(); ++o)
-      s += cat(o ? ", " : "", "{\"path\": \"", json_escape(t.outputs[o].path), "\", \"bytes\": ", t.outputs[o].bytes, "}");
+      s += cat(o ? ", " : "", "{\"path\": \"", json_escape(t.outputs[o].path), "\", \"bytes\": ", t.outputs[o].bytes,
+               "}");
     s += "]}";
   }
   s += "\n  ],\n  \"previews\": [";

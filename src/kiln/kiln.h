@@ -2,8 +2,8 @@
 // The one entry point of the kiln library, called by the CLI and the tests alike.
 #include <filesystem>
 #include <functional>
-#include <set>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -18,7 +18,7 @@ namespace kiln {
 namespace bakers {
 struct TaskResult;
 struct BakeInputs;
-}
+}  // namespace bakers
 
 struct SessionOptions {
   gpu::ContextOptions device;
@@ -46,25 +46,25 @@ struct BakeReport {
   double wall_ms = 0, gpu_ms = 0;
   double encode_wait_ms = 0;  // time the bakes waited for the encoder (a full queue, and at the end)
   bool dry_run = false;
-  std::vector<TaskReport> tasks;  // every entry of the job, baked or skipped
+  std::vector<TaskReport> tasks;       // every entry of the job, baked or skipped
   std::vector<OutputReport> previews;  // thumbnails and the contact sheet written (BakeOptions::thumbnails)
   std::string to_json() const;
 };
 
 struct BakeOptions {
-  bool force = false;    // rebake outputs that are up to date
-  bool dry_run = false;  // plan only: each entry's status and reason, nothing baked or written
-  int shard = 0, shards = 1;  // bake and write only the tasks of this shard (and bake what they need)
+  bool force = false;             // rebake outputs that are up to date
+  bool dry_run = false;           // plan only: each entry's status and reason, nothing baked or written
+  int shard = 0, shards = 1;      // bake and write only the tasks of this shard (and bake what they need)
   std::filesystem::path depfile;  // write a Make-format depfile: outputs, then the job file and inputs
-  bool overlap = true;  // encode outputs on a thread of their own while the next task computes
-  int thumbnails = 0;   // > 0: a PNG thumbnail of at most this many texels a side beside each EXR, and a contact sheet
+  bool overlap = true;            // encode outputs on a thread of their own while the next task computes
+  int thumbnails = 0;  // > 0: a PNG thumbnail of at most this many texels a side beside each EXR, and a contact sheet
 };
 
 // One entry of a job as a bake would treat it.
 struct PlannedTask {
   std::string name, kind;
-  std::string action;   // "bake", "up to date", "other shard", "not needed"
-  std::string reason;   // "missing", "key size changed", "input a.png changed", ...
+  std::string action;                // "bake", "up to date", "other shard", "not needed"
+  std::string reason;                // "missing", "key size changed", "input a.png changed", ...
   std::vector<std::string> inputs;   // entries it uses
   std::vector<std::string> files;    // files it reads
   std::vector<std::string> outputs;  // files it writes (EXRs and exports)

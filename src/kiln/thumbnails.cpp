@@ -25,7 +25,8 @@ OutputReport write_png(const fs::path& path, const io::Image& image,
                        const std::vector<std::pair<std::string, std::string>>& attributes) {
   const auto start = std::chrono::steady_clock::now();
   const std::uint64_t bytes = io::write_integer_image(path, image, 8, attributes);
-  return {path.string(), bytes, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count()};
+  return {path.string(), bytes,
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count()};
 }
 
 }  // namespace
@@ -46,7 +47,8 @@ std::vector<OutputReport> write_thumbnails(const job::Job& job, const std::vecto
       const std::string recipe = cat("thumbnail of ", exr.filename().string(), " (", hash, "), at most ", max_side);
       io::Image image;
       std::error_code ec;
-      if (fs::is_regular_file(thumb, ec) && attribute(io::read_kiln_attributes(thumb), "kiln:recipeHash") == hash_hex(recipe)) {
+      if (fs::is_regular_file(thumb, ec) &&
+          attribute(io::read_kiln_attributes(thumb), "kiln:recipeHash") == hash_hex(recipe)) {
         if (sheet) image = io::read_image(thumb);
       } else {
         std::string how;
@@ -62,7 +64,8 @@ std::vector<OutputReport> write_thumbnails(const job::Job& job, const std::vecto
   if (!sheet || shown.empty() || job.file.empty()) return written;
   const fs::path path = job.output_dir / (job.file.stem().string() + ".contact.png");
   std::error_code ec;
-  if (fs::is_regular_file(path, ec) && attribute(io::read_kiln_attributes(path), "kiln:recipeHash") == hash_hex(sheet_recipe))
+  if (fs::is_regular_file(path, ec) &&
+      attribute(io::read_kiln_attributes(path), "kiln:recipeHash") == hash_hex(sheet_recipe))
     return written;
   written.push_back(write_png(path, io::contact_sheet(shown, max_side),
                               {{"kiln:recipe", sheet_recipe}, {"kiln:recipeHash", hash_hex(sheet_recipe)}}));

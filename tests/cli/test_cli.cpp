@@ -110,8 +110,9 @@ TEST(Cli, UnknownOptionSuggestsTheNearestAndExits1) {
 
 TEST(Cli, JobFileErrorsHaveFileLineColumnAndWriteNothing) {
   fs::path d = scratch("joberr");
-  write(d / "job.toml", "[bake.ok]\nkind = \"noise\"\nsize = 16\noutput = \"ok.exr\"\n"
-                        "[bake.bad]\nkind = \"noise\"\nlacunarity = 99\noutput = \"bad.exr\"\n");
+  write(d / "job.toml",
+        "[bake.ok]\nkind = \"noise\"\nsize = 16\noutput = \"ok.exr\"\n"
+        "[bake.bad]\nkind = \"noise\"\nlacunarity = 99\noutput = \"bad.exr\"\n");
   Outcome r = run_kiln({"bake", "job.toml"}, d);
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, "kiln: error: job.toml:7:14: error: bake.bad.lacunarity must be a number 1..16 (got 99)");
@@ -126,7 +127,8 @@ TEST(Cli, JobFileErrorsHaveFileLineColumnAndWriteNothing) {
 
 TEST(Cli, CheckValidatesWithoutBaking) {
   fs::path d = scratch("check");
-  write(d / "job.toml", "[bake.a]\nkind = \"noise\"\noutput = \"a.exr\"\n[bake.b]\nkind = \"noise\"\noutput = \"b.exr\"\n");
+  write(d / "job.toml",
+        "[bake.a]\nkind = \"noise\"\noutput = \"a.exr\"\n[bake.b]\nkind = \"noise\"\noutput = \"b.exr\"\n");
   Outcome r = run_kiln({"check", "job.toml", "b"}, d);
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_CONTAINS(r.out, "would bake: b\n");
@@ -154,7 +156,8 @@ TEST(Cli, MissingJobFileIsAnIoErrorExit2) {
 TEST(Cli, UnwritableOutputFolderIsExit2AndLosesNothing) {
   fs::path d = scratch("unwritable");
   write(d / "blocker", "a file where a folder should be");
-  write(d / "job.toml", "[job]\noutput_dir = \"blocker/out\"\n[bake.a]\nkind = \"noise\"\nsize = 8\noutput = \"a.exr\"\n");
+  write(d / "job.toml",
+        "[job]\noutput_dir = \"blocker/out\"\n[bake.a]\nkind = \"noise\"\nsize = 8\noutput = \"a.exr\"\n");
   Outcome r = run_kiln({"bake", "job.toml"}, d);
   EXPECT_EQ(r.code, 2);
   EXPECT_CONTAINS(r.err, "blocker");
@@ -163,7 +166,8 @@ TEST(Cli, UnwritableOutputFolderIsExit2AndLosesNothing) {
 
 TEST(Cli, NoVulkanDeviceIsExit4WithInstallAdvice) {
   fs::path d = scratch("nodevice");
-  Outcome r = run_kiln({"noise", "--size", "8", "-o", "n.exr"}, d,
+  Outcome r =
+      run_kiln({"noise", "--size", "8", "-o", "n.exr"}, d,
                "VK_ICD_FILENAMES=/nonexistent/icd.json VK_DRIVER_FILES=/nonexistent/icd.json KILN_VALIDATION=0");
   EXPECT_EQ(r.code, 4) << r.err;
   EXPECT_CONTAINS(r.err, "mesa-vulkan-drivers");
@@ -183,8 +187,9 @@ TEST(Cli, OverBudgetIsExit5AndWritesNothing) {
 
 TEST(Cli, AJobWhoseLaterEntryIsOverBudgetWritesNothingAtAll) {
   fs::path d = scratch("budgetjob");
-  write(d / "job.toml", "[bake.small]\nkind = \"noise\"\nsize = 16\noutput = \"small.exr\"\n"
-                        "[bake.big]\nkind = \"noise\"\nsize = 4096\noutput = \"big.exr\"\n");
+  write(d / "job.toml",
+        "[bake.small]\nkind = \"noise\"\nsize = 16\noutput = \"small.exr\"\n"
+        "[bake.big]\nkind = \"noise\"\nsize = 4096\noutput = \"big.exr\"\n");
   Outcome r = run_kiln({"bake", "job.toml", "--memory-budget", "16MiB"}, d);
   EXPECT_EQ(r.code, 5);
   EXPECT_CONTAINS(r.err, "bake.big needs 64.3 MiB of device memory");
@@ -201,12 +206,15 @@ TEST(Cli, TooManyLatticeCellsForFloatIsExit5) {
 
 TEST(Cli, TargetsAndJsonReportShowWhatWasBakedAndSkipped) {
   fs::path d = scratch("targets");
-  write(d / "job.toml", "[job]\noutput_dir = \"out\"\n"
-                        "[bake.a]\nkind = \"noise\"\nsize = 16\noutput = \"a.exr\"\n"
-                        "[bake.b]\nkind = \"noise\"\nsize = 16\noutput = \"b.exr\"\n");
+  write(d / "job.toml",
+        "[job]\noutput_dir = \"out\"\n"
+        "[bake.a]\nkind = \"noise\"\nsize = 16\noutput = \"a.exr\"\n"
+        "[bake.b]\nkind = \"noise\"\nsize = 16\noutput = \"b.exr\"\n");
   Outcome r = run_kiln({"bake", "job.toml", "b", "--json"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_CONTAINS(r.out, "\"name\": \"a\", \"kind\": \"noise\", \"status\": \"skipped\", \"reason\": \"not needed by the targets\"");
+  EXPECT_CONTAINS(
+      r.out,
+      "\"name\": \"a\", \"kind\": \"noise\", \"status\": \"skipped\", \"reason\": \"not needed by the targets\"");
   EXPECT_CONTAINS(r.out, "\"name\": \"b\", \"kind\": \"noise\", \"status\": \"baked\"");
   EXPECT_CONTAINS(r.out, "\"gpu_ms\": ");
   EXPECT_CONTAINS(r.out, "\"bytes\": ");
@@ -276,16 +284,34 @@ TEST(Cli, HalfPrecisionHeightsGetAWarning) {
 
 TEST(Cli, ShowcaseSampleBakes) {
   fs::path d = scratch("showcase");
-  Outcome r = run_kiln({"bake", fs::path(KILN_SOURCE_DIR) / "samples" / "showcase.toml", "-o", d.string(), "--json"}, d);
+  Outcome r =
+      run_kiln({"bake", fs::path(KILN_SOURCE_DIR) / "samples" / "showcase.toml", "-o", d.string(), "--json"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_CONTAINS(r.out, "\"status\": \"baked\"");
-  for (const char* out : {"perlin.exr", "fbm_height.exr", "ridges.exr", "far_away.exr", "height_derivatives.exr",
-                          "height_normals.exr", "height_normals.png", "torus_normals.exr", "sphere_positions.exr",
-                          "env/courtyard_openexr.exr", "env/courtyard_sphere.exr", "env/courtyard_sphere.png",
-                          "env/courtyard_turned.exr", "env/courtyard_hcross.png", "rd/spots_0000.exr",
-                          "rd/spots_4000.exr", "rd/stripes_2000.exr", "rd/labyrinth_4000.exr", "rd/labyrinth_4000.png",
-                          "rd/turing_12000.exr", "rd/turing_8000.png", "preview/glass_teapot.exr",
-                          "preview/glass_teapot.png", "preview/bumped_mirror_sphere.exr"})
+  for (const char* out : {"perlin.exr",
+                          "fbm_height.exr",
+                          "ridges.exr",
+                          "far_away.exr",
+                          "height_derivatives.exr",
+                          "height_normals.exr",
+                          "height_normals.png",
+                          "torus_normals.exr",
+                          "sphere_positions.exr",
+                          "env/courtyard_openexr.exr",
+                          "env/courtyard_sphere.exr",
+                          "env/courtyard_sphere.png",
+                          "env/courtyard_turned.exr",
+                          "env/courtyard_hcross.png",
+                          "rd/spots_0000.exr",
+                          "rd/spots_4000.exr",
+                          "rd/stripes_2000.exr",
+                          "rd/labyrinth_4000.exr",
+                          "rd/labyrinth_4000.png",
+                          "rd/turing_12000.exr",
+                          "rd/turing_8000.png",
+                          "preview/glass_teapot.exr",
+                          "preview/glass_teapot.png",
+                          "preview/bumped_mirror_sphere.exr"})
     EXPECT_TRUE(fs::exists(d / out)) << out;
   EXPECT_EQ(kiln::io::image_size(d / "preview/bumped_mirror_sphere.exr"), std::make_pair(768, 384));  // Blinn | exact
   // The panorama in every GL layout: each face's texels are the same values wherever it lies (each
@@ -397,7 +423,8 @@ TEST(Cli, EnvmapReadsSixFaceFilesAndNamesAMissingOne) {
   env_image(d, "pano.exr", 256, 128);
   Outcome r = run_kiln({"envmap", "pano.exr", "-o", "face_{face}.exr"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
-  for (const char* f : {"px", "nx", "py", "ny", "pz", "nz"}) EXPECT_TRUE(fs::exists(d / (std::string("face_") + f + ".exr")));
+  for (const char* f : {"px", "nx", "py", "ny", "pz", "nz"})
+    EXPECT_TRUE(fs::exists(d / (std::string("face_") + f + ".exr")));
   r = run_kiln({"envmap", "face_{face}.exr", "--to", "latlong", "-o", "back.exr"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   const auto back = kiln::io::read_image(d / "back.exr");
@@ -405,7 +432,8 @@ TEST(Cli, EnvmapReadsSixFaceFilesAndNamesAMissingOne) {
   EXPECT_EQ(back.height, 128);
   EXPECT_NEAR(back.at(128, 64, 1), 0.5f, 1e-6);  // G is 0.5 everywhere: any tap mix keeps it
   fs::remove(d / "face_ny.exr");
-  write(d / "job.toml", "[bake.back]\nkind = \"envmap\"\ninput = \"face_{face}.exr\"\nto = \"latlong\"\noutput = \"b.exr\"\n");
+  write(d / "job.toml",
+        "[bake.back]\nkind = \"envmap\"\ninput = \"face_{face}.exr\"\nto = \"latlong\"\noutput = \"b.exr\"\n");
   r = run_kiln({"check", "job.toml"}, d);
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_CONTAINS(r.err, "job.toml:3:9: error: bake.back.input: no such file");
@@ -444,7 +472,8 @@ TEST(Cli, RdBlowUpStopsAtItsStepAndKeepsTheFramesBeforeIt) {
   init.width = init.height = 16;
   init.channels = {"U", "V"};
   init.pixels.assign(16 * 16 * 2, 0.0f);
-  for (int k = 0; k < 256; ++k) init.pixels[2 * k] = 1.45f, init.pixels[2 * k + 1] = 0.5f;  // V grows past 1.5 at step 3
+  for (int k = 0; k < 256; ++k)
+    init.pixels[2 * k] = 1.45f, init.pixels[2 * k + 1] = 0.5f;  // V grows past 1.5 at step 3
   kiln::io::write_exr(d / "hot.exr", init, {});
   Outcome r = run_kiln({"rd", "--init", "hot.exr", "--every", "1", "--steps", "10", "-o", "f_{frame}.exr"}, d);
   EXPECT_EQ(r.code, 3) << r.err;
@@ -462,7 +491,8 @@ TEST(Cli, RdBlowUpStopsAtItsStepAndKeepsTheFramesBeforeIt) {
 TEST(Cli, RdSequencesAreDeterministicAndNumberTheirFrames) {
   fs::path a = scratch("rd_frames_a"), b = scratch("rd_frames_b");
   for (const fs::path& d : {a, b}) {
-    Outcome r = run_kiln({"rd", "--size", "64", "--init", "spots", "--steps", "300", "--every", "100", "-o", "f_{frame}.exr"}, d);
+    Outcome r = run_kiln(
+        {"rd", "--size", "64", "--init", "spots", "--steps", "300", "--every", "100", "-o", "f_{frame}.exr"}, d);
     ASSERT_EQ(r.code, 0) << r.err;
   }
   EXPECT_EQ(listing(a), (std::vector<std::string>{"f_0000.exr", "f_0100.exr", "f_0200.exr", "f_0300.exr"}));
@@ -472,12 +502,13 @@ TEST(Cli, RdSequencesAreDeterministicAndNumberTheirFrames) {
 
 TEST(Cli, RdFramesAtListedStepsAndFeedingABumpMap) {
   fs::path d = scratch("rd_feeds");
-  write(d / "job.toml",
-        "[bake.pattern]\nkind = \"rd\"\nsize = 64\nsteps = 400\ninit = \"spots\"\nframes = [0, 7, 150]\n"
-        "output = \"p_{frame}.exr\"\n\n"
-        "[bake.relief]\nkind = \"bump\"\ninput = \"pattern\"\nchannel = 1\nheight_scale = 2\noutput = \"relief.exr\"\n\n"
-        "[bake.relief_from_file]\nkind = \"bump\"\ninput = \"p_0400.exr\"\nchannel = 1\nheight_scale = 2\n"
-        "output = \"relief_file.exr\"\n");
+  write(
+      d / "job.toml",
+      "[bake.pattern]\nkind = \"rd\"\nsize = 64\nsteps = 400\ninit = \"spots\"\nframes = [0, 7, 150]\n"
+      "output = \"p_{frame}.exr\"\n\n"
+      "[bake.relief]\nkind = \"bump\"\ninput = \"pattern\"\nchannel = 1\nheight_scale = 2\noutput = \"relief.exr\"\n\n"
+      "[bake.relief_from_file]\nkind = \"bump\"\ninput = \"p_0400.exr\"\nchannel = 1\nheight_scale = 2\n"
+      "output = \"relief_file.exr\"\n");
   Outcome r = run_kiln({"bake", "job.toml", "pattern", "relief"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   for (const char* f : {"p_0000.exr", "p_0007.exr", "p_0150.exr", "p_0400.exr", "relief.exr"})
@@ -525,7 +556,8 @@ TEST(Cli, ASecondBakeRewritesNothingAndOneChangedKeyRebakesItsEntryAndDependents
   std::string first = bake_json(d);
   EXPECT_EQ(count_of(first, "\"status\": \"baked\""), 4u);
   std::map<std::string, fs::file_time_type> mtimes;
-  for (const char* f : {"height.exr", "normals.exr", "from_file.exr", "other.exr"}) mtimes[f] = fs::last_write_time(d / f);
+  for (const char* f : {"height.exr", "normals.exr", "from_file.exr", "other.exr"})
+    mtimes[f] = fs::last_write_time(d / f);
   std::string second = bake_json(d);
   EXPECT_EQ(count_of(second, "\"reason\": \"up to date\""), 4u) << second;
   EXPECT_EQ(count_of(second, "\"status\": \"baked\""), 0u);
@@ -680,8 +712,8 @@ TEST(Cli, AKilledBakeLosesNothingAndTheNextOneFinishes) {
         "[bake.small]\nkind = \"noise\"\nsize = 32\noutput = \"small.exr\"\n\n"
         "[bake.big]\nkind = \"noise\"\nsize = 4096\noctaves = 2\ncompression = \"zip\"\noutput = \"big.exr\"\n");
   // Start a bake, wait until the big output's temporary exists (it is being written), kill -9.
-  const std::string start = "cd " + quote(d.string()) + " && (" + quote(KILN_BINARY) +
-                            " bake job.toml -q > /dev/null 2>&1 & echo $! > pid)";
+  const std::string start =
+      "cd " + quote(d.string()) + " && (" + quote(KILN_BINARY) + " bake job.toml -q > /dev/null 2>&1 & echo $! > pid)";
   ASSERT_EQ(std::system(start.c_str()), 0);
   bool writing = false;
   for (int i = 0; i < 3000 && !writing; ++i) {
@@ -692,12 +724,13 @@ TEST(Cli, AKilledBakeLosesNothingAndTheNextOneFinishes) {
   ASSERT_TRUE(writing) << "the bake never started writing big.exr";
   ASSERT_EQ(std::system(("kill -9 $(cat " + quote((d / "pid").string()) + ")").c_str()), 0);
   ::usleep(200000);
-  EXPECT_FALSE(fs::exists(d / "big.exr"));  // never a partial file under its name
+  EXPECT_FALSE(fs::exists(d / "big.exr"));                     // never a partial file under its name
   EXPECT_EQ(kiln::io::read_image(d / "small.exr").width, 32);  // the earlier output is whole
   // The next bake finishes the job (small is up to date) and leaves no temporary behind.
   Outcome r = run_kiln({"bake", "job.toml", "--json"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_CONTAINS(r.out, "\"name\": \"small\", \"kind\": \"noise\", \"status\": \"skipped\", \"reason\": \"up to date\"");
+  EXPECT_CONTAINS(r.out,
+                  "\"name\": \"small\", \"kind\": \"noise\", \"status\": \"skipped\", \"reason\": \"up to date\"");
   EXPECT_EQ(kiln::io::read_image(d / "big.exr").width, 4096);
   for (const auto& e : fs::directory_iterator(d))
     EXPECT_EQ(e.path().filename().string().find("kiln-tmp"), std::string::npos) << e.path();
@@ -733,14 +766,16 @@ TEST(Cli, PlaceholdersInExportsMustMatchTheirOutputs) {
 TEST(Cli, PreviewWritesAnExrAndATonemappedPngAndRefusesBadKeysWritingNothing) {
   fs::path d = scratch("preview");
   env_image(d, "pano.exr", 64, 32);
-  Outcome r = run_kiln({"preview", "pano.exr", "-o", "p.exr", "--export", "p.png", "--size", "48", "--samples", "1"}, d);
+  Outcome r =
+      run_kiln({"preview", "pano.exr", "-o", "p.exr", "--export", "p.png", "--size", "48", "--samples", "1"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   const auto exr = kiln::io::read_image(d / "p.exr");
   EXPECT_EQ(exr.channels, (std::vector<std::string>{"R", "G", "B", "A"}));
   const auto png = kiln::io::read_image(d / "p.png");
   EXPECT_EQ(png.channels.size(), 3u);
   bool has_hash = false;
-  for (const auto& [k, v] : kiln::io::read_kiln_attributes(d / "p.png")) has_hash |= k == "kiln:recipeHash" && !v.empty();
+  for (const auto& [k, v] : kiln::io::read_kiln_attributes(d / "p.png"))
+    has_hash |= k == "kiln:recipeHash" && !v.empty();
   EXPECT_TRUE(has_hash);
   const std::string before = read_file(d / "p.exr");
   struct Bad {
@@ -773,7 +808,8 @@ TEST(Cli, PreviewWritesAnExrAndATonemappedPngAndRefusesBadKeysWritingNothing) {
 TEST(Cli, APngOnlyPreviewIsUpToDateByTheRecipeItCarries) {
   fs::path d = scratch("preview_png");
   env_image(d, "pano.exr", 64, 32);
-  write(d / "job.toml", "[bake.ball]\nkind = \"preview\"\ninput = \"pano.exr\"\nsize = 32\nsamples = 1\nexport = \"ball.png\"\n");
+  write(d / "job.toml",
+        "[bake.ball]\nkind = \"preview\"\ninput = \"pano.exr\"\nsize = 32\nsamples = 1\nexport = \"ball.png\"\n");
   Outcome r = run_kiln({"bake", "job.toml", "--json"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_TRUE(fs::exists(d / "ball.png"));
@@ -785,8 +821,9 @@ TEST(Cli, APngOnlyPreviewIsUpToDateByTheRecipeItCarries) {
 
 TEST(Cli, PreviewFlagWritesThumbnailsInFalseColourAndAContactSheetOnce) {
   fs::path d = scratch("thumbs");
-  write(d / "job.toml", "[bake.n]\nkind = \"noise\"\nsize = 64\nfrequency = 4\noutput = \"n.exr\"\n"
-                        "[bake.d]\nkind = \"bump\"\ninput = \"n\"\noutput = \"d.exr\"\n");
+  write(d / "job.toml",
+        "[bake.n]\nkind = \"noise\"\nsize = 64\nfrequency = 4\noutput = \"n.exr\"\n"
+        "[bake.d]\nkind = \"bump\"\ninput = \"n\"\noutput = \"d.exr\"\n");
   Outcome r = run_kiln({"bake", "job.toml", "--preview", "--json"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_CONTAINS(r.out, "n.thumb.png");
@@ -814,8 +851,9 @@ TEST(Cli, PreviewFlagWritesThumbnailsInFalseColourAndAContactSheetOnce) {
 // pipeline creation and a lost device mid-job each stop the bake with exit 4 and a message naming
 // the call; what was written before is whole, and nothing partial or temporary is left.
 TEST(Cli, DeviceFaultsAreExit4WithTheCallNamedAndLeaveNoPartialOutput) {
-  const std::string job = "[bake.a]\nkind = \"noise\"\nsize = 64\noutput = \"a.exr\"\n"
-                          "[bake.b]\nkind = \"noise\"\nsize = 64\nfrequency = 3\noutput = \"b.exr\"\n";
+  const std::string job =
+      "[bake.a]\nkind = \"noise\"\nsize = 64\noutput = \"a.exr\"\n"
+      "[bake.b]\nkind = \"noise\"\nsize = 64\nfrequency = 3\noutput = \"b.exr\"\n";
   fs::path clean = scratch("faults_clean");
   write(clean / "job.toml", job);
   ASSERT_EQ(run_kiln({"bake", "job.toml", "-q"}, clean).code, 0);
@@ -882,7 +920,8 @@ TEST(Cli, BadInputMatrixEachRowHasItsExitCodeAndMessageAndLosesNothing) {
       {"syntax error", "[bake.a]\nkind = \"noise\"\nsize = [16, 16\n", 1, "job.toml:7:"},
       {"unknown key", "[bake.a]\nkind = \"noise\"\noctave = 3\noutput = \"a.exr\"\n", 1,
        "unknown key 'octave' in bake.a (kind noise) (did you mean 'octaves'?)"},
-      {"wrong type", "[bake.a]\nkind = \"noise\"\nsize = \"big\"\noutput = \"a.exr\"\n", 1, "job.toml:7:8: error: bake.a.size"},
+      {"wrong type", "[bake.a]\nkind = \"noise\"\nsize = \"big\"\noutput = \"a.exr\"\n", 1,
+       "job.toml:7:8: error: bake.a.size"},
       {"negative size", "[bake.a]\nkind = \"noise\"\nsize = -5\noutput = \"a.exr\"\n", 1, "integers 1..65536 (got -5)"},
       {"zero size", "[bake.a]\nkind = \"noise\"\nsize = 0\noutput = \"a.exr\"\n", 1, "integers 1..65536 (got 0)"},
       {"huge size", "[bake.a]\nkind = \"noise\"\nsize = 1000000\noutput = \"a.exr\"\n", 1, "(got 1e+06)"},
@@ -891,16 +930,19 @@ TEST(Cli, BadInputMatrixEachRowHasItsExitCodeAndMessageAndLosesNothing) {
       {"infinity in a numeric key", "[bake.a]\nkind = \"noise\"\ngain = inf\noutput = \"a.exr\"\n", 1,
        "bake.a.gain must be a finite number (got inf)"},
       {"dependency cycle",
-       "[bake.a]\nkind = \"bump\"\ninput = \"b\"\noutput = \"a.exr\"\n[bake.b]\nkind = \"bump\"\ninput = \"a\"\n", 1, "cycle"},
+       "[bake.a]\nkind = \"bump\"\ninput = \"b\"\noutput = \"a.exr\"\n[bake.b]\nkind = \"bump\"\ninput = \"a\"\n", 1,
+       "cycle"},
       {"input names a missing entry", "[bake.a]\nkind = \"bump\"\ninput = \"keeep\"\noutput = \"a.exr\"\n", 1,
        "names no entry of this job and no file (did you mean the entry 'keep'?)"},
-      {"missing input image", "[bake.a]\nkind = \"bump\"\ninput = \"nowhere.png\"\noutput = \"a.exr\"\n", 2, "no such file"},
+      {"missing input image", "[bake.a]\nkind = \"bump\"\ninput = \"nowhere.png\"\noutput = \"a.exr\"\n", 2,
+       "no such file"},
       {"unreadable input image", "[bake.a]\nkind = \"bump\"\ninput = \"garbage.png\"\noutput = \"a.exr\"\n", 2,
        "cannot read"},
       {"truncated input image", "[bake.a]\nkind = \"bump\"\ninput = \"cut.exr\"\noutput = \"a.exr\"\n", 2,
        "Unexpected end of file"},
       {"image with NaN", "[bake.a]\nkind = \"bump\"\ninput = \"nan.exr\"\noutput = \"a.exr\"\n", 3, "is NaN"},
-      {"image with infinity", "[bake.a]\nkind = \"envmap\"\ninput = \"inf.exr\"\noutput = \"a.exr\"\n", 3, "is infinite"},
+      {"image with infinity", "[bake.a]\nkind = \"envmap\"\ninput = \"inf.exr\"\noutput = \"a.exr\"\n", 3,
+       "is infinite"},
       {"wrong aspect", "[bake.a]\nkind = \"envmap\"\ninput = \"wide.exr\"\nfrom = \"latlong\"\noutput = \"a.exr\"\n", 3,
        "not 2:1"},
       {"wrong channel count",

@@ -11,8 +11,8 @@ class ValidationListener : public testing::EmptyTestEventListener {
   void OnTestEnd(const testing::TestInfo&) override {
     if (!session) return;
     auto messages = session->gpu().validation_messages();
-    EXPECT_TRUE(messages.empty()) << messages.size() << " validation messages; first: "
-                                  << (messages.empty() ? "" : messages.front());
+    EXPECT_TRUE(messages.empty()) << messages.size()
+                                  << " validation messages; first: " << (messages.empty() ? "" : messages.front());
   }
 };
 

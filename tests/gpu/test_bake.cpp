@@ -36,7 +36,8 @@ kiln::job::Job job_in(const fs::path& dir, const std::string& text) {
 
 TEST(Bake, SameJobTwiceGivesByteIdenticalFiles) {
   fs::path dir = fresh_dir("determinism");
-  const std::string text = "[bake.a]\nkind = \"noise\"\nsize = 200\noctaves = 5\nderivatives = true\noutput = \"a.exr\"\n";
+  const std::string text =
+      "[bake.a]\nkind = \"noise\"\nsize = 200\noctaves = 5\nderivatives = true\noutput = \"a.exr\"\n";
   auto job = job_in(dir, text);
   test_session().bake(job, {});
   std::string first = bytes_of(dir / "a.exr");
@@ -57,7 +58,8 @@ TEST(Bake, HeaderCarriesVersionRecipeAndItsHash) {
   EXPECT_NE(m["kiln:recipe"].find("gain = 0.5\n"), std::string::npos);  // defaults are written out
   // the entry's recipe, then the kiln and device that baked it; the hash covers all of it
   EXPECT_EQ(m["kiln:recipe"].rfind(job.entries[0].recipe(), 0), 0u);
-  EXPECT_NE(m["kiln:recipe"].find(kiln::cat("# kiln ", m["kiln:version"], " on ", m["kiln:device"], "\n")), std::string::npos);
+  EXPECT_NE(m["kiln:recipe"].find(kiln::cat("# kiln ", m["kiln:version"], " on ", m["kiln:device"], "\n")),
+            std::string::npos);
   EXPECT_EQ(m["kiln:recipeHash"], kiln::hash_hex(m["kiln:recipe"]));
   EXPECT_FALSE(m["kiln:version"].empty());
   EXPECT_NE(m["kiln:axes"].find("downwards"), std::string::npos);
@@ -65,8 +67,10 @@ TEST(Bake, HeaderCarriesVersionRecipeAndItsHash) {
 
 TEST(Bake, WrittenFileReadsBackAsTheComputedImage) {
   fs::path dir = fresh_dir("readback");
-  auto job = job_in(dir, "[bake.f]\nkind = \"noise\"\nsize = 64\noutput = \"f.exr\"\n"
-                         "[bake.h]\nkind = \"noise\"\nsize = 64\nformat = \"half\"\ncompression = \"piz\"\noutput = \"h.exr\"\n");
+  auto job =
+      job_in(dir,
+             "[bake.f]\nkind = \"noise\"\nsize = 64\noutput = \"f.exr\"\n"
+             "[bake.h]\nkind = \"noise\"\nsize = 64\nformat = \"half\"\ncompression = \"piz\"\noutput = \"h.exr\"\n");
   test_session().bake(job, {});
   auto expect = test_session().compute(job, "f");
   auto f = kiln::io::read_image(dir / "f.exr");
@@ -79,9 +83,10 @@ TEST(Bake, WrittenFileReadsBackAsTheComputedImage) {
 
 TEST(Bake, TargetsBakeOnlyWhatTheyNeedAndTheReportSaysSo) {
   fs::path dir = fresh_dir("targets");
-  auto job = job_in(dir, "[bake.a]\nkind = \"noise\"\nsize = 16\noutput = \"a.exr\"\n"
-                         "[bake.b]\nkind = \"noise\"\nsize = 16\noutput = \"b.exr\"\n"
-                         "[bake.c]\nkind = \"noise\"\nsize = 16\n");
+  auto job = job_in(dir,
+                    "[bake.a]\nkind = \"noise\"\nsize = 16\noutput = \"a.exr\"\n"
+                    "[bake.b]\nkind = \"noise\"\nsize = 16\noutput = \"b.exr\"\n"
+                    "[bake.c]\nkind = \"noise\"\nsize = 16\n");
   auto report = test_session().bake(job, {"b"});
   ASSERT_EQ(report.tasks.size(), 3u);
   EXPECT_EQ(report.tasks[0].status, "skipped");
@@ -129,8 +134,9 @@ TEST(Bake, IntermediatesFeedTheirConsumersFromMemory) {
       h.at(i, j, 0) = float(0.5 * u * u);
     }
   kiln::io::write_exr(dir / "h.exr", h, {});
-  auto job = job_in(dir, "[bake.slope]\nkind = \"bump\"\ninput = \"h.exr\"\nwrap = \"clamp\"\n"
-                         "[bake.curvature]\nkind = \"bump\"\ninput = \"slope\"\nwrap = \"clamp\"\noutput = \"c.exr\"\n");
+  auto job = job_in(dir,
+                    "[bake.slope]\nkind = \"bump\"\ninput = \"h.exr\"\nwrap = \"clamp\"\n"
+                    "[bake.curvature]\nkind = \"bump\"\ninput = \"slope\"\nwrap = \"clamp\"\noutput = \"c.exr\"\n");
   auto report = test_session().bake(job, {});
   EXPECT_EQ(report.tasks[0].status, "baked");
   EXPECT_TRUE(report.tasks[0].outputs.empty());
@@ -154,9 +160,10 @@ TEST(Bake, RecipeCoversInputEntriesAndFileContents) {
   h.channels = {"Y"};
   h.pixels.assign(256, 0.25f);
   kiln::io::write_exr(dir / "h.exr", h, {});
-  auto job = job_in(dir, "[bake.n]\nkind = \"noise\"\nsize = 16\noctaves = 3\n"
-                         "[bake.from_noise]\nkind = \"bump\"\ninput = \"n\"\noutput = \"a.exr\"\n"
-                         "[bake.from_file]\nkind = \"bump\"\ninput = \"h.exr\"\noutput = \"b.exr\"\n");
+  auto job = job_in(dir,
+                    "[bake.n]\nkind = \"noise\"\nsize = 16\noctaves = 3\n"
+                    "[bake.from_noise]\nkind = \"bump\"\ninput = \"n\"\noutput = \"a.exr\"\n"
+                    "[bake.from_file]\nkind = \"bump\"\ninput = \"h.exr\"\noutput = \"b.exr\"\n");
   auto attrs = [&](const char* file) {
     auto a = kiln::io::read_exr_string_attributes(dir / file);
     return std::map<std::string, std::string>(a.begin(), a.end());

@@ -47,13 +47,18 @@ kiln::io::Image bump(const fs::path& input, Flags flags) {
 struct Wave {  // A sin(2 pi f u) cos(2 pi g v) and its derivatives per unit u and v
   double a = 0.1, f = 3, g = 2;
   double h(double u, double v) const { return a * std::sin(2 * kPi * f * u) * std::cos(2 * kPi * g * v); }
-  double du(double u, double v) const { return a * 2 * kPi * f * std::cos(2 * kPi * f * u) * std::cos(2 * kPi * g * v); }
-  double dv(double u, double v) const { return -a * 2 * kPi * g * std::sin(2 * kPi * f * u) * std::sin(2 * kPi * g * v); }
+  double du(double u, double v) const {
+    return a * 2 * kPi * f * std::cos(2 * kPi * f * u) * std::cos(2 * kPi * g * v);
+  }
+  double dv(double u, double v) const {
+    return -a * 2 * kPi * g * std::sin(2 * kPi * f * u) * std::sin(2 * kPi * g * v);
+  }
 };
 
 double wave_error(const std::string& filter, int n) {
   Wave w;
-  auto img = bump(height_file(kiln::cat("wave", n), n, n, [&](double u, double v) { return w.h(u, v); }), {{"filter", filter}});
+  auto img = bump(height_file(kiln::cat("wave", n), n, n, [&](double u, double v) { return w.h(u, v); }),
+                  {{"filter", filter}});
   double worst = 0;
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i) {
@@ -69,8 +74,8 @@ double wave_error(const std::string& filter, int n) {
 // (the tolerance: within 0.3). At 128 texels the truncation error (~3e-5 for central4)
 // is still ~20x the float rounding of the differences, so the order is not masked by rounding.
 TEST(Bump, ConvergenceOrderOfEachFilter) {
-  for (auto [filter, order] : std::vector<std::pair<std::string, double>>{
-           {"central", 2}, {"central4", 4}, {"sobel", 2}, {"scharr", 2}}) {
+  for (auto [filter, order] :
+       std::vector<std::pair<std::string, double>>{{"central", 2}, {"central4", 4}, {"sobel", 2}, {"scharr", 2}}) {
     double e64 = wave_error(filter, 64), e128 = wave_error(filter, 128);
     double measured = std::log2(e64 / e128);
     EXPECT_NEAR(measured, order, 0.3) << filter << ": " << e64 << " -> " << e128;
@@ -163,9 +168,7 @@ TEST(Bump, NoiseInputUsesTheAnalyticGradientAndMatchesDifferences) {
       "[bake.differenced]\nkind = \"bump\"\ninput = \"n.exr\"\nheight_scale = 0.5\n";
   fs::path dir = scratch_dir() / "fused";
   fs::create_directories(dir);
-  {
-    std::ofstream(dir / "job.toml") << job_text;
-  }
+  { std::ofstream(dir / "job.toml") << job_text; }
   auto job = kiln::load_job(dir / "job.toml", {});
   auto report = test_session().bake(job, {"n"});
   auto fused = test_session().compute(job, "fused");
@@ -222,7 +225,9 @@ Vec torus_normal(double u, double v) {
   return {std::cos(psi) * std::cos(phi), -std::cos(psi) * std::sin(phi), -std::sin(psi)};
 }
 
-double angle_degrees(Vec a, Vec b) { return std::atan2(std::sqrt(dot(cross(a, b), cross(a, b))), dot(a, b)) * 180 / kPi; }
+double angle_degrees(Vec a, Vec b) {
+  return std::atan2(std::sqrt(dot(cross(a, b), cross(a, b))), dot(a, b)) * 180 / kPi;
+}
 
 }  // namespace
 
@@ -233,11 +238,13 @@ TEST(Bump, ExactTorusNormalsMatchTheDisplacedSurface) {
   const double R = 1, r = 0.25, scale = 0.02;
   auto h = [](double u, double v) { return std::sin(2 * kPi * 2 * u) * std::cos(2 * kPi * 3 * v); };
   fs::path file = height_file("torus", 512, 256, h);
-  auto img = bump(file, {{"surface", "torus"}, {"radius", "1"}, {"minor_radius", "0.25"}, {"map", "object_normal"},
-                         {"height_scale", "0.02"}, {"angle", "true"}});
-  auto displaced = [&](double u, double v) {
-    return torus_point(u, v, R, r) + torus_normal(u, v) * (scale * h(u, v));
-  };
+  auto img = bump(file, {{"surface", "torus"},
+                         {"radius", "1"},
+                         {"minor_radius", "0.25"},
+                         {"map", "object_normal"},
+                         {"height_scale", "0.02"},
+                         {"angle", "true"}});
+  auto displaced = [&](double u, double v) { return torus_point(u, v, R, r) + torus_normal(u, v) * (scale * h(u, v)); };
   double worst = 0, blinn_gap = 0;
   const double d = 1e-5;
   for (int j = 0; j < 256; j += 3)
@@ -260,8 +267,11 @@ TEST(Bump, BlinnErrorMatchesItsFirstOrderSize) {
   const double r = 0.25, scale = 0.005;
   auto h = [](double, double v) { return std::cos(2 * kPi * 3 * v); };
   fs::path file = height_file("torus_v", 64, 512, h);
-  auto img = bump(file, {{"surface", "torus"}, {"minor_radius", "0.25"}, {"map", "object_normal"},
-                         {"height_scale", "0.005"}, {"angle", "true"}});
+  auto img = bump(file, {{"surface", "torus"},
+                         {"minor_radius", "0.25"},
+                         {"map", "object_normal"},
+                         {"height_scale", "0.005"},
+                         {"angle", "true"}});
   int checked = 0;
   for (int j = 0; j < 512; ++j) {
     double v = (j + 0.5) / 512;
@@ -453,20 +463,25 @@ double worst_exact_normal_error(const kiln::io::Image& img, const std::function<
 TEST(Bump, ExactCylinderAndSphereNormalsMatchTheDisplacedSurface) {
   const double scale = 0.02;
   auto hc = [](double u, double v) { return std::sin(2 * kPi * 2 * u) * std::cos(kPi * 3 * v); };
-  auto cyl = bump(height_file("cylinder", 512, 256, hc), {{"surface", "cylinder"}, {"radius", "0.5"}, {"length", "2"},
-                                                          {"map", "object_normal"}, {"height_scale", "0.02"}});
-  EXPECT_LE(worst_exact_normal_error(cyl, [&](double u, double v) {
-              return cylinder_point(u, v, 0.5, 2) + cylinder_normal(u, v) * (scale * hc(u, v));
-            }), 1e-4);
+  auto cyl = bump(height_file("cylinder", 512, 256, hc), {{"surface", "cylinder"},
+                                                          {"radius", "0.5"},
+                                                          {"length", "2"},
+                                                          {"map", "object_normal"},
+                                                          {"height_scale", "0.02"}});
+  EXPECT_LE(worst_exact_normal_error(cyl,
+                                     [&](double u, double v) {
+                                       return cylinder_point(u, v, 0.5, 2) + cylinder_normal(u, v) * (scale * hc(u, v));
+                                     }),
+            1e-4);
   auto hs = [](double u, double v) {
     Vec n = sphere_normal(u, v);
     return n.x * n.z + 0.5 * n.y;
   };
   auto sph = bump(height_file("sphere_smooth", 512, 256, hs),
                   {{"surface", "sphere"}, {"radius", "1.5"}, {"map", "object_normal"}, {"height_scale", "0.02"}});
-  EXPECT_LE(worst_exact_normal_error(sph, [&](double u, double v) {
-              return sphere_normal(u, v) * (1.5 + scale * hs(u, v));
-            }), 1e-4);
+  EXPECT_LE(
+      worst_exact_normal_error(sph, [&](double u, double v) { return sphere_normal(u, v) * (1.5 + scale * hs(u, v)); }),
+      1e-4);
 }
 
 // A normal map of a noise entry, through the fused path: against Perlin's reference noise,
@@ -499,8 +514,12 @@ TEST(Bump, FusedNoiseNormalMapMatchesTheReferenceGradient) {
 // a few 1e-7).
 TEST(Bump, TorusPositionsArePPlusDN) {
   auto h = [](double u, double v) { return std::cos(2 * kPi * 3 * u) * std::sin(2 * kPi * v); };
-  auto img = bump(height_file("torus_pos", 96, 48, h), {{"surface", "torus"}, {"radius", "1"}, {"minor_radius", "0.3"},
-                                                        {"map", "position"}, {"height_scale", "0.05"}, {"mid_level", "0.2"}});
+  auto img = bump(height_file("torus_pos", 96, 48, h), {{"surface", "torus"},
+                                                        {"radius", "1"},
+                                                        {"minor_radius", "0.3"},
+                                                        {"map", "position"},
+                                                        {"height_scale", "0.05"},
+                                                        {"mid_level", "0.2"}});
   double worst = 0;
   for (int j = 0; j < 48; ++j)
     for (int i = 0; i < 96; ++i) {

@@ -1,8 +1,8 @@
 // The envmap baker against an analytic environment, OpenEXR's own ImfEnvmap functions, its
 // exrenvmap tool, and itself only through round trips and seams.
-#include <gtest/gtest.h>
-#include <ImfEnvmap.h>
 #include <ImathBox.h>
+#include <ImfEnvmap.h>
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <array>
@@ -66,12 +66,12 @@ Vec3 latlong_dir(double i, double j, int w, int h) {
 // SPEC's face table: face f, sc and tc in [-1, 1] -> the direction whose major axis is f.
 Vec3 face_dir(int f, double sc, double tc) {
   switch (f) {
-    case 0: return {1, -tc, -sc};   // +X: sc = -rz, tc = -ry
-    case 1: return {-1, -tc, sc};   // -X: sc = +rz, tc = -ry
-    case 2: return {sc, 1, tc};     // +Y: sc = +rx, tc = +rz
-    case 3: return {sc, -1, -tc};   // -Y: sc = +rx, tc = -rz
-    case 4: return {sc, -tc, 1};    // +Z: sc = +rx, tc = -ry
-    default: return {-sc, -tc, -1}; // -Z: sc = -rx, tc = -ry
+    case 0: return {1, -tc, -sc};    // +X: sc = -rz, tc = -ry
+    case 1: return {-1, -tc, sc};    // -X: sc = +rz, tc = -ry
+    case 2: return {sc, 1, tc};      // +Y: sc = +rx, tc = +rz
+    case 3: return {sc, -1, -tc};    // -Y: sc = +rx, tc = -rz
+    case 4: return {sc, -tc, 1};     // +Z: sc = +rx, tc = -ry
+    default: return {-sc, -tc, -1};  // -Z: sc = -rx, tc = -ry
   }
 }
 Vec3 face_texel_dir(int f, int i, int j, int n) { return face_dir(f, (2 * i + 1.0) / n - 1, (2 * j + 1.0) / n - 1); }
@@ -150,7 +150,8 @@ TEST(Envmap, AnalyticLatLongToCubeIsAccurateAtTexelCentres) {
   std::printf("4096x2048 -> 6 x 1024^2, one bilinear tap: RMSE %.3g, max %.3g\n", e.rmse(), e.worst);
   EXPECT_LT(e.rmse(), 3e-4);
   EXPECT_LT(e.worst, 0.04);
-  Errors s = strip_errors(envmap(latlong_file("smooth4096", 4096, smooth), {{"layout", "strip"}, {"samples", "1"}}), smooth);
+  Errors s =
+      strip_errors(envmap(latlong_file("smooth4096", 4096, smooth), {{"layout", "strip"}, {"samples", "1"}}), smooth);
   std::printf("  smooth environment: RMSE %.3g, max %.3g\n", s.rmse(), s.worst);
   EXPECT_LT(s.rmse(), 1e-6);  // float rounding of the directions and taps; measured 3.4e-7
 }
@@ -203,7 +204,10 @@ TEST(Envmap, SupersamplingConvergesToTheFootprintAverage) {
 TEST(Envmap, EveryLayoutOrientsEveryFaceAsSpecified) {
   const fs::path in = latlong_file("direction1024", 1024, direction_colour);
   const int n = 64;
-  struct Place { int x, y; bool rotated; };
+  struct Place {
+    int x, y;
+    bool rotated;
+  };
   const std::vector<std::pair<std::string, std::array<Place, 6>>> layouts = {
       {"hcross", {{{2, 1, false}, {0, 1, false}, {1, 0, false}, {1, 2, false}, {1, 1, false}, {3, 1, false}}}},
       {"vcross", {{{2, 1, false}, {0, 1, false}, {1, 0, false}, {1, 2, false}, {1, 1, false}, {1, 3, true}}}},
@@ -211,7 +215,8 @@ TEST(Envmap, EveryLayoutOrientsEveryFaceAsSpecified) {
       {"faces", {{{0, 0, false}, {0, 1, false}, {0, 2, false}, {0, 3, false}, {0, 4, false}, {0, 5, false}}}},
   };
   for (const auto& [layout, places] : layouts) {
-    auto img = envmap(in, {{"layout", layout}, {"size", cat(n)}}, layout == "faces" ? "unused_{face}.exr" : "unused.exr");
+    auto img =
+        envmap(in, {{"layout", layout}, {"size", cat(n)}}, layout == "faces" ? "unused_{face}.exr" : "unused.exr");
     for (int f = 0; f < 6; ++f)
       for (auto [i, j] : {std::pair{n / 2, n / 2}, std::pair{n / 8, n / 4 + 3}}) {
         const Vec3 want = normalized(face_texel_dir(f, i, j, n));
@@ -231,9 +236,13 @@ TEST(Envmap, OpenExrLayoutMatchesImfEnvmapDirections) {
   fs::path in = scratch_dir() / "openexr_latlong.exr";
   kiln::io::ExrOptions exr;
   exr.envmap = "latlong";
-  kiln::io::write_exr(in, image_of(w, h, [&](int i, int j) {
-                        return normalized(gl_from_openexr(Imf::LatLongMap::direction(in_window, Imath::V2f(i, j))));
-                      }), exr);
+  kiln::io::write_exr(
+      in,
+      image_of(w, h,
+               [&](int i, int j) {
+                 return normalized(gl_from_openexr(Imf::LatLongMap::direction(in_window, Imath::V2f(i, j))));
+               }),
+      exr);
   auto img = envmap(in, {{"convention", "openexr"}, {"size", cat(n)}});
   ASSERT_EQ(img.width, n);
   ASSERT_EQ(img.height, 6 * n);
@@ -276,13 +285,17 @@ TEST(Envmap, OpenExrCubeMatchesExrenvmap) {
   fs::path in = scratch_dir() / "interop_latlong.exr";
   kiln::io::ExrOptions exr;
   exr.envmap = "latlong";
-  kiln::io::write_exr(in, image_of(w, h, [&](int i, int j) {
-                        return smooth(gl_from_openexr(Imf::LatLongMap::direction(in_window, Imath::V2f(i, j))));
-                      }), exr);
+  kiln::io::write_exr(
+      in,
+      image_of(w, h,
+               [&](int i, int j) {
+                 return smooth(gl_from_openexr(Imf::LatLongMap::direction(in_window, Imath::V2f(i, j))));
+               }),
+      exr);
   auto compare = [&](const std::string& filter, const std::string& samples, double tolerance, double rmse_bound) {
     const fs::path out = scratch_dir() / cat("exrenvmap_", samples, ".exr");
-    const std::string cmd = cat("exrenvmap -c -w ", n, " -f ", filter, " -z none ", in.string(), " ", out.string(),
-                                " > /dev/null");
+    const std::string cmd =
+        cat("exrenvmap -c -w ", n, " -f ", filter, " -z none ", in.string(), " ", out.string(), " > /dev/null");
     ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
     const kiln::io::Image theirs = kiln::io::read_image(out);
     const kiln::io::Image ours = envmap(in, {{"convention", "openexr"}, {"size", cat(n)}, {"samples", samples}});
@@ -299,8 +312,8 @@ TEST(Envmap, OpenExrCubeMatchesExrenvmap) {
         }
         e.add(a, b);
       }
-    std::printf("kiln samples = %s vs exrenvmap -f %s: RMSE %.3g, max %.3g\n", samples.c_str(), filter.c_str(), e.rmse(),
-                e.worst);
+    std::printf("kiln samples = %s vs exrenvmap -f %s: RMSE %.3g, max %.3g\n", samples.c_str(), filter.c_str(),
+                e.rmse(), e.worst);
     EXPECT_LT(e.worst, tolerance);
     EXPECT_LT(e.rmse(), rmse_bound);
   };
@@ -322,7 +335,8 @@ TEST(Envmap, RoundTripsStayWithinTheirInterpolationError) {
   ASSERT_EQ(back.height, 512);
   Errors e;
   for (int j = 0; j < 512; ++j)
-    for (int i = 0; i < 1024; ++i) e.add({back.at(i, j, 0), back.at(i, j, 1), back.at(i, j, 2)}, smooth(latlong_dir(i, j, 1024, 512)));
+    for (int i = 0; i < 1024; ++i)
+      e.add({back.at(i, j, 0), back.at(i, j, 1), back.at(i, j, 2)}, smooth(latlong_dir(i, j, 1024, 512)));
   std::printf("lat-long -> cube -> lat-long: RMSE %.3g, max %.3g\n", e.rmse(), e.worst);
   EXPECT_LT(e.rmse(), 1.5e-5);  // measured 5.2e-6
   EXPECT_LT(e.worst, 1e-3);     // measured 4.5e-4, next to the poles
@@ -358,17 +372,20 @@ TEST(Envmap, FacesAreContinuousAcrossEveryEdge) {
   auto locate = [&](const Vec3& d, int& f, int& i, int& j) {  // SPEC's major-axis rule
     const double ax = std::fabs(d[0]), ay = std::fabs(d[1]), az = std::fabs(d[2]);
     double sc, tc, ma;
-    if (ax >= ay && ax >= az) f = d[0] > 0 ? 0 : 1, ma = ax, sc = d[0] > 0 ? -d[2] : d[2], tc = -d[1];
-    else if (ay >= az) f = d[1] > 0 ? 2 : 3, ma = ay, sc = d[0], tc = d[1] > 0 ? d[2] : -d[2];
-    else f = d[2] > 0 ? 4 : 5, ma = az, sc = d[2] > 0 ? d[0] : -d[0], tc = -d[1];
+    if (ax >= ay && ax >= az)
+      f = d[0] > 0 ? 0 : 1, ma = ax, sc = d[0] > 0 ? -d[2] : d[2], tc = -d[1];
+    else if (ay >= az)
+      f = d[1] > 0 ? 2 : 3, ma = ay, sc = d[0], tc = d[1] > 0 ? d[2] : -d[2];
+    else
+      f = d[2] > 0 ? 4 : 5, ma = az, sc = d[2] > 0 ? d[0] : -d[0], tc = -d[1];
     i = std::clamp(int(std::floor((sc / ma + 1) / 2 * n)), 0, n - 1);
     j = std::clamp(int(std::floor((tc / ma + 1) / 2 * n)), 0, n - 1);
   };
   double seam = 0, interior = 0;
   for (int f = 0; f < 6; ++f)
     for (int k = 0; k < n; ++k)
-      for (auto [i, j, di, dj] : {std::array{0, k, -1, 0}, std::array{n - 1, k, 1, 0}, std::array{k, 0, 0, -1},
-                                  std::array{k, n - 1, 0, 1}}) {
+      for (auto [i, j, di, dj] :
+           {std::array{0, k, -1, 0}, std::array{n - 1, k, 1, 0}, std::array{k, 0, 0, -1}, std::array{k, n - 1, 0, 1}}) {
         int g, gi, gj;
         locate(face_dir(f, (2 * (i + di) + 1.0) / n - 1, (2 * (j + dj) + 1.0) / n - 1), g, gi, gj);
         ASSERT_NE(g, f);
@@ -390,7 +407,8 @@ TEST(Envmap, RotateAndMirrorMoveTheContentAsDocumented) {
   for (int j = 0; j < h; ++j)
     for (int i = 0; i < w; ++i)
       for (int c = 0; c < 3; ++c) {
-        worst_turned = std::max(worst_turned, double(std::fabs(turned.at(i, j, c) - src.at((i - w / 4 + w) % w, j, c))));
+        worst_turned =
+            std::max(worst_turned, double(std::fabs(turned.at(i, j, c) - src.at((i - w / 4 + w) % w, j, c))));
         worst_mirrored = std::max(worst_mirrored, double(std::fabs(mirrored.at(i, j, c) - src.at(w - 1 - i, j, c))));
       }
   EXPECT_LT(worst_turned, 1e-4);  // taps land on texel centres up to float rounding of the angles
@@ -443,7 +461,8 @@ TEST(EnvmapStress, EdgesCornersAndPolesAreFiniteAndSeamless) {
           const auto face = Imf::CubeMapFace(f);
           const Vec3 d = normalized(gl_from_openexr(Imf::CubeMap::direction(face, window, Imath::V2f(i, j))));
           const Imath::V2f pos = Imf::CubeMap::pixelPosition(face, window, Imath::V2f(i, j));
-          const Vec3 v = {cube.at(int(pos.x + 0.5f), int(pos.y + 0.5f), 0), cube.at(int(pos.x + 0.5f), int(pos.y + 0.5f), 1),
+          const Vec3 v = {cube.at(int(pos.x + 0.5f), int(pos.y + 0.5f), 0),
+                          cube.at(int(pos.x + 0.5f), int(pos.y + 0.5f), 1),
                           cube.at(int(pos.x + 0.5f), int(pos.y + 0.5f), 2)};
           shared[{std::lround(d[0] * 1e6), std::lround(d[1] * 1e6), std::lround(d[2] * 1e6)}].push_back(v);
           const Vec3 want = smooth(d);

@@ -2,10 +2,10 @@
 // result: the same bakes with bands of 256 KiB and of the default 64 MiB are bit for bit equal.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
-#include <unistd.h>
 
 #include "gpu_environment.h"
 #include "kiln/core/text.h"
@@ -27,7 +27,8 @@ kiln::io::Image bake(kiln::Session& session, const std::string& kind, const Flag
 // both sides of every band boundary match the double reference as texels near the origin do.
 TEST(Limits, NoiseLargerThanOneBindingBakesInBandsExactly) {
   const int w = 16384, h = 4096;
-  auto img = bake(test_session(), "noise", {{"size", kiln::cat(w, ",", h)}, {"frequency", "64,16"}, {"origin", "0,0,0.5"}});
+  auto img =
+      bake(test_session(), "noise", {{"size", kiln::cat(w, ",", h)}, {"frequency", "64,16"}, {"origin", "0,0,0.5"}});
   ASSERT_GT(std::uint64_t(w) * h * 4, test_session().gpu().info().limits.max_storage_buffer_range);
   const int per_band = int((64u << 20) / (std::uint64_t(w) * 4));
   double worst = 0;

@@ -4,8 +4,8 @@
 #include <cmath>
 
 #include "gpu_environment.h"
-#include "kiln/core/text.h"
 #include "kiln/bakers/noise.h"
+#include "kiln/core/text.h"
 #include "perlin_reference.h"
 
 using Flags = std::vector<std::pair<std::string, std::string>>;
@@ -24,7 +24,9 @@ double reference_fbm(double x, double y, double z, int octaves, double lacunarit
   double sum = 0, amp = 1, scale = 1;
   for (int k = 0; k < octaves; ++k) {
     double n = ref::perlin(scale * x + offset(k, 0), scale * y + offset(k, 1), scale * z + offset(k, 2));
-    sum += amp * (fractal == "fbm" ? n : fractal == "turbulence" ? std::fabs(n) : (1 - std::fabs(n)) * (1 - std::fabs(n)));
+    sum += amp * (fractal == "fbm"          ? n
+                  : fractal == "turbulence" ? std::fabs(n)
+                                            : (1 - std::fabs(n)) * (1 - std::fabs(n)));
     amp *= gain;
     scale *= lacunarity;
   }
@@ -68,8 +70,7 @@ TEST(Noise, MatchesPerlinsReferenceAtFloatExactCoordinates) {
 TEST(Noise, FarOriginsAreAsAccurateAsTheOrigin) {
   for (double far : {1048576.0, 16777216.0}) {
     const double ox = far + 0.1, oy = far - 0.3, oz = 0.7;
-    auto img = bake_noise_flags({{"size", "128"}, {"frequency", "5"},
-                                 {"origin", kiln::cat(ox, ",", oy, ",", oz)}});
+    auto img = bake_noise_flags({{"size", "128"}, {"frequency", "5"}, {"origin", kiln::cat(ox, ",", oy, ",", oz)}});
     Grid g{128, 128, 5, 5, ox, oy, oz};
     EXPECT_LE(max_error(img, g, [&](double x, double y) { return ref::perlin(x, y, oz); }), 1e-6) << far;
   }
@@ -79,8 +80,13 @@ TEST(Noise, FarOriginsAreAsAccurateAsTheOrigin) {
 // rounding (<= 6e-8 cells) on top of the one-octave error, and amplitudes sum to < 2: 1e-6.
 TEST(Noise, FbmTurbulenceAndRidgedMatchTheReferenceSums) {
   for (const char* fractal : {"fbm", "turbulence", "ridged"}) {
-    auto img = bake_noise_flags({{"size", "128"}, {"frequency", "4"}, {"octaves", "6"}, {"lacunarity", "2"},
-                                 {"gain", "0.5"}, {"fractal", fractal}, {"origin", "0.25,0.5,0.125"}});
+    auto img = bake_noise_flags({{"size", "128"},
+                                 {"frequency", "4"},
+                                 {"octaves", "6"},
+                                 {"lacunarity", "2"},
+                                 {"gain", "0.5"},
+                                 {"fractal", fractal},
+                                 {"origin", "0.25,0.5,0.125"}});
     Grid g{128, 128, 4, 4, 0.25, 0.5, 0.125};
     double err = max_error(img, g, [&](double x, double y) { return reference_fbm(x, y, 0.125, 6, 2, 0.5, fractal); });
     EXPECT_LE(err, 1e-6) << fractal;
@@ -88,8 +94,8 @@ TEST(Noise, FbmTurbulenceAndRidgedMatchTheReferenceSums) {
 }
 
 TEST(Noise, NonIntegerLacunarityFollowsTheSameDefinition) {
-  auto img = bake_noise_flags({{"size", "96"}, {"frequency", "3"}, {"octaves", "4"}, {"lacunarity", "1.7"},
-                               {"gain", "0.6"}});
+  auto img =
+      bake_noise_flags({{"size", "96"}, {"frequency", "3"}, {"octaves", "4"}, {"lacunarity", "1.7"}, {"gain", "0.6"}});
   Grid g{96, 96, 3, 3, 0, 0, 0};
   EXPECT_LE(max_error(img, g, [&](double x, double y) { return reference_fbm(x, y, 0, 4, 1.7, 0.6); }), 1e-6);
 }
@@ -100,7 +106,8 @@ TEST(Noise, SeededPermutationMatchesTheReferenceWithThatTable) {
   std::copy(perm.begin(), perm.end(), table);
   auto img = bake_noise_flags({{"size", "128"}, {"frequency", "6"}, {"permutation", "7"}, {"origin", "0,0,0.5"}});
   Grid g{128, 128, 6, 6, 0, 0, 0.5};
-  EXPECT_LE(max_error(img, g, [&](double x, double y) { return ref::perlin_periodic(table, x, y, 0.5, 256, 256); }), 3e-7);
+  EXPECT_LE(max_error(img, g, [&](double x, double y) { return ref::perlin_periodic(table, x, y, 0.5, 256, 256); }),
+            3e-7);
   auto reference = bake_noise_flags({{"size", "128"}, {"frequency", "6"}, {"origin", "0,0,0.5"}});
   EXPECT_NE(img.pixels, reference.pixels);
 }
@@ -118,14 +125,17 @@ TEST(Noise, TileableMatchesThePeriodicReference) {
 TEST(Noise, TileablePeriodsAbove256MatchThePeriodicReference) {
   int table[256];
   std::copy(ref::kPerlinPermutation, ref::kPerlinPermutation + 256, table);
-  auto img = bake_noise_flags({{"size", "1200,512"}, {"frequency", "300,256"}, {"tileable", "true"}, {"origin", "0,0,0.5"}});
+  auto img =
+      bake_noise_flags({{"size", "1200,512"}, {"frequency", "300,256"}, {"tileable", "true"}, {"origin", "0,0,0.5"}});
   Grid g{1200, 512, 300, 256, 0, 0, 0.5};
-  EXPECT_LE(max_error(img, g, [&](double x, double y) { return ref::perlin_periodic(table, x, y, 0.5, 300, 256); }), 3e-7);
+  EXPECT_LE(max_error(img, g, [&](double x, double y) { return ref::perlin_periodic(table, x, y, 0.5, 300, 256); }),
+            3e-7);
   // The seam between the last and first column is an ordinary neighbour step.
   double seam = 0, interior = 0;
   for (int j = 0; j < 512; ++j) {
     seam = std::max(seam, double(std::fabs(img.at(0, j, 0) - img.at(1199, j, 0))));
-    for (int i = 0; i + 1 < 1200; ++i) interior = std::max(interior, double(std::fabs(img.at(i + 1, j, 0) - img.at(i, j, 0))));
+    for (int i = 0; i + 1 < 1200; ++i)
+      interior = std::max(interior, double(std::fabs(img.at(i + 1, j, 0) - img.at(i, j, 0))));
   }
   EXPECT_LE(seam, interior);
 }
@@ -158,7 +168,8 @@ TEST(Noise, TileableSeamIsNoLargerThanInteriorSteps) {
   // A non-tileable texture of the same frequency does not wrap: its seam is a jump.
   auto open = bake_noise_flags({{"size", "128"}, {"frequency", "5.5"}, {"octaves", "4"}});
   double open_seam = 0;
-  for (int k = 0; k < 128; ++k) open_seam = std::max(open_seam, double(std::fabs(open.at(0, k, 0) - open.at(127, k, 0))));
+  for (int k = 0; k < 128; ++k)
+    open_seam = std::max(open_seam, double(std::fabs(open.at(0, k, 0) - open.at(127, k, 0))));
   EXPECT_GT(open_seam, 2 * interior);
 }
 
@@ -167,8 +178,8 @@ TEST(Noise, TileableSeamIsNoLargerThanInteriorSteps) {
 // ~12 cells/unit x gradient ~3 rounds to ~1e-5; tolerance 3e-5 absolute (values reach ~20).
 TEST(Noise, AnalyticDerivativesMatchCentralDifferencesOfTheReference) {
   const int n = 64;
-  auto img = bake_noise_flags({{"size", "64"}, {"frequency", "4"}, {"octaves", "3"}, {"derivatives", "true"},
-                               {"origin", "0.5,0.25,0.3"}});
+  auto img = bake_noise_flags(
+      {{"size", "64"}, {"frequency", "4"}, {"octaves", "3"}, {"derivatives", "true"}, {"origin", "0.5,0.25,0.3"}});
   ASSERT_EQ(img.channels, (std::vector<std::string>{"Y", "dYdu", "dYdv"}));
   const double h = 1e-5;
   auto f = [&](double u, double v) { return reference_fbm(0.5 + 4 * u, 0.25 + 4 * v, 0.3, 3, 2, 0.5); };
@@ -191,8 +202,12 @@ TEST(Noise, AnalyticDerivativesMatchCentralDifferencesOfTheReference) {
 TEST(Noise, DerivativesOfTurbulenceAndRidgedFollowTheChainRule) {
   for (const char* fractal : {"turbulence", "ridged"}) {
     const int n = 48;
-    auto img = bake_noise_flags({{"size", "48"}, {"frequency", "3"}, {"octaves", "2"}, {"fractal", fractal},
-                                 {"derivatives", "true"}, {"origin", "0.1,0.2,0.3"}});
+    auto img = bake_noise_flags({{"size", "48"},
+                                 {"frequency", "3"},
+                                 {"octaves", "2"},
+                                 {"fractal", fractal},
+                                 {"derivatives", "true"},
+                                 {"origin", "0.1,0.2,0.3"}});
     const double h = 1e-6;
     auto f = [&](double u, double v) { return reference_fbm(0.1 + 3 * u, 0.2 + 3 * v, 0.3, 2, 2, 0.5, fractal); };
     int checked = 0;
@@ -230,7 +245,8 @@ TEST(Noise, BandBoundariesAreSeamless) {
   ASSERT_LT(rows_per_band, 2560);
   double worst = 0;
   for (int j : {0, rows_per_band - 1, rows_per_band, rows_per_band + 1, 2559})
-    for (int i = 0; i < 2560; i += 3) worst = std::max(worst, std::fabs(img.at(i, j, 0) - ref::perlin(g.x(i), g.y(j), 0.5)));
+    for (int i = 0; i < 2560; i += 3)
+      worst = std::max(worst, std::fabs(img.at(i, j, 0) - ref::perlin(g.x(i), g.y(j), 0.5)));
   EXPECT_LE(worst, 3e-7);
 }
 
@@ -248,12 +264,16 @@ TEST(NoiseStress, OriginsOutToTwoToTheThirtyStayExact) {
 
 // Octaves up to where float runs out: the last octave that kiln accepts (2^23 lattice cells
 // across; one more is refused, with the octave named, by the CLI test) is finite everywhere and
-// still matches the double reference: its coordinates reach float's 2^-24 relative spacing, 
+// still matches the double reference: its coordinates reach float's 2^-24 relative spacing,
 // yet the split into an exact lattice cell and a float fraction keeps every octave at the
 // fraction's precision (measured 4e-7; bound 2e-6).
 TEST(NoiseStress, OctavesToTheFloatLimitStayFiniteAndBounded) {
-  auto img = bake_noise_flags({{"size", "64"}, {"frequency", "4"}, {"octaves", "21"}, {"lacunarity", "2"},
-                               {"gain", "0.5"}, {"origin", "0.25,0.5,0.125"}});
+  auto img = bake_noise_flags({{"size", "64"},
+                               {"frequency", "4"},
+                               {"octaves", "21"},
+                               {"lacunarity", "2"},
+                               {"gain", "0.5"},
+                               {"origin", "0.25,0.5,0.125"}});
   Grid g{64, 64, 4, 4, 0.25, 0.5, 0.125};
   double most = 0;
   for (float v : img.pixels) {

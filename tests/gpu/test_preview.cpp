@@ -45,7 +45,8 @@ Vec3 smooth_sky(const Vec3& d) {
   return {1 + 0.5 * d[0] + 0.3 * d[1] * d[1], 0.7 - 0.2 * d[2] + 0.1 * d[0] * d[1], 0.4 + 0.25 * d[1]};
 }
 
-PreviewRender render(const PreviewScene& s, const io::Image& env, const BumpTexels* bump = nullptr, bool gbuffer = false) {
+PreviewRender render(const PreviewScene& s, const io::Image& env, const BumpTexels* bump = nullptr,
+                     bool gbuffer = false) {
   return render_preview(test_session().gpu(), s, env, latlong_layout(env.width, env.height, false), bump, gbuffer);
 }
 
@@ -90,7 +91,8 @@ TEST(Preview, MirrorSphereInConstantEnvironmentIsThatConstant) {
   s.camera.fov_degrees = 60;
   const EnvLayout ll = latlong_layout(64, 32, false);
   for (const EnvLayout& layout : {ll, cube_layout(CubeLayout::HCross, 16), cube_layout(CubeLayout::OpenExr, 16)}) {
-    const io::Image map = layout.mapping == EnvMapping::LatLong ? env : convert_envmap(test_session().gpu(), env, ll, layout, {1}).image;
+    const io::Image map =
+        layout.mapping == EnvMapping::LatLong ? env : convert_envmap(test_session().gpu(), env, ll, layout, {1}).image;
     const PreviewRender r = render_preview(test_session().gpu(), s, map, layout);
     int hits = 0;
     for (int y = 0; y < 64; ++y)
@@ -221,8 +223,9 @@ TEST(Preview, BlinnEqualsExactOnAPlane) {
   for (int y = 0; y < 32; ++y)
     for (int x = 0; x < 32; ++x) {
       const double u = (x + 0.5) / 32, v = (y + 0.5) / 32;
-      waves.d_du_dv.insert(waves.d_du_dv.end(), {float(0.02 * std::sin(2 * kPi * u)), float(0.04 * kPi * std::cos(2 * kPi * u)),
-                                                 float(0.1 * std::cos(2 * kPi * v))});
+      waves.d_du_dv.insert(waves.d_du_dv.end(),
+                           {float(0.02 * std::sin(2 * kPi * u)), float(0.04 * kPi * std::cos(2 * kPi * u)),
+                            float(0.1 * std::cos(2 * kPi * v))});
     }
   PreviewScene s;
   s.object = PreviewObject::Plane;
@@ -246,7 +249,8 @@ TEST(Preview, BlinnEqualsExactOnAPlane) {
 TEST(Preview, MirrorBallEqualsTheSphereMap) {
   const io::Image env = latlong_of(1024, smooth_sky);
   const int n = 128;
-  const EnvmapResult map = convert_envmap(test_session().gpu(), env, latlong_layout(1024, 512, false), sphere_layout(n), {1});
+  const EnvmapResult map =
+      convert_envmap(test_session().gpu(), env, latlong_layout(1024, 512, false), sphere_layout(n), {1});
   PreviewScene s = head_on_sphere(n);
   const PreviewRender ortho = render(s, env);
   s.camera.orthographic = false;
@@ -312,12 +316,14 @@ TEST(Preview, TeapotPointsAndNormalsMatchItsBezierPatches) {
   };
   auto dbern = [](double t, int i) {
     const double c[4] = {1, 3, 3, 1};
-    return c[i] * ((i ? i * std::pow(t, i - 1) : 0) * std::pow(1 - t, 3 - i) - (3 - i ? (3 - i) * std::pow(1 - t, 2 - i) : 0) * std::pow(t, i));
+    return c[i] * ((i ? i * std::pow(t, i - 1) : 0) * std::pow(1 - t, 3 - i) -
+                   (3 - i ? (3 - i) * std::pow(1 - t, 2 - i) : 0) * std::pow(t, i));
   };
   // The camera's rays in double, as preview.cpp builds them.
   const Vec3 f = normalized({s.camera.target[0] - 4, s.camera.target[1] - 5, s.camera.target[2] - 9});
   const Vec3 right = normalized({f[1] * 0 - f[2] * 1, f[2] * 0 - f[0] * 0, f[0] * 1 - f[1] * 0});
-  const Vec3 up = {right[1] * f[2] - right[2] * f[1], right[2] * f[0] - right[0] * f[2], right[0] * f[1] - right[1] * f[0]};
+  const Vec3 up = {right[1] * f[2] - right[2] * f[1], right[2] * f[0] - right[0] * f[2],
+                   right[0] * f[1] - right[1] * f[0]};
   const double ty = std::tan(20 * kPi / 180), tx = ty * 160 / 120;
   int hits = 0, holes = 0;
   double worst_point = 0, worst_normal = 0;
@@ -346,12 +352,14 @@ TEST(Preview, TeapotPointsAndNormalsMatchItsBezierPatches) {
       const Vec3 d = normalized({f[0] + ndx * right[0] + ndy * up[0], f[1] + ndx * right[1] + ndy * up[1],
                                  f[2] + ndx * right[2] + ndy * up[2]});
       const Vec3 on_ray = {4 + g[3] * d[0], 5 + g[3] * d[1], 9 + g[3] * d[2]};
-      worst_point = std::max(worst_point, std::sqrt(std::pow(on_ray[0] - point[0], 2) + std::pow(on_ray[1] - point[1], 2) +
-                                                    std::pow(on_ray[2] - point[2], 2)));
+      worst_point =
+          std::max(worst_point, std::sqrt(std::pow(on_ray[0] - point[0], 2) + std::pow(on_ray[1] - point[1], 2) +
+                                          std::pow(on_ray[2] - point[2], 2)));
       Vec3 n = {pu[1] * pv[2] - pu[2] * pv[1], pu[2] * pv[0] - pu[0] * pv[2], pu[0] * pv[1] - pu[1] * pv[0]};
       if (std::sqrt(dot(n, n)) < 1e-3) continue;  // by a collapsed edge the normal is a limit: skip
       n = normalized(n);
-      worst_normal = std::max(worst_normal, std::sqrt(std::pow(g[0] - n[0], 2) + std::pow(g[1] - n[1], 2) + std::pow(g[2] - n[2], 2)));
+      worst_normal = std::max(
+          worst_normal, std::sqrt(std::pow(g[0] - n[0], 2) + std::pow(g[1] - n[1], 2) + std::pow(g[2] - n[2], 2)));
     }
   std::printf("teapot: %d hits, %d holes; point off the ray and patch %.2e, normal %.2e\n", hits, holes, worst_point,
               worst_normal);
@@ -410,14 +418,18 @@ TEST(Preview, GlassSphereMatchesExactRefraction) {
       const Vec3 d = {0, 0, -1}, m = {px, py, std::sqrt(1 - r2)};
       const Vec3 t1 = refract(d, m, 1 / 1.5);
       const double chord = -2 * dot(m, t1);
-      const Vec3 p2 = {m[0] + chord * t1[0], m[1] + chord * t1[1], m[2] + chord * t1[2]}, inward = {-p2[0], -p2[1], -p2[2]};
+      const Vec3 p2 = {m[0] + chord * t1[0], m[1] + chord * t1[1], m[2] + chord * t1[2]},
+                 inward = {-p2[0], -p2[1], -p2[2]};
       const double f1 = fresnel(m[2], 1, 1.5), f2 = fresnel(dot(t1, p2), 1.5, 1);
-      const Vec3 a = smooth_sky(reflect(d, m)), b = smooth_sky(refract(t1, inward, 1.5)), c = smooth_sky(reflect(t1, inward));
+      const Vec3 a = smooth_sky(reflect(d, m)), b = smooth_sky(refract(t1, inward, 1.5)),
+                 c = smooth_sky(reflect(t1, inward));
       for (int k = 0; k < 3; ++k) {
         const double want = f1 * a[k] + (1 - f1) * ((1 - f2) * b[k] + f2 * c[k]);
         const double e = std::pow(r.colour.at(x, y, k) - want, 2);
-        if (r2 < 0.81) inner += e, ++inner_n;
-        else outer += e, ++outer_n;
+        if (r2 < 0.81)
+          inner += e, ++inner_n;
+        else
+          outer += e, ++outer_n;
       }
     }
   const double inner_rmse = std::sqrt(inner / inner_n), outer_rmse = std::sqrt(outer / outer_n);

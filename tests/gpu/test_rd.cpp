@@ -70,18 +70,25 @@ TEST(Rd, CosineModeDecaysByTheExactEulerFactor) {
   });
   for (const char* stencil : {"5-point", "9-point"}) {
     const double cx = std::cos(tx), cy = std::cos(ty);
-    const double lambda = std::string(stencil) == "5-point" ? 2 * cx + 2 * cy - 4
-                                                            : (4 * (2 * cx + 2 * cy) + 4 * cx * cy - 20) / 6;
+    const double lambda =
+        std::string(stencil) == "5-point" ? 2 * cx + 2 * cy - 4 : (4 * (2 * cx + 2 * cy) + 4 * cx * cy - 20) / 6;
     const double g = 1 + dt * (a2 * lambda / (spacing * spacing) - b);
     if (std::string(stencil) == "5-point")  // SPEC's 1-D form: 1 - dt (4 a^2 sin^2(pi k / N) / h^2 + b) per axis
       EXPECT_NEAR(lambda, -4 * std::pow(std::sin(kPi * kx / w), 2) - 4 * std::pow(std::sin(kPi * ky / h), 2), 1e-12);
-    auto img = rd({{"model", "linear"}, {"init", init.string()}, {"diffusion", "1"}, {"decay", "0.01"},
-                   {"spacing", "1.5"}, {"dt", "0.3"}, {"steps", cat(steps)}, {"stencil", stencil}});
+    auto img = rd({{"model", "linear"},
+                   {"init", init.string()},
+                   {"diffusion", "1"},
+                   {"decay", "0.01"},
+                   {"spacing", "1.5"},
+                   {"dt", "0.3"},
+                   {"steps", cat(steps)},
+                   {"stencil", stencil}});
     const double amplitude = std::pow(g, steps);
     double worst = 0;
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x)
-        worst = std::max(worst, std::fabs(img.at(x, y, 0) - amplitude * std::cos(tx * x) * std::cos(ty * y)) / amplitude);
+        worst =
+            std::max(worst, std::fabs(img.at(x, y, 0) - amplitude * std::cos(tx * x) * std::cos(ty * y)) / amplitude);
     std::printf("%s: g = %.9f, g^%d = %.6g, max relative error %.3g\n", stencil, g, steps, amplitude, worst);
     EXPECT_LT(worst, 1e-4) << stencil;
   }
@@ -107,18 +114,27 @@ TEST(Rd, GaussianSolverDecaysModesByItsExactFactorFarPastTheExplicitLimit) {
     const double tx = periodic ? 2 * kPi * kx / w : kPi * kx / w, ty = periodic ? 2 * kPi * ky / h : kPi * ky / h;
     const double ox = periodic ? 0 : 0.5, oy = periodic ? 0 : 0.5;
     auto mode = [&](int x, int y) { return std::cos(tx * (x + ox)) * std::cos(ty * (y + oy)); };
-    const fs::path init = state_file(cat("gauss_", boundary), w, h, 1, [&](int x, int y) { return std::pair{mode(x, y), 0.0}; });
+    const fs::path init = state_file(cat("gauss_", boundary), w, h, 1, [&](int x, int y) {
+      return std::pair{mode(x, y), 0.0};
+    });
     const double lambda = -4 * std::pow(std::sin(tx / 2), 2) - 4 * std::pow(std::sin(ty / 2), 2);
     const double g = std::exp(dt * (a2 * lambda / (spacing * spacing) - b));
     // as many steps as leave the mode at ~1e-3 of its start, above the float noise of the others
     const int steps = int(std::ceil(std::log(1e-3) / std::log(g)));
-    auto img = rd({{"model", "linear"}, {"solver", "gaussian"}, {"init", init.string()}, {"diffusion", cat(a2)},
-                   {"decay", cat(b)}, {"spacing", cat(spacing)}, {"dt", cat(dt)}, {"steps", cat(steps)},
+    auto img = rd({{"model", "linear"},
+                   {"solver", "gaussian"},
+                   {"init", init.string()},
+                   {"diffusion", cat(a2)},
+                   {"decay", cat(b)},
+                   {"spacing", cat(spacing)},
+                   {"dt", cat(dt)},
+                   {"steps", cat(steps)},
                    {"boundary", boundary}});
     const double amplitude = std::pow(g, steps);
     double worst = 0;
     for (int y = 0; y < h; ++y)
-      for (int x = 0; x < w; ++x) worst = std::max(worst, std::fabs(img.at(x, y, 0) - amplitude * mode(x, y)) / amplitude);
+      for (int x = 0; x < w; ++x)
+        worst = std::max(worst, std::fabs(img.at(x, y, 0) - amplitude * mode(x, y)) / amplitude);
     std::printf("gaussian %s: dt = %.4g (20x the explicit limit), g = %.9f, g^%d = %.4g, max relative error %.3g\n",
                 boundary, dt, g, steps, amplitude, worst);
     EXPECT_LT(worst, 1e-4) << boundary;
@@ -180,12 +196,20 @@ TEST(Rd, GrayScottMatchesADoublePrecisionReference) {
         u.swap(nu);
         v.swap(nv);
       }
-      auto img = rd({{"init", init.string()}, {"du", "0.12"}, {"dv", "0.06"}, {"feed", "0.04"}, {"kill", "0.06"},
-                     {"dt", "0.9"}, {"steps", cat(steps)}, {"boundary", boundary}, {"stencil", stencil}});
+      auto img = rd({{"init", init.string()},
+                     {"du", "0.12"},
+                     {"dv", "0.06"},
+                     {"feed", "0.04"},
+                     {"kill", "0.06"},
+                     {"dt", "0.9"},
+                     {"steps", cat(steps)},
+                     {"boundary", boundary},
+                     {"stencil", stencil}});
       double worst = 0;
       for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x)
-          worst = std::max({worst, std::fabs(img.at(x, y, 0) - u[y * w + x]), std::fabs(img.at(x, y, 1) - v[y * w + x])});
+          worst =
+              std::max({worst, std::fabs(img.at(x, y, 0) - u[y * w + x]), std::fabs(img.at(x, y, 1) - v[y * w + x])});
       std::printf("gray-scott %s %s: max |kiln - double| after %d steps %.3g\n", boundary, stencil, steps, worst);
       EXPECT_LT(worst, 2e-6) << boundary << " " << stencil;  // measured 3e-7
     }
@@ -196,7 +220,9 @@ TEST(Rd, GrayScottMatchesADoublePrecisionReference) {
 TEST(Rd, TuringMatchesADoublePrecisionReference) {
   const int w = 36, h = 28, steps = 200;
   const double da = 0.125, db = 0.03125, scale = 0.0125, alpha = 16, beta = 12, dt = 1;
-  auto f = [&](int x, int y) { return std::pair{4 + 2 * (cell_noise(x, y, 5) - 0.5), 4 + 2 * (cell_noise(x, y, 6) - 0.5)}; };
+  auto f = [&](int x, int y) {
+    return std::pair{4 + 2 * (cell_noise(x, y, 5) - 0.5), 4 + 2 * (cell_noise(x, y, 6) - 0.5)};
+  };
   const fs::path init = state_file("turing_random", w, h, 2, f);
   std::vector<double> u(w * h), v(w * h);
   for (int y = 0; y < h; ++y)
@@ -244,7 +270,8 @@ TEST(Rd, CoefficientMapsMatchADoublePrecisionReference) {
   auto feed = [&](int x, int) { return 0.03 + 0.02 * x / double(w); };
   auto kill = [&](int, int y) { return 0.055 + 0.01 * y / double(h); };
   auto factor = [&](int x, int y) { return 0.5 + cell_noise(x, y, 9); };
-  const fs::path feed_map = field("feed_map", feed), kill_map = field("kill_map", kill), factor_map = field("factor_map", factor);
+  const fs::path feed_map = field("feed_map", feed), kill_map = field("kill_map", kill),
+                 factor_map = field("factor_map", factor);
   const fs::path init = state_file("maps_init", w, h, 2, [&](int x, int y) {
     return std::pair{1 - 0.5 * cell_noise(x, y, 7), 0.4 * cell_noise(x, y, 8)};
   });
@@ -282,8 +309,14 @@ TEST(Rd, CoefficientMapsMatchADoublePrecisionReference) {
       u.swap(nu);
       v.swap(nv);
     }
-    auto img = rd({{"init", init.string()}, {"du", cat(du)}, {"dv", cat(dv)}, {"dt", cat(dt)}, {"steps", cat(steps)},
-                   {"boundary", boundary}, {"feed_map", feed_map.string()}, {"kill_map", kill_map.string()},
+    auto img = rd({{"init", init.string()},
+                   {"du", cat(du)},
+                   {"dv", cat(dv)},
+                   {"dt", cat(dt)},
+                   {"steps", cat(steps)},
+                   {"boundary", boundary},
+                   {"feed_map", feed_map.string()},
+                   {"kill_map", kill_map.string()},
                    {"diffusion_map", factor_map.string()}});
     double worst = 0;
     for (int y = 0; y < h; ++y)
@@ -300,7 +333,8 @@ TEST(Rd, PeriodicShiftMovesTheResultBitForBit) {
   const int w = 40, h = 24, dx = 7, dy = 5;
   auto f = [&](int x, int y) { return std::pair{1 - 0.5 * cell_noise(x, y, 3), 0.3 * cell_noise(x, y, 4)}; };
   const fs::path a = state_file("shift_a", w, h, 2, f);
-  const fs::path b = state_file("shift_b", w, h, 2, [&](int x, int y) { return f((x - dx + w) % w, (y - dy + h) % h); });
+  const fs::path b =
+      state_file("shift_b", w, h, 2, [&](int x, int y) { return f((x - dx + w) % w, (y - dy + h) % h); });
   for (const char* stencil : {"5-point", "9-point"}) {
     auto ra = rd({{"init", a.string()}, {"steps", "200"}, {"stencil", stencil}});
     auto rb = rd({{"init", b.string()}, {"steps", "200"}, {"stencil", stencil}});
@@ -316,7 +350,9 @@ TEST(Rd, PeriodicShiftMovesTheResultBitForBit) {
 // 10^4 steps; past it the bake is refused, and substeps = "auto" keeps it bounded.
 TEST(Rd, StableAtNinetyEightPercentOfTheLimitAndRefusedPastIt) {
   const int n = 16;
-  const fs::path init = state_file("checker", n, n, 1, [&](int x, int y) { return std::pair{(x + y) % 2 ? 1.0 : -1.0, 0.0}; });
+  const fs::path init = state_file("checker", n, n, 1, [&](int x, int y) {
+    return std::pair{(x + y) % 2 ? 1.0 : -1.0, 0.0};
+  });
   kiln::bakers::RdSettings s;
   s.model = kiln::bakers::RdModel::Linear;
   s.diffusion = 1;
@@ -324,22 +360,32 @@ TEST(Rd, StableAtNinetyEightPercentOfTheLimitAndRefusedPastIt) {
   const double limit = kiln::bakers::rd_stability_limit(s);
   EXPECT_NEAR(limit, 2.0 / (8 + 0.05), 1e-15);  // SPEC: 2 h^2 / (8 a^2 + b h^2)
   for (double fraction : {0.98}) {
-    auto img = rd({{"model", "linear"}, {"init", init.string()}, {"decay", "0.05"}, {"dt", cat(fraction * limit)},
+    auto img = rd({{"model", "linear"},
+                   {"init", init.string()},
+                   {"decay", "0.05"},
+                   {"dt", cat(fraction * limit)},
                    {"steps", "10000"}});
     const double g = std::fabs(1 - fraction * limit * (8 + 0.05));  // the checkerboard's factor
     double worst = 0;
     for (float v : img.pixels) worst = std::max(worst, double(std::fabs(v)));
     EXPECT_LE(worst, 1.0);
     // and it decays by exactly g per step: after 50 steps its amplitude is g^50 (0.13)
-    auto early = rd({{"model", "linear"}, {"init", init.string()}, {"decay", "0.05"}, {"dt", cat(fraction * limit)},
+    auto early = rd({{"model", "linear"},
+                     {"init", init.string()},
+                     {"decay", "0.05"},
+                     {"dt", cat(fraction * limit)},
                      {"steps", "50"}});
     EXPECT_NEAR(std::fabs(early.at(3, 5, 0)), std::pow(g, 50), std::pow(g, 50) * 1e-4);
   }
-  EXPECT_THROW(rd({{"model", "linear"}, {"init", init.string()}, {"decay", "0.05"}, {"dt", cat(1.02 * limit)},
-                   {"steps", "10"}}),
-               kiln::Error);
-  auto img = rd({{"model", "linear"}, {"init", init.string()}, {"decay", "0.05"}, {"dt", cat(3 * limit)},
-                 {"steps", "2000"}, {"substeps", "auto"}});
+  EXPECT_THROW(
+      rd({{"model", "linear"}, {"init", init.string()}, {"decay", "0.05"}, {"dt", cat(1.02 * limit)}, {"steps", "10"}}),
+      kiln::Error);
+  auto img = rd({{"model", "linear"},
+                 {"init", init.string()},
+                 {"decay", "0.05"},
+                 {"dt", cat(3 * limit)},
+                 {"steps", "2000"},
+                 {"substeps", "auto"}});
   for (float v : img.pixels) ASSERT_LE(std::fabs(v), 1.0f);
 }
 
@@ -349,8 +395,13 @@ TEST(Rd, StableAtNinetyEightPercentOfTheLimitAndRefusedPastIt) {
 TEST(Rd, APointDiffusesIntoAnEllipseWithTheTensorsAxesAndRatio) {
   const int n = 128, steps = 300;
   const double angle = 30, ratio = 0.25, dt = 0.3;  // limit 2 / (4 (1 + 0.25)) = 0.4
-  const fs::path init = state_file("point", n, n, 1, [&](int x, int y) { return std::pair{x == 64 && y == 64 ? 1.0 : 0.0, 0.0}; });
-  auto img = rd({{"model", "linear"}, {"init", init.string()}, {"anisotropy", cat(angle, ",", ratio)}, {"dt", cat(dt)},
+  const fs::path init = state_file("point", n, n, 1, [&](int x, int y) {
+    return std::pair{x == 64 && y == 64 ? 1.0 : 0.0, 0.0};
+  });
+  auto img = rd({{"model", "linear"},
+                 {"init", init.string()},
+                 {"anisotropy", cat(angle, ",", ratio)},
+                 {"dt", cat(dt)},
                  {"steps", cat(steps)}});
   double mass = 0, mx = 0, my = 0, sxx = 0, sxy = 0, syy = 0;
   for (int y = 0; y < n; ++y)
@@ -387,12 +438,21 @@ TEST(Rd, AnAnisotropyMapSetsTheTensorPerCell) {
   const fs::path points = state_file("two_points", w, h, 1, [&](int x, int y) {
     return std::pair{(x == 32 || x == 96) && y == 32 ? 1.0 : 0.0, 0.0};
   });
-  auto constant = rd({{"model", "linear"}, {"init", points.string()}, {"anisotropy", "30,0.25"}, {"dt", "0.3"},
+  auto constant = rd({{"model", "linear"},
+                      {"init", points.string()},
+                      {"anisotropy", "30,0.25"},
+                      {"dt", "0.3"},
                       {"steps", cat(steps)}});
-  auto mapped = rd({{"model", "linear"}, {"init", points.string()}, {"anisotropy_map", uniform.string()}, {"dt", "0.3"},
+  auto mapped = rd({{"model", "linear"},
+                    {"init", points.string()},
+                    {"anisotropy_map", uniform.string()},
+                    {"dt", "0.3"},
                     {"steps", cat(steps)}});
   EXPECT_TRUE(constant.pixels == mapped.pixels);
-  auto split = rd({{"model", "linear"}, {"init", points.string()}, {"anisotropy_map", halves.string()}, {"dt", "0.3"},
+  auto split = rd({{"model", "linear"},
+                   {"init", points.string()},
+                   {"anisotropy_map", halves.string()},
+                   {"dt", "0.3"},
                    {"steps", cat(steps)}});
   // second moments about each point, over its own half: along x on the left, along y on the right
   for (int side = 0; side < 2; ++side) {
@@ -403,15 +463,21 @@ TEST(Rd, AnAnisotropyMapSetsTheTensorPerCell) {
         mass += c, sxx += c * dx * dx, syy += c * dy * dy;
       }
     const double t = steps * 0.3, along = side ? syy : sxx, across = side ? sxx : syy;
-    EXPECT_NEAR(along / mass, 2 * t, 2 * t * 0.02) << side;  // rate 1 along the tensor's axis
+    EXPECT_NEAR(along / mass, 2 * t, 2 * t * 0.02) << side;               // rate 1 along the tensor's axis
     EXPECT_NEAR(across / mass, 2 * t * 0.2, 2 * t * 0.2 * 0.02) << side;  // ratio 0.2 across it
   }
 }
 
 // A decaying field is flushed to zero below the smallest normal float, never left subnormal.
 TEST(Rd, DecayingFieldsAreFlushedNotSubnormal) {
-  const fs::path init = state_file("decay", 16, 16, 1, [&](int x, int y) { return std::pair{1e-30 * (1 + x + y), 0.0}; });
-  auto img = rd({{"model", "linear"}, {"init", init.string()}, {"decay", "1"}, {"diffusion", "0.1"}, {"dt", "0.5"},
+  const fs::path init = state_file("decay", 16, 16, 1, [&](int x, int y) {
+    return std::pair{1e-30 * (1 + x + y), 0.0};
+  });
+  auto img = rd({{"model", "linear"},
+                 {"init", init.string()},
+                 {"decay", "1"},
+                 {"diffusion", "0.1"},
+                 {"dt", "0.5"},
                  {"steps", "40"}});
   int subnormal = 0, zero = 0;
   for (float v : img.pixels) {
@@ -436,21 +502,33 @@ TEST(RdStress, AtTheStabilityBoundaryAndWithStiffParameters) {
   s.model = kiln::bakers::RdModel::Linear;
   s.diffusion = 1;
   s.decay = 0.05;
-  auto edge = rd({{"model", "linear"}, {"init", checker.string()}, {"decay", "0.05"},
-                  {"dt", cat(0.9999 * kiln::bakers::rd_stability_limit(s))}, {"steps", "10000"}});
+  auto edge = rd({{"model", "linear"},
+                  {"init", checker.string()},
+                  {"decay", "0.05"},
+                  {"dt", cat(0.9999 * kiln::bakers::rd_stability_limit(s))},
+                  {"steps", "10000"}});
   for (float v : edge.pixels) ASSERT_TRUE(std::isfinite(v) && std::fabs(v) <= 1.0f);
 
   s.decay = 1000;
   const double stiff = kiln::bakers::rd_stability_limit(s);
   EXPECT_NEAR(stiff, 2.0 / (8 + 1000), 1e-15);
-  auto explicit_run = rd({{"model", "linear"}, {"init", checker.string()}, {"decay", "1000"}, {"source", "5"},
-                          {"dt", cat(0.999 * stiff)}, {"steps", "2000"}});
+  auto explicit_run = rd({{"model", "linear"},
+                          {"init", checker.string()},
+                          {"decay", "1000"},
+                          {"source", "5"},
+                          {"dt", cat(0.999 * stiff)},
+                          {"steps", "2000"}});
   for (float v : explicit_run.pixels) {
     ASSERT_TRUE(std::isfinite(v) && std::fabs(v) <= 1.0f);
     ASSERT_TRUE(v == 0.0f || std::fabs(v) >= std::numeric_limits<float>::min());  // flushed, never subnormal
   }
-  auto split = rd({{"model", "linear"}, {"init", checker.string()}, {"decay", "1000"}, {"source", "5"},
-                   {"dt", cat(500 * stiff)}, {"steps", "3"}, {"solver", "gaussian"}});
+  auto split = rd({{"model", "linear"},
+                   {"init", checker.string()},
+                   {"decay", "1000"},
+                   {"source", "5"},
+                   {"dt", cat(500 * stiff)},
+                   {"steps", "3"},
+                   {"solver", "gaussian"}});
   for (float v : split.pixels) ASSERT_NEAR(v, 5.0 / 1000, 1e-8);  // e^-(b dt) = e^-991: one step reaches R / b
 
   const fs::path spots = state_file("stress_spots", 32, 32, 2, [&](int x, int y) {
@@ -463,7 +541,13 @@ TEST(RdStress, AtTheStabilityBoundaryAndWithStiffParameters) {
   gs.dv = 0.105;
   gs.feed = 0.1;  // the largest feed and kill of the (F, k) atlases
   gs.kill = 0.07;
-  auto gray = rd({{"model", "gray-scott"}, {"init", spots.string()}, {"du", "0.2097"}, {"dv", "0.105"}, {"feed", "0.1"},
-                  {"kill", "0.07"}, {"dt", cat(0.999 * kiln::bakers::rd_stability_limit(gs))}, {"steps", "5000"}});
+  auto gray = rd({{"model", "gray-scott"},
+                  {"init", spots.string()},
+                  {"du", "0.2097"},
+                  {"dv", "0.105"},
+                  {"feed", "0.1"},
+                  {"kill", "0.07"},
+                  {"dt", cat(0.999 * kiln::bakers::rd_stability_limit(gs))},
+                  {"steps", "5000"}});
   for (float v : gray.pixels) ASSERT_TRUE(std::isfinite(v) && v >= 0.0f && v <= 1.0f);
 }

@@ -17,7 +17,8 @@ namespace {
 // A job file in a fresh temporary folder.
 fs::path write_job(const std::string& text) {
   static int n = 0;
-  fs::path dir = fs::temp_directory_path() / ("kiln_job_test_" + std::to_string(::getpid()) + "_" + std::to_string(n++));
+  fs::path dir =
+      fs::temp_directory_path() / ("kiln_job_test_" + std::to_string(::getpid()) + "_" + std::to_string(n++));
   fs::create_directories(dir);
   fs::path p = dir / "job.toml";
   std::ofstream(p) << text;
@@ -71,7 +72,9 @@ TEST(Job, WrongTypeStatesWhatIsAllowedAtTheValue) {
 
 TEST(Job, OutOfRangeValueStatesTheRange) {
   std::string e = error_of("[bake.a]\nkind = \"noise\"\nsize = [0, 64]\noutput = \"a.exr\"\n");
-  EXPECT_NE(e.find("job.toml:3:8: error: bake.a.size must be N or W,H with integers 1..65536 (got 0)"), std::string::npos) << e;
+  EXPECT_NE(e.find("job.toml:3:8: error: bake.a.size must be N or W,H with integers 1..65536 (got 0)"),
+            std::string::npos)
+      << e;
 }
 
 TEST(Job, UnknownKindSuggestsOne) {
@@ -85,11 +88,13 @@ TEST(Job, MissingKindIsAnError) {
 }
 
 TEST(Job, NonIntegerTilingPeriodIsRejectedAtTheKey) {
-  std::string e = error_of("[bake.a]\nkind = \"noise\"\nfrequency = 4\nlacunarity = 1.5\noctaves = 4\ntileable = true\n"
-                           "output = \"a.exr\"\n");
+  std::string e = error_of(
+      "[bake.a]\nkind = \"noise\"\nfrequency = 4\nlacunarity = 1.5\noctaves = 4\ntileable = true\n"
+      "output = \"a.exr\"\n");
   // Periods 4, 6, 9 are whole; octave 3's 13.5 is not.
-  EXPECT_NE(e.find("job.toml:6:12: error: bake.a.tileable needs an integer period at every octave, but octave 3 has 13.5"),
-            std::string::npos)
+  EXPECT_NE(
+      e.find("job.toml:6:12: error: bake.a.tileable needs an integer period at every octave, but octave 3 has 13.5"),
+      std::string::npos)
       << e;
 }
 
@@ -104,7 +109,8 @@ TEST(Job, OutputThatLeavesTheOutputFolderIsRefused) {
 }
 
 TEST(Job, TwoEntriesMayNotWriteOneFile) {
-  std::string e = error_of("[bake.a]\nkind = \"noise\"\noutput = \"x.exr\"\n[bake.b]\nkind = \"noise\"\noutput = \"./x.exr\"\n");
+  std::string e =
+      error_of("[bake.a]\nkind = \"noise\"\noutput = \"x.exr\"\n[bake.b]\nkind = \"noise\"\noutput = \"./x.exr\"\n");
   EXPECT_NE(e.find("which bake.a writes too"), std::string::npos) << e;
 }
 
@@ -127,7 +133,8 @@ TEST(Job, DefaultsJobTableEntryAndOverridesStackInThatOrder) {
 }
 
 TEST(Job, EntriesKeepFileOrderAndTheFirstErrorInTheFileIsReported) {
-  fs::path p = write_job("[bake.zeta]\nkind = \"noise\"\noutput = \"z.exr\"\n[bake.alpha]\nkind = \"noise\"\noutput = \"a.exr\"\n");
+  fs::path p = write_job(
+      "[bake.zeta]\nkind = \"noise\"\noutput = \"z.exr\"\n[bake.alpha]\nkind = \"noise\"\noutput = \"a.exr\"\n");
   Job j = parse_job_file(p, kinds(), {});
   ASSERT_EQ(j.entries.size(), 2u);
   EXPECT_EQ(j.entries[0].name, "zeta");

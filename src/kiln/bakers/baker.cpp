@@ -34,9 +34,9 @@ void require_finite(const io::Image& image, int channel, const std::string& what
   if (first == std::numeric_limits<std::size_t>::max()) return;
   const std::size_t texel = first / nc;
   const float v = image.pixels[first];
-  throw Error(ExitCode::InvalidInput, cat(what, ": texel (", texel % image.width, ", ", texel / image.width,
-                                          ") of channel ", image.channels[first % nc], " is ",
-                                          std::isnan(v) ? "NaN" : "infinite", "; ", why));
+  throw Error(ExitCode::InvalidInput,
+              cat(what, ": texel (", texel % image.width, ", ", texel / image.width, ") of channel ",
+                  image.channels[first % nc], " is ", std::isnan(v) ? "NaN" : "infinite", "; ", why));
 }
 
 void require_export_bits(const job::Entry& e) {

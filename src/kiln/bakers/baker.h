@@ -21,7 +21,7 @@ namespace kiln::bakers {
 // The result of one entry, kept in memory for the entries that use it.
 struct TaskResult {
   io::Image image;
-  double gpu_ms = 0;  // device time of the entry's dispatches
+  double gpu_ms = 0;                                        // device time of the entry's dispatches
   std::vector<std::pair<std::string, std::string>> header;  // extra EXR attributes (units, axes)
   // For entries with an `export` key: the image to store as 8/16-bit integers, values in [0, 1].
   std::optional<io::Image> export_image;

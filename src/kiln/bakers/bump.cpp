@@ -19,7 +19,7 @@ using job::ValueType;
 
 namespace {
 
-constexpr int kHalo = 4;  // rows and columns around each band (compute/bump.comp HALO)
+constexpr int kHalo = 4;                           // rows and columns around each band (compute/bump.comp HALO)
 constexpr std::uint64_t kBandLimit = 64ull << 20;  // gpu::rows_per_band's band size
 
 Wrap wrap_of(const std::string& w) { return w == "clamp" ? Wrap::Clamp : w == "mirror" ? Wrap::Mirror : Wrap::Repeat; }
@@ -46,9 +46,11 @@ std::unique_ptr<gpu::ComputePipeline> surface_pipeline(gpu::Context& ctx, const 
   if (s.map == BumpMap::Derivatives) return nullptr;
   using gpu::Binding;
   return std::make_unique<gpu::ComputePipeline>(
-      ctx, gpu::PipelineDesc{"bump_surface", {Binding::Storage, Binding::Storage, Binding::Storage}, 28,
-                             {static_cast<std::uint32_t>(s.surface), static_cast<std::uint32_t>(s.map), s.exact ? 1u : 0u,
-                              s.unorm ? 1u : 0u, s.fold ? 1u : 0u, s.angle ? 1u : 0u}});
+      ctx, gpu::PipelineDesc{"bump_surface",
+                             {Binding::Storage, Binding::Storage, Binding::Storage},
+                             28,
+                             {static_cast<std::uint32_t>(s.surface), static_cast<std::uint32_t>(s.map),
+                              s.exact ? 1u : 0u, s.unorm ? 1u : 0u, s.fold ? 1u : 0u, s.angle ? 1u : 0u}});
 }
 
 // The surface map of one band whose derivatives and displacements are on the device.
@@ -66,8 +68,8 @@ void record_surface(gpu::CommandRecorder& rec, const gpu::ComputePipeline& pipel
 
 std::vector<std::string> map_channels(const BumpSettings& s) {
   if (s.map == BumpMap::Derivatives) return {"dDdu", "dDdv"};
-  std::vector<std::string> c = s.map == BumpMap::Position ? std::vector<std::string>{"X", "Y", "Z"}
-                                                          : std::vector<std::string>{"R", "G", "B"};
+  std::vector<std::string> c =
+      s.map == BumpMap::Position ? std::vector<std::string>{"X", "Y", "Z"} : std::vector<std::string>{"R", "G", "B"};
   if (s.fold) c.push_back("fold");
   if (s.angle) c.push_back("angle");
   return c;
@@ -86,8 +88,9 @@ std::vector<std::pair<std::string, std::string>> map_header(const BumpSettings& 
   std::string channels;
   switch (s.map) {
     case BumpMap::Derivatives:
-      channels = "dDdu, dDdv: derivatives of the displacement D = height_scale * (h - mid_level), world units per "
-                 "unit of normalised texture coordinate";
+      channels =
+          "dDdu, dDdv: derivatives of the displacement D = height_scale * (h - mid_level), world units per "
+          "unit of normalised texture coordinate";
       break;
     case BumpMap::TangentNormal:
       channels = cat("R, G, B: tangent-space normal (", s.exact ? "exact" : "Blinn", ", ",
@@ -122,9 +125,9 @@ int wrap_index(int r, int n, Wrap w) {
 }
 
 BumpFilter bump_filter(const std::string& f) {
-  return f == "central" ? BumpFilter::Central
-         : f == "sobel" ? BumpFilter::Sobel
-         : f == "scharr" ? BumpFilter::Scharr
+  return f == "central"    ? BumpFilter::Central
+         : f == "sobel"    ? BumpFilter::Sobel
+         : f == "scharr"   ? BumpFilter::Scharr
          : f == "spectral" ? BumpFilter::Spectral
                            : BumpFilter::Central4;
 }
@@ -137,13 +140,15 @@ BumpSettings bump_settings(const job::Entry& e) {
   s.wrap_u = wrap_of(e.setting("wrap").value.words.at(0));
   s.wrap_v = wrap_of(e.setting("wrap").value.words.at(1));
   const std::string& m = e.text("map");
-  s.map = m == "normal" ? BumpMap::TangentNormal
+  s.map = m == "normal"          ? BumpMap::TangentNormal
           : m == "object_normal" ? BumpMap::ObjectNormal
-          : m == "position" ? BumpMap::Position
-                            : BumpMap::Derivatives;
+          : m == "position"      ? BumpMap::Position
+                                 : BumpMap::Derivatives;
   const std::string& surf = e.text("surface");
-  s.surface = surf == "sphere" ? Surface::Sphere : surf == "cylinder" ? Surface::Cylinder
-              : surf == "torus" ? Surface::Torus : Surface::Plane;
+  s.surface = surf == "sphere"     ? Surface::Sphere
+              : surf == "cylinder" ? Surface::Cylinder
+              : surf == "torus"    ? Surface::Torus
+                                   : Surface::Plane;
   s.tile_u = e.numbers("tile_size")[0];
   s.tile_v = e.numbers("tile_size")[1];
   s.radius = e.number("radius");
@@ -207,8 +212,9 @@ std::vector<float> spectral_rows(gpu::Context& ctx, const std::vector<float>& ro
 TaskResult bump_spectral(gpu::Context& ctx, const std::vector<float>& h, int W, int H, const BumpSettings& s) {
   auto power_of_two = [](int n) { return n > 0 && (n & (n - 1)) == 0; };
   if (s.wrap_u != Wrap::Repeat || s.wrap_v != Wrap::Repeat || s.surface == Surface::Sphere)
-    throw Error(ExitCode::Unsupported, "filter = \"spectral\" differentiates periodic maps only: it needs wrap = "
-                                       "\"repeat\" on both axes (and no sphere, whose v runs over the poles)");
+    throw Error(ExitCode::Unsupported,
+                "filter = \"spectral\" differentiates periodic maps only: it needs wrap = "
+                "\"repeat\" on both axes (and no sphere, whose v runs over the poles)");
   if (!power_of_two(W) || !power_of_two(H) || W > kMaxSpectral || H > kMaxSpectral)
     throw Error(ExitCode::Unsupported, cat("filter = \"spectral\" takes power-of-two sizes up to ", kMaxSpectral,
                                            " (got ", W, "x", H, "); use central4 for other sizes"));
@@ -246,12 +252,15 @@ TaskResult bump_from_heights(gpu::Context& ctx, const io::Image& heights, int ch
   }
   const int min_texels = s.filter == BumpFilter::Central4 ? 5 : 3;
   if ((s.wrap_u == Wrap::Clamp && W < min_texels) || (s.wrap_v == Wrap::Clamp && H < min_texels))
-    throw Error(ExitCode::InvalidInput, cat("a ", W, "x", H, " height map is too small for one-sided stencils under "
-                                            "wrap = clamp (at least ", min_texels, " texels per clamped axis)"));
+    throw Error(ExitCode::InvalidInput, cat("a ", W, "x", H,
+                                            " height map is too small for one-sided stencils under "
+                                            "wrap = clamp (at least ",
+                                            min_texels, " texels per clamped axis)"));
   const bool over_poles = s.surface == Surface::Sphere;
   if (over_poles && W % 2 != 0)
     throw Error(ExitCode::InvalidInput, cat("a sphere's height map needs an even width, so that the neighbour across a "
-                                            "pole (half a turn away) is a texel (got ", W, ")"));
+                                            "pole (half a turn away) is a texel (got ",
+                                            W, ")"));
   // Contiguous heights of the chosen channel (the image's own, when it has one channel), and the
   // padded column of each input column.
   const std::size_t nc = heights.channel_count();
@@ -281,7 +290,9 @@ TaskResult bump_from_heights(gpu::Context& ctx, const io::Image& heights, int ch
   const int per_band = out.rows_per_band(), bands = out.count();
 
   using gpu::Binding;
-  gpu::ComputePipeline derive(ctx, {"bump", {Binding::Vec4Texels, Binding::Storage, Binding::Storage}, 36,
+  gpu::ComputePipeline derive(ctx, {"bump",
+                                    {Binding::Vec4Texels, Binding::Storage, Binding::Storage},
+                                    36,
                                     {static_cast<std::uint32_t>(s.filter), s.wrap_u == Wrap::Clamp ? 1u : 0u,
                                      s.wrap_v == Wrap::Clamp && !over_poles ? 1u : 0u, surface_map ? 1u : 0u}});
   auto surface = surface_pipeline(ctx, s);
@@ -319,7 +330,14 @@ TaskResult bump_from_heights(gpu::Context& ctx, const io::Image& heights, int ch
     struct {
       std::int32_t width, height, row0, rows, stride4;
       float scale_u, scale_v, height_scale, mid_level;
-    } push = {W, H, row0, rows, stride4, float(s.height_scale * W), float(s.height_scale * H), float(s.height_scale),
+    } push = {W,
+              H,
+              row0,
+              rows,
+              stride4,
+              float(s.height_scale * W),
+              float(s.height_scale * H),
+              float(s.height_scale),
               float(s.mid_level)};
     const gpu::Buffer* bind[] = {&inputs.back(), &d, &displacements.back()};
     rec.dispatch(derive, bind, &push, sizeof push, ((W + 3) / 4 + 63) / 64, static_cast<std::uint32_t>(rows));
@@ -425,8 +443,8 @@ TaskResult bake_bump(gpu::Context& ctx, const job::Entry& e, const BakeInputs& i
                    ", too coarse to differentiate well; use a 16-bit or float height map"));
   }
   if (channel >= int(heights->channel_count()))
-    throw Error(ExitCode::InvalidInput,
-                cat(what, " has ", heights->channel_count(), " channel(s); ", e.spelled("channel"), " names none of them"));
+    throw Error(ExitCode::InvalidInput, cat(what, " has ", heights->channel_count(), " channel(s); ",
+                                            e.spelled("channel"), " names none of them"));
   require_finite(*heights, channel, what, "a height map must be finite");
   TaskResult r = bump_from_heights(ctx, *heights, channel, s);
   // as the job names it: headers do not depend on where the job is checked out
@@ -467,33 +485,91 @@ Baker bump_baker() {
   schema.summary =
       "derivative maps (dD/du, dD/dv), normal maps and displaced surfaces from a height map or a noise entry";
   schema.keys = {
-      {"input", ValueType::Input, "height map: an image file, or the name of an entry (a noise entry is differentiated exactly)", ""},
+      {"input", ValueType::Input,
+       "height map: an image file, or the name of an entry (a noise entry is differentiated exactly)", ""},
       {"channel", ValueType::Int, "the input channel holding heights (0 = first)", "0", 0, 63},
-      {"height_scale", ValueType::Number, "displacement per unit of input value: D = height_scale * (h - mid_level)", "1",
-       -1e9, 1e9, {}, 1, 0, "world units"},
-      {"mid_level", ValueType::Number, "input value of zero displacement (does not change derivatives)", "0", -1e9, 1e9},
-      {"filter", ValueType::Enum,
+      {"height_scale",
+       ValueType::Number,
+       "displacement per unit of input value: D = height_scale * (h - mid_level)",
+       "1",
+       -1e9,
+       1e9,
+       {},
+       1,
+       0,
+       "world units"},
+      {"mid_level", ValueType::Number, "input value of zero displacement (does not change derivatives)", "0", -1e9,
+       1e9},
+      {"filter",
+       ValueType::Enum,
        "derivative filter: central (2nd order), central4 (4th order), sobel, scharr (2nd order + cross blur), "
        "spectral (FFT, exact below Nyquist; periodic maps, power-of-two sizes up to 4096)",
-       "central4", -inf, inf, {"central", "central4", "sobel", "scharr", "spectral"}},
-      {"wrap", ValueType::Words,
+       "central4",
+       -inf,
+       inf,
+       {"central", "central4", "sobel", "scharr", "spectral"}},
+      {"wrap",
+       ValueType::Words,
        "edges, for u then v: repeat (tiles), clamp (one-sided stencils), mirror; a cylinder's v defaults to clamp, "
-       "a sphere's u repeats and its v crosses the poles", "repeat",
-       -inf, inf, {"repeat", "clamp", "mirror"}, 2},
-      {"map", ValueType::Enum,
-       "what to write: derivatives (dDdu, dDdv), normal (tangent space, R G B), object_normal, position (X Y Z of p + D n)",
-       "derivatives", -inf, inf, {"derivatives", "normal", "object_normal", "position"}},
-      {"surface", ValueType::Enum, "the surface the map displaces (docs/CONVENTIONS.md gives each parametrisation)",
-       "plane", -inf, inf, {"plane", "sphere", "cylinder", "torus"}},
-      {"normals", ValueType::Enum, "exact (keeps the D n_u, D n_v terms) or Blinn's approximation (exact on a plane)",
-       "exact", -inf, inf, {"exact", "blinn"}},
-      {"tile_size", ValueType::Vector, "plane: world size of the tile, L or Lu,Lv", "1", 1e-12, 1e12, {}, 2,
-       std::numeric_limits<double>::quiet_NaN(), "world units"},
-      {"radius", ValueType::Number, "sphere and cylinder radius; torus major radius", "1", 1e-9, 1e12, {}, 1, 0,
+       "a sphere's u repeats and its v crosses the poles",
+       "repeat",
+       -inf,
+       inf,
+       {"repeat", "clamp", "mirror"},
+       2},
+      {"map",
+       ValueType::Enum,
+       "what to write: derivatives (dDdu, dDdv), normal (tangent space, R G B), object_normal, position (X Y Z of p + "
+       "D n)",
+       "derivatives",
+       -inf,
+       inf,
+       {"derivatives", "normal", "object_normal", "position"}},
+      {"surface",
+       ValueType::Enum,
+       "the surface the map displaces (docs/CONVENTIONS.md gives each parametrisation)",
+       "plane",
+       -inf,
+       inf,
+       {"plane", "sphere", "cylinder", "torus"}},
+      {"normals",
+       ValueType::Enum,
+       "exact (keeps the D n_u, D n_v terms) or Blinn's approximation (exact on a plane)",
+       "exact",
+       -inf,
+       inf,
+       {"exact", "blinn"}},
+      {"tile_size",
+       ValueType::Vector,
+       "plane: world size of the tile, L or Lu,Lv",
+       "1",
+       1e-12,
+       1e12,
+       {},
+       2,
+       std::numeric_limits<double>::quiet_NaN(),
+       "world units"},
+      {"radius",
+       ValueType::Number,
+       "sphere and cylinder radius; torus major radius",
+       "1",
+       1e-9,
+       1e12,
+       {},
+       1,
+       0,
        "world units"},
       {"minor_radius", ValueType::Number, "torus tube radius", "0.25", 1e-9, 1e12, {}, 1, 0, "world units"},
-      {"length", ValueType::Number, "cylinder length (v runs from +length/2 at the top row down)", "1", 1e-9, 1e12, {}, 1,
-       0, "world units"},
+      {"length",
+       ValueType::Number,
+       "cylinder length (v runs from +length/2 at the top row down)",
+       "1",
+       1e-9,
+       1e12,
+       {},
+       1,
+       0,
+       "world units"},
       {"fold", ValueType::Bool, "add channel fold: 1 where 1 + D k <= 0, the displaced surface folding over itself",
        "false"},
       {"angle", ValueType::Bool, "add channel angle: degrees between Blinn's and the exact normal", "false"},
@@ -501,11 +577,21 @@ Baker bump_baker() {
        "also write the normal map as an integer image (.png, .tif), relative to output_dir; signed normals are "
        "stored as n * 0.5 + 0.5",
        ""},
-      {"export_bits", ValueType::Int, "bits per channel of the export: 8 or 16 (values are rounded, not truncated)", "16",
-       8, 16},
-      {"green", ValueType::Enum, "normal map green: gl (+Y towards the top row) or dx (+Y towards the bottom row)", "gl",
-       -inf, inf, {"gl", "dx"}},
-      {"encoding", ValueType::Enum, "normal map values: signed (n) or unorm (n * 0.5 + 0.5)", "signed", -inf, inf,
+      {"export_bits", ValueType::Int, "bits per channel of the export: 8 or 16 (values are rounded, not truncated)",
+       "16", 8, 16},
+      {"green",
+       ValueType::Enum,
+       "normal map green: gl (+Y towards the top row) or dx (+Y towards the bottom row)",
+       "gl",
+       -inf,
+       inf,
+       {"gl", "dx"}},
+      {"encoding",
+       ValueType::Enum,
+       "normal map values: signed (n) or unorm (n * 0.5 + 0.5)",
+       "signed",
+       -inf,
+       inf,
        {"signed", "unorm"}},
   };
   schema.validate = [](const job::Entry& e) {

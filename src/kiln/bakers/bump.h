@@ -13,8 +13,8 @@ enum class BumpMap { Derivatives = -1, TangentNormal = 0, ObjectNormal = 1, Posi
 enum class Surface { Plane = 0, Sphere = 1, Cylinder = 2, Torus = 3 };
 
 struct BumpSettings {
-  double height_scale = 1.0;   // world units of displacement per unit of input value
-  double mid_level = 0.0;      // input value of zero displacement
+  double height_scale = 1.0;  // world units of displacement per unit of input value
+  double mid_level = 0.0;     // input value of zero displacement
   BumpFilter filter = BumpFilter::Central4;
   Wrap wrap_u = Wrap::Repeat, wrap_v = Wrap::Repeat;
   BumpMap map = BumpMap::Derivatives;

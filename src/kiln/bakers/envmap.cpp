@@ -35,9 +35,9 @@ const char* layout_name(CubeLayout l) {
 }
 
 CubeLayout layout_of(const std::string& name) {
-  return name == "faces" ? CubeLayout::Faces
-         : name == "vcross" ? CubeLayout::VCross
-         : name == "strip" ? CubeLayout::Strip
+  return name == "faces"     ? CubeLayout::Faces
+         : name == "vcross"  ? CubeLayout::VCross
+         : name == "strip"   ? CubeLayout::Strip
          : name == "openexr" ? CubeLayout::OpenExr
                              : CubeLayout::HCross;
 }
@@ -119,8 +119,8 @@ EnvmapResult convert_envmap(gpu::Context& ctx, const io::Image& input, const Env
   if (nc < 1 || nc > 4)
     throw Error(ExitCode::InvalidInput, cat("an environment map has 1 to 4 channels; this one has ", nc));
   if (input.width != from.width || input.height != from.height)
-    throw Error(ExitCode::InvalidInput, cat("internal: a ", input.width, "x", input.height, " image read as ",
-                                            from.describe()));
+    throw Error(ExitCode::InvalidInput,
+                cat("internal: a ", input.width, "x", input.height, " image read as ", from.describe()));
   // The input in up to four texel buffers of 2^shift elements: vec4 texels for four channels
   // (one fetch each), else single floats. Imported in place, one buffer may span the input up to
   // the texel-buffer limit (lavapipe: 2^27 texels); buffers of kiln's own stay within one
@@ -131,10 +131,11 @@ EnvmapResult convert_envmap(gpu::Context& ctx, const io::Image& input, const Env
   const std::uint64_t input_bytes = elements * element_bytes;
   void* src = const_cast<float*>(input.pixels.data());
   std::unique_ptr<gpu::HostImport> import;
-  if (gpu::HostImport::possible(ctx, src, input_bytes)) import = std::make_unique<gpu::HostImport>(ctx, src, input_bytes);
-  const std::uint64_t most =
-      import ? limits.max_texel_buffer_elements
-             : std::min<std::uint64_t>(limits.max_texel_buffer_elements, limits.max_storage_buffer_range / element_bytes);
+  if (gpu::HostImport::possible(ctx, src, input_bytes))
+    import = std::make_unique<gpu::HostImport>(ctx, src, input_bytes);
+  const std::uint64_t most = import ? limits.max_texel_buffer_elements
+                                    : std::min<std::uint64_t>(limits.max_texel_buffer_elements,
+                                                              limits.max_storage_buffer_range / element_bytes);
   int shift = 0;
   while ((std::uint64_t(2) << shift) <= most) ++shift;
   const std::uint64_t per_binding = std::uint64_t(1) << shift;
@@ -192,16 +193,16 @@ EnvmapResult convert_envmap(gpu::Context& ctx, const io::Image& input, const Env
 
   using gpu::Binding;
   const Binding texels = nc == 4 ? Binding::Vec4Texels : Binding::FloatTexels;
-  gpu::ComputePipeline pipeline(
-      ctx, {"envmap",
-            {Binding::Uniform, texels, texels, texels, texels, Binding::Storage},
-            8,
-            {static_cast<std::uint32_t>(from.mapping), static_cast<std::uint32_t>(to.mapping),
-             static_cast<std::uint32_t>(nc), static_cast<std::uint32_t>(bindings),
-             static_cast<std::uint32_t>(result.taps_per_axis)}});
+  gpu::ComputePipeline pipeline(ctx, {"envmap",
+                                      {Binding::Uniform, texels, texels, texels, texels, Binding::Storage},
+                                      8,
+                                      {static_cast<std::uint32_t>(from.mapping), static_cast<std::uint32_t>(to.mapping),
+                                       static_cast<std::uint32_t>(nc), static_cast<std::uint32_t>(bindings),
+                                       static_cast<std::uint32_t>(result.taps_per_axis)}});
   gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(bands.count()));
   for (int b = 0; b < bands.count(); ++b) {
-    const std::int32_t push[2] = {b * bands.rows_per_band(), std::min(bands.rows_per_band(), to.height - b * bands.rows_per_band())};
+    const std::int32_t push[2] = {b * bands.rows_per_band(),
+                                  std::min(bands.rows_per_band(), to.height - b * bands.rows_per_band())};
     const gpu::Buffer* bind[] = {&uniforms,
                                  &sources[0],
                                  &sources[std::min(1, bindings - 1)],
@@ -259,7 +260,8 @@ bool allow_aspect(const job::Entry& e) { return e.has("allow_aspect") && e.flag(
 
 EnvLayout latlong_checked(const job::Entry& e, int w, int h, bool openexr, const std::string& what) {
   if (w != 2 * h && !allow_aspect(e))
-    bad_input(what, cat("is ", w, "x", h, ", not 2:1 as a lat-long map is; set allow_aspect = true to read it anyway "
+    bad_input(what, cat("is ", w, "x", h,
+                        ", not 2:1 as a lat-long map is; set allow_aspect = true to read it anyway "
                         "(its rows still span pole to pole and its columns a full turn)"));
   if (w < 2 || h < 2) bad_input(what, cat("is ", w, "x", h, ": a lat-long map needs at least 2x2 texels"));
   return latlong_layout(w, h, openexr);
@@ -273,22 +275,29 @@ EnvLayout input_layout(const job::Entry& e, int w, int h, const std::string& env
   std::string from = word_or(e, "from", automatic);
   const std::string& given_layout = word_or(e, "input_layout", automatic);
   if (stacked) {
-    if (from != "auto" && from != "cube") throw e.key_error("from", cat("is \"", from, "\", but ", what, " is six cube faces"));
+    if (from != "auto" && from != "cube")
+      throw e.key_error("from", cat("is \"", from, "\", but ", what, " is six cube faces"));
     return cube_of_size(CubeLayout::Faces, w, h, what);
   }
   if (from == "auto") {
-    if (given_layout != "auto" || envmap == "cube") from = "cube";
-    else if (envmap == "latlong" || w == 2 * h) from = "latlong";
-    else if (cube_by_aspect(w, h)) from = "cube";
-    else if (w == h) from = "sphere";
+    if (given_layout != "auto" || envmap == "cube")
+      from = "cube";
+    else if (envmap == "latlong" || w == 2 * h)
+      from = "latlong";
+    else if (cube_by_aspect(w, h))
+      from = "cube";
+    else if (w == h)
+      from = "sphere";
     else
-      bad_input(what, cat("is ", w, "x", h, ", which is no environment map shape: lat-long 2:1, hcross 4:3, vcross "
+      bad_input(what, cat("is ", w, "x", h,
+                          ", which is no environment map shape: lat-long 2:1, hcross 4:3, vcross "
                           "3:4, strip 6:1, openexr cube 1:6, sphere map 1:1; set from (and allow_aspect = true for a "
                           "lat-long of another aspect)"));
   }
   if (from == "latlong") {
     if (envmap == "latlong" && !openexr)
-      log.warn(cat(what, " says it is an OpenEXR lat-long map (envmap = latlong) but is read with convention = \"gl\"; "
+      log.warn(cat(what,
+                   " says it is an OpenEXR lat-long map (envmap = latlong) but is read with convention = \"gl\"; "
                    "set convention = \"openexr\" to read it as OpenEXR does"));
     return latlong_checked(e, w, h, openexr, what);
   }
@@ -299,7 +308,8 @@ EnvLayout input_layout(const job::Entry& e, int w, int h, const std::string& env
   if (given_layout != "auto") return cube_of_size(layout_of(given_layout), w, h, what);
   if (envmap == "cube") return cube_of_size(CubeLayout::OpenExr, w, h, what);
   if (auto l = cube_by_aspect(w, h)) return cube_of_size(*l, w, h, what);
-  bad_input(what, cat("is ", w, "x", h, ", which is no cube layout: hcross 4:3, vcross 3:4, strip 6:1, openexr 1:6 "
+  bad_input(what, cat("is ", w, "x", h,
+                      ", which is no cube layout: hcross 4:3, vcross 3:4, strip 6:1, openexr 1:6 "
                       "(or six files through {face} in the path)"));
 }
 
@@ -321,12 +331,17 @@ EnvLayout output_layout(const job::Entry& e, const EnvLayout& from) {
     const int n = sized ? sw : from_cube ? from.face : std::max(1, from.width / (from_sphere ? 2 : 4));
     return cube_layout(output_cube_layout(e), n);
   }
-  if (to == "sphere") return sphere_layout(sized ? sw : from_cube ? 2 * from.face : std::max(1, from.width / (from_sphere ? 1 : 2)));
+  if (to == "sphere")
+    return sphere_layout(sized ? sw : from_cube ? 2 * from.face : std::max(1, from.width / (from_sphere ? 1 : 2)));
   int w = 0, h = 0;
-  if (sized) w = sw, h = sw == sh ? std::max(1, sw / 2) : sh;
-  else if (from_cube) w = 4 * from.face, h = 2 * from.face;
-  else if (from_sphere) w = 2 * from.width, h = from.width;
-  else w = from.width, h = from.height;
+  if (sized)
+    w = sw, h = sw == sh ? std::max(1, sw / 2) : sh;
+  else if (from_cube)
+    w = 4 * from.face, h = 2 * from.face;
+  else if (from_sphere)
+    w = 2 * from.width, h = from.width;
+  else
+    w = from.width, h = from.height;
   return latlong_layout(std::max(w, 2), std::max(h, 2), e.text("convention") == "openexr");
 }
 
@@ -352,9 +367,9 @@ io::Image read_faces(const std::vector<std::filesystem::path>& files) {
       stack.stored_as = face.stored_as;
       stack.pixels.resize(face.pixels.size() * 6);
     } else if (face.width != stack.width || face.channels.size() != stack.channels.size()) {
-      bad_input(files[f].string(), cat("is ", face.width, "x", face.height, " with ", face.channels.size(),
-                                       " channel(s); ", files[0].string(), " is ", stack.width, "x", stack.width, " with ",
-                                       stack.channels.size()));
+      bad_input(files[f].string(),
+                cat("is ", face.width, "x", face.height, " with ", face.channels.size(), " channel(s); ",
+                    files[0].string(), " is ", stack.width, "x", stack.width, " with ", stack.channels.size()));
     }
     std::memcpy(stack.pixels.data() + f * face.pixels.size(), face.pixels.data(), face.pixels.size() * sizeof(float));
   }
@@ -371,8 +386,10 @@ EnvSource read_environment(const job::Entry& e, std::string_view key, const Bake
     src.what = cat("bake.", source);
     const job::Entry* producer = in.job->find(source);
     const int w = src.image().width, h = src.image().height;
-    if (producer->kind == "envmap") src.layout = produced_layout(*producer, w, h);
-    else src.layout = input_layout(e, w, h, "", false, src.what, log);
+    if (producer->kind == "envmap")
+      src.layout = produced_layout(*producer, w, h);
+    else
+      src.layout = input_layout(e, w, h, "", false, src.what, log);
     return src;
   }
   const auto files = in.job->input_files(e, key);
@@ -411,15 +428,15 @@ const char* axes_of(EnvMapping m) {
     case EnvMapping::Sphere:
       return "sphere map (GL_SPHERE_MAP) seen from +z: s = (i + 0.5) / N rightwards, t = 1 - (j + 0.5) / N upwards "
              "(row 0 at the top); outside the unit disc 0";
-    default:
-      return "cube, GL faces (SPEC section 3): s rightwards, t down the rows, texel centres at (2i + 1) / N - 1";
+    default: return "cube, GL faces (SPEC section 3): s rightwards, t down the rows, texel centres at (2i + 1) / N - 1";
   }
 }
 
 TaskResult bake_envmap(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in, const Log& log) {
   const EnvSource src = read_environment(e, "input", in, log);
-  require_finite(src.image(), -1, src.what, "an environment map must be finite (kiln never clamps, and cannot filter "
-                                           "NaN or infinity)");
+  require_finite(src.image(), -1, src.what,
+                 "an environment map must be finite (kiln never clamps, and cannot filter "
+                 "NaN or infinity)");
   const EnvLayout to = output_layout(e, src.layout);
   EnvmapOptions options;
   if (e.setting("samples").value.text.empty())
@@ -430,13 +447,14 @@ TaskResult bake_envmap(gpu::Context& ctx, const job::Entry& e, const BakeInputs&
 
   TaskResult result;
   result.gpu_ms = r.gpu_ms;
-  result.header = {{"kiln:axes", axes_of(to.mapping)},
-                   {"kiln:envmap", to.describe()},
-                   {"kiln:channels", cat(joined(src.image().channels),
-                                         ": the input's channels resampled, values as given (never clamped)")},
-                   {"kiln:source", cat(src.layout.describe(), " from ", e.text("input"), "; ", r.taps_per_axis, "x",
-                                       r.taps_per_axis, " taps per texel, solid-angle weighted; rotate ",
-                                       format_double(options.rotate_degrees), " degrees", options.mirror ? ", mirrored" : "")}};
+  result.header = {
+      {"kiln:axes", axes_of(to.mapping)},
+      {"kiln:envmap", to.describe()},
+      {"kiln:channels",
+       cat(joined(src.image().channels), ": the input's channels resampled, values as given (never clamped)")},
+      {"kiln:source", cat(src.layout.describe(), " from ", e.text("input"), "; ", r.taps_per_axis, "x", r.taps_per_axis,
+                          " taps per texel, solid-angle weighted; rotate ", format_double(options.rotate_degrees),
+                          " degrees", options.mirror ? ", mirrored" : "")}};
   if (to.mapping == EnvMapping::CubeOpenExr) result.envmap = "cube";
   if (to.mapping == EnvMapping::LatLongOpenExr) result.envmap = "latlong";
   if (to.mapping == EnvMapping::Cube && to.cube == CubeLayout::Faces) {
@@ -478,34 +496,74 @@ Baker envmap_baker() {
       {"input", ValueType::Input,
        "the map to convert: an image file (a path with {face} reads six face files px nx py ny pz nz), or an entry",
        ""},
-      {"from", ValueType::Enum,
+      {"from",
+       ValueType::Enum,
        "what the input is: auto (its OpenEXR envmap attribute, {face} in its path, else its shape: lat-long 2:1, "
        "hcross 4:3, vcross 3:4, strip 6:1, openexr cube 1:6, sphere map 1:1), latlong, cube or sphere",
-       "auto", -inf, inf, {"auto", "latlong", "cube", "sphere"}},
-      {"input_layout", ValueType::Enum, "the input cube's layout: auto (by its shape), hcross, vcross, strip, openexr",
-       "auto", -inf, inf, {"auto", "hcross", "vcross", "strip", "openexr"}},
-      {"to", ValueType::Enum, "what to write: cube, sphere (OpenGL sphere map seen from +z) or latlong", "cube", -inf,
-       inf, {"cube", "sphere", "latlong"}},
-      {"layout", ValueType::Enum,
+       "auto",
+       -inf,
+       inf,
+       {"auto", "latlong", "cube", "sphere"}},
+      {"input_layout",
+       ValueType::Enum,
+       "the input cube's layout: auto (by its shape), hcross, vcross, strip, openexr",
+       "auto",
+       -inf,
+       inf,
+       {"auto", "hcross", "vcross", "strip", "openexr"}},
+      {"to",
+       ValueType::Enum,
+       "what to write: cube, sphere (OpenGL sphere map seen from +z) or latlong",
+       "cube",
+       -inf,
+       inf,
+       {"cube", "sphere", "latlong"}},
+      {"layout",
+       ValueType::Enum,
        "the output cube's layout: faces (six files: {face} in the output path becomes px nx py ny pz nz), hcross, "
        "vcross (-Z turned half a turn), strip (6x1, +X to -Z), openexr (N x 6N, envmap = cube, OpenEXR's "
        "orientation); default: faces if the output holds {face}, openexr under convention = openexr, else hcross",
-       "", -inf, inf, {"faces", "hcross", "vcross", "strip", "openexr"}},
-      {"convention", ValueType::Enum,
+       "",
+       -inf,
+       inf,
+       {"faces", "hcross", "vcross", "strip", "openexr"}},
+      {"convention",
+       ValueType::Enum,
        "lat-long maps read and written: gl (SPEC's formula in the GL cube frame: the faces cmft, filament and "
        "py360convert make) or openexr (OpenEXR's LatLongMap, as exrenvmap and Blender read it)",
-       "gl", -inf, inf, {"gl", "openexr"}},
-      {"size", ValueType::Size,
+       "gl",
+       -inf,
+       inf,
+       {"gl", "openexr"}},
+      {"size",
+       ValueType::Size,
        "output size: the cube's face N; the lat-long's width N (height N/2) or W,H; the sphere map's N. Default: the "
        "input's resolution (a W-wide lat-long, W/4 faces and a W/2 sphere map match)",
-       "", 1, 32768, {}, 1, 0, "texels"},
-      {"samples", ValueType::WordOrInt,
+       "",
+       1,
+       32768,
+       {},
+       1,
+       0,
+       "texels"},
+      {"samples",
+       ValueType::WordOrInt,
        "taps per output texel, a square (1, 4, 9, ..., 256), averaged over its footprint with solid-angle weights; "
        "auto: 1 when the output is about as fine as the input, more when it is coarser",
-       "auto", 1, 256, {"auto"}},
-      {"rotate", ValueType::Number,
+       "auto",
+       1,
+       256,
+       {"auto"}},
+      {"rotate",
+       ValueType::Number,
        "turn the environment about the up axis (+y); content moves towards +longitude, rightwards in a gl lat-long",
-       "0", -36000, 36000, {}, 1, 0, "degrees"},
+       "0",
+       -36000,
+       36000,
+       {},
+       1,
+       0,
+       "degrees"},
       {"mirror", ValueType::Bool, "mirror the environment left-right (x -> -x in the GL frame), after the rotation",
        "false"},
       {"allow_aspect", ValueType::Bool,
@@ -528,25 +586,28 @@ Baker envmap_baker() {
       const long long n = e.integer("samples");
       const long long k = std::lround(std::sqrt(double(n)));
       if (k * k != n)
-        throw e.key_error("samples", cat("must be a square, K x K taps per texel (got ", n, "; ", (k - 1) * (k - 1) > 0 ? cat((k - 1) * (k - 1), ", ") : "",
-                                         k * k, " and ", (k + 1) * (k + 1), " are near)"));
+        throw e.key_error("samples", cat("must be a square, K x K taps per texel (got ", n, "; ",
+                                         (k - 1) * (k - 1) > 0 ? cat((k - 1) * (k - 1), ", ") : "", k * k, " and ",
+                                         (k + 1) * (k + 1), " are near)"));
     }
     const std::string& to = e.text("to");
-    if (e.has("layout") && to != "cube")
-      throw e.key_error("layout", cat("lays out cube faces, but to = \"", to, "\""));
+    if (e.has("layout") && to != "cube") throw e.key_error("layout", cat("lays out cube faces, but to = \"", to, "\""));
     const bool face_files = e.has("output") && e.text("output").find(job::kFacePlaceholder) != std::string::npos;
     if (face_files && (to != "cube" || output_cube_layout(e) != CubeLayout::Faces))
-      throw e.key_error("output", cat("holds {face}, which only layout = \"faces\" fills (to = \"", to, "\"",
-                                      to == "cube" ? cat(", layout = \"", layout_name(output_cube_layout(e)), "\"") : "", ")"));
+      throw e.key_error("output",
+                        cat("holds {face}, which only layout = \"faces\" fills (to = \"", to, "\"",
+                            to == "cube" ? cat(", layout = \"", layout_name(output_cube_layout(e)), "\"") : "", ")"));
     if (e.has("output") && to == "cube" && output_cube_layout(e) == CubeLayout::Faces && !face_files)
-      throw e.key_error("output", "needs {face} in its path for layout = \"faces\": one file per face (px nx py ny pz nz)");
+      throw e.key_error("output",
+                        "needs {face} in its path for layout = \"faces\": one file per face (px nx py ny pz nz)");
     if (e.has("size")) {
       const auto& s = e.numbers("size");
       if ((to == "cube" || to == "sphere") && s[0] != s[1])
-        throw e.key_error("size", cat("must be square for to = \"", to, "\" (got ", s[0], "x", s[1], "): ",
-                                      to == "cube" ? "cube faces are square" : "a sphere map is square"));
+        throw e.key_error("size", cat("must be square for to = \"", to, "\" (got ", s[0], "x", s[1],
+                                      "): ", to == "cube" ? "cube faces are square" : "a sphere map is square"));
       if (to == "latlong" && s[0] != s[1] && s[0] != 2 * s[1] && !e.flag("allow_aspect"))
-        throw e.key_error("size", cat("is ", s[0], "x", s[1], ", not 2:1 as a lat-long map is; give its width alone, or "
+        throw e.key_error("size", cat("is ", s[0], "x", s[1],
+                                      ", not 2:1 as a lat-long map is; give its width alone, or "
                                       "set allow_aspect = true"));
       if (to == "latlong" && (s[0] < 2 || (s[0] != s[1] && s[1] < 2)))
         throw e.key_error("size", "must be at least 2x2 for a lat-long map");

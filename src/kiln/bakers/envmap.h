@@ -42,7 +42,7 @@ EnvLayout latlong_layout(int width, int height, bool openexr);
 EnvLayout sphere_layout(int size);
 
 struct EnvmapOptions {
-  int taps_per_axis = 0;  // K: each output texel averages K x K taps over its footprint; 0 = auto
+  int taps_per_axis = 0;      // K: each output texel averages K x K taps over its footprint; 0 = auto
   double rotate_degrees = 0;  // yaw about +y: content moves towards +longitude (right in a GL lat-long)
   bool mirror = false;        // left-right: x -> -x in the GL frame, after the rotation
 };

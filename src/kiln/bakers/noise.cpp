@@ -195,8 +195,8 @@ NoiseSettings noise_settings(const job::Entry& e) {
   s.fractal = f == "turbulence" ? Fractal::Turbulence : f == "ridged" ? Fractal::Ridged : Fractal::Fbm;
   s.tileable = e.flag("tileable");
   const auto& perm = e.setting("permutation").value;
-  s.permutation = perm.text.empty() ? seeded_permutation(static_cast<std::uint64_t>(perm.numbers[0]))
-                                    : reference_permutation();
+  s.permutation =
+      perm.text.empty() ? seeded_permutation(static_cast<std::uint64_t>(perm.numbers[0])) : reference_permutation();
   s.derivatives = e.flag("derivatives");
   const std::string& n = e.text("normalize");
   s.normalize = n == "amplitude" ? Normalize::Amplitude : n == "unit" ? Normalize::Unit : Normalize::None;
@@ -212,14 +212,16 @@ void validate_noise(const job::Entry& e) {
     const double cells[2] = {double(s.frequency_x * scale), double(s.frequency_y * scale)};
     for (double c : cells) {
       if (c > kMaxCellsAcross)
-        throw Error(ExitCode::Unsupported,
-                    e.key_error("octaves", cat("reaches ", format_double(c), " lattice cells across the texture at octave ", k,
-                                               "; float32 indexes at most 2^23 cells (8388608): lower frequency, "
-                                               "lacunarity or octaves")).what());
+        throw Error(
+            ExitCode::Unsupported,
+            e.key_error("octaves", cat("reaches ", format_double(c), " lattice cells across the texture at octave ", k,
+                                       "; float32 indexes at most 2^23 cells (8388608): lower frequency, "
+                                       "lacunarity or octaves"))
+                .what());
       if (s.tileable && std::fabs(c - std::round(c)) > 1e-9 * c)
-        throw e.key_error("tileable",
-                          cat("needs an integer period at every octave, but octave ", k, " has ", format_double(c),
-                              " cells across (frequency x lacunarity^", k, "); use an integer frequency and lacunarity"));
+        throw e.key_error(
+            "tileable", cat("needs an integer period at every octave, but octave ", k, " has ", format_double(c),
+                            " cells across (frequency x lacunarity^", k, "); use an integer frequency and lacunarity"));
       if (s.tileable && std::round(c) < 1)
         throw e.key_error("tileable", cat("needs at least one lattice cell across at octave ", k));
     }
@@ -250,9 +252,11 @@ TaskResult bake_noise(gpu::Context& ctx, const NoiseSettings& s) {
   std::memcpy(lattice_buffer.data(), lattice.data(), lattice_bytes);
 
   using gpu::Binding;
-  gpu::ComputePipeline pipeline(ctx, {"noise", {Binding::Uniform, Binding::UintTexels, Binding::Storage}, 24,
-                                      {static_cast<std::uint32_t>(s.fractal), s.derivatives ? 1u : 0u, s.tileable ? 1u : 0u,
-                                       flat_slice(octaves) ? 1u : 0u}});
+  gpu::ComputePipeline pipeline(ctx, {"noise",
+                                      {Binding::Uniform, Binding::UintTexels, Binding::Storage},
+                                      24,
+                                      {static_cast<std::uint32_t>(s.fractal), s.derivatives ? 1u : 0u,
+                                       s.tileable ? 1u : 0u, flat_slice(octaves) ? 1u : 0u}});
   TaskResult result;
   result.image.width = s.width;
   result.image.height = s.height;
@@ -288,26 +292,57 @@ Baker noise_baker() {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   job::KindSchema schema;
   schema.kind = "noise";
-  schema.summary = "improved Perlin noise (Perlin 2002): fBm, turbulence or ridged, tileable, with analytic derivatives";
+  schema.summary =
+      "improved Perlin noise (Perlin 2002): fBm, turbulence or ridged, tileable, with analytic derivatives";
   schema.keys = {
       {"size", ValueType::Size, "texture size in texels, N or W,H", "512", 1, 65536, {}, 1, 0, "texels"},
-      {"frequency", ValueType::Vector, "lattice cells across the texture at octave 0, F or Fx,Fy", "4", 1e-6,
-       kMaxCellsAcross, {}, 2, nan, "cells"},
-      {"origin", ValueType::Vector, "lattice coordinates of the texture's top-left corner, x,y[,z] (double precision)",
-       "0,0,0", -1e15, 1e15, {}, 3, 0.0, "cells"},
+      {"frequency",
+       ValueType::Vector,
+       "lattice cells across the texture at octave 0, F or Fx,Fy",
+       "4",
+       1e-6,
+       kMaxCellsAcross,
+       {},
+       2,
+       nan,
+       "cells"},
+      {"origin",
+       ValueType::Vector,
+       "lattice coordinates of the texture's top-left corner, x,y[,z] (double precision)",
+       "0,0,0",
+       -1e15,
+       1e15,
+       {},
+       3,
+       0.0,
+       "cells"},
       {"octaves", ValueType::Int, "number of octaves summed", "1", 1, 32},
       {"lacunarity", ValueType::Number, "frequency ratio between successive octaves", "2", 1, 16},
       {"gain", ValueType::Number, "amplitude ratio between successive octaves", "0.5", 0, 4},
-      {"fractal", ValueType::Enum, "how octaves combine: sum (fbm), sum of |n| (turbulence), sum of (1-|n|)^2 (ridged)",
-       "fbm", -inf, inf, {"fbm", "turbulence", "ridged"}},
+      {"fractal",
+       ValueType::Enum,
+       "how octaves combine: sum (fbm), sum of |n| (turbulence), sum of (1-|n|)^2 (ridged)",
+       "fbm",
+       -inf,
+       inf,
+       {"fbm", "turbulence", "ridged"}},
       {"tileable", ValueType::Bool, "wrap the lattice so the texture tiles (needs integer periods)", "false"},
-      {"permutation", ValueType::WordOrInt, "hash permutation: Perlin's reference table or a seed", "reference", 0,
-       9007199254740991.0, {"reference"}},
+      {"permutation",
+       ValueType::WordOrInt,
+       "hash permutation: Perlin's reference table or a seed",
+       "reference",
+       0,
+       9007199254740991.0,
+       {"reference"}},
       {"derivatives", ValueType::Bool, "add channels dYdu, dYdv: analytic derivatives per unit texture coordinate",
        "false"},
-      {"normalize", ValueType::Enum,
-       "output scaling: none (raw), amplitude (divide by the sum of octave amplitudes), unit (to [0,1])", "none", -inf,
-       inf, {"none", "amplitude", "unit"}},
+      {"normalize",
+       ValueType::Enum,
+       "output scaling: none (raw), amplitude (divide by the sum of octave amplitudes), unit (to [0,1])",
+       "none",
+       -inf,
+       inf,
+       {"none", "amplitude", "unit"}},
   };
   schema.validate = validate_noise;
   return {schema,

@@ -13,12 +13,12 @@ enum class Fractal { Fbm = 0, Turbulence = 1, Ridged = 2 };
 enum class Normalize { None, Amplitude, Unit };
 
 struct NoiseSettings {
-  int width = 512, height = 512;                // texels
-  double frequency_x = 4, frequency_y = 4;      // lattice cells across the texture at octave 0
-  double origin[3] = {0, 0, 0};                 // lattice coordinates of the texture's corner (u=v=0)
+  int width = 512, height = 512;            // texels
+  double frequency_x = 4, frequency_y = 4;  // lattice cells across the texture at octave 0
+  double origin[3] = {0, 0, 0};             // lattice coordinates of the texture's corner (u=v=0)
   int octaves = 1;
-  double lacunarity = 2.0;                      // frequency ratio between octaves
-  double gain = 0.5;                            // amplitude ratio between octaves
+  double lacunarity = 2.0;  // frequency ratio between octaves
+  double gain = 0.5;        // amplitude ratio between octaves
   Fractal fractal = Fractal::Fbm;
   bool tileable = false;
   std::array<int, 256> permutation{};

@@ -41,7 +41,8 @@ double reference_noise(const std::array<int, 256>& perm, double x, double y, dou
   }
   const double u = fade(f[0]), v = fade(f[1]), w = fade(f[2]);
   auto blend = [&](const double* q) {
-    return lerp(w, lerp(v, lerp(u, q[0], q[1]), lerp(u, q[2], q[3])), lerp(v, lerp(u, q[4], q[5]), lerp(u, q[6], q[7])));
+    return lerp(w, lerp(v, lerp(u, q[0], q[1]), lerp(u, q[2], q[3])),
+                lerp(v, lerp(u, q[4], q[5]), lerp(u, q[6], q[7])));
   };
   if (dx && dy) {
     double gx[8], gy[8], sx[8], sy[8];
@@ -63,8 +64,8 @@ double reference_texel(const NoiseSettings& s, int i, int j, double* du, double*
   for (int k = 0; k < s.octaves; ++k) {
     const long double cx = s.frequency_x * scale, cy = s.frequency_y * scale;
     const auto off = octave_offset(k);
-    const long long period[3] = {s.tileable ? std::llround(double(cx)) : 256, s.tileable ? std::llround(double(cy)) : 256,
-                                 256};
+    const long long period[3] = {s.tileable ? std::llround(double(cx)) : 256,
+                                 s.tileable ? std::llround(double(cy)) : 256, 256};
     // Reduce the origin's integer part by the period first, in long double, as exactly as possible.
     auto coord = [&](double origin, long double cells, int texel, int texels, long long p, double offset) {
       long double oi = std::floor(static_cast<long double>(origin));

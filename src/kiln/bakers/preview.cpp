@@ -21,8 +21,8 @@ using job::ValueType;
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr int kCells = 8;        // compute/preview.glsl TEAPOT_CELLS
-constexpr int kBandRows = 256;   // sample rows per dispatch: short dispatches for GPUs with watchdogs
+constexpr int kCells = 8;       // compute/preview.glsl TEAPOT_CELLS
+constexpr int kBandRows = 256;  // sample rows per dispatch: short dispatches for GPUs with watchdogs
 
 Vec3 sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
 Vec3 add_scaled(const Vec3& a, const Vec3& b, double s) { return {a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]}; }
@@ -64,8 +64,9 @@ void box_of(const std::vector<Vec3>& points, float* out) {
 
 std::vector<float> teapot_buffer() {
   const auto patches = teapot_patches();
-  std::vector<float> buf((kTeapotPatches * 16 + kTeapotPatches * 2 + kTeapotPatches * 4 * 2 +
-                          kTeapotPatches * kCells * kCells * 2) * 4, 0.0f);
+  std::vector<float> buf(
+      (kTeapotPatches * 16 + kTeapotPatches * 2 + kTeapotPatches * 4 * 2 + kTeapotPatches * kCells * kCells * 2) * 4,
+      0.0f);
   float* control = buf.data();
   float* patch_box = control + kTeapotPatches * 16 * 4;
   float* quarter_box = patch_box + kTeapotPatches * 2 * 4;
@@ -181,7 +182,9 @@ EnvTexels environment_texels(gpu::Context& ctx, const io::Image& env, const EnvL
   parallel_for(texels, [&](std::size_t b, std::size_t e) {
     for (std::size_t k = b; k < e; ++k)
       for (std::size_t c = 0; c < 4; ++c)
-        t.rgba[k * 4 + c] = c == 3 ? 1.0f : src->pixels[k * nc + (nc == 1 ? 0 : std::min(c, nc - 1))] * (c < nc || nc == 1 ? 1.0f : 0.0f);
+        t.rgba[k * 4 + c] =
+            c == 3 ? 1.0f
+                   : src->pixels[k * nc + (nc == 1 ? 0 : std::min(c, nc - 1))] * (c < nc || nc == 1 ? 1.0f : 0.0f);
   });
   return t;
 }
@@ -197,8 +200,15 @@ std::array<Vec3, 9> irradiance_coefficients(const io::Image& latlong) {
     for (int i = 0; i < w; ++i) {
       const double phi = 2 * kPi * ((i + 0.5) / w - 0.5);
       const double x = std::sin(theta) * std::sin(phi), y = std::cos(theta), z = std::sin(theta) * std::cos(phi);
-      const double basis[9] = {0.282095, 0.488603 * y, 0.488603 * z, 0.488603 * x, 1.092548 * x * y,
-                               1.092548 * y * z, 0.315392 * (3 * z * z - 1), 1.092548 * x * z, 0.546274 * (x * x - y * y)};
+      const double basis[9] = {0.282095,
+                               0.488603 * y,
+                               0.488603 * z,
+                               0.488603 * x,
+                               1.092548 * x * y,
+                               1.092548 * y * z,
+                               0.315392 * (3 * z * z - 1),
+                               1.092548 * x * z,
+                               0.546274 * (x * x - y * y)};
       for (int c = 0; c < 3; ++c) {
         const double v = latlong.at(i, j, nc == 1 ? 0 : std::min(c, nc - 1)) * (c < nc || nc == 1 ? 1.0 : 0.0);
         for (int k = 0; k < 9; ++k) L[k][c] += v * basis[k] * solid;
@@ -220,8 +230,8 @@ PreviewRender render_preview(gpu::Context& ctx, const PreviewScene& scene, const
   if (samples > preview_sample_limit(ctx))
     throw Error(ExitCode::Unsupported,
                 cat("a ", scene.width, "x", scene.height, " preview at ", k * k, " samples per pixel is ", samples,
-                    " samples; this device takes at most ", preview_sample_limit(ctx),
-                    " (one ", human_bytes(double(ctx.info().limits.max_storage_buffer_range)),
+                    " samples; this device takes at most ", preview_sample_limit(ctx), " (one ",
+                    human_bytes(double(ctx.info().limits.max_storage_buffer_range)),
                     " buffer of 16 bytes each): lower size or samples"));
   if (scene.bump != BumpMethod::None && (!bump || bump->width < 1))
     throw Error(ExitCode::BadUsage, "internal: a bumped preview without its bump map");
@@ -285,17 +295,19 @@ PreviewRender render_preview(gpu::Context& ctx, const PreviewScene& scene, const
   const int bands = (gh + kBandRows - 1) / kBandRows;
   gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(2 * bands));
   const gpu::Buffer* geometry_bind[] = {&scene_buffer, &teapot_buf, &front, &back, &surface};
-  const gpu::Buffer* shade_bind[] = {&scene_buffer, &teapot_buf, &front, &back, &surface,
-                                     &env_buf, &bump_buf, &colour, &aov, &aov2};
+  const gpu::Buffer* shade_bind[] = {&scene_buffer, &teapot_buf, &front,  &back, &surface,
+                                     &env_buf,      &bump_buf,   &colour, &aov,  &aov2};
   const auto groups_x = static_cast<std::uint32_t>((gw + 7) / 8);
   for (int b = 0; b < bands; ++b) {
     const std::int32_t row0 = b * kBandRows;
-    rec.dispatch(geometry, geometry_bind, &row0, 4, groups_x, static_cast<std::uint32_t>((std::min(kBandRows, gh - row0) + 7) / 8));
+    rec.dispatch(geometry, geometry_bind, &row0, 4, groups_x,
+                 static_cast<std::uint32_t>((std::min(kBandRows, gh - row0) + 7) / 8));
   }
   rec.barrier();  // the refraction reads other samples' way out
   for (int b = 0; b < bands; ++b) {
     const std::int32_t row0 = b * kBandRows;
-    rec.dispatch(shade, shade_bind, &row0, 4, groups_x, static_cast<std::uint32_t>((std::min(kBandRows, gh - row0) + 7) / 8));
+    rec.dispatch(shade, shade_bind, &row0, 4, groups_x,
+                 static_cast<std::uint32_t>((std::min(kBandRows, gh - row0) + 7) / 8));
   }
   PreviewRender out;
   out.gpu_ms = rec.submit_and_wait();
@@ -357,8 +369,8 @@ Vec3 vec_key(const job::Entry& e, std::string_view key) {
 PreviewScene scene_of(const job::Entry& e) {
   PreviewScene s;
   const std::string& object = e.text("object");
-  s.object = object == "torus" ? PreviewObject::Torus
-             : object == "plane" ? PreviewObject::Plane
+  s.object = object == "torus"    ? PreviewObject::Torus
+             : object == "plane"  ? PreviewObject::Plane
              : object == "teapot" ? PreviewObject::Teapot
                                   : PreviewObject::Sphere;
   if (s.object == PreviewObject::Plane) {
@@ -417,8 +429,10 @@ BumpTexels bump_texels(const job::Entry& e, const BakeInputs& in, bool exact) {
     if (m.channels[c] == "dDdv" || m.channels[c] == "dYdv") cv = int(c);
   }
   if (m.channel_count() < 2)
-    throw Error(ExitCode::InvalidInput, cat(map.what, ": a derivative map has two channels, dD/du and dD/dv (a kind = "
-                                            "\"bump\" entry's output); this one has ", m.channel_count()));
+    throw Error(ExitCode::InvalidInput, cat(map.what,
+                                            ": a derivative map has two channels, dD/du and dD/dv (a kind = "
+                                            "\"bump\" entry's output); this one has ",
+                                            m.channel_count()));
   require_finite(m, -1, map.what, "a derivative map must be finite");
   BumpTexels t;
   t.width = m.width;
@@ -431,12 +445,12 @@ BumpTexels bump_texels(const job::Entry& e, const BakeInputs& in, bool exact) {
     h = hi.image;
     height_what = hi.what;
     if (h->width != m.width || h->height != m.height)
-      throw Error(ExitCode::InvalidInput, cat(hi.what, " is ", h->width, "x", h->height, " but the derivative map ",
-                                              map.what, " is ", m.width, "x", m.height,
-                                              ": exact normals need D and its derivatives at the same texels"));
+      throw Error(ExitCode::InvalidInput,
+                  cat(hi.what, " is ", h->width, "x", h->height, " but the derivative map ", map.what, " is ", m.width,
+                      "x", m.height, ": exact normals need D and its derivatives at the same texels"));
     if (e.integer("channel") >= static_cast<long long>(h->channel_count()))
-      throw e.key_error("channel", cat("is ", e.integer("channel"), " but ", hi.what, " has ", h->channel_count(),
-                                       " channel(s)"));
+      throw e.key_error("channel",
+                        cat("is ", e.integer("channel"), " but ", hi.what, " has ", h->channel_count(), " channel(s)"));
     require_finite(*h, int(e.integer("channel")), hi.what, "a height map must be finite");
   }
   const double scale = e.number("height_scale"), mid = e.number("mid_level");
@@ -463,7 +477,8 @@ const char* object_text(PreviewObject o) {
 std::string material_text(const PreviewScene& s) {
   switch (s.material) {
     case PreviewMaterial::Mirror: return cat("mirror, tint ", vec_text(s.tint));
-    case PreviewMaterial::Diffuse: return cat("diffuse, albedo ", vec_text(s.tint), ", irradiance by order-2 spherical harmonics");
+    case PreviewMaterial::Diffuse:
+      return cat("diffuse, albedo ", vec_text(s.tint), ", irradiance by order-2 spherical harmonics");
     default:
       return cat("glass, ior ", format_double(s.ior), ", ", s.schlick ? "Schlick's" : "exact", " Fresnel, ",
                  s.thickness == GlassThickness::Thin ? "thin shell" : "way out marched through the first pass's depths",
@@ -512,18 +527,21 @@ TaskResult bake_preview(gpu::Context& ctx, const job::Entry& e, const BakeInputs
   const PreviewCamera& cam = scene.camera;
   result.header = {
       {"kiln:axes", "the camera's view: row 0 at the top; world frame +y up (the GL cube frame)"},
-      {"kiln:scene", cat(object_text(scene.object), "; ", material_text(scene),
-                         bump ? cat("; bump ", e.text("bump"), " by ", method, ", scale ", format_double(scene.bump_scale)) : "")},
-      {"kiln:camera", cat(cam.orthographic ? cat("orthographic, height ", format_double(cam.ortho_height))
-                                           : cat("perspective, vertical fov ", format_double(cam.fov_degrees), " degrees"),
-                          ", eye ", vec_text(cam.eye), ", target ", vec_text(cam.target), ", up ", vec_text(cam.up), ", ",
-                          scene.samples_per_axis * scene.samples_per_axis, " samples per pixel")},
+      {"kiln:scene",
+       cat(object_text(scene.object), "; ", material_text(scene),
+           bump ? cat("; bump ", e.text("bump"), " by ", method, ", scale ", format_double(scene.bump_scale)) : "")},
+      {"kiln:camera",
+       cat(cam.orthographic ? cat("orthographic, height ", format_double(cam.ortho_height))
+                            : cat("perspective, vertical fov ", format_double(cam.fov_degrees), " degrees"),
+           ", eye ", vec_text(cam.eye), ", target ", vec_text(cam.target), ", up ", vec_text(cam.up), ", ",
+           scene.samples_per_axis * scene.samples_per_axis, " samples per pixel")},
       {"kiln:environment", cat(env.layout.describe(), " from ", e.text("input"), ", rotated ",
                                format_double(scene.env_rotate_degrees), " degrees")},
       {"kiln:channels", e.flag("aovs") ? "R G B (linear radiance), A (coverage), N.X N.Y N.Z (shading normal, world), "
                                          "Z (distance along the ray, world units), F (Fresnel reflectance), U V"
                                        : "R G B (linear radiance), A (coverage)"}};
-  if (method == "both" && bump) result.header.push_back({"kiln:layout", "left half Blinn's bump, right half exact normals"});
+  if (method == "both" && bump)
+    result.header.push_back({"kiln:layout", "left half Blinn's bump, right half exact normals"});
   if (e.has("export")) {
     io::DisplayOptions shown;
     shown.exposure = e.number("exposure");
@@ -566,91 +584,216 @@ Baker preview_baker() {
   const double inf = std::numeric_limits<double>::infinity();
   job::KindSchema schema;
   schema.kind = "preview";
-  schema.summary = "preview renders: a sphere, torus, plane or the Utah teapot, mirror, diffuse or glass, in an environment map";
+  schema.summary =
+      "preview renders: a sphere, torus, plane or the Utah teapot, mirror, diffuse or glass, in an environment map";
   schema.keys = {
       {"input", ValueType::Input,
        "the environment: an image file (lat-long, any cube layout, sphere map; {face} reads six face files) or an "
        "entry (an envmap entry's output)",
        ""},
-      {"convention", ValueType::Enum, "a lat-long environment's convention: gl (SPEC's) or openexr (OpenEXR's LatLongMap)",
-       "gl", -inf, inf, {"gl", "openexr"}},
-      {"rotate", ValueType::Number, "turn the environment about +y (as envmap's rotate)", "0", -36000, 36000, {}, 1, 0,
+      {"convention",
+       ValueType::Enum,
+       "a lat-long environment's convention: gl (SPEC's) or openexr (OpenEXR's LatLongMap)",
+       "gl",
+       -inf,
+       inf,
+       {"gl", "openexr"}},
+      {"rotate",
+       ValueType::Number,
+       "turn the environment about +y (as envmap's rotate)",
+       "0",
+       -36000,
+       36000,
+       {},
+       1,
+       0,
        "degrees"},
-      {"object", ValueType::Enum,
-       "what to render: sphere (about the origin), torus (about the y axis), plane (a tile in y = 0, facing +y) or teapot "
+      {"object",
+       ValueType::Enum,
+       "what to render: sphere (about the origin), torus (about the y axis), plane (a tile in y = 0, facing +y) or "
+       "teapot "
        "(the Utah teapot's Bezier patches, 3.15 tall, standing on y = 0, spout towards +x)",
-       "sphere", -inf, inf, {"sphere", "torus", "plane", "teapot"}},
+       "sphere",
+       -inf,
+       inf,
+       {"sphere", "torus", "plane", "teapot"}},
       {"radius", ValueType::Number, "sphere radius; torus major radius", "1", 1e-6, 1e6, {}, 1, 0, "world units"},
       {"minor_radius", ValueType::Number, "torus tube radius", "0.4", 1e-6, 1e6, {}, 1, 0, "world units"},
-      {"tile_size", ValueType::Vector, "plane: width (x) and depth (z), L or Lx,Lz", "2", 1e-6, 1e6, {}, 2,
-       std::numeric_limits<double>::quiet_NaN(), "world units"},
-      {"material", ValueType::Enum,
-       "mirror (the environment in b = 2 (c . n) n - c), diffuse (irradiance from order-2 spherical harmonics) or glass "
+      {"tile_size",
+       ValueType::Vector,
+       "plane: width (x) and depth (z), L or Lx,Lz",
+       "2",
+       1e-6,
+       1e6,
+       {},
+       2,
+       std::numeric_limits<double>::quiet_NaN(),
+       "world units"},
+      {"material",
+       ValueType::Enum,
+       "mirror (the environment in b = 2 (c . n) n - c), diffuse (irradiance from order-2 spherical harmonics) or "
+       "glass "
        "(reflection and refraction by the Fresnel equations, two passes)",
-       "mirror", -inf, inf, {"mirror", "diffuse", "glass"}},
-      {"tint", ValueType::Vector, "mirror tint, diffuse albedo or glass transmittance: R,G,B (or one value for all)",
-       "1", 0, 1e6, {}, 3, std::numeric_limits<double>::quiet_NaN()},
+       "mirror",
+       -inf,
+       inf,
+       {"mirror", "diffuse", "glass"}},
+      {"tint",
+       ValueType::Vector,
+       "mirror tint, diffuse albedo or glass transmittance: R,G,B (or one value for all)",
+       "1",
+       0,
+       1e6,
+       {},
+       3,
+       std::numeric_limits<double>::quiet_NaN()},
       {"ior", ValueType::Number, "glass: index of refraction (outside is 1)", "1.5", 0.01, 100},
-      {"fresnel", ValueType::Enum, "glass: exact (the dielectric Fresnel equations, unpolarised) or schlick (his approximation)",
-       "exact", -inf, inf, {"exact", "schlick"}},
-      {"thickness", ValueType::Enum,
+      {"fresnel",
+       ValueType::Enum,
+       "glass: exact (the dielectric Fresnel equations, unpolarised) or schlick (his approximation)",
+       "exact",
+       -inf,
+       inf,
+       {"exact", "schlick"}},
+      {"thickness",
+       ValueType::Enum,
        "glass: ray (the refracted ray is marched through the object as the first pass saw it and leaves through the "
        "surface it crosses) or thin (a thin shell: no bending, reflections between its faces summed)",
-       "ray", -inf, inf, {"ray", "thin"}},
+       "ray",
+       -inf,
+       inf,
+       {"ray", "thin"}},
       {"refine", ValueType::Int,
        "glass, thickness ray: steps from the marched way out to the far surface's tangent plane, read from the first "
        "pass",
        "2", 0, 8},
       {"size", ValueType::Size, "image size: N or W,H", "512", 1, 16384, {}, 1, 0, "pixels"},
       {"samples", ValueType::Int, "samples per pixel on a regular grid, a square (1, 4, 9, ...)", "4", 1, 64},
-      {"camera", ValueType::Vector, "eye position x,y,z; default: in front of the object, a little above and right, "
-       "framing it", "", -1e9, 1e9, {}, 3, std::numeric_limits<double>::infinity(), "world units"},
-      {"target", ValueType::Vector, "the point looked at; default the object's centre", "", -1e9, 1e9, {}, 3,
-       std::numeric_limits<double>::infinity(), "world units"},
-      {"up", ValueType::Vector, "the view's up direction", "0,1,0", -1e9, 1e9, {}, 3, std::numeric_limits<double>::infinity()},
-      {"projection", ValueType::Enum, "perspective or orthographic", "perspective", -inf, inf, {"perspective", "orthographic"}},
+      {"camera",
+       ValueType::Vector,
+       "eye position x,y,z; default: in front of the object, a little above and right, "
+       "framing it",
+       "",
+       -1e9,
+       1e9,
+       {},
+       3,
+       std::numeric_limits<double>::infinity(),
+       "world units"},
+      {"target",
+       ValueType::Vector,
+       "the point looked at; default the object's centre",
+       "",
+       -1e9,
+       1e9,
+       {},
+       3,
+       std::numeric_limits<double>::infinity(),
+       "world units"},
+      {"up",
+       ValueType::Vector,
+       "the view's up direction",
+       "0,1,0",
+       -1e9,
+       1e9,
+       {},
+       3,
+       std::numeric_limits<double>::infinity()},
+      {"projection",
+       ValueType::Enum,
+       "perspective or orthographic",
+       "perspective",
+       -inf,
+       inf,
+       {"perspective", "orthographic"}},
       {"fov", ValueType::Number, "perspective: vertical field of view", "35", 0.001, 179, {}, 1, 0, "degrees"},
-      {"ortho_height", ValueType::Number, "orthographic: the view's height; default frames the object", "", 1e-9, 1e9, {}, 1,
-       0, "world units"},
-      {"background", ValueType::Vector, "R,G,B shown where rays miss the object; default the environment", "", -1e9, 1e9, {},
-       3, std::numeric_limits<double>::quiet_NaN()},
+      {"ortho_height",
+       ValueType::Number,
+       "orthographic: the view's height; default frames the object",
+       "",
+       1e-9,
+       1e9,
+       {},
+       1,
+       0,
+       "world units"},
+      {"background",
+       ValueType::Vector,
+       "R,G,B shown where rays miss the object; default the environment",
+       "",
+       -1e9,
+       1e9,
+       {},
+       3,
+       std::numeric_limits<double>::quiet_NaN()},
       {"bump", ValueType::Input,
-       "a derivative map (channels dD/du, dD/dv per unit texture coordinate: a kind = \"bump\" entry or a file) that bumps "
+       "a derivative map (channels dD/du, dD/dv per unit texture coordinate: a kind = \"bump\" entry or a file) that "
+       "bumps "
        "the surface over its (u, v)",
        ""},
-      {"bump_method", ValueType::Enum,
+      {"bump_method",
+       ValueType::Enum,
        "blinn (Blinn's normal through the surface gradient, from the derivative map alone), exact (the displaced "
        "surface's normal, with the D n_u, D n_v terms: needs height) or both (side by side: Blinn left, exact right)",
-       "blinn", -inf, inf, {"blinn", "exact", "both"}},
+       "blinn",
+       -inf,
+       inf,
+       {"blinn", "exact", "both"}},
       {"height", ValueType::Input, "exact normals: the map of D itself (the one the derivative map was taken of)", ""},
       {"channel", ValueType::Int, "the height map's channel", "0", 0, 63},
-      {"height_scale", ValueType::Number, "D = height_scale * (h - mid_level), as the bump entry that made the derivatives",
-       "1", -1e9, 1e9},
+      {"height_scale", ValueType::Number,
+       "D = height_scale * (h - mid_level), as the bump entry that made the derivatives", "1", -1e9, 1e9},
       {"mid_level", ValueType::Number, "the height value of zero displacement", "0", -1e9, 1e9},
-      {"bump_scale", ValueType::Number, "multiplies D and its derivatives (exaggerates or flattens the bump)", "1", -1e6, 1e6},
-      {"uv_repeat", ValueType::Vector, "repeats of the bump map over the surface's u and v", "1", 1e-6, 1e6, {}, 2,
+      {"bump_scale", ValueType::Number, "multiplies D and its derivatives (exaggerates or flattens the bump)", "1",
+       -1e6, 1e6},
+      {"uv_repeat",
+       ValueType::Vector,
+       "repeats of the bump map over the surface's u and v",
+       "1",
+       1e-6,
+       1e6,
+       {},
+       2,
        std::numeric_limits<double>::quiet_NaN()},
-      {"aovs", ValueType::Bool, "add channels N.X N.Y N.Z (shading normal), Z (distance), F (Fresnel reflectance), U V", "false"},
-      {"export", ValueType::String, "also write the image tonemapped and sRGB-encoded (.png, .tif), relative to output_dir", ""},
+      {"aovs", ValueType::Bool, "add channels N.X N.Y N.Z (shading normal), Z (distance), F (Fresnel reflectance), U V",
+       "false"},
+      {"export", ValueType::String,
+       "also write the image tonemapped and sRGB-encoded (.png, .tif), relative to output_dir", ""},
       {"export_bits", ValueType::Int, "bits per channel of the export: 8 or 16", "8", 8, 16},
       {"export_alpha", ValueType::Bool, "keep the coverage as the export's alpha", "false"},
-      {"exposure", ValueType::Number, "export: scale by 2^exposure before tonemapping", "0", -64, 64, {}, 1, 0, "stops"},
-      {"tonemap", ValueType::Enum,
-       "export: aces (Narkowicz's filmic fit), reinhard (v / (1 + v)) or clamp (values above 1 shown as 1)", "aces", -inf,
-       inf, {"aces", "reinhard", "clamp"}},
+      {"exposure",
+       ValueType::Number,
+       "export: scale by 2^exposure before tonemapping",
+       "0",
+       -64,
+       64,
+       {},
+       1,
+       0,
+       "stops"},
+      {"tonemap",
+       ValueType::Enum,
+       "export: aces (Narkowicz's filmic fit), reinhard (v / (1 + v)) or clamp (values above 1 shown as 1)",
+       "aces",
+       -inf,
+       inf,
+       {"aces", "reinhard", "clamp"}},
   };
   schema.validate = [](const job::Entry& e) {
     if (!e.has("input")) {
       if (e.pos.file.empty()) throw Error(ExitCode::BadUsage, "kiln preview needs an INPUT: an environment map image");
-      throw job_error(e.pos, cat("bake.", e.name, " needs input = \"...\": an environment map (an image file or an entry)"));
+      throw job_error(e.pos,
+                      cat("bake.", e.name, " needs input = \"...\": an environment map (an image file or an entry)"));
     }
     require_export_bits(e);
     const long long n = e.integer("samples"), k = std::lround(std::sqrt(double(n)));
     if (k * k != n) throw e.key_error("samples", cat("must be a square, K x K samples per pixel (got ", n, ")"));
     if (e.text("bump_method") != "blinn" && !e.has("bump"))
-      throw e.key_error("bump_method", cat("is \"", e.text("bump_method"), "\", but there is no bump = \"...\" (a derivative map)"));
+      throw e.key_error("bump_method",
+                        cat("is \"", e.text("bump_method"), "\", but there is no bump = \"...\" (a derivative map)"));
     if (e.text("bump_method") != "blinn" && !e.has("height"))
-      throw e.key_error("bump_method", cat("\"", e.text("bump_method"), "\" needs height = \"...\": exact normals need D "
+      throw e.key_error("bump_method", cat("\"", e.text("bump_method"),
+                                           "\" needs height = \"...\": exact normals need D "
                                            "itself (its D n_u, D n_v terms), not only its derivatives"));
     for (const char* key : {"camera", "target", "up"})
       if (e.has(key) && e.numbers(key).size() != 3)

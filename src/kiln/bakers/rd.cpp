@@ -38,10 +38,14 @@ struct Preset {
   bool nine_point;
 };
 const Preset kPresets[] = {
-    {"bacteria", 0.16, 0.08, 0.035, 0.065, false}, {"coral", 0.16, 0.08, 0.060, 0.062, false},
-    {"fingerprint", 0.19, 0.05, 0.060, 0.062, false}, {"spirals", 0.10, 0.10, 0.018, 0.050, false},
-    {"unstable", 0.16, 0.08, 0.020, 0.055, false}, {"worms", 0.16, 0.08, 0.050, 0.065, false},
-    {"zebrafish", 0.16, 0.08, 0.035, 0.060, false}, {"sims-coral", 0.3, 0.15, 0.0545, 0.062, true},
+    {"bacteria", 0.16, 0.08, 0.035, 0.065, false},
+    {"coral", 0.16, 0.08, 0.060, 0.062, false},
+    {"fingerprint", 0.19, 0.05, 0.060, 0.062, false},
+    {"spirals", 0.10, 0.10, 0.018, 0.050, false},
+    {"unstable", 0.16, 0.08, 0.020, 0.055, false},
+    {"worms", 0.16, 0.08, 0.050, 0.065, false},
+    {"zebrafish", 0.16, 0.08, 0.035, 0.060, false},
+    {"sims-coral", 0.3, 0.15, 0.0545, 0.062, true},
     {"sims-mitosis", 0.3, 0.15, 0.0367, 0.0649, true},
     // Pearson (Science 261, 1993): Du = 2e-5, Dv = 1e-5 on his 256 cells over 2.5 units, so
     // 2e-5 / (2.5/256)^2 per h^2 = 0.2097; class theta at F 0.046, k 0.061 (Munafo's xmorphia).
@@ -91,9 +95,12 @@ RdSettings rd_settings(const job::Entry& e) {
   s.tensor_angle = e.numbers("anisotropy")[0];
   s.tensor_ratio = e.numbers("anisotropy")[1];
   const double limit = rd_stability_limit(s);
-  if (s.split) s.substeps = 1;
-  else if (!e.setting("substeps").value.text.empty()) s.substeps = std::max(1, int(std::ceil(s.dt / limit * (1 - 1e-12))));
-  else s.substeps = int(e.integer("substeps"));
+  if (s.split)
+    s.substeps = 1;
+  else if (!e.setting("substeps").value.text.empty())
+    s.substeps = std::max(1, int(std::ceil(s.dt / limit * (1 - 1e-12))));
+  else
+    s.substeps = int(e.integer("substeps"));
   return s;
 }
 
@@ -127,12 +134,13 @@ std::vector<float> initial_state(const job::Entry& e, RdSettings& s, const BakeI
   if (image) {
     const std::size_t need = s.model == RdModel::Linear ? 1 : 2;
     if (image->width != W || image->height != H)
-      throw Error(ExitCode::InvalidInput, cat(what, " is ", image->width, "x", image->height, ", but the grid is ", W, "x",
-                                              H, " (set size to match, or leave it out)"));
+      throw Error(ExitCode::InvalidInput, cat(what, " is ", image->width, "x", image->height, ", but the grid is ", W,
+                                              "x", H, " (set size to match, or leave it out)"));
     if (image->channel_count() < need)
-      throw Error(ExitCode::InvalidInput, cat(what, " has ", image->channel_count(), " channel(s); ",
-                                              s.model == RdModel::Linear ? "the linear model needs C" : "its model needs U and V",
-                                              " (one channel per morphogen)"));
+      throw Error(ExitCode::InvalidInput,
+                  cat(what, " has ", image->channel_count(), " channel(s); ",
+                      s.model == RdModel::Linear ? "the linear model needs C" : "its model needs U and V",
+                      " (one channel per morphogen)"));
     require_finite(*image, -1, what, "an initial state must be finite");
     const std::size_t nc = image->channel_count();
     for (int y = 0; y < H; ++y)
@@ -156,8 +164,10 @@ std::vector<float> initial_state(const job::Entry& e, RdSettings& s, const BakeI
   } else {
     for (int y = 0; y < H; ++y)
       for (int x = 0; x < W; ++x)
-        if (init == "noise") set(x, y, 1.0 - 0.5 * uniform(seed), 0.25 * uniform(seed));
-        else set(x, y, 1.0, 0.0);
+        if (init == "noise")
+          set(x, y, 1.0 - 0.5 * uniform(seed), 0.25 * uniform(seed));
+        else
+          set(x, y, 1.0, 0.0);
   }
   if (init == "noise") return state;
   const double seeded_u = s.model == RdModel::Linear ? 1.0 : 0.5, seeded_v = s.model == RdModel::Linear ? 0.0 : 0.25;
@@ -171,7 +181,7 @@ std::vector<float> initial_state(const job::Entry& e, RdSettings& s, const BakeI
   };
   if (init == "square") {
     square(W / 2, H / 2, std::max(1, std::min(W, H) * 10 / 256));  // 20 x 20 at 256^2, as Pearson
-  } else {  // spots: one per 64^2 cells, radius 3 % of the grid
+  } else {                                                         // spots: one per 64^2 cells, radius 3 % of the grid
     const int count = std::max(1, W * H / 4096);
     for (int k = 0; k < count; ++k)
       square(int(uniform(seed) * W), int(uniform(seed) * H), std::max(1, std::min(W, H) * 3 / 100));
@@ -240,27 +250,29 @@ io::Image export_of(const io::Image& state) {
   return shown;
 }
 
-std::vector<std::pair<std::string, std::string>> frame_header(const job::Entry& e, const RdSettings& s, std::int64_t step) {
+std::vector<std::pair<std::string, std::string>> frame_header(const job::Entry& e, const RdSettings& s,
+                                                              std::int64_t step) {
   const std::string params =
-      s.model == RdModel::Linear
-          ? cat("linear: dC/dt = a^2 lap C - b C + R, a^2 = ", format_double(s.diffusion), ", b = ", format_double(s.decay),
-                ", R = ", format_double(s.source))
+      s.model == RdModel::Linear ? cat("linear: dC/dt = a^2 lap C - b C + R, a^2 = ", format_double(s.diffusion),
+                                       ", b = ", format_double(s.decay), ", R = ", format_double(s.source))
       : s.model == RdModel::Turing
-          ? cat("turing (Turk 1991): U' = Du lap U + s (alpha - U V), V' = Dv lap V + s (U V - V - beta), V >= 0, Du = ",
-                format_double(s.du), ", Dv = ", format_double(s.dv), ", s = ", format_double(s.scale), ", alpha = ",
-                format_double(s.alpha), ", beta = ", format_double(s.beta), " +- ", format_double(s.beta_noise),
-                " (seed ", e.integer("seed"), ")")
+          ? cat("turing (Turk 1991): U' = Du lap U + s (alpha - U V), V' = Dv lap V + s (U V - V - beta), V >= 0, Du "
+                "= ",
+                format_double(s.du), ", Dv = ", format_double(s.dv), ", s = ", format_double(s.scale),
+                ", alpha = ", format_double(s.alpha), ", beta = ", format_double(s.beta), " +- ",
+                format_double(s.beta_noise), " (seed ", e.integer("seed"), ")")
           : cat("gray-scott: U' = Du lap U - U V^2 + F (1 - U), V' = Dv lap V + U V^2 - (F + k) V, Du = ",
-                format_double(s.du), ", Dv = ", format_double(s.dv), ", F = ", format_double(s.feed), ", k = ",
-                format_double(s.kill));
+                format_double(s.du), ", Dv = ", format_double(s.dv), ", F = ", format_double(s.feed),
+                ", k = ", format_double(s.kill));
   return {{"kiln:model", params},
           {"kiln:grid", cat(s.width, "x", s.height, ", h = ", format_double(s.spacing), ", ", e.text("boundary"), ", ",
                             e.text("stencil"), " Laplacian")},
-          {"kiln:solver", s.split ? cat("Strang splitting, dt = ", format_double(s.dt), ": reaction dt/2 (",
-                                        s.model == RdModel::Linear ? "exact" : "RK4", "), exact diffusion dt ",
-                                        "(discrete-Gaussian convolution), reaction dt/2")
-                              : cat("explicit Euler, dt = ", format_double(s.dt), " in ", s.substeps, " substep(s); limit ",
-                                    format_double(rd_stability_limit(s)), " = ", rd_limit_formula(s))},
+          {"kiln:solver",
+           s.split ? cat("Strang splitting, dt = ", format_double(s.dt), ": reaction dt/2 (",
+                         s.model == RdModel::Linear ? "exact" : "RK4", "), exact diffusion dt ",
+                         "(discrete-Gaussian convolution), reaction dt/2")
+                   : cat("explicit Euler, dt = ", format_double(s.dt), " in ", s.substeps, " substep(s); limit ",
+                         format_double(rd_stability_limit(s)), " = ", rd_limit_formula(s))},
           {"kiln:step", cat(step)},
           {"kiln:time", format_double(double(step) * s.dt)},
           {"kiln:channels", s.model == RdModel::Linear ? "C: the morphogen's concentration, raw"
@@ -273,13 +285,14 @@ std::string frame_name(std::int64_t step) {
 }
 
 // Angle (degrees) and ratio per cell from the first two channels of anisotropy_map.
-std::pair<std::vector<float>, std::vector<float>> tensor_map(const job::Entry& e, const RdSettings& s, const BakeInputs& in) {
+std::pair<std::vector<float>, std::vector<float>> tensor_map(const job::Entry& e, const RdSettings& s,
+                                                             const BakeInputs& in) {
   io::Image file;
   const auto [image, what, from_file] = input_image(e, "anisotropy_map", in, file);
   if (image->width != s.width || image->height != s.height || image->channel_count() < 2)
-    throw Error(ExitCode::InvalidInput, cat(what, " (", e.spelled("anisotropy_map"), ") is ", image->width, "x",
-                                            image->height, " with ", image->channel_count(), " channel(s); it needs ",
-                                            s.width, "x", s.height, " with angle and ratio"));
+    throw Error(ExitCode::InvalidInput,
+                cat(what, " (", e.spelled("anisotropy_map"), ") is ", image->width, "x", image->height, " with ",
+                    image->channel_count(), " channel(s); it needs ", s.width, "x", s.height, " with angle and ratio"));
   require_finite(*image, -1, what, "an anisotropy map must be finite");
   std::vector<float> angles(std::size_t(s.width) * s.height), ratios(angles.size());
   const std::size_t nc = image->channel_count();
@@ -365,7 +378,8 @@ TaskResult bake_rd(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in,
       if (!e.has(m.key)) continue;
       const CoefficientMap map = coefficient_map(e, m.key, s, in);
       for (int y = 0; y < s.height; ++y)
-        for (int x = 0; x < s.width; ++x) f[m.plane * plane_floats + y * row + x] = map.values[std::size_t(y) * s.width + x];
+        for (int x = 0; x < s.width; ++x)
+          f[m.plane * plane_floats + y * row + x] = map.values[std::size_t(y) * s.width + x];
       if (m.plane == 1) s.diffusion_factor_max = map.max;
       if (m.plane == 2 && s.model == RdModel::GrayScott) s.feed_max = map.max;
       if (m.plane == 3) s.kill_max = map.max;
@@ -387,21 +401,22 @@ TaskResult bake_rd(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in,
     }
     // The limit holds for the largest coefficients the maps hold.
     const double limit = rd_stability_limit(s);
-    if (!e.setting("substeps").value.text.empty() && !s.split) s.substeps = std::max(1, int(std::ceil(s.dt / limit * (1 - 1e-12))));
+    if (!e.setting("substeps").value.text.empty() && !s.split)
+      s.substeps = std::max(1, int(std::ceil(s.dt / limit * (1 - 1e-12))));
     if (!s.split && s.dt / s.substeps > limit * (1 + 1e-12))
       throw e.key_error("dt", cat("= ", format_double(s.dt), " is past the explicit Euler stability limit ",
                                   format_double(limit), " for the largest coefficients of the maps; use dt <= ",
                                   format_double(limit), " or substeps = \"auto\""));
   }
   using gpu::Binding;
-  gpu::ComputePipeline pipeline(ctx, {s.split ? "rd_react" : "rd",
-                                      {Binding::Vec4Texels, Binding::Storage, Binding::Storage, Binding::Vec4Texels},
-                                      s.split ? 48u : 60u,
-                                      s.split ? std::vector<std::uint32_t>{static_cast<std::uint32_t>(s.model), fields_used}
-                                              : std::vector<std::uint32_t>{static_cast<std::uint32_t>(s.model),
-                                                                           s.nine_point ? 1u : 0u, s.periodic ? 1u : 0u,
-                                                                           s.anisotropic() || e.has("anisotropy_map") ? 1u : 0u,
-                                                                           fields_used}});
+  gpu::ComputePipeline pipeline(
+      ctx, {s.split ? "rd_react" : "rd",
+            {Binding::Vec4Texels, Binding::Storage, Binding::Storage, Binding::Vec4Texels},
+            s.split ? 48u : 60u,
+            s.split ? std::vector<std::uint32_t>{static_cast<std::uint32_t>(s.model), fields_used}
+                    : std::vector<std::uint32_t>{static_cast<std::uint32_t>(s.model), s.nine_point ? 1u : 0u,
+                                                 s.periodic ? 1u : 0u,
+                                                 s.anisotropic() || e.has("anisotropy_map") ? 1u : 0u, fields_used}});
   // The tensor per unit of D: u u^T + ratio v v^T, u = (cos, sin) of the angle, v across it.
   const double angle = s.tensor_angle * 3.14159265358979323846 / 180, ca = std::cos(angle), sa = std::sin(angle);
   const float axx = float(ca * ca + s.tensor_ratio * sa * sa), ayy = float(sa * sa + s.tensor_ratio * ca * ca),
@@ -416,7 +431,8 @@ TaskResult bake_rd(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in,
     const double d[2] = {s.model == RdModel::Linear ? s.diffusion : s.du, s.dv};
     for (int axis = 0; axis < 2; ++axis)
       for (int plane = 0; plane < planes; ++plane) {
-        auto k = discrete_gaussian(d[plane] * s.dt / (s.spacing * s.spacing), axis == 0 ? s.width : s.height, s.periodic);
+        auto k =
+            discrete_gaussian(d[plane] * s.dt / (s.spacing * s.spacing), axis == 0 ? s.width : s.height, s.periodic);
         kernel_offset[axis][plane] = int(weights.size());
         kernel_radius[axis][plane] = int(k.size()) - 1;
         weights.insert(weights.end(), k.begin(), k.end());
@@ -425,15 +441,17 @@ TaskResult bake_rd(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in,
     std::memcpy(kernels->data(), weights.data(), weights.size() * 4);
     for (int axis = 0; axis < 2; ++axis)
       diffuse[axis] = std::make_unique<gpu::ComputePipeline>(
-          ctx, gpu::PipelineDesc{"rd_diffuse", {Binding::Vec4Texels, Binding::Storage, Binding::Storage}, 24,
+          ctx, gpu::PipelineDesc{"rd_diffuse",
+                                 {Binding::Vec4Texels, Binding::Storage, Binding::Storage},
+                                 24,
                                  {static_cast<std::uint32_t>(axis), s.periodic ? 1u : 0u}});
   }
   // Gray-Scott's reaction is stepped by RK4 within its stability region (|lambda| h < 2.7).
-  const int reaction_substeps =
-      std::max(1, int(std::ceil(0.5 * s.dt * (1 + s.feed + s.kill) / 2.5)));
+  const int reaction_substeps = std::max(1, int(std::ceil(0.5 * s.dt * (1 + s.feed + s.kill) / 2.5)));
   const int per_step = s.split ? 2 + 2 * planes : s.substeps;
   const std::set<std::int64_t> frame_steps = frames_before_last(e, s.steps);
-  const bool frames = in.write_frame && e.has("output") && e.text("output").find(kFramePlaceholder) != std::string::npos;
+  const bool frames =
+      in.write_frame && e.has("output") && e.text("output").find(kFramePlaceholder) != std::string::npos;
   TaskResult result;
   gpu::Buffer* cur = &a;
   gpu::Buffer* next = &b;
@@ -441,7 +459,10 @@ TaskResult bake_rd(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in,
   const float sub_dt = float(s.dt / s.substeps);
   const bool linear = s.model == RdModel::Linear, turing = s.model == RdModel::Turing;
   const float p[4] = {float(linear ? s.diffusion : s.du), float(linear ? s.decay : s.dv),
-                      float(linear ? s.source : turing ? s.scale : s.feed), float(turing ? s.alpha : s.kill)};
+                      float(linear   ? s.source
+                            : turing ? s.scale
+                                     : s.feed),
+                      float(turing ? s.alpha : s.kill)};
   std::int64_t done = 0;  // steps taken
   auto emit = [&](std::int64_t step) {
     io::Image image = frame_image(s, static_cast<float*>(cur->data()));
@@ -461,7 +482,8 @@ TaskResult bake_rd(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in,
         float tau;
         std::int32_t substeps;
         float p0, p1, p2, p3, lo, hi;
-      } push = {s.width, s.height, stride4(s), step, tau, reaction_substeps, p[0], p[1], p[2], p[3], bounds.lo, bounds.hi};
+      } push = {s.width, s.height, stride4(s), step, tau,       reaction_substeps,
+                p[0],    p[1],     p[2],       p[3], bounds.lo, bounds.hi};
       const gpu::Buffer* bind[] = {cur, next, &status, fields_used ? &fields : cur};
       rec.dispatch(pipeline, bind, &push, sizeof push, groups_x, static_cast<std::uint32_t>(s.height));
       swap_after();
@@ -473,8 +495,8 @@ TaskResult bake_rd(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in,
         struct {
           std::int32_t width, height, stride4, step;
           float dt, inv_h2, p0, p1, p2, p3, lo, hi, axx, axy, ayy;
-        } push = {s.width, s.height, stride4(s), step, sub_dt, inv_h2, p[0], p[1], p[2], p[3], bounds.lo, bounds.hi,
-                  axx, axy, ayy};
+        } push = {s.width, s.height, stride4(s), step,      sub_dt, inv_h2, p[0], p[1],
+                  p[2],    p[3],     bounds.lo,  bounds.hi, axx,    axy,    ayy};
         const gpu::Buffer* bind[] = {cur, next, &status, fields_used ? &fields : cur};
         rec.dispatch(pipeline, bind, &push, sizeof push, groups_x, static_cast<std::uint32_t>(s.height));
         swap_after();
@@ -485,8 +507,8 @@ TaskResult bake_rd(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in,
     for (int axis = 0; axis < 2; ++axis) {
       rec.barrier();
       for (int plane = 0; plane < planes; ++plane) {
-        const std::int32_t push[6] = {s.width, s.height, stride4(s), plane, kernel_radius[axis][plane],
-                                      kernel_offset[axis][plane]};
+        const std::int32_t push[6] = {
+            s.width, s.height, stride4(s), plane, kernel_radius[axis][plane], kernel_offset[axis][plane]};
         const gpu::Buffer* bind[] = {cur, kernels.get(), next};
         rec.dispatch(*diffuse[axis], bind, push, sizeof push, groups_x, static_cast<std::uint32_t>(s.height));
       }
@@ -515,8 +537,7 @@ TaskResult bake_rd(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in,
                           ? cat("; the frames up to step ", done, " were written and are complete")
                           : ""));
     done += chunk;
-    if (frames && frame_steps.count(done) && done < s.steps)
-      emit(done);
+    if (frames && frame_steps.count(done) && done < s.steps) emit(done);
   }
   result.image = frame_image(s, static_cast<float*>(cur->data()));
   if (e.has("export")) result.export_image = export_of(result.image);
@@ -577,14 +598,14 @@ std::vector<double> discrete_gaussian(double c, int n, bool periodic) {
 double rd_stability_limit(const RdSettings& s) {
   const double h2 = s.spacing * s.spacing;
   // The standard anisotropic stencil: 4 tr(A) per unit of D (SPEC), tr = 1 + ratio.
-  const double L =
-      (s.tensor_ratio_max > 0 ? 4 * (1 + s.tensor_ratio_max)  // an anisotropy map's widest tensor
-       : s.anisotropic()      ? 4 * (1 + s.tensor_ratio)
-                              : laplacian_extreme(s)) *
-      s.diffusion_factor_max;
+  const double L = (s.tensor_ratio_max > 0 ? 4 * (1 + s.tensor_ratio_max)  // an anisotropy map's widest tensor
+                    : s.anisotropic()      ? 4 * (1 + s.tensor_ratio)
+                                           : laplacian_extreme(s)) *
+                   s.diffusion_factor_max;
   if (s.model == RdModel::Linear) return 2 * h2 / (L * s.diffusion + s.decay * h2);
   // Turing: V decays at s V* at the steady state V* = alpha - beta.
-  if (s.model == RdModel::Turing) return 2 / (L * std::max(s.du, s.dv) / h2 + s.scale * std::max(s.alpha - s.beta, 1.0));
+  if (s.model == RdModel::Turing)
+    return 2 / (L * std::max(s.du, s.dv) / h2 + s.scale * std::max(s.alpha - s.beta, 1.0));
   // Gray-Scott: the diffusion limit, tightened by the larger linear decay rate, V's F + k.
   // The U V^2 terms are left out (V^2 << 1 where patterns form); where they matter, blow-up
   // detection stops the run.
@@ -608,48 +629,107 @@ Baker rd_baker() {
   job::KindSchema schema;
   schema.kind = "rd";
   schema.summary =
-      "reaction-diffusion pattern sequences: the notes' linear equation, Gray-Scott and Turk's spots; explicit Euler or "
+      "reaction-diffusion pattern sequences: the notes' linear equation, Gray-Scott and Turk's spots; explicit Euler "
+      "or "
       "exact diffusion with a split reaction";
   schema.keys = {
-      {"model", ValueType::Enum,
+      {"model",
+       ValueType::Enum,
        "linear: dC/dt = a^2 lap C - b C + R (the notes); gray-scott: U' = Du lap U - U V^2 + F (1 - U), "
        "V' = Dv lap V + U V^2 - (F + k) V; turing: Turk's spots, U' = Du lap U + s (alpha - U V), "
        "V' = Dv lap V + s (U V - V - beta) with a seeded random beta field",
-       "gray-scott", -inf, inf, {"linear", "gray-scott", "turing"}},
-      {"preset", ValueType::Enum,
+       "gray-scott",
+       -inf,
+       inf,
+       {"linear", "gray-scott", "turing"}},
+      {"preset",
+       ValueType::Enum,
        "named Gray-Scott parameters (docs/CONVENTIONS.md gives each source): Rougier's bacteria, coral, fingerprint, "
        "spirals, unstable, worms, zebrafish; Sims' sims-coral, sims-mitosis; Pearson's pearson-theta; keys given "
        "explicitly win",
-       "none", -inf, inf,
+       "none",
+       -inf,
+       inf,
        {"none", "bacteria", "coral", "fingerprint", "spirals", "unstable", "worms", "zebrafish", "sims-coral",
         "sims-mitosis", "pearson-theta"}},
-      {"size", ValueType::Size, "grid size in cells, N or W,H (an init image sets it)", "256", 3, 4096, {}, 1, 0, "cells"},
+      {"size",
+       ValueType::Size,
+       "grid size in cells, N or W,H (an init image sets it)",
+       "256",
+       3,
+       4096,
+       {},
+       1,
+       0,
+       "cells"},
       {"spacing", ValueType::Number, "h, the distance between cells", "1", 1e-9, 1e9, {}, 1, 0, "grid units"},
-      {"boundary", ValueType::Enum, "periodic (the pattern tiles) or neumann (zero flux)", "periodic", -inf, inf,
+      {"boundary",
+       ValueType::Enum,
+       "periodic (the pattern tiles) or neumann (zero flux)",
+       "periodic",
+       -inf,
+       inf,
        {"periodic", "neumann"}},
-      {"stencil", ValueType::Enum,
-       "Laplacian: 5-point (the notes' mask) or 9-point isotropic ([1 4 1; 4 -20 4; 1 4 1] / 6h^2, 1.5x the stable step)",
-       "5-point", -inf, inf, {"5-point", "9-point"}},
+      {"stencil",
+       ValueType::Enum,
+       "Laplacian: 5-point (the notes' mask) or 9-point isotropic ([1 4 1; 4 -20 4; 1 4 1] / 6h^2, 1.5x the stable "
+       "step)",
+       "5-point",
+       -inf,
+       inf,
+       {"5-point", "9-point"}},
       {"steps", ValueType::Int, "steps of dt to take", "1000", 1, 1e9},
-      {"dt", ValueType::Number, "time per step; refused past the explicit Euler limit unless substeps allow it", "1", 1e-12,
-       1e9, {}, 1, 0, "time units"},
-      {"substeps", ValueType::WordOrInt,
-       "explicit Euler steps per step (each dt / substeps); auto: as few as keep each within the stability limit", "1", 1,
-       1e6, {"auto"}},
-      {"solver", ValueType::Enum,
+      {"dt",
+       ValueType::Number,
+       "time per step; refused past the explicit Euler limit unless substeps allow it",
+       "1",
+       1e-12,
+       1e9,
+       {},
+       1,
+       0,
+       "time units"},
+      {"substeps",
+       ValueType::WordOrInt,
+       "explicit Euler steps per step (each dt / substeps); auto: as few as keep each within the stability limit",
+       "1",
+       1,
+       1e6,
+       {"auto"}},
+      {"solver",
+       ValueType::Enum,
        "euler: explicit Euler (dt within its limit); gaussian: each step diffuses exactly (discrete-Gaussian "
        "convolution, 5-point Laplacian) between two half steps of the reaction (Strang splitting; exact for the "
        "linear model, RK4 for Gray-Scott), so dt may go far past the explicit limit",
-       "euler", -inf, inf, {"euler", "gaussian"}},
-      {"anisotropy", ValueType::Vector,
+       "euler",
+       -inf,
+       inf,
+       {"euler", "gaussian"}},
+      {"anisotropy",
+       ValueType::Vector,
        "angle,ratio: diffusion along the direction `angle` degrees from +x (right) towards +y (down the rows) at the "
        "model's rate, and across it at ratio times that rate (a constant tensor; 1 = isotropic)",
-       "0,1", -3600, 3600, {}, 2, 1, ""},
-      {"diffusion", ValueType::Number, "linear: a^2, the diffusion rate", "1", 0, 1e9, {}, 1, 0, "grid units^2 per time"},
+       "0,1",
+       -3600,
+       3600,
+       {},
+       2,
+       1,
+       ""},
+      {"diffusion",
+       ValueType::Number,
+       "linear: a^2, the diffusion rate",
+       "1",
+       0,
+       1e9,
+       {},
+       1,
+       0,
+       "grid units^2 per time"},
       {"decay", ValueType::Number, "linear: b, the decay rate", "0", 0, 1e9, {}, 1, 0, "per time unit"},
       {"source", ValueType::Number, "linear: R, a constant source", "0", -1e9, 1e9},
-      {"du", ValueType::Number, "gray-scott and turing: Du, U's diffusion rate (turing's default: Turk's 0.125)", "0.16",
-       0, 1e9},
+      {"du", ValueType::Number, "gray-scott and turing: Du, U's diffusion rate (turing's default: Turk's 0.125)",
+       "0.16", 0, 1e9},
       {"dv", ValueType::Number, "gray-scott and turing: Dv, V's diffusion rate (turing's default: Turk's 0.03125)",
        "0.08", 0, 1e9},
       {"feed", ValueType::Number, "gray-scott: F, the feed rate", "0.035", 0, 1},
@@ -669,31 +749,44 @@ Baker rd_baker() {
       {"feed_map", ValueType::Input, "gray-scott: F per cell, from the first channel of an image or entry", ""},
       {"kill_map", ValueType::Input, "gray-scott: k per cell, from the first channel of an image or entry", ""},
       {"source_map", ValueType::Input, "linear: R per cell, from the first channel of an image or entry", ""},
-      {"init", ValueType::Input,
+      {"init",
+       ValueType::Input,
        "the initial state: square (Pearson's 20x20 of U = 1/2, V = 1/4 at 256^2, +-1 % noise), spots (seeded squares), "
        "noise (seeded uniform), or an image / entry with one channel per morphogen",
-       "square", -inf, inf, {"square", "spots", "noise"}},
+       "square",
+       -inf,
+       inf,
+       {"square", "spots", "noise"}},
       {"seed", ValueType::Int, "seed of the procedural starts (SplitMix64)", "1", 0, 1e15},
       {"export", ValueType::String,
        "also write the state as an image (.png, .tif), relative to output_dir: V for gray-scott, C for linear, "
        "scaled from [0, its maximum] to [0, 1]; with {frame} in its path, one per frame",
        ""},
       {"export_bits", ValueType::Int, "bits per channel of the export: 8 or 16", "8", 8, 16},
-      {"frames", ValueType::Vector, "also write frames at these steps (a list, e.g. [0, 100, 1000]; {frame} in the output)",
-       "", 0, 1e9, {}, 4096, inf},
+      {"frames",
+       ValueType::Vector,
+       "also write frames at these steps (a list, e.g. [0, 100, 1000]; {frame} in the output)",
+       "",
+       0,
+       1e9,
+       {},
+       4096,
+       inf},
       {"every", ValueType::Int,
-       "write a frame each N steps ({frame} in the output path: the step, 4 digits) and the last; 0: the last only", "0",
-       0, 1e9},
+       "write a frame each N steps ({frame} in the output path: the step, 4 digits) and the last; 0: the last only",
+       "0", 0, 1e9},
   };
   schema.validate = [](const job::Entry& e) {
     const RdSettings s = rd_settings(e);
     const double limit = rd_stability_limit(s);
     if (e.has("anisotropy_map") && (s.nine_point || s.split || e.has("diffusion_map") || s.anisotropic()))
-      throw e.key_error("anisotropy_map", "needs stencil = \"5-point\", solver = \"euler\", and neither anisotropy nor "
-                                          "diffusion_map beside it");
+      throw e.key_error("anisotropy_map",
+                        "needs stencil = \"5-point\", solver = \"euler\", and neither anisotropy nor "
+                        "diffusion_map beside it");
     if (e.has("diffusion_map") && (s.nine_point || s.anisotropic() || s.split))
-      throw e.key_error("diffusion_map", "varies diffusion by div(m grad C) with the 5-point stencil only (not with "
-                                         "stencil = \"9-point\", anisotropy or solver = \"gaussian\")");
+      throw e.key_error("diffusion_map",
+                        "varies diffusion by div(m grad C) with the 5-point stencil only (not with "
+                        "stencil = \"9-point\", anisotropy or solver = \"gaussian\")");
     for (const char* key : {"feed_map", "kill_map"})
       if (e.has(key) && s.model != RdModel::GrayScott) throw e.key_error(key, "applies to model = \"gray-scott\" only");
     if (e.has("source_map") && s.model != RdModel::Linear)
@@ -706,15 +799,17 @@ Baker rd_baker() {
                                                   : "stencil = \"9-point\" is isotropic",
                                           "; use stencil = \"5-point\" and solver = \"euler\""));
     if (s.split && s.nine_point)
-      throw e.key_error("stencil", "= \"9-point\" cannot be stepped by solver = \"gaussian\", which is exact for the "
-                                   "5-point Laplacian (a product of 1-D operators); use the 5-point stencil or solver = \"euler\"");
+      throw e.key_error(
+          "stencil",
+          "= \"9-point\" cannot be stepped by solver = \"gaussian\", which is exact for the "
+          "5-point Laplacian (a product of 1-D operators); use the 5-point stencil or solver = \"euler\"");
     // With maps the limit depends on their values: the bake checks it when it has read them.
     const bool mapped = e.has("anisotropy_map") || e.has("diffusion_map") || e.has("feed_map") || e.has("kill_map");
     if (!s.split && !mapped && s.dt / s.substeps > limit * (1 + 1e-12))
       throw e.key_error("dt", cat("= ", format_double(s.dt), " is past the explicit Euler stability limit ",
                                   format_double(limit), " = ", rd_limit_formula(s), " for this model and stencil",
-                                  s.substeps > 1 ? cat(" (in ", s.substeps, " substeps)") : "",
-                                  "; use dt <= ", format_double(limit), ", substeps = \"auto\" or solver = \"gaussian\""));
+                                  s.substeps > 1 ? cat(" (in ", s.substeps, " substeps)") : "", "; use dt <= ",
+                                  format_double(limit), ", substeps = \"auto\" or solver = \"gaussian\""));
     const bool frames = e.has("output") && e.text("output").find(kFramePlaceholder) != std::string::npos;
     require_export_bits(e);
     if (e.has("export") && e.text("export").find(kFramePlaceholder) != std::string::npos && !frames)
@@ -725,7 +820,8 @@ Baker rd_baker() {
       if (e.has("output") && !frames)
         throw e.key_error("frames", "lists frames, but the output path has no {frame} to number them");
       for (double f : e.numbers("frames"))
-        if (f != std::floor(f)) throw e.key_error("frames", cat("lists step ", format_double(f), ", which is no whole step"));
+        if (f != std::floor(f))
+          throw e.key_error("frames", cat("lists step ", format_double(f), ", which is no whole step"));
     }
   };
   Baker b;

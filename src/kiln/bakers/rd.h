@@ -14,20 +14,20 @@ enum class RdModel { Linear = 0, GrayScott = 1, Turing = 2 };
 struct RdSettings {
   RdModel model = RdModel::GrayScott;
   int width = 256, height = 256;
-  double spacing = 1;         // h, grid units per cell
-  bool nine_point = false;    // the isotropic 9-point Laplacian instead of the 5-point one
-  bool periodic = true;       // else zero flux (Neumann)
-  double dt = 1;              // time per step
-  int substeps = 1;           // explicit Euler steps of dt / substeps per step
-  bool split = false;         // solver = gaussian: exact diffusion, reaction by Strang splitting
-  double tensor_angle = 0;    // degrees from +x (rightwards) towards +y (down the rows)
-  double tensor_ratio = 1;    // diffusion across that direction / along it
+  double spacing = 1;       // h, grid units per cell
+  bool nine_point = false;  // the isotropic 9-point Laplacian instead of the 5-point one
+  bool periodic = true;     // else zero flux (Neumann)
+  double dt = 1;            // time per step
+  int substeps = 1;         // explicit Euler steps of dt / substeps per step
+  bool split = false;       // solver = gaussian: exact diffusion, reaction by Strang splitting
+  double tensor_angle = 0;  // degrees from +x (rightwards) towards +y (down the rows)
+  double tensor_ratio = 1;  // diffusion across that direction / along it
   bool anisotropic() const { return tensor_ratio != 1; }
   // The largest values of the coefficient maps given (for the stability limit).
   double diffusion_factor_max = 1, feed_max = 0, kill_max = 0, tensor_ratio_max = 0;
   std::int64_t steps = 1000;
-  double diffusion = 1, decay = 0, source = 0;             // linear: a^2, b, R
-  double du = 0.16, dv = 0.08, feed = 0.035, kill = 0.065;  // gray-scott (du, dv: turing too)
+  double diffusion = 1, decay = 0, source = 0;                     // linear: a^2, b, R
+  double du = 0.16, dv = 0.08, feed = 0.035, kill = 0.065;         // gray-scott (du, dv: turing too)
   double scale = 0.0125, alpha = 16, beta = 12, beta_noise = 0.1;  // turing (Turk 1991)
 };
 

@@ -11,7 +11,7 @@ class Session;
 namespace kiln::bench {
 
 struct BenchRow {
-  std::string workload;       // "A: 4096^2 fBm, 8 octaves" ...
+  std::string workload;  // "A: 4096^2 fBm, 8 octaves" ...
   std::string implementation;
   double gpu_ms = -1;         // device time (kiln only); -1 = not applicable
   double wall_ms = 0;         // median wall time
@@ -27,8 +27,8 @@ struct BenchOptions {
 
 std::vector<BenchRow> bench_noise(Session& session, const BenchOptions& options);
 std::vector<BenchRow> bench_bump(Session& session, const BenchOptions& options);
-std::vector<BenchRow> bench_envmap(Session& session, const BenchOptions& options);  // metric: rmse
-std::vector<BenchRow> bench_rd(Session& session, const BenchOptions& options);  // metric: max difference
+std::vector<BenchRow> bench_envmap(Session& session, const BenchOptions& options);   // metric: rmse
+std::vector<BenchRow> bench_rd(Session& session, const BenchOptions& options);       // metric: max difference
 std::vector<BenchRow> bench_preview(Session& session, const BenchOptions& options);  // metric: rmse
 
 // `metric` names what BenchRow::max_error holds for these rows ("max error", "rmse").

@@ -1,9 +1,9 @@
 // kiln bench bump: each filter on an 8192^2 height map, against the analytic derivative and
 // beside a plain C++ loop of the same fourth-order stencil on every core.
+#include <unistd.h>
 #include <cmath>
 #include <filesystem>
 #include <optional>
-#include <unistd.h>
 
 #include "kiln/bakers/bump.h"
 #include "kiln/bench/bench.h"
@@ -21,8 +21,12 @@ constexpr double kPi = 3.14159265358979323846;
 struct Wave {
   double a = 0.05, f = 8, g = 6;
   double h(double u, double v) const { return a * std::sin(2 * kPi * f * u) * std::cos(2 * kPi * g * v); }
-  double du(double u, double v) const { return a * 2 * kPi * f * std::cos(2 * kPi * f * u) * std::cos(2 * kPi * g * v); }
-  double dv(double u, double v) const { return -a * 2 * kPi * g * std::sin(2 * kPi * f * u) * std::sin(2 * kPi * g * v); }
+  double du(double u, double v) const {
+    return a * 2 * kPi * f * std::cos(2 * kPi * f * u) * std::cos(2 * kPi * g * v);
+  }
+  double dv(double u, double v) const {
+    return -a * 2 * kPi * g * std::sin(2 * kPi * f * u) * std::sin(2 * kPi * g * v);
+  }
 };
 
 io::Image wave_image(int n, const Wave& w) {
@@ -76,7 +80,8 @@ std::vector<BenchRow> bench_bump(Session& session, const BenchOptions& options) 
   const std::string workload = cat(n, "^2 height, A sin(16 pi u) cos(12 pi v)");
   gpu::Context& ctx = session.gpu();
   std::vector<BenchRow> rows;
-  const std::filesystem::path out = std::filesystem::temp_directory_path() / cat("kiln-bench-bump-", ::getpid(), ".exr");
+  const std::filesystem::path out =
+      std::filesystem::temp_directory_path() / cat("kiln-bench-bump-", ::getpid(), ".exr");
   for (const char* name : {"central", "central4", "sobel", "scharr", "spectral"}) {
     bakers::BumpSettings s;
     s.filter = bakers::bump_filter(name);

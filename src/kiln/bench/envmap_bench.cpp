@@ -104,7 +104,8 @@ std::vector<BenchRow> bench_envmap(Session& session, const BenchOptions& options
       for (int r = 0; r < options.repeats; ++r)
         t.push_back(time_ms([&] { parallel_copy(scratch.data(), input.pixels.data(), input.pixels.size() * 4); }) *
                         0.5 +  // a copy reads and writes: half of it is one pass over the input
-                    time_ms([&] { parallel_copy(out.pixels.data(), input.pixels.data(), out.pixels.size() * 4); }) * 0.5);
+                    time_ms([&] { parallel_copy(out.pixels.data(), input.pixels.data(), out.pixels.size() * 4); }) *
+                        0.5);
       BenchRow floor{workload, "memory floor: read the input + write the faces once (memcpy bandwidth)"};
       floor.wall_ms = median(t);
       floor.msamples_per_s = texels / (floor.wall_ms * 1e3);
@@ -136,10 +137,9 @@ std::vector<BenchRow> bench_envmap(Session& session, const BenchOptions& options
       const std::string samples = cat(taps * taps);
       std::vector<double> ends;
       for (int r = 0; r < options.repeats; ++r) {
-        job::Job job = oneshot_job("envmap",
-                                   {{"input", in_file.string()}, {"layout", "strip"}, {"samples", samples},
-                                    {"format", "half"}},
-                                   dir / "faces.exr");
+        job::Job job = oneshot_job(
+            "envmap", {{"input", in_file.string()}, {"layout", "strip"}, {"samples", samples}, {"format", "half"}},
+            dir / "faces.exr");
         ends.push_back(time_ms([&] { session.bake(job, {}); }));
       }
       BenchRow end{workload, cat("kiln, samples ", samples, ", end to end (read EXR, convert, write half PIZ)")};
@@ -151,8 +151,8 @@ std::vector<BenchRow> bench_envmap(Session& session, const BenchOptions& options
 
     BenchRow theirs{workload, "exrenvmap -c (5x5 tent, half; openexr convention), end to end"};
     if (have_exrenvmap) {
-      const std::string cmd = cat("exrenvmap -li -c -w ", n, " ", in_file.string(), " ", (dir / "exrenvmap.exr").string(),
-                                  " > /dev/null 2>&1");
+      const std::string cmd = cat("exrenvmap -li -c -w ", n, " ", in_file.string(), " ",
+                                  (dir / "exrenvmap.exr").string(), " > /dev/null 2>&1");
       std::vector<double> t;
       for (int r = 0; r < std::min(options.repeats, 2); ++r)
         t.push_back(time_ms([&] {

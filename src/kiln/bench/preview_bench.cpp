@@ -38,7 +38,8 @@ double fresnel(double cos_i, double n1, double n2) {
   const double s = n1 / n2 * std::sqrt(std::max(0.0, 1 - cos_i * cos_i));
   if (s >= 1) return 1;
   const double ct = std::sqrt(1 - s * s);
-  const double rs = (n1 * cos_i - n2 * ct) / (n1 * cos_i + n2 * ct), rp = (n2 * cos_i - n1 * ct) / (n2 * cos_i + n1 * ct);
+  const double rs = (n1 * cos_i - n2 * ct) / (n1 * cos_i + n2 * ct),
+               rp = (n2 * cos_i - n1 * ct) / (n2 * cos_i + n1 * ct);
   return 0.5 * (rs * rs + rp * rp);
 }
 
@@ -95,7 +96,8 @@ std::vector<BenchRow> bench_preview(Session& session, const BenchOptions& option
         Vec3 sum = {0, 0, 0};
         for (int sy = 0; sy < 8; ++sy)
           for (int sx = 0; sx < 8; ++sx) {
-            const double px = ((x + (sx + 0.5) / 8) / size * 2 - 1) * view / 2, py = (1 - (y + (sy + 0.5) / 8) / size * 2) * view / 2;
+            const double px = ((x + (sx + 0.5) / 8) / size * 2 - 1) * view / 2,
+                         py = (1 - (y + (sy + 0.5) / 8) / size * 2) * view / 2;
             sum = axpy(1.0 / 64, exact_view(m, ior, px, py), sum);
           }
         ref[std::size_t(y) * size + x] = sum;
@@ -126,7 +128,8 @@ std::vector<BenchRow> bench_preview(Session& session, const BenchOptions& option
     s.camera.ortho_height = view;
     return s;
   };
-  for (int spp : {1, 2, 4}) cases.push_back({cat("sphere, mirror, ", spp * spp, " spp"), sphere(PreviewMaterial::Mirror, spp), true});
+  for (int spp : {1, 2, 4})
+    cases.push_back({cat("sphere, mirror, ", spp * spp, " spp"), sphere(PreviewMaterial::Mirror, spp), true});
   cases.push_back({"sphere, diffuse (SH irradiance), 4 spp", sphere(PreviewMaterial::Diffuse, 2), true});
   for (int steps : {0, 2}) {
     PreviewScene g = sphere(PreviewMaterial::Glass, 2);
@@ -172,7 +175,8 @@ std::vector<BenchRow> bench_preview(Session& session, const BenchOptions& option
     row.implementation = "kiln";
     row.gpu_ms = median(device);
     row.wall_ms = median(wall);
-    row.msamples_per_s = double(size) * size * c.scene.samples_per_axis * c.scene.samples_per_axis / (row.wall_ms * 1e3);
+    row.msamples_per_s =
+        double(size) * size * c.scene.samples_per_axis * c.scene.samples_per_axis / (row.wall_ms * 1e3);
     if (c.compared) {
       std::vector<Vec3>& ref = c.scene.material == PreviewMaterial::Mirror    ? mirror_ref
                                : c.scene.material == PreviewMaterial::Diffuse ? diffuse_ref

@@ -4,9 +4,9 @@
 
 #include <algorithm>
 #include <barrier>
-#include <thread>
 #include <cmath>
 #include <filesystem>
+#include <thread>
 
 #include "kiln/bench/bench.h"
 #include "kiln/core/text.h"
@@ -38,7 +38,8 @@ Run bake_rd(Session& session, const std::vector<std::pair<std::string, std::stri
 
 double max_difference(const io::Image& a, const io::Image& b) {
   double worst = 0;
-  for (std::size_t k = 0; k < a.pixels.size(); ++k) worst = std::max(worst, double(std::fabs(a.pixels[k] - b.pixels[k])));
+  for (std::size_t k = 0; k < a.pixels.size(); ++k)
+    worst = std::max(worst, double(std::fabs(a.pixels[k] - b.pixels[k])));
   return worst;
 }
 
@@ -98,7 +99,8 @@ std::vector<BenchRow> bench_rd(Session& session, const BenchOptions& options) {
   const double cell_steps = double(n) * n * steps;
 
   // Throughput: kiln against the native loop, from the same initial state (kiln's 0 steps).
-  const auto start = bake_rd(session, {{"size", cat(n)}, {"init", "spots"}, {"steps", "1"}, {"dt", "1e-12"}}, dir).image;
+  const auto start =
+      bake_rd(session, {{"size", cat(n)}, {"init", "spots"}, {"steps", "1"}, {"dt", "1e-12"}}, dir).image;
   Run kiln_run;
   std::vector<double> walls, gpus;
   for (int r = 0; r < options.repeats; ++r) {
@@ -130,16 +132,25 @@ std::vector<BenchRow> bench_rd(Session& session, const BenchOptions& options) {
   // reference is explicit Euler at dt = 0.005, whose error (first order) is far below the others'.
   const int m = options.quick ? 128 : 256;
   const double t_end = options.quick ? 20 : 100;
-  const std::string refined = cat("gray-scott ", m, "^2 at h = 1/2 to t = ", format_double(t_end), ", error vs dt 0.005");
+  const std::string refined =
+      cat("gray-scott ", m, "^2 at h = 1/2 to t = ", format_double(t_end), ", error vs dt 0.005");
   auto run_to = [&](const std::string& solver, double dt) {
     return bake_rd(session,
-                   {{"size", cat(m)}, {"spacing", "0.5"}, {"init", "square"}, {"solver", solver}, {"dt", cat(dt)},
+                   {{"size", cat(m)},
+                    {"spacing", "0.5"},
+                    {"init", "square"},
+                    {"solver", solver},
+                    {"dt", cat(dt)},
                     {"steps", cat(std::llround(t_end / dt))}},
                    dir);
   };
   const Run reference = run_to("euler", 0.005);
-  for (auto [solver, dt] : std::vector<std::pair<std::string, double>>{
-           {"euler", 0.35}, {"euler", 0.175}, {"gaussian", 0.35}, {"gaussian", 1.0}, {"gaussian", 2.0}, {"gaussian", 4.0}}) {
+  for (auto [solver, dt] : std::vector<std::pair<std::string, double>>{{"euler", 0.35},
+                                                                       {"euler", 0.175},
+                                                                       {"gaussian", 0.35},
+                                                                       {"gaussian", 1.0},
+                                                                       {"gaussian", 2.0},
+                                                                       {"gaussian", 4.0}}) {
     const Run r = run_to(solver, dt);
     BenchRow b{refined, cat("kiln ", solver, ", dt ", format_double(dt))};
     b.gpu_ms = r.gpu_ms;

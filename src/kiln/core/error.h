@@ -8,11 +8,11 @@ namespace kiln {
 // Exit codes, fixed by SPEC section 6; scripts depend on them.
 enum class ExitCode : int {
   Success = 0,
-  BadUsage = 1,      // bad command line or job file
-  IoError = 2,       // a file could not be read or written
-  InvalidInput = 3,  // input data that cannot be baked (NaN, wrong shape, a run that blew up)
-  DeviceFailure = 4, // Vulkan or runtime failure, or no usable device
-  Unsupported = 5,   // a valid request that kiln cannot do (over budget, over a device limit)
+  BadUsage = 1,       // bad command line or job file
+  IoError = 2,        // a file could not be read or written
+  InvalidInput = 3,   // input data that cannot be baked (NaN, wrong shape, a run that blew up)
+  DeviceFailure = 4,  // Vulkan or runtime failure, or no usable device
+  Unsupported = 5,    // a valid request that kiln cannot do (over budget, over a device limit)
 };
 
 class Error : public std::runtime_error {

@@ -33,7 +33,9 @@ std::string hash_file(const std::string& path) {
   std::ifstream f(path, std::ios::binary);
   if (!f) {
     std::error_code ec;
-    throw Error(ExitCode::IoError, "cannot read " + path + (std::filesystem::exists(path, ec) ? ": permission denied or not a file" : ": no such file"));
+    throw Error(ExitCode::IoError,
+                "cannot read " + path +
+                    (std::filesystem::exists(path, ec) ? ": permission denied or not a file" : ": no such file"));
   }
   Fnv1a64 h;
   std::vector<char> chunk(1 << 20);

@@ -1,11 +1,11 @@
 #include "kiln/gpu/context.h"
 
+#include <unistd.h>
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <unistd.h>
 
 #include "kiln/core/error.h"
 #include "kiln/core/text.h"
@@ -15,19 +15,21 @@ namespace kiln::gpu {
 
 const char* vk_result_name(VkResult r) {
   switch (r) {
-#define KILN_CASE(x) case x: return #x;
-    KILN_CASE(VK_SUCCESS) KILN_CASE(VK_NOT_READY) KILN_CASE(VK_TIMEOUT) KILN_CASE(VK_INCOMPLETE)
-    KILN_CASE(VK_ERROR_OUT_OF_HOST_MEMORY) KILN_CASE(VK_ERROR_OUT_OF_DEVICE_MEMORY)
-    KILN_CASE(VK_ERROR_INITIALIZATION_FAILED) KILN_CASE(VK_ERROR_DEVICE_LOST)
-    KILN_CASE(VK_ERROR_MEMORY_MAP_FAILED) KILN_CASE(VK_ERROR_LAYER_NOT_PRESENT)
-    KILN_CASE(VK_ERROR_EXTENSION_NOT_PRESENT) KILN_CASE(VK_ERROR_FEATURE_NOT_PRESENT)
-    KILN_CASE(VK_ERROR_INCOMPATIBLE_DRIVER) KILN_CASE(VK_ERROR_TOO_MANY_OBJECTS)
-    KILN_CASE(VK_ERROR_FORMAT_NOT_SUPPORTED) KILN_CASE(VK_ERROR_FRAGMENTED_POOL)
-    KILN_CASE(VK_ERROR_UNKNOWN) KILN_CASE(VK_ERROR_OUT_OF_POOL_MEMORY)
-    KILN_CASE(VK_ERROR_INVALID_EXTERNAL_HANDLE) KILN_CASE(VK_ERROR_FRAGMENTATION)
-    KILN_CASE(VK_ERROR_INVALID_OPAQUE_CAPTURE_ADDRESS) KILN_CASE(VK_PIPELINE_COMPILE_REQUIRED)
+#define KILN_CASE(x) \
+  case x: return #x;
+    KILN_CASE(VK_SUCCESS)
+    KILN_CASE(VK_NOT_READY) KILN_CASE(VK_TIMEOUT) KILN_CASE(VK_INCOMPLETE) KILN_CASE(VK_ERROR_OUT_OF_HOST_MEMORY)
+        KILN_CASE(VK_ERROR_OUT_OF_DEVICE_MEMORY) KILN_CASE(VK_ERROR_INITIALIZATION_FAILED)
+            KILN_CASE(VK_ERROR_DEVICE_LOST) KILN_CASE(VK_ERROR_MEMORY_MAP_FAILED) KILN_CASE(VK_ERROR_LAYER_NOT_PRESENT)
+                KILN_CASE(VK_ERROR_EXTENSION_NOT_PRESENT) KILN_CASE(VK_ERROR_FEATURE_NOT_PRESENT)
+                    KILN_CASE(VK_ERROR_INCOMPATIBLE_DRIVER) KILN_CASE(VK_ERROR_TOO_MANY_OBJECTS)
+                        KILN_CASE(VK_ERROR_FORMAT_NOT_SUPPORTED) KILN_CASE(VK_ERROR_FRAGMENTED_POOL)
+                            KILN_CASE(VK_ERROR_UNKNOWN) KILN_CASE(VK_ERROR_OUT_OF_POOL_MEMORY)
+                                KILN_CASE(VK_ERROR_INVALID_EXTERNAL_HANDLE) KILN_CASE(VK_ERROR_FRAGMENTATION)
+                                    KILN_CASE(VK_ERROR_INVALID_OPAQUE_CAPTURE_ADDRESS)
+                                        KILN_CASE(VK_PIPELINE_COMPILE_REQUIRED)
 #undef KILN_CASE
-    default: return "VkResult(unknown)";
+                                            default : return "VkResult(unknown)";
   }
 }
 
@@ -52,12 +54,13 @@ void vk_check(VkResult r, const char* call) {
   if (r == VK_SUCCESS) return;
   const bool oom = r == VK_ERROR_OUT_OF_HOST_MEMORY || r == VK_ERROR_OUT_OF_DEVICE_MEMORY;
   const char* injected = std::getenv("KILN_INJECT_FAULT") ? " (injected by KILN_INJECT_FAULT)" : "";
-  throw Error(ExitCode::DeviceFailure,
-              cat(call, " failed: ", vk_result_name(r), injected,
-                  oom ? "; the device ran out of memory: lower --memory-budget or the size"
-                  : r == VK_ERROR_DEVICE_LOST ? "; the device was lost (a driver reset or a GPU fault); the task's outputs "
-                                                "were not written"
-                                              : ""));
+  throw Error(
+      ExitCode::DeviceFailure,
+      cat(call, " failed: ", vk_result_name(r), injected,
+          oom                         ? "; the device ran out of memory: lower --memory-budget or the size"
+          : r == VK_ERROR_DEVICE_LOST ? "; the device was lost (a driver reset or a GPU fault); the task's outputs "
+                                        "were not written"
+                                      : ""));
 }
 
 namespace {
@@ -70,11 +73,9 @@ constexpr const char* kNoDeviceHelp =
 
 VKAPI_ATTR VkBool32 VKAPI_CALL on_validation_message(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
                                                      VkDebugUtilsMessageTypeFlagsEXT type,
-                                                     const VkDebugUtilsMessengerCallbackDataEXT* data,
-                                                     void* user) {
+                                                     const VkDebugUtilsMessengerCallbackDataEXT* data, void* user) {
   // GENERAL messages are the loader's own chatter; only validation and performance count.
-  if (!(type & (VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
-                VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT)))
+  if (!(type & (VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT)))
     return VK_FALSE;
   const char* level = severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT ? "error" : "warning";
   std::string text = cat("validation ", level, ": ", data->pMessage ? data->pMessage : "");
@@ -168,8 +169,8 @@ DeviceInfo describe(VkPhysicalDevice pd, std::uint32_t index) {
   else if (!host_visible)
     d.why_unusable = "has no host-visible, host-coherent memory type";
   else if (p.limits.maxStorageBufferRange < (16u << 20))
-    d.why_unusable = cat("storage buffers are limited to ", human_bytes(p.limits.maxStorageBufferRange),
-                         "; kiln needs 16 MiB");
+    d.why_unusable =
+        cat("storage buffers are limited to ", human_bytes(p.limits.maxStorageBufferRange), "; kiln needs 16 MiB");
   else if (p.limits.maxComputeWorkGroupInvocations < 64)
     d.why_unusable = "allows fewer than 64 invocations per workgroup";
   else if (p.limits.maxPerStageDescriptorStorageBuffers < 8 || p.limits.maxPerStageDescriptorSampledImages < 4)
@@ -283,13 +284,17 @@ const DeviceInfo& choose_device(const std::vector<DeviceInfo>& devices, const st
     const DeviceInfo* match = nullptr;
     bool numeric = selector.find_first_not_of("0123456789") == std::string::npos;
     for (const auto& d : devices) {
-      bool hit = numeric ? std::to_string(d.index) == selector
-                         : d.name.find(selector) != std::string::npos;
-      if (hit) { match = &d; break; }
+      bool hit = numeric ? std::to_string(d.index) == selector : d.name.find(selector) != std::string::npos;
+      if (hit) {
+        match = &d;
+        break;
+      }
     }
-    if (!match) throw Error(ExitCode::DeviceFailure, cat("--device ", selector, ": no such device; devices are:", reasons()));
+    if (!match)
+      throw Error(ExitCode::DeviceFailure, cat("--device ", selector, ": no such device; devices are:", reasons()));
     if (!match->usable)
-      throw Error(ExitCode::DeviceFailure, cat("--device ", selector, ": ", match->name, " is unusable: ", match->why_unusable));
+      throw Error(ExitCode::DeviceFailure,
+                  cat("--device ", selector, ": ", match->name, " is unusable: ", match->why_unusable));
     return *match;
   }
   const DeviceInfo* best = nullptr;

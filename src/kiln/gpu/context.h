@@ -13,21 +13,21 @@
 namespace kiln::gpu {
 
 struct ContextOptions {
-  std::string device;             // "" = best device; else an index or a name substring
-  bool validation = false;        // enable VK_LAYER_KHRONOS_validation and count its messages
+  std::string device;               // "" = best device; else an index or a name substring
+  bool validation = false;          // enable VK_LAYER_KHRONOS_validation and count its messages
   std::uint64_t memory_budget = 0;  // bytes kiln may allocate on the device; 0 = default
   std::uint64_t band_bytes = 0;     // largest band of a banded result; 0 = 64 MiB (or the binding limit)
 };
 
 // Device limits kiln relies on, as reported.
 struct DeviceLimits {
-  std::uint64_t max_storage_buffer_range = 0;  // bytes per storage-buffer binding
-  std::uint64_t max_texel_buffer_elements = 0; // texels per texel-buffer view
+  std::uint64_t max_storage_buffer_range = 0;   // bytes per storage-buffer binding
+  std::uint64_t max_texel_buffer_elements = 0;  // texels per texel-buffer view
   std::uint32_t max_workgroup_invocations = 0;
-  std::uint32_t max_push_constants = 0;        // bytes
-  std::uint32_t max_image_dimension_2d = 0;    // texels
-  double timestamp_period_ns = 0;              // 0 = no compute timestamps
-  std::uint64_t device_local_heap = 0;         // bytes of the largest device-local heap
+  std::uint32_t max_push_constants = 0;      // bytes
+  std::uint32_t max_image_dimension_2d = 0;  // texels
+  double timestamp_period_ns = 0;            // 0 = no compute timestamps
+  std::uint64_t device_local_heap = 0;       // bytes of the largest device-local heap
 };
 
 struct DeviceInfo {

@@ -31,8 +31,7 @@ VkFormat texel_format(Binding b) {
                                      : VK_FORMAT_R32_UINT;
 }
 
-ComputePipeline::ComputePipeline(Context& ctx, const PipelineDesc& desc)
-    : ctx_(ctx), bindings_(desc.bindings) {
+ComputePipeline::ComputePipeline(Context& ctx, const PipelineDesc& desc) : ctx_(ctx), bindings_(desc.bindings) {
   try {
     create(desc);
   } catch (...) {

@@ -16,8 +16,8 @@ class Context;
 enum class Binding { Uniform, Storage, UintTexels, FloatTexels, Vec4Texels };
 
 struct PipelineDesc {
-  std::string kernel;                     // name of compute/<kernel>.comp
-  std::vector<Binding> bindings;          // bindings 0..n-1 of set 0
+  std::string kernel;             // name of compute/<kernel>.comp
+  std::vector<Binding> bindings;  // bindings 0..n-1 of set 0
   std::uint32_t push_constant_bytes = 0;
   std::vector<std::uint32_t> specialization;  // constant_id 0..n-1, each a 32-bit value
 };

@@ -13,12 +13,11 @@ namespace kiln::gpu {
 
 constexpr std::uint32_t kMaxBindings = 12;  // buffers one dispatch binds at most (the preview's shading binds 10)
 
-Buffer::Buffer(Context& ctx, std::uint64_t bytes, const std::string& what, bool readback)
-    : ctx_(&ctx), size_(bytes) {
+Buffer::Buffer(Context& ctx, std::uint64_t bytes, const std::string& what, bool readback) : ctx_(&ctx), size_(bytes) {
   if (bytes > ctx.info().limits.max_storage_buffer_range)
-    throw Error(ExitCode::Unsupported, cat(what, ": a ", human_bytes(double(bytes)), " buffer exceeds the device's ",
-                                           human_bytes(double(ctx.info().limits.max_storage_buffer_range)),
-                                           " storage-buffer limit"));
+    throw Error(ExitCode::Unsupported,
+                cat(what, ": a ", human_bytes(double(bytes)), " buffer exceeds the device's ",
+                    human_bytes(double(ctx.info().limits.max_storage_buffer_range)), " storage-buffer limit"));
   ctx.require_budget(bytes, what);
   VkDevice dev = ctx.device();
   VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
@@ -71,7 +70,11 @@ Buffer::Buffer(Context& ctx, const HostImport& memory, std::uint64_t offset, std
 }
 
 Buffer::Buffer(Buffer&& o) noexcept
-    : ctx_(o.ctx_), buffer_(o.buffer_), memory_(o.memory_), size_(o.size_), mapped_(o.mapped_),
+    : ctx_(o.ctx_),
+      buffer_(o.buffer_),
+      memory_(o.memory_),
+      size_(o.size_),
+      mapped_(o.mapped_),
       owns_memory_(o.owns_memory_) {
   o.buffer_ = VK_NULL_HANDLE;
   o.memory_ = VK_NULL_HANDLE;
@@ -103,8 +106,8 @@ bool HostImport::possible(const Context& ctx, const void* data, std::uint64_t by
   const std::uint64_t a = ctx.host_import_alignment();
   // The host allocation must cover the size rounded up to the alignment: kiln's large pixel
   // arrays are 2 MiB aligned and sized, so they do; smaller ones are copied instead.
-  return a != 0 && bytes >= (std::uint64_t(2) << 20) && reinterpret_cast<std::uintptr_t>(data) % (std::uint64_t(2) << 20) == 0 &&
-         (std::uint64_t(2) << 20) % a == 0;
+  return a != 0 && bytes >= (std::uint64_t(2) << 20) &&
+         reinterpret_cast<std::uintptr_t>(data) % (std::uint64_t(2) << 20) == 0 && (std::uint64_t(2) << 20) % a == 0;
 }
 
 HostImport::HostImport(Context& ctx, void* data, std::uint64_t bytes)
@@ -226,7 +229,8 @@ void CommandRecorder::begin() {
 void CommandRecorder::dispatch(const ComputePipeline& pipeline, std::span<const Buffer* const> buffers,
                                const void* push, std::uint32_t push_bytes, std::uint32_t groups_x,
                                std::uint32_t groups_y, std::uint32_t groups_z) {
-  if (dispatches_ == max_dispatches_) throw Error(ExitCode::DeviceFailure, "internal: too many dispatches in one submission");
+  if (dispatches_ == max_dispatches_)
+    throw Error(ExitCode::DeviceFailure, "internal: too many dispatches in one submission");
   if (buffers.size() != pipeline.bindings().size() || buffers.size() > kMaxBindings)
     throw Error(ExitCode::DeviceFailure, "internal: dispatch binds the wrong number of buffers");
   if (!recording_) begin();
@@ -273,8 +277,8 @@ void CommandRecorder::barrier() {
   VkMemoryBarrier b{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
   b.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
   b.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
-  vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &b,
-                       0, nullptr, 0, nullptr);
+  vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &b, 0,
+                       nullptr, 0, nullptr);
 }
 
 double CommandRecorder::submit_and_wait() {
@@ -284,8 +288,8 @@ double CommandRecorder::submit_and_wait() {
   VkMemoryBarrier b{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
   b.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
   b.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
-  vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &b, 0,
-                       nullptr, 0, nullptr);
+  vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &b, 0, nullptr, 0,
+                       nullptr);
   if (queries_) vkCmdWriteTimestamp(cmd_, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, queries_, 1);
   KILN_VK(vkEndCommandBuffer, cmd_);
   recording_ = false;

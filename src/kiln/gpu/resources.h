@@ -91,9 +91,8 @@ class CommandRecorder {
   CommandRecorder& operator=(const CommandRecorder&) = delete;
 
   // Binds `buffers` to bindings 0..n-1 of the pipeline's set 0, pushes `push`, and dispatches.
-  void dispatch(const ComputePipeline& pipeline, std::span<const Buffer* const> buffers,
-                const void* push, std::uint32_t push_bytes, std::uint32_t groups_x,
-                std::uint32_t groups_y, std::uint32_t groups_z = 1);
+  void dispatch(const ComputePipeline& pipeline, std::span<const Buffer* const> buffers, const void* push,
+                std::uint32_t push_bytes, std::uint32_t groups_x, std::uint32_t groups_y, std::uint32_t groups_z = 1);
   // Makes earlier dispatches' writes visible to later ones.
   void barrier();
   // Submits, waits, and returns the device time in milliseconds (0 if timestamps are unsupported).

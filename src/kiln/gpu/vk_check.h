@@ -22,9 +22,9 @@ VkResult injected_fault(const char* call);
 
 // KILN_VK(vkCreateBuffer, args...) calls vkCreateBuffer(args...) and reports "vkCreateBuffer
 // failed: VK_ERROR_..." on failure.
-#define KILN_VK(fn, ...)                                             \
-  do {                                                               \
-    VkResult kiln_vk_result_ = ::kiln::gpu::injected_fault(#fn);     \
+#define KILN_VK(fn, ...)                                                  \
+  do {                                                                    \
+    VkResult kiln_vk_result_ = ::kiln::gpu::injected_fault(#fn);          \
     if (kiln_vk_result_ == VK_SUCCESS) kiln_vk_result_ = fn(__VA_ARGS__); \
-    ::kiln::gpu::vk_check(kiln_vk_result_, #fn);                     \
+    ::kiln::gpu::vk_check(kiln_vk_result_, #fn);                          \
   } while (0)

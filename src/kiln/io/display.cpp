@@ -32,10 +32,9 @@ bool is_alpha(const Image& image, std::size_t c) {
 const char* glyph(char ch) {
   static const char* digits[10] = {"75557", "26227", "71747", "71717", "55711",
                                    "74717", "74757", "71111", "75757", "75717"};
-  static const char* letters[26] = {"25755", "65656", "34443", "65556", "74647", "74644", "34553",
-                                    "55755", "72227", "11152", "55655", "44447", "57755", "65555",
-                                    "25552", "65644", "25563", "65655", "34216", "72222", "55557",
-                                    "55552", "55775", "55255", "55222", "71247"};
+  static const char* letters[26] = {"25755", "65656", "34443", "65556", "74647", "74644", "34553", "55755", "72227",
+                                    "11152", "55655", "44447", "57755", "65555", "25552", "65644", "25563", "65655",
+                                    "34216", "72222", "55557", "55552", "55775", "55255", "55222", "71247"};
   ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
   if (ch >= '0' && ch <= '9') return digits[ch - '0'];
   if (ch >= 'a' && ch <= 'z') return letters[ch - 'a'];
@@ -98,7 +97,7 @@ Image thumbnail(const Image& image, int max_side, std::string* how) {
     }
   }
   const double magnitude = std::max(most, -least);
-  const bool is_signed = least < 0, hdr = most > 1;
+  const bool is_signed = least<0, hdr = most> 1;
   if (how) *how = is_signed ? "false colour (signed)" : hdr ? "tonemapped (HDR)" : "sRGB";
   for (std::size_t k = 0; k < std::size_t(small.width) * small.height; ++k) {
     const double* m = &mean[k * 3];

@@ -1,16 +1,16 @@
 #include "kiln/io/exr_writer.h"
 
-#include <half.h>
 #include <ImfChannelList.h>
-#include <ImfFrameBuffer.h>
 #include <ImfEnvmapAttribute.h>
-#include <ImfStandardAttributes.h>
-#include <ImfTestFile.h>
+#include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
+#include <ImfStandardAttributes.h>
 #include <ImfStringAttribute.h>
+#include <ImfTestFile.h>
 #include <ImfThreading.h>
+#include <half.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -18,10 +18,10 @@
 #include <cstdlib>
 
 #include <algorithm>
-#include <fstream>
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <fstream>
 #include <thread>
 
 #include "kiln/core/error.h"
@@ -33,7 +33,7 @@ namespace kiln::io {
 namespace fs = std::filesystem;
 
 const std::vector<std::string>& exr_compressions() {
-  static const std::vector<std::string> names = {"none", "rle", "zips", "zip", "piz",
+  static const std::vector<std::string> names = {"none",  "rle", "zips", "zip",  "piz",
                                                  "pxr24", "b44", "b44a", "dwaa", "dwab"};
   return names;
 }
@@ -41,10 +41,10 @@ const std::vector<std::string>& exr_compressions() {
 namespace {
 
 Imf::Compression to_imf(const std::string& name) {
-  static const Imf::Compression values[] = {
-      Imf::NO_COMPRESSION, Imf::RLE_COMPRESSION,   Imf::ZIPS_COMPRESSION, Imf::ZIP_COMPRESSION,
-      Imf::PIZ_COMPRESSION, Imf::PXR24_COMPRESSION, Imf::B44_COMPRESSION, Imf::B44A_COMPRESSION,
-      Imf::DWAA_COMPRESSION, Imf::DWAB_COMPRESSION};
+  static const Imf::Compression values[] = {Imf::NO_COMPRESSION,  Imf::RLE_COMPRESSION,  Imf::ZIPS_COMPRESSION,
+                                            Imf::ZIP_COMPRESSION, Imf::PIZ_COMPRESSION,  Imf::PXR24_COMPRESSION,
+                                            Imf::B44_COMPRESSION, Imf::B44A_COMPRESSION, Imf::DWAA_COMPRESSION,
+                                            Imf::DWAB_COMPRESSION};
   const auto& names = exr_compressions();
   auto it = std::find(names.begin(), names.end(), name);
   if (it == names.end()) throw Error(ExitCode::BadUsage, cat("unknown EXR compression '", name, "'"));
@@ -76,8 +76,7 @@ fs::path temporary_path(const fs::path& path) {
     const long pid = std::strtol(name.c_str() + prefix.size(), nullptr, 10);
     if (pid > 0 && pid != ::getpid() && !process_alive(pid)) fs::remove(entry.path(), ec);
   }
-  return path.parent_path() /
-         cat(prefix, ::getpid(), "-", counter++, path.extension().string());
+  return path.parent_path() / cat(prefix, ::getpid(), "-", counter++, path.extension().string());
 }
 
 void set_exr_threads(int threads) {

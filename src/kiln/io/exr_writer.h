@@ -14,9 +14,9 @@ enum class PixelType { Half, Float };
 
 struct ExrOptions {
   PixelType pixel_type = PixelType::Float;
-  std::string compression = "none";  // one of exr_compressions()
+  std::string compression = "none";                             // one of exr_compressions()
   std::vector<std::pair<std::string, std::string>> attributes;  // string attributes for the header
-  std::string envmap;  // "latlong" or "cube": OpenEXR's envmap attribute (its own conventions); "" = none
+  std::string envmap;            // "latlong" or "cube": OpenEXR's envmap attribute (its own conventions); "" = none
   int first_row = 0, rows = -1;  // write only these rows of the image (-1: all from first_row)
 };
 

@@ -43,7 +43,9 @@ struct PixelAllocator {
     ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
   }
   template <typename U>
-  bool operator==(const PixelAllocator<U>&) const { return true; }
+  bool operator==(const PixelAllocator<U>&) const {
+    return true;
+  }
 };
 
 using Pixels = std::vector<float, PixelAllocator<float>>;

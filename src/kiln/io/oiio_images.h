@@ -1,8 +1,8 @@
 #pragma once
 // Images through OpenImageIO: any input format it reads (EXR, PNG, TIFF, HDR, JPEG, ...) as float,
 // and 8- or 16-bit integer exports (PNG, TIFF).
-#include <filesystem>
 #include <cstdint>
+#include <filesystem>
 #include <string>
 #include <utility>
 #include <vector>

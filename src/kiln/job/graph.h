@@ -8,8 +8,8 @@
 namespace kiln::job {
 
 struct Plan {
-  std::vector<std::size_t> order;   // entry indices to bake, dependencies first
-  std::vector<std::string> skipped; // entry names not baked, each "name: reason"
+  std::vector<std::size_t> order;    // entry indices to bake, dependencies first
+  std::vector<std::string> skipped;  // entry names not baked, each "name: reason"
 };
 
 // What `targets` need (all entries with an output when `targets` is empty), in dependency order.

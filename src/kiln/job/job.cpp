@@ -73,8 +73,7 @@ std::vector<fs::path> Job::input_files(const Entry& e, std::string_view key) con
   const auto at = path.find(kFacePlaceholder);
   if (at == std::string::npos) return {path};
   std::vector<fs::path> files;
-  for (const char* face : kFaceNames)
-    files.emplace_back(std::string(path).replace(at, kFacePlaceholder.size(), face));
+  for (const char* face : kFaceNames) files.emplace_back(std::string(path).replace(at, kFacePlaceholder.size(), face));
   return files;
 }
 
@@ -91,8 +90,7 @@ Override parse_override(const std::string& spelled) {
   auto dot = spelled.find('.');
   if (eq == std::string::npos || dot == std::string::npos || dot > eq || dot == 0 || dot + 1 == eq)
     throw Error(ExitCode::BadUsage, cat("--set ", spelled, ": expected NAME.KEY=VALUE"));
-  return {spelled.substr(0, dot), spelled.substr(dot + 1, eq - dot - 1), spelled.substr(eq + 1),
-          "--set " + spelled};
+  return {spelled.substr(0, dot), spelled.substr(dot + 1, eq - dot - 1), spelled.substr(eq + 1), "--set " + spelled};
 }
 
 namespace {
@@ -243,8 +241,7 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
   static const std::vector<KeyDef> top_keys = {{"job", ValueType::String, ""}, {"bake", ValueType::String, ""}};
   for (auto&& [k, v] : root)
     if (!find_key(top_keys, k.str()))
-      throw job_error(pos_of(file, k.source()),
-                      cat("unknown table '", k.str(), "'", suggest(k.str(), top_keys)));
+      throw job_error(pos_of(file, k.source()), cat("unknown table '", k.str(), "'", suggest(k.str(), top_keys)));
 
   // [job] defaults.
   std::map<std::string, Setting> job_defaults;
@@ -263,8 +260,10 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
       s.pos = pos_of(file, v.source());
       s.origin = "[job]";
       if (auto err = parse_toml(*def, v, s.value)) throw job_error(s.pos, cat("job.", k.str(), " ", *err));
-      if (def->name == "output_dir") output_dir = s.value.text;
-      else job_defaults[std::string(k.str())] = s;
+      if (def->name == "output_dir")
+        output_dir = s.value.text;
+      else
+        job_defaults[std::string(k.str())] = s;
     }
   }
   job.output_dir = options.output_dir ? fs::absolute(*options.output_dir) : (base / output_dir);
@@ -300,8 +299,8 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
       for (const auto& k : kinds) names.push_back(k.kind);
       std::string near = nearest(e.kind, names);
       throw job_error(pos_of(file, kind_node->source()),
-                      cat("bake.", e.name, ".kind '", e.kind, "' is not a kind of kiln (kinds: ", kind_names(kinds), ")",
-                          near.empty() ? "" : cat("; did you mean '", near, "'?")));
+                      cat("bake.", e.name, ".kind '", e.kind, "' is not a kind of kiln (kinds: ", kind_names(kinds),
+                          ")", near.empty() ? "" : cat("; did you mean '", near, "'?")));
     }
     const auto keys = kind_keys(*schema);
     for (const Item& item : in_file_order(*t)) {
@@ -309,8 +308,8 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
       const toml::node& v = *item.node;
       const KeyDef* def = find_key(keys, k.str());
       if (!def)
-        throw job_error(pos_of(file, k.source()),
-                        cat("unknown key '", k.str(), "' in bake.", e.name, " (kind ", e.kind, ")", suggest(k.str(), keys)));
+        throw job_error(pos_of(file, k.source()), cat("unknown key '", k.str(), "' in bake.", e.name, " (kind ", e.kind,
+                                                      ")", suggest(k.str(), keys)));
       Setting s;
       s.pos = pos_of(file, v.source());
       s.origin = "entry";

@@ -26,9 +26,9 @@ class Entry {
  public:
   std::string name;
   std::string kind;
-  SourcePos pos;  // the [bake.NAME] header
+  SourcePos pos;                                          // the [bake.NAME] header
   std::vector<std::pair<std::string, Setting>> settings;  // in schema order; absent optional keys omitted
-  std::vector<std::string> inputs;  // names of entries this one uses
+  std::vector<std::string> inputs;                        // names of entries this one uses
 
   bool has(std::string_view key) const;
   // Whether a bake writes files for it: an output EXR, or an export alone (a PNG preview).

@@ -111,8 +111,7 @@ std::string Value::canonical() const {
     case ValueType::Int: return cat(static_cast<long long>(numbers.at(0)));
     case ValueType::Number: return format_double(numbers.at(0));
     case ValueType::Bool: return numbers.at(0) != 0 ? "true" : "false";
-    case ValueType::WordOrInt:
-      return text.empty() ? cat(static_cast<long long>(numbers.at(0))) : quote(text);
+    case ValueType::WordOrInt: return text.empty() ? cat(static_cast<long long>(numbers.at(0))) : quote(text);
     case ValueType::Size:
       return cat("[", static_cast<long long>(numbers.at(0)), ", ", static_cast<long long>(numbers.at(1)), "]");
     case ValueType::Vector: {
@@ -137,7 +136,8 @@ std::string KeyDef::allowed() const {
     case ValueType::Enum: return cat("one of ", join(choices, " | "));
     case ValueType::String: return "a string";
     case ValueType::Input:
-      return choices.empty() ? "an entry name or an image path" : cat(join(choices, " | "), ", an entry name or an image path");
+      return choices.empty() ? "an entry name or an image path"
+                             : cat(join(choices, " | "), ", an entry name or an image path");
     case ValueType::Words: return cat("1 to ", max_len, " of ", join(choices, " | "));
     case ValueType::Size: return cat("N or W,H with integers ", range_text(*this));
     case ValueType::Vector: return cat("1 to ", max_len, " numbers ", range_text(*this));
@@ -162,9 +162,12 @@ std::optional<std::string> parse_text(const KeyDef& k, std::string_view raw, Val
       return finish_numbers(k, {v}, out);
     }
     case ValueType::Bool: {
-      if (text == "true" || text == "1" || text == "yes" || text == "on") out.numbers = {1};
-      else if (text == "false" || text == "0" || text == "no" || text == "off") out.numbers = {0};
-      else return cat("must be true or false (got '", text, "')");
+      if (text == "true" || text == "1" || text == "yes" || text == "on")
+        out.numbers = {1};
+      else if (text == "false" || text == "0" || text == "no" || text == "off")
+        out.numbers = {0};
+      else
+        return cat("must be true or false (got '", text, "')");
       return std::nullopt;
     }
     case ValueType::Enum: return check_choice(k, text, out);
@@ -258,7 +261,8 @@ std::optional<std::string> parse_toml(const KeyDef& k, const toml::node& node, V
       if (auto s = node.as_string()) {
         if (s->get().empty()) return "must not be empty";
         out.text = s->get();
-        out.word = k.type == ValueType::Input && std::find(k.choices.begin(), k.choices.end(), out.text) != k.choices.end();
+        out.word =
+            k.type == ValueType::Input && std::find(k.choices.begin(), k.choices.end(), out.text) != k.choices.end();
         return std::nullopt;
       }
       return wrong();
@@ -313,13 +317,19 @@ std::optional<std::string> parse_toml(const KeyDef& k, const toml::node& node, V
 namespace {
 
 // Shared by entries and the [job] table, which gives every entry its defaults.
-KeyDef format_key() { return {"format", ValueType::Enum, "pixel type of the output EXR", "float", {}, {}, {"half", "float"}}; }
+KeyDef format_key() {
+  return {"format", ValueType::Enum, "pixel type of the output EXR", "float", {}, {}, {"half", "float"}};
+}
 
 KeyDef compression_key() {
   std::vector<std::string> choices = {"auto"};
   choices.insert(choices.end(), io::exr_compressions().begin(), io::exr_compressions().end());
-  return {"compression", ValueType::Enum,
-          "EXR compression; auto = none for float (zip saves ~5% at ~5x the time), piz for half", "auto", {}, {},
+  return {"compression",
+          ValueType::Enum,
+          "EXR compression; auto = none for float (zip saves ~5% at ~5x the time), piz for half",
+          "auto",
+          {},
+          {},
           choices};
 }
 
@@ -328,8 +338,8 @@ KeyDef compression_key() {
 std::vector<KeyDef> kind_keys(const KindSchema& schema) {
   std::vector<KeyDef> keys = {
       {"kind", ValueType::String, "what this entry bakes", "", {}, {}, {}, 1, 0, ""},
-      {"output", ValueType::String,
-       "output EXR path, relative to output_dir; an entry without one is an intermediate", ""},
+      {"output", ValueType::String, "output EXR path, relative to output_dir; an entry without one is an intermediate",
+       ""},
       format_key(),
       compression_key(),
   };

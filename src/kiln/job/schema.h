@@ -19,19 +19,19 @@ enum class ValueType {
   Int,     // integer in [min, max]
   Number,  // finite real in [min, max], held in double precision
   Bool,
-  Enum,    // one of `choices`
+  Enum,  // one of `choices`
   String,
-  Size,    // N or [W, H], integers in [min, max]; always held as two numbers
-  Vector,  // 1..max_len reals in [min, max]; shorter lists are padded with `pad`
+  Size,       // N or [W, H], integers in [min, max]; always held as two numbers
+  Vector,     // 1..max_len reals in [min, max]; shorter lists are padded with `pad`
   WordOrInt,  // the word choices[0] (e.g. "reference", "auto") or an integer in [min, max]
-  Input,   // the name of another entry, a file path relative to the job file, or one of `choices`
-  Words,   // 1..max_len of `choices` (e.g. one wrap mode per axis); shorter lists repeat the last
+  Input,      // the name of another entry, a file path relative to the job file, or one of `choices`
+  Words,      // 1..max_len of `choices` (e.g. one wrap mode per axis); shorter lists repeat the last
 };
 
 struct Value {
   ValueType type = ValueType::String;
-  std::vector<double> numbers;  // Int, Number, Bool (0/1), Size, Vector, WordOrInt (when numeric)
-  std::string text;             // Enum, String, Input, WordOrInt (when a word)
+  std::vector<double> numbers;     // Int, Number, Bool (0/1), Size, Vector, WordOrInt (when numeric)
+  std::string text;                // Enum, String, Input, WordOrInt (when a word)
   std::vector<std::string> words;  // Words
   bool word = false;               // Input: one of the key's reserved words (choices), not a file or entry
 
@@ -42,14 +42,14 @@ struct Value {
 struct KeyDef {
   std::string name;
   ValueType type;
-  std::string help;           // one line, for --help, docs and error messages
-  std::string default_text;   // parsed like a command-line value; "" = no default (optional key)
+  std::string help;          // one line, for --help, docs and error messages
+  std::string default_text;  // parsed like a command-line value; "" = no default (optional key)
   double min = -std::numeric_limits<double>::infinity();
   double max = std::numeric_limits<double>::infinity();
   std::vector<std::string> choices;  // Enum choices, or WordOrInt's word
   int max_len = 1;                   // Vector
-  double pad = 0.0;  // Vector: value of missing trailing components (NaN: repeat the last; infinity: a list, unpadded)
-  std::string units;                 // shown in help
+  double pad = 0.0;   // Vector: value of missing trailing components (NaN: repeat the last; infinity: a list, unpadded)
+  std::string units;  // shown in help
 
   // "integer 1..32", "one of fbm | turbulence | ridged", ... for help and errors.
   std::string allowed() const;
