@@ -9,23 +9,33 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 option(KILN_BUILD_TESTS "Build the test suite" ON)
+option(KILN_WERROR "Treat compiler warnings as errors (CI turns this on)" OFF)
 
 find_package(Vulkan REQUIRED)
 find_package(OpenEXR REQUIRED)
 find_package(glm REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(PkgConfig REQUIRED)
+# Debian 12's OpenImageIO CMake package is broken on a clean machine; its pkg-config file works.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 find_package(Threads REQUIRED)
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 find_path(STB_INCLUDE_DIR stb/stb_perlin.h REQUIRED)
 
+# One set of warnings for every target, the tests included. Designated initialisers name only
+# the fields that differ from their defaults, which -Wmissing-field-initializers would flag.
+add_library(kiln_warnings INTERFACE)
+target_compile_options(kiln_warnings INTERFACE -Wall -Wextra -Wno-missing-field-initializers
+                                               $<$<BOOL:${KILN_WERROR}>:-Werror>)
+
 include(cmake/Shaders.cmake)
 
 # SPIR-V is built into the build tree and embedded into the library; the source tree holds GLSL only.
 kiln_add_shaders(kiln_shaders
-  SOURCES compute/noise.comp compute/bump.comp compute/bump_surface.comp compute/spectral_row.comp compute/envmap.comp compute/rd.comp compute/rd_react.comp compute/rd_diffuse.comp compute/preview_geometry.comp compute/preview_shade.comp
+  SOURCES compute/noise.comp compute/bump.comp compute/bump_surface.comp compute/spectral_row.comp compute/envmap.comp
+          compute/rd.comp compute/rd_react.comp compute/rd_diffuse.comp compute/preview_geometry.comp
+          compute/preview_shade.comp
   INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/compute)
 
 configure_file(src/kiln/core/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/kiln/core/version.h @ONLY)
@@ -35,6 +45,7 @@ add_library(kiln_lib STATIC
   src/kiln/core/hash.cpp
   src/kiln/core/text.cpp
   src/kiln/core/parallel.cpp
+  src/kiln/core/temporary.cpp
   src/kiln/gpu/context.cpp
   src/kiln/gpu/resources.cpp
   src/kiln/gpu/pipeline.cpp
@@ -43,30 +54,43 @@ add_library(kiln_lib STATIC
   src/kiln/io/display.cpp
   src/kiln/job/schema.cpp
   src/kiln/job/job.cpp
+  src/kiln/job/outputs.cpp
   src/kiln/job/graph.cpp
+  src/kiln/bakers/baker.cpp
+  src/kiln/bakers/registry.cpp
   src/kiln/bakers/noise.cpp
   src/kiln/bakers/noise_reference.cpp
-  src/kiln/bakers/baker.cpp
   src/kiln/bakers/bump.cpp
   src/kiln/bakers/envmap.cpp
   src/kiln/bakers/rd.cpp
   src/kiln/bakers/preview.cpp
   src/kiln/bakers/teapot.cpp
-  src/kiln/bakers/registry.cpp
+  src/kiln/plan/recipe.cpp
+  src/kiln/plan/planner.cpp
+  src/kiln/plan/depfile.cpp
+  src/kiln/plan/shard.cpp
+  src/kiln/session/session.cpp
+  src/kiln/session/entry_writer.cpp
+  src/kiln/session/encode_queue.cpp
+  src/kiln/session/report.cpp
+  src/kiln/session/thumbnails.cpp
+  src/kiln/kiln.cpp)
+# `compute/` is reachable as "compute/..." so that C++ includes the headers the kernels share with it.
+target_include_directories(kiln_lib PUBLIC src ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(kiln_lib
+  PUBLIC Vulkan::Vulkan PkgConfig::TOMLPP Threads::Threads
+  PRIVATE kiln_shaders kiln_warnings OpenEXR::OpenEXR PkgConfig::OIIO)
+
+# `kiln bench`: each baker's run time against its error, beside native implementations.
+add_library(kiln_bench STATIC
   src/kiln/bench/noise_bench.cpp
   src/kiln/bench/bump_bench.cpp
   src/kiln/bench/envmap_bench.cpp
   src/kiln/bench/rd_bench.cpp
   src/kiln/bench/preview_bench.cpp
-  src/kiln/bench/report.cpp
-  src/kiln/thumbnails.cpp
-  src/kiln/kiln.cpp)
-target_include_directories(kiln_lib PUBLIC src ${CMAKE_CURRENT_BINARY_DIR}/generated)
-target_include_directories(kiln_lib PRIVATE ${STB_INCLUDE_DIR})
-target_link_libraries(kiln_lib
-  PUBLIC Vulkan::Vulkan glm::glm PkgConfig::TOMLPP Threads::Threads
-  PRIVATE kiln_shaders OpenEXR::OpenEXR PkgConfig::OIIO)
-target_compile_options(kiln_lib PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
+  src/kiln/bench/report.cpp)
+target_include_directories(kiln_bench PRIVATE ${STB_INCLUDE_DIR})
+target_link_libraries(kiln_bench PUBLIC kiln_lib PRIVATE kiln_warnings glm::glm)
 
 add_executable(kiln
   cli/main.cpp
@@ -76,8 +100,7 @@ add_executable(kiln
   cli/cmd_devices.cpp
   cli/cmd_oneshot.cpp
   cli/cmd_bench.cpp)
-target_link_libraries(kiln PRIVATE kiln_lib CLI11::CLI11)
-target_compile_options(kiln PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
+target_link_libraries(kiln PRIVATE kiln_lib kiln_bench kiln_warnings CLI11::CLI11)
 install(TARGETS kiln RUNTIME DESTINATION bin)
 
 if(KILN_BUILD_TESTS)
@@ -90,7 +113,7 @@ endif()
 option(KILN_FUZZ "Build the libFuzzer target kiln_fuzz_job (needs clang)" OFF)
 if(KILN_FUZZ)
   add_executable(kiln_fuzz_job tests/fuzz/fuzz_job.cpp)
-  target_link_libraries(kiln_fuzz_job PRIVATE kiln_lib)
+  target_link_libraries(kiln_fuzz_job PRIVATE kiln_lib kiln_warnings)
   target_compile_options(kiln_fuzz_job PRIVATE -fsanitize=fuzzer)
   target_link_options(kiln_fuzz_job PRIVATE -fsanitize=fuzzer)
 endif()

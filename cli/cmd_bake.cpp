@@ -9,22 +9,6 @@ namespace kiln::cli {
 
 namespace {
 
-// "I/N" or "auto" -> the shard; `count` is --shard-count, for engines that do not say it.
-std::pair<int, int> parse_shard(const std::string& text, int count) {
-  if (text.empty()) return {0, 1};
-  if (text == "auto") return shard_from_environment(count);
-  const auto slash = text.find('/');
-  try {
-    if (slash != std::string::npos) {
-      std::size_t a = 0, b = 0;
-      const int i = std::stoi(text.substr(0, slash), &a), n = std::stoi(text.substr(slash + 1), &b);
-      if (a == slash && b == text.size() - slash - 1 && n >= 1 && i >= 0 && i < n) return {i, n};
-    }
-  } catch (...) {
-  }
-  throw Error(ExitCode::BadUsage, cat("--shard ", text, ": expected I/N with 0 <= I < N (e.g. 0/4), or auto"));
-}
-
 struct PlanOptions {
   std::string shard, depfile;
   int shard_count = 0;
@@ -52,7 +36,7 @@ struct PlanOptions {
   }
   BakeOptions resolve() const {
     BakeOptions o;
-    std::tie(o.shard, o.shards) = parse_shard(shard, shard_count);
+    std::tie(o.shard, o.shards) = plan::parse_shard(shard, shard_count);
     o.force = force;
     o.dry_run = dry_run;
     o.depfile = depfile;
@@ -89,9 +73,11 @@ void add_bake_command(CLI::App& app, Action& action) {
       Session session(session_options(args->device, args->report));
       const BakeReport report = session.bake(job, args->job.targets, options);
       if (options.dry_run && !args->report.json) {
-        for (const auto& t : report.tasks)
-          std::printf("%s: %s%s\n", t.name.c_str(), t.status == "would bake" ? "bake" : t.reason.c_str(),
-                      t.status == "would bake" && !t.reason.empty() ? cat(" (", t.reason, ")").c_str() : "");
+        for (const auto& t : report.tasks) {
+          const bool bake = t.status == TaskStatus::WouldBake;
+          std::printf("%s: %s%s\n", t.name.c_str(), bake ? "bake" : t.reason.c_str(),
+                      bake && !t.reason.empty() ? cat(" (", t.reason, ")").c_str() : "");
+        }
         return 0;
       }
       print_report(session, report, args->report.json);
@@ -131,15 +117,16 @@ void add_plan_command(CLI::App& app, Action& action) {
         for (std::size_t i = 0; i < tasks.size(); ++i) {
           const auto& t = tasks[i];
           s += cat(i ? "," : "", "\n    {\"name\": \"", json_escape(t.name), "\", \"kind\": \"", t.kind,
-                   "\", \"action\": \"", t.action, "\", \"reason\": \"", json_escape(t.reason), "\", \"hash\": \"",
-                   t.hash, "\", \"shard\": ", t.shard, ", \"inputs\": ", list(t.inputs), ", \"files\": ", list(t.files),
-                   ", \"outputs\": ", list(t.outputs), "}");
+                   "\", \"action\": \"", plan::actions().word(t.action), "\", \"reason\": \"", json_escape(t.reason),
+                   "\", \"hash\": \"", t.hash, "\", \"shard\": ", t.shard, ", \"inputs\": ", list(t.inputs),
+                   ", \"files\": ", list(t.files), ", \"outputs\": ", list(t.outputs), "}");
         }
         std::fputs((s + "\n  ]\n}\n").c_str(), stdout);
         return 0;
       }
       for (const auto& t : tasks) {
-        std::printf("%s (%s): %s%s\n", t.name.c_str(), t.kind.c_str(), t.action.c_str(),
+        std::printf("%s (%s): %s%s\n", t.name.c_str(), t.kind.c_str(),
+                    std::string(plan::actions().word(t.action)).c_str(),
                     t.reason.empty() ? "" : cat(" (", t.reason, ")").c_str());
         for (const auto& o : t.outputs) std::printf("  writes %s\n", o.c_str());
       }

@@ -1,37 +1,31 @@
 #version 450
 // Derivative map of one band of a height map: dD/du and dD/dv per unit of normalised texture
-// coordinate, by central, fourth-order central, Sobel or Scharr differences. SPEC section 2.
+// coordinate, by central, fourth-order central, Sobel or Scharr differences (docs/CONVENTIONS.md,
+// Bump maps).
 //
-// The host lays each band out with 4 halo rows above and below and 4 halo columns left and right,
+// The host lays each band out with BUMP_HALO rows above and below and as many columns left and right,
 // filled by the wrap mode (repeat, mirror, or the edge value for clamp), so the kernel reads
 // no index outside the band. Under clamp, texels near the edge take one-sided stencils instead.
 #extension GL_GOOGLE_include_directive : require
 #extension GL_EXT_control_flow_attributes : require
+#include "bump_shared.h"
 #include "stencils.glsl"
 
-layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
+layout(local_size_x = BUMP_GROUP_SIZE, local_size_y = 1, local_size_z = 1) in;
 
-layout(constant_id = 0) const int FILTER = 1;          // 0 central, 1 central4, 2 sobel, 3 scharr
-layout(constant_id = 1) const bool CLAMP_U = false;     // one-sided stencils at the left and right edges
-layout(constant_id = 2) const bool CLAMP_V = false;     // ... at the top and bottom edges
-layout(constant_id = 3) const bool WRITE_DISPLACEMENT = false;  // also D itself, for surface maps
+layout(constant_id = BUMP_SPEC_FILTER) const int FILTER = FILTER_CENTRAL4;
+layout(constant_id = BUMP_SPEC_CLAMP_U) const bool CLAMP_U = false;
+layout(constant_id = BUMP_SPEC_CLAMP_V) const bool CLAMP_V = false;
+layout(constant_id = BUMP_SPEC_WRITE_DISPLACEMENT) const bool WRITE_DISPLACEMENT = false;
 
-// Heights as vec4s: each invocation bakes the 4 texels of one vec4, reading whole vec4s only.
+// Heights as vec4s: each invocation bakes the BUMP_TEXELS texels of one vec4, reading whole vec4s only.
 layout(binding = 0) uniform samplerBuffer heights;
 layout(std430, binding = 1) writeonly buffer Derivatives { vec2 derivatives[]; };
 layout(std430, binding = 2) writeonly buffer Displacements { float displacements[]; };
 
-layout(push_constant) uniform Push {
-  int width, height;  // the whole map, texels
-  int row0, rows;     // this band
-  int stride4;        // vec4s per input row (with the halo columns)
-  float scale_u;      // height_scale * width: per-texel step -> per unit of u
-  float scale_v;      // height_scale * height
-  float height_scale; // D = height_scale * (h - mid_level), world units
-  float mid_level;
-} pc;
+layout(push_constant) uniform Push { BumpPush pc; };
 
-const int HALO = 4;
+const int HALO = BUMP_HALO;
 
 vec4 fetch(int local_row, int quad) { return texelFetch(heights, local_row * pc.stride4 + quad); }
 
@@ -47,10 +41,10 @@ void main() {
   if (4 * q >= pc.width || jb >= pc.rows) return;
   int j = pc.row0 + jb;
   int l = jb + HALO;
-  const bool fourth = FILTER == 1;
-  const bool smoothed = FILTER >= 2;
+  const bool fourth = FILTER == FILTER_CENTRAL4;
+  const bool smoothed = FILTER == FILTER_SOBEL || FILTER == FILTER_SCHARR;
   // Sobel blurs across the axis with (1, 2, 1) / 4, Scharr with (3, 10, 3) / 16.
-  const vec3 blur = FILTER == 3 ? vec3(3.0, 10.0, 3.0) / 16.0 : vec3(1.0, 2.0, 1.0) / 4.0;
+  const vec3 blur = FILTER == FILTER_SCHARR ? vec3(3.0, 10.0, 3.0) / 16.0 : vec3(1.0, 2.0, 1.0) / 4.0;
 
   float w0[12], wm[12], wp[12], w2[12];  // rows j, j-1, j+1, and j+2 or j-2 at a clamped edge
   row_window(l, q, w0);

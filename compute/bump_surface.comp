@@ -1,31 +1,26 @@
 #version 450
 // Maps of a displaced surface from its displacement D and derivative map (D_u, D_v), one band:
 // tangent- or object-space normals, exact (keeping the D n_u, D n_v terms) or Blinn's, or the
-// displaced position p' = p + D n. SPEC section 2: for these lines-of-curvature
+// displaced position p' = p + D n (docs/CONVENTIONS.md, Bump maps): for these lines-of-curvature
 // parametrisations the tangent-space normal is proportional to
 // (-(D_u / |p_u|) / (1 + D k_u), -(D_v / |p_v|) / (1 + D k_v), 1); Blinn drops the 1 + D k.
 #extension GL_GOOGLE_include_directive : require
 #include "surface.glsl"
 
-layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
+layout(local_size_x = BUMP_GROUP_SIZE, local_size_y = 1, local_size_z = 1) in;
 
-layout(constant_id = 0) const int SURFACE = 0;      // 0 plane, 1 sphere, 2 cylinder, 3 torus
-layout(constant_id = 1) const int MAP = 0;          // 0 tangent normal, 1 object normal, 2 position
-layout(constant_id = 2) const bool EXACT = true;    // exact normals, or Blinn's approximation
-layout(constant_id = 3) const bool UNORM = false;   // normals stored as n * 0.5 + 0.5
-layout(constant_id = 4) const bool FOLD = false;    // add a channel: 1 where 1 + D k <= 0
-layout(constant_id = 5) const bool ANGLE = false;   // add a channel: Blinn-to-exact angle, degrees
+layout(constant_id = SURFACE_SPEC_SURFACE) const int SURFACE = SURFACE_PLANE;
+layout(constant_id = SURFACE_SPEC_MAP) const int MAP = BUMP_MAP_TANGENT_NORMAL;
+layout(constant_id = SURFACE_SPEC_EXACT) const bool EXACT = true;
+layout(constant_id = SURFACE_SPEC_UNORM) const bool UNORM = false;
+layout(constant_id = SURFACE_SPEC_FOLD) const bool FOLD = false;
+layout(constant_id = SURFACE_SPEC_ANGLE) const bool ANGLE = false;
 
 layout(std430, binding = 0) readonly buffer Derivatives { vec2 derivatives[]; };
 layout(std430, binding = 1) readonly buffer Displacements { float displacements[]; };
 layout(std430, binding = 2) writeonly buffer Out { float outputs[]; };
 
-layout(push_constant) uniform Push {
-  int width, height;  // the whole map
-  int row0, rows;     // this band
-  float a, b;         // surface dimensions (see surface.glsl)
-  float green;        // tangent space: +1 keeps +Y along +v (DirectX), -1 flips it (OpenGL)
-} pc;
+layout(push_constant) uniform Push { BumpSurfacePush pc; };
 
 const int CHANNELS = 3 + (FOLD ? 1 : 0) + (ANGLE ? 1 : 0);
 
@@ -44,15 +39,15 @@ void main() {
   vec2 t = EXACT ? exact : blinn;
   vec3 tangent_normal = normalize(vec3(t, 1.0));
   vec3 value;
-  if (MAP == 2) {
+  if (MAP == BUMP_MAP_POSITION) {
     value = s.p + D * s.n;
-  } else if (MAP == 1) {
+  } else if (MAP == BUMP_MAP_OBJECT_NORMAL) {
     vec3 tu = s.pu / lu, tv = s.pv / lv;
     value = normalize(tangent_normal.x * tu + tangent_normal.y * tv + tangent_normal.z * s.n);
   } else {
     value = vec3(tangent_normal.x, tangent_normal.y * pc.green, tangent_normal.z);
   }
-  if (UNORM && MAP != 2) value = value * 0.5 + 0.5;
+  if (UNORM && MAP != BUMP_MAP_POSITION) value = value * 0.5 + 0.5;
   uint o = k * uint(CHANNELS);
   outputs[o] = value.x;
   outputs[o + 1u] = value.y;

@@ -1,30 +1,25 @@
 #version 450
 // One band of rows of an environment map resampled from another: each output texel is the
 // solid-angle-weighted mean of K x K bilinear taps of the input over the texel's footprint
-// (K = 1: one tap at its centre). SPEC section 3; the maps are in envmap.glsl.
+// (K = 1: one tap at its centre). The maps are in envmap.glsl (docs/CONVENTIONS.md, Environment maps).
 //
 // The input is read from up to four texel buffers of 2^band_shift elements each (vec4 texels for
 // four channels, else single floats), so an input larger than one binding's limit still fits.
 // On lavapipe one vec4 fetch and one vec4 store per texel cost half of four scalar ones, and a
 // constant tap count lets the compiler drop the footprint loop for one tap.
 #extension GL_GOOGLE_include_directive : require
+#include "envmap_shared.h"
 #include "envmap.glsl"
 
-layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
+layout(local_size_x = ENVMAP_GROUP_SIZE, local_size_y = 1, local_size_z = 1) in;
 
-layout(constant_id = 0) const int SRC_MAP = MAP_LATLONG;
-layout(constant_id = 1) const int DST_MAP = MAP_CUBE;
-layout(constant_id = 2) const int CHANNELS = 4;   // of input and output alike, 1..4
-layout(constant_id = 3) const int SRC_BINDINGS = 1;
-layout(constant_id = 4) const int TAPS = 1;       // K: taps per axis over each output texel
+layout(constant_id = ENVMAP_SPEC_SRC_MAP) const int SRC_MAP = MAP_LATLONG;
+layout(constant_id = ENVMAP_SPEC_DST_MAP) const int DST_MAP = MAP_CUBE;
+layout(constant_id = ENVMAP_SPEC_CHANNELS) const int CHANNELS = 4;
+layout(constant_id = ENVMAP_SPEC_SRC_BINDINGS) const int SRC_BINDINGS = 1;
+layout(constant_id = ENVMAP_SPEC_TAPS) const int TAPS = 1;
 
-layout(std140, binding = 0) uniform Params {
-  ivec4 src_faces[6];  // cube layouts: (x, y, rotated, present) of each face's square
-  ivec4 dst_faces[6];
-  ivec4 src_size;      // width, height, face size, band_shift
-  ivec4 dst_size;      // width, height, face size, unused
-  vec4 turn[3];        // rows of the matrix from output directions to input directions
-} params;
+layout(std140, binding = 0) uniform ParamsBlock { EnvmapParams params; };
 
 layout(binding = 1) uniform samplerBuffer src0;
 layout(binding = 2) uniform samplerBuffer src1;
@@ -33,9 +28,7 @@ layout(binding = 4) uniform samplerBuffer src3;
 layout(std430, binding = 5) writeonly buffer Result { float result[]; };
 layout(std430, binding = 5) writeonly buffer Result4 { vec4 result4[]; };
 
-layout(push_constant) uniform Push {
-  int row0, rows;  // the band of output rows this dispatch writes
-} pc;
+layout(push_constant) uniform Push { EnvmapPush pc; };
 
 vec4 src_element(int index) {
   if (SRC_BINDINGS == 1) return texelFetch(src0, index);

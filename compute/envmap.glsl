@@ -1,5 +1,5 @@
-// Environment-map parametrisations, SPEC section 3, all in the GL cube frame (+y up; the
-// panorama's centre column looks down +z). docs/CONVENTIONS.md draws each one.
+// Environment-map parametrisations, all in the GL cube frame (+y up; the panorama's centre
+// column looks down +z). docs/CONVENTIONS.md (Environment maps) draws each one.
 //
 // Pixel coordinates are continuous, in texels, with texel (i, j) covering [i, i+1) x [j, j+1),
 // so its centre is (i + 0.5, j + 0.5). OpenEXR's maps put their samples on integer pixel
@@ -7,23 +7,20 @@
 //
 // The includer defines `vec4 env_texel(ivec2 pixel)`, the stored value of one texel of the
 // input map (its pixel lies inside the image), before calling the samplers.
+#ifndef KILN_ENVMAP_GLSL
+#define KILN_ENVMAP_GLSL
+#include "envmap_shared.h"
 
 const float ENV_PI = 3.14159265358979;
 const float ENV_INV_PI = 0.318309886183791;
 const float ENV_INV_2PI = 0.159154943091895;
-
-const int MAP_LATLONG = 0;          // SPEC's formula, tied to the GL cube frame (cmft, filament, py360convert)
-const int MAP_LATLONG_OPENEXR = 1;  // OpenEXR's LatLongMap (ImfEnvmap.cpp)
-const int MAP_CUBE = 2;             // GL faces placed in a layout by a face table
-const int MAP_CUBE_OPENEXR = 3;     // OpenEXR's CubeMap: one N x 6N image
-const int MAP_SPHERE = 4;           // OpenGL GL_SPHERE_MAP, viewed from +z
 
 vec4 env_texel(ivec2 pixel);
 
 // OpenEXR's frame is the GL frame mirrored in x: the same panorama then looks the same in both.
 vec3 openexr_from_gl(vec3 d) { return vec3(-d.x, d.y, d.z); }
 
-// ---- Lat-long (SPEC): u = atan2(x, z) / 2pi + 1/2 rightwards, theta = acos(y) down the rows.
+// ---- Lat-long (gl): u = atan2(x, z) / 2pi + 1/2 rightwards, theta = acos(y) down the rows.
 
 vec3 latlong_direction(vec2 q, vec2 size, out float solid_angle) {
   float phi = 2.0 * ENV_PI * (q.x / size.x - 0.5);
@@ -85,7 +82,7 @@ vec4 sample_latlong_openexr(vec3 d, ivec2 size) {
   return bilinear_clamped(pos, ivec2(0), size - 1);
 }
 
-// ---- GL cube faces: +X -X +Y -Y +Z -Z, sc and tc by SPEC's table, t down the rows.
+// ---- GL cube faces: +X -X +Y -Y +Z -Z, sc and tc by the face table, t down the rows.
 
 // The direction through face coordinates (sc, tc) in [-1, 1]^2 (beyond it: the face's plane).
 vec3 cube_direction(int face, vec2 c) {
@@ -253,3 +250,5 @@ vec4 sample_map(int map, vec3 d, ivec2 size, int n, ivec4 faces[6]) {
     default: return sample_sphere(d, size);
   }
 }
+
+#endif

@@ -1,28 +1,19 @@
 #version 450
 // Bakes one band of rows of a 2D slice of improved Perlin noise: fBm, turbulence or ridged, with
-// optional analytic derivatives per unit of normalised texture coordinate. SPEC section 1.
+// optional analytic derivatives per unit of normalised texture coordinate (docs/CONVENTIONS.md, Noise).
 #extension GL_GOOGLE_include_directive : require
 #extension GL_EXT_control_flow_attributes : require
+#include "noise_shared.h"
 #include "perlin.glsl"
 
-layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
+layout(local_size_x = NOISE_GROUP_SIZE, local_size_y = 1, local_size_z = 1) in;
 
-layout(constant_id = 0) const int FRACTAL = 0;         // 0 fbm, 1 turbulence, 2 ridged
-layout(constant_id = 1) const bool DERIVATIVES = false;
-layout(constant_id = 2) const bool TILEABLE = false;
+layout(constant_id = NOISE_SPEC_FRACTAL) const int FRACTAL = FRACTAL_FBM;
+layout(constant_id = NOISE_SPEC_DERIVATIVES) const bool DERIVATIVES = false;
+layout(constant_id = NOISE_SPEC_TILEABLE) const bool TILEABLE = false;
 // Every octave's slice lies on a lattice plane (z fraction 0, as for the default integer origin z):
 // the corners at Z + 1 then have weight fade(0) = 0 exactly, so skipping them changes no bit.
-layout(constant_id = 3) const bool FLAT_SLICE = false;
-
-// One octave, prepared on the host in double precision: each texel coordinate is an exact
-// integer lattice origin plus a small float fraction, so accuracy does not depend on the origin.
-struct Octave {
-  vec4 origin;   // x, y fraction of the lattice origin in [0,1); z fraction; amplitude
-  vec4 step;     // half the lattice step per texel, split hi + lo so (2i+1)*hi is exact: x hi, x lo, y hi, y lo
-  vec4 cell;     // lattice origin cells (already reduced by the period): x, y, z; unused
-  vec4 period;   // tiling period in cells: x, y, z; unused
-  vec4 scale;    // cells per unit texture coordinate: du, dv (for derivatives); unused
-};
+layout(constant_id = NOISE_SPEC_FLAT_SLICE) const bool FLAT_SLICE = false;
 
 // The corner hashes of every octave, precomputed on the host from the permutation. Word
 // x + 256 y of octave k packs four bytes, for the cell's corners (x, y), (x+1, y), (x, y+1) and
@@ -30,18 +21,11 @@ struct Octave {
 // index (hash & 15) of the corner at the octave's slice cell Z in its low nibble and at Z + 1 in
 // its high nibble. One load per sample instead of fourteen dependent permutation lookups; the
 // hashes are Perlin's, bit for bit.
-layout(std140, binding = 0) uniform Octaves { Octave octaves[32]; };
-layout(binding = 1) uniform utextureBuffer lattice;  // 65536 words per octave
+layout(std140, binding = 0) uniform Octaves { NoiseOctaves octaves; };
+layout(binding = 1) uniform utextureBuffer lattice;  // NOISE_TABLE_WORDS words per octave
 layout(std430, binding = 2) writeonly buffer Band { float texels[]; };
 
-layout(push_constant) uniform Push {
-  int width;
-  int row0;       // first row of this band
-  int rows;       // rows in this band
-  int octave_count;
-  float value_scale;  // normalisation: out = value * scale + bias
-  float value_bias;
-} pc;
+layout(push_constant) uniform Push { NoisePush pc; };
 
 // The position of texel centre t = 2i+1 along one axis as an integer cell plus a fraction in [0,1).
 // precise: the two-sum below must not be reassociated.
@@ -72,17 +56,18 @@ uint corner_word(uint base, ivec2 X, ivec2 Y) {
          (texelFetch(lattice, int(base) + X.x + 256 * y1).x & 0xffu) << 16 | (texelFetch(lattice, int(base) + x1 + 256 * y1).x & 0xffu) << 24;
 }
 
-// Each invocation bakes TEXELS texels of one row, 64 apart so that a SIMD batch of invocations
-// writes contiguous memory. On CPU drivers this pays the per-invocation overhead, and the work
-// that depends only on the row (the y and z parts of every octave), once per TEXELS texels.
-const int TEXELS = 8;
+// Each invocation bakes TEXELS texels of one row, a workgroup apart so that a SIMD batch of
+// invocations writes contiguous memory. On CPU drivers this pays the per-invocation overhead, and
+// the work that depends only on the row (the y and z parts of every octave), once per TEXELS texels.
+const int TEXELS = NOISE_TEXELS;
+const int GROUP = NOISE_GROUP_SIZE;
 
 void main() {
   int jb = int(gl_GlobalInvocationID.y);
   if (jb >= pc.rows) return;
   int j = pc.row0 + jb;
   float tj = float(2 * j + 1);
-  int first = int(gl_WorkGroupID.x) * 64 * TEXELS + int(gl_LocalInvocationID.x);
+  int first = int(gl_WorkGroupID.x) * GROUP * TEXELS + int(gl_LocalInvocationID.x);
 
   float value[TEXELS];
   vec2 deriv[TEXELS];
@@ -91,12 +76,12 @@ void main() {
     deriv[r] = vec2(0.0);
   }
   for (int k = 0; k < pc.octave_count; ++k) {
-    Octave o = octaves[k];
+    NoiseOctave o = octaves.octave[k];
     // The row's share: y and z are the same for all of this invocation's texels.
     float cy, fy;
     texel_coordinate(tj, o.step.z, o.step.w, o.origin.y, o.cell.y, cy, fy);
     ivec2 Y = lattice_axis(cy, o.period.y, TILEABLE);
-    uint base = uint(k) * 65536u;
+    uint base = uint(k) * uint(NOISE_TABLE_WORDS);
     float fz = o.origin.z;
     float y1 = fy - 1.0, z1 = fz - 1.0;
     float v = fade(fy), w = fade(fz);
@@ -105,7 +90,7 @@ void main() {
 
     [[unroll]] for (int r = 0; r < TEXELS; ++r) {
       float cx, fx;
-      texel_coordinate(float(2 * (first + 64 * r) + 1), o.step.x, o.step.y, o.origin.x, o.cell.x, cx, fx);
+      texel_coordinate(float(2 * (first + GROUP * r) + 1), o.step.x, o.step.y, o.origin.x, o.cell.x, cx, fx);
       ivec2 X = lattice_axis(cx, o.period.x, TILEABLE);
       uint word = corner_word(base, X, Y);
       uint c00 = word & 0xffu, c10 = (word >> 8) & 0xffu, c01 = (word >> 16) & 0xffu, c11 = word >> 24;
@@ -138,10 +123,10 @@ void main() {
         }
         dn = vec2(g.x + du * sx, g.y + dv * sy) * o.scale.xy;
       }
-      if (FRACTAL == 0) {
+      if (FRACTAL == FRACTAL_FBM) {
         value[r] += amp * n;
         deriv[r] += amp * dn;
-      } else if (FRACTAL == 1) {
+      } else if (FRACTAL == FRACTAL_TURBULENCE) {
         value[r] += amp * abs(n);
         deriv[r] += amp * sign(n) * dn;
       } else {
@@ -152,7 +137,7 @@ void main() {
     }
   }
   [[unroll]] for (int r = 0; r < TEXELS; ++r) {
-    int i = first + 64 * r;
+    int i = first + GROUP * r;
     if (i >= pc.width) continue;
     uint base = (uint(jb) * uint(pc.width) + uint(i)) * (DERIVATIVES ? 3u : 1u);
     texels[base] = value[r] * pc.value_scale + pc.value_bias;

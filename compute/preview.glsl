@@ -3,32 +3,20 @@
 // equations. World frame: the GL cube frame, +y up. docs/CONVENTIONS.md has every formula.
 //
 // Both passes (preview_geometry.comp, preview_shade.comp) bind the scene at 0 and the teapot at 1.
+#ifndef KILN_PREVIEW_GLSL
+#define KILN_PREVIEW_GLSL
+#include "preview_shared.h"
 #include "surface.glsl"
 
-layout(std140, binding = 0) uniform Scene {
-  vec4 eye;         // xyz; w: 0 perspective, 1 orthographic
-  vec4 forward;     // unit view direction
-  vec4 right;       // half the image plane's width: per unit distance (perspective) or in world units
-  vec4 up;          // half its height, likewise
-  vec4 shape;       // sphere: radius; torus: major, tube radius; plane: tile width, depth
-  vec4 optics;      // ior, bump scale, glass march step (world units), unused
-  vec4 tint;        // mirror tint, diffuse albedo, glass transmittance (rgb)
-  vec4 background;  // rgb; w = 1: shown where rays miss, instead of the environment
-  vec4 uv_repeat;   // the bump map's repeats over (u, v)
-  vec4 turn[3];     // rows of the matrix from world directions to the environment's
-  vec4 sh[9];       // diffuse: irradiance / pi as order-2 spherical harmonics (rgb), weights applied
-  ivec4 grid;       // sample grid width, height; bump map width, height
-  ivec4 env_size;   // environment width, height, cube face size
-  ivec4 env_faces[6];
-} scene;
+layout(std140, binding = 0) uniform Scene { PreviewParams scene; };
 
 // Control points (xyz) of the 32 patches, then boxes (lo, hi): each patch's, each of its four
 // quarters' (4 x 4 cells each), each cell's (quarter by quarter, row by row within one).
 layout(std430, binding = 1) readonly buffer Teapot {
-  vec4 teapot_control[32 * 16];
-  vec4 teapot_patch_box[32 * 2];
-  vec4 teapot_quarter_box[32 * 4 * 2];
-  vec4 teapot_cell_box[32 * 64 * 2];
+  vec4 teapot_control[TEAPOT_PATCHES * 16];
+  vec4 teapot_patch_box[TEAPOT_PATCHES * 2];
+  vec4 teapot_quarter_box[TEAPOT_PATCHES * 4 * 2];
+  vec4 teapot_cell_box[TEAPOT_PATCHES * TEAPOT_CELLS * TEAPOT_CELLS * 2];
 };
 
 // The ray through sample grid point ndc in [-1, 1]^2 (x right, y up).
@@ -54,13 +42,7 @@ vec2 sample_ndc(ivec2 q) {
   return vec2(2.0 * (float(q.x) + 0.5) / float(scene.grid.x) - 1.0, 1.0 - 2.0 * (float(q.y) + 0.5) / float(scene.grid.y));
 }
 
-const int OBJECT_SPHERE = 0;
-const int OBJECT_TORUS = 1;
-const int OBJECT_PLANE = 2;
-const int OBJECT_TEAPOT = 3;
 
-const int TEAPOT_PATCHES = 32;
-const int TEAPOT_CELLS = 8;  // each patch's parameter square is cut into 8 x 8 cells, each boxed
 
 const float MISS = -1.0;
 
@@ -299,7 +281,7 @@ void intersect_object(int object, vec3 o, vec3 d, vec4 shape, float t_min, bool 
 }
 
 // ---- Surface frames for bump mapping: position, tangents per unit (u, v), the unit outward normal
-// and its derivatives n_u, n_v (the D n_u, D n_v terms of SPEC section 2's exact normal).
+// and its derivatives n_u, n_v (the D n_u, D n_v terms of the exact normal, docs/CONVENTIONS.md).
 struct Frame {
   vec3 p, pu, pv, n, nu, nv;
 };
@@ -320,7 +302,7 @@ Frame object_frame(int object, vec4 shape, int patch_index, vec2 uv) {
     f.nv = len > 1e-6 ? (mv - f.n * dot(f.n, mv)) / len : vec3(0.0);
     return f;
   }
-  int kind = object == OBJECT_SPHERE ? 1 : object == OBJECT_TORUS ? 3 : 0;  // surface.glsl's numbering
+  int kind = object == OBJECT_SPHERE ? SURFACE_SPHERE : object == OBJECT_TORUS ? SURFACE_TORUS : SURFACE_PLANE;
   SurfacePoint s = surface_point(kind, uv.x, uv.y, shape.x, shape.y);
   f.p = world_from_local(s.p);
   f.pu = world_from_local(s.pu);
@@ -371,3 +353,5 @@ float fresnel_schlick(float cos_i, float n1, float n2) {
   float m = 1.0 - c;
   return r0 + (1.0 - r0) * m * m * m * m * m;
 }
+
+#endif

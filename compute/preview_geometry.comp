@@ -5,14 +5,12 @@
 #extension GL_GOOGLE_include_directive : require
 #include "preview.glsl"
 
-layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
+layout(local_size_x = PREVIEW_GROUP_SIZE, local_size_y = PREVIEW_GROUP_SIZE, local_size_z = 1) in;
 
-layout(push_constant) uniform Push {
-  int row0;  // the first sample row of this dispatch's band
-} pc;
+layout(push_constant) uniform Push { PreviewPush pc; };
 
-layout(constant_id = 0) const int OBJECT = OBJECT_SPHERE;
-layout(constant_id = 1) const bool NEED_BACK = true;  // glass needs the way out; other materials don't
+layout(constant_id = GEOMETRY_SPEC_OBJECT) const int OBJECT = OBJECT_SPHERE;
+layout(constant_id = GEOMETRY_SPEC_NEED_BACK) const bool NEED_BACK = true;
 
 layout(std430, binding = 2) writeonly buffer Front { vec4 front_out[]; };      // normal, distance (MISS)
 layout(std430, binding = 3) writeonly buffer Back { vec4 back_out[]; };        // normal, distance

@@ -8,19 +8,17 @@
 #include "preview.glsl"
 #include "envmap.glsl"
 
-layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
+layout(local_size_x = PREVIEW_GROUP_SIZE, local_size_y = PREVIEW_GROUP_SIZE, local_size_z = 1) in;
 
-layout(push_constant) uniform Push {
-  int row0;  // the first sample row of this dispatch's band
-} pc;
+layout(push_constant) uniform Push { PreviewPush pc; };
 
-layout(constant_id = 0) const int OBJECT = OBJECT_SPHERE;
-layout(constant_id = 1) const int MATERIAL = 0;   // 0 mirror, 1 diffuse, 2 glass
-layout(constant_id = 2) const int ENV_MAP = MAP_LATLONG;
-layout(constant_id = 3) const int BUMP = 0;       // 0 none, 1 Blinn (surface gradient), 2 exact
-layout(constant_id = 4) const int THICKNESS = 0;  // glass: 0 the view ray's, 1 thin shell
-layout(constant_id = 5) const int FRESNEL = 0;    // 0 exact, 1 Schlick
-layout(constant_id = 6) const int REFINE = 2;     // glass: steps towards the far surface's plane
+layout(constant_id = SHADE_SPEC_OBJECT) const int OBJECT = OBJECT_SPHERE;
+layout(constant_id = SHADE_SPEC_MATERIAL) const int MATERIAL = MATERIAL_MIRROR;
+layout(constant_id = SHADE_SPEC_ENV_MAP) const int ENV_MAP = MAP_LATLONG;
+layout(constant_id = SHADE_SPEC_BUMP) const int BUMP = PREVIEW_BUMP_NONE;
+layout(constant_id = SHADE_SPEC_THICKNESS) const int THICKNESS = THICKNESS_RAY;
+layout(constant_id = SHADE_SPEC_FRESNEL) const int FRESNEL = FRESNEL_EXACT;
+layout(constant_id = SHADE_SPEC_REFINE) const int REFINE = 2;
 const int MARCH_STEPS = 48;                       // glass: march steps of optics.z along the way in
 
 layout(std430, binding = 2) readonly buffer Front { vec4 front_in[]; };
@@ -83,7 +81,7 @@ int outside_of(vec3 p, out int at) {
 }
 
 float fresnel(float cos_i, float n1, float n2) {
-  return FRESNEL == 0 ? fresnel_exact(cos_i, n1, n2) : fresnel_schlick(cos_i, n1, n2);
+  return FRESNEL == FRESNEL_EXACT ? fresnel_exact(cos_i, n1, n2) : fresnel_schlick(cos_i, n1, n2);
 }
 
 void main() {
@@ -101,18 +99,18 @@ void main() {
   }
   vec4 surface = surface_in[k];
   vec3 n = front.xyz;
-  if (BUMP != 0) {
+  if (BUMP != PREVIEW_BUMP_NONE) {
     Frame f = object_frame(OBJECT, scene.shape, int(surface.z), surface.xy);
     vec3 dd = bump_at(surface.xy);
-    n = BUMP == 1 ? blinn_normal(f, dd) : exact_normal(f, dd);
+    n = BUMP == PREVIEW_BUMP_BLINN ? blinn_normal(f, dd) : exact_normal(f, dd);
   }
   bool entering = dot(d, front.xyz) < 0.0;
   vec3 facing = entering ? n : -n;  // towards the viewer
   float ior = scene.optics.x, reflectance = 0.0;
   vec3 colour;
-  if (MATERIAL == 0) {
+  if (MATERIAL == MATERIAL_MIRROR) {
     colour = scene.tint.rgb * environment(reflect(d, facing));
-  } else if (MATERIAL == 1) {
+  } else if (MATERIAL == MATERIAL_DIFFUSE) {
     colour = scene.tint.rgb * irradiance(facing);
   } else {
     float cos1 = min(1.0, abs(dot(d, facing)));
@@ -122,7 +120,7 @@ void main() {
       vec3 out_dir = refract(d, facing, ior);
       vec3 transmitted = reflectance < 1.0 ? environment(out_dir) : vec3(0.0);
       colour = reflectance * mirrored + (1.0 - reflectance) * scene.tint.rgb * transmitted;
-    } else if (THICKNESS == 1) {  // thin shell: both faces at one angle, inter-reflections summed
+    } else if (THICKNESS == THICKNESS_THIN) {  // thin shell: both faces at one angle, inter-reflections summed
       reflectance = fresnel(cos1, 1.0, ior);
       float slab = 2.0 * reflectance / (1.0 + reflectance);
       colour = slab * mirrored + (1.0 - slab) * scene.tint.rgb * environment(d);

@@ -1,5 +1,5 @@
 #version 450
-// One explicit Euler step of a reaction-diffusion system, SPEC section 4:
+// One explicit Euler step of a reaction-diffusion system (docs/CONVENTIONS.md, Reaction-diffusion):
 //   linear:      C' = C + dt (a^2 lap C - b C + R)
 //   gray-scott:  U' = U + dt (Du lap U - U V^2 + F (1 - U)),  V' = V + dt (Dv lap V + U V^2 - (F + k) V)
 // on a periodic or zero-flux grid, with the 5-point or the isotropic 9-point Laplacian.
@@ -13,27 +13,20 @@
 #extension GL_GOOGLE_include_directive : require
 #include "rd.glsl"
 
-layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
+layout(local_size_x = RD_GROUP_SIZE, local_size_y = 1, local_size_z = 1) in;
 
-layout(constant_id = 0) const int MODEL = 0;  // 0 linear (one morphogen), 1 gray-scott, 2 turing (U, V)
-layout(constant_id = 1) const bool NINE_POINT = false;
-layout(constant_id = 2) const bool PERIODIC = true;  // else zero flux (Neumann)
-layout(constant_id = 3) const bool ANISOTROPIC = false;  // diffusion tensor D (axx, axy; axy, ayy)
-layout(constant_id = 4) const int FIELDS = 0;  // per-cell planes of `fields` in use: FIELD_* bits
+layout(constant_id = RD_SPEC_MODEL) const int MODEL = MODEL_LINEAR;
+layout(constant_id = RD_SPEC_NINE_POINT) const bool NINE_POINT = false;
+layout(constant_id = RD_SPEC_PERIODIC) const bool PERIODIC = true;
+layout(constant_id = RD_SPEC_ANISOTROPIC) const bool ANISOTROPIC = false;
+layout(constant_id = RD_SPEC_FIELDS) const int FIELDS = 0;
 
 layout(binding = 0) uniform samplerBuffer src;  // vec4 quads: U plane, then V plane
 layout(std430, binding = 1) writeonly buffer Dst { vec4 dst[]; };
 layout(std430, binding = 2) buffer Status { int first_bad_step; } status;
 layout(binding = 3) uniform samplerBuffer fields;  // per-cell coefficients, planes in vec4 quads
 
-layout(push_constant) uniform Push {
-  int width, height, stride4;  // cells per row, rows, vec4s per row
-  int step;
-  float dt, inv_h2;
-  float p0, p1, p2, p3;  // linear: a^2, b, R; gray-scott: Du, Dv, F, k
-  float lo, hi;          // the model's bounds
-  float axx, axy, ayy;   // the tensor per unit of D (ANISOTROPIC)
-} pc;
+layout(push_constant) uniform Push { RdPush pc; };
 
 int plane_offset(int plane) { return plane * pc.height * pc.stride4; }
 vec4 quad_of(samplerBuffer tex, int plane, int row, int q) {
@@ -102,16 +95,16 @@ void main() {
   int at = y * pc.stride4 + q;
   vec4 u = quad(0, y, q);
   vec4 lap_u = laplacian_h2(0, y, ym, yp, q, u) * pc.inv_h2;
-  vec4 v = MODEL == 0 ? vec4(0.0) : quad(1, y, q);
+  vec4 v = MODEL == MODEL_LINEAR ? vec4(0.0) : quad(1, y, q);
   vec4 ru, rv;
-  reaction(MODEL, coefficients(fields, at, vec4(pc.p0, pc.p1, pc.p2, pc.p3), FIELDS, plane_offset(1)), u, v, ru, rv);
-  vec4 nu = mix(vec4(0.0), flushed(u + pc.dt * (pc.p0 * lap_u + ru)), live);
+  reaction(MODEL, coefficients(MODEL, fields, at, pc.rates, FIELDS, plane_offset(1)), u, v, ru, rv);
+  vec4 nu = mix(vec4(0.0), flushed(u + pc.dt * (pc.rates.diffusion_u * lap_u + ru)), live);
   bool ok = in_bounds(nu, live, pc.lo, pc.hi);
   dst[at] = nu;
-  if (MODEL != 0) {
+  if (MODEL != MODEL_LINEAR) {
     vec4 lap_v = laplacian_h2(1, y, ym, yp, q, v) * pc.inv_h2;
-    vec4 nv = mix(vec4(0.0), flushed(v + pc.dt * (pc.p1 * lap_v + rv)), live);
-    if (MODEL == 2) nv = max(nv, vec4(0.0));
+    vec4 nv = mix(vec4(0.0), flushed(v + pc.dt * (pc.rates.diffusion_v * lap_v + rv)), live);
+    if (MODEL == MODEL_TURING) nv = max(nv, vec4(0.0));
     ok = ok && in_bounds(nv, live, pc.lo, pc.hi);
     dst[plane_offset(1) + at] = nv;
   }

@@ -9,21 +9,19 @@
 // Each invocation makes one vec4 of 4 cells of a row from whole-vec4 texel loads: a column tap is
 // one load, a row tap at offset k two loads and a lane shift (k is the same in every invocation,
 // so the shift's switch is uniform). Quads whose taps pass a row's end take them cell by cell.
-layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
+#extension GL_GOOGLE_include_directive : require
+#include "rd_shared.h"
 
-layout(constant_id = 0) const int AXIS = 0;
-layout(constant_id = 1) const bool PERIODIC = true;
+layout(local_size_x = RD_GROUP_SIZE, local_size_y = 1, local_size_z = 1) in;
+
+layout(constant_id = DIFFUSE_SPEC_AXIS) const int AXIS = 0;
+layout(constant_id = DIFFUSE_SPEC_PERIODIC) const bool PERIODIC = true;
 
 layout(binding = 0) uniform samplerBuffer src;  // vec4 quads: U plane, then V plane (rows padded)
 layout(std430, binding = 1) readonly buffer Kernel { float kernel[]; };  // per plane and axis: T_0 .. T_r
 layout(std430, binding = 2) writeonly buffer Dst { vec4 dst[]; };
 
-layout(push_constant) uniform Push {
-  int width, height, stride4;  // cells per row, rows, vec4s per padded row
-  int plane;                   // which plane this dispatch convolves
-  int radius;                  // r: taps -r..r
-  int kernel_offset;           // where this plane's T_0 .. T_r start in `kernel`
-} pc;
+layout(push_constant) uniform Push { RdDiffusePush pc; };
 
 int folded(int p, int n) {
   if (PERIODIC) return p < 0 ? p + n : (p >= n ? p - n : p);

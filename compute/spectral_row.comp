@@ -2,20 +2,20 @@
 // The spectral derivative of each row of a periodic map: FFT, multiply by i 2 pi k, inverse FFT,
 // exact for every frequency below Nyquist (whose term is dropped, as its derivative is not
 // defined by the samples). One workgroup per row; the row lives in shared memory, so rows are at
-// most 4096 samples (32 KiB of complex floats). Twiddles come from the host in double precision.
-layout(local_size_x = 256, local_size_y = 1, local_size_z = 1) in;
+// most SPECTRAL_MAX samples (32 KiB of complex floats). Twiddles come from the host in double precision.
+#extension GL_GOOGLE_include_directive : require
+#include "bump_shared.h"
+
+layout(local_size_x = SPECTRAL_GROUP_SIZE, local_size_y = 1, local_size_z = 1) in;
 
 layout(std430, binding = 0) readonly buffer Rows { float rows_in[]; };
 layout(std430, binding = 1) readonly buffer Twiddles { vec2 twiddles[]; };  // exp(-2 pi i k / n), k < n / 2
 layout(std430, binding = 2) writeonly buffer Derivatives { float rows_out[]; };
 
-layout(push_constant) uniform Push {
-  uint n;         // samples per row, a power of two
-  uint log2n;
-  float scale;    // applied to the derivative (height_scale)
-} pc;
+layout(push_constant) uniform Push { SpectralPush pc; };
 
-shared vec2 data[4096];
+shared vec2 data[SPECTRAL_MAX];
+
 
 uint bit_reverse(uint i) { return bitfieldReverse(i) >> (32u - pc.log2n); }
 
@@ -47,7 +47,7 @@ void main() {
   fft(false);
   // Multiply by i 2 pi k' (k' the signed frequency, cycles per unit coordinate); put the result
   // back in bit-reversed order for the inverse transform.
-  vec2 spectrum[16];
+  vec2 spectrum[SPECTRAL_MAX / SPECTRAL_GROUP_SIZE];
   uint count = 0u;
   for (uint k = gl_LocalInvocationID.x; k < pc.n; k += gl_WorkGroupSize.x) {
     float kf = k < pc.n / 2u ? float(k) : (k == pc.n / 2u ? 0.0 : float(k) - float(pc.n));

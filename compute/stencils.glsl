@@ -1,6 +1,6 @@
 // Finite-difference stencils for derivative maps, on a 12-sample window w[0..11] whose sample x
 // (4..7) is the texel: each returns the derivative per texel step, normalised to unit gain (exact
-// on a linear ramp). SPEC section 2: central differences err by (kh)^2/6, fourth-order ones by
+// on a linear ramp). docs/CONVENTIONS.md: central differences err by (kh)^2/6, fourth-order ones by
 // (kh)^4/30; at a non-periodic edge, one-sided stencils of the same order replace them.
 #ifndef KILN_STENCILS_GLSL
 #define KILN_STENCILS_GLSL

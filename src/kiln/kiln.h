@@ -12,43 +12,24 @@
 #include "kiln/gpu/context.h"
 #include "kiln/io/image.h"
 #include "kiln/job/job.h"
+#include "kiln/plan/planner.h"
+#include "kiln/plan/shard.h"
+#include "kiln/session/report.h"
 
 namespace kiln {
 
 namespace bakers {
+struct BakePlan;
 struct TaskResult;
-struct BakeInputs;
+class OutputSink;
 }  // namespace bakers
+
+using plan::PlannedTask;
 
 struct SessionOptions {
   gpu::ContextOptions device;
   Log log;
   int threads = 0;  // OpenEXR encoding threads; 0 = all cores
-};
-
-struct OutputReport {
-  std::string path;
-  std::uint64_t bytes = 0;
-  double encode_ms = 0;
-};
-
-struct TaskReport {
-  std::string name, kind;
-  std::string status;  // "baked" or "skipped"
-  std::string reason;  // why it was skipped
-  std::vector<OutputReport> outputs;
-  double wall_ms = 0, gpu_ms = 0, compute_ms = 0, encode_ms = 0;
-  double wait_ms = 0;  // from the end of its compute to the start of its encoding (queued behind others)
-};
-
-struct BakeReport {
-  std::string device;
-  double wall_ms = 0, gpu_ms = 0;
-  double encode_wait_ms = 0;  // time the bakes waited for the encoder (a full queue, and at the end)
-  bool dry_run = false;
-  std::vector<TaskReport> tasks;       // every entry of the job, baked or skipped
-  std::vector<OutputReport> previews;  // thumbnails and the contact sheet written (BakeOptions::thumbnails)
-  std::string to_json() const;
 };
 
 struct BakeOptions {
@@ -59,24 +40,6 @@ struct BakeOptions {
   bool overlap = true;            // encode outputs on a thread of their own while the next task computes
   int thumbnails = 0;  // > 0: a PNG thumbnail of at most this many texels a side beside each EXR, and a contact sheet
 };
-
-// One entry of a job as a bake would treat it.
-struct PlannedTask {
-  std::string name, kind;
-  std::string action;                // "bake", "up to date", "other shard", "not needed"
-  std::string reason;                // "missing", "key size changed", "input a.png changed", ...
-  std::vector<std::string> inputs;   // entries it uses
-  std::vector<std::string> files;    // files it reads
-  std::vector<std::string> outputs;  // files it writes (EXRs and exports)
-  std::string recipe, hash;          // the kiln:recipe its outputs carry, and its kiln:recipeHash
-  int shard = -1;                    // its shard, for entries with outputs
-  bool for_others = false;           // baked only in memory, for the entries that use it: not written
-};
-
-// The shard index and count from the environment of a batch engine: Kubernetes Indexed Jobs
-// (JOB_COMPLETION_INDEX; the count from `count`), Slurm arrays, GitLab parallel (CI_NODE_INDEX
-// counts from 1). Throws (exit 1) when none is set.
-std::pair<int, int> shard_from_environment(int count);
 
 // Loads a job file with every kind's schema; `check` is this plus planning.
 job::Job load_job(const std::filesystem::path& file, const job::ParseOptions& options);
@@ -113,13 +76,19 @@ class Session {
   void check_validation();
 
  private:
-  // Runs the planned entries in order; `sink` gets each result (and may keep it). Entries that
-  // are neither `wanted` nor needed by another (their consumers fuse them) are not baked: the
-  // returned list names them, each with the reason.
-  std::vector<std::pair<std::string, std::string>> run(
-      const job::Job& job, const std::vector<std::size_t>& order, const std::set<std::string>& wanted,
-      const std::function<void(const job::Entry&, const std::shared_ptr<bakers::TaskResult>&, double compute_ms)>& sink,
-      const std::function<void(const job::Entry&, bakers::BakeInputs&)>& prepare = {});
+  // What run() hands over for each entry it bakes.
+  using ResultHandler = std::function<void(const job::Entry&, const bakers::BakePlan&,
+                                           const std::shared_ptr<bakers::TaskResult>&, double compute_ms)>;
+  // Where an entry's streamed parts go (null: nowhere).
+  using SinkFor = std::function<bakers::OutputSink*(const job::Entry&)>;
+
+  // Plans the entries of `order` (inputs first), checks each plan against the memory budget before
+  // the first runs, then runs them in order; `on_result` gets each result (and may keep it).
+  // Entries that are neither `wanted` nor needed by another (their consumers fuse them) are not
+  // baked: the returned list names them, each with the reason.
+  std::vector<std::pair<std::string, std::string>> run(const job::Job& job, const std::vector<std::size_t>& order,
+                                                       const std::set<std::string>& wanted,
+                                                       const ResultHandler& on_result, const SinkFor& sink_for = {});
 
   SessionOptions options_;
   std::unique_ptr<gpu::Context> context_;

@@ -9,6 +9,7 @@
 #include <iterator>
 #include <limits>
 
+#include "kiln/core/text.h"
 #include "kiln/io/exr_writer.h"
 #include "kiln/io/oiio_images.h"
 
@@ -42,9 +43,9 @@ fs::path scratch(const std::string& name) {
 // Runs kiln with `args` in folder `cwd`, with extra environment assignments `env`.
 Outcome run_kiln(const std::vector<std::string>& args, const fs::path& cwd, const std::string& env = "") {
   fs::path out = cwd / ".stdout", err = cwd / ".stderr";
-  std::string cmd = "cd " + quote(cwd.string()) + " && " + env + " " + quote(KILN_BINARY);
-  for (const auto& a : args) cmd += " " + quote(a);
-  cmd += " >" + quote(out.string()) + " 2>" + quote(err.string()) + " </dev/null";
+  std::string cmd = kiln::cat("cd ", quote(cwd.string()), " && ", env, " ", quote(KILN_BINARY));
+  for (const auto& a : args) cmd += kiln::cat(" ", quote(a));
+  cmd += kiln::cat(" >", quote(out.string()), " 2>", quote(err.string()), " </dev/null");
   int status = std::system(cmd.c_str());
   Outcome r{WIFEXITED(status) ? WEXITSTATUS(status) : -1, read_file(out), read_file(err)};
   fs::remove(out);
@@ -313,7 +314,8 @@ TEST(Cli, ShowcaseSampleBakes) {
                           "preview/glass_teapot.png",
                           "preview/bumped_mirror_sphere.exr"})
     EXPECT_TRUE(fs::exists(d / out)) << out;
-  EXPECT_EQ(kiln::io::image_size(d / "preview/bumped_mirror_sphere.exr"), std::make_pair(768, 384));  // Blinn | exact
+  const auto sphere = kiln::io::image_info(d / "preview/bumped_mirror_sphere.exr");
+  EXPECT_EQ(std::make_pair(sphere.width, sphere.height), std::make_pair(768, 384));  // Blinn | exact
   // The panorama in every GL layout: each face's texels are the same values wherever it lies (each
   // texel's direction is computed from its position in its face alone), -Z of the vertical cross
   // turned half a turn.
@@ -662,8 +664,11 @@ TEST(Cli, PlanListsTasksWithInputsOutputsAndHashes) {
   EXPECT_EQ(count_of(r.out, "\"action\": \"up to date\""), 4u);
   // the hash a plan states is the one the output carries
   const auto attrs = kiln::io::read_exr_string_attributes(d / "other.exr");
-  for (const auto& [k, v] : attrs)
-    if (k == "kiln:recipeHash") EXPECT_CONTAINS(r.out, "\"hash\": \"" + v + "\"");
+  for (const auto& [k, v] : attrs) {
+    if (k == "kiln:recipeHash") {
+      EXPECT_CONTAINS(r.out, "\"hash\": \"" + v + "\"");
+    }
+  }
 }
 
 TEST(Cli, NinjaRebakesThroughTheDepfileAndOtherwiseDoesNothing) {
@@ -839,8 +844,8 @@ TEST(Cli, PreviewFlagWritesThumbnailsInFalseColourAndAContactSheetOnce) {
       wrong += (v < -0.05f && !(blue > red)) || (v > 0.05f && !(red > blue));
     }
   EXPECT_EQ(wrong, 0);
-  const auto sheet = kiln::io::image_size(d / "job.contact.png");
-  EXPECT_GT(sheet.first, 2 * 64);  // two thumbnails side by side
+  const auto sheet = kiln::io::image_info(d / "job.contact.png");
+  EXPECT_GT(sheet.width, 2 * 64);  // two thumbnails side by side
   // Nothing changed: nothing rewritten, thumbnails and sheet included.
   r = run_kiln({"bake", "job.toml", "--preview", "--json"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
@@ -870,8 +875,9 @@ TEST(Cli, DeviceFaultsAreExit4WithTheCallNamedAndLeaveNoPartialOutput) {
     EXPECT_CONTAINS(r.err, f.spec.substr(0, f.spec.find(':')) + " failed: " + f.says);
     for (const auto& name : listing(d)) {
       EXPECT_EQ(name.find("kiln-tmp"), std::string::npos) << f.spec << ": " << name;
-      if (name == "a.exr" || name == "b.exr")  // whatever was written is whole: the clean bake's bytes
+      if (name == "a.exr" || name == "b.exr") {  // whatever was written is whole: the clean bake's bytes
         EXPECT_EQ(read_file(d / name), read_file(clean / name)) << f.spec << ": " << name;
+      }
     }
   }
 }

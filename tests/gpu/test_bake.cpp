@@ -89,9 +89,9 @@ TEST(Bake, TargetsBakeOnlyWhatTheyNeedAndTheReportSaysSo) {
                     "[bake.c]\nkind = \"noise\"\nsize = 16\n");
   auto report = test_session().bake(job, {"b"});
   ASSERT_EQ(report.tasks.size(), 3u);
-  EXPECT_EQ(report.tasks[0].status, "skipped");
-  EXPECT_EQ(report.tasks[1].status, "baked");
-  EXPECT_EQ(report.tasks[2].status, "skipped");
+  EXPECT_EQ(report.tasks[0].status, kiln::TaskStatus::Skipped);
+  EXPECT_EQ(report.tasks[1].status, kiln::TaskStatus::Baked);
+  EXPECT_EQ(report.tasks[2].status, kiln::TaskStatus::Skipped);
   EXPECT_FALSE(fs::exists(dir / "a.exr"));
   EXPECT_TRUE(fs::exists(dir / "b.exr"));
   std::string json = report.to_json();
@@ -138,7 +138,7 @@ TEST(Bake, IntermediatesFeedTheirConsumersFromMemory) {
                     "[bake.slope]\nkind = \"bump\"\ninput = \"h.exr\"\nwrap = \"clamp\"\n"
                     "[bake.curvature]\nkind = \"bump\"\ninput = \"slope\"\nwrap = \"clamp\"\noutput = \"c.exr\"\n");
   auto report = test_session().bake(job, {});
-  EXPECT_EQ(report.tasks[0].status, "baked");
+  EXPECT_EQ(report.tasks[0].status, kiln::TaskStatus::Baked);
   EXPECT_TRUE(report.tasks[0].outputs.empty());
   auto c = kiln::io::read_image(dir / "c.exr");
   for (int j = 0; j < 16; ++j)

@@ -137,7 +137,9 @@ TEST(Bump, OpenGLAndDirectXNormalsDifferOnlyInGreen) {
       for (int c = 0; c < 3; ++c) ASSERT_NEAR(unorm.at(i, j, c), gl.at(i, j, c) * 0.5 + 0.5, 1e-7);
       // gl: +Y towards the top row, so a height rising downwards (dD/dv > 0) tilts green up.
       const float dv = float(w.dv((i + 0.5) / 64, (j + 0.5) / 64));
-      if (std::fabs(dv) > 0.1f) ASSERT_EQ(gl.at(i, j, 1) > 0, dv > 0);
+      if (std::fabs(dv) > 0.1f) {
+        ASSERT_EQ(gl.at(i, j, 1) > 0, dv > 0);
+      }
     }
   EXPECT_GT(flipped, 1000);
 }
@@ -185,7 +187,7 @@ TEST(Bump, NoiseInputUsesTheAnalyticGradientAndMatchesDifferences) {
   kiln::BakeOptions again;
   again.force = true;  // its output is there and up to date: bake it anyway
   auto only_fused = test_session().bake(kiln::load_job(dir / "job.toml", {}), {"fused"}, again);
-  EXPECT_EQ(only_fused.tasks[0].status, "skipped");
+  EXPECT_EQ(only_fused.tasks[0].status, kiln::TaskStatus::Skipped);
   EXPECT_NE(only_fused.tasks[0].reason.find("fused into bake.fused"), std::string::npos) << only_fused.tasks[0].reason;
 }
 
@@ -378,7 +380,9 @@ TEST(Bump, SpectralFilterReachesFloatPrecision) {
         worst = std::max({worst, std::fabs(img.at(i, j, 0) - w.du(u, v)), std::fabs(img.at(i, j, 1) - w.dv(u, v))});
       }
     EXPECT_LE(worst, 1e-5) << n;
-    if (n == 64) EXPECT_LT(worst, wave_error("central4", n) / 10);
+    if (n == 64) {
+      EXPECT_LT(worst, wave_error("central4", n) / 10);
+    }
   }
   try {
     bump(height_file("wave_odd", 48, 32, [&](double u, double v) { return w.h(u, v); }), {{"filter", "spectral"}});

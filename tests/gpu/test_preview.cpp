@@ -182,9 +182,9 @@ TEST(Preview, GlassOfIndexOneIsInvisible) {
   s.camera.eye = {0.5, 1, 3};
   for (auto thickness : {GlassThickness::ViewRay, GlassThickness::Thin}) {
     s.thickness = thickness;
-    s.size_a = 1;
+    s.radius = 1;
     const PreviewRender glass = render(s, env);
-    s.size_a = 1e-6;  // the same view, with the sphere too small to hit any sample
+    s.radius = 1e-6;  // the same view, with the sphere too small to hit any sample
     const PreviewRender background = render(s, env);
     double covered = 0;
     for (int k = 0; k < 64 * 64; ++k) covered += glass.colour.pixels[k * 4 + 3];
@@ -229,7 +229,7 @@ TEST(Preview, BlinnEqualsExactOnAPlane) {
     }
   PreviewScene s;
   s.object = PreviewObject::Plane;
-  s.size_a = s.size_b = 2;
+  s.tile_size = {2, 2};
   s.width = s.height = 64;
   s.samples_per_axis = 1;
   s.camera.eye = {0, 2, 2};

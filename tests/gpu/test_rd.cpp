@@ -73,8 +73,9 @@ TEST(Rd, CosineModeDecaysByTheExactEulerFactor) {
     const double lambda =
         std::string(stencil) == "5-point" ? 2 * cx + 2 * cy - 4 : (4 * (2 * cx + 2 * cy) + 4 * cx * cy - 20) / 6;
     const double g = 1 + dt * (a2 * lambda / (spacing * spacing) - b);
-    if (std::string(stencil) == "5-point")  // SPEC's 1-D form: 1 - dt (4 a^2 sin^2(pi k / N) / h^2 + b) per axis
+    if (std::string(stencil) == "5-point") {  // the 1-D form: 1 - dt (4 a^2 sin^2(pi k / N) / h^2 + b) per axis
       EXPECT_NEAR(lambda, -4 * std::pow(std::sin(kPi * kx / w), 2) - 4 * std::pow(std::sin(kPi * ky / h), 2), 1e-12);
+    }
     auto img = rd({{"model", "linear"},
                    {"init", init.string()},
                    {"diffusion", "1"},

@@ -7,109 +7,141 @@ using namespace kiln::job;
 
 namespace {
 
-KeyDef size_key() { return {"size", ValueType::Size, "size", "512", 1, 65536}; }
-KeyDef vec_key() { return {"origin", ValueType::Vector, "origin", "0", -10, 10, {}, 3, 0.0}; }
+// The value a key accepts, or a failure that says why it refused it.
+Value accepted(const Parsed& p) {
+  EXPECT_TRUE(p) << p.error;
+  return p.value;
+}
+// Why a key refuses a value, or a failure if it accepts it.
+std::string refused(const Parsed& p) {
+  EXPECT_FALSE(p) << "accepted " << p.value.canonical();
+  return p.error;
+}
+
+KeyDef size_key() {
+  return {.name = "size", .type = ValueType::Size, .help = "size", .default_text = "512", .min = 1, .max = 65536};
+}
+KeyDef vec_key() {
+  return {.name = "origin",
+          .type = ValueType::Vector,
+          .help = "origin",
+          .default_text = "0",
+          .min = -10,
+          .max = 10,
+          .max_len = 3};
+}
 
 }  // namespace
 
 TEST(Schema, SizeAcceptsNAndWH) {
   Value v;
-  ASSERT_FALSE(parse_text(size_key(), "1024", v));
+  v = accepted(parse_text(size_key(), "1024"));
   EXPECT_EQ(v.numbers, (std::vector<double>{1024, 1024}));
-  ASSERT_FALSE(parse_text(size_key(), "640,480", v));
+  v = accepted(parse_text(size_key(), "640,480"));
   EXPECT_EQ(v.numbers, (std::vector<double>{640, 480}));
-  ASSERT_FALSE(parse_text(size_key(), "640x480", v));
+  v = accepted(parse_text(size_key(), "640x480"));
   EXPECT_EQ(v.canonical(), "[640, 480]");
 }
 
 TEST(Schema, SizeRejectsZeroFractionsAndJunkWithTheRange) {
   Value v;
-  auto e = parse_text(size_key(), "0", v);
-  ASSERT_TRUE(e);
-  EXPECT_NE(e->find("1..65536"), std::string::npos) << *e;
-  EXPECT_TRUE(parse_text(size_key(), "12.5", v));
-  EXPECT_TRUE(parse_text(size_key(), "1,2,3", v));
-  EXPECT_TRUE(parse_text(size_key(), "abc", v));
-  EXPECT_TRUE(parse_text(size_key(), "", v));
+  std::string e = refused(parse_text(size_key(), "0"));
+  EXPECT_NE(e.find("1..65536"), std::string::npos) << e;
+  refused(parse_text(size_key(), "12.5"));
+  refused(parse_text(size_key(), "1,2,3"));
+  refused(parse_text(size_key(), "abc"));
+  refused(parse_text(size_key(), ""));
 }
 
 TEST(Schema, VectorPadsAndKeepsDoublePrecision) {
   Value v;
-  ASSERT_FALSE(parse_text(vec_key(), "0.1,2", v));
+  v = accepted(parse_text(vec_key(), "0.1,2"));
   EXPECT_EQ(v.numbers, (std::vector<double>{0.1, 2, 0}));
   EXPECT_EQ(v.canonical(), "[0.1, 2, 0]");
-  EXPECT_TRUE(parse_text(vec_key(), "1,2,3,4", v));
-  EXPECT_TRUE(parse_text(vec_key(), "nan", v));
-  EXPECT_TRUE(parse_text(vec_key(), "11", v));
+  refused(parse_text(vec_key(), "1,2,3,4"));
+  refused(parse_text(vec_key(), "nan"));
+  refused(parse_text(vec_key(), "11"));
 }
 
 TEST(Schema, VectorWithNaNPadRepeatsTheLast) {
-  KeyDef k{"frequency", ValueType::Vector, "f", "4", 0, 100, {}, 2, std::numeric_limits<double>::quiet_NaN()};
+  const KeyDef k{.name = "frequency",
+                 .type = ValueType::Vector,
+                 .default_text = "4",
+                 .min = 0,
+                 .max = 100,
+                 .max_len = 2,
+                 .pad = kRepeatLast};
   Value v;
-  ASSERT_FALSE(parse_text(k, "8", v));
+  v = accepted(parse_text(k, "8"));
   EXPECT_EQ(v.numbers, (std::vector<double>{8, 8}));
 }
 
 TEST(Schema, EnumSuggestsTheNearestChoice) {
-  KeyDef k{"fractal", ValueType::Enum, "", "fbm", 0, 0, {"fbm", "turbulence", "ridged"}};
+  const KeyDef k{
+      .name = "fractal", .type = ValueType::Enum, .default_text = "fbm", .choices = {"fbm", "turbulence", "ridged"}};
   Value v;
-  auto e = parse_text(k, "ridge", v);
-  ASSERT_TRUE(e);
-  EXPECT_NE(e->find("did you mean 'ridged'"), std::string::npos) << *e;
+  std::string e = refused(parse_text(k, "ridge"));
+  EXPECT_NE(e.find("did you mean 'ridged'"), std::string::npos) << e;
 }
 
 TEST(Schema, SeedIsAWordOrAnInteger) {
-  KeyDef k{"permutation", ValueType::WordOrInt, "", "reference", 0, 1e15, {"reference"}};
+  const KeyDef k{.name = "permutation",
+                 .type = ValueType::WordOrInt,
+                 .default_text = "reference",
+                 .min = 0,
+                 .max = 1e15,
+                 .choices = {"reference"}};
   Value v;
-  ASSERT_FALSE(parse_text(k, "reference", v));
+  v = accepted(parse_text(k, "reference"));
   EXPECT_EQ(v.canonical(), "\"reference\"");
-  ASSERT_FALSE(parse_text(k, "42", v));
+  v = accepted(parse_text(k, "42"));
   EXPECT_EQ(v.canonical(), "42");
-  EXPECT_TRUE(parse_text(k, "-1", v));
-  EXPECT_TRUE(parse_text(k, "refrence", v));
+  refused(parse_text(k, "-1"));
+  refused(parse_text(k, "refrence"));
 }
 
 TEST(Schema, TomlValuesAreTypeChecked) {
   auto tbl = toml::parse("a = 3\nb = 2.5\nc = \"x\"\nd = [1, 2]\ne = nan\nf = true\n");
   Value v;
-  KeyDef integer{"n", ValueType::Int, "", "1", 1, 10};
-  EXPECT_FALSE(parse_toml(integer, *tbl.get("a"), v));
-  auto e = parse_toml(integer, *tbl.get("b"), v);
-  ASSERT_TRUE(e);
-  EXPECT_NE(e->find("got a float"), std::string::npos) << *e;
-  EXPECT_TRUE(parse_toml(integer, *tbl.get("c"), v));
-  EXPECT_FALSE(parse_toml(size_key(), *tbl.get("d"), v));
-  KeyDef number{"x", ValueType::Number, "", "1", 0, 10};
-  e = parse_toml(number, *tbl.get("e"), v);
-  ASSERT_TRUE(e);
-  EXPECT_NE(e->find("finite"), std::string::npos) << *e;
-  KeyDef flag{"t", ValueType::Bool, "", "false"};
-  EXPECT_FALSE(parse_toml(flag, *tbl.get("f"), v));
-  EXPECT_TRUE(parse_toml(flag, *tbl.get("a"), v));
+  const KeyDef integer{.name = "n", .type = ValueType::Int, .default_text = "1", .min = 1, .max = 10};
+  v = accepted(parse_toml(integer, *tbl.get("a")));
+  std::string e = refused(parse_toml(integer, *tbl.get("b")));
+  EXPECT_NE(e.find("got a float"), std::string::npos) << e;
+  refused(parse_toml(integer, *tbl.get("c")));
+  v = accepted(parse_toml(size_key(), *tbl.get("d")));
+  const KeyDef number{.name = "x", .type = ValueType::Number, .default_text = "1", .min = 0, .max = 10};
+  e = refused(parse_toml(number, *tbl.get("e")));
+  EXPECT_NE(e.find("finite"), std::string::npos) << e;
+  const KeyDef flag{.name = "t", .type = ValueType::Bool, .default_text = "false"};
+  v = accepted(parse_toml(flag, *tbl.get("f")));
+  refused(parse_toml(flag, *tbl.get("a")));
 }
 
 TEST(Schema, NumbersCanonicaliseToRoundTripText) {
-  KeyDef number{"x", ValueType::Number, "", "1", -1e300, 1e300};
+  const KeyDef number{.name = "x", .type = ValueType::Number, .default_text = "1", .min = -1e300, .max = 1e300};
   Value v;
-  ASSERT_FALSE(parse_text(number, "0.1", v));
+  v = accepted(parse_text(number, "0.1"));
   EXPECT_EQ(v.canonical(), "0.1");
-  ASSERT_FALSE(parse_text(number, "16777216.25", v));
+  v = accepted(parse_text(number, "16777216.25"));
   EXPECT_EQ(std::stod(v.canonical()), 16777216.25);
 }
 
 TEST(Schema, WordsTakeOnePerAxisAndRepeatTheLast) {
-  KeyDef k{"wrap", ValueType::Words, "", "repeat", 0, 0, {"repeat", "clamp", "mirror"}, 2};
+  const KeyDef k{.name = "wrap",
+                 .type = ValueType::Words,
+                 .default_text = "repeat",
+                 .choices = {"repeat", "clamp", "mirror"},
+                 .max_len = 2};
   Value v;
-  ASSERT_FALSE(parse_text(k, "clamp", v));
+  v = accepted(parse_text(k, "clamp"));
   EXPECT_EQ(v.words, (std::vector<std::string>{"clamp", "clamp"}));
-  ASSERT_FALSE(parse_text(k, "repeat,mirror", v));
+  v = accepted(parse_text(k, "repeat,mirror"));
   EXPECT_EQ(v.canonical(), "[\"repeat\", \"mirror\"]");
-  auto e = parse_text(k, "repeat,clmp", v);
-  ASSERT_TRUE(e);
-  EXPECT_NE(e->find("did you mean 'clamp'"), std::string::npos) << *e;
-  EXPECT_TRUE(parse_text(k, "repeat,clamp,mirror", v));
+  std::string e = refused(parse_text(k, "repeat,clmp"));
+  EXPECT_NE(e.find("did you mean 'clamp'"), std::string::npos) << e;
+  refused(parse_text(k, "repeat,clamp,mirror"));
   auto tbl = toml::parse("w = [\"clamp\", \"repeat\"]\nbad = [1]\n");
-  ASSERT_FALSE(parse_toml(k, *tbl.get("w"), v));
+  v = accepted(parse_toml(k, *tbl.get("w")));
   EXPECT_EQ(v.words, (std::vector<std::string>{"clamp", "repeat"}));
-  EXPECT_TRUE(parse_toml(k, *tbl.get("bad"), v));
+  refused(parse_toml(k, *tbl.get("bad")));
 }

@@ -7,9 +7,39 @@
 
 #include "kiln/core/parallel.h"
 #include "kiln/core/text.h"
+#include "kiln/io/exr_writer.h"
 #include "kiln/io/oiio_images.h"
 
 namespace kiln::bakers {
+
+InputInfo PlanInputs::input(const job::Entry& e, std::string_view key) const {
+  InputInfo info;
+  const std::string& name = e.text(key);
+  if (const job::Entry* producer = job->find(name)) {
+    info.producer = producer;
+    info.what = cat("bake.", name);
+    if (auto r = results.find(name); r != results.end()) info.shape = r->second;
+    return info;
+  }
+  info.files = job->input_files(e, key);
+  info.what = info.files.size() == 6 ? job->input_path(e, key).string() : info.files[0].string();
+  const io::ImageInfo header = io::image_info(info.files[0]);
+  info.shape = {header.width, header.height * int(info.files.size()), header.channels};
+  if (info.files.size() == 1) info.envmap = io::read_exr_envmap(info.files[0]);
+  return info;
+}
+
+std::uint64_t BakePlan::device_bytes() const {
+  std::uint64_t most = 0;
+  for (const auto& phase : phases) most = std::max(most, phase.device_bytes());
+  return most;
+}
+
+job::OutputSet output_parts(const job::Entry& e) {
+  const Baker* baker = find_baker(e.kind);
+  if (baker && baker->outputs) return baker->outputs(e);
+  return {job::OutputPart{}};
+}
 
 InputImage input_image(const job::Entry& e, std::string_view key, const BakeInputs& in, io::Image& storage) {
   const std::string& name = e.text(key);

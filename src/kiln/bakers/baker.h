@@ -1,5 +1,12 @@
 #pragma once
-// What every baker provides: its kind's schema and a function that bakes one entry.
+// What every baker provides: its kind's schema, the files an entry writes, and a bake in two
+// phases. prepare() works out the plan from the entry's keys and its inputs' shapes alone (the
+// result's shape, every device buffer, the bands, where each output file's pixels come from),
+// so that a session can check the whole job against the memory budget before anything runs;
+// run() executes the plan on the device.
+#include <any>
+#include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <optional>
@@ -9,58 +16,98 @@
 #include <vector>
 
 #include "kiln/core/log.h"
+#include "kiln/gpu/context.h"
+#include "kiln/gpu/resources.h"
 #include "kiln/io/image.h"
 #include "kiln/job/job.h"
 
-namespace kiln::gpu {
-class Context;
-}
-
 namespace kiln::bakers {
+
+// Extra header attributes of an output (units, axes, what made it).
+using Header = std::vector<std::pair<std::string, std::string>>;
+
+// An image's size and channels, known before any of its pixels are.
+struct ImageShape {
+  int width = 0, height = 0;
+  std::vector<std::string> channels;
+  std::uint64_t float_bytes() const { return std::uint64_t(width) * height * channels.size() * sizeof(float); }
+};
+
+// What an Input key names, as a plan sees it: another entry's planned result, or a file's header.
+struct InputInfo {
+  const job::Entry* producer = nullptr;      // the entry that makes it; null for a file
+  ImageShape shape;                          // six {face} files: stacked, N x 6N
+  std::vector<std::filesystem::path> files;  // a file: one, or the six of a {face} path
+  std::string envmap;                        // a file's OpenEXR envmap attribute ("latlong", "cube", "")
+  std::string what;                          // for messages: "bake.NAME" or the path
+};
+
+// What prepare() may know: the job, the device's limits, and the plans of the entries used.
+struct PlanInputs {
+  const job::Job* job = nullptr;
+  gpu::DeviceProfile device;
+  std::map<std::string, ImageShape> results;       // planned results of the entries this one uses
+  std::map<std::string, const job::Entry*> fused;  // entries this baker evaluates itself (Baker::fuses)
+  Log log;                                         // for warnings about the inputs
+  // The Input key's source; reads a file's header (exit 2 when it is missing or unreadable).
+  InputInfo input(const job::Entry& e, std::string_view key) const;
+};
+
+// Where one output part's pixels come from: rows of the result, or the run itself, which streams
+// the part through its OutputSink while it runs (a sequence's frames).
+struct PartSource {
+  int first_row = 0, rows = -1;  // rows of the result (-1: all from first_row)
+  bool streamed = false;
+};
+
+struct BakePlan {
+  ImageShape result;                    // the image run() returns, for the entries that use it
+  std::vector<gpu::BufferList> phases;  // device buffers, phase after phase (a phase's live together)
+  std::vector<PartSource> parts;        // one per part of the entry's OutputSet; empty: all the result
+  std::any detail;                      // the baker's own plan (settings, buffer ids), for run()
+  std::uint64_t device_bytes() const;   // the largest phase: the most device memory the run holds
+};
 
 // The result of one entry, kept in memory for the entries that use it.
 struct TaskResult {
   io::Image image;
-  double gpu_ms = 0;                                        // device time of the entry's dispatches
-  std::vector<std::pair<std::string, std::string>> header;  // extra EXR attributes (units, axes)
+  double gpu_ms = 0;  // device time of the entry's dispatches
+  Header header;
   // For entries with an `export` key: the image to store as 8/16-bit integers, values in [0, 1].
   std::optional<io::Image> export_image;
   std::string envmap;  // OpenEXR's envmap attribute for the output: "latlong", "cube" or ""
-  // Where the output path holds `placeholder` ({face}): the files it stands for, each a band of
-  // rows of `image`, written to the path with the placeholder replaced by `value`.
-  struct Part {
-    std::string value;
-    int first_row = 0, rows = 0;
-  };
-  std::string placeholder;
-  std::vector<Part> parts;
+};
+
+// Receives the parts a run streams (PartSource::streamed) as it makes them, so that frames
+// written before a later failure stay complete.
+class OutputSink {
+ public:
+  virtual ~OutputSink() = default;
+  // `exported` goes to the part's export file, where the export path holds the placeholder too.
+  virtual void write(std::size_t part, const io::Image& image, const Header& header, const io::Image* exported) = 0;
 };
 
 struct BakeInputs {
   std::map<std::string, const TaskResult*> entries;  // results of the entries this one uses
-  std::map<std::string, const job::Entry*> fused;    // entries this baker evaluates itself (see Baker::fuses)
+  std::map<std::string, const job::Entry*> fused;    // entries this baker evaluates itself (Baker::fuses)
   const job::Job* job = nullptr;                     // for file inputs and entry lookups
-  // For outputs whose path holds {frame}: writes one frame now (the path with {frame} replaced by
-  // `value`), so that frames written before a later failure stay; `exported` goes to the export
-  // path (with {frame} replaced too) where the entry has one. Empty when nothing is written.
-  std::function<void(const std::string& value, const io::Image& image,
-                     const std::vector<std::pair<std::string, std::string>>& header, const io::Image* exported)>
-      write_frame;
+  OutputSink* sink = nullptr;                        // null when the bake writes nothing
 };
 
 struct Baker {
   job::KindSchema schema;
-  std::function<TaskResult(gpu::Context&, const job::Entry&, const BakeInputs&, const Log&)> bake;
-  // Device memory the entry's bake needs at most: checked against the budget for every planned
-  // entry before the first one runs, so a job that cannot finish writes nothing.
-  std::function<std::uint64_t(const job::Entry&, const job::Job&)> device_bytes;
+  // The parts of an entry's output, from its keys alone (so that a plan knows every file a bake
+  // writes without reading an input). Unset: one file.
+  std::function<job::OutputSet(const job::Entry&)> outputs;
+  std::function<BakePlan(const job::Entry&, const PlanInputs&)> prepare;
+  std::function<TaskResult(gpu::Context&, const job::Entry&, const BakePlan&, const BakeInputs&, const Log&)> run;
   // True when this baker computes what it needs from `input`'s recipe itself, in its own pass
   // (a bump map of noise uses the noise's analytic gradient): `input` is then not baked for it.
   std::function<bool(const job::Entry& input)> fuses;
-  // Where an entry's output path holds a placeholder ({face}, {frame}): the values it takes, so
-  // that a plan knows every file a bake writes. Empty (or unset): the path is one file.
-  std::function<std::vector<std::string>(const job::Entry&)> parts;
 };
+
+// The parts of an entry's output (Baker::outputs, or one file).
+job::OutputSet output_parts(const job::Entry& e);
 
 // The image an Input key names: another entry's result, or its file, read into `storage`.
 // `what` names it for messages ("bake.NAME" or the path).

@@ -10,220 +10,342 @@
 #include "kiln/gpu/context.h"
 #include "kiln/gpu/pipeline.h"
 #include "kiln/gpu/resources.h"
-#include "kiln/io/oiio_images.h"
 
 namespace kiln::bakers {
 
 using job::KeyDef;
 using job::ValueType;
+using shader::BUMP_HALO;
+
+const EnumTable<int>& bump_filters() {
+  static const EnumTable<int> table = {{"central", shader::FILTER_CENTRAL},
+                                       {"central4", shader::FILTER_CENTRAL4},
+                                       {"sobel", shader::FILTER_SOBEL},
+                                       {"scharr", shader::FILTER_SCHARR},
+                                       {"spectral", shader::FILTER_SPECTRAL}};
+  return table;
+}
+
+const EnumTable<Wrap>& wraps() {
+  static const EnumTable<Wrap> table = {{"repeat", Wrap::Repeat}, {"clamp", Wrap::Clamp}, {"mirror", Wrap::Mirror}};
+  return table;
+}
+
+const EnumTable<int>& bump_maps() {
+  static const EnumTable<int> table = {{"derivatives", shader::BUMP_MAP_DERIVATIVES},
+                                       {"normal", shader::BUMP_MAP_TANGENT_NORMAL},
+                                       {"object_normal", shader::BUMP_MAP_OBJECT_NORMAL},
+                                       {"position", shader::BUMP_MAP_POSITION}};
+  return table;
+}
+
+const EnumTable<int>& surfaces() {
+  static const EnumTable<int> table = {{"plane", shader::SURFACE_PLANE},
+                                       {"sphere", shader::SURFACE_SPHERE},
+                                       {"cylinder", shader::SURFACE_CYLINDER},
+                                       {"torus", shader::SURFACE_TORUS}};
+  return table;
+}
 
 namespace {
 
-constexpr int kHalo = 4;                           // rows and columns around each band (compute/bump.comp HALO)
-constexpr std::uint64_t kBandLimit = 64ull << 20;  // gpu::rows_per_band's band size
-
-Wrap wrap_of(const std::string& w) { return w == "clamp" ? Wrap::Clamp : w == "mirror" ? Wrap::Mirror : Wrap::Repeat; }
-
 const char* axes_text = "u = (i + 0.5) / width rightwards, v = (j + 0.5) / height downwards (row 0 at the top)";
 
-using gpu::rows_per_band;
+using gpu::Binding;
+using Id = gpu::BufferList::Id;
+
+const gpu::KernelDesc<shader::BumpPush> kDeriveKernel = {
+    "bump", {Binding::Vec4Texels, Binding::Storage, Binding::Storage}, shader::BUMP_GROUP_SIZE};
+const gpu::KernelDesc<shader::BumpSurfacePush> kSurfaceKernel = {
+    "bump_surface", {Binding::Storage, Binding::Storage, Binding::Storage}, shader::BUMP_GROUP_SIZE};
+const gpu::KernelDesc<shader::SpectralPush> kSpectralKernel = {
+    "spectral_row", {Binding::Storage, Binding::Storage, Binding::Storage}, shader::SPECTRAL_GROUP_SIZE};
+
+bool surface_map(const BumpSettings& s) { return s.map != shader::BUMP_MAP_DERIVATIVES; }
 
 // Surface dimensions as compute/surface.glsl takes them.
 std::pair<float, float> surface_dimensions(const BumpSettings& s) {
   switch (s.surface) {
-    case Surface::Sphere: return {float(s.radius), 0.0f};
-    case Surface::Cylinder: return {float(s.radius), float(s.length)};
-    case Surface::Torus: return {float(s.radius), float(s.minor_radius)};
+    case shader::SURFACE_SPHERE: return {float(s.radius), 0.0f};
+    case shader::SURFACE_CYLINDER: return {float(s.radius), float(s.length)};
+    case shader::SURFACE_TORUS: return {float(s.radius), float(s.minor_radius)};
     default: return {float(s.tile_u), float(s.tile_v)};
   }
 }
 
-std::uint32_t map_channel_count(const BumpSettings& s) {
-  return s.map == BumpMap::Derivatives ? 2 : 3 + (s.fold ? 1 : 0) + (s.angle ? 1 : 0);
-}
-
-std::unique_ptr<gpu::ComputePipeline> surface_pipeline(gpu::Context& ctx, const BumpSettings& s) {
-  if (s.map == BumpMap::Derivatives) return nullptr;
-  using gpu::Binding;
-  return std::make_unique<gpu::ComputePipeline>(
-      ctx, gpu::PipelineDesc{"bump_surface",
-                             {Binding::Storage, Binding::Storage, Binding::Storage},
-                             28,
-                             {static_cast<std::uint32_t>(s.surface), static_cast<std::uint32_t>(s.map),
-                              s.exact ? 1u : 0u, s.unorm ? 1u : 0u, s.fold ? 1u : 0u, s.angle ? 1u : 0u}});
-}
-
-// The surface map of one band whose derivatives and displacements are on the device.
-void record_surface(gpu::CommandRecorder& rec, const gpu::ComputePipeline& pipeline, const gpu::Buffer& derivatives,
-                    const gpu::Buffer& displacements, gpu::Buffer& out, int width, int height, int row0, int rows,
-                    const BumpSettings& s) {
-  auto [a, b] = surface_dimensions(s);
-  struct {
-    std::int32_t width, height, row0, rows;
-    float a, b, green;
-  } push = {width, height, row0, rows, a, b, s.green_up ? -1.0f : 1.0f};
-  const gpu::Buffer* bind[] = {&derivatives, &displacements, &out};
-  rec.dispatch(pipeline, bind, &push, sizeof push, (width + 63) / 64, static_cast<std::uint32_t>(rows));
-}
-
 std::vector<std::string> map_channels(const BumpSettings& s) {
-  if (s.map == BumpMap::Derivatives) return {"dDdu", "dDdv"};
-  std::vector<std::string> c =
-      s.map == BumpMap::Position ? std::vector<std::string>{"X", "Y", "Z"} : std::vector<std::string>{"R", "G", "B"};
+  if (!surface_map(s)) return {"dDdu", "dDdv"};
+  std::vector<std::string> c = s.map == shader::BUMP_MAP_POSITION ? std::vector<std::string>{"X", "Y", "Z"}
+                                                                  : std::vector<std::string>{"R", "G", "B"};
   if (s.fold) c.push_back("fold");
   if (s.angle) c.push_back("angle");
   return c;
 }
 
-const char* surface_name(Surface s) {
-  switch (s) {
-    case Surface::Sphere: return "sphere";
-    case Surface::Cylinder: return "cylinder";
-    case Surface::Torus: return "torus";
-    default: return "plane";
-  }
-}
-
-std::vector<std::pair<std::string, std::string>> map_header(const BumpSettings& s) {
+Header map_header(const BumpSettings& s) {
   std::string channels;
   switch (s.map) {
-    case BumpMap::Derivatives:
+    case shader::BUMP_MAP_DERIVATIVES:
       channels =
           "dDdu, dDdv: derivatives of the displacement D = height_scale * (h - mid_level), world units per "
           "unit of normalised texture coordinate";
       break;
-    case BumpMap::TangentNormal:
+    case shader::BUMP_MAP_TANGENT_NORMAL:
       channels = cat("R, G, B: tangent-space normal (", s.exact ? "exact" : "Blinn", ", ",
                      s.unorm ? "unorm n * 0.5 + 0.5" : "signed", "), +X towards +u, +Y towards ",
                      s.green_up ? "the top row (OpenGL)" : "the bottom row (DirectX)");
       break;
-    case BumpMap::ObjectNormal:
+    case shader::BUMP_MAP_OBJECT_NORMAL:
       channels = cat("R, G, B: object-space normal (", s.exact ? "exact" : "Blinn", ", ",
                      s.unorm ? "unorm n * 0.5 + 0.5" : "signed", ")");
       break;
-    case BumpMap::Position: channels = "X, Y, Z: displaced position p + D n, world units (float32)"; break;
+    default: channels = "X, Y, Z: displaced position p + D n, world units (float32)"; break;
   }
   if (s.fold) channels += "; fold: 1 where 1 + D k <= 0 (the displaced surface folds over itself), else 0";
   if (s.angle) channels += "; angle: degrees between Blinn's and the exact normal";
   auto [a, b] = surface_dimensions(s);
-  std::string surface = cat(surface_name(s.surface), " (", format_double(a), ", ", format_double(b),
+  std::string surface = cat(surfaces().word(s.surface), " (", format_double(a), ", ", format_double(b),
                             "): see docs/CONVENTIONS.md for its parametrisation");
   return {{"kiln:axes", axes_text}, {"kiln:channels", channels}, {"kiln:surface", surface}};
 }
 
-}  // namespace
+gpu::Specialization surface_specialization(const BumpSettings& s) {
+  return gpu::Specialization()
+      .set(shader::SURFACE_SPEC_SURFACE, s.surface)
+      .set(shader::SURFACE_SPEC_MAP, s.map)
+      .set(shader::SURFACE_SPEC_EXACT, s.exact)
+      .set(shader::SURFACE_SPEC_UNORM, s.unorm)
+      .set(shader::SURFACE_SPEC_FOLD, s.fold)
+      .set(shader::SURFACE_SPEC_ANGLE, s.angle);
+}
 
-int wrap_index(int r, int n, Wrap w) {
-  switch (w) {
-    case Wrap::Clamp: return std::clamp(r, 0, n - 1);
-    case Wrap::Mirror: {  // mirrored repeat, as GL_MIRRORED_REPEAT: ... 1 0 | 0 1 ... n-1 | n-1 ...
-      int m = ((r % (2 * n)) + 2 * n) % (2 * n);
-      return m < n ? m : 2 * n - 1 - m;
-    }
-    default: return ((r % n) + n) % n;
+// The surface map of one band whose derivatives and displacements are on the device.
+void record_surface(gpu::CommandRecorder& rec, const gpu::Kernel<shader::BumpSurfacePush>& kernel,
+                    const gpu::Buffer& derivatives, const gpu::Buffer& displacements, const gpu::Buffer& out, int width,
+                    int height, int row0, int rows, const BumpSettings& s) {
+  const auto [a, b] = surface_dimensions(s);
+  const shader::BumpSurfacePush push = {width, height, row0, rows, a, b, s.green_up ? -1.0f : 1.0f};
+  const gpu::Buffer* bind[] = {&derivatives, &displacements, &out};
+  rec.dispatch(kernel, bind, push, static_cast<std::uint32_t>(width), static_cast<std::uint32_t>(rows));
+}
+
+std::uint64_t map_row_bytes(int width, const BumpSettings& s) {
+  return std::uint64_t(width) * sizeof(float) * map_channels(s).size();
+}
+
+// ---- The passes, each planned before it runs: its buffers, band by band.
+
+// bump.comp over a height map (and bump_surface.comp after it, for surface maps), band by band.
+struct HeightsPass {
+  gpu::BufferList buffers;
+  std::vector<Id> heights, derivatives, displacements;  // per band
+  int stride4 = 0;                                      // vec4s per padded input row
+};
+
+HeightsPass plan_heights(const gpu::DeviceProfile& device, int W, int H, const BumpSettings& s) {
+  HeightsPass p;
+  p.stride4 = (W + 2 * BUMP_HALO + 3) / 4;
+  const std::uint64_t in_row = std::uint64_t(p.stride4) * 16, derivative_row = std::uint64_t(W) * 8;
+  // The map is written by the device into the result image's bands; its derivatives too, when
+  // they are the map.
+  const gpu::BandLayout bands =
+      gpu::plan_bands(device.limits, device.band_bytes, surface_map(s) ? map_row_bytes(W, s) : derivative_row, H);
+  p.buffers.set_result(bands, "bump band");
+  for (int b = 0; b < bands.count(); ++b) {
+    const std::uint64_t rows = std::uint64_t(bands.rows_in(b));
+    p.heights.push_back(p.buffers.add("height band", in_row * (rows + 2 * BUMP_HALO), gpu::Memory::Upload));
+    if (surface_map(s)) p.derivatives.push_back(p.buffers.add("derivative band", derivative_row * rows));
+    p.displacements.push_back(p.buffers.add("displacement band", surface_map(s) ? std::uint64_t(W) * 4 * rows : 4));
   }
+  return p;
 }
 
-BumpFilter bump_filter(const std::string& f) {
-  return f == "central"    ? BumpFilter::Central
-         : f == "sobel"    ? BumpFilter::Sobel
-         : f == "scharr"   ? BumpFilter::Scharr
-         : f == "spectral" ? BumpFilter::Spectral
-                           : BumpFilter::Central4;
+// spectral_row.comp over `count` rows of `n` samples.
+struct SpectralPass {
+  gpu::BufferList buffers;
+  gpu::BandLayout bands;
+  Id twiddles = 0;
+  std::vector<Id> rows_in, rows_out;  // per band
+  int n = 0;
+};
+
+SpectralPass plan_spectral(const gpu::DeviceProfile& device, int n, int count) {
+  SpectralPass p;
+  p.n = n;
+  p.bands = gpu::plan_bands(device.limits, device.band_bytes, std::uint64_t(n) * 4, count);
+  p.twiddles = p.buffers.add("FFT twiddles", std::uint64_t(std::max(1, n / 2)) * 8, gpu::Memory::Upload);
+  for (int b = 0; b < p.bands.count(); ++b) {
+    const std::uint64_t bytes = std::uint64_t(n) * 4 * p.bands.rows_in(b);
+    p.rows_in.push_back(p.buffers.add("spectral rows", bytes, gpu::Memory::Upload));
+    p.rows_out.push_back(p.buffers.add("spectral derivatives", bytes));
+  }
+  return p;
 }
 
-BumpSettings bump_settings(const job::Entry& e) {
-  BumpSettings s;
-  s.height_scale = e.number("height_scale");
-  s.mid_level = e.number("mid_level");
-  s.filter = bump_filter(e.text("filter"));
-  s.wrap_u = wrap_of(e.setting("wrap").value.words.at(0));
-  s.wrap_v = wrap_of(e.setting("wrap").value.words.at(1));
-  const std::string& m = e.text("map");
-  s.map = m == "normal"          ? BumpMap::TangentNormal
-          : m == "object_normal" ? BumpMap::ObjectNormal
-          : m == "position"      ? BumpMap::Position
-                                 : BumpMap::Derivatives;
-  const std::string& surf = e.text("surface");
-  s.surface = surf == "sphere"     ? Surface::Sphere
-              : surf == "cylinder" ? Surface::Cylinder
-              : surf == "torus"    ? Surface::Torus
-                                   : Surface::Plane;
-  s.tile_u = e.numbers("tile_size")[0];
-  s.tile_v = e.numbers("tile_size")[1];
-  s.radius = e.number("radius");
-  s.minor_radius = e.number("minor_radius");
-  s.length = e.number("length");
-  s.exact = e.text("normals") == "exact";
-  s.fold = e.flag("fold");
-  s.angle = e.flag("angle");
-  if (s.surface == Surface::Sphere) s.wrap_u = Wrap::Repeat;  // longitude wraps; v crosses the poles
-  // A cylinder's ends are open: unless told otherwise, its v is clamped rather than tiled.
-  if (s.surface == Surface::Cylinder && e.setting("wrap").origin == "default") s.wrap_v = Wrap::Clamp;
-  s.green_up = e.text("green") == "gl";
-  s.unorm = e.text("encoding") == "unorm";
-  return s;
+// bump_surface.comp over fields D, dD/du, dD/dv computed on the host (from noise, or spectral).
+struct FieldsPass {
+  gpu::BufferList buffers;
+  std::vector<Id> derivatives, displacements;  // per band
+};
+
+FieldsPass plan_fields(const gpu::DeviceProfile& device, int W, int H, const BumpSettings& s) {
+  FieldsPass p;
+  if (!surface_map(s)) return p;  // the derivatives are the map: no device work
+  const gpu::BandLayout bands = gpu::plan_bands(device.limits, device.band_bytes, map_row_bytes(W, s), H);
+  p.buffers.set_result(bands, "surface map band");
+  for (int b = 0; b < bands.count(); ++b) {
+    const std::uint64_t texels = std::uint64_t(W) * bands.rows_in(b);
+    p.derivatives.push_back(p.buffers.add("derivative band", texels * 8, gpu::Memory::Upload));
+    p.displacements.push_back(p.buffers.add("displacement band", texels * 4, gpu::Memory::Upload));
+  }
+  return p;
 }
 
-namespace {
+// A bump bake's plan: from a fused noise entry, a height map by differences, or spectrally.
+struct BumpPlan {
+  enum class From { Noise, Heights, Spectral };
+  From from = From::Heights;
+  BumpSettings settings;
+  int width = 0, height = 0;
+  NoisePlan noise;             // From::Noise
+  HeightsPass heights;         // From::Heights
+  SpectralPass rows, columns;  // From::Spectral: along rows, then along columns
+  FieldsPass fields;           // Noise and Spectral: the surface map from the fields
+  std::vector<gpu::BufferList> phases() const {
+    switch (from) {
+      case From::Noise: return {noise.buffers, fields.buffers};
+      case From::Spectral: return {rows.buffers, columns.buffers, fields.buffers};
+      default: return {heights.buffers};
+    }
+  }
+};
 
-constexpr int kMaxSpectral = 4096;  // compute/spectral_row.comp keeps a row in 32 KiB of shared memory
+// The checks a height map of W x H must pass before it is differenced (exit 3 or 5).
+void check_heights(int W, int H, const BumpSettings& s) {
+  if (s.filter == shader::FILTER_SPECTRAL) {
+    auto power_of_two = [](int n) { return n > 0 && (n & (n - 1)) == 0; };
+    if (s.wrap_u != Wrap::Repeat || s.wrap_v != Wrap::Repeat || s.surface == shader::SURFACE_SPHERE)
+      throw Error(ExitCode::Unsupported,
+                  "filter = \"spectral\" differentiates periodic maps only: it needs wrap = "
+                  "\"repeat\" on both axes (and no sphere, whose v runs over the poles)");
+    if (!power_of_two(W) || !power_of_two(H) || W > shader::SPECTRAL_MAX || H > shader::SPECTRAL_MAX)
+      throw Error(ExitCode::Unsupported,
+                  cat("filter = \"spectral\" takes power-of-two sizes up to ", shader::SPECTRAL_MAX, " (got ", W, "x",
+                      H, "); use central4 for other sizes"));
+    return;
+  }
+  const int min_texels = s.filter == shader::FILTER_CENTRAL4 ? 5 : 3;
+  if ((s.wrap_u == Wrap::Clamp && W < min_texels) || (s.wrap_v == Wrap::Clamp && H < min_texels))
+    throw Error(ExitCode::InvalidInput, cat("a ", W, "x", H,
+                                            " height map is too small for one-sided stencils under "
+                                            "wrap = clamp (at least ",
+                                            min_texels, " texels per clamped axis)"));
+  if (s.surface == shader::SURFACE_SPHERE && W % 2 != 0)
+    throw Error(ExitCode::InvalidInput, cat("a sphere's height map needs an even width, so that the neighbour across "
+                                            "a pole (half a turn away) is a texel (got ",
+                                            W, ")"));
+}
 
-// d/dcoordinate of every row of `rows` (n samples each, periodic) by FFT, times `scale`.
-std::vector<float> spectral_rows(gpu::Context& ctx, const std::vector<float>& rows, int n, int count, double scale,
-                                 double& gpu_ms) {
+BumpPlan plan_from_heights(const gpu::DeviceProfile& device, int W, int H, const BumpSettings& s) {
+  check_heights(W, H, s);
+  BumpPlan p;
+  p.settings = s;
+  p.width = W;
+  p.height = H;
+  if (s.filter == shader::FILTER_SPECTRAL) {
+    p.from = BumpPlan::From::Spectral;
+    p.rows = plan_spectral(device, W, H);
+    p.columns = plan_spectral(device, H, W);
+    p.fields = plan_fields(device, W, H, s);
+  } else {
+    p.heights = plan_heights(device, W, H, s);
+  }
+  return p;
+}
+
+// ---- Running the passes.
+
+// d/dcoordinate of every row of `rows` (pass.n samples each, periodic) by FFT, times `scale`.
+std::vector<float> run_spectral(gpu::Context& ctx, const SpectralPass& pass, const std::vector<float>& rows,
+                                double scale, double& gpu_ms) {
+  const int n = pass.n;
   int log2n = 0;
   while ((1 << log2n) < n) ++log2n;
-  gpu::Buffer twiddles(ctx, std::uint64_t(std::max(1, n / 2)) * 8, "FFT twiddles", false);
-  auto* w = static_cast<float*>(twiddles.data());
+  gpu::Workspace ws(ctx, pass.buffers);
+  auto* w = static_cast<float*>(ws[pass.twiddles].data());
   const double two_pi = 6.283185307179586476925;
   for (int k = 0; k < n / 2; ++k) {
     w[2 * k] = float(std::cos(two_pi * k / n));
     w[2 * k + 1] = float(-std::sin(two_pi * k / n));
   }
-  using gpu::Binding;
-  gpu::ComputePipeline pipeline(ctx, {"spectral_row", {Binding::Storage, Binding::Storage, Binding::Storage}, 12, {}});
-  const int per_band = rows_per_band(ctx, std::uint64_t(n) * 4);
-  std::vector<gpu::Buffer> ins, outs;
-  gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>((count + per_band - 1) / per_band));
-  for (int r0 = 0; r0 < count; r0 += per_band) {
-    const int rows_here = std::min(per_band, count - r0);
-    ins.emplace_back(ctx, std::uint64_t(n) * 4 * rows_here, "spectral rows", false);
-    std::memcpy(ins.back().data(), rows.data() + std::size_t(r0) * n, std::size_t(n) * 4 * rows_here);
-    outs.emplace_back(ctx, std::uint64_t(n) * 4 * rows_here, "spectral derivatives");
-    struct {
-      std::uint32_t n, log2n;
-      float scale;
-    } push = {std::uint32_t(n), std::uint32_t(log2n), float(scale)};
-    const gpu::Buffer* bind[] = {&ins.back(), &twiddles, &outs.back()};
-    rec.dispatch(pipeline, bind, &push, sizeof push, static_cast<std::uint32_t>(rows_here), 1);
+  const gpu::Kernel<shader::SpectralPush> kernel(ctx, kSpectralKernel);
+  gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(pass.bands.count()));
+  for (int b = 0; b < pass.bands.count(); ++b) {
+    const std::uint64_t first = std::uint64_t(pass.bands.first_row(b)) * n;
+    ws.upload(pass.rows_in[b], rows.data() + first, ws[pass.rows_in[b]].size());
+    const shader::SpectralPush push = {std::uint32_t(n), std::uint32_t(log2n), float(scale)};
+    const gpu::Buffer* bind[] = {&ws[pass.rows_in[b]], &ws[pass.twiddles], &ws[pass.rows_out[b]]};
+    // One workgroup per row.
+    rec.dispatch(kernel, bind, push, std::uint32_t(pass.bands.rows_in(b)) * shader::SPECTRAL_GROUP_SIZE);
   }
   gpu_ms += rec.submit_and_wait();
   std::vector<float> out(rows.size());
-  std::size_t offset = 0;
-  for (const auto& b : outs) {
-    std::memcpy(out.data() + offset, b.data(), b.size());
-    offset += b.size() / 4;
-  }
+  for (int b = 0; b < pass.bands.count(); ++b)
+    std::memcpy(out.data() + std::size_t(pass.bands.first_row(b)) * n, ws[pass.rows_out[b]].data(),
+                ws[pass.rows_out[b]].size());
   return out;
 }
 
+// The requested map from fields D, dD/du, dD/dv.
+TaskResult run_fields(gpu::Context& ctx, const FieldsPass& pass, const io::Image& fields, const BumpSettings& s) {
+  const int W = fields.width, H = fields.height;
+  const std::size_t texels = std::size_t(W) * H;
+  TaskResult result;
+  result.header = map_header(s);
+  result.image.width = W;
+  result.image.height = H;
+  result.image.channels = map_channels(s);
+  if (!surface_map(s)) {
+    result.image.pixels.resize(texels * 2);
+    for (std::size_t k = 0; k < texels; ++k) {
+      result.image.pixels[2 * k] = fields.pixels[3 * k + 1];
+      result.image.pixels[2 * k + 1] = fields.pixels[3 * k + 2];
+    }
+    return result;
+  }
+  result.image.pixels.resize(texels * result.image.channels.size());
+  gpu::Workspace ws(ctx, pass.buffers, result.image.pixels.data());
+  const gpu::BandLayout& bands = ws.bands();
+  const gpu::Kernel<shader::BumpSurfacePush> kernel(ctx, kSurfaceKernel, surface_specialization(s));
+  gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(bands.count()));
+  for (int b = 0; b < bands.count(); ++b) {
+    const int row0 = bands.first_row(b), rows = bands.rows_in(b);
+    auto* d = static_cast<float*>(ws[pass.derivatives[b]].data());
+    auto* D = static_cast<float*>(ws[pass.displacements[b]].data());
+    for (std::size_t k = 0; k < std::size_t(W) * rows; ++k) {
+      const float* f = fields.pixels.data() + (std::size_t(row0) * W + k) * 3;
+      D[k] = f[0];
+      d[2 * k] = f[1];
+      d[2 * k + 1] = f[2];
+    }
+    record_surface(rec, kernel, ws[pass.derivatives[b]], ws[pass.displacements[b]], ws.result_band(b), W, H, row0, rows,
+                   s);
+  }
+  result.gpu_ms = rec.submit_and_wait();
+  ws.finish();
+  return result;
+}
+
 // Spectral derivatives of a periodic height map, then the requested map from them.
-TaskResult bump_spectral(gpu::Context& ctx, const std::vector<float>& h, int W, int H, const BumpSettings& s) {
-  auto power_of_two = [](int n) { return n > 0 && (n & (n - 1)) == 0; };
-  if (s.wrap_u != Wrap::Repeat || s.wrap_v != Wrap::Repeat || s.surface == Surface::Sphere)
-    throw Error(ExitCode::Unsupported,
-                "filter = \"spectral\" differentiates periodic maps only: it needs wrap = "
-                "\"repeat\" on both axes (and no sphere, whose v runs over the poles)");
-  if (!power_of_two(W) || !power_of_two(H) || W > kMaxSpectral || H > kMaxSpectral)
-    throw Error(ExitCode::Unsupported, cat("filter = \"spectral\" takes power-of-two sizes up to ", kMaxSpectral,
-                                           " (got ", W, "x", H, "); use central4 for other sizes"));
+TaskResult run_spectral_heights(gpu::Context& ctx, const BumpPlan& plan, const std::vector<float>& h) {
+  const BumpSettings& s = plan.settings;
+  const int W = plan.width, H = plan.height;
   double gpu_ms = 0;
-  std::vector<float> du = spectral_rows(ctx, h, W, H, s.height_scale, gpu_ms);
+  std::vector<float> du = run_spectral(ctx, plan.rows, h, s.height_scale, gpu_ms);
   std::vector<float> t(h.size());  // columns as rows
   for (int j = 0; j < H; ++j)
     for (int i = 0; i < W; ++i) t[std::size_t(i) * H + j] = h[std::size_t(j) * W + i];
-  std::vector<float> dv_t = spectral_rows(ctx, t, H, W, s.height_scale, gpu_ms);
+  std::vector<float> dv_t = run_spectral(ctx, plan.columns, t, s.height_scale, gpu_ms);
   io::Image fields;
   fields.width = W;
   fields.height = H;
@@ -236,77 +358,56 @@ TaskResult bump_spectral(gpu::Context& ctx, const std::vector<float>& h, int W, 
       fields.pixels[3 * k + 1] = du[k];
       fields.pixels[3 * k + 2] = dv_t[std::size_t(i) * H + j];
     }
-  TaskResult r = bump_from_fields(ctx, fields, s);
+  TaskResult r = run_fields(ctx, plan.fields, fields, s);
   r.gpu_ms += gpu_ms;
   return r;
 }
 
-}  // namespace
-
-TaskResult bump_from_heights(gpu::Context& ctx, const io::Image& heights, int channel, const BumpSettings& s) {
+TaskResult run_heights(gpu::Context& ctx, const BumpPlan& plan, const io::Image& heights, int channel) {
+  const BumpSettings& s = plan.settings;
   const int W = heights.width, H = heights.height;
-  if (s.filter == BumpFilter::Spectral) {
-    std::vector<float> h(std::size_t(W) * H);
-    for (std::size_t k = 0; k < h.size(); ++k) h[k] = heights.pixels[k * heights.channel_count() + channel];
-    return bump_spectral(ctx, h, W, H, s);
-  }
-  const int min_texels = s.filter == BumpFilter::Central4 ? 5 : 3;
-  if ((s.wrap_u == Wrap::Clamp && W < min_texels) || (s.wrap_v == Wrap::Clamp && H < min_texels))
-    throw Error(ExitCode::InvalidInput, cat("a ", W, "x", H,
-                                            " height map is too small for one-sided stencils under "
-                                            "wrap = clamp (at least ",
-                                            min_texels, " texels per clamped axis)"));
-  const bool over_poles = s.surface == Surface::Sphere;
-  if (over_poles && W % 2 != 0)
-    throw Error(ExitCode::InvalidInput, cat("a sphere's height map needs an even width, so that the neighbour across a "
-                                            "pole (half a turn away) is a texel (got ",
-                                            W, ")"));
-  // Contiguous heights of the chosen channel (the image's own, when it has one channel), and the
-  // padded column of each input column.
+  // Contiguous heights of the chosen channel (the image's own, when it has one channel).
   const std::size_t nc = heights.channel_count();
   std::vector<float> extracted;
-  if (nc > 1) {
+  if (nc > 1 || plan.from == BumpPlan::From::Spectral) {
     extracted.resize(std::size_t(W) * H);
     parallel_for(extracted.size(), [&](std::size_t b, std::size_t e) {
       for (std::size_t k = b; k < e; ++k) extracted[k] = heights.pixels[k * nc + channel];
     });
   }
+  if (plan.from == BumpPlan::From::Spectral) return run_spectral_heights(ctx, plan, extracted);
   const float* h = nc > 1 ? extracted.data() : heights.pixels.data();
-  const int stride4 = (W + 2 * kHalo + 3) / 4;
+  const HeightsPass& pass = plan.heights;
+  const int stride4 = pass.stride4;
+  // The padded column of each input column.
   std::vector<int> column(std::size_t(stride4) * 4);
-  for (int p = 0; p < int(column.size()); ++p) column[p] = wrap_index(p - kHalo, W, s.wrap_u);
+  for (int p = 0; p < int(column.size()); ++p) column[p] = wrap_index(p - BUMP_HALO, W, s.wrap_u);
+  const bool over_poles = s.surface == shader::SURFACE_SPHERE;
 
-  const bool surface_map = s.map != BumpMap::Derivatives;
-  const std::uint64_t in_row = std::uint64_t(stride4) * 16, out_row = std::uint64_t(W) * 8;
-  const std::uint64_t map_row = std::uint64_t(W) * 4 * map_channel_count(s);
-  // The map is written by the device into the result image's bands; its derivatives too, when
-  // they are the map. A band's heights (with halo) are never larger than its output.
   TaskResult result;
   result.image.width = W;
   result.image.height = H;
   result.image.channels = map_channels(s);
   result.image.pixels.resize(std::size_t(W) * H * result.image.channels.size());
-  gpu::ResultBands out(ctx, result.image.pixels.data(), surface_map ? map_row : out_row, H, "bump band");
-  const int per_band = out.rows_per_band(), bands = out.count();
+  gpu::Workspace ws(ctx, pass.buffers, result.image.pixels.data());
+  const gpu::BandLayout& bands = ws.bands();
+  const gpu::Kernel<shader::BumpPush> derive(ctx, kDeriveKernel,
+                                             gpu::Specialization()
+                                                 .set(shader::BUMP_SPEC_FILTER, s.filter)
+                                                 .set(shader::BUMP_SPEC_CLAMP_U, s.wrap_u == Wrap::Clamp)
+                                                 .set(shader::BUMP_SPEC_CLAMP_V, s.wrap_v == Wrap::Clamp && !over_poles)
+                                                 .set(shader::BUMP_SPEC_WRITE_DISPLACEMENT, surface_map(s)));
+  std::optional<gpu::Kernel<shader::BumpSurfacePush>> surface;
+  if (surface_map(s)) surface.emplace(ctx, kSurfaceKernel, surface_specialization(s));
 
-  using gpu::Binding;
-  gpu::ComputePipeline derive(ctx, {"bump",
-                                    {Binding::Vec4Texels, Binding::Storage, Binding::Storage},
-                                    36,
-                                    {static_cast<std::uint32_t>(s.filter), s.wrap_u == Wrap::Clamp ? 1u : 0u,
-                                     s.wrap_v == Wrap::Clamp && !over_poles ? 1u : 0u, surface_map ? 1u : 0u}});
-  auto surface = surface_pipeline(ctx, s);
-
-  std::vector<gpu::Buffer> inputs, derivs, displacements;
-  gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(2 * bands));
-  for (int b = 0; b < bands; ++b) {
-    const int row0 = b * per_band, rows = std::min(per_band, H - row0);
-    inputs.emplace_back(ctx, in_row * (rows + 2 * kHalo), "height band", false);
-    auto* dst = static_cast<float*>(inputs.back().data());
-    parallel_for(std::size_t(rows + 2 * kHalo), [&](std::size_t first, std::size_t last) {
+  gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(2 * bands.count()));
+  for (int b = 0; b < bands.count(); ++b) {
+    const int row0 = bands.first_row(b), rows = bands.rows_in(b);
+    auto* dst = static_cast<float*>(ws[pass.heights[b]].data());
+    parallel_for(std::size_t(rows + 2 * BUMP_HALO), [&](std::size_t first, std::size_t last) {
       for (int lr = int(first); lr < int(last); ++lr) {
         // A row beyond a sphere's pole is the row as far on the other side, half a turn round.
-        int r = row0 - kHalo + lr, shift = 0;
+        int r = row0 - BUMP_HALO + lr, shift = 0;
         if (over_poles && (r < 0 || r >= H)) {
           r = r < 0 ? -1 - r : 2 * H - 1 - r;
           shift = W / 2;
@@ -316,85 +417,37 @@ TaskResult bump_from_heights(gpu::Context& ctx, const io::Image& heights, int ch
         const float* src = h + std::size_t(r) * W;
         float* out = dst + std::size_t(lr) * stride4 * 4;
         if (shift == 0) {
-          std::memcpy(out + kHalo, src, std::size_t(W) * sizeof(float));
-          for (int p = 0; p < kHalo; ++p) out[p] = src[column[p]];
-          for (int p = kHalo + W; p < stride4 * 4; ++p) out[p] = src[column[p]];
+          std::memcpy(out + BUMP_HALO, src, std::size_t(W) * sizeof(float));
+          for (int p = 0; p < BUMP_HALO; ++p) out[p] = src[column[p]];
+          for (int p = BUMP_HALO + W; p < stride4 * 4; ++p) out[p] = src[column[p]];
         } else {
           for (int p = 0; p < stride4 * 4; ++p) out[p] = src[(column[p] + shift) % W];
         }
       }
     });
-    if (surface_map) derivs.emplace_back(ctx, out_row * rows, "derivative band");
-    gpu::Buffer& d = surface_map ? derivs.back() : out.band(b);
-    displacements.emplace_back(ctx, surface_map ? std::uint64_t(W) * 4 * rows : 4, "displacement band");
-    struct {
-      std::int32_t width, height, row0, rows, stride4;
-      float scale_u, scale_v, height_scale, mid_level;
-    } push = {W,
-              H,
-              row0,
-              rows,
-              stride4,
-              float(s.height_scale * W),
-              float(s.height_scale * H),
-              float(s.height_scale),
-              float(s.mid_level)};
-    const gpu::Buffer* bind[] = {&inputs.back(), &d, &displacements.back()};
-    rec.dispatch(derive, bind, &push, sizeof push, ((W + 3) / 4 + 63) / 64, static_cast<std::uint32_t>(rows));
+    const gpu::Buffer& d = surface ? ws[pass.derivatives[b]] : ws.result_band(b);
+    const shader::BumpPush push = {W,
+                                   H,
+                                   row0,
+                                   rows,
+                                   stride4,
+                                   float(s.height_scale * W),
+                                   float(s.height_scale * H),
+                                   float(s.height_scale),
+                                   float(s.mid_level)};
+    const gpu::Buffer* bind[] = {&ws[pass.heights[b]], &d, &ws[pass.displacements[b]]};
+    rec.dispatch(derive, bind, push, static_cast<std::uint32_t>((W + shader::BUMP_TEXELS - 1) / shader::BUMP_TEXELS),
+                 static_cast<std::uint32_t>(rows));
     if (surface) {
       rec.barrier();
-      record_surface(rec, *surface, d, displacements.back(), out.band(b), W, H, row0, rows, s);
+      record_surface(rec, *surface, d, ws[pass.displacements[b]], ws.result_band(b), W, H, row0, rows, s);
     }
   }
   result.gpu_ms = rec.submit_and_wait();
-  out.finish();
+  ws.finish();
   result.header = map_header(s);
   return result;
 }
-
-TaskResult bump_from_fields(gpu::Context& ctx, const io::Image& fields, const BumpSettings& s) {
-  const int W = fields.width, H = fields.height;
-  const std::size_t texels = std::size_t(W) * H;
-  TaskResult result;
-  result.header = map_header(s);
-  result.image.width = W;
-  result.image.height = H;
-  result.image.channels = map_channels(s);
-  if (s.map == BumpMap::Derivatives) {
-    result.image.pixels.resize(texels * 2);
-    for (std::size_t k = 0; k < texels; ++k) {
-      result.image.pixels[2 * k] = fields.pixels[3 * k + 1];
-      result.image.pixels[2 * k + 1] = fields.pixels[3 * k + 2];
-    }
-    return result;
-  }
-  const std::uint64_t map_row = std::uint64_t(W) * 4 * map_channel_count(s);
-  result.image.pixels.resize(texels * result.image.channels.size());
-  gpu::ResultBands out(ctx, result.image.pixels.data(), map_row, H, "surface map band");
-  const int per_band = out.rows_per_band(), bands = out.count();
-  auto surface = surface_pipeline(ctx, s);
-  std::vector<gpu::Buffer> derivs, displacements;
-  gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(bands));
-  for (int b = 0; b < bands; ++b) {
-    const int row0 = b * per_band, rows = std::min(per_band, H - row0);
-    derivs.emplace_back(ctx, std::uint64_t(W) * 8 * rows, "derivative band", false);
-    displacements.emplace_back(ctx, std::uint64_t(W) * 4 * rows, "displacement band", false);
-    auto* d = static_cast<float*>(derivs.back().data());
-    auto* D = static_cast<float*>(displacements.back().data());
-    for (std::size_t k = 0; k < std::size_t(W) * rows; ++k) {
-      const float* f = fields.pixels.data() + (std::size_t(row0) * W + k) * 3;
-      D[k] = f[0];
-      d[2 * k] = f[1];
-      d[2 * k + 1] = f[2];
-    }
-    record_surface(rec, *surface, derivs.back(), displacements.back(), out.band(b), W, H, row0, rows, s);
-  }
-  result.gpu_ms = rec.submit_and_wait();
-  out.finish();
-  return result;
-}
-
-namespace {
 
 // The normal's three channels in [0, 1] for an integer export.
 io::Image export_of(const io::Image& normals, const BumpSettings& s) {
@@ -412,15 +465,38 @@ io::Image export_of(const io::Image& normals, const BumpSettings& s) {
   return out;
 }
 
-TaskResult bake_bump(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in, const Log& log) {
+BakePlan prepare_bump(const job::Entry& e, const PlanInputs& in) {
   const BumpSettings s = bump_settings(e);
-  const std::string& source = e.text("input");
-  const int channel = static_cast<int>(e.integer("channel"));
-  if (auto f = in.fused.find(source); f != in.fused.end()) {
+  BumpPlan plan;
+  if (auto f = in.fused.find(e.text("input")); f != in.fused.end()) {
     // The noise's own pass evaluates its exact gradient: no height is baked, nothing differenced.
     NoiseSettings ns = noise_settings(*f->second);
     ns.derivatives = true;
-    TaskResult noise = bake_noise(ctx, ns);
+    plan.from = BumpPlan::From::Noise;
+    plan.settings = s;
+    plan.width = ns.width;
+    plan.height = ns.height;
+    plan.noise = plan_noise(in.device, ns);
+    plan.fields = plan_fields(in.device, ns.width, ns.height, s);
+  } else {
+    const InputInfo input = in.input(e, "input");
+    plan = plan_from_heights(in.device, input.shape.width, input.shape.height, s);
+  }
+  BakePlan out;
+  out.result = {plan.width, plan.height, map_channels(s)};
+  out.phases = plan.phases();
+  out.detail = std::move(plan);
+  return out;
+}
+
+TaskResult run_bump(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked, const BakeInputs& in,
+                    const Log& log) {
+  const BumpPlan& plan = std::any_cast<const BumpPlan&>(baked.detail);
+  const BumpSettings& s = plan.settings;
+  const std::string& source = e.text("input");
+  TaskResult r;
+  if (plan.from == BumpPlan::From::Noise) {
+    TaskResult noise = run_noise(ctx, plan.noise);
     io::Image& fields = noise.image;  // Y, dYdu, dYdv -> D, dD/du, dD/dv in place
     for (std::size_t k = 0; k < std::size_t(fields.width) * fields.height; ++k) {
       float* t = fields.pixels.data() + 3 * k;
@@ -428,185 +504,203 @@ TaskResult bake_bump(gpu::Context& ctx, const job::Entry& e, const BakeInputs& i
       t[1] = float(s.height_scale * t[1]);
       t[2] = float(s.height_scale * t[2]);
     }
-    TaskResult r = bump_from_fields(ctx, fields, s);
+    r = run_fields(ctx, plan.fields, fields, s);
     r.gpu_ms += noise.gpu_ms;
     r.header.emplace_back("kiln:source", cat("analytic gradient of noise entry '", source, "'"));
-    if (e.has("export")) r.export_image = export_of(r.image, s);
-    return r;
-  }
-  io::Image file;
-  const auto [heights, what, from_file] = input_image(e, "input", in, file);
-  if (from_file) {
-    if (file.stored_as == "uint8" || file.stored_as == "half")
+  } else {
+    const int channel = static_cast<int>(e.integer("channel"));
+    io::Image file;
+    const auto [heights, what, from_file] = input_image(e, "input", in, file);
+    if (from_file && (file.stored_as == "uint8" || file.stored_as == "half"))
       log.warn(cat(what, " stores heights as ", file.stored_as,
                    file.stored_as == "half" ? " (11 significant bits: about 10% slope error at 4K)" : " (256 levels)",
                    ", too coarse to differentiate well; use a 16-bit or float height map"));
+    if (channel >= int(heights->channel_count()))
+      throw Error(ExitCode::InvalidInput, cat(what, " has ", heights->channel_count(), " channel(s); ",
+                                              e.spelled("channel"), " names none of them"));
+    require_finite(*heights, channel, what, "a height map must be finite");
+    r = run_heights(ctx, plan, *heights, channel);
+    // as the job names it: headers do not depend on where the job is checked out
+    r.header.emplace_back("kiln:source", cat(e.text("filter"), " differences of ", source));
   }
-  if (channel >= int(heights->channel_count()))
-    throw Error(ExitCode::InvalidInput, cat(what, " has ", heights->channel_count(), " channel(s); ",
-                                            e.spelled("channel"), " names none of them"));
-  require_finite(*heights, channel, what, "a height map must be finite");
-  TaskResult r = bump_from_heights(ctx, *heights, channel, s);
-  // as the job names it: headers do not depend on where the job is checked out
-  r.header.emplace_back("kiln:source", cat(e.text("filter"), " differences of ", e.text("input")));
   if (e.has("export")) r.export_image = export_of(r.image, s);
   return r;
 }
 
-// Device memory of a bump bake: every band's heights (with halo), derivatives and normals.
-std::uint64_t bump_device_bytes(const job::Entry& e, const job::Job& job) {
-  const BumpSettings s = bump_settings(e);
-  const std::string& source = e.text("input");
-  const std::uint64_t map_bytes = s.map == BumpMap::Derivatives ? 0 : 4 * map_channel_count(s) + 4;
-  if (const job::Entry* in = job.find(source)) {
-    // An input entry without a size (another bump map, say) is sized when it is baked; the
-    // buffers' own budget checks then still refuse before allocating.
-    if (!in->has("size")) return 0;
-    const std::uint64_t w = std::uint64_t(in->numbers("size")[0]), h = std::uint64_t(in->numbers("size")[1]);
-    if (in->kind == "noise") {
-      NoiseSettings ns = noise_settings(*in);
-      ns.derivatives = true;
-      return noise_device_bytes(ns) + (map_bytes ? w * h * (8 + map_bytes) : 0);
-    }
-    return h * ((w + 2 * kHalo + 3) / 4 * 16 + w * (8 + map_bytes)) + 4 * (w + 12) * 2 * kHalo * 16;
-  }
-  auto [w, h] = io::image_size(job.input_path(e, "input"));
-  const std::uint64_t in_row = std::uint64_t(w + 2 * kHalo + 3) / 4 * 16;
-  const std::uint64_t bands = std::uint64_t(h) * std::uint64_t(w) * 12 / kBandLimit + 1;
-  return std::uint64_t(h) * (in_row + std::uint64_t(w) * (8 + map_bytes)) + bands * 2 * kHalo * in_row;
-}
-
 }  // namespace
 
+int wrap_index(int r, int n, Wrap w) {
+  switch (w) {
+    case Wrap::Clamp: return std::clamp(r, 0, n - 1);
+    case Wrap::Mirror: {  // mirrored repeat, as GL_MIRRORED_REPEAT: ... 1 0 | 0 1 ... n-1 | n-1 ...
+      int m = ((r % (2 * n)) + 2 * n) % (2 * n);
+      return m < n ? m : 2 * n - 1 - m;
+    }
+    default: return ((r % n) + n) % n;
+  }
+}
+
+BumpSettings bump_settings(const job::Entry& e) {
+  BumpSettings s;
+  s.height_scale = e.number("height_scale");
+  s.mid_level = e.number("mid_level");
+  s.filter = bump_filters().value(e.text("filter"));
+  s.wrap_u = wraps().value(e.setting("wrap").value.words.at(0));
+  s.wrap_v = wraps().value(e.setting("wrap").value.words.at(1));
+  s.map = bump_maps().value(e.text("map"));
+  s.surface = surfaces().value(e.text("surface"));
+  s.tile_u = e.numbers("tile_size")[0];
+  s.tile_v = e.numbers("tile_size")[1];
+  s.radius = e.number("radius");
+  s.minor_radius = e.number("minor_radius");
+  s.length = e.number("length");
+  s.exact = e.text("normals") == "exact";
+  s.fold = e.flag("fold");
+  s.angle = e.flag("angle");
+  if (s.surface == shader::SURFACE_SPHERE) s.wrap_u = Wrap::Repeat;  // longitude wraps; v crosses the poles
+  // A cylinder's ends are open: unless told otherwise, its v is clamped rather than tiled.
+  if (s.surface == shader::SURFACE_CYLINDER && e.setting("wrap").origin == "default") s.wrap_v = Wrap::Clamp;
+  s.green_up = e.text("green") == "gl";
+  s.unorm = e.text("encoding") == "unorm";
+  return s;
+}
+
+TaskResult bump_from_heights(gpu::Context& ctx, const io::Image& heights, int channel, const BumpSettings& s) {
+  return run_heights(ctx, plan_from_heights(ctx.profile(), heights.width, heights.height, s), heights, channel);
+}
+
+TaskResult bump_from_fields(gpu::Context& ctx, const io::Image& fields, const BumpSettings& s) {
+  return run_fields(ctx, plan_fields(ctx.profile(), fields.width, fields.height, s), fields, s);
+}
+
+std::vector<KeyDef> height_keys() {
+  return {
+      {.name = "channel",
+       .type = ValueType::Int,
+       .help = "the height map's channel holding heights (0 = first)",
+       .default_text = "0",
+       .min = 0,
+       .max = 63},
+      {.name = "height_scale",
+       .type = ValueType::Number,
+       .help = "displacement per unit of height value: D = height_scale * (h - mid_level)",
+       .default_text = "1",
+       .min = -1e9,
+       .max = 1e9,
+       .units = "world units"},
+      {.name = "mid_level",
+       .type = ValueType::Number,
+       .help = "the height value of zero displacement (does not change derivatives)",
+       .default_text = "0",
+       .min = -1e9,
+       .max = 1e9},
+  };
+}
+
 Baker bump_baker() {
-  const double inf = std::numeric_limits<double>::infinity();
   job::KindSchema schema;
   schema.kind = "bump";
   schema.summary =
       "derivative maps (dD/du, dD/dv), normal maps and displaced surfaces from a height map or a noise entry";
   schema.keys = {
-      {"input", ValueType::Input,
-       "height map: an image file, or the name of an entry (a noise entry is differentiated exactly)", ""},
-      {"channel", ValueType::Int, "the input channel holding heights (0 = first)", "0", 0, 63},
-      {"height_scale",
-       ValueType::Number,
-       "displacement per unit of input value: D = height_scale * (h - mid_level)",
-       "1",
-       -1e9,
-       1e9,
-       {},
-       1,
-       0,
-       "world units"},
-      {"mid_level", ValueType::Number, "input value of zero displacement (does not change derivatives)", "0", -1e9,
-       1e9},
-      {"filter",
-       ValueType::Enum,
-       "derivative filter: central (2nd order), central4 (4th order), sobel, scharr (2nd order + cross blur), "
-       "spectral (FFT, exact below Nyquist; periodic maps, power-of-two sizes up to 4096)",
-       "central4",
-       -inf,
-       inf,
-       {"central", "central4", "sobel", "scharr", "spectral"}},
-      {"wrap",
-       ValueType::Words,
-       "edges, for u then v: repeat (tiles), clamp (one-sided stencils), mirror; a cylinder's v defaults to clamp, "
-       "a sphere's u repeats and its v crosses the poles",
-       "repeat",
-       -inf,
-       inf,
-       {"repeat", "clamp", "mirror"},
-       2},
-      {"map",
-       ValueType::Enum,
-       "what to write: derivatives (dDdu, dDdv), normal (tangent space, R G B), object_normal, position (X Y Z of p + "
-       "D n)",
-       "derivatives",
-       -inf,
-       inf,
-       {"derivatives", "normal", "object_normal", "position"}},
-      {"surface",
-       ValueType::Enum,
-       "the surface the map displaces (docs/CONVENTIONS.md gives each parametrisation)",
-       "plane",
-       -inf,
-       inf,
-       {"plane", "sphere", "cylinder", "torus"}},
-      {"normals",
-       ValueType::Enum,
-       "exact (keeps the D n_u, D n_v terms) or Blinn's approximation (exact on a plane)",
-       "exact",
-       -inf,
-       inf,
-       {"exact", "blinn"}},
-      {"tile_size",
-       ValueType::Vector,
-       "plane: world size of the tile, L or Lu,Lv",
-       "1",
-       1e-12,
-       1e12,
-       {},
-       2,
-       std::numeric_limits<double>::quiet_NaN(),
-       "world units"},
-      {"radius",
-       ValueType::Number,
-       "sphere and cylinder radius; torus major radius",
-       "1",
-       1e-9,
-       1e12,
-       {},
-       1,
-       0,
-       "world units"},
-      {"minor_radius", ValueType::Number, "torus tube radius", "0.25", 1e-9, 1e12, {}, 1, 0, "world units"},
-      {"length",
-       ValueType::Number,
-       "cylinder length (v runs from +length/2 at the top row down)",
-       "1",
-       1e-9,
-       1e12,
-       {},
-       1,
-       0,
-       "world units"},
-      {"fold", ValueType::Bool, "add channel fold: 1 where 1 + D k <= 0, the displaced surface folding over itself",
-       "false"},
-      {"angle", ValueType::Bool, "add channel angle: degrees between Blinn's and the exact normal", "false"},
-      {"export", ValueType::String,
-       "also write the normal map as an integer image (.png, .tif), relative to output_dir; signed normals are "
-       "stored as n * 0.5 + 0.5",
-       ""},
-      {"export_bits", ValueType::Int, "bits per channel of the export: 8 or 16 (values are rounded, not truncated)",
-       "16", 8, 16},
-      {"green",
-       ValueType::Enum,
-       "normal map green: gl (+Y towards the top row) or dx (+Y towards the bottom row)",
-       "gl",
-       -inf,
-       inf,
-       {"gl", "dx"}},
-      {"encoding",
-       ValueType::Enum,
-       "normal map values: signed (n) or unorm (n * 0.5 + 0.5)",
-       "signed",
-       -inf,
-       inf,
-       {"signed", "unorm"}},
+      {.name = "input",
+       .type = ValueType::Input,
+       .help = "a height map: an image file, or the name of an entry (a noise entry is differentiated exactly)",
+       .required = true},
   };
+  for (auto& k : height_keys()) schema.keys.push_back(k);
+  const std::vector<KeyDef> own = {
+      {.name = "filter",
+       .type = ValueType::Enum,
+       .help = "derivative filter: central (2nd order), central4 (4th order), sobel, scharr (2nd order + cross blur), "
+               "spectral (FFT, exact below Nyquist; periodic maps, power-of-two sizes up to 4096)",
+       .default_text = "central4",
+       .choices = bump_filters().words()},
+      {.name = "wrap",
+       .type = ValueType::Words,
+       .help = "edges, for u then v: repeat (tiles), clamp (one-sided stencils), mirror; a cylinder's v defaults to "
+               "clamp, a sphere's u repeats and its v crosses the poles",
+       .default_text = "repeat",
+       .choices = wraps().words(),
+       .max_len = 2},
+      {.name = "map",
+       .type = ValueType::Enum,
+       .help = "what to write: derivatives (dDdu, dDdv), normal (tangent space, R G B), object_normal, position (X Y "
+               "Z of p + D n)",
+       .default_text = "derivatives",
+       .choices = bump_maps().words()},
+      {.name = "surface",
+       .type = ValueType::Enum,
+       .help = "the surface the map displaces (docs/CONVENTIONS.md gives each parametrisation)",
+       .default_text = "plane",
+       .choices = surfaces().words()},
+      {.name = "normals",
+       .type = ValueType::Enum,
+       .help = "exact (keeps the D n_u, D n_v terms) or Blinn's approximation (exact on a plane)",
+       .default_text = "exact",
+       .choices = {"exact", "blinn"}},
+      {.name = "tile_size",
+       .type = ValueType::Vector,
+       .help = "plane: world size of the tile, L or Lu,Lv",
+       .default_text = "1",
+       .min = 1e-12,
+       .max = 1e12,
+       .max_len = 2,
+       .pad = job::kRepeatLast,
+       .units = "world units"},
+      {.name = "radius",
+       .type = ValueType::Number,
+       .help = "sphere and cylinder radius; torus major radius",
+       .default_text = "1",
+       .min = 1e-9,
+       .max = 1e12,
+       .units = "world units"},
+      {.name = "minor_radius",
+       .type = ValueType::Number,
+       .help = "torus tube radius",
+       .default_text = "0.25",
+       .min = 1e-9,
+       .max = 1e12,
+       .units = "world units"},
+      {.name = "length",
+       .type = ValueType::Number,
+       .help = "cylinder length (v runs from +length/2 at the top row down)",
+       .default_text = "1",
+       .min = 1e-9,
+       .max = 1e12,
+       .units = "world units"},
+      {.name = "fold",
+       .type = ValueType::Bool,
+       .help = "add channel fold: 1 where 1 + D k <= 0, the displaced surface folding over itself",
+       .default_text = "false"},
+      {.name = "angle",
+       .type = ValueType::Bool,
+       .help = "add channel angle: degrees between Blinn's and the exact normal",
+       .default_text = "false"},
+      {.name = "green",
+       .type = ValueType::Enum,
+       .help = "normal map green: gl (+Y towards the top row) or dx (+Y towards the bottom row)",
+       .default_text = "gl",
+       .choices = {"gl", "dx"}},
+      {.name = "encoding",
+       .type = ValueType::Enum,
+       .help = "normal map values: signed (n) or unorm (n * 0.5 + 0.5)",
+       .default_text = "signed",
+       .choices = {"signed", "unorm"}},
+  };
+  schema.keys.insert(schema.keys.end(), own.begin(), own.end());
+  for (auto& k : job::export_keys("the normal map as 8- or 16-bit integers (signed normals as n * 0.5 + 0.5)", 16))
+    schema.keys.push_back(k);
   schema.validate = [](const job::Entry& e) {
     require_export_bits(e);
     if (e.has("export") && e.text("map") != "normal" && e.text("map") != "object_normal")
       throw e.key_error("export", cat("exports normal maps only; map = \"", e.text("map"),
                                       "\" holds values outside [0, 1] (keep them in the EXR)"));
-    if (e.has("input")) return;
-    if (e.pos.file.empty()) throw Error(ExitCode::BadUsage, "kiln bump needs an INPUT: a height image");
-    throw job_error(e.pos, cat("bake.", e.name, " needs input = \"...\": a height image path or the name of an entry"));
   };
   Baker b;
   b.schema = schema;
-  b.bake = bake_bump;
-  b.device_bytes = bump_device_bytes;
+  b.prepare = prepare_bump;
+  b.run = run_bump;
   b.fuses = [](const job::Entry& input) { return input.kind == "noise"; };
   return b;
 }

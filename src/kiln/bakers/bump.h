@@ -1,24 +1,30 @@
 #pragma once
-// The bump baker (SPEC section 2): derivative maps, normal maps, exact normals and displaced
-// positions of parametric surfaces, from a height map or a noise entry's analytic gradient.
-// Kernels: compute/bump.comp (difference stencils), compute/spectral_row.comp (FFT derivative),
-// compute/bump_surface.comp (normals and positions, with compute/surface.glsl).
+// The bump baker: derivative maps, normal maps, exact normals and displaced positions of
+// parametric surfaces, from a height map or a noise entry's analytic gradient (docs/CONVENTIONS.md,
+// Bump maps). Kernels: compute/bump.comp (difference stencils), compute/spectral_row.comp (FFT
+// derivative), compute/bump_surface.comp (normals and positions, with compute/surface.glsl); their
+// contract with the host: compute/bump_shared.h.
+#include "compute/bump_shared.h"
 #include "kiln/bakers/baker.h"
+#include "kiln/core/enum_table.h"
 
 namespace kiln::bakers {
 
-enum class BumpFilter { Central = 0, Central4 = 1, Sobel = 2, Scharr = 3, Spectral = 4 };
 enum class Wrap { Repeat, Clamp, Mirror };
-enum class BumpMap { Derivatives = -1, TangentNormal = 0, ObjectNormal = 1, Position = 2 };
-enum class Surface { Plane = 0, Sphere = 1, Cylinder = 2, Torus = 3 };
+
+// The words of keys filter, wrap, map and surface, with their values (compute/bump_shared.h's).
+const EnumTable<int>& bump_filters();
+const EnumTable<Wrap>& wraps();
+const EnumTable<int>& bump_maps();
+const EnumTable<int>& surfaces();
 
 struct BumpSettings {
   double height_scale = 1.0;  // world units of displacement per unit of input value
   double mid_level = 0.0;     // input value of zero displacement
-  BumpFilter filter = BumpFilter::Central4;
+  int filter = shader::FILTER_CENTRAL4;
   Wrap wrap_u = Wrap::Repeat, wrap_v = Wrap::Repeat;
-  BumpMap map = BumpMap::Derivatives;
-  Surface surface = Surface::Plane;
+  int map = shader::BUMP_MAP_DERIVATIVES;
+  int surface = shader::SURFACE_PLANE;
   double tile_u = 1.0, tile_v = 1.0;  // plane: world size of the tile
   double radius = 1.0;                // sphere, cylinder; torus: major radius
   double minor_radius = 0.25;         // torus tube
@@ -30,14 +36,17 @@ struct BumpSettings {
   bool unorm = false;                 // normals stored as n * 0.5 + 0.5
 };
 
-BumpFilter bump_filter(const std::string& name);  // "central4" -> BumpFilter::Central4, ...
 BumpSettings bump_settings(const job::Entry& e);
 Baker bump_baker();
+
+// The keys of a height map, shared with the kinds that read one (a preview's exact normals):
+// channel, height_scale, mid_level.
+std::vector<job::KeyDef> height_keys();
 
 // Row or column `r` of a map of `n` under a wrap mode (clamp returns the edge).
 int wrap_index(int r, int n, Wrap w);
 
-// Derivative map (dDdu, dDdv) of channel `channel` of a height image, by finite differences.
+// The requested map of channel `channel` of a height image, by finite (or spectral) differences.
 TaskResult bump_from_heights(gpu::Context& ctx, const io::Image& heights, int channel, const BumpSettings& s);
 // The requested map from fields D, dD/du, dD/dv (channels in that order, world units).
 TaskResult bump_from_fields(gpu::Context& ctx, const io::Image& fields, const BumpSettings& s);

@@ -19,28 +19,19 @@ namespace kiln::bakers {
 using job::KeyDef;
 using job::ValueType;
 
+const EnumTable<CubeLayout>& cube_layouts() {
+  static const EnumTable<CubeLayout> table = {{"faces", CubeLayout::Faces},
+                                              {"hcross", CubeLayout::HCross},
+                                              {"vcross", CubeLayout::VCross},
+                                              {"strip", CubeLayout::Strip},
+                                              {"openexr", CubeLayout::OpenExr}};
+  return table;
+}
+
 namespace {
 
-constexpr int kInputBindings = 4;  // compute/envmap.comp src0..src3
-constexpr int kMaxTapsPerAxis = 16;
-
-const char* layout_name(CubeLayout l) {
-  switch (l) {
-    case CubeLayout::Faces: return "faces";
-    case CubeLayout::HCross: return "hcross";
-    case CubeLayout::VCross: return "vcross";
-    case CubeLayout::Strip: return "strip";
-    default: return "openexr";
-  }
-}
-
-CubeLayout layout_of(const std::string& name) {
-  return name == "faces"     ? CubeLayout::Faces
-         : name == "vcross"  ? CubeLayout::VCross
-         : name == "strip"   ? CubeLayout::Strip
-         : name == "openexr" ? CubeLayout::OpenExr
-                             : CubeLayout::HCross;
-}
+std::string layout_name(CubeLayout l) { return std::string(cube_layouts().word(l)); }
+CubeLayout layout_of(const std::string& name) { return cube_layouts().value(name); }
 
 // Texels that cover the sphere once, for comparing resolutions (a sphere map uses its disc).
 double texels_on_sphere(const EnvLayout& l) {
@@ -110,111 +101,141 @@ EnvLayout sphere_layout(int size) {
 
 int auto_taps_per_axis(const EnvLayout& from, const EnvLayout& to) {
   const double ratio = std::sqrt(texels_on_sphere(from) / texels_on_sphere(to));
-  return std::clamp(static_cast<int>(std::lround(ratio)), 1, kMaxTapsPerAxis);
+  return std::clamp(static_cast<int>(std::lround(ratio)), 1, shader::ENVMAP_MAX_TAPS);
 }
 
-EnvmapResult convert_envmap(gpu::Context& ctx, const io::Image& input, const EnvLayout& from, const EnvLayout& to,
-                            const EnvmapOptions& options) {
-  const int nc = static_cast<int>(input.channel_count());
-  if (nc < 1 || nc > 4)
-    throw Error(ExitCode::InvalidInput, cat("an environment map has 1 to 4 channels; this one has ", nc));
-  if (input.width != from.width || input.height != from.height)
-    throw Error(ExitCode::InvalidInput,
-                cat("internal: a ", input.width, "x", input.height, " image read as ", from.describe()));
+ConversionPlan plan_conversion(const gpu::DeviceProfile& device, const EnvLayout& from, const EnvLayout& to,
+                               int channels, const EnvmapOptions& options) {
+  if (channels < 1 || channels > 4)
+    throw Error(ExitCode::InvalidInput, cat("an environment map has 1 to 4 channels; this one has ", channels));
+  ConversionPlan p;
+  p.from = from;
+  p.to = to;
+  p.channels = channels;
+  p.options = options;
+  p.taps_per_axis = options.taps_per_axis > 0 ? options.taps_per_axis : auto_taps_per_axis(from, to);
   // The input in up to four texel buffers of 2^shift elements: vec4 texels for four channels
   // (one fetch each), else single floats. Imported in place, one buffer may span the input up to
   // the texel-buffer limit (lavapipe: 2^27 texels); buffers of kiln's own stay within one
   // storage-buffer range. One binding is much faster: lavapipe runs every branch of the choice.
-  const auto& limits = ctx.info().limits;
-  const std::uint64_t element_words = nc == 4 ? 4 : 1, element_bytes = 4 * element_words;
-  const std::uint64_t elements = std::uint64_t(input.width) * input.height * nc / element_words;
+  const auto& limits = device.limits;
+  const std::uint64_t element_bytes = 4 * p.element_words();
+  const std::uint64_t elements = p.elements();
   const std::uint64_t input_bytes = elements * element_bytes;
-  void* src = const_cast<float*>(input.pixels.data());
-  std::unique_ptr<gpu::HostImport> import;
-  if (gpu::HostImport::possible(ctx, src, input_bytes))
-    import = std::make_unique<gpu::HostImport>(ctx, src, input_bytes);
-  const std::uint64_t most = import ? limits.max_texel_buffer_elements
-                                    : std::min<std::uint64_t>(limits.max_texel_buffer_elements,
-                                                              limits.max_storage_buffer_range / element_bytes);
-  int shift = 0;
-  while ((std::uint64_t(2) << shift) <= most) ++shift;
-  const std::uint64_t per_binding = std::uint64_t(1) << shift;
-  const int bindings = static_cast<int>((elements + per_binding - 1) / per_binding);
-  if (bindings > kInputBindings || elements >= (std::uint64_t(1) << 31))
-    throw Error(ExitCode::Unsupported,
-                cat("a ", input.width, "x", input.height, "x", nc, " input (", human_bytes(double(input_bytes)),
-                    ") exceeds what this device reads in one pass: ", kInputBindings, " texel buffers of ",
-                    human_bytes(double(per_binding * element_bytes)), "; split or downsample it first"));
-  std::vector<gpu::Buffer> sources;
-  for (int b = 0; b < bindings; ++b) {
-    const std::uint64_t first = b * per_binding, count = std::min(per_binding, elements - first);
-    if (import) {
-      sources.emplace_back(ctx, *import, first * element_bytes, count * element_bytes);
-    } else {
-      sources.emplace_back(ctx, count * element_bytes, "environment input", false);
-      std::memcpy(sources.back().data(), input.pixels.data() + first * element_words, count * element_bytes);
+  p.import = gpu::HostImport::possible(device, input_bytes);
+  const std::uint64_t most = p.import ? limits.max_texel_buffer_elements
+                                      : std::min<std::uint64_t>(limits.max_texel_buffer_elements,
+                                                                limits.max_storage_buffer_range / element_bytes);
+  while ((std::uint64_t(2) << p.shift) <= most) ++p.shift;
+  const std::uint64_t per_binding = std::uint64_t(1) << p.shift;
+  p.bindings = static_cast<int>((elements + per_binding - 1) / per_binding);
+  if (p.bindings > shader::ENVMAP_INPUT_BINDINGS || elements >= (std::uint64_t(1) << 31))
+    throw Error(
+        ExitCode::Unsupported,
+        cat("a ", from.width, "x", from.height, "x", channels, " input (", human_bytes(double(input_bytes)),
+            ") exceeds what this device reads in one pass: ", shader::ENVMAP_INPUT_BINDINGS, " texel buffers of ",
+            human_bytes(double(per_binding * element_bytes)), "; split or downsample it first"));
+  p.params = p.buffers.add("envmap parameters", sizeof(shader::EnvmapParams), gpu::Memory::Upload);
+  if (p.import) {
+    const std::uint64_t a = device.host_import_alignment;
+    p.buffers.reserve((input_bytes + a - 1) / a * a);
+  } else {
+    for (int b = 0; b < p.bindings; ++b) {
+      const std::uint64_t first = b * per_binding, count = std::min(per_binding, elements - first);
+      p.sources.push_back(p.buffers.add("environment input", count * element_bytes, gpu::Memory::Upload));
     }
   }
+  p.buffers.set_result(
+      gpu::plan_bands(device.limits, device.band_bytes, std::uint64_t(to.width) * channels * 4, to.height),
+      "environment band");
+  return p;
+}
 
-  struct Params {
-    std::int32_t src_faces[6][4], dst_faces[6][4];
-    std::int32_t src_size[4], dst_size[4];
-    float turn[3][4];
-  };
-  gpu::Buffer uniforms(ctx, sizeof(Params), "envmap parameters", false);
-  Params p{};
-  for (int f = 0; f < 6; ++f) {
-    const FacePlace& s = from.faces[f];
-    const FacePlace& d = to.faces[f];
-    std::int32_t sp[4] = {s.x, s.y, s.rotated, s.present}, dp[4] = {d.x, d.y, d.rotated, d.present};
-    std::memcpy(p.src_faces[f], sp, sizeof sp);
-    std::memcpy(p.dst_faces[f], dp, sizeof dp);
-  }
+EnvmapResult run_conversion(gpu::Context& ctx, const ConversionPlan& p, const io::Image& input) {
+  const int nc = p.channels;
+  const EnvLayout &from = p.from, &to = p.to;
+  if (input.width != from.width || input.height != from.height || int(input.channel_count()) != nc)
+    throw Error(ExitCode::InvalidInput,
+                cat("internal: a ", input.width, "x", input.height, " image read as ", from.describe()));
   EnvmapResult result;
-  result.taps_per_axis = options.taps_per_axis > 0 ? options.taps_per_axis : auto_taps_per_axis(from, to);
-  const std::int32_t src_size[4] = {from.width, from.height, from.face, shift};
-  const std::int32_t dst_size[4] = {to.width, to.height, to.face, 0};
-  std::memcpy(p.src_size, src_size, sizeof src_size);
-  std::memcpy(p.dst_size, dst_size, sizeof dst_size);
-  // Output direction d shows the input at M R(-rotate) d: R turns longitude about +y, M mirrors x.
-  const double a = -options.rotate_degrees * 3.14159265358979323846 / 180.0, m = options.mirror ? -1.0 : 1.0;
-  const double turn[3][3] = {{m * std::cos(a), 0, m * std::sin(a)}, {0, 1, 0}, {-std::sin(a), 0, std::cos(a)}};
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) p.turn[r][c] = float(turn[r][c]);
-  std::memcpy(uniforms.data(), &p, sizeof p);
-
+  result.taps_per_axis = p.taps_per_axis;
   io::Image& out = result.image;
   out.width = to.width;
   out.height = to.height;
   out.channels = input.channels;
   out.pixels.resize(std::size_t(to.width) * to.height * nc);
-  const std::uint64_t row_bytes = std::uint64_t(to.width) * nc * 4;
-  gpu::ResultBands bands(ctx, out.pixels.data(), row_bytes, to.height, "environment band");
+  gpu::Workspace ws(ctx, p.buffers, out.pixels.data());
+
+  const std::uint64_t element_words = p.element_words(), element_bytes = 4 * element_words;
+  const std::uint64_t elements = p.elements(), per_binding = std::uint64_t(1) << p.shift;
+  void* src = const_cast<float*>(input.pixels.data());
+  std::unique_ptr<gpu::HostImport> import;
+  std::vector<gpu::Buffer> imported;
+  if (p.import) {
+    if (!gpu::HostImport::possible(ctx, src, elements * element_bytes))
+      throw Error(ExitCode::DeviceFailure, "internal: an environment planned to be imported is not aligned for it");
+    import = std::make_unique<gpu::HostImport>(ctx, src, elements * element_bytes);
+  }
+  std::vector<const gpu::Buffer*> sources;
+  for (int b = 0; b < p.bindings; ++b) {
+    const std::uint64_t first = b * per_binding, count = std::min(per_binding, elements - first);
+    if (import) {
+      imported.emplace_back(ctx, *import, first * element_bytes, count * element_bytes);
+    } else {
+      ws.upload(p.sources[b], input.pixels.data() + first * element_words, count * element_bytes);
+    }
+  }
+  for (int b = 0; b < p.bindings; ++b) sources.push_back(import ? &imported[b] : &ws[p.sources[b]]);
+
+  shader::EnvmapParams params{};
+  for (int f = 0; f < 6; ++f) {
+    const FacePlace& s = from.faces[f];
+    const FacePlace& d = to.faces[f];
+    params.src_faces[f] = {s.x, s.y, s.rotated, s.present};
+    params.dst_faces[f] = {d.x, d.y, d.rotated, d.present};
+  }
+  params.src_size = {from.width, from.height, from.face, p.shift};
+  params.dst_size = {to.width, to.height, to.face, 0};
+  // Output direction d shows the input at M R(-rotate) d: R turns longitude about +y, M mirrors x.
+  const EnvmapOptions& options = p.options;
+  const double a = -options.rotate_degrees * 3.14159265358979323846 / 180.0, m = options.mirror ? -1.0 : 1.0;
+  const double turn[3][3] = {{m * std::cos(a), 0, m * std::sin(a)}, {0, 1, 0}, {-std::sin(a), 0, std::cos(a)}};
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) params.turn[r][c] = float(turn[r][c]);
+  ws.upload(p.params, &params, sizeof params);
 
   using gpu::Binding;
   const Binding texels = nc == 4 ? Binding::Vec4Texels : Binding::FloatTexels;
-  gpu::ComputePipeline pipeline(ctx, {"envmap",
-                                      {Binding::Uniform, texels, texels, texels, texels, Binding::Storage},
-                                      8,
-                                      {static_cast<std::uint32_t>(from.mapping), static_cast<std::uint32_t>(to.mapping),
-                                       static_cast<std::uint32_t>(nc), static_cast<std::uint32_t>(bindings),
-                                       static_cast<std::uint32_t>(result.taps_per_axis)}});
+  const gpu::KernelDesc<shader::EnvmapPush> desc = {
+      "envmap", {Binding::Uniform, texels, texels, texels, texels, Binding::Storage}, shader::ENVMAP_GROUP_SIZE};
+  const gpu::Kernel<shader::EnvmapPush> kernel(ctx, desc,
+                                               gpu::Specialization()
+                                                   .set(shader::ENVMAP_SPEC_SRC_MAP, int(from.mapping))
+                                                   .set(shader::ENVMAP_SPEC_DST_MAP, int(to.mapping))
+                                                   .set(shader::ENVMAP_SPEC_CHANNELS, nc)
+                                                   .set(shader::ENVMAP_SPEC_SRC_BINDINGS, p.bindings)
+                                                   .set(shader::ENVMAP_SPEC_TAPS, p.taps_per_axis));
+  const gpu::BandLayout& bands = ws.bands();
   gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(bands.count()));
   for (int b = 0; b < bands.count(); ++b) {
-    const std::int32_t push[2] = {b * bands.rows_per_band(),
-                                  std::min(bands.rows_per_band(), to.height - b * bands.rows_per_band())};
-    const gpu::Buffer* bind[] = {&uniforms,
-                                 &sources[0],
-                                 &sources[std::min(1, bindings - 1)],
-                                 &sources[std::min(2, bindings - 1)],
-                                 &sources[std::min(3, bindings - 1)],
-                                 &bands.band(b)};
-    rec.dispatch(pipeline, bind, push, sizeof push, static_cast<std::uint32_t>((to.width + 63) / 64),
-                 static_cast<std::uint32_t>(push[1]));
+    const shader::EnvmapPush push = {bands.first_row(b), bands.rows_in(b)};
+    // Bindings the input does not fill repeat its last buffer.
+    const gpu::Buffer* bind[] = {&ws[p.params],
+                                 sources[0],
+                                 sources[std::min(1, p.bindings - 1)],
+                                 sources[std::min(2, p.bindings - 1)],
+                                 sources[std::min(3, p.bindings - 1)],
+                                 &ws.result_band(b)};
+    rec.dispatch(kernel, bind, push, static_cast<std::uint32_t>(to.width), static_cast<std::uint32_t>(push.rows));
   }
   result.gpu_ms = rec.submit_and_wait();
-  bands.finish();
+  ws.finish();
   return result;
+}
+
+EnvmapResult convert_envmap(gpu::Context& ctx, const io::Image& input, const EnvLayout& from, const EnvLayout& to,
+                            const EnvmapOptions& options) {
+  return run_conversion(ctx, plan_conversion(ctx.profile(), from, to, int(input.channel_count()), options), input);
 }
 
 namespace {
@@ -317,7 +338,7 @@ EnvLayout input_layout(const job::Entry& e, int w, int h, const std::string& env
 
 CubeLayout output_cube_layout(const job::Entry& e) {
   if (e.has("layout")) return layout_of(e.text("layout"));
-  if (e.has("output") && e.text("output").find(job::kFacePlaceholder) != std::string::npos) return CubeLayout::Faces;
+  if (e.has("output") && job::holds(e.text("output"), job::kFacePlaceholder)) return CubeLayout::Faces;
   return e.text("convention") == "openexr" ? CubeLayout::OpenExr : CubeLayout::HCross;
 }
 
@@ -378,31 +399,32 @@ io::Image read_faces(const std::vector<std::filesystem::path>& files) {
 
 }  // namespace
 
-EnvSource read_environment(const job::Entry& e, std::string_view key, const BakeInputs& in, const Log& log) {
+EnvLayout environment_layout(const job::Entry& e, const InputInfo& input, const Log& log) {
+  const int w = input.shape.width, h = input.shape.height;
+  if (input.producer)
+    return input.producer->kind == "envmap" ? produced_layout(*input.producer, w, h)
+                                            : input_layout(e, w, h, "", false, input.what, log);
+  const bool stacked = input.files.size() == 6;
+  if (stacked && w * 6 != h) bad_input(input.files[0].string(), cat("is ", w, "x", h / 6, ": cube faces are square"));
+  return input_layout(e, w, h, input.envmap, stacked, input.what, log);
+}
+
+EnvSource read_environment(const job::Entry& e, std::string_view key, const BakeInputs& in) {
   EnvSource src;
   const std::string& source = e.text(key);
   if (auto r = in.entries.find(source); r != in.entries.end()) {
     src.entry_image = &r->second->image;
     src.what = cat("bake.", source);
-    const job::Entry* producer = in.job->find(source);
-    const int w = src.image().width, h = src.image().height;
-    if (producer->kind == "envmap")
-      src.layout = produced_layout(*producer, w, h);
-    else
-      src.layout = input_layout(e, w, h, "", false, src.what, log);
     return src;
   }
   const auto files = in.job->input_files(e, key);
-  std::string envmap;
   if (files.size() == 6) {
     src.owned = read_faces(files);
     src.what = in.job->input_path(e, key).string();
   } else {
     src.owned = io::read_image(files[0]);
     src.what = files[0].string();
-    envmap = io::read_exr_envmap(files[0]);
   }
-  src.layout = input_layout(e, src.owned.width, src.owned.height, envmap, files.size() == 6, src.what, log);
   return src;
 }
 
@@ -417,7 +439,7 @@ std::string joined(const std::vector<std::string>& words) {
 const char* axes_of(EnvMapping m) {
   switch (m) {
     case EnvMapping::LatLong:
-      return "lat-long (SPEC section 3, GL frame, +y up): column centre u = (i + 0.5) / W = atan2(x, z) / 2pi + 1/2, "
+      return "lat-long, convention gl (GL frame, +y up): column centre u = (i + 0.5) / W = atan2(x, z) / 2pi + 1/2, "
              "row centre (j + 0.5) / H = acos(y) / pi (row 0 at the zenith)";
     case EnvMapping::LatLongOpenExr:
       return "lat-long, OpenEXR LatLongMap: pixel i at longitude -2pi (i / (W-1) - 1/2), row j at latitude "
@@ -428,23 +450,47 @@ const char* axes_of(EnvMapping m) {
     case EnvMapping::Sphere:
       return "sphere map (GL_SPHERE_MAP) seen from +z: s = (i + 0.5) / N rightwards, t = 1 - (j + 0.5) / N upwards "
              "(row 0 at the top); outside the unit disc 0";
-    default: return "cube, GL faces (SPEC section 3): s rightwards, t down the rows, texel centres at (2i + 1) / N - 1";
+    default:
+      return "cube, GL faces (docs/CONVENTIONS.md's face table): s rightwards, t down the rows, texel centres at "
+             "(2i + 1) / N - 1";
   }
 }
 
-TaskResult bake_envmap(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in, const Log& log) {
-  const EnvSource src = read_environment(e, "input", in, log);
-  require_finite(src.image(), -1, src.what,
-                 "an environment map must be finite (kiln never clamps, and cannot filter "
-                 "NaN or infinity)");
-  const EnvLayout to = output_layout(e, src.layout);
+EnvmapOptions envmap_options(const job::Entry& e) {
   EnvmapOptions options;
   if (e.setting("samples").value.text.empty())
     options.taps_per_axis = static_cast<int>(std::lround(std::sqrt(e.number("samples"))));
   options.rotate_degrees = e.number("rotate");
   options.mirror = e.flag("mirror");
-  EnvmapResult r = convert_envmap(ctx, src.image(), src.layout, to, options);
+  return options;
+}
 
+struct EnvmapPlan {
+  ConversionPlan conversion;
+};
+
+BakePlan prepare_envmap(const job::Entry& e, const PlanInputs& in) {
+  const InputInfo input = in.input(e, "input");
+  const EnvLayout from = environment_layout(e, input, in.log);
+  const EnvLayout to = output_layout(e, from);
+  EnvmapPlan plan{plan_conversion(in.device, from, to, int(input.shape.channels.size()), envmap_options(e))};
+  BakePlan out;
+  out.result = {to.width, to.height, input.shape.channels};
+  out.phases = {plan.conversion.buffers};
+  if (to.mapping == EnvMapping::Cube && to.cube == CubeLayout::Faces)
+    for (int f = 0; f < 6; ++f) out.parts.push_back({f * to.face, to.face});
+  out.detail = std::move(plan);
+  return out;
+}
+
+TaskResult run_envmap(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked, const BakeInputs& in, const Log&) {
+  const ConversionPlan& plan = std::any_cast<const EnvmapPlan&>(baked.detail).conversion;
+  const EnvSource src = read_environment(e, "input", in);
+  require_finite(src.image(), -1, src.what,
+                 "an environment map must be finite (kiln never clamps, and cannot filter "
+                 "NaN or infinity)");
+  EnvmapResult r = run_conversion(ctx, plan, src.image());
+  const EnvLayout &from = plan.from, &to = plan.to;
   TaskResult result;
   result.gpu_ms = r.gpu_ms;
   result.header = {
@@ -452,135 +498,106 @@ TaskResult bake_envmap(gpu::Context& ctx, const job::Entry& e, const BakeInputs&
       {"kiln:envmap", to.describe()},
       {"kiln:channels",
        cat(joined(src.image().channels), ": the input's channels resampled, values as given (never clamped)")},
-      {"kiln:source", cat(src.layout.describe(), " from ", e.text("input"), "; ", r.taps_per_axis, "x", r.taps_per_axis,
-                          " taps per texel, solid-angle weighted; rotate ", format_double(options.rotate_degrees),
-                          " degrees", options.mirror ? ", mirrored" : "")}};
+      {"kiln:source", cat(from.describe(), " from ", e.text("input"), "; ", r.taps_per_axis, "x", r.taps_per_axis,
+                          " taps per texel, solid-angle weighted; rotate ", format_double(plan.options.rotate_degrees),
+                          " degrees", plan.options.mirror ? ", mirrored" : "")}};
   if (to.mapping == EnvMapping::CubeOpenExr) result.envmap = "cube";
   if (to.mapping == EnvMapping::LatLongOpenExr) result.envmap = "latlong";
-  if (to.mapping == EnvMapping::Cube && to.cube == CubeLayout::Faces) {
-    result.placeholder = std::string(job::kFacePlaceholder);
-    for (int f = 0; f < 6; ++f) result.parts.push_back({job::kFaceNames[f], f * to.face, to.face});
-  }
   if (e.has("export")) result.export_image = io::display_image(r.image, {});  // clamped, sRGB
   result.image = std::move(r.image);
   return result;
 }
 
-// Device memory: the input (when it cannot be imported in place) and the output.
-std::uint64_t envmap_device_bytes(const job::Entry& e, const job::Job& job) {
-  if (job.find(e.text("input"))) return 0;  // sized when baked; buffers check the budget then
-  const auto files = job.input_files(e, "input");
-  auto [w, h] = io::image_size(files[0]);
-  if (files.size() == 6) h *= 6;
-  const std::uint64_t in_bytes = std::uint64_t(w) * h * 16;
-  try {
-    Log quiet;
-    quiet.level = Verbosity::Quiet;
-    EnvLayout from = input_layout(e, w, h, files.size() == 6 ? "" : io::read_exr_envmap(files[0]), files.size() == 6,
-                                  files[0].string(), quiet);
-    EnvLayout to = output_layout(e, from);
-    return in_bytes + std::uint64_t(to.width) * to.height * 16;
-  } catch (const Error&) {
-    return in_bytes;  // a bad input is reported by the bake itself, with its reason
-  }
-}
-
 }  // namespace
 
+std::vector<KeyDef> environment_keys() {
+  return {
+      {.name = "input",
+       .type = ValueType::Input,
+       .help = "an environment map: an image file (lat-long, any cube layout, sphere map; a path with {face} reads "
+               "six face files px nx py ny pz nz) or an entry",
+       .required = true},
+      {.name = "convention",
+       .type = ValueType::Enum,
+       .help = "lat-long maps read and written: gl (the GL cube frame: the faces cmft, filament and py360convert "
+               "make) or openexr (OpenEXR's LatLongMap, as exrenvmap and Blender read it)",
+       .default_text = "gl",
+       .choices = {"gl", "openexr"}},
+      {.name = "rotate",
+       .type = ValueType::Number,
+       .help = "turn the environment about the up axis (+y); content moves towards +longitude, rightwards in a gl "
+               "lat-long",
+       .default_text = "0",
+       .min = -36000,
+       .max = 36000,
+       .units = "degrees"},
+  };
+}
+
 Baker envmap_baker() {
-  const double inf = std::numeric_limits<double>::infinity();
   job::KindSchema schema;
   schema.kind = "envmap";
   schema.summary = "environment maps: lat-long to cube (faces, crosses, strip, OpenEXR) or sphere map, and back";
-  schema.keys = {
-      {"input", ValueType::Input,
-       "the map to convert: an image file (a path with {face} reads six face files px nx py ny pz nz), or an entry",
-       ""},
-      {"from",
-       ValueType::Enum,
-       "what the input is: auto (its OpenEXR envmap attribute, {face} in its path, else its shape: lat-long 2:1, "
-       "hcross 4:3, vcross 3:4, strip 6:1, openexr cube 1:6, sphere map 1:1), latlong, cube or sphere",
-       "auto",
-       -inf,
-       inf,
-       {"auto", "latlong", "cube", "sphere"}},
-      {"input_layout",
-       ValueType::Enum,
-       "the input cube's layout: auto (by its shape), hcross, vcross, strip, openexr",
-       "auto",
-       -inf,
-       inf,
-       {"auto", "hcross", "vcross", "strip", "openexr"}},
-      {"to",
-       ValueType::Enum,
-       "what to write: cube, sphere (OpenGL sphere map seen from +z) or latlong",
-       "cube",
-       -inf,
-       inf,
-       {"cube", "sphere", "latlong"}},
-      {"layout",
-       ValueType::Enum,
-       "the output cube's layout: faces (six files: {face} in the output path becomes px nx py ny pz nz), hcross, "
-       "vcross (-Z turned half a turn), strip (6x1, +X to -Z), openexr (N x 6N, envmap = cube, OpenEXR's "
-       "orientation); default: faces if the output holds {face}, openexr under convention = openexr, else hcross",
-       "",
-       -inf,
-       inf,
-       {"faces", "hcross", "vcross", "strip", "openexr"}},
-      {"convention",
-       ValueType::Enum,
-       "lat-long maps read and written: gl (SPEC's formula in the GL cube frame: the faces cmft, filament and "
-       "py360convert make) or openexr (OpenEXR's LatLongMap, as exrenvmap and Blender read it)",
-       "gl",
-       -inf,
-       inf,
-       {"gl", "openexr"}},
-      {"size",
-       ValueType::Size,
-       "output size: the cube's face N; the lat-long's width N (height N/2) or W,H; the sphere map's N. Default: the "
-       "input's resolution (a W-wide lat-long, W/4 faces and a W/2 sphere map match)",
-       "",
-       1,
-       32768,
-       {},
-       1,
-       0,
-       "texels"},
-      {"samples",
-       ValueType::WordOrInt,
-       "taps per output texel, a square (1, 4, 9, ..., 256), averaged over its footprint with solid-angle weights; "
-       "auto: 1 when the output is about as fine as the input, more when it is coarser",
-       "auto",
-       1,
-       256,
-       {"auto"}},
-      {"rotate",
-       ValueType::Number,
-       "turn the environment about the up axis (+y); content moves towards +longitude, rightwards in a gl lat-long",
-       "0",
-       -36000,
-       36000,
-       {},
-       1,
-       0,
-       "degrees"},
-      {"mirror", ValueType::Bool, "mirror the environment left-right (x -> -x in the GL frame), after the rotation",
-       "false"},
-      {"allow_aspect", ValueType::Bool,
-       "accept a lat-long input or size that is not 2:1 (rows still span pole to pole, columns a full turn)", "false"},
-      {"export", ValueType::String,
-       "also write a preview (.png, .tif) of the output, relative to output_dir: clamped to [0, 1] and sRGB-encoded "
-       "(the EXR keeps every value)",
-       ""},
-      {"export_bits", ValueType::Int, "bits per channel of the export: 8 or 16", "8", 8, 16},
+  schema.keys = environment_keys();
+  std::vector<std::string> input_layouts = {"auto"};
+  for (const auto& w : cube_layouts().words())
+    if (w != "faces") input_layouts.push_back(w);
+  const std::vector<KeyDef> own = {
+      {.name = "from",
+       .type = ValueType::Enum,
+       .help = "what the input is: auto (its OpenEXR envmap attribute, {face} in its path, else its shape: lat-long "
+               "2:1, hcross 4:3, vcross 3:4, strip 6:1, openexr cube 1:6, sphere map 1:1), latlong, cube or sphere",
+       .default_text = "auto",
+       .choices = {"auto", "latlong", "cube", "sphere"}},
+      {.name = "input_layout",
+       .type = ValueType::Enum,
+       .help = "the input cube's layout: auto (by its shape), hcross, vcross, strip, openexr",
+       .default_text = "auto",
+       .choices = input_layouts},
+      {.name = "to",
+       .type = ValueType::Enum,
+       .help = "what to write: cube, sphere (OpenGL sphere map seen from +z) or latlong",
+       .default_text = "cube",
+       .choices = {"cube", "sphere", "latlong"}},
+      {.name = "layout",
+       .type = ValueType::Enum,
+       .help = "the output cube's layout: faces (six files: {face} in the output path becomes px nx py ny pz nz), "
+               "hcross, vcross (-Z turned half a turn), strip (6x1, +X to -Z), openexr (N x 6N, envmap = cube, "
+               "OpenEXR's orientation); default: faces if the output holds {face}, openexr under convention = "
+               "openexr, else hcross",
+       .choices = cube_layouts().words()},
+      {.name = "size",
+       .type = ValueType::Size,
+       .help = "output size: the cube's face N; the lat-long's width N (height N/2) or W,H; the sphere map's N. "
+               "Default: the input's resolution (a W-wide lat-long, W/4 faces and a W/2 sphere map match)",
+       .min = 1,
+       .max = 32768,
+       .units = "texels"},
+      {.name = "samples",
+       .type = ValueType::WordOrInt,
+       .help = "taps per output texel, a square (1, 4, 9, ..., 256), averaged over its footprint with solid-angle "
+               "weights; auto: 1 when the output is about as fine as the input, more when it is coarser",
+       .default_text = "auto",
+       .min = 1,
+       .max = shader::ENVMAP_MAX_TAPS * shader::ENVMAP_MAX_TAPS,
+       .choices = {"auto"}},
+      {.name = "mirror",
+       .type = ValueType::Bool,
+       .help = "mirror the environment left-right (x -> -x in the GL frame), after the rotation",
+       .default_text = "false"},
+      {.name = "allow_aspect",
+       .type = ValueType::Bool,
+       .help = "accept a lat-long input or size that is not 2:1 (rows still span pole to pole, columns a full turn)",
+       .default_text = "false"},
   };
+  schema.keys.insert(schema.keys.end(), own.begin(), own.end());
+  for (auto& k : job::export_keys("a preview of the output, clamped to [0, 1] and sRGB-encoded (the EXR keeps every "
+                                  "value)",
+                                  8))
+    schema.keys.push_back(k);
   schema.validate = [](const job::Entry& e) {
-    if (!e.has("input")) {
-      if (e.pos.file.empty()) throw Error(ExitCode::BadUsage, "kiln envmap needs an INPUT: an environment map image");
-      throw job_error(e.pos, cat("bake.", e.name, " needs input = \"...\": an environment map image or an entry"));
-    }
     require_export_bits(e);
-    if (e.has("export") && e.text("export").find(job::kFacePlaceholder) != std::string::npos)
+    if (e.has("export") && job::holds(e.text("export"), job::kFacePlaceholder))
       throw e.key_error("export", "is one preview of the whole output (faces stacked, +X first); it takes no {face}");
     if (e.setting("samples").value.text.empty()) {
       const long long n = e.integer("samples");
@@ -592,7 +609,7 @@ Baker envmap_baker() {
     }
     const std::string& to = e.text("to");
     if (e.has("layout") && to != "cube") throw e.key_error("layout", cat("lays out cube faces, but to = \"", to, "\""));
-    const bool face_files = e.has("output") && e.text("output").find(job::kFacePlaceholder) != std::string::npos;
+    const bool face_files = e.has("output") && job::holds(e.text("output"), job::kFacePlaceholder);
     if (face_files && (to != "cube" || output_cube_layout(e) != CubeLayout::Faces))
       throw e.key_error("output",
                         cat("holds {face}, which only layout = \"faces\" fills (to = \"", to, "\"",
@@ -615,14 +632,14 @@ Baker envmap_baker() {
   };
   Baker b;
   b.schema = schema;
-  b.bake = bake_envmap;
-  b.device_bytes = envmap_device_bytes;
-  b.parts = [](const job::Entry& e) {
-    std::vector<std::string> faces;
-    if (e.has("output") && e.text("output").find(job::kFacePlaceholder) != std::string::npos)
-      faces.assign(std::begin(job::kFaceNames), std::end(job::kFaceNames));
+  b.outputs = [](const job::Entry& e) {
+    if (!e.has("output") || !job::holds(e.text("output"), job::kFacePlaceholder)) return job::OutputSet{{}};
+    job::OutputSet faces;
+    for (const char* face : job::kFaceNames) faces.push_back({{{job::kFacePlaceholder, face}}});
     return faces;
   };
+  b.prepare = prepare_envmap;
+  b.run = run_envmap;
   return b;
 }
 

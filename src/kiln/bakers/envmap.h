@@ -1,10 +1,13 @@
 #pragma once
 // Environment maps: lat-long, cube (five layouts) and sphere maps, each converted into any other
-// by compute/envmap.comp. SPEC section 3; docs/CONVENTIONS.md draws every convention.
+// by compute/envmap.comp (contract: compute/envmap_shared.h). docs/CONVENTIONS.md draws every
+// convention.
 #include <array>
 #include <string>
 
+#include "compute/envmap_shared.h"
 #include "kiln/bakers/baker.h"
+#include "kiln/core/enum_table.h"
 #include "kiln/io/image.h"
 
 namespace kiln::gpu {
@@ -13,12 +16,20 @@ class Context;
 
 namespace kiln::bakers {
 
-// The parametrisations, numbered as compute/envmap.glsl numbers them.
-enum class EnvMapping { LatLong = 0, LatLongOpenExr = 1, Cube = 2, CubeOpenExr = 3, Sphere = 4 };
+// The parametrisations, with the kernel's numbers.
+enum class EnvMapping {
+  LatLong = shader::MAP_LATLONG,
+  LatLongOpenExr = shader::MAP_LATLONG_OPENEXR,
+  Cube = shader::MAP_CUBE,
+  CubeOpenExr = shader::MAP_CUBE_OPENEXR,
+  Sphere = shader::MAP_SPHERE,
+};
 
 // How a cube's faces lie in one image. Faces: six files, held in memory as a stack N x 6N,
 // +X at the top to -Z at the bottom, each in GL orientation.
 enum class CubeLayout { Faces, HCross, VCross, Strip, OpenExr };
+// Keys layout and input_layout: "faces", "hcross", "vcross", "strip", "openexr".
+const EnumTable<CubeLayout>& cube_layouts();
 
 struct FacePlace {  // a face's N x N square in the image, in texels
   int x = 0, y = 0;
@@ -57,21 +68,45 @@ struct EnvmapResult {
   int taps_per_axis = 1;
 };
 
+// A conversion's plan: the layouts, the taps, and the buffers (the input imported in place where
+// the device can, else copied into up to ENVMAP_INPUT_BINDINGS buffers).
+struct ConversionPlan {
+  EnvLayout from, to;
+  int channels = 4;
+  EnvmapOptions options;
+  int taps_per_axis = 1;
+  gpu::BufferList buffers;
+  gpu::BufferList::Id params = 0;
+  std::vector<gpu::BufferList::Id> sources;  // copies of the input, when it is not imported
+  bool import = false;
+  int shift = 0, bindings = 1;  // the input's elements per binding (2^shift), and bindings used
+  std::uint64_t element_words() const { return channels == 4 ? 4 : 1; }
+  std::uint64_t elements() const { return std::uint64_t(from.width) * from.height * channels / element_words(); }
+};
+ConversionPlan plan_conversion(const gpu::DeviceProfile& device, const EnvLayout& from, const EnvLayout& to,
+                               int channels, const EnvmapOptions& options);
+EnvmapResult run_conversion(gpu::Context& ctx, const ConversionPlan& plan, const io::Image& input);
+
 // Resamples `input`, laid out as `from`, into a new image laid out as `to` (same channels, 1 to 4).
 EnvmapResult convert_envmap(gpu::Context& ctx, const io::Image& input, const EnvLayout& from, const EnvLayout& to,
                             const EnvmapOptions& options);
 
-// An environment map named by an Input key: an entry's result, or a file (six files where its path
-// holds {face}), with what it is: from its producer, or the file's OpenEXR envmap attribute, {face}
-// and its shape, as the entry's keys from, input_layout, convention and allow_aspect refine it.
+// What the environment an Input key names is, from its producer, or the file's OpenEXR envmap
+// attribute, {face} and its shape, as the entry's keys from, input_layout, convention and
+// allow_aspect refine it. Throws (exit 3) where its shape is no environment map.
+EnvLayout environment_layout(const job::Entry& e, const InputInfo& input, const Log& log);
+
+// Its pixels: an entry's result, or a file (six files stacked where its path holds {face}).
 struct EnvSource {
   const io::Image* entry_image = nullptr;  // another entry's result
   io::Image owned;                         // else the file, read
-  EnvLayout layout;
-  std::string what;  // for messages: the file or "bake.NAME"
+  std::string what;                        // for messages: the file or "bake.NAME"
   const io::Image& image() const { return entry_image ? *entry_image : owned; }
 };
-EnvSource read_environment(const job::Entry& e, std::string_view key, const BakeInputs& in, const Log& log);
+EnvSource read_environment(const job::Entry& e, std::string_view key, const BakeInputs& in);
+
+// The keys of a kind that reads an environment: input, convention, rotate (envmap's, the preview's).
+std::vector<job::KeyDef> environment_keys();
 
 Baker envmap_baker();
 

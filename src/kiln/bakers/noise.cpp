@@ -17,9 +17,6 @@ using job::ValueType;
 
 namespace {
 
-// Texels each kernel invocation bakes (compute/noise.comp TEXELS); measured in docs/BENCHMARKS.md.
-constexpr std::uint32_t kTexelsPerInvocation = 8;
-
 // float32 indexes lattice cells exactly up to 2^24; keep a factor of two in hand for the carry.
 constexpr double kMaxCellsAcross = 8388608.0;  // 2^23
 
@@ -110,8 +107,20 @@ std::array<double, 3> octave_offset(int k) {
   return {k * 1.6180339887498949, k * 2.4142135623730951, k * 37.0};
 }
 
-std::vector<OctaveParams> prepare_octaves(const NoiseSettings& s) {
-  std::vector<OctaveParams> out(s.octaves);
+const EnumTable<int>& fractals() {
+  static const EnumTable<int> table = {
+      {"fbm", shader::FRACTAL_FBM}, {"turbulence", shader::FRACTAL_TURBULENCE}, {"ridged", shader::FRACTAL_RIDGED}};
+  return table;
+}
+
+const EnumTable<Normalize>& normalizations() {
+  static const EnumTable<Normalize> table = {
+      {"none", Normalize::None}, {"amplitude", Normalize::Amplitude}, {"unit", Normalize::Unit}};
+  return table;
+}
+
+std::vector<shader::NoiseOctave> prepare_octaves(const NoiseSettings& s) {
+  std::vector<shader::NoiseOctave> out(s.octaves);
   double amplitude = 1.0;
   for (int k = 0; k < s.octaves; ++k) {
     const long double scale = octave_scale(s.lacunarity, k);
@@ -124,7 +133,7 @@ std::vector<OctaveParams> prepare_octaves(const NoiseSettings& s) {
     const long double px = s.tileable ? std::round(cells_x) : 256.0L;
     const long double py = s.tileable ? std::round(cells_y) : 256.0L;
     const auto off = octave_offset(k);
-    OctaveParams& o = out[k];
+    shader::NoiseOctave& o = out[k];
     split_origin(s.origin[0], scale, off[0], px, o.cell[0], o.origin[0]);
     split_origin(s.origin[1], scale, off[1], py, o.cell[1], o.origin[1]);
     split_origin(s.origin[2], scale, off[2], 256.0L, o.cell[2], o.origin[2]);
@@ -144,8 +153,9 @@ std::vector<OctaveParams> prepare_octaves(const NoiseSettings& s) {
   return out;
 }
 
-std::vector<std::uint32_t> lattice_hashes(const std::array<int, 256>& perm, const std::vector<OctaveParams>& octaves) {
-  std::vector<std::uint32_t> words(octaves.size() * 65536);
+std::vector<std::uint32_t> lattice_hashes(const std::array<int, 256>& perm,
+                                          const std::vector<shader::NoiseOctave>& octaves) {
+  std::vector<std::uint32_t> words(octaves.size() * shader::NOISE_TABLE_WORDS);
   auto P = [&](int i) { return perm[i & 255]; };
   std::uint32_t bytes[256][256];
   for (std::size_t k = 0; k < octaves.size(); ++k) {
@@ -162,14 +172,15 @@ std::vector<std::uint32_t> lattice_hashes(const std::array<int, 256>& perm, cons
     for (int y = 0; y < 256; ++y)
       for (int x = 0; x < 256; ++x) {
         const int x1 = next(x, px), y1 = next(y, py);
-        words[k * 65536 + y * 256 + x] = bytes[y][x] | bytes[y][x1] << 8 | bytes[y1][x] << 16 | bytes[y1][x1] << 24;
+        words[k * shader::NOISE_TABLE_WORDS + y * 256 + x] =
+            bytes[y][x] | bytes[y][x1] << 8 | bytes[y1][x] << 16 | bytes[y1][x1] << 24;
       }
   }
   return words;
 }
 
-bool flat_slice(const std::vector<OctaveParams>& octaves) {
-  return std::all_of(octaves.begin(), octaves.end(), [](const OctaveParams& o) { return o.origin[2] == 0.0f; });
+bool flat_slice(const std::vector<shader::NoiseOctave>& octaves) {
+  return std::all_of(octaves.begin(), octaves.end(), [](const shader::NoiseOctave& o) { return o.origin[2] == 0.0f; });
 }
 
 std::pair<float, float> normalization(const NoiseSettings& s) {
@@ -177,7 +188,7 @@ std::pair<float, float> normalization(const NoiseSettings& s) {
   for (int k = 0; k < s.octaves; ++k) total += a, a *= s.gain;
   if (s.normalize == Normalize::None || total == 0) return {1.0f, 0.0f};
   if (s.normalize == Normalize::Amplitude) return {static_cast<float>(1.0 / total), 0.0f};
-  if (s.fractal == Fractal::Fbm) return {static_cast<float>(0.5 / total), 0.5f};  // [-1,1] -> [0,1]
+  if (s.fractal == shader::FRACTAL_FBM) return {static_cast<float>(0.5 / total), 0.5f};  // [-1,1] -> [0,1]
   return {static_cast<float>(1.0 / total), 0.0f};
 }
 
@@ -191,15 +202,13 @@ NoiseSettings noise_settings(const job::Entry& e) {
   s.octaves = static_cast<int>(e.integer("octaves"));
   s.lacunarity = e.number("lacunarity");
   s.gain = e.number("gain");
-  const std::string& f = e.text("fractal");
-  s.fractal = f == "turbulence" ? Fractal::Turbulence : f == "ridged" ? Fractal::Ridged : Fractal::Fbm;
+  s.fractal = fractals().value(e.text("fractal"));
   s.tileable = e.flag("tileable");
   const auto& perm = e.setting("permutation").value;
   s.permutation =
       perm.text.empty() ? seeded_permutation(static_cast<std::uint64_t>(perm.numbers[0])) : reference_permutation();
   s.derivatives = e.flag("derivatives");
-  const std::string& n = e.text("normalize");
-  s.normalize = n == "amplitude" ? Normalize::Amplitude : n == "unit" ? Normalize::Unit : Normalize::None;
+  s.normalize = normalizations().value(e.text("normalize"));
   return s;
 }
 
@@ -230,54 +239,57 @@ void validate_noise(const job::Entry& e) {
 
 }  // namespace
 
-std::uint64_t noise_device_bytes(const NoiseSettings& s) {
-  const std::uint64_t channels = s.derivatives ? 3 : 1;
-  return kMaxOctaves * sizeof(OctaveParams) + std::uint64_t(s.octaves) * 65536 * sizeof(std::uint32_t) +
-         std::uint64_t(s.width) * s.height * channels * sizeof(float);
+NoisePlan plan_noise(const gpu::DeviceProfile& device, const NoiseSettings& s) {
+  NoisePlan plan;
+  plan.settings = s;
+  plan.shape = {s.width, s.height,
+                s.derivatives ? std::vector<std::string>{"Y", "dYdu", "dYdv"} : std::vector<std::string>{"Y"}};
+  const std::uint64_t row_bytes = std::uint64_t(s.width) * plan.shape.channels.size() * sizeof(float);
+  plan.octaves = plan.buffers.add("noise octaves", sizeof(shader::NoiseOctaves), gpu::Memory::Upload);
+  plan.lattice = plan.buffers.add("noise lattice hashes",
+                                  std::uint64_t(s.octaves) * shader::NOISE_TABLE_WORDS * sizeof(std::uint32_t),
+                                  gpu::Memory::Upload);
+  plan.buffers.set_result(gpu::plan_bands(device.limits, device.band_bytes, row_bytes, s.height),
+                          cat("noise ", s.width, "x", s.height, "x", plan.shape.channels.size(), " float"));
+  return plan;
 }
 
-TaskResult bake_noise(gpu::Context& ctx, const NoiseSettings& s) {
-  const std::uint32_t channels = s.derivatives ? 3 : 1;
-  const std::uint64_t row_bytes = std::uint64_t(s.width) * channels * sizeof(float);
+TaskResult run_noise(gpu::Context& ctx, const NoisePlan& plan) {
+  const NoiseSettings& s = plan.settings;
   const auto octaves = prepare_octaves(s);
   const auto lattice = lattice_hashes(s.permutation, octaves);
-  const std::uint64_t octave_bytes = kMaxOctaves * sizeof(OctaveParams);
-  const std::uint64_t lattice_bytes = lattice.size() * sizeof(std::uint32_t);
-  const std::uint64_t image_bytes = row_bytes * s.height;
-  ctx.require_budget(noise_device_bytes(s), cat("noise ", s.width, "x", s.height, "x", channels, " float"));
-
-  gpu::Buffer octave_buffer(ctx, octave_bytes, "noise octaves", false);
-  std::memcpy(octave_buffer.data(), octaves.data(), octaves.size() * sizeof(OctaveParams));
-  gpu::Buffer lattice_buffer(ctx, lattice_bytes, "noise lattice hashes", false);
-  std::memcpy(lattice_buffer.data(), lattice.data(), lattice_bytes);
-
-  using gpu::Binding;
-  gpu::ComputePipeline pipeline(ctx, {"noise",
-                                      {Binding::Uniform, Binding::UintTexels, Binding::Storage},
-                                      24,
-                                      {static_cast<std::uint32_t>(s.fractal), s.derivatives ? 1u : 0u,
-                                       s.tileable ? 1u : 0u, flat_slice(octaves) ? 1u : 0u}});
   TaskResult result;
   result.image.width = s.width;
   result.image.height = s.height;
-  result.image.channels = s.derivatives ? std::vector<std::string>{"Y", "dYdu", "dYdv"} : std::vector<std::string>{"Y"};
-  result.image.pixels.resize(std::size_t(image_bytes / sizeof(float)));
-  gpu::ResultBands bands(ctx, result.image.pixels.data(), row_bytes, s.height, "noise band");
+  result.image.channels = plan.shape.channels;
+  result.image.pixels.resize(std::size_t(plan.shape.float_bytes() / sizeof(float)));
+  gpu::Workspace ws(ctx, plan.buffers, result.image.pixels.data());
+  shader::NoiseOctaves table{};
+  std::copy(octaves.begin(), octaves.end(), table.octave);
+  ws.upload(plan.octaves, &table, sizeof table);
+  ws.upload(plan.lattice, lattice.data(), lattice.size() * sizeof(std::uint32_t));
+
+  using gpu::Binding;
+  static const gpu::KernelDesc<shader::NoisePush> kernel = {
+      "noise", {Binding::Uniform, Binding::UintTexels, Binding::Storage}, shader::NOISE_GROUP_SIZE};
+  const gpu::Kernel<shader::NoisePush> pipeline(ctx, kernel,
+                                                gpu::Specialization()
+                                                    .set(shader::NOISE_SPEC_FRACTAL, s.fractal)
+                                                    .set(shader::NOISE_SPEC_DERIVATIVES, s.derivatives)
+                                                    .set(shader::NOISE_SPEC_TILEABLE, s.tileable)
+                                                    .set(shader::NOISE_SPEC_FLAT_SLICE, flat_slice(octaves)));
+  const gpu::BandLayout& bands = ws.bands();
+  const auto [scale, bias] = normalization(s);
   gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(bands.count()));
   for (int b = 0; b < bands.count(); ++b) {
-    const int row0 = b * bands.rows_per_band(), rows = std::min(bands.rows_per_band(), s.height - row0);
-    auto [scale, bias] = normalization(s);
-    struct {
-      std::int32_t width, row0, rows, octave_count;
-      float scale, bias;
-    } push = {s.width, row0, rows, s.octaves, scale, bias};
-    const gpu::Buffer* bind[] = {&octave_buffer, &lattice_buffer, &bands.band(b)};
-    const std::uint32_t texels_per_group = 64 * kTexelsPerInvocation;
-    rec.dispatch(pipeline, bind, &push, sizeof push, (s.width + texels_per_group - 1) / texels_per_group,
-                 static_cast<std::uint32_t>(rows));
+    const shader::NoisePush push = {s.width, bands.first_row(b), bands.rows_in(b), s.octaves, scale, bias};
+    const gpu::Buffer* bind[] = {&ws[plan.octaves], &ws[plan.lattice], &ws.result_band(b)};
+    // Each invocation bakes NOISE_TEXELS texels of a row.
+    rec.dispatch(pipeline, bind, push, (s.width + shader::NOISE_TEXELS - 1) / shader::NOISE_TEXELS,
+                 static_cast<std::uint32_t>(bands.rows_in(b)));
   }
   result.gpu_ms = rec.submit_and_wait();
-  bands.finish();
+  ws.finish();
   result.header = {
       {"kiln:axes", "u = (i + 0.5) / width rightwards, v = (j + 0.5) / height downwards (row 0 at the top)"},
       {"kiln:channels", s.derivatives ? "Y: noise value (dimensionless); dYdu, dYdv: its derivatives per unit of "
@@ -287,69 +299,100 @@ TaskResult bake_noise(gpu::Context& ctx, const NoiseSettings& s) {
   return result;
 }
 
+TaskResult bake_noise(gpu::Context& ctx, const NoiseSettings& s) {
+  return run_noise(ctx, plan_noise(ctx.profile(), s));
+}
+
 Baker noise_baker() {
-  const double inf = std::numeric_limits<double>::infinity();
-  const double nan = std::numeric_limits<double>::quiet_NaN();
   job::KindSchema schema;
   schema.kind = "noise";
   schema.summary =
       "improved Perlin noise (Perlin 2002): fBm, turbulence or ridged, tileable, with analytic derivatives";
   schema.keys = {
-      {"size", ValueType::Size, "texture size in texels, N or W,H", "512", 1, 65536, {}, 1, 0, "texels"},
-      {"frequency",
-       ValueType::Vector,
-       "lattice cells across the texture at octave 0, F or Fx,Fy",
-       "4",
-       1e-6,
-       kMaxCellsAcross,
-       {},
-       2,
-       nan,
-       "cells"},
-      {"origin",
-       ValueType::Vector,
-       "lattice coordinates of the texture's top-left corner, x,y[,z] (double precision)",
-       "0,0,0",
-       -1e15,
-       1e15,
-       {},
-       3,
-       0.0,
-       "cells"},
-      {"octaves", ValueType::Int, "number of octaves summed", "1", 1, 32},
-      {"lacunarity", ValueType::Number, "frequency ratio between successive octaves", "2", 1, 16},
-      {"gain", ValueType::Number, "amplitude ratio between successive octaves", "0.5", 0, 4},
-      {"fractal",
-       ValueType::Enum,
-       "how octaves combine: sum (fbm), sum of |n| (turbulence), sum of (1-|n|)^2 (ridged)",
-       "fbm",
-       -inf,
-       inf,
-       {"fbm", "turbulence", "ridged"}},
-      {"tileable", ValueType::Bool, "wrap the lattice so the texture tiles (needs integer periods)", "false"},
-      {"permutation",
-       ValueType::WordOrInt,
-       "hash permutation: Perlin's reference table or a seed",
-       "reference",
-       0,
-       9007199254740991.0,
-       {"reference"}},
-      {"derivatives", ValueType::Bool, "add channels dYdu, dYdv: analytic derivatives per unit texture coordinate",
-       "false"},
-      {"normalize",
-       ValueType::Enum,
-       "output scaling: none (raw), amplitude (divide by the sum of octave amplitudes), unit (to [0,1])",
-       "none",
-       -inf,
-       inf,
-       {"none", "amplitude", "unit"}},
+      {.name = "size",
+       .type = ValueType::Size,
+       .help = "texture size in texels, N or W,H",
+       .default_text = "512",
+       .min = 1,
+       .max = 65536,
+       .units = "texels"},
+      {.name = "frequency",
+       .type = ValueType::Vector,
+       .help = "lattice cells across the texture at octave 0, F or Fx,Fy",
+       .default_text = "4",
+       .min = 1e-6,
+       .max = kMaxCellsAcross,
+       .max_len = 2,
+       .pad = job::kRepeatLast,
+       .units = "cells"},
+      {.name = "origin",
+       .type = ValueType::Vector,
+       .help = "lattice coordinates of the texture's top-left corner, x,y[,z] (double precision)",
+       .default_text = "0,0,0",
+       .min = -1e15,
+       .max = 1e15,
+       .max_len = 3,
+       .pad = 0.0,
+       .units = "cells"},
+      {.name = "octaves",
+       .type = ValueType::Int,
+       .help = "number of octaves summed",
+       .default_text = "1",
+       .min = 1,
+       .max = shader::NOISE_MAX_OCTAVES},
+      {.name = "lacunarity",
+       .type = ValueType::Number,
+       .help = "frequency ratio between successive octaves",
+       .default_text = "2",
+       .min = 1,
+       .max = 16},
+      {.name = "gain",
+       .type = ValueType::Number,
+       .help = "amplitude ratio between successive octaves",
+       .default_text = "0.5",
+       .min = 0,
+       .max = 4},
+      {.name = "fractal",
+       .type = ValueType::Enum,
+       .help = "how octaves combine: sum (fbm), sum of |n| (turbulence), sum of (1-|n|)^2 (ridged)",
+       .default_text = "fbm",
+       .choices = fractals().words()},
+      {.name = "tileable",
+       .type = ValueType::Bool,
+       .help = "wrap the lattice so the texture tiles (needs integer periods)",
+       .default_text = "false"},
+      {.name = "permutation",
+       .type = ValueType::WordOrInt,
+       .help = "hash permutation: Perlin's reference table or a seed",
+       .default_text = "reference",
+       .min = 0,
+       .max = 9007199254740991.0,
+       .choices = {"reference"}},
+      {.name = "derivatives",
+       .type = ValueType::Bool,
+       .help = "add channels dYdu, dYdv: analytic derivatives per unit texture coordinate",
+       .default_text = "false"},
+      {.name = "normalize",
+       .type = ValueType::Enum,
+       .help = "output scaling: none (raw), amplitude (divide by the sum of octave amplitudes), unit (to [0,1])",
+       .default_text = "none",
+       .choices = normalizations().words()},
   };
   schema.validate = validate_noise;
-  return {schema,
-          [](gpu::Context& ctx, const job::Entry& e, const BakeInputs&, const Log&) {
-            return bake_noise(ctx, noise_settings(e));
-          },
-          [](const job::Entry& e, const job::Job&) { return noise_device_bytes(noise_settings(e)); }};
+  Baker b;
+  b.schema = schema;
+  b.prepare = [](const job::Entry& e, const PlanInputs& in) {
+    NoisePlan noise = plan_noise(in.device, noise_settings(e));
+    BakePlan plan;
+    plan.result = noise.shape;
+    plan.phases = {noise.buffers};
+    plan.detail = std::move(noise);
+    return plan;
+  };
+  b.run = [](gpu::Context& ctx, const job::Entry&, const BakePlan& plan, const BakeInputs&, const Log&) {
+    return run_noise(ctx, std::any_cast<const NoisePlan&>(plan.detail));
+  };
+  return b;
 }
 
 }  // namespace kiln::bakers

@@ -80,9 +80,11 @@ double reference_texel(const NoiseSettings& s, int i, int j, double* du, double*
     nx *= double(cx), ny *= double(cy);
     double sgn = n > 0 ? 1 : n < 0 ? -1 : 0;
     switch (s.fractal) {
-      case Fractal::Fbm: value += amp * n, sum_du += amp * nx, sum_dv += amp * ny; break;
-      case Fractal::Turbulence: value += amp * std::fabs(n), sum_du += amp * sgn * nx, sum_dv += amp * sgn * ny; break;
-      case Fractal::Ridged: {
+      case shader::FRACTAL_FBM: value += amp * n, sum_du += amp * nx, sum_dv += amp * ny; break;
+      case shader::FRACTAL_TURBULENCE:
+        value += amp * std::fabs(n), sum_du += amp * sgn * nx, sum_dv += amp * sgn * ny;
+        break;
+      case shader::FRACTAL_RIDGED: {
         double r = 1 - std::fabs(n);
         value += amp * r * r, sum_du += amp * -2 * r * sgn * nx, sum_dv += amp * -2 * r * sgn * ny;
         break;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "kiln/bakers/bump.h"
 #include "kiln/bakers/teapot.h"
 #include "kiln/core/parallel.h"
 #include "kiln/core/text.h"
@@ -15,14 +16,37 @@
 
 namespace kiln::bakers {
 
+const EnumTable<PreviewObject>& preview_objects() {
+  static const EnumTable<PreviewObject> table = {{"sphere", PreviewObject::Sphere},
+                                                 {"torus", PreviewObject::Torus},
+                                                 {"plane", PreviewObject::Plane},
+                                                 {"teapot", PreviewObject::Teapot}};
+  return table;
+}
+
+const EnumTable<PreviewMaterial>& preview_materials() {
+  static const EnumTable<PreviewMaterial> table = {
+      {"mirror", PreviewMaterial::Mirror}, {"diffuse", PreviewMaterial::Diffuse}, {"glass", PreviewMaterial::Glass}};
+  return table;
+}
+
+const EnumTable<GlassThickness>& glass_thicknesses() {
+  static const EnumTable<GlassThickness> table = {{"ray", GlassThickness::ViewRay}, {"thin", GlassThickness::Thin}};
+  return table;
+}
+
+const EnumTable<bool>& fresnels() {
+  static const EnumTable<bool> table = {{"exact", false}, {"schlick", true}};
+  return table;
+}
+
 using job::KeyDef;
 using job::ValueType;
 
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr int kCells = 8;       // compute/preview.glsl TEAPOT_CELLS
-constexpr int kBandRows = 256;  // sample rows per dispatch: short dispatches for GPUs with watchdogs
+constexpr int kCells = shader::TEAPOT_CELLS;
 
 Vec3 sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
 Vec3 add_scaled(const Vec3& a, const Vec3& b, double s) { return {a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]}; }
@@ -62,11 +86,14 @@ void box_of(const std::vector<Vec3>& points, float* out) {
   out[3] = out[7] = 0;
 }
 
+// Floats of compute/preview.glsl's Teapot buffer.
+std::uint64_t teapot_floats() {
+  return (kTeapotPatches * 16 + kTeapotPatches * 2 + kTeapotPatches * 4 * 2 + kTeapotPatches * kCells * kCells * 2) * 4;
+}
+
 std::vector<float> teapot_buffer() {
   const auto patches = teapot_patches();
-  std::vector<float> buf(
-      (kTeapotPatches * 16 + kTeapotPatches * 2 + kTeapotPatches * 4 * 2 + kTeapotPatches * kCells * kCells * 2) * 4,
-      0.0f);
+  std::vector<float> buf(teapot_floats(), 0.0f);
   float* control = buf.data();
   float* patch_box = control + kTeapotPatches * 16 * 4;
   float* quarter_box = patch_box + kTeapotPatches * 2 * 4;
@@ -100,15 +127,7 @@ std::vector<float> teapot_buffer() {
   return buf;
 }
 
-// ---- compute/preview.glsl's Scene block (std140: every member a vec4 or ivec4).
-struct SceneBlock {
-  float eye[4], forward[4], right[4], up[4], shape[4], optics[4], tint[4], background[4], uv_repeat[4];
-  float turn[3][4];
-  float sh[9][4];
-  std::int32_t grid[4], env_size[4], env_faces[6][4];
-};
-
-void put(float* dst, const Vec3& v, double w = 0) {
+void put(shader::vec4& dst, const Vec3& v, double w = 0) {
   for (int k = 0; k < 3; ++k) dst[k] = float(v[k]);
   dst[3] = float(w);
 }
@@ -116,15 +135,15 @@ void put(float* dst, const Vec3& v, double w = 0) {
 // Where a scene's object is, roughly: the centre and radius of a sphere around it.
 std::pair<Vec3, double> bounding_sphere(const PreviewScene& s) {
   switch (s.object) {
-    case PreviewObject::Sphere: return {{0, 0, 0}, s.size_a};
-    case PreviewObject::Torus: return {{0, 0, 0}, s.size_a + s.size_b};
-    case PreviewObject::Plane: return {{0, 0, 0}, 0.5 * std::hypot(s.size_a, s.size_b)};
+    case PreviewObject::Sphere: return {{0, 0, 0}, s.radius};
+    case PreviewObject::Torus: return {{0, 0, 0}, s.radius + s.minor_radius};
+    case PreviewObject::Plane: return {{0, 0, 0}, 0.5 * std::hypot(s.tile_size[0], s.tile_size[1])};
     default: return {{0.2625, 1.575, 0}, 3.6};  // the published teapot: x -3..3.525, height 3.15
   }
 }
 
-SceneBlock scene_block(const PreviewScene& s, int grid_w, int grid_h) {
-  SceneBlock b{};
+shader::PreviewParams scene_params(const PreviewScene& s, int grid_w, int grid_h) {
+  shader::PreviewParams b{};
   const PreviewCamera& cam = s.camera;
   Vec3 f = sub(cam.target, cam.eye);
   const double distance = length(f);
@@ -141,7 +160,8 @@ SceneBlock scene_block(const PreviewScene& s, int grid_w, int grid_h) {
   put(b.forward, f);
   put(b.right, scaled(r, half * aspect));
   put(b.up, scaled(u, half));
-  put(b.shape, {s.size_a, s.size_b, 0});
+  put(b.shape,
+      s.object == PreviewObject::Plane ? Vec3{s.tile_size[0], s.tile_size[1], 0} : Vec3{s.radius, s.minor_radius, 0});
   put(b.optics, {s.ior, s.bump_scale, 2 * bounding_sphere(s).second / 40});  // the march crosses the object in 40 steps
   put(b.tint, s.tint);
   put(b.background, s.background.value_or(Vec3{0, 0, 0}), s.background ? 1 : 0);
@@ -154,39 +174,28 @@ SceneBlock scene_block(const PreviewScene& s, int grid_w, int grid_h) {
   return b;
 }
 
-// The environment as RGBA texels within one buffer binding: resampled to a lat-long first when it is
-// larger (a preview's reflections need no more than 8M texels).
-struct EnvTexels {
-  std::vector<float> rgba;
-  EnvLayout layout;
-  int width = 0, height = 0;
-};
+// The environment as RGBA texels within one buffer binding: resampled to a lat-long first when it
+// is larger (a preview's reflections need no more than 8M texels).
+std::optional<EnvLayout> resampled_layout(const gpu::DeviceProfile& device, const EnvLayout& layout) {
+  const std::uint64_t most = device.limits.max_storage_buffer_range / 16;
+  if (std::uint64_t(layout.width) * layout.height <= most) return std::nullopt;
+  int h = 1;  // a 2h x h lat-long, as large as fits
+  while (std::uint64_t(4 * h) * (2 * h) <= most && 4 * h <= 16384) h *= 2;
+  return latlong_layout(2 * h, h, false);
+}
 
-EnvTexels environment_texels(gpu::Context& ctx, const io::Image& env, const EnvLayout& layout) {
-  const std::uint64_t most = ctx.info().limits.max_storage_buffer_range / 16;
-  const io::Image* src = &env;
-  EnvTexels t;
-  t.layout = layout;
-  io::Image smaller;
-  if (std::uint64_t(env.width) * env.height > most) {
-    int h = 1;  // a 2h x h lat-long, as large as fits
-    while (std::uint64_t(4 * h) * (2 * h) <= most && 4 * h <= 16384) h *= 2;
-    t.layout = latlong_layout(2 * h, h, false);
-    smaller = convert_envmap(ctx, env, layout, t.layout, {}).image;
-    src = &smaller;
-  }
-  t.width = src->width;
-  t.height = src->height;
-  const std::size_t nc = src->channel_count(), texels = std::size_t(t.width) * t.height;
-  t.rgba.resize(texels * 4);
+// The environment's texels as RGBA.
+std::vector<float> rgba_texels(const io::Image& src) {
+  const std::size_t nc = src.channel_count(), texels = std::size_t(src.width) * src.height;
+  std::vector<float> rgba(texels * 4);
   parallel_for(texels, [&](std::size_t b, std::size_t e) {
     for (std::size_t k = b; k < e; ++k)
       for (std::size_t c = 0; c < 4; ++c)
-        t.rgba[k * 4 + c] =
+        rgba[k * 4 + c] =
             c == 3 ? 1.0f
-                   : src->pixels[k * nc + (nc == 1 ? 0 : std::min(c, nc - 1))] * (c < nc || nc == 1 ? 1.0f : 0.0f);
+                   : src.pixels[k * nc + (nc == 1 ? 0 : std::min(c, nc - 1))] * (c < nc || nc == 1 ? 1.0f : 0.0f);
   });
-  return t;
+  return rgba;
 }
 
 }  // namespace
@@ -221,101 +230,142 @@ std::array<Vec3, 9> irradiance_coefficients(const io::Image& latlong) {
   return L;
 }
 
-std::uint64_t preview_sample_limit(const gpu::Context& ctx) { return ctx.info().limits.max_storage_buffer_range / 16; }
+std::uint64_t preview_sample_limit(const gpu::DeviceProfile& device) {
+  return device.limits.max_storage_buffer_range / 16;
+}
 
-PreviewRender render_preview(gpu::Context& ctx, const PreviewScene& scene, const io::Image& environment,
-                             const EnvLayout& layout, const BumpTexels* bump, bool keep_gbuffer) {
+RenderPlan plan_render(const gpu::DeviceProfile& device, const PreviewScene& scene, const EnvLayout& environment,
+                       int channels, int bump_width, int bump_height) {
   const int k = scene.samples_per_axis, gw = scene.width * k, gh = scene.height * k;
   const std::uint64_t samples = std::uint64_t(gw) * gh;
-  if (samples > preview_sample_limit(ctx))
+  if (samples > preview_sample_limit(device))
     throw Error(ExitCode::Unsupported,
                 cat("a ", scene.width, "x", scene.height, " preview at ", k * k, " samples per pixel is ", samples,
-                    " samples; this device takes at most ", preview_sample_limit(ctx), " (one ",
-                    human_bytes(double(ctx.info().limits.max_storage_buffer_range)),
+                    " samples; this device takes at most ", preview_sample_limit(device), " (one ",
+                    human_bytes(double(device.limits.max_storage_buffer_range)),
                     " buffer of 16 bytes each): lower size or samples"));
+  RenderPlan p;
+  p.scene = scene;
+  p.environment = environment;
+  p.texels = environment;
+  if (auto smaller = resampled_layout(device, environment)) {
+    p.texels = *smaller;
+    p.resample = plan_conversion(device, environment, *smaller, channels, {});
+  }
+  if (scene.material == PreviewMaterial::Diffuse)
+    p.irradiance = plan_conversion(device, environment, latlong_layout(256, 128, false), channels, {});
+  p.bump_width = std::max(bump_width, 1);
+  p.bump_height = std::max(bump_height, 1);
+  const std::uint64_t layer = samples * 16;
+  using gpu::Memory;
+  p.params = p.buffers.add("preview scene", sizeof(shader::PreviewParams), Memory::Upload);
+  p.teapot = p.buffers.add("teapot patches", teapot_floats() * 4, Memory::Upload);
+  p.environment_texels =
+      p.buffers.add("preview environment", std::uint64_t(p.texels.width) * p.texels.height * 16, Memory::Upload);
+  p.bump_texels = p.buffers.add("preview bump map", std::uint64_t(p.bump_width) * p.bump_height * 16, Memory::Upload);
+  p.front = p.buffers.add("preview front crossings", layer);
+  p.back = p.buffers.add("preview back crossings", layer);
+  p.surface = p.buffers.add("preview surface parameters", layer);
+  p.colour = p.buffers.add("preview colour", layer);
+  p.normals = p.buffers.add("preview normals", layer);
+  p.fresnel = p.buffers.add("preview fresnel", layer);
+  return p;
+}
+
+std::vector<gpu::BufferList> RenderPlan::phases() const {
+  std::vector<gpu::BufferList> out;
+  if (resample) out.push_back(resample->buffers);
+  if (irradiance) out.push_back(irradiance->buffers);
+  out.push_back(buffers);
+  return out;
+}
+
+PreviewRender run_render(gpu::Context& ctx, const RenderPlan& plan, const io::Image& environment,
+                         const BumpTexels* bump, bool keep_gbuffer) {
+  const PreviewScene& scene = plan.scene;
+  const int k = scene.samples_per_axis, gw = scene.width * k, gh = scene.height * k;
+  const std::uint64_t samples = std::uint64_t(gw) * gh;
   if (scene.bump != BumpMethod::None && (!bump || bump->width < 1))
     throw Error(ExitCode::BadUsage, "internal: a bumped preview without its bump map");
 
-  SceneBlock block = scene_block(scene, gw, gh);
-  const EnvTexels env = environment_texels(ctx, environment, layout);
-  block.env_size[0] = env.width;
-  block.env_size[1] = env.height;
-  block.env_size[2] = env.layout.face;
+  shader::PreviewParams params = scene_params(scene, gw, gh);
+  io::Image smaller;
+  if (plan.resample) smaller = run_conversion(ctx, *plan.resample, environment).image;
+  const std::vector<float> env = rgba_texels(plan.resample ? smaller : environment);
+  params.env_size = {plan.texels.width, plan.texels.height, plan.texels.face, 0};
   for (int f = 0; f < 6; ++f) {
-    const FacePlace& p = env.layout.faces[f];
-    const std::int32_t place[4] = {p.x, p.y, p.rotated, p.present};
-    std::memcpy(block.env_faces[f], place, sizeof place);
+    const FacePlace& p = plan.texels.faces[f];
+    params.env_faces[f] = {p.x, p.y, p.rotated, p.present};
   }
-  if (scene.material == PreviewMaterial::Diffuse) {
-    const io::Image latlong = convert_envmap(ctx, environment, layout, latlong_layout(256, 128, false), {}).image;
-    const auto sh = irradiance_coefficients(latlong);
-    for (int i = 0; i < 9; ++i) put(block.sh[i], sh[i]);
+  if (plan.irradiance) {
+    const auto sh = irradiance_coefficients(run_conversion(ctx, *plan.irradiance, environment).image);
+    for (int i = 0; i < 9; ++i) put(params.sh[i], sh[i]);
   }
-  if (bump) {
-    block.grid[2] = bump->width;
-    block.grid[3] = bump->height;
-  } else {
-    block.grid[2] = block.grid[3] = 1;
-  }
+  params.grid = {gw, gh, bump ? bump->width : 1, bump ? bump->height : 1};
 
-  gpu::Buffer scene_buffer(ctx, sizeof block, "preview scene", false);
-  std::memcpy(scene_buffer.data(), &block, sizeof block);
+  gpu::Workspace ws(ctx, plan.buffers);
+  ws.upload(plan.params, &params, sizeof params);
   const std::vector<float> teapot = teapot_buffer();
-  gpu::Buffer teapot_buf(ctx, teapot.size() * 4, "teapot patches", false);
-  std::memcpy(teapot_buf.data(), teapot.data(), teapot.size() * 4);
-  gpu::Buffer env_buf(ctx, env.rgba.size() * 4, "preview environment", false);
-  std::memcpy(env_buf.data(), env.rgba.data(), env.rgba.size() * 4);
+  ws.upload(plan.teapot, teapot.data(), teapot.size() * 4);
+  ws.upload(plan.environment_texels, env.data(), env.size() * 4);
   // The bump map as vec4 texels (D, D_u, D_v, 0); one flat texel when there is none.
   const std::size_t bump_count = bump ? std::size_t(bump->width) * bump->height : 1;
-  std::vector<float> bump_rgba(bump_count * 4, 0.0f);
+  if (bump_count != std::size_t(plan.bump_width) * plan.bump_height)
+    throw Error(ExitCode::DeviceFailure, "internal: a bump map of another size than planned");
+  auto* bump_rgba = static_cast<float*>(ws[plan.bump_texels].data());
+  std::fill(bump_rgba, bump_rgba + bump_count * 4, 0.0f);
   if (bump)
     for (std::size_t t = 0; t < bump_count; ++t) std::copy_n(&bump->d_du_dv[t * 3], 3, &bump_rgba[t * 4]);
-  gpu::Buffer bump_buf(ctx, bump_rgba.size() * 4, "preview bump map", false);
-  std::memcpy(bump_buf.data(), bump_rgba.data(), bump_rgba.size() * 4);
-  const std::uint64_t layer = samples * 16;
-  gpu::Buffer front(ctx, layer, "preview front crossings"), back(ctx, layer, "preview back crossings"),
-      surface(ctx, layer, "preview surface parameters"), colour(ctx, layer, "preview colour"),
-      aov(ctx, layer, "preview normals"), aov2(ctx, layer, "preview fresnel");
 
   using gpu::Binding;
-  const auto object = static_cast<std::uint32_t>(scene.object);
-  gpu::ComputePipeline geometry(
-      ctx, {"preview_geometry",
-            {Binding::Uniform, Binding::Storage, Binding::Storage, Binding::Storage, Binding::Storage},
-            4,
-            {object, scene.material == PreviewMaterial::Glass ? 1u : 0u}});
-  gpu::ComputePipeline shade(
-      ctx, {"preview_shade",
-            {Binding::Uniform, Binding::Storage, Binding::Storage, Binding::Storage, Binding::Storage,
-             Binding::Vec4Texels, Binding::Vec4Texels, Binding::Storage, Binding::Storage, Binding::Storage},
-            4,
-            {object, static_cast<std::uint32_t>(scene.material), static_cast<std::uint32_t>(env.layout.mapping),
-             static_cast<std::uint32_t>(scene.bump), static_cast<std::uint32_t>(scene.thickness),
-             scene.schlick ? 1u : 0u, static_cast<std::uint32_t>(scene.refine_steps)}});
-  const int bands = (gh + kBandRows - 1) / kBandRows;
-  gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(2 * bands));
-  const gpu::Buffer* geometry_bind[] = {&scene_buffer, &teapot_buf, &front, &back, &surface};
-  const gpu::Buffer* shade_bind[] = {&scene_buffer, &teapot_buf, &front,  &back, &surface,
-                                     &env_buf,      &bump_buf,   &colour, &aov,  &aov2};
-  const auto groups_x = static_cast<std::uint32_t>((gw + 7) / 8);
-  for (int b = 0; b < bands; ++b) {
-    const std::int32_t row0 = b * kBandRows;
-    rec.dispatch(geometry, geometry_bind, &row0, 4, groups_x,
-                 static_cast<std::uint32_t>((std::min(kBandRows, gh - row0) + 7) / 8));
-  }
+  const auto object = static_cast<int>(scene.object);
+  static const gpu::KernelDesc<shader::PreviewPush> geometry_desc = {
+      "preview_geometry",
+      {Binding::Uniform, Binding::Storage, Binding::Storage, Binding::Storage, Binding::Storage},
+      shader::PREVIEW_GROUP_SIZE,
+      shader::PREVIEW_GROUP_SIZE};
+  static const gpu::KernelDesc<shader::PreviewPush> shade_desc = {
+      "preview_shade",
+      {Binding::Uniform, Binding::Storage, Binding::Storage, Binding::Storage, Binding::Storage, Binding::Vec4Texels,
+       Binding::Vec4Texels, Binding::Storage, Binding::Storage, Binding::Storage},
+      shader::PREVIEW_GROUP_SIZE,
+      shader::PREVIEW_GROUP_SIZE};
+  const gpu::Kernel<shader::PreviewPush> geometry(
+      ctx, geometry_desc,
+      gpu::Specialization()
+          .set(shader::GEOMETRY_SPEC_OBJECT, object)
+          .set(shader::GEOMETRY_SPEC_NEED_BACK, scene.material == PreviewMaterial::Glass));
+  const gpu::Kernel<shader::PreviewPush> shade(ctx, shade_desc,
+                                               gpu::Specialization()
+                                                   .set(shader::SHADE_SPEC_OBJECT, object)
+                                                   .set(shader::SHADE_SPEC_MATERIAL, int(scene.material))
+                                                   .set(shader::SHADE_SPEC_ENV_MAP, int(plan.texels.mapping))
+                                                   .set(shader::SHADE_SPEC_BUMP, int(scene.bump))
+                                                   .set(shader::SHADE_SPEC_THICKNESS, int(scene.thickness))
+                                                   .set(shader::SHADE_SPEC_FRESNEL, scene.schlick)
+                                                   .set(shader::SHADE_SPEC_REFINE, scene.refine_steps));
+  const gpu::BandLayout bands = gpu::split_rows(gh, shader::PREVIEW_BAND_ROWS);
+  gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(2 * bands.count()));
+  const gpu::Buffer* geometry_bind[] = {&ws[plan.params], &ws[plan.teapot], &ws[plan.front], &ws[plan.back],
+                                        &ws[plan.surface]};
+  const gpu::Buffer* shade_bind[] = {&ws[plan.params],      &ws[plan.teapot],  &ws[plan.front],
+                                     &ws[plan.back],        &ws[plan.surface], &ws[plan.environment_texels],
+                                     &ws[plan.bump_texels], &ws[plan.colour],  &ws[plan.normals],
+                                     &ws[plan.fresnel]};
+  for (int b = 0; b < bands.count(); ++b)
+    rec.dispatch(geometry, geometry_bind, shader::PreviewPush{bands.first_row(b)}, std::uint32_t(gw),
+                 std::uint32_t(bands.rows_in(b)));
   rec.barrier();  // the refraction reads other samples' way out
-  for (int b = 0; b < bands; ++b) {
-    const std::int32_t row0 = b * kBandRows;
-    rec.dispatch(shade, shade_bind, &row0, 4, groups_x,
-                 static_cast<std::uint32_t>((std::min(kBandRows, gh - row0) + 7) / 8));
-  }
+  for (int b = 0; b < bands.count(); ++b)
+    rec.dispatch(shade, shade_bind, shader::PreviewPush{bands.first_row(b)}, std::uint32_t(gw),
+                 std::uint32_t(bands.rows_in(b)));
   PreviewRender out;
   out.gpu_ms = rec.submit_and_wait();
 
   // Each pixel: the mean of its K x K samples; the AOVs, the mean over the samples that hit.
-  const float* c = static_cast<const float*>(colour.data());
-  const float* n = static_cast<const float*>(aov.data());
-  const float* f2 = static_cast<const float*>(aov2.data());
+  const float* c = static_cast<const float*>(ws[plan.colour].data());
+  const float* n = static_cast<const float*>(ws[plan.normals].data());
+  const float* f2 = static_cast<const float*>(ws[plan.fresnel].data());
   out.colour.width = out.aovs.width = scene.width;
   out.colour.height = out.aovs.height = scene.height;
   out.colour.channels = {"R", "G", "B", "A"};
@@ -344,15 +394,22 @@ PreviewRender render_preview(gpu::Context& ctx, const PreviewScene& scene, const
   if (keep_gbuffer) {
     auto copy = [&](const gpu::Buffer& b, std::vector<float>& v) {
       v.resize(samples * 4);
-      std::memcpy(v.data(), b.data(), layer);
+      std::memcpy(v.data(), b.data(), samples * 16);
     };
     out.gbuffer.width = gw;
     out.gbuffer.height = gh;
-    copy(front, out.gbuffer.front);
-    copy(back, out.gbuffer.back);
-    copy(surface, out.gbuffer.surface);
+    copy(ws[plan.front], out.gbuffer.front);
+    copy(ws[plan.back], out.gbuffer.back);
+    copy(ws[plan.surface], out.gbuffer.surface);
   }
   return out;
+}
+
+PreviewRender render_preview(gpu::Context& ctx, const PreviewScene& scene, const io::Image& environment,
+                             const EnvLayout& layout, const BumpTexels* bump, bool keep_gbuffer) {
+  const RenderPlan plan = plan_render(ctx.profile(), scene, layout, int(environment.channel_count()),
+                                      bump ? bump->width : 1, bump ? bump->height : 1);
+  return run_render(ctx, plan, environment, bump, keep_gbuffer);
 }
 
 namespace {
@@ -368,29 +425,18 @@ Vec3 vec_key(const job::Entry& e, std::string_view key) {
 
 PreviewScene scene_of(const job::Entry& e) {
   PreviewScene s;
-  const std::string& object = e.text("object");
-  s.object = object == "torus"    ? PreviewObject::Torus
-             : object == "plane"  ? PreviewObject::Plane
-             : object == "teapot" ? PreviewObject::Teapot
-                                  : PreviewObject::Sphere;
-  if (s.object == PreviewObject::Plane) {
-    s.size_a = e.numbers("tile_size")[0];
-    s.size_b = e.numbers("tile_size")[1];
-  } else {
-    s.size_a = e.number("radius");
-    s.size_b = e.number("minor_radius");
-  }
+  s.object = preview_objects().value(e.text("object"));
+  s.radius = e.number("radius");
+  s.minor_radius = e.number("minor_radius");
+  s.tile_size = {e.numbers("tile_size")[0], e.numbers("tile_size")[1]};
   s.width = int(e.numbers("size")[0]);
   s.height = int(e.numbers("size")[1]);
   s.samples_per_axis = int(std::lround(std::sqrt(e.number("samples"))));
-  const std::string& material = e.text("material");
-  s.material = material == "diffuse" ? PreviewMaterial::Diffuse
-               : material == "glass" ? PreviewMaterial::Glass
-                                     : PreviewMaterial::Mirror;
+  s.material = preview_materials().value(e.text("material"));
   s.tint = vec_key(e, "tint");
   s.ior = e.number("ior");
-  s.schlick = e.text("fresnel") == "schlick";
-  s.thickness = e.text("thickness") == "thin" ? GlassThickness::Thin : GlassThickness::ViewRay;
+  s.schlick = fresnels().value(e.text("fresnel"));
+  s.thickness = glass_thicknesses().value(e.text("thickness"));
   s.refine_steps = int(e.integer("refine"));
   s.bump_scale = e.number("bump_scale");
   s.uv_repeat = {e.numbers("uv_repeat")[0], e.numbers("uv_repeat")[1]};
@@ -486,9 +532,39 @@ std::string material_text(const PreviewScene& s) {
   }
 }
 
-TaskResult bake_preview(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in, const Log& log) {
-  PreviewScene scene = scene_of(e);
-  const EnvSource env = read_environment(e, "input", in, log);
+// A preview's plan: its render (once, or twice side by side for bump_method = both).
+struct PreviewPlan {
+  RenderPlan render;
+  bool side_by_side = false;
+};
+
+BakePlan prepare_preview(const job::Entry& e, const PlanInputs& in) {
+  const PreviewScene scene = scene_of(e);
+  const InputInfo env = in.input(e, "input");
+  const EnvLayout layout = environment_layout(e, env, in.log);
+  int bump_width = 1, bump_height = 1;
+  if (e.has("bump")) {
+    const InputInfo bump = in.input(e, "bump");
+    bump_width = bump.shape.width;
+    bump_height = bump.shape.height;
+  }
+  PreviewPlan plan{plan_render(in.device, scene, layout, int(env.shape.channels.size()), bump_width, bump_height),
+                   e.text("bump_method") == "both" && e.has("bump")};
+  BakePlan out;
+  out.result = {(plan.side_by_side ? 2 : 1) * scene.width, scene.height, {"R", "G", "B", "A"}};
+  if (e.flag("aovs"))
+    for (const char* c : {"N.X", "N.Y", "N.Z", "Z", "F", "U", "V"}) out.result.channels.push_back(c);
+  out.phases = plan.render.phases();
+  out.detail = std::move(plan);
+  return out;
+}
+
+TaskResult run_preview(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked, const BakeInputs& in,
+                       const Log&) {
+  const PreviewPlan& plan = std::any_cast<const PreviewPlan&>(baked.detail);
+  RenderPlan render_plan = plan.render;
+  PreviewScene& scene = render_plan.scene;
+  const EnvSource env = read_environment(e, "input", in);
   require_finite(env.image(), -1, env.what, "an environment map must be finite");
   const std::string& method = e.text("bump_method");
   std::optional<BumpTexels> bump;
@@ -497,7 +573,7 @@ TaskResult bake_preview(gpu::Context& ctx, const job::Entry& e, const BakeInputs
   TaskResult result;
   auto render = [&](BumpMethod m) {
     scene.bump = bump ? m : BumpMethod::None;
-    PreviewRender r = render_preview(ctx, scene, env.image(), env.layout, bump ? &*bump : nullptr);
+    PreviewRender r = run_render(ctx, render_plan, env.image(), bump ? &*bump : nullptr, false);
     result.gpu_ms += r.gpu_ms;
     if (!e.flag("aovs")) return std::move(r.colour);
     io::Image both = r.colour;
@@ -509,7 +585,7 @@ TaskResult bake_preview(gpu::Context& ctx, const job::Entry& e, const BakeInputs
     }
     return both;
   };
-  if (method == "both" && bump) {  // Blinn's left, exact right
+  if (plan.side_by_side) {  // Blinn's left, exact right
     const io::Image left = render(BumpMethod::Blinn), right = render(BumpMethod::Exact);
     io::Image& out = result.image;
     out.width = 2 * left.width;
@@ -535,18 +611,16 @@ TaskResult bake_preview(gpu::Context& ctx, const job::Entry& e, const BakeInputs
                             : cat("perspective, vertical fov ", format_double(cam.fov_degrees), " degrees"),
            ", eye ", vec_text(cam.eye), ", target ", vec_text(cam.target), ", up ", vec_text(cam.up), ", ",
            scene.samples_per_axis * scene.samples_per_axis, " samples per pixel")},
-      {"kiln:environment", cat(env.layout.describe(), " from ", e.text("input"), ", rotated ",
+      {"kiln:environment", cat(render_plan.environment.describe(), " from ", e.text("input"), ", rotated ",
                                format_double(scene.env_rotate_degrees), " degrees")},
       {"kiln:channels", e.flag("aovs") ? "R G B (linear radiance), A (coverage), N.X N.Y N.Z (shading normal, world), "
                                          "Z (distance along the ray, world units), F (Fresnel reflectance), U V"
                                        : "R G B (linear radiance), A (coverage)"}};
-  if (method == "both" && bump)
-    result.header.push_back({"kiln:layout", "left half Blinn's bump, right half exact normals"});
+  if (plan.side_by_side) result.header.push_back({"kiln:layout", "left half Blinn's bump, right half exact normals"});
   if (e.has("export")) {
     io::DisplayOptions shown;
     shown.exposure = e.number("exposure");
-    const std::string& op = e.text("tonemap");
-    shown.tonemap = op == "aces" ? io::Tonemap::Aces : op == "reinhard" ? io::Tonemap::Reinhard : io::Tonemap::Clamp;
+    shown.tonemap = io::tonemaps().value(e.text("tonemap"));
     // The export shows colour (and coverage, if asked), not the AOVs: the first 3 or 4 channels.
     const std::size_t nc = result.image.channel_count(), keep = e.flag("export_alpha") ? 4 : 3;
     const std::size_t texels = std::size_t(result.image.width) * result.image.height;
@@ -561,230 +635,209 @@ TaskResult bake_preview(gpu::Context& ctx, const job::Entry& e, const BakeInputs
   return result;
 }
 
-// Device memory: the six 16-byte pass buffers per sample, and the environment as RGBA texels (at
-// most one binding: larger ones are resampled first). An entry's environment is sized when baked.
-std::uint64_t preview_device_bytes(const job::Entry& e, const job::Job& job) {
-  const double samples = e.numbers("size")[0] * e.numbers("size")[1] * e.number("samples");
-  std::uint64_t environment = 0;
-  if (!job.find(e.text("input"))) {
-    try {
-      const auto files = job.input_files(e, "input");
-      const auto [w, h] = io::image_size(files[0]);
-      environment = std::min<std::uint64_t>(std::uint64_t(w) * h * files.size() * 16, std::uint64_t(128) << 20);
-    } catch (const Error&) {
-      environment = 0;  // a missing or bad file is reported by the bake itself, with its reason
-    }
-  }
-  return static_cast<std::uint64_t>(samples * 96) + environment;
-}
-
 }  // namespace
 
 Baker preview_baker() {
-  const double inf = std::numeric_limits<double>::infinity();
   job::KindSchema schema;
   schema.kind = "preview";
   schema.summary =
       "preview renders: a sphere, torus, plane or the Utah teapot, mirror, diffuse or glass, in an environment map";
-  schema.keys = {
-      {"input", ValueType::Input,
-       "the environment: an image file (lat-long, any cube layout, sphere map; {face} reads six face files) or an "
-       "entry (an envmap entry's output)",
-       ""},
-      {"convention",
-       ValueType::Enum,
-       "a lat-long environment's convention: gl (SPEC's) or openexr (OpenEXR's LatLongMap)",
-       "gl",
-       -inf,
-       inf,
-       {"gl", "openexr"}},
-      {"rotate",
-       ValueType::Number,
-       "turn the environment about +y (as envmap's rotate)",
-       "0",
-       -36000,
-       36000,
-       {},
-       1,
-       0,
-       "degrees"},
-      {"object",
-       ValueType::Enum,
-       "what to render: sphere (about the origin), torus (about the y axis), plane (a tile in y = 0, facing +y) or "
-       "teapot "
-       "(the Utah teapot's Bezier patches, 3.15 tall, standing on y = 0, spout towards +x)",
-       "sphere",
-       -inf,
-       inf,
-       {"sphere", "torus", "plane", "teapot"}},
-      {"radius", ValueType::Number, "sphere radius; torus major radius", "1", 1e-6, 1e6, {}, 1, 0, "world units"},
-      {"minor_radius", ValueType::Number, "torus tube radius", "0.4", 1e-6, 1e6, {}, 1, 0, "world units"},
-      {"tile_size",
-       ValueType::Vector,
-       "plane: width (x) and depth (z), L or Lx,Lz",
-       "2",
-       1e-6,
-       1e6,
-       {},
-       2,
-       std::numeric_limits<double>::quiet_NaN(),
-       "world units"},
-      {"material",
-       ValueType::Enum,
-       "mirror (the environment in b = 2 (c . n) n - c), diffuse (irradiance from order-2 spherical harmonics) or "
-       "glass "
-       "(reflection and refraction by the Fresnel equations, two passes)",
-       "mirror",
-       -inf,
-       inf,
-       {"mirror", "diffuse", "glass"}},
-      {"tint",
-       ValueType::Vector,
-       "mirror tint, diffuse albedo or glass transmittance: R,G,B (or one value for all)",
-       "1",
-       0,
-       1e6,
-       {},
-       3,
-       std::numeric_limits<double>::quiet_NaN()},
-      {"ior", ValueType::Number, "glass: index of refraction (outside is 1)", "1.5", 0.01, 100},
-      {"fresnel",
-       ValueType::Enum,
-       "glass: exact (the dielectric Fresnel equations, unpolarised) or schlick (his approximation)",
-       "exact",
-       -inf,
-       inf,
-       {"exact", "schlick"}},
-      {"thickness",
-       ValueType::Enum,
-       "glass: ray (the refracted ray is marched through the object as the first pass saw it and leaves through the "
-       "surface it crosses) or thin (a thin shell: no bending, reflections between its faces summed)",
-       "ray",
-       -inf,
-       inf,
-       {"ray", "thin"}},
-      {"refine", ValueType::Int,
-       "glass, thickness ray: steps from the marched way out to the far surface's tangent plane, read from the first "
-       "pass",
-       "2", 0, 8},
-      {"size", ValueType::Size, "image size: N or W,H", "512", 1, 16384, {}, 1, 0, "pixels"},
-      {"samples", ValueType::Int, "samples per pixel on a regular grid, a square (1, 4, 9, ...)", "4", 1, 64},
-      {"camera",
-       ValueType::Vector,
-       "eye position x,y,z; default: in front of the object, a little above and right, "
-       "framing it",
-       "",
-       -1e9,
-       1e9,
-       {},
-       3,
-       std::numeric_limits<double>::infinity(),
-       "world units"},
-      {"target",
-       ValueType::Vector,
-       "the point looked at; default the object's centre",
-       "",
-       -1e9,
-       1e9,
-       {},
-       3,
-       std::numeric_limits<double>::infinity(),
-       "world units"},
-      {"up",
-       ValueType::Vector,
-       "the view's up direction",
-       "0,1,0",
-       -1e9,
-       1e9,
-       {},
-       3,
-       std::numeric_limits<double>::infinity()},
-      {"projection",
-       ValueType::Enum,
-       "perspective or orthographic",
-       "perspective",
-       -inf,
-       inf,
-       {"perspective", "orthographic"}},
-      {"fov", ValueType::Number, "perspective: vertical field of view", "35", 0.001, 179, {}, 1, 0, "degrees"},
-      {"ortho_height",
-       ValueType::Number,
-       "orthographic: the view's height; default frames the object",
-       "",
-       1e-9,
-       1e9,
-       {},
-       1,
-       0,
-       "world units"},
-      {"background",
-       ValueType::Vector,
-       "R,G,B shown where rays miss the object; default the environment",
-       "",
-       -1e9,
-       1e9,
-       {},
-       3,
-       std::numeric_limits<double>::quiet_NaN()},
-      {"bump", ValueType::Input,
-       "a derivative map (channels dD/du, dD/dv per unit texture coordinate: a kind = \"bump\" entry or a file) that "
-       "bumps "
-       "the surface over its (u, v)",
-       ""},
-      {"bump_method",
-       ValueType::Enum,
-       "blinn (Blinn's normal through the surface gradient, from the derivative map alone), exact (the displaced "
-       "surface's normal, with the D n_u, D n_v terms: needs height) or both (side by side: Blinn left, exact right)",
-       "blinn",
-       -inf,
-       inf,
-       {"blinn", "exact", "both"}},
-      {"height", ValueType::Input, "exact normals: the map of D itself (the one the derivative map was taken of)", ""},
-      {"channel", ValueType::Int, "the height map's channel", "0", 0, 63},
-      {"height_scale", ValueType::Number,
-       "D = height_scale * (h - mid_level), as the bump entry that made the derivatives", "1", -1e9, 1e9},
-      {"mid_level", ValueType::Number, "the height value of zero displacement", "0", -1e9, 1e9},
-      {"bump_scale", ValueType::Number, "multiplies D and its derivatives (exaggerates or flattens the bump)", "1",
-       -1e6, 1e6},
-      {"uv_repeat",
-       ValueType::Vector,
-       "repeats of the bump map over the surface's u and v",
-       "1",
-       1e-6,
-       1e6,
-       {},
-       2,
-       std::numeric_limits<double>::quiet_NaN()},
-      {"aovs", ValueType::Bool, "add channels N.X N.Y N.Z (shading normal), Z (distance), F (Fresnel reflectance), U V",
-       "false"},
-      {"export", ValueType::String,
-       "also write the image tonemapped and sRGB-encoded (.png, .tif), relative to output_dir", ""},
-      {"export_bits", ValueType::Int, "bits per channel of the export: 8 or 16", "8", 8, 16},
-      {"export_alpha", ValueType::Bool, "keep the coverage as the export's alpha", "false"},
-      {"exposure",
-       ValueType::Number,
-       "export: scale by 2^exposure before tonemapping",
-       "0",
-       -64,
-       64,
-       {},
-       1,
-       0,
-       "stops"},
-      {"tonemap",
-       ValueType::Enum,
-       "export: aces (Narkowicz's filmic fit), reinhard (v / (1 + v)) or clamp (values above 1 shown as 1)",
-       "aces",
-       -inf,
-       inf,
-       {"aces", "reinhard", "clamp"}},
+  schema.keys = environment_keys();
+  const std::vector<KeyDef> own = {
+      {.name = "object",
+       .type = ValueType::Enum,
+       .help =
+           "what to render: sphere (about the origin), torus (about the y axis), plane (a tile in y = 0, facing +y) or "
+           "teapot "
+           "(the Utah teapot's Bezier patches, 3.15 tall, standing on y = 0, spout towards +x)",
+       .default_text = "sphere",
+       .choices = preview_objects().words()},
+      {.name = "radius",
+       .type = ValueType::Number,
+       .help = "sphere radius; torus major radius",
+       .default_text = "1",
+       .min = 1e-6,
+       .max = 1e6,
+       .units = "world units"},
+      {.name = "minor_radius",
+       .type = ValueType::Number,
+       .help = "torus tube radius",
+       .default_text = "0.4",
+       .min = 1e-6,
+       .max = 1e6,
+       .units = "world units"},
+      {.name = "tile_size",
+       .type = ValueType::Vector,
+       .help = "plane: width (x) and depth (z), L or Lx,Lz",
+       .default_text = "2",
+       .min = 1e-6,
+       .max = 1e6,
+       .max_len = 2,
+       .pad = job::kRepeatLast,
+       .units = "world units"},
+      {.name = "material",
+       .type = ValueType::Enum,
+       .help =
+           "mirror (the environment in b = 2 (c . n) n - c), diffuse (irradiance from order-2 spherical harmonics) or "
+           "glass "
+           "(reflection and refraction by the Fresnel equations, two passes)",
+       .default_text = "mirror",
+       .choices = preview_materials().words()},
+      {.name = "tint",
+       .type = ValueType::Vector,
+       .help = "mirror tint, diffuse albedo or glass transmittance: R,G,B (or one value for all)",
+       .default_text = "1",
+       .min = 0,
+       .max = 1e6,
+       .max_len = 3,
+       .pad = job::kRepeatLast},
+      {.name = "ior",
+       .type = ValueType::Number,
+       .help = "glass: index of refraction (outside is 1)",
+       .default_text = "1.5",
+       .min = 0.01,
+       .max = 100},
+      {.name = "fresnel",
+       .type = ValueType::Enum,
+       .help = "glass: exact (the dielectric Fresnel equations, unpolarised) or schlick (his approximation)",
+       .default_text = "exact",
+       .choices = fresnels().words()},
+      {.name = "thickness",
+       .type = ValueType::Enum,
+       .help = "glass: ray (the refracted ray is marched through the object as the first pass saw it and leaves "
+               "through the "
+               "surface it crosses) or thin (a thin shell: no bending, reflections between its faces summed)",
+       .default_text = "ray",
+       .choices = glass_thicknesses().words()},
+      {.name = "refine",
+       .type = ValueType::Int,
+       .help = "glass, thickness ray: steps from the marched way out to the far surface's tangent plane, read from the "
+               "first "
+               "pass",
+       .default_text = "2",
+       .min = 0,
+       .max = 8},
+      {.name = "size",
+       .type = ValueType::Size,
+       .help = "image size: N or W,H",
+       .default_text = "512",
+       .min = 1,
+       .max = 16384,
+       .units = "pixels"},
+      {.name = "samples",
+       .type = ValueType::Int,
+       .help = "samples per pixel on a regular grid, a square (1, 4, 9, ...)",
+       .default_text = "4",
+       .min = 1,
+       .max = 64},
+      {.name = "camera",
+       .type = ValueType::Vector,
+       .help = "eye position x,y,z; default: in front of the object, a little above and right, "
+               "framing it",
+       .min = -1e9,
+       .max = 1e9,
+       .max_len = 3,
+       .pad = job::kUnpadded,
+       .units = "world units"},
+      {.name = "target",
+       .type = ValueType::Vector,
+       .help = "the point looked at; default the object's centre",
+       .min = -1e9,
+       .max = 1e9,
+       .max_len = 3,
+       .pad = job::kUnpadded,
+       .units = "world units"},
+      {.name = "up",
+       .type = ValueType::Vector,
+       .help = "the view's up direction",
+       .default_text = "0,1,0",
+       .min = -1e9,
+       .max = 1e9,
+       .max_len = 3,
+       .pad = job::kUnpadded},
+      {.name = "projection",
+       .type = ValueType::Enum,
+       .help = "perspective or orthographic",
+       .default_text = "perspective",
+       .choices = {"perspective", "orthographic"}},
+      {.name = "fov",
+       .type = ValueType::Number,
+       .help = "perspective: vertical field of view",
+       .default_text = "35",
+       .min = 0.001,
+       .max = 179,
+       .units = "degrees"},
+      {.name = "ortho_height",
+       .type = ValueType::Number,
+       .help = "orthographic: the view's height; default frames the object",
+       .min = 1e-9,
+       .max = 1e9,
+       .units = "world units"},
+      {.name = "background",
+       .type = ValueType::Vector,
+       .help = "R,G,B shown where rays miss the object; default the environment",
+       .min = -1e9,
+       .max = 1e9,
+       .max_len = 3,
+       .pad = job::kRepeatLast},
+      {.name = "bump",
+       .type = ValueType::Input,
+       .help = "a derivative map (channels dD/du, dD/dv per unit texture coordinate: a kind = \"bump\" entry or a "
+               "file) that "
+               "bumps "
+               "the surface over its (u, v)"},
+      {.name = "bump_method",
+       .type = ValueType::Enum,
+       .help =
+           "blinn (Blinn's normal through the surface gradient, from the derivative map alone), exact (the displaced "
+           "surface's normal, with the D n_u, D n_v terms: needs height) or both (side by side: Blinn left, exact "
+           "right)",
+       .default_text = "blinn",
+       .choices = {"blinn", "exact", "both"}},
+      {.name = "height",
+       .type = ValueType::Input,
+       .help = "exact normals: the map of D itself (the one the derivative map was taken of)"},
+      {.name = "bump_scale",
+       .type = ValueType::Number,
+       .help = "multiplies D and its derivatives (exaggerates or flattens the bump)",
+       .default_text = "1",
+       .min = -1e6,
+       .max = 1e6},
+      {.name = "uv_repeat",
+       .type = ValueType::Vector,
+       .help = "repeats of the bump map over the surface's u and v",
+       .default_text = "1",
+       .min = 1e-6,
+       .max = 1e6,
+       .max_len = 2,
+       .pad = job::kRepeatLast},
+      {.name = "aovs",
+       .type = ValueType::Bool,
+       .help = "add channels N.X N.Y N.Z (shading normal), Z (distance), F (Fresnel reflectance), U V",
+       .default_text = "false"},
   };
+  schema.keys.insert(schema.keys.end(), own.begin(), own.end());
+  for (auto& k : height_keys()) schema.keys.push_back(k);
+  for (auto& k : job::export_keys("the image tonemapped and sRGB-encoded", 8)) schema.keys.push_back(k);
+  schema.keys.push_back({.name = "export_alpha",
+                         .type = ValueType::Bool,
+                         .help = "keep the coverage as the export's alpha",
+                         .default_text = "false"});
+  schema.keys.push_back({.name = "exposure",
+                         .type = ValueType::Number,
+                         .help = "export: scale by 2^exposure before tonemapping",
+                         .default_text = "0",
+                         .min = -64,
+                         .max = 64,
+                         .units = "stops"});
+  schema.keys.push_back(
+      {.name = "tonemap",
+       .type = ValueType::Enum,
+       .help = "export: aces (Narkowicz's filmic fit), reinhard (v / (1 + v)) or clamp (values above 1 shown as 1)",
+       .default_text = "aces",
+       .choices = io::tonemaps().words()});
+
   schema.validate = [](const job::Entry& e) {
-    if (!e.has("input")) {
-      if (e.pos.file.empty()) throw Error(ExitCode::BadUsage, "kiln preview needs an INPUT: an environment map image");
-      throw job_error(e.pos,
-                      cat("bake.", e.name, " needs input = \"...\": an environment map (an image file or an entry)"));
-    }
     require_export_bits(e);
     const long long n = e.integer("samples"), k = std::lround(std::sqrt(double(n)));
     if (k * k != n) throw e.key_error("samples", cat("must be a square, K x K samples per pixel (got ", n, ")"));
@@ -803,8 +856,8 @@ Baker preview_baker() {
   };
   Baker b;
   b.schema = schema;
-  b.bake = bake_preview;
-  b.device_bytes = preview_device_bytes;
+  b.prepare = prepare_preview;
+  b.run = run_preview;
   return b;
 }
 

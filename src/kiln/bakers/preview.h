@@ -1,13 +1,16 @@
 #pragma once
 // Preview renders: an analytic object (sphere, torus, plane, the Utah teapot) in an environment
-// map, ray-cast in two compute passes (compute/preview_geometry.comp, then preview_shade.comp):
-// mirror, diffuse or glass, optionally bump-mapped. docs/CONVENTIONS.md has every formula.
+// map, ray-cast in two compute passes (compute/preview_geometry.comp, then preview_shade.comp;
+// contract: compute/preview_shared.h): mirror, diffuse or glass, optionally bump-mapped.
+// docs/CONVENTIONS.md has every formula.
 #include <array>
 #include <optional>
 #include <vector>
 
+#include "compute/preview_shared.h"
 #include "kiln/bakers/baker.h"
 #include "kiln/bakers/envmap.h"
+#include "kiln/core/enum_table.h"
 #include "kiln/io/image.h"
 
 namespace kiln::gpu {
@@ -16,11 +19,30 @@ class Context;
 
 namespace kiln::bakers {
 
-// Numbered as compute/preview.glsl and preview_shade.comp number them.
-enum class PreviewObject { Sphere = 0, Torus = 1, Plane = 2, Teapot = 3 };
-enum class PreviewMaterial { Mirror = 0, Diffuse = 1, Glass = 2 };
-enum class BumpMethod { None = 0, Blinn = 1, Exact = 2 };
-enum class GlassThickness { ViewRay = 0, Thin = 1 };
+// With the kernels' numbers.
+enum class PreviewObject {
+  Sphere = shader::OBJECT_SPHERE,
+  Torus = shader::OBJECT_TORUS,
+  Plane = shader::OBJECT_PLANE,
+  Teapot = shader::OBJECT_TEAPOT,
+};
+enum class PreviewMaterial {
+  Mirror = shader::MATERIAL_MIRROR,
+  Diffuse = shader::MATERIAL_DIFFUSE,
+  Glass = shader::MATERIAL_GLASS,
+};
+enum class BumpMethod {
+  None = shader::PREVIEW_BUMP_NONE,
+  Blinn = shader::PREVIEW_BUMP_BLINN,
+  Exact = shader::PREVIEW_BUMP_EXACT,
+};
+enum class GlassThickness { ViewRay = shader::THICKNESS_RAY, Thin = shader::THICKNESS_THIN };
+
+// The words of keys object, material, thickness and fresnel (true: Schlick's).
+const EnumTable<PreviewObject>& preview_objects();
+const EnumTable<PreviewMaterial>& preview_materials();
+const EnumTable<GlassThickness>& glass_thicknesses();
+const EnumTable<bool>& fresnels();
 
 using Vec3 = std::array<double, 3>;
 
@@ -33,7 +55,9 @@ struct PreviewCamera {
 
 struct PreviewScene {
   PreviewObject object = PreviewObject::Sphere;
-  double size_a = 1, size_b = 0.4;  // sphere radius; torus major and tube radii; plane width, depth
+  double radius = 1;                      // sphere radius, torus major radius (world units)
+  double minor_radius = 0.4;              // torus tube radius
+  std::array<double, 2> tile_size{2, 2};  // plane: width (x) and depth (z)
   PreviewCamera camera;
   int width = 512, height = 512;  // pixels
   int samples_per_axis = 1;       // K x K samples per pixel, averaged
@@ -72,16 +96,34 @@ struct PreviewRender {
 };
 
 // The most samples (width x height x K^2) one render takes: each pass buffer is one binding.
-std::uint64_t preview_sample_limit(const gpu::Context& ctx);
+std::uint64_t preview_sample_limit(const gpu::DeviceProfile& device);
 
-// Renders `scene` in `environment` (laid out as `layout`, 1 to 4 channels). `bump` is required
-// when scene.bump is not None.
+// A render's plan: the environment resampled first where it is larger than one binding, its
+// irradiance for diffuse materials, and the buffers of the two passes.
+struct RenderPlan {
+  PreviewScene scene;
+  EnvLayout environment;  // as given
+  EnvLayout texels;       // as the shading reads it
+  std::optional<ConversionPlan> resample, irradiance;
+  int bump_width = 1, bump_height = 1;
+  gpu::BufferList buffers;
+  gpu::BufferList::Id params = 0, teapot = 0, environment_texels = 0, bump_texels = 0;
+  gpu::BufferList::Id front = 0, back = 0, surface = 0, colour = 0, normals = 0, fresnel = 0;
+  std::vector<gpu::BufferList> phases() const;  // resample, irradiance, render
+};
+RenderPlan plan_render(const gpu::DeviceProfile& device, const PreviewScene& scene, const EnvLayout& environment,
+                       int channels, int bump_width, int bump_height);
+// `bump` is required when scene.bump is not None, of the planned size.
+PreviewRender run_render(gpu::Context& ctx, const RenderPlan& plan, const io::Image& environment,
+                         const BumpTexels* bump, bool keep_gbuffer);
+
+// Renders `scene` in `environment` (laid out as `layout`, 1 to 4 channels).
 PreviewRender render_preview(gpu::Context& ctx, const PreviewScene& scene, const io::Image& environment,
                              const EnvLayout& layout, const BumpTexels* bump = nullptr, bool keep_gbuffer = false);
 
 // Irradiance / pi of an environment as 9 spherical-harmonic coefficients per colour channel
 // (order 2, Ramamoorthi and Hanrahan 2001; basis order as preview_shade.comp evaluates it), from
-// its lat-long resampling `latlong` (SPEC section 3's gl convention).
+// its lat-long resampling `latlong` (convention gl).
 std::array<Vec3, 9> irradiance_coefficients(const io::Image& latlong);
 
 Baker preview_baker();

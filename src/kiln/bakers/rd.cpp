@@ -16,13 +16,18 @@
 
 namespace kiln::bakers {
 
+const EnumTable<RdModel>& rd_models() {
+  static const EnumTable<RdModel> table = {
+      {"linear", RdModel::Linear}, {"gray-scott", RdModel::GrayScott}, {"turing", RdModel::Turing}};
+  return table;
+}
+
 using job::KeyDef;
 using job::ValueType;
 
 namespace {
 
 constexpr int kStepsPerSubmission = 256;  // dispatches recorded into one command buffer
-const std::string kFramePlaceholder = "{frame}";
 
 // Most negative eigenvalue of h^2 lap: the checkerboard mode, -8 (5-point) or -16/3 (9-point).
 double laplacian_extreme(const RdSettings& s) { return s.nine_point ? 16.0 / 3.0 : 8.0; }
@@ -52,10 +57,15 @@ const Preset kPresets[] = {
     {"pearson-theta", 0.2097152, 0.1048576, 0.046, 0.061, false},
 };
 
+std::vector<std::string> preset_names() {
+  std::vector<std::string> names = {"none"};
+  for (const auto& p : kPresets) names.emplace_back(p.name);
+  return names;
+}
+
 RdSettings rd_settings(const job::Entry& e) {
   RdSettings s;
-  const std::string& model = e.text("model");
-  s.model = model == "linear" ? RdModel::Linear : model == "turing" ? RdModel::Turing : RdModel::GrayScott;
+  s.model = rd_models().value(e.text("model"));
   s.width = int(e.numbers("size")[0]);
   s.height = int(e.numbers("size")[1]);
   s.spacing = e.number("spacing");
@@ -344,45 +354,119 @@ std::set<std::int64_t> frames_before_last(const job::Entry& e, std::int64_t step
   return frame_steps;
 }
 
-TaskResult bake_rd(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in, const Log& log) {
-  RdSettings s = rd_settings(e);
+// Per-cell coefficient planes (compute/rd_shared.h FIELD_*) from the keys: turing's beta field,
+// and the maps given.
+struct FieldMap {
+  const char* key;
+  int plane;
+};
+const FieldMap kFieldMaps[] = {{"diffusion_map", shader::FIELD_DIFFUSION},
+                               {"feed_map", shader::FIELD_RATE},
+                               {"source_map", shader::FIELD_RATE},
+                               {"kill_map", shader::FIELD_KILL}};
+
+using gpu::Binding;
+using Id = gpu::BufferList::Id;
+
+const gpu::KernelDesc<shader::RdPush> kEulerKernel = {
+    "rd", {Binding::Vec4Texels, Binding::Storage, Binding::Storage, Binding::Vec4Texels}, shader::RD_GROUP_SIZE};
+const gpu::KernelDesc<shader::RdReactPush> kReactKernel = {
+    "rd_react", {Binding::Vec4Texels, Binding::Storage, Binding::Storage, Binding::Vec4Texels}, shader::RD_GROUP_SIZE};
+const gpu::KernelDesc<shader::RdDiffusePush> kDiffuseKernel = {
+    "rd_diffuse", {Binding::Vec4Texels, Binding::Storage, Binding::Storage}, shader::RD_GROUP_SIZE};
+
+// A reaction-diffusion bake's plan.
+struct RdPlan {
+  RdSettings settings;            // with the grid size an init image sets
+  std::uint32_t fields_used = 0;  // FIELD_* bits
+  int field_planes = 0;
+  bool frames = false;                    // the output path holds {frame}
+  std::vector<std::int64_t> frame_steps;  // the frames before the last, in order (parts 0..n-1)
+  // The split solver's exact diffusion: one discrete-Gaussian kernel per axis and morphogen.
+  std::vector<float> kernel_weights;
+  int kernel_offset[2][2] = {}, kernel_radius[2][2] = {};
+  gpu::BufferList buffers;
+  Id state_a = 0, state_b = 0, status = 0, fields = 0, kernels = 0;
+};
+
+std::uint64_t plane_floats(const RdSettings& s) { return std::uint64_t(stride4(s)) * 4 * s.height; }
+
+BakePlan prepare_rd(const job::Entry& e, const PlanInputs& in) {
+  RdPlan p;
+  RdSettings& s = p.settings;
+  s = rd_settings(e);
+  if (!e.setting("init").value.word && e.setting("size").origin == "default") {
+    const InputInfo init = in.input(e, "init");
+    s.width = init.shape.width;
+    s.height = init.shape.height;
+  }
+  p.fields_used = s.model == RdModel::Turing ? 1u << shader::FIELD_BETA : 0u;
+  for (const auto& m : kFieldMaps)
+    if (e.has(m.key)) p.fields_used |= 1u << m.plane;
+  if (e.has("anisotropy_map")) p.fields_used |= 1u << shader::FIELD_TENSOR;
+  p.field_planes = e.has("anisotropy_map") ? shader::FIELD_PLANES_TENSOR : shader::FIELD_PLANES;
+  p.frames = e.has("output") && job::holds(e.text("output"), job::kFramePlaceholder);
+  for (std::int64_t step : frames_before_last(e, s.steps)) p.frame_steps.push_back(step);
+  if (s.split) {
+    const int planes = s.model == RdModel::Linear ? 1 : 2;
+    const double d[2] = {s.model == RdModel::Linear ? s.diffusion : s.du, s.dv};
+    for (int axis = 0; axis < 2; ++axis)
+      for (int plane = 0; plane < planes; ++plane) {
+        auto k =
+            discrete_gaussian(d[plane] * s.dt / (s.spacing * s.spacing), axis == 0 ? s.width : s.height, s.periodic);
+        p.kernel_offset[axis][plane] = int(p.kernel_weights.size());
+        p.kernel_radius[axis][plane] = int(k.size()) - 1;
+        p.kernel_weights.insert(p.kernel_weights.end(), k.begin(), k.end());
+      }
+  }
+  const std::uint64_t state_bytes = plane_floats(s) * 4 * 2;
+  p.state_a = p.buffers.add("reaction-diffusion state", state_bytes);
+  p.state_b = p.buffers.add("reaction-diffusion state", state_bytes);
+  p.status = p.buffers.add("blow-up flag", 4);
+  p.fields = p.buffers.add("coefficient fields", p.fields_used ? plane_floats(s) * 4 * p.field_planes : 16,
+                           gpu::Memory::Upload);
+  if (s.split) p.kernels = p.buffers.add("diffusion kernels", p.kernel_weights.size() * 4, gpu::Memory::Upload);
+  BakePlan plan;
+  plan.result = {s.width, s.height,
+                 s.model == RdModel::Linear ? std::vector<std::string>{"C"} : std::vector<std::string>{"U", "V"}};
+  plan.phases = {p.buffers};
+  if (p.frames) {  // every frame but the last as the run makes it; the last is the result
+    plan.parts.assign(p.frame_steps.size(), PartSource{0, -1, true});
+    plan.parts.push_back({});
+  }
+  plan.detail = std::move(p);
+  return plan;
+}
+
+TaskResult run_rd(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked, const BakeInputs& in, const Log& log) {
+  const RdPlan& plan = std::any_cast<const RdPlan&>(baked.detail);
+  RdSettings s = plan.settings;
   std::vector<float> state = initial_state(e, s, in);
   const Bounds bounds = model_bounds(s, state);
-  const std::uint64_t bytes = std::uint64_t(stride4(s)) * 16 * s.height * 2;
-  gpu::Buffer a(ctx, bytes, "reaction-diffusion state"), b(ctx, bytes, "reaction-diffusion state");
-  gpu::Buffer status(ctx, 4, "blow-up flag");
+  gpu::Workspace ws(ctx, plan.buffers);
+  gpu::Buffer &a = ws[plan.state_a], &b = ws[plan.state_b], &status = ws[plan.status], &fields = ws[plan.fields];
   to_planes(s, state, static_cast<float*>(a.data()));
-  // Per-cell coefficients (compute/rd.glsl FIELD_*): turing's beta field, and the maps given.
-  const std::uint64_t plane_floats = std::uint64_t(stride4(s)) * 4 * s.height;
-  struct Field {
-    const char* key;
-    int plane;
-  };
-  const Field maps[] = {{"diffusion_map", 1}, {"feed_map", 2}, {"source_map", 2}, {"kill_map", 3}};
-  std::uint32_t fields_used = s.model == RdModel::Turing ? 1u : 0u;
-  for (const auto& m : maps)
-    if (e.has(m.key)) fields_used |= 1u << m.plane;
-  if (e.has("anisotropy_map")) fields_used |= 1u << 4;
-  const int field_planes = e.has("anisotropy_map") ? 7 : 4;
-  gpu::Buffer fields(ctx, fields_used ? plane_floats * 4 * field_planes : 16, "coefficient fields", false);
+  const std::uint32_t fields_used = plan.fields_used;
   if (fields_used) {
+    const int field_planes = plan.field_planes;
+    const std::uint64_t plane = plane_floats(s);
     auto* f = static_cast<float*>(fields.data());
-    std::fill(f, f + plane_floats * field_planes, 0.0f);
+    std::fill(f, f + plane * field_planes, 0.0f);
     const std::size_t row = std::size_t(stride4(s)) * 4;
     if (s.model == RdModel::Turing) {  // beta +- beta_noise, uniform, seeded
       std::uint64_t seed = std::uint64_t(e.integer("seed")) ^ 0xB57A5EEDull;
       for (int y = 0; y < s.height; ++y)
-        for (std::size_t x = 0; x < row; ++x) f[y * row + x] = float(s.beta + s.beta_noise * (2 * uniform(seed) - 1));
+        for (std::size_t x = 0; x < row; ++x)
+          f[shader::FIELD_BETA * plane + y * row + x] = float(s.beta + s.beta_noise * (2 * uniform(seed) - 1));
     }
-    for (const auto& m : maps) {
+    for (const auto& m : kFieldMaps) {
       if (!e.has(m.key)) continue;
       const CoefficientMap map = coefficient_map(e, m.key, s, in);
       for (int y = 0; y < s.height; ++y)
-        for (int x = 0; x < s.width; ++x)
-          f[m.plane * plane_floats + y * row + x] = map.values[std::size_t(y) * s.width + x];
-      if (m.plane == 1) s.diffusion_factor_max = map.max;
-      if (m.plane == 2 && s.model == RdModel::GrayScott) s.feed_max = map.max;
-      if (m.plane == 3) s.kill_max = map.max;
+        for (int x = 0; x < s.width; ++x) f[m.plane * plane + y * row + x] = map.values[std::size_t(y) * s.width + x];
+      if (m.plane == shader::FIELD_DIFFUSION) s.diffusion_factor_max = map.max;
+      if (m.plane == shader::FIELD_RATE && s.model == RdModel::GrayScott) s.feed_max = map.max;
+      if (m.plane == shader::FIELD_KILL) s.kill_max = map.max;
     }
     if (e.has("anisotropy_map")) {
       // angle (degrees) and ratio per cell -> u u^T + ratio v v^T; the limit takes the largest trace.
@@ -391,10 +475,10 @@ TaskResult bake_rd(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in,
       for (int y = 0; y < s.height; ++y)
         for (int x = 0; x < s.width; ++x) {
           const std::size_t k = std::size_t(y) * s.width + x, at = y * row + x;
-          const double a = angles[k] * 3.14159265358979323846 / 180, r = ratios[k], c = std::cos(a), n = std::sin(a);
-          f[4 * plane_floats + at] = float(c * c + r * n * n);
-          f[5 * plane_floats + at] = float((1 - r) * c * n);
-          f[6 * plane_floats + at] = float(n * n + r * c * c);
+          const double t = angles[k] * 3.14159265358979323846 / 180, r = ratios[k], c = std::cos(t), n = std::sin(t);
+          f[shader::FIELD_TENSOR * plane + at] = float(c * c + r * n * n);
+          f[(shader::FIELD_TENSOR + 1) * plane + at] = float((1 - r) * c * n);
+          f[(shader::FIELD_TENSOR + 2) * plane + at] = float(n * n + r * c * c);
           widest = std::max(widest, r);
         }
       s.tensor_ratio_max = widest;
@@ -408,98 +492,84 @@ TaskResult bake_rd(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in,
                                   format_double(limit), " for the largest coefficients of the maps; use dt <= ",
                                   format_double(limit), " or substeps = \"auto\""));
   }
-  using gpu::Binding;
-  gpu::ComputePipeline pipeline(
-      ctx, {s.split ? "rd_react" : "rd",
-            {Binding::Vec4Texels, Binding::Storage, Binding::Storage, Binding::Vec4Texels},
-            s.split ? 48u : 60u,
-            s.split ? std::vector<std::uint32_t>{static_cast<std::uint32_t>(s.model), fields_used}
-                    : std::vector<std::uint32_t>{static_cast<std::uint32_t>(s.model), s.nine_point ? 1u : 0u,
-                                                 s.periodic ? 1u : 0u,
-                                                 s.anisotropic() || e.has("anisotropy_map") ? 1u : 0u, fields_used}});
+  const bool anisotropic = s.anisotropic() || e.has("anisotropy_map");
+  std::optional<gpu::Kernel<shader::RdPush>> euler;
+  std::optional<gpu::Kernel<shader::RdReactPush>> react_kernel;
+  if (s.split)
+    react_kernel.emplace(
+        ctx, kReactKernel,
+        gpu::Specialization().set(shader::REACT_SPEC_MODEL, int(s.model)).set(shader::REACT_SPEC_FIELDS, fields_used));
+  else
+    euler.emplace(ctx, kEulerKernel,
+                  gpu::Specialization()
+                      .set(shader::RD_SPEC_MODEL, int(s.model))
+                      .set(shader::RD_SPEC_NINE_POINT, s.nine_point)
+                      .set(shader::RD_SPEC_PERIODIC, s.periodic)
+                      .set(shader::RD_SPEC_ANISOTROPIC, anisotropic)
+                      .set(shader::RD_SPEC_FIELDS, fields_used));
   // The tensor per unit of D: u u^T + ratio v v^T, u = (cos, sin) of the angle, v across it.
   const double angle = s.tensor_angle * 3.14159265358979323846 / 180, ca = std::cos(angle), sa = std::sin(angle);
   const float axx = float(ca * ca + s.tensor_ratio * sa * sa), ayy = float(sa * sa + s.tensor_ratio * ca * ca),
               axy = float((1 - s.tensor_ratio) * ca * sa);
-  // The split solver's exact diffusion: one discrete-Gaussian kernel per axis and morphogen.
   const int planes = s.model == RdModel::Linear ? 1 : 2;
-  std::unique_ptr<gpu::ComputePipeline> diffuse[2];
-  std::unique_ptr<gpu::Buffer> kernels;
-  int kernel_offset[2][2] = {}, kernel_radius[2][2] = {};
+  std::optional<gpu::Kernel<shader::RdDiffusePush>> diffuse[2];
   if (s.split) {
-    std::vector<float> weights;
-    const double d[2] = {s.model == RdModel::Linear ? s.diffusion : s.du, s.dv};
+    ws.upload(plan.kernels, plan.kernel_weights.data(), plan.kernel_weights.size() * 4);
     for (int axis = 0; axis < 2; ++axis)
-      for (int plane = 0; plane < planes; ++plane) {
-        auto k =
-            discrete_gaussian(d[plane] * s.dt / (s.spacing * s.spacing), axis == 0 ? s.width : s.height, s.periodic);
-        kernel_offset[axis][plane] = int(weights.size());
-        kernel_radius[axis][plane] = int(k.size()) - 1;
-        weights.insert(weights.end(), k.begin(), k.end());
-      }
-    kernels = std::make_unique<gpu::Buffer>(ctx, weights.size() * 4, "diffusion kernels", false);
-    std::memcpy(kernels->data(), weights.data(), weights.size() * 4);
-    for (int axis = 0; axis < 2; ++axis)
-      diffuse[axis] = std::make_unique<gpu::ComputePipeline>(
-          ctx, gpu::PipelineDesc{"rd_diffuse",
-                                 {Binding::Vec4Texels, Binding::Storage, Binding::Storage},
-                                 24,
-                                 {static_cast<std::uint32_t>(axis), s.periodic ? 1u : 0u}});
+      diffuse[axis].emplace(
+          ctx, kDiffuseKernel,
+          gpu::Specialization().set(shader::DIFFUSE_SPEC_AXIS, axis).set(shader::DIFFUSE_SPEC_PERIODIC, s.periodic));
   }
   // Gray-Scott's reaction is stepped by RK4 within its stability region (|lambda| h < 2.7).
   const int reaction_substeps = std::max(1, int(std::ceil(0.5 * s.dt * (1 + s.feed + s.kill) / 2.5)));
   const int per_step = s.split ? 2 + 2 * planes : s.substeps;
-  const std::set<std::int64_t> frame_steps = frames_before_last(e, s.steps);
-  const bool frames =
-      in.write_frame && e.has("output") && e.text("output").find(kFramePlaceholder) != std::string::npos;
+  const std::set<std::int64_t> frame_steps(plan.frame_steps.begin(), plan.frame_steps.end());
+  const bool frames = in.sink && plan.frames;
   TaskResult result;
   gpu::Buffer* cur = &a;
   gpu::Buffer* next = &b;
   const float inv_h2 = float(1.0 / (s.spacing * s.spacing));
   const float sub_dt = float(s.dt / s.substeps);
-  const bool linear = s.model == RdModel::Linear, turing = s.model == RdModel::Turing;
-  const float p[4] = {float(linear ? s.diffusion : s.du), float(linear ? s.decay : s.dv),
-                      float(linear   ? s.source
-                            : turing ? s.scale
-                                     : s.feed),
-                      float(turing ? s.alpha : s.kill)};
+  const bool linear = s.model == RdModel::Linear;
+  shader::RdRates rates{};
+  rates.diffusion_u = float(linear ? s.diffusion : s.du);
+  rates.diffusion_v = float(s.dv);
+  rates.decay = float(s.decay);
+  rates.source = float(s.source);
+  rates.feed = float(s.feed);
+  rates.kill = float(s.kill);
+  rates.scale = float(s.scale);
+  rates.alpha = float(s.alpha);
   std::int64_t done = 0;  // steps taken
   auto emit = [&](std::int64_t step) {
     io::Image image = frame_image(s, static_cast<float*>(cur->data()));
     std::optional<io::Image> shown;
-    if (e.has("export") && e.text("export").find(kFramePlaceholder) != std::string::npos) shown = export_of(image);
-    in.write_frame(frame_name(step), image, frame_header(e, s, step), shown ? &*shown : nullptr);
+    if (e.has("export") && job::holds(e.text("export"), job::kFramePlaceholder)) shown = export_of(image);
+    const std::size_t part = std::distance(frame_steps.begin(), frame_steps.find(step));
+    in.sink->write(part, image, frame_header(e, s, step), shown ? &*shown : nullptr);
   };
-  const auto groups_x = static_cast<std::uint32_t>((stride4(s) + 63) / 64);
+  const auto quads = static_cast<std::uint32_t>(stride4(s));
+  const auto rows = static_cast<std::uint32_t>(s.height);
   // One step: explicit Euler substeps, or react dt/2, diffuse rows, diffuse columns, react dt/2.
   auto record_step = [&](gpu::CommandRecorder& rec, std::int32_t step, bool first) {
-    auto swap_after = [&] { std::swap(cur, next); };
     auto react = [&](float tau) {
       if (!first) rec.barrier();
       first = false;
-      struct {
-        std::int32_t width, height, stride4, step;
-        float tau;
-        std::int32_t substeps;
-        float p0, p1, p2, p3, lo, hi;
-      } push = {s.width, s.height, stride4(s), step, tau,       reaction_substeps,
-                p[0],    p[1],     p[2],       p[3], bounds.lo, bounds.hi};
+      const shader::RdReactPush push = {s.width,           s.height, stride4(s), step,     tau,
+                                        reaction_substeps, rates,    bounds.lo,  bounds.hi};
       const gpu::Buffer* bind[] = {cur, next, &status, fields_used ? &fields : cur};
-      rec.dispatch(pipeline, bind, &push, sizeof push, groups_x, static_cast<std::uint32_t>(s.height));
-      swap_after();
+      rec.dispatch(*react_kernel, bind, push, quads, rows);
+      std::swap(cur, next);
     };
     if (!s.split) {
       for (int k = 0; k < s.substeps; ++k) {
         if (!first) rec.barrier();
         first = false;
-        struct {
-          std::int32_t width, height, stride4, step;
-          float dt, inv_h2, p0, p1, p2, p3, lo, hi, axx, axy, ayy;
-        } push = {s.width, s.height, stride4(s), step,      sub_dt, inv_h2, p[0], p[1],
-                  p[2],    p[3],     bounds.lo,  bounds.hi, axx,    axy,    ayy};
+        const shader::RdPush push = {s.width, s.height,  stride4(s), step, sub_dt, inv_h2,
+                                     rates,   bounds.lo, bounds.hi,  axx,  axy,    ayy};
         const gpu::Buffer* bind[] = {cur, next, &status, fields_used ? &fields : cur};
-        rec.dispatch(pipeline, bind, &push, sizeof push, groups_x, static_cast<std::uint32_t>(s.height));
-        swap_after();
+        rec.dispatch(*euler, bind, push, quads, rows);
+        std::swap(cur, next);
       }
       return;
     }
@@ -507,12 +577,12 @@ TaskResult bake_rd(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in,
     for (int axis = 0; axis < 2; ++axis) {
       rec.barrier();
       for (int plane = 0; plane < planes; ++plane) {
-        const std::int32_t push[6] = {
-            s.width, s.height, stride4(s), plane, kernel_radius[axis][plane], kernel_offset[axis][plane]};
-        const gpu::Buffer* bind[] = {cur, kernels.get(), next};
-        rec.dispatch(*diffuse[axis], bind, push, sizeof push, groups_x, static_cast<std::uint32_t>(s.height));
+        const shader::RdDiffusePush push = {
+            s.width, s.height, stride4(s), plane, plan.kernel_radius[axis][plane], plan.kernel_offset[axis][plane]};
+        const gpu::Buffer* bind[] = {cur, &ws[plan.kernels], next};
+        rec.dispatch(*diffuse[axis], bind, push, quads, rows);
       }
-      swap_after();
+      std::swap(cur, next);
     }
     react(float(0.5 * s.dt));
   };
@@ -542,18 +612,10 @@ TaskResult bake_rd(gpu::Context& ctx, const job::Entry& e, const BakeInputs& in,
   result.image = frame_image(s, static_cast<float*>(cur->data()));
   if (e.has("export")) result.export_image = export_of(result.image);
   result.header = frame_header(e, s, s.steps);
-  if (frames) {
-    result.placeholder = kFramePlaceholder;
-    result.parts.push_back({frame_name(s.steps), 0, s.height});
-  }
   log.verbose(cat("bake.", e.name, ": ", s.steps, " steps of ", s.substeps, " substep(s), ",
                   format_double(double(s.width) * s.height * double(s.steps * s.substeps) / (result.gpu_ms * 1e3)),
                   " Mcell-steps/s on the device"));
   return result;
-}
-
-std::uint64_t rd_device_bytes(const job::Entry& e, const job::Job&) {
-  return (std::uint64_t(e.numbers("size")[0]) + 3) / 4 * 16 * std::uint64_t(e.numbers("size")[1]) * 4 + 4;
 }
 
 }  // namespace
@@ -597,7 +659,7 @@ std::vector<double> discrete_gaussian(double c, int n, bool periodic) {
 
 double rd_stability_limit(const RdSettings& s) {
   const double h2 = s.spacing * s.spacing;
-  // The standard anisotropic stencil: 4 tr(A) per unit of D (SPEC), tr = 1 + ratio.
+  // The standard anisotropic stencil: 4 tr(A) per unit of D, tr = 1 + ratio.
   const double L = (s.tensor_ratio_max > 0 ? 4 * (1 + s.tensor_ratio_max)  // an anisotropy map's widest tensor
                     : s.anisotropic()      ? 4 * (1 + s.tensor_ratio)
                                            : laplacian_extreme(s)) *
@@ -625,7 +687,6 @@ std::string rd_limit_formula(const RdSettings& s) {
 }
 
 Baker rd_baker() {
-  const double inf = std::numeric_limits<double>::infinity();
   job::KindSchema schema;
   schema.kind = "rd";
   schema.summary =
@@ -633,149 +694,206 @@ Baker rd_baker() {
       "or "
       "exact diffusion with a split reaction";
   schema.keys = {
-      {"model",
-       ValueType::Enum,
-       "linear: dC/dt = a^2 lap C - b C + R (the notes); gray-scott: U' = Du lap U - U V^2 + F (1 - U), "
-       "V' = Dv lap V + U V^2 - (F + k) V; turing: Turk's spots, U' = Du lap U + s (alpha - U V), "
-       "V' = Dv lap V + s (U V - V - beta) with a seeded random beta field",
-       "gray-scott",
-       -inf,
-       inf,
-       {"linear", "gray-scott", "turing"}},
-      {"preset",
-       ValueType::Enum,
-       "named Gray-Scott parameters (docs/CONVENTIONS.md gives each source): Rougier's bacteria, coral, fingerprint, "
-       "spirals, unstable, worms, zebrafish; Sims' sims-coral, sims-mitosis; Pearson's pearson-theta; keys given "
-       "explicitly win",
-       "none",
-       -inf,
-       inf,
-       {"none", "bacteria", "coral", "fingerprint", "spirals", "unstable", "worms", "zebrafish", "sims-coral",
-        "sims-mitosis", "pearson-theta"}},
-      {"size",
-       ValueType::Size,
-       "grid size in cells, N or W,H (an init image sets it)",
-       "256",
-       3,
-       4096,
-       {},
-       1,
-       0,
-       "cells"},
-      {"spacing", ValueType::Number, "h, the distance between cells", "1", 1e-9, 1e9, {}, 1, 0, "grid units"},
-      {"boundary",
-       ValueType::Enum,
-       "periodic (the pattern tiles) or neumann (zero flux)",
-       "periodic",
-       -inf,
-       inf,
-       {"periodic", "neumann"}},
-      {"stencil",
-       ValueType::Enum,
-       "Laplacian: 5-point (the notes' mask) or 9-point isotropic ([1 4 1; 4 -20 4; 1 4 1] / 6h^2, 1.5x the stable "
-       "step)",
-       "5-point",
-       -inf,
-       inf,
-       {"5-point", "9-point"}},
-      {"steps", ValueType::Int, "steps of dt to take", "1000", 1, 1e9},
-      {"dt",
-       ValueType::Number,
-       "time per step; refused past the explicit Euler limit unless substeps allow it",
-       "1",
-       1e-12,
-       1e9,
-       {},
-       1,
-       0,
-       "time units"},
-      {"substeps",
-       ValueType::WordOrInt,
-       "explicit Euler steps per step (each dt / substeps); auto: as few as keep each within the stability limit",
-       "1",
-       1,
-       1e6,
-       {"auto"}},
-      {"solver",
-       ValueType::Enum,
-       "euler: explicit Euler (dt within its limit); gaussian: each step diffuses exactly (discrete-Gaussian "
-       "convolution, 5-point Laplacian) between two half steps of the reaction (Strang splitting; exact for the "
-       "linear model, RK4 for Gray-Scott), so dt may go far past the explicit limit",
-       "euler",
-       -inf,
-       inf,
-       {"euler", "gaussian"}},
-      {"anisotropy",
-       ValueType::Vector,
-       "angle,ratio: diffusion along the direction `angle` degrees from +x (right) towards +y (down the rows) at the "
-       "model's rate, and across it at ratio times that rate (a constant tensor; 1 = isotropic)",
-       "0,1",
-       -3600,
-       3600,
-       {},
-       2,
-       1,
-       ""},
-      {"diffusion",
-       ValueType::Number,
-       "linear: a^2, the diffusion rate",
-       "1",
-       0,
-       1e9,
-       {},
-       1,
-       0,
-       "grid units^2 per time"},
-      {"decay", ValueType::Number, "linear: b, the decay rate", "0", 0, 1e9, {}, 1, 0, "per time unit"},
-      {"source", ValueType::Number, "linear: R, a constant source", "0", -1e9, 1e9},
-      {"du", ValueType::Number, "gray-scott and turing: Du, U's diffusion rate (turing's default: Turk's 0.125)",
-       "0.16", 0, 1e9},
-      {"dv", ValueType::Number, "gray-scott and turing: Dv, V's diffusion rate (turing's default: Turk's 0.03125)",
-       "0.08", 0, 1e9},
-      {"feed", ValueType::Number, "gray-scott: F, the feed rate", "0.035", 0, 1},
-      {"kill", ValueType::Number, "gray-scott: k, the kill rate", "0.065", 0, 1},
-      {"scale", ValueType::Number, "turing: s, the reaction rate (smaller makes larger spots)", "0.0125", 1e-9, 1e3},
-      {"alpha", ValueType::Number, "turing: alpha", "16", -1e6, 1e6},
-      {"beta", ValueType::Number, "turing: beta, the mean of the random field", "12", -1e6, 1e6},
-      {"beta_noise", ValueType::Number, "turing: beta varies uniformly by +- this per cell (seeded)", "0.1", 0, 1e6},
-      {"anisotropy_map", ValueType::Input,
-       "the tensor per cell: angle (degrees) and ratio in the first two channels of an image or entry of the grid's "
-       "size (A : grad grad C at each cell, 5-point with the corner cross term)",
-       ""},
-      {"diffusion_map", ValueType::Input,
-       "a factor on every diffusion rate per cell, from the first channel of an image or entry of the grid's size "
-       "(diffusion then by div(m grad C), 5-point)",
-       ""},
-      {"feed_map", ValueType::Input, "gray-scott: F per cell, from the first channel of an image or entry", ""},
-      {"kill_map", ValueType::Input, "gray-scott: k per cell, from the first channel of an image or entry", ""},
-      {"source_map", ValueType::Input, "linear: R per cell, from the first channel of an image or entry", ""},
-      {"init",
-       ValueType::Input,
-       "the initial state: square (Pearson's 20x20 of U = 1/2, V = 1/4 at 256^2, +-1 % noise), spots (seeded squares), "
-       "noise (seeded uniform), or an image / entry with one channel per morphogen",
-       "square",
-       -inf,
-       inf,
-       {"square", "spots", "noise"}},
-      {"seed", ValueType::Int, "seed of the procedural starts (SplitMix64)", "1", 0, 1e15},
-      {"export", ValueType::String,
-       "also write the state as an image (.png, .tif), relative to output_dir: V for gray-scott, C for linear, "
-       "scaled from [0, its maximum] to [0, 1]; with {frame} in its path, one per frame",
-       ""},
-      {"export_bits", ValueType::Int, "bits per channel of the export: 8 or 16", "8", 8, 16},
-      {"frames",
-       ValueType::Vector,
-       "also write frames at these steps (a list, e.g. [0, 100, 1000]; {frame} in the output)",
-       "",
-       0,
-       1e9,
-       {},
-       4096,
-       inf},
-      {"every", ValueType::Int,
-       "write a frame each N steps ({frame} in the output path: the step, 4 digits) and the last; 0: the last only",
-       "0", 0, 1e9},
+      {.name = "model",
+       .type = ValueType::Enum,
+       .help = "linear: dC/dt = a^2 lap C - b C + R (the notes); gray-scott: U' = Du lap U - U V^2 + F (1 - U), "
+               "V' = Dv lap V + U V^2 - (F + k) V; turing: Turk's spots, U' = Du lap U + s (alpha - U V), "
+               "V' = Dv lap V + s (U V - V - beta) with a seeded random beta field",
+       .default_text = "gray-scott",
+       .choices = rd_models().words()},
+      {.name = "preset",
+       .type = ValueType::Enum,
+       .help =
+           "named Gray-Scott parameters (docs/CONVENTIONS.md gives each source): Rougier's bacteria, coral, "
+           "fingerprint, "
+           "spirals, unstable, worms, zebrafish; Sims' sims-coral, sims-mitosis; Pearson's pearson-theta; keys given "
+           "explicitly win",
+       .default_text = "none",
+       .choices = preset_names()},
+      {.name = "size",
+       .type = ValueType::Size,
+       .help = "grid size in cells, N or W,H (an init image sets it)",
+       .default_text = "256",
+       .min = 3,
+       .max = 4096,
+       .units = "cells"},
+      {.name = "spacing",
+       .type = ValueType::Number,
+       .help = "h, the distance between cells",
+       .default_text = "1",
+       .min = 1e-9,
+       .max = 1e9,
+       .units = "grid units"},
+      {.name = "boundary",
+       .type = ValueType::Enum,
+       .help = "periodic (the pattern tiles) or neumann (zero flux)",
+       .default_text = "periodic",
+       .choices = {"periodic", "neumann"}},
+      {.name = "stencil",
+       .type = ValueType::Enum,
+       .help =
+           "Laplacian: 5-point (the notes' mask) or 9-point isotropic ([1 4 1; 4 -20 4; 1 4 1] / 6h^2, 1.5x the stable "
+           "step)",
+       .default_text = "5-point",
+       .choices = {"5-point", "9-point"}},
+      {.name = "steps",
+       .type = ValueType::Int,
+       .help = "steps of dt to take",
+       .default_text = "1000",
+       .min = 1,
+       .max = 1e9},
+      {.name = "dt",
+       .type = ValueType::Number,
+       .help = "time per step; refused past the explicit Euler limit unless substeps allow it",
+       .default_text = "1",
+       .min = 1e-12,
+       .max = 1e9,
+       .units = "time units"},
+      {.name = "substeps",
+       .type = ValueType::WordOrInt,
+       .help =
+           "explicit Euler steps per step (each dt / substeps); auto: as few as keep each within the stability limit",
+       .default_text = "1",
+       .min = 1,
+       .max = 1e6,
+       .choices = {"auto"}},
+      {.name = "solver",
+       .type = ValueType::Enum,
+       .help =
+           "euler: explicit Euler (dt within its limit); gaussian: each step diffuses exactly (discrete-Gaussian "
+           "convolution, 5-point Laplacian) between two half steps of the reaction (Strang splitting; exact for the "
+           "linear model, RK4 for Gray-Scott), so dt may go far past the explicit limit",
+       .default_text = "euler",
+       .choices = {"euler", "gaussian"}},
+      {.name = "anisotropy",
+       .type = ValueType::Vector,
+       .help = "angle,ratio: diffusion along the direction `angle` degrees from +x (right) towards +y (down the rows) "
+               "at the "
+               "model's rate, and across it at ratio times that rate (a constant tensor; 1 = isotropic)",
+       .default_text = "0,1",
+       .min = -3600,
+       .max = 3600,
+       .max_len = 2,
+       .pad = 1},
+      {.name = "diffusion",
+       .type = ValueType::Number,
+       .help = "linear: a^2, the diffusion rate",
+       .default_text = "1",
+       .min = 0,
+       .max = 1e9,
+       .units = "grid units^2 per time"},
+      {.name = "decay",
+       .type = ValueType::Number,
+       .help = "linear: b, the decay rate",
+       .default_text = "0",
+       .min = 0,
+       .max = 1e9,
+       .units = "per time unit"},
+      {.name = "source",
+       .type = ValueType::Number,
+       .help = "linear: R, a constant source",
+       .default_text = "0",
+       .min = -1e9,
+       .max = 1e9},
+      {.name = "du",
+       .type = ValueType::Number,
+       .help = "gray-scott and turing: Du, U's diffusion rate (turing's default: Turk's 0.125)",
+       .default_text = "0.16",
+       .min = 0,
+       .max = 1e9},
+      {.name = "dv",
+       .type = ValueType::Number,
+       .help = "gray-scott and turing: Dv, V's diffusion rate (turing's default: Turk's 0.03125)",
+       .default_text = "0.08",
+       .min = 0,
+       .max = 1e9},
+      {.name = "feed",
+       .type = ValueType::Number,
+       .help = "gray-scott: F, the feed rate",
+       .default_text = "0.035",
+       .min = 0,
+       .max = 1},
+      {.name = "kill",
+       .type = ValueType::Number,
+       .help = "gray-scott: k, the kill rate",
+       .default_text = "0.065",
+       .min = 0,
+       .max = 1},
+      {.name = "scale",
+       .type = ValueType::Number,
+       .help = "turing: s, the reaction rate (smaller makes larger spots)",
+       .default_text = "0.0125",
+       .min = 1e-9,
+       .max = 1e3},
+      {.name = "alpha",
+       .type = ValueType::Number,
+       .help = "turing: alpha",
+       .default_text = "16",
+       .min = -1e6,
+       .max = 1e6},
+      {.name = "beta",
+       .type = ValueType::Number,
+       .help = "turing: beta, the mean of the random field",
+       .default_text = "12",
+       .min = -1e6,
+       .max = 1e6},
+      {.name = "beta_noise",
+       .type = ValueType::Number,
+       .help = "turing: beta varies uniformly by +- this per cell (seeded)",
+       .default_text = "0.1",
+       .min = 0,
+       .max = 1e6},
+      {.name = "anisotropy_map",
+       .type = ValueType::Input,
+       .help = "the tensor per cell: angle (degrees) and ratio in the first two channels of an image or entry of the "
+               "grid's "
+               "size (A : grad grad C at each cell, 5-point with the corner cross term)"},
+      {.name = "diffusion_map",
+       .type = ValueType::Input,
+       .help =
+           "a factor on every diffusion rate per cell, from the first channel of an image or entry of the grid's size "
+           "(diffusion then by div(m grad C), 5-point)"},
+      {.name = "feed_map",
+       .type = ValueType::Input,
+       .help = "gray-scott: F per cell, from the first channel of an image or entry"},
+      {.name = "kill_map",
+       .type = ValueType::Input,
+       .help = "gray-scott: k per cell, from the first channel of an image or entry"},
+      {.name = "source_map",
+       .type = ValueType::Input,
+       .help = "linear: R per cell, from the first channel of an image or entry"},
+      {.name = "init",
+       .type = ValueType::Input,
+       .help = "the initial state: square (Pearson's 20x20 of U = 1/2, V = 1/4 at 256^2, +-1 % noise), spots (seeded "
+               "squares), "
+               "noise (seeded uniform), or an image / entry with one channel per morphogen",
+       .default_text = "square",
+       .choices = {"square", "spots", "noise"}},
+      {.name = "seed",
+       .type = ValueType::Int,
+       .help = "seed of the procedural starts (SplitMix64)",
+       .default_text = "1",
+       .min = 0,
+       .max = 1e15},
+      {.name = "frames",
+       .type = ValueType::Vector,
+       .help = "also write frames at these steps (a list, e.g. [0, 100, 1000]; {frame} in the output)",
+       .min = 0,
+       .max = 1e9,
+       .max_len = 4096,
+       .pad = job::kUnpadded},
+      {.name = "every",
+       .type = ValueType::Int,
+       .help =
+           "write a frame each N steps ({frame} in the output path: the step, 4 digits) and the last; 0: the last only",
+       .default_text = "0",
+       .min = 0,
+       .max = 1e9},
   };
+  for (auto& k : job::export_keys("the state, V for gray-scott and turing, C for linear, scaled from [0, its "
+                                  "maximum] to [0, 1]; with {frame} in its path, one per frame",
+                                  8))
+    schema.keys.push_back(k);
   schema.validate = [](const job::Entry& e) {
     const RdSettings s = rd_settings(e);
     const double limit = rd_stability_limit(s);
@@ -810,9 +928,9 @@ Baker rd_baker() {
                                   format_double(limit), " = ", rd_limit_formula(s), " for this model and stencil",
                                   s.substeps > 1 ? cat(" (in ", s.substeps, " substeps)") : "", "; use dt <= ",
                                   format_double(limit), ", substeps = \"auto\" or solver = \"gaussian\""));
-    const bool frames = e.has("output") && e.text("output").find(kFramePlaceholder) != std::string::npos;
+    const bool frames = e.has("output") && job::holds(e.text("output"), job::kFramePlaceholder);
     require_export_bits(e);
-    if (e.has("export") && e.text("export").find(kFramePlaceholder) != std::string::npos && !frames)
+    if (e.has("export") && job::holds(e.text("export"), job::kFramePlaceholder) && !frames)
       throw e.key_error("export", "holds {frame}, but the output path has none: frames are exported beside frames");
     if (e.integer("every") > 0 && e.has("output") && !frames)
       throw e.key_error("every", "writes frames, but the output path has no {frame} to number them");
@@ -826,15 +944,16 @@ Baker rd_baker() {
   };
   Baker b;
   b.schema = schema;
-  b.bake = bake_rd;
-  b.device_bytes = rd_device_bytes;
-  b.parts = [](const job::Entry& e) {
-    std::vector<std::string> names;
-    if (!e.has("output") || e.text("output").find(kFramePlaceholder) == std::string::npos) return names;
-    for (std::int64_t step : frames_before_last(e, e.integer("steps"))) names.push_back(frame_name(step));
-    names.push_back(frame_name(e.integer("steps")));
-    return names;
+  b.outputs = [](const job::Entry& e) {
+    if (!e.has("output") || !job::holds(e.text("output"), job::kFramePlaceholder)) return job::OutputSet{{}};
+    job::OutputSet frames;
+    for (std::int64_t step : frames_before_last(e, e.integer("steps")))
+      frames.push_back({{{job::kFramePlaceholder, frame_name(step)}}});
+    frames.push_back({{{job::kFramePlaceholder, frame_name(e.integer("steps"))}}});
+    return frames;
   };
+  b.prepare = prepare_rd;
+  b.run = run_rd;
   return b;
 }
 

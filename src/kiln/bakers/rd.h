@@ -1,15 +1,25 @@
 #pragma once
-// Reaction-diffusion (SPEC section 4): the notes' linear equation and Gray-Scott, stepped by
-// explicit Euler in compute/rd.comp, many steps per submission, frames written as they come.
+// Reaction-diffusion (docs/CONVENTIONS.md, Reaction-diffusion): the course notes' linear equation,
+// Gray-Scott and Turk's spots, stepped by explicit Euler in compute/rd.comp or split into exact
+// diffusion (rd_diffuse.comp) and reaction (rd_react.comp), many steps per submission, frames
+// written as they come. The kernels' contract with the host: compute/rd_shared.h.
 #include <cstdint>
 #include <string>
 #include <vector>
 
+#include "compute/rd_shared.h"
 #include "kiln/bakers/baker.h"
+#include "kiln/core/enum_table.h"
 
 namespace kiln::bakers {
 
-enum class RdModel { Linear = 0, GrayScott = 1, Turing = 2 };
+enum class RdModel {
+  Linear = shader::MODEL_LINEAR,
+  GrayScott = shader::MODEL_GRAY_SCOTT,
+  Turing = shader::MODEL_TURING
+};
+// Key `model`: "linear", "gray-scott", "turing".
+const EnumTable<RdModel>& rd_models();
 
 struct RdSettings {
   RdModel model = RdModel::GrayScott;
@@ -31,7 +41,7 @@ struct RdSettings {
   double scale = 0.0125, alpha = 16, beta = 12, beta_noise = 0.1;  // turing (Turk 1991)
 };
 
-// The largest stable explicit Euler step for the model and stencil (SPEC section 4), and the
+// The largest stable explicit Euler step for the model and stencil (docs/CONVENTIONS.md), and the
 // formula it came from, for messages and docs.
 double rd_stability_limit(const RdSettings& s);
 std::string rd_limit_formula(const RdSettings& s);

@@ -25,11 +25,20 @@ struct BenchOptions {
   bool quick = false;  // smaller sizes, for a smoke run
 };
 
-std::vector<BenchRow> bench_noise(Session& session, const BenchOptions& options);
-std::vector<BenchRow> bench_bump(Session& session, const BenchOptions& options);
-std::vector<BenchRow> bench_envmap(Session& session, const BenchOptions& options);   // metric: rmse
-std::vector<BenchRow> bench_rd(Session& session, const BenchOptions& options);       // metric: max difference
-std::vector<BenchRow> bench_preview(Session& session, const BenchOptions& options);  // metric: rmse
+// One baker's benchmark: `kiln bench NAME`.
+struct BenchSuite {
+  std::string name;    // the baker's kind
+  std::string metric;  // what BenchRow::max_error holds: "max error", "rmse", "max difference"
+  std::function<std::vector<BenchRow>(Session&, const BenchOptions&)> run;
+};
+
+// Each baker's suite, defined beside its benchmark code; all_benches() lists them in --help order.
+BenchSuite noise_bench();
+BenchSuite bump_bench();
+BenchSuite envmap_bench();
+BenchSuite rd_bench();
+BenchSuite preview_bench();
+const std::vector<BenchSuite>& all_benches();
 
 // `metric` names what BenchRow::max_error holds for these rows ("max error", "rmse").
 std::string bench_table(const std::vector<BenchRow>& rows, const std::string& metric = "max error");  // Markdown

@@ -73,6 +73,8 @@ void native_central4(const io::Image& h, io::Image& out) {
 
 }  // namespace
 
+namespace {
+
 std::vector<BenchRow> bench_bump(Session& session, const BenchOptions& options) {
   const int n = options.quick ? 1024 : 8192;
   const Wave wave;
@@ -84,9 +86,9 @@ std::vector<BenchRow> bench_bump(Session& session, const BenchOptions& options) 
       std::filesystem::temp_directory_path() / cat("kiln-bench-bump-", ::getpid(), ".exr");
   for (const char* name : {"central", "central4", "sobel", "scharr", "spectral"}) {
     bakers::BumpSettings s;
-    s.filter = bakers::bump_filter(name);
+    s.filter = bakers::bump_filters().value(name);
     // The spectral filter takes power-of-two sizes up to 4096: it runs on a 4096^2 map of the same wave.
-    const bool smaller = s.filter == bakers::BumpFilter::Spectral && n > 4096;
+    const bool smaller = s.filter == shader::FILTER_SPECTRAL && n > 4096;
     const io::Image small = smaller ? wave_image(4096, wave) : io::Image{};
     const io::Image& input = smaller ? small : heights;
     const std::string load = smaller ? cat("4096^2 height, A sin(16 pi u) cos(12 pi v)") : workload;
@@ -129,5 +131,9 @@ std::vector<BenchRow> bench_bump(Session& session, const BenchOptions& options) 
   rows.push_back(row);
   return rows;
 }
+
+}  // namespace
+
+BenchSuite bump_bench() { return {"bump", "max error", bench_bump}; }
 
 }  // namespace kiln::bench

@@ -78,6 +78,8 @@ double strip_rmse(const io::Image& strip) {
 
 }  // namespace
 
+namespace {
+
 std::vector<BenchRow> bench_envmap(Session& session, const BenchOptions& options) {
   std::vector<BenchRow> rows;
   gpu::Context& ctx = session.gpu();
@@ -170,5 +172,9 @@ std::vector<BenchRow> bench_envmap(Session& session, const BenchOptions& options
   fs::remove_all(dir, ec);
   return rows;
 }
+
+}  // namespace
+
+BenchSuite envmap_bench() { return {"envmap", "rmse", bench_envmap}; }
 
 }  // namespace kiln::bench

@@ -45,6 +45,8 @@ struct Workload {
 
 }  // namespace
 
+namespace {
+
 std::vector<BenchRow> bench_noise(Session& session, const BenchOptions& options) {
   std::vector<Workload> workloads(2);
   workloads[0].name = "A: 4096^2 fBm, 8 octaves";
@@ -140,5 +142,9 @@ std::vector<BenchRow> bench_noise(Session& session, const BenchOptions& options)
   }
   return rows;
 }
+
+}  // namespace
+
+BenchSuite noise_bench() { return {"noise", "max error", bench_noise}; }
 
 }  // namespace kiln::bench

@@ -82,6 +82,8 @@ io::Image sky_latlong(int w) {
 
 }  // namespace
 
+namespace {
+
 std::vector<BenchRow> bench_preview(Session& session, const BenchOptions& options) {
   using namespace bakers;
   const int size = options.quick ? 128 : 512;
@@ -191,5 +193,9 @@ std::vector<BenchRow> bench_preview(Session& session, const BenchOptions& option
   }
   return rows;
 }
+
+}  // namespace
+
+BenchSuite preview_bench() { return {"preview", "rmse", bench_preview}; }
 
 }  // namespace kiln::bench

@@ -90,6 +90,8 @@ void native_gray_scott(io::Image& state, int steps, double du, double dv, double
 
 }  // namespace
 
+namespace {
+
 std::vector<BenchRow> bench_rd(Session& session, const BenchOptions& options) {
   std::vector<BenchRow> rows;
   const fs::path dir = fs::temp_directory_path() / cat("kiln-bench-rd-", ::getpid());
@@ -163,5 +165,9 @@ std::vector<BenchRow> bench_rd(Session& session, const BenchOptions& options) {
   fs::remove_all(dir, ec);
   return rows;
 }
+
+}  // namespace
+
+BenchSuite rd_bench() { return {"rd", "max difference", bench_rd}; }
 
 }  // namespace kiln::bench

@@ -95,4 +95,10 @@ std::string bench_svg(const std::vector<BenchRow>& rows, const std::string& titl
   return s + "</svg>\n";
 }
 
+const std::vector<BenchSuite>& all_benches() {
+  static const std::vector<BenchSuite> suites = {noise_bench(), bump_bench(), envmap_bench(), rd_bench(),
+                                                 preview_bench()};
+  return suites;
+}
+
 }  // namespace kiln::bench

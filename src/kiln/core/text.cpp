@@ -87,4 +87,10 @@ std::string human_bytes(double bytes) {
   return buf;
 }
 
+std::string format_fixed(double v, int decimals) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
+  return buf;
+}
+
 }  // namespace kiln

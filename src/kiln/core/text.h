@@ -28,6 +28,7 @@ std::string nearest(std::string_view word, const std::vector<std::string>& candi
 std::vector<std::string> split(std::string_view s, char sep);
 std::string trim(std::string_view s);
 std::string json_escape(std::string_view s);
-std::string human_bytes(double bytes);  // "1.5 MiB"
+std::string human_bytes(double bytes);                 // "1.5 MiB"
+std::string format_fixed(double v, int decimals = 3);  // "12.500": timings in reports
 
 }  // namespace kiln

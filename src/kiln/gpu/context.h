@@ -30,6 +30,14 @@ struct DeviceLimits {
   std::uint64_t device_local_heap = 0;       // bytes of the largest device-local heap
 };
 
+// What a bake's plan needs of a device: its limits, the band size results are split at, and
+// whether kiln's large host images can be imported in place (VK_EXT_external_memory_host).
+struct DeviceProfile {
+  DeviceLimits limits;
+  std::uint64_t band_bytes = std::uint64_t(64) << 20;
+  std::uint64_t host_import_alignment = 0;  // 0: no import
+};
+
 struct DeviceInfo {
   std::uint32_t index = 0;
   std::string name, type, driver, api_version;
@@ -83,6 +91,7 @@ class Context {
   // allocates, because lavapipe never refuses an allocation itself.
   std::uint64_t memory_budget() const { return budget_; }
   std::uint64_t band_bytes() const { return band_bytes_; }  // results larger than this are baked in bands
+  DeviceProfile profile() const { return {info_.limits, band_bytes_, host_import_alignment_}; }
   std::uint64_t memory_in_use() const { return in_use_; }
   void require_budget(std::uint64_t bytes, const std::string& what) const;
   void account(std::int64_t delta) { in_use_ += delta; }

@@ -31,33 +31,46 @@ VkFormat texel_format(Binding b) {
                                      : VK_FORMAT_R32_UINT;
 }
 
-ComputePipeline::ComputePipeline(Context& ctx, const PipelineDesc& desc) : ctx_(ctx), bindings_(desc.bindings) {
+Specialization& Specialization::set(int id, std::uint32_t value) {
+  for (auto& [k, v] : values_)
+    if (k == static_cast<std::uint32_t>(id)) {
+      v = value;
+      return *this;
+    }
+  values_.emplace_back(static_cast<std::uint32_t>(id), value);
+  return *this;
+}
+
+ComputePipeline::ComputePipeline(Context& ctx, const char* kernel, std::vector<Binding> bindings,
+                                 std::uint32_t push_bytes, std::uint32_t group_x, std::uint32_t group_y,
+                                 const Specialization& specialization)
+    : ctx_(ctx), bindings_(std::move(bindings)), group_x_(group_x), group_y_(group_y) {
   try {
-    create(desc);
+    create(kernel, push_bytes, specialization);
   } catch (...) {
     destroy();  // the destructor does not run for a constructor that throws
     throw;
   }
 }
 
-void ComputePipeline::create(const PipelineDesc& desc) {
-  auto words = embedded_spirv(desc.kernel);
-  if (words.empty()) throw Error(ExitCode::DeviceFailure, cat("no embedded SPIR-V for kernel '", desc.kernel, "'"));
+void ComputePipeline::create(const char* kernel, std::uint32_t push_bytes, const Specialization& specialization) {
+  auto words = embedded_spirv(kernel);
+  if (words.empty()) throw Error(ExitCode::DeviceFailure, cat("no embedded SPIR-V for kernel '", kernel, "'"));
   VkDevice dev = ctx_.device();
 
-  std::vector<VkDescriptorSetLayoutBinding> bindings(desc.bindings.size());
+  std::vector<VkDescriptorSetLayoutBinding> bindings(bindings_.size());
   for (std::uint32_t i = 0; i < bindings.size(); ++i)
-    bindings[i] = {i, descriptor_type(desc.bindings[i]), 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
+    bindings[i] = {i, descriptor_type(bindings_[i]), 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
   VkDescriptorSetLayoutCreateInfo set_info{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
   set_info.bindingCount = static_cast<std::uint32_t>(bindings.size());
   set_info.pBindings = bindings.data();
   KILN_VK(vkCreateDescriptorSetLayout, dev, &set_info, nullptr, &set_layout_);
 
-  VkPushConstantRange push{VK_SHADER_STAGE_COMPUTE_BIT, 0, desc.push_constant_bytes};
+  VkPushConstantRange push{VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes};
   VkPipelineLayoutCreateInfo layout_info{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
   layout_info.setLayoutCount = 1;
   layout_info.pSetLayouts = &set_layout_;
-  layout_info.pushConstantRangeCount = desc.push_constant_bytes ? 1 : 0;
+  layout_info.pushConstantRangeCount = push_bytes ? 1 : 0;
   layout_info.pPushConstantRanges = &push;
   KILN_VK(vkCreatePipelineLayout, dev, &layout_info, nullptr, &layout_);
 
@@ -66,11 +79,15 @@ void ComputePipeline::create(const PipelineDesc& desc) {
   module_info.pCode = words.data();
   KILN_VK(vkCreateShaderModule, dev, &module_info, nullptr, &module_);
 
-  std::vector<VkSpecializationMapEntry> entries(desc.specialization.size());
-  for (std::uint32_t i = 0; i < entries.size(); ++i)
-    entries[i] = {i, i * std::uint32_t(sizeof(std::uint32_t)), sizeof(std::uint32_t)};
+  const auto& values = specialization.values();
+  std::vector<VkSpecializationMapEntry> entries(values.size());
+  std::vector<std::uint32_t> data(values.size());
+  for (std::uint32_t i = 0; i < entries.size(); ++i) {
+    entries[i] = {values[i].first, i * std::uint32_t(sizeof(std::uint32_t)), sizeof(std::uint32_t)};
+    data[i] = values[i].second;
+  }
   VkSpecializationInfo spec{static_cast<std::uint32_t>(entries.size()), entries.data(),
-                            desc.specialization.size() * sizeof(std::uint32_t), desc.specialization.data()};
+                            data.size() * sizeof(std::uint32_t), data.data()};
   VkComputePipelineCreateInfo info{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
   info.stage = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO};
   info.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;

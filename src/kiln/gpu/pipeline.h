@@ -1,9 +1,12 @@
 #pragma once
-// A compute pipeline made from SPIR-V embedded in the binary at build time.
+// Compute pipelines made from SPIR-V embedded in the binary at build time, described by the host
+// with the kernel's push-constant type (from its compute/*_shared.h), so that a dispatch with any
+// other type fails to compile.
 #include <vulkan/vulkan.h>
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace kiln::gpu {
@@ -15,20 +18,37 @@ class Context;
 // tables read at scattered addresses: lavapipe gathers from them faster than from storage buffers.
 enum class Binding { Uniform, Storage, UintTexels, FloatTexels, Vec4Texels };
 
-struct PipelineDesc {
-  std::string kernel;             // name of compute/<kernel>.comp
-  std::vector<Binding> bindings;  // bindings 0..n-1 of set 0
-  std::uint32_t push_constant_bytes = 0;
-  std::vector<std::uint32_t> specialization;  // constant_id 0..n-1, each a 32-bit value
-};
-
 VkDescriptorType descriptor_type(Binding b);
 bool is_texel_buffer(Binding b);
 VkFormat texel_format(Binding b);
 
+// Specialisation constants by id: a kernel family's compute/*_shared.h names each id, which the
+// kernel's `layout(constant_id = ...)` and the host's set() both use.
+class Specialization {
+ public:
+  Specialization& set(int id, std::uint32_t value);
+  Specialization& set(int id, int value) { return set(id, static_cast<std::uint32_t>(value)); }
+  Specialization& set(int id, bool value) { return set(id, value ? 1u : 0u); }
+  const std::vector<std::pair<std::uint32_t, std::uint32_t>>& values() const { return values_; }  // (id, value)
+
+ private:
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> values_;
+};
+
+// A kernel as the host sees it: compute/<name>.comp, its bindings (set 0, in binding order), its
+// workgroup size (from the shared header, as the kernel's local_size is) and its push constants.
+template <typename Push>
+struct KernelDesc {
+  const char* name;
+  std::vector<Binding> bindings;
+  std::uint32_t group_x = 1, group_y = 1;
+};
+
+// The Vulkan objects of one pipeline.
 class ComputePipeline {
  public:
-  ComputePipeline(Context& ctx, const PipelineDesc& desc);
+  ComputePipeline(Context& ctx, const char* kernel, std::vector<Binding> bindings, std::uint32_t push_bytes,
+                  std::uint32_t group_x, std::uint32_t group_y, const Specialization& specialization);
   ~ComputePipeline();
   ComputePipeline(const ComputePipeline&) = delete;
   ComputePipeline& operator=(const ComputePipeline&) = delete;
@@ -37,9 +57,11 @@ class ComputePipeline {
   VkPipelineLayout layout() const { return layout_; }
   VkDescriptorSetLayout set_layout() const { return set_layout_; }
   const std::vector<Binding>& bindings() const { return bindings_; }
+  std::uint32_t group_x() const { return group_x_; }
+  std::uint32_t group_y() const { return group_y_; }
 
  private:
-  void create(const PipelineDesc& desc);
+  void create(const char* kernel, std::uint32_t push_bytes, const Specialization& specialization);
   void destroy();
   Context& ctx_;
   VkDescriptorSetLayout set_layout_ = VK_NULL_HANDLE;
@@ -47,6 +69,15 @@ class ComputePipeline {
   VkShaderModule module_ = VK_NULL_HANDLE;
   VkPipeline pipeline_ = VK_NULL_HANDLE;
   std::vector<Binding> bindings_;
+  std::uint32_t group_x_, group_y_;
+};
+
+// A pipeline typed by its push constants: CommandRecorder::dispatch takes exactly a `Push`.
+template <typename Push>
+class Kernel : public ComputePipeline {
+ public:
+  Kernel(Context& ctx, const KernelDesc<Push>& desc, const Specialization& specialization = {})
+      : ComputePipeline(ctx, desc.name, desc.bindings, sizeof(Push), desc.group_x, desc.group_y, specialization) {}
 };
 
 }  // namespace kiln::gpu

@@ -13,7 +13,7 @@ namespace kiln::gpu {
 
 constexpr std::uint32_t kMaxBindings = 12;  // buffers one dispatch binds at most (the preview's shading binds 10)
 
-Buffer::Buffer(Context& ctx, std::uint64_t bytes, const std::string& what, bool readback) : ctx_(&ctx), size_(bytes) {
+Buffer::Buffer(Context& ctx, std::uint64_t bytes, const std::string& what, Memory memory) : ctx_(&ctx), size_(bytes) {
   if (bytes > ctx.info().limits.max_storage_buffer_range)
     throw Error(ExitCode::Unsupported,
                 cat(what, ": a ", human_bytes(double(bytes)), " buffer exceeds the device's ",
@@ -32,7 +32,7 @@ Buffer::Buffer(Context& ctx, std::uint64_t bytes, const std::string& what, bool 
   VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
   alloc.allocationSize = req.size;
   try {
-    alloc.memoryTypeIndex = ctx.memory_type(req.memoryTypeBits, readback);
+    alloc.memoryTypeIndex = ctx.memory_type(req.memoryTypeBits, memory == Memory::Readback);
     KILN_VK(vkAllocateMemory, dev, &alloc, nullptr, &memory_);
     KILN_VK(vkBindBufferMemory, dev, buffer_, memory_, 0);
     KILN_VK(vkMapMemory, dev, memory_, 0, VK_WHOLE_SIZE, 0, &mapped_);
@@ -102,12 +102,15 @@ constexpr std::uint64_t kBandAlignment = 256;
 
 }  // namespace
 
-bool HostImport::possible(const Context& ctx, const void* data, std::uint64_t bytes) {
-  const std::uint64_t a = ctx.host_import_alignment();
+bool HostImport::possible(const DeviceProfile& device, std::uint64_t bytes) {
+  const std::uint64_t a = device.host_import_alignment, huge = std::uint64_t(2) << 20;
   // The host allocation must cover the size rounded up to the alignment: kiln's large pixel
   // arrays are 2 MiB aligned and sized, so they do; smaller ones are copied instead.
-  return a != 0 && bytes >= (std::uint64_t(2) << 20) &&
-         reinterpret_cast<std::uintptr_t>(data) % (std::uint64_t(2) << 20) == 0 && (std::uint64_t(2) << 20) % a == 0;
+  return a != 0 && bytes >= huge && huge % a == 0;
+}
+
+bool HostImport::possible(const Context& ctx, const void* data, std::uint64_t bytes) {
+  return possible(ctx.profile(), bytes) && reinterpret_cast<std::uintptr_t>(data) % (std::uint64_t(2) << 20) == 0;
 }
 
 HostImport::HostImport(Context& ctx, void* data, std::uint64_t bytes)
@@ -133,30 +136,68 @@ HostImport::~HostImport() {
   ctx_.account(-static_cast<std::int64_t>(bytes_));
 }
 
-ResultBands::ResultBands(Context& ctx, void* dst, std::uint64_t row_bytes, int rows, const std::string& what)
-    : dst_(dst) {
-  rows_per_band_ = gpu::rows_per_band(ctx, row_bytes);
-  const std::uint64_t total = row_bytes * std::uint64_t(rows);
-  if (HostImport::possible(ctx, dst, total)) {
-    // Bands must start at aligned offsets: round the rows of a band down to a multiple that does.
-    int step = 1;
-    while ((row_bytes * step) % kBandAlignment != 0) ++step;
-    if (rows_per_band_ >= step || rows_per_band_ >= rows) {
-      if (rows_per_band_ < rows) rows_per_band_ -= rows_per_band_ % step;
-      import_ = std::make_unique<HostImport>(ctx, dst, total);
-      for (int r0 = 0; r0 < rows; r0 += rows_per_band_) {
-        const int n = std::min(rows_per_band_, rows - r0);
-        bands_.emplace_back(ctx, *import_, row_bytes * std::uint64_t(r0), row_bytes * std::uint64_t(n));
-      }
-      return;
-    }
+BandLayout plan_bands(const DeviceLimits& limits, std::uint64_t band_bytes, std::uint64_t row_bytes, int rows) {
+  BandLayout b;
+  b.row_bytes = row_bytes;
+  b.rows = rows;
+  const std::uint64_t limit = std::min<std::uint64_t>(limits.max_storage_buffer_range, band_bytes);
+  b.rows_per_band = static_cast<int>(std::max<std::uint64_t>(1, limit / std::max<std::uint64_t>(1, row_bytes)));
+  if (b.rows_per_band >= rows) {
+    b.rows_per_band = std::max(rows, 1);
+    return b;
   }
-  for (int r0 = 0; r0 < rows; r0 += rows_per_band_)
-    bands_.emplace_back(ctx, row_bytes * std::uint64_t(std::min(rows_per_band_, rows - r0)), what);
+  // Bands bound inside one imported allocation start at aligned offsets: a whole number of steps.
+  int step = 1;
+  while ((row_bytes * step) % kBandAlignment != 0) ++step;
+  if (b.rows_per_band >= step) b.rows_per_band -= b.rows_per_band % step;
+  return b;
 }
 
-void ResultBands::finish() {
-  if (!import_) read_bands(bands_, dst_);
+BandLayout split_rows(int rows, int max_rows) {
+  BandLayout b;
+  b.rows = rows;
+  b.rows_per_band = std::max(1, std::min(rows, max_rows));
+  return b;
+}
+
+BufferList::Id BufferList::add(std::string what, std::uint64_t bytes, Memory memory) {
+  specs_.push_back({std::move(what), bytes, memory});
+  return specs_.size() - 1;
+}
+
+void BufferList::set_result(const BandLayout& bands, std::string what) {
+  result_ = bands;
+  result_what_ = std::move(what);
+}
+
+std::uint64_t BufferList::device_bytes() const {
+  std::uint64_t total = result_.bytes() + reserved_;
+  for (const auto& s : specs_) total += s.bytes;
+  return total;
+}
+
+Workspace::Workspace(Context& ctx, const BufferList& list, void* result) : bands_(list.result()), result_(result) {
+  ctx.require_budget(list.device_bytes(), list.result_what().empty() ? "a bake's buffers" : list.result_what());
+  buffers_.reserve(list.specs().size());
+  for (const auto& spec : list.specs()) buffers_.emplace_back(ctx, spec.bytes, spec.what, spec.memory);
+  if (bands_.rows == 0) return;
+  const std::uint64_t row_bytes = bands_.row_bytes;
+  // In place where every band starts at an aligned offset of one import of the whole result.
+  bool aligned = true;
+  for (int b = 0; b < bands_.count(); ++b) aligned = aligned && (row_bytes * bands_.first_row(b)) % kBandAlignment == 0;
+  if (result && aligned && HostImport::possible(ctx, result, bands_.bytes())) {
+    import_ = std::make_unique<HostImport>(ctx, result, bands_.bytes());
+    for (int b = 0; b < bands_.count(); ++b)
+      result_bands_.emplace_back(ctx, *import_, row_bytes * std::uint64_t(bands_.first_row(b)),
+                                 row_bytes * std::uint64_t(bands_.rows_in(b)));
+    return;
+  }
+  for (int b = 0; b < bands_.count(); ++b)
+    result_bands_.emplace_back(ctx, row_bytes * std::uint64_t(bands_.rows_in(b)), list.result_what());
+}
+
+void Workspace::finish() {
+  if (!import_ && result_) read_bands(result_bands_, result_);
 }
 
 CommandRecorder::CommandRecorder(Context& ctx, std::uint32_t max_dispatches)
@@ -226,9 +267,8 @@ void CommandRecorder::begin() {
   recording_ = true;
 }
 
-void CommandRecorder::dispatch(const ComputePipeline& pipeline, std::span<const Buffer* const> buffers,
-                               const void* push, std::uint32_t push_bytes, std::uint32_t groups_x,
-                               std::uint32_t groups_y, std::uint32_t groups_z) {
+void CommandRecorder::record(const ComputePipeline& pipeline, std::span<const Buffer* const> buffers, const void* push,
+                             std::uint32_t push_bytes, std::uint32_t groups_x, std::uint32_t groups_y) {
   if (dispatches_ == max_dispatches_)
     throw Error(ExitCode::DeviceFailure, "internal: too many dispatches in one submission");
   if (buffers.size() != pipeline.bindings().size() || buffers.size() > kMaxBindings)
@@ -268,7 +308,7 @@ void CommandRecorder::dispatch(const ComputePipeline& pipeline, std::span<const 
   vkCmdBindPipeline(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.handle());
   vkCmdBindDescriptorSets(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout(), 0, 1, &set, 0, nullptr);
   if (push_bytes) vkCmdPushConstants(cmd_, pipeline.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes, push);
-  vkCmdDispatch(cmd_, groups_x, groups_y, groups_z);
+  vkCmdDispatch(cmd_, groups_x, groups_y, 1);
   ++dispatches_;
 }
 
@@ -312,11 +352,6 @@ double CommandRecorder::submit_and_wait() {
   views_.clear();
   dispatches_ = 0;
   return ms;
-}
-
-int rows_per_band(const Context& ctx, std::uint64_t bytes_per_row) {
-  const std::uint64_t limit = std::min<std::uint64_t>(ctx.info().limits.max_storage_buffer_range, ctx.band_bytes());
-  return static_cast<int>(std::max<std::uint64_t>(1, limit / bytes_per_row));
 }
 
 void read_bands(const std::vector<Buffer>& bands, void* dst) {

@@ -8,6 +8,12 @@
 
 namespace kiln::io {
 
+const EnumTable<Tonemap>& tonemaps() {
+  static const EnumTable<Tonemap> table = {
+      {"aces", Tonemap::Aces}, {"reinhard", Tonemap::Reinhard}, {"clamp", Tonemap::Clamp}};
+  return table;
+}
+
 namespace {
 
 float srgb_encode(float v) {

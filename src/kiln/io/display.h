@@ -5,6 +5,7 @@
 #include <utility>
 #include <vector>
 
+#include "kiln/core/enum_table.h"
 #include "kiln/io/image.h"
 
 namespace kiln::io {
@@ -14,6 +15,9 @@ enum class Tonemap {
   Reinhard,  // v / (1 + v)
   Aces,      // Narkowicz's fit of the ACES filmic curve: keeps contrast, rolls highlights off
 };
+
+// Key `tonemap`: "aces", "reinhard", "clamp".
+const EnumTable<Tonemap>& tonemaps();
 
 struct DisplayOptions {
   double exposure = 0;  // stops: values are scaled by 2^exposure first

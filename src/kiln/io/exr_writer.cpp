@@ -25,59 +25,31 @@
 #include <thread>
 
 #include "kiln/core/error.h"
+#include "kiln/core/temporary.h"
 #include "kiln/core/text.h"
-#include "kiln/io/temporary.h"
 
 namespace kiln::io {
 
 namespace fs = std::filesystem;
 
-const std::vector<std::string>& exr_compressions() {
-  static const std::vector<std::string> names = {"none",  "rle", "zips", "zip",  "piz",
-                                                 "pxr24", "b44", "b44a", "dwaa", "dwab"};
-  return names;
-}
-
 namespace {
 
-Imf::Compression to_imf(const std::string& name) {
-  static const Imf::Compression values[] = {Imf::NO_COMPRESSION,  Imf::RLE_COMPRESSION,  Imf::ZIPS_COMPRESSION,
-                                            Imf::ZIP_COMPRESSION, Imf::PIZ_COMPRESSION,  Imf::PXR24_COMPRESSION,
-                                            Imf::B44_COMPRESSION, Imf::B44A_COMPRESSION, Imf::DWAA_COMPRESSION,
-                                            Imf::DWAB_COMPRESSION};
-  const auto& names = exr_compressions();
-  auto it = std::find(names.begin(), names.end(), name);
-  if (it == names.end()) throw Error(ExitCode::BadUsage, cat("unknown EXR compression '", name, "'"));
-  return values[it - names.begin()];
+Imf::Compression to_imf(Compression c) {
+  switch (c) {
+    case Compression::Rle: return Imf::RLE_COMPRESSION;
+    case Compression::Zips: return Imf::ZIPS_COMPRESSION;
+    case Compression::Zip: return Imf::ZIP_COMPRESSION;
+    case Compression::Piz: return Imf::PIZ_COMPRESSION;
+    case Compression::Pxr24: return Imf::PXR24_COMPRESSION;
+    case Compression::B44: return Imf::B44_COMPRESSION;
+    case Compression::B44a: return Imf::B44A_COMPRESSION;
+    case Compression::Dwaa: return Imf::DWAA_COMPRESSION;
+    case Compression::Dwab: return Imf::DWAB_COMPRESSION;
+    default: return Imf::NO_COMPRESSION;
+  }
 }
 
 }  // namespace
-
-// Whether a process runs: it exists and is no zombie (a killed kiln whose parent never reaped it).
-bool process_alive(long pid) {
-  if (::kill(pid_t(pid), 0) != 0) return errno != ESRCH;
-  std::ifstream stat(cat("/proc/", pid, "/stat"));
-  std::string line;
-  if (!std::getline(stat, line)) return true;
-  const auto paren = line.rfind(')');  // "PID (name) STATE ..."
-  return paren == std::string::npos || paren + 2 >= line.size() || line[paren + 2] != 'Z';
-}
-
-fs::path temporary_path(const fs::path& path) {
-  static std::atomic<unsigned> counter{0};
-  // A temporary of this path left by a kiln that died (SIGKILL, power loss) is removed: its
-  // process is gone, so nothing will ever rename it.
-  const std::string prefix = cat(".", path.stem().string(), ".kiln-tmp-");
-  std::error_code ec;
-  const fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
-  for (const auto& entry : fs::directory_iterator(dir, ec)) {
-    const std::string name = entry.path().filename().string();
-    if (name.rfind(prefix, 0) != 0) continue;
-    const long pid = std::strtol(name.c_str() + prefix.size(), nullptr, 10);
-    if (pid > 0 && pid != ::getpid() && !process_alive(pid)) fs::remove(entry.path(), ec);
-  }
-  return path.parent_path() / cat(prefix, ::getpid(), "-", counter++, path.extension().string());
-}
 
 void set_exr_threads(int threads) {
   if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));

@@ -6,15 +6,17 @@
 #include <utility>
 #include <vector>
 
+#include "kiln/core/formats.h"
 #include "kiln/io/image.h"
 
 namespace kiln::io {
 
-enum class PixelType { Half, Float };
+using kiln::Compression;
+using kiln::PixelType;
 
 struct ExrOptions {
   PixelType pixel_type = PixelType::Float;
-  std::string compression = "none";                             // one of exr_compressions()
+  Compression compression = Compression::None;                  // Auto is resolved by the caller (kiln::resolved)
   std::vector<std::pair<std::string, std::string>> attributes;  // string attributes for the header
   std::string envmap;            // "latlong" or "cube": OpenEXR's envmap attribute (its own conventions); "" = none
   int first_row = 0, rows = -1;  // write only these rows of the image (-1: all from first_row)
@@ -25,8 +27,6 @@ struct ExrWriteReport {
   double seconds = 0;
   std::uint64_t half_overflows = 0;  // values whose magnitude exceeds 65504 (they become inf in half)
 };
-
-const std::vector<std::string>& exr_compressions();
 
 ExrWriteReport write_exr(const std::filesystem::path& path, const Image& image, const ExrOptions& options);
 

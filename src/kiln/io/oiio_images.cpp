@@ -9,8 +9,8 @@
 #include <system_error>
 
 #include "kiln/core/error.h"
+#include "kiln/core/temporary.h"
 #include "kiln/core/text.h"
-#include "kiln/io/temporary.h"
 
 namespace kiln::io {
 
@@ -27,9 +27,11 @@ std::unique_ptr<OIIO::ImageInput> open_image(const std::filesystem::path& path) 
 
 }  // namespace
 
-std::pair<int, int> image_size(const std::filesystem::path& path) {
+ImageInfo image_info(const std::filesystem::path& path) {
   auto in = open_image(path);
-  return {in->spec().width, in->spec().height};
+  ImageInfo info{in->spec().width, in->spec().height, {}};
+  for (int c = 0; c < in->spec().nchannels; ++c) info.channels.push_back(in->spec().channel_name(c));
+  return info;
 }
 
 Image read_image(const std::filesystem::path& path) {

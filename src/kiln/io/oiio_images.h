@@ -23,7 +23,11 @@ std::uint64_t write_integer_image(const std::filesystem::path& path, const Image
 // The string attributes named kiln:... in any image's header (EXR, PNG, ...); empty if none.
 std::vector<std::pair<std::string, std::string>> read_kiln_attributes(const std::filesystem::path& path);
 
-// Width and height from the file's header alone (for sizing a bake before reading it).
-std::pair<int, int> image_size(const std::filesystem::path& path);
+// Size and channel names from the file's header alone (for planning a bake before reading it).
+struct ImageInfo {
+  int width = 0, height = 0;
+  std::vector<std::string> channels;
+};
+ImageInfo image_info(const std::filesystem::path& path);
 
 }  // namespace kiln::io

@@ -95,6 +95,14 @@ Override parse_override(const std::string& spelled) {
 
 namespace {
 
+// A setting from the command line or a default: no position in a file.
+Setting unplaced(Value value, std::string origin) {
+  Setting s;
+  s.value = std::move(value);
+  s.origin = std::move(origin);
+  return s;
+}
+
 SourcePos pos_of(const fs::path& file, const toml::source_region& r) {
   return {file.string(), static_cast<int>(r.begin.line), static_cast<int>(r.begin.column)};
 }
@@ -154,11 +162,9 @@ void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string
     } else if (auto jd = job_defaults.find(k.name); jd != job_defaults.end()) {
       ordered.emplace_back(k.name, jd->second);
     } else if (!k.default_text.empty()) {
-      Setting s;
-      s.origin = "default";
-      if (auto err = parse_text(k, k.default_text, s.value))
-        throw Error(ExitCode::BadUsage, cat("internal: default of ", k.name, " ", *err));
-      ordered.emplace_back(k.name, std::move(s));
+      Parsed parsed = parse_text(k, k.default_text);
+      if (!parsed) throw Error(ExitCode::BadUsage, cat("internal: default of ", k.name, " ", parsed.error));
+      ordered.emplace_back(k.name, unplaced(std::move(parsed.value), "default"));
     }
   }
   e.settings = std::move(ordered);
@@ -198,6 +204,13 @@ void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string
       throw e.key_error(k.name, cat("= \"", name, "\" names no entry of this job and no file",
                                     near.empty() ? "" : cat(" (did you mean the entry '", near, "'?)")));
     }
+  }
+  for (const auto& k : keys) {
+    if (!k.required || e.has(k.name)) continue;
+    if (e.pos.file.empty())  // a one-shot command: its INPUT is the first argument
+      throw Error(ExitCode::BadUsage,
+                  cat("kiln ", e.kind, " needs ", k.name == "input" ? "an INPUT" : cat("--", k.name), ": ", k.help));
+    throw job_error(e.pos, cat("bake.", e.name, " needs ", k.name, " = \"...\": ", k.help));
   }
   if (schema.validate) schema.validate(e);
 }
@@ -256,10 +269,9 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
       if (!def)
         throw job_error(pos_of(file, k.source()),
                         cat("unknown key 'job.", k.str(), "'", suggest(k.str(), job_table_keys())));
-      Setting s;
-      s.pos = pos_of(file, v.source());
-      s.origin = "[job]";
-      if (auto err = parse_toml(*def, v, s.value)) throw job_error(s.pos, cat("job.", k.str(), " ", *err));
+      Parsed parsed = parse_toml(*def, v);
+      const Setting s{std::move(parsed.value), pos_of(file, v.source()), "[job]"};
+      if (!parsed) throw job_error(s.pos, cat("job.", k.str(), " ", parsed.error));
       if (def->name == "output_dir")
         output_dir = s.value.text;
       else
@@ -310,11 +322,9 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
       if (!def)
         throw job_error(pos_of(file, k.source()), cat("unknown key '", k.str(), "' in bake.", e.name, " (kind ", e.kind,
                                                       ")", suggest(k.str(), keys)));
-      Setting s;
-      s.pos = pos_of(file, v.source());
-      s.origin = "entry";
-      if (auto err = parse_toml(*def, v, s.value))
-        throw job_error(s.pos, cat("bake.", e.name, ".", k.str(), " ", *err));
+      Parsed parsed = parse_toml(*def, v);
+      Setting s{std::move(parsed.value), pos_of(file, v.source()), "entry"};
+      if (!parsed) throw job_error(s.pos, cat("bake.", e.name, ".", k.str(), " ", parsed.error));
       set(e, def->name, std::move(s));
     }
     job.entries.push_back(std::move(e));
@@ -335,10 +345,9 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
     if (!def || def->name == "kind")
       throw Error(ExitCode::BadUsage, cat(o.spelled, ": bake.", o.entry, " (kind ", it->kind, ") has no key '", o.key,
                                           "'", def ? "" : suggest(o.key, keys)));
-    Setting s;
-    s.origin = o.spelled;
-    if (auto err = parse_text(*def, o.value, s.value)) throw Error(ExitCode::BadUsage, cat(o.spelled, ": ", *err));
-    set(*it, def->name, std::move(s));
+    Parsed parsed = parse_text(*def, o.value);
+    if (!parsed) throw Error(ExitCode::BadUsage, cat(o.spelled, ": ", parsed.error));
+    set(*it, def->name, unplaced(std::move(parsed.value), o.spelled));
   }
 
   for (std::size_t i = 0; i < job.entries.size(); ++i) finish_entry(job.entries[i], *schemas[i], job_defaults, job);
@@ -359,10 +368,9 @@ Job make_oneshot_job(const KindSchema& schema, const std::vector<std::pair<std::
   auto add = [&](const std::string& key, const std::string& text, const std::string& spelled) {
     const KeyDef* def = find_key(keys, key);
     if (!def) throw Error(ExitCode::BadUsage, cat(spelled, ": unknown option", suggest(key, keys)));
-    Setting s;
-    s.origin = spelled;
-    if (auto err = parse_text(*def, text, s.value)) throw Error(ExitCode::BadUsage, cat(spelled, ": ", *err));
-    set(e, key, std::move(s));
+    Parsed parsed = parse_text(*def, text);
+    if (!parsed) throw Error(ExitCode::BadUsage, cat(spelled, ": ", parsed.error));
+    set(e, key, unplaced(std::move(parsed.value), spelled));
   };
   add("kind", schema.kind, "kind");
   for (const auto& [key, text] : flags) add(key, text, cat("--", key, " ", text));

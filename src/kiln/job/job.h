@@ -8,13 +8,10 @@
 #include <vector>
 
 #include "kiln/core/error.h"
+#include "kiln/job/outputs.h"
 #include "kiln/job/schema.h"
 
 namespace kiln::job {
-
-// Output and input paths may hold {face}: one file per cube face, in GL order +X -X +Y -Y +Z -Z.
-inline constexpr std::string_view kFacePlaceholder = "{face}";
-inline constexpr const char* kFaceNames[6] = {"px", "nx", "py", "ny", "pz", "nz"};
 
 struct Setting {
   Value value;

@@ -4,12 +4,15 @@
 #include <charconv>
 #include <cmath>
 
+#include "kiln/core/formats.h"
 #include "kiln/core/text.h"
-#include "kiln/io/exr_writer.h"
 
 namespace kiln::job {
 
 namespace {
+
+// Why a value is refused, without its location; empty when it is accepted.
+using Refusal = std::optional<std::string>;
 
 std::string quote(std::string_view s) {
   std::string out = "\"";
@@ -35,7 +38,7 @@ std::string join(const std::vector<std::string>& v, const char* sep) {
   return s;
 }
 
-std::optional<std::string> check_range(const KeyDef& k, double v) {
+Refusal check_range(const KeyDef& k, double v) {
   if (!std::isfinite(v)) return cat("must be a finite number (got ", format_double(v), ")");
   if (v < k.min || v > k.max) return cat("must be ", k.allowed(), " (got ", format_double(v), ")");
   return std::nullopt;
@@ -62,7 +65,7 @@ bool parse_integer(std::string_view s, double& out) {
 }
 
 // Shared by both front ends once the raw components are known.
-std::optional<std::string> finish_numbers(const KeyDef& k, std::vector<double> nums, Value& out) {
+Refusal finish_numbers(const KeyDef& k, std::vector<double> nums, Value& out) {
   out.type = k.type;
   if (k.type == ValueType::Size) {
     if (nums.size() == 1) nums.push_back(nums[0]);
@@ -78,7 +81,7 @@ std::optional<std::string> finish_numbers(const KeyDef& k, std::vector<double> n
   return std::nullopt;
 }
 
-std::optional<std::string> finish_words(const KeyDef& k, std::vector<std::string> words, Value& out) {
+Refusal finish_words(const KeyDef& k, std::vector<std::string> words, Value& out) {
   if (words.empty() || int(words.size()) > k.max_len)
     return cat("takes 1 to ", k.max_len, " of ", join(k.choices, " | "), " (got ", words.size(), ")");
   for (const auto& w : words) {
@@ -93,7 +96,7 @@ std::optional<std::string> finish_words(const KeyDef& k, std::vector<std::string
   return std::nullopt;
 }
 
-std::optional<std::string> check_choice(const KeyDef& k, const std::string& s, Value& out) {
+Refusal check_choice(const KeyDef& k, const std::string& s, Value& out) {
   for (const auto& c : k.choices)
     if (c == s) {
       out.type = k.type;
@@ -146,7 +149,9 @@ std::string KeyDef::allowed() const {
   return "";
 }
 
-std::optional<std::string> parse_text(const KeyDef& k, std::string_view raw, Value& out) {
+namespace {
+
+Refusal read_text(const KeyDef& k, std::string_view raw, Value& out) {
   std::string text = trim(raw);
   out = Value{};
   out.type = k.type;
@@ -210,7 +215,7 @@ std::optional<std::string> parse_text(const KeyDef& k, std::string_view raw, Val
   return "unsupported key type";
 }
 
-std::optional<std::string> parse_toml(const KeyDef& k, const toml::node& node, Value& out) {
+Refusal read_toml(const KeyDef& k, const toml::node& node, Value& out) {
   out = Value{};
   out.type = k.type;
   auto type_name = [&]() -> std::string {
@@ -314,32 +319,47 @@ std::optional<std::string> parse_toml(const KeyDef& k, const toml::node& node, V
   return "unsupported key type";
 }
 
+}  // namespace
+
+Parsed parse_text(const KeyDef& key, std::string_view text) {
+  Parsed p;
+  if (Refusal why = read_text(key, text, p.value)) p.error = *why;
+  return p;
+}
+
+Parsed parse_toml(const KeyDef& key, const toml::node& node) {
+  Parsed p;
+  if (Refusal why = read_toml(key, node, p.value)) p.error = *why;
+  return p;
+}
+
 namespace {
 
 // Shared by entries and the [job] table, which gives every entry its defaults.
 KeyDef format_key() {
-  return {"format", ValueType::Enum, "pixel type of the output EXR", "float", {}, {}, {"half", "float"}};
+  return {.name = "format",
+          .type = ValueType::Enum,
+          .help = "pixel type of the output EXR",
+          .default_text = "float",
+          .choices = pixel_types().words()};
 }
 
 KeyDef compression_key() {
-  std::vector<std::string> choices = {"auto"};
-  choices.insert(choices.end(), io::exr_compressions().begin(), io::exr_compressions().end());
-  return {"compression",
-          ValueType::Enum,
-          "EXR compression; auto = none for float (zip saves ~5% at ~5x the time), piz for half",
-          "auto",
-          {},
-          {},
-          choices};
+  return {.name = "compression",
+          .type = ValueType::Enum,
+          .help = "EXR compression; auto = none for float (zip saves ~5% at ~5x the time), piz for half",
+          .default_text = "auto",
+          .choices = compressions().words()};
 }
 
 }  // namespace
 
 std::vector<KeyDef> kind_keys(const KindSchema& schema) {
   std::vector<KeyDef> keys = {
-      {"kind", ValueType::String, "what this entry bakes", "", {}, {}, {}, 1, 0, ""},
-      {"output", ValueType::String, "output EXR path, relative to output_dir; an entry without one is an intermediate",
-       ""},
+      {.name = "kind", .type = ValueType::String, .help = "what this entry bakes"},
+      {.name = "output",
+       .type = ValueType::String,
+       .help = "output EXR path, relative to output_dir; an entry without one is an intermediate"},
       format_key(),
       compression_key(),
   };
@@ -349,11 +369,28 @@ std::vector<KeyDef> kind_keys(const KindSchema& schema) {
 
 const std::vector<KeyDef>& job_table_keys() {
   static const std::vector<KeyDef> keys = {
-      {"output_dir", ValueType::String, "folder for outputs, relative to the job file", "."},
+      {.name = "output_dir",
+       .type = ValueType::String,
+       .help = "folder for outputs, relative to the job file",
+       .default_text = "."},
       format_key(),
       compression_key(),
   };
   return keys;
+}
+
+std::vector<KeyDef> export_keys(const std::string& what, int default_bits) {
+  return {
+      {.name = "export",
+       .type = ValueType::String,
+       .help = cat("also write ", what, "; a .png or .tif path, relative to output_dir")},
+      {.name = "export_bits",
+       .type = ValueType::Int,
+       .help = "bits per channel of the export: 8 or 16 (values are rounded, not truncated)",
+       .default_text = cat(default_bits),
+       .min = 8,
+       .max = 16},
+  };
 }
 
 const KeyDef* find_key(const std::vector<KeyDef>& keys, std::string_view name) {

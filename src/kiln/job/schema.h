@@ -39,17 +39,22 @@ struct Value {
   std::string canonical() const;
 };
 
+// Vector keys: what fills the components a value leaves out.
+inline constexpr double kRepeatLast = std::numeric_limits<double>::quiet_NaN();  // the last one given
+inline constexpr double kUnpadded = std::numeric_limits<double>::infinity();     // nothing: a list of 1..max_len
+
 struct KeyDef {
   std::string name;
-  ValueType type;
+  ValueType type = ValueType::String;
   std::string help;          // one line, for --help, docs and error messages
   std::string default_text;  // parsed like a command-line value; "" = no default (optional key)
   double min = -std::numeric_limits<double>::infinity();
   double max = std::numeric_limits<double>::infinity();
-  std::vector<std::string> choices;  // Enum choices, or WordOrInt's word
-  int max_len = 1;                   // Vector
-  double pad = 0.0;   // Vector: value of missing trailing components (NaN: repeat the last; infinity: a list, unpadded)
-  std::string units;  // shown in help
+  std::vector<std::string> choices;  // Enum and Words choices, WordOrInt's word, Input's reserved words
+  int max_len = 1;                   // Vector, Words: the most components
+  double pad = 0.0;                  // Vector: missing trailing components (or kRepeatLast, kUnpadded)
+  std::string units;                 // shown in help
+  bool required = false;             // an entry must give it ("bake.NAME needs KEY = ...: HELP")
 
   // "integer 1..32", "one of fbm | turbulence | ridged", ... for help and errors.
   std::string allowed() const;
@@ -70,10 +75,19 @@ std::vector<KeyDef> kind_keys(const KindSchema& schema);
 // Keys of the [job] table.
 const std::vector<KeyDef>& job_table_keys();
 
-// Parse a command-line or --set value. Returns an error text (without location) on failure.
-std::optional<std::string> parse_text(const KeyDef& key, std::string_view text, Value& out);
-// Parse a TOML value. Returns an error text (without location) on failure.
-std::optional<std::string> parse_toml(const KeyDef& key, const toml::node& node, Value& out);
+// The export keys of a kind that writes integer images: `export` (of `what`) and `export_bits`.
+std::vector<KeyDef> export_keys(const std::string& what, int default_bits);
+
+// A value read from text or TOML, or why it was refused (without its location).
+struct Parsed {
+  Value value;
+  std::string error;  // empty when the value was accepted
+  explicit operator bool() const { return error.empty(); }
+};
+// A command-line, --set or default value.
+Parsed parse_text(const KeyDef& key, std::string_view text);
+// A job file's value.
+Parsed parse_toml(const KeyDef& key, const toml::node& node);
 
 const KeyDef* find_key(const std::vector<KeyDef>& keys, std::string_view name);
 // "unknown key 'octave' in bake.n (did you mean 'octaves'?)" style suggestion text, or "".

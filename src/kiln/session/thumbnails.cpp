@@ -1,4 +1,4 @@
-#include "kiln/thumbnails.h"
+#include "kiln/session/thumbnails.h"
 
 #include <chrono>
 #include <filesystem>
@@ -37,7 +37,7 @@ std::vector<OutputReport> write_thumbnails(const job::Job& job, const std::vecto
   std::vector<std::pair<std::string, io::Image>> shown;
   std::string sheet_recipe = cat("kiln contact sheet, thumbnails of at most ", max_side, "\n");
   for (const auto& t : tasks) {
-    if (t.for_others || (t.action != "bake" && t.action != "up to date")) continue;
+    if (t.for_others || (t.action != plan::Action::Bake && t.action != plan::Action::UpToDate)) continue;
     for (const auto& output : t.outputs) {
       const fs::path exr = output;
       if (exr.extension() != ".exr") continue;

@@ -1,0 +1,18 @@
+#pragma once
+// Make-format depfiles, for Make and Ninja: a shard's outputs, then the job file and every file
+// they are made from.
+#include <string>
+#include <vector>
+
+#include "kiln/job/job.h"
+#include "kiln/plan/planner.h"
+
+namespace kiln::plan {
+
+// "OUT1 OUT2: JOB IN1 IN2\n" for the tasks of `shard` that are baked or up to date.
+std::string depfile_text(const job::Job& job, const std::vector<PlannedTask>& tasks, int shard);
+
+// A path in Make's syntax: spaces and # escaped, $ doubled.
+std::string make_escaped(const std::string& path);
+
+}  // namespace kiln::plan

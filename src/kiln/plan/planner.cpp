@@ -1,0 +1,123 @@
+#include "kiln/plan/planner.h"
+
+#include <filesystem>
+#include <future>
+#include <map>
+#include <set>
+
+#include "kiln/bakers/baker.h"
+#include "kiln/core/hash.h"
+#include "kiln/core/text.h"
+#include "kiln/io/exr_writer.h"
+#include "kiln/io/oiio_images.h"
+#include "kiln/job/graph.h"
+#include "kiln/plan/recipe.h"
+
+namespace kiln::plan {
+
+const EnumTable<Action>& actions() {
+  static const EnumTable<Action> table = {{"bake", Action::Bake},
+                                          {"up to date", Action::UpToDate},
+                                          {"other shard", Action::OtherShard},
+                                          {"not needed", Action::NotNeeded}};
+  return table;
+}
+
+namespace {
+
+// Why `t`'s outputs must be baked again, or "" when every one carries its recipe hash.
+std::string staleness(const PlannedTask& t) {
+  std::error_code ec;
+  for (const auto& file : t.outputs) {
+    if (!std::filesystem::is_regular_file(file, ec)) return cat("missing ", file);
+    const bool exr = std::filesystem::path(file).extension() == ".exr";
+    std::string old_hash, old_recipe;
+    try {
+      for (const auto& [k, v] : exr ? io::read_exr_string_attributes(file) : io::read_kiln_attributes(file)) {
+        if (k == "kiln:recipeHash") old_hash = v;
+        if (k == "kiln:recipe") old_recipe = v;
+      }
+    } catch (const Error&) {
+      old_hash.clear();  // unreadable: rebake it
+    }
+    if (!exr && old_recipe.empty()) continue;  // an export in a format without free text: its EXR decides
+    if (old_hash != t.hash)
+      return old_recipe.empty() ? cat(file, " carries no kiln recipe") : change_reason(old_recipe, t.recipe, t.name);
+  }
+  return "";
+}
+
+}  // namespace
+
+std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::string>& targets,
+                                    const PlanOptions& options, const std::string& device) {
+  const job::Plan p = job::plan(job, targets);
+  std::set<std::string> planned;
+  for (std::size_t i : p.order) planned.insert(job.entries[i].name);
+  std::set<std::string> wanted(targets.begin(), targets.end());
+  if (targets.empty())
+    for (std::size_t i : p.order)
+      if (job.entries[i].writes_files()) wanted.insert(job.entries[i].name);
+  // Recipes hash every file input: all at once, on every core.
+  std::map<std::string, std::future<std::string>> recipes;
+  for (const auto& e : job.entries)
+    if (planned.count(e.name) && e.writes_files())
+      recipes[e.name] = std::async(std::launch::async, [&job, &e, &device] { return stamped_recipe(job, e, device); });
+  std::vector<PlannedTask> tasks;
+  std::map<std::string, std::size_t> index;
+  int with_output = 0;
+  for (const auto& e : job.entries) {
+    PlannedTask t;
+    t.name = e.name;
+    t.kind = e.kind;
+    t.inputs = e.inputs;
+    for (const auto& [key, files] : job.file_inputs(e))
+      for (const auto& f : files) t.files.push_back(f.string());
+    if (e.writes_files()) {
+      t.shard = with_output++ % options.shards;
+      for (const auto& f : job::entry_files(job, e, bakers::output_parts(e)).all()) t.outputs.push_back(f.string());
+    }
+    index[e.name] = tasks.size();
+    if (!planned.count(e.name)) {
+      for (const auto& why : p.skipped)
+        if (why.rfind(e.name + ":", 0) == 0) t.reason = why.substr(e.name.size() + 2);
+    } else if (!recipes.count(e.name)) {
+      if (wanted.count(e.name)) {  // a target without an output: baked for the caller, nothing written
+        t.action = Action::Bake;
+        t.reason = "a target";
+      }
+    } else {
+      t.recipe = recipes.at(e.name).get();
+      t.hash = hash_hex(t.recipe);
+      if (!wanted.count(e.name)) {
+        // decided below, once its consumers are known
+      } else if (t.shard != options.shard) {
+        t.action = Action::OtherShard;
+        t.reason = cat("shard ", t.shard, " of ", options.shards, " writes it");
+      } else if (options.force) {
+        t.action = Action::Bake;
+        t.reason = "forced";
+      } else {
+        t.reason = staleness(t);
+        t.action = t.reason.empty() ? Action::UpToDate : Action::Bake;
+      }
+    }
+    tasks.push_back(t);
+  }
+  // What the tasks to bake need, consumers first (the plan's order puts inputs before them).
+  for (std::size_t k = p.order.size(); k-- > 0;) {
+    const PlannedTask& t = tasks[index[job.entries[p.order[k]].name]];
+    if (t.action != Action::Bake) continue;
+    for (const auto& in : t.inputs) {
+      PlannedTask& dep = tasks[index[in]];
+      if (dep.action == Action::Bake) continue;
+      dep.reason =
+          cat(dep.action == Action::UpToDate ? "up to date on disk; " : "", "baked in memory for bake.", t.name);
+      dep.action = Action::Bake;
+      dep.for_others = true;
+    }
+  }
+  return tasks;
+}
+
+}  // namespace kiln::plan

@@ -1,0 +1,45 @@
+#pragma once
+// What a bake would do with each entry of a job, worked out without a device: which entries are
+// baked and why (missing, a key changed, an input changed), which are up to date, which belong to
+// another shard. `kiln bake -n`, `kiln plan` and the bake itself all read this one plan.
+#include <string>
+#include <vector>
+
+#include "kiln/core/enum_table.h"
+#include "kiln/job/job.h"
+
+namespace kiln::plan {
+
+enum class Action {
+  Bake,        // baked and written (or, with for_others, baked in memory for the entries that use it)
+  UpToDate,    // its outputs carry the recipe a bake would write
+  OtherShard,  // another shard writes it
+  NotNeeded,   // not needed by the targets, or an intermediate nothing uses
+};
+// "bake", "up to date", "other shard", "not needed"
+const EnumTable<Action>& actions();
+
+struct PlanOptions {
+  bool force = false;         // bake outputs that are up to date
+  int shard = 0, shards = 1;  // bake and write only the tasks of this shard (and bake what they need)
+};
+
+// One entry of a job as a bake would treat it.
+struct PlannedTask {
+  std::string name, kind;
+  Action action = Action::NotNeeded;
+  std::string reason;                // "missing", "key size changed", "input a.png changed", ...
+  std::vector<std::string> inputs;   // entries it uses
+  std::vector<std::string> files;    // files it reads
+  std::vector<std::string> outputs;  // files it writes (EXRs, then exports)
+  std::string recipe, hash;          // the kiln:recipe its outputs carry, and its kiln:recipeHash
+  int shard = -1;                    // its shard, for entries with outputs
+  bool for_others = false;           // baked only in memory, for the entries that use it: not written
+};
+
+// Every entry of `job`, in file order. Hashes every file input (on every core), reads the headers
+// of existing outputs, and writes nothing. `device` names the device whose outputs are current.
+std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::string>& targets,
+                                    const PlanOptions& options, const std::string& device);
+
+}  // namespace kiln::plan

@@ -1,0 +1,74 @@
+#include "kiln/session/entry_writer.h"
+
+#include <chrono>
+
+#include "kiln/core/formats.h"
+#include "kiln/core/hash.h"
+#include "kiln/core/text.h"
+#include "kiln/core/version.h"
+#include "kiln/io/exr_writer.h"
+#include "kiln/io/oiio_images.h"
+
+namespace kiln {
+
+EntryWriter::EntryWriter(const job::Job& job, const job::Entry& entry, const std::string& recipe,
+                         const std::string& device, const Log& log)
+    : entry_(entry),
+      log_(log),
+      files_(job::entry_files(job, entry, bakers::output_parts(entry))),
+      attributes_{{"kiln:version", kVersion},
+                  {"kiln:recipe", recipe},
+                  {"kiln:recipeHash", hash_hex(recipe)},
+                  {"kiln:device", device}} {}
+
+OutputReport EntryWriter::write_exr(const std::filesystem::path& path, const io::Image& image,
+                                    const bakers::Header& header, const std::string& envmap, int first_row, int rows) {
+  io::ExrOptions exr;
+  exr.pixel_type = pixel_types().value(entry_.text("format"));
+  exr.compression = resolved(compressions().value(entry_.text("compression")), exr.pixel_type);
+  exr.attributes = attributes_;
+  exr.attributes.insert(exr.attributes.end(), header.begin(), header.end());
+  exr.envmap = envmap;
+  exr.first_row = first_row;
+  exr.rows = rows;
+  const io::ExrWriteReport w = io::write_exr(path, image, exr);
+  if (w.half_overflows)
+    log_.warn(cat(path.string(), ": ", w.half_overflows,
+                  " values exceed half's largest finite value 65504 and were stored as infinity; use "
+                  "format = \"float\""));
+  return {path.string(), w.bytes, w.seconds * 1e3};
+}
+
+OutputReport EntryWriter::write_export(const std::filesystem::path& path, const io::Image& image) {
+  const auto start = std::chrono::steady_clock::now();
+  const std::uint64_t bytes = io::write_integer_image(path, image, int(entry_.integer("export_bits")), attributes_);
+  return {path.string(), bytes,
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count()};
+}
+
+void EntryWriter::write(std::size_t part, const io::Image& image, const bakers::Header& header,
+                        const io::Image* exported) {
+  if (part < files_.outputs.size()) streamed_.push_back(write_exr(files_.outputs[part], image, header, "", 0, -1));
+  if (exported && files_.export_per_part) streamed_.push_back(write_export(files_.exports.at(part), *exported));
+}
+
+std::vector<OutputReport> EntryWriter::write_result(const std::vector<bakers::PartSource>& parts,
+                                                    const bakers::TaskResult& result) {
+  std::vector<OutputReport> written;
+  std::size_t last_part = 0;
+  for (std::size_t part = 0; part < files_.outputs.size(); ++part) {
+    const bakers::PartSource source = part < parts.size() ? parts[part] : bakers::PartSource{};
+    if (source.streamed) continue;
+    written.push_back(
+        write_exr(files_.outputs[part], result.image, result.header, result.envmap, source.first_row, source.rows));
+    last_part = part;
+  }
+  if (result.export_image && !files_.exports.empty()) {
+    // One export of the whole result, or the export of the part the result is (a sequence's last frame).
+    const auto& path = files_.export_per_part ? files_.exports.at(last_part) : files_.exports.front();
+    written.push_back(write_export(path, *result.export_image));
+  }
+  return written;
+}
+
+}  // namespace kiln
