@@ -1,13 +1,19 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# What the test binaries share (support/test_support.h).
+add_library(kiln_test_support INTERFACE)
+target_include_directories(kiln_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(kiln_test_support INTERFACE kiln_lib kiln_warnings)
+
 # Unit tests: no device needed.
 add_executable(kiln_unit_tests
   unit/test_schema.cpp
   unit/test_job.cpp
   unit/test_noise_host.cpp
+  unit/test_plan.cpp
   unit/test_fuzz_corpus.cpp)
-target_link_libraries(kiln_unit_tests PRIVATE kiln_lib kiln_warnings GTest::gtest_main)
+target_link_libraries(kiln_unit_tests PRIVATE kiln_test_support GTest::gtest_main)
 target_compile_definitions(kiln_unit_tests PRIVATE KILN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(kiln_unit_tests DISCOVERY_TIMEOUT 60)
 
@@ -21,14 +27,15 @@ add_executable(kiln_gpu_tests
   gpu/test_envmap.cpp
   gpu/test_rd.cpp
   gpu/test_preview.cpp
-  gpu/test_limits.cpp)
+  gpu/test_limits.cpp
+  gpu/test_plans.cpp)
 # OpenEXR's own ImfEnvmap functions are a reference for the openexr convention.
-target_link_libraries(kiln_gpu_tests PRIVATE kiln_lib kiln_warnings GTest::gtest OpenEXR::OpenEXR)
+target_link_libraries(kiln_gpu_tests PRIVATE kiln_test_support GTest::gtest OpenEXR::OpenEXR)
 gtest_discover_tests(kiln_gpu_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "KILN_VALIDATION=1")
 
 # The kiln binary: arguments, exit codes, messages, and what is (not) written.
 add_executable(kiln_cli_tests cli/test_cli.cpp)
-target_link_libraries(kiln_cli_tests PRIVATE kiln_lib kiln_warnings GTest::gtest_main)
+target_link_libraries(kiln_cli_tests PRIVATE kiln_test_support GTest::gtest_main)
 target_compile_definitions(kiln_cli_tests PRIVATE
   KILN_BINARY="$<TARGET_FILE:kiln>"
   KILN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

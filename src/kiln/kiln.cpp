@@ -15,7 +15,7 @@ job::Job load_job(const std::filesystem::path& file, const job::ParseOptions& op
 job::Job oneshot_job(const std::string& kind, const std::vector<std::pair<std::string, std::string>>& flags,
                      const std::filesystem::path& output) {
   const bakers::Baker* b = bakers::find_baker(kind);
-  if (!b) throw Error(ExitCode::BadUsage, cat("unknown kind '", kind, "'"));
+  if (!b) throw Error(ExitCode::BadUsage, concat("unknown kind '", kind, "'"));
   return job::make_oneshot_job(b->schema, flags, output);
 }
 
@@ -30,7 +30,7 @@ std::vector<std::string> check_job(const job::Job& job, const std::vector<std::s
       for (const auto& path : files)
         if (!std::filesystem::is_regular_file(path, ec))
           throw Error(ExitCode::IoError,
-                      job_error(e.where(key), cat("bake.", e.name, ".", key, ": no such file ", path.string())).what());
+                      job_error(e.where(key), concat("bake.", e.name, ".", key, ": no such file ", path.string())).what());
     }
   }
   return names;

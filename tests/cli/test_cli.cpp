@@ -12,6 +12,7 @@
 #include "kiln/core/text.h"
 #include "kiln/io/exr_writer.h"
 #include "kiln/io/oiio_images.h"
+#include "support/test_support.h"
 
 namespace fs = std::filesystem;
 
@@ -33,19 +34,14 @@ std::string quote(const std::string& s) {
   return q + "'";
 }
 
-fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("kiln_cli_test_" + std::to_string(::getpid()) + "_" + name);
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path scratch(const std::string& name) { return kiln::test::fresh_dir(name); }
 
 // Runs kiln with `args` in folder `cwd`, with extra environment assignments `env`.
 Outcome run_kiln(const std::vector<std::string>& args, const fs::path& cwd, const std::string& env = "") {
   fs::path out = cwd / ".stdout", err = cwd / ".stderr";
-  std::string cmd = kiln::cat("cd ", quote(cwd.string()), " && ", env, " ", quote(KILN_BINARY));
-  for (const auto& a : args) cmd += kiln::cat(" ", quote(a));
-  cmd += kiln::cat(" >", quote(out.string()), " 2>", quote(err.string()), " </dev/null");
+  std::string cmd = kiln::concat("cd ", quote(cwd.string()), " && ", env, " ", quote(KILN_BINARY));
+  for (const auto& a : args) cmd += kiln::concat(" ", quote(a));
+  cmd += kiln::concat(" >", quote(out.string()), " 2>", quote(err.string()), " </dev/null");
   int status = std::system(cmd.c_str());
   Outcome r{WIFEXITED(status) ? WEXITSTATUS(status) : -1, read_file(out), read_file(err)};
   fs::remove(out);
@@ -915,77 +911,89 @@ kiln::io::Image filled(int w, int h, int channels, float value) {
 // docs/HARDENING.md's bad-input table, row by row: each bad job is baked in a folder holding an
 // earlier good output (keep.exr) and its inputs; it must exit with the row's code and message,
 // leave keep.exr byte for byte, and write nothing else.
-TEST(Cli, BadInputMatrixEachRowHasItsExitCodeAndMessageAndLosesNothing) {
+// The bad inputs kiln knows of, each with its exit code and what its message says; one test per row.
+struct BadInput {
+  std::string what, job;
+  int code;
+  std::string says;
+};
+
+const BadInput kBadInputs[] = {
+    {"syntax error", "[bake.a]\nkind = \"noise\"\nsize = [16, 16\n", 1, "job.toml:7:"},
+    {"unknown key", "[bake.a]\nkind = \"noise\"\noctave = 3\noutput = \"a.exr\"\n", 1,
+     "unknown key 'octave' in bake.a (kind noise) (did you mean 'octaves'?)"},
+    {"wrong type", "[bake.a]\nkind = \"noise\"\nsize = \"big\"\noutput = \"a.exr\"\n", 1,
+     "job.toml:7:8: error: bake.a.size"},
+    {"negative size", "[bake.a]\nkind = \"noise\"\nsize = -5\noutput = \"a.exr\"\n", 1, "integers 1..65536 (got -5)"},
+    {"zero size", "[bake.a]\nkind = \"noise\"\nsize = 0\noutput = \"a.exr\"\n", 1, "integers 1..65536 (got 0)"},
+    {"huge size", "[bake.a]\nkind = \"noise\"\nsize = 1000000\noutput = \"a.exr\"\n", 1, "(got 1e+06)"},
+    {"NaN in a numeric key", "[bake.a]\nkind = \"noise\"\nfrequency = nan\noutput = \"a.exr\"\n", 1,
+     "bake.a.frequency must be a finite number (got nan)"},
+    {"infinity in a numeric key", "[bake.a]\nkind = \"noise\"\ngain = inf\noutput = \"a.exr\"\n", 1,
+     "bake.a.gain must be a finite number (got inf)"},
+    {"dependency cycle",
+     "[bake.a]\nkind = \"bump\"\ninput = \"b\"\noutput = \"a.exr\"\n[bake.b]\nkind = \"bump\"\ninput = \"a\"\n", 1,
+     "cycle"},
+    {"input names a missing entry", "[bake.a]\nkind = \"bump\"\ninput = \"keeep\"\noutput = \"a.exr\"\n", 1,
+     "names no entry of this job and no file (did you mean the entry 'keep'?)"},
+    {"missing input image", "[bake.a]\nkind = \"bump\"\ninput = \"nowhere.png\"\noutput = \"a.exr\"\n", 2,
+     "no such file"},
+    {"unreadable input image", "[bake.a]\nkind = \"bump\"\ninput = \"garbage.png\"\noutput = \"a.exr\"\n", 2,
+     "cannot read"},
+    {"truncated input image", "[bake.a]\nkind = \"bump\"\ninput = \"cut.exr\"\noutput = \"a.exr\"\n", 2,
+     "Unexpected end of file"},
+    {"image with NaN", "[bake.a]\nkind = \"bump\"\ninput = \"nan.exr\"\noutput = \"a.exr\"\n", 3, "is NaN"},
+    {"image with infinity", "[bake.a]\nkind = \"envmap\"\ninput = \"inf.exr\"\noutput = \"a.exr\"\n", 3,
+     "is infinite"},
+    {"wrong aspect", "[bake.a]\nkind = \"envmap\"\ninput = \"wide.exr\"\nfrom = \"latlong\"\noutput = \"a.exr\"\n", 3,
+     "not 2:1"},
+    {"wrong channel count",
+     "[bake.a]\nkind = \"preview\"\ninput = \"pano.exr\"\nbump = \"gray.exr\"\nsize = 8\nexport = \"a.png\"\n", 3,
+     "a derivative map has two channels"},
+    {"unwritable output folder", "[bake.a]\nkind = \"noise\"\nsize = 8\noutput = \"blocker/a.exr\"\n", 2, "blocker"},
+    {"output escapes the output folder", "[bake.a]\nkind = \"noise\"\noutput = \"../a.exr\"\n", 1,
+     "leaves the output folder"},
+    {"one output from two entries", "[bake.a]\nkind = \"noise\"\noutput = \"keep.exr\"\n", 1, "keep.exr"},
+};
+
+class BadInputMatrix : public testing::TestWithParam<BadInput> {};
+
+// Each row has its exit code and message, and loses nothing: an up-to-date output stays as it
+// was, and no file appears or disappears.
+TEST_P(BadInputMatrix, HasItsExitCodeAndMessageAndLosesNothing) {
   const std::string keep = "[bake.keep]\nkind = \"noise\"\nsize = 16\noutput = \"keep.exr\"\n";
-  struct Row {
-    std::string what, job;
-    int code;
-    std::string says;
-  };
-  const std::vector<Row> rows = {
-      {"syntax error", "[bake.a]\nkind = \"noise\"\nsize = [16, 16\n", 1, "job.toml:7:"},
-      {"unknown key", "[bake.a]\nkind = \"noise\"\noctave = 3\noutput = \"a.exr\"\n", 1,
-       "unknown key 'octave' in bake.a (kind noise) (did you mean 'octaves'?)"},
-      {"wrong type", "[bake.a]\nkind = \"noise\"\nsize = \"big\"\noutput = \"a.exr\"\n", 1,
-       "job.toml:7:8: error: bake.a.size"},
-      {"negative size", "[bake.a]\nkind = \"noise\"\nsize = -5\noutput = \"a.exr\"\n", 1, "integers 1..65536 (got -5)"},
-      {"zero size", "[bake.a]\nkind = \"noise\"\nsize = 0\noutput = \"a.exr\"\n", 1, "integers 1..65536 (got 0)"},
-      {"huge size", "[bake.a]\nkind = \"noise\"\nsize = 1000000\noutput = \"a.exr\"\n", 1, "(got 1e+06)"},
-      {"NaN in a numeric key", "[bake.a]\nkind = \"noise\"\nfrequency = nan\noutput = \"a.exr\"\n", 1,
-       "bake.a.frequency must be a finite number (got nan)"},
-      {"infinity in a numeric key", "[bake.a]\nkind = \"noise\"\ngain = inf\noutput = \"a.exr\"\n", 1,
-       "bake.a.gain must be a finite number (got inf)"},
-      {"dependency cycle",
-       "[bake.a]\nkind = \"bump\"\ninput = \"b\"\noutput = \"a.exr\"\n[bake.b]\nkind = \"bump\"\ninput = \"a\"\n", 1,
-       "cycle"},
-      {"input names a missing entry", "[bake.a]\nkind = \"bump\"\ninput = \"keeep\"\noutput = \"a.exr\"\n", 1,
-       "names no entry of this job and no file (did you mean the entry 'keep'?)"},
-      {"missing input image", "[bake.a]\nkind = \"bump\"\ninput = \"nowhere.png\"\noutput = \"a.exr\"\n", 2,
-       "no such file"},
-      {"unreadable input image", "[bake.a]\nkind = \"bump\"\ninput = \"garbage.png\"\noutput = \"a.exr\"\n", 2,
-       "cannot read"},
-      {"truncated input image", "[bake.a]\nkind = \"bump\"\ninput = \"cut.exr\"\noutput = \"a.exr\"\n", 2,
-       "Unexpected end of file"},
-      {"image with NaN", "[bake.a]\nkind = \"bump\"\ninput = \"nan.exr\"\noutput = \"a.exr\"\n", 3, "is NaN"},
-      {"image with infinity", "[bake.a]\nkind = \"envmap\"\ninput = \"inf.exr\"\noutput = \"a.exr\"\n", 3,
-       "is infinite"},
-      {"wrong aspect", "[bake.a]\nkind = \"envmap\"\ninput = \"wide.exr\"\nfrom = \"latlong\"\noutput = \"a.exr\"\n", 3,
-       "not 2:1"},
-      {"wrong channel count",
-       "[bake.a]\nkind = \"preview\"\ninput = \"pano.exr\"\nbump = \"gray.exr\"\nsize = 8\nexport = \"a.png\"\n", 3,
-       "a derivative map has two channels"},
-      {"unwritable output folder", "[bake.a]\nkind = \"noise\"\nsize = 8\noutput = \"blocker/a.exr\"\n", 2, "blocker"},
-      {"output escapes the output folder", "[bake.a]\nkind = \"noise\"\noutput = \"../a.exr\"\n", 1,
-       "leaves the output folder"},
-      {"one output from two entries", "[bake.a]\nkind = \"noise\"\noutput = \"keep.exr\"\n", 1, "keep.exr"},
-  };
-  for (const Row& row : rows) {
-    fs::path d = scratch("matrix");
-    write(d / "job.toml", keep);
-    ASSERT_EQ(run_kiln({"bake", "job.toml", "-q"}, d).code, 0);
-    const std::string before = read_file(d / "keep.exr");
-    kiln::io::Image nan = filled(8, 8, 1, 0.5f), inf = filled(16, 8, 3, 1.0f);
-    nan.at(3, 2, 0) = std::numeric_limits<float>::quiet_NaN();
-    inf.at(5, 1, 2) = std::numeric_limits<float>::infinity();
-    kiln::io::write_exr(d / "nan.exr", nan, {});
-    kiln::io::write_exr(d / "inf.exr", inf, {});
-    kiln::io::write_exr(d / "wide.exr", filled(30, 20, 3, 1.0f), {});
-    kiln::io::write_exr(d / "pano.exr", filled(32, 16, 3, 1.0f), {});
-    kiln::io::write_exr(d / "gray.exr", filled(8, 8, 1, 0.0f), {});
-    kiln::io::write_exr(d / "full.exr", filled(64, 64, 1, 0.25f), {});
-    const std::string full = read_file(d / "full.exr");
-    write(d / "cut.exr", full.substr(0, full.size() / 2));
-    write(d / "garbage.png", "not an image");
-    write(d / "blocker", "a file where a folder should be");
-    const std::vector<std::string> files = listing(d);
-    write(d / "job.toml", keep + row.job);
-    Outcome r = run_kiln({"bake", "job.toml"}, d);
-    EXPECT_EQ(r.code, row.code) << row.what << ": " << r.err;
-    EXPECT_CONTAINS(r.err, row.says) << row.what;
-    EXPECT_EQ(read_file(d / "keep.exr"), before) << row.what;
-    EXPECT_EQ(listing(d), files) << row.what;
-  }
+  const BadInput& row = GetParam();
+  fs::path d = scratch("matrix");
+  write(d / "job.toml", keep);
+  ASSERT_EQ(run_kiln({"bake", "job.toml", "-q"}, d).code, 0);
+  const std::string before = read_file(d / "keep.exr");
+  kiln::io::Image nan = filled(8, 8, 1, 0.5f), inf = filled(16, 8, 3, 1.0f);
+  nan.at(3, 2, 0) = std::numeric_limits<float>::quiet_NaN();
+  inf.at(5, 1, 2) = std::numeric_limits<float>::infinity();
+  kiln::io::write_exr(d / "nan.exr", nan, {});
+  kiln::io::write_exr(d / "inf.exr", inf, {});
+  kiln::io::write_exr(d / "wide.exr", filled(30, 20, 3, 1.0f), {});
+  kiln::io::write_exr(d / "pano.exr", filled(32, 16, 3, 1.0f), {});
+  kiln::io::write_exr(d / "gray.exr", filled(8, 8, 1, 0.0f), {});
+  kiln::io::write_exr(d / "full.exr", filled(64, 64, 1, 0.25f), {});
+  const std::string full = read_file(d / "full.exr");
+  write(d / "cut.exr", full.substr(0, full.size() / 2));
+  write(d / "garbage.png", "not an image");
+  write(d / "blocker", "a file where a folder should be");
+  const std::vector<std::string> files = listing(d);
+  write(d / "job.toml", keep + row.job);
+  Outcome r = run_kiln({"bake", "job.toml"}, d);
+  EXPECT_EQ(r.code, row.code) << row.what << ": " << r.err;
+  EXPECT_CONTAINS(r.err, row.says) << row.what;
+  EXPECT_EQ(read_file(d / "keep.exr"), before) << row.what;
+  EXPECT_EQ(listing(d), files) << row.what;
 }
+
+INSTANTIATE_TEST_SUITE_P(Cli, BadInputMatrix, testing::ValuesIn(kBadInputs), [](const auto& info) {
+  std::string name;
+  for (char c : info.param.what) name += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
+  return name;
+});
 
 // The memory budget is honoured: lavapipe's device memory is the process's own, so a bake's peak
 // resident memory over kiln's start-up is at most its host result (64 MiB here) plus the budget;

@@ -10,17 +10,12 @@
 #include "kiln/core/text.h"
 #include "kiln/io/exr_writer.h"
 #include "kiln/io/oiio_images.h"
+#include "support/test_support.h"
 
 namespace fs = std::filesystem;
+using kiln::test::fresh_dir;
 
 namespace {
-
-fs::path fresh_dir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("kiln_bake_test_" + std::to_string(::getpid()) + "_" + name);
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
 
 std::string bytes_of(const fs::path& p) {
   std::ifstream f(p, std::ios::binary);
@@ -58,7 +53,7 @@ TEST(Bake, HeaderCarriesVersionRecipeAndItsHash) {
   EXPECT_NE(m["kiln:recipe"].find("gain = 0.5\n"), std::string::npos);  // defaults are written out
   // the entry's recipe, then the kiln and device that baked it; the hash covers all of it
   EXPECT_EQ(m["kiln:recipe"].rfind(job.entries[0].recipe(), 0), 0u);
-  EXPECT_NE(m["kiln:recipe"].find(kiln::cat("# kiln ", m["kiln:version"], " on ", m["kiln:device"], "\n")),
+  EXPECT_NE(m["kiln:recipe"].find(kiln::concat("# kiln ", m["kiln:version"], " on ", m["kiln:device"], "\n")),
             std::string::npos);
   EXPECT_EQ(m["kiln:recipeHash"], kiln::hash_hex(m["kiln:recipe"]));
   EXPECT_FALSE(m["kiln:version"].empty());

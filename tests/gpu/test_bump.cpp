@@ -11,19 +11,14 @@
 #include "kiln/io/exr_writer.h"
 #include "kiln/io/oiio_images.h"
 #include "perlin_reference.h"
+#include "support/test_support.h"
 
 namespace fs = std::filesystem;
+using kiln::test::kPi;
+using kiln::test::scratch_dir;
 using Flags = std::vector<std::pair<std::string, std::string>>;
 
 namespace {
-
-const double kPi = 3.14159265358979323846;
-
-fs::path scratch_dir() {
-  fs::path d = fs::temp_directory_path() / ("kiln_bump_test_" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d;
-}
 
 // A float EXR height map h(u, v) sampled at texel centres.
 fs::path height_file(const std::string& name, int w, int h, const std::function<double(double, double)>& f) {
@@ -57,7 +52,7 @@ struct Wave {  // A sin(2 pi f u) cos(2 pi g v) and its derivatives per unit u a
 
 double wave_error(const std::string& filter, int n) {
   Wave w;
-  auto img = bump(height_file(kiln::cat("wave", n), n, n, [&](double u, double v) { return w.h(u, v); }),
+  auto img = bump(height_file(kiln::concat("wave", n), n, n, [&](double u, double v) { return w.h(u, v); }),
                   {{"filter", filter}});
   double worst = 0;
   for (int j = 0; j < n; ++j)
@@ -85,7 +80,7 @@ TEST(Bump, ConvergenceOrderOfEachFilter) {
 TEST(Bump, DerivativesArePerUnitTextureCoordinateAtAnyResolution) {
   // h = 0.25 u on a clamped ramp: dD/du = 0.25 * height_scale at every resolution.
   for (int n : {16, 64, 256}) {
-    auto img = bump(height_file(kiln::cat("ramp", n), n, n / 2, [](double u, double) { return 0.25 * u; }),
+    auto img = bump(height_file(kiln::concat("ramp", n), n, n / 2, [](double u, double) { return 0.25 * u; }),
                     {{"wrap", "clamp"}, {"height_scale", "2"}});
     for (int j = 0; j < n / 2; ++j)
       for (int i = 0; i < n; ++i) {
@@ -371,7 +366,7 @@ TEST(Bump, NormalMapExportsRoundToEightAndSixteenBits) {
 TEST(Bump, SpectralFilterReachesFloatPrecision) {
   Wave w;
   for (int n : {64, 256}) {
-    auto img = bump(height_file(kiln::cat("wave_spectral", n), n, n / 2, [&](double u, double v) { return w.h(u, v); }),
+    auto img = bump(height_file(kiln::concat("wave_spectral", n), n, n / 2, [&](double u, double v) { return w.h(u, v); }),
                     {{"filter", "spectral"}});
     double worst = 0;
     for (int j = 0; j < n / 2; ++j)
@@ -560,7 +555,7 @@ TEST(BumpStress, ExtremeHeightScalesScaleLinearlyAndNormalsStayUnit) {
   const fs::path map = height_file("stress_wave", 64, 64, [&](double u, double v) { return w.h(u, v); });
   const auto unit = bump(map, {});
   for (double scale : {1e-9, 1e-3, 1e3, 1e9}) {
-    const auto d = bump(map, {{"height_scale", kiln::cat(scale)}});
+    const auto d = bump(map, {{"height_scale", kiln::concat(scale)}});
     double worst = 0, largest = 0;
     for (std::size_t k = 0; k < d.pixels.size(); ++k) {
       ASSERT_TRUE(std::isfinite(d.pixels[k]));
@@ -568,7 +563,7 @@ TEST(BumpStress, ExtremeHeightScalesScaleLinearlyAndNormalsStayUnit) {
       largest = std::max(largest, std::fabs(scale * unit.pixels[k]));
     }
     EXPECT_LE(worst, 2e-6 * largest) << scale;
-    const auto n = bump(map, {{"height_scale", kiln::cat(scale)}, {"map", "normal"}});
+    const auto n = bump(map, {{"height_scale", kiln::concat(scale)}, {"map", "normal"}});
     double worst_length = 0;
     for (std::size_t k = 0; k < n.pixels.size(); k += 3) {
       const double x = n.pixels[k], y = n.pixels[k + 1], z = n.pixels[k + 2];

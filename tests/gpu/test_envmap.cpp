@@ -17,26 +17,18 @@
 #include "kiln/core/text.h"
 #include "kiln/io/exr_writer.h"
 #include "kiln/io/oiio_images.h"
+#include "support/test_support.h"
 
 namespace fs = std::filesystem;
+using kiln::test::kPi;
+using kiln::test::normalized;
+using kiln::test::scratch_dir;
+using kiln::test::Vec3;
 using Flags = std::vector<std::pair<std::string, std::string>>;
-using Vec3 = std::array<double, 3>;
-using kiln::cat;
+using kiln::concat;
 
 namespace {
 
-const double kPi = 3.14159265358979323846;
-
-fs::path scratch_dir() {
-  fs::path d = fs::temp_directory_path() / ("kiln_envmap_test_" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d;
-}
-
-Vec3 normalized(Vec3 d) {
-  const double l = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-  return {d[0] / l, d[1] / l, d[2] / l};
-}
 
 // A smooth environment with detail of about 20 degrees and an HDR spot (peak 100, e^-1 radius
 // 3.6 degrees), different in each channel so that swapped channels show. Directions in the GL frame.
@@ -57,13 +49,13 @@ Vec3 smooth(const Vec3& d0) {  // no spot: for round trips, whose error the spot
 }
 Vec3 direction_colour(const Vec3& d) { return normalized(d); }  // shows any mirrored or turned face
 
-// SPEC section 3, written out here in double precision: lat-long texel centre -> direction.
+// docs/CONVENTIONS.md's lat-long (gl), written out here in double precision: lat-long texel centre -> direction.
 Vec3 latlong_dir(double i, double j, int w, int h) {
   const double phi = 2 * kPi * ((i + 0.5) / w - 0.5), theta = kPi * (j + 0.5) / h;
   return {std::sin(theta) * std::sin(phi), std::cos(theta), std::sin(theta) * std::cos(phi)};
 }
 
-// SPEC's face table: face f, sc and tc in [-1, 1] -> the direction whose major axis is f.
+// The face table of docs/CONVENTIONS.md: face f, sc and tc in [-1, 1] -> the direction whose major axis is f.
 Vec3 face_dir(int f, double sc, double tc) {
   switch (f) {
     case 0: return {1, -tc, -sc};    // +X: sc = -rz, tc = -ry
@@ -146,7 +138,7 @@ TEST(Envmap, AnalyticLatLongToCubeIsAccurateAtTexelCentres) {
   ASSERT_EQ(strip.width, 6 * 1024);
   ASSERT_EQ(strip.height, 1024);
   Errors e = strip_errors(strip, analytic);
-  RecordProperty("rmse", cat(e.rmse()));
+  RecordProperty("rmse", concat(e.rmse()));
   std::printf("4096x2048 -> 6 x 1024^2, one bilinear tap: RMSE %.3g, max %.3g\n", e.rmse(), e.worst);
   EXPECT_LT(e.rmse(), 3e-4);
   EXPECT_LT(e.worst, 0.04);
@@ -179,7 +171,7 @@ TEST(Envmap, SupersamplingConvergesToTheFootprintAverage) {
         reference[(std::size_t(f) * n + j) * n + i] = {sum[0] / weight, sum[1] / weight, sum[2] / weight};
       }
   auto error = [&](const std::string& samples) {
-    auto strip = envmap(in, {{"layout", "strip"}, {"size", cat(n)}, {"samples", samples}});
+    auto strip = envmap(in, {{"layout", "strip"}, {"size", concat(n)}, {"samples", samples}});
     Errors e;
     for (int f = 0; f < 6; ++f)
       for (int j = 0; j < n; ++j)
@@ -199,7 +191,7 @@ TEST(Envmap, SupersamplingConvergesToTheFootprintAverage) {
   EXPECT_LT(ea, e16);
 }
 
-// Every face's centre texel and an off-centre one, in every layout, see the direction SPEC's table
+// Every face's centre texel and an off-centre one, in every layout, see the direction the face table
 // gives them (the input's colour is its direction, so a mirrored or turned face cannot hide).
 TEST(Envmap, EveryLayoutOrientsEveryFaceAsSpecified) {
   const fs::path in = latlong_file("direction1024", 1024, direction_colour);
@@ -216,7 +208,7 @@ TEST(Envmap, EveryLayoutOrientsEveryFaceAsSpecified) {
   };
   for (const auto& [layout, places] : layouts) {
     auto img =
-        envmap(in, {{"layout", layout}, {"size", cat(n)}}, layout == "faces" ? "unused_{face}.exr" : "unused.exr");
+        envmap(in, {{"layout", layout}, {"size", concat(n)}}, layout == "faces" ? "unused_{face}.exr" : "unused.exr");
     for (int f = 0; f < 6; ++f)
       for (auto [i, j] : {std::pair{n / 2, n / 2}, std::pair{n / 8, n / 4 + 3}}) {
         const Vec3 want = normalized(face_texel_dir(f, i, j, n));
@@ -243,7 +235,7 @@ TEST(Envmap, OpenExrLayoutMatchesImfEnvmapDirections) {
                  return normalized(gl_from_openexr(Imf::LatLongMap::direction(in_window, Imath::V2f(i, j))));
                }),
       exr);
-  auto img = envmap(in, {{"convention", "openexr"}, {"size", cat(n)}});
+  auto img = envmap(in, {{"convention", "openexr"}, {"size", concat(n)}});
   ASSERT_EQ(img.width, n);
   ASSERT_EQ(img.height, 6 * n);
   const Imath::Box2i window({0, 0}, {n - 1, 6 * n - 1});
@@ -293,12 +285,12 @@ TEST(Envmap, OpenExrCubeMatchesExrenvmap) {
                }),
       exr);
   auto compare = [&](const std::string& filter, const std::string& samples, double tolerance, double rmse_bound) {
-    const fs::path out = scratch_dir() / cat("exrenvmap_", samples, ".exr");
+    const fs::path out = scratch_dir() / concat("exrenvmap_", samples, ".exr");
     const std::string cmd =
-        cat("exrenvmap -c -w ", n, " -f ", filter, " -z none ", in.string(), " ", out.string(), " > /dev/null");
+        concat("exrenvmap -c -w ", n, " -f ", filter, " -z none ", in.string(), " ", out.string(), " > /dev/null");
     ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
     const kiln::io::Image theirs = kiln::io::read_image(out);
-    const kiln::io::Image ours = envmap(in, {{"convention", "openexr"}, {"size", cat(n)}, {"samples", samples}});
+    const kiln::io::Image ours = envmap(in, {{"convention", "openexr"}, {"size", concat(n)}, {"samples", samples}});
     ASSERT_EQ(theirs.width, ours.width);
     ASSERT_EQ(theirs.height, ours.height);
     Errors e;
@@ -360,16 +352,16 @@ TEST(Envmap, RoundTripsStayWithinTheirInterpolationError) {
 }
 
 // Texels on either side of every face edge differ by no more than neighbours inside a face do:
-// found by stepping one texel past the edge on the face's plane and asking SPEC's table which
+// found by stepping one texel past the edge on the face's plane and asking the face table which
 // texel of which face that direction hits.
 TEST(Envmap, FacesAreContinuousAcrossEveryEdge) {
   const int n = 128;
-  auto strip = envmap(latlong_file("analytic2048", 2048, analytic), {{"layout", "strip"}, {"size", cat(n)}});
+  auto strip = envmap(latlong_file("analytic2048", 2048, analytic), {{"layout", "strip"}, {"size", concat(n)}});
   auto value = [&](int f, int i, int j) { return strip_texel(strip, f, i, j); };
   auto diff = [](const Vec3& a, const Vec3& b) {
     return std::max({std::fabs(a[0] - b[0]), std::fabs(a[1] - b[1]), std::fabs(a[2] - b[2])});
   };
-  auto locate = [&](const Vec3& d, int& f, int& i, int& j) {  // SPEC's major-axis rule
+  auto locate = [&](const Vec3& d, int& f, int& i, int& j) {  // the major-axis rule
     const double ax = std::fabs(d[0]), ay = std::fabs(d[1]), az = std::fabs(d[2]);
     double sc, tc, ma;
     if (ax >= ay && ax >= az)
@@ -419,7 +411,7 @@ TEST(Envmap, RotateAndMirrorMoveTheContentAsDocumented) {
 TEST(Envmap, SphereMapFollowsTheGlFormula) {
   const fs::path in = latlong_file("direction1024", 1024, direction_colour);
   const int n = 256;
-  auto img = envmap(in, {{"to", "sphere"}, {"size", cat(n)}});
+  auto img = envmap(in, {{"to", "sphere"}, {"size", concat(n)}});
   for (auto [i, j] : {std::pair{n / 2, n / 2}, std::pair{200, 40}, std::pair{30, 150}}) {
     const double s = (i + 0.5) / n, t = 1 - (j + 0.5) / n;
     const double x = 2 * s - 1, y = 2 * t - 1, z = std::sqrt(1 - x * x - y * y);

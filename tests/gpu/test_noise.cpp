@@ -18,7 +18,7 @@ double offset(int k, int axis) {
   return k * c[axis];
 }
 
-// fBm (or turbulence, ridged) of the reference, per SPEC section 1's sampling, in double.
+// fBm (or turbulence, ridged) of the reference, per docs/CONVENTIONS.md's sampling, in double.
 double reference_fbm(double x, double y, double z, int octaves, double lacunarity, double gain,
                      const std::string& fractal = "fbm") {
   double sum = 0, amp = 1, scale = 1;
@@ -70,7 +70,7 @@ TEST(Noise, MatchesPerlinsReferenceAtFloatExactCoordinates) {
 TEST(Noise, FarOriginsAreAsAccurateAsTheOrigin) {
   for (double far : {1048576.0, 16777216.0}) {
     const double ox = far + 0.1, oy = far - 0.3, oz = 0.7;
-    auto img = bake_noise_flags({{"size", "128"}, {"frequency", "5"}, {"origin", kiln::cat(ox, ",", oy, ",", oz)}});
+    auto img = bake_noise_flags({{"size", "128"}, {"frequency", "5"}, {"origin", kiln::concat(ox, ",", oy, ",", oz)}});
     Grid g{128, 128, 5, 5, ox, oy, oz};
     EXPECT_LE(max_error(img, g, [&](double x, double y) { return ref::perlin(x, y, oz); }), 1e-6) << far;
   }
@@ -236,17 +236,22 @@ TEST(Noise, UnitNormalisationMapsFbmIntoZeroToOne) {
   }
 }
 
-// 2560 x 2560 x 3 floats needs two storage-buffer bands of at most 64 MiB: rows on both sides
-// of the band boundary must be as exact as any (float-exact coordinates: 10 cells / 2560 texels).
+// 2560 x 2560 x 3 floats in bands of at most 16 MiB: 546 rows of 30 KiB each (a multiple of the
+// 256-byte band alignment), five bands. Rows on both sides of every band boundary must be as exact
+// as any (float-exact coordinates: 10 cells / 2560 texels).
 TEST(Noise, BandBoundariesAreSeamless) {
-  auto img = bake_noise_flags({{"size", "2560"}, {"frequency", "10"}, {"derivatives", "true"}, {"origin", "0,0,0.5"}});
+  const kiln::job::Job job = kiln::oneshot_job(
+      "noise", {{"size", "2560"}, {"frequency", "10"}, {"derivatives", "true"}, {"origin", "0,0,0.5"}}, "unused.exr");
+  auto img = banded_session(16u << 20).compute(job, "noise");
   Grid g{2560, 2560, 10, 10, 0, 0, 0.5};
-  const int rows_per_band = int((64u << 20) / (2560u * 3 * 4));
-  ASSERT_LT(rows_per_band, 2560);
+  const int rows_per_band = int((16u << 20) / (2560u * 3 * 4));
   double worst = 0;
-  for (int j : {0, rows_per_band - 1, rows_per_band, rows_per_band + 1, 2559})
-    for (int i = 0; i < 2560; i += 3)
-      worst = std::max(worst, std::fabs(img.at(i, j, 0) - ref::perlin(g.x(i), g.y(j), 0.5)));
+  int boundaries = 0;
+  for (int edge = rows_per_band; edge < 2560; edge += rows_per_band, ++boundaries)
+    for (int j : {edge - 1, edge})
+      for (int i = 0; i < 2560; i += 3)
+        worst = std::max(worst, std::fabs(img.at(i, j, 0) - ref::perlin(g.x(i), g.y(j), 0.5)));
+  EXPECT_EQ(boundaries, 4);
   EXPECT_LE(worst, 3e-7);
 }
 
@@ -255,7 +260,7 @@ TEST(Noise, BandBoundariesAreSeamless) {
 TEST(NoiseStress, OriginsOutToTwoToTheThirtyStayExact) {
   for (double far : {1073741824.0, -1073741824.0, 1073741823.0}) {
     const double ox = far + 0.375, oy = -far + 0.125, oz = far + 0.5;
-    auto img = bake_noise_flags({{"size", "64"}, {"frequency", "3"}, {"origin", kiln::cat(ox, ",", oy, ",", oz)}});
+    auto img = bake_noise_flags({{"size", "64"}, {"frequency", "3"}, {"origin", kiln::concat(ox, ",", oy, ",", oz)}});
     Grid g{64, 64, 3, 3, ox, oy, oz};
     for (float v : img.pixels) ASSERT_TRUE(std::isfinite(v)) << far;
     EXPECT_LE(max_error(img, g, [&](double x, double y) { return ref::perlin(x, y, oz); }), 1e-6) << far;

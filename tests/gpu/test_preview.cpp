@@ -11,21 +11,18 @@
 #include "kiln/bakers/preview.h"
 #include "kiln/bakers/teapot.h"
 #include "kiln/io/display.h"
+#include "support/test_support.h"
 
 using namespace kiln;
 using namespace kiln::bakers;
+using kiln::test::dot;
+using kiln::test::kPi;
+using kiln::test::normalized;
 
 namespace {
 
-const double kPi = 3.14159265358979323846;
 
-Vec3 normalized(Vec3 d) {
-  const double l = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-  return {d[0] / l, d[1] / l, d[2] / l};
-}
-double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-
-// A W x W/2 lat-long (SPEC section 3, GL frame) of f at texel centres.
+// A W x W/2 lat-long (convention gl, GL frame) of f at texel centres.
 io::Image latlong_of(int w, const std::function<Vec3(const Vec3&)>& f) {
   io::Image img;
   img.width = w;
@@ -276,21 +273,31 @@ TEST(Preview, MirrorBallEqualsTheSphereMap) {
 }
 
 // Irradiance of a linear environment L = 1 + 0.5 y is exact in order-2 harmonics: a white diffuse
-// surface shows E / pi = 1 + n_y / 3 (its cosine lobe halves and thirds the terms).
+// surface shows E / pi = 1 + n_y / 3 (its cosine lobe halves and thirds the terms). The unit sphere
+// seen head-on by an orthographic camera 2 units tall: pixel (x, y) looks at ndc (X, Y) =
+// (2 (x + 0.5) / 64 - 1, 1 - 2 (y + 0.5) / 64), where the normal is (X, Y, sqrt(1 - X^2 - Y^2)).
 TEST(Preview, DiffuseShowsTheIrradianceOfALinearSky) {
   const io::Image env = latlong_of(512, [](const Vec3& d) { return Vec3{1 + 0.5 * d[1], 2 - d[0], 1 + 0.3 * d[2]}; });
   PreviewScene s = head_on_sphere(64);
   s.material = PreviewMaterial::Diffuse;
   s.samples_per_axis = 1;
-  const PreviewRender r = render(s, env, nullptr, true);
+  const PreviewRender r = render(s, env);
   double worst = 0;
+  int inside = 0;
   for (int y = 0; y < 64; ++y)
     for (int x = 0; x < 64; ++x) {
-      const float* g = &r.gbuffer.front[(std::size_t(y) * 64 + x) * 4];
-      if (g[3] < 0) continue;
-      const Vec3 expected = {1 + g[1] / 3.0, 2 - 2 * g[0] / 3.0, 1 + 0.2 * g[2]};
+      const double X = 2 * (x + 0.5) / 64 - 1, Y = 1 - 2 * (y + 0.5) / 64, rr = X * X + Y * Y;
+      if (rr > 1.01) {
+        EXPECT_EQ(r.colour.at(x, y, 3), 0.0f) << x << ", " << y;
+      }
+      if (rr > 0.99) continue;  // the rim: a sample's hit or miss turns on float rounding
+      ++inside;
+      EXPECT_EQ(r.colour.at(x, y, 3), 1.0f) << x << ", " << y;
+      const Vec3 n = {X, Y, std::sqrt(1 - rr)};
+      const Vec3 expected = {1 + n[1] / 3.0, 2 - 2 * n[0] / 3.0, 1 + 0.2 * n[2]};
       for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(r.colour.at(x, y, c) - expected[c]));
     }
+  EXPECT_GT(inside, 3000);     // pi 32^2 = 3217 pixels
   EXPECT_LT(worst, 1e-3);  // the lat-long's quadrature (256 x 128 texels) and its bilinear resampling
 }
 

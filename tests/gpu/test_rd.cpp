@@ -12,20 +12,15 @@
 #include "kiln/bakers/rd.h"
 #include "kiln/core/text.h"
 #include "kiln/io/exr_writer.h"
+#include "support/test_support.h"
 
 namespace fs = std::filesystem;
+using kiln::test::kPi;
+using kiln::test::scratch_dir;
 using Flags = std::vector<std::pair<std::string, std::string>>;
-using kiln::cat;
+using kiln::concat;
 
 namespace {
-
-const double kPi = 3.14159265358979323846;
-
-fs::path scratch_dir() {
-  fs::path d = fs::temp_directory_path() / ("kiln_rd_test_" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d;
-}
 
 // An initial state: channel values from f(x, y) (one channel for linear, U and V for gray-scott).
 fs::path state_file(const std::string& name, int w, int h, int channels,
@@ -59,7 +54,7 @@ double cell_noise(int x, int y, int salt) {  // a deterministic hash in [0, 1)
 }  // namespace
 
 // With R = 0 a cosine mode is an eigenvector of explicit Euler: each step multiplies it by exactly
-// g = 1 + dt (a^2 lambda / h^2 - b), lambda the stencil's eigenvalue (SPEC section 4). 300 steps of a
+// g = 1 + dt (a^2 lambda / h^2 - b), lambda the stencil's eigenvalue (docs/CONVENTIONS.md, The exact Fourier-mode test). 300 steps of a
 // 2-D mode, for both stencils; relative tolerance 1e-4 (float rounding over 300 steps is ~1e-5).
 TEST(Rd, CosineModeDecaysByTheExactEulerFactor) {
   const int w = 64, h = 32, kx = 3, ky = 2, steps = 300;
@@ -82,7 +77,7 @@ TEST(Rd, CosineModeDecaysByTheExactEulerFactor) {
                    {"decay", "0.01"},
                    {"spacing", "1.5"},
                    {"dt", "0.3"},
-                   {"steps", cat(steps)},
+                   {"steps", concat(steps)},
                    {"stencil", stencil}});
     const double amplitude = std::pow(g, steps);
     double worst = 0;
@@ -115,7 +110,7 @@ TEST(Rd, GaussianSolverDecaysModesByItsExactFactorFarPastTheExplicitLimit) {
     const double tx = periodic ? 2 * kPi * kx / w : kPi * kx / w, ty = periodic ? 2 * kPi * ky / h : kPi * ky / h;
     const double ox = periodic ? 0 : 0.5, oy = periodic ? 0 : 0.5;
     auto mode = [&](int x, int y) { return std::cos(tx * (x + ox)) * std::cos(ty * (y + oy)); };
-    const fs::path init = state_file(cat("gauss_", boundary), w, h, 1, [&](int x, int y) {
+    const fs::path init = state_file(concat("gauss_", boundary), w, h, 1, [&](int x, int y) {
       return std::pair{mode(x, y), 0.0};
     });
     const double lambda = -4 * std::pow(std::sin(tx / 2), 2) - 4 * std::pow(std::sin(ty / 2), 2);
@@ -125,11 +120,11 @@ TEST(Rd, GaussianSolverDecaysModesByItsExactFactorFarPastTheExplicitLimit) {
     auto img = rd({{"model", "linear"},
                    {"solver", "gaussian"},
                    {"init", init.string()},
-                   {"diffusion", cat(a2)},
-                   {"decay", cat(b)},
-                   {"spacing", cat(spacing)},
-                   {"dt", cat(dt)},
-                   {"steps", cat(steps)},
+                   {"diffusion", concat(a2)},
+                   {"decay", concat(b)},
+                   {"spacing", concat(spacing)},
+                   {"dt", concat(dt)},
+                   {"steps", concat(steps)},
                    {"boundary", boundary}});
     const double amplitude = std::pow(g, steps);
     double worst = 0;
@@ -203,7 +198,7 @@ TEST(Rd, GrayScottMatchesADoublePrecisionReference) {
                      {"feed", "0.04"},
                      {"kill", "0.06"},
                      {"dt", "0.9"},
-                     {"steps", cat(steps)},
+                     {"steps", concat(steps)},
                      {"boundary", boundary},
                      {"stencil", stencil}});
       double worst = 0;
@@ -243,7 +238,7 @@ TEST(Rd, TuringMatchesADoublePrecisionReference) {
     u.swap(nu);
     v.swap(nv);
   }
-  auto img = rd({{"model", "turing"}, {"init", init.string()}, {"beta_noise", "0"}, {"steps", cat(steps)}});
+  auto img = rd({{"model", "turing"}, {"init", init.string()}, {"beta_noise", "0"}, {"steps", concat(steps)}});
   double worst = 0;
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x)
@@ -311,10 +306,10 @@ TEST(Rd, CoefficientMapsMatchADoublePrecisionReference) {
       v.swap(nv);
     }
     auto img = rd({{"init", init.string()},
-                   {"du", cat(du)},
-                   {"dv", cat(dv)},
-                   {"dt", cat(dt)},
-                   {"steps", cat(steps)},
+                   {"du", concat(du)},
+                   {"dv", concat(dv)},
+                   {"dt", concat(dt)},
+                   {"steps", concat(steps)},
                    {"boundary", boundary},
                    {"feed_map", feed_map.string()},
                    {"kill_map", kill_map.string()},
@@ -359,12 +354,12 @@ TEST(Rd, StableAtNinetyEightPercentOfTheLimitAndRefusedPastIt) {
   s.diffusion = 1;
   s.decay = 0.05;
   const double limit = kiln::bakers::rd_stability_limit(s);
-  EXPECT_NEAR(limit, 2.0 / (8 + 0.05), 1e-15);  // SPEC: 2 h^2 / (8 a^2 + b h^2)
+  EXPECT_NEAR(limit, 2.0 / (8 + 0.05), 1e-15);  // 2 h^2 / (8 a^2 + b h^2)
   for (double fraction : {0.98}) {
     auto img = rd({{"model", "linear"},
                    {"init", init.string()},
                    {"decay", "0.05"},
-                   {"dt", cat(fraction * limit)},
+                   {"dt", concat(fraction * limit)},
                    {"steps", "10000"}});
     const double g = std::fabs(1 - fraction * limit * (8 + 0.05));  // the checkerboard's factor
     double worst = 0;
@@ -374,17 +369,17 @@ TEST(Rd, StableAtNinetyEightPercentOfTheLimitAndRefusedPastIt) {
     auto early = rd({{"model", "linear"},
                      {"init", init.string()},
                      {"decay", "0.05"},
-                     {"dt", cat(fraction * limit)},
+                     {"dt", concat(fraction * limit)},
                      {"steps", "50"}});
     EXPECT_NEAR(std::fabs(early.at(3, 5, 0)), std::pow(g, 50), std::pow(g, 50) * 1e-4);
   }
   EXPECT_THROW(
-      rd({{"model", "linear"}, {"init", init.string()}, {"decay", "0.05"}, {"dt", cat(1.02 * limit)}, {"steps", "10"}}),
+      rd({{"model", "linear"}, {"init", init.string()}, {"decay", "0.05"}, {"dt", concat(1.02 * limit)}, {"steps", "10"}}),
       kiln::Error);
   auto img = rd({{"model", "linear"},
                  {"init", init.string()},
                  {"decay", "0.05"},
-                 {"dt", cat(3 * limit)},
+                 {"dt", concat(3 * limit)},
                  {"steps", "2000"},
                  {"substeps", "auto"}});
   for (float v : img.pixels) ASSERT_LE(std::fabs(v), 1.0f);
@@ -401,9 +396,9 @@ TEST(Rd, APointDiffusesIntoAnEllipseWithTheTensorsAxesAndRatio) {
   });
   auto img = rd({{"model", "linear"},
                  {"init", init.string()},
-                 {"anisotropy", cat(angle, ",", ratio)},
-                 {"dt", cat(dt)},
-                 {"steps", cat(steps)}});
+                 {"anisotropy", concat(angle, ",", ratio)},
+                 {"dt", concat(dt)},
+                 {"steps", concat(steps)}});
   double mass = 0, mx = 0, my = 0, sxx = 0, sxy = 0, syy = 0;
   for (int y = 0; y < n; ++y)
     for (int x = 0; x < n; ++x) {
@@ -443,18 +438,18 @@ TEST(Rd, AnAnisotropyMapSetsTheTensorPerCell) {
                       {"init", points.string()},
                       {"anisotropy", "30,0.25"},
                       {"dt", "0.3"},
-                      {"steps", cat(steps)}});
+                      {"steps", concat(steps)}});
   auto mapped = rd({{"model", "linear"},
                     {"init", points.string()},
                     {"anisotropy_map", uniform.string()},
                     {"dt", "0.3"},
-                    {"steps", cat(steps)}});
+                    {"steps", concat(steps)}});
   EXPECT_TRUE(constant.pixels == mapped.pixels);
   auto split = rd({{"model", "linear"},
                    {"init", points.string()},
                    {"anisotropy_map", halves.string()},
                    {"dt", "0.3"},
-                   {"steps", cat(steps)}});
+                   {"steps", concat(steps)}});
   // second moments about each point, over its own half: along x on the left, along y on the right
   for (int side = 0; side < 2; ++side) {
     double sxx = 0, syy = 0, mass = 0;
@@ -506,7 +501,7 @@ TEST(RdStress, AtTheStabilityBoundaryAndWithStiffParameters) {
   auto edge = rd({{"model", "linear"},
                   {"init", checker.string()},
                   {"decay", "0.05"},
-                  {"dt", cat(0.9999 * kiln::bakers::rd_stability_limit(s))},
+                  {"dt", concat(0.9999 * kiln::bakers::rd_stability_limit(s))},
                   {"steps", "10000"}});
   for (float v : edge.pixels) ASSERT_TRUE(std::isfinite(v) && std::fabs(v) <= 1.0f);
 
@@ -517,7 +512,7 @@ TEST(RdStress, AtTheStabilityBoundaryAndWithStiffParameters) {
                           {"init", checker.string()},
                           {"decay", "1000"},
                           {"source", "5"},
-                          {"dt", cat(0.999 * stiff)},
+                          {"dt", concat(0.999 * stiff)},
                           {"steps", "2000"}});
   for (float v : explicit_run.pixels) {
     ASSERT_TRUE(std::isfinite(v) && std::fabs(v) <= 1.0f);
@@ -527,7 +522,7 @@ TEST(RdStress, AtTheStabilityBoundaryAndWithStiffParameters) {
                    {"init", checker.string()},
                    {"decay", "1000"},
                    {"source", "5"},
-                   {"dt", cat(500 * stiff)},
+                   {"dt", concat(500 * stiff)},
                    {"steps", "3"},
                    {"solver", "gaussian"}});
   for (float v : split.pixels) ASSERT_NEAR(v, 5.0 / 1000, 1e-8);  // e^-(b dt) = e^-991: one step reaches R / b
@@ -548,7 +543,7 @@ TEST(RdStress, AtTheStabilityBoundaryAndWithStiffParameters) {
                   {"dv", "0.105"},
                   {"feed", "0.1"},
                   {"kill", "0.07"},
-                  {"dt", cat(0.999 * kiln::bakers::rd_stability_limit(gs))},
+                  {"dt", concat(0.999 * kiln::bakers::rd_stability_limit(gs))},
                   {"steps", "5000"}});
   for (float v : gray.pixels) ASSERT_TRUE(std::isfinite(v) && v >= 0.0f && v <= 1.0f);
 }

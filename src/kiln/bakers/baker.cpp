@@ -17,7 +17,7 @@ InputInfo PlanInputs::input(const job::Entry& e, std::string_view key) const {
   const std::string& name = e.text(key);
   if (const job::Entry* producer = job->find(name)) {
     info.producer = producer;
-    info.what = cat("bake.", name);
+    info.what = concat("bake.", name);
     if (auto r = results.find(name); r != results.end()) info.shape = r->second;
     return info;
   }
@@ -43,7 +43,7 @@ job::OutputSet output_parts(const job::Entry& e) {
 
 InputImage input_image(const job::Entry& e, std::string_view key, const BakeInputs& in, io::Image& storage) {
   const std::string& name = e.text(key);
-  if (auto r = in.entries.find(name); r != in.entries.end()) return {&r->second->image, cat("bake.", name), false};
+  if (auto r = in.entries.find(name); r != in.entries.end()) return {&r->second->image, concat("bake.", name), false};
   const auto path = in.job->input_path(e, key);
   storage = io::read_image(path);
   return {&storage, path.string(), true};
@@ -65,13 +65,13 @@ void require_finite(const io::Image& image, int channel, const std::string& what
   const std::size_t texel = first / nc;
   const float v = image.pixels[first];
   throw Error(ExitCode::InvalidInput,
-              cat(what, ": texel (", texel % image.width, ", ", texel / image.width, ") of channel ",
+              concat(what, ": texel (", texel % image.width, ", ", texel / image.width, ") of channel ",
                   image.channels[first % nc], " is ", std::isnan(v) ? "NaN" : "infinite", "; ", why));
 }
 
 void require_export_bits(const job::Entry& e) {
   const long long bits = e.integer("export_bits");
-  if (bits != 8 && bits != 16) throw e.key_error("export_bits", cat("must be 8 or 16 (got ", bits, ")"));
+  if (bits != 8 && bits != 16) throw e.key_error("export_bits", concat("must be 8 or 16 (got ", bits, ")"));
 }
 
 }  // namespace kiln::bakers

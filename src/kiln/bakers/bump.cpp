@@ -91,12 +91,12 @@ Header map_header(const BumpSettings& s) {
           "unit of normalised texture coordinate";
       break;
     case shader::BUMP_MAP_TANGENT_NORMAL:
-      channels = cat("R, G, B: tangent-space normal (", s.exact ? "exact" : "Blinn", ", ",
+      channels = concat("R, G, B: tangent-space normal (", s.exact ? "exact" : "Blinn", ", ",
                      s.unorm ? "unorm n * 0.5 + 0.5" : "signed", "), +X towards +u, +Y towards ",
                      s.green_up ? "the top row (OpenGL)" : "the bottom row (DirectX)");
       break;
     case shader::BUMP_MAP_OBJECT_NORMAL:
-      channels = cat("R, G, B: object-space normal (", s.exact ? "exact" : "Blinn", ", ",
+      channels = concat("R, G, B: object-space normal (", s.exact ? "exact" : "Blinn", ", ",
                      s.unorm ? "unorm n * 0.5 + 0.5" : "signed", ")");
       break;
     default: channels = "X, Y, Z: displaced position p + D n, world units (float32)"; break;
@@ -104,7 +104,7 @@ Header map_header(const BumpSettings& s) {
   if (s.fold) channels += "; fold: 1 where 1 + D k <= 0 (the displaced surface folds over itself), else 0";
   if (s.angle) channels += "; angle: degrees between Blinn's and the exact normal";
   auto [a, b] = surface_dimensions(s);
-  std::string surface = cat(surfaces().word(s.surface), " (", format_double(a), ", ", format_double(b),
+  std::string surface = concat(surfaces().word(s.surface), " (", format_double(a), ", ", format_double(b),
                             "): see docs/CONVENTIONS.md for its parametrisation");
   return {{"kiln:axes", axes_text}, {"kiln:channels", channels}, {"kiln:surface", surface}};
 }
@@ -230,18 +230,18 @@ void check_heights(int W, int H, const BumpSettings& s) {
                   "\"repeat\" on both axes (and no sphere, whose v runs over the poles)");
     if (!power_of_two(W) || !power_of_two(H) || W > shader::SPECTRAL_MAX || H > shader::SPECTRAL_MAX)
       throw Error(ExitCode::Unsupported,
-                  cat("filter = \"spectral\" takes power-of-two sizes up to ", shader::SPECTRAL_MAX, " (got ", W, "x",
+                  concat("filter = \"spectral\" takes power-of-two sizes up to ", shader::SPECTRAL_MAX, " (got ", W, "x",
                       H, "); use central4 for other sizes"));
     return;
   }
   const int min_texels = s.filter == shader::FILTER_CENTRAL4 ? 5 : 3;
   if ((s.wrap_u == Wrap::Clamp && W < min_texels) || (s.wrap_v == Wrap::Clamp && H < min_texels))
-    throw Error(ExitCode::InvalidInput, cat("a ", W, "x", H,
+    throw Error(ExitCode::InvalidInput, concat("a ", W, "x", H,
                                             " height map is too small for one-sided stencils under "
                                             "wrap = clamp (at least ",
                                             min_texels, " texels per clamped axis)"));
   if (s.surface == shader::SURFACE_SPHERE && W % 2 != 0)
-    throw Error(ExitCode::InvalidInput, cat("a sphere's height map needs an even width, so that the neighbour across "
+    throw Error(ExitCode::InvalidInput, concat("a sphere's height map needs an even width, so that the neighbour across "
                                             "a pole (half a turn away) is a texel (got ",
                                             W, ")"));
 }
@@ -506,22 +506,22 @@ TaskResult run_bump(gpu::Context& ctx, const job::Entry& e, const BakePlan& bake
     }
     r = run_fields(ctx, plan.fields, fields, s);
     r.gpu_ms += noise.gpu_ms;
-    r.header.emplace_back("kiln:source", cat("analytic gradient of noise entry '", source, "'"));
+    r.header.emplace_back("kiln:source", concat("analytic gradient of noise entry '", source, "'"));
   } else {
     const int channel = static_cast<int>(e.integer("channel"));
     io::Image file;
     const auto [heights, what, from_file] = input_image(e, "input", in, file);
     if (from_file && (file.stored_as == "uint8" || file.stored_as == "half"))
-      log.warn(cat(what, " stores heights as ", file.stored_as,
+      log.warn(concat(what, " stores heights as ", file.stored_as,
                    file.stored_as == "half" ? " (11 significant bits: about 10% slope error at 4K)" : " (256 levels)",
                    ", too coarse to differentiate well; use a 16-bit or float height map"));
     if (channel >= int(heights->channel_count()))
-      throw Error(ExitCode::InvalidInput, cat(what, " has ", heights->channel_count(), " channel(s); ",
+      throw Error(ExitCode::InvalidInput, concat(what, " has ", heights->channel_count(), " channel(s); ",
                                               e.spelled("channel"), " names none of them"));
     require_finite(*heights, channel, what, "a height map must be finite");
     r = run_heights(ctx, plan, *heights, channel);
     // as the job names it: headers do not depend on where the job is checked out
-    r.header.emplace_back("kiln:source", cat(e.text("filter"), " differences of ", source));
+    r.header.emplace_back("kiln:source", concat(e.text("filter"), " differences of ", source));
   }
   if (e.has("export")) r.export_image = export_of(r.image, s);
   return r;
@@ -694,7 +694,7 @@ Baker bump_baker() {
   schema.validate = [](const job::Entry& e) {
     require_export_bits(e);
     if (e.has("export") && e.text("map") != "normal" && e.text("map") != "object_normal")
-      throw e.key_error("export", cat("exports normal maps only; map = \"", e.text("map"),
+      throw e.key_error("export", concat("exports normal maps only; map = \"", e.text("map"),
                                       "\" holds values outside [0, 1] (keep them in the EXR)"));
   };
   Baker b;

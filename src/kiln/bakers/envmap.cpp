@@ -47,10 +47,10 @@ double texels_on_sphere(const EnvLayout& l) {
 
 std::string EnvLayout::describe() const {
   switch (mapping) {
-    case EnvMapping::LatLong: return cat("lat-long ", width, "x", height, " (convention gl)");
-    case EnvMapping::LatLongOpenExr: return cat("lat-long ", width, "x", height, " (convention openexr)");
-    case EnvMapping::Sphere: return cat("sphere map ", width, "x", height);
-    default: return cat("cube (", layout_name(cube), ", ", width, "x", height, ", faces ", face, "x", face, ")");
+    case EnvMapping::LatLong: return concat("lat-long ", width, "x", height, " (convention gl)");
+    case EnvMapping::LatLongOpenExr: return concat("lat-long ", width, "x", height, " (convention openexr)");
+    case EnvMapping::Sphere: return concat("sphere map ", width, "x", height);
+    default: return concat("cube (", layout_name(cube), ", ", width, "x", height, ", faces ", face, "x", face, ")");
   }
 }
 
@@ -107,7 +107,7 @@ int auto_taps_per_axis(const EnvLayout& from, const EnvLayout& to) {
 ConversionPlan plan_conversion(const gpu::DeviceProfile& device, const EnvLayout& from, const EnvLayout& to,
                                int channels, const EnvmapOptions& options) {
   if (channels < 1 || channels > 4)
-    throw Error(ExitCode::InvalidInput, cat("an environment map has 1 to 4 channels; this one has ", channels));
+    throw Error(ExitCode::InvalidInput, concat("an environment map has 1 to 4 channels; this one has ", channels));
   ConversionPlan p;
   p.from = from;
   p.to = to;
@@ -132,7 +132,7 @@ ConversionPlan plan_conversion(const gpu::DeviceProfile& device, const EnvLayout
   if (p.bindings > shader::ENVMAP_INPUT_BINDINGS || elements >= (std::uint64_t(1) << 31))
     throw Error(
         ExitCode::Unsupported,
-        cat("a ", from.width, "x", from.height, "x", channels, " input (", human_bytes(double(input_bytes)),
+        concat("a ", from.width, "x", from.height, "x", channels, " input (", human_bytes(double(input_bytes)),
             ") exceeds what this device reads in one pass: ", shader::ENVMAP_INPUT_BINDINGS, " texel buffers of ",
             human_bytes(double(per_binding * element_bytes)), "; split or downsample it first"));
   p.params = p.buffers.add("envmap parameters", sizeof(shader::EnvmapParams), gpu::Memory::Upload);
@@ -156,7 +156,7 @@ EnvmapResult run_conversion(gpu::Context& ctx, const ConversionPlan& p, const io
   const EnvLayout &from = p.from, &to = p.to;
   if (input.width != from.width || input.height != from.height || int(input.channel_count()) != nc)
     throw Error(ExitCode::InvalidInput,
-                cat("internal: a ", input.width, "x", input.height, " image read as ", from.describe()));
+                concat("internal: a ", input.width, "x", input.height, " image read as ", from.describe()));
   EnvmapResult result;
   result.taps_per_axis = p.taps_per_axis;
   io::Image& out = result.image;
@@ -243,7 +243,7 @@ namespace {
 // ---- Reading the input: what it is, from the keys, the file's header and its size.
 
 [[noreturn]] void bad_input(const std::string& what, const std::string& why) {
-  throw Error(ExitCode::InvalidInput, cat(what, ": ", why));
+  throw Error(ExitCode::InvalidInput, concat(what, ": ", why));
 }
 
 // The cube layout of a W x H image, checking that its faces are square and whole.
@@ -258,7 +258,7 @@ EnvLayout cube_of_size(CubeLayout layout, int w, int h, const std::string& what)
   }
   if (!fits || n < 1) {
     static const char* shapes[] = {"N x 6N (six faces stacked)", "4N x 3N", "3N x 4N", "6N x N", "N x 6N"};
-    bad_input(what, cat("is ", w, "x", h, ", which is no ", layout_name(layout), " cube of square faces (a ",
+    bad_input(what, concat("is ", w, "x", h, ", which is no ", layout_name(layout), " cube of square faces (a ",
                         layout_name(layout), " cube is ", shapes[static_cast<int>(layout)], ")"));
   }
   return cube_layout(layout, n);
@@ -281,10 +281,10 @@ bool allow_aspect(const job::Entry& e) { return e.has("allow_aspect") && e.flag(
 
 EnvLayout latlong_checked(const job::Entry& e, int w, int h, bool openexr, const std::string& what) {
   if (w != 2 * h && !allow_aspect(e))
-    bad_input(what, cat("is ", w, "x", h,
+    bad_input(what, concat("is ", w, "x", h,
                         ", not 2:1 as a lat-long map is; set allow_aspect = true to read it anyway "
                         "(its rows still span pole to pole and its columns a full turn)"));
-  if (w < 2 || h < 2) bad_input(what, cat("is ", w, "x", h, ": a lat-long map needs at least 2x2 texels"));
+  if (w < 2 || h < 2) bad_input(what, concat("is ", w, "x", h, ": a lat-long map needs at least 2x2 texels"));
   return latlong_layout(w, h, openexr);
 }
 
@@ -297,7 +297,7 @@ EnvLayout input_layout(const job::Entry& e, int w, int h, const std::string& env
   const std::string& given_layout = word_or(e, "input_layout", automatic);
   if (stacked) {
     if (from != "auto" && from != "cube")
-      throw e.key_error("from", cat("is \"", from, "\", but ", what, " is six cube faces"));
+      throw e.key_error("from", concat("is \"", from, "\", but ", what, " is six cube faces"));
     return cube_of_size(CubeLayout::Faces, w, h, what);
   }
   if (from == "auto") {
@@ -310,26 +310,26 @@ EnvLayout input_layout(const job::Entry& e, int w, int h, const std::string& env
     else if (w == h)
       from = "sphere";
     else
-      bad_input(what, cat("is ", w, "x", h,
+      bad_input(what, concat("is ", w, "x", h,
                           ", which is no environment map shape: lat-long 2:1, hcross 4:3, vcross "
                           "3:4, strip 6:1, openexr cube 1:6, sphere map 1:1; set from (and allow_aspect = true for a "
                           "lat-long of another aspect)"));
   }
   if (from == "latlong") {
     if (envmap == "latlong" && !openexr)
-      log.warn(cat(what,
+      log.warn(concat(what,
                    " says it is an OpenEXR lat-long map (envmap = latlong) but is read with convention = \"gl\"; "
                    "set convention = \"openexr\" to read it as OpenEXR does"));
     return latlong_checked(e, w, h, openexr, what);
   }
   if (from == "sphere") {
-    if (w != h) bad_input(what, cat("is ", w, "x", h, ": a sphere map is square"));
+    if (w != h) bad_input(what, concat("is ", w, "x", h, ": a sphere map is square"));
     return sphere_layout(w);
   }
   if (given_layout != "auto") return cube_of_size(layout_of(given_layout), w, h, what);
   if (envmap == "cube") return cube_of_size(CubeLayout::OpenExr, w, h, what);
   if (auto l = cube_by_aspect(w, h)) return cube_of_size(*l, w, h, what);
-  bad_input(what, cat("is ", w, "x", h,
+  bad_input(what, concat("is ", w, "x", h,
                       ", which is no cube layout: hcross 4:3, vcross 3:4, strip 6:1, openexr 1:6 "
                       "(or six files through {face} in the path)"));
 }
@@ -371,7 +371,7 @@ EnvLayout produced_layout(const job::Entry& e, int w, int h) {
   const std::string& to = e.text("to");
   if (to == "sphere") return sphere_layout(w);
   if (to == "latlong") return latlong_layout(w, h, e.text("convention") == "openexr");
-  return cube_of_size(output_cube_layout(e), w, h, cat("bake.", e.name));
+  return cube_of_size(output_cube_layout(e), w, h, concat("bake.", e.name));
 }
 
 // Six square face files stacked into one image, +X at the top.
@@ -380,7 +380,7 @@ io::Image read_faces(const std::vector<std::filesystem::path>& files) {
   for (std::size_t f = 0; f < files.size(); ++f) {
     io::Image face = io::read_image(files[f]);
     if (face.width != face.height)
-      bad_input(files[f].string(), cat("is ", face.width, "x", face.height, ": cube faces are square"));
+      bad_input(files[f].string(), concat("is ", face.width, "x", face.height, ": cube faces are square"));
     if (f == 0) {
       stack.width = face.width;
       stack.height = 6 * face.height;
@@ -389,7 +389,7 @@ io::Image read_faces(const std::vector<std::filesystem::path>& files) {
       stack.pixels.resize(face.pixels.size() * 6);
     } else if (face.width != stack.width || face.channels.size() != stack.channels.size()) {
       bad_input(files[f].string(),
-                cat("is ", face.width, "x", face.height, " with ", face.channels.size(), " channel(s); ",
+                concat("is ", face.width, "x", face.height, " with ", face.channels.size(), " channel(s); ",
                     files[0].string(), " is ", stack.width, "x", stack.width, " with ", stack.channels.size()));
     }
     std::memcpy(stack.pixels.data() + f * face.pixels.size(), face.pixels.data(), face.pixels.size() * sizeof(float));
@@ -405,7 +405,7 @@ EnvLayout environment_layout(const job::Entry& e, const InputInfo& input, const 
     return input.producer->kind == "envmap" ? produced_layout(*input.producer, w, h)
                                             : input_layout(e, w, h, "", false, input.what, log);
   const bool stacked = input.files.size() == 6;
-  if (stacked && w * 6 != h) bad_input(input.files[0].string(), cat("is ", w, "x", h / 6, ": cube faces are square"));
+  if (stacked && w * 6 != h) bad_input(input.files[0].string(), concat("is ", w, "x", h / 6, ": cube faces are square"));
   return input_layout(e, w, h, input.envmap, stacked, input.what, log);
 }
 
@@ -414,7 +414,7 @@ EnvSource read_environment(const job::Entry& e, std::string_view key, const Bake
   const std::string& source = e.text(key);
   if (auto r = in.entries.find(source); r != in.entries.end()) {
     src.entry_image = &r->second->image;
-    src.what = cat("bake.", source);
+    src.what = concat("bake.", source);
     return src;
   }
   const auto files = in.job->input_files(e, key);
@@ -497,8 +497,8 @@ TaskResult run_envmap(gpu::Context& ctx, const job::Entry& e, const BakePlan& ba
       {"kiln:axes", axes_of(to.mapping)},
       {"kiln:envmap", to.describe()},
       {"kiln:channels",
-       cat(joined(src.image().channels), ": the input's channels resampled, values as given (never clamped)")},
-      {"kiln:source", cat(from.describe(), " from ", e.text("input"), "; ", r.taps_per_axis, "x", r.taps_per_axis,
+       concat(joined(src.image().channels), ": the input's channels resampled, values as given (never clamped)")},
+      {"kiln:source", concat(from.describe(), " from ", e.text("input"), "; ", r.taps_per_axis, "x", r.taps_per_axis,
                           " taps per texel, solid-angle weighted; rotate ", format_double(plan.options.rotate_degrees),
                           " degrees", plan.options.mirror ? ", mirrored" : "")}};
   if (to.mapping == EnvMapping::CubeOpenExr) result.envmap = "cube";
@@ -603,27 +603,27 @@ Baker envmap_baker() {
       const long long n = e.integer("samples");
       const long long k = std::lround(std::sqrt(double(n)));
       if (k * k != n)
-        throw e.key_error("samples", cat("must be a square, K x K taps per texel (got ", n, "; ",
-                                         (k - 1) * (k - 1) > 0 ? cat((k - 1) * (k - 1), ", ") : "", k * k, " and ",
+        throw e.key_error("samples", concat("must be a square, K x K taps per texel (got ", n, "; ",
+                                         (k - 1) * (k - 1) > 0 ? concat((k - 1) * (k - 1), ", ") : "", k * k, " and ",
                                          (k + 1) * (k + 1), " are near)"));
     }
     const std::string& to = e.text("to");
-    if (e.has("layout") && to != "cube") throw e.key_error("layout", cat("lays out cube faces, but to = \"", to, "\""));
+    if (e.has("layout") && to != "cube") throw e.key_error("layout", concat("lays out cube faces, but to = \"", to, "\""));
     const bool face_files = e.has("output") && job::holds(e.text("output"), job::kFacePlaceholder);
     if (face_files && (to != "cube" || output_cube_layout(e) != CubeLayout::Faces))
       throw e.key_error("output",
-                        cat("holds {face}, which only layout = \"faces\" fills (to = \"", to, "\"",
-                            to == "cube" ? cat(", layout = \"", layout_name(output_cube_layout(e)), "\"") : "", ")"));
+                        concat("holds {face}, which only layout = \"faces\" fills (to = \"", to, "\"",
+                            to == "cube" ? concat(", layout = \"", layout_name(output_cube_layout(e)), "\"") : "", ")"));
     if (e.has("output") && to == "cube" && output_cube_layout(e) == CubeLayout::Faces && !face_files)
       throw e.key_error("output",
                         "needs {face} in its path for layout = \"faces\": one file per face (px nx py ny pz nz)");
     if (e.has("size")) {
       const auto& s = e.numbers("size");
       if ((to == "cube" || to == "sphere") && s[0] != s[1])
-        throw e.key_error("size", cat("must be square for to = \"", to, "\" (got ", s[0], "x", s[1],
+        throw e.key_error("size", concat("must be square for to = \"", to, "\" (got ", s[0], "x", s[1],
                                       "): ", to == "cube" ? "cube faces are square" : "a sphere map is square"));
       if (to == "latlong" && s[0] != s[1] && s[0] != 2 * s[1] && !e.flag("allow_aspect"))
-        throw e.key_error("size", cat("is ", s[0], "x", s[1],
+        throw e.key_error("size", concat("is ", s[0], "x", s[1],
                                       ", not 2:1 as a lat-long map is; give its width alone, or "
                                       "set allow_aspect = true"));
       if (to == "latlong" && (s[0] < 2 || (s[0] != s[1] && s[1] < 2)))

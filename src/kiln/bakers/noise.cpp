@@ -127,7 +127,7 @@ std::vector<shader::NoiseOctave> prepare_octaves(const NoiseSettings& s) {
     const long double cells_x = s.frequency_x * scale, cells_y = s.frequency_y * scale;
     if (cells_x > kMaxCellsAcross || cells_y > kMaxCellsAcross)
       throw Error(ExitCode::Unsupported,
-                  cat("noise octave ", k, " spans ", format_double(double(std::max(cells_x, cells_y))),
+                  concat("noise octave ", k, " spans ", format_double(double(std::max(cells_x, cells_y))),
                       " lattice cells across the texture; float32 indexes at most 2^23 (lower frequency, "
                       "lacunarity or octaves)"));
     const long double px = s.tileable ? std::round(cells_x) : 256.0L;
@@ -223,16 +223,16 @@ void validate_noise(const job::Entry& e) {
       if (c > kMaxCellsAcross)
         throw Error(
             ExitCode::Unsupported,
-            e.key_error("octaves", cat("reaches ", format_double(c), " lattice cells across the texture at octave ", k,
+            e.key_error("octaves", concat("reaches ", format_double(c), " lattice cells across the texture at octave ", k,
                                        "; float32 indexes at most 2^23 cells (8388608): lower frequency, "
                                        "lacunarity or octaves"))
                 .what());
       if (s.tileable && std::fabs(c - std::round(c)) > 1e-9 * c)
         throw e.key_error(
-            "tileable", cat("needs an integer period at every octave, but octave ", k, " has ", format_double(c),
+            "tileable", concat("needs an integer period at every octave, but octave ", k, " has ", format_double(c),
                             " cells across (frequency x lacunarity^", k, "); use an integer frequency and lacunarity"));
       if (s.tileable && std::round(c) < 1)
-        throw e.key_error("tileable", cat("needs at least one lattice cell across at octave ", k));
+        throw e.key_error("tileable", concat("needs at least one lattice cell across at octave ", k));
     }
   }
 }
@@ -250,7 +250,7 @@ NoisePlan plan_noise(const gpu::DeviceProfile& device, const NoiseSettings& s) {
                                   std::uint64_t(s.octaves) * shader::NOISE_TABLE_WORDS * sizeof(std::uint32_t),
                                   gpu::Memory::Upload);
   plan.buffers.set_result(gpu::plan_bands(device.limits, device.band_bytes, row_bytes, s.height),
-                          cat("noise ", s.width, "x", s.height, "x", plan.shape.channels.size(), " float"));
+                          concat("noise ", s.width, "x", s.height, "x", plan.shape.channels.size(), " float"));
   return plan;
 }
 

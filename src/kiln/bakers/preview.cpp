@@ -240,7 +240,7 @@ RenderPlan plan_render(const gpu::DeviceProfile& device, const PreviewScene& sce
   const std::uint64_t samples = std::uint64_t(gw) * gh;
   if (samples > preview_sample_limit(device))
     throw Error(ExitCode::Unsupported,
-                cat("a ", scene.width, "x", scene.height, " preview at ", k * k, " samples per pixel is ", samples,
+                concat("a ", scene.width, "x", scene.height, " preview at ", k * k, " samples per pixel is ", samples,
                     " samples; this device takes at most ", preview_sample_limit(device), " (one ",
                     human_bytes(double(device.limits.max_storage_buffer_range)),
                     " buffer of 16 bytes each): lower size or samples"));
@@ -415,7 +415,7 @@ PreviewRender render_preview(gpu::Context& ctx, const PreviewScene& scene, const
 namespace {
 
 std::string vec_text(const Vec3& v) {
-  return cat("(", format_double(v[0]), ", ", format_double(v[1]), ", ", format_double(v[2]), ")");
+  return concat("(", format_double(v[0]), ", ", format_double(v[1]), ", ", format_double(v[2]), ")");
 }
 
 Vec3 vec_key(const job::Entry& e, std::string_view key) {
@@ -475,7 +475,7 @@ BumpTexels bump_texels(const job::Entry& e, const BakeInputs& in, bool exact) {
     if (m.channels[c] == "dDdv" || m.channels[c] == "dYdv") cv = int(c);
   }
   if (m.channel_count() < 2)
-    throw Error(ExitCode::InvalidInput, cat(map.what,
+    throw Error(ExitCode::InvalidInput, concat(map.what,
                                             ": a derivative map has two channels, dD/du and dD/dv (a kind = "
                                             "\"bump\" entry's output); this one has ",
                                             m.channel_count()));
@@ -492,11 +492,11 @@ BumpTexels bump_texels(const job::Entry& e, const BakeInputs& in, bool exact) {
     height_what = hi.what;
     if (h->width != m.width || h->height != m.height)
       throw Error(ExitCode::InvalidInput,
-                  cat(hi.what, " is ", h->width, "x", h->height, " but the derivative map ", map.what, " is ", m.width,
+                  concat(hi.what, " is ", h->width, "x", h->height, " but the derivative map ", map.what, " is ", m.width,
                       "x", m.height, ": exact normals need D and its derivatives at the same texels"));
     if (e.integer("channel") >= static_cast<long long>(h->channel_count()))
       throw e.key_error("channel",
-                        cat("is ", e.integer("channel"), " but ", hi.what, " has ", h->channel_count(), " channel(s)"));
+                        concat("is ", e.integer("channel"), " but ", hi.what, " has ", h->channel_count(), " channel(s)"));
     require_finite(*h, int(e.integer("channel")), hi.what, "a height map must be finite");
   }
   const double scale = e.number("height_scale"), mid = e.number("mid_level");
@@ -522,11 +522,11 @@ const char* object_text(PreviewObject o) {
 
 std::string material_text(const PreviewScene& s) {
   switch (s.material) {
-    case PreviewMaterial::Mirror: return cat("mirror, tint ", vec_text(s.tint));
+    case PreviewMaterial::Mirror: return concat("mirror, tint ", vec_text(s.tint));
     case PreviewMaterial::Diffuse:
-      return cat("diffuse, albedo ", vec_text(s.tint), ", irradiance by order-2 spherical harmonics");
+      return concat("diffuse, albedo ", vec_text(s.tint), ", irradiance by order-2 spherical harmonics");
     default:
-      return cat("glass, ior ", format_double(s.ior), ", ", s.schlick ? "Schlick's" : "exact", " Fresnel, ",
+      return concat("glass, ior ", format_double(s.ior), ", ", s.schlick ? "Schlick's" : "exact", " Fresnel, ",
                  s.thickness == GlassThickness::Thin ? "thin shell" : "way out marched through the first pass's depths",
                  ", transmittance ", vec_text(s.tint));
   }
@@ -604,14 +604,14 @@ TaskResult run_preview(gpu::Context& ctx, const job::Entry& e, const BakePlan& b
   result.header = {
       {"kiln:axes", "the camera's view: row 0 at the top; world frame +y up (the GL cube frame)"},
       {"kiln:scene",
-       cat(object_text(scene.object), "; ", material_text(scene),
-           bump ? cat("; bump ", e.text("bump"), " by ", method, ", scale ", format_double(scene.bump_scale)) : "")},
+       concat(object_text(scene.object), "; ", material_text(scene),
+           bump ? concat("; bump ", e.text("bump"), " by ", method, ", scale ", format_double(scene.bump_scale)) : "")},
       {"kiln:camera",
-       cat(cam.orthographic ? cat("orthographic, height ", format_double(cam.ortho_height))
-                            : cat("perspective, vertical fov ", format_double(cam.fov_degrees), " degrees"),
+       concat(cam.orthographic ? concat("orthographic, height ", format_double(cam.ortho_height))
+                            : concat("perspective, vertical fov ", format_double(cam.fov_degrees), " degrees"),
            ", eye ", vec_text(cam.eye), ", target ", vec_text(cam.target), ", up ", vec_text(cam.up), ", ",
            scene.samples_per_axis * scene.samples_per_axis, " samples per pixel")},
-      {"kiln:environment", cat(render_plan.environment.describe(), " from ", e.text("input"), ", rotated ",
+      {"kiln:environment", concat(render_plan.environment.describe(), " from ", e.text("input"), ", rotated ",
                                format_double(scene.env_rotate_degrees), " degrees")},
       {"kiln:channels", e.flag("aovs") ? "R G B (linear radiance), A (coverage), N.X N.Y N.Z (shading normal, world), "
                                          "Z (distance along the ray, world units), F (Fresnel reflectance), U V"
@@ -840,17 +840,17 @@ Baker preview_baker() {
   schema.validate = [](const job::Entry& e) {
     require_export_bits(e);
     const long long n = e.integer("samples"), k = std::lround(std::sqrt(double(n)));
-    if (k * k != n) throw e.key_error("samples", cat("must be a square, K x K samples per pixel (got ", n, ")"));
+    if (k * k != n) throw e.key_error("samples", concat("must be a square, K x K samples per pixel (got ", n, ")"));
     if (e.text("bump_method") != "blinn" && !e.has("bump"))
       throw e.key_error("bump_method",
-                        cat("is \"", e.text("bump_method"), "\", but there is no bump = \"...\" (a derivative map)"));
+                        concat("is \"", e.text("bump_method"), "\", but there is no bump = \"...\" (a derivative map)"));
     if (e.text("bump_method") != "blinn" && !e.has("height"))
-      throw e.key_error("bump_method", cat("\"", e.text("bump_method"),
+      throw e.key_error("bump_method", concat("\"", e.text("bump_method"),
                                            "\" needs height = \"...\": exact normals need D "
                                            "itself (its D n_u, D n_v terms), not only its derivatives"));
     for (const char* key : {"camera", "target", "up"})
       if (e.has(key) && e.numbers(key).size() != 3)
-        throw e.key_error(key, cat("is a point or direction: three numbers x,y,z (got ", e.numbers(key).size(), ")"));
+        throw e.key_error(key, concat("is a point or direction: three numbers x,y,z (got ", e.numbers(key).size(), ")"));
     if (e.has("height") && !e.has("bump"))
       throw e.key_error("height", "needs bump = \"...\" too: the derivative map of the same D");
   };

@@ -79,11 +79,11 @@ std::vector<BenchRow> bench_bump(Session& session, const BenchOptions& options) 
   const int n = options.quick ? 1024 : 8192;
   const Wave wave;
   const io::Image heights = wave_image(n, wave);
-  const std::string workload = cat(n, "^2 height, A sin(16 pi u) cos(12 pi v)");
+  const std::string workload = concat(n, "^2 height, A sin(16 pi u) cos(12 pi v)");
   gpu::Context& ctx = session.gpu();
   std::vector<BenchRow> rows;
   const std::filesystem::path out =
-      std::filesystem::temp_directory_path() / cat("kiln-bench-bump-", ::getpid(), ".exr");
+      std::filesystem::temp_directory_path() / concat("kiln-bench-bump-", ::getpid(), ".exr");
   for (const char* name : {"central", "central4", "sobel", "scharr", "spectral"}) {
     bakers::BumpSettings s;
     s.filter = bakers::bump_filters().value(name);
@@ -91,9 +91,9 @@ std::vector<BenchRow> bench_bump(Session& session, const BenchOptions& options) 
     const bool smaller = s.filter == shader::FILTER_SPECTRAL && n > 4096;
     const io::Image small = smaller ? wave_image(4096, wave) : io::Image{};
     const io::Image& input = smaller ? small : heights;
-    const std::string load = smaller ? cat("4096^2 height, A sin(16 pi u) cos(12 pi v)") : workload;
+    const std::string load = smaller ? concat("4096^2 height, A sin(16 pi u) cos(12 pi v)") : workload;
     const double samples = double(input.width) * input.height;
-    BenchRow row{load, cat("kiln ", name)};
+    BenchRow row{load, concat("kiln ", name)};
     std::optional<bakers::TaskResult> result;
     result.emplace(bakers::bump_from_heights(ctx, input, 0, s));  // compiles the pipeline once
     std::vector<double> walls, gpus, ends;
@@ -109,7 +109,7 @@ std::vector<BenchRow> bench_bump(Session& session, const BenchOptions& options) 
     row.msamples_per_s = samples / (row.wall_ms * 1e3);
     row.max_error = wave_error(result->image, wave);
     rows.push_back(row);
-    BenchRow end{load, cat("kiln ", name, ", end to end with the EXR write")};
+    BenchRow end{load, concat("kiln ", name, ", end to end with the EXR write")};
     end.wall_ms = median(ends);
     end.msamples_per_s = samples / (end.wall_ms * 1e3);
     end.max_error = row.max_error;

@@ -83,14 +83,14 @@ namespace {
 std::vector<BenchRow> bench_envmap(Session& session, const BenchOptions& options) {
   std::vector<BenchRow> rows;
   gpu::Context& ctx = session.gpu();
-  const fs::path dir = fs::temp_directory_path() / cat("kiln-bench-envmap-", ::getpid());
+  const fs::path dir = fs::temp_directory_path() / concat("kiln-bench-envmap-", ::getpid());
   fs::create_directories(dir);
   const bool have_exrenvmap = std::system("command -v exrenvmap > /dev/null 2>&1") == 0;
   const std::vector<int> widths = options.quick ? std::vector<int>{1024} : std::vector<int>{4096, 8192};
   for (int w : widths) {
     const int n = w / 4;
     const io::Image input = latlong_input(w);
-    const std::string workload = cat(w, "x", w / 2, " RGBA float lat-long -> 6 x ", n, "^2");
+    const std::string workload = concat(w, "x", w / 2, " RGBA float lat-long -> 6 x ", n, "^2");
     const double texels = 6.0 * n * n;
     const bakers::EnvLayout from = bakers::latlong_layout(w, w / 2, false);
     const bakers::EnvLayout to = bakers::cube_layout(bakers::CubeLayout::Strip, n);
@@ -115,7 +115,7 @@ std::vector<BenchRow> bench_envmap(Session& session, const BenchOptions& options
       rows.push_back(floor);
     }
 
-    const fs::path in_file = dir / cat("latlong", w, ".exr");
+    const fs::path in_file = dir / concat("latlong", w, ".exr");
     io::write_exr(in_file, input, {});
     for (int taps : {1, 2, 4}) {
       bakers::EnvmapOptions o;
@@ -128,7 +128,7 @@ std::vector<BenchRow> bench_envmap(Session& session, const BenchOptions& options
         walls.push_back(time_ms([&] { result.emplace(bakers::convert_envmap(ctx, input, from, to, o)); }));
         gpus.push_back(result->gpu_ms);
       }
-      BenchRow row{workload, cat("kiln, samples ", taps * taps)};
+      BenchRow row{workload, concat("kiln, samples ", taps * taps)};
       row.gpu_ms = median(gpus);
       row.wall_ms = median(walls);
       row.msamples_per_s = texels / (row.wall_ms * 1e3);
@@ -136,7 +136,7 @@ std::vector<BenchRow> bench_envmap(Session& session, const BenchOptions& options
       rows.push_back(row);
 
       // End to end in this process: read the EXR, convert, write half PIZ faces (warm pipeline).
-      const std::string samples = cat(taps * taps);
+      const std::string samples = concat(taps * taps);
       std::vector<double> ends;
       for (int r = 0; r < options.repeats; ++r) {
         job::Job job = oneshot_job(
@@ -144,7 +144,7 @@ std::vector<BenchRow> bench_envmap(Session& session, const BenchOptions& options
             dir / "faces.exr");
         ends.push_back(time_ms([&] { session.bake(job, {}); }));
       }
-      BenchRow end{workload, cat("kiln, samples ", samples, ", end to end (read EXR, convert, write half PIZ)")};
+      BenchRow end{workload, concat("kiln, samples ", samples, ", end to end (read EXR, convert, write half PIZ)")};
       end.wall_ms = median(ends);
       end.msamples_per_s = texels / (end.wall_ms * 1e3);
       end.max_error = row.max_error;
@@ -153,12 +153,12 @@ std::vector<BenchRow> bench_envmap(Session& session, const BenchOptions& options
 
     BenchRow theirs{workload, "exrenvmap -c (5x5 tent, half; openexr convention), end to end"};
     if (have_exrenvmap) {
-      const std::string cmd = cat("exrenvmap -li -c -w ", n, " ", in_file.string(), " ",
+      const std::string cmd = concat("exrenvmap -li -c -w ", n, " ", in_file.string(), " ",
                                   (dir / "exrenvmap.exr").string(), " > /dev/null 2>&1");
       std::vector<double> t;
       for (int r = 0; r < std::min(options.repeats, 2); ++r)
         t.push_back(time_ms([&] {
-          if (std::system(cmd.c_str()) != 0) throw Error(ExitCode::DeviceFailure, cat("bench: failed: ", cmd));
+          if (std::system(cmd.c_str()) != 0) throw Error(ExitCode::DeviceFailure, concat("bench: failed: ", cmd));
         }));
       theirs.wall_ms = median(t);
       theirs.msamples_per_s = texels / (theirs.wall_ms * 1e3);

@@ -131,12 +131,12 @@ std::vector<BenchRow> bench_preview(Session& session, const BenchOptions& option
     return s;
   };
   for (int spp : {1, 2, 4})
-    cases.push_back({cat("sphere, mirror, ", spp * spp, " spp"), sphere(PreviewMaterial::Mirror, spp), true});
+    cases.push_back({concat("sphere, mirror, ", spp * spp, " spp"), sphere(PreviewMaterial::Mirror, spp), true});
   cases.push_back({"sphere, diffuse (SH irradiance), 4 spp", sphere(PreviewMaterial::Diffuse, 2), true});
   for (int steps : {0, 2}) {
     PreviewScene g = sphere(PreviewMaterial::Glass, 2);
     g.refine_steps = steps;
-    cases.push_back({cat("sphere, glass 1.5, two passes, march + refine ", steps, ", 4 spp"), g, true});
+    cases.push_back({concat("sphere, glass 1.5, two passes, march + refine ", steps, ", 4 spp"), g, true});
   }
   PreviewScene schlick = sphere(PreviewMaterial::Glass, 2);
   schlick.schlick = true;
@@ -152,9 +152,9 @@ std::vector<BenchRow> bench_preview(Session& session, const BenchOptions& option
     t.samples_per_axis = spp;
     t.camera.eye = {3.9, 3.9, 9.4};
     t.camera.target = {0.25, 1.3, 0};
-    cases.push_back({cat("teapot, glass, ", spp * spp, " spp"), t, false});
+    cases.push_back({concat("teapot, glass, ", spp * spp, " spp"), t, false});
     t.material = PreviewMaterial::Mirror;
-    cases.push_back({cat("teapot, mirror, ", spp * spp, " spp"), t, false});
+    cases.push_back({concat("teapot, mirror, ", spp * spp, " spp"), t, false});
   }
   PreviewScene torus;
   torus.object = PreviewObject::Torus;
@@ -173,7 +173,7 @@ std::vector<BenchRow> bench_preview(Session& session, const BenchOptions& option
       device.push_back(r.gpu_ms);
     }
     BenchRow row;
-    row.workload = cat(size, "x", size, " ", c.name);
+    row.workload = concat(size, "x", size, " ", c.name);
     row.implementation = "kiln";
     row.gpu_ms = median(device);
     row.wall_ms = median(wall);

@@ -94,19 +94,19 @@ namespace {
 
 std::vector<BenchRow> bench_rd(Session& session, const BenchOptions& options) {
   std::vector<BenchRow> rows;
-  const fs::path dir = fs::temp_directory_path() / cat("kiln-bench-rd-", ::getpid());
+  const fs::path dir = fs::temp_directory_path() / concat("kiln-bench-rd-", ::getpid());
   fs::create_directories(dir);
   const int n = options.quick ? 256 : 1024, steps = options.quick ? 200 : 2000;
-  const std::string workload = cat("gray-scott ", n, "^2, ", steps, " steps (dt 1, 5-point, periodic)");
+  const std::string workload = concat("gray-scott ", n, "^2, ", steps, " steps (dt 1, 5-point, periodic)");
   const double cell_steps = double(n) * n * steps;
 
   // Throughput: kiln against the native loop, from the same initial state (kiln's 0 steps).
   const auto start =
-      bake_rd(session, {{"size", cat(n)}, {"init", "spots"}, {"steps", "1"}, {"dt", "1e-12"}}, dir).image;
+      bake_rd(session, {{"size", concat(n)}, {"init", "spots"}, {"steps", "1"}, {"dt", "1e-12"}}, dir).image;
   Run kiln_run;
   std::vector<double> walls, gpus;
   for (int r = 0; r < options.repeats; ++r) {
-    kiln_run = bake_rd(session, {{"size", cat(n)}, {"init", "spots"}, {"steps", cat(steps)}}, dir);
+    kiln_run = bake_rd(session, {{"size", concat(n)}, {"init", "spots"}, {"steps", concat(steps)}}, dir);
     walls.push_back(kiln_run.wall_ms);
     gpus.push_back(kiln_run.gpu_ms);
   }
@@ -135,15 +135,15 @@ std::vector<BenchRow> bench_rd(Session& session, const BenchOptions& options) {
   const int m = options.quick ? 128 : 256;
   const double t_end = options.quick ? 20 : 100;
   const std::string refined =
-      cat("gray-scott ", m, "^2 at h = 1/2 to t = ", format_double(t_end), ", error vs dt 0.005");
+      concat("gray-scott ", m, "^2 at h = 1/2 to t = ", format_double(t_end), ", error vs dt 0.005");
   auto run_to = [&](const std::string& solver, double dt) {
     return bake_rd(session,
-                   {{"size", cat(m)},
+                   {{"size", concat(m)},
                     {"spacing", "0.5"},
                     {"init", "square"},
                     {"solver", solver},
-                    {"dt", cat(dt)},
-                    {"steps", cat(std::llround(t_end / dt))}},
+                    {"dt", concat(dt)},
+                    {"steps", concat(std::llround(t_end / dt))}},
                    dir);
   };
   const Run reference = run_to("euler", 0.005);
@@ -154,7 +154,7 @@ std::vector<BenchRow> bench_rd(Session& session, const BenchOptions& options) {
                                                                        {"gaussian", 2.0},
                                                                        {"gaussian", 4.0}}) {
     const Run r = run_to(solver, dt);
-    BenchRow b{refined, cat("kiln ", solver, ", dt ", format_double(dt))};
+    BenchRow b{refined, concat("kiln ", solver, ", dt ", format_double(dt))};
     b.gpu_ms = r.gpu_ms;
     b.wall_ms = r.wall_ms;
     b.msamples_per_s = double(m) * m * (t_end / dt) / (r.wall_ms * 1e3);

@@ -5,7 +5,7 @@
 
 namespace kiln {
 
-// Exit codes, fixed by SPEC section 6; scripts depend on them.
+// Exit codes, fixed: scripts depend on them (docs/CONVENTIONS.md, Fixed names).
 enum class ExitCode : int {
   Success = 0,
   BadUsage = 1,       // bad command line or job file

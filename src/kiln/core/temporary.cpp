@@ -21,7 +21,7 @@ namespace {
 // Whether a process runs: it exists and is no zombie (a killed kiln whose parent never reaped it).
 bool process_alive(long pid) {
   if (::kill(pid_t(pid), 0) != 0) return errno != ESRCH;
-  std::ifstream stat(cat("/proc/", pid, "/stat"));
+  std::ifstream stat(concat("/proc/", pid, "/stat"));
   std::string line;
   if (!std::getline(stat, line)) return true;
   const auto paren = line.rfind(')');  // "PID (name) STATE ..."
@@ -34,7 +34,7 @@ fs::path temporary_path(const fs::path& path) {
   static std::atomic<unsigned> counter{0};
   // A temporary of this path left by a kiln that died (SIGKILL, power loss) is removed: its
   // process is gone, so nothing will ever rename it.
-  const std::string prefix = cat(".", path.stem().string(), ".kiln-tmp-");
+  const std::string prefix = concat(".", path.stem().string(), ".kiln-tmp-");
   std::error_code ec;
   const fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
   for (const auto& entry : fs::directory_iterator(dir, ec)) {
@@ -43,7 +43,7 @@ fs::path temporary_path(const fs::path& path) {
     const long pid = std::strtol(name.c_str() + prefix.size(), nullptr, 10);
     if (pid > 0 && pid != ::getpid() && !process_alive(pid)) fs::remove(entry.path(), ec);
   }
-  return path.parent_path() / cat(prefix, ::getpid(), "-", counter++, path.extension().string());
+  return path.parent_path() / concat(prefix, ::getpid(), "-", counter++, path.extension().string());
 }
 
 void write_text_file(const fs::path& path, std::string_view text, std::string_view what) {
@@ -54,14 +54,14 @@ void write_text_file(const fs::path& path, std::string_view text, std::string_vi
     if (!f) {
       std::error_code ec;
       fs::remove(tmp, ec);
-      throw Error(ExitCode::IoError, cat(what, " ", path.string(), ": cannot write"));
+      throw Error(ExitCode::IoError, concat(what, " ", path.string(), ": cannot write"));
     }
   }
   std::error_code ec;
   fs::rename(tmp, path, ec);
   if (ec) {
     fs::remove(tmp, ec);
-    throw Error(ExitCode::IoError, cat(what, " ", path.string(), ": ", ec.message()));
+    throw Error(ExitCode::IoError, concat(what, " ", path.string(), ": ", ec.message()));
   }
 }
 

@@ -9,7 +9,7 @@ namespace kiln {
 
 // Concatenates its arguments with operator<< (doubles at full round-trip precision).
 template <typename... Args>
-std::string cat(const Args&... args) {
+std::string concat(const Args&... args) {
   std::ostringstream s;
   s.precision(17);
   (s << ... << args);

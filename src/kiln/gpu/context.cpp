@@ -57,7 +57,7 @@ void vk_check(VkResult r, const char* call) {
   const char* injected = std::getenv("KILN_INJECT_FAULT") ? " (injected by KILN_INJECT_FAULT)" : "";
   throw Error(
       ExitCode::DeviceFailure,
-      cat(call, " failed: ", vk_result_name(r), injected,
+      concat(call, " failed: ", vk_result_name(r), injected,
           oom                         ? "; the device ran out of memory: lower --memory-budget or the size"
           : r == VK_ERROR_DEVICE_LOST ? "; the device was lost (a driver reset or a GPU fault); the task's outputs "
                                         "were not written"
@@ -79,7 +79,7 @@ VKAPI_ATTR VkBool32 VKAPI_CALL on_validation_message(VkDebugUtilsMessageSeverity
   if (!(type & (VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT)))
     return VK_FALSE;
   const char* level = severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT ? "error" : "warning";
-  std::string text = cat("validation ", level, ": ", data->pMessage ? data->pMessage : "");
+  std::string text = concat("validation ", level, ": ", data->pMessage ? data->pMessage : "");
   std::fprintf(stderr, "kiln: %s\n", text.c_str());
   auto* log = static_cast<ValidationLog*>(user);
   std::lock_guard lock(log->mutex);
@@ -140,8 +140,8 @@ DeviceInfo describe(VkPhysicalDevice pd, std::uint32_t index) {
   d.index = index;
   d.name = p.deviceName;
   d.type = type_name(p.deviceType);
-  d.driver = cat(driver.driverName, " ", driver.driverInfo);
-  d.api_version = cat(VK_API_VERSION_MAJOR(p.apiVersion), ".", VK_API_VERSION_MINOR(p.apiVersion), ".",
+  d.driver = concat(driver.driverName, " ", driver.driverInfo);
+  d.api_version = concat(VK_API_VERSION_MAJOR(p.apiVersion), ".", VK_API_VERSION_MINOR(p.apiVersion), ".",
                       VK_API_VERSION_PATCH(p.apiVersion));
   d.limits.max_storage_buffer_range = p.limits.maxStorageBufferRange;
   d.limits.max_texel_buffer_elements = p.limits.maxTexelBufferElements;
@@ -164,18 +164,18 @@ DeviceInfo describe(VkPhysicalDevice pd, std::uint32_t index) {
 
   // Each requirement that fails says so; the first one found is the reason reported.
   if (p.apiVersion < VK_API_VERSION_1_1)
-    d.why_unusable = cat("supports Vulkan ", d.api_version, " only; kiln needs 1.1");
+    d.why_unusable = concat("supports Vulkan ", d.api_version, " only; kiln needs 1.1");
   else if (family < 0)
     d.why_unusable = "has no queue family with compute";
   else if (!host_visible)
     d.why_unusable = "has no host-visible, host-coherent memory type";
   else if (p.limits.maxStorageBufferRange < (16u << 20))
     d.why_unusable =
-        cat("storage buffers are limited to ", human_bytes(p.limits.maxStorageBufferRange), "; kiln needs 16 MiB");
+        concat("storage buffers are limited to ", human_bytes(p.limits.maxStorageBufferRange), "; kiln needs 16 MiB");
   else if (p.limits.maxComputeWorkGroupInvocations < 64)
     d.why_unusable = "allows fewer than 64 invocations per workgroup";
   else if (p.limits.maxPerStageDescriptorStorageBuffers < 8 || p.limits.maxPerStageDescriptorSampledImages < 4)
-    d.why_unusable = cat("binds at most ", p.limits.maxPerStageDescriptorStorageBuffers, " storage and ",
+    d.why_unusable = concat("binds at most ", p.limits.maxPerStageDescriptorStorageBuffers, " storage and ",
                          p.limits.maxPerStageDescriptorSampledImages,
                          " texel buffers per kernel; kiln's kernels bind up to 8 and 4");
   d.usable = d.why_unusable.empty();
@@ -188,7 +188,7 @@ DeviceInfo describe(VkPhysicalDevice pd, std::uint32_t index) {
 Instance::Instance(bool validation) {
   if (validation && !has_layer(kValidationLayer))
     throw Error(ExitCode::DeviceFailure,
-                cat("validation was requested but ", kValidationLayer,
+                concat("validation was requested but ", kValidationLayer,
                     " is not installed (Debian/Ubuntu: apt-get install vulkan-validationlayers)"));
   VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
   app.pApplicationName = "kiln";
@@ -277,7 +277,7 @@ const DeviceInfo& choose_device(const std::vector<DeviceInfo>& devices, const st
   auto reasons = [&] {
     std::string s;
     for (const auto& d : devices)
-      s += cat("\n  [", d.index, "] ", d.name, " (", d.type, "): ", d.usable ? "usable" : d.why_unusable);
+      s += concat("\n  [", d.index, "] ", d.name, " (", d.type, "): ", d.usable ? "usable" : d.why_unusable);
     return s;
   };
   if (devices.empty()) throw Error(ExitCode::DeviceFailure, kNoDeviceHelp);
@@ -292,16 +292,16 @@ const DeviceInfo& choose_device(const std::vector<DeviceInfo>& devices, const st
       }
     }
     if (!match)
-      throw Error(ExitCode::DeviceFailure, cat("--device ", selector, ": no such device; devices are:", reasons()));
+      throw Error(ExitCode::DeviceFailure, concat("--device ", selector, ": no such device; devices are:", reasons()));
     if (!match->usable)
       throw Error(ExitCode::DeviceFailure,
-                  cat("--device ", selector, ": ", match->name, " is unusable: ", match->why_unusable));
+                  concat("--device ", selector, ": ", match->name, " is unusable: ", match->why_unusable));
     return *match;
   }
   const DeviceInfo* best = nullptr;
   for (const auto& d : devices)
     if (d.usable && (!best || d.rank > best->rank)) best = &d;
-  if (!best) throw Error(ExitCode::DeviceFailure, cat(kNoDeviceHelp, ". Devices found:", reasons()));
+  if (!best) throw Error(ExitCode::DeviceFailure, concat(kNoDeviceHelp, ". Devices found:", reasons()));
   return *best;
 }
 
@@ -377,8 +377,8 @@ std::uint32_t Context::memory_type(std::uint32_t type_bits, bool readback) const
 void Context::require_budget(std::uint64_t bytes, const std::string& what) const {
   if (in_use_ + bytes <= budget_) return;
   throw Error(ExitCode::Unsupported,
-              cat(what, " needs ", human_bytes(double(bytes)), " of device memory, ",
-                  in_use_ ? cat("with ", human_bytes(double(in_use_)), " already in use, ") : std::string(),
+              concat(what, " needs ", human_bytes(double(bytes)), " of device memory, ",
+                  in_use_ ? concat("with ", human_bytes(double(in_use_)), " already in use, ") : std::string(),
                   "over the memory budget of ", human_bytes(double(budget_)),
                   "; raise it with --memory-budget (or KILN_MEMORY_BUDGET) or bake a smaller size"));
 }

@@ -4,6 +4,7 @@
 // device passed over says why.
 #include <vulkan/vulkan.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -93,8 +94,14 @@ class Context {
   std::uint64_t band_bytes() const { return band_bytes_; }  // results larger than this are baked in bands
   DeviceProfile profile() const { return {info_.limits, band_bytes_, host_import_alignment_}; }
   std::uint64_t memory_in_use() const { return in_use_; }
+  // The most memory_in_use() has been since the last reset_peak(): what a bake held at most.
+  std::uint64_t peak_memory() const { return peak_; }
+  void reset_peak() { peak_ = in_use_; }
   void require_budget(std::uint64_t bytes, const std::string& what) const;
-  void account(std::int64_t delta) { in_use_ += delta; }
+  void account(std::int64_t delta) {
+    in_use_ += delta;
+    peak_ = std::max(peak_, in_use_);
+  }
 
   // VK_EXT_external_memory_host: the alignment of importable host pointers, 0 without it.
   std::uint64_t host_import_alignment() const { return host_import_alignment_; }
@@ -113,7 +120,7 @@ class Context {
   VkPhysicalDeviceMemoryProperties memory_{};
   std::uint64_t budget_ = 0;
   std::uint64_t band_bytes_ = 0;
-  std::uint64_t in_use_ = 0;
+  std::uint64_t in_use_ = 0, peak_ = 0;
   std::uint64_t host_import_alignment_ = 0;
   PFN_vkGetMemoryHostPointerPropertiesEXT host_pointer_properties_ = nullptr;
 };

@@ -55,7 +55,7 @@ ComputePipeline::ComputePipeline(Context& ctx, const char* kernel, std::vector<B
 
 void ComputePipeline::create(const char* kernel, std::uint32_t push_bytes, const Specialization& specialization) {
   auto words = embedded_spirv(kernel);
-  if (words.empty()) throw Error(ExitCode::DeviceFailure, cat("no embedded SPIR-V for kernel '", kernel, "'"));
+  if (words.empty()) throw Error(ExitCode::DeviceFailure, concat("no embedded SPIR-V for kernel '", kernel, "'"));
   VkDevice dev = ctx_.device();
 
   std::vector<VkDescriptorSetLayoutBinding> bindings(bindings_.size());

@@ -16,7 +16,7 @@ constexpr std::uint32_t kMaxBindings = 12;  // buffers one dispatch binds at mos
 Buffer::Buffer(Context& ctx, std::uint64_t bytes, const std::string& what, Memory memory) : ctx_(&ctx), size_(bytes) {
   if (bytes > ctx.info().limits.max_storage_buffer_range)
     throw Error(ExitCode::Unsupported,
-                cat(what, ": a ", human_bytes(double(bytes)), " buffer exceeds the device's ",
+                concat(what, ": a ", human_bytes(double(bytes)), " buffer exceeds the device's ",
                     human_bytes(double(ctx.info().limits.max_storage_buffer_range)), " storage-buffer limit"));
   ctx.require_budget(bytes, what);
   VkDevice dev = ctx.device();

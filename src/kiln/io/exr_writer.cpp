@@ -72,7 +72,7 @@ ExrWriteReport write_exr(const fs::path& path, const Image& image, const ExrOpti
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) {
     fs::create_directories(dir, ec);
-    if (ec) throw Error(ExitCode::IoError, cat("cannot create folder ", dir.string(), ": ", ec.message()));
+    if (ec) throw Error(ExitCode::IoError, concat("cannot create folder ", dir.string(), ": ", ec.message()));
   }
   const fs::path tmp = temporary_path(path);
   try {
@@ -105,7 +105,7 @@ ExrWriteReport write_exr(const fs::path& path, const Image& image, const ExrOpti
     throw;
   } catch (const std::exception& e) {
     fs::remove(tmp, ec);
-    throw Error(ExitCode::IoError, cat("cannot write ", path.string(), ": ", e.what()));
+    throw Error(ExitCode::IoError, concat("cannot write ", path.string(), ": ", e.what()));
   }
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return report;
@@ -119,7 +119,7 @@ std::vector<std::pair<std::string, std::string>> read_exr_string_attributes(cons
       if (const auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute()))
         out.emplace_back(it.name(), s->value());
   } catch (const std::exception& e) {
-    throw Error(ExitCode::IoError, cat("cannot read ", path.string(), ": ", e.what()));
+    throw Error(ExitCode::IoError, concat("cannot read ", path.string(), ": ", e.what()));
   }
   return out;
 }
@@ -131,7 +131,7 @@ std::string read_exr_envmap(const fs::path& path) {
     if (!Imf::hasEnvmap(file.header())) return "";
     return Imf::envmap(file.header()) == Imf::ENVMAP_CUBE ? "cube" : "latlong";
   } catch (const std::exception& e) {
-    throw Error(ExitCode::IoError, cat("cannot read ", path.string(), ": ", e.what()));
+    throw Error(ExitCode::IoError, concat("cannot read ", path.string(), ": ", e.what()));
   }
 }
 

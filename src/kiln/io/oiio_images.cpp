@@ -19,9 +19,9 @@ namespace {
 std::unique_ptr<OIIO::ImageInput> open_image(const std::filesystem::path& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec))
-    throw Error(ExitCode::IoError, cat("cannot read ", path.string(), ": no such file"));
+    throw Error(ExitCode::IoError, concat("cannot read ", path.string(), ": no such file"));
   auto in = OIIO::ImageInput::open(path.string());
-  if (!in) throw Error(ExitCode::IoError, cat("cannot read ", path.string(), ": ", OIIO::geterror()));
+  if (!in) throw Error(ExitCode::IoError, concat("cannot read ", path.string(), ": ", OIIO::geterror()));
   return in;
 }
 
@@ -44,7 +44,7 @@ Image read_image(const std::filesystem::path& path) {
   image.stored_as = spec.format.c_str();
   image.pixels.resize(std::size_t(spec.width) * spec.height * spec.nchannels);
   if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, image.pixels.data()))
-    throw Error(ExitCode::IoError, cat("cannot read ", path.string(), ": ", in->geterror()));
+    throw Error(ExitCode::IoError, concat("cannot read ", path.string(), ": ", in->geterror()));
   in->close();
   return image;
 }
@@ -79,17 +79,17 @@ std::uint64_t write_integer_image(const std::filesystem::path& path, const Image
   fs::create_directories(path.parent_path().empty() ? fs::path(".") : path.parent_path(), ec);
   const fs::path tmp = temporary_path(path);
   auto out = OIIO::ImageOutput::create(path.string());
-  if (!out) throw Error(ExitCode::IoError, cat("cannot write ", path.string(), ": ", OIIO::geterror()));
+  if (!out) throw Error(ExitCode::IoError, concat("cannot write ", path.string(), ": ", OIIO::geterror()));
   const void* data = bits == 16 ? static_cast<const void*>(wide.data()) : static_cast<const void*>(narrow.data());
   if (!out->open(tmp.string(), spec) || !out->write_image(spec.format, data) || !out->close()) {
     std::string why = out->geterror();
     fs::remove(tmp, ec);
-    throw Error(ExitCode::IoError, cat("cannot write ", path.string(), ": ", why));
+    throw Error(ExitCode::IoError, concat("cannot write ", path.string(), ": ", why));
   }
   fs::rename(tmp, path, ec);
   if (ec) {
     fs::remove(tmp, ec);
-    throw Error(ExitCode::IoError, cat("cannot write ", path.string(), ": ", ec.message()));
+    throw Error(ExitCode::IoError, concat("cannot write ", path.string(), ": ", ec.message()));
   }
   return fs::file_size(path);
 }

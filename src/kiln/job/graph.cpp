@@ -30,7 +30,7 @@ struct Walker {
       for (auto it = from; it != stack.end(); ++it) path += job.entries[*it].name + " -> ";
       path += job.entries[i].name;
       const Entry& first = job.entries[*from];
-      throw job_error(first.where("input"), cat("dependency cycle: ", path));
+      throw job_error(first.where("input"), concat("dependency cycle: ", path));
     }
     marks[i] = Mark::Visiting;
     stack.push_back(i);
@@ -56,8 +56,8 @@ Plan plan(const Job& job, const std::vector<std::string>& targets) {
       std::size_t i = w.index(t);
       if (i == job.entries.size()) {
         std::string near = nearest(t, names);
-        throw Error(ExitCode::BadUsage, cat("target '", t, "' is not an entry of ", job.file.string(),
-                                            near.empty() ? "" : cat(" (did you mean '", near, "'?)")));
+        throw Error(ExitCode::BadUsage, concat("target '", t, "' is not an entry of ", job.file.string(),
+                                            near.empty() ? "" : concat(" (did you mean '", near, "'?)")));
       }
       roots.push_back(i);
     }
@@ -72,7 +72,7 @@ Plan plan(const Job& job, const std::vector<std::string>& targets) {
   for (std::size_t i = 0; i < job.entries.size(); ++i) {
     if (w.marks[i] == Mark::Done) continue;
     const Entry& e = job.entries[i];
-    p.skipped.push_back(cat(
+    p.skipped.push_back(concat(
         e.name, ": ", e.writes_files() ? "not needed by the targets" : "intermediate (no output) that nothing uses"));
   }
   return p;

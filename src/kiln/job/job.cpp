@@ -21,7 +21,7 @@ bool Entry::has(std::string_view key) const {
 const Setting& Entry::setting(std::string_view key) const {
   for (const auto& [k, s] : settings)
     if (k == key) return s;
-  throw Error(ExitCode::BadUsage, cat("internal: bake.", name, " has no key '", key, "'"));
+  throw Error(ExitCode::BadUsage, concat("internal: bake.", name, " has no key '", key, "'"));
 }
 
 SourcePos Entry::where(std::string_view key) const {
@@ -33,19 +33,19 @@ SourcePos Entry::where(std::string_view key) const {
 Error Entry::key_error(std::string_view key, const std::string& what) const {
   for (const auto& [k, s] : settings)
     if (k == key && s.pos.line == 0 && s.origin != "default" && s.origin != "entry")
-      return Error(ExitCode::BadUsage, cat(s.origin, ": ", what));  // from a flag or --set
-  return job_error(where(key), cat("bake.", name, ".", key, " ", what));
+      return Error(ExitCode::BadUsage, concat(s.origin, ": ", what));  // from a flag or --set
+  return job_error(where(key), concat("bake.", name, ".", key, " ", what));
 }
 
 std::string Entry::spelled(std::string_view key) const {
   const Setting& s = setting(key);
   if (s.pos.line == 0 && s.origin != "default" && s.origin != "entry") return s.origin;
-  return cat("bake.", name, ".", key, " = ", s.value.canonical());
+  return concat("bake.", name, ".", key, " = ", s.value.canonical());
 }
 
 std::string Entry::recipe() const {
-  std::string s = cat("[bake.", name, "]\n");
-  for (const auto& [k, set] : settings) s += cat(k, " = ", set.value.canonical(), "\n");
+  std::string s = concat("[bake.", name, "]\n");
+  for (const auto& [k, set] : settings) s += concat(k, " = ", set.value.canonical(), "\n");
   return s;
 }
 
@@ -70,10 +70,9 @@ fs::path Job::input_path(const Entry& e, std::string_view key) const {
 
 std::vector<fs::path> Job::input_files(const Entry& e, std::string_view key) const {
   const std::string path = input_path(e, key).string();
-  const auto at = path.find(kFacePlaceholder);
-  if (at == std::string::npos) return {path};
+  if (!holds(path, kFacePlaceholder)) return {path};
   std::vector<fs::path> files;
-  for (const char* face : kFaceNames) files.emplace_back(std::string(path).replace(at, kFacePlaceholder.size(), face));
+  for (const char* face : kFaceNames) files.emplace_back(substitute(path, {{{kFacePlaceholder, face}}}));
   return files;
 }
 
@@ -89,7 +88,7 @@ Override parse_override(const std::string& spelled) {
   auto eq = spelled.find('=');
   auto dot = spelled.find('.');
   if (eq == std::string::npos || dot == std::string::npos || dot > eq || dot == 0 || dot + 1 == eq)
-    throw Error(ExitCode::BadUsage, cat("--set ", spelled, ": expected NAME.KEY=VALUE"));
+    throw Error(ExitCode::BadUsage, concat("--set ", spelled, ": expected NAME.KEY=VALUE"));
   return {spelled.substr(0, dot), spelled.substr(dot + 1, eq - dot - 1), spelled.substr(eq + 1), "--set " + spelled};
 }
 
@@ -163,7 +162,7 @@ void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string
       ordered.emplace_back(k.name, jd->second);
     } else if (!k.default_text.empty()) {
       Parsed parsed = parse_text(k, k.default_text);
-      if (!parsed) throw Error(ExitCode::BadUsage, cat("internal: default of ", k.name, " ", parsed.error));
+      if (!parsed) throw Error(ExitCode::BadUsage, concat("internal: default of ", k.name, " ", parsed.error));
       ordered.emplace_back(k.name, unplaced(std::move(parsed.value), "default"));
     }
   }
@@ -177,13 +176,13 @@ void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string
     if (std::find(extensions.begin(), extensions.end(), out.extension().string()) == extensions.end()) {
       std::string list;
       for (const auto& x : extensions) list += (list.empty() ? "" : " or ") + x;
-      throw e.key_error(key, cat("must name a ", list, " file (got '", out.string(), "')"));
+      throw e.key_error(key, concat("must name a ", list, " file (got '", out.string(), "')"));
     }
     if (!job.allow_outside) {
       fs::path norm = out.lexically_normal();
       bool escapes = out.is_absolute() || (!norm.empty() && *norm.begin() == "..");
       if (escapes)
-        throw e.key_error(key, cat("'", out.string(), "' leaves the output folder; pass --allow-outside to permit it"));
+        throw e.key_error(key, concat("'", out.string(), "' leaves the output folder; pass --allow-outside to permit it"));
     }
   }
   for (const auto& k : keys) {
@@ -196,21 +195,21 @@ void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string
     // No entry by that name: a file, then. A name without an extension that is no file either
     // is most likely a misspelt entry: say so at the key (a missing image is exit 2 when read).
     std::error_code ec;
-    if (!job.file.empty() && fs::path(name).extension().empty() && name.find(kFacePlaceholder) == std::string::npos &&
+    if (!job.file.empty() && fs::path(name).extension().empty() && !holds(name, kFacePlaceholder) &&
         !fs::exists(job.input_dir / name, ec)) {
       std::vector<std::string> names;
       for (const auto& other : job.entries) names.push_back(other.name);
       const std::string near = nearest(name, names);
-      throw e.key_error(k.name, cat("= \"", name, "\" names no entry of this job and no file",
-                                    near.empty() ? "" : cat(" (did you mean the entry '", near, "'?)")));
+      throw e.key_error(k.name, concat("= \"", name, "\" names no entry of this job and no file",
+                                    near.empty() ? "" : concat(" (did you mean the entry '", near, "'?)")));
     }
   }
   for (const auto& k : keys) {
     if (!k.required || e.has(k.name)) continue;
     if (e.pos.file.empty())  // a one-shot command: its INPUT is the first argument
       throw Error(ExitCode::BadUsage,
-                  cat("kiln ", e.kind, " needs ", k.name == "input" ? "an INPUT" : cat("--", k.name), ": ", k.help));
-    throw job_error(e.pos, cat("bake.", e.name, " needs ", k.name, " = \"...\": ", k.help));
+                  concat("kiln ", e.kind, " needs ", k.name == "input" ? "an INPUT" : concat("--", k.name), ": ", k.help));
+    throw job_error(e.pos, concat("bake.", e.name, " needs ", k.name, " = \"...\": ", k.help));
   }
   if (schema.validate) schema.validate(e);
 }
@@ -222,7 +221,7 @@ void check_unique_outputs(const Job& job) {
     if (p.empty()) continue;
     auto [it, fresh] = seen.emplace(p, &e);
     if (!fresh)
-      throw e.key_error("output", cat("writes ", p.string(), ", which bake.", it->second->name, " writes too"));
+      throw e.key_error("output", concat("writes ", p.string(), ", which bake.", it->second->name, " writes too"));
   }
 }
 
@@ -231,10 +230,10 @@ void check_unique_outputs(const Job& job) {
 Job parse_job_file(const fs::path& file, const std::vector<KindSchema>& kinds, const ParseOptions& options) {
   std::error_code ec;
   if (!fs::is_regular_file(file, ec))
-    throw Error(ExitCode::IoError, cat("cannot read job file ", file.string(), ": no such file"));
+    throw Error(ExitCode::IoError, concat("cannot read job file ", file.string(), ": no such file"));
   std::ifstream in(file, std::ios::binary);
   const std::string text{std::istreambuf_iterator<char>(in), {}};
-  if (!in && !in.eof()) throw Error(ExitCode::IoError, cat("cannot read job file ", file.string()));
+  if (!in && !in.eof()) throw Error(ExitCode::IoError, concat("cannot read job file ", file.string()));
   return parse_job_text(text, file, kinds, options);
 }
 
@@ -254,7 +253,7 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
   static const std::vector<KeyDef> top_keys = {{"job", ValueType::String, ""}, {"bake", ValueType::String, ""}};
   for (auto&& [k, v] : root)
     if (!find_key(top_keys, k.str()))
-      throw job_error(pos_of(file, k.source()), cat("unknown table '", k.str(), "'", suggest(k.str(), top_keys)));
+      throw job_error(pos_of(file, k.source()), concat("unknown table '", k.str(), "'", suggest(k.str(), top_keys)));
 
   // [job] defaults.
   std::map<std::string, Setting> job_defaults;
@@ -268,10 +267,10 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
       const KeyDef* def = find_key(job_table_keys(), k.str());
       if (!def)
         throw job_error(pos_of(file, k.source()),
-                        cat("unknown key 'job.", k.str(), "'", suggest(k.str(), job_table_keys())));
+                        concat("unknown key 'job.", k.str(), "'", suggest(k.str(), job_table_keys())));
       Parsed parsed = parse_toml(*def, v);
       const Setting s{std::move(parsed.value), pos_of(file, v.source()), "[job]"};
-      if (!parsed) throw job_error(s.pos, cat("job.", k.str(), " ", parsed.error));
+      if (!parsed) throw job_error(s.pos, concat("job.", k.str(), " ", parsed.error));
       if (def->name == "output_dir")
         output_dir = s.value.text;
       else
@@ -298,12 +297,12 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
     e.pos = pos_of(file, node.source());
     if (!valid_name(e.name))
       throw job_error(pos_of(file, name.source()),
-                      cat("entry name '", e.name, "' may use only letters, digits, '_' and '-'"));
+                      concat("entry name '", e.name, "' may use only letters, digits, '_' and '-'"));
     auto* t = node.as_table();
-    if (!t) throw job_error(e.pos, cat("bake.", e.name, " must be a table"));
+    if (!t) throw job_error(e.pos, concat("bake.", e.name, " must be a table"));
     auto* kind_node = t->get("kind");
     if (!kind_node || !kind_node->is_string())
-      throw job_error(e.pos, cat("bake.", e.name, " needs kind = \"...\" (one of ", kind_names(kinds), ")"));
+      throw job_error(e.pos, concat("bake.", e.name, " needs kind = \"...\" (one of ", kind_names(kinds), ")"));
     e.kind = kind_node->as_string()->get();
     const KindSchema* schema = find_kind(kinds, e.kind);
     if (!schema) {
@@ -311,8 +310,8 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
       for (const auto& k : kinds) names.push_back(k.kind);
       std::string near = nearest(e.kind, names);
       throw job_error(pos_of(file, kind_node->source()),
-                      cat("bake.", e.name, ".kind '", e.kind, "' is not a kind of kiln (kinds: ", kind_names(kinds),
-                          ")", near.empty() ? "" : cat("; did you mean '", near, "'?")));
+                      concat("bake.", e.name, ".kind '", e.kind, "' is not a kind of kiln (kinds: ", kind_names(kinds),
+                          ")", near.empty() ? "" : concat("; did you mean '", near, "'?")));
     }
     const auto keys = kind_keys(*schema);
     for (const Item& item : in_file_order(*t)) {
@@ -320,11 +319,11 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
       const toml::node& v = *item.node;
       const KeyDef* def = find_key(keys, k.str());
       if (!def)
-        throw job_error(pos_of(file, k.source()), cat("unknown key '", k.str(), "' in bake.", e.name, " (kind ", e.kind,
+        throw job_error(pos_of(file, k.source()), concat("unknown key '", k.str(), "' in bake.", e.name, " (kind ", e.kind,
                                                       ")", suggest(k.str(), keys)));
       Parsed parsed = parse_toml(*def, v);
       Setting s{std::move(parsed.value), pos_of(file, v.source()), "entry"};
-      if (!parsed) throw job_error(s.pos, cat("bake.", e.name, ".", k.str(), " ", parsed.error));
+      if (!parsed) throw job_error(s.pos, concat("bake.", e.name, ".", k.str(), " ", parsed.error));
       set(e, def->name, std::move(s));
     }
     job.entries.push_back(std::move(e));
@@ -337,16 +336,16 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
       std::vector<std::string> names;
       for (const auto& e : job.entries) names.push_back(e.name);
       std::string near = nearest(o.entry, names);
-      throw Error(ExitCode::BadUsage, cat(o.spelled, ": the job has no entry '", o.entry, "'",
-                                          near.empty() ? "" : cat(" (did you mean '", near, "'?)")));
+      throw Error(ExitCode::BadUsage, concat(o.spelled, ": the job has no entry '", o.entry, "'",
+                                          near.empty() ? "" : concat(" (did you mean '", near, "'?)")));
     }
     const auto keys = kind_keys(*schemas[it - job.entries.begin()]);
     const KeyDef* def = find_key(keys, o.key);
     if (!def || def->name == "kind")
-      throw Error(ExitCode::BadUsage, cat(o.spelled, ": bake.", o.entry, " (kind ", it->kind, ") has no key '", o.key,
+      throw Error(ExitCode::BadUsage, concat(o.spelled, ": bake.", o.entry, " (kind ", it->kind, ") has no key '", o.key,
                                           "'", def ? "" : suggest(o.key, keys)));
     Parsed parsed = parse_text(*def, o.value);
-    if (!parsed) throw Error(ExitCode::BadUsage, cat(o.spelled, ": ", parsed.error));
+    if (!parsed) throw Error(ExitCode::BadUsage, concat(o.spelled, ": ", parsed.error));
     set(*it, def->name, unplaced(std::move(parsed.value), o.spelled));
   }
 
@@ -367,14 +366,14 @@ Job make_oneshot_job(const KindSchema& schema, const std::vector<std::pair<std::
   const auto keys = kind_keys(schema);
   auto add = [&](const std::string& key, const std::string& text, const std::string& spelled) {
     const KeyDef* def = find_key(keys, key);
-    if (!def) throw Error(ExitCode::BadUsage, cat(spelled, ": unknown option", suggest(key, keys)));
+    if (!def) throw Error(ExitCode::BadUsage, concat(spelled, ": unknown option", suggest(key, keys)));
     Parsed parsed = parse_text(*def, text);
-    if (!parsed) throw Error(ExitCode::BadUsage, cat(spelled, ": ", parsed.error));
+    if (!parsed) throw Error(ExitCode::BadUsage, concat(spelled, ": ", parsed.error));
     set(e, key, unplaced(std::move(parsed.value), spelled));
   };
   add("kind", schema.kind, "kind");
-  for (const auto& [key, text] : flags) add(key, text, cat("--", key, " ", text));
-  add("output", output.string(), cat("-o ", output.string()));
+  for (const auto& [key, text] : flags) add(key, text, concat("--", key, " ", text));
+  add("output", output.string(), concat("-o ", output.string()));
   job.entries.push_back(std::move(e));
   finish_entry(job.entries.back(), schema, {}, job);
   return job;

@@ -26,9 +26,9 @@ std::string quote(std::string_view s) {
 std::string range_text(const KeyDef& k) {
   auto num = [](double v) { return format_double(v); };
   bool lo = std::isfinite(k.min), hi = std::isfinite(k.max);
-  if (lo && hi) return cat(num(k.min), "..", num(k.max));
-  if (lo) return cat(">= ", num(k.min));
-  if (hi) return cat("<= ", num(k.max));
+  if (lo && hi) return concat(num(k.min), "..", num(k.max));
+  if (lo) return concat(">= ", num(k.min));
+  if (hi) return concat("<= ", num(k.max));
   return "";
 }
 
@@ -39,8 +39,8 @@ std::string join(const std::vector<std::string>& v, const char* sep) {
 }
 
 Refusal check_range(const KeyDef& k, double v) {
-  if (!std::isfinite(v)) return cat("must be a finite number (got ", format_double(v), ")");
-  if (v < k.min || v > k.max) return cat("must be ", k.allowed(), " (got ", format_double(v), ")");
+  if (!std::isfinite(v)) return concat("must be a finite number (got ", format_double(v), ")");
+  if (v < k.min || v > k.max) return concat("must be ", k.allowed(), " (got ", format_double(v), ")");
   return std::nullopt;
 }
 
@@ -69,10 +69,10 @@ Refusal finish_numbers(const KeyDef& k, std::vector<double> nums, Value& out) {
   out.type = k.type;
   if (k.type == ValueType::Size) {
     if (nums.size() == 1) nums.push_back(nums[0]);
-    if (nums.size() != 2) return cat("must be N or W,H (got ", nums.size(), " numbers)");
+    if (nums.size() != 2) return concat("must be N or W,H (got ", nums.size(), " numbers)");
   } else if (k.type == ValueType::Vector) {
     if (nums.empty() || int(nums.size()) > k.max_len)
-      return cat("takes 1 to ", k.max_len, " numbers (got ", nums.size(), ")");
+      return concat("takes 1 to ", k.max_len, " numbers (got ", nums.size(), ")");
     while (int(nums.size()) < k.max_len && !std::isinf(k.pad)) nums.push_back(std::isnan(k.pad) ? nums.back() : k.pad);
   }
   for (double v : nums)
@@ -83,11 +83,11 @@ Refusal finish_numbers(const KeyDef& k, std::vector<double> nums, Value& out) {
 
 Refusal finish_words(const KeyDef& k, std::vector<std::string> words, Value& out) {
   if (words.empty() || int(words.size()) > k.max_len)
-    return cat("takes 1 to ", k.max_len, " of ", join(k.choices, " | "), " (got ", words.size(), ")");
+    return concat("takes 1 to ", k.max_len, " of ", join(k.choices, " | "), " (got ", words.size(), ")");
   for (const auto& w : words) {
     if (std::find(k.choices.begin(), k.choices.end(), w) == k.choices.end()) {
       std::string near = nearest(w, k.choices);
-      return cat("must be ", k.allowed(), " (got '", w, "')", near.empty() ? "" : cat("; did you mean '", near, "'?"));
+      return concat("must be ", k.allowed(), " (got '", w, "')", near.empty() ? "" : concat("; did you mean '", near, "'?"));
     }
   }
   while (int(words.size()) < k.max_len) words.push_back(words.back());
@@ -104,19 +104,19 @@ Refusal check_choice(const KeyDef& k, const std::string& s, Value& out) {
       return std::nullopt;
     }
   std::string near = nearest(s, k.choices);
-  return cat("must be ", k.allowed(), " (got '", s, "')", near.empty() ? "" : cat("; did you mean '", near, "'?"));
+  return concat("must be ", k.allowed(), " (got '", s, "')", near.empty() ? "" : concat("; did you mean '", near, "'?"));
 }
 
 }  // namespace
 
 std::string Value::canonical() const {
   switch (type) {
-    case ValueType::Int: return cat(static_cast<long long>(numbers.at(0)));
+    case ValueType::Int: return concat(static_cast<long long>(numbers.at(0)));
     case ValueType::Number: return format_double(numbers.at(0));
     case ValueType::Bool: return numbers.at(0) != 0 ? "true" : "false";
-    case ValueType::WordOrInt: return text.empty() ? cat(static_cast<long long>(numbers.at(0))) : quote(text);
+    case ValueType::WordOrInt: return text.empty() ? concat(static_cast<long long>(numbers.at(0))) : quote(text);
     case ValueType::Size:
-      return cat("[", static_cast<long long>(numbers.at(0)), ", ", static_cast<long long>(numbers.at(1)), "]");
+      return concat("[", static_cast<long long>(numbers.at(0)), ", ", static_cast<long long>(numbers.at(1)), "]");
     case ValueType::Vector: {
       std::string s = "[";
       for (std::size_t i = 0; i < numbers.size(); ++i) s += (i ? ", " : "") + format_double(numbers[i]);
@@ -133,18 +133,18 @@ std::string Value::canonical() const {
 
 std::string KeyDef::allowed() const {
   switch (type) {
-    case ValueType::Int: return cat("an integer ", range_text(*this));
-    case ValueType::Number: return cat("a number ", range_text(*this));
+    case ValueType::Int: return concat("an integer ", range_text(*this));
+    case ValueType::Number: return concat("a number ", range_text(*this));
     case ValueType::Bool: return "true or false";
-    case ValueType::Enum: return cat("one of ", join(choices, " | "));
+    case ValueType::Enum: return concat("one of ", join(choices, " | "));
     case ValueType::String: return "a string";
     case ValueType::Input:
       return choices.empty() ? "an entry name or an image path"
-                             : cat(join(choices, " | "), ", an entry name or an image path");
-    case ValueType::Words: return cat("1 to ", max_len, " of ", join(choices, " | "));
-    case ValueType::Size: return cat("N or W,H with integers ", range_text(*this));
-    case ValueType::Vector: return cat("1 to ", max_len, " numbers ", range_text(*this));
-    case ValueType::WordOrInt: return cat("\"", choices.at(0), "\" or an integer ", range_text(*this));
+                             : concat(join(choices, " | "), ", an entry name or an image path");
+    case ValueType::Words: return concat("1 to ", max_len, " of ", join(choices, " | "));
+    case ValueType::Size: return concat("N or W,H with integers ", range_text(*this));
+    case ValueType::Vector: return concat("1 to ", max_len, " numbers ", range_text(*this));
+    case ValueType::WordOrInt: return concat("\"", choices.at(0), "\" or an integer ", range_text(*this));
   }
   return "";
 }
@@ -158,12 +158,12 @@ Refusal read_text(const KeyDef& k, std::string_view raw, Value& out) {
   switch (k.type) {
     case ValueType::Int: {
       double v;
-      if (!parse_integer(text, v)) return cat("must be ", k.allowed(), " (got '", text, "')");
+      if (!parse_integer(text, v)) return concat("must be ", k.allowed(), " (got '", text, "')");
       return finish_numbers(k, {v}, out);
     }
     case ValueType::Number: {
       double v;
-      if (!parse_double(text, v)) return cat("must be ", k.allowed(), " (got '", text, "')");
+      if (!parse_double(text, v)) return concat("must be ", k.allowed(), " (got '", text, "')");
       return finish_numbers(k, {v}, out);
     }
     case ValueType::Bool: {
@@ -172,7 +172,7 @@ Refusal read_text(const KeyDef& k, std::string_view raw, Value& out) {
       else if (text == "false" || text == "0" || text == "no" || text == "off")
         out.numbers = {0};
       else
-        return cat("must be true or false (got '", text, "')");
+        return concat("must be true or false (got '", text, "')");
       return std::nullopt;
     }
     case ValueType::Enum: return check_choice(k, text, out);
@@ -192,7 +192,7 @@ Refusal read_text(const KeyDef& k, std::string_view raw, Value& out) {
       for (const auto& part : split(t, ',')) {
         double v;
         bool ok = k.type == ValueType::Size ? parse_integer(part, v) : parse_double(part, v);
-        if (!ok) return cat("must be ", k.allowed(), " (got '", text, "')");
+        if (!ok) return concat("must be ", k.allowed(), " (got '", text, "')");
         nums.push_back(v);
       }
       return finish_numbers(k, std::move(nums), out);
@@ -208,7 +208,7 @@ Refusal read_text(const KeyDef& k, std::string_view raw, Value& out) {
         return std::nullopt;
       }
       double v;
-      if (!parse_integer(text, v)) return cat("must be ", k.allowed(), " (got '", text, "')");
+      if (!parse_integer(text, v)) return concat("must be ", k.allowed(), " (got '", text, "')");
       return finish_numbers(k, {v}, out);
     }
   }
@@ -229,7 +229,7 @@ Refusal read_toml(const KeyDef& k, const toml::node& node, Value& out) {
       default: return "a date or time";
     }
   };
-  auto wrong = [&] { return cat("must be ", k.allowed(), " (got ", type_name(), ")"); };
+  auto wrong = [&] { return concat("must be ", k.allowed(), " (got ", type_name(), ")"); };
   auto number_of = [&](const toml::node& n, bool integer, double& v) -> bool {
     if (auto i = n.as_integer()) {
       v = static_cast<double>(i->get());
@@ -309,7 +309,7 @@ Refusal read_toml(const KeyDef& k, const toml::node& node, Value& out) {
           out.text = s->get();
           return std::nullopt;
         }
-        return cat("must be ", k.allowed(), " (got '", s->get(), "')");
+        return concat("must be ", k.allowed(), " (got '", s->get(), "')");
       }
       double v;
       if (!number_of(node, true, v)) return wrong();
@@ -383,11 +383,11 @@ std::vector<KeyDef> export_keys(const std::string& what, int default_bits) {
   return {
       {.name = "export",
        .type = ValueType::String,
-       .help = cat("also write ", what, "; a .png or .tif path, relative to output_dir")},
+       .help = concat("also write ", what, "; a .png or .tif path, relative to output_dir")},
       {.name = "export_bits",
        .type = ValueType::Int,
        .help = "bits per channel of the export: 8 or 16 (values are rounded, not truncated)",
-       .default_text = cat(default_bits),
+       .default_text = concat(default_bits),
        .min = 8,
        .max = 16},
   };
@@ -403,7 +403,7 @@ std::string suggest(std::string_view name, const std::vector<KeyDef>& keys) {
   std::vector<std::string> names;
   for (const auto& k : keys) names.push_back(k.name);
   std::string near = nearest(name, names);
-  return near.empty() ? cat("; valid keys: ", join(names, ", ")) : cat(" (did you mean '", near, "'?)");
+  return near.empty() ? concat("; valid keys: ", join(names, ", ")) : concat(" (did you mean '", near, "'?)");
 }
 
 }  // namespace kiln::job

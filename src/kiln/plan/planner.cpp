@@ -29,7 +29,7 @@ namespace {
 std::string staleness(const PlannedTask& t) {
   std::error_code ec;
   for (const auto& file : t.outputs) {
-    if (!std::filesystem::is_regular_file(file, ec)) return cat("missing ", file);
+    if (!std::filesystem::is_regular_file(file, ec)) return concat("missing ", file);
     const bool exr = std::filesystem::path(file).extension() == ".exr";
     std::string old_hash, old_recipe;
     try {
@@ -42,7 +42,7 @@ std::string staleness(const PlannedTask& t) {
     }
     if (!exr && old_recipe.empty()) continue;  // an export in a format without free text: its EXR decides
     if (old_hash != t.hash)
-      return old_recipe.empty() ? cat(file, " carries no kiln recipe") : change_reason(old_recipe, t.recipe, t.name);
+      return old_recipe.empty() ? concat(file, " carries no kiln recipe") : change_reason(old_recipe, t.recipe, t.name);
   }
   return "";
 }
@@ -93,7 +93,7 @@ std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::
         // decided below, once its consumers are known
       } else if (t.shard != options.shard) {
         t.action = Action::OtherShard;
-        t.reason = cat("shard ", t.shard, " of ", options.shards, " writes it");
+        t.reason = concat("shard ", t.shard, " of ", options.shards, " writes it");
       } else if (options.force) {
         t.action = Action::Bake;
         t.reason = "forced";
@@ -112,7 +112,7 @@ std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::
       PlannedTask& dep = tasks[index[in]];
       if (dep.action == Action::Bake) continue;
       dep.reason =
-          cat(dep.action == Action::UpToDate ? "up to date on disk; " : "", "baked in memory for bake.", t.name);
+          concat(dep.action == Action::UpToDate ? "up to date on disk; " : "", "baked in memory for bake.", t.name);
       dep.action = Action::Bake;
       dep.for_others = true;
     }

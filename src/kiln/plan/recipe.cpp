@@ -13,13 +13,13 @@ std::string entry_recipe(const job::Job& job, const job::Entry& e) {
   for (const auto& in : e.inputs) s += entry_recipe(job, *job.find(in));
   for (const auto& [key, files] : job.file_inputs(e))
     for (const auto& path : files)
-      s += cat("# bake.", e.name, ".", key, " ", path.lexically_relative(job.input_dir).generic_string(), ": fnv1a64 ",
+      s += concat("# bake.", e.name, ".", key, " ", path.lexically_relative(job.input_dir).generic_string(), ": fnv1a64 ",
                hash_file(path.string()), "\n");
   return s;
 }
 
 std::string stamped_recipe(const job::Job& job, const job::Entry& e, const std::string& device) {
-  return cat(entry_recipe(job, e), "# kiln ", kVersion, " on ", device, "\n");
+  return concat(entry_recipe(job, e), "# kiln ", kVersion, " on ", device, "\n");
 }
 
 std::string change_reason(const std::string& old_recipe, const std::string& new_recipe, const std::string& name) {
@@ -32,12 +32,12 @@ std::string change_reason(const std::string& old_recipe, const std::string& new_
     if (line.rfind("# kiln ", 0) == 0) return "kiln's version or device changed";
     if (line.rfind("# bake.", 0) == 0) {  // "# bake.NAME.KEY PATH: fnv1a64 HASH"
       const auto space = line.find(' ', 2), colon = line.rfind(": fnv1a64");
-      return cat("input ", line.substr(space + 1, colon - space - 1), " changed");
+      return concat("input ", line.substr(space + 1, colon - space - 1), " changed");
     }
     const std::string entry = section.rfind("bake.", 0) == 0 ? section.substr(5) : section;
-    if (entry != name) return cat("entry ", entry, " changed");
+    if (entry != name) return concat("entry ", entry, " changed");
     const auto eq = line.find(" = ");
-    return eq == std::string::npos ? "its recipe changed" : cat("key ", line.substr(0, eq), " changed");
+    return eq == std::string::npos ? "its recipe changed" : concat("key ", line.substr(0, eq), " changed");
   }
   return "its recipe hash differs";
 }

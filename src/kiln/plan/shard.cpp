@@ -20,7 +20,7 @@ std::pair<int, int> parse_shard(const std::string& text, int count) {
     }
   } catch (...) {
   }
-  throw Error(ExitCode::BadUsage, cat("--shard ", text, ": expected I/N with 0 <= I < N (e.g. 0/4), or auto"));
+  throw Error(ExitCode::BadUsage, concat("--shard ", text, ": expected I/N with 0 <= I < N (e.g. 0/4), or auto"));
 }
 
 std::pair<int, int> shard_from_environment(int count) {
@@ -29,12 +29,12 @@ std::pair<int, int> shard_from_environment(int count) {
     if (!v || !*v) return std::nullopt;
     char* end = nullptr;
     const long long n = std::strtoll(v, &end, 10);
-    if (*end) throw Error(ExitCode::BadUsage, cat("--shard auto: ", name, " = '", v, "' is not an integer"));
+    if (*end) throw Error(ExitCode::BadUsage, concat("--shard auto: ", name, " = '", v, "' is not an integer"));
     return n;
   };
   auto checked = [](long long index, long long n, const char* from) {
     if (n < 1 || index < 0 || index >= n)
-      throw Error(ExitCode::BadUsage, cat("--shard auto: ", from, " gives shard ", index, " of ", n));
+      throw Error(ExitCode::BadUsage, concat("--shard auto: ", from, " gives shard ", index, " of ", n));
     return std::pair<int, int>{int(index), int(n)};
   };
   if (auto i = env("JOB_COMPLETION_INDEX")) {

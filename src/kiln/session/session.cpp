@@ -35,7 +35,7 @@ Session::~Session() = default;
 gpu::Context& Session::gpu() {
   if (!context_) {
     context_ = std::make_unique<gpu::Context>(options_.device);
-    options_.log.verbose(cat("device: ", context_->info().name, " (", context_->info().type, ", ",
+    options_.log.verbose(concat("device: ", context_->info().name, " (", context_->info().type, ", ",
                              context_->info().driver, "); memory budget ",
                              human_bytes(double(context_->memory_budget()))));
   }
@@ -46,7 +46,7 @@ void Session::check_validation() {
   if (!context_ || !options_.device.validation) return;
   auto messages = context_->validation_messages();
   if (!messages.empty())
-    throw Error(ExitCode::DeviceFailure, cat("the Vulkan validation layer reported ", messages.size(),
+    throw Error(ExitCode::DeviceFailure, concat("the Vulkan validation layer reported ", messages.size(),
                                              " message(s); the first: ", messages.front()));
 }
 
@@ -87,7 +87,7 @@ std::vector<std::pair<std::string, std::string>> Session::run(const job::Job& jo
     for (const auto& name : entry.inputs)
       if (auto p = plans.find(name); p != plans.end()) in.results[name] = p->second.result;
     bakers::BakePlan plan = bakers::find_baker(entry.kind)->prepare(entry, in);
-    ctx.require_budget(plan.device_bytes(), job.file.empty() ? cat("kiln ", entry.kind) : cat("bake.", entry.name));
+    ctx.require_budget(plan.device_bytes(), job.file.empty() ? concat("kiln ", entry.kind) : concat("bake.", entry.name));
     plans.emplace(entry.name, std::move(plan));
   }
   std::vector<std::pair<std::string, std::string>> skipped;
@@ -96,11 +96,11 @@ std::vector<std::pair<std::string, std::string>> Session::run(const job::Job& jo
   for (std::size_t i : order) {
     const job::Entry& entry = job.entries[i];
     if (!needed(entry)) {
-      skipped.emplace_back(entry.name, cat("fused into bake.", fused_into[entry.name], ", which evaluates it itself"));
+      skipped.emplace_back(entry.name, concat("fused into bake.", fused_into[entry.name], ", which evaluates it itself"));
       continue;
     }
     const auto start = std::chrono::steady_clock::now();
-    options_.log.status(cat("[", ++step, "/", order.size(), "] baking ", entry.name));
+    options_.log.status(concat("[", ++step, "/", order.size(), "] baking ", entry.name));
     const bakers::BakePlan& plan = plans.at(entry.name);
     bakers::BakeInputs inputs;
     inputs.job = &job;
@@ -113,7 +113,7 @@ std::vector<std::pair<std::string, std::string>> Session::run(const job::Job& jo
     if (result->image.width != plan.result.width || result->image.height != plan.result.height ||
         result->image.channels != plan.result.channels)
       throw Error(ExitCode::DeviceFailure,
-                  cat("internal: bake.", entry.name, " planned a ", plan.result.width, "x", plan.result.height,
+                  concat("internal: bake.", entry.name, " planned a ", plan.result.width, "x", plan.result.height,
                       " result and made a ", result->image.width, "x", result->image.height, " one"));
     on_result(entry, plan, result, ms_since(start));
     for (const auto& [name, r] : inputs.entries)
@@ -198,7 +198,7 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
         r.outputs.push_back(std::move(o));
       }
       r.wall_ms = r.compute_ms + r.encode_ms;
-      options_.log.verbose(cat(name, ": ", format_fixed(r.wall_ms), " ms (device ", format_fixed(r.gpu_ms),
+      options_.log.verbose(concat(name, ": ", format_fixed(r.wall_ms), " ms (device ", format_fixed(r.gpu_ms),
                                " ms, encode ", format_fixed(r.encode_ms), " ms, waited ", format_fixed(r.wait_ms),
                                " ms for the encoder)"));
     });

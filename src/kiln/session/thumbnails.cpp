@@ -35,7 +35,7 @@ std::vector<OutputReport> write_thumbnails(const job::Job& job, const std::vecto
                                            bool sheet, const Log& log) {
   std::vector<OutputReport> written;
   std::vector<std::pair<std::string, io::Image>> shown;
-  std::string sheet_recipe = cat("kiln contact sheet, thumbnails of at most ", max_side, "\n");
+  std::string sheet_recipe = concat("kiln contact sheet, thumbnails of at most ", max_side, "\n");
   for (const auto& t : tasks) {
     if (t.for_others || (t.action != plan::Action::Bake && t.action != plan::Action::UpToDate)) continue;
     for (const auto& output : t.outputs) {
@@ -44,7 +44,7 @@ std::vector<OutputReport> write_thumbnails(const job::Job& job, const std::vecto
       const std::string hash = attribute(io::read_exr_string_attributes(exr), "kiln:recipeHash");
       fs::path thumb = exr;
       thumb.replace_extension(".thumb.png");
-      const std::string recipe = cat("thumbnail of ", exr.filename().string(), " (", hash, "), at most ", max_side);
+      const std::string recipe = concat("thumbnail of ", exr.filename().string(), " (", hash, "), at most ", max_side);
       io::Image image;
       std::error_code ec;
       if (fs::is_regular_file(thumb, ec) &&
@@ -54,10 +54,10 @@ std::vector<OutputReport> write_thumbnails(const job::Job& job, const std::vecto
         std::string how;
         image = io::thumbnail(io::read_image(exr), max_side, &how);
         written.push_back(write_png(thumb, image, {{"kiln:recipe", recipe}, {"kiln:recipeHash", hash_hex(recipe)}}));
-        log.verbose(cat(thumb.string(), ": ", how));
+        log.verbose(concat(thumb.string(), ": ", how));
       }
       const fs::path label = exr.lexically_relative(job.output_dir).replace_extension();
-      sheet_recipe += cat(label.generic_string(), " ", hash, "\n");
+      sheet_recipe += concat(label.generic_string(), " ", hash, "\n");
       if (sheet) shown.emplace_back(label.generic_string(), std::move(image));
     }
   }
