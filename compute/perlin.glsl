@@ -1,5 +1,5 @@
 // Improved Perlin noise (Perlin 2002) and its analytic gradient, shared by every kernel that
-// evaluates noise. SPEC section 1. The caller supplies lattice cells already reduced to 0..255 by
+// evaluates noise (docs/CONVENTIONS.md, Noise). The caller supplies lattice cells already reduced to 0..255 by
 // the tiling period, so the hash is Perlin's P[P[P[X] + Y] + Z] on the doubled table.
 #ifndef KILN_PERLIN_GLSL
 #define KILN_PERLIN_GLSL
