@@ -76,7 +76,7 @@ void add_bake_command(CLI::App& app, Action& action) {
         for (const auto& t : report.tasks) {
           const bool bake = t.status == TaskStatus::WouldBake;
           std::printf("%s: %s%s\n", t.name.c_str(), bake ? "bake" : t.reason.c_str(),
-                      bake && !t.reason.empty() ? cat(" (", t.reason, ")").c_str() : "");
+                      bake && !t.reason.empty() ? concat(" (", t.reason, ")").c_str() : "");
         }
         return 0;
       }
@@ -109,14 +109,14 @@ void add_plan_command(CLI::App& app, Action& action) {
       const auto tasks = session.plan(job, args->job.targets, args->plan.resolve());
       auto list = [](const std::vector<std::string>& v) {
         std::string s = "[";
-        for (std::size_t i = 0; i < v.size(); ++i) s += cat(i ? ", " : "", "\"", json_escape(v[i]), "\"");
+        for (std::size_t i = 0; i < v.size(); ++i) s += concat(i ? ", " : "", "\"", json_escape(v[i]), "\"");
         return s + "]";
       };
       if (args->report.json) {
         std::string s = "{\n  \"tasks\": [";
         for (std::size_t i = 0; i < tasks.size(); ++i) {
           const auto& t = tasks[i];
-          s += cat(i ? "," : "", "\n    {\"name\": \"", json_escape(t.name), "\", \"kind\": \"", t.kind,
+          s += concat(i ? "," : "", "\n    {\"name\": \"", json_escape(t.name), "\", \"kind\": \"", t.kind,
                    "\", \"action\": \"", plan::actions().word(t.action), "\", \"reason\": \"", json_escape(t.reason),
                    "\", \"hash\": \"", t.hash, "\", \"shard\": ", t.shard, ", \"inputs\": ", list(t.inputs),
                    ", \"files\": ", list(t.files), ", \"outputs\": ", list(t.outputs), "}");
@@ -127,7 +127,7 @@ void add_plan_command(CLI::App& app, Action& action) {
       for (const auto& t : tasks) {
         std::printf("%s (%s): %s%s\n", t.name.c_str(), t.kind.c_str(),
                     std::string(plan::actions().word(t.action)).c_str(),
-                    t.reason.empty() ? "" : cat(" (", t.reason, ")").c_str());
+                    t.reason.empty() ? "" : concat(" (", t.reason, ")").c_str());
         for (const auto& o : t.outputs) std::printf("  writes %s\n", o.c_str());
       }
       return 0;

@@ -14,9 +14,9 @@ namespace {
 
 std::string flag_help(const job::KeyDef& k) {
   std::string s = k.help;
-  if (!k.units.empty()) s += cat(" [", k.units, "]");
-  s += cat("; ", k.allowed());
-  if (!k.default_text.empty()) s += cat("; default ", k.default_text);
+  if (!k.units.empty()) s += concat(" [", k.units, "]");
+  s += concat("; ", k.allowed());
+  if (!k.default_text.empty()) s += concat("; default ", k.default_text);
   return s;
 }
 

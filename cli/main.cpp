@@ -27,8 +27,8 @@ std::string unknown_option_message(CLI::App& app, int argc, char** argv) {
     std::string flag = a.substr(0, a.find('='));
     if (std::find(names.begin(), names.end(), flag) != names.end()) continue;
     std::string near = kiln::nearest(flag, names);
-    return kiln::cat("unknown option ", flag, " for `kiln ", cmd->get_name(), "`",
-                     near.empty() ? "" : kiln::cat(" (did you mean ", near, "?)"));
+    return kiln::concat("unknown option ", flag, " for `kiln ", cmd->get_name(), "`",
+                     near.empty() ? "" : kiln::concat(" (did you mean ", near, "?)"));
   }
   return "";
 }

@@ -88,12 +88,12 @@ void print_report(const Session& session, const BakeReport& report, bool json) {
   }
   for (const auto& t : report.tasks) {
     for (const auto& o : t.outputs)
-      session.log().info(cat("wrote ", o.path, " (", human_bytes(double(o.bytes)), ", ",
+      session.log().info(concat("wrote ", o.path, " (", human_bytes(double(o.bytes)), ", ",
                              static_cast<long long>(t.wall_ms + 0.5), " ms)"));
-    if (t.reason == "up to date") session.log().info(cat(t.name, ": up to date, not rebaked (-f rebakes it)"));
+    if (t.reason == "up to date") session.log().info(concat(t.name, ": up to date, not rebaked (-f rebakes it)"));
   }
   for (const auto& o : report.previews)
-    session.log().info(cat("wrote ", o.path, " (", human_bytes(double(o.bytes)), ")"));
+    session.log().info(concat("wrote ", o.path, " (", human_bytes(double(o.bytes)), ")"));
 }
 
 SessionOptions session_options(const DeviceOptions& device, const ReportOptions& report) {
@@ -130,7 +130,7 @@ std::uint64_t parse_bytes(const std::string& option, const std::string& text) {
   else if (unit == "GB")
     mult = 1e9;
   if (end == 0 || mult == 0 || !(v > 0) || !std::isfinite(v))
-    throw Error(ExitCode::BadUsage, cat(option, " ", text, ": expected a positive size such as 512MiB or 8GiB"));
+    throw Error(ExitCode::BadUsage, concat(option, " ", text, ": expected a positive size such as 512MiB or 8GiB"));
   return static_cast<std::uint64_t>(v * mult);
 }
 
