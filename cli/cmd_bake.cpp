@@ -117,9 +117,9 @@ void add_plan_command(CLI::App& app, Action& action) {
         for (std::size_t i = 0; i < tasks.size(); ++i) {
           const auto& t = tasks[i];
           s += concat(i ? "," : "", "\n    {\"name\": \"", json_escape(t.name), "\", \"kind\": \"", t.kind,
-                   "\", \"action\": \"", plan::actions().word(t.action), "\", \"reason\": \"", json_escape(t.reason),
-                   "\", \"hash\": \"", t.hash, "\", \"shard\": ", t.shard, ", \"inputs\": ", list(t.inputs),
-                   ", \"files\": ", list(t.files), ", \"outputs\": ", list(t.outputs), "}");
+                      "\", \"action\": \"", plan::actions().word(t.action), "\", \"reason\": \"", json_escape(t.reason),
+                      "\", \"hash\": \"", t.hash, "\", \"shard\": ", t.shard, ", \"inputs\": ", list(t.inputs),
+                      ", \"files\": ", list(t.files), ", \"outputs\": ", list(t.outputs), "}");
         }
         std::fputs((s + "\n  ]\n}\n").c_str(), stdout);
         return 0;

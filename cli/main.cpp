@@ -28,7 +28,7 @@ std::string unknown_option_message(CLI::App& app, int argc, char** argv) {
     if (std::find(names.begin(), names.end(), flag) != names.end()) continue;
     std::string near = kiln::nearest(flag, names);
     return kiln::concat("unknown option ", flag, " for `kiln ", cmd->get_name(), "`",
-                     near.empty() ? "" : kiln::concat(" (did you mean ", near, "?)"));
+                        near.empty() ? "" : kiln::concat(" (did you mean ", near, "?)"));
   }
   return "";
 }

@@ -89,8 +89,9 @@ void print_report(const Session& session, const BakeReport& report, bool json) {
   for (const auto& t : report.tasks) {
     for (const auto& o : t.outputs)
       session.log().info(concat("wrote ", o.path, " (", human_bytes(double(o.bytes)), ", ",
-                             static_cast<long long>(t.wall_ms + 0.5), " ms)"));
-    if (t.reason == "up to date") session.log().info(concat(t.name, ": up to date, not rebaked (-f rebakes it)"));
+                                static_cast<long long>(t.wall_ms + 0.5), " ms)"));
+    if (t.action == plan::Action::UpToDate)
+      session.log().info(concat(t.name, ": up to date, not rebaked (-f rebakes it)"));
   }
   for (const auto& o : report.previews)
     session.log().info(concat("wrote ", o.path, " (", human_bytes(double(o.bytes)), ")"));

@@ -29,8 +29,9 @@ std::vector<std::string> check_job(const job::Job& job, const std::vector<std::s
       std::error_code ec;
       for (const auto& path : files)
         if (!std::filesystem::is_regular_file(path, ec))
-          throw Error(ExitCode::IoError,
-                      job_error(e.where(key), concat("bake.", e.name, ".", key, ": no such file ", path.string())).what());
+          throw Error(
+              ExitCode::IoError,
+              job_error(e.where(key), concat("bake.", e.name, ".", key, ": no such file ", path.string())).what());
     }
   }
   return names;

@@ -366,8 +366,9 @@ TEST(Bump, NormalMapExportsRoundToEightAndSixteenBits) {
 TEST(Bump, SpectralFilterReachesFloatPrecision) {
   Wave w;
   for (int n : {64, 256}) {
-    auto img = bump(height_file(kiln::concat("wave_spectral", n), n, n / 2, [&](double u, double v) { return w.h(u, v); }),
-                    {{"filter", "spectral"}});
+    auto img =
+        bump(height_file(kiln::concat("wave_spectral", n), n, n / 2, [&](double u, double v) { return w.h(u, v); }),
+             {{"filter", "spectral"}});
     double worst = 0;
     for (int j = 0; j < n / 2; ++j)
       for (int i = 0; i < n; ++i) {

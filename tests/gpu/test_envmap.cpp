@@ -29,7 +29,6 @@ using kiln::concat;
 
 namespace {
 
-
 // A smooth environment with detail of about 20 degrees and an HDR spot (peak 100, e^-1 radius
 // 3.6 degrees), different in each channel so that swapped channels show. Directions in the GL frame.
 using EnvFn = std::function<Vec3(const Vec3&)>;

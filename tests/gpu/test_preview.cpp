@@ -21,7 +21,6 @@ using kiln::test::normalized;
 
 namespace {
 
-
 // A W x W/2 lat-long (convention gl, GL frame) of f at texel centres.
 io::Image latlong_of(int w, const std::function<Vec3(const Vec3&)>& f) {
   io::Image img;
@@ -297,8 +296,8 @@ TEST(Preview, DiffuseShowsTheIrradianceOfALinearSky) {
       const Vec3 expected = {1 + n[1] / 3.0, 2 - 2 * n[0] / 3.0, 1 + 0.2 * n[2]};
       for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(r.colour.at(x, y, c) - expected[c]));
     }
-  EXPECT_GT(inside, 3000);     // pi 32^2 = 3217 pixels
-  EXPECT_LT(worst, 1e-3);  // the lat-long's quadrature (256 x 128 texels) and its bilinear resampling
+  EXPECT_GT(inside, 3000);  // pi 32^2 = 3217 pixels
+  EXPECT_LT(worst, 1e-3);   // the lat-long's quadrature (256 x 128 texels) and its bilinear resampling
 }
 
 // Every surface point the first pass finds is on the teapot (its patch evaluated here in double at

@@ -54,8 +54,8 @@ double cell_noise(int x, int y, int salt) {  // a deterministic hash in [0, 1)
 }  // namespace
 
 // With R = 0 a cosine mode is an eigenvector of explicit Euler: each step multiplies it by exactly
-// g = 1 + dt (a^2 lambda / h^2 - b), lambda the stencil's eigenvalue (docs/CONVENTIONS.md, The exact Fourier-mode test). 300 steps of a
-// 2-D mode, for both stencils; relative tolerance 1e-4 (float rounding over 300 steps is ~1e-5).
+// g = 1 + dt (a^2 lambda / h^2 - b), lambda the stencil's eigenvalue (docs/CONVENTIONS.md, The exact Fourier-mode
+// test). 300 steps of a 2-D mode, for both stencils; relative tolerance 1e-4 (float rounding over 300 steps is ~1e-5).
 TEST(Rd, CosineModeDecaysByTheExactEulerFactor) {
   const int w = 64, h = 32, kx = 3, ky = 2, steps = 300;
   const double a2 = 1.0, b = 0.01, spacing = 1.5, dt = 0.3;
@@ -373,9 +373,12 @@ TEST(Rd, StableAtNinetyEightPercentOfTheLimitAndRefusedPastIt) {
                      {"steps", "50"}});
     EXPECT_NEAR(std::fabs(early.at(3, 5, 0)), std::pow(g, 50), std::pow(g, 50) * 1e-4);
   }
-  EXPECT_THROW(
-      rd({{"model", "linear"}, {"init", init.string()}, {"decay", "0.05"}, {"dt", concat(1.02 * limit)}, {"steps", "10"}}),
-      kiln::Error);
+  EXPECT_THROW(rd({{"model", "linear"},
+                   {"init", init.string()},
+                   {"decay", "0.05"},
+                   {"dt", concat(1.02 * limit)},
+                   {"steps", "10"}}),
+               kiln::Error);
   auto img = rd({{"model", "linear"},
                  {"init", init.string()},
                  {"decay", "0.05"},

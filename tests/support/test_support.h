@@ -26,8 +26,7 @@ inline Vec3 normalized(Vec3 d) {
 // first use and removed with everything in it when the process exits.
 inline const std::filesystem::path& scratch_dir() {
   struct Folder {
-    std::filesystem::path path =
-        std::filesystem::temp_directory_path() / ("kiln_test_" + std::to_string(::getpid()));
+    std::filesystem::path path = std::filesystem::temp_directory_path() / ("kiln_test_" + std::to_string(::getpid()));
     Folder() { std::filesystem::create_directories(path); }
     ~Folder() {
       std::error_code ec;

@@ -66,7 +66,7 @@ void require_finite(const io::Image& image, int channel, const std::string& what
   const float v = image.pixels[first];
   throw Error(ExitCode::InvalidInput,
               concat(what, ": texel (", texel % image.width, ", ", texel / image.width, ") of channel ",
-                  image.channels[first % nc], " is ", std::isnan(v) ? "NaN" : "infinite", "; ", why));
+                     image.channels[first % nc], " is ", std::isnan(v) ? "NaN" : "infinite", "; ", why));
 }
 
 void require_export_bits(const job::Entry& e) {

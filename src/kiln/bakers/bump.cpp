@@ -92,12 +92,12 @@ Header map_header(const BumpSettings& s) {
       break;
     case shader::BUMP_MAP_TANGENT_NORMAL:
       channels = concat("R, G, B: tangent-space normal (", s.exact ? "exact" : "Blinn", ", ",
-                     s.unorm ? "unorm n * 0.5 + 0.5" : "signed", "), +X towards +u, +Y towards ",
-                     s.green_up ? "the top row (OpenGL)" : "the bottom row (DirectX)");
+                        s.unorm ? "unorm n * 0.5 + 0.5" : "signed", "), +X towards +u, +Y towards ",
+                        s.green_up ? "the top row (OpenGL)" : "the bottom row (DirectX)");
       break;
     case shader::BUMP_MAP_OBJECT_NORMAL:
       channels = concat("R, G, B: object-space normal (", s.exact ? "exact" : "Blinn", ", ",
-                     s.unorm ? "unorm n * 0.5 + 0.5" : "signed", ")");
+                        s.unorm ? "unorm n * 0.5 + 0.5" : "signed", ")");
       break;
     default: channels = "X, Y, Z: displaced position p + D n, world units (float32)"; break;
   }
@@ -105,7 +105,7 @@ Header map_header(const BumpSettings& s) {
   if (s.angle) channels += "; angle: degrees between Blinn's and the exact normal";
   auto [a, b] = surface_dimensions(s);
   std::string surface = concat(surfaces().word(s.surface), " (", format_double(a), ", ", format_double(b),
-                            "): see docs/CONVENTIONS.md for its parametrisation");
+                               "): see docs/CONVENTIONS.md for its parametrisation");
   return {{"kiln:axes", axes_text}, {"kiln:channels", channels}, {"kiln:surface", surface}};
 }
 
@@ -230,20 +230,21 @@ void check_heights(int W, int H, const BumpSettings& s) {
                   "\"repeat\" on both axes (and no sphere, whose v runs over the poles)");
     if (!power_of_two(W) || !power_of_two(H) || W > shader::SPECTRAL_MAX || H > shader::SPECTRAL_MAX)
       throw Error(ExitCode::Unsupported,
-                  concat("filter = \"spectral\" takes power-of-two sizes up to ", shader::SPECTRAL_MAX, " (got ", W, "x",
-                      H, "); use central4 for other sizes"));
+                  concat("filter = \"spectral\" takes power-of-two sizes up to ", shader::SPECTRAL_MAX, " (got ", W,
+                         "x", H, "); use central4 for other sizes"));
     return;
   }
   const int min_texels = s.filter == shader::FILTER_CENTRAL4 ? 5 : 3;
   if ((s.wrap_u == Wrap::Clamp && W < min_texels) || (s.wrap_v == Wrap::Clamp && H < min_texels))
     throw Error(ExitCode::InvalidInput, concat("a ", W, "x", H,
-                                            " height map is too small for one-sided stencils under "
-                                            "wrap = clamp (at least ",
-                                            min_texels, " texels per clamped axis)"));
+                                               " height map is too small for one-sided stencils under "
+                                               "wrap = clamp (at least ",
+                                               min_texels, " texels per clamped axis)"));
   if (s.surface == shader::SURFACE_SPHERE && W % 2 != 0)
-    throw Error(ExitCode::InvalidInput, concat("a sphere's height map needs an even width, so that the neighbour across "
-                                            "a pole (half a turn away) is a texel (got ",
-                                            W, ")"));
+    throw Error(ExitCode::InvalidInput,
+                concat("a sphere's height map needs an even width, so that the neighbour across "
+                       "a pole (half a turn away) is a texel (got ",
+                       W, ")"));
 }
 
 BumpPlan plan_from_heights(const gpu::DeviceProfile& device, int W, int H, const BumpSettings& s) {
@@ -512,12 +513,13 @@ TaskResult run_bump(gpu::Context& ctx, const job::Entry& e, const BakePlan& bake
     io::Image file;
     const auto [heights, what, from_file] = input_image(e, "input", in, file);
     if (from_file && (file.stored_as == "uint8" || file.stored_as == "half"))
-      log.warn(concat(what, " stores heights as ", file.stored_as,
-                   file.stored_as == "half" ? " (11 significant bits: about 10% slope error at 4K)" : " (256 levels)",
-                   ", too coarse to differentiate well; use a 16-bit or float height map"));
+      log.warn(
+          concat(what, " stores heights as ", file.stored_as,
+                 file.stored_as == "half" ? " (11 significant bits: about 10% slope error at 4K)" : " (256 levels)",
+                 ", too coarse to differentiate well; use a 16-bit or float height map"));
     if (channel >= int(heights->channel_count()))
       throw Error(ExitCode::InvalidInput, concat(what, " has ", heights->channel_count(), " channel(s); ",
-                                              e.spelled("channel"), " names none of them"));
+                                                 e.spelled("channel"), " names none of them"));
     require_finite(*heights, channel, what, "a height map must be finite");
     r = run_heights(ctx, plan, *heights, channel);
     // as the job names it: headers do not depend on where the job is checked out
@@ -695,7 +697,7 @@ Baker bump_baker() {
     require_export_bits(e);
     if (e.has("export") && e.text("map") != "normal" && e.text("map") != "object_normal")
       throw e.key_error("export", concat("exports normal maps only; map = \"", e.text("map"),
-                                      "\" holds values outside [0, 1] (keep them in the EXR)"));
+                                         "\" holds values outside [0, 1] (keep them in the EXR)"));
   };
   Baker b;
   b.schema = schema;

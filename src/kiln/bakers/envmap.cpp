@@ -133,8 +133,8 @@ ConversionPlan plan_conversion(const gpu::DeviceProfile& device, const EnvLayout
     throw Error(
         ExitCode::Unsupported,
         concat("a ", from.width, "x", from.height, "x", channels, " input (", human_bytes(double(input_bytes)),
-            ") exceeds what this device reads in one pass: ", shader::ENVMAP_INPUT_BINDINGS, " texel buffers of ",
-            human_bytes(double(per_binding * element_bytes)), "; split or downsample it first"));
+               ") exceeds what this device reads in one pass: ", shader::ENVMAP_INPUT_BINDINGS, " texel buffers of ",
+               human_bytes(double(per_binding * element_bytes)), "; split or downsample it first"));
   p.params = p.buffers.add("envmap parameters", sizeof(shader::EnvmapParams), gpu::Memory::Upload);
   if (p.import) {
     const std::uint64_t a = device.host_import_alignment;
@@ -259,7 +259,7 @@ EnvLayout cube_of_size(CubeLayout layout, int w, int h, const std::string& what)
   if (!fits || n < 1) {
     static const char* shapes[] = {"N x 6N (six faces stacked)", "4N x 3N", "3N x 4N", "6N x N", "N x 6N"};
     bad_input(what, concat("is ", w, "x", h, ", which is no ", layout_name(layout), " cube of square faces (a ",
-                        layout_name(layout), " cube is ", shapes[static_cast<int>(layout)], ")"));
+                           layout_name(layout), " cube is ", shapes[static_cast<int>(layout)], ")"));
   }
   return cube_layout(layout, n);
 }
@@ -282,8 +282,8 @@ bool allow_aspect(const job::Entry& e) { return e.has("allow_aspect") && e.flag(
 EnvLayout latlong_checked(const job::Entry& e, int w, int h, bool openexr, const std::string& what) {
   if (w != 2 * h && !allow_aspect(e))
     bad_input(what, concat("is ", w, "x", h,
-                        ", not 2:1 as a lat-long map is; set allow_aspect = true to read it anyway "
-                        "(its rows still span pole to pole and its columns a full turn)"));
+                           ", not 2:1 as a lat-long map is; set allow_aspect = true to read it anyway "
+                           "(its rows still span pole to pole and its columns a full turn)"));
   if (w < 2 || h < 2) bad_input(what, concat("is ", w, "x", h, ": a lat-long map needs at least 2x2 texels"));
   return latlong_layout(w, h, openexr);
 }
@@ -310,16 +310,17 @@ EnvLayout input_layout(const job::Entry& e, int w, int h, const std::string& env
     else if (w == h)
       from = "sphere";
     else
-      bad_input(what, concat("is ", w, "x", h,
-                          ", which is no environment map shape: lat-long 2:1, hcross 4:3, vcross "
-                          "3:4, strip 6:1, openexr cube 1:6, sphere map 1:1; set from (and allow_aspect = true for a "
-                          "lat-long of another aspect)"));
+      bad_input(what,
+                concat("is ", w, "x", h,
+                       ", which is no environment map shape: lat-long 2:1, hcross 4:3, vcross "
+                       "3:4, strip 6:1, openexr cube 1:6, sphere map 1:1; set from (and allow_aspect = true for a "
+                       "lat-long of another aspect)"));
   }
   if (from == "latlong") {
     if (envmap == "latlong" && !openexr)
       log.warn(concat(what,
-                   " says it is an OpenEXR lat-long map (envmap = latlong) but is read with convention = \"gl\"; "
-                   "set convention = \"openexr\" to read it as OpenEXR does"));
+                      " says it is an OpenEXR lat-long map (envmap = latlong) but is read with convention = \"gl\"; "
+                      "set convention = \"openexr\" to read it as OpenEXR does"));
     return latlong_checked(e, w, h, openexr, what);
   }
   if (from == "sphere") {
@@ -330,8 +331,8 @@ EnvLayout input_layout(const job::Entry& e, int w, int h, const std::string& env
   if (envmap == "cube") return cube_of_size(CubeLayout::OpenExr, w, h, what);
   if (auto l = cube_by_aspect(w, h)) return cube_of_size(*l, w, h, what);
   bad_input(what, concat("is ", w, "x", h,
-                      ", which is no cube layout: hcross 4:3, vcross 3:4, strip 6:1, openexr 1:6 "
-                      "(or six files through {face} in the path)"));
+                         ", which is no cube layout: hcross 4:3, vcross 3:4, strip 6:1, openexr 1:6 "
+                         "(or six files through {face} in the path)"));
 }
 
 // ---- The output: what `to`, `layout` and `size` ask for.
@@ -390,7 +391,7 @@ io::Image read_faces(const std::vector<std::filesystem::path>& files) {
     } else if (face.width != stack.width || face.channels.size() != stack.channels.size()) {
       bad_input(files[f].string(),
                 concat("is ", face.width, "x", face.height, " with ", face.channels.size(), " channel(s); ",
-                    files[0].string(), " is ", stack.width, "x", stack.width, " with ", stack.channels.size()));
+                       files[0].string(), " is ", stack.width, "x", stack.width, " with ", stack.channels.size()));
     }
     std::memcpy(stack.pixels.data() + f * face.pixels.size(), face.pixels.data(), face.pixels.size() * sizeof(float));
   }
@@ -405,7 +406,8 @@ EnvLayout environment_layout(const job::Entry& e, const InputInfo& input, const 
     return input.producer->kind == "envmap" ? produced_layout(*input.producer, w, h)
                                             : input_layout(e, w, h, "", false, input.what, log);
   const bool stacked = input.files.size() == 6;
-  if (stacked && w * 6 != h) bad_input(input.files[0].string(), concat("is ", w, "x", h / 6, ": cube faces are square"));
+  if (stacked && w * 6 != h)
+    bad_input(input.files[0].string(), concat("is ", w, "x", h / 6, ": cube faces are square"));
   return input_layout(e, w, h, input.envmap, stacked, input.what, log);
 }
 
@@ -493,14 +495,14 @@ TaskResult run_envmap(gpu::Context& ctx, const job::Entry& e, const BakePlan& ba
   const EnvLayout &from = plan.from, &to = plan.to;
   TaskResult result;
   result.gpu_ms = r.gpu_ms;
-  result.header = {
-      {"kiln:axes", axes_of(to.mapping)},
-      {"kiln:envmap", to.describe()},
-      {"kiln:channels",
-       concat(joined(src.image().channels), ": the input's channels resampled, values as given (never clamped)")},
-      {"kiln:source", concat(from.describe(), " from ", e.text("input"), "; ", r.taps_per_axis, "x", r.taps_per_axis,
-                          " taps per texel, solid-angle weighted; rotate ", format_double(plan.options.rotate_degrees),
-                          " degrees", plan.options.mirror ? ", mirrored" : "")}};
+  result.header = {{"kiln:axes", axes_of(to.mapping)},
+                   {"kiln:envmap", to.describe()},
+                   {"kiln:channels", concat(joined(src.image().channels),
+                                            ": the input's channels resampled, values as given (never clamped)")},
+                   {"kiln:source",
+                    concat(from.describe(), " from ", e.text("input"), "; ", r.taps_per_axis, "x", r.taps_per_axis,
+                           " taps per texel, solid-angle weighted; rotate ", format_double(plan.options.rotate_degrees),
+                           " degrees", plan.options.mirror ? ", mirrored" : "")}};
   if (to.mapping == EnvMapping::CubeOpenExr) result.envmap = "cube";
   if (to.mapping == EnvMapping::LatLongOpenExr) result.envmap = "latlong";
   if (e.has("export")) result.export_image = io::display_image(r.image, {});  // clamped, sRGB
@@ -604,16 +606,17 @@ Baker envmap_baker() {
       const long long k = std::lround(std::sqrt(double(n)));
       if (k * k != n)
         throw e.key_error("samples", concat("must be a square, K x K taps per texel (got ", n, "; ",
-                                         (k - 1) * (k - 1) > 0 ? concat((k - 1) * (k - 1), ", ") : "", k * k, " and ",
-                                         (k + 1) * (k + 1), " are near)"));
+                                            (k - 1) * (k - 1) > 0 ? concat((k - 1) * (k - 1), ", ") : "", k * k,
+                                            " and ", (k + 1) * (k + 1), " are near)"));
     }
     const std::string& to = e.text("to");
-    if (e.has("layout") && to != "cube") throw e.key_error("layout", concat("lays out cube faces, but to = \"", to, "\""));
+    if (e.has("layout") && to != "cube")
+      throw e.key_error("layout", concat("lays out cube faces, but to = \"", to, "\""));
     const bool face_files = e.has("output") && job::holds(e.text("output"), job::kFacePlaceholder);
     if (face_files && (to != "cube" || output_cube_layout(e) != CubeLayout::Faces))
-      throw e.key_error("output",
-                        concat("holds {face}, which only layout = \"faces\" fills (to = \"", to, "\"",
-                            to == "cube" ? concat(", layout = \"", layout_name(output_cube_layout(e)), "\"") : "", ")"));
+      throw e.key_error(
+          "output", concat("holds {face}, which only layout = \"faces\" fills (to = \"", to, "\"",
+                           to == "cube" ? concat(", layout = \"", layout_name(output_cube_layout(e)), "\"") : "", ")"));
     if (e.has("output") && to == "cube" && output_cube_layout(e) == CubeLayout::Faces && !face_files)
       throw e.key_error("output",
                         "needs {face} in its path for layout = \"faces\": one file per face (px nx py ny pz nz)");
@@ -621,11 +624,11 @@ Baker envmap_baker() {
       const auto& s = e.numbers("size");
       if ((to == "cube" || to == "sphere") && s[0] != s[1])
         throw e.key_error("size", concat("must be square for to = \"", to, "\" (got ", s[0], "x", s[1],
-                                      "): ", to == "cube" ? "cube faces are square" : "a sphere map is square"));
+                                         "): ", to == "cube" ? "cube faces are square" : "a sphere map is square"));
       if (to == "latlong" && s[0] != s[1] && s[0] != 2 * s[1] && !e.flag("allow_aspect"))
         throw e.key_error("size", concat("is ", s[0], "x", s[1],
-                                      ", not 2:1 as a lat-long map is; give its width alone, or "
-                                      "set allow_aspect = true"));
+                                         ", not 2:1 as a lat-long map is; give its width alone, or "
+                                         "set allow_aspect = true"));
       if (to == "latlong" && (s[0] < 2 || (s[0] != s[1] && s[1] < 2)))
         throw e.key_error("size", "must be at least 2x2 for a lat-long map");
     }

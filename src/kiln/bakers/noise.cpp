@@ -128,8 +128,8 @@ std::vector<shader::NoiseOctave> prepare_octaves(const NoiseSettings& s) {
     if (cells_x > kMaxCellsAcross || cells_y > kMaxCellsAcross)
       throw Error(ExitCode::Unsupported,
                   concat("noise octave ", k, " spans ", format_double(double(std::max(cells_x, cells_y))),
-                      " lattice cells across the texture; float32 indexes at most 2^23 (lower frequency, "
-                      "lacunarity or octaves)"));
+                         " lattice cells across the texture; float32 indexes at most 2^23 (lower frequency, "
+                         "lacunarity or octaves)"));
     const long double px = s.tileable ? std::round(cells_x) : 256.0L;
     const long double py = s.tileable ? std::round(cells_y) : 256.0L;
     const auto off = octave_offset(k);
@@ -221,16 +221,16 @@ void validate_noise(const job::Entry& e) {
     const double cells[2] = {double(s.frequency_x * scale), double(s.frequency_y * scale)};
     for (double c : cells) {
       if (c > kMaxCellsAcross)
-        throw Error(
-            ExitCode::Unsupported,
-            e.key_error("octaves", concat("reaches ", format_double(c), " lattice cells across the texture at octave ", k,
+        throw Error(ExitCode::Unsupported,
+                    e.key_error("octaves",
+                                concat("reaches ", format_double(c), " lattice cells across the texture at octave ", k,
                                        "; float32 indexes at most 2^23 cells (8388608): lower frequency, "
                                        "lacunarity or octaves"))
-                .what());
+                        .what());
       if (s.tileable && std::fabs(c - std::round(c)) > 1e-9 * c)
-        throw e.key_error(
-            "tileable", concat("needs an integer period at every octave, but octave ", k, " has ", format_double(c),
-                            " cells across (frequency x lacunarity^", k, "); use an integer frequency and lacunarity"));
+        throw e.key_error("tileable", concat("needs an integer period at every octave, but octave ", k, " has ",
+                                             format_double(c), " cells across (frequency x lacunarity^", k,
+                                             "); use an integer frequency and lacunarity"));
       if (s.tileable && std::round(c) < 1)
         throw e.key_error("tileable", concat("needs at least one lattice cell across at octave ", k));
     }

@@ -241,9 +241,9 @@ RenderPlan plan_render(const gpu::DeviceProfile& device, const PreviewScene& sce
   if (samples > preview_sample_limit(device))
     throw Error(ExitCode::Unsupported,
                 concat("a ", scene.width, "x", scene.height, " preview at ", k * k, " samples per pixel is ", samples,
-                    " samples; this device takes at most ", preview_sample_limit(device), " (one ",
-                    human_bytes(double(device.limits.max_storage_buffer_range)),
-                    " buffer of 16 bytes each): lower size or samples"));
+                       " samples; this device takes at most ", preview_sample_limit(device), " (one ",
+                       human_bytes(double(device.limits.max_storage_buffer_range)),
+                       " buffer of 16 bytes each): lower size or samples"));
   RenderPlan p;
   p.scene = scene;
   p.environment = environment;
@@ -476,9 +476,9 @@ BumpTexels bump_texels(const job::Entry& e, const BakeInputs& in, bool exact) {
   }
   if (m.channel_count() < 2)
     throw Error(ExitCode::InvalidInput, concat(map.what,
-                                            ": a derivative map has two channels, dD/du and dD/dv (a kind = "
-                                            "\"bump\" entry's output); this one has ",
-                                            m.channel_count()));
+                                               ": a derivative map has two channels, dD/du and dD/dv (a kind = "
+                                               "\"bump\" entry's output); this one has ",
+                                               m.channel_count()));
   require_finite(m, -1, map.what, "a derivative map must be finite");
   BumpTexels t;
   t.width = m.width;
@@ -492,11 +492,11 @@ BumpTexels bump_texels(const job::Entry& e, const BakeInputs& in, bool exact) {
     height_what = hi.what;
     if (h->width != m.width || h->height != m.height)
       throw Error(ExitCode::InvalidInput,
-                  concat(hi.what, " is ", h->width, "x", h->height, " but the derivative map ", map.what, " is ", m.width,
-                      "x", m.height, ": exact normals need D and its derivatives at the same texels"));
+                  concat(hi.what, " is ", h->width, "x", h->height, " but the derivative map ", map.what, " is ",
+                         m.width, "x", m.height, ": exact normals need D and its derivatives at the same texels"));
     if (e.integer("channel") >= static_cast<long long>(h->channel_count()))
-      throw e.key_error("channel",
-                        concat("is ", e.integer("channel"), " but ", hi.what, " has ", h->channel_count(), " channel(s)"));
+      throw e.key_error(
+          "channel", concat("is ", e.integer("channel"), " but ", hi.what, " has ", h->channel_count(), " channel(s)"));
     require_finite(*h, int(e.integer("channel")), hi.what, "a height map must be finite");
   }
   const double scale = e.number("height_scale"), mid = e.number("mid_level");
@@ -526,9 +526,10 @@ std::string material_text(const PreviewScene& s) {
     case PreviewMaterial::Diffuse:
       return concat("diffuse, albedo ", vec_text(s.tint), ", irradiance by order-2 spherical harmonics");
     default:
-      return concat("glass, ior ", format_double(s.ior), ", ", s.schlick ? "Schlick's" : "exact", " Fresnel, ",
-                 s.thickness == GlassThickness::Thin ? "thin shell" : "way out marched through the first pass's depths",
-                 ", transmittance ", vec_text(s.tint));
+      return concat(
+          "glass, ior ", format_double(s.ior), ", ", s.schlick ? "Schlick's" : "exact", " Fresnel, ",
+          s.thickness == GlassThickness::Thin ? "thin shell" : "way out marched through the first pass's depths",
+          ", transmittance ", vec_text(s.tint));
   }
 }
 
@@ -604,15 +605,16 @@ TaskResult run_preview(gpu::Context& ctx, const job::Entry& e, const BakePlan& b
   result.header = {
       {"kiln:axes", "the camera's view: row 0 at the top; world frame +y up (the GL cube frame)"},
       {"kiln:scene",
-       concat(object_text(scene.object), "; ", material_text(scene),
+       concat(
+           object_text(scene.object), "; ", material_text(scene),
            bump ? concat("; bump ", e.text("bump"), " by ", method, ", scale ", format_double(scene.bump_scale)) : "")},
       {"kiln:camera",
        concat(cam.orthographic ? concat("orthographic, height ", format_double(cam.ortho_height))
-                            : concat("perspective, vertical fov ", format_double(cam.fov_degrees), " degrees"),
-           ", eye ", vec_text(cam.eye), ", target ", vec_text(cam.target), ", up ", vec_text(cam.up), ", ",
-           scene.samples_per_axis * scene.samples_per_axis, " samples per pixel")},
+                               : concat("perspective, vertical fov ", format_double(cam.fov_degrees), " degrees"),
+              ", eye ", vec_text(cam.eye), ", target ", vec_text(cam.target), ", up ", vec_text(cam.up), ", ",
+              scene.samples_per_axis * scene.samples_per_axis, " samples per pixel")},
       {"kiln:environment", concat(render_plan.environment.describe(), " from ", e.text("input"), ", rotated ",
-                               format_double(scene.env_rotate_degrees), " degrees")},
+                                  format_double(scene.env_rotate_degrees), " degrees")},
       {"kiln:channels", e.flag("aovs") ? "R G B (linear radiance), A (coverage), N.X N.Y N.Z (shading normal, world), "
                                          "Z (distance along the ray, world units), F (Fresnel reflectance), U V"
                                        : "R G B (linear radiance), A (coverage)"}};
@@ -842,15 +844,16 @@ Baker preview_baker() {
     const long long n = e.integer("samples"), k = std::lround(std::sqrt(double(n)));
     if (k * k != n) throw e.key_error("samples", concat("must be a square, K x K samples per pixel (got ", n, ")"));
     if (e.text("bump_method") != "blinn" && !e.has("bump"))
-      throw e.key_error("bump_method",
-                        concat("is \"", e.text("bump_method"), "\", but there is no bump = \"...\" (a derivative map)"));
+      throw e.key_error("bump_method", concat("is \"", e.text("bump_method"),
+                                              "\", but there is no bump = \"...\" (a derivative map)"));
     if (e.text("bump_method") != "blinn" && !e.has("height"))
       throw e.key_error("bump_method", concat("\"", e.text("bump_method"),
-                                           "\" needs height = \"...\": exact normals need D "
-                                           "itself (its D n_u, D n_v terms), not only its derivatives"));
+                                              "\" needs height = \"...\": exact normals need D "
+                                              "itself (its D n_u, D n_v terms), not only its derivatives"));
     for (const char* key : {"camera", "target", "up"})
       if (e.has(key) && e.numbers(key).size() != 3)
-        throw e.key_error(key, concat("is a point or direction: three numbers x,y,z (got ", e.numbers(key).size(), ")"));
+        throw e.key_error(key,
+                          concat("is a point or direction: three numbers x,y,z (got ", e.numbers(key).size(), ")"));
     if (e.has("height") && !e.has("bump"))
       throw e.key_error("height", "needs bump = \"...\" too: the derivative map of the same D");
   };

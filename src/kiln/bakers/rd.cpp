@@ -144,13 +144,13 @@ std::vector<float> initial_state(const job::Entry& e, RdSettings& s, const BakeI
   if (image) {
     const std::size_t need = s.model == RdModel::Linear ? 1 : 2;
     if (image->width != W || image->height != H)
-      throw Error(ExitCode::InvalidInput, concat(what, " is ", image->width, "x", image->height, ", but the grid is ", W,
-                                              "x", H, " (set size to match, or leave it out)"));
+      throw Error(ExitCode::InvalidInput, concat(what, " is ", image->width, "x", image->height, ", but the grid is ",
+                                                 W, "x", H, " (set size to match, or leave it out)"));
     if (image->channel_count() < need)
       throw Error(ExitCode::InvalidInput,
                   concat(what, " has ", image->channel_count(), " channel(s); ",
-                      s.model == RdModel::Linear ? "the linear model needs C" : "its model needs U and V",
-                      " (one channel per morphogen)"));
+                         s.model == RdModel::Linear ? "the linear model needs C" : "its model needs U and V",
+                         " (one channel per morphogen)"));
     require_finite(*image, -1, what, "an initial state must be finite");
     const std::size_t nc = image->channel_count();
     for (int y = 0; y < H; ++y)
@@ -264,25 +264,26 @@ std::vector<std::pair<std::string, std::string>> frame_header(const job::Entry& 
                                                               std::int64_t step) {
   const std::string params =
       s.model == RdModel::Linear ? concat("linear: dC/dt = a^2 lap C - b C + R, a^2 = ", format_double(s.diffusion),
-                                       ", b = ", format_double(s.decay), ", R = ", format_double(s.source))
+                                          ", b = ", format_double(s.decay), ", R = ", format_double(s.source))
       : s.model == RdModel::Turing
-          ? concat("turing (Turk 1991): U' = Du lap U + s (alpha - U V), V' = Dv lap V + s (U V - V - beta), V >= 0, Du "
+          ? concat(
+                "turing (Turk 1991): U' = Du lap U + s (alpha - U V), V' = Dv lap V + s (U V - V - beta), V >= 0, Du "
                 "= ",
                 format_double(s.du), ", Dv = ", format_double(s.dv), ", s = ", format_double(s.scale),
                 ", alpha = ", format_double(s.alpha), ", beta = ", format_double(s.beta), " +- ",
                 format_double(s.beta_noise), " (seed ", e.integer("seed"), ")")
           : concat("gray-scott: U' = Du lap U - U V^2 + F (1 - U), V' = Dv lap V + U V^2 - (F + k) V, Du = ",
-                format_double(s.du), ", Dv = ", format_double(s.dv), ", F = ", format_double(s.feed),
-                ", k = ", format_double(s.kill));
+                   format_double(s.du), ", Dv = ", format_double(s.dv), ", F = ", format_double(s.feed),
+                   ", k = ", format_double(s.kill));
   return {{"kiln:model", params},
-          {"kiln:grid", concat(s.width, "x", s.height, ", h = ", format_double(s.spacing), ", ", e.text("boundary"), ", ",
-                            e.text("stencil"), " Laplacian")},
+          {"kiln:grid", concat(s.width, "x", s.height, ", h = ", format_double(s.spacing), ", ", e.text("boundary"),
+                               ", ", e.text("stencil"), " Laplacian")},
           {"kiln:solver",
            s.split ? concat("Strang splitting, dt = ", format_double(s.dt), ": reaction dt/2 (",
-                         s.model == RdModel::Linear ? "exact" : "RK4", "), exact diffusion dt ",
-                         "(discrete-Gaussian convolution), reaction dt/2")
+                            s.model == RdModel::Linear ? "exact" : "RK4", "), exact diffusion dt ",
+                            "(discrete-Gaussian convolution), reaction dt/2")
                    : concat("explicit Euler, dt = ", format_double(s.dt), " in ", s.substeps, " substep(s); limit ",
-                         format_double(rd_stability_limit(s)), " = ", rd_limit_formula(s))},
+                            format_double(rd_stability_limit(s)), " = ", rd_limit_formula(s))},
           {"kiln:step", concat(step)},
           {"kiln:time", format_double(double(step) * s.dt)},
           {"kiln:channels", s.model == RdModel::Linear ? "C: the morphogen's concentration, raw"
@@ -300,9 +301,10 @@ std::pair<std::vector<float>, std::vector<float>> tensor_map(const job::Entry& e
   io::Image file;
   const auto [image, what, from_file] = input_image(e, "anisotropy_map", in, file);
   if (image->width != s.width || image->height != s.height || image->channel_count() < 2)
-    throw Error(ExitCode::InvalidInput,
-                concat(what, " (", e.spelled("anisotropy_map"), ") is ", image->width, "x", image->height, " with ",
-                    image->channel_count(), " channel(s); it needs ", s.width, "x", s.height, " with angle and ratio"));
+    throw Error(
+        ExitCode::InvalidInput,
+        concat(what, " (", e.spelled("anisotropy_map"), ") is ", image->width, "x", image->height, " with ",
+               image->channel_count(), " channel(s); it needs ", s.width, "x", s.height, " with angle and ratio"));
   require_finite(*image, -1, what, "an anisotropy map must be finite");
   std::vector<float> angles(std::size_t(s.width) * s.height), ratios(angles.size());
   const std::size_t nc = image->channel_count();
@@ -311,7 +313,7 @@ std::pair<std::vector<float>, std::vector<float>> tensor_map(const job::Entry& e
     ratios[k] = image->pixels[k * nc + 1];
     if (!(ratios[k] > 0))
       throw Error(ExitCode::InvalidInput, concat(what, ": texel (", k % s.width, ", ", k / s.width, ") has ratio ",
-                                              ratios[k], "; a ratio is positive"));
+                                                 ratios[k], "; a ratio is positive"));
   }
   return {std::move(angles), std::move(ratios)};
 }
@@ -326,7 +328,7 @@ CoefficientMap coefficient_map(const job::Entry& e, const char* key, const RdSet
   const auto [image, what, from_file] = input_image(e, key, in, file);
   if (image->width != s.width || image->height != s.height)
     throw Error(ExitCode::InvalidInput, concat(what, " (", e.spelled(key), ") is ", image->width, "x", image->height,
-                                            ", but the grid is ", s.width, "x", s.height));
+                                               ", but the grid is ", s.width, "x", s.height));
   require_finite(*image, 0, what, "a coefficient map must be finite");
   CoefficientMap map;
   map.values.resize(std::size_t(s.width) * s.height);
@@ -334,8 +336,8 @@ CoefficientMap coefficient_map(const job::Entry& e, const char* key, const RdSet
   for (std::size_t k = 0; k < map.values.size(); ++k) {
     const float v = image->pixels[k * nc];
     if (v < 0)
-      throw Error(ExitCode::InvalidInput, concat(what, " (", e.spelled(key), "): texel (", k % s.width, ", ", k / s.width,
-                                              ") is ", v, "; a coefficient map is non-negative"));
+      throw Error(ExitCode::InvalidInput, concat(what, " (", e.spelled(key), "): texel (", k % s.width, ", ",
+                                                 k / s.width, ") is ", v, "; a coefficient map is non-negative"));
     map.values[k] = v;
     map.max = std::max(map.max, double(v));
   }
@@ -489,8 +491,8 @@ TaskResult run_rd(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked,
       s.substeps = std::max(1, int(std::ceil(s.dt / limit * (1 - 1e-12))));
     if (!s.split && s.dt / s.substeps > limit * (1 + 1e-12))
       throw e.key_error("dt", concat("= ", format_double(s.dt), " is past the explicit Euler stability limit ",
-                                  format_double(limit), " for the largest coefficients of the maps; use dt <= ",
-                                  format_double(limit), " or substeps = \"auto\""));
+                                     format_double(limit), " for the largest coefficients of the maps; use dt <= ",
+                                     format_double(limit), " or substeps = \"auto\""));
   }
   const bool anisotropic = s.anisotropic() || e.has("anisotropy_map");
   std::optional<gpu::Kernel<shader::RdPush>> euler;
@@ -598,14 +600,15 @@ TaskResult run_rd(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked,
     result.gpu_ms += rec.submit_and_wait();
     const std::int32_t bad = *static_cast<std::int32_t*>(status.data());
     if (bad != INT_MAX)
-      throw Error(ExitCode::InvalidInput,
-                  concat("bake.", e.name, ": the run blew up at step ", bad, " (t = ", format_double(double(bad) * s.dt),
-                      "): a value became NaN or infinite or left [", format_double(bounds.lo), ", ",
-                      format_double(bounds.hi), "]; dt = ", format_double(s.dt), " against the explicit limit ",
-                      format_double(rd_stability_limit(s)), " (nonlinear reactions tighten it)",
-                      frames && !frame_steps.empty() && *frame_steps.begin() <= done
-                          ? concat("; the frames up to step ", done, " were written and are complete")
-                          : ""));
+      throw Error(
+          ExitCode::InvalidInput,
+          concat("bake.", e.name, ": the run blew up at step ", bad, " (t = ", format_double(double(bad) * s.dt),
+                 "): a value became NaN or infinite or left [", format_double(bounds.lo), ", ",
+                 format_double(bounds.hi), "]; dt = ", format_double(s.dt), " against the explicit limit ",
+                 format_double(rd_stability_limit(s)), " (nonlinear reactions tighten it)",
+                 frames && !frame_steps.empty() && *frame_steps.begin() <= done
+                     ? concat("; the frames up to step ", done, " were written and are complete")
+                     : ""));
     done += chunk;
     if (frames && frame_steps.count(done) && done < s.steps) emit(done);
   }
@@ -613,8 +616,8 @@ TaskResult run_rd(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked,
   if (e.has("export")) result.export_image = export_of(result.image);
   result.header = frame_header(e, s, s.steps);
   log.verbose(concat("bake.", e.name, ": ", s.steps, " steps of ", s.substeps, " substep(s), ",
-                  format_double(double(s.width) * s.height * double(s.steps * s.substeps) / (result.gpu_ms * 1e3)),
-                  " Mcell-steps/s on the device"));
+                     format_double(double(s.width) * s.height * double(s.steps * s.substeps) / (result.gpu_ms * 1e3)),
+                     " Mcell-steps/s on the device"));
   return result;
 }
 
@@ -731,9 +734,9 @@ Baker rd_baker() {
        .choices = {"periodic", "neumann"}},
       {.name = "stencil",
        .type = ValueType::Enum,
-       .help =
-           "Laplacian: 5-point ([0 1 0; 1 -4 1; 0 1 0] / h^2) or 9-point isotropic ([1 4 1; 4 -20 4; 1 4 1] / 6h^2, 1.5x the stable "
-           "step)",
+       .help = "Laplacian: 5-point ([0 1 0; 1 -4 1; 0 1 0] / h^2) or 9-point isotropic ([1 4 1; 4 -20 4; 1 4 1] / "
+               "6h^2, 1.5x the stable "
+               "step)",
        .default_text = "5-point",
        .choices = {"5-point", "9-point"}},
       {.name = "steps",
@@ -913,9 +916,9 @@ Baker rd_baker() {
       throw e.key_error("anisotropy", concat("ratio must lie in (0, 1e6] (got ", format_double(s.tensor_ratio), ")"));
     if (s.anisotropic() && (s.nine_point || s.split))
       throw e.key_error("anisotropy", concat("needs the standard anisotropic stencil: ",
-                                          s.split ? "solver = \"gaussian\" is exact for isotropic diffusion only"
-                                                  : "stencil = \"9-point\" is isotropic",
-                                          "; use stencil = \"5-point\" and solver = \"euler\""));
+                                             s.split ? "solver = \"gaussian\" is exact for isotropic diffusion only"
+                                                     : "stencil = \"9-point\" is isotropic",
+                                             "; use stencil = \"5-point\" and solver = \"euler\""));
     if (s.split && s.nine_point)
       throw e.key_error(
           "stencil",
@@ -925,9 +928,9 @@ Baker rd_baker() {
     const bool mapped = e.has("anisotropy_map") || e.has("diffusion_map") || e.has("feed_map") || e.has("kill_map");
     if (!s.split && !mapped && s.dt / s.substeps > limit * (1 + 1e-12))
       throw e.key_error("dt", concat("= ", format_double(s.dt), " is past the explicit Euler stability limit ",
-                                  format_double(limit), " = ", rd_limit_formula(s), " for this model and stencil",
-                                  s.substeps > 1 ? concat(" (in ", s.substeps, " substeps)") : "", "; use dt <= ",
-                                  format_double(limit), ", substeps = \"auto\" or solver = \"gaussian\""));
+                                     format_double(limit), " = ", rd_limit_formula(s), " for this model and stencil",
+                                     s.substeps > 1 ? concat(" (in ", s.substeps, " substeps)") : "", "; use dt <= ",
+                                     format_double(limit), ", substeps = \"auto\" or solver = \"gaussian\""));
     const bool frames = e.has("output") && job::holds(e.text("output"), job::kFramePlaceholder);
     require_export_bits(e);
     if (e.has("export") && job::holds(e.text("export"), job::kFramePlaceholder) && !frames)

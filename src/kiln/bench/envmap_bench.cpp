@@ -154,7 +154,7 @@ std::vector<BenchRow> bench_envmap(Session& session, const BenchOptions& options
     BenchRow theirs{workload, "exrenvmap -c (5x5 tent, half; openexr convention), end to end"};
     if (have_exrenvmap) {
       const std::string cmd = concat("exrenvmap -li -c -w ", n, " ", in_file.string(), " ",
-                                  (dir / "exrenvmap.exr").string(), " > /dev/null 2>&1");
+                                     (dir / "exrenvmap.exr").string(), " > /dev/null 2>&1");
       std::vector<double> t;
       for (int r = 0; r < std::min(options.repeats, 2); ++r)
         t.push_back(time_ms([&] {

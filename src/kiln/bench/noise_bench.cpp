@@ -122,7 +122,8 @@ std::vector<BenchRow> bench_noise(Session& session, const BenchOptions& options)
   // C: what a warm `kiln noise --size 256 -o x.exr` does, in process: open the device, compile
   // the pipeline (from Mesa's shader cache once warm), bake, write the EXR.
   {
-    const std::filesystem::path out = std::filesystem::temp_directory_path() / concat("kiln-bench-", ::getpid(), ".exr");
+    const std::filesystem::path out =
+        std::filesystem::temp_directory_path() / concat("kiln-bench-", ::getpid(), ".exr");
     job::Job job = oneshot_job("noise", {{"size", "256"}}, out);
     std::vector<double> walls;
     for (int r = 0; r < options.repeats + 1; ++r) {

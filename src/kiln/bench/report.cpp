@@ -32,7 +32,7 @@ void parallel_rows(int height, const std::function<void(int)>& row) {
 
 std::string bench_table(const std::vector<BenchRow>& rows, const std::string& metric) {
   std::string s = concat("| workload | implementation | device ms | wall ms | Msamples/s | ", metric, " |\n",
-                      "|---|---|---:|---:|---:|---:|\n");
+                         "|---|---|---:|---:|---:|---:|\n");
   char buf[512], device[32], error[96];
   for (const auto& r : rows) {
     std::snprintf(device, sizeof device, r.gpu_ms < 0 ? "-" : "%.1f", r.gpu_ms);
@@ -47,11 +47,11 @@ std::string bench_table(const std::vector<BenchRow>& rows, const std::string& me
 }
 
 std::string bench_csv(const std::vector<BenchRow>& rows, const std::string& metric) {
-  std::string s =
-      concat("workload,implementation,gpu_ms,wall_ms,msamples_per_s,", metric == "max error" ? "max_error" : metric, "\n");
+  std::string s = concat("workload,implementation,gpu_ms,wall_ms,msamples_per_s,",
+                         metric == "max error" ? "max_error" : metric, "\n");
   for (const auto& r : rows)
-    s += concat("\"", r.workload, "\",\"", r.implementation, "\",", r.gpu_ms, ",", r.wall_ms, ",", r.msamples_per_s, ",",
-             r.max_error, "\n");
+    s += concat("\"", r.workload, "\",\"", r.implementation, "\",", r.gpu_ms, ",", r.wall_ms, ",", r.msamples_per_s,
+                ",", r.max_error, "\n");
   return s;
 }
 
@@ -70,18 +70,18 @@ std::string bench_svg(const std::vector<BenchRow>& rows, const std::string& titl
   const double le0 = -9, le1 = -4;
   auto X = [&](double ms) { return L + (std::log10(ms) - lt0) / (lt1 - lt0) * (W - L - R); };
   auto Y = [&](double e) { return T + (le1 - std::log10(std::max(e, 1e-9))) / (le1 - le0) * (H - T - B); };
-  std::string s =
-      concat("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"", W, "\" height=\"", H,
-          "\" font-family=\"sans-serif\" font-size=\"11\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n");
+  std::string s = concat(
+      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"", W, "\" height=\"", H,
+      "\" font-family=\"sans-serif\" font-size=\"11\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n");
   s += concat("<text x=\"", L, "\" y=\"18\" font-size=\"13\">", title, ": wall time against ", metric, "</text>\n");
   for (double lt = lt0; lt <= lt1; ++lt)
     s += concat("<line x1=\"", X(std::pow(10, lt)), "\" y1=\"", T, "\" x2=\"", X(std::pow(10, lt)), "\" y2=\"", H - B,
-             "\" stroke=\"#ddd\"/><text x=\"", X(std::pow(10, lt)), "\" y=\"", H - B + 14, "\" text-anchor=\"middle\">",
-             std::pow(10, lt), " ms</text>\n");
+                "\" stroke=\"#ddd\"/><text x=\"", X(std::pow(10, lt)), "\" y=\"", H - B + 14,
+                "\" text-anchor=\"middle\">", std::pow(10, lt), " ms</text>\n");
   for (double le = le0; le <= le1; ++le)
     s += concat("<line x1=\"", L, "\" y1=\"", Y(std::pow(10, le)), "\" x2=\"", W - R, "\" y2=\"", Y(std::pow(10, le)),
-             "\" stroke=\"#ddd\"/><text x=\"", L - 4, "\" y=\"", Y(std::pow(10, le)) + 4, "\" text-anchor=\"end\">1e",
-             le, "</text>\n");
+                "\" stroke=\"#ddd\"/><text x=\"", L - 4, "\" y=\"", Y(std::pow(10, le)) + 4,
+                "\" text-anchor=\"end\">1e", le, "</text>\n");
   s += concat("<text x=\"", (W + L) / 2, "\" y=\"", H - 20, "\" text-anchor=\"middle\">wall time (ms, log)</text>\n");
   int n = 0;
   for (const auto& r : timed) {
@@ -89,8 +89,8 @@ std::string bench_svg(const std::vector<BenchRow>& rows, const std::string& titl
     double x = X(r.wall_ms), y = comparable ? Y(r.max_error) : H - B;
     const char* colour = r.workload.rfind("A", 0) == 0 ? "#c0392b" : "#2471a3";
     s += concat("<circle cx=\"", x, "\" cy=\"", y, "\" r=\"4\" fill=\"", comparable ? colour : "none", "\" stroke=\"",
-             colour, "\"/><text x=\"", x + 6, "\" y=\"", y - 6 - 11 * (n++ % 2), "\">", r.workload.substr(0, 1), " ",
-             r.implementation, comparable ? "" : " (other noise)", "</text>\n");
+                colour, "\"/><text x=\"", x + 6, "\" y=\"", y - 6 - 11 * (n++ % 2), "\">", r.workload.substr(0, 1), " ",
+                r.implementation, comparable ? "" : " (other noise)", "</text>\n");
   }
   return s + "</svg>\n";
 }

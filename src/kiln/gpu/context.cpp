@@ -16,21 +16,31 @@ namespace kiln::gpu {
 const char* vk_result_name(VkResult r) {
   switch (r) {
 #define KILN_CASE(x) \
-  case x: return #x;
-    KILN_CASE(VK_SUCCESS)
-    KILN_CASE(VK_NOT_READY)
-    KILN_CASE(VK_TIMEOUT) KILN_CASE(VK_INCOMPLETE) KILN_CASE(VK_ERROR_OUT_OF_HOST_MEMORY)
-        KILN_CASE(VK_ERROR_OUT_OF_DEVICE_MEMORY) KILN_CASE(VK_ERROR_INITIALIZATION_FAILED)
-            KILN_CASE(VK_ERROR_DEVICE_LOST) KILN_CASE(VK_ERROR_MEMORY_MAP_FAILED) KILN_CASE(VK_ERROR_LAYER_NOT_PRESENT)
-                KILN_CASE(VK_ERROR_EXTENSION_NOT_PRESENT) KILN_CASE(VK_ERROR_FEATURE_NOT_PRESENT)
-                    KILN_CASE(VK_ERROR_INCOMPATIBLE_DRIVER) KILN_CASE(VK_ERROR_TOO_MANY_OBJECTS)
-                        KILN_CASE(VK_ERROR_FORMAT_NOT_SUPPORTED) KILN_CASE(VK_ERROR_FRAGMENTED_POOL)
-                            KILN_CASE(VK_ERROR_UNKNOWN) KILN_CASE(VK_ERROR_OUT_OF_POOL_MEMORY)
-                                KILN_CASE(VK_ERROR_INVALID_EXTERNAL_HANDLE) KILN_CASE(VK_ERROR_FRAGMENTATION)
-                                    KILN_CASE(VK_ERROR_INVALID_OPAQUE_CAPTURE_ADDRESS)
-                                        KILN_CASE(VK_PIPELINE_COMPILE_REQUIRED)
+  case x: return #x
+    KILN_CASE(VK_SUCCESS);
+    KILN_CASE(VK_NOT_READY);
+    KILN_CASE(VK_TIMEOUT);
+    KILN_CASE(VK_INCOMPLETE);
+    KILN_CASE(VK_ERROR_OUT_OF_HOST_MEMORY);
+    KILN_CASE(VK_ERROR_OUT_OF_DEVICE_MEMORY);
+    KILN_CASE(VK_ERROR_INITIALIZATION_FAILED);
+    KILN_CASE(VK_ERROR_DEVICE_LOST);
+    KILN_CASE(VK_ERROR_MEMORY_MAP_FAILED);
+    KILN_CASE(VK_ERROR_LAYER_NOT_PRESENT);
+    KILN_CASE(VK_ERROR_EXTENSION_NOT_PRESENT);
+    KILN_CASE(VK_ERROR_FEATURE_NOT_PRESENT);
+    KILN_CASE(VK_ERROR_INCOMPATIBLE_DRIVER);
+    KILN_CASE(VK_ERROR_TOO_MANY_OBJECTS);
+    KILN_CASE(VK_ERROR_FORMAT_NOT_SUPPORTED);
+    KILN_CASE(VK_ERROR_FRAGMENTED_POOL);
+    KILN_CASE(VK_ERROR_UNKNOWN);
+    KILN_CASE(VK_ERROR_OUT_OF_POOL_MEMORY);
+    KILN_CASE(VK_ERROR_INVALID_EXTERNAL_HANDLE);
+    KILN_CASE(VK_ERROR_FRAGMENTATION);
+    KILN_CASE(VK_ERROR_INVALID_OPAQUE_CAPTURE_ADDRESS);
+    KILN_CASE(VK_PIPELINE_COMPILE_REQUIRED);
 #undef KILN_CASE
-                                            default : return "VkResult(unknown)";
+    default: return "VkResult(unknown)";
   }
 }
 
@@ -58,10 +68,10 @@ void vk_check(VkResult r, const char* call) {
   throw Error(
       ExitCode::DeviceFailure,
       concat(call, " failed: ", vk_result_name(r), injected,
-          oom                         ? "; the device ran out of memory: lower --memory-budget or the size"
-          : r == VK_ERROR_DEVICE_LOST ? "; the device was lost (a driver reset or a GPU fault); the task's outputs "
-                                        "were not written"
-                                      : ""));
+             oom                         ? "; the device ran out of memory: lower --memory-budget or the size"
+             : r == VK_ERROR_DEVICE_LOST ? "; the device was lost (a driver reset or a GPU fault); the task's outputs "
+                                           "were not written"
+                                         : ""));
 }
 
 namespace {
@@ -142,7 +152,7 @@ DeviceInfo describe(VkPhysicalDevice pd, std::uint32_t index) {
   d.type = type_name(p.deviceType);
   d.driver = concat(driver.driverName, " ", driver.driverInfo);
   d.api_version = concat(VK_API_VERSION_MAJOR(p.apiVersion), ".", VK_API_VERSION_MINOR(p.apiVersion), ".",
-                      VK_API_VERSION_PATCH(p.apiVersion));
+                         VK_API_VERSION_PATCH(p.apiVersion));
   d.limits.max_storage_buffer_range = p.limits.maxStorageBufferRange;
   d.limits.max_texel_buffer_elements = p.limits.maxTexelBufferElements;
   d.limits.max_workgroup_invocations = p.limits.maxComputeWorkGroupInvocations;
@@ -176,8 +186,8 @@ DeviceInfo describe(VkPhysicalDevice pd, std::uint32_t index) {
     d.why_unusable = "allows fewer than 64 invocations per workgroup";
   else if (p.limits.maxPerStageDescriptorStorageBuffers < 8 || p.limits.maxPerStageDescriptorSampledImages < 4)
     d.why_unusable = concat("binds at most ", p.limits.maxPerStageDescriptorStorageBuffers, " storage and ",
-                         p.limits.maxPerStageDescriptorSampledImages,
-                         " texel buffers per kernel; kiln's kernels bind up to 8 and 4");
+                            p.limits.maxPerStageDescriptorSampledImages,
+                            " texel buffers per kernel; kiln's kernels bind up to 8 and 4");
   d.usable = d.why_unusable.empty();
   d.rank = type_rank(p.deviceType);
   return d;
@@ -189,7 +199,7 @@ Instance::Instance(bool validation) {
   if (validation && !has_layer(kValidationLayer))
     throw Error(ExitCode::DeviceFailure,
                 concat("validation was requested but ", kValidationLayer,
-                    " is not installed (Debian/Ubuntu: apt-get install vulkan-validationlayers)"));
+                       " is not installed (Debian/Ubuntu: apt-get install vulkan-validationlayers)"));
   VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
   app.pApplicationName = "kiln";
   app.pEngineName = "kiln";
@@ -378,9 +388,9 @@ void Context::require_budget(std::uint64_t bytes, const std::string& what) const
   if (in_use_ + bytes <= budget_) return;
   throw Error(ExitCode::Unsupported,
               concat(what, " needs ", human_bytes(double(bytes)), " of device memory, ",
-                  in_use_ ? concat("with ", human_bytes(double(in_use_)), " already in use, ") : std::string(),
-                  "over the memory budget of ", human_bytes(double(budget_)),
-                  "; raise it with --memory-budget (or KILN_MEMORY_BUDGET) or bake a smaller size"));
+                     in_use_ ? concat("with ", human_bytes(double(in_use_)), " already in use, ") : std::string(),
+                     "over the memory budget of ", human_bytes(double(budget_)),
+                     "; raise it with --memory-budget (or KILN_MEMORY_BUDGET) or bake a smaller size"));
 }
 
 std::size_t Context::validation_message_count() {

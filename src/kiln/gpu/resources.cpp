@@ -17,7 +17,7 @@ Buffer::Buffer(Context& ctx, std::uint64_t bytes, const std::string& what, Memor
   if (bytes > ctx.info().limits.max_storage_buffer_range)
     throw Error(ExitCode::Unsupported,
                 concat(what, ": a ", human_bytes(double(bytes)), " buffer exceeds the device's ",
-                    human_bytes(double(ctx.info().limits.max_storage_buffer_range)), " storage-buffer limit"));
+                       human_bytes(double(ctx.info().limits.max_storage_buffer_range)), " storage-buffer limit"));
   ctx.require_budget(bytes, what);
   VkDevice dev = ctx.device();
   VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};

@@ -57,7 +57,7 @@ Plan plan(const Job& job, const std::vector<std::string>& targets) {
       if (i == job.entries.size()) {
         std::string near = nearest(t, names);
         throw Error(ExitCode::BadUsage, concat("target '", t, "' is not an entry of ", job.file.string(),
-                                            near.empty() ? "" : concat(" (did you mean '", near, "'?)")));
+                                               near.empty() ? "" : concat(" (did you mean '", near, "'?)")));
       }
       roots.push_back(i);
     }

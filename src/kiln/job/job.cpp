@@ -182,7 +182,8 @@ void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string
       fs::path norm = out.lexically_normal();
       bool escapes = out.is_absolute() || (!norm.empty() && *norm.begin() == "..");
       if (escapes)
-        throw e.key_error(key, concat("'", out.string(), "' leaves the output folder; pass --allow-outside to permit it"));
+        throw e.key_error(key,
+                          concat("'", out.string(), "' leaves the output folder; pass --allow-outside to permit it"));
     }
   }
   for (const auto& k : keys) {
@@ -201,14 +202,14 @@ void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string
       for (const auto& other : job.entries) names.push_back(other.name);
       const std::string near = nearest(name, names);
       throw e.key_error(k.name, concat("= \"", name, "\" names no entry of this job and no file",
-                                    near.empty() ? "" : concat(" (did you mean the entry '", near, "'?)")));
+                                       near.empty() ? "" : concat(" (did you mean the entry '", near, "'?)")));
     }
   }
   for (const auto& k : keys) {
     if (!k.required || e.has(k.name)) continue;
     if (e.pos.file.empty())  // a one-shot command: its INPUT is the first argument
-      throw Error(ExitCode::BadUsage,
-                  concat("kiln ", e.kind, " needs ", k.name == "input" ? "an INPUT" : concat("--", k.name), ": ", k.help));
+      throw Error(ExitCode::BadUsage, concat("kiln ", e.kind, " needs ",
+                                             k.name == "input" ? "an INPUT" : concat("--", k.name), ": ", k.help));
     throw job_error(e.pos, concat("bake.", e.name, " needs ", k.name, " = \"...\": ", k.help));
   }
   if (schema.validate) schema.validate(e);
@@ -311,7 +312,7 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
       std::string near = nearest(e.kind, names);
       throw job_error(pos_of(file, kind_node->source()),
                       concat("bake.", e.name, ".kind '", e.kind, "' is not a kind of kiln (kinds: ", kind_names(kinds),
-                          ")", near.empty() ? "" : concat("; did you mean '", near, "'?")));
+                             ")", near.empty() ? "" : concat("; did you mean '", near, "'?")));
     }
     const auto keys = kind_keys(*schema);
     for (const Item& item : in_file_order(*t)) {
@@ -319,8 +320,8 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
       const toml::node& v = *item.node;
       const KeyDef* def = find_key(keys, k.str());
       if (!def)
-        throw job_error(pos_of(file, k.source()), concat("unknown key '", k.str(), "' in bake.", e.name, " (kind ", e.kind,
-                                                      ")", suggest(k.str(), keys)));
+        throw job_error(pos_of(file, k.source()), concat("unknown key '", k.str(), "' in bake.", e.name, " (kind ",
+                                                         e.kind, ")", suggest(k.str(), keys)));
       Parsed parsed = parse_toml(*def, v);
       Setting s{std::move(parsed.value), pos_of(file, v.source()), "entry"};
       if (!parsed) throw job_error(s.pos, concat("bake.", e.name, ".", k.str(), " ", parsed.error));
@@ -337,13 +338,13 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
       for (const auto& e : job.entries) names.push_back(e.name);
       std::string near = nearest(o.entry, names);
       throw Error(ExitCode::BadUsage, concat(o.spelled, ": the job has no entry '", o.entry, "'",
-                                          near.empty() ? "" : concat(" (did you mean '", near, "'?)")));
+                                             near.empty() ? "" : concat(" (did you mean '", near, "'?)")));
     }
     const auto keys = kind_keys(*schemas[it - job.entries.begin()]);
     const KeyDef* def = find_key(keys, o.key);
     if (!def || def->name == "kind")
-      throw Error(ExitCode::BadUsage, concat(o.spelled, ": bake.", o.entry, " (kind ", it->kind, ") has no key '", o.key,
-                                          "'", def ? "" : suggest(o.key, keys)));
+      throw Error(ExitCode::BadUsage, concat(o.spelled, ": bake.", o.entry, " (kind ", it->kind, ") has no key '",
+                                             o.key, "'", def ? "" : suggest(o.key, keys)));
     Parsed parsed = parse_text(*def, o.value);
     if (!parsed) throw Error(ExitCode::BadUsage, concat(o.spelled, ": ", parsed.error));
     set(*it, def->name, unplaced(std::move(parsed.value), o.spelled));

@@ -87,7 +87,8 @@ Refusal finish_words(const KeyDef& k, std::vector<std::string> words, Value& out
   for (const auto& w : words) {
     if (std::find(k.choices.begin(), k.choices.end(), w) == k.choices.end()) {
       std::string near = nearest(w, k.choices);
-      return concat("must be ", k.allowed(), " (got '", w, "')", near.empty() ? "" : concat("; did you mean '", near, "'?"));
+      return concat("must be ", k.allowed(), " (got '", w, "')",
+                    near.empty() ? "" : concat("; did you mean '", near, "'?"));
     }
   }
   while (int(words.size()) < k.max_len) words.push_back(words.back());
@@ -104,7 +105,8 @@ Refusal check_choice(const KeyDef& k, const std::string& s, Value& out) {
       return std::nullopt;
     }
   std::string near = nearest(s, k.choices);
-  return concat("must be ", k.allowed(), " (got '", s, "')", near.empty() ? "" : concat("; did you mean '", near, "'?"));
+  return concat("must be ", k.allowed(), " (got '", s, "')",
+                near.empty() ? "" : concat("; did you mean '", near, "'?"));
 }
 
 }  // namespace

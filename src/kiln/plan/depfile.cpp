@@ -3,6 +3,8 @@
 #include <filesystem>
 #include <set>
 
+#include "kiln/core/text.h"
+
 namespace kiln::plan {
 
 std::string make_escaped(const std::string& path) {
@@ -21,10 +23,13 @@ std::string depfile_text(const job::Job& job, const std::vector<PlannedTask>& ta
   for (const auto& t : tasks) {
     const bool current = t.action == Action::Bake || t.action == Action::UpToDate;
     if (t.shard == shard && !t.for_others && current)
-      for (const auto& o : t.outputs) outs += (outs.empty() ? "" : " ") + make_escaped(o);
+      for (const auto& o : t.outputs) {
+        if (!outs.empty()) outs += ' ';
+        outs += make_escaped(o);
+      }
     if (current)
       for (const auto& f : t.files)
-        if (seen.insert(f).second) deps += " " + make_escaped(f);
+        if (seen.insert(f).second) deps += concat(" ", make_escaped(f));
   }
   return outs + ": " + deps + "\n";
 }

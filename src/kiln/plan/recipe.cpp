@@ -13,8 +13,8 @@ std::string entry_recipe(const job::Job& job, const job::Entry& e) {
   for (const auto& in : e.inputs) s += entry_recipe(job, *job.find(in));
   for (const auto& [key, files] : job.file_inputs(e))
     for (const auto& path : files)
-      s += concat("# bake.", e.name, ".", key, " ", path.lexically_relative(job.input_dir).generic_string(), ": fnv1a64 ",
-               hash_file(path.string()), "\n");
+      s += concat("# bake.", e.name, ".", key, " ", path.lexically_relative(job.input_dir).generic_string(),
+                  ": fnv1a64 ", hash_file(path.string()), "\n");
   return s;
 }
 

@@ -34,8 +34,8 @@ OutputReport EntryWriter::write_exr(const std::filesystem::path& path, const io:
   const io::ExrWriteReport w = io::write_exr(path, image, exr);
   if (w.half_overflows)
     log_.warn(concat(path.string(), ": ", w.half_overflows,
-                  " values exceed half's largest finite value 65504 and were stored as infinity; use "
-                  "format = \"float\""));
+                     " values exceed half's largest finite value 65504 and were stored as infinity; use "
+                     "format = \"float\""));
   return {path.string(), w.bytes, w.seconds * 1e3};
 }
 

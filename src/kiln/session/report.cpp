@@ -12,27 +12,28 @@ const EnumTable<TaskStatus>& task_statuses() {
 
 std::string BakeReport::to_json() const {
   std::string s = concat("{\n  \"device\": \"", json_escape(device), "\",\n  \"dry_run\": ", dry_run ? "true" : "false",
-                      ",\n  \"wall_ms\": ", format_fixed(wall_ms), ",\n  \"gpu_ms\": ", format_fixed(gpu_ms),
-                      ",\n  \"encode_wait_ms\": ", format_fixed(encode_wait_ms), ",\n  \"tasks\": [");
+                         ",\n  \"wall_ms\": ", format_fixed(wall_ms), ",\n  \"gpu_ms\": ", format_fixed(gpu_ms),
+                         ",\n  \"encode_wait_ms\": ", format_fixed(encode_wait_ms), ",\n  \"tasks\": [");
   for (std::size_t i = 0; i < tasks.size(); ++i) {
     const auto& t = tasks[i];
-    s += concat(i ? "," : "", "\n    {\"name\": \"", json_escape(t.name), "\", \"kind\": \"", t.kind, "\", \"status\": \"",
-             task_statuses().word(t.status), "\"");
+    s += concat(i ? "," : "", "\n    {\"name\": \"", json_escape(t.name), "\", \"kind\": \"", t.kind,
+                "\", \"status\": \"", task_statuses().word(t.status), "\"");
     if (!t.reason.empty()) s += concat(", \"reason\": \"", json_escape(t.reason), "\"");
     if (t.status == TaskStatus::Baked) {
       s += concat(", \"wall_ms\": ", format_fixed(t.wall_ms), ", \"gpu_ms\": ", format_fixed(t.gpu_ms),
-               ", \"compute_ms\": ", format_fixed(t.compute_ms), ", \"encode_ms\": ", format_fixed(t.encode_ms),
-               ", \"wait_ms\": ", format_fixed(t.wait_ms));
+                  ", \"compute_ms\": ", format_fixed(t.compute_ms), ", \"encode_ms\": ", format_fixed(t.encode_ms),
+                  ", \"wait_ms\": ", format_fixed(t.wait_ms));
     }
     s += ", \"outputs\": [";
     for (std::size_t o = 0; o < t.outputs.size(); ++o)
       s += concat(o ? ", " : "", "{\"path\": \"", json_escape(t.outputs[o].path), "\", \"bytes\": ", t.outputs[o].bytes,
-               "}");
+                  "}");
     s += "]}";
   }
   s += "\n  ],\n  \"previews\": [";
   for (std::size_t o = 0; o < previews.size(); ++o)
-    s += concat(o ? ", " : "", "{\"path\": \"", json_escape(previews[o].path), "\", \"bytes\": ", previews[o].bytes, "}");
+    s += concat(o ? ", " : "", "{\"path\": \"", json_escape(previews[o].path), "\", \"bytes\": ", previews[o].bytes,
+                "}");
   return s + "]\n}\n";
 }
 

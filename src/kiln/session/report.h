@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "kiln/core/enum_table.h"
+#include "kiln/plan/planner.h"
 
 namespace kiln {
 
@@ -25,7 +26,8 @@ struct OutputReport {
 struct TaskReport {
   std::string name, kind;
   TaskStatus status = TaskStatus::Skipped;
-  std::string reason;  // why it was skipped, or why it is baked
+  plan::Action action = plan::Action::NotNeeded;  // what the plan decided
+  std::string reason;                             // why it was skipped, or why it is baked
   std::vector<OutputReport> outputs;
   double wall_ms = 0, gpu_ms = 0, compute_ms = 0, encode_ms = 0;
   double wait_ms = 0;  // from the end of its compute to the start of its encoding (queued behind others)

@@ -36,8 +36,8 @@ gpu::Context& Session::gpu() {
   if (!context_) {
     context_ = std::make_unique<gpu::Context>(options_.device);
     options_.log.verbose(concat("device: ", context_->info().name, " (", context_->info().type, ", ",
-                             context_->info().driver, "); memory budget ",
-                             human_bytes(double(context_->memory_budget()))));
+                                context_->info().driver, "); memory budget ",
+                                human_bytes(double(context_->memory_budget()))));
   }
   return *context_;
 }
@@ -47,7 +47,7 @@ void Session::check_validation() {
   auto messages = context_->validation_messages();
   if (!messages.empty())
     throw Error(ExitCode::DeviceFailure, concat("the Vulkan validation layer reported ", messages.size(),
-                                             " message(s); the first: ", messages.front()));
+                                                " message(s); the first: ", messages.front()));
 }
 
 std::vector<std::pair<std::string, std::string>> Session::run(const job::Job& job,
@@ -87,7 +87,8 @@ std::vector<std::pair<std::string, std::string>> Session::run(const job::Job& jo
     for (const auto& name : entry.inputs)
       if (auto p = plans.find(name); p != plans.end()) in.results[name] = p->second.result;
     bakers::BakePlan plan = bakers::find_baker(entry.kind)->prepare(entry, in);
-    ctx.require_budget(plan.device_bytes(), job.file.empty() ? concat("kiln ", entry.kind) : concat("bake.", entry.name));
+    ctx.require_budget(plan.device_bytes(),
+                       job.file.empty() ? concat("kiln ", entry.kind) : concat("bake.", entry.name));
     plans.emplace(entry.name, std::move(plan));
   }
   std::vector<std::pair<std::string, std::string>> skipped;
@@ -96,7 +97,8 @@ std::vector<std::pair<std::string, std::string>> Session::run(const job::Job& jo
   for (std::size_t i : order) {
     const job::Entry& entry = job.entries[i];
     if (!needed(entry)) {
-      skipped.emplace_back(entry.name, concat("fused into bake.", fused_into[entry.name], ", which evaluates it itself"));
+      skipped.emplace_back(entry.name,
+                           concat("fused into bake.", fused_into[entry.name], ", which evaluates it itself"));
       continue;
     }
     const auto start = std::chrono::steady_clock::now();
@@ -114,7 +116,7 @@ std::vector<std::pair<std::string, std::string>> Session::run(const job::Job& jo
         result->image.channels != plan.result.channels)
       throw Error(ExitCode::DeviceFailure,
                   concat("internal: bake.", entry.name, " planned a ", plan.result.width, "x", plan.result.height,
-                      " result and made a ", result->image.width, "x", result->image.height, " one"));
+                         " result and made a ", result->image.width, "x", result->image.height, " one"));
     on_result(entry, plan, result, ms_since(start));
     for (const auto& [name, r] : inputs.entries)
       if (--consumers[name] == 0) results.erase(name);
@@ -153,6 +155,7 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
     TaskReport r;
     r.name = t.name;
     r.kind = t.kind;
+    r.action = t.action;
     r.reason = t.action == Action::UpToDate ? "up to date" : t.reason;
     r.status = t.action != Action::Bake ? TaskStatus::Skipped
                : options.dry_run        ? TaskStatus::WouldBake
@@ -199,8 +202,8 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
       }
       r.wall_ms = r.compute_ms + r.encode_ms;
       options_.log.verbose(concat(name, ": ", format_fixed(r.wall_ms), " ms (device ", format_fixed(r.gpu_ms),
-                               " ms, encode ", format_fixed(r.encode_ms), " ms, waited ", format_fixed(r.wait_ms),
-                               " ms for the encoder)"));
+                                  " ms, encode ", format_fixed(r.encode_ms), " ms, waited ", format_fixed(r.wait_ms),
+                                  " ms for the encoder)"));
     });
   };
   auto sink_for = [&](const job::Entry& entry) -> bakers::OutputSink* {
