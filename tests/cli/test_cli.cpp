@@ -955,6 +955,9 @@ const BadInput kBadInputs[] = {
     {"one output from two entries", "[bake.a]\nkind = \"noise\"\noutput = \"keep.exr\"\n", 1, "keep.exr"},
 };
 
+// gtest names a failing row by what it is, not by its bytes.
+void PrintTo(const BadInput& row, std::ostream* os) { *os << row.what; }
+
 class BadInputMatrix : public testing::TestWithParam<BadInput> {};
 
 // Each row has its exit code and message, and loses nothing: an up-to-date output stays as it
