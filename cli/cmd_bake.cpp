@@ -71,16 +71,7 @@ void add_bake_command(CLI::App& app, Action& action) {
       BakeOptions options = args->plan.resolve();
       args->preview.apply(options);
       Session session(session_options(args->device, args->report));
-      const BakeReport report = session.bake(job, args->job.targets, options);
-      if (options.dry_run && !args->report.json) {
-        for (const auto& t : report.tasks) {
-          const bool bake = t.status == TaskStatus::WouldBake;
-          std::printf("%s: %s%s\n", t.name.c_str(), bake ? "bake" : t.reason.c_str(),
-                      bake && !t.reason.empty() ? concat(" (", t.reason, ")").c_str() : "");
-        }
-        return 0;
-      }
-      print_report(session, report, args->report.json);
+      bake_and_report(session, job, args->job.targets, options, args->report.json);
       return 0;
     };
   });
@@ -100,8 +91,8 @@ void add_plan_command(CLI::App& app, Action& action) {
       "schedulers); bakes nothing");
   args->job.add_to(*cmd, true);
   args->plan.add_to(*cmd, false);
-  args->device.add_to(*cmd);
-  args->report.add_to(*cmd);
+  args->device.add_to(*cmd, false);
+  args->report.add_to(*cmd, ReportOptions::For::Plan);
   cmd->callback([args, &action] {
     action = [args] {
       job::Job job = args->job.load();
@@ -125,9 +116,7 @@ void add_plan_command(CLI::App& app, Action& action) {
         return 0;
       }
       for (const auto& t : tasks) {
-        std::printf("%s (%s): %s%s\n", t.name.c_str(), t.kind.c_str(),
-                    std::string(plan::actions().word(t.action)).c_str(),
-                    t.reason.empty() ? "" : concat(" (", t.reason, ")").c_str());
+        std::printf("%s\n", plan_line(concat(t.name, " (", t.kind, ")"), t.action, t.reason).c_str());
         for (const auto& o : t.outputs) std::printf("  writes %s\n", o.c_str());
       }
       return 0;

@@ -29,7 +29,7 @@ void add_bench_command(CLI::App& app, Action& action) {
   cmd->add_option("--csv", args->csv, "also write the table as CSV to this file");
   cmd->add_option("--svg", args->svg, "also write a plot of time against error (SVG) to this file");
   args->device.add_to(*cmd);
-  args->report.add_to(*cmd, false);
+  args->report.add_to(*cmd, ReportOptions::For::Bench);
   cmd->callback([args, &action] {
     action = [args] {
       Session session(session_options(args->device, args->report));

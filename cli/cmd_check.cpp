@@ -2,6 +2,8 @@
 #include <cstdio>
 #include <memory>
 
+#include "kiln/core/text.h"
+
 #include "options.h"
 
 namespace kiln::cli {
@@ -9,6 +11,7 @@ namespace kiln::cli {
 void add_check_command(CLI::App& app, Action& action) {
   struct Args {
     JobOptions job;
+    DeviceOptions device;
     bool quiet = false;
   };
   auto args = std::make_shared<Args>();
@@ -16,15 +19,27 @@ void add_check_command(CLI::App& app, Action& action) {
       app.add_subcommand("check", "validate a job file (keys, types, ranges, paths, dependencies) without baking");
   args->job.add_to(*cmd, false);
   cmd->add_flag("-q,--quiet", args->quiet, "print nothing on success");
+  args->device.add_to(*cmd, false);
   cmd->callback([args, &action] {
     action = [args] {
       job::Job job = args->job.load();
-      auto planned = check_job(job, args->job.targets);
-      if (!args->quiet) {
-        std::printf("%s: ok, %zu entries; would bake:", args->job.job.c_str(), job.entries.size());
-        for (const auto& n : planned) std::printf(" %s", n.c_str());
-        std::printf("\n");
+      const auto tasks = check_job(job, args->job.targets, args->device.resolve());
+      if (args->quiet) return 0;
+      // What a bake would do, in the words of `bake -n`: the entries it would bake (and why), then
+      // how many are up to date, another shard's, fused into their users, or not needed.
+      std::string bake, others;
+      for (const auto& t : tasks)
+        if (t.action == plan::Action::Bake) bake += concat(bake.empty() ? "" : ", ", t.name, " (", t.reason, ")");
+      for (const auto& word : plan::actions().words()) {
+        const plan::Action action = plan::actions().value(word);
+        if (action == plan::Action::Bake) continue;
+        int n = 0;
+        for (const auto& t : tasks) n += t.action == action;
+        if (n) others += concat("; ", word, ": ", n);
       }
+      std::printf("%s: ok, %zu %s; would bake: %s%s\n", args->job.job.c_str(), job.entries.size(),
+                  job.entries.size() == 1 ? "entry" : "entries", bake.empty() ? "nothing" : bake.c_str(),
+                  others.c_str());
       return 0;
     };
   });

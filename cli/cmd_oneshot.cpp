@@ -24,7 +24,7 @@ std::string type_name(const job::KeyDef& k) {
   switch (k.type) {
     case job::ValueType::Int: return "INT";
     case job::ValueType::Number: return "NUMBER";
-    case job::ValueType::Bool: return "[BOOL]";
+    case job::ValueType::Bool: return "";
     case job::ValueType::Enum: return "WORD";
     case job::ValueType::Size: return "N|W,H";
     case job::ValueType::Vector: return "X[,Y...]";
@@ -56,12 +56,20 @@ void add_oneshot_commands(CLI::App& app, Action& action) {
     cmd->add_flag("-f,--force", args->force, "rebake even when the output is up to date (its recipe hash unchanged)");
     for (const auto& k : job::kind_keys(baker.schema)) {
       if (k.name == "kind" || k.name == "output") continue;
-      CLI::Option* opt = cmd->add_option("--" + k.name, args->values[k.name], flag_help(k))->type_name(type_name(k));
-      if (k.type == job::ValueType::Bool) opt->expected(0, 1);  // --tileable alone means true
+      // A boolean key is a flag: --fold, --no-fold or --fold=false, never a separate value (which
+      // would swallow the INPUT after it).
+      CLI::Option* opt =
+          k.type == job::ValueType::Bool
+              ? cmd->add_flag(concat("--", k.name, "{true},!--no-", k.name, "{false}"), args->values[k.name],
+                              flag_help(k))
+              : cmd->add_option("--" + k.name, args->values[k.name], flag_help(k))->type_name(type_name(k));
       args->flags.emplace_back(k.name, opt);
     }
-    if (job::find_key(baker.schema.keys, "input"))
+    if (job::find_key(baker.schema.keys, "input")) {
       args->positional = cmd->add_option("INPUT", args->positional_input, "the input image (same as --input)");
+      for (const auto& [name, opt] : args->flags)
+        if (name == "input") args->positional->excludes(opt);  // two inputs: refused, not one ignored
+    }
     args->preview.add_to(*cmd);
     args->device.add_to(*cmd);
     args->report.add_to(*cmd);
@@ -70,13 +78,13 @@ void add_oneshot_commands(CLI::App& app, Action& action) {
         std::vector<std::pair<std::string, std::string>> given;
         if (args->positional && args->positional->count() > 0) given.emplace_back("input", args->positional_input);
         for (const auto& [name, opt] : args->flags)
-          if (opt->count() > 0) given.emplace_back(name, args->values[name].empty() ? "true" : args->values[name]);
+          if (opt->count() > 0) given.emplace_back(name, args->values[name]);
         job::Job job = oneshot_job(args->kind, given, args->output);
         Session session(session_options(args->device, args->report));
         BakeOptions options;
         options.force = args->force;
         args->preview.apply(options);
-        print_report(session, session.bake(job, {}, options), args->report.json);
+        bake_and_report(session, job, {}, options, args->report.json);
         return 0;
       };
     });

@@ -10,16 +10,19 @@
 
 namespace kiln::cli {
 
-void DeviceOptions::add_to(CLI::App& app) {
+void DeviceOptions::add_to(CLI::App& app, bool with_budget) {
   app.add_option("--device", device,
                  "Vulkan device: an index or a name substring from `kiln devices` (env KILN_DEVICE; default: the "
                  "best usable device, discrete > integrated > virtual > CPU)");
   app.add_flag(
       "--validation", validation,
       "enable VK_LAYER_KHRONOS_validation and fail (exit 4) on any message it reports (env KILN_VALIDATION=1)");
-  app.add_option("--memory-budget", memory_budget,
-                 "device memory kiln may use, e.g. 512MiB or 8GiB (env KILN_MEMORY_BUDGET; default 4 GiB or half the "
-                 "device-local heap, whichever is smaller); a bake that needs more is refused with exit 5");
+  if (!with_budget) return;
+  app.add_option(
+      "--memory-budget", memory_budget,
+      "device memory kiln may use, e.g. 512MiB or 8GiB (env KILN_MEMORY_BUDGET; default 4 GiB or half the "
+      "device-local heap, whichever is smaller; half the host's memory on CPU devices); a bake that needs more "
+      "is refused with exit 5");
 }
 
 gpu::ContextOptions DeviceOptions::resolve() const {
@@ -29,6 +32,7 @@ gpu::ContextOptions DeviceOptions::resolve() const {
     return v ? v : "";
   };
   o.device = !device.empty() ? device : env("KILN_DEVICE");
+  o.device_spelled = !device.empty() ? concat("--device ", device) : concat("KILN_DEVICE=", o.device);
   std::string v = env("KILN_VALIDATION");
   o.validation = validation || (!v.empty() && v != "0" && v != "false");
   if (!memory_budget.empty())
@@ -38,11 +42,16 @@ gpu::ContextOptions DeviceOptions::resolve() const {
   return o;
 }
 
-void ReportOptions::add_to(CLI::App& app, bool with_json) {
-  if (with_json)
+void ReportOptions::add_to(CLI::App& app, For command) {
+  if (command == For::Bake)
     app.add_flag("--json", json,
-                 "print a JSON summary on stdout: per task its outputs, wall, device and encode time, bytes");
+                 "print a JSON report on stdout (on failure too): per task its action and reason, its outputs and "
+                 "bytes, wall, device and encode time; a failed task's error and exit code");
+  if (command == For::Plan)
+    app.add_flag("--json", json,
+                 "print the tasks as JSON: name, kind, action, reason, recipe hash, shard, inputs, files, outputs");
   app.add_flag("-q,--quiet", quiet, "print errors only");
+  if (command == For::Plan) return;
   app.add_flag("-v,--verbose", verbose, "print the device and per-task timings");
   app.add_option("-j,--threads", threads, "threads for EXR encoding (default: all cores)")->check(CLI::Range(0, 1024));
 }
@@ -60,7 +69,8 @@ void JobOptions::add_to(CLI::App& app, bool with_output_dir) {
                  "entries to bake; their inputs are baked too (default: every entry with an output)");
   if (with_output_dir)
     app.add_option("-o,--output-dir", output_dir, "write outputs here instead of the job's output_dir");
-  app.add_option("--set", sets, "override a key: NAME.KEY=VALUE (repeatable; lists comma-separated)");
+  app.add_option("--set", sets, "override a key: NAME.KEY=VALUE, one per --set (repeat it; lists comma-separated)")
+      ->allow_extra_args(false);
   app.add_flag("--allow-outside", allow_outside, "allow output paths that leave the output folder (.., absolute)");
 }
 
@@ -76,9 +86,33 @@ void PreviewOptions::add_to(CLI::App& app) {
   app.add_flag("--preview", preview,
                "also write a PNG thumbnail beside each EXR (NAME.thumb.png: HDR tonemapped, signed data such as "
                "derivatives in false colour) and, for a job, OUTPUT_DIR/JOBNAME.contact.png with all of them");
-  app.add_option("--preview-size", size, "the thumbnails' longest side")
-      ->check(CLI::Range(16, 4096))
-      ->capture_default_str();
+  size_option = app.add_option("--preview-size", size, "the thumbnails' longest side (implies --preview)")
+                    ->check(CLI::Range(16, 4096))
+                    ->capture_default_str();
+}
+
+std::string plan_line(const std::string& name, plan::Action action, const std::string& reason) {
+  const bool said = action == plan::Action::UpToDate || reason.empty();
+  return concat(name, ": ", plan::actions().word(action), said ? "" : concat(" (", reason, ")"));
+}
+
+void bake_and_report(Session& session, const job::Job& job, const std::vector<std::string>& targets,
+                     const BakeOptions& options, bool json) {
+  BakeReport report;
+  try {
+    report = session.bake(job, targets, options);
+  } catch (const BakeFailed& failure) {
+    print_report(session, failure.report(), json);  // what finished, then the error
+    throw;
+  }
+  if (options.dry_run && !json) {
+    for (const auto& t : report.tasks) {
+      std::printf("%s\n", plan_line(t.name, t.action, t.reason).c_str());
+      for (const auto& r : t.removed) std::printf("  would remove %s (no longer made)\n", r.c_str());
+    }
+    return;
+  }
+  print_report(session, report, json);
 }
 
 void print_report(const Session& session, const BakeReport& report, bool json) {
@@ -87,11 +121,18 @@ void print_report(const Session& session, const BakeReport& report, bool json) {
     return;
   }
   for (const auto& t : report.tasks) {
+    if (t.action == plan::Action::UpToDate) {
+      session.log().info(concat(t.name, ": up to date, not rebaked (-f rebakes it)"));
+      continue;
+    }
     for (const auto& o : t.outputs)
       session.log().info(concat("wrote ", o.path, " (", human_bytes(double(o.bytes)), ", ",
                                 static_cast<long long>(t.wall_ms + 0.5), " ms)"));
-    if (t.action == plan::Action::UpToDate)
-      session.log().info(concat(t.name, ": up to date, not rebaked (-f rebakes it)"));
+    if (t.status == TaskStatus::NotReached) session.log().info(concat(t.name, ": not reached"));
+    if (t.status == TaskStatus::Baked && t.reason == plan::kTargetWithoutOutputs)
+      session.log().info(concat(t.name, ": baked; ", plan::kTargetWithoutOutputs));
+    for (const auto& r : t.removed)
+      session.log().info(concat("removed ", r, " (bake.", t.name, " no longer makes it)"));
   }
   for (const auto& o : report.previews)
     session.log().info(concat("wrote ", o.path, " (", human_bytes(double(o.bytes)), ")"));

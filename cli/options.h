@@ -14,7 +14,8 @@ struct DeviceOptions {
   std::string device;
   bool validation = false;
   std::string memory_budget;
-  void add_to(CLI::App& app);
+  // with_budget: the command allocates on the device (bakes do; plan and check only name it).
+  void add_to(CLI::App& app, bool with_budget = true);
   gpu::ContextOptions resolve() const;  // flags over KILN_DEVICE / KILN_VALIDATION / KILN_MEMORY_BUDGET
 };
 
@@ -22,7 +23,8 @@ struct DeviceOptions {
 struct ReportOptions {
   bool json = false, quiet = false, verbose = false;
   int threads = 0;
-  void add_to(CLI::App& app, bool with_json = true);
+  enum class For { Bake, Plan, Bench };  // bake: all four; plan: --json (its tasks) and -q; bench: no --json
+  void add_to(CLI::App& app, For command = For::Bake);
   Log log() const;
 };
 
@@ -40,12 +42,22 @@ struct JobOptions {
 struct PreviewOptions {
   bool preview = false;
   int size = 256;
+  CLI::Option* size_option = nullptr;
   void add_to(CLI::App& app);
-  void apply(BakeOptions& options) const { options.thumbnails = preview ? size : 0; }
+  // --preview-size alone asks for previews too: a size of nothing is not what anyone means.
+  void apply(BakeOptions& options) const { options.thumbnails = preview || size_option->count() ? size : 0; }
 };
 
 // After a bake: the JSON summary on stdout with --json, else a line per written file on stderr.
 void print_report(const Session& session, const BakeReport& report, bool json);
+
+// Runs a bake and prints its report, the report of a failed one too (then rethrows its error).
+void bake_and_report(Session& session, const job::Job& job, const std::vector<std::string>& targets,
+                     const BakeOptions& options, bool json);
+
+// "NAME: ACTION (REASON)", the words `bake -n`, `plan` and `check` share (an up-to-date entry needs
+// no reason).
+std::string plan_line(const std::string& name, plan::Action action, const std::string& reason);
 
 SessionOptions session_options(const DeviceOptions& device, const ReportOptions& report);
 

@@ -4,7 +4,6 @@
 
 #include "kiln/bakers/baker.h"
 #include "kiln/core/text.h"
-#include "kiln/job/graph.h"
 
 namespace kiln {
 
@@ -19,22 +18,10 @@ job::Job oneshot_job(const std::string& kind, const std::vector<std::pair<std::s
   return job::make_oneshot_job(b->schema, flags, output);
 }
 
-std::vector<std::string> check_job(const job::Job& job, const std::vector<std::string>& targets) {
-  std::vector<std::string> names;
-  for (std::size_t i : job::plan(job, targets).order) {
-    const job::Entry& e = job.entries[i];
-    names.push_back(e.name);
-    // File inputs must exist: a bake would fail on them (exit 2) before writing anything.
-    for (const auto& [key, files] : job.file_inputs(e)) {
-      std::error_code ec;
-      for (const auto& path : files)
-        if (!std::filesystem::is_regular_file(path, ec))
-          throw Error(
-              ExitCode::IoError,
-              job_error(e.where(key), concat("bake.", e.name, ".", key, ": no such file ", path.string())).what());
-    }
-  }
-  return names;
+std::vector<PlannedTask> check_job(const job::Job& job, const std::vector<std::string>& targets,
+                                   const gpu::ContextOptions& options) {
+  // plan_tasks refuses missing inputs where they are written, as a bake would (exit 2).
+  return plan::plan_tasks(job, targets, {}, gpu::chosen_device_name(options));
 }
 
 std::vector<gpu::DeviceInfo> list_devices(bool validation) {

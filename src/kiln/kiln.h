@@ -41,14 +41,28 @@ struct BakeOptions {
   int thumbnails = 0;  // > 0: a PNG thumbnail of at most this many texels a side beside each EXR, and a contact sheet
 };
 
+// A bake that stopped at an error: the error itself (its exit code and message), and the report
+// of what it did until then: the entries that finished are complete and up to date, the one that
+// failed (report.failed) wrote nothing, the rest were not reached.
+class BakeFailed : public Error {
+ public:
+  BakeFailed(const Error& error, BakeReport report) : Error(error), report_(std::move(report)) {}
+  const BakeReport& report() const { return report_; }
+
+ private:
+  BakeReport report_;
+};
+
 // Loads a job file with every kind's schema; `check` is this plus planning.
 job::Job load_job(const std::filesystem::path& file, const job::ParseOptions& options);
 // A one-shot command's job (kiln noise ...): flag name -> value text.
 job::Job oneshot_job(const std::string& kind, const std::vector<std::pair<std::string, std::string>>& flags,
                      const std::filesystem::path& output);
 
-// Validates a job without touching the device: schema, paths, graph. Returns the planned entries.
-std::vector<std::string> check_job(const job::Job& job, const std::vector<std::string>& targets);
+// Validates a job without opening a device: schema, paths, graph; and plans it as a bake on the
+// device `options` chooses would (its name is in every recipe), so that it says what would be baked.
+std::vector<PlannedTask> check_job(const job::Job& job, const std::vector<std::string>& targets,
+                                   const gpu::ContextOptions& options);
 
 // Every Vulkan device, with why any is unusable. Needs no device to be usable.
 std::vector<gpu::DeviceInfo> list_devices(bool validation);
@@ -62,6 +76,7 @@ class Session {
   gpu::Context& gpu();
   const Log& log() const { return options_.log; }
 
+  // Throws BakeFailed (an Error) when an entry fails, with the report of what was done.
   BakeReport bake(const job::Job& job, const std::vector<std::string>& targets, const BakeOptions& options = {});
 
   // What bake() would do for each entry, in file order; hashes every file input, reads the
@@ -85,10 +100,9 @@ class Session {
   // Plans the entries of `order` (inputs first), checks each plan against the memory budget before
   // the first runs, then runs them in order; `on_result` gets each result (and may keep it).
   // Entries that are neither `wanted` nor needed by another (their consumers fuse them) are not
-  // baked: the returned list names them, each with the reason.
-  std::vector<std::pair<std::string, std::string>> run(const job::Job& job, const std::vector<std::size_t>& order,
-                                                       const std::set<std::string>& wanted,
-                                                       const ResultHandler& on_result, const SinkFor& sink_for = {});
+  // baked. When an entry's plan or run throws, `failed` names it.
+  void run(const job::Job& job, const std::vector<std::size_t>& order, const std::set<std::string>& wanted,
+           const ResultHandler& on_result, const SinkFor& sink_for, std::string& failed);
 
   SessionOptions options_;
   std::unique_ptr<gpu::Context> context_;

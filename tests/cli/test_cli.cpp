@@ -9,59 +9,14 @@
 #include <iterator>
 #include <limits>
 
+#include "cli_support.h"
 #include "kiln/core/text.h"
 #include "kiln/io/exr_writer.h"
 #include "kiln/io/oiio_images.h"
 #include "support/test_support.h"
 
 namespace fs = std::filesystem;
-
-namespace {
-
-struct Outcome {
-  int code;
-  std::string out, err;
-};
-
-std::string read_file(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(f), {}};
-}
-
-std::string quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
-fs::path scratch(const std::string& name) { return kiln::test::fresh_dir(name); }
-
-// Runs kiln with `args` in folder `cwd`, with extra environment assignments `env`.
-Outcome run_kiln(const std::vector<std::string>& args, const fs::path& cwd, const std::string& env = "") {
-  fs::path out = cwd / ".stdout", err = cwd / ".stderr";
-  std::string cmd = kiln::concat("cd ", quote(cwd.string()), " && ", env, " ", quote(KILN_BINARY));
-  for (const auto& a : args) cmd += kiln::concat(" ", quote(a));
-  cmd += kiln::concat(" >", quote(out.string()), " 2>", quote(err.string()), " </dev/null");
-  int status = std::system(cmd.c_str());
-  Outcome r{WIFEXITED(status) ? WEXITSTATUS(status) : -1, read_file(out), read_file(err)};
-  fs::remove(out);
-  fs::remove(err);
-  return r;
-}
-
-// Everything in a folder, for "nothing was written" checks.
-std::vector<std::string> listing(const fs::path& dir) {
-  std::vector<std::string> names;
-  for (const auto& e : fs::recursive_directory_iterator(dir)) names.push_back(fs::relative(e.path(), dir).string());
-  std::sort(names.begin(), names.end());
-  return names;
-}
-
-void write(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
-
-#define EXPECT_CONTAINS(haystack, needle) EXPECT_NE((haystack).find(needle), std::string::npos) << (haystack)
-
-}  // namespace
+using namespace kiln::clitest;
 
 TEST(Cli, NoiseOneShotWritesAnExrAndSaysWhere) {
   fs::path d = scratch("oneshot");
@@ -112,7 +67,8 @@ TEST(Cli, JobFileErrorsHaveFileLineColumnAndWriteNothing) {
         "[bake.bad]\nkind = \"noise\"\nlacunarity = 99\noutput = \"bad.exr\"\n");
   Outcome r = run_kiln({"bake", "job.toml"}, d);
   EXPECT_EQ(r.code, 1);
-  EXPECT_CONTAINS(r.err, "kiln: error: job.toml:7:14: error: bake.bad.lacunarity must be a number 1..16 (got 99)");
+  // As a compiler's: the position first, no "kiln: error:" before it (editors and CI problem matchers).
+  EXPECT_EQ(r.err.rfind("job.toml:7:14: error: bake.bad.lacunarity must be a number 1..16 (got 99)\n", 0), 0u) << r.err;
   EXPECT_EQ(listing(d), (std::vector<std::string>{"job.toml"}));
   r = run_kiln({"check", "job.toml"}, d);
   EXPECT_EQ(r.code, 1);
@@ -128,7 +84,8 @@ TEST(Cli, CheckValidatesWithoutBaking) {
         "[bake.a]\nkind = \"noise\"\noutput = \"a.exr\"\n[bake.b]\nkind = \"noise\"\noutput = \"b.exr\"\n");
   Outcome r = run_kiln({"check", "job.toml", "b"}, d);
   EXPECT_EQ(r.code, 0) << r.err;
-  EXPECT_CONTAINS(r.out, "would bake: b\n");
+  EXPECT_CONTAINS(r.out, "ok, 2 entries; would bake: b (missing ");
+  EXPECT_CONTAINS(r.out, "; not needed: 1\n");
   EXPECT_EQ(listing(d), (std::vector<std::string>{"job.toml"}));
 }
 
@@ -209,9 +166,10 @@ TEST(Cli, TargetsAndJsonReportShowWhatWasBakedAndSkipped) {
         "[bake.b]\nkind = \"noise\"\nsize = 16\noutput = \"b.exr\"\n");
   Outcome r = run_kiln({"bake", "job.toml", "b", "--json"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_CONTAINS(
-      r.out,
-      "\"name\": \"a\", \"kind\": \"noise\", \"status\": \"skipped\", \"reason\": \"not needed by the targets\"");
+  EXPECT_CONTAINS(r.out,
+                  "\"name\": \"a\", \"kind\": \"noise\", \"status\": \"skipped\", \"action\": \"not needed\", "
+                  "\"reason\": \"not needed by "
+                  "the targets\"");
   EXPECT_CONTAINS(r.out, "\"name\": \"b\", \"kind\": \"noise\", \"status\": \"baked\"");
   EXPECT_CONTAINS(r.out, "\"gpu_ms\": ");
   EXPECT_CONTAINS(r.out, "\"bytes\": ");
@@ -256,7 +214,8 @@ TEST(Cli, BumpOfANaNHeightIsInvalidInputExit3AndWritesNothing) {
   EXPECT_CONTAINS(r.err, "kiln bump needs an INPUT");
   r = run_kiln({"bump", "missing.exr", "-o", "d.exr"}, d);
   EXPECT_EQ(r.code, 2);
-  EXPECT_CONTAINS(r.err, "missing.exr: no such file");
+  EXPECT_CONTAINS(r.err, "--input: no such file");
+  EXPECT_CONTAINS(r.err, "missing.exr");
 }
 
 TEST(Cli, HalfPrecisionHeightsGetAWarning) {
@@ -341,27 +300,6 @@ TEST(Cli, ShowcaseSampleBakes) {
     EXPECT_EQ(mismatches, 0) << "face " << names[f];
   }
 }
-
-namespace {
-
-// A lat-long (or any) test image: R = 1 + x/W, G = 0.5, B = 2 - y/H, or `fill` everywhere.
-fs::path env_image(const fs::path& dir, const std::string& name, int w, int h, float fill = -1) {
-  kiln::io::Image img;
-  img.width = w;
-  img.height = h;
-  img.channels = {"R", "G", "B"};
-  img.pixels.resize(std::size_t(w) * h * 3);
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      img.at(x, y, 0) = fill >= 0 ? fill : 1 + float(x) / w;
-      img.at(x, y, 1) = fill >= 0 ? fill : 0.5f;
-      img.at(x, y, 2) = fill >= 0 ? fill : 2 - float(y) / h;
-    }
-  kiln::io::write_exr(dir / name, img, {});
-  return dir / name;
-}
-
-}  // namespace
 
 TEST(Cli, EnvmapRefusesALatLongThatIsNot2To1UnlessAllowed) {
   fs::path d = scratch("env_aspect");
@@ -453,8 +391,16 @@ TEST(Cli, RdRefusesAStepPastTheStabilityLimitAndStatesIt) {
   fs::path d = scratch("rd_limit");
   Outcome r = run_kiln({"rd", "--model", "linear", "--dt", "0.3", "--steps", "10", "-o", "c.exr"}, d);
   EXPECT_EQ(r.code, 1) << r.err;
-  EXPECT_CONTAINS(r.err, "past the explicit Euler stability limit 0.25 = 2 h^2 / (8 a^2 + b h^2)");
+  EXPECT_CONTAINS(r.err, "--dt 0.3: exceeds the explicit Euler stability limit 0.25 = 2 h^2 / (8 a^2 + b h^2)");
   EXPECT_CONTAINS(r.err, "substeps = \"auto\"");
+  // The default dt, past the linear model's limit: the message says the value was the default.
+  r = run_kiln({"rd", "--model", "linear", "--steps", "10", "-o", "c.exr"}, d);
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_CONTAINS(r.err, "--dt 1 (the default): exceeds the explicit Euler stability limit 0.25");
+  // A model's own keys given to another model are refused, not ignored.
+  r = run_kiln({"rd", "--model", "linear", "--dt", "0.2", "--feed", "0.03", "--steps", "10", "-o", "c.exr"}, d);
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_CONTAINS(r.err, "--feed 0.03: applies to model = \"gray-scott\" only (model is \"linear\")");
   r = run_kiln({"rd", "--model", "linear", "--dt", "0.3", "--stencil", "9-point", "--steps", "10", "-o", "c.exr"}, d);
   EXPECT_EQ(r.code, 0) << r.err;  // the 9-point stencil allows 1.5x: 0.375
   r = run_kiln({"rd", "--model", "linear", "--dt", "0.3", "--substeps", "auto", "--steps", "10", "-o", "c2.exr"}, d);
@@ -533,12 +479,6 @@ std::string bake_json(const fs::path& dir, const std::vector<std::string>& extra
   return r.out;
 }
 
-std::size_t count_of(const std::string& text, const std::string& what) {
-  std::size_t n = 0;
-  for (auto at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
-  return n;
-}
-
 const char* kSceneJob =
     "[bake.height]\nkind = \"noise\"\nsize = 64\nfrequency = 4\ntileable = true\noutput = \"height.exr\"\n\n"
     "[bake.normals]\nkind = \"bump\"\ninput = \"height\"\nmap = \"normal\"\noutput = \"normals.exr\"\n\n"
@@ -557,7 +497,7 @@ TEST(Cli, ASecondBakeRewritesNothingAndOneChangedKeyRebakesItsEntryAndDependents
   for (const char* f : {"height.exr", "normals.exr", "from_file.exr", "other.exr"})
     mtimes[f] = fs::last_write_time(d / f);
   std::string second = bake_json(d);
-  EXPECT_EQ(count_of(second, "\"reason\": \"up to date\""), 4u) << second;
+  EXPECT_EQ(count_of(second, "\"action\": \"up to date\""), 4u) << second;
   EXPECT_EQ(count_of(second, "\"status\": \"baked\""), 0u);
   EXPECT_CONTAINS(second, "\"gpu_ms\": 0.000");
   for (const auto& [f, t] : mtimes) EXPECT_EQ(fs::last_write_time(d / f), t) << f;
@@ -633,8 +573,8 @@ TEST(Cli, ShardAutoReadsTheBatchEnginesIndex) {
     if (std::string(env).rfind("JOB_", 0) == 0) args.insert(args.end(), {"--shard-count", "2"});
     Outcome r = run_kiln(args, d, env);
     EXPECT_EQ(r.code, 0) << env << ": " << r.err;
-    EXPECT_CONTAINS(r.out, "from_file: shard 0 of 2 writes it");
-    EXPECT_CONTAINS(r.out, "height: bake (baked in memory for bake.normals)");  // shard 1 needs it, writes it not
+    EXPECT_CONTAINS(r.out, "from_file: other shard (shard 0 of 2 writes it)");
+    EXPECT_CONTAINS(r.out, "height: other shard (shard 0 of 2 writes it)");  // normals evaluates it itself
     EXPECT_CONTAINS(r.out, "other: bake (missing");
   }
   Outcome r = run_kiln({"bake", "job.toml", "--shard", "auto"}, d, "JOB_COMPLETION_INDEX=1");
@@ -676,13 +616,7 @@ TEST(Cli, NinjaRebakesThroughTheDepfileAndOtherwiseDoesNothing) {
     fs::copy_file(fs::path(KILN_SOURCE_DIR) / "samples" / "cmake" / f, d / "samples" / "cmake" / f);
   env_image(d / "samples", "height.png.exr", 8, 8);  // unused; keeps the folder like the repository's
   fs::copy_file(fs::path(KILN_SOURCE_DIR) / "samples" / "height.png", d / "samples" / "height.png");
-  auto sh = [&](const std::string& cmd) {
-    Outcome r = run_kiln({}, d, "");  // for its cwd handling only
-    (void)r;
-    const std::string full = "cd " + quote(d.string()) + " && " + cmd + " > out.txt 2>&1";
-    const int status = std::system(full.c_str());
-    return std::pair{WIFEXITED(status) ? WEXITSTATUS(status) : -1, read_file(d / "out.txt")};
-  };
+  auto sh = [&](const std::string& cmd) { return run_shell(cmd, d); };
   auto [code, out] = sh("cmake -S samples/cmake -B build -G Ninja -DKILN=" + quote(KILN_BINARY) + " && ninja -C build");
   ASSERT_EQ(code, 0) << out;
   EXPECT_CONTAINS(out, "kiln bake textures.toml");
@@ -731,7 +665,7 @@ TEST(Cli, AKilledBakeLosesNothingAndTheNextOneFinishes) {
   Outcome r = run_kiln({"bake", "job.toml", "--json"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_CONTAINS(r.out,
-                  "\"name\": \"small\", \"kind\": \"noise\", \"status\": \"skipped\", \"reason\": \"up to date\"");
+                  "\"name\": \"small\", \"kind\": \"noise\", \"status\": \"skipped\", \"action\": \"up to date\"");
   EXPECT_EQ(kiln::io::read_image(d / "big.exr").width, 4096);
   for (const auto& e : fs::directory_iterator(d))
     EXPECT_EQ(e.path().filename().string().find("kiln-tmp"), std::string::npos) << e.path();
@@ -894,24 +828,9 @@ TEST(Cli, ADiskFullDuringTheWriteIsExit2AndLosesNothing) {
   EXPECT_EQ(listing(d), (std::vector<std::string>{"small.exr"}));
 }
 
-namespace {
-
-kiln::io::Image filled(int w, int h, int channels, float value) {
-  kiln::io::Image img;
-  img.width = w;
-  img.height = h;
-  const char* names[] = {"R", "G", "B", "A", "E"};
-  for (int c = 0; c < channels; ++c) img.channels.push_back(channels == 1 ? "Y" : names[c]);
-  img.pixels.assign(std::size_t(w) * h * channels, value);
-  return img;
-}
-
-}  // namespace
-
-// docs/HARDENING.md's bad-input table, row by row: each bad job is baked in a folder holding an
-// earlier good output (keep.exr) and its inputs; it must exit with the row's code and message,
+// docs/HARDENING.md's bad-input table, one test per row: each bad job is baked in a folder holding
+// an earlier good output (keep.exr) and its inputs; it must exit with the row's code and message,
 // leave keep.exr byte for byte, and write nothing else.
-// The bad inputs kiln knows of, each with its exit code and what its message says; one test per row.
 struct BadInput {
   std::string what, job;
   int code;

@@ -183,7 +183,8 @@ TEST(Bump, NoiseInputUsesTheAnalyticGradientAndMatchesDifferences) {
   again.force = true;  // its output is there and up to date: bake it anyway
   auto only_fused = test_session().bake(kiln::load_job(dir / "job.toml", {}), {"fused"}, again);
   EXPECT_EQ(only_fused.tasks[0].status, kiln::TaskStatus::Skipped);
-  EXPECT_NE(only_fused.tasks[0].reason.find("fused into bake.fused"), std::string::npos) << only_fused.tasks[0].reason;
+  EXPECT_EQ(only_fused.tasks[0].action, kiln::plan::Action::Fused);
+  EXPECT_EQ(only_fused.tasks[0].reason, "bake.fused evaluates it in its own pass");
 }
 
 TEST(Bump, NaNInTheHeightMapIsInvalidInputNamingTheTexel) {

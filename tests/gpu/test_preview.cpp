@@ -383,17 +383,24 @@ TEST(Display, ThumbnailsShowSignedDataInFalseColour) {
   img.channels = {"D"};
   img.pixels = {-2.0f, 0.0f, 2.0f};
   std::string how;
-  const io::Image t = io::thumbnail(img, 8, &how);
+  const io::Image t = io::thumbnail(img, 8, true, &how);
   EXPECT_EQ(how, "false colour (signed)");
   const float expected[3][3] = {{0, 0, 1}, {1, 1, 1}, {1, 0, 0}};
   for (int x = 0; x < 3; ++x)
     for (int c = 0; c < 3; ++c) EXPECT_NEAR(t.at(x, 0, c), expected[x][c], 1e-6);
   img.pixels = {0.5f, 4.0f, 100.0f};
-  const io::Image h = io::thumbnail(img, 8, &how);
+  const io::Image h = io::thumbnail(img, 8, true, &how);
   EXPECT_EQ(how, "tonemapped (HDR)");
   EXPECT_LT(h.at(0, 0, 0), h.at(1, 0, 0));
   EXPECT_LT(h.at(1, 0, 0), h.at(2, 0, 0));
   EXPECT_LE(h.at(2, 0, 0), 1.0f);
+  // Radiance is not signed by nature: a panorama's tiny negative values (courtyard.exr reaches
+  // -0.003) are shown as black, never in false colour.
+  img.pixels = {-0.003f, 0.5f, 4.0f};
+  const io::Image r = io::thumbnail(img, 8, false, &how);
+  EXPECT_EQ(how, "tonemapped (HDR)");
+  EXPECT_EQ(r.at(0, 0, 0), 0.0f);
+  EXPECT_LT(r.at(1, 0, 0), r.at(2, 0, 0));
 }
 
 // The glass thickness model against exact refraction through a sphere, computed here in double:

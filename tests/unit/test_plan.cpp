@@ -51,6 +51,11 @@ output = "from_file.exr"
 kind = "envmap"
 input = "pano.exr"
 output = "cube_{face}.exr"
+
+[bake.slope]
+kind = "bump"
+input = "from_file"
+output = "slope.exr"
 )";
 
 kiln::io::Image flat(int w, int h) {
@@ -111,7 +116,7 @@ TEST(Plan, MissingOutputsAreBakedAndNamed) {
 TEST(Plan, CurrentOutputsAreUpToDateAndEachChangeSaysWhat) {
   Fixture f;
   const auto job = f.load();
-  for (const char* name : {"height", "normals", "from_file", "faces"}) f.write_current(job, name);
+  for (const char* name : {"height", "normals", "from_file", "faces", "slope"}) f.write_current(job, name);
   for (const auto& t : kiln::plan::plan_tasks(job, {}, {}, kDevice)) {
     if (t.name == "hidden") continue;
     EXPECT_EQ(t.action, Action::UpToDate) << t.name << ": " << t.reason;
@@ -124,7 +129,7 @@ TEST(Plan, CurrentOutputsAreUpToDateAndEachChangeSaysWhat) {
   EXPECT_EQ(task(changed, "normals").reason, "entry height changed");
   kiln::io::write_exr(f.dir / "h.exr", flat(8, 9), {});
   changed = kiln::plan::plan_tasks(job, {}, {}, kDevice);
-  EXPECT_EQ(task(changed, "from_file").reason, "input h.exr changed");
+  EXPECT_EQ(task(changed, "from_file").reason, "input ../h.exr changed");  // relative to the output's folder
   changed = kiln::plan::plan_tasks(job, {}, {}, "another device");
   EXPECT_EQ(task(changed, "height").reason, "kiln's version or device changed");
   // -f bakes what is current.
@@ -136,16 +141,29 @@ TEST(Plan, CurrentOutputsAreUpToDateAndEachChangeSaysWhat) {
 TEST(Plan, AnUpToDateInputOfABakedEntryIsBakedInMemoryOnly) {
   Fixture f;
   const auto job = f.load();
-  f.write_current(job, "height");
+  f.write_current(job, "from_file");
   const auto tasks = kiln::plan::plan_tasks(job, {}, {}, kDevice);
-  const auto& height = task(tasks, "height");
-  EXPECT_EQ(height.action, Action::Bake);
-  EXPECT_TRUE(height.for_others);
-  EXPECT_EQ(height.reason, "up to date on disk; baked in memory for bake.normals");
+  const auto& input = task(tasks, "from_file");
+  EXPECT_EQ(input.action, Action::Bake);
+  EXPECT_TRUE(input.for_others);
+  EXPECT_EQ(input.reason, "up to date on disk; baked in memory for bake.slope");
   // Not a target itself: needed only for one.
+  const auto only = kiln::plan::plan_tasks(job, {"slope"}, {}, kDevice);
+  EXPECT_EQ(task(only, "from_file").reason, "baked in memory for bake.slope");
+  EXPECT_EQ(task(only, "height").action, Action::NotNeeded);
+  EXPECT_EQ(task(only, "height").reason, "not needed by the targets");
+}
+
+TEST(Plan, AnInputItsUserEvaluatesItselfIsFusedNotBaked) {
+  Fixture f;
+  const auto job = f.load();
+  // The bump map of a noise entry evaluates the noise's analytic gradient in its own pass.
   const auto only = kiln::plan::plan_tasks(job, {"normals"}, {}, kDevice);
-  EXPECT_EQ(task(only, "height").reason, "baked in memory for bake.normals");
-  EXPECT_EQ(task(only, "from_file").action, Action::NotNeeded);
+  EXPECT_EQ(task(only, "height").action, Action::Fused);
+  EXPECT_EQ(task(only, "height").reason, "bake.normals evaluates it in its own pass");
+  // An entry that is wanted for its own outputs is baked or up to date on its own account.
+  f.write_current(job, "height");
+  EXPECT_EQ(task(kiln::plan::plan_tasks(job, {}, {}, kDevice), "height").action, Action::UpToDate);
 }
 
 TEST(Plan, ShardsTakeTheOutputsInTurnAndNeedTheirInputs) {
@@ -153,15 +171,18 @@ TEST(Plan, ShardsTakeTheOutputsInTurnAndNeedTheirInputs) {
   const auto job = f.load();
   kiln::plan::PlanOptions second;
   second.shard = 1;
-  second.shards = 2;
+  second.shards = 3;
   const auto tasks = kiln::plan::plan_tasks(job, {}, second, kDevice);
-  // Entries with outputs in file order: height 0, normals 1, from_file 0, faces 1.
+  // Entries with outputs in file order: height 0, normals 1, from_file 2, faces 0, slope 1.
   EXPECT_EQ(task(tasks, "height").shard, 0);
   EXPECT_EQ(task(tasks, "normals").shard, 1);
-  EXPECT_EQ(task(tasks, "from_file").action, Action::OtherShard);
-  EXPECT_EQ(task(tasks, "from_file").reason, "shard 0 of 2 writes it");
-  EXPECT_EQ(task(tasks, "height").action, Action::Bake);  // for normals, in memory
-  EXPECT_TRUE(task(tasks, "height").for_others);
+  EXPECT_EQ(task(tasks, "faces").action, Action::OtherShard);
+  EXPECT_EQ(task(tasks, "faces").reason, "shard 0 of 3 writes it");
+  EXPECT_EQ(task(tasks, "slope").action, Action::Bake);
+  // Shard 2 writes from_file; shard 1 bakes it in memory for slope.
+  EXPECT_EQ(task(tasks, "from_file").action, Action::Bake);
+  EXPECT_TRUE(task(tasks, "from_file").for_others);
+  EXPECT_EQ(task(tasks, "height").action, Action::OtherShard);  // normals evaluates it itself
 }
 
 TEST(Plan, RecipesNameFilesRelativeToTheJobAndTheirContent) {
@@ -169,19 +190,42 @@ TEST(Plan, RecipesNameFilesRelativeToTheJobAndTheirContent) {
   const auto job = f.load();
   const std::string recipe = kiln::plan::stamped_recipe(job, *job.find("from_file"), kDevice);
   EXPECT_NE(recipe.find("[bake.from_file]\nkind = \"bump\"\n"), std::string::npos) << recipe;
-  EXPECT_NE(recipe.find("# bake.from_file.input h.exr: fnv1a64 " + kiln::hash_file((f.dir / "h.exr").string())),
+  // Paths relative to the output's folder (out/): the same recipe wherever kiln runs.
+  EXPECT_NE(recipe.find("input = \"../h.exr\"\n"), std::string::npos) << recipe;
+  EXPECT_NE(recipe.find("output = \"from_file.exr\"\n"), std::string::npos) << recipe;
+  EXPECT_NE(recipe.find("# bake.from_file.input ../h.exr: fnv1a64 " + kiln::hash_file((f.dir / "h.exr").string())),
             std::string::npos)
       << recipe;
   EXPECT_NE(recipe.find(std::string("# kiln ") + kiln::kVersion + " on test device"), std::string::npos) << recipe;
+}
+
+TEST(Plan, RecipesDoNotDependOnWhereKilnRunsOrHowPathsAreTyped) {
+  Fixture f;
+  // One-shot jobs resolve paths against the working directory: the same output and input typed
+  // from two folders have one recipe.
+  const fs::path sub = f.dir / "sub";
+  fs::create_directories(sub);
+  auto recipe_from = [&](const fs::path& cwd, const std::string& input, const std::string& output) {
+    const fs::path previous = fs::current_path();
+    fs::current_path(cwd);
+    const auto job = kiln::oneshot_job("bump", {{"input", input}}, output);
+    const std::string recipe = kiln::plan::stamped_recipe(job, job.entries[0], kDevice);
+    fs::current_path(previous);
+    return recipe;
+  };
+  EXPECT_EQ(recipe_from(f.dir, "h.exr", "d.exr"), recipe_from(sub, "../h.exr", "../d.exr"));
+  EXPECT_NE(recipe_from(f.dir, "h.exr", "d.exr"), recipe_from(f.dir, "pano.exr", "d.exr"));
 }
 
 TEST(Plan, DepfilesListTheShardsOutputsThenTheJobAndItsInputs) {
   Fixture f;
   const auto job = f.load();
   const auto tasks = kiln::plan::plan_tasks(job, {"from_file"}, {}, kDevice);
-  const std::string text = kiln::plan::depfile_text(job, tasks, 0);
-  EXPECT_EQ(text, (f.dir / "out/from_file.exr").string() + ": " + (f.dir / "job.toml").string() + " " +
-                      (f.dir / "h.exr").string() + "\n");
+  // As a build tool in the job's folder names them (Ninja compares them as written), and from
+  // elsewhere by absolute paths.
+  EXPECT_EQ(kiln::plan::depfile_text(job, tasks, 0, f.dir), "out/from_file.exr: job.toml h.exr\n");
+  EXPECT_EQ(kiln::plan::depfile_text(job, tasks, 0, f.dir / "out"),
+            "from_file.exr: " + (f.dir / "job.toml").string() + " " + (f.dir / "h.exr").string() + "\n");
   EXPECT_EQ(kiln::plan::make_escaped("a b#c$d"), "a\\ b\\#c$$d");
 }
 

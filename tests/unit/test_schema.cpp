@@ -76,6 +76,24 @@ TEST(Schema, VectorWithNaNPadRepeatsTheLast) {
   EXPECT_EQ(v.numbers, (std::vector<double>{8, 8}));
 }
 
+// A colour is one value for all components or all of them: two of R, G, B is a slip.
+TEST(Schema, VectorThatRepeatsTakesOneOrAll) {
+  const KeyDef k{.name = "tint", .type = ValueType::Vector, .min = 0, .max = 1, .max_len = 3, .pad = kRepeatLast};
+  EXPECT_EQ(accepted(parse_text(k, "0.5")).numbers, (std::vector<double>{0.5, 0.5, 0.5}));
+  EXPECT_EQ(accepted(parse_text(k, "0.1,0.2,0.3")).numbers, (std::vector<double>{0.1, 0.2, 0.3}));
+  EXPECT_EQ(refused(parse_text(k, "0.8,0.5")), "takes 1 number (for all) or 3 numbers (got 2)");
+  EXPECT_EQ(k.allowed(), "1 or 3 numbers 0..1");
+}
+
+// A list on the command line may be written as in TOML, brackets and all.
+TEST(Schema, ListsAcceptTheirTomlSpelling) {
+  EXPECT_EQ(accepted(parse_text(vec_key(), "[1, 2]")).numbers, (std::vector<double>{1, 2, 0}));
+  EXPECT_EQ(accepted(parse_text(size_key(), "[640, 480]")).numbers, (std::vector<double>{640, 480}));
+  const KeyDef wrap{.name = "wrap", .type = ValueType::Words, .choices = {"repeat", "clamp"}, .max_len = 2};
+  EXPECT_EQ(accepted(parse_text(wrap, "[\"repeat\", \"clamp\"]")).words, (std::vector<std::string>{"repeat", "clamp"}));
+  refused(parse_text(vec_key(), "[1, 2"));
+}
+
 TEST(Schema, EnumSuggestsTheNearestChoice) {
   const KeyDef k{
       .name = "fractal", .type = ValueType::Enum, .default_text = "fbm", .choices = {"fbm", "turbulence", "ridged"}};

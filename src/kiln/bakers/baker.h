@@ -101,6 +101,9 @@ struct Baker {
   std::function<job::OutputSet(const job::Entry&)> outputs;
   std::function<BakePlan(const job::Entry&, const PlanInputs&)> prepare;
   std::function<TaskResult(gpu::Context&, const job::Entry&, const BakePlan&, const BakeInputs&, const Log&)> run;
+  // Whether the entry's result is signed by nature (derivatives, signed normals, raw noise): its
+  // thumbnails show it in false colour. Unset: it is not (radiance, concentrations).
+  std::function<bool(const job::Entry&)> signed_data;
   // True when this baker computes what it needs from `input`'s recipe itself, in its own pass
   // (a bump map of noise uses the noise's analytic gradient): `input` is then not baked for it.
   std::function<bool(const job::Entry& input)> fuses;

@@ -704,6 +704,10 @@ Baker bump_baker() {
   b.prepare = prepare_bump;
   b.run = run_bump;
   b.fuses = [](const job::Entry& input) { return input.kind == "noise"; };
+  b.signed_data = [](const job::Entry& e) {
+    const std::string& map = e.text("map");
+    return map == "derivatives" || map == "position" || e.text("encoding") != "unorm";
+  };
   return b;
 }
 

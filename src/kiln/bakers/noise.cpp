@@ -221,12 +221,12 @@ void validate_noise(const job::Entry& e) {
     const double cells[2] = {double(s.frequency_x * scale), double(s.frequency_y * scale)};
     for (double c : cells) {
       if (c > kMaxCellsAcross)
-        throw Error(ExitCode::Unsupported,
-                    e.key_error("octaves",
-                                concat("reaches ", format_double(c), " lattice cells across the texture at octave ", k,
-                                       "; float32 indexes at most 2^23 cells (8388608): lower frequency, "
-                                       "lacunarity or octaves"))
-                        .what());
+        throw e
+            .key_error("octaves",
+                       concat("reaches ", format_double(c), " lattice cells across the texture at octave ", k,
+                              "; float32 indexes at most 2^23 cells (8388608): lower frequency, "
+                              "lacunarity or octaves"))
+            .with_code(ExitCode::Unsupported);
       if (s.tileable && std::fabs(c - std::round(c)) > 1e-9 * c)
         throw e.key_error("tileable", concat("needs an integer period at every octave, but octave ", k, " has ",
                                              format_double(c), " cells across (frequency x lacunarity^", k,
@@ -392,6 +392,7 @@ Baker noise_baker() {
   b.run = [](gpu::Context& ctx, const job::Entry&, const BakePlan& plan, const BakeInputs&, const Log&) {
     return run_noise(ctx, std::any_cast<const NoisePlan&>(plan.detail));
   };
+  b.signed_data = [](const job::Entry& e) { return e.text("normalize") != "unit"; };
   return b;
 }
 

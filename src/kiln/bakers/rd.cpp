@@ -490,9 +490,9 @@ TaskResult run_rd(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked,
     if (!e.setting("substeps").value.text.empty() && !s.split)
       s.substeps = std::max(1, int(std::ceil(s.dt / limit * (1 - 1e-12))));
     if (!s.split && s.dt / s.substeps > limit * (1 + 1e-12))
-      throw e.key_error("dt", concat("= ", format_double(s.dt), " is past the explicit Euler stability limit ",
-                                     format_double(limit), " for the largest coefficients of the maps; use dt <= ",
-                                     format_double(limit), " or substeps = \"auto\""));
+      throw e.key_error("dt", concat("exceeds the explicit Euler stability limit ", format_double(limit),
+                                     " for the largest coefficients of the maps; use dt <= ", format_double(limit),
+                                     " or substeps = \"auto\""));
   }
   const bool anisotropic = s.anisotropic() || e.has("anisotropy_map");
   std::optional<gpu::Kernel<shader::RdPush>> euler;
@@ -908,10 +908,23 @@ Baker rd_baker() {
       throw e.key_error("diffusion_map",
                         "varies diffusion by div(m grad C) with the 5-point stencil only (not with "
                         "stencil = \"9-point\", anisotropy or solver = \"gaussian\")");
-    for (const char* key : {"feed_map", "kill_map"})
-      if (e.has(key) && s.model != RdModel::GrayScott) throw e.key_error(key, "applies to model = \"gray-scott\" only");
-    if (e.has("source_map") && s.model != RdModel::Linear)
-      throw e.key_error("source_map", "applies to model = \"linear\" only");
+    // A model's own keys, given for another model, would be ignored in silence: refused instead.
+    struct ModelKeys {
+      RdModel model, also;
+      std::vector<const char*> keys;
+    };
+    static const ModelKeys model_keys[] = {
+        {RdModel::Linear, RdModel::Linear, {"diffusion", "decay", "source", "source_map"}},
+        {RdModel::GrayScott, RdModel::GrayScott, {"preset", "feed", "kill", "feed_map", "kill_map"}},
+        {RdModel::GrayScott, RdModel::Turing, {"du", "dv"}},
+        {RdModel::Turing, RdModel::Turing, {"scale", "alpha", "beta", "beta_noise"}},
+    };
+    for (const auto& [model, also, keys] : model_keys)
+      for (const char* key : keys)
+        if (e.has(key) && e.setting(key).origin != "default" && s.model != model && s.model != also)
+          throw e.key_error(key, concat("applies to model = \"", rd_models().word(model), "\"",
+                                        also != model ? concat(" or \"", rd_models().word(also), "\"") : "",
+                                        " only (model is \"", rd_models().word(s.model), "\")"));
     if (!(s.tensor_ratio > 0 && s.tensor_ratio <= 1e6))
       throw e.key_error("anisotropy", concat("ratio must lie in (0, 1e6] (got ", format_double(s.tensor_ratio), ")"));
     if (s.anisotropic() && (s.nine_point || s.split))
@@ -927,10 +940,10 @@ Baker rd_baker() {
     // With maps the limit depends on their values: the bake checks it when it has read them.
     const bool mapped = e.has("anisotropy_map") || e.has("diffusion_map") || e.has("feed_map") || e.has("kill_map");
     if (!s.split && !mapped && s.dt / s.substeps > limit * (1 + 1e-12))
-      throw e.key_error("dt", concat("= ", format_double(s.dt), " is past the explicit Euler stability limit ",
-                                     format_double(limit), " = ", rd_limit_formula(s), " for this model and stencil",
-                                     s.substeps > 1 ? concat(" (in ", s.substeps, " substeps)") : "", "; use dt <= ",
-                                     format_double(limit), ", substeps = \"auto\" or solver = \"gaussian\""));
+      throw e.key_error(
+          "dt", concat("exceeds the explicit Euler stability limit ", format_double(limit), " = ", rd_limit_formula(s),
+                       " for this model and stencil", s.substeps > 1 ? concat(" (in ", s.substeps, " substeps)") : "",
+                       "; use dt <= ", format_double(limit), ", substeps = \"auto\" or solver = \"gaussian\""));
     const bool frames = e.has("output") && job::holds(e.text("output"), job::kFramePlaceholder);
     require_export_bits(e);
     if (e.has("export") && job::holds(e.text("export"), job::kFramePlaceholder) && !frames)

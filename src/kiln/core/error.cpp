@@ -9,7 +9,9 @@ std::string SourcePos::str() const {
 
 Error job_error(const SourcePos& pos, const std::string& what) {
   const std::string where = pos.str();
-  return Error(ExitCode::BadUsage, where.empty() ? what : where + ": error: " + what);
+  Error e(ExitCode::BadUsage, where.empty() ? what : where + ": error: " + what);
+  e.located_ = !where.empty();
+  return e;
 }
 
 }  // namespace kiln

@@ -15,13 +15,26 @@ enum class ExitCode : int {
   Unsupported = 5,    // a valid request that kiln cannot do (over budget, over a device limit)
 };
 
+struct SourcePos;
+
 class Error : public std::runtime_error {
  public:
   Error(ExitCode code, const std::string& message) : std::runtime_error(message), code_(code) {}
   ExitCode code() const { return code_; }
+  // The message starts with its position, `file:line:col: error: ` (job_error): printed as it is,
+  // as compilers print theirs, for editors and CI problem matchers.
+  bool located() const { return located_; }
+  // The same error with another exit code (a job-file error that is an I/O error, say).
+  Error with_code(ExitCode code) const {
+    Error e = *this;
+    e.code_ = code;
+    return e;
+  }
 
  private:
+  friend Error job_error(const SourcePos& pos, const std::string& what);
   ExitCode code_;
+  bool located_ = false;
 };
 
 // A position in a job file, for `file:line:col: error: ...` messages. line == 0 means "no position".

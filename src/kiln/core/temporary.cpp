@@ -6,6 +6,7 @@
 #include <atomic>
 #include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <string>
 
@@ -17,6 +18,42 @@ namespace kiln {
 namespace fs = std::filesystem;
 
 namespace {
+
+constexpr const char* kMarker = ".kiln-tmp-";
+
+// The temporaries this process is writing, in fixed slots the signal handler can read without
+// locks or allocation. More writes at once than slots (kiln has a few) only lose the handler's
+// help for the extra ones: the next bake's sweep removes them.
+constexpr int kSlots = 64;
+struct Slot {
+  std::atomic<bool> used{false};
+  char path[4096] = {};
+};
+Slot slots[kSlots];
+
+int take_slot(const fs::path& path) {
+  const std::string s = path.string();
+  if (s.size() >= sizeof slots[0].path) return -1;
+  for (int i = 0; i < kSlots; ++i) {
+    bool expected = false;
+    if (!slots[i].used.load() && slots[i].used.compare_exchange_strong(expected, true)) {
+      std::memcpy(slots[i].path, s.c_str(), s.size() + 1);
+      return i;
+    }
+  }
+  return -1;
+}
+
+void release_slot(int i) {
+  if (i >= 0) slots[i].used.store(false);
+}
+
+extern "C" void on_termination_signal(int sig) {
+  for (auto& slot : slots)
+    if (slot.used.load()) ::unlink(slot.path);
+  ::signal(sig, SIG_DFL);
+  ::raise(sig);
+}
 
 // Whether a process runs: it exists and is no zombie (a killed kiln whose parent never reaped it).
 bool process_alive(long pid) {
@@ -30,38 +67,64 @@ bool process_alive(long pid) {
 
 }  // namespace
 
-fs::path temporary_path(const fs::path& path) {
+TemporaryFile::TemporaryFile(const fs::path& destination) : destination_(destination) {
   static std::atomic<unsigned> counter{0};
-  // A temporary of this path left by a kiln that died (SIGKILL, power loss) is removed: its
-  // process is gone, so nothing will ever rename it.
-  const std::string prefix = concat(".", path.stem().string(), ".kiln-tmp-");
-  std::error_code ec;
-  const fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
-  for (const auto& entry : fs::directory_iterator(dir, ec)) {
-    const std::string name = entry.path().filename().string();
-    if (name.rfind(prefix, 0) != 0) continue;
-    const long pid = std::strtol(name.c_str() + prefix.size(), nullptr, 10);
-    if (pid > 0 && pid != ::getpid() && !process_alive(pid)) fs::remove(entry.path(), ec);
+  path_ = destination.parent_path() / concat(".", destination.stem().string(), kMarker, ::getpid(), "-", counter++,
+                                             destination.extension().string());
+  slot_ = take_slot(path_);
+}
+
+TemporaryFile::~TemporaryFile() {
+  if (!committed_) {
+    std::error_code ec;
+    fs::remove(path_, ec);
   }
-  return path.parent_path() / concat(prefix, ::getpid(), "-", counter++, path.extension().string());
+  release_slot(slot_);
+}
+
+void TemporaryFile::commit() {
+  std::error_code ec;
+  fs::rename(path_, destination_, ec);
+  if (ec) throw Error(ExitCode::IoError, concat("cannot write ", destination_.string(), ": ", ec.message()));
+  committed_ = true;
+}
+
+void remove_temporaries_on_signals() {
+  struct sigaction action = {};
+  action.sa_handler = on_termination_signal;
+  sigemptyset(&action.sa_mask);
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+    // A signal ignored at start stays ignored (a background job's SIGINT, nohup's SIGHUP).
+    struct sigaction old = {};
+    if (::sigaction(sig, nullptr, &old) == 0 && old.sa_handler == SIG_IGN) continue;
+    ::sigaction(sig, &action, nullptr);
+  }
+}
+
+int sweep_temporaries(const fs::path& folder) {
+  int removed = 0;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(folder.empty() ? fs::path(".") : folder, ec)) {
+    const std::string name = entry.path().filename().string();
+    const auto at = name.find(kMarker);
+    if (name.empty() || name[0] != '.' || at == std::string::npos) continue;
+    const long pid = std::strtol(name.c_str() + at + std::strlen(kMarker), nullptr, 10);
+    if (pid > 0 && pid != ::getpid() && !process_alive(pid) && fs::remove(entry.path(), ec)) ++removed;
+  }
+  return removed;
 }
 
 void write_text_file(const fs::path& path, std::string_view text, std::string_view what) {
-  const fs::path tmp = temporary_path(path);
+  TemporaryFile tmp(path);
   {
-    std::ofstream f(tmp, std::ios::binary);
+    std::ofstream f(tmp.path(), std::ios::binary);
     f << text;
-    if (!f) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw Error(ExitCode::IoError, concat(what, " ", path.string(), ": cannot write"));
-    }
+    if (!f) throw Error(ExitCode::IoError, concat(what, " ", path.string(), ": cannot write"));
   }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw Error(ExitCode::IoError, concat(what, " ", path.string(), ": ", ec.message()));
+  try {
+    tmp.commit();
+  } catch (const Error& e) {
+    throw Error(ExitCode::IoError, concat(what, " ", path.string(), ": ", e.what()));
   }
 }
 

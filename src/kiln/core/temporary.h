@@ -1,15 +1,39 @@
 #pragma once
 // Outputs are written under a temporary name in their destination folder and renamed into
-// place, so no reader ever sees a partial file.
+// place, so no reader ever sees a partial file, and an interrupted kiln leaves nothing behind.
 #include <filesystem>
 #include <string_view>
 
 namespace kiln {
 
-// ".NAME.kiln-tmp-PID-N.EXT" beside `path`: unique within and across processes, and keeping the
-// extension, by which image libraries pick the format. Removes the temporaries of this path that
-// dead kiln processes left behind.
-std::filesystem::path temporary_path(const std::filesystem::path& path);
+// A file being written: ".NAME.kiln-tmp-PID-N.EXT" beside `destination` (unique within and across
+// processes, keeping the extension by which image libraries pick the format). commit() renames
+// it into place; otherwise the destructor removes it, and so does SIGINT or SIGTERM once
+// remove_temporaries_on_signals() has run.
+class TemporaryFile {
+ public:
+  explicit TemporaryFile(const std::filesystem::path& destination);
+  ~TemporaryFile();
+  TemporaryFile(const TemporaryFile&) = delete;
+  TemporaryFile& operator=(const TemporaryFile&) = delete;
+
+  const std::filesystem::path& path() const { return path_; }
+  // Renames the temporary into place (exit 2 naming the destination if that fails).
+  void commit();
+
+ private:
+  std::filesystem::path destination_, path_;
+  int slot_ = -1;  // in the registry the signal handler reads
+  bool committed_ = false;
+};
+
+// On SIGINT, SIGTERM or SIGHUP (each unless ignored when kiln started): removes this process's
+// temporaries, then ends it as the signal would.
+void remove_temporaries_on_signals();
+
+// Removes the temporaries that kiln processes no longer running left in `folder` (a SIGKILL, a
+// power loss): nothing will ever rename them. Returns how many.
+int sweep_temporaries(const std::filesystem::path& folder);
 
 // Writes `text` to `path` through a temporary; `what` names the file in the error (exit 2).
 void write_text_file(const std::filesystem::path& path, std::string_view text, std::string_view what);

@@ -283,7 +283,8 @@ std::uint64_t default_memory_budget(const DeviceInfo& device) {
 namespace {
 
 // Picks the device named by `selector` (an index or a name substring), or the best usable one.
-const DeviceInfo& choose_device(const std::vector<DeviceInfo>& devices, const std::string& selector) {
+const DeviceInfo& choose_device(const std::vector<DeviceInfo>& devices, const std::string& selector,
+                                const std::string& spelled) {
   auto reasons = [&] {
     std::string s;
     for (const auto& d : devices)
@@ -301,11 +302,9 @@ const DeviceInfo& choose_device(const std::vector<DeviceInfo>& devices, const st
         break;
       }
     }
-    if (!match)
-      throw Error(ExitCode::DeviceFailure, concat("--device ", selector, ": no such device; devices are:", reasons()));
+    if (!match) throw Error(ExitCode::DeviceFailure, concat(spelled, ": no such device; devices are:", reasons()));
     if (!match->usable)
-      throw Error(ExitCode::DeviceFailure,
-                  concat("--device ", selector, ": ", match->name, " is unusable: ", match->why_unusable));
+      throw Error(ExitCode::DeviceFailure, concat(spelled, ": ", match->name, " is unusable: ", match->why_unusable));
     return *match;
   }
   const DeviceInfo* best = nullptr;
@@ -317,8 +316,21 @@ const DeviceInfo& choose_device(const std::vector<DeviceInfo>& devices, const st
 
 }  // namespace
 
+namespace {
+
+std::string spelled_device(const ContextOptions& options) {
+  return options.device_spelled.empty() ? concat("--device ", options.device) : options.device_spelled;
+}
+
+}  // namespace
+
+std::string chosen_device_name(const ContextOptions& options) {
+  const Instance instance(false);
+  return choose_device(instance.devices(), options.device, spelled_device(options)).name;
+}
+
 Context::Context(const ContextOptions& options) : instance_(options.validation) {
-  info_ = choose_device(instance_.devices(), options.device);
+  info_ = choose_device(instance_.devices(), options.device, spelled_device(options));
   physical_ = instance_.physical(info_.index);
   bool timestamps = false;
   queue_family_ = static_cast<std::uint32_t>(compute_queue_family(physical_, &timestamps));

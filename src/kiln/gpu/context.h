@@ -15,6 +15,7 @@ namespace kiln::gpu {
 
 struct ContextOptions {
   std::string device;               // "" = best device; else an index or a name substring
+  std::string device_spelled;       // how it was given, for messages: "--device 1" or "KILN_DEVICE=1"
   bool validation = false;          // enable VK_LAYER_KHRONOS_validation and count its messages
   std::uint64_t memory_budget = 0;  // bytes kiln may allocate on the device; 0 = default
   std::uint64_t band_bytes = 0;     // largest band of a banded result; 0 = 64 MiB (or the binding limit)
@@ -124,6 +125,10 @@ class Context {
   std::uint64_t host_import_alignment_ = 0;
   PFN_vkGetMemoryHostPointerPropertiesEXT host_pointer_properties_ = nullptr;
 };
+
+// The name of the device a Context with `options` would open, from the instance alone: no device
+// is opened (the name is in every recipe, so planning needs it).
+std::string chosen_device_name(const ContextOptions& options);
 
 // Default memory budget: 4 GiB, or half the largest device-local heap if that is smaller (half the
 // host's physical memory for CPU devices).

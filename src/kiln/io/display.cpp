@@ -34,25 +34,31 @@ bool is_alpha(const Image& image, std::size_t c) {
   return image.channels[c] == "A" || (image.channel_count() == 4 && c == 3);
 }
 
-// 3x5 glyphs, one octal digit per row (bit 2 = left column): enough for entry and file names.
+// 3-column glyphs of 6 rows (the last for descenders), one octal digit per row (bit 2 = the left
+// column): upper and lower case, digits and the punctuation of file names.
 const char* glyph(char ch) {
-  static const char* digits[10] = {"75557", "26227", "71747", "71717", "55711",
-                                   "74717", "74757", "71111", "75757", "75717"};
-  static const char* letters[26] = {"25755", "65656", "34443", "65556", "74647", "74644", "34553", "55755", "72227",
-                                    "11152", "55655", "44447", "57755", "65555", "25552", "65644", "25563", "65655",
-                                    "34216", "72222", "55557", "55552", "55775", "55255", "55222", "71247"};
-  ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  static const char* digits[10] = {"755570", "262270", "717470", "717170", "557110",
+                                   "747170", "747570", "711110", "757570", "757170"};
+  static const char* upper[26] = {"257550", "656560", "344430", "655560", "746470", "746440", "345530",
+                                  "557550", "722270", "111520", "556550", "444470", "577550", "655550",
+                                  "255520", "656440", "255630", "656550", "342160", "722220", "555570",
+                                  "555520", "557750", "552550", "552220", "712470"};
+  static const char* lower[26] = {"063570", "465560", "034430", "135530", "025630", "127220", "035712",
+                                  "465550", "202220", "101152", "456650", "622270", "077750", "065550",
+                                  "025520", "065564", "035531", "034440", "036360", "272230", "055530",
+                                  "055720", "057770", "052250", "055312", "073670"};
   if (ch >= '0' && ch <= '9') return digits[ch - '0'];
-  if (ch >= 'a' && ch <= 'z') return letters[ch - 'a'];
+  if (ch >= 'A' && ch <= 'Z') return upper[ch - 'A'];
+  if (ch >= 'a' && ch <= 'z') return lower[ch - 'a'];
   switch (ch) {
-    case '.': return "00002";
-    case '_': return "00007";
-    case '-': return "00700";
-    case '/': return "11244";
-    case '{': return "32623";
-    case '}': return "62326";
-    case ' ': return "00000";
-    default: return "71202";  // ?
+    case '.': return "000020";
+    case '_': return "000070";
+    case '-': return "007000";
+    case '/': return "112440";
+    case '{': return "326230";
+    case '}': return "623260";
+    case ' ': return "000000";
+    default: return "712020";  // ?
   }
 }
 
@@ -72,7 +78,7 @@ Image display_image(const Image& linear, const DisplayOptions& options) {
   return out;
 }
 
-Image thumbnail(const Image& image, int max_side, std::string* how) {
+Image thumbnail(const Image& image, int max_side, bool signed_data, std::string* how) {
   const int w = image.width, h = image.height, nc = static_cast<int>(image.channel_count());
   const double step = std::max({1.0, double(w) / max_side, double(h) / max_side});
   Image small;
@@ -103,7 +109,7 @@ Image thumbnail(const Image& image, int max_side, std::string* how) {
     }
   }
   const double magnitude = std::max(most, -least);
-  const bool is_signed = least<0, hdr = most> 1;
+  const bool is_signed = signed_data && least<0, hdr = most> 1;
   if (how) *how = is_signed ? "false colour (signed)" : hdr ? "tonemapped (HDR)" : "sRGB";
   for (std::size_t k = 0; k < std::size_t(small.width) * small.height; ++k) {
     const double* m = &mean[k * 3];
@@ -126,7 +132,7 @@ Image thumbnail(const Image& image, int max_side, std::string* how) {
 }
 
 Image contact_sheet(const std::vector<std::pair<std::string, Image>>& thumbnails, int cell) {
-  constexpr int kScale = 2, kGlyphW = 4 * kScale, kCaption = 7 * kScale, kGap = 4;
+  constexpr int kScale = 2, kGlyphW = 4 * kScale, kGlyphRows = 6, kCaption = (kGlyphRows + 2) * kScale, kGap = 4;
   const int n = static_cast<int>(thumbnails.size());
   const int columns = std::max(1, std::min(n, static_cast<int>(std::ceil(std::sqrt(double(n))))));
   const int rows = std::max(1, (n + columns - 1) / columns);
@@ -148,7 +154,7 @@ Image contact_sheet(const std::vector<std::pair<std::string, Image>>& thumbnails
     const std::string shown = int(label.size()) <= fits ? label : label.substr(label.size() - fits);
     for (std::size_t g = 0; g < shown.size(); ++g) {
       const char* rows_bits = glyph(shown[g]);
-      for (int r = 0; r < 5; ++r)
+      for (int r = 0; r < kGlyphRows; ++r)
         for (int col = 0; col < 3; ++col) {
           if (!(((rows_bits[r] - '0') >> (2 - col)) & 1)) continue;
           for (int sy = 0; sy < kScale; ++sy)

@@ -28,13 +28,14 @@ struct DisplayOptions {
 // or the fourth) stays linear and is only clamped.
 Image display_image(const Image& linear, const DisplayOptions& options);
 
-// A copy at most `max_side` texels wide and tall (area averages), ready to store as 8 bits: data
-// with negative values in false colour (one channel: blue below 0, white at 0, red above, scaled
-// by the largest magnitude; more: 0.5 + 0.5 v / max|v| per channel), HDR (values above 1)
-// tonemapped, the rest sRGB-encoded. Always RGB. `how` says which, for the log.
-Image thumbnail(const Image& image, int max_side, std::string* how = nullptr);
+// A copy at most `max_side` texels wide and tall (area averages), ready to store as 8 bits. Data
+// that is signed by nature (`signed_data`: derivatives, signed normals, raw noise) in false colour
+// (one channel: blue below 0, white at 0, red above, scaled by the largest magnitude; more:
+// 0.5 + 0.5 v / max|v| per channel); other data (radiance, concentrations) tonemapped where it
+// exceeds 1, else sRGB-encoded, negative values shown as 0. Always RGB. `how` says which, for the log.
+Image thumbnail(const Image& image, int max_side, bool signed_data, std::string* how = nullptr);
 
-// Thumbnails side by side in a grid, each captioned with its label below it (lower case).
+// Thumbnails side by side in a grid, each captioned with its label below it, as it is written.
 Image contact_sheet(const std::vector<std::pair<std::string, Image>>& thumbnails, int cell);
 
 }  // namespace kiln::io

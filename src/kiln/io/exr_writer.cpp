@@ -74,7 +74,8 @@ ExrWriteReport write_exr(const fs::path& path, const Image& image, const ExrOpti
     fs::create_directories(dir, ec);
     if (ec) throw Error(ExitCode::IoError, concat("cannot create folder ", dir.string(), ": ", ec.message()));
   }
-  const fs::path tmp = temporary_path(path);
+  sweep_temporaries(dir);  // of this output and its neighbours, left by kilns that died
+  TemporaryFile tmp(path);
   try {
     Imf::Header header(image.width, rows);
     header.compression() = to_imf(options.compression);
@@ -94,17 +95,15 @@ ExrWriteReport write_exr(const fs::path& path, const Image& image, const ExrOpti
     for (std::size_t c = 0; c < nc; ++c)
       fb.insert(image.channels[c], Imf::Slice(file_type, data + c * elem, xstride, ystride));
     {
-      Imf::OutputFile file(tmp.c_str(), header);
+      Imf::OutputFile file(tmp.path().c_str(), header);
       file.setFrameBuffer(fb);
       file.writePixels(rows);
     }
-    report.bytes = fs::file_size(tmp);
-    fs::rename(tmp, path);
+    report.bytes = fs::file_size(tmp.path());
+    tmp.commit();
   } catch (const Error&) {
-    fs::remove(tmp, ec);
     throw;
   } catch (const std::exception& e) {
-    fs::remove(tmp, ec);
     throw Error(ExitCode::IoError, concat("cannot write ", path.string(), ": ", e.what()));
   }
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -16,7 +16,8 @@ Image read_image(const std::filesystem::path& path);
 // An 8- or 16-bit integer copy (PNG, TIFF, ... by the path's extension) of an image whose values lie
 // in [0, 1]: each value v is clamped and stored as round(v * (2^bits - 1)), never truncated.
 // Written to a temporary name and renamed, like EXR outputs. Returns the bytes written.
-// `attributes` are stored as text (PNG tEXt chunks; formats without free text drop them).
+// `attributes` are stored as text: PNG text chunks, TIFF's ImageDescription (read_kiln_attributes
+// reads both back), so that every file kiln writes carries its recipe.
 std::uint64_t write_integer_image(const std::filesystem::path& path, const Image& image, int bits,
                                   const std::vector<std::pair<std::string, std::string>>& attributes = {});
 

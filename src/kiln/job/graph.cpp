@@ -72,8 +72,12 @@ Plan plan(const Job& job, const std::vector<std::string>& targets) {
   for (std::size_t i = 0; i < job.entries.size(); ++i) {
     if (w.marks[i] == Mark::Done) continue;
     const Entry& e = job.entries[i];
-    p.skipped.push_back(concat(
-        e.name, ": ", e.writes_files() ? "not needed by the targets" : "intermediate (no output) that nothing uses"));
+    bool used = false;
+    for (const auto& other : job.entries)
+      for (const auto& in : other.inputs) used = used || in == e.name;
+    p.skipped.push_back(
+        concat(e.name, ": ",
+               e.writes_files() || used ? "not needed by the targets" : "intermediate (no output) that nothing uses"));
   }
   return p;
 }

@@ -31,9 +31,16 @@ SourcePos Entry::where(std::string_view key) const {
 }
 
 Error Entry::key_error(std::string_view key, const std::string& what) const {
-  for (const auto& [k, s] : settings)
-    if (k == key && s.pos.line == 0 && s.origin != "default" && s.origin != "entry")
+  for (const auto& [k, s] : settings) {
+    if (k != key) continue;
+    if (s.pos.line == 0 && s.origin != "default" && s.origin != "entry")
       return Error(ExitCode::BadUsage, concat(s.origin, ": ", what));  // from a flag or --set
+    if (s.origin == "default") {                                       // nobody wrote it: say which value was taken
+      const std::string value = s.value.canonical();
+      if (pos.file.empty()) return Error(ExitCode::BadUsage, concat("--", key, " ", value, " (the default): ", what));
+      return job_error(where(key), concat("bake.", name, ".", key, " = ", value, " (the default) ", what));
+    }
+  }
   return job_error(where(key), concat("bake.", name, ".", key, " ", what));
 }
 
@@ -244,7 +251,10 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
   try {
     root = toml::parse(text, file.string());
   } catch (const toml::parse_error& err) {
-    throw job_error(pos_of(file, err.source()), std::string(err.description()));
+    // toml++ says "Error while parsing string: ...": the prefix already says error.
+    std::string what(err.description());
+    if (what.rfind("Error while ", 0) == 0) what = what.substr(6);
+    throw job_error(pos_of(file, err.source()), concat("TOML syntax: ", what));
   }
   Job job;
   job.file = file;
@@ -342,9 +352,12 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
     }
     const auto keys = kind_keys(*schemas[it - job.entries.begin()]);
     const KeyDef* def = find_key(keys, o.key);
-    if (!def || def->name == "kind")
+    if (def && def->name == "kind")
+      throw Error(ExitCode::BadUsage, concat(o.spelled, ": an entry's kind is fixed by its job file (bake.", o.entry,
+                                             " is a ", it->kind, " entry; its keys follow from it)"));
+    if (!def)
       throw Error(ExitCode::BadUsage, concat(o.spelled, ": bake.", o.entry, " (kind ", it->kind, ") has no key '",
-                                             o.key, "'", def ? "" : suggest(o.key, keys)));
+                                             o.key, "'", suggest(o.key, keys)));
     Parsed parsed = parse_text(*def, o.value);
     if (!parsed) throw Error(ExitCode::BadUsage, concat(o.spelled, ": ", parsed.error));
     set(*it, def->name, unplaced(std::move(parsed.value), o.spelled));

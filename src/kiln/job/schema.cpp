@@ -73,6 +73,9 @@ Refusal finish_numbers(const KeyDef& k, std::vector<double> nums, Value& out) {
   } else if (k.type == ValueType::Vector) {
     if (nums.empty() || int(nums.size()) > k.max_len)
       return concat("takes 1 to ", k.max_len, " numbers (got ", nums.size(), ")");
+    // One value stands for all; a part of them (two of R,G,B) is more likely a slip than a wish.
+    if (std::isnan(k.pad) && nums.size() != 1 && int(nums.size()) != k.max_len)
+      return concat("takes 1 number (for all) or ", k.max_len, " numbers (got ", nums.size(), ")");
     while (int(nums.size()) < k.max_len && !std::isinf(k.pad)) nums.push_back(std::isnan(k.pad) ? nums.back() : k.pad);
   }
   for (double v : nums)
@@ -145,7 +148,9 @@ std::string KeyDef::allowed() const {
                              : concat(join(choices, " | "), ", an entry name or an image path");
     case ValueType::Words: return concat("1 to ", max_len, " of ", join(choices, " | "));
     case ValueType::Size: return concat("N or W,H with integers ", range_text(*this));
-    case ValueType::Vector: return concat("1 to ", max_len, " numbers ", range_text(*this));
+    case ValueType::Vector:
+      return std::isnan(pad) && max_len > 2 ? concat("1 or ", max_len, " numbers ", range_text(*this))
+                                            : concat("1 to ", max_len, " numbers ", range_text(*this));
     case ValueType::WordOrInt: return concat("\"", choices.at(0), "\" or an integer ", range_text(*this));
   }
   return "";
@@ -186,7 +191,8 @@ Refusal read_text(const KeyDef& k, std::string_view raw, Value& out) {
       return std::nullopt;
     case ValueType::Size:
     case ValueType::Vector: {
-      std::string t = text;
+      std::string t = trim(text);
+      if (t.size() >= 2 && t.front() == '[' && t.back() == ']') t = t.substr(1, t.size() - 2);  // as in TOML
       if (k.type == ValueType::Size)
         for (char& c : t)
           if (c == 'x' || c == 'X') c = ',';
@@ -201,7 +207,13 @@ Refusal read_text(const KeyDef& k, std::string_view raw, Value& out) {
     }
     case ValueType::Words: {
       std::vector<std::string> words;
-      for (const auto& w : split(text, ',')) words.push_back(trim(w));
+      std::string t = trim(text);
+      if (t.size() >= 2 && t.front() == '[' && t.back() == ']') t = t.substr(1, t.size() - 2);  // as in TOML
+      for (const auto& w : split(t, ',')) {
+        std::string word = trim(w);
+        if (word.size() >= 2 && word.front() == '"' && word.back() == '"') word = word.substr(1, word.size() - 2);
+        words.push_back(word);
+      }
       return finish_words(k, std::move(words), out);
     }
     case ValueType::WordOrInt: {

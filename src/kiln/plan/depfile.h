@@ -1,6 +1,7 @@
 #pragma once
 // Make-format depfiles, for Make and Ninja: a shard's outputs, then the job file and every file
 // they are made from.
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -9,8 +10,11 @@
 
 namespace kiln::plan {
 
-// "OUT1 OUT2: JOB IN1 IN2\n" for the tasks of `shard` that are baked or up to date.
-std::string depfile_text(const job::Job& job, const std::vector<PlannedTask>& tasks, int shard);
+// "OUT1 OUT2: JOB IN1 IN2\n" for the tasks of `shard` that are baked or up to date. Paths are as a
+// build tool running kiln in `cwd` names them: relative to it where they lie below it (Ninja
+// compares the depfile's outputs with its build statements' as written), else absolute.
+std::string depfile_text(const job::Job& job, const std::vector<PlannedTask>& tasks, int shard,
+                         const std::filesystem::path& cwd);
 
 // A path in Make's syntax: spaces and # escaped, $ doubled.
 std::string make_escaped(const std::string& path);

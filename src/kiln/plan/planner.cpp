@@ -19,6 +19,7 @@ const EnumTable<Action>& actions() {
   static const EnumTable<Action> table = {{"bake", Action::Bake},
                                           {"up to date", Action::UpToDate},
                                           {"other shard", Action::OtherShard},
+                                          {"fused", Action::Fused},
                                           {"not needed", Action::NotNeeded}};
   return table;
 }
@@ -40,7 +41,6 @@ std::string staleness(const PlannedTask& t) {
     } catch (const Error&) {
       old_hash.clear();  // unreadable: rebake it
     }
-    if (!exr && old_recipe.empty()) continue;  // an export in a format without free text: its EXR decides
     if (old_hash != t.hash)
       return old_recipe.empty() ? concat(file, " carries no kiln recipe") : change_reason(old_recipe, t.recipe, t.name);
   }
@@ -54,6 +54,22 @@ std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::
   const job::Plan p = job::plan(job, targets);
   std::set<std::string> planned;
   for (std::size_t i : p.order) planned.insert(job.entries[i].name);
+  // A missing input is the user's slip in the job: said where it was written, before any hashing.
+  for (std::size_t i : p.order) {
+    const job::Entry& e = job.entries[i];
+    for (const auto& [key, files] : job.file_inputs(e)) {
+      std::error_code ec;
+      for (const auto& path : files)
+        if (!std::filesystem::is_regular_file(path, ec)) {
+          const std::string what = std::filesystem::is_directory(path, ec)
+                                       ? concat(path.string(), " is a folder, not an image file")
+                                       : concat("no such file ", path.string());
+          if (job.file.empty())  // a one-shot command: the flag
+            throw Error(ExitCode::IoError, concat("--", key, ": ", what));
+          throw job_error(e.where(key), concat("bake.", e.name, ".", key, ": ", what)).with_code(ExitCode::IoError);
+        }
+    }
+  }
   std::set<std::string> wanted(targets.begin(), targets.end());
   if (targets.empty())
     for (std::size_t i : p.order)
@@ -84,13 +100,15 @@ std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::
     } else if (!recipes.count(e.name)) {
       if (wanted.count(e.name)) {  // a target without an output: baked for the caller, nothing written
         t.action = Action::Bake;
-        t.reason = "a target";
+        t.reason = kTargetWithoutOutputs;
+      } else {
+        t.reason = "the entries that use it are not baked";  // until one is, below
       }
     } else {
       t.recipe = recipes.at(e.name).get();
       t.hash = hash_hex(t.recipe);
       if (!wanted.count(e.name)) {
-        // decided below, once its consumers are known
+        t.reason = "the entries that use it are not baked";  // until one is, below
       } else if (t.shard != options.shard) {
         t.action = Action::OtherShard;
         t.reason = concat("shard ", t.shard, " of ", options.shards, " writes it");
@@ -100,17 +118,27 @@ std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::
       } else {
         t.reason = staleness(t);
         t.action = t.reason.empty() ? Action::UpToDate : Action::Bake;
+        if (t.reason.empty()) t.reason = "its outputs carry the recipe a bake would write";
       }
     }
     tasks.push_back(t);
   }
-  // What the tasks to bake need, consumers first (the plan's order puts inputs before them).
+  // What the tasks to bake need, consumers first (the plan's order puts inputs before them): an
+  // input is baked in memory for them, unless each one that needs it evaluates it itself.
   for (std::size_t k = p.order.size(); k-- > 0;) {
     const PlannedTask& t = tasks[index[job.entries[p.order[k]].name]];
     if (t.action != Action::Bake) continue;
+    const bakers::Baker* consumer = bakers::find_baker(t.kind);
     for (const auto& in : t.inputs) {
       PlannedTask& dep = tasks[index[in]];
       if (dep.action == Action::Bake) continue;
+      if (consumer->fuses && consumer->fuses(*job.find(in))) {
+        if (dep.action == Action::NotNeeded || dep.action == Action::Fused) {
+          dep.reason = concat("bake.", t.name, " evaluates it in its own pass");
+          dep.action = Action::Fused;
+        }
+        continue;
+      }
       dep.reason =
           concat(dep.action == Action::UpToDate ? "up to date on disk; " : "", "baked in memory for bake.", t.name);
       dep.action = Action::Bake;

@@ -14,10 +14,13 @@ enum class Action {
   Bake,        // baked and written (or, with for_others, baked in memory for the entries that use it)
   UpToDate,    // its outputs carry the recipe a bake would write
   OtherShard,  // another shard writes it
+  Fused,       // not baked: the entry that uses it evaluates it in its own pass (a bump map of noise)
   NotNeeded,   // not needed by the targets, or an intermediate nothing uses
 };
-// "bake", "up to date", "other shard", "not needed"
+// "bake", "up to date", "other shard", "fused", "not needed": the words of -n, plan, check, --json
 const EnumTable<Action>& actions();
+// The reason of a target that has no output or export: it is baked, and nothing is written.
+inline constexpr const char* kTargetWithoutOutputs = "a target without output or export: nothing is written";
 
 struct PlanOptions {
   bool force = false;         // bake outputs that are up to date
@@ -28,7 +31,7 @@ struct PlanOptions {
 struct PlannedTask {
   std::string name, kind;
   Action action = Action::NotNeeded;
-  std::string reason;                // "missing", "key size changed", "input a.png changed", ...
+  std::string reason;                // never empty: "missing F", "key size changed", "input a.png changed", ...
   std::vector<std::string> inputs;   // entries it uses
   std::vector<std::string> files;    // files it reads
   std::vector<std::string> outputs;  // files it writes (EXRs, then exports)

@@ -1,6 +1,7 @@
 #include "kiln/plan/recipe.h"
 
 #include <algorithm>
+#include <filesystem>
 
 #include "kiln/core/hash.h"
 #include "kiln/core/text.h"
@@ -8,15 +9,52 @@
 
 namespace kiln::plan {
 
-std::string entry_recipe(const job::Job& job, const job::Entry& e) {
-  std::string s = e.recipe();
-  for (const auto& in : e.inputs) s += entry_recipe(job, *job.find(in));
+namespace {
+
+std::string quoted(const std::string& text) {
+  job::Value v;
+  v.text = text;
+  return v.canonical();  // a String's canonical form: quoted and escaped
+}
+
+// The folder a recipe's paths are written relative to: that of the entry's first output, so that
+// the same output made from the same files has the same recipe wherever kiln runs and however
+// the paths were typed (`kiln bump ../h.png -o ../d.exr` from a subfolder included).
+std::filesystem::path recipe_base(const job::Job& job, const job::Entry& e) {
+  for (const char* key : {"output", "export"})
+    if (auto path = job.output_path(e, key); !path.empty()) return std::filesystem::absolute(path).parent_path();
+  return std::filesystem::absolute(job.input_dir);
+}
+
+std::string relative_to(const std::filesystem::path& path, const std::filesystem::path& base) {
+  return std::filesystem::absolute(path)
+      .lexically_normal()
+      .lexically_relative(base.lexically_normal())
+      .generic_string();
+}
+
+std::string recipe_from(const job::Job& job, const job::Entry& e, const std::filesystem::path& base) {
+  std::string s = concat("[bake.", e.name, "]\n");
+  for (const auto& [key, setting] : e.settings) {
+    const job::Value& v = setting.value;
+    std::string value = v.canonical();
+    if (key == "output" || key == "export")
+      value = quoted(relative_to(job.output_path(e, key), base));
+    else if (v.type == job::ValueType::Input && !v.word && !job.find(v.text))
+      value = quoted(relative_to(job.input_path(e, key), base));
+    s += concat(key, " = ", value, "\n");
+  }
+  for (const auto& in : e.inputs) s += recipe_from(job, *job.find(in), base);
   for (const auto& [key, files] : job.file_inputs(e))
     for (const auto& path : files)
-      s += concat("# bake.", e.name, ".", key, " ", path.lexically_relative(job.input_dir).generic_string(),
-                  ": fnv1a64 ", hash_file(path.string()), "\n");
+      s += concat("# bake.", e.name, ".", key, " ", relative_to(path, base), ": fnv1a64 ", hash_file(path.string()),
+                  "\n");
   return s;
 }
+
+}  // namespace
+
+std::string entry_recipe(const job::Job& job, const job::Entry& e) { return recipe_from(job, e, recipe_base(job, e)); }
 
 std::string stamped_recipe(const job::Job& job, const job::Entry& e, const std::string& device) {
   return concat(entry_recipe(job, e), "# kiln ", kVersion, " on ", device, "\n");

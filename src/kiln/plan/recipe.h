@@ -8,8 +8,9 @@
 namespace kiln::plan {
 
 // What made an entry's output: its own keys as canonical TOML, then the recipes of the entries it
-// uses, and the content hash of each file it reads (paths relative to the job file's folder, so
-// that the same job checked out elsewhere has the same recipe).
+// uses, and the content hash of each file it reads. Paths are relative to the folder of the
+// entry's output, so that the same output from the same files has the same recipe wherever the
+// job is checked out, wherever kiln runs, and however the paths were typed.
 std::string entry_recipe(const job::Job& job, const job::Entry& e);
 
 // The recipe an entry's outputs carry: entry_recipe() and the kiln and device that baked it.

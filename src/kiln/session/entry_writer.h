@@ -38,4 +38,9 @@ class EntryWriter : public bakers::OutputSink {
   std::vector<OutputReport> streamed_;
 };
 
+// Files an earlier bake of this entry wrote as parts it no longer makes (frames of a sequence whose
+// `every` changed, say): they match the output path with other placeholder values, and their
+// recipe is this entry's. Stale files look current, so a bake removes them.
+std::vector<std::filesystem::path> stale_parts(const job::Job& job, const job::Entry& entry);
+
 }  // namespace kiln

@@ -10,11 +10,13 @@
 namespace kiln {
 
 enum class TaskStatus {
-  Baked,      // baked (and its outputs written, where it has any)
-  WouldBake,  // a dry run's bake
-  Skipped,    // not baked: `reason` says why (up to date, another shard, not needed, fused)
+  Baked,       // baked (and its outputs written, where it has any)
+  WouldBake,   // a dry run's bake
+  Skipped,     // not baked: `action` and `reason` say why (up to date, another shard, fused, not needed)
+  Failed,      // its bake or its write failed: `error`; it wrote nothing (a sequence keeps its earlier frames)
+  NotReached,  // to be baked, but the bake stopped at a failure first
 };
-// "baked", "would bake", "skipped"
+// "baked", "would bake", "skipped", "failed", "not reached"
 const EnumTable<TaskStatus>& task_statuses();
 
 struct OutputReport {
@@ -28,7 +30,10 @@ struct TaskReport {
   TaskStatus status = TaskStatus::Skipped;
   plan::Action action = plan::Action::NotNeeded;  // what the plan decided
   std::string reason;                             // why it was skipped, or why it is baked
-  std::vector<OutputReport> outputs;
+  std::string error;                              // Failed: the message
+  int exit_code = 0;                              // Failed: the exit code of that error
+  std::vector<OutputReport> outputs;              // written, or (up to date) already there
+  std::vector<std::string> removed;               // stale parts removed (a dry run: that it would remove)
   double wall_ms = 0, gpu_ms = 0, compute_ms = 0, encode_ms = 0;
   double wait_ms = 0;  // from the end of its compute to the start of its encoding (queued behind others)
 };
@@ -40,6 +45,7 @@ struct BakeReport {
   bool dry_run = false;
   std::vector<TaskReport> tasks;       // every entry of the job, baked or skipped
   std::vector<OutputReport> previews;  // thumbnails and the contact sheet written (BakeOptions::thumbnails)
+  std::string failed;                  // the entry whose bake or write failed, or ""
   std::string to_json() const;
 };
 

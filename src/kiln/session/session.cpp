@@ -50,26 +50,12 @@ void Session::check_validation() {
                                                 " message(s); the first: ", messages.front()));
 }
 
-std::vector<std::pair<std::string, std::string>> Session::run(const job::Job& job,
-                                                              const std::vector<std::size_t>& order,
-                                                              const std::set<std::string>& wanted,
-                                                              const ResultHandler& on_result, const SinkFor& sink_for) {
+void Session::run(const job::Job& job, const std::vector<std::size_t>& order, const std::set<std::string>& wanted,
+                  const ResultHandler& on_result, const SinkFor& sink_for, std::string& failed) {
   gpu::Context& ctx = gpu();
   // How many planned entries need each result; a result is dropped when none still do. An input
   // that its consumer fuses (evaluates itself) needs no result, and is not baked for it.
   std::map<std::string, int> consumers;
-  std::map<std::string, std::string> fused_into;
-  for (std::size_t i : order) {
-    const job::Entry& consumer = job.entries[i];
-    const bakers::Baker* baker = bakers::find_baker(consumer.kind);
-    for (const auto& in : consumer.inputs) {
-      if (baker->fuses && baker->fuses(*job.find(in)))
-        fused_into[in] = consumer.name;
-      else
-        ++consumers[in];
-    }
-  }
-  auto needed = [&](const job::Entry& e) { return wanted.count(e.name) || consumers[e.name] > 0; };
   auto fused_inputs = [&](const job::Entry& e) {
     std::map<std::string, const job::Entry*> fused;
     const bakers::Baker* baker = bakers::find_baker(e.kind);
@@ -77,12 +63,20 @@ std::vector<std::pair<std::string, std::string>> Session::run(const job::Job& jo
       if (baker->fuses && baker->fuses(*job.find(in))) fused[in] = job.find(in);
     return fused;
   };
+  for (std::size_t i : order) {
+    const job::Entry& consumer = job.entries[i];
+    const auto fused = fused_inputs(consumer);
+    for (const auto& in : consumer.inputs)
+      if (!fused.count(in)) ++consumers[in];
+  }
+  auto needed = [&](const job::Entry& e) { return wanted.count(e.name) || consumers[e.name] > 0; };
   // Every plan before the first bake, each from its inputs' planned results: a job that cannot
   // finish within the memory budget writes nothing.
   std::map<std::string, bakers::BakePlan> plans;
   for (std::size_t i : order) {
     const job::Entry& entry = job.entries[i];
     if (!needed(entry)) continue;
+    failed = entry.name;
     bakers::PlanInputs in{&job, ctx.profile(), {}, fused_inputs(entry), options_.log};
     for (const auto& name : entry.inputs)
       if (auto p = plans.find(name); p != plans.end()) in.results[name] = p->second.result;
@@ -91,16 +85,12 @@ std::vector<std::pair<std::string, std::string>> Session::run(const job::Job& jo
                        job.file.empty() ? concat("kiln ", entry.kind) : concat("bake.", entry.name));
     plans.emplace(entry.name, std::move(plan));
   }
-  std::vector<std::pair<std::string, std::string>> skipped;
   std::map<std::string, std::shared_ptr<bakers::TaskResult>> results;
   int step = 0;
   for (std::size_t i : order) {
     const job::Entry& entry = job.entries[i];
-    if (!needed(entry)) {
-      skipped.emplace_back(entry.name,
-                           concat("fused into bake.", fused_into[entry.name], ", which evaluates it itself"));
-      continue;
-    }
+    if (!needed(entry)) continue;
+    failed = entry.name;
     const auto start = std::chrono::steady_clock::now();
     options_.log.status(concat("[", ++step, "/", order.size(), "] baking ", entry.name));
     const bakers::BakePlan& plan = plans.at(entry.name);
@@ -122,16 +112,19 @@ std::vector<std::pair<std::string, std::string>> Session::run(const job::Job& jo
       if (--consumers[name] == 0) results.erase(name);
     if (consumers[entry.name] > 0) results.emplace(entry.name, std::move(result));
   }
+  failed.clear();
   options_.log.end_status();
-  return skipped;
 }
 
 io::Image Session::compute(const job::Job& job, const std::string& name) {
   io::Image image;
-  run(job, job::plan(job, {name}).order, {name},
+  std::string failed;
+  run(
+      job, job::plan(job, {name}).order, {name},
       [&](const job::Entry& e, const bakers::BakePlan&, const std::shared_ptr<bakers::TaskResult>& r, double) {
         if (e.name == name) image = std::move(r->image);
-      });
+      },
+      {}, failed);
   check_validation();
   return image;
 }
@@ -156,21 +149,34 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
     r.name = t.name;
     r.kind = t.kind;
     r.action = t.action;
-    r.reason = t.action == Action::UpToDate ? "up to date" : t.reason;
+    r.reason = t.reason;
     r.status = t.action != Action::Bake ? TaskStatus::Skipped
                : options.dry_run        ? TaskStatus::WouldBake
-                                        : TaskStatus::Baked;
+                                        : TaskStatus::NotReached;  // until it is baked
+    if (t.action == Action::UpToDate)                       // the outputs that are there, and current
+      for (const auto& o : t.outputs) {
+        std::error_code ec;
+        r.outputs.push_back({o, std::filesystem::file_size(o, ec), 0});
+      }
     if (t.action == Action::Bake && !t.for_others && !t.outputs.empty()) recipes[t.name] = t.recipe;
     if (t.action == Action::Bake && !t.for_others) wanted.insert(t.name);
     by_name[t.name] = r;
   }
   std::vector<std::size_t> order;  // what is baked, inputs first
   for (std::size_t i : job::plan(job, targets).order)
-    if (by_name[job.entries[i].name].status == TaskStatus::Baked) order.push_back(i);
+    if (by_name[job.entries[i].name].status == TaskStatus::NotReached) order.push_back(i);
+  if (!options.dry_run) {
+    // Temporaries that killed kilns left where this bake writes, whether or not it writes there now.
+    std::set<std::filesystem::path> folders;
+    for (const auto& t : tasks)
+      for (const auto& o : t.outputs) folders.insert(std::filesystem::path(o).parent_path());
+    for (const auto& folder : folders) sweep_temporaries(folder);
+  }
   std::map<std::string, std::unique_ptr<EntryWriter>> writers;
   for (const auto& [name, recipe] : recipes)
     writers[name] = std::make_unique<EntryWriter>(job, *job.find(name), recipe, report.device, options_.log);
-  std::mutex reports;  // by_name, shared with the encoder's thread
+  std::mutex reports;        // by_name and failed_write, shared with the encoder's thread
+  std::string failed_write;  // the entry whose files could not be written
   EncodeQueue encoder(options.overlap ? 2 : 0);
   auto on_result = [&](const job::Entry& entry, const bakers::BakePlan& plan,
                        const std::shared_ptr<bakers::TaskResult>& done, double compute_ms) {
@@ -192,7 +198,14 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
     const auto queued = std::chrono::steady_clock::now();
     report.encode_wait_ms += encoder.push([&, done, queued, writer, parts = plan.parts, name = entry.name] {
       const double waited = ms_since(queued);
-      std::vector<OutputReport> outputs = writer->write_result(parts, *done);
+      std::vector<OutputReport> outputs;
+      try {
+        outputs = writer->write_result(parts, *done);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(reports);
+        failed_write = name;
+        throw;
+      }
       std::lock_guard<std::mutex> lock(reports);
       TaskReport& r = by_name[name];
       r.wait_ms = waited;
@@ -210,17 +223,47 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
     auto w = writers.find(entry.name);
     return w == writers.end() ? nullptr : w->second.get();
   };
-  std::vector<std::pair<std::string, std::string>> fused;
-  if (!options.dry_run) fused = run(job, order, wanted, on_result, sink_for);
-  report.encode_wait_ms += encoder.close();  // every output written; rethrows a failed write
-  for (const auto& [name, reason] : fused) {
-    TaskReport& t = by_name[name];
-    t.status = TaskStatus::Skipped;
-    t.reason = reason;
+  std::string failed;  // the entry whose plan or bake threw
+  try {
+    if (!options.dry_run) run(job, order, wanted, on_result, sink_for, failed);
+    report.encode_wait_ms += encoder.close();  // every output written; rethrows a failed write
+  } catch (const Error& e) {
+    // Make's rule: what finished is written (the encoder finishes the entries before the failure),
+    // the failed entry is reported with its error, the rest were not reached.
+    try {
+      encoder.close();
+    } catch (const Error&) {
+    }
+    std::lock_guard<std::mutex> lock(reports);
+    report.failed = failed_write.empty() ? failed : failed_write;
+    if (TaskReport* t = report.failed.empty() ? nullptr : &by_name[report.failed]) {
+      t->status = TaskStatus::Failed;
+      t->error = e.what();
+      t->exit_code = static_cast<int>(e.code());
+      if (writers.count(t->name)) {  // a sequence's frames made before the failure are kept
+        auto streamed = writers.at(t->name)->take_streamed();
+        t->outputs.insert(t->outputs.end(), streamed.begin(), streamed.end());
+      }
+    }
+    for (const auto& entry : job.entries) report.tasks.push_back(by_name.at(entry.name));
+    report.wall_ms = ms_since(start);
+    throw BakeFailed(e, std::move(report));
+  }
+  // Parts an earlier bake made that this one no longer does (frames of another `every`): they would
+  // look current, so a bake removes them (a dry run says it would).
+  for (auto& [name, t] : by_name) {
+    if (t.status != TaskStatus::Baked && t.status != TaskStatus::WouldBake) continue;
+    if (!recipes.count(name)) continue;
+    for (const auto& path : stale_parts(job, *job.find(name))) {
+      std::error_code ec;
+      if (!options.dry_run && !std::filesystem::remove(path, ec)) continue;
+      t.removed.push_back(path.string());
+    }
   }
   for (const auto& e : job.entries) report.tasks.push_back(by_name.at(e.name));
   if (!options.depfile.empty() && !options.dry_run)
-    write_text_file(options.depfile, plan::depfile_text(job, tasks, options.shard), "--depfile");
+    write_text_file(options.depfile, plan::depfile_text(job, tasks, options.shard, std::filesystem::current_path()),
+                    "--depfile");
   if (options.thumbnails > 0 && !options.dry_run)
     report.previews = write_thumbnails(job, tasks, options.thumbnails, options.shards == 1, options_.log);
   report.wall_ms = ms_since(start);

@@ -3,8 +3,10 @@
 #include <chrono>
 #include <filesystem>
 
+#include "kiln/bakers/baker.h"
 #include "kiln/core/hash.h"
 #include "kiln/core/text.h"
+#include "kiln/core/version.h"
 #include "kiln/io/display.h"
 #include "kiln/io/exr_writer.h"
 #include "kiln/io/oiio_images.h"
@@ -44,7 +46,8 @@ std::vector<OutputReport> write_thumbnails(const job::Job& job, const std::vecto
       const std::string hash = attribute(io::read_exr_string_attributes(exr), "kiln:recipeHash");
       fs::path thumb = exr;
       thumb.replace_extension(".thumb.png");
-      const std::string recipe = concat("thumbnail of ", exr.filename().string(), " (", hash, "), at most ", max_side);
+      const std::string recipe =
+          concat("thumbnail of ", exr.filename().string(), " (", hash, "), at most ", max_side, ", kiln ", kVersion);
       io::Image image;
       std::error_code ec;
       if (fs::is_regular_file(thumb, ec) &&
@@ -52,7 +55,9 @@ std::vector<OutputReport> write_thumbnails(const job::Job& job, const std::vecto
         if (sheet) image = io::read_image(thumb);
       } else {
         std::string how;
-        image = io::thumbnail(io::read_image(exr), max_side, &how);
+        const bakers::Baker* baker = bakers::find_baker(t.kind);
+        const bool signed_data = baker->signed_data && baker->signed_data(*job.find(t.name));
+        image = io::thumbnail(io::read_image(exr), max_side, signed_data, &how);
         written.push_back(write_png(thumb, image, {{"kiln:recipe", recipe}, {"kiln:recipeHash", hash_hex(recipe)}}));
         log.verbose(concat(thumb.string(), ": ", how));
       }
