@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.20)
-project(kiln VERSION 0.1.0 LANGUAGES CXX)
+project(kiln VERSION 0.2.0 LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -69,6 +69,7 @@ add_library(kiln_lib STATIC
   src/kiln/plan/planner.cpp
   src/kiln/plan/depfile.cpp
   src/kiln/plan/shard.cpp
+  src/kiln/plan/stale.cpp
   src/kiln/session/session.cpp
   src/kiln/session/entry_writer.cpp
   src/kiln/session/encode_queue.cpp

@@ -10,7 +10,7 @@ namespace kiln::cli {
 namespace {
 
 struct PlanOptions {
-  std::string shard, depfile;
+  std::string shard, depfile, depfile_target;
   int shard_count = 0;
   bool force = false, dry_run = false, no_overlap = false;
   void add_to(CLI::App& cmd, bool baking) {
@@ -33,6 +33,10 @@ struct PlanOptions {
     cmd.add_option("--depfile", depfile,
                    "also write a Make-format depfile: the outputs, then the job file and every "
                    "file they are made from (for Ninja and Make)");
+    cmd.add_option("--depfile-target", depfile_target,
+                   "name this target in the depfile instead of the outputs (as gcc's -MT): a stamp file that the "
+                   "rule touches, for Make, which has no restat")
+        ->needs("--depfile");
   }
   BakeOptions resolve() const {
     BakeOptions o;
@@ -40,6 +44,7 @@ struct PlanOptions {
     o.force = force;
     o.dry_run = dry_run;
     o.depfile = depfile;
+    o.depfile_target = depfile_target;
     o.overlap = !no_overlap;
     return o;
   }
@@ -110,7 +115,8 @@ void add_plan_command(CLI::App& app, Action& action) {
           s += concat(i ? "," : "", "\n    {\"name\": \"", json_escape(t.name), "\", \"kind\": \"", t.kind,
                       "\", \"action\": \"", plan::actions().word(t.action), "\", \"reason\": \"", json_escape(t.reason),
                       "\", \"hash\": \"", t.hash, "\", \"shard\": ", t.shard, ", \"inputs\": ", list(t.inputs),
-                      ", \"files\": ", list(t.files), ", \"outputs\": ", list(t.outputs), "}");
+                      ", \"files\": ", list(t.files), ", \"outputs\": ", list(t.outputs),
+                      ", \"would_remove\": ", list(t.stale), "}");
         }
         std::fputs((s + "\n  ]\n}\n").c_str(), stdout);
         return 0;
@@ -118,6 +124,7 @@ void add_plan_command(CLI::App& app, Action& action) {
       for (const auto& t : tasks) {
         std::printf("%s\n", plan_line(concat(t.name, " (", t.kind, ")"), t.action, t.reason).c_str());
         for (const auto& o : t.outputs) std::printf("  writes %s\n", o.c_str());
+        for (const auto& r : t.stale) std::printf("  would remove %s (no longer made)\n", r.c_str());
       }
       return 0;
     };

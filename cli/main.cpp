@@ -4,6 +4,7 @@
 #include <csignal>
 
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -48,6 +49,46 @@ std::string unknown_command_message(CLI::App& app, int argc, char** argv) {
                       "; the commands are ", list);
 }
 
+// `kiln bump --fold false`: a boolean flag takes no separate value; say how to write one.
+std::string separate_bool_message(CLI::App& app, int argc, char** argv) {
+  auto selected = app.get_subcommands();
+  CLI::App* cmd = selected.empty() ? &app : selected.front();
+  for (int i = 2; i < argc; ++i) {
+    const std::string value = argv[i], flag = argv[i - 1];
+    if (value != "true" && value != "false" && value != "yes" && value != "no") continue;
+    const CLI::Option* o = flag.rfind("--", 0) == 0 ? cmd->get_option_no_throw(flag) : nullptr;
+    if (o && o->get_expected_max() == 0)
+      return kiln::concat(flag, " ", value, ": ", flag, " takes no separate value; write ", flag, ", --no-",
+                          flag.substr(2), " or ", flag, "=", value);
+  }
+  return "";
+}
+
+// `--filter sobel --filter scharr`: CLI11 says "At Most 1 required but received 2"; name the option.
+std::string repeated_option_message(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i], flag = a.substr(0, a.find('='));
+    if (flag.rfind("--", 0) != 0 || flag == "--set") continue;
+    for (int j = i + 1; j < argc; ++j)
+      if (std::string(argv[j]).substr(0, std::string(argv[j]).find('=')) == flag)
+        return kiln::concat(flag, " is given more than once; give it once");
+  }
+  return "";
+}
+
+// Whether the command line asks for a JSON report: then every error is reported on stdout too.
+bool wants_json(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i)
+    if (std::string(argv[i]) == "--json") return true;
+  return false;
+}
+
+// The --json answer of a run that stopped before any entry was baked.
+void print_json_error(const std::string& message, kiln::ExitCode code) {
+  std::printf("{\n  \"error\": \"%s\",\n  \"exit_code\": %d,\n  \"tasks\": []\n}\n", kiln::json_escape(message).c_str(),
+              static_cast<int>(code));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -75,10 +116,18 @@ int main(int argc, char** argv) {
   cli::add_devices_command(app, action);
   cli::add_oneshot_commands(app, action);
   cli::add_bench_command(app, action);
-  if (const std::string unknown = unknown_command_message(app, argc, argv); !unknown.empty()) {
-    std::fprintf(stderr, "kiln: error: %s\nRun `kiln --help` for the commands.\n", unknown.c_str());
+  const bool json = wants_json(argc, argv);
+  auto usage_error = [&](const std::string& message, const char* hint) {
+    std::fprintf(stderr, "kiln: error: %s\n%s\n", message.c_str(), hint);
+    if (json) print_json_error(message, ExitCode::BadUsage);
     return static_cast<int>(ExitCode::BadUsage);
-  }
+  };
+  if (const std::string unknown = unknown_command_message(app, argc, argv); !unknown.empty())
+    return usage_error(unknown, "Run `kiln --help` for the commands.");
+  for (int i = 1; i < argc; ++i)  // CLI11 would take "-o=x.exr" as the file "=x.exr"
+    if (argv[i][0] == '-' && std::isalpha(static_cast<unsigned char>(argv[i][1])) && argv[i][2] == '=')
+      return usage_error(concat(argv[i], ": a short option takes its value after a space (-", argv[i][1], " VALUE)"),
+                         "Run with --help for more information.");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -89,23 +138,29 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     std::string message = e.what();
-    if (dynamic_cast<const CLI::ExtrasError*>(&e))
+    if (dynamic_cast<const CLI::ExtrasError*>(&e)) {
       if (std::string named = unknown_option_message(app, argc, argv); !named.empty()) message = named;
-    std::fprintf(stderr, "kiln: error: %s\n", message.c_str());
-    std::fprintf(stderr, "Run with --help for more information.\n");
-    return static_cast<int>(ExitCode::BadUsage);
+      if (std::string flag = separate_bool_message(app, argc, argv); !flag.empty()) message = flag;
+    }
+    if (dynamic_cast<const CLI::ArgumentMismatch*>(&e))
+      if (std::string twice = repeated_option_message(argc, argv); !twice.empty()) message = twice;
+    return usage_error(message, "Run with --help for more information.");
   }
+  auto failure = [&](const std::string& message, ExitCode code, bool located, bool reported) {
+    // A job file's error leads with its position, as a compiler's does.
+    std::fprintf(stderr, located ? "%s\n" : "kiln: error: %s\n", message.c_str());
+    if (json && !reported) print_json_error(message, code);
+    return static_cast<int>(code);
+  };
   try {
     return action ? action() : 0;
+  } catch (const BakeFailed& e) {  // its report is printed already
+    return failure(e.what(), e.code(), e.located(), true);
   } catch (const Error& e) {
-    // A job file's error leads with its position, as a compiler's does.
-    std::fprintf(stderr, e.located() ? "%s\n" : "kiln: error: %s\n", e.what());
-    return static_cast<int>(e.code());
+    return failure(e.what(), e.code(), e.located(), false);
   } catch (const std::bad_alloc&) {
-    std::fprintf(stderr, "kiln: error: out of host memory\n");
-    return static_cast<int>(ExitCode::DeviceFailure);
+    return failure("out of host memory", ExitCode::DeviceFailure, false, false);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "kiln: error: %s\n", e.what());
-    return static_cast<int>(ExitCode::DeviceFailure);
+    return failure(e.what(), ExitCode::DeviceFailure, false, false);
   }
 }

@@ -60,6 +60,7 @@ Log ReportOptions::log() const {
   Log l;
   l.level = quiet ? Verbosity::Quiet : verbose ? Verbosity::Verbose : Verbosity::Normal;
   l.progress = !json && ::isatty(STDERR_FILENO);
+  l.writes = !json;  // the report lists them
   return l;
 }
 
@@ -125,9 +126,6 @@ void print_report(const Session& session, const BakeReport& report, bool json) {
       session.log().info(concat(t.name, ": up to date, not rebaked (-f rebakes it)"));
       continue;
     }
-    for (const auto& o : t.outputs)
-      session.log().info(concat("wrote ", o.path, " (", human_bytes(double(o.bytes)), ", ",
-                                static_cast<long long>(t.wall_ms + 0.5), " ms)"));
     if (t.status == TaskStatus::NotReached) session.log().info(concat(t.name, ": not reached"));
     if (t.status == TaskStatus::Baked && t.reason == plan::kTargetWithoutOutputs)
       session.log().info(concat(t.name, ": baked; ", plan::kTargetWithoutOutputs));

@@ -18,12 +18,6 @@ job::Job oneshot_job(const std::string& kind, const std::vector<std::pair<std::s
   return job::make_oneshot_job(b->schema, flags, output);
 }
 
-std::vector<PlannedTask> check_job(const job::Job& job, const std::vector<std::string>& targets,
-                                   const gpu::ContextOptions& options) {
-  // plan_tasks refuses missing inputs where they are written, as a bake would (exit 2).
-  return plan::plan_tasks(job, targets, {}, gpu::chosen_device_name(options));
-}
-
 std::vector<gpu::DeviceInfo> list_devices(bool validation) {
   gpu::Instance instance(validation);
   return instance.devices();

@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -37,6 +38,7 @@ struct BakeOptions {
   bool dry_run = false;           // plan only: each entry's status and reason, nothing baked or written
   int shard = 0, shards = 1;      // bake and write only the tasks of this shard (and bake what they need)
   std::filesystem::path depfile;  // write a Make-format depfile: outputs, then the job file and inputs
+  std::string depfile_target;     // the depfile's target instead of the outputs (a stamp file, for Make)
   bool overlap = true;            // encode outputs on a thread of their own while the next task computes
   int thumbnails = 0;  // > 0: a PNG thumbnail of at most this many texels a side beside each EXR, and a contact sheet
 };
@@ -59,11 +61,6 @@ job::Job load_job(const std::filesystem::path& file, const job::ParseOptions& op
 job::Job oneshot_job(const std::string& kind, const std::vector<std::pair<std::string, std::string>>& flags,
                      const std::filesystem::path& output);
 
-// Validates a job without opening a device: schema, paths, graph; and plans it as a bake on the
-// device `options` chooses would (its name is in every recipe), so that it says what would be baked.
-std::vector<PlannedTask> check_job(const job::Job& job, const std::vector<std::string>& targets,
-                                   const gpu::ContextOptions& options);
-
 // Every Vulkan device, with why any is unusable. Needs no device to be usable.
 std::vector<gpu::DeviceInfo> list_devices(bool validation);
 
@@ -73,7 +70,9 @@ class Session {
   explicit Session(SessionOptions options);
   ~Session();
 
-  gpu::Context& gpu();
+  gpu::Context& gpu();  // opens the device on first use
+  // The device a bake uses, found without opening it (its name is in every recipe).
+  const gpu::DeviceInfo& device();
   const Log& log() const { return options_.log; }
 
   // Throws BakeFailed (an Error) when an entry fails, with the report of what was done.
@@ -83,6 +82,12 @@ class Session {
   // headers of existing outputs, and writes nothing.
   std::vector<PlannedTask> plan(const job::Job& job, const std::vector<std::string>& targets,
                                 const BakeOptions& options = {});
+
+  // Validates a job as far as it can be without baking, and without opening a device: schema,
+  // paths, graph, every input's header, every plan against the device's limits and the memory
+  // budget. Returns what a bake would do (throws what a bake would refuse, before baking).
+  std::vector<PlannedTask> check(const job::Job& job, const std::vector<std::string>& targets,
+                                 const BakeOptions& options = {});
 
   // Bakes what entry `name` needs and returns its result in memory, writing no file.
   io::Image compute(const job::Job& job, const std::string& name);
@@ -97,14 +102,19 @@ class Session {
   // Where an entry's streamed parts go (null: nowhere).
   using SinkFor = std::function<bakers::OutputSink*(const job::Entry&)>;
 
-  // Plans the entries of `order` (inputs first), checks each plan against the memory budget before
-  // the first runs, then runs them in order; `on_result` gets each result (and may keep it).
-  // Entries that are neither `wanted` nor needed by another (their consumers fuse them) are not
-  // baked. When an entry's plan or run throws, `failed` names it.
-  void run(const job::Job& job, const std::vector<std::size_t>& order, const std::set<std::string>& wanted,
-           const ResultHandler& on_result, const SinkFor& sink_for, std::string& failed);
+  struct Prepared;  // the entries of a bake, each with its plan
+  // Plans the `tasks` to bake, inputs first (only those that are wanted, or needed by another entry
+  // that does not fuse them), and checks each plan against the memory budget; opens no device.
+  // When an entry's plan throws, `failed` names it.
+  Prepared prepare(const job::Job& job, const std::vector<std::string>& targets, const std::vector<PlannedTask>& tasks,
+                   std::string& failed);
+  // Runs the prepared entries in order (opening the device if there are any); `on_result` gets
+  // each result (and may keep it). When an entry's run throws, `failed` names it.
+  void run(const job::Job& job, Prepared& prepared, const ResultHandler& on_result, const SinkFor& sink_for,
+           std::string& failed);
 
   SessionOptions options_;
+  std::optional<gpu::DeviceInfo> device_;  // the device chosen, before (or without) opening it
   std::unique_ptr<gpu::Context> context_;
 };
 

@@ -4,6 +4,9 @@
 // on where kiln runs, and stale frames.
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <thread>
+
 #include <filesystem>
 #include <limits>
 
@@ -40,6 +43,15 @@ TEST(Scenes, ExportOnlyEntriesOfEveryFormatAreRebakedWhenAKeyChanges) {
     r = run_kiln({"bake", "job.toml", "-n"}, d);
     EXPECT_EQ(r.out, "e: up to date\n") << ext;
   }
+  // The same bake a second later, in another folder: byte for byte the same TIFF (no clock in it).
+  const fs::path a = scratch("tiff_a"), b = scratch("tiff_b");
+  for (const fs::path& d : {a, b}) {
+    env_image(d, "h.exr", 16, 16);
+    write(d / "job.toml", "[bake.e]\nkind = \"bump\"\ninput = \"h.exr\"\nmap = \"normal\"\nexport = \"n.tif\"\n");
+    ASSERT_EQ(run_kiln({"bake", "job.toml"}, d).code, 0);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1100));  // TIFF's DateTime counts seconds
+  }
+  EXPECT_EQ(read_file(a / "n.tif"), read_file(b / "n.tif"));
 }
 
 // Ninja compares a depfile's outputs with its build statement's as written: kiln names them
@@ -70,6 +82,25 @@ TEST(Scenes, AHandWrittenNinjaFileSettlesWithAndWithoutDepsGcc) {
     std::tie(code, out) = run_shell("ninja", d);
     EXPECT_CONTAINS(out, "bake job.toml");
   }
+  // Make, which has no restat, through a stamp the depfile names as its target: touching an input
+  // runs kiln once, and then nothing.
+  if (std::system("command -v make > /dev/null") != 0) GTEST_SKIP() << "make is not installed";
+  const fs::path d = scratch("make_stamp");
+  env_image(d, "h.exr", 16, 16);
+  write(d / "job.toml", "[bake.from_file]\nkind = \"bump\"\ninput = \"h.exr\"\noutput = \"d.exr\"\n");
+  write(d / "Makefile", kiln::concat("textures.stamp: job.toml\n\t", quote(KILN_BINARY),
+                                     " bake job.toml -q --depfile textures.d --depfile-target $@\n\ttouch $@\n"
+                                     "-include textures.d\n"));
+  auto [code, out] = run_shell("make", d);
+  ASSERT_EQ(code, 0) << out;
+  EXPECT_EQ(read_file(d / "textures.d"), "textures.stamp: job.toml h.exr\n");
+  fs::last_write_time(d / "h.exr", fs::file_time_type::clock::now() + std::chrono::seconds(5));
+  std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  std::tie(code, out) = run_shell("make", d);
+  EXPECT_CONTAINS(out, "bake job.toml");
+  fs::last_write_time(d / "textures.stamp", fs::file_time_type::clock::now() + std::chrono::seconds(10));
+  std::tie(code, out) = run_shell("make", d);
+  EXPECT_CONTAINS(out, "is up to date");
 }
 
 // Ctrl-C or a kill during a bake removes the temporaries of the writes under way; and any bake,
@@ -86,20 +117,39 @@ TEST(Scenes, AnInterruptedBakeLeavesNoTemporaryAndLaterBakesSweepKilledOnes) {
     // job starts with SIGINT ignored, which kiln leaves so: env gives it the default back.)
     auto [code, out] =
         run_shell(kiln::concat("env --default-signal=INT ", quote(KILN_BINARY),
-                               " bake job.toml -f -q & pid=$!; for i in $(seq 1 500); do ",
-                               "ls -a out 2>/dev/null | grep -q kiln-tmp && break; sleep 0.01; done; kill -", sig,
-                               " $pid; wait $pid; echo \"exit $?\"; echo $pid > pid"),
+                               " bake job.toml -f 2> err & pid=$!; for i in $(seq 1 500); do ",
+                               "grep -q wrote err && ls -a out 2>/dev/null | grep kiln-tmp > seen && break; ",
+                               "sleep 0.01; done; kill -", sig, " $pid; wait $pid; echo \"exit $?\"; echo $pid > pid"),
                   d);
     EXPECT_CONTAINS(out, sig == std::string("INT") ? "exit 130" : "exit 143");
     EXPECT_FALSE(has_temporary(d / "out")) << sig;
+    // What it wrote was said as it landed, and the interruption is said too.
+    const std::string err = read_file(d / "err");
+    EXPECT_CONTAINS(err, "kiln: wrote " + (d / "out").string());
+    EXPECT_CONTAINS(err, kiln::concat("kiln: interrupted by SIG", sig));
   }
   // A temporary of a kiln that was killed (its process is gone), found by a bake with nothing to do.
+  // Its name is this machine's (".n0.kiln-tmp-SPACE-PID-N.exr", SPACE as the interrupted bake wrote it).
   ASSERT_EQ(run_kiln({"bake", "job.toml", "-q"}, d).code, 0);
   const std::string dead = read_file(d / "pid").substr(0, read_file(d / "pid").find('\n'));
-  write(d / "out" / kiln::concat(".n3.kiln-tmp-", dead, "-0.exr"), "partial");
+  const std::string seen = read_file(d / "seen");
+  const std::size_t at = seen.find("kiln-tmp-");
+  ASSERT_NE(at, std::string::npos) << seen;
+  const std::string space = seen.substr(at + 9, 8);
+  write(d / "out" / kiln::concat(".n3.kiln-tmp-", space, "-", dead, "-0.exr"), "partial");
+  // Another machine's or container's temporary (a folder shared by shards): its PID means nothing
+  // here, so it stays while it may be written, and goes once untouched for an hour.
+  const fs::path foreign =
+      d / "out" / kiln::concat(".n4.kiln-tmp-", space == "0badf00d" ? "0badf00e" : "0badf00d", "-", dead, "-0.exr");
+  write(foreign, "partial");
   Outcome r = run_kiln({"bake", "job.toml"}, d);
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_CONTAINS(r.err, "n0: up to date");
+  EXPECT_FALSE(fs::exists(d / "out" / kiln::concat(".n3.kiln-tmp-", space, "-", dead, "-0.exr")));
+  EXPECT_TRUE(fs::exists(foreign));
+  fs::last_write_time(foreign, fs::file_time_type::clock::now() - std::chrono::minutes(61));
+  r = run_kiln({"bake", "job.toml"}, d);
+  EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_FALSE(has_temporary(d / "out"));
 }
 
@@ -118,7 +168,8 @@ TEST(Scenes, AFailedBakeReportsWhatItWroteWhatFailedAndWhatItDidNotReach) {
   EXPECT_EQ(r.code, 3);
   EXPECT_CONTAINS(r.err, "wrote " + (d / "first.exr").string());
   EXPECT_CONTAINS(r.err, "third: not reached");
-  EXPECT_CONTAINS(r.err, "kiln: error: " + (d / "nan.exr").string() + ": texel (3, 2) of channel Y is NaN");
+  EXPECT_CONTAINS(r.err,
+                  "job.toml:5:1: error: bake.bad: " + (d / "nan.exr").string() + ": texel (3, 2) of channel Y is NaN");
   EXPECT_TRUE(fs::exists(d / "first.exr"));
   EXPECT_FALSE(fs::exists(d / "bad.exr"));
   EXPECT_FALSE(fs::exists(d / "third.exr"));
@@ -132,6 +183,31 @@ TEST(Scenes, AFailedBakeReportsWhatItWroteWhatFailedAndWhatItDidNotReach) {
   EXPECT_CONTAINS(r.out, "of channel Y is NaN; a height map must be finite\", \"exit_code\": 3");
   EXPECT_CONTAINS(r.out, "\"name\": \"third\", \"kind\": \"noise\", \"status\": \"not reached\"");
   EXPECT_CONTAINS(r.out, "\"failed\": \"bad\"");
+
+  // What can be seen before baking (an input that is no image) stops the bake before it writes
+  // anything, and `kiln check` and `-n` find it too, at the entry.
+  write(d / "garbage.png", "garbage");
+  write(d / "early.toml",
+        "[bake.first]\nkind = \"noise\"\nsize = 16\noutput = \"e_first.exr\"\n"
+        "[bake.bad]\nkind = \"bump\"\ninput = \"garbage.png\"\noutput = \"e_bad.exr\"\n");
+  for (std::vector<std::string> args :
+       {std::vector<std::string>{"check", "early.toml"}, {"bake", "early.toml", "-n"}, {"bake", "early.toml"}}) {
+    r = run_kiln(args, d);
+    EXPECT_EQ(r.code, 2) << args[0];
+    EXPECT_CONTAINS(r.err, "early.toml:5:1: error: bake.bad: cannot read " + (d / "garbage.png").string());
+  }
+  EXPECT_FALSE(fs::exists(d / "e_first.exr"));
+
+  // A write that fails (a full disk): the entry computed after it wrote nothing and says so.
+  write(d / "disk.toml",
+        "[job]\noutput_dir = \"disk\"\n"
+        "[bake.big]\nkind = \"noise\"\nsize = 1024\noutput = \"big.exr\"\n"
+        "[bake.small]\nkind = \"noise\"\nsize = 16\noutput = \"small.exr\"\n");
+  r = run_kiln({"bake", "disk.toml", "--json"}, d, "ulimit -f 200;");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_CONTAINS(r.out, "\"name\": \"big\", \"kind\": \"noise\", \"status\": \"failed\"");
+  EXPECT_CONTAINS(r.out, "\"name\": \"small\", \"kind\": \"noise\", \"status\": \"not reached\"");
+  EXPECT_FALSE(fs::exists(d / "disk" / "small.exr"));
 }
 
 // One planner, one vocabulary: -n, plan, check and the bake's report say the same of each entry.
@@ -251,6 +327,32 @@ TEST(Scenes, MessagesSayWhatWasWrongWhereTheUserWroteIt) {
   r = run_kiln({"noise", "--size", "8", "-o", "n.exr"}, d, "KILN_DEVICE=nvidia");
   EXPECT_EQ(r.code, 4);
   EXPECT_CONTAINS(r.err, "kiln: error: KILN_DEVICE=nvidia: no such device");
+  // --json answers on stdout even when nothing could be baked.
+  r = run_kiln({"bake", "job.toml", "--json"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.out, "\"error\": \"job.toml:3:1: error: unknown key 'octave'");
+  EXPECT_CONTAINS(r.out, "\"exit_code\": 1");
+  r = run_kiln({"bake", ".", "--json"}, d);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_CONTAINS(r.out, "cannot read job file .: it is a folder, not a TOML file");
+  // Command-line slips say what to write instead.
+  r = run_kiln({"noise", "--size", "8", "-o=n.exr"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "-o=n.exr: a short option takes its value after a space");
+  r = run_kiln({"noise", "--fractal", "fbm", "--fractal", "ridged", "-o", "n.exr"}, d);
+  EXPECT_CONTAINS(r.err, "--fractal is given more than once");
+  r = run_kiln({"noise", "--tileable", "false", "-o", "n.exr"}, d);
+  EXPECT_CONTAINS(r.err, "--tileable takes no separate value; write --tileable, --no-tileable or --tileable=false");
+  // The [job] table's keys can be set too; an input that is another entry's output names the entry.
+  write(d / "two.toml",
+        "[bake.h]\nkind = \"noise\"\nsize = 8\noutput = \"h.exr\"\n"
+        "[bake.n]\nkind = \"bump\"\ninput = \"h.exr\"\noutput = \"n.exr\"\n");
+  r = run_kiln({"check", "two.toml"}, d);
+  EXPECT_CONTAINS(r.err, "(bake.h writes it; input = \"h\" uses that entry, baked first)");
+  r = run_kiln({"bake", "two.toml", "h", "--set", "job.format=half", "--json"}, d);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(kiln::io::image_info(d / "h.exr").channels.size(), 1u);
+  EXPECT_EQ(kiln::io::read_image(d / "h.exr").stored_as, "half");
 }
 
 // The same output from the same input is up to date however the paths were typed, from whichever
@@ -280,11 +382,21 @@ TEST(Scenes, StaleFramesAreRemovedAndADryRunListsThem) {
   r = run_kiln({"bake", "job.toml", "-n", "--set", "r.every=4"}, d);
   EXPECT_CONTAINS(r.out, "  would remove " + (d / "rd/f_0002.exr").string() + " (no longer made)\n");
   EXPECT_CONTAINS(r.out, "  would remove " + (d / "rd/v_0002.png").string() + " (no longer made)\n");
-  EXPECT_EQ(listing(d / "rd").size(), 6u);  // a dry run removes nothing
-  r = run_kiln({"bake", "job.toml", "--set", "r.every=4"}, d);
+  EXPECT_EQ(listing(d / "rd").size(), 6u);                      // a dry run removes nothing
+  r = run_kiln({"plan", "job.toml", "--set", "r.every=4"}, d);  // the same planner says the same
+  EXPECT_CONTAINS(r.out, "  would remove " + (d / "rd/f_0002.exr").string() + " (no longer made)\n");
+  r = run_kiln({"plan", "job.toml", "--set", "r.every=4", "--json"}, d);
+  EXPECT_CONTAINS(r.out, "\"would_remove\": [\"" + (d / "rd/f_0002.exr").string() + "\"");
+  r = run_kiln({"check", "job.toml", "--set", "r.every=4"}, d);
+  EXPECT_CONTAINS(r.out, "; would remove 2 files no longer made");
+  r = run_kiln({"bake", "job.toml", "--preview", "-q"}, d);  // thumbnails beside the frames
+  ASSERT_TRUE(fs::exists(d / "rd/f_0002.thumb.png"));
+  r = run_kiln({"bake", "job.toml", "--set", "r.every=4", "--preview"}, d);
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_CONTAINS(r.err, "removed " + (d / "rd/f_0002.exr").string() + " (bake.r no longer makes it)");
-  EXPECT_EQ(listing(d / "rd"), (std::vector<std::string>{"f_0000.exr", "f_0004.exr", "v_0000.png", "v_0004.png"}));
+  EXPECT_CONTAINS(r.err, "removed " + (d / "rd/f_0002.thumb.png").string() + " (bake.r no longer makes it)");
+  EXPECT_EQ(listing(d / "rd"), (std::vector<std::string>{"f_0000.exr", "f_0000.thumb.png", "f_0004.exr",
+                                                         "f_0004.thumb.png", "v_0000.png", "v_0004.png"}));
 }
 
 // Thumbnails show radiance as radiance: a panorama with tiny negative values is not turned into

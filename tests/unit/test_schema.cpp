@@ -92,6 +92,8 @@ TEST(Schema, ListsAcceptTheirTomlSpelling) {
   const KeyDef wrap{.name = "wrap", .type = ValueType::Words, .choices = {"repeat", "clamp"}, .max_len = 2};
   EXPECT_EQ(accepted(parse_text(wrap, "[\"repeat\", \"clamp\"]")).words, (std::vector<std::string>{"repeat", "clamp"}));
   refused(parse_text(vec_key(), "[1, 2"));
+  const KeyDef fractal{.name = "fractal", .type = ValueType::Enum, .choices = {"fbm", "ridged"}};
+  EXPECT_EQ(accepted(parse_text(fractal, "\"ridged\"")).text, "ridged");
 }
 
 TEST(Schema, EnumSuggestsTheNearestChoice) {

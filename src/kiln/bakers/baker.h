@@ -104,6 +104,9 @@ struct Baker {
   // Whether the entry's result is signed by nature (derivatives, signed normals, raw noise): its
   // thumbnails show it in false colour. Unset: it is not (radiance, concentrations).
   std::function<bool(const job::Entry&)> signed_data;
+  // What a thumbnail of one of the entry's EXRs shows, from the EXR's pixels (a sequence: the
+  // channel its exports show, scaled as they are). Unset: the EXR's first three channels.
+  std::function<io::Image(const job::Entry&, const io::Image& exr)> thumbnail_view;
   // True when this baker computes what it needs from `input`'s recipe itself, in its own pass
   // (a bump map of noise uses the noise's analytic gradient): `input` is then not baked for it.
   std::function<bool(const job::Entry& input)> fuses;

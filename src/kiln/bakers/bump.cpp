@@ -695,6 +695,14 @@ Baker bump_baker() {
     schema.keys.push_back(k);
   schema.validate = [](const job::Entry& e) {
     require_export_bits(e);
+    if (e.text("filter") == "spectral") {  // seen from the keys alone, so `kiln check` says it too
+      const auto& wrap = e.setting("wrap").value.words;
+      if (std::any_of(wrap.begin(), wrap.end(), [](const std::string& w) { return w != "repeat"; }) ||
+          e.text("surface") == "sphere")
+        throw e.key_error("filter",
+                          "spectral differentiates periodic maps only: it needs wrap = \"repeat\" on both axes, and "
+                          "no sphere (whose v runs over the poles)");
+    }
     if (e.has("export") && e.text("map") != "normal" && e.text("map") != "object_normal")
       throw e.key_error("export", concat("exports normal maps only; map = \"", e.text("map"),
                                          "\" holds values outside [0, 1] (keep them in the EXR)"));

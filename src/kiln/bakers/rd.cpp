@@ -290,6 +290,7 @@ std::vector<std::pair<std::string, std::string>> frame_header(const job::Entry& 
                                                        : "U, V: the two morphogens' concentrations, raw"}};
 }
 
+// The step, zero-padded to 4 digits (a documented contract: scripts glob `name_????.exr`).
 std::string frame_name(std::int64_t step) {
   std::string s = concat(step);
   return s.size() < 4 ? std::string(4 - s.size(), '0') + s : s;
@@ -887,8 +888,9 @@ Baker rd_baker() {
        .pad = job::kUnpadded},
       {.name = "every",
        .type = ValueType::Int,
-       .help =
-           "write a frame each N steps ({frame} in the output path: the step, 4 digits) and the last; 0: the last only",
+       .help = "write a frame each N steps ({frame} in the output path: the step, zero-padded to 4 digits) and the "
+               "last; 0: "
+               "the last only",
        .default_text = "0",
        .min = 0,
        .max = 1e9},
@@ -953,9 +955,13 @@ Baker rd_baker() {
     if (e.has("frames")) {
       if (e.has("output") && !frames)
         throw e.key_error("frames", "lists frames, but the output path has no {frame} to number them");
-      for (double f : e.numbers("frames"))
+      for (double f : e.numbers("frames")) {
         if (f != std::floor(f))
           throw e.key_error("frames", concat("lists step ", format_double(f), ", which is no whole step"));
+        if (f > double(e.integer("steps")))
+          throw e.key_error("frames", concat("lists step ", format_double(f),
+                                             ", past the last step (steps = ", e.integer("steps"), ")"));
+      }
     }
   };
   Baker b;
@@ -963,13 +969,15 @@ Baker rd_baker() {
   b.outputs = [](const job::Entry& e) {
     if (!e.has("output") || !job::holds(e.text("output"), job::kFramePlaceholder)) return job::OutputSet{{}};
     job::OutputSet frames;
-    for (std::int64_t step : frames_before_last(e, e.integer("steps")))
+    const std::int64_t last = e.integer("steps");
+    for (std::int64_t step : frames_before_last(e, last))
       frames.push_back({{{job::kFramePlaceholder, frame_name(step)}}});
-    frames.push_back({{{job::kFramePlaceholder, frame_name(e.integer("steps"))}}});
+    frames.push_back({{{job::kFramePlaceholder, frame_name(last)}}});
     return frames;
   };
   b.prepare = prepare_rd;
   b.run = run_rd;
+  b.thumbnail_view = [](const job::Entry&, const io::Image& frame) { return export_of(frame); };
   return b;
 }
 

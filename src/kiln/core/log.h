@@ -10,15 +10,20 @@ enum class Verbosity { Quiet = 0, Normal = 1, Verbose = 2 };
 struct Log {
   Verbosity level = Verbosity::Normal;
   bool progress = false;  // a progress line on stderr (set when stderr is a terminal)
+  bool writes = true;     // a "wrote" line as each file lands (off when --json reports them)
 
   void info(const std::string& m) const {
-    if (level >= Verbosity::Normal) std::fprintf(stderr, "kiln: %s\n", m.c_str());
+    if (level >= Verbosity::Normal) std::fprintf(stderr, "%skiln: %s\n", clear(), m.c_str());
   }
   void verbose(const std::string& m) const {
-    if (level >= Verbosity::Verbose) std::fprintf(stderr, "kiln: %s\n", m.c_str());
+    if (level >= Verbosity::Verbose) std::fprintf(stderr, "%skiln: %s\n", clear(), m.c_str());
   }
   void warn(const std::string& m) const {
-    if (level >= Verbosity::Normal) std::fprintf(stderr, "kiln: warning: %s\n", m.c_str());
+    if (level >= Verbosity::Normal) std::fprintf(stderr, "%skiln: warning: %s\n", clear(), m.c_str());
+  }
+  // A file renamed into place, said at once: a bake cut short still leaves its record.
+  void wrote(const std::string& m) const {
+    if (writes) info(m);
   }
   void status(const std::string& m) const {  // overwritten in place on a terminal
     if (progress && level >= Verbosity::Normal) std::fprintf(stderr, "\r\033[K%s", m.c_str());
@@ -26,6 +31,9 @@ struct Log {
   void end_status() const {
     if (progress && level >= Verbosity::Normal) std::fprintf(stderr, "\r\033[K");
   }
+
+ private:
+  const char* clear() const { return progress ? "\r\033[K" : ""; }  // the progress line, if any
 };
 
 }  // namespace kiln

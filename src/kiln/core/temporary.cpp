@@ -3,14 +3,18 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cerrno>
+#include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <string>
 
 #include "kiln/core/error.h"
+#include "kiln/core/hash.h"
 #include "kiln/core/text.h"
 
 namespace kiln {
@@ -30,6 +34,7 @@ struct Slot {
   char path[4096] = {};
 };
 Slot slots[kSlots];
+volatile sig_atomic_t stderr_is_terminal = 0;  // set with the handler: isatty is no signal-safe call
 
 int take_slot(const fs::path& path) {
   const std::string s = path.string();
@@ -49,8 +54,17 @@ void release_slot(int i) {
 }
 
 extern "C" void on_termination_signal(int sig) {
+  int removed = 0;
   for (auto& slot : slots)
-    if (slot.used.load()) ::unlink(slot.path);
+    if (slot.used.load() && ::unlink(slot.path) == 0) ++removed;
+  // Only async-signal-safe calls here: write(2) of fixed text.
+  const char* name = sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : sig == SIGHUP ? "SIGHUP" : "a signal";
+  auto say = [](const char* text) { (void)!::write(STDERR_FILENO, text, std::strlen(text)); };
+  if (stderr_is_terminal) say("\r\033[K");  // over the progress line
+  say("kiln: interrupted by ");
+  say(name);
+  say(removed ? "; the files being written were removed, those written before are whole\n"
+              : "; the files written before are whole\n");
   ::signal(sig, SIG_DFL);
   ::raise(sig);
 }
@@ -65,12 +79,40 @@ bool process_alive(long pid) {
   return paren == std::string::npos || paren + 2 >= line.size() || line[paren + 2] != 'Z';
 }
 
+std::string first_line(const char* file) {
+  std::ifstream in(file);
+  std::string line;
+  std::getline(in, line);
+  return line;
+}
+
+// Which PIDs a temporary's name can be checked against: 8 hex digits that differ between
+// machines (host name, boot id) and between containers on one machine (PID namespace). Folders
+// shared by shards on several machines or pods hold temporaries whose PIDs mean nothing here.
+const std::string& process_space() {
+  static const std::string token = [] {
+    char host[256] = {};
+    ::gethostname(host, sizeof host - 1);
+    char ns[64] = {};
+    const ssize_t n = ::readlink("/proc/self/ns/pid", ns, sizeof ns - 1);
+    if (n > 0) ns[n] = 0;
+    Fnv1a64 h;
+    h.update(concat(host, "\n", first_line("/proc/sys/kernel/random/boot_id"), "\n", ns));
+    return h.hex().substr(0, 8);
+  }();
+  return token;
+}
+
+// A temporary of another machine or container is left alone while it may still be written: it
+// is removed only once nothing has touched it for this long (a write takes seconds).
+constexpr auto kForeignTemporaryAge = std::chrono::hours(1);
+
 }  // namespace
 
 TemporaryFile::TemporaryFile(const fs::path& destination) : destination_(destination) {
   static std::atomic<unsigned> counter{0};
-  path_ = destination.parent_path() / concat(".", destination.stem().string(), kMarker, ::getpid(), "-", counter++,
-                                             destination.extension().string());
+  path_ = destination.parent_path() / concat(".", destination.stem().string(), kMarker, process_space(), "-",
+                                             ::getpid(), "-", counter++, destination.extension().string());
   slot_ = take_slot(path_);
 }
 
@@ -90,6 +132,7 @@ void TemporaryFile::commit() {
 }
 
 void remove_temporaries_on_signals() {
+  stderr_is_terminal = ::isatty(STDERR_FILENO);
   struct sigaction action = {};
   action.sa_handler = on_termination_signal;
   sigemptyset(&action.sa_mask);
@@ -108,8 +151,21 @@ int sweep_temporaries(const fs::path& folder) {
     const std::string name = entry.path().filename().string();
     const auto at = name.find(kMarker);
     if (name.empty() || name[0] != '.' || at == std::string::npos) continue;
-    const long pid = std::strtol(name.c_str() + at + std::strlen(kMarker), nullptr, 10);
-    if (pid > 0 && pid != ::getpid() && !process_alive(pid) && fs::remove(entry.path(), ec)) ++removed;
+    // ".NAME.kiln-tmp-SPACE-PID-N.EXT"; earlier kilns wrote ".NAME.kiln-tmp-PID-N.EXT" (this machine's).
+    const char* rest = name.c_str() + at + std::strlen(kMarker);
+    const bool spaced = std::strlen(rest) > 9 && rest[8] == '-' && std::all_of(rest, rest + 8, [](char c) {
+                          return std::isxdigit(static_cast<unsigned char>(c));
+                        });
+    const bool ours = !spaced || std::string_view(rest, 8) == process_space();
+    const long pid = std::strtol(spaced ? rest + 9 : rest, nullptr, 10);
+    bool dead = false;
+    if (ours) {
+      dead = pid > 0 && pid != ::getpid() && !process_alive(pid);
+    } else {
+      const auto touched = fs::last_write_time(entry.path(), ec);
+      dead = !ec && fs::file_time_type::clock::now() - touched > kForeignTemporaryAge;
+    }
+    if (dead && fs::remove(entry.path(), ec)) ++removed;
   }
   return removed;
 }

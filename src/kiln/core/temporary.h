@@ -6,8 +6,9 @@
 
 namespace kiln {
 
-// A file being written: ".NAME.kiln-tmp-PID-N.EXT" beside `destination` (unique within and across
-// processes, keeping the extension by which image libraries pick the format). commit() renames
+// A file being written: ".NAME.kiln-tmp-SPACE-PID-N.EXT" beside `destination`, where SPACE names
+// this machine and PID namespace (unique within and across processes and machines, keeping the
+// extension by which image libraries pick the format). commit() renames
 // it into place; otherwise the destructor removes it, and so does SIGINT or SIGTERM once
 // remove_temporaries_on_signals() has run.
 class TemporaryFile {
@@ -32,7 +33,8 @@ class TemporaryFile {
 void remove_temporaries_on_signals();
 
 // Removes the temporaries that kiln processes no longer running left in `folder` (a SIGKILL, a
-// power loss): nothing will ever rename them. Returns how many.
+// power loss): nothing will ever rename them. Another machine's or container's temporaries (a
+// shared folder) are removed only when untouched for an hour. Returns how many.
 int sweep_temporaries(const std::filesystem::path& folder);
 
 // Writes `text` to `path` through a temporary; `what` names the file in the error (exit 2).

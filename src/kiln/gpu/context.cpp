@@ -141,6 +141,16 @@ std::int32_t compute_queue_family(VkPhysicalDevice pd, bool* timestamps) {
   return -1;
 }
 
+bool has_device_extension(VkPhysicalDevice pd, const char* name) {
+  std::uint32_t n = 0;
+  KILN_VK(vkEnumerateDeviceExtensionProperties, pd, nullptr, &n, nullptr);
+  std::vector<VkExtensionProperties> available(n);
+  KILN_VK(vkEnumerateDeviceExtensionProperties, pd, nullptr, &n, available.data());
+  for (const auto& e : available)
+    if (std::strcmp(e.extensionName, name) == 0) return true;
+  return false;
+}
+
 DeviceInfo describe(VkPhysicalDevice pd, std::uint32_t index) {
   VkPhysicalDeviceDriverProperties driver{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES};
   VkPhysicalDeviceProperties2 props{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2, &driver};
@@ -171,6 +181,13 @@ DeviceInfo describe(VkPhysicalDevice pd, std::uint32_t index) {
   bool timestamps = false;
   std::int32_t family = compute_queue_family(pd, &timestamps);
   if (timestamps && p.limits.timestampComputeAndGraphics) d.limits.timestamp_period_ns = p.limits.timestampPeriod;
+  if (has_device_extension(pd, VK_EXT_EXTERNAL_MEMORY_HOST_EXTENSION_NAME)) {
+    VkPhysicalDeviceExternalMemoryHostPropertiesEXT host{
+        VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_EXTERNAL_MEMORY_HOST_PROPERTIES_EXT};
+    VkPhysicalDeviceProperties2 with_host{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2, &host};
+    vkGetPhysicalDeviceProperties2(pd, &with_host);
+    d.limits.host_import_alignment = host.minImportedHostPointerAlignment;
+  }
 
   // Each requirement that fails says so; the first one found is the reason reported.
   if (p.apiVersion < VK_API_VERSION_1_1)
@@ -324,9 +341,18 @@ std::string spelled_device(const ContextOptions& options) {
 
 }  // namespace
 
-std::string chosen_device_name(const ContextOptions& options) {
+DeviceInfo chosen_device(const ContextOptions& options) {
   const Instance instance(false);
-  return choose_device(instance.devices(), options.device, spelled_device(options)).name;
+  return choose_device(instance.devices(), options.device, spelled_device(options));
+}
+
+DeviceProfile device_profile(const DeviceInfo& device, const ContextOptions& options) {
+  return {device.limits, options.band_bytes ? options.band_bytes : (std::uint64_t(64) << 20),
+          device.limits.host_import_alignment};
+}
+
+std::uint64_t memory_budget(const DeviceInfo& device, const ContextOptions& options) {
+  return options.memory_budget ? options.memory_budget : default_memory_budget(device);
 }
 
 Context::Context(const ContextOptions& options) : instance_(options.validation) {
@@ -335,8 +361,8 @@ Context::Context(const ContextOptions& options) : instance_(options.validation) 
   bool timestamps = false;
   queue_family_ = static_cast<std::uint32_t>(compute_queue_family(physical_, &timestamps));
   vkGetPhysicalDeviceMemoryProperties(physical_, &memory_);
-  budget_ = options.memory_budget ? options.memory_budget : default_memory_budget(info_);
-  band_bytes_ = options.band_bytes ? options.band_bytes : (std::uint64_t(64) << 20);
+  budget_ = gpu::memory_budget(info_, options);
+  options_ = options;
 
   float priority = 1.0f;
   VkDeviceQueueCreateInfo queue_info{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
@@ -345,15 +371,7 @@ Context::Context(const ContextOptions& options) : instance_(options.validation) 
   queue_info.pQueuePriorities = &priority;
   // Where the device can import host memory, results are baked straight into host images.
   std::vector<const char*> extensions;
-  {
-    std::uint32_t n = 0;
-    KILN_VK(vkEnumerateDeviceExtensionProperties, physical_, nullptr, &n, nullptr);
-    std::vector<VkExtensionProperties> available(n);
-    KILN_VK(vkEnumerateDeviceExtensionProperties, physical_, nullptr, &n, available.data());
-    for (const auto& e : available)
-      if (std::strcmp(e.extensionName, VK_EXT_EXTERNAL_MEMORY_HOST_EXTENSION_NAME) == 0)
-        extensions.push_back(VK_EXT_EXTERNAL_MEMORY_HOST_EXTENSION_NAME);
-  }
+  if (info_.limits.host_import_alignment) extensions.push_back(VK_EXT_EXTERNAL_MEMORY_HOST_EXTENSION_NAME);
   VkDeviceCreateInfo info{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
   info.queueCreateInfoCount = 1;
   info.pQueueCreateInfos = &queue_info;
@@ -361,15 +379,10 @@ Context::Context(const ContextOptions& options) : instance_(options.validation) 
   info.ppEnabledExtensionNames = extensions.data();
   KILN_VK(vkCreateDevice, physical_, &info, nullptr, &device_);
   vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
-  if (!extensions.empty()) {
+  if (!extensions.empty())
     host_pointer_properties_ = reinterpret_cast<PFN_vkGetMemoryHostPointerPropertiesEXT>(
         vkGetDeviceProcAddr(device_, "vkGetMemoryHostPointerPropertiesEXT"));
-    VkPhysicalDeviceExternalMemoryHostPropertiesEXT host{
-        VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_EXTERNAL_MEMORY_HOST_PROPERTIES_EXT};
-    VkPhysicalDeviceProperties2 props{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2, &host};
-    vkGetPhysicalDeviceProperties2(physical_, &props);
-    if (host_pointer_properties_) host_import_alignment_ = host.minImportedHostPointerAlignment;
-  }
+  if (!host_pointer_properties_) info_.limits.host_import_alignment = 0;  // plans must not count on it
 }
 
 Context::~Context() {
@@ -396,13 +409,19 @@ std::uint32_t Context::memory_type(std::uint32_t type_bits, bool readback) const
   return static_cast<std::uint32_t>(best);
 }
 
-void Context::require_budget(std::uint64_t bytes, const std::string& what) const {
-  if (in_use_ + bytes <= budget_) return;
+void require_budget(std::uint64_t bytes, std::uint64_t in_use, std::uint64_t budget, const std::string& what) {
+  if (in_use + bytes <= budget) return;
   throw Error(ExitCode::Unsupported,
               concat(what, " needs ", human_bytes(double(bytes)), " of device memory, ",
-                     in_use_ ? concat("with ", human_bytes(double(in_use_)), " already in use, ") : std::string(),
-                     "over the memory budget of ", human_bytes(double(budget_)),
+                     in_use ? concat("with ", human_bytes(double(in_use)), " already in use, ") : std::string(),
+                     "over the memory budget of ", human_bytes(double(budget)),
                      "; raise it with --memory-budget (or KILN_MEMORY_BUDGET) or bake a smaller size"));
+}
+
+DeviceProfile Context::profile() const { return device_profile(info_, options_); }
+
+void Context::require_budget(std::uint64_t bytes, const std::string& what) const {
+  gpu::require_budget(bytes, in_use_, budget_, what);
 }
 
 std::size_t Context::validation_message_count() {

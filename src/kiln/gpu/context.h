@@ -30,6 +30,7 @@ struct DeviceLimits {
   std::uint32_t max_image_dimension_2d = 0;  // texels
   double timestamp_period_ns = 0;            // 0 = no compute timestamps
   std::uint64_t device_local_heap = 0;       // bytes of the largest device-local heap
+  std::uint64_t host_import_alignment = 0;   // VK_EXT_external_memory_host's, 0 without it
 };
 
 // What a bake's plan needs of a device: its limits, the band size results are split at, and
@@ -92,8 +93,7 @@ class Context {
   // Memory accounting: kiln refuses (exit 5) a bake whose need exceeds the budget, before it
   // allocates, because lavapipe never refuses an allocation itself.
   std::uint64_t memory_budget() const { return budget_; }
-  std::uint64_t band_bytes() const { return band_bytes_; }  // results larger than this are baked in bands
-  DeviceProfile profile() const { return {info_.limits, band_bytes_, host_import_alignment_}; }
+  DeviceProfile profile() const;  // device_profile() of this device and options
   std::uint64_t memory_in_use() const { return in_use_; }
   // The most memory_in_use() has been since the last reset_peak(): what a bake held at most.
   std::uint64_t peak_memory() const { return peak_; }
@@ -105,7 +105,7 @@ class Context {
   }
 
   // VK_EXT_external_memory_host: the alignment of importable host pointers, 0 without it.
-  std::uint64_t host_import_alignment() const { return host_import_alignment_; }
+  std::uint64_t host_import_alignment() const { return info_.limits.host_import_alignment; }
   PFN_vkGetMemoryHostPointerPropertiesEXT host_pointer_properties() const { return host_pointer_properties_; }
 
   std::size_t validation_message_count();
@@ -119,19 +119,26 @@ class Context {
   std::uint32_t queue_family_ = 0;
   DeviceInfo info_;
   VkPhysicalDeviceMemoryProperties memory_{};
+  ContextOptions options_;
   std::uint64_t budget_ = 0;
-  std::uint64_t band_bytes_ = 0;
   std::uint64_t in_use_ = 0, peak_ = 0;
-  std::uint64_t host_import_alignment_ = 0;
   PFN_vkGetMemoryHostPointerPropertiesEXT host_pointer_properties_ = nullptr;
 };
 
-// The name of the device a Context with `options` would open, from the instance alone: no device
-// is opened (the name is in every recipe, so planning needs it).
-std::string chosen_device_name(const ContextOptions& options);
+// The device a Context with `options` would open, from the instance alone: no device is opened
+// (its name is in every recipe, and its limits shape every plan).
+DeviceInfo chosen_device(const ContextOptions& options);
+
+// What a plan may assume of `device` under `options`, and the memory a bake may use there: the
+// same whether or not a Context is open, so that planning needs no device.
+DeviceProfile device_profile(const DeviceInfo& device, const ContextOptions& options);
+std::uint64_t memory_budget(const DeviceInfo& device, const ContextOptions& options);
 
 // Default memory budget: 4 GiB, or half the largest device-local heap if that is smaller (half the
 // host's physical memory for CPU devices).
 std::uint64_t default_memory_budget(const DeviceInfo& device);
+
+// Refuses (exit 5, naming `what` and how to raise the budget) a need over the budget.
+void require_budget(std::uint64_t bytes, std::uint64_t in_use, std::uint64_t budget, const std::string& what);
 
 }  // namespace kiln::gpu

@@ -138,6 +138,9 @@ std::uint64_t write_integer_image(const std::filesystem::path& path, const Image
   OIIO::ImageSpec spec(image.width, image.height, nc, bits == 16 ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::UINT8);
   for (const auto& [k, v] : attributes) spec.attribute(k, v);
   if (!keeps_free_text(path) && !attributes.empty()) spec.attribute("ImageDescription", packed(attributes));
+  // OpenImageIO stamps TIFFs with the time of writing unless told a DateTime: a fixed one keeps
+  // the same bake byte-identical (the recipe, not the clock, says what a file is).
+  spec.attribute("DateTime", "1970:01:01 00:00:00");
   std::vector<std::uint16_t> wide;
   std::vector<std::uint8_t> narrow;
   auto quantise = [&](float v) { return std::floor(std::clamp(double(v), 0.0, 1.0) * top + 0.5); };

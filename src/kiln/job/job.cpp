@@ -237,6 +237,8 @@ void check_unique_outputs(const Job& job) {
 
 Job parse_job_file(const fs::path& file, const std::vector<KindSchema>& kinds, const ParseOptions& options) {
   std::error_code ec;
+  if (fs::is_directory(file, ec))
+    throw Error(ExitCode::IoError, concat("cannot read job file ", file.string(), ": it is a folder, not a TOML file"));
   if (!fs::is_regular_file(file, ec))
     throw Error(ExitCode::IoError, concat("cannot read job file ", file.string(), ": no such file"));
   std::ifstream in(file, std::ios::binary);
@@ -343,6 +345,18 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
 
   for (const auto& o : options.overrides) {
     auto it = std::find_if(job.entries.begin(), job.entries.end(), [&](const Entry& e) { return e.name == o.entry; });
+    if (it == job.entries.end() && o.entry == "job") {  // the [job] table's defaults (no entry is named job)
+      const KeyDef* def = find_key(job_table_keys(), o.key);
+      if (!def)
+        throw Error(ExitCode::BadUsage,
+                    concat(o.spelled, ": the [job] table has no key '", o.key, "'", suggest(o.key, job_table_keys())));
+      if (def->name == "output_dir")
+        throw Error(ExitCode::BadUsage, concat(o.spelled, ": use -o DIR to bake into another folder"));
+      Parsed parsed = parse_text(*def, o.value);
+      if (!parsed) throw Error(ExitCode::BadUsage, concat(o.spelled, ": ", parsed.error));
+      job_defaults[def->name] = unplaced(std::move(parsed.value), o.spelled);
+      continue;
+    }
     if (it == job.entries.end()) {
       std::vector<std::string> names;
       for (const auto& e : job.entries) names.push_back(e.name);

@@ -46,4 +46,7 @@ struct EntryFiles {
 };
 EntryFiles entry_files(const Job& job, const Entry& e, const OutputSet& parts);
 
+// The --preview thumbnail of an EXR: NAME.thumb.png beside it.
+inline std::filesystem::path thumbnail_path(std::filesystem::path exr) { return exr.replace_extension(".thumb.png"); }
+
 }  // namespace kiln::job

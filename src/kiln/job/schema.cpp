@@ -160,6 +160,10 @@ namespace {
 
 Refusal read_text(const KeyDef& k, std::string_view raw, Value& out) {
   std::string text = trim(raw);
+  // A word written as in TOML, quotes and all (--set 'a.permutation="reference"').
+  const bool word_key = k.type == ValueType::String || k.type == ValueType::Input || k.type == ValueType::Enum ||
+                        k.type == ValueType::WordOrInt;
+  if (word_key && text.size() >= 2 && text.front() == '"' && text.back() == '"') text = text.substr(1, text.size() - 2);
   out = Value{};
   out.type = k.type;
   switch (k.type) {

@@ -29,7 +29,7 @@ std::string named_from(const std::filesystem::path& path, const std::filesystem:
 }  // namespace
 
 std::string depfile_text(const job::Job& job, const std::vector<PlannedTask>& tasks, int shard,
-                         const std::filesystem::path& cwd) {
+                         const std::filesystem::path& cwd, const std::string& target) {
   std::string outs, deps = named_from(job.file, cwd);
   std::set<std::string> seen;
   for (const auto& t : tasks) {
@@ -43,7 +43,7 @@ std::string depfile_text(const job::Job& job, const std::vector<PlannedTask>& ta
       for (const auto& f : t.files)
         if (seen.insert(f).second) deps += concat(" ", named_from(f, cwd));
   }
-  return outs + ": " + deps + "\n";
+  return (target.empty() ? outs : make_escaped(target)) + ": " + deps + "\n";
 }
 
 }  // namespace kiln::plan

@@ -12,6 +12,7 @@
 #include "kiln/io/oiio_images.h"
 #include "kiln/job/graph.h"
 #include "kiln/plan/recipe.h"
+#include "kiln/plan/stale.h"
 
 namespace kiln::plan {
 
@@ -61,9 +62,14 @@ std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::
       std::error_code ec;
       for (const auto& path : files)
         if (!std::filesystem::is_regular_file(path, ec)) {
-          const std::string what = std::filesystem::is_directory(path, ec)
-                                       ? concat(path.string(), " is a folder, not an image file")
-                                       : concat("no such file ", path.string());
+          std::string what = std::filesystem::is_directory(path, ec)
+                                 ? concat(path.string(), " is a folder, not an image file")
+                                 : concat("no such file ", path.string());
+          for (const auto& other : job.entries)  // the file another entry writes: name the entry instead
+            for (const auto& f : job::entry_files(job, other, bakers::output_parts(other)).all())
+              if (f.lexically_normal() == path.lexically_normal())
+                what += concat(" (bake.", other.name, " writes it; ", key, " = \"", other.name,
+                               "\" uses that entry, baked first)");
           if (job.file.empty())  // a one-shot command: the flag
             throw Error(ExitCode::IoError, concat("--", key, ": ", what));
           throw job_error(e.where(key), concat("bake.", e.name, ".", key, ": ", what)).with_code(ExitCode::IoError);
@@ -145,6 +151,8 @@ std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::
       dep.for_others = true;
     }
   }
+  for (auto& t : tasks)
+    if (t.action == Action::Bake && !t.for_others && !t.outputs.empty()) t.stale = stale_files(job, *job.find(t.name));
   return tasks;
 }
 

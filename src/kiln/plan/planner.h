@@ -38,6 +38,7 @@ struct PlannedTask {
   std::string recipe, hash;          // the kiln:recipe its outputs carry, and its kiln:recipeHash
   int shard = -1;                    // its shard, for entries with outputs
   bool for_others = false;           // baked only in memory, for the entries that use it: not written
+  std::vector<std::string> stale;    // files an earlier bake of it made that it makes no more: a bake removes them
 };
 
 // Every entry of `job`, in file order. Hashes every file input (on every core), reads the headers

@@ -1,10 +1,7 @@
 #include "kiln/session/entry_writer.h"
 
 #include <algorithm>
-#include <cctype>
 #include <chrono>
-#include <regex>
-#include <set>
 
 #include "kiln/core/formats.h"
 #include "kiln/core/hash.h"
@@ -40,14 +37,20 @@ OutputReport EntryWriter::write_exr(const std::filesystem::path& path, const io:
     log_.warn(concat(path.string(), ": ", w.half_overflows,
                      " values exceed half's largest finite value 65504 and were stored as infinity; use "
                      "format = \"float\""));
-  return {path.string(), w.bytes, w.seconds * 1e3};
+  return announced({path.string(), w.bytes, w.seconds * 1e3});
 }
 
 OutputReport EntryWriter::write_export(const std::filesystem::path& path, const io::Image& image) {
   const auto start = std::chrono::steady_clock::now();
   const std::uint64_t bytes = io::write_integer_image(path, image, int(entry_.integer("export_bits")), attributes_);
-  return {path.string(), bytes,
-          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count()};
+  return announced({path.string(), bytes,
+                    std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count()});
+}
+
+OutputReport EntryWriter::announced(OutputReport written) const {
+  log_.wrote(concat("wrote ", written.path, " (", human_bytes(double(written.bytes)), ", ",
+                    static_cast<long long>(written.encode_ms + 0.5), " ms to write)"));
+  return written;
 }
 
 void EntryWriter::write(std::size_t part, const io::Image& image, const bakers::Header& header,
@@ -73,51 +76,6 @@ std::vector<OutputReport> EntryWriter::write_result(const std::vector<bakers::Pa
     written.push_back(write_export(path, *result.export_image));
   }
   return written;
-}
-
-std::vector<std::filesystem::path> stale_parts(const job::Job& job, const job::Entry& entry) {
-  namespace fs = std::filesystem;
-  std::vector<fs::path> stale;
-  const job::EntryFiles files = job::entry_files(job, entry, bakers::output_parts(entry));
-  const std::set<fs::path> current(files.outputs.begin(), files.outputs.end());
-  for (const char* key : {"output", "export"}) {
-    const fs::path pattern = job.output_path(entry, key);
-    const std::string name = pattern.filename().string();
-    if (pattern.empty() || !job::holds_placeholder(name) || job::holds_placeholder(pattern.parent_path().string()))
-      continue;
-    // The file name with each placeholder a wildcard.
-    std::string expression;
-    for (std::size_t at = 0; at < name.size();) {
-      std::size_t next = std::string::npos, length = 0;
-      for (std::string_view p : job::kPlaceholders)
-        if (auto found = name.find(p, at); found < next) next = found, length = p.size();
-      const std::string literal = name.substr(at, next == std::string::npos ? std::string::npos : next - at);
-      for (char c : literal)
-        expression += std::isalnum(static_cast<unsigned char>(c)) ? std::string(1, c) : concat("\\", c);
-      if (next == std::string::npos) break;
-      expression += "[^/]+";
-      at = next + length;
-    }
-    const std::regex matches(expression);
-    const std::set<fs::path> made(key == std::string("output") ? files.outputs.begin() : files.exports.begin(),
-                                  key == std::string("output") ? files.outputs.end() : files.exports.end());
-    std::error_code ec;
-    for (const auto& file : fs::directory_iterator(pattern.parent_path(), ec)) {
-      const fs::path path = file.path().lexically_normal();
-      if (made.count(path) || current.count(path) || !std::regex_match(path.filename().string(), matches)) continue;
-      std::string recipe;
-      try {
-        for (const auto& [k, v] :
-             path.extension() == ".exr" ? io::read_exr_string_attributes(path) : io::read_kiln_attributes(path))
-          if (k == "kiln:recipe") recipe = v;
-      } catch (const Error&) {
-        continue;  // not kiln's, or unreadable: leave it
-      }
-      if (recipe.rfind(concat("[bake.", entry.name, "]\n"), 0) == 0) stale.push_back(path);
-    }
-  }
-  std::sort(stale.begin(), stale.end());
-  return stale;
 }
 
 }  // namespace kiln

@@ -30,6 +30,7 @@ class EntryWriter : public bakers::OutputSink {
   OutputReport write_exr(const std::filesystem::path& path, const io::Image& image, const bakers::Header& header,
                          const std::string& envmap, int first_row, int rows);
   OutputReport write_export(const std::filesystem::path& path, const io::Image& image);
+  OutputReport announced(OutputReport written) const;  // says "wrote PATH" on the log, now
 
   const job::Entry& entry_;
   const Log& log_;
@@ -37,10 +38,5 @@ class EntryWriter : public bakers::OutputSink {
   std::vector<std::pair<std::string, std::string>> attributes_;  // the recipe, its hash, kiln and device
   std::vector<OutputReport> streamed_;
 };
-
-// Files an earlier bake of this entry wrote as parts it no longer makes (frames of a sequence whose
-// `every` changed, say): they match the output path with other placeholder values, and their
-// recipe is this entry's. Stale files look current, so a bake removes them.
-std::vector<std::filesystem::path> stale_parts(const job::Job& job, const job::Entry& entry);
 
 }  // namespace kiln

@@ -26,6 +26,15 @@ double ms_since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
 }
 
+// An entry's error, said where the entry is written (`job.toml:7:1: error: bake.a: ...`), so that
+// editors and CI problem matchers find it; one-shot commands and located errors stay as they are.
+Error at_entry(const job::Job& job, const job::Entry& entry, const Error& e) {
+  if (job.file.empty() || e.located()) return e;
+  const std::string name = concat("bake.", entry.name), what = e.what();
+  const bool named = what.rfind(name + " ", 0) == 0 || what.rfind(name + ".", 0) == 0 || what.rfind(name + ":", 0) == 0;
+  return job_error(entry.pos, named ? what : concat(name, ": ", what)).with_code(e.code());
+}
+
 }  // namespace
 
 Session::Session(SessionOptions options) : options_(std::move(options)) { io::set_exr_threads(options_.threads); }
@@ -50,67 +59,105 @@ void Session::check_validation() {
                                                 " message(s); the first: ", messages.front()));
 }
 
-void Session::run(const job::Job& job, const std::vector<std::size_t>& order, const std::set<std::string>& wanted,
-                  const ResultHandler& on_result, const SinkFor& sink_for, std::string& failed) {
-  gpu::Context& ctx = gpu();
-  // How many planned entries need each result; a result is dropped when none still do. An input
-  // that its consumer fuses (evaluates itself) needs no result, and is not baked for it.
-  std::map<std::string, int> consumers;
-  auto fused_inputs = [&](const job::Entry& e) {
-    std::map<std::string, const job::Entry*> fused;
-    const bakers::Baker* baker = bakers::find_baker(e.kind);
-    for (const auto& in : e.inputs)
-      if (baker->fuses && baker->fuses(*job.find(in))) fused[in] = job.find(in);
-    return fused;
-  };
+const gpu::DeviceInfo& Session::device() {
+  if (context_) return context_->info();
+  if (!device_) device_ = gpu::chosen_device(options_.device);
+  return *device_;
+}
+
+// The entries of a bake, planned: which run (inputs first), each one's plan, and what each needs.
+struct Session::Prepared {
+  std::vector<std::size_t> order;  // the entries that run
+  std::map<std::string, bakers::BakePlan> plans;
+  std::map<std::string, int> consumers;                                   // entries still to run that use each result
+  std::map<std::string, std::map<std::string, const job::Entry*>> fused;  // the inputs each evaluates itself
+};
+
+Session::Prepared Session::prepare(const job::Job& job, const std::vector<std::string>& targets,
+                                   const std::vector<PlannedTask>& tasks, std::string& failed) {
+  std::set<std::string> to_bake, wanted;  // wanted: for its outputs, or as a target (not only for others)
+  for (const auto& t : tasks)
+    if (t.action == plan::Action::Bake) {
+      to_bake.insert(t.name);
+      if (!t.for_others) wanted.insert(t.name);
+    }
+  std::vector<std::size_t> order;
+  for (std::size_t i : job::plan(job, targets).order)
+    if (to_bake.count(job.entries[i].name)) order.push_back(i);
+  Prepared p;
+  // An input that its consumer fuses (evaluates itself) needs no result, and is not baked for it.
   for (std::size_t i : order) {
     const job::Entry& consumer = job.entries[i];
-    const auto fused = fused_inputs(consumer);
-    for (const auto& in : consumer.inputs)
-      if (!fused.count(in)) ++consumers[in];
+    const bakers::Baker* baker = bakers::find_baker(consumer.kind);
+    for (const auto& in : consumer.inputs) {
+      if (baker->fuses && baker->fuses(*job.find(in)))
+        p.fused[consumer.name][in] = job.find(in);
+      else
+        ++p.consumers[in];
+    }
   }
-  auto needed = [&](const job::Entry& e) { return wanted.count(e.name) || consumers[e.name] > 0; };
-  // Every plan before the first bake, each from its inputs' planned results: a job that cannot
-  // finish within the memory budget writes nothing.
-  std::map<std::string, bakers::BakePlan> plans;
-  for (std::size_t i : order) {
+  for (std::size_t i : order)
+    if (wanted.count(job.entries[i].name) || p.consumers[job.entries[i].name] > 0) p.order.push_back(i);
+  // Every plan before the first bake, each from its inputs' planned results and the device's
+  // limits (no device is opened for this): a job that cannot finish within the memory budget
+  // writes nothing, and `kiln check` finds what a bake would refuse.
+  const gpu::DeviceInfo& info = device();
+  const gpu::DeviceProfile profile = gpu::device_profile(info, options_.device);
+  const std::uint64_t budget = gpu::memory_budget(info, options_.device);
+  for (std::size_t i : p.order) {
     const job::Entry& entry = job.entries[i];
-    if (!needed(entry)) continue;
     failed = entry.name;
-    bakers::PlanInputs in{&job, ctx.profile(), {}, fused_inputs(entry), options_.log};
+    bakers::PlanInputs in{&job, profile, {}, p.fused[entry.name], options_.log};
     for (const auto& name : entry.inputs)
-      if (auto p = plans.find(name); p != plans.end()) in.results[name] = p->second.result;
-    bakers::BakePlan plan = bakers::find_baker(entry.kind)->prepare(entry, in);
-    ctx.require_budget(plan.device_bytes(),
-                       job.file.empty() ? concat("kiln ", entry.kind) : concat("bake.", entry.name));
-    plans.emplace(entry.name, std::move(plan));
+      if (auto plan = p.plans.find(name); plan != p.plans.end()) in.results[name] = plan->second.result;
+    try {
+      bakers::BakePlan plan = bakers::find_baker(entry.kind)->prepare(entry, in);
+      gpu::require_budget(plan.device_bytes(), 0, budget,
+                          job.file.empty() ? concat("kiln ", entry.kind) : concat("bake.", entry.name));
+      p.plans.emplace(entry.name, std::move(plan));
+    } catch (const Error& e) {
+      throw at_entry(job, entry, e);
+    }
   }
+  failed.clear();
+  return p;
+}
+
+void Session::run(const job::Job& job, Prepared& prepared, const ResultHandler& on_result, const SinkFor& sink_for,
+                  std::string& failed) {
+  if (prepared.order.empty()) return;
+  gpu::Context& ctx = gpu();  // opened only when something is baked
   std::map<std::string, std::shared_ptr<bakers::TaskResult>> results;
   int step = 0;
-  for (std::size_t i : order) {
+  for (std::size_t i : prepared.order) {
     const job::Entry& entry = job.entries[i];
-    if (!needed(entry)) continue;
     failed = entry.name;
     const auto start = std::chrono::steady_clock::now();
-    options_.log.status(concat("[", ++step, "/", order.size(), "] baking ", entry.name));
-    const bakers::BakePlan& plan = plans.at(entry.name);
+    options_.log.status(concat("[", ++step, "/", prepared.order.size(), "] baking ", entry.name));
+    const bakers::BakePlan& plan = prepared.plans.at(entry.name);
     bakers::BakeInputs inputs;
     inputs.job = &job;
-    inputs.fused = fused_inputs(entry);
+    inputs.fused = prepared.fused[entry.name];
     for (const auto& in : entry.inputs)
       if (!inputs.fused.count(in)) inputs.entries[in] = results.at(in).get();
     inputs.sink = sink_for ? sink_for(entry) : nullptr;
-    auto result = std::make_shared<bakers::TaskResult>(
-        bakers::find_baker(entry.kind)->run(ctx, entry, plan, inputs, options_.log));
+    std::shared_ptr<bakers::TaskResult> result;
+    try {
+      result = std::make_shared<bakers::TaskResult>(
+          bakers::find_baker(entry.kind)->run(ctx, entry, plan, inputs, options_.log));
+    } catch (const Error& e) {
+      throw at_entry(job, entry, e);
+    }
     if (result->image.width != plan.result.width || result->image.height != plan.result.height ||
         result->image.channels != plan.result.channels)
       throw Error(ExitCode::DeviceFailure,
                   concat("internal: bake.", entry.name, " planned a ", plan.result.width, "x", plan.result.height,
                          " result and made a ", result->image.width, "x", result->image.height, " one"));
     on_result(entry, plan, result, ms_since(start));
+    // A result is dropped when no entry still to run needs it.
     for (const auto& [name, r] : inputs.entries)
-      if (--consumers[name] == 0) results.erase(name);
-    if (consumers[entry.name] > 0) results.emplace(entry.name, std::move(result));
+      if (--prepared.consumers[name] == 0) results.erase(name);
+    if (prepared.consumers[entry.name] > 0) results.emplace(entry.name, std::move(result));
   }
   failed.clear();
   options_.log.end_status();
@@ -119,8 +166,11 @@ void Session::run(const job::Job& job, const std::vector<std::size_t>& order, co
 io::Image Session::compute(const job::Job& job, const std::string& name) {
   io::Image image;
   std::string failed;
+  BakeOptions everything;
+  everything.force = true;  // computed in memory, whatever is on disk
+  Prepared prepared = prepare(job, {name}, plan(job, {name}, everything), failed);
   run(
-      job, job::plan(job, {name}).order, {name},
+      job, prepared,
       [&](const job::Entry& e, const bakers::BakePlan&, const std::shared_ptr<bakers::TaskResult>& r, double) {
         if (e.name == name) image = std::move(r->image);
       },
@@ -129,9 +179,17 @@ io::Image Session::compute(const job::Job& job, const std::string& name) {
   return image;
 }
 
+std::vector<PlannedTask> Session::check(const job::Job& job, const std::vector<std::string>& targets,
+                                        const BakeOptions& options) {
+  const std::vector<PlannedTask> tasks = plan(job, targets, options);
+  std::string failed;
+  prepare(job, targets, tasks, failed);
+  return tasks;
+}
+
 std::vector<PlannedTask> Session::plan(const job::Job& job, const std::vector<std::string>& targets,
                                        const BakeOptions& options) {
-  return plan::plan_tasks(job, targets, {options.force, options.shard, options.shards}, gpu().info().name);
+  return plan::plan_tasks(job, targets, {options.force, options.shard, options.shards}, device().name);
 }
 
 BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& targets, const BakeOptions& options) {
@@ -139,11 +197,10 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
   const auto start = std::chrono::steady_clock::now();
   const std::vector<PlannedTask> tasks = plan(job, targets, options);
   BakeReport report;
-  report.device = gpu().info().name;
+  report.device = device().name;
   report.dry_run = options.dry_run;
   std::map<std::string, TaskReport> by_name;
   std::map<std::string, std::string> recipes;  // of the entries whose outputs this bake writes
-  std::set<std::string> wanted;                // and the targets without outputs, baked for the report
   for (const auto& t : tasks) {
     TaskReport r;
     r.name = t.name;
@@ -159,12 +216,8 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
         r.outputs.push_back({o, std::filesystem::file_size(o, ec), 0});
       }
     if (t.action == Action::Bake && !t.for_others && !t.outputs.empty()) recipes[t.name] = t.recipe;
-    if (t.action == Action::Bake && !t.for_others) wanted.insert(t.name);
     by_name[t.name] = r;
   }
-  std::vector<std::size_t> order;  // what is baked, inputs first
-  for (std::size_t i : job::plan(job, targets).order)
-    if (by_name[job.entries[i].name].status == TaskStatus::NotReached) order.push_back(i);
   if (!options.dry_run) {
     // Temporaries that killed kilns left where this bake writes, whether or not it writes there now.
     std::set<std::filesystem::path> folders;
@@ -225,7 +278,8 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
   };
   std::string failed;  // the entry whose plan or bake threw
   try {
-    if (!options.dry_run) run(job, order, wanted, on_result, sink_for, failed);
+    Prepared prepared = prepare(job, targets, tasks, failed);  // a dry run too: it finds what a bake would refuse
+    if (!options.dry_run) run(job, prepared, on_result, sink_for, failed);
     report.encode_wait_ms += encoder.close();  // every output written; rethrows a failed write
   } catch (const Error& e) {
     // Make's rule: what finished is written (the encoder finishes the entries before the failure),
@@ -236,6 +290,12 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
     }
     std::lock_guard<std::mutex> lock(reports);
     report.failed = failed_write.empty() ? failed : failed_write;
+    // Computed, but its files never reached the encoder before the failure: nothing of it was written.
+    for (auto& [name, t] : by_name)
+      if (t.status == TaskStatus::Baked && writers.count(name) && t.outputs.empty() && name != report.failed) {
+        t.status = TaskStatus::NotReached;
+        t.gpu_ms = t.compute_ms = 0;
+      }
     if (TaskReport* t = report.failed.empty() ? nullptr : &by_name[report.failed]) {
       t->status = TaskStatus::Failed;
       t->error = e.what();
@@ -251,19 +311,21 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
   }
   // Parts an earlier bake made that this one no longer does (frames of another `every`): they would
   // look current, so a bake removes them (a dry run says it would).
-  for (auto& [name, t] : by_name) {
+  for (const auto& planned : tasks) {
+    TaskReport& t = by_name[planned.name];
     if (t.status != TaskStatus::Baked && t.status != TaskStatus::WouldBake) continue;
-    if (!recipes.count(name)) continue;
-    for (const auto& path : stale_parts(job, *job.find(name))) {
+    for (const auto& path : planned.stale) {
       std::error_code ec;
       if (!options.dry_run && !std::filesystem::remove(path, ec)) continue;
-      t.removed.push_back(path.string());
+      t.removed.push_back(path);
     }
   }
   for (const auto& e : job.entries) report.tasks.push_back(by_name.at(e.name));
   if (!options.depfile.empty() && !options.dry_run)
-    write_text_file(options.depfile, plan::depfile_text(job, tasks, options.shard, std::filesystem::current_path()),
-                    "--depfile");
+    write_text_file(
+        options.depfile,
+        plan::depfile_text(job, tasks, options.shard, std::filesystem::current_path(), options.depfile_target),
+        "--depfile");
   if (options.thumbnails > 0 && !options.dry_run)
     report.previews = write_thumbnails(job, tasks, options.thumbnails, options.shards == 1, options_.log);
   report.wall_ms = ms_since(start);

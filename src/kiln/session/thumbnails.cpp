@@ -44,8 +44,7 @@ std::vector<OutputReport> write_thumbnails(const job::Job& job, const std::vecto
       const fs::path exr = output;
       if (exr.extension() != ".exr") continue;
       const std::string hash = attribute(io::read_exr_string_attributes(exr), "kiln:recipeHash");
-      fs::path thumb = exr;
-      thumb.replace_extension(".thumb.png");
+      const fs::path thumb = job::thumbnail_path(exr);
       const std::string recipe =
           concat("thumbnail of ", exr.filename().string(), " (", hash, "), at most ", max_side, ", kiln ", kVersion);
       io::Image image;
@@ -57,7 +56,9 @@ std::vector<OutputReport> write_thumbnails(const job::Job& job, const std::vecto
         std::string how;
         const bakers::Baker* baker = bakers::find_baker(t.kind);
         const bool signed_data = baker->signed_data && baker->signed_data(*job.find(t.name));
-        image = io::thumbnail(io::read_image(exr), max_side, signed_data, &how);
+        io::Image pixels = io::read_image(exr);
+        if (baker->thumbnail_view) pixels = baker->thumbnail_view(*job.find(t.name), pixels);
+        image = io::thumbnail(pixels, max_side, signed_data, &how);
         written.push_back(write_png(thumb, image, {{"kiln:recipe", recipe}, {"kiln:recipeHash", hash_hex(recipe)}}));
         log.verbose(concat(thumb.string(), ": ", how));
       }

@@ -1,0 +1,72 @@
+#include "kiln/plan/stale.h"
+
+#include <algorithm>
+#include <cctype>
+#include <regex>
+#include <set>
+
+#include "kiln/bakers/baker.h"
+#include "kiln/core/text.h"
+#include "kiln/io/exr_writer.h"
+#include "kiln/io/oiio_images.h"
+
+namespace kiln::plan {
+
+namespace fs = std::filesystem;
+
+std::vector<std::string> stale_files(const job::Job& job, const job::Entry& entry) {
+  std::vector<std::string> stale;
+  const job::EntryFiles files = job::entry_files(job, entry, bakers::output_parts(entry));
+  const std::set<fs::path> current(files.outputs.begin(), files.outputs.end());
+  for (const char* key : {"output", "export"}) {
+    const fs::path pattern = job.output_path(entry, key);
+    const std::string name = pattern.filename().string();
+    if (pattern.empty() || !job::holds_placeholder(name) || job::holds_placeholder(pattern.parent_path().string()))
+      continue;
+    // The file name with each placeholder a wildcard.
+    std::string expression;
+    for (std::size_t at = 0; at < name.size();) {
+      std::size_t next = std::string::npos, length = 0;
+      for (std::string_view p : job::kPlaceholders)
+        if (auto found = name.find(p, at); found < next) next = found, length = p.size();
+      const std::string literal = name.substr(at, next == std::string::npos ? std::string::npos : next - at);
+      for (char c : literal)
+        expression += std::isalnum(static_cast<unsigned char>(c)) ? std::string(1, c) : concat("\\", c);
+      if (next == std::string::npos) break;
+      expression += "[^/]+";
+      at = next + length;
+    }
+    const std::regex matches(expression);
+    const std::set<fs::path> made(key == std::string("output") ? files.outputs.begin() : files.exports.begin(),
+                                  key == std::string("output") ? files.outputs.end() : files.exports.end());
+    std::error_code ec;
+    for (const auto& file : fs::directory_iterator(pattern.parent_path(), ec)) {
+      const fs::path path = file.path().lexically_normal();
+      if (made.count(path) || current.count(path) || !std::regex_match(path.filename().string(), matches)) continue;
+      std::string recipe;
+      try {
+        for (const auto& [k, v] :
+             path.extension() == ".exr" ? io::read_exr_string_attributes(path) : io::read_kiln_attributes(path))
+          if (k == "kiln:recipe") recipe = v;
+      } catch (const Error&) {
+        continue;  // not kiln's, or unreadable: leave it
+      }
+      if (recipe.rfind(concat("[bake.", entry.name, "]\n"), 0) != 0) continue;
+      stale.push_back(path.string());
+      // Its --preview thumbnail goes with it (a thumbnail says which file it shows).
+      const fs::path thumb = job::thumbnail_path(path);
+      if (path.extension() == ".exr" && fs::is_regular_file(thumb, ec)) {
+        try {
+          for (const auto& [k, v] : io::read_kiln_attributes(thumb))
+            if (k == "kiln:recipe" && v.rfind(concat("thumbnail of ", path.filename().string(), " ("), 0) == 0)
+              stale.push_back(thumb.string());
+        } catch (const Error&) {
+        }
+      }
+    }
+  }
+  std::sort(stale.begin(), stale.end());
+  return stale;
+}
+
+}  // namespace kiln::plan

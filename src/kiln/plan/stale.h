@@ -1,0 +1,15 @@
+#pragma once
+// Files an earlier bake of an entry wrote as parts it no longer makes (the frames of a sequence
+// whose `every` changed): they match the output path with other placeholder values, and carry
+// this entry's recipe. Stale files look current, so a bake removes them, with their thumbnails.
+#include <string>
+#include <vector>
+
+#include "kiln/job/job.h"
+
+namespace kiln::plan {
+
+// Sorted paths. Files of other entries, of other names, or not kiln's are never listed.
+std::vector<std::string> stale_files(const job::Job& job, const job::Entry& entry);
+
+}  // namespace kiln::plan
