@@ -26,6 +26,7 @@ void add_check_command(CLI::App& app, Action& action) {
       SessionOptions session;
       session.device = args->device.resolve();
       session.log.level = args->quiet ? Verbosity::Quiet : Verbosity::Normal;  // warnings a bake would give
+      session.log.stream = message_stream();
       Session checker(session);
       const auto tasks = checker.check(job, args->job.targets);
       if (args->quiet) return 0;

@@ -56,8 +56,22 @@ void ReportOptions::add_to(CLI::App& app, For command) {
   app.add_option("-j,--threads", threads, "threads for EXR encoding (default: all cores)")->check(CLI::Range(0, 1024));
 }
 
+std::FILE* message_stream() {
+  // A duplicate of stderr, unbuffered: while an image library's chatter is silenced on fd 2 (see
+  // io/oiio_images.cpp), a "wrote" line from the encoder's thread still gets through.
+  static std::FILE* const stream = [] {
+    const int fd = ::dup(STDERR_FILENO);
+    std::FILE* f = fd >= 0 ? ::fdopen(fd, "w") : nullptr;
+    if (!f) return stderr;
+    std::setvbuf(f, nullptr, _IONBF, 0);
+    return f;
+  }();
+  return stream;
+}
+
 Log ReportOptions::log() const {
   Log l;
+  l.stream = message_stream();
   l.level = quiet ? Verbosity::Quiet : verbose ? Verbosity::Verbose : Verbosity::Normal;
   l.progress = !json && ::isatty(STDERR_FILENO);
   l.writes = !json;  // the report lists them

@@ -19,6 +19,9 @@ struct DeviceOptions {
   gpu::ContextOptions resolve() const;  // flags over KILN_DEVICE / KILN_VALIDATION / KILN_MEMORY_BUDGET
 };
 
+// Where the CLI's messages go: a duplicate of stderr that image libraries' silencing leaves alone.
+std::FILE* message_stream();
+
 // --json, -q, -v, -j.
 struct ReportOptions {
   bool json = false, quiet = false, verbose = false;

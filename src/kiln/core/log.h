@@ -11,25 +11,28 @@ struct Log {
   Verbosity level = Verbosity::Normal;
   bool progress = false;  // a progress line on stderr (set when stderr is a terminal)
   bool writes = true;     // a "wrote" line as each file lands (off when --json reports them)
+  // Where messages go: stderr, or (the CLI) a duplicate of it, which keeps them while an image
+  // library's own chatter on stderr is silenced on another thread.
+  std::FILE* stream = stderr;
 
   void info(const std::string& m) const {
-    if (level >= Verbosity::Normal) std::fprintf(stderr, "%skiln: %s\n", clear(), m.c_str());
+    if (level >= Verbosity::Normal) std::fprintf(stream, "%skiln: %s\n", clear(), m.c_str());
   }
   void verbose(const std::string& m) const {
-    if (level >= Verbosity::Verbose) std::fprintf(stderr, "%skiln: %s\n", clear(), m.c_str());
+    if (level >= Verbosity::Verbose) std::fprintf(stream, "%skiln: %s\n", clear(), m.c_str());
   }
   void warn(const std::string& m) const {
-    if (level >= Verbosity::Normal) std::fprintf(stderr, "%skiln: warning: %s\n", clear(), m.c_str());
+    if (level >= Verbosity::Normal) std::fprintf(stream, "%skiln: warning: %s\n", clear(), m.c_str());
   }
   // A file renamed into place, said at once: a bake cut short still leaves its record.
   void wrote(const std::string& m) const {
     if (writes) info(m);
   }
   void status(const std::string& m) const {  // overwritten in place on a terminal
-    if (progress && level >= Verbosity::Normal) std::fprintf(stderr, "\r\033[K%s", m.c_str());
+    if (progress && level >= Verbosity::Normal) std::fprintf(stream, "\r\033[K%s", m.c_str());
   }
   void end_status() const {
-    if (progress && level >= Verbosity::Normal) std::fprintf(stderr, "\r\033[K");
+    if (progress && level >= Verbosity::Normal) std::fprintf(stream, "\r\033[K");
   }
 
  private:
