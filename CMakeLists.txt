@@ -49,8 +49,9 @@ add_library(kiln_lib STATIC
   src/kiln/gpu/context.cpp
   src/kiln/gpu/resources.cpp
   src/kiln/gpu/pipeline.cpp
-  src/kiln/io/exr_writer.cpp
-  src/kiln/io/oiio_images.cpp
+  src/kiln/io/exr.cpp
+  src/kiln/io/images.cpp
+  src/kiln/io/text_attributes.cpp
   src/kiln/io/display.cpp
   src/kiln/job/schema.cpp
   src/kiln/job/job.cpp
@@ -79,8 +80,23 @@ add_library(kiln_lib STATIC
 # `compute/` is reachable as "compute/..." so that C++ includes the headers the kernels share with it.
 target_include_directories(kiln_lib PUBLIC src ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(kiln_lib
-  PUBLIC Vulkan::Vulkan PkgConfig::TOMLPP Threads::Threads
-  PRIVATE kiln_shaders kiln_warnings OpenEXR::OpenEXR PkgConfig::OIIO)
+  PUBLIC Vulkan::Vulkan PkgConfig::TOMLPP Threads::Threads ${CMAKE_DL_LIBS}
+  PRIVATE kiln_shaders kiln_warnings OpenEXR::OpenEXR)
+
+# OpenImageIO, for formats other than EXR, in a module of its own that kiln opens with dlopen
+# when such a file is read or written: loading it costs some 250 shared libraries, and most runs
+# (kiln --version, check, plan, EXR-only bakes) need none of them.
+include(GNUInstallDirs)
+add_library(kiln_oiio MODULE src/kiln/io/oiio_module.cpp src/kiln/io/text_attributes.cpp)
+set_target_properties(kiln_oiio PROPERTIES OUTPUT_NAME kiln-oiio PREFIX "" LIBRARY_OUTPUT_DIRECTORY
+                                                                             ${CMAKE_BINARY_DIR})
+target_include_directories(kiln_oiio PRIVATE src)
+target_link_libraries(kiln_oiio PRIVATE PkgConfig::OIIO kiln_warnings)
+install(TARGETS kiln_oiio LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/kiln)
+file(RELATIVE_PATH KILN_MODULE_RELATIVE_DIR ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_LIBDIR}/kiln)
+target_compile_definitions(kiln_lib PRIVATE KILN_MODULE_RELATIVE_DIR="${KILN_MODULE_RELATIVE_DIR}"
+                                            KILN_MODULE_BUILD_DIR="${CMAKE_BINARY_DIR}")
+add_dependencies(kiln_lib kiln_oiio)
 
 # `kiln bench`: each baker's run time against its error, beside native implementations.
 add_library(kiln_bench STATIC
@@ -102,7 +118,7 @@ add_executable(kiln
   cli/cmd_oneshot.cpp
   cli/cmd_bench.cpp)
 target_link_libraries(kiln PRIVATE kiln_lib kiln_bench kiln_warnings CLI11::CLI11)
-install(TARGETS kiln RUNTIME DESTINATION bin)
+install(TARGETS kiln RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 if(KILN_BUILD_TESTS)
   enable_testing()

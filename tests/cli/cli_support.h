@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "kiln/core/text.h"
-#include "kiln/io/exr_writer.h"
+#include "kiln/io/exr.h"
 #include "support/test_support.h"
 
 namespace kiln::clitest {

@@ -11,8 +11,8 @@
 
 #include "cli_support.h"
 #include "kiln/core/text.h"
-#include "kiln/io/exr_writer.h"
-#include "kiln/io/oiio_images.h"
+#include "kiln/io/exr.h"
+#include "kiln/io/images.h"
 #include "support/test_support.h"
 
 namespace fs = std::filesystem;
@@ -860,7 +860,7 @@ const BadInput kBadInputs[] = {
     {"unreadable input image", "[bake.a]\nkind = \"bump\"\ninput = \"garbage.png\"\noutput = \"a.exr\"\n", 2,
      "cannot read"},
     {"truncated input image", "[bake.a]\nkind = \"bump\"\ninput = \"cut.exr\"\noutput = \"a.exr\"\n", 2,
-     "Unexpected end of file"},
+     "Early end of file"},
     {"image with NaN", "[bake.a]\nkind = \"bump\"\ninput = \"nan.exr\"\noutput = \"a.exr\"\n", 3, "is NaN"},
     {"image with infinity", "[bake.a]\nkind = \"envmap\"\ninput = \"inf.exr\"\noutput = \"a.exr\"\n", 3, "is infinite"},
     {"wrong aspect", "[bake.a]\nkind = \"envmap\"\ninput = \"wide.exr\"\nfrom = \"latlong\"\noutput = \"a.exr\"\n", 3,
@@ -949,4 +949,32 @@ TEST(Cli, PeakMemoryStaysWithinTheBudget) {
   const double used_mib = (peak_kib() - start) / 1024;
   std::printf("peak over start-up: %.1f MiB (result 64 MiB, budget 96 MiB)\n", used_mib);
   EXPECT_LE(used_mib, 64 + 96);
+}
+
+// OpenImageIO costs some 250 shared libraries at start-up: kiln loads its module (kiln-oiio.so)
+// only to read or write a format other than EXR. The dynamic linker's own log says what was loaded.
+TEST(Cli, OnlyNonExrFilesLoadOpenImageIO) {
+  fs::path d = scratch("lazy_oiio");
+  auto loads_oiio = [&](const std::vector<std::string>& args) {
+    Outcome r = run_kiln(args, d, "LD_DEBUG=files LD_DEBUG_OUTPUT=" + quote((d / "ld").string()));
+    EXPECT_EQ(r.code, 0) << r.err;
+    bool loaded = false;
+    for (const auto& e : fs::directory_iterator(d))
+      if (e.path().filename().string().rfind("ld.", 0) == 0) {
+        loaded = loaded || read_file(e.path()).find("libOpenImageIO") != std::string::npos;
+        fs::remove(e.path());
+      }
+    return loaded;
+  };
+  EXPECT_FALSE(loads_oiio({"--version"}));
+  EXPECT_FALSE(loads_oiio({"noise", "--size", "32", "-o", "n.exr", "-q"}));
+  EXPECT_FALSE(loads_oiio({"bump", "n.exr", "--map", "normal", "-o", "b.exr", "-q"}));
+  write(d / "job.toml", "[bake.b]\nkind = \"bump\"\ninput = \"n.exr\"\nmap = \"normal\"\noutput = \"j.exr\"\n");
+  EXPECT_FALSE(loads_oiio({"bake", "job.toml", "-q"}));
+  EXPECT_FALSE(loads_oiio({"plan", "job.toml"}));
+  EXPECT_FALSE(loads_oiio({"check", "job.toml"}));
+  // The negative control: a PNG export does load it, so the log above would have shown it.
+  write(d / "png.toml", "[bake.p]\nkind = \"bump\"\ninput = \"n.exr\"\nmap = \"normal\"\nexport = \"p.png\"\n");
+  EXPECT_TRUE(loads_oiio({"bake", "png.toml", "-q"}));
+  EXPECT_FALSE(loads_oiio({"bake", "png.toml", "-q"}));  // up to date: its recipe is read without OIIO
 }

@@ -12,7 +12,7 @@
 
 #include "cli_support.h"
 #include "kiln/io/display.h"
-#include "kiln/io/oiio_images.h"
+#include "kiln/io/images.h"
 
 namespace fs = std::filesystem;
 using namespace kiln::clitest;

@@ -8,8 +8,8 @@
 #include "gpu_environment.h"
 #include "kiln/core/hash.h"
 #include "kiln/core/text.h"
-#include "kiln/io/exr_writer.h"
-#include "kiln/io/oiio_images.h"
+#include "kiln/io/exr.h"
+#include "kiln/io/images.h"
 #include "support/test_support.h"
 
 namespace fs = std::filesystem;

@@ -9,7 +9,7 @@
 
 #include "gpu_environment.h"
 #include "kiln/core/text.h"
-#include "kiln/io/exr_writer.h"
+#include "kiln/io/exr.h"
 #include "perlin_reference.h"
 #include "support/test_support.h"
 

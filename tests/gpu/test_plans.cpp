@@ -5,7 +5,7 @@
 #include "gpu_environment.h"
 #include "kiln/bakers/baker.h"
 #include "kiln/core/text.h"
-#include "kiln/io/exr_writer.h"
+#include "kiln/io/exr.h"
 #include "support/test_support.h"
 
 namespace fs = std::filesystem;

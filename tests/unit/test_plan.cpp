@@ -8,7 +8,7 @@
 #include "kiln/bakers/baker.h"
 #include "kiln/core/hash.h"
 #include "kiln/core/version.h"
-#include "kiln/io/exr_writer.h"
+#include "kiln/io/exr.h"
 #include "kiln/kiln.h"
 #include "kiln/plan/depfile.h"
 #include "kiln/plan/planner.h"

@@ -11,8 +11,8 @@
 #include "kiln/gpu/pipeline.h"
 #include "kiln/gpu/resources.h"
 #include "kiln/io/display.h"
-#include "kiln/io/exr_writer.h"
-#include "kiln/io/oiio_images.h"
+#include "kiln/io/exr.h"
+#include "kiln/io/images.h"
 
 namespace kiln::bakers {
 

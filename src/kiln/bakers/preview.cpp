@@ -12,7 +12,7 @@
 #include "kiln/gpu/pipeline.h"
 #include "kiln/gpu/resources.h"
 #include "kiln/io/display.h"
-#include "kiln/io/oiio_images.h"
+#include "kiln/io/images.h"
 
 namespace kiln::bakers {
 

@@ -8,7 +8,7 @@
 #include "kiln/bakers/bump.h"
 #include "kiln/bench/bench.h"
 #include "kiln/core/text.h"
-#include "kiln/io/exr_writer.h"
+#include "kiln/io/exr.h"
 #include "kiln/kiln.h"
 
 namespace kiln::bench {

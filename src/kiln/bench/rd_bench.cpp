@@ -10,7 +10,7 @@
 
 #include "kiln/bench/bench.h"
 #include "kiln/core/text.h"
-#include "kiln/io/oiio_images.h"
+#include "kiln/io/images.h"
 #include "kiln/kiln.h"
 
 namespace kiln::bench {

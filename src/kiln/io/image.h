@@ -61,4 +61,10 @@ struct Image {
   float at(int x, int y, int c) const { return pixels[(std::size_t(y) * width + x) * channels.size() + c]; }
 };
 
+// Size and channel names from a file's header alone (for planning a bake before reading it).
+struct ImageInfo {
+  int width = 0, height = 0;
+  std::vector<std::string> channels;
+};
+
 }  // namespace kiln::io

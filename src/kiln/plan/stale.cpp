@@ -7,8 +7,8 @@
 
 #include "kiln/bakers/baker.h"
 #include "kiln/core/text.h"
-#include "kiln/io/exr_writer.h"
-#include "kiln/io/oiio_images.h"
+#include "kiln/io/exr.h"
+#include "kiln/io/images.h"
 
 namespace kiln::plan {
 

@@ -10,7 +10,7 @@
 #include "kiln/bakers/baker.h"
 #include "kiln/core/temporary.h"
 #include "kiln/core/text.h"
-#include "kiln/io/exr_writer.h"
+#include "kiln/io/exr.h"
 #include "kiln/job/graph.h"
 #include "kiln/kiln.h"
 #include "kiln/plan/depfile.h"

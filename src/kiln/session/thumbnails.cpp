@@ -8,8 +8,8 @@
 #include "kiln/core/text.h"
 #include "kiln/core/version.h"
 #include "kiln/io/display.h"
-#include "kiln/io/exr_writer.h"
-#include "kiln/io/oiio_images.h"
+#include "kiln/io/exr.h"
+#include "kiln/io/images.h"
 
 namespace kiln {
 

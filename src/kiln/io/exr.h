@@ -1,6 +1,7 @@
 #pragma once
-// EXR output through OpenEXR. Files are written to a temporary name in the destination folder and
-// renamed into place, so a reader never sees a partial file.
+// EXR files through OpenEXR, on its thread pool: kiln's outputs, and the EXR inputs it reads (the
+// common case, without OpenImageIO). Files are written to a temporary name in the destination
+// folder and renamed into place, so a reader never sees a partial file.
 #include <filesystem>
 #include <string>
 #include <utility>
@@ -32,6 +33,14 @@ ExrWriteReport write_exr(const std::filesystem::path& path, const Image& image, 
 
 // Sizes OpenEXR's global thread pool (used for compression); 0 = all cores.
 void set_exr_threads(int threads);
+
+// An EXR's first part as float, every channel, in the order OpenImageIO presents them (per layer,
+// the unlayered channels first: R G B A, or X Y Z A for vectors, then Z, then the rest by name;
+// docs/CONVENTIONS.md). stored_as is "half", "float" or "uint".
+Image read_exr(const std::filesystem::path& path);
+// Its size and channel names, from the header alone.
+ImageInfo exr_info(const std::filesystem::path& path);
+bool is_exr(const std::filesystem::path& path);  // by its first four bytes
 
 // String attributes of an EXR header, for tests and for up-to-date checks.
 std::vector<std::pair<std::string, std::string>> read_exr_string_attributes(const std::filesystem::path& path);

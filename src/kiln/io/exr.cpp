@@ -1,4 +1,4 @@
-#include "kiln/io/exr_writer.h"
+#include "kiln/io/exr.h"
 
 #include <ImfChannelList.h>
 #include <ImfEnvmapAttribute.h>
@@ -14,6 +14,8 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <strings.h>
+
 #include <cerrno>
 #include <cstdlib>
 
@@ -22,6 +24,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <thread>
 
 #include "kiln/core/error.h"
@@ -49,7 +52,116 @@ Imf::Compression to_imf(Compression c) {
   }
 }
 
+// OpenImageIO's order of a file's channels, which kiln keeps (a `channel = 0` means what it meant):
+// layer by layer (the unlayered channels first), R G B (or X Y Z where a layer holds X with Y or
+// Z), then Y, A, Z and the rest by name, as OpenEXR lists them.
+std::vector<std::string> presented(std::vector<std::string> names) {
+  auto layer_of = [](const std::string& n) { return n.substr(0, n.find_last_of('.') + 1); };
+  auto suffix_of = [](const std::string& n) { return n.substr(n.find_last_of('.') + 1); };
+  auto same = [](const std::string& a, const char* b) { return strcasecmp(a.c_str(), b) == 0; };
+  std::map<std::string, bool> vector_layer;  // holds X and (Y or Z)
+  for (const auto& n : names) {
+    bool x = false, yz = false;
+    for (const auto& m : names)
+      if (layer_of(m) == layer_of(n)) {
+        x = x || same(suffix_of(m), "X");
+        yz = yz || same(suffix_of(m), "Y") || same(suffix_of(m), "Z");
+      }
+    vector_layer[layer_of(n)] = x && yz;
+  }
+  auto rank = [&](const std::string& n) {
+    static const char* const colour[] = {"R",     "Red", "G",  "Green", "B",  "Blue", "Y",  "real", "imag",  "A",
+                                         "Alpha", "AR",  "RA", "AG",    "GA", "AB",   "BA", "Z",    "Depth", "Zback"};
+    static const char* const xyz[] = {"X", "Y", "Z", "A", "Alpha"};
+    const std::string suffix = suffix_of(n);
+    if (vector_layer.at(layer_of(n))) {
+      for (int i = 0; i < 5; ++i)
+        if (same(suffix, xyz[i])) return i;
+      return 10000;
+    }
+    for (int i = 0; i < 20; ++i)
+      if (same(suffix, colour[i])) return i;
+    return 10000;
+  };
+  std::stable_sort(names.begin(), names.end(), [&](const std::string& a, const std::string& b) {
+    if (layer_of(a) != layer_of(b)) return layer_of(a) < layer_of(b);
+    if (rank(a) != rank(b)) return rank(a) < rank(b);
+    return suffix_of(a) < suffix_of(b);
+  });
+  return names;
+}
+
+// Refuses what is not a readable file before OpenEXR says it less clearly.
+void require_file(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw Error(ExitCode::IoError, concat("cannot read ", path.string(), ": no such file"));
+  if (!fs::is_regular_file(path, ec))
+    throw Error(ExitCode::IoError, concat("cannot read ", path.string(), ": it is a folder, not an image file"));
+}
+
 }  // namespace
+
+bool is_exr(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  char magic[4] = {};
+  in.read(magic, 4);
+  return in && magic[0] == 0x76 && magic[1] == 0x2f && magic[2] == 0x31 && magic[3] == 0x01;
+}
+
+ImageInfo exr_info(const fs::path& path) {
+  require_file(path);
+  try {
+    Imf::InputFile file(path.c_str());
+    const Imath::Box2i window = file.header().dataWindow();
+    ImageInfo info{window.max.x - window.min.x + 1, window.max.y - window.min.y + 1, {}};
+    for (auto it = file.header().channels().begin(); it != file.header().channels().end(); ++it)
+      info.channels.push_back(it.name());
+    info.channels = presented(info.channels);
+    return info;
+  } catch (const std::exception& e) {
+    throw Error(ExitCode::IoError, concat("cannot read ", path.string(), ": ", e.what()));
+  }
+}
+
+Image read_exr(const fs::path& path) {
+  require_file(path);
+  try {
+    Imf::InputFile file(path.c_str(), Imf::globalThreadCount());
+    const Imf::Header& header = file.header();
+    const Imath::Box2i window = header.dataWindow();
+    Image image;
+    image.width = window.max.x - window.min.x + 1;
+    image.height = window.max.y - window.min.y + 1;
+    std::vector<std::string> names;
+    bool all_half = true, any_uint = false;
+    for (auto it = header.channels().begin(); it != header.channels().end(); ++it) {
+      if (it.channel().xSampling != 1 || it.channel().ySampling != 1)
+        throw Error(ExitCode::IoError, concat("cannot read ", path.string(), ": channel ", it.name(),
+                                              " is subsampled, which kiln does not read"));
+      names.push_back(it.name());
+      all_half = all_half && it.channel().type == Imf::HALF;
+      any_uint = any_uint || it.channel().type == Imf::UINT;
+    }
+    image.channels = presented(names);
+    image.stored_as = any_uint ? "uint" : all_half ? "half" : "float";
+    const std::size_t nc = image.channels.size(), xstride = nc * sizeof(float), ystride = xstride * image.width;
+    image.pixels.resize(std::size_t(image.width) * image.height * nc);
+    // OpenEXR addresses the frame buffer by absolute pixel coordinates: the data window's corner
+    // lands on the first texel.
+    char* origin = reinterpret_cast<char*>(image.pixels.data()) - std::ptrdiff_t(window.min.x) * xstride -
+                   std::ptrdiff_t(window.min.y) * ystride;
+    Imf::FrameBuffer fb;
+    for (std::size_t c = 0; c < nc; ++c)
+      fb.insert(image.channels[c], Imf::Slice(Imf::FLOAT, origin + c * sizeof(float), xstride, ystride));
+    file.setFrameBuffer(fb);
+    file.readPixels(window.min.y, window.max.y);
+    return image;
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw Error(ExitCode::IoError, concat("cannot read ", path.string(), ": ", e.what()));
+  }
+}
 
 void set_exr_threads(int threads) {
   if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));

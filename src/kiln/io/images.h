@@ -1,6 +1,7 @@
 #pragma once
-// Images through OpenImageIO: any input format it reads (EXR, PNG, TIFF, HDR, JPEG, ...) as float,
-// and 8- or 16-bit integer exports (PNG, TIFF).
+// Images of any format: EXR through OpenEXR (io/exr.h), the rest through OpenImageIO, which is
+// loaded (as kiln's module kiln-oiio.so, io/oiio_module.h) only when such a file is read or
+// written. Inputs are read as float; exports are 8- or 16-bit integers (PNG, TIFF).
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -8,6 +9,7 @@
 #include <vector>
 
 #include "kiln/io/image.h"
+#include "kiln/io/text_attributes.h"
 
 namespace kiln::io {
 
@@ -19,16 +21,15 @@ Image read_image(const std::filesystem::path& path);
 // `attributes` are stored as text: PNG text chunks, TIFF's ImageDescription (read_kiln_attributes
 // reads both back), so that every file kiln writes carries its recipe.
 std::uint64_t write_integer_image(const std::filesystem::path& path, const Image& image, int bits,
-                                  const std::vector<std::pair<std::string, std::string>>& attributes = {});
+                                  const Attributes& attributes = {});
 
-// The string attributes named kiln:... in any image's header (EXR, PNG, ...); empty if none.
-std::vector<std::pair<std::string, std::string>> read_kiln_attributes(const std::filesystem::path& path);
+// The string attributes named kiln:... in any image's header (EXR, PNG, TIFF, ...); empty if none.
+Attributes read_kiln_attributes(const std::filesystem::path& path);
 
 // Size and channel names from the file's header alone (for planning a bake before reading it).
-struct ImageInfo {
-  int width = 0, height = 0;
-  std::vector<std::string> channels;
-};
 ImageInfo image_info(const std::filesystem::path& path);
+
+// Whether this process has loaded OpenImageIO (for tests and `kiln bench`: EXR-only work must not).
+bool oiio_loaded();
 
 }  // namespace kiln::io

@@ -1,0 +1,140 @@
+#include "kiln/io/images.h"
+
+#include <dlfcn.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <system_error>
+
+#include "kiln/core/error.h"
+#include "kiln/core/temporary.h"
+#include "kiln/core/text.h"
+#include "kiln/io/exr.h"
+#include "kiln/io/oiio_module.h"
+
+namespace kiln::io {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::atomic<bool> loaded{false};
+
+// Where kiln-oiio.so may be: $KILN_MODULE_DIR, beside the executable (a build tree), the install
+// tree's module folder relative to the executable, and the build tree kiln was built in (tests).
+std::vector<fs::path> module_candidates() {
+  std::vector<fs::path> dirs;
+  if (const char* dir = std::getenv("KILN_MODULE_DIR"); dir && *dir) dirs.emplace_back(dir);
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    dirs.push_back(exe.parent_path());
+    dirs.push_back((exe.parent_path() / KILN_MODULE_RELATIVE_DIR).lexically_normal());
+  }
+  dirs.emplace_back(KILN_MODULE_BUILD_DIR);
+  return dirs;
+}
+
+// The module, loaded once per process on first use: a process-wide resource by nature (dlopen
+// counts references), so it lives in a function's static, initialised thread-safely.
+const OiioModule& oiio(const fs::path& why) {
+  static std::string failure;
+  static const OiioModule* module = []() -> const OiioModule* {
+    std::string looked;
+    for (const auto& dir : module_candidates()) {
+      const fs::path file = dir / kOiioModuleFile;
+      std::error_code ec;
+      if (!fs::is_regular_file(file, ec)) {
+        looked += concat(looked.empty() ? "" : ", ", dir.string());
+        continue;
+      }
+      void* handle = ::dlopen(file.c_str(), RTLD_NOW | RTLD_LOCAL);
+      if (!handle) {
+        failure = concat("kiln's OpenImageIO module ", file.string(), " does not load: ", ::dlerror());
+        return nullptr;
+      }
+      auto entry = reinterpret_cast<const OiioModule* (*)()>(::dlsym(handle, kOiioModuleEntry));
+      const OiioModule* m = entry ? entry() : nullptr;
+      if (!m || m->version != kOiioModuleVersion) {
+        failure = concat("kiln's OpenImageIO module ", file.string(), " is from another build of kiln");
+        return nullptr;
+      }
+      loaded = true;
+      return m;
+    }
+    failure = concat("kiln's OpenImageIO module ", kOiioModuleFile, " is not installed (looked in ", looked,
+                     "; KILN_MODULE_DIR names another folder)");
+    return nullptr;
+  }();
+  if (!module) throw Error(ExitCode::IoError, concat("cannot read or write ", why.string(), ": ", failure));
+  return *module;
+}
+
+bool exr_extension(const fs::path& path) {
+  std::string ext = path.extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".exr";
+}
+
+void require_file(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw Error(ExitCode::IoError, concat("cannot read ", path.string(), ": no such file"));
+  if (!fs::is_regular_file(path, ec))
+    throw Error(ExitCode::IoError, concat("cannot read ", path.string(), ": it is a folder, not an image file"));
+}
+
+// An EXR by content (a .exr path that is no EXR is still read by OpenEXR, to say why it fails).
+bool read_as_exr(const fs::path& path) { return exr_extension(path) || is_exr(path); }
+
+}  // namespace
+
+bool oiio_loaded() { return loaded; }
+
+ImageInfo image_info(const fs::path& path) {
+  require_file(path);
+  if (read_as_exr(path)) return exr_info(path);
+  ImageInfo info;
+  std::string error;
+  if (!oiio(path).image_info(path.c_str(), &info, &error)) throw Error(ExitCode::IoError, error);
+  return info;
+}
+
+Image read_image(const fs::path& path) {
+  require_file(path);
+  if (read_as_exr(path)) return read_exr(path);
+  Image image;
+  std::string error;
+  if (!oiio(path).read_image(path.c_str(), &image, &error)) throw Error(ExitCode::IoError, error);
+  return image;
+}
+
+Attributes read_kiln_attributes(const fs::path& path) {
+  require_file(path);
+  if (read_as_exr(path)) {
+    Attributes out;
+    for (auto& [k, v] : read_exr_string_attributes(path))
+      if (k.rfind("kiln:", 0) == 0) out.emplace_back(std::move(k), std::move(v));
+    return out;
+  }
+  if (auto text = read_text_attributes(path)) return *text;
+  Attributes out;
+  std::string error;
+  if (!oiio(path).read_attributes(path.c_str(), &out, &error)) throw Error(ExitCode::IoError, error);
+  return out;
+}
+
+std::uint64_t write_integer_image(const fs::path& path, const Image& image, int bits, const Attributes& attributes) {
+  const OiioModule& module = oiio(path);
+  std::error_code ec;
+  const fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
+  fs::create_directories(dir, ec);
+  sweep_temporaries(dir);
+  TemporaryFile tmp(path);
+  std::string error;
+  if (!module.write_integer_image(tmp.path().c_str(), path.c_str(), &image, bits, &attributes, &error))
+    throw Error(ExitCode::IoError, error);
+  tmp.commit();
+  return fs::file_size(path);
+}
+
+}  // namespace kiln::io

@@ -1,0 +1,33 @@
+#pragma once
+// The contract between the kiln library and its OpenImageIO module (kiln-oiio.so, built from
+// oiio_module.cpp). OpenImageIO brings some 250 shared libraries into a process, so kiln loads it
+// with dlopen only when an image is read or written in a format other than EXR; `kiln --version`,
+// `check`, `plan` and EXR-only bakes never load it. Both sides are built together: the module
+// returns errors as text and throws nothing across the boundary.
+#include <string>
+
+#include "kiln/io/image.h"
+#include "kiln/io/text_attributes.h"
+
+namespace kiln::io {
+
+inline constexpr int kOiioModuleVersion = 1;
+inline constexpr const char* kOiioModuleFile = "kiln-oiio.so";
+inline constexpr const char* kOiioModuleEntry = "kiln_oiio_module";
+
+struct OiioModule {
+  int version = kOiioModuleVersion;
+  // Each returns false with *error set (one line, the file named) when it fails.
+  bool (*image_info)(const char* path, ImageInfo* info, std::string* error);
+  bool (*read_image)(const char* path, Image* image, std::string* error);
+  // kiln:* string attributes of any format (EXR, PNG, TIFF, ...).
+  bool (*read_attributes)(const char* path, Attributes* attributes, std::string* error);
+  // Writes `image` to `path` as 8- or 16-bit integers in the format of `format_from`'s extension.
+  bool (*write_integer_image)(const char* path, const char* format_from, const Image* image, int bits,
+                              const Attributes* attributes, std::string* error);
+};
+
+}  // namespace kiln::io
+
+// The module's one exported symbol (kOiioModuleEntry).
+extern "C" const kiln::io::OiioModule* kiln_oiio_module();
