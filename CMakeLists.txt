@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.20)
-project(kiln VERSION 0.2.0 LANGUAGES CXX)
+project(kiln VERSION 0.3.0 LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -19,6 +19,7 @@ find_package(PkgConfig REQUIRED)
 # Debian 12's OpenImageIO CMake package is broken on a clean machine; its pkg-config file works.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 find_package(Threads REQUIRED)
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 find_path(STB_INCLUDE_DIR stb/stb_perlin.h REQUIRED)
@@ -81,7 +82,7 @@ add_library(kiln_lib STATIC
 target_include_directories(kiln_lib PUBLIC src ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(kiln_lib
   PUBLIC Vulkan::Vulkan PkgConfig::TOMLPP Threads::Threads ${CMAKE_DL_LIBS}
-  PRIVATE kiln_shaders kiln_warnings OpenEXR::OpenEXR)
+  PRIVATE kiln_shaders kiln_warnings OpenEXR::OpenEXR PkgConfig::XXHASH)
 
 # OpenImageIO, for formats other than EXR, in a module of its own that kiln opens with dlopen
 # when such a file is read or written: loading it costs some 250 shared libraries, and most runs

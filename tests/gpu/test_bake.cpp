@@ -167,7 +167,7 @@ TEST(Bake, RecipeCoversInputEntriesAndFileContents) {
   auto a = attrs("a.exr"), b = attrs("b.exr");
   EXPECT_NE(a["kiln:recipe"].find("[bake.n]\nkind = \"noise\""), std::string::npos) << a["kiln:recipe"];
   EXPECT_NE(a["kiln:recipe"].find("octaves = 3\n"), std::string::npos);
-  EXPECT_NE(b["kiln:recipe"].find("fnv1a64"), std::string::npos) << b["kiln:recipe"];
+  EXPECT_NE(b["kiln:recipe"].find("xxh3-128"), std::string::npos) << b["kiln:recipe"];
   const std::string before = b["kiln:recipeHash"];
   test_session().bake(job, {"from_file"});
   EXPECT_EQ(attrs("b.exr")["kiln:recipeHash"], before);

@@ -193,7 +193,7 @@ TEST(Plan, RecipesNameFilesRelativeToTheJobAndTheirContent) {
   // Paths relative to the output's folder (out/): the same recipe wherever kiln runs.
   EXPECT_NE(recipe.find("input = \"../h.exr\"\n"), std::string::npos) << recipe;
   EXPECT_NE(recipe.find("output = \"from_file.exr\"\n"), std::string::npos) << recipe;
-  EXPECT_NE(recipe.find("# bake.from_file.input ../h.exr: fnv1a64 " + kiln::hash_file((f.dir / "h.exr").string())),
+  EXPECT_NE(recipe.find("# bake.from_file.input ../h.exr: xxh3-128 " + kiln::hash_file((f.dir / "h.exr").string())),
             std::string::npos)
       << recipe;
   EXPECT_NE(recipe.find(std::string("# kiln ") + kiln::kVersion + " on test device"), std::string::npos) << recipe;

@@ -1,48 +1,73 @@
 #include "kiln/core/hash.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+#include <xxhash.h>
+
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <vector>
 
 #include "kiln/core/error.h"
+#include "kiln/core/text.h"
 
 namespace kiln {
 
-void Fnv1a64::update(const void* data, std::size_t bytes) {
-  const auto* p = static_cast<const unsigned char*>(data);
-  for (std::size_t i = 0; i < bytes; ++i) {
-    state_ ^= p[i];
-    state_ *= 0x100000001b3ull;
-  }
+struct Hasher::State {
+  XXH3_state_t* xxh = XXH3_createState();
+  ~State() { XXH3_freeState(xxh); }
+};
+
+Hasher::Hasher() : state_(std::make_unique<State>()) {
+  if (!state_->xxh) throw std::bad_alloc();
+  XXH3_128bits_reset(state_->xxh);
 }
 
-std::string Fnv1a64::hex() const {
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(state_));
+Hasher::~Hasher() = default;
+
+void Hasher::update(const void* data, std::size_t bytes) { XXH3_128bits_update(state_->xxh, data, bytes); }
+
+std::string Hasher::hex() const {
+  const XXH128_hash_t h = XXH3_128bits_digest(state_->xxh);
+  char buf[33];
+  std::snprintf(buf, sizeof buf, "%016llx%016llx", static_cast<unsigned long long>(h.high64),
+                static_cast<unsigned long long>(h.low64));
   return buf;
 }
 
 std::string hash_hex(std::string_view s) {
-  Fnv1a64 h;
+  Hasher h;
   h.update(s);
   return h.hex();
 }
 
 std::string hash_file(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) {
-    std::error_code ec;
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  std::error_code ec;
+  if (fd < 0 || std::filesystem::is_directory(path, ec)) {
+    if (fd >= 0) ::close(fd);
     throw Error(ExitCode::IoError,
-                "cannot read " + path +
-                    (std::filesystem::exists(path, ec) ? ": permission denied or not a file" : ": no such file"));
+                concat("cannot read ", path,
+                       std::filesystem::exists(path, ec) ? ": permission denied or not a file" : ": no such file"));
   }
-  Fnv1a64 h;
-  std::vector<char> chunk(1 << 20);
-  while (f) {
-    f.read(chunk.data(), static_cast<std::streamsize>(chunk.size()));
-    h.update(chunk.data(), static_cast<std::size_t>(f.gcount()));
+  ::posix_fadvise(fd, 0, 0, POSIX_FADV_SEQUENTIAL);
+  Hasher h;
+  // 4 MiB reads: large enough that the hash, not the system call, sets the pace.
+  std::vector<char> chunk(std::size_t(4) << 20);
+  for (;;) {
+    const ssize_t n = ::read(fd, chunk.data(), chunk.size());
+    if (n == 0) break;
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      const std::string why = std::strerror(errno);
+      ::close(fd);
+      throw Error(ExitCode::IoError, concat("cannot read ", path, ": ", why));
+    }
+    h.update(chunk.data(), static_cast<std::size_t>(n));
   }
+  ::close(fd);
   return h.hex();
 }
 

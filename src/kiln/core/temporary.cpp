@@ -96,7 +96,7 @@ const std::string& process_space() {
     char ns[64] = {};
     const ssize_t n = ::readlink("/proc/self/ns/pid", ns, sizeof ns - 1);
     if (n > 0) ns[n] = 0;
-    Fnv1a64 h;
+    Hasher h;
     h.update(concat(host, "\n", first_line("/proc/sys/kernel/random/boot_id"), "\n", ns));
     return h.hex().substr(0, 8);
   }();

@@ -47,7 +47,7 @@ std::string recipe_from(const job::Job& job, const job::Entry& e, const std::fil
   for (const auto& in : e.inputs) s += recipe_from(job, *job.find(in), base);
   for (const auto& [key, files] : job.file_inputs(e))
     for (const auto& path : files)
-      s += concat("# bake.", e.name, ".", key, " ", relative_to(path, base), ": fnv1a64 ", hash_file(path.string()),
+      s += concat("# bake.", e.name, ".", key, " ", relative_to(path, base), ": ", kHashName, " ", hash_file(path.string()),
                   "\n");
   return s;
 }
@@ -62,14 +62,21 @@ std::string stamped_recipe(const job::Job& job, const job::Entry& e, const std::
 
 std::string change_reason(const std::string& old_recipe, const std::string& new_recipe, const std::string& name) {
   const auto a = split(old_recipe, '\n'), b = split(new_recipe, '\n');
+  // A new version of kiln (or another device) rebakes everything, whatever else its recipes change.
+  const auto stamp = [](const std::vector<std::string>& lines) {
+    for (const auto& line : lines)
+      if (line.rfind("# kiln ", 0) == 0) return line;
+    return std::string();
+  };
+  if (stamp(a) != stamp(b)) return "kiln's version or device changed";
   std::string section;
   for (std::size_t i = 0; i < std::max(a.size(), b.size()); ++i) {
     const std::string& line = i < b.size() ? b[i] : a[i];
     if (!line.empty() && line[0] == '[') section = line.substr(1, line.find(']') - 1);
     if (i < a.size() && i < b.size() && a[i] == b[i]) continue;
     if (line.rfind("# kiln ", 0) == 0) return "kiln's version or device changed";
-    if (line.rfind("# bake.", 0) == 0) {  // "# bake.NAME.KEY PATH: fnv1a64 HASH"
-      const auto space = line.find(' ', 2), colon = line.rfind(": fnv1a64");
+    if (line.rfind("# bake.", 0) == 0) {  // "# bake.NAME.KEY PATH: HASHNAME DIGEST"
+      const auto space = line.find(' ', 2), colon = line.rfind(": ");
       return concat("input ", line.substr(space + 1, colon - space - 1), " changed");
     }
     const std::string entry = section.rfind("bake.", 0) == 0 ? section.substr(5) : section;
