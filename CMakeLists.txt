@@ -106,7 +106,10 @@ add_library(kiln_bench STATIC
   src/kiln/bench/envmap_bench.cpp
   src/kiln/bench/rd_bench.cpp
   src/kiln/bench/preview_bench.cpp
+  src/kiln/bench/native_peers.cpp
   src/kiln/bench/report.cpp)
+# The native peers at full strength, whatever the build type (native_peers.h).
+set_source_files_properties(src/kiln/bench/native_peers.cpp PROPERTIES COMPILE_OPTIONS "-O3")
 target_include_directories(kiln_bench PRIVATE ${STB_INCLUDE_DIR})
 target_link_libraries(kiln_bench PUBLIC kiln_lib PRIVATE kiln_warnings glm::glm)
 

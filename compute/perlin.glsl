@@ -7,7 +7,13 @@
 // Fade curve S(t) = 6t^5 - 15t^4 + 10t^3 and its derivative S'(t) = 30t^4 - 60t^3 + 30t^2.
 // fma keeps the roundings few: the fade's error, times corner differences of up to ~3, is the
 // largest term of the kernel's error budget.
-float fade(float t) { return (t * t) * (t * fma(t, fma(t, 6.0, -15.0), 10.0)); }
+// Centred on t = 1/2, where the curve is odd, S(1/2 + s) = 1/2 + s (15/8 - 5 s^2 + 6 s^4): every
+// term is small against the 1/2 it is added to, so S carries about 1.2e-7 of error at any t (the
+// form in t carries up to 2.5e-7 for fractions that are not short binary numbers).
+float fade(float t) {
+  float s = t - 0.5, s2 = s * s;
+  return fma(s, fma(s2, fma(s2, 6.0, -5.0), 1.875), 0.5);
+}
 float fade_derivative(float t) { return 30.0 * t * t * fma(t, t - 2.0, 1.0); }
 
 // Perlin's lerp a + t (b - a), with one rounding fewer.

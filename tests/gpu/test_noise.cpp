@@ -76,6 +76,24 @@ TEST(Noise, FarOriginsAreAsAccurateAsTheOrigin) {
   }
 }
 
+// Origins that float cannot hold, near 2^20 and 2^24 cells, and fractions that are no short binary
+// number: the in-cell coordinate is an exact integer cell plus a fraction formed by an exact
+// two-float sum, and the fade curve is evaluated about its centre (perlin.glsl), so what is left is
+// a few roundings of values below 1, as at float-exact coordinates: the same 3e-7 bound
+// (measured 1.05e-6 and 1.27e-6 at the first two with the fade in powers of t; now 2.3e-7).
+TEST(Noise, OriginsFloatCannotHoldAreAsExactAsFloatExactOnes) {
+  for (const char* origin :
+       {"1048576.000003,2097152.0000017,0.25", "16777216.0000153,-16777216.0000305,7.75", "0.1,0.3,0.7"}) {
+    auto img = bake_noise_flags({{"size", "256"}, {"frequency", "8"}, {"origin", origin}});
+    double o[3];
+    std::sscanf(origin, "%lf,%lf,%lf", &o[0], &o[1], &o[2]);
+    Grid g{256, 256, 8, 8, o[0], o[1], o[2]};
+    const double err = max_error(img, g, [&](double x, double y) { return ref::perlin(x, y, o[2]); });
+    std::printf("origin %s: max error %.3g\n", origin, err);
+    EXPECT_LE(err, 3e-7) << "origin " << origin;
+  }
+}
+
 // fBm sums octaves at lattice offsets the docs define; each octave's coordinate carries one float
 // rounding (<= 6e-8 cells) on top of the one-octave error, and amplitudes sum to < 2: 1e-6.
 TEST(Noise, FbmTurbulenceAndRidgedMatchTheReferenceSums) {

@@ -3,12 +3,12 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <barrier>
 #include <cmath>
 #include <filesystem>
 #include <thread>
 
 #include "kiln/bench/bench.h"
+#include "kiln/bench/native_peers.h"
 #include "kiln/core/text.h"
 #include "kiln/io/images.h"
 #include "kiln/kiln.h"
@@ -43,48 +43,21 @@ double max_difference(const io::Image& a, const io::Image& b) {
   return worst;
 }
 
-// The same explicit scheme as compute/rd.comp (5-point, periodic, float), as a plain loop on
-// every core: one persistent thread per core, rows split between them, a barrier per step.
+// The same explicit scheme as compute/rd.comp (5-point, periodic, float), at full strength.
 void native_gray_scott(io::Image& state, int steps, double du, double dv, double feed, double kill, double dt) {
   const int w = state.width, h = state.height;
   std::vector<float> u(std::size_t(w) * h), v(u.size()), nu(u.size()), nv(u.size());
   for (std::size_t k = 0; k < u.size(); ++k) u[k] = state.pixels[2 * k], v[k] = state.pixels[2 * k + 1];
-  const float fdu = float(du), fdv = float(dv), ff = float(feed), fk = float(kill), fdt = float(dt);
-  const int threads = std::max(1u, std::thread::hardware_concurrency());
-  std::barrier sync(threads, [&]() noexcept {
-    u.swap(nu);
-    v.swap(nv);
-  });
-  auto work = [&](int t) {
-    const int y0 = h * t / threads, y1 = h * (t + 1) / threads;
-    for (int s = 0; s < steps; ++s) {
-      for (int y = y0; y < y1; ++y) {
-        const float* um = &u[std::size_t((y + h - 1) % h) * w];
-        const float* u0 = &u[std::size_t(y) * w];
-        const float* up = &u[std::size_t((y + 1) % h) * w];
-        const float* vm = &v[std::size_t((y + h - 1) % h) * w];
-        const float* v0 = &v[std::size_t(y) * w];
-        const float* vp = &v[std::size_t((y + 1) % h) * w];
-        float* ou = &nu[std::size_t(y) * w];
-        float* ov = &nv[std::size_t(y) * w];
-        auto cell = [&](int x, int xm, int xp) {
-          const float lu = u0[xm] + u0[xp] + um[x] + up[x] - 4 * u0[x];
-          const float lv = v0[xm] + v0[xp] + vm[x] + vp[x] - 4 * v0[x];
-          const float uvv = u0[x] * v0[x] * v0[x];
-          ou[x] = u0[x] + fdt * (fdu * lu - uvv + ff * (1 - u0[x]));
-          ov[x] = v0[x] + fdt * (fdv * lv + uvv - (ff + fk) * v0[x]);
-        };
-        cell(0, w - 1, 1);
-        for (int x = 1; x < w - 1; ++x) cell(x, x - 1, x + 1);  // the compiler vectorises this loop
-        cell(w - 1, w - 2, 0);
-      }
-      sync.arrive_and_wait();
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
-  work(0);
-  for (auto& th : pool) th.join();
+  const GrayScott p{float(du), float(dv), float(feed), float(kill), float(dt)};
+  on_every_core(
+      h, steps,
+      [&](int y0, int y1) {
+        for (int y = y0; y < y1; ++y) gray_scott_row(u.data(), v.data(), nu.data(), nv.data(), w, h, y, p);
+      },
+      [&] {
+        u.swap(nu);
+        v.swap(nv);
+      });
   for (std::size_t k = 0; k < u.size(); ++k) state.pixels[2 * k] = u[k], state.pixels[2 * k + 1] = v[k];
 }
 
@@ -123,7 +96,7 @@ std::vector<BenchRow> bench_rd(Session& session, const BenchOptions& options) {
   row.max_error = max_difference(kiln_run.image, native);
   row.note = "";
   rows.push_back(row);
-  BenchRow loop{workload, "C++ loop of the same scheme, a thread per core"};
+  BenchRow loop{workload, "C++ loop of the same scheme: -O3, AVX-512/AVX2 clones, a thread per core"};
   loop.wall_ms = median(native_walls);
   loop.msamples_per_s = cell_steps / (loop.wall_ms * 1e3);
   loop.note = "(the baseline)";

@@ -47,8 +47,8 @@ std::string recipe_from(const job::Job& job, const job::Entry& e, const std::fil
   for (const auto& in : e.inputs) s += recipe_from(job, *job.find(in), base);
   for (const auto& [key, files] : job.file_inputs(e))
     for (const auto& path : files)
-      s += concat("# bake.", e.name, ".", key, " ", relative_to(path, base), ": ", kHashName, " ", hash_file(path.string()),
-                  "\n");
+      s += concat("# bake.", e.name, ".", key, " ", relative_to(path, base), ": ", kHashName, " ",
+                  hash_file(path.string()), "\n");
   return s;
 }
 
