@@ -20,7 +20,6 @@ layout(constant_id = RD_SPEC_NINE_POINT) const bool NINE_POINT = false;
 layout(constant_id = RD_SPEC_PERIODIC) const bool PERIODIC = true;
 layout(constant_id = RD_SPEC_ANISOTROPIC) const bool ANISOTROPIC = false;
 layout(constant_id = RD_SPEC_FIELDS) const int FIELDS = 0;
-layout(constant_id = RD_SPEC_STRIP) const bool STRIP = false;
 
 layout(binding = 0) uniform samplerBuffer src;  // vec4 quads: U plane, then V plane
 layout(std430, binding = 1) writeonly buffer Dst { vec4 dst[]; };
@@ -87,94 +86,7 @@ vec4 laplacian_h2(int plane, int y, int ym, int yp, int q, vec4 c) {
   return (4.0 * edges + (ul + ur + dl + dr) - 20.0 * c) * (1.0 / 6.0);
 }
 
-int row_above(int y) { return y > 0 ? y - 1 : (PERIODIC ? pc.height - 1 : 0); }
-int row_below(int y) { return y < pc.height - 1 ? y + 1 : (PERIODIC ? 0 : pc.height - 1); }
-
-// One row of a strip: its quads and each quad's left and right neighbours.
-struct StripRow {
-  vec4 c[RD_STRIP_QUADS], l[RD_STRIP_QUADS], r[RD_STRIP_QUADS];
-};
-
-StripRow strip_row(int plane, int row, int q0) {
-  StripRow s;
-  int last = pc.stride4 - 1;
-  vec4 prev = quad(plane, row, max(q0 - 1, 0));
-  for (int i = 0; i < RD_STRIP_QUADS; ++i) s.c[i] = quad(plane, row, min(q0 + i, last));
-  vec4 next = quad(plane, row, min(q0 + RD_STRIP_QUADS, last));
-  // The row's first and last cells, across its ends (whoever needs them; a fetch costs less than a branch).
-  float first = quad(plane, row, 0).x;
-  float final = quad(plane, row, (pc.width - 1) >> 2)[(pc.width - 1) & 3];
-  for (int i = 0; i < RD_STRIP_QUADS; ++i) {
-    vec4 before = i == 0 ? prev : s.c[i - 1], after = i == RD_STRIP_QUADS - 1 ? next : s.c[i + 1];
-    s.l[i] = vec4(before.w, s.c[i].xyz);
-    s.r[i] = vec4(s.c[i].yzw, after.x);
-    int end = pc.width - 1 - 4 * (q0 + i);  // the lane of the row's last cell, if it is in this quad
-    if (end >= 0 && end < 4) s.r[i][end] = PERIODIC ? first : s.c[i][end];
-  }
-  if (q0 == 0) s.l[0].x = PERIODIC ? final : s.c[0].x;
-  return s;
-}
-
-// h^2 lap of quad i of the middle row, as laplacian_h2 forms it (the same sums in the same order).
-vec4 strip_laplacian_h2(StripRow up, StripRow mid, StripRow down, int i) {
-  vec4 c = mid.c[i];
-  vec4 edges = mid.l[i] + mid.r[i] + up.c[i] + down.c[i];
-  if (!NINE_POINT) return edges - 4.0 * c;
-  return (4.0 * edges + (up.l[i] + up.r[i] + down.l[i] + down.r[i]) - 20.0 * c) * (1.0 / 6.0);
-}
-
-// The explicit step of a strip of RD_STRIP_QUADS x RD_STRIP_ROWS quads (constant coefficients,
-// isotropic diffusion), rows sliding through registers.
-void step_strip() {
-  int q0 = int(gl_GlobalInvocationID.x) * RD_STRIP_QUADS, y0 = int(gl_GlobalInvocationID.y) * RD_STRIP_ROWS;
-  if (q0 >= pc.stride4 || y0 >= pc.height) return;
-  bool two = MODEL != MODEL_LINEAR;
-  StripRow u_up = strip_row(0, row_above(y0), q0), u_mid = strip_row(0, y0, q0);
-  StripRow v_up = u_up, v_mid = u_mid;
-  if (two) {
-    v_up = strip_row(1, row_above(y0), q0);
-    v_mid = strip_row(1, y0, q0);
-  }
-  Coefficients k = coefficients(MODEL, fields, 0, pc.rates, 0, 0);
-  bool ok = true;
-  for (int j = 0; j < RD_STRIP_ROWS; ++j) {
-    int y = y0 + j;
-    if (y >= pc.height) break;
-    StripRow u_down = strip_row(0, row_below(y), q0), v_down = u_down;
-    if (two) v_down = strip_row(1, row_below(y), q0);
-    for (int i = 0; i < RD_STRIP_QUADS; ++i) {
-      int q = q0 + i;
-      if (q >= pc.stride4) break;
-      bvec4 live = lessThan(ivec4(4 * q) + ivec4(0, 1, 2, 3), ivec4(pc.width));
-      int at = y * pc.stride4 + q;
-      vec4 u = u_mid.c[i], v = two ? v_mid.c[i] : vec4(0.0);
-      vec4 ru, rv;
-      reaction(MODEL, k, u, v, ru, rv);
-      vec4 lap_u = strip_laplacian_h2(u_up, u_mid, u_down, i) * pc.inv_h2;
-      vec4 nu = mix(vec4(0.0), flushed(u + pc.dt * (pc.rates.diffusion_u * lap_u + ru)), live);
-      ok = ok && in_bounds(nu, live, pc.lo, pc.hi);
-      dst[at] = nu;
-      if (two) {
-        vec4 lap_v = strip_laplacian_h2(v_up, v_mid, v_down, i) * pc.inv_h2;
-        vec4 nv = mix(vec4(0.0), flushed(v + pc.dt * (pc.rates.diffusion_v * lap_v + rv)), live);
-        if (MODEL == MODEL_TURING) nv = max(nv, vec4(0.0));
-        ok = ok && in_bounds(nv, live, pc.lo, pc.hi);
-        dst[plane_offset(1) + at] = nv;
-      }
-    }
-    u_up = u_mid;
-    u_mid = u_down;
-    v_up = v_mid;
-    v_mid = v_down;
-  }
-  if (!ok) atomicMin(status.first_bad_step, pc.step);
-}
-
 void main() {
-  if (STRIP) {
-    step_strip();
-    return;
-  }
   int q = int(gl_GlobalInvocationID.x), y = int(gl_GlobalInvocationID.y);
   if (q >= pc.stride4) return;
   int ym = y > 0 ? y - 1 : (PERIODIC ? pc.height - 1 : 0);

@@ -29,13 +29,6 @@ const int RD_SPEC_NINE_POINT = 1;
 const int RD_SPEC_PERIODIC = 2;     // else zero flux (Neumann)
 const int RD_SPEC_ANISOTROPIC = 3;  // diffusion tensor D (axx, axy; axy, ayy)
 const int RD_SPEC_FIELDS = 4;       // per-cell planes of `fields` in use: FIELD_* bits
-const int RD_SPEC_STRIP = 5;        // constant coefficients, isotropic: each invocation steps a strip
-
-// The strip an invocation of rd.comp steps when RD_SPEC_STRIP is set: RD_STRIP_QUADS vec4s across
-// (4 cells each) by RD_STRIP_ROWS rows. Neighbouring quads and rows come from registers, so a cell
-// costs about (RD_STRIP_QUADS + 4) / (4 RD_STRIP_QUADS) texel fetches per plane instead of 1.75.
-const int RD_STRIP_QUADS = 4;
-const int RD_STRIP_ROWS = 16;
 
 // ... of rd_react.comp (the split solver's reaction).
 const int REACT_SPEC_MODEL = 0;

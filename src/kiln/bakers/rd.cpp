@@ -498,8 +498,6 @@ TaskResult run_rd(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked,
   const bool anisotropic = s.anisotropic() || e.has("anisotropy_map");
   std::optional<gpu::Kernel<shader::RdPush>> euler;
   std::optional<gpu::Kernel<shader::RdReactPush>> react_kernel;
-  // Constant coefficients and isotropic diffusion (the common case) take rd.comp's strip path.
-  const bool strip = fields_used == 0 && !anisotropic && s.model != RdModel::Turing;
   if (s.split)
     react_kernel.emplace(
         ctx, kReactKernel,
@@ -511,8 +509,7 @@ TaskResult run_rd(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked,
                       .set(shader::RD_SPEC_NINE_POINT, s.nine_point)
                       .set(shader::RD_SPEC_PERIODIC, s.periodic)
                       .set(shader::RD_SPEC_ANISOTROPIC, anisotropic)
-                      .set(shader::RD_SPEC_FIELDS, fields_used)
-                      .set(shader::RD_SPEC_STRIP, strip));
+                      .set(shader::RD_SPEC_FIELDS, fields_used));
   // The tensor per unit of D: u u^T + ratio v v^T, u = (cos, sin) of the angle, v across it.
   const double angle = s.tensor_angle * 3.14159265358979323846 / 180, ca = std::cos(angle), sa = std::sin(angle);
   const float axx = float(ca * ca + s.tensor_ratio * sa * sa), ayy = float(sa * sa + s.tensor_ratio * ca * ca),
@@ -574,11 +571,7 @@ TaskResult run_rd(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked,
         const shader::RdPush push = {s.width, s.height,  stride4(s), step, sub_dt, inv_h2,
                                      rates,   bounds.lo, bounds.hi,  axx,  axy,    ayy};
         const gpu::Buffer* bind[] = {cur, next, &status, fields_used ? &fields : cur};
-        if (strip)
-          rec.dispatch(*euler, bind, push, (quads + shader::RD_STRIP_QUADS - 1) / shader::RD_STRIP_QUADS,
-                       (rows + shader::RD_STRIP_ROWS - 1) / shader::RD_STRIP_ROWS);
-        else
-          rec.dispatch(*euler, bind, push, quads, rows);
+        rec.dispatch(*euler, bind, push, quads, rows);
         std::swap(cur, next);
       }
       return;

@@ -142,7 +142,7 @@ std::vector<BenchRow> bench_envmap(Session& session, const BenchOptions& options
         job::Job job = oneshot_job(
             "envmap", {{"input", in_file.string()}, {"layout", "strip"}, {"samples", samples}, {"format", "half"}},
             dir / "faces.exr");
-        ends.push_back(time_ms([&] { session.bake(job, {}); }));
+        ends.push_back(time_ms([&] { session.bake(job, {}, {.force = true}); }));
       }
       BenchRow end{workload, concat("kiln, samples ", samples, ", end to end (read EXR, convert, write half PIZ)")};
       end.wall_ms = median(ends);

@@ -30,7 +30,7 @@ Run bake_rd(Session& session, const std::vector<std::pair<std::string, std::stri
   job::Job job = oneshot_job("rd", flags, out);
   Run run;
   BakeReport report;
-  run.wall_ms = time_ms([&] { report = session.bake(job, {}); });
+  run.wall_ms = time_ms([&] { report = session.bake(job, {}, {.force = true}); });  // each repeat bakes
   run.gpu_ms = report.tasks.at(0).gpu_ms;
   run.image = io::read_image(out);
   return run;
