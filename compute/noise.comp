@@ -56,94 +56,118 @@ uint corner_word(uint base, ivec2 X, ivec2 Y) {
          (texelFetch(lattice, int(base) + X.x + 256 * y1).x & 0xffu) << 16 | (texelFetch(lattice, int(base) + x1 + 256 * y1).x & 0xffu) << 24;
 }
 
-// Each invocation bakes TEXELS texels of one row, a workgroup apart so that a SIMD batch of
-// invocations writes contiguous memory. On CPU drivers this pays the per-invocation overhead, and
-// the work that depends only on the row (the y and z parts of every octave), once per TEXELS texels.
+// Each invocation bakes TEXELS texels in each of ROWS rows: columns a workgroup apart, so that a
+// SIMD batch of invocations writes contiguous memory, and rows one after the other. On CPU drivers
+// this pays the per-invocation overhead once per TEXELS x ROWS texels, the work that depends only
+// on the column (the x part of every octave: an exact two-sum, the cell, the fade) once per ROWS
+// texels, and the work that depends only on the row (y and z) once per TEXELS texels.
 const int TEXELS = NOISE_TEXELS;
+const int ROWS = NOISE_ROWS;
 const int GROUP = NOISE_GROUP_SIZE;
 
+// One octave's noise n at one texel, and with DERIVATIVES its gradient per unit texture
+// coordinate, from the texel's x part (cell X, fraction fx, fade u and its derivative du) and
+// y part (Y, fy, v, dv).
+vec3 octave_sample(NoiseOctave o, uint base, ivec2 X, float fx, float u, float du, ivec2 Y, float fy, float v,
+                   float dv) {
+  float fz = o.origin.z, z1 = fz - 1.0, w = fade(fz);
+  float x1 = fx - 1.0, y1 = fy - 1.0;
+  uint word = corner_word(base, X, Y);
+  uint c00 = word & 0xffu, c10 = (word >> 8) & 0xffu, c01 = (word >> 16) & 0xffu, c11 = word >> 24;
+  int h000 = int(c00 & 15u), h100 = int(c10 & 15u), h010 = int(c01 & 15u), h110 = int(c11 & 15u);
+  int h001 = int(c00 >> 4), h101 = int(c10 >> 4), h011 = int(c01 >> 4), h111 = int(c11 >> 4);
+  float d000 = perlin_grad(h000, fx, fy, fz), d100 = perlin_grad(h100, x1, fy, fz);
+  float d010 = perlin_grad(h010, fx, y1, fz), d110 = perlin_grad(h110, x1, y1, fz);
+  float n = lerp_p(v, lerp_p(u, d000, d100), lerp_p(u, d010, d110));
+  float d001 = 0.0, d101 = 0.0, d011 = 0.0, d111 = 0.0;
+  if (!FLAT_SLICE) {
+    d001 = perlin_grad(h001, fx, fy, z1), d101 = perlin_grad(h101, x1, fy, z1);
+    d011 = perlin_grad(h011, fx, y1, z1), d111 = perlin_grad(h111, x1, y1, z1);
+    n = lerp_p(w, n, lerp_p(v, lerp_p(u, d001, d101), lerp_p(u, d011, d111)));
+  }
+  vec2 dn = vec2(0.0);
+  if (DERIVATIVES) {
+    // d/dx of the trilinear blend: the blended gradients plus S'(fx) times the blended x-steps.
+    vec3 g = mix(mix(perlin_gradient(h000), perlin_gradient(h100), u),
+                 mix(perlin_gradient(h010), perlin_gradient(h110), u), v);
+    float sx = mix(d100 - d000, d110 - d010, v);
+    float sy = mix(d010 - d000, d110 - d100, u);
+    if (!FLAT_SLICE) {
+      g = mix(g, mix(mix(perlin_gradient(h001), perlin_gradient(h101), u),
+                     mix(perlin_gradient(h011), perlin_gradient(h111), u), v), w);
+      sx = mix(sx, mix(d101 - d001, d111 - d011, v), w);
+      sy = mix(sy, mix(d011 - d001, d111 - d101, u), w);
+    }
+    dn = vec2(g.x + du * sx, g.y + dv * sy) * o.scale.xy;
+  }
+  return vec3(n, dn);
+}
+
 void main() {
-  int jb = int(gl_GlobalInvocationID.y);
-  if (jb >= pc.rows) return;
-  int j = pc.row0 + jb;
-  float tj = float(2 * j + 1);
+  int jb0 = int(gl_GlobalInvocationID.y) * ROWS;
+  if (jb0 >= pc.rows) return;
   int first = int(gl_WorkGroupID.x) * GROUP * TEXELS + int(gl_LocalInvocationID.x);
 
-  float value[TEXELS];
-  vec2 deriv[TEXELS];
-  [[unroll]] for (int r = 0; r < TEXELS; ++r) {
-    value[r] = 0.0;
-    deriv[r] = vec2(0.0);
+  float value[ROWS * TEXELS];
+  vec2 deriv[ROWS * TEXELS];
+  [[unroll]] for (int t = 0; t < ROWS * TEXELS; ++t) {
+    value[t] = 0.0;
+    deriv[t] = vec2(0.0);
   }
   for (int k = 0; k < pc.octave_count; ++k) {
     NoiseOctave o = octaves.octave[k];
-    // The row's share: y and z are the same for all of this invocation's texels.
-    float cy, fy;
-    texel_coordinate(tj, o.step.z, o.step.w, o.origin.y, o.cell.y, cy, fy);
-    ivec2 Y = lattice_axis(cy, o.period.y, TILEABLE);
     uint base = uint(k) * uint(NOISE_TABLE_WORDS);
-    float fz = o.origin.z;
-    float y1 = fy - 1.0, z1 = fz - 1.0;
-    float v = fade(fy), w = fade(fz);
-    float dv = DERIVATIVES ? fade_derivative(fy) : 0.0;
     float amp = o.origin.w;
-
+    // The columns' share, the same in every row.
+    ivec2 X[TEXELS];
+    float fx[TEXELS], u[TEXELS], du[TEXELS];
     [[unroll]] for (int r = 0; r < TEXELS; ++r) {
-      float cx, fx;
-      texel_coordinate(float(2 * (first + GROUP * r) + 1), o.step.x, o.step.y, o.origin.x, o.cell.x, cx, fx);
-      ivec2 X = lattice_axis(cx, o.period.x, TILEABLE);
-      uint word = corner_word(base, X, Y);
-      uint c00 = word & 0xffu, c10 = (word >> 8) & 0xffu, c01 = (word >> 16) & 0xffu, c11 = word >> 24;
-      float x1 = fx - 1.0;
-      int h000 = int(c00 & 15u), h100 = int(c10 & 15u), h010 = int(c01 & 15u), h110 = int(c11 & 15u);
-      int h001 = int(c00 >> 4), h101 = int(c10 >> 4), h011 = int(c01 >> 4), h111 = int(c11 >> 4);
-      float u = fade(fx);
-      float d000 = perlin_grad(h000, fx, fy, fz), d100 = perlin_grad(h100, x1, fy, fz);
-      float d010 = perlin_grad(h010, fx, y1, fz), d110 = perlin_grad(h110, x1, y1, fz);
-      float n = lerp_p(v, lerp_p(u, d000, d100), lerp_p(u, d010, d110));
-      float d001 = 0.0, d101 = 0.0, d011 = 0.0, d111 = 0.0;
-      if (!FLAT_SLICE) {
-        d001 = perlin_grad(h001, fx, fy, z1), d101 = perlin_grad(h101, x1, fy, z1);
-        d011 = perlin_grad(h011, fx, y1, z1), d111 = perlin_grad(h111, x1, y1, z1);
-        n = lerp_p(w, n, lerp_p(v, lerp_p(u, d001, d101), lerp_p(u, d011, d111)));
-      }
-      vec2 dn = vec2(0.0);
-      if (DERIVATIVES) {
-        // d/dx of the trilinear blend: the blended gradients plus S'(fx) times the blended x-steps.
-        vec3 g = mix(mix(perlin_gradient(h000), perlin_gradient(h100), u),
-                     mix(perlin_gradient(h010), perlin_gradient(h110), u), v);
-        float du = fade_derivative(fx);
-        float sx = mix(d100 - d000, d110 - d010, v);
-        float sy = mix(d010 - d000, d110 - d100, u);
-        if (!FLAT_SLICE) {
-          g = mix(g, mix(mix(perlin_gradient(h001), perlin_gradient(h101), u),
-                         mix(perlin_gradient(h011), perlin_gradient(h111), u), v), w);
-          sx = mix(sx, mix(d101 - d001, d111 - d011, v), w);
-          sy = mix(sy, mix(d011 - d001, d111 - d101, u), w);
+      float cx;
+      texel_coordinate(float(2 * (first + GROUP * r) + 1), o.step.x, o.step.y, o.origin.x, o.cell.x, cx, fx[r]);
+      X[r] = lattice_axis(cx, o.period.x, TILEABLE);
+      u[r] = fade(fx[r]);
+      du[r] = DERIVATIVES ? fade_derivative(fx[r]) : 0.0;
+    }
+    [[unroll]] for (int q = 0; q < ROWS; ++q) {
+      // The row's share, the same for all of this invocation's texels in it. A row past the band
+      // is computed (it is a valid position) and not stored.
+      float cy, fy;
+      texel_coordinate(float(2 * (pc.row0 + jb0 + q) + 1), o.step.z, o.step.w, o.origin.y, o.cell.y, cy, fy);
+      ivec2 Y = lattice_axis(cy, o.period.y, TILEABLE);
+      float v = fade(fy);
+      float dv = DERIVATIVES ? fade_derivative(fy) : 0.0;
+      [[unroll]] for (int r = 0; r < TEXELS; ++r) {
+        vec3 nd = octave_sample(o, base, X[r], fx[r], u[r], du[r], Y, fy, v, dv);
+        float n = nd.x;
+        vec2 dn = nd.yz;
+        int t = q * TEXELS + r;
+        if (FRACTAL == FRACTAL_FBM) {
+          value[t] += amp * n;
+          deriv[t] += amp * dn;
+        } else if (FRACTAL == FRACTAL_TURBULENCE) {
+          value[t] += amp * abs(n);
+          deriv[t] += amp * sign(n) * dn;
+        } else {
+          float ridge = 1.0 - abs(n);
+          value[t] += amp * ridge * ridge;
+          deriv[t] += amp * (-2.0 * ridge * sign(n)) * dn;
         }
-        dn = vec2(g.x + du * sx, g.y + dv * sy) * o.scale.xy;
-      }
-      if (FRACTAL == FRACTAL_FBM) {
-        value[r] += amp * n;
-        deriv[r] += amp * dn;
-      } else if (FRACTAL == FRACTAL_TURBULENCE) {
-        value[r] += amp * abs(n);
-        deriv[r] += amp * sign(n) * dn;
-      } else {
-        float ridge = 1.0 - abs(n);
-        value[r] += amp * ridge * ridge;
-        deriv[r] += amp * (-2.0 * ridge * sign(n)) * dn;
       }
     }
   }
-  [[unroll]] for (int r = 0; r < TEXELS; ++r) {
-    int i = first + GROUP * r;
-    if (i >= pc.width) continue;
-    uint base = (uint(jb) * uint(pc.width) + uint(i)) * (DERIVATIVES ? 3u : 1u);
-    texels[base] = value[r] * pc.value_scale + pc.value_bias;
-    if (DERIVATIVES) {
-      texels[base + 1u] = deriv[r].x * pc.value_scale;
-      texels[base + 2u] = deriv[r].y * pc.value_scale;
+  [[unroll]] for (int q = 0; q < ROWS; ++q) {
+    int jb = jb0 + q;
+    if (jb >= pc.rows) break;
+    [[unroll]] for (int r = 0; r < TEXELS; ++r) {
+      int i = first + GROUP * r;
+      if (i >= pc.width) continue;
+      int t = q * TEXELS + r;
+      uint at = (uint(jb) * uint(pc.width) + uint(i)) * (DERIVATIVES ? 3u : 1u);
+      texels[at] = value[t] * pc.value_scale + pc.value_bias;
+      if (DERIVATIVES) {
+        texels[at + 1u] = deriv[t].x * pc.value_scale;
+        texels[at + 2u] = deriv[t].y * pc.value_scale;
+      }
     }
   }
 }

@@ -284,9 +284,9 @@ TaskResult run_noise(gpu::Context& ctx, const NoisePlan& plan) {
   for (int b = 0; b < bands.count(); ++b) {
     const shader::NoisePush push = {s.width, bands.first_row(b), bands.rows_in(b), s.octaves, scale, bias};
     const gpu::Buffer* bind[] = {&ws[plan.octaves], &ws[plan.lattice], &ws.result_band(b)};
-    // Each invocation bakes NOISE_TEXELS texels of a row.
+    // Each invocation bakes NOISE_TEXELS texels in each of NOISE_ROWS rows.
     rec.dispatch(pipeline, bind, push, (s.width + shader::NOISE_TEXELS - 1) / shader::NOISE_TEXELS,
-                 static_cast<std::uint32_t>(bands.rows_in(b)));
+                 static_cast<std::uint32_t>((bands.rows_in(b) + shader::NOISE_ROWS - 1) / shader::NOISE_ROWS));
   }
   result.gpu_ms = rec.submit_and_wait();
   ws.finish();
