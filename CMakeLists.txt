@@ -91,7 +91,7 @@ include(GNUInstallDirs)
 add_library(kiln_oiio MODULE src/kiln/io/oiio_module.cpp src/kiln/io/text_attributes.cpp)
 set_target_properties(kiln_oiio PROPERTIES OUTPUT_NAME kiln-oiio PREFIX "" LIBRARY_OUTPUT_DIRECTORY
                                                                              ${CMAKE_BINARY_DIR})
-target_include_directories(kiln_oiio PRIVATE src)
+target_include_directories(kiln_oiio PRIVATE src ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(kiln_oiio PRIVATE PkgConfig::OIIO kiln_warnings)
 install(TARGETS kiln_oiio LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/kiln)
 file(RELATIVE_PATH KILN_MODULE_RELATIVE_DIR ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_LIBDIR}/kiln)

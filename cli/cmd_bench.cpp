@@ -64,7 +64,7 @@ void add_bench_command(CLI::App& app, Action& action) {
           continue;
         }
         for (const auto& line : split(part.substr(part.find('\n') + 1), '\n'))
-          if (!line.empty()) csv += concat(suite.name, ",\"", suite.metric, "\",", line, "\n");
+          if (!line.empty()) csv += concat(suite.name, ",", bench::csv_field(suite.metric), ",", line, "\n");
       }
       if (!args->csv.empty()) write_text_file(args->csv, csv, "--csv");
       session.check_validation();

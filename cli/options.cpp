@@ -58,7 +58,7 @@ void ReportOptions::add_to(CLI::App& app, For command) {
 
 std::FILE* message_stream() {
   // A duplicate of stderr, unbuffered: while an image library's chatter is silenced on fd 2 (see
-  // io/oiio_images.cpp), a "wrote" line from the encoder's thread still gets through.
+  // io/oiio_module.cpp), a "wrote" line from the encoder's thread still gets through.
   static std::FILE* const stream = [] {
     const int fd = ::dup(STDERR_FILENO);
     std::FILE* f = fd >= 0 ? ::fdopen(fd, "w") : nullptr;

@@ -7,7 +7,7 @@ KILN_SHADER_BEGIN
 
 const int NOISE_GROUP_SIZE = 64;      // invocations per workgroup (x)
 const int NOISE_TEXELS = 8;           // texels per invocation in each row, NOISE_GROUP_SIZE apart
-const int NOISE_ROWS = 8;             // rows per invocation
+const int NOISE_ROWS = 4;             // rows per invocation
 const int NOISE_MAX_OCTAVES = 32;     // the octave table's length
 const int NOISE_TABLE_WORDS = 65536;  // corner-hash words per octave: 256 x 256 cells
 

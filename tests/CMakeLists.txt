@@ -13,8 +13,10 @@ add_executable(kiln_unit_tests
   unit/test_noise_host.cpp
   unit/test_plan.cpp
   unit/test_fuzz_corpus.cpp
-  unit/test_hash.cpp)
-target_link_libraries(kiln_unit_tests PRIVATE kiln_test_support GTest::gtest_main)
+  unit/test_hash.cpp
+  unit/test_exr_channels.cpp)
+# OpenEXR directly, to write the luminance-chroma file kiln's own writer never makes.
+target_link_libraries(kiln_unit_tests PRIVATE kiln_test_support GTest::gtest_main OpenEXR::OpenEXR)
 target_compile_definitions(kiln_unit_tests PRIVATE KILN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(kiln_unit_tests DISCOVERY_TIMEOUT 60)
 

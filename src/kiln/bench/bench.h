@@ -43,6 +43,7 @@ const std::vector<BenchSuite>& all_benches();
 // `metric` names what BenchRow::max_error holds for these rows ("max error", "rmse").
 std::string bench_table(const std::vector<BenchRow>& rows, const std::string& metric = "max error");  // Markdown
 std::string bench_csv(const std::vector<BenchRow>& rows, const std::string& metric = "max error");
+std::string csv_field(const std::string& text);  // quoted, inner quotes doubled (RFC 4180)
 std::string bench_svg(const std::vector<BenchRow>& rows, const std::string& title,
                       const std::string& metric = "max error");  // time against error, log-log
 

@@ -131,7 +131,7 @@ std::vector<BenchRow> bench_noise(Session& session, const BenchOptions& options)
         SessionOptions o;
         o.log.level = Verbosity::Quiet;
         Session fresh(o);
-        fresh.bake(job, {});
+        fresh.bake(job, {}, {.force = true});
       }));
     }
     walls.erase(walls.begin());  // the first run warms the shader cache

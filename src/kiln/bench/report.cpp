@@ -46,12 +46,18 @@ std::string bench_table(const std::vector<BenchRow>& rows, const std::string& me
   return s;
 }
 
+std::string csv_field(const std::string& text) {
+  std::string s = "\"";
+  for (char c : text) s += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return s + "\"";
+}
+
 std::string bench_csv(const std::vector<BenchRow>& rows, const std::string& metric) {
   std::string s = concat("workload,implementation,gpu_ms,wall_ms,msamples_per_s,",
                          metric == "max error" ? "max_error" : metric, "\n");
   for (const auto& r : rows)
-    s += concat("\"", r.workload, "\",\"", r.implementation, "\",", r.gpu_ms, ",", r.wall_ms, ",", r.msamples_per_s,
-                ",", r.max_error, "\n");
+    s += concat(csv_field(r.workload), ",", csv_field(r.implementation), ",", r.gpu_ms, ",", r.wall_ms, ",",
+                r.msamples_per_s, ",", r.max_error, "\n");
   return s;
 }
 

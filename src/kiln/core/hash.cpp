@@ -44,6 +44,10 @@ std::string hash_hex(std::string_view s) {
 }
 
 std::string hash_file(const std::string& path) {
+  Hasher h;
+  // 4 MiB reads: large enough that the hash, not the system call, sets the pace. Allocated before
+  // the file is opened, so that nothing can throw while the descriptor is held.
+  std::vector<char> chunk(std::size_t(4) << 20);
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   std::error_code ec;
   if (fd < 0 || std::filesystem::is_directory(path, ec)) {
@@ -53,9 +57,6 @@ std::string hash_file(const std::string& path) {
                        std::filesystem::exists(path, ec) ? ": permission denied or not a file" : ": no such file"));
   }
   ::posix_fadvise(fd, 0, 0, POSIX_FADV_SEQUENTIAL);
-  Hasher h;
-  // 4 MiB reads: large enough that the hash, not the system call, sets the pace.
-  std::vector<char> chunk(std::size_t(4) << 20);
   for (;;) {
     const ssize_t n = ::read(fd, chunk.data(), chunk.size());
     if (n == 0) break;

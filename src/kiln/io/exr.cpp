@@ -6,6 +6,7 @@
 #include <ImfHeader.h>
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
+#include <ImfRgbaFile.h>
 #include <ImfStandardAttributes.h>
 #include <ImfStringAttribute.h>
 #include <ImfTestFile.h>
@@ -52,9 +53,10 @@ Imf::Compression to_imf(Compression c) {
   }
 }
 
-// OpenImageIO's order of a file's channels, which kiln keeps (a `channel = 0` means what it meant):
-// layer by layer (the unlayered channels first), R G B (or X Y Z where a layer holds X with Y or
-// Z), then Y, A, Z and the rest by name, as OpenEXR lists them.
+// OpenImageIO 2.4's order of a file's channels, which kiln keeps (a `channel = 0` means what it
+// meant): layer by layer (the unlayered channels first); in a layer, R G B, then Y, A, depth Z;
+// where the layer holds X with Y or Z, R G B, then X Y Z, then A and depth; the rest by name.
+// (tests/unit/test_exr_channels.cpp holds it to what oiiotool 2.4.7 printed.)
 std::vector<std::string> presented(std::vector<std::string> names) {
   auto layer_of = [](const std::string& n) { return n.substr(0, n.find_last_of('.') + 1); };
   auto suffix_of = [](const std::string& n) { return n.substr(n.find_last_of('.') + 1); };
@@ -69,18 +71,19 @@ std::vector<std::string> presented(std::vector<std::string> names) {
       }
     vector_layer[layer_of(n)] = x && yz;
   }
+  // OpenImageIO 2.4's ranks; a layer that holds X and Y or Z is a vector, whose X, Y, Z come
+  // after the colours and before alpha (its Z no depth, its Y no luminance).
   auto rank = [&](const std::string& n) {
     static const char* const colour[] = {"R",     "Red", "G",  "Green", "B",  "Blue", "Y",  "real", "imag",  "A",
                                          "Alpha", "AR",  "RA", "AG",    "GA", "AB",   "BA", "Z",    "Depth", "Zback"};
-    static const char* const xyz[] = {"X", "Y", "Z", "A", "Alpha"};
+    static const char* const vector[] = {"R", "Red",   "G",  "Green", "B",  "Blue", "X",  "Y",  "Z",     "real", "imag",
+                                         "A", "Alpha", "AR", "RA",    "AG", "GA",   "AB", "BA", "Depth", "Zback"};
     const std::string suffix = suffix_of(n);
-    if (vector_layer.at(layer_of(n))) {
-      for (int i = 0; i < 5; ++i)
-        if (same(suffix, xyz[i])) return i;
-      return 10000;
-    }
-    for (int i = 0; i < 20; ++i)
-      if (same(suffix, colour[i])) return i;
+    const bool is_vector = vector_layer.at(layer_of(n));
+    const auto& list = is_vector ? vector : colour;
+    const int count = is_vector ? 21 : 20;
+    for (int i = 0; i < count; ++i)
+      if (same(suffix, list[i])) return i;
     return 10000;
   };
   std::stable_sort(names.begin(), names.end(), [&](const std::string& a, const std::string& b) {
@@ -91,15 +94,49 @@ std::vector<std::string> presented(std::vector<std::string> names) {
   return names;
 }
 
-// Refuses what is not a readable file before OpenEXR says it less clearly.
-void require_file(const fs::path& path) {
+// A luminance-chroma file (Y, RY, BY, usually with subsampled chroma), which OpenEXR's RGBA
+// interface converts to R, G, B, as OpenImageIO presents it.
+bool luminance_chroma(const Imf::Header& header) {
+  return header.channels().findChannel("RY") && header.channels().findChannel("BY") &&
+         header.channels().findChannel("Y");
+}
+
+std::vector<std::string> rgb_channels(const Imf::Header& header) {
+  std::vector<std::string> names = {"R", "G", "B"};
+  if (header.channels().findChannel("A")) names.emplace_back("A");
+  return names;
+}
+
+Image read_luminance_chroma(const fs::path& path) {
+  Imf::RgbaInputFile file(path.c_str(), Imf::globalThreadCount());
+  const Imath::Box2i window = file.dataWindow();
+  Image image;
+  image.width = window.max.x - window.min.x + 1;
+  image.height = window.max.y - window.min.y + 1;
+  image.channels = rgb_channels(file.header());
+  image.stored_as = "half";
+  std::vector<Imf::Rgba> rgba(std::size_t(image.width) * image.height);
+  file.setFrameBuffer(rgba.data() - window.min.x - std::ptrdiff_t(window.min.y) * image.width, 1, image.width);
+  file.readPixels(window.min.y, window.max.y);
+  const std::size_t nc = image.channels.size();
+  image.pixels.resize(rgba.size() * nc);
+  for (std::size_t k = 0; k < rgba.size(); ++k) {
+    image.pixels[k * nc] = rgba[k].r;
+    image.pixels[k * nc + 1] = rgba[k].g;
+    image.pixels[k * nc + 2] = rgba[k].b;
+    if (nc == 4) image.pixels[k * nc + 3] = rgba[k].a;
+  }
+  return image;
+}
+
+}  // namespace
+
+void require_image_file(const fs::path& path) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw Error(ExitCode::IoError, concat("cannot read ", path.string(), ": no such file"));
   if (!fs::is_regular_file(path, ec))
     throw Error(ExitCode::IoError, concat("cannot read ", path.string(), ": it is a folder, not an image file"));
 }
-
-}  // namespace
 
 bool is_exr(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
@@ -109,14 +146,14 @@ bool is_exr(const fs::path& path) {
 }
 
 ImageInfo exr_info(const fs::path& path) {
-  require_file(path);
+  require_image_file(path);
   try {
     Imf::InputFile file(path.c_str());
     const Imath::Box2i window = file.header().dataWindow();
     ImageInfo info{window.max.x - window.min.x + 1, window.max.y - window.min.y + 1, {}};
     for (auto it = file.header().channels().begin(); it != file.header().channels().end(); ++it)
       info.channels.push_back(it.name());
-    info.channels = presented(info.channels);
+    info.channels = luminance_chroma(file.header()) ? rgb_channels(file.header()) : presented(info.channels);
     return info;
   } catch (const std::exception& e) {
     throw Error(ExitCode::IoError, concat("cannot read ", path.string(), ": ", e.what()));
@@ -124,10 +161,11 @@ ImageInfo exr_info(const fs::path& path) {
 }
 
 Image read_exr(const fs::path& path) {
-  require_file(path);
+  require_image_file(path);
   try {
     Imf::InputFile file(path.c_str(), Imf::globalThreadCount());
     const Imf::Header& header = file.header();
+    if (luminance_chroma(header)) return read_luminance_chroma(path);
     const Imath::Box2i window = header.dataWindow();
     Image image;
     image.width = window.max.x - window.min.x + 1;

@@ -37,6 +37,9 @@ void set_exr_threads(int threads);
 // An EXR's first part as float, every channel, in the order OpenImageIO presents them (per layer,
 // the unlayered channels first: R G B A, or X Y Z A for vectors, then Z, then the rest by name;
 // docs/CONVENTIONS.md). stored_as is "half", "float" or "uint".
+// Refuses (exit 2) what is not a readable file before an image library says it less clearly.
+void require_image_file(const std::filesystem::path& path);
+
 Image read_exr(const std::filesystem::path& path);
 // Its size and channel names, from the header alone.
 ImageInfo exr_info(const std::filesystem::path& path);

@@ -44,26 +44,27 @@ const OiioModule& oiio(const fs::path& why) {
     for (const auto& dir : module_candidates()) {
       const fs::path file = dir / kOiioModuleFile;
       std::error_code ec;
-      if (!fs::is_regular_file(file, ec)) {
-        looked += concat(looked.empty() ? "" : ", ", dir.string());
-        continue;
-      }
+      looked += concat(looked.empty() ? "" : ", ", dir.string());
+      if (!fs::is_regular_file(file, ec)) continue;
+      // A candidate that does not load, or is of another build, is passed over for the next one.
       void* handle = ::dlopen(file.c_str(), RTLD_NOW | RTLD_LOCAL);
       if (!handle) {
-        failure = concat("kiln's OpenImageIO module ", file.string(), " does not load: ", ::dlerror());
-        return nullptr;
+        failure += concat("; ", file.string(), " does not load: ", ::dlerror());
+        continue;
       }
       auto entry = reinterpret_cast<const OiioModule* (*)()>(::dlsym(handle, kOiioModuleEntry));
       const OiioModule* m = entry ? entry() : nullptr;
-      if (!m || m->version != kOiioModuleVersion) {
-        failure = concat("kiln's OpenImageIO module ", file.string(), " is from another build of kiln");
-        return nullptr;
+      if (!m || !(m->stamp == oiio_module_stamp())) {
+        failure += concat("; ", file.string(), " is from another build of kiln");
+        ::dlclose(handle);
+        continue;
       }
       loaded = true;
-      return m;
+      return m;  // kept open for the process's life
     }
-    failure = concat("kiln's OpenImageIO module ", kOiioModuleFile, " is not installed (looked in ", looked,
-                     "; KILN_MODULE_DIR names another folder)");
+    failure =
+        concat("kiln's OpenImageIO module ", kOiioModuleFile, failure.empty() ? " is not installed" : " is unusable",
+               " (looked in ", looked, "; KILN_MODULE_DIR names another folder)", failure);
     return nullptr;
   }();
   if (!module) throw Error(ExitCode::IoError, concat("cannot read or write ", why.string(), ": ", failure));
@@ -76,13 +77,6 @@ bool exr_extension(const fs::path& path) {
   return ext == ".exr";
 }
 
-void require_file(const fs::path& path) {
-  std::error_code ec;
-  if (!fs::exists(path, ec)) throw Error(ExitCode::IoError, concat("cannot read ", path.string(), ": no such file"));
-  if (!fs::is_regular_file(path, ec))
-    throw Error(ExitCode::IoError, concat("cannot read ", path.string(), ": it is a folder, not an image file"));
-}
-
 // An EXR by content (a .exr path that is no EXR is still read by OpenEXR, to say why it fails).
 bool read_as_exr(const fs::path& path) { return exr_extension(path) || is_exr(path); }
 
@@ -91,7 +85,7 @@ bool read_as_exr(const fs::path& path) { return exr_extension(path) || is_exr(pa
 bool oiio_loaded() { return loaded; }
 
 ImageInfo image_info(const fs::path& path) {
-  require_file(path);
+  require_image_file(path);
   if (read_as_exr(path)) return exr_info(path);
   ImageInfo info;
   std::string error;
@@ -100,7 +94,7 @@ ImageInfo image_info(const fs::path& path) {
 }
 
 Image read_image(const fs::path& path) {
-  require_file(path);
+  require_image_file(path);
   if (read_as_exr(path)) return read_exr(path);
   Image image;
   std::string error;
@@ -109,7 +103,7 @@ Image read_image(const fs::path& path) {
 }
 
 Attributes read_kiln_attributes(const fs::path& path) {
-  require_file(path);
+  require_image_file(path);
   if (read_as_exr(path)) {
     Attributes out;
     for (auto& [k, v] : read_exr_string_attributes(path))

@@ -137,7 +137,7 @@ bool write_integer_image(const char* path, const char* format_from, const Image*
 }  // namespace kiln::io
 
 extern "C" const kiln::io::OiioModule* kiln_oiio_module() {
-  static const kiln::io::OiioModule module{kiln::io::kOiioModuleVersion, kiln::io::image_info, kiln::io::read_image,
+  static const kiln::io::OiioModule module{kiln::io::oiio_module_stamp(), kiln::io::image_info, kiln::io::read_image,
                                            kiln::io::read_attributes, kiln::io::write_integer_image};
   return &module;
 }

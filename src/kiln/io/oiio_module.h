@@ -4,19 +4,41 @@
 // with dlopen only when an image is read or written in a format other than EXR; `kiln --version`,
 // `check`, `plan` and EXR-only bakes never load it. Both sides are built together: the module
 // returns errors as text and throws nothing across the boundary.
+#include <cstdint>
 #include <string>
 
+#include "kiln/core/version.h"
 #include "kiln/io/image.h"
 #include "kiln/io/text_attributes.h"
 
 namespace kiln::io {
 
-inline constexpr int kOiioModuleVersion = 1;
+// Types cross the boundary as C++ objects, so a module of another build must be refused, not
+// called: both sides compare this stamp of kiln's version and the layouts they share.
+inline constexpr int kOiioModuleAbi = 1;  // bump on any change to OiioModule
+struct OiioModuleStamp {
+  int abi = kOiioModuleAbi;
+  std::uint32_t sizes[4] = {sizeof(Image), sizeof(ImageInfo), sizeof(Attributes), sizeof(std::string)};
+  char version[16] = {};
+};
+inline OiioModuleStamp oiio_module_stamp() {
+  OiioModuleStamp stamp;
+  for (int i = 0; i < 15 && kVersion[i]; ++i) stamp.version[i] = kVersion[i];
+  return stamp;
+}
+inline bool operator==(const OiioModuleStamp& a, const OiioModuleStamp& b) {
+  if (a.abi != b.abi) return false;
+  for (int i = 0; i < 4; ++i)
+    if (a.sizes[i] != b.sizes[i]) return false;
+  for (int i = 0; i < 16; ++i)
+    if (a.version[i] != b.version[i]) return false;
+  return true;
+}
 inline constexpr const char* kOiioModuleFile = "kiln-oiio.so";
 inline constexpr const char* kOiioModuleEntry = "kiln_oiio_module";
 
 struct OiioModule {
-  int version = kOiioModuleVersion;
+  OiioModuleStamp stamp;
   // Each returns false with *error set (one line, the file named) when it fails.
   bool (*image_info)(const char* path, ImageInfo* info, std::string* error);
   bool (*read_image)(const char* path, Image* image, std::string* error);

@@ -1,5 +1,6 @@
 #include "kiln/io/text_attributes.h"
 
+#include <cerrno>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
@@ -87,8 +88,11 @@ Attributes unpacked_attributes(const std::string& text) {
     const std::size_t space = text.find(' ', at), newline = text.find('\n', at);
     if (space == std::string::npos || newline == std::string::npos || space > newline) break;
     const std::string key = text.substr(at, space - at);
-    const std::size_t length = std::strtoull(text.c_str() + space + 1, nullptr, 10);
-    if (newline + 1 + length > text.size()) break;
+    // The length is untrusted: parsed strictly, and compared without overflow.
+    errno = 0;
+    char* end = nullptr;
+    const unsigned long long length = std::strtoull(text.c_str() + space + 1, &end, 10);
+    if (errno == ERANGE || end != text.c_str() + newline || length > text.size() - (newline + 1)) break;
     out.emplace_back(key, text.substr(newline + 1, length));
     at = newline + 1 + length + 1;
   }
