@@ -978,3 +978,25 @@ TEST(Cli, OnlyNonExrFilesLoadOpenImageIO) {
   EXPECT_TRUE(loads_oiio({"bake", "png.toml", "-q"}));
   EXPECT_FALSE(loads_oiio({"bake", "png.toml", "-q"}));  // up to date: its recipe is read without OIIO
 }
+
+// Without its OpenImageIO module kiln still bakes EXR, and a job with a PNG export is refused
+// before anything is baked, by check, -n and the bake alike, with the module and where kiln
+// looked named; nothing is written, not even the entry's EXR.
+TEST(Cli, AMissingImageModuleRefusesPngExportsBeforeBaking) {
+  fs::path d = scratch("no_module");
+  fs::create_directories(d / "empty");
+  const std::string env = "KILN_MODULE_DIR=" + quote((d / "empty").string());
+  write(d / "job.toml",
+        "[bake.n]\nkind = \"noise\"\nsize = 32\noutput = \"n.exr\"\n\n"
+        "[bake.b]\nkind = \"bump\"\ninput = \"n\"\nmap = \"normal\"\noutput = \"b.exr\"\nexport = \"b.png\"\n");
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"check", "job.toml"}, {"bake", "job.toml", "-n"}, {"bake", "job.toml"}}) {
+    Outcome r = run_kiln(args, d, env);
+    EXPECT_EQ(r.code, 2) << args[0] << r.err;
+    EXPECT_CONTAINS(r.err, "kiln-oiio.so is not installed");
+    EXPECT_CONTAINS(r.err, (d / "empty").string());
+    EXPECT_EQ(listing(d), (std::vector<std::string>{"empty", "job.toml"}));
+  }
+  EXPECT_EQ(run_kiln({"bake", "job.toml", "n"}, d, env).code, 0);  // EXR alone needs no module
+  EXPECT_TRUE(fs::exists(d / "n.exr"));
+}

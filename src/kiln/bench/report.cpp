@@ -55,9 +55,16 @@ std::string csv_field(const std::string& text) {
 std::string bench_csv(const std::vector<BenchRow>& rows, const std::string& metric) {
   std::string s = concat("workload,implementation,gpu_ms,wall_ms,msamples_per_s,",
                          metric == "max error" ? "max_error" : metric, "\n");
+  // 6 significant digits; an empty field where the table shows "-" or "n/a" (a -1 would average).
+  auto number = [](double v) {
+    if (v < 0) return std::string();
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.6g", v);
+    return std::string(buf);
+  };
   for (const auto& r : rows)
-    s += concat(csv_field(r.workload), ",", csv_field(r.implementation), ",", r.gpu_ms, ",", r.wall_ms, ",",
-                r.msamples_per_s, ",", r.max_error, "\n");
+    s += concat(csv_field(r.workload), ",", csv_field(r.implementation), ",", number(r.gpu_ms), ",", number(r.wall_ms),
+                ",", number(r.msamples_per_s), ",", number(r.max_error), "\n");
   return s;
 }
 

@@ -20,11 +20,12 @@ namespace {
 
 std::atomic<bool> loaded{false};
 
-// Where kiln-oiio.so may be: $KILN_MODULE_DIR, beside the executable (a build tree), the install
-// tree's module folder relative to the executable, and the build tree kiln was built in (tests).
+// Where kiln-oiio.so may be: $KILN_MODULE_DIR alone where it is set; else beside the executable
+// (a build tree), the install tree's module folder relative to the executable, and the build tree
+// kiln was built in.
 std::vector<fs::path> module_candidates() {
   std::vector<fs::path> dirs;
-  if (const char* dir = std::getenv("KILN_MODULE_DIR"); dir && *dir) dirs.emplace_back(dir);
+  if (const char* dir = std::getenv("KILN_MODULE_DIR"); dir && *dir) return {fs::path(dir)};
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   if (!ec) {
@@ -35,16 +36,32 @@ std::vector<fs::path> module_candidates() {
   return dirs;
 }
 
+std::string searched() {
+  std::string dirs;
+  for (const auto& dir : module_candidates()) dirs += concat(dirs.empty() ? "" : ", ", dir.string());
+  return concat(dirs, "; KILN_MODULE_DIR names the folder to use");
+}
+
+std::string not_installed() {
+  return concat("kiln's OpenImageIO module ", kOiioModuleFile, " is not installed (looked in ", searched(), ")");
+}
+
+bool module_present() {
+  for (const auto& dir : module_candidates()) {
+    std::error_code ec;
+    if (fs::is_regular_file(dir / kOiioModuleFile, ec)) return true;
+  }
+  return false;
+}
+
 // The module, loaded once per process on first use: a process-wide resource by nature (dlopen
 // counts references), so it lives in a function's static, initialised thread-safely.
 const OiioModule& oiio(const fs::path& why) {
   static std::string failure;
   static const OiioModule* module = []() -> const OiioModule* {
-    std::string looked;
     for (const auto& dir : module_candidates()) {
       const fs::path file = dir / kOiioModuleFile;
       std::error_code ec;
-      looked += concat(looked.empty() ? "" : ", ", dir.string());
       if (!fs::is_regular_file(file, ec)) continue;
       // A candidate that does not load, or is of another build, is passed over for the next one.
       void* handle = ::dlopen(file.c_str(), RTLD_NOW | RTLD_LOCAL);
@@ -62,9 +79,9 @@ const OiioModule& oiio(const fs::path& why) {
       loaded = true;
       return m;  // kept open for the process's life
     }
-    failure =
-        concat("kiln's OpenImageIO module ", kOiioModuleFile, failure.empty() ? " is not installed" : " is unusable",
-               " (looked in ", looked, "; KILN_MODULE_DIR names another folder)", failure);
+    failure = failure.empty() ? not_installed()
+                              : concat("kiln's OpenImageIO module ", kOiioModuleFile, " is unusable (looked in ",
+                                       searched(), ")", failure);
     return nullptr;
   }();
   if (!module) throw Error(ExitCode::IoError, concat("cannot read or write ", why.string(), ": ", failure));
@@ -81,6 +98,11 @@ bool exr_extension(const fs::path& path) {
 bool read_as_exr(const fs::path& path) { return exr_extension(path) || is_exr(path); }
 
 }  // namespace
+
+void require_writer_for(const fs::path& path) {
+  if (exr_extension(path) || module_present()) return;
+  throw Error(ExitCode::IoError, concat("cannot write ", path.string(), ": ", not_installed()));
+}
 
 bool oiio_loaded() { return loaded; }
 

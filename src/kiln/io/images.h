@@ -29,6 +29,10 @@ Attributes read_kiln_attributes(const std::filesystem::path& path);
 // Size and channel names from the file's header alone (for planning a bake before reading it).
 ImageInfo image_info(const std::filesystem::path& path);
 
+// Refuses (exit 2), before anything is baked, a path whose format needs the OpenImageIO module
+// when the module is not installed. Looks for its file only: loading it costs 0.2 s.
+void require_writer_for(const std::filesystem::path& path);
+
 // Whether this process has loaded OpenImageIO (for tests and `kiln bench`: EXR-only work must not).
 bool oiio_loaded();
 

@@ -55,25 +55,29 @@ OutputReport EntryWriter::announced(OutputReport written) const {
 
 void EntryWriter::write(std::size_t part, const io::Image& image, const bakers::Header& header,
                         const io::Image* exported) {
-  if (part < files_.outputs.size()) streamed_.push_back(write_exr(files_.outputs[part], image, header, "", 0, -1));
+  // The export first: the EXR, whose recipe says the part is up to date, lands last.
   if (exported && files_.export_per_part) streamed_.push_back(write_export(files_.exports.at(part), *exported));
+  if (part < files_.outputs.size()) streamed_.push_back(write_exr(files_.outputs[part], image, header, "", 0, -1));
 }
 
 std::vector<OutputReport> EntryWriter::write_result(const std::vector<bakers::PartSource>& parts,
                                                     const bakers::TaskResult& result) {
   std::vector<OutputReport> written;
   std::size_t last_part = 0;
+  for (std::size_t part = 0; part < files_.outputs.size(); ++part)
+    if (part >= parts.size() || !parts[part].streamed) last_part = part;
+  // The export first: the EXRs, whose recipes say the entry is up to date, land last, so that an
+  // export that cannot be written leaves the entry as it was.
+  if (result.export_image && !files_.exports.empty()) {
+    // One export of the whole result, or the export of the part the result is (a sequence's last frame).
+    const auto& path = files_.export_per_part ? files_.exports.at(last_part) : files_.exports.front();
+    written.push_back(write_export(path, *result.export_image));
+  }
   for (std::size_t part = 0; part < files_.outputs.size(); ++part) {
     const bakers::PartSource source = part < parts.size() ? parts[part] : bakers::PartSource{};
     if (source.streamed) continue;
     written.push_back(
         write_exr(files_.outputs[part], result.image, result.header, result.envmap, source.first_row, source.rows));
-    last_part = part;
-  }
-  if (result.export_image && !files_.exports.empty()) {
-    // One export of the whole result, or the export of the part the result is (a sequence's last frame).
-    const auto& path = files_.export_per_part ? files_.exports.at(last_part) : files_.exports.front();
-    written.push_back(write_export(path, *result.export_image));
   }
   return written;
 }

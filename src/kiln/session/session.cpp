@@ -11,6 +11,7 @@
 #include "kiln/core/temporary.h"
 #include "kiln/core/text.h"
 #include "kiln/io/exr.h"
+#include "kiln/io/images.h"
 #include "kiln/job/graph.h"
 #include "kiln/kiln.h"
 #include "kiln/plan/depfile.h"
@@ -112,6 +113,8 @@ Session::Prepared Session::prepare(const job::Job& job, const std::vector<std::s
       if (auto plan = p.plans.find(name); plan != p.plans.end()) in.results[name] = plan->second.result;
     try {
       bakers::BakePlan plan = bakers::find_baker(entry.kind)->prepare(entry, in);
+      for (const auto& path : job::entry_files(job, entry, bakers::output_parts(entry)).exports)
+        io::require_writer_for(path);
       gpu::require_budget(plan.device_bytes(), 0, budget,
                           job.file.empty() ? concat("kiln ", entry.kind) : concat("bake.", entry.name));
       p.plans.emplace(entry.name, std::move(plan));
