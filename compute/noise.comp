@@ -67,10 +67,10 @@ const int GROUP = NOISE_GROUP_SIZE;
 
 // One octave's noise n at one texel, and with DERIVATIVES its gradient per unit texture
 // coordinate, from the texel's x part (cell X, fraction fx, fade u and its derivative du) and
-// y part (Y, fy, v, dv).
+// y part (Y, fy, v, dv), and the fade w of the slice's z.
 vec3 octave_sample(NoiseOctave o, uint base, ivec2 X, float fx, float u, float du, ivec2 Y, float fy, float v,
-                   float dv) {
-  float fz = o.origin.z, z1 = fz - 1.0, w = fade(fz);
+                   float dv, float w) {
+  float fz = o.origin.z, z1 = fz - 1.0;
   float x1 = fx - 1.0, y1 = fy - 1.0;
   uint word = corner_word(base, X, Y);
   uint c00 = word & 0xffu, c10 = (word >> 8) & 0xffu, c01 = (word >> 16) & 0xffu, c11 = word >> 24;
@@ -118,6 +118,7 @@ void main() {
     NoiseOctave o = octaves.octave[k];
     uint base = uint(k) * uint(NOISE_TABLE_WORDS);
     float amp = o.origin.w;
+    float w = fade(o.origin.z);  // the slice's share, the same for every texel
     // The columns' share, the same in every row.
     ivec2 X[TEXELS];
     float fx[TEXELS], u[TEXELS], du[TEXELS];
@@ -137,7 +138,7 @@ void main() {
       float v = fade(fy);
       float dv = DERIVATIVES ? fade_derivative(fy) : 0.0;
       [[unroll]] for (int r = 0; r < TEXELS; ++r) {
-        vec3 nd = octave_sample(o, base, X[r], fx[r], u[r], du[r], Y, fy, v, dv);
+        vec3 nd = octave_sample(o, base, X[r], fx[r], u[r], du[r], Y, fy, v, dv, w);
         float n = nd.x;
         vec2 dn = nd.yz;
         int t = q * TEXELS + r;
