@@ -170,6 +170,16 @@ int sweep_temporaries(const fs::path& folder) {
   return removed;
 }
 
+void prepare_output_folder(const fs::path& destination) {
+  const fs::path dir = destination.parent_path().empty() ? fs::path(".") : destination.parent_path();
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) {
+    fs::create_directories(dir, ec);
+    if (ec) throw Error(ExitCode::IoError, concat("cannot create folder ", dir.string(), ": ", ec.message()));
+  }
+  sweep_temporaries(dir);
+}
+
 void write_text_file(const fs::path& path, std::string_view text, std::string_view what) {
   TemporaryFile tmp(path);
   {

@@ -37,6 +37,10 @@ void remove_temporaries_on_signals();
 // shared folder) are removed only when untouched for an hour. Returns how many.
 int sweep_temporaries(const std::filesystem::path& folder);
 
+// Before an output is written: creates its folder (exit 2 naming it if that fails) and sweeps
+// the temporaries dead kilns left there and beside it.
+void prepare_output_folder(const std::filesystem::path& destination);
+
 // Writes `text` to `path` through a temporary; `what` names the file in the error (exit 2).
 void write_text_file(const std::filesystem::path& path, std::string_view text, std::string_view what);
 

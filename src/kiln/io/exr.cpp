@@ -218,13 +218,7 @@ ExrWriteReport write_exr(const fs::path& path, const Image& image, const ExrOpti
     for (const float* v = begin; v != end; ++v)
       if (std::isfinite(*v) && std::fabs(*v) > 65504.0f) ++report.half_overflows;
 
-  fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) {
-    fs::create_directories(dir, ec);
-    if (ec) throw Error(ExitCode::IoError, concat("cannot create folder ", dir.string(), ": ", ec.message()));
-  }
-  sweep_temporaries(dir);  // of this output and its neighbours, left by kilns that died
+  prepare_output_folder(path);
   TemporaryFile tmp(path);
   try {
     Imf::Header header(image.width, rows);

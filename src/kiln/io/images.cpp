@@ -141,10 +141,7 @@ Attributes read_kiln_attributes(const fs::path& path) {
 
 std::uint64_t write_integer_image(const fs::path& path, const Image& image, int bits, const Attributes& attributes) {
   const OiioModule& module = oiio(path);
-  std::error_code ec;
-  const fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
-  fs::create_directories(dir, ec);
-  sweep_temporaries(dir);
+  prepare_output_folder(path);
   TemporaryFile tmp(path);
   std::string error;
   if (!module.write_integer_image(tmp.path().c_str(), path.c_str(), &image, bits, &attributes, &error))
