@@ -36,7 +36,7 @@ include(cmake/Shaders.cmake)
 kiln_add_shaders(kiln_shaders
   SOURCES compute/noise.comp compute/bump.comp compute/bump_surface.comp compute/spectral_row.comp compute/envmap.comp
           compute/rd.comp compute/rd_react.comp compute/rd_diffuse.comp compute/preview_geometry.comp
-          compute/preview_shade.comp
+          compute/preview_shade.comp compute/ibl_specular.comp compute/ibl_irradiance.comp compute/ibl_brdf.comp
   INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/compute)
 
 configure_file(src/kiln/core/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/kiln/core/version.h @ONLY)
@@ -53,6 +53,7 @@ add_library(kiln_lib STATIC
   src/kiln/io/exr.cpp
   src/kiln/io/images.cpp
   src/kiln/io/text_attributes.cpp
+  src/kiln/io/coefficients.cpp
   src/kiln/io/display.cpp
   src/kiln/job/schema.cpp
   src/kiln/job/job.cpp
@@ -65,6 +66,7 @@ add_library(kiln_lib STATIC
   src/kiln/bakers/bump.cpp
   src/kiln/bakers/envmap.cpp
   src/kiln/bakers/rd.cpp
+  src/kiln/bakers/ibl.cpp
   src/kiln/bakers/preview.cpp
   src/kiln/bakers/teapot.cpp
   src/kiln/plan/recipe.cpp

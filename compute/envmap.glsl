@@ -135,15 +135,19 @@ ivec2 layout_pixel(ivec4 place, ivec2 texel, int n) {
   return place.xy + texel;
 }
 
-// Texel (i, j) of `face`, where i or j may lie one texel beyond the face: such a texel is the one
-// its centre's direction hits on the neighbouring face, so filtering is continuous over edges.
-vec4 cube_texel(int face, ivec2 texel, int n, ivec4 faces[6]) {
+// Texel (i, j) of `face`, where i or j may lie one texel beyond the face, moved to the texel its
+// centre's direction hits on the neighbouring face, so that filtering is continuous over edges.
+void cube_wrap(inout int face, inout ivec2 texel, int n) {
   if (any(lessThan(texel, ivec2(0))) || any(greaterThanEqual(texel, ivec2(n)))) {
     vec2 c = (2.0 * vec2(texel) + 1.0) / float(n) - 1.0;
     vec2 st;
     face = cube_face(cube_direction(face, c), st);
     texel = clamp(ivec2(floor(st * float(n))), ivec2(0), ivec2(n - 1));
   }
+}
+
+vec4 cube_texel(int face, ivec2 texel, int n, ivec4 faces[6]) {
+  cube_wrap(face, texel, n);
   return env_texel(layout_pixel(faces[face], texel, n));
 }
 

@@ -28,6 +28,7 @@ add_executable(kiln_gpu_tests
   gpu/test_bake.cpp
   gpu/test_bump.cpp
   gpu/test_envmap.cpp
+  gpu/test_ibl.cpp
   gpu/test_rd.cpp
   gpu/test_preview.cpp
   gpu/test_limits.cpp

@@ -872,6 +872,19 @@ const BadInput kBadInputs[] = {
     {"output escapes the output folder", "[bake.a]\nkind = \"noise\"\noutput = \"../a.exr\"\n", 1,
      "leaves the output folder"},
     {"one output from two entries", "[bake.a]\nkind = \"noise\"\noutput = \"keep.exr\"\n", 1, "keep.exr"},
+    {"ibl of a non-environment", "[bake.a]\nkind = \"ibl\"\ninput = \"wide.exr\"\noutput = \"a_{mip}.exr\"\n", 3,
+     "no environment map shape"},
+    {"ibl brdf with an input", "[bake.a]\nkind = \"ibl\"\nmap = \"brdf\"\ninput = \"pano.exr\"\noutput = \"a.exr\"\n",
+     1, "bake.a.input is not read by map = \"brdf\""},
+    {"ibl mips beyond the face size",
+     "[bake.a]\nkind = \"ibl\"\ninput = \"pano.exr\"\nsize = 16\nmips = 6\noutput = \"a_{mip}.exr\"\n", 1,
+     "at most log2(size) + 1 = 5"},
+    {"ibl chain without {mip}", "[bake.a]\nkind = \"ibl\"\ninput = \"pano.exr\"\noutput = \"a.exr\"\n", 1,
+     "needs {mip} in its path"},
+    {"ibl sh into an EXR", "[bake.a]\nkind = \"ibl\"\nmap = \"sh\"\ninput = \"pano.exr\"\noutput = \"a.exr\"\n", 1,
+     "must end in .json"},
+    {"ibl without an input", "[bake.a]\nkind = \"ibl\"\nmap = \"irradiance\"\noutput = \"a.exr\"\n", 1,
+     "needs an environment"},
 };
 
 // gtest names a failing row by what it is, not by its bytes.

@@ -84,7 +84,9 @@ class OutputSink {
  public:
   virtual ~OutputSink() = default;
   // `exported` goes to the part's export file, where the export path holds the placeholder too.
-  virtual void write(std::size_t part, const io::Image& image, const Header& header, const io::Image* exported) = 0;
+  // `envmap` is OpenEXR's envmap attribute for the part ("cube", "latlong" or "").
+  virtual void write(std::size_t part, const io::Image& image, const Header& header, const io::Image* exported,
+                     const std::string& envmap = "") = 0;
 };
 
 struct BakeInputs {

@@ -337,12 +337,6 @@ EnvLayout input_layout(const job::Entry& e, int w, int h, const std::string& env
 
 // ---- The output: what `to`, `layout` and `size` ask for.
 
-CubeLayout output_cube_layout(const job::Entry& e) {
-  if (e.has("layout")) return layout_of(e.text("layout"));
-  if (e.has("output") && job::holds(e.text("output"), job::kFacePlaceholder)) return CubeLayout::Faces;
-  return e.text("convention") == "openexr" ? CubeLayout::OpenExr : CubeLayout::HCross;
-}
-
 EnvLayout output_layout(const job::Entry& e, const EnvLayout& from) {
   const std::string& to = e.text("to");
   const bool sized = e.has("size");
@@ -399,6 +393,12 @@ io::Image read_faces(const std::vector<std::filesystem::path>& files) {
 }
 
 }  // namespace
+
+CubeLayout output_cube_layout(const job::Entry& e) {
+  if (e.has("layout")) return layout_of(e.text("layout"));
+  if (e.has("output") && job::holds(e.text("output"), job::kFacePlaceholder)) return CubeLayout::Faces;
+  return e.text("convention") == "openexr" ? CubeLayout::OpenExr : CubeLayout::HCross;
+}
 
 EnvLayout environment_layout(const job::Entry& e, const InputInfo& input, const Log& log) {
   const int w = input.shape.width, h = input.shape.height;

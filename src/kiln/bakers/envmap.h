@@ -105,6 +105,10 @@ struct EnvSource {
 };
 EnvSource read_environment(const job::Entry& e, std::string_view key, const BakeInputs& in);
 
+// The cube layout an entry's output asks for: its `layout` key; else faces where its output path
+// holds {face}, openexr under convention = "openexr", else hcross.
+CubeLayout output_cube_layout(const job::Entry& e);
+
 // The keys of a kind that reads an environment: input, convention, rotate (envmap's, the preview's).
 std::vector<job::KeyDef> environment_keys();
 

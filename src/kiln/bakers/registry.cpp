@@ -1,6 +1,7 @@
 #include "kiln/bakers/baker.h"
 #include "kiln/bakers/bump.h"
 #include "kiln/bakers/envmap.h"
+#include "kiln/bakers/ibl.h"
 #include "kiln/bakers/noise.h"
 #include "kiln/bakers/preview.h"
 #include "kiln/bakers/rd.h"
@@ -8,7 +9,8 @@
 namespace kiln::bakers {
 
 const std::vector<Baker>& all_bakers() {
-  static const std::vector<Baker> bakers = {noise_baker(), bump_baker(), envmap_baker(), rd_baker(), preview_baker()};
+  static const std::vector<Baker> bakers = {noise_baker(), bump_baker(), envmap_baker(),
+                                            ibl_baker(),   rd_baker(),   preview_baker()};
   return bakers;
 }
 

@@ -9,6 +9,7 @@
 #include "kiln/core/error.h"
 #include "kiln/core/temporary.h"
 #include "kiln/core/text.h"
+#include "kiln/io/coefficients.h"
 #include "kiln/io/exr.h"
 #include "kiln/io/oiio_module.h"
 
@@ -100,7 +101,7 @@ bool read_as_exr(const fs::path& path) { return exr_extension(path) || is_exr(pa
 }  // namespace
 
 void require_writer_for(const fs::path& path) {
-  if (exr_extension(path) || module_present()) return;
+  if (exr_extension(path) || json_path(path) || module_present()) return;
   throw Error(ExitCode::IoError, concat("cannot write ", path.string(), ": ", not_installed()));
 }
 
@@ -126,6 +127,7 @@ Image read_image(const fs::path& path) {
 
 Attributes read_kiln_attributes(const fs::path& path) {
   require_image_file(path);
+  if (json_path(path)) return read_json_attributes(path);
   if (read_as_exr(path)) {
     Attributes out;
     for (auto& [k, v] : read_exr_string_attributes(path))

@@ -177,7 +177,7 @@ void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string
 
   // Output paths: the EXR, and an integer export where the kind has one.
   for (const auto& [key, extensions] : std::vector<std::pair<std::string, std::vector<std::string>>>{
-           {"output", {".exr"}}, {"export", {".png", ".tif", ".tiff"}}}) {
+           {"output", schema.output_extensions}, {"export", {".png", ".tif", ".tiff"}}}) {
     if (!e.has(key)) continue;
     fs::path out(e.text(key));
     if (std::find(extensions.begin(), extensions.end(), out.extension().string()) == extensions.end()) {

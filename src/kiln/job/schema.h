@@ -65,7 +65,8 @@ class Entry;
 struct KindSchema {
   std::string kind;
   std::string summary;
-  std::vector<KeyDef> keys;  // the kind's own keys; common keys are added by kind_keys()
+  std::vector<KeyDef> keys;                               // the kind's own keys; common keys are added by kind_keys()
+  std::vector<std::string> output_extensions = {".exr"};  // what `output` may end in
   // Checks that span several keys (e.g. tiling needs integer periods); throws job errors.
   std::function<void(const Entry&)> validate;
 };

@@ -7,6 +7,7 @@
 #include "kiln/core/hash.h"
 #include "kiln/core/text.h"
 #include "kiln/core/version.h"
+#include "kiln/io/coefficients.h"
 #include "kiln/io/exr.h"
 #include "kiln/io/images.h"
 
@@ -24,6 +25,14 @@ EntryWriter::EntryWriter(const job::Job& job, const job::Entry& entry, const std
 
 OutputReport EntryWriter::write_exr(const std::filesystem::path& path, const io::Image& image,
                                     const bakers::Header& header, const std::string& envmap, int first_row, int rows) {
+  if (io::json_path(path)) {  // spherical-harmonic coefficients
+    const auto start = std::chrono::steady_clock::now();
+    auto attributes = attributes_;
+    attributes.insert(attributes.end(), header.begin(), header.end());
+    const std::uint64_t bytes = io::write_coefficients_json(path, image, attributes);
+    return announced({path.string(), bytes,
+                      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count()});
+  }
   io::ExrOptions exr;
   exr.pixel_type = pixel_types().value(entry_.text("format"));
   exr.compression = resolved(compressions().value(entry_.text("compression")), exr.pixel_type);
@@ -54,10 +63,10 @@ OutputReport EntryWriter::announced(OutputReport written) const {
 }
 
 void EntryWriter::write(std::size_t part, const io::Image& image, const bakers::Header& header,
-                        const io::Image* exported) {
+                        const io::Image* exported, const std::string& envmap) {
   // The export first: the EXR, whose recipe says the part is up to date, lands last.
   if (exported && files_.export_per_part) streamed_.push_back(write_export(files_.exports.at(part), *exported));
-  if (part < files_.outputs.size()) streamed_.push_back(write_exr(files_.outputs[part], image, header, "", 0, -1));
+  if (part < files_.outputs.size()) streamed_.push_back(write_exr(files_.outputs[part], image, header, envmap, 0, -1));
 }
 
 std::vector<OutputReport> EntryWriter::write_result(const std::vector<bakers::PartSource>& parts,

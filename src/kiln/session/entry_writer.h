@@ -1,5 +1,6 @@
 #pragma once
-// Writes one entry's files: each part of its output as an EXR carrying the entry's recipe, and
+// Writes one entry's files: each part of its output as an EXR (or JSON coefficients) carrying the
+// entry's recipe, and
 // its integer exports, each through a temporary renamed into place.
 #include <string>
 #include <vector>
@@ -17,8 +18,8 @@ class EntryWriter : public bakers::OutputSink {
               const Log& log);
 
   // A part the run streams (a frame), written now.
-  void write(std::size_t part, const io::Image& image, const bakers::Header& header,
-             const io::Image* exported) override;
+  void write(std::size_t part, const io::Image& image, const bakers::Header& header, const io::Image* exported,
+             const std::string& envmap = "") override;
   // After the run: the parts it did not stream (`parts`: the plan's), from the result's rows, and
   // the export of the whole result. Returns what it wrote.
   std::vector<OutputReport> write_result(const std::vector<bakers::PartSource>& parts,

@@ -1,0 +1,62 @@
+// The image-based-lighting kernels' contract with the host (compute/ibl_*.comp, ibl.glsl;
+// src/kiln/bakers/ibl.cpp). docs/CONVENTIONS.md (Image-based lighting) states each integral.
+#ifndef KILN_IBL_SHARED_H
+#define KILN_IBL_SHARED_H
+#include "shared.h"
+
+KILN_SHADER_BEGIN
+
+const int IBL_GROUP_SIZE = 64;  // invocations per workgroup (x), one output texel each
+const int IBL_MAX_LEVELS = 16;  // levels of the source chain the specular kernel reads (faces up to 2^15)
+
+// The specular kernel's uniform block (std140): where each level of the source chain lies in its
+// texel buffer. The chain is the environment as GL cube faces stacked +X..-Z (N x 6N per level),
+// each level the 2x2 box average of the one above.
+struct IblChain {
+  ivec4 levels[IBL_MAX_LEVELS];  // (first texel, face size N, 0, 0) of each level
+  ivec4 count;                   // (levels, 0, 0, 0)
+};
+
+// One level of the prefiltered specular chain: each texel's LD(n, alpha) (docs/CONVENTIONS.md) from
+// a GGX sample set the host builds once per level, in the frame of n (v = n), each sample with the
+// chain level its solid angle selects (Krivanek and Colbert 2007).
+struct IblSpecularPush {
+  int face;  // this level's face size, texels
+  int row0;  // the band of rows (of the N x 6N stack) this dispatch writes
+  int rows;
+  int samples;  // entries of the sample buffer, each (h in n's frame, source level)
+};
+const int IBL_MAX_SAMPLES = 8192;
+
+// Irradiance E(n) / pi by the exact cosine convolution over the texels of a coarse source: each
+// source texel carries its first moments m_c = int L_c(l) l dl (one vec4 per channel c).
+struct IblIrradiancePush {
+  int face;  // output face size, texels
+  int row0;
+  int rows;
+  int sources;  // source texels
+};
+
+// The split-sum BRDF table: a product Gauss-Legendre rule over the GGX sample space (xi, phi).
+struct IblBrdfPush {
+  int size;  // N x N texels
+  int row0;
+  int rows;
+  int nodes;  // Gauss-Legendre nodes in xi over [0, 1] and in phi over each xi's visible interval
+};
+const int IBL_MAX_XI_NODES = 256;
+struct IblBrdfNodes {
+  vec4 nodes[IBL_MAX_XI_NODES / 2];  // (x_2k, w_2k, x_2k+1, w_2k+1) on [0, 1]
+};
+
+KILN_SHADER_END
+
+#ifdef __cplusplus
+static_assert(sizeof(kiln::shader::IblChain) == 16 * (kiln::shader::IBL_MAX_LEVELS + 1));
+static_assert(sizeof(kiln::shader::IblSpecularPush) == 16);
+static_assert(sizeof(kiln::shader::IblIrradiancePush) == 16);
+static_assert(sizeof(kiln::shader::IblBrdfPush) == 16);
+static_assert(sizeof(kiln::shader::IblBrdfNodes) == 16 * kiln::shader::IBL_MAX_XI_NODES / 2);
+#endif
+
+#endif

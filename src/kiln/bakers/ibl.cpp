@@ -1,0 +1,761 @@
+#include "kiln/bakers/ibl.h"
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+
+#include "kiln/bakers/envmap.h"
+#include "kiln/core/parallel.h"
+#include "kiln/core/text.h"
+#include "kiln/gpu/context.h"
+#include "kiln/gpu/pipeline.h"
+#include "kiln/gpu/resources.h"
+
+namespace kiln::bakers {
+
+using job::KeyDef;
+using job::ValueType;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+// Added to each specular sample's source level: the chain's box filter is narrower than the
+// sample's footprint (Krivanek and Colbert 2007 add 1; kiln bench ibl measures 0 to 1).
+constexpr double kLodBias = 1.0;
+constexpr int kIrradianceSourceFace = 32;  // the exact convolution's source: 6 x 32^2 texels
+constexpr int kMaxSourceFace = 1024;       // the finest level read from the input
+
+}  // namespace
+
+const EnumTable<IblMap>& ibl_maps() {
+  static const EnumTable<IblMap> table = {
+      {"specular", IblMap::Specular}, {"irradiance", IblMap::Irradiance}, {"sh", IblMap::Sh}, {"brdf", IblMap::Brdf}};
+  return table;
+}
+
+std::array<double, 9> sh_basis(double x, double y, double z) {
+  // The constants: sqrt(1 / 4pi), sqrt(3 / 4pi), sqrt(15 / 4pi), sqrt(5 / 16pi), sqrt(15 / 16pi).
+  const double c0 = 0.28209479177387814, c1 = 0.4886025119029199, c2 = 1.0925484305920792, c3 = 0.31539156525252005,
+               c4 = 0.5462742152960396;
+  return {c0, c1 * y, c1 * z, c1 * x, c2 * x * y, c2 * y * z, c3 * (3 * z * z - 1), c2 * x * z, c4 * (x * x - y * y)};
+}
+
+double sh_cosine_lobe(int band) { return band == 0 ? kPi : band == 1 ? 2 * kPi / 3 : kPi / 4; }
+
+double cube_texel_solid_angle(int i, int j, int n) {
+  // The solid angle of the face rectangle [0, x] x [0, y] at unit distance is atan(xy / sqrt(x^2 + y^2 + 1)).
+  auto corner = [](double x, double y) { return std::atan2(x * y, std::sqrt(x * x + y * y + 1)); };
+  const double x0 = 2.0 * i / n - 1, x1 = 2.0 * (i + 1) / n - 1, y0 = 2.0 * j / n - 1, y1 = 2.0 * (j + 1) / n - 1;
+  return corner(x1, y1) - corner(x0, y1) - corner(x1, y0) + corner(x0, y0);
+}
+
+std::vector<std::pair<double, double>> gauss_legendre_unit(int count) {
+  std::vector<std::pair<double, double>> out(count);
+  for (int k = 0; k < count; ++k) {
+    double x = std::cos(kPi * (k + 0.75) / (count + 0.5)), dp = 1;  // Newton from Tricomi's estimate
+    for (int it = 0; it < 100; ++it) {
+      double p0 = 1, p1 = x;
+      for (int m = 2; m <= count; ++m) {
+        const double p2 = ((2 * m - 1) * x * p1 - (m - 1) * p0) / m;
+        p0 = p1, p1 = p2;
+      }
+      dp = count * (x * p1 - p0) / (x * x - 1);
+      const double dx = p1 / dp;
+      x -= dx;
+      if (std::abs(dx) < 1e-16) break;
+    }
+    out[count - 1 - k] = {0.5 * (x + 1), 1.0 / ((1 - x * x) * dp * dp)};  // [-1, 1] -> [0, 1], ascending
+  }
+  return out;
+}
+
+namespace {
+
+// The GL face table (docs/CONVENTIONS.md): face f and (sc, tc) in [-1, 1]^2 -> a direction.
+std::array<double, 3> face_direction(int f, double sc, double tc) {
+  switch (f) {
+    case 0: return {1, -tc, -sc};
+    case 1: return {-1, -tc, sc};
+    case 2: return {sc, 1, tc};
+    case 3: return {sc, -1, -tc};
+    case 4: return {sc, -tc, 1};
+    default: return {-sc, -tc, -1};
+  }
+}
+
+std::array<double, 3> texel_direction(int f, int i, int j, int n) {
+  auto d = face_direction(f, (2.0 * i + 1) / n - 1, (2.0 * j + 1) / n - 1);
+  const double len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+  return {d[0] / len, d[1] / len, d[2] / len};
+}
+
+int floor_log2(long long v) {
+  int k = 0;
+  while ((2LL << k) <= v) ++k;
+  return k;
+}
+
+struct IblSettings {
+  IblMap map = IblMap::Specular;
+  int size = 0;     // face size (or the BRDF table's N)
+  int mips = 1;     // specular levels
+  int samples = 0;  // GGX samples per specular texel
+  bool sh_irradiance = false;
+  bool convolve = false;
+  CubeLayout layout = CubeLayout::HCross;
+  int source_face = 0;  // the finest source level, GL faces
+};
+
+int default_size(IblMap map) { return map == IblMap::Specular ? 256 : map == IblMap::Brdf ? 128 : 32; }
+
+IblSettings ibl_settings(const job::Entry& e) {
+  IblSettings s;
+  s.map = ibl_maps().value(e.text("map"));
+  s.size = e.has("size") ? int(e.integer("size")) : default_size(s.map);
+  s.mips = e.has("mips") ? int(e.integer("mips")) : floor_log2(s.size) + 1;
+  s.samples = int(e.integer("samples"));
+  s.sh_irradiance = e.text("method") == "sh";
+  s.convolve = e.flag("convolve");
+  if (s.map == IblMap::Specular || s.map == IblMap::Irradiance) s.layout = output_cube_layout(e);
+  return s;
+}
+
+int level_face(const IblSettings& s, int m) { return std::max(1, s.size >> m); }
+
+double level_roughness(const IblSettings& s, int m) { return s.mips > 1 ? double(m) / (s.mips - 1) : 0.0; }
+
+// The finest source level: for a specular chain, the output's face times a power of two, about as
+// fine as the input (at least the output); otherwise twice the input's resolution, from 32 to 1024.
+int source_face(const IblSettings& s, const EnvLayout& from) {
+  double texels = double(from.width) * from.height;
+  if (from.mapping == EnvMapping::Cube || from.mapping == EnvMapping::CubeOpenExr)
+    texels = 6.0 * from.face * from.face;
+  else if (from.mapping == EnvMapping::Sphere)
+    texels *= kPi / 4;
+  const double input_face = std::sqrt(texels / 6);
+  if (s.map == IblMap::Specular) {
+    int n = s.size;
+    while (2 * n <= std::min<double>(input_face * 1.25, kMaxSourceFace)) n *= 2;
+    return n;
+  }
+  // Quadratures over the sphere: twice as fine as the input, so that the rule's own error stays
+  // below the input's interpolation error.
+  int n = 32;
+  while (n < std::min<double>(2 * input_face, kMaxSourceFace)) n *= 2;
+  return n;
+}
+
+// ---- The source chain: GL faces stacked (N x 6N), RGBA, each level the 2x2 box of the one above.
+
+struct Chain {
+  std::vector<float> texels;                // 4 floats per texel, level after level
+  std::vector<std::pair<int, int>> levels;  // (first texel, face size)
+  const float* level(int l) const { return texels.data() + std::size_t(levels[l].first) * 4; }
+};
+
+// The first three channels of each texel as RGB (one channel: grey), A = 0.
+std::vector<float> rgba_of(const io::Image& image) {
+  const std::size_t nc = image.channel_count(), texels = std::size_t(image.width) * image.height;
+  std::vector<float> out(texels * 4, 0.0f);
+  for (std::size_t t = 0; t < texels; ++t)
+    for (int c = 0; c < 3; ++c) out[t * 4 + c] = image.pixels[t * nc + (nc >= 3 ? c : 0)];
+  return out;
+}
+
+Chain build_chain(const io::Image& faces, int coarsest) {
+  Chain chain;
+  chain.texels = rgba_of(faces);
+  chain.levels.push_back({0, faces.width});
+  while (chain.levels.back().second > coarsest) {
+    const auto [first, n] = chain.levels.back();
+    const int m = std::max(1, n / 2);
+    const std::size_t at = chain.texels.size() / 4;
+    chain.texels.resize((at + std::size_t(6) * m * m) * 4);
+    const float* src = chain.texels.data() + std::size_t(first) * 4;
+    float* dst = chain.texels.data() + at * 4;
+    const int r = n / m;  // 2, or 1 where n is odd and 1 (its last level)
+    for (int f = 0; f < 6; ++f)
+      for (int j = 0; j < m; ++j)
+        for (int i = 0; i < m; ++i)
+          for (int c = 0; c < 4; ++c) {
+            double sum = 0;
+            for (int b = 0; b < r; ++b)
+              for (int a = 0; a < r; ++a) sum += src[((std::size_t(f) * n + j * r + b) * n + i * r + a) * 4 + c];
+            dst[((std::size_t(f) * m + j) * m + i) * 4 + c] = float(sum / (r * r));
+          }
+    chain.levels.push_back({int(at), m});
+  }
+  return chain;
+}
+
+// A stack of six faces (N x 6N, RGBA) as an RGB image.
+io::Image rgb_image(const float* rgba, int n) {
+  io::Image image;
+  image.width = n;
+  image.height = 6 * n;
+  image.channels = {"R", "G", "B"};
+  image.pixels.resize(std::size_t(n) * 6 * n * 3);
+  for (std::size_t t = 0; t < std::size_t(n) * 6 * n; ++t)
+    for (int c = 0; c < 3; ++c) image.pixels[t * 3 + c] = rgba[t * 4 + c];
+  return image;
+}
+
+// ---- Quadratures on the host, in double.
+
+// c_i = sum over texels of L Y_i(d) dOmega: the order-2 coefficients of a stack of faces.
+std::array<std::array<double, 3>, 9> project_sh(const float* rgba, int n) {
+  const int rows = 6 * n;
+  std::vector<std::array<std::array<double, 3>, 9>> per_row(rows);
+  parallel_for(std::size_t(rows), [&](std::size_t begin, std::size_t end) {
+    for (std::size_t row = begin; row < end; ++row) {
+      const int f = int(row) / n, j = int(row) % n;
+      auto& acc = per_row[row];
+      acc = {};
+      for (int i = 0; i < n; ++i) {
+        const auto d = texel_direction(f, i, j, n);
+        const auto y = sh_basis(d[0], d[1], d[2]);
+        const double w = cube_texel_solid_angle(i, j, n);
+        const float* l = rgba + (row * n + i) * 4;
+        for (int k = 0; k < 9; ++k)
+          for (int c = 0; c < 3; ++c) acc[k][c] += y[k] * w * l[c];
+      }
+    }
+  });
+  std::array<std::array<double, 3>, 9> sum{};
+  for (const auto& r : per_row)  // in row order, whatever the threads: the same bytes every run
+    for (int k = 0; k < 9; ++k)
+      for (int c = 0; c < 3; ++c) sum[k][c] += r[k][c];
+  return sum;
+}
+
+// The first moments m_c = int L_c(l) l dl / pi of each texel of an n_coarse face stack, from the
+// texels of a finer stack (n_fine a multiple of n_coarse): 3 vec4 per coarse texel.
+std::vector<float> irradiance_moments(const float* rgba, int n_fine, int n_coarse) {
+  const int r = n_fine / n_coarse;
+  std::vector<float> out(std::size_t(6) * n_coarse * n_coarse * 12, 0.0f);
+  parallel_for(std::size_t(6) * n_coarse, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t row = begin; row < end; ++row) {
+      const int f = int(row) / n_coarse, jc = int(row) % n_coarse;
+      for (int ic = 0; ic < n_coarse; ++ic) {
+        double m[3][3] = {};
+        for (int j = jc * r; j < (jc + 1) * r; ++j)
+          for (int i = ic * r; i < (ic + 1) * r; ++i) {
+            const auto d = texel_direction(f, i, j, n_fine);
+            const double w = cube_texel_solid_angle(i, j, n_fine) / kPi;
+            const float* l = rgba + ((std::size_t(f) * n_fine + j) * n_fine + i) * 4;
+            for (int c = 0; c < 3; ++c)
+              for (int a = 0; a < 3; ++a) m[c][a] += l[c] * w * d[a];
+          }
+        float* o = out.data() + (row * n_coarse + ic) * 12;
+        for (int c = 0; c < 3; ++c)
+          for (int a = 0; a < 3; ++a) o[c * 4 + a] = float(m[c][a]);
+      }
+    }
+  });
+  return out;
+}
+
+// The GGX sample set of one specular level in n's frame (v = n): Hammersley points through GGX's
+// CDF, those below the horizon dropped, each with the source level whose texels cover the
+// sample's solid angle 1 / (count pdf), pdf(l) = D / 4 when v = n.
+std::vector<float> specular_samples(double alpha, int count, int source_face, int source_levels) {
+  std::vector<float> out;
+  const double a2 = alpha * alpha;
+  const double texel = 4 * kPi / (6.0 * source_face * source_face);
+  for (int k = 0; k < count; ++k) {
+    std::uint32_t bits = std::uint32_t(k);  // the radical inverse in base 2
+    bits = (bits << 16) | (bits >> 16);
+    bits = ((bits & 0x55555555u) << 1) | ((bits & 0xAAAAAAAAu) >> 1);
+    bits = ((bits & 0x33333333u) << 2) | ((bits & 0xCCCCCCCCu) >> 2);
+    bits = ((bits & 0x0F0F0F0Fu) << 4) | ((bits & 0xF0F0F0F0u) >> 4);
+    bits = ((bits & 0x00FF00FFu) << 8) | ((bits & 0xFF00FF00u) >> 8);
+    const double xi = (k + 0.5) / count, phi = 2 * kPi * (double(bits) / 4294967296.0);
+    const double t2 = a2 * xi / (1 - xi), cos_h = 1 / std::sqrt(1 + t2), sin_h = std::sqrt(t2) * cos_h;
+    if (2 * cos_h * cos_h - 1 <= 0) continue;  // l below n's horizon
+    const double q = cos_h * cos_h * (a2 - 1) + 1;
+    const double d = a2 / (kPi * q * q);
+    const double lod = 0.5 * std::log2(4 / (count * d) / texel) + kLodBias;
+    out.insert(out.end(), {float(sin_h * std::cos(phi)), float(sin_h * std::sin(phi)), float(cos_h),
+                           float(std::clamp(lod, 0.0, double(source_levels - 1)))});
+  }
+  return out;
+}
+
+// ---- The plan.
+
+struct IblPlan {
+  IblSettings settings;
+  EnvLayout from;
+  std::optional<ConversionPlan> conversion;  // the input to GL faces at settings.source_face
+  gpu::BufferList work;                      // the second phase: the kernels
+  gpu::BufferList::Id chain_params = 0, chain_texels = 0, moments = 0, irradiance = 0, nodes = 0;
+  std::vector<gpu::BufferList::Id> samples, levels;  // specular levels 1.. (0 is the source's)
+  std::vector<ConversionPlan> openexr;               // per level: GL faces -> OpenEXR's cube
+  int chain_levels = 0;
+  std::size_t chain_texel_count = 0;
+};
+
+std::size_t stack_texels(int n) { return std::size_t(6) * n * n; }
+
+// The rows of level m in the specular result, which stacks the levels' face stacks, each level in
+// the first max(1, size >> m) columns.
+int level_first_row(const IblSettings& s, int m) {
+  int row = 0;
+  for (int k = 0; k < m; ++k) row += 6 * level_face(s, k);
+  return row;
+}
+
+constexpr int kBrdfNodes = 48;  // per axis
+
+BakePlan prepare_ibl(const job::Entry& e, const PlanInputs& in) {
+  IblPlan plan;
+  IblSettings& s = plan.settings;
+  s = ibl_settings(e);
+  BakePlan out;
+  const auto& device = in.device;
+  if (s.map == IblMap::Brdf) {
+    plan.nodes = plan.work.add("BRDF quadrature nodes", sizeof(shader::IblBrdfNodes), gpu::Memory::Upload);
+    plan.work.set_result(gpu::plan_bands(device.limits, device.band_bytes, std::uint64_t(s.size) * 8, s.size),
+                         "BRDF table band");
+    out.result = {s.size, s.size, {"R", "G"}};
+    out.phases = {plan.work};
+    out.detail = std::move(plan);
+    return out;
+  }
+  const InputInfo input = in.input(e, "input");
+  plan.from = environment_layout(e, input, in.log);
+  s.source_face = source_face(s, plan.from);
+  EnvmapOptions options;
+  options.rotate_degrees = e.number("rotate");
+  plan.conversion = plan_conversion(device, plan.from, cube_layout(CubeLayout::Faces, s.source_face),
+                                    int(input.shape.channels.size()), options);
+  const std::vector<std::string> rgb = {"R", "G", "B"};
+  if (s.map == IblMap::Sh) {
+    out.result = {9, 1, rgb};
+  } else if (s.map == IblMap::Irradiance) {
+    out.result = {s.size, 6 * s.size, rgb};
+    if (!s.sh_irradiance) {
+      const int nc = std::min(kIrradianceSourceFace, s.source_face);
+      plan.moments = plan.work.add("irradiance source moments", stack_texels(nc) * 48, gpu::Memory::Upload);
+      plan.irradiance = plan.work.add("irradiance cube", stack_texels(s.size) * 16);
+    }
+  } else {
+    int levels = 1;
+    while ((s.source_face >> (levels - 1)) > 1) ++levels;
+    plan.chain_levels = std::min(levels, shader::IBL_MAX_LEVELS);
+    for (int l = 0; l < plan.chain_levels; ++l) plan.chain_texel_count += stack_texels(std::max(1, s.source_face >> l));
+    plan.chain_params = plan.work.add("source chain levels", sizeof(shader::IblChain), gpu::Memory::Upload);
+    plan.chain_texels = plan.work.add("source chain", plan.chain_texel_count * 16, gpu::Memory::Upload);
+    for (int m = 1; m < s.mips; ++m) {
+      plan.samples.push_back(
+          plan.work.add(concat("GGX samples, level ", m), std::uint64_t(s.samples) * 16, gpu::Memory::Upload));
+      plan.levels.push_back(plan.work.add(concat("specular level ", m), stack_texels(level_face(s, m)) * 16));
+    }
+    out.result = {s.size, level_first_row(s, s.mips), rgb};
+  }
+  if (s.layout == CubeLayout::OpenExr && s.map != IblMap::Sh)
+    for (int m = 0; m < (s.map == IblMap::Specular ? s.mips : 1); ++m) {
+      const int n = level_face(s, m);
+      EnvmapOptions copy;
+      copy.taps_per_axis = 1;
+      plan.openexr.push_back(
+          plan_conversion(device, cube_layout(CubeLayout::Faces, n), cube_layout(CubeLayout::OpenExr, n), 3, copy));
+    }
+  out.phases = {plan.conversion->buffers, plan.work};
+  for (const auto& c : plan.openexr) out.phases.push_back(c.buffers);
+  // Cube outputs are written as they are made (level after level, in their layout).
+  for (std::size_t p = 0; p < output_parts(e).size(); ++p) out.parts.push_back({0, -1, s.map != IblMap::Sh});
+  out.detail = std::move(plan);
+  return out;
+}
+
+// ---- Writing cube levels in their layout.
+
+// One level (a stack of six RGB faces, GL orientation) in a GL layout.
+io::Image in_layout(const io::Image& stack, const EnvLayout& layout) {
+  const int n = stack.width;
+  io::Image image;
+  image.width = layout.width;
+  image.height = layout.height;
+  image.channels = stack.channels;
+  image.pixels.assign(std::size_t(layout.width) * layout.height * 3, 0.0f);
+  for (int f = 0; f < 6; ++f) {
+    const FacePlace& p = layout.faces[f];
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        const int x = p.rotated ? n - 1 - i : i, y = p.rotated ? n - 1 - j : j;
+        const float* src = stack.pixels.data() + ((std::size_t(f) * n + j) * n + i) * 3;
+        float* dst = image.pixels.data() + (std::size_t(p.y + y) * layout.width + p.x + x) * 3;
+        std::copy(src, src + 3, dst);
+      }
+  }
+  return image;
+}
+
+const char* kCubeAxes =
+    "cube, GL faces (docs/CONVENTIONS.md's face table): s rightwards, t down the rows, texel centres at "
+    "(2i + 1) / N - 1";
+
+// Writes level `level` (a stack of faces) as its parts: six face files, or one image in the layout.
+void write_level(gpu::Context& ctx, const IblPlan& plan, const io::Image& stack, int level, std::size_t first_part,
+                 const Header& header, OutputSink& sink) {
+  const IblSettings& s = plan.settings;
+  const int n = stack.width;
+  if (s.layout == CubeLayout::Faces) {
+    for (int f = 0; f < 6; ++f) {
+      io::Image face;
+      face.width = face.height = n;
+      face.channels = stack.channels;
+      const auto begin = stack.pixels.begin() + std::ptrdiff_t(f) * n * n * 3;
+      face.pixels.assign(begin, begin + std::ptrdiff_t(n) * n * 3);
+      sink.write(first_part + f, face, header, nullptr);
+    }
+    return;
+  }
+  if (s.layout == CubeLayout::OpenExr) {
+    EnvmapResult r = run_conversion(ctx, plan.openexr.at(level), stack);
+    Header h = header;
+    h[0].second =
+        "cube, OpenEXR CubeMap: faces +X -X +Y -Y +Z -Z stacked top to bottom, each oriented and "
+        "edge-aligned as ImfEnvmap.cpp defines";
+    sink.write(first_part, r.image, h, nullptr, "cube");
+    return;
+  }
+  sink.write(first_part, in_layout(stack, cube_layout(s.layout, n)), header, nullptr);
+}
+
+std::size_t parts_per_level(const IblSettings& s) { return s.layout == CubeLayout::Faces ? 6 : 1; }
+
+Header cube_header(const IblSettings& s, const EnvLayout& from, const std::string& input, const std::string& what) {
+  return {{"kiln:axes", kCubeAxes},
+          {"kiln:channels", concat("R, G, B: ", what)},
+          {"kiln:source", concat(from.describe(), " from ", input, ", read as GL faces of ", s.source_face, "x",
+                                 s.source_face, " texels")}};
+}
+
+// ---- Running each map.
+
+TaskResult run_brdf(gpu::Context& ctx, const IblPlan& plan) {
+  const IblSettings& s = plan.settings;
+  TaskResult result;
+  result.image.width = result.image.height = s.size;
+  result.image.channels = {"R", "G"};
+  result.image.pixels.resize(std::size_t(s.size) * s.size * 2);
+  gpu::Workspace ws(ctx, plan.work, result.image.pixels.data());
+  shader::IblBrdfNodes nodes{};
+  const auto gl = gauss_legendre_unit(kBrdfNodes);
+  for (int k = 0; k < kBrdfNodes; ++k) {
+    nodes.nodes[k / 2][(k % 2) * 2] = float(gl[k].first);
+    nodes.nodes[k / 2][(k % 2) * 2 + 1] = float(gl[k].second);
+  }
+  ws.upload(plan.nodes, &nodes, sizeof nodes);
+  using gpu::Binding;
+  static const gpu::KernelDesc<shader::IblBrdfPush> desc = {
+      "ibl_brdf", {Binding::Uniform, Binding::Storage}, shader::IBL_GROUP_SIZE};
+  const gpu::Kernel<shader::IblBrdfPush> kernel(ctx, desc);
+  const gpu::BandLayout& bands = ws.bands();
+  gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(bands.count()));
+  for (int b = 0; b < bands.count(); ++b) {
+    const shader::IblBrdfPush push = {s.size, bands.first_row(b), bands.rows_in(b), kBrdfNodes};
+    const gpu::Buffer* bind[] = {&ws[plan.nodes], &ws.result_band(b)};
+    rec.dispatch(kernel, bind, push, std::uint32_t(s.size), std::uint32_t(push.rows));
+  }
+  result.gpu_ms = rec.submit_and_wait();
+  ws.finish();
+  result.header = {
+      {"kiln:axes",
+       "column i: NoV = (i + 0.5) / N rightwards; row j: perceptual roughness r = (j + 0.5) / N "
+       "downwards (row 0 at the top); alpha = r^2"},
+      {"kiln:channels",
+       "R: scale = int D V (1 - Fc) NoL dl, G: bias = int D V Fc NoL dl, Fc = (1 - VoH)^5 "
+       "(GGX D, Smith height-correlated V; specular = F0 scale + F90 bias)"},
+      {"kiln:quadrature", concat(kBrdfNodes, " x ", kBrdfNodes,
+                                 " Gauss-Legendre nodes: xi of the GGX CDF over [0, 1], phi over the arc where l is "
+                                 "above the horizon")}};
+  return result;
+}
+
+io::Image sh_image(const std::array<std::array<double, 3>, 9>& c, const IblSettings& s) {
+  io::Image image;
+  image.width = 9;
+  image.height = 1;
+  image.channels = {"R", "G", "B"};
+  for (int k = 0; k < 9; ++k) {
+    const double a = s.convolve ? sh_cosine_lobe(k == 0 ? 0 : k < 4 ? 1 : 2) : 1.0;
+    for (int ch = 0; ch < 3; ++ch) image.pixels.push_back(float(c[k][ch] * a));
+  }
+  return image;
+}
+
+// E(n) / pi from the order-2 coefficients at each texel centre of an n x 6n stack (RGB).
+io::Image sh_irradiance(const std::array<std::array<double, 3>, 9>& c, int n) {
+  io::Image image;
+  image.width = n;
+  image.height = 6 * n;
+  image.channels = {"R", "G", "B"};
+  image.pixels.resize(stack_texels(n) * 3);
+  for (int f = 0; f < 6; ++f)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        const auto d = texel_direction(f, i, j, n);
+        const auto y = sh_basis(d[0], d[1], d[2]);
+        for (int ch = 0; ch < 3; ++ch) {
+          double e = 0;
+          for (int k = 0; k < 9; ++k) e += sh_cosine_lobe(k == 0 ? 0 : k < 4 ? 1 : 2) / kPi * c[k][ch] * y[k];
+          image.pixels[((std::size_t(f) * n + j) * n + i) * 3 + ch] = float(e);
+        }
+      }
+  return image;
+}
+
+TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked, const BakeInputs& in, const Log&) {
+  const IblPlan& plan = std::any_cast<const IblPlan&>(baked.detail);
+  const IblSettings& s = plan.settings;
+  if (s.map == IblMap::Brdf) return run_brdf(ctx, plan);
+  TaskResult result;
+  io::Image faces;
+  {
+    const EnvSource src = read_environment(e, "input", in);
+    require_finite(src.image(), -1, src.what,
+                   "an environment map must be finite (kiln never clamps, and cannot filter NaN or infinity)");
+    EnvmapResult r = run_conversion(ctx, *plan.conversion, src.image());
+    result.gpu_ms += r.gpu_ms;
+    faces = std::move(r.image);
+  }
+  const std::vector<float> fine = rgba_of(faces);
+  faces = {};
+  const std::string& input = e.text("input");
+  if (s.map == IblMap::Sh) {
+    result.image = sh_image(project_sh(fine.data(), s.source_face), s);
+    result.header = {
+        {"kiln:axes",
+         "the order-2 real orthonormal spherical harmonics of the GL world's x, y, z: Y00, Y1-1 (y), "
+         "Y10 (z), Y11 (x), Y2-2 (xy), Y2-1 (yz), Y20 (3z^2 - 1), Y21 (xz), Y22 (x^2 - y^2)"},
+        {"kiln:channels", s.convolve ? "R, G, B: irradiance coefficients A_l c_lm (A = pi, 2pi/3, pi/4), so that "
+                                       "E(n) = sum A_l c_lm Y_lm(n)"
+                                     : "R, G, B: radiance coefficients c_lm = int L(l) Y_lm(l) dl"},
+        {"kiln:source", concat(plan.from.describe(), " from ", input, ", integrated over GL faces of ", s.source_face,
+                               "x", s.source_face, " texels")}};
+    return result;
+  }
+  Header header;
+  if (s.map == IblMap::Irradiance) {
+    io::Image cube;
+    if (s.sh_irradiance) {
+      cube = sh_irradiance(project_sh(fine.data(), s.source_face), s.size);
+    } else {
+      const int nc = std::min(kIrradianceSourceFace, s.source_face);
+      const std::vector<float> moments = irradiance_moments(fine.data(), s.source_face, nc);
+      gpu::Workspace ws(ctx, plan.work);
+      ws.upload(plan.moments, moments.data(), moments.size() * 4);
+      using gpu::Binding;
+      static const gpu::KernelDesc<shader::IblIrradiancePush> desc = {
+          "ibl_irradiance", {Binding::Storage, Binding::Storage}, shader::IBL_GROUP_SIZE};
+      const gpu::Kernel<shader::IblIrradiancePush> kernel(ctx, desc);
+      gpu::CommandRecorder rec(ctx, 1);
+      const shader::IblIrradiancePush push = {s.size, 0, 6 * s.size, int(stack_texels(nc))};
+      const gpu::Buffer* bind[] = {&ws[plan.moments], &ws[plan.irradiance]};
+      rec.dispatch(kernel, bind, push, std::uint32_t(s.size), std::uint32_t(6 * s.size));
+      result.gpu_ms += rec.submit_and_wait();
+      cube = rgb_image(static_cast<const float*>(ws[plan.irradiance].data()), s.size);
+    }
+    header = cube_header(s, plan.from, input,
+                         s.sh_irradiance ? "E(n) / pi from the order-2 spherical harmonics of the environment"
+                                         : "E(n) / pi = (1 / pi) int L(l) (n.l)+ dl, the exact cosine convolution");
+    if (in.sink) write_level(ctx, plan, cube, 0, 0, header, *in.sink);
+    result.image = std::move(cube);
+    result.header = header;
+    return result;
+  }
+  // Specular: the chain from the finest level, level 0 from it, the rest by the kernel.
+  const Chain chain = build_chain(rgb_image(fine.data(), s.source_face), 1);
+  result.image.width = s.size;
+  result.image.height = level_first_row(s, s.mips);
+  result.image.channels = {"R", "G", "B"};
+  result.image.pixels.assign(std::size_t(result.image.width) * result.image.height * 3, 0.0f);
+  gpu::Workspace ws(ctx, plan.work);
+  shader::IblChain params{};
+  for (int l = 0; l < plan.chain_levels; ++l) params.levels[l] = {chain.levels[l].first, chain.levels[l].second, 0, 0};
+  params.count = {plan.chain_levels, 0, 0, 0};
+  ws.upload(plan.chain_params, &params, sizeof params);
+  ws.upload(plan.chain_texels, chain.texels.data(), plan.chain_texel_count * 16);
+  using gpu::Binding;
+  static const gpu::KernelDesc<shader::IblSpecularPush> desc = {
+      "ibl_specular",
+      {Binding::Uniform, Binding::Storage, Binding::Vec4Texels, Binding::Storage},
+      shader::IBL_GROUP_SIZE};
+  const gpu::Kernel<shader::IblSpecularPush> kernel(ctx, desc);
+  gpu::CommandRecorder rec(ctx, std::uint32_t(std::max(1, s.mips - 1)));
+  for (int m = 1; m < s.mips; ++m) {
+    const double r = level_roughness(s, m);
+    const auto samples = specular_samples(r * r, s.samples, s.source_face, plan.chain_levels);
+    ws.upload(plan.samples[m - 1], samples.data(), samples.size() * 4);
+    const int n = level_face(s, m);
+    const shader::IblSpecularPush push = {n, 0, 6 * n, int(samples.size() / 4)};
+    const gpu::Buffer* bind[] = {&ws[plan.chain_params], &ws[plan.samples[m - 1]], &ws[plan.chain_texels],
+                                 &ws[plan.levels[m - 1]]};
+    if (m > 1) rec.barrier();
+    rec.dispatch(kernel, bind, push, std::uint32_t(n), std::uint32_t(6 * n));
+  }
+  if (s.mips > 1) result.gpu_ms += rec.submit_and_wait();
+  int level0 = 0;  // the chain level of the output's face size
+  while (chain.levels[level0].second > s.size) ++level0;
+  for (int m = 0; m < s.mips; ++m) {
+    const int n = level_face(s, m);
+    const float* rgba = m == 0 ? chain.level(level0) : static_cast<const float*>(ws[plan.levels[m - 1]].data());
+    io::Image level = rgb_image(rgba, n);
+    const int row0 = level_first_row(s, m);
+    for (int y = 0; y < 6 * n; ++y)
+      std::copy(level.pixels.begin() + std::ptrdiff_t(y) * n * 3, level.pixels.begin() + std::ptrdiff_t(y + 1) * n * 3,
+                result.image.pixels.begin() + std::ptrdiff_t(row0 + y) * s.size * 3);
+    if (in.sink) {
+      Header h = cube_header(s, plan.from, input,
+                             concat("LD(n) = int L(l) D(h) (n.l)+ dl / int D(h) (n.l)+ dl with v = n (GGX, alpha = "
+                                    "r^2): the split sum's prefiltered radiance"));
+      h.push_back({"kiln:mip", concat(m, " of ", s.mips)});
+      h.push_back({"kiln:roughness", format_double(level_roughness(s, m))});
+      if (m > 0)
+        h.push_back({"kiln:quadrature", concat(s.samples,
+                                               " GGX samples (Hammersley), source level by each sample's "
+                                               "solid angle + ",
+                                               format_double(kLodBias))});
+      write_level(ctx, plan, level, m, std::size_t(m) * parts_per_level(s), h, *in.sink);
+    }
+  }
+  result.header = cube_header(s, plan.from, input,
+                              concat("the prefiltered chain, ", s.mips, " levels stacked: level m's six faces (",
+                                     "max(1, N >> m) wide) below level m - 1's, roughness m / (mips - 1)"));
+  return result;
+}
+
+}  // namespace
+
+Baker ibl_baker() {
+  job::KindSchema schema;
+  schema.kind = "ibl";
+  schema.summary =
+      "image-based lighting by the split sum: GGX-prefiltered specular mips, irradiance, spherical harmonics, the "
+      "BRDF table";
+  schema.output_extensions = {".exr", ".json"};
+  schema.keys = environment_keys();
+  for (auto& k : schema.keys)
+    if (k.name == "input") {
+      k.required = false;
+      k.help += "; every map but brdf reads one";
+    }
+  const std::vector<KeyDef> own = {
+      {.name = "map",
+       .type = ValueType::Enum,
+       .help = "what to bake: specular (a GGX-prefiltered cube mip chain), irradiance (a cube of E/pi), sh (order-2 "
+               "spherical-harmonic coefficients, JSON), brdf (the split-sum table: R scale, G bias; no input)",
+       .default_text = "specular",
+       .choices = ibl_maps().words()},
+      {.name = "size",
+       .type = ValueType::Int,
+       .help = "the cube's face size at level 0 (specular, irradiance) or the BRDF table's N; default: specular 256, "
+               "irradiance 32, brdf 128",
+       .min = 1,
+       .max = 2048,
+       .units = "texels"},
+      {.name = "mips",
+       .type = ValueType::Int,
+       .help = "specular levels: level m has faces of max(1, size >> m) texels and roughness m / (mips - 1); at most "
+               "log2(size) + 1, its default (down to 1x1 faces)",
+       .min = 1,
+       .max = 16},
+      {.name = "layout",
+       .type = ValueType::Enum,
+       .help = "the cubes' layout, as envmap's: faces (six files: {face} in the output path), hcross, vcross, strip, "
+               "openexr; default: faces if the output holds {face}, openexr under convention = openexr, else hcross",
+       .choices = cube_layouts().words()},
+      {.name = "samples",
+       .type = ValueType::Int,
+       .help = "GGX samples per specular texel (a Hammersley set, the same for every texel: no noise, the same "
+               "bytes every run)",
+       .default_text = "1024",
+       .min = 16,
+       .max = shader::IBL_MAX_SAMPLES},
+      {.name = "method",
+       .type = ValueType::Enum,
+       .help = "irradiance: exact (the cosine convolution over the environment) or sh (its order-2 approximation)",
+       .default_text = "exact",
+       .choices = {"exact", "sh"}},
+      {.name = "convolve",
+       .type = ValueType::Bool,
+       .help = "sh: write the irradiance coefficients A_l c_lm (A = pi, 2pi/3, pi/4) instead of the radiance's c_lm",
+       .default_text = "false"},
+  };
+  schema.keys.insert(schema.keys.end(), own.begin(), own.end());
+  schema.validate = [](const job::Entry& e) {
+    const IblMap map = ibl_maps().value(e.text("map"));
+    const std::string& word = e.text("map");
+    auto only = [&](std::string_view key, IblMap m, const char* which) {
+      if (e.has(key) && e.setting(key).origin != "default" && map != m)
+        throw e.key_error(key, concat("applies to map = \"", which, "\" only (this entry's map is \"", word, "\")"));
+    };
+    if (map == IblMap::Brdf && e.has("input"))
+      throw e.key_error("input", "is not read by map = \"brdf\": the BRDF table depends on no environment");
+    if (map != IblMap::Brdf && !e.has("input"))
+      throw e.key_error("map", concat("= \"", word, "\" needs an environment: set input = (a file or an entry)"));
+    only("mips", IblMap::Specular, "specular");
+    only("convolve", IblMap::Sh, "sh");
+    only("samples", IblMap::Specular, "specular");
+    only("method", IblMap::Irradiance, "irradiance");
+    if (map == IblMap::Sh || map == IblMap::Brdf) {
+      if (e.has("layout")) throw e.key_error("layout", concat("lays out cubes, but map = \"", word, "\""));
+      if (e.has("size") && map == IblMap::Sh)
+        throw e.key_error("size", "does not apply to map = \"sh\" (9 coefficients per channel)");
+    }
+    const int size = e.has("size") ? int(e.integer("size")) : default_size(map);
+    if (e.has("mips")) {
+      const int most = floor_log2(size) + 1;
+      if (e.integer("mips") > most)
+        throw e.key_error("mips", concat("is ", e.integer("mips"), ", more than a face of ", size,
+                                         " texels has levels: at most log2(size) + 1 = ", most));
+    }
+    if (!e.has("output")) return;
+    const std::string& output = e.text("output");
+    const bool json = output.size() >= 5 && output.compare(output.size() - 5, 5, ".json") == 0;
+    if (map == IblMap::Sh && !json)
+      throw e.key_error("output", "must end in .json: map = \"sh\" writes its coefficients as JSON");
+    if (map != IblMap::Sh && json)
+      throw e.key_error(
+          "output", concat("ends in .json, which only map = \"sh\" writes; map = \"", word, "\" writes EXR images"));
+    const bool cube = map == IblMap::Specular || map == IblMap::Irradiance;
+    const bool faces = cube && output_cube_layout(e) == CubeLayout::Faces;
+    if (job::holds(output, job::kFacePlaceholder) && !faces)
+      throw e.key_error("output", cube ? concat("holds {face}, which only layout = \"faces\" fills (layout = \"",
+                                                cube_layouts().word(output_cube_layout(e)), "\")")
+                                       : concat("holds {face}, but map = \"", word, "\" writes one image"));
+    if (faces && !job::holds(output, job::kFacePlaceholder))
+      throw e.key_error("output", "needs {face} in its path for layout = \"faces\": one file per face");
+    const int mips = map == IblMap::Specular ? (e.has("mips") ? int(e.integer("mips")) : floor_log2(size) + 1) : 1;
+    if (mips > 1 && !job::holds(output, job::kMipPlaceholder))
+      throw e.key_error("output", concat("needs {mip} in its path: the specular chain has ", mips,
+                                         " levels, one file each (or set mips = 1)"));
+    if (mips == 1 && job::holds(output, job::kMipPlaceholder) && map != IblMap::Specular)
+      throw e.key_error("output", concat("holds {mip}, but map = \"", word, "\" has no levels"));
+  };
+  Baker b;
+  b.schema = schema;
+  b.outputs = [](const job::Entry& e) {
+    const IblSettings s = ibl_settings(e);
+    if (s.map == IblMap::Sh || s.map == IblMap::Brdf) return job::OutputSet{{}};
+    const int levels = s.map == IblMap::Specular ? s.mips : 1;
+    job::OutputSet parts;
+    for (int m = 0; m < levels; ++m)
+      for (std::size_t f = 0; f < parts_per_level(s); ++f) {
+        job::OutputPart part;
+        if (s.map == IblMap::Specular) part.values.push_back({job::kMipPlaceholder, std::to_string(m)});
+        if (s.layout == CubeLayout::Faces) part.values.push_back({job::kFacePlaceholder, job::kFaceNames[f]});
+        parts.push_back(part);
+      }
+    return parts;
+  };
+  b.prepare = prepare_ibl;
+  b.run = run_ibl;
+  b.signed_data = [](const job::Entry&) { return false; };
+  return b;
+}
+
+}  // namespace kiln::bakers
