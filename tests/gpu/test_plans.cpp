@@ -110,3 +110,13 @@ TEST(Plans, PreviewHoldsWhatItsPlanStates) {
   expect_truthful(test_session(), "preview",
                   {{"input", pano}, {"size", "32"}, {"bump", deriv}, {"height", height}, {"bump_method", "both"}});
 }
+
+TEST(Plans, IblHoldsWhatItsPlanStates) {
+  const std::string pano = image_file("ibl_pano", 256, 128, 3, 1.0f).string();
+  auto job = [&](const Flags& flags, const std::string& output) { return kiln::oneshot_job("ibl", flags, output); };
+  expect_truthful(test_session(), job({{"input", pano}, {"size", "16"}}, "unused_{mip}.exr"), "ibl", "ibl specular");
+  expect_truthful(test_session(), job({{"input", pano}, {"map", "irradiance"}, {"size", "8"}}, "unused.exr"), "ibl",
+                  "ibl irradiance");
+  expect_truthful(test_session(), job({{"input", pano}, {"map", "sh"}}, "unused.json"), "ibl", "ibl sh");
+  expect_truthful(test_session(), job({{"map", "brdf"}, {"size", "16"}}, "unused.exr"), "ibl", "ibl brdf");
+}
