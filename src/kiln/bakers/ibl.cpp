@@ -696,7 +696,13 @@ Baker ibl_baker() {
     if (map == IblMap::Brdf && e.has("input"))
       throw e.key_error("input", "is not read by map = \"brdf\": the BRDF table depends on no environment");
     if (map != IblMap::Brdf && !e.has("input"))
-      throw e.key_error("map", concat("= \"", word, "\" needs an environment: set input = (a file or an entry)"));
+      throw e.key_error("map",
+                        "needs an environment: give input (an image file or an entry); only map = \"brdf\" "
+                        "reads none");
+    if (map == IblMap::Brdf)
+      for (const char* key : {"convention", "rotate"})
+        if (e.setting(key).origin != "default")
+          throw e.key_error(key, "does not apply to map = \"brdf\", which reads no environment");
     only("mips", IblMap::Specular, "specular");
     only("convolve", IblMap::Sh, "sh");
     only("samples", IblMap::Specular, "specular");
@@ -710,8 +716,8 @@ Baker ibl_baker() {
     if (e.has("mips")) {
       const int most = floor_log2(size) + 1;
       if (e.integer("mips") > most)
-        throw e.key_error("mips", concat("is ", e.integer("mips"), ", more than a face of ", size,
-                                         " texels has levels: at most log2(size) + 1 = ", most));
+        throw e.key_error("mips", concat("is more than faces of ", size,
+                                         " texels have levels: at most log2(size) + 1 = ", most, " (down to 1x1)"));
     }
     if (!e.has("output")) return;
     const std::string& output = e.text("output");
@@ -726,7 +732,7 @@ Baker ibl_baker() {
     if (job::holds(output, job::kFacePlaceholder) && !faces)
       throw e.key_error("output", cube ? concat("holds {face}, which only layout = \"faces\" fills (layout = \"",
                                                 cube_layouts().word(output_cube_layout(e)), "\")")
-                                       : concat("holds {face}, but map = \"", word, "\" writes one image"));
+                                       : concat("holds {face}, but map = \"", word, "\" writes one file"));
     if (faces && !job::holds(output, job::kFacePlaceholder))
       throw e.key_error("output", "needs {face} in its path for layout = \"faces\": one file per face");
     const int mips = map == IblMap::Specular ? (e.has("mips") ? int(e.integer("mips")) : floor_log2(size) + 1) : 1;
