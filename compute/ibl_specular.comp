@@ -1,8 +1,9 @@
 #version 450
-// One level of the prefiltered specular chain: LD(n) = sum L(l) NoL / sum NoL over a GGX sample
-// set about n (v = n), each sample read from the source chain at the level whose texels cover its
-// solid angle, trilinearly. The set and each sample's level come from the host (ibl.cpp), the same
-// for every texel, so that the result is deterministic and continuous over cube edges.
+// One level of the prefiltered specular chain, v = n: LD(n) = sum_b P_b D(h_b) (n.l_b)+ / W over
+// the bright list, plus sum L(l) NoL / sum NoL over a GGX sample set about n for the rest of the
+// environment, each sample read trilinearly from the source chain at the level whose texels cover
+// its solid angle. The set and each sample's level come from the host (ibl.cpp), the same for
+// every texel, so that the result is deterministic and continuous over cube edges.
 #extension GL_GOOGLE_include_directive : require
 #include "ibl_shared.h"
 #include "envmap.glsl"
@@ -12,31 +13,25 @@ layout(local_size_x = IBL_GROUP_SIZE, local_size_y = 1, local_size_z = 1) in;
 
 layout(std140, binding = 0) uniform ChainBlock { IblChain chain; };
 layout(std430, binding = 1) readonly buffer Samples { vec4 samples[]; };  // (h in n's frame, level)
-layout(binding = 2) uniform samplerBuffer source;                          // the chain's texels
-layout(std430, binding = 3) writeonly buffer Result { vec4 result[]; };
+layout(binding = 2) uniform samplerBuffer source;                          // the chain, faces bordered
+layout(std430, binding = 3) readonly buffer Bright { vec4 bright[]; };   // (direction, 0), (power, 0)
+layout(std430, binding = 4) writeonly buffer Result { vec4 result[]; };
 
 layout(push_constant) uniform Push { IblSpecularPush pc; };
 
-int g_first, g_face;  // the chain level env_texel reads
+vec4 env_texel(ivec2 pixel) { return vec4(0.0); }  // envmap.glsl's samplers are not used here
 
-vec4 env_texel(ivec2 pixel) { return texelFetch(source, g_first + pixel.y * g_face + pixel.x); }
-
-// Bilinear at (s, t) of `face` on chain level `level`, continuous over the cube's edges.
+// Bilinear at (s, t) of `face` on chain level `level`. Each face is stored with a border of one
+// texel from its neighbours ((N + 2)^2 texels), so the four taps never leave it.
 vec4 level_sample(int level, int face, vec2 st) {
-  g_first = chain.levels[level].x;
-  g_face = chain.levels[level].y;
-  int n = g_face;
-  vec2 f = st * float(n) - 0.5;
+  int n = chain.levels[level].y, w = n + 2;
+  vec2 f = st * float(n) + 0.5;  // in the bordered square: texel centres at i + 1.5 - 1
   vec2 f0 = floor(f), t = f - f0;
-  ivec2 i = ivec2(f0);
-  vec4 v[4];
-  for (int k = 0; k < 4; ++k) {
-    int fk = face;
-    ivec2 ik = i + ivec2(k & 1, k >> 1);
-    cube_wrap(fk, ik, n);
-    v[k] = env_texel(ivec2(ik.x, fk * n + ik.y));
-  }
-  return mix(mix(v[0], v[1], t.x), mix(v[2], v[3], t.x), t.y);
+  ivec2 i = clamp(ivec2(f0), ivec2(0), ivec2(n));
+  int base = chain.levels[level].x + (face * w + i.y) * w + i.x;
+  vec4 a = texelFetch(source, base), b = texelFetch(source, base + 1);
+  vec4 c = texelFetch(source, base + w), d = texelFetch(source, base + w + 1);
+  return mix(mix(a, b, t.x), mix(c, d, t.x), t.y);
 }
 
 void main() {
@@ -64,5 +59,15 @@ void main() {
     sum += nol * value;
     weight += nol;
   }
-  result[(p.y - pc.row0) * n + p.x] = vec4(weight > 0.0 ? sum / weight : vec3(0.0), 1.0);
+  vec3 peak = vec3(0.0);
+  for (int b = 0; b < pc.bright; ++b) {
+    vec3 l = bright[2 * b].xyz;
+    float nol = dot(normal, l);
+    if (nol <= 0.0) continue;
+    float noh2 = 0.5 * (1.0 + nol);  // (n.h)^2 with h = normalize(n + l)
+    float q = noh2 * (pc.a2 - 1.0) + 1.0;
+    peak += bright[2 * b + 1].rgb * (pc.a2 / (IBL_PI * q * q) * nol);
+  }
+  vec3 smooth_part = weight > 0.0 ? sum / weight : vec3(0.0);
+  result[(p.y - pc.row0) * n + p.x] = vec4(smooth_part + peak * pc.inv_norm, 1.0);
 }

@@ -279,9 +279,8 @@ TEST(Ibl, BrdfTableAgreesWithADoublePrecisionQuadratureAtTexelCentres) {
 }
 
 // The brute-force reference sums a 128^2-face cube of the analytic function (the sun spans about
-// 8 of its texels). Measured at the default 1024 samples: relative RMS 7.7e-3 to 1.3e-2 per level,
-// max 4.2e-2 (the sun reaches the tails of the lobes through few samples); at 4096 samples
-// 1.7e-3 to 2.5e-3 (4.8e-3 at r = 1). The goal (2e-3 RMS, 1e-2 max for r >= 0.25) needs the latter.
+// 8 of its texels). Measured at the default 512 samples, r = 1/3 .. 1: relative RMS 6.5e-4 to
+// 1.5e-3, max 2.7e-3 to 4.6e-3; the bound is 2e-3 RMS and 1e-2 max for r >= 0.25.
 struct LevelErrors {
   double rms = 0, worst = 0;
 };
@@ -312,17 +311,13 @@ std::vector<LevelErrors> specular_errors(const kiln::io::Image& spec, int size, 
 TEST(Ibl, SpecularLevelsAgreeWithABruteForceIntegralAndConvergeWithSamples) {
   const fs::path in = latlong_file("sunny", 2048, sunny);
   const int size = 64;  // 7 levels: r = 0, 1/6, ..., 1
-  const auto coarse = specular_errors(ibl(&in, {{"size", concat(size)}}, "unused_{mip}.exr"), size, 7);
-  const auto fine =
-      specular_errors(ibl(&in, {{"size", concat(size)}, {"samples", "4096"}}, "unused_{mip}.exr"), size, 7);
-  for (std::size_t k = 0; k < coarse.size(); ++k) {
-    EXPECT_LT(coarse[k].rms, 1.6e-2) << "level " << k + 2;  // twice the measured
-    EXPECT_LT(coarse[k].worst, 8e-2) << "level " << k + 2;
-    // r = 1 (1x1 faces) reads the chain's last levels, six texels wide: 4.8e-3 measured there.
-    const bool last = k + 1 == coarse.size();
-    EXPECT_LT(fine[k].rms, last ? 6e-3 : 3e-3) << "level " << k + 2;
-    EXPECT_LT(fine[k].worst, 2e-2) << "level " << k + 2;
-    EXPECT_LT(fine[k].rms, (last ? 0.6 : 0.5) * coarse[k].rms) << "level " << k + 2;  // 4x the samples: 2x better
+  const auto coarse =
+      specular_errors(ibl(&in, {{"size", concat(size)}, {"samples", "128"}}, "unused_{mip}.exr"), size, 7);
+  const auto fine = specular_errors(ibl(&in, {{"size", concat(size)}}, "unused_{mip}.exr"), size, 7);
+  for (std::size_t k = 0; k < fine.size(); ++k) {
+    EXPECT_LT(fine[k].rms, 2e-3) << "level " << k + 2;
+    EXPECT_LT(fine[k].worst, 1e-2) << "level " << k + 2;
+    EXPECT_LT(fine[k].rms, 0.5 * coarse[k].rms) << "level " << k + 2;  // 4x the samples: at least 2x better
   }
 }
 

@@ -19,11 +19,19 @@ using job::ValueType;
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-// Added to each specular sample's source level: the chain's box filter is narrower than the
-// sample's footprint (Krivanek and Colbert 2007 add 1; kiln bench ibl measures 0 to 1).
-constexpr double kLodBias = 1.0;
+// Added to each specular sample's source level. Krivanek and Colbert add 1; with the bright texels
+// taken out (below) the rest is smooth and 0 is 4x more accurate (docs/BENCHMARKS.md).
+constexpr double kLodBias = 0.0;
+// The coarsest chain level a specular sample reads has faces of 16 texels: coarser box levels
+// blur the broad lobes more than their footprints ask (the error at r = 1 fell 4x).
+constexpr int kCoarsestSampledFace = 16;
+// A texel is bright where its largest channel exceeds this many times the environment's mean
+// (solid-angle weighted); its excess is summed exactly instead of sampled.
+constexpr double kBrightFactor = 4.0;
+constexpr int kBrightFace = 256;           // bright texels are gathered on faces of at most this size
 constexpr int kIrradianceSourceFace = 32;  // the exact convolution's source: 6 x 32^2 texels
-constexpr int kMaxSourceFace = 1024;       // the finest level read from the input
+constexpr int kMaxSourceFace = 1024;       // the finest level read from the input for a specular chain
+constexpr int kMaxQuadratureFace = 512;    // ... for irradiance and SH: 1.5 M texels integrated in double
 
 }  // namespace
 
@@ -89,6 +97,8 @@ std::array<double, 3> texel_direction(int f, int i, int j, int n) {
   return {d[0] / len, d[1] / len, d[2] / len};
 }
 
+std::size_t stack_texels(int n) { return std::size_t(6) * n * n; }
+
 int floor_log2(long long v) {
   int k = 0;
   while ((2LL << k) <= v) ++k;
@@ -125,7 +135,7 @@ int level_face(const IblSettings& s, int m) { return std::max(1, s.size >> m); }
 double level_roughness(const IblSettings& s, int m) { return s.mips > 1 ? double(m) / (s.mips - 1) : 0.0; }
 
 // The finest source level: for a specular chain, the output's face times a power of two, about as
-// fine as the input (at least the output); otherwise twice the input's resolution, from 32 to 1024.
+// fine as the input (at least the output); otherwise twice the input's resolution, from 32 to 512.
 int source_face(const IblSettings& s, const EnvLayout& from) {
   double texels = double(from.width) * from.height;
   if (from.mapping == EnvMapping::Cube || from.mapping == EnvMapping::CubeOpenExr)
@@ -141,7 +151,7 @@ int source_face(const IblSettings& s, const EnvLayout& from) {
   // Quadratures over the sphere: twice as fine as the input, so that the rule's own error stays
   // below the input's interpolation error.
   int n = 32;
-  while (n < std::min<double>(2 * input_face, kMaxSourceFace)) n *= 2;
+  while (n < std::min<double>(2 * input_face, kMaxQuadratureFace)) n *= 2;
   return n;
 }
 
@@ -188,6 +198,47 @@ Chain build_chain(const io::Image& faces, int coarsest) {
   return chain;
 }
 
+// The face a direction hits and its (s, t) in [0, 1]^2 (envmap.glsl's cube_face, in double).
+int cube_face_of(const std::array<double, 3>& d, double& s, double& t) {
+  const double ax = std::abs(d[0]), ay = std::abs(d[1]), az = std::abs(d[2]);
+  int face;
+  double sc, tc, ma;
+  if (ax >= ay && ax >= az) {
+    face = d[0] > 0 ? 0 : 1, ma = ax, sc = d[0] > 0 ? -d[2] : d[2], tc = -d[1];
+  } else if (ay >= az) {
+    face = d[1] > 0 ? 2 : 3, ma = ay, sc = d[0], tc = d[1] > 0 ? d[2] : -d[2];
+  } else {
+    face = d[2] > 0 ? 4 : 5, ma = az, sc = d[2] > 0 ? d[0] : -d[0], tc = -d[1];
+  }
+  s = (sc / ma + 1) / 2, t = (tc / ma + 1) / 2;
+  return face;
+}
+
+// The chain as the specular kernel reads it: each face of each level with a border of one texel,
+// (N + 2)^2 texels, the border holding the texel its centre's direction hits on the neighbouring
+// face, so that a bilinear read never leaves the face's square (no branches in the kernel).
+std::vector<float> bordered(const Chain& chain, std::vector<std::pair<int, int>>& levels) {
+  std::vector<float> out;
+  levels.clear();
+  for (const auto& [first, n] : chain.levels) {
+    levels.push_back({int(out.size() / 4), n});
+    const float* src = chain.texels.data() + std::size_t(first) * 4;
+    for (int f = 0; f < 6; ++f)
+      for (int y = -1; y <= n; ++y)
+        for (int x = -1; x <= n; ++x) {
+          int g = f, i = x, j = y;
+          if (x < 0 || y < 0 || x >= n || y >= n) {
+            double s = 0, t = 0;
+            g = cube_face_of(face_direction(f, (2.0 * x + 1) / n - 1, (2.0 * y + 1) / n - 1), s, t);
+            i = std::clamp(int(std::floor(s * n)), 0, n - 1), j = std::clamp(int(std::floor(t * n)), 0, n - 1);
+          }
+          const float* v = src + ((std::size_t(g) * n + j) * n + i) * 4;
+          out.insert(out.end(), v, v + 4);
+        }
+  }
+  return out;
+}
+
 // A stack of six faces (N x 6N, RGBA) as an RGB image.
 io::Image rgb_image(const float* rgba, int n) {
   io::Image image;
@@ -203,8 +254,17 @@ io::Image rgb_image(const float* rgba, int n) {
 // ---- Quadratures on the host, in double.
 
 // c_i = sum over texels of L Y_i(d) dOmega: the order-2 coefficients of a stack of faces.
+// The exact solid angle of each texel (i, j) of an n x n face, the same on every face.
+std::vector<double> face_solid_angles(int n) {
+  std::vector<double> omega(std::size_t(n) * n);
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) omega[std::size_t(j) * n + i] = cube_texel_solid_angle(i, j, n);
+  return omega;
+}
+
 std::array<std::array<double, 3>, 9> project_sh(const float* rgba, int n) {
   const int rows = 6 * n;
+  const std::vector<double> omega = face_solid_angles(n);
   std::vector<std::array<std::array<double, 3>, 9>> per_row(rows);
   parallel_for(std::size_t(rows), [&](std::size_t begin, std::size_t end) {
     for (std::size_t row = begin; row < end; ++row) {
@@ -214,7 +274,7 @@ std::array<std::array<double, 3>, 9> project_sh(const float* rgba, int n) {
       for (int i = 0; i < n; ++i) {
         const auto d = texel_direction(f, i, j, n);
         const auto y = sh_basis(d[0], d[1], d[2]);
-        const double w = cube_texel_solid_angle(i, j, n);
+        const double w = omega[std::size_t(j) * n + i];
         const float* l = rgba + (row * n + i) * 4;
         for (int k = 0; k < 9; ++k)
           for (int c = 0; c < 3; ++c) acc[k][c] += y[k] * w * l[c];
@@ -232,6 +292,7 @@ std::array<std::array<double, 3>, 9> project_sh(const float* rgba, int n) {
 // texels of a finer stack (n_fine a multiple of n_coarse): 3 vec4 per coarse texel.
 std::vector<float> irradiance_moments(const float* rgba, int n_fine, int n_coarse) {
   const int r = n_fine / n_coarse;
+  const std::vector<double> omega = face_solid_angles(n_fine);
   std::vector<float> out(std::size_t(6) * n_coarse * n_coarse * 12, 0.0f);
   parallel_for(std::size_t(6) * n_coarse, [&](std::size_t begin, std::size_t end) {
     for (std::size_t row = begin; row < end; ++row) {
@@ -241,7 +302,7 @@ std::vector<float> irradiance_moments(const float* rgba, int n_fine, int n_coars
         for (int j = jc * r; j < (jc + 1) * r; ++j)
           for (int i = ic * r; i < (ic + 1) * r; ++i) {
             const auto d = texel_direction(f, i, j, n_fine);
-            const double w = cube_texel_solid_angle(i, j, n_fine) / kPi;
+            const double w = omega[std::size_t(j) * n_fine + i] / kPi;
             const float* l = rgba + ((std::size_t(f) * n_fine + j) * n_fine + i) * 4;
             for (int c = 0; c < 3; ++c)
               for (int a = 0; a < 3; ++a) m[c][a] += l[c] * w * d[a];
@@ -260,6 +321,8 @@ std::vector<float> irradiance_moments(const float* rgba, int n_fine, int n_coars
 // sample's solid angle 1 / (count pdf), pdf(l) = D / 4 when v = n.
 std::vector<float> specular_samples(double alpha, int count, int source_face, int source_levels) {
   std::vector<float> out;
+  int top_level = 0;  // the coarsest level read
+  while (top_level + 1 < source_levels && (source_face >> (top_level + 1)) >= kCoarsestSampledFace) ++top_level;
   const double a2 = alpha * alpha;
   const double texel = 4 * kPi / (6.0 * source_face * source_face);
   for (int k = 0; k < count; ++k) {
@@ -276,9 +339,70 @@ std::vector<float> specular_samples(double alpha, int count, int source_face, in
     const double d = a2 / (kPi * q * q);
     const double lod = 0.5 * std::log2(4 / (count * d) / texel) + kLodBias;
     out.insert(out.end(), {float(sin_h * std::cos(phi)), float(sin_h * std::sin(phi)), float(cos_h),
-                           float(std::clamp(lod, 0.0, double(source_levels - 1)))});
+                           float(std::clamp(lod, 0.0, double(top_level)))});
   }
   return out;
+}
+
+// W = int D(h) (n.l)+ dl at v = n: with xi GGX's CDF, int D (n.h) dh = 1 and dl = 4 (n.h) dh, so
+// W = int_0^1 4 (2 c^2 - 1)+ dxi, c^2 = 1 / (1 + alpha^2 xi / (1 - xi)), which is smooth up to
+// where 2 c^2 = 1, at xi = 1 / (1 + alpha^2).
+double specular_norm(double alpha) {
+  const double a2 = alpha * alpha, top = 1 / (1 + a2);
+  double w = 0;
+  for (const auto& [x, weight] : gauss_legendre_unit(64)) {
+    const double xi = x * top, c2 = 1 / (1 + a2 * xi / (1 - xi));
+    w += weight * top * 4 * (2 * c2 - 1);
+  }
+  return w;
+}
+
+// The bright part of the environment, split off in place: each texel's excess over a threshold
+// (its colour scaled so that its largest channel falls to the threshold) is removed from `rgba`
+// and gathered, texel power and power-weighted direction, on faces of at most kBrightFace; the
+// list holds (direction, 0), (power r, g, b, 0) per gathered texel with any. The threshold starts
+// at kBrightFactor times the mean and doubles until the list fits IBL_MAX_BRIGHT.
+std::vector<float> split_bright(std::vector<float>& rgba, int n) {
+  const int g = std::min(n, kBrightFace), r = n / g;
+  double mean = 0;
+  const std::vector<double> omega = face_solid_angles(n);
+  for (std::size_t t = 0; t < stack_texels(n); ++t) {
+    const float* l = rgba.data() + t * 4;
+    mean += std::max({l[0], l[1], l[2]}) * omega[t % (std::size_t(n) * n)];
+  }
+  mean /= 4 * kPi;
+  for (double threshold = kBrightFactor * std::max(mean, 1e-30);; threshold *= 2) {
+    std::vector<float> list;
+    std::vector<std::size_t> cells;  // the gathered texels with any excess, in order
+    for (int f = 0; f < 6; ++f)
+      for (int jc = 0; jc < g; ++jc)
+        for (int ic = 0; ic < g; ++ic) {
+          double power[3] = {}, weight = 0, dir[3] = {};
+          for (int j = jc * r; j < (jc + 1) * r; ++j)
+            for (int i = ic * r; i < (ic + 1) * r; ++i) {
+              const float* l = rgba.data() + ((std::size_t(f) * n + j) * n + i) * 4;
+              const double m = std::max({l[0], l[1], l[2]});
+              if (m <= threshold) continue;
+              const double w = omega[std::size_t(j) * n + i], keep = threshold / m;
+              const auto d = texel_direction(f, i, j, n);
+              for (int c = 0; c < 3; ++c) power[c] += l[c] * (1 - keep) * w;
+              for (int a = 0; a < 3; ++a) dir[a] += (m - threshold) * w * d[a];
+              weight += (m - threshold) * w;
+            }
+          if (weight <= 0) continue;
+          const double len = std::sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
+          list.insert(list.end(), {float(dir[0] / len), float(dir[1] / len), float(dir[2] / len), 0.0f, float(power[0]),
+                                   float(power[1]), float(power[2]), 0.0f});
+        }
+    if (list.size() / 8 > std::size_t(shader::IBL_MAX_BRIGHT)) continue;
+    for (std::size_t t = 0; t < stack_texels(n); ++t) {
+      float* l = rgba.data() + t * 4;
+      const double m = std::max({l[0], l[1], l[2]});
+      if (m > threshold)
+        for (int c = 0; c < 3; ++c) l[c] = float(l[c] * (threshold / m));
+    }
+    return list;
+  }
 }
 
 // ---- The plan.
@@ -288,14 +412,12 @@ struct IblPlan {
   EnvLayout from;
   std::optional<ConversionPlan> conversion;  // the input to GL faces at settings.source_face
   gpu::BufferList work;                      // the second phase: the kernels
-  gpu::BufferList::Id chain_params = 0, chain_texels = 0, moments = 0, irradiance = 0, nodes = 0;
+  gpu::BufferList::Id chain_params = 0, chain_texels = 0, bright = 0, moments = 0, irradiance = 0, nodes = 0;
   std::vector<gpu::BufferList::Id> samples, levels;  // specular levels 1.. (0 is the source's)
   std::vector<ConversionPlan> openexr;               // per level: GL faces -> OpenEXR's cube
   int chain_levels = 0;
   std::size_t chain_texel_count = 0;
 };
-
-std::size_t stack_texels(int n) { return std::size_t(6) * n * n; }
 
 // The rows of level m in the specular result, which stacks the levels' face stacks, each level in
 // the first max(1, size >> m) columns.
@@ -343,9 +465,11 @@ BakePlan prepare_ibl(const job::Entry& e, const PlanInputs& in) {
     int levels = 1;
     while ((s.source_face >> (levels - 1)) > 1) ++levels;
     plan.chain_levels = std::min(levels, shader::IBL_MAX_LEVELS);
-    for (int l = 0; l < plan.chain_levels; ++l) plan.chain_texel_count += stack_texels(std::max(1, s.source_face >> l));
+    for (int l = 0; l < plan.chain_levels; ++l)
+      plan.chain_texel_count += stack_texels(std::max(1, s.source_face >> l) + 2);
     plan.chain_params = plan.work.add("source chain levels", sizeof(shader::IblChain), gpu::Memory::Upload);
     plan.chain_texels = plan.work.add("source chain", plan.chain_texel_count * 16, gpu::Memory::Upload);
+    plan.bright = plan.work.add("bright texels", std::uint64_t(shader::IBL_MAX_BRIGHT) * 32, gpu::Memory::Upload);
     for (int m = 1; m < s.mips; ++m) {
       plan.samples.push_back(
           plan.work.add(concat("GGX samples, level ", m), std::uint64_t(s.samples) * 16, gpu::Memory::Upload));
@@ -568,21 +692,26 @@ TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked
     return result;
   }
   // Specular: the chain from the finest level, level 0 from it, the rest by the kernel.
-  const Chain chain = build_chain(rgb_image(fine.data(), s.source_face), 1);
+  std::vector<float> rest = fine;
+  const std::vector<float> bright = s.mips > 1 ? split_bright(rest, s.source_face) : std::vector<float>{};
+  std::vector<std::pair<int, int>> chain_levels;
+  const std::vector<float> chain = bordered(build_chain(rgb_image(rest.data(), s.source_face), 1), chain_levels);
+  const Chain whole = build_chain(rgb_image(fine.data(), s.source_face), 1);  // level 0
   result.image.width = s.size;
   result.image.height = level_first_row(s, s.mips);
   result.image.channels = {"R", "G", "B"};
   result.image.pixels.assign(std::size_t(result.image.width) * result.image.height * 3, 0.0f);
   gpu::Workspace ws(ctx, plan.work);
   shader::IblChain params{};
-  for (int l = 0; l < plan.chain_levels; ++l) params.levels[l] = {chain.levels[l].first, chain.levels[l].second, 0, 0};
+  for (int l = 0; l < plan.chain_levels; ++l) params.levels[l] = {chain_levels[l].first, chain_levels[l].second, 0, 0};
   params.count = {plan.chain_levels, 0, 0, 0};
   ws.upload(plan.chain_params, &params, sizeof params);
-  ws.upload(plan.chain_texels, chain.texels.data(), plan.chain_texel_count * 16);
+  ws.upload(plan.chain_texels, chain.data(), plan.chain_texel_count * 16);
+  if (!bright.empty()) ws.upload(plan.bright, bright.data(), bright.size() * 4);
   using gpu::Binding;
   static const gpu::KernelDesc<shader::IblSpecularPush> desc = {
       "ibl_specular",
-      {Binding::Uniform, Binding::Storage, Binding::Vec4Texels, Binding::Storage},
+      {Binding::Uniform, Binding::Storage, Binding::Vec4Texels, Binding::Storage, Binding::Storage},
       shader::IBL_GROUP_SIZE};
   const gpu::Kernel<shader::IblSpecularPush> kernel(ctx, desc);
   gpu::CommandRecorder rec(ctx, std::uint32_t(std::max(1, s.mips - 1)));
@@ -591,18 +720,25 @@ TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked
     const auto samples = specular_samples(r * r, s.samples, s.source_face, plan.chain_levels);
     ws.upload(plan.samples[m - 1], samples.data(), samples.size() * 4);
     const int n = level_face(s, m);
-    const shader::IblSpecularPush push = {n, 0, 6 * n, int(samples.size() / 4)};
+    const shader::IblSpecularPush push = {n,
+                                          0,
+                                          6 * n,
+                                          int(samples.size() / 4),
+                                          int(bright.size() / 8),
+                                          float(r * r * r * r),
+                                          float(1 / specular_norm(r * r)),
+                                          0};
     const gpu::Buffer* bind[] = {&ws[plan.chain_params], &ws[plan.samples[m - 1]], &ws[plan.chain_texels],
-                                 &ws[plan.levels[m - 1]]};
+                                 &ws[plan.bright], &ws[plan.levels[m - 1]]};
     if (m > 1) rec.barrier();
     rec.dispatch(kernel, bind, push, std::uint32_t(n), std::uint32_t(6 * n));
   }
   if (s.mips > 1) result.gpu_ms += rec.submit_and_wait();
   int level0 = 0;  // the chain level of the output's face size
-  while (chain.levels[level0].second > s.size) ++level0;
+  while (whole.levels[level0].second > s.size) ++level0;
   for (int m = 0; m < s.mips; ++m) {
     const int n = level_face(s, m);
-    const float* rgba = m == 0 ? chain.level(level0) : static_cast<const float*>(ws[plan.levels[m - 1]].data());
+    const float* rgba = m == 0 ? whole.level(level0) : static_cast<const float*>(ws[plan.levels[m - 1]].data());
     io::Image level = rgb_image(rgba, n);
     const int row0 = level_first_row(s, m);
     for (int y = 0; y < 6 * n; ++y)
@@ -672,7 +808,7 @@ Baker ibl_baker() {
        .type = ValueType::Int,
        .help = "GGX samples per specular texel (a Hammersley set, the same for every texel: no noise, the same "
                "bytes every run)",
-       .default_text = "1024",
+       .default_text = "512",
        .min = 16,
        .max = shader::IBL_MAX_SAMPLES},
       {.name = "method",
