@@ -964,6 +964,29 @@ TEST(Cli, PeakMemoryStaysWithinTheBudget) {
   EXPECT_LE(used_mib, 64 + 96);
 }
 
+// A multi-file entry (mip levels here) whose fourth file cannot be written is refused before any
+// is: no levels are left behind, by bake, check and -n alike.
+TEST(Cli, AMultiFileEntryWithAnUnwritableFileWritesNone) {
+  fs::path d = scratch("multi_file");
+  kiln::io::write_exr(d / "pano.exr", filled(64, 32, 3, 1.0f), {});
+  fs::create_directories(d / "s_3.exr");
+  const std::vector<std::string> before = listing(d);
+  Outcome r = run_kiln({"ibl", "pano.exr", "--size", "16", "-o", "s_{mip}.exr"}, d);
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_CONTAINS(r.err, "s_3.exr: it is a folder");
+  EXPECT_EQ(listing(d), before);
+  write(d / "job.toml", "[bake.s]\nkind = \"ibl\"\ninput = \"pano.exr\"\nsize = 16\noutput = \"s_{mip}.exr\"\n");
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"check", "job.toml"}, std::vector<std::string>{"bake", "job.toml", "-n"},
+        std::vector<std::string>{"bake", "job.toml"}}) {
+    r = run_kiln(args, d);
+    EXPECT_EQ(r.code, 2) << args[0] << ": " << r.err;
+    EXPECT_CONTAINS(r.err, "job.toml:1:1: error: bake.s: cannot write");
+  }
+  fs::remove(d / "job.toml");
+  EXPECT_EQ(listing(d), before);
+}
+
 // OpenImageIO costs some 250 shared libraries at start-up: kiln loads its module (kiln-oiio.so)
 // only to read or write a format other than EXR. The dynamic linker's own log says what was loaded.
 TEST(Cli, OnlyNonExrFilesLoadOpenImageIO) {

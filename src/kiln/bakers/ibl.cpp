@@ -843,6 +843,12 @@ Baker ibl_baker() {
     only("convolve", IblMap::Sh, "sh");
     only("samples", IblMap::Specular, "specular");
     only("method", IblMap::Irradiance, "irradiance");
+    if (map == IblMap::Sh)
+      for (const char* key : {"format", "compression"}) {
+        const std::string& origin = e.setting(key).origin;
+        if (origin != "default" && origin != "[job]")  // a job-wide default applies to the job's EXRs
+          throw e.key_error(key, "does not apply to map = \"sh\", which writes JSON");
+      }
     if (map == IblMap::Sh || map == IblMap::Brdf) {
       if (e.has("layout")) throw e.key_error("layout", concat("lays out cubes, but map = \"", word, "\""));
       if (e.has("size") && map == IblMap::Sh)

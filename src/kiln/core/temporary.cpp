@@ -180,6 +180,21 @@ void prepare_output_folder(const fs::path& destination) {
   sweep_temporaries(dir);
 }
 
+void require_writable_path(const fs::path& destination) {
+  std::error_code ec;
+  if (fs::is_directory(destination, ec))
+    throw Error(ExitCode::IoError, concat("cannot write ", destination.string(), ": it is a folder"));
+  for (fs::path dir = destination.parent_path(); !dir.empty(); dir = dir.parent_path()) {
+    if (fs::exists(dir, ec)) {
+      if (!fs::is_directory(dir, ec))
+        throw Error(ExitCode::IoError,
+                    concat("cannot write ", destination.string(), ": ", dir.string(), " is a file, not a folder"));
+      break;
+    }
+    if (dir == dir.parent_path()) break;
+  }
+}
+
 void write_text_file(const fs::path& path, std::string_view text, std::string_view what) {
   TemporaryFile tmp(path);
   {

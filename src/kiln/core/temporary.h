@@ -41,6 +41,10 @@ int sweep_temporaries(const std::filesystem::path& folder);
 // the temporaries dead kilns left there and beside it.
 void prepare_output_folder(const std::filesystem::path& destination);
 
+// Refuses (exit 2), before anything is written, a destination that cannot become a file: a folder
+// of that name, or a file where one of its folders should be. Writes nothing.
+void require_writable_path(const std::filesystem::path& destination);
+
 // Writes `text` to `path` through a temporary; `what` names the file in the error (exit 2).
 void write_text_file(const std::filesystem::path& path, std::string_view text, std::string_view what);
 

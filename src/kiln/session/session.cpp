@@ -113,8 +113,11 @@ Session::Prepared Session::prepare(const job::Job& job, const std::vector<std::s
       if (auto plan = p.plans.find(name); plan != p.plans.end()) in.results[name] = plan->second.result;
     try {
       bakers::BakePlan plan = bakers::find_baker(entry.kind)->prepare(entry, in);
-      for (const auto& path : job::entry_files(job, entry, bakers::output_parts(entry)).exports)
-        io::require_writer_for(path);
+      // Every file the entry writes can be: a multi-file entry (mip levels, faces) that failed
+      // on its third file would leave the first two behind.
+      const job::EntryFiles files = job::entry_files(job, entry, bakers::output_parts(entry));
+      for (const auto& path : files.exports) io::require_writer_for(path);
+      for (const auto& path : files.all()) require_writable_path(path);
       gpu::require_budget(plan.device_bytes(), 0, budget,
                           job.file.empty() ? concat("kiln ", entry.kind) : concat("bake.", entry.name));
       p.plans.emplace(entry.name, std::move(plan));
