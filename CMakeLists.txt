@@ -106,6 +106,7 @@ add_library(kiln_bench STATIC
   src/kiln/bench/noise_bench.cpp
   src/kiln/bench/bump_bench.cpp
   src/kiln/bench/envmap_bench.cpp
+  src/kiln/bench/ibl_bench.cpp
   src/kiln/bench/rd_bench.cpp
   src/kiln/bench/preview_bench.cpp
   src/kiln/bench/native_peers.cpp

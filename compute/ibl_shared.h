@@ -37,12 +37,16 @@ const int IBL_MAX_SAMPLES = 8192;
 const int IBL_MAX_BRIGHT = 4096;  // bright texels summed exactly, at most
 
 // Irradiance E(n) / pi by the exact cosine convolution over the texels of a coarse source: each
-// source texel carries its first moments m_c = int L_c(l) l dl (one vec4 per channel c).
+// source texel carries its first moments m_c = int L_c(l) l dl / pi (one vec4 per channel); the
+// environment's bright texels (a sun) come apart, each as a point with its power (ibl_specular's
+// bright list), so that no bright texel straddles a horizon coarsely.
 struct IblIrradiancePush {
   int face;  // output face size, texels
   int row0;
   int rows;
   int sources;  // source texels
+  int bright;   // entries of the bright list, each (direction, 0), (power r, g, b, 0)
+  int pad0, pad1, pad2;
 };
 
 // The split-sum BRDF table: a product Gauss-Legendre rule over the GGX sample space (xi, phi).
@@ -62,7 +66,7 @@ KILN_SHADER_END
 #ifdef __cplusplus
 static_assert(sizeof(kiln::shader::IblChain) == 16 * (kiln::shader::IBL_MAX_LEVELS + 1));
 static_assert(sizeof(kiln::shader::IblSpecularPush) == 32);
-static_assert(sizeof(kiln::shader::IblIrradiancePush) == 16);
+static_assert(sizeof(kiln::shader::IblIrradiancePush) == 32);
 static_assert(sizeof(kiln::shader::IblBrdfPush) == 16);
 static_assert(sizeof(kiln::shader::IblBrdfNodes) == 16 * kiln::shader::IBL_MAX_XI_NODES / 2);
 #endif

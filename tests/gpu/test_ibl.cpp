@@ -217,6 +217,39 @@ TEST(Ibl, ALinearEnvironmentHasIrradianceAPlusTwoThirdsBDotN) {
   }
 }
 
+// With a sun, against the cosine convolution summed in double over a 128^2-face cube: the sun's
+// texels are taken out and summed as points, so none straddles a horizon coarsely (before they
+// were, the error was 5e-3 here). Measured 4.7e-4; the bound is 1e-3.
+TEST(Ibl, IrradianceWithASunAgreesWithABruteForceConvolution) {
+  const fs::path in = latlong_file("sunny", 2048, sunny);
+  const kiln::io::Image irr = ibl(&in, {{"map", "irradiance"}, {"size", "8"}});
+  const int faces = 128;
+  std::vector<Vec3> dir, value;
+  std::vector<double> omega;
+  for (int f = 0; f < 6; ++f)
+    for (int j = 0; j < faces; ++j)
+      for (int i = 0; i < faces; ++i) {
+        dir.push_back(texel_dir(f, i, j, faces));
+        value.push_back(sunny(dir.back()));
+        omega.push_back(kiln::bakers::cube_texel_solid_angle(i, j, faces));
+      }
+  double worst = 0;
+  for (int f = 0; f < 6; ++f)
+    for (int j = 0; j < 8; ++j)
+      for (int i = 0; i < 8; ++i) {
+        const Vec3 n = texel_dir(f, i, j, 8);
+        Vec3 want{};
+        for (std::size_t t = 0; t < dir.size(); ++t) {
+          const double nol = dot(n, dir[t]);
+          if (nol > 0)
+            for (int c = 0; c < 3; ++c) want[c] += value[t][c] * nol * omega[t] / kPi;
+        }
+        worst = std::max(worst, max_relative(texel(irr, i, f * 8 + j), want));
+      }
+  std::printf("irradiance with a sun: max relative error %.3g\n", worst);
+  EXPECT_LT(worst, 1e-3);
+}
+
 TEST(Ibl, AnEnvironmentOfOneHarmonicHasThatCoefficientAlone) {
   for (int k : {1, 6, 8}) {
     const fs::path in = latlong_file(concat("harmonic", k), 1024, [k](const Vec3& d) {

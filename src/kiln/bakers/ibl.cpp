@@ -459,6 +459,7 @@ BakePlan prepare_ibl(const job::Entry& e, const PlanInputs& in) {
     if (!s.sh_irradiance) {
       const int nc = std::min(kIrradianceSourceFace, s.source_face);
       plan.moments = plan.work.add("irradiance source moments", stack_texels(nc) * 48, gpu::Memory::Upload);
+      plan.bright = plan.work.add("bright texels", std::uint64_t(shader::IBL_MAX_BRIGHT) * 32, gpu::Memory::Upload);
       plan.irradiance = plan.work.add("irradiance cube", stack_texels(s.size) * 16);
     }
   } else {
@@ -669,16 +670,20 @@ TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked
       cube = sh_irradiance(project_sh(fine.data(), s.source_face), s.size);
     } else {
       const int nc = std::min(kIrradianceSourceFace, s.source_face);
-      const std::vector<float> moments = irradiance_moments(fine.data(), s.source_face, nc);
+      std::vector<float> rest = fine;
+      const std::vector<float> bright = split_bright(rest, s.source_face);
+      const std::vector<float> moments = irradiance_moments(rest.data(), s.source_face, nc);
       gpu::Workspace ws(ctx, plan.work);
       ws.upload(plan.moments, moments.data(), moments.size() * 4);
+      if (!bright.empty()) ws.upload(plan.bright, bright.data(), bright.size() * 4);
       using gpu::Binding;
       static const gpu::KernelDesc<shader::IblIrradiancePush> desc = {
-          "ibl_irradiance", {Binding::Storage, Binding::Storage}, shader::IBL_GROUP_SIZE};
+          "ibl_irradiance", {Binding::Storage, Binding::Storage, Binding::Storage}, shader::IBL_GROUP_SIZE};
       const gpu::Kernel<shader::IblIrradiancePush> kernel(ctx, desc);
       gpu::CommandRecorder rec(ctx, 1);
-      const shader::IblIrradiancePush push = {s.size, 0, 6 * s.size, int(stack_texels(nc))};
-      const gpu::Buffer* bind[] = {&ws[plan.moments], &ws[plan.irradiance]};
+      const shader::IblIrradiancePush push = {s.size, 0, 6 * s.size, int(stack_texels(nc)), int(bright.size() / 8),
+                                              0,      0, 0};
+      const gpu::Buffer* bind[] = {&ws[plan.moments], &ws[plan.bright], &ws[plan.irradiance]};
       rec.dispatch(kernel, bind, push, std::uint32_t(s.size), std::uint32_t(6 * s.size));
       result.gpu_ms += rec.submit_and_wait();
       cube = rgb_image(static_cast<const float*>(ws[plan.irradiance].data()), s.size);

@@ -36,6 +36,7 @@ struct BenchSuite {
 BenchSuite noise_bench();
 BenchSuite bump_bench();
 BenchSuite envmap_bench();
+BenchSuite ibl_bench();
 BenchSuite rd_bench();
 BenchSuite preview_bench();
 const std::vector<BenchSuite>& all_benches();

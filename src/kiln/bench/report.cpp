@@ -109,8 +109,8 @@ std::string bench_svg(const std::vector<BenchRow>& rows, const std::string& titl
 }
 
 const std::vector<BenchSuite>& all_benches() {
-  static const std::vector<BenchSuite> suites = {noise_bench(), bump_bench(), envmap_bench(), rd_bench(),
-                                                 preview_bench()};
+  static const std::vector<BenchSuite> suites = {noise_bench(), bump_bench(), envmap_bench(),
+                                                 ibl_bench(),   rd_bench(),   preview_bench()};
   return suites;
 }
 
