@@ -1,12 +1,18 @@
 // The IBL baker against closed forms (a constant and a linear environment, one spherical
 // harmonic) and against double-precision quadratures written here: the BRDF table by a fine
 // product rule, the specular levels by a brute-force sum over a fine cube.
+#include <ImfEnvmapAttribute.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfStandardAttributes.h>
+#include <ImfTiledInputFile.h>
 #include <gtest/gtest.h>
 
 #include <array>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 
 #include "gpu_environment.h"
@@ -409,4 +415,46 @@ TEST(Ibl, EveryMapIsTheSameBytesOnEveryRun) {
   const kiln::io::Image a = ibl(nullptr, {{"map", "brdf"}, {"size", "16"}}),
                         b = ibl(nullptr, {{"map", "brdf"}, {"size", "16"}});
   EXPECT_EQ(std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float)), 0) << "brdf";
+}
+
+// The whole chain as one tiled, mip-mapped OpenEXR cube: its levels are the per-level files
+// (layout openexr, {mip}) bit for bit, then 1x3 and 1x1 levels averaging the 1x6 one, with
+// envmap = cube, as OpenImageIO's texture system reads it.
+TEST(Ibl, TheChainAsOneMipMappedOpenExrCubeHoldsEveryLevel) {
+  const fs::path dir = kiln::test::fresh_dir("chain_file");
+  const fs::path in = latlong_file("sunny_small", 512, sunny);
+  std::ofstream(dir / "job.toml") << concat("[bake.one]\nkind = \"ibl\"\ninput = \"", in.string(),
+                                            "\"\nsize = 16\nlayout = \"openexr\"\noutput = \"chain.exr\"\n"
+                                            "[bake.each]\nkind = \"ibl\"\ninput = \"",
+                                            in.string(),
+                                            "\"\nsize = 16\nlayout = \"openexr\"\noutput = \"level_{mip}.exr\"\n");
+  test_session().bake(kiln::load_job(dir / "job.toml", {}), {});
+  Imf::TiledInputFile file((dir / "chain.exr").c_str());
+  ASSERT_TRUE(Imf::hasEnvmap(file.header()));
+  EXPECT_EQ(Imf::envmap(file.header()), Imf::ENVMAP_CUBE);
+  ASSERT_EQ(file.numLevels(), 7);  // 16x96 8x48 4x24 2x12 1x6 1x3 1x1
+  std::vector<std::vector<float>> levels;
+  for (int k = 0; k < file.numLevels(); ++k) {
+    const int w = file.levelWidth(k), h = file.levelHeight(k);
+    EXPECT_EQ(w, std::max(1, 16 >> k));
+    EXPECT_EQ(h, std::max(1, 96 >> k));
+    std::vector<float> px(std::size_t(w) * h * 3);
+    Imf::FrameBuffer fb;
+    for (int c = 0; c < 3; ++c)
+      fb.insert(std::string(1, "RGB"[c]), Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(px.data() + c),
+                                                     3 * sizeof(float), std::size_t(w) * 3 * sizeof(float)));
+    file.setFrameBuffer(fb);
+    file.readTiles(0, file.numXTiles(k) - 1, 0, file.numYTiles(k) - 1, k);
+    levels.push_back(px);
+    if (k < 5) {
+      const kiln::io::Image each = kiln::io::read_exr(dir / concat("level_", k, ".exr"));
+      ASSERT_EQ(each.pixels.size(), px.size()) << "level " << k;
+      EXPECT_EQ(std::memcmp(each.pixels.data(), px.data(), px.size() * sizeof(float)), 0) << "level " << k;
+    }
+  }
+  for (int c = 0; c < 3; ++c) {
+    float mean6 = 0;
+    for (int y = 0; y < 6; ++y) mean6 += levels[4][y * 3 + c] / 6;
+    EXPECT_NEAR(levels[6][c], mean6, 1e-5 * std::abs(mean6));
+  }
 }

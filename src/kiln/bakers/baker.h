@@ -87,6 +87,10 @@ class OutputSink {
   // `envmap` is OpenEXR's envmap attribute for the part ("cube", "latlong" or "").
   virtual void write(std::size_t part, const io::Image& image, const Header& header, const io::Image* exported,
                      const std::string& envmap = "") = 0;
+  // A part that is one file of several levels (a specular chain): a tiled, mip-mapped EXR, levels[k]
+  // of max(1, W >> k) x max(1, H >> k) texels down to 1x1.
+  virtual void write_levels(std::size_t part, const std::vector<io::Image>& levels, const Header& header,
+                            const std::string& envmap) = 0;
 };
 
 struct BakeInputs {

@@ -113,7 +113,8 @@ struct IblSettings {
   bool sh_irradiance = false;
   bool convolve = false;
   CubeLayout layout = CubeLayout::HCross;
-  int source_face = 0;  // the finest source level, GL faces
+  bool one_file = false;  // the whole specular chain as one tiled, mip-mapped OpenEXR cube
+  int source_face = 0;    // the finest source level, GL faces
 };
 
 int default_size(IblMap map) { return map == IblMap::Specular ? 256 : map == IblMap::Brdf ? 128 : 32; }
@@ -127,6 +128,8 @@ IblSettings ibl_settings(const job::Entry& e) {
   s.sh_irradiance = e.text("method") == "sh";
   s.convolve = e.flag("convolve");
   if (s.map == IblMap::Specular || s.map == IblMap::Irradiance) s.layout = output_cube_layout(e);
+  s.one_file = s.map == IblMap::Specular && s.layout == CubeLayout::OpenExr && s.mips > 1 && e.has("output") &&
+               !job::holds(e.text("output"), job::kMipPlaceholder);
   return s;
 }
 
@@ -741,6 +744,7 @@ TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked
   if (s.mips > 1) result.gpu_ms += rec.submit_and_wait();
   int level0 = 0;  // the chain level of the output's face size
   while (whole.levels[level0].second > s.size) ++level0;
+  std::vector<io::Image> exr_levels;  // one_file: the levels in OpenEXR's layout
   for (int m = 0; m < s.mips; ++m) {
     const int n = level_face(s, m);
     const float* rgba = m == 0 ? whole.level(level0) : static_cast<const float*>(ws[plan.levels[m - 1]].data());
@@ -760,8 +764,39 @@ TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked
                                                " GGX samples (Hammersley), source level by each sample's "
                                                "solid angle + ",
                                                format_double(kLodBias))});
-      write_level(ctx, plan, level, m, std::size_t(m) * parts_per_level(s), h, *in.sink);
+      if (s.one_file)
+        exr_levels.push_back(run_conversion(ctx, plan.openexr.at(m), level).image);
+      else
+        write_level(ctx, plan, level, m, std::size_t(m) * parts_per_level(s), h, *in.sink);
     }
+  }
+  if (in.sink && s.one_file) {
+    // OpenEXR's levels go on to 1x1 of the N x 6N image: the last faces' column, each level the
+    // mean of the rows it covers (6 -> 3 in pairs, 3 -> 1 all three).
+    while (exr_levels.back().height > 1) {
+      const io::Image& last = exr_levels.back();
+      io::Image next;
+      next.width = 1;
+      next.height = last.height / 2;
+      next.channels = last.channels;
+      for (int y = 0; y < next.height; ++y) {
+        const int from = y * last.height / next.height, to = (y + 1) * last.height / next.height;
+        for (int c = 0; c < 3; ++c) {
+          double sum = 0;
+          for (int k = from; k < to; ++k) sum += last.pixels[std::size_t(k) * 3 + c];
+          next.pixels.push_back(float(sum / (to - from)));
+        }
+      }
+      exr_levels.push_back(std::move(next));
+    }
+    Header h = cube_header(s, plan.from, input,
+                           "LD(n) = int L(l) D(h) (n.l)+ dl / int D(h) (n.l)+ dl with v = n (GGX, alpha = r^2)");
+    h[0].second =
+        "cube, OpenEXR CubeMap: faces +X -X +Y -Y +Z -Z stacked top to bottom, each oriented and "
+        "edge-aligned as ImfEnvmap.cpp defines; mip level m holds the prefiltered radiance at roughness "
+        "m / (mips - 1), levels past mips - 1 (1x3, 1x1) average the faces";
+    h.push_back({"kiln:roughness", concat("level m: m / ", s.mips - 1, " (", s.mips, " levels)")});
+    in.sink->write_levels(0, exr_levels, h, "cube");
   }
   result.header = cube_header(s, plan.from, input,
                               concat("the prefiltered chain, ", s.mips, " levels stacked: level m's six faces (",
@@ -883,9 +918,18 @@ Baker ibl_baker() {
     if (faces && !job::holds(output, job::kFacePlaceholder))
       throw e.key_error("output", "needs {face} in its path for layout = \"faces\": one file per face");
     const int mips = map == IblMap::Specular ? (e.has("mips") ? int(e.integer("mips")) : floor_log2(size) + 1) : 1;
-    if (mips > 1 && !job::holds(output, job::kMipPlaceholder))
-      throw e.key_error("output", concat("needs {mip} in its path: the specular chain has ", mips,
-                                         " levels, one file each (or set mips = 1)"));
+    const bool openexr = cube && output_cube_layout(e) == CubeLayout::OpenExr;
+    if (mips > 1 && !job::holds(output, job::kMipPlaceholder)) {
+      if (!openexr)
+        throw e.key_error("output", concat("needs {mip} in its path: the specular chain has ", mips,
+                                           " levels, one file each (or set mips = 1, or layout = \"openexr\" for "
+                                           "one tiled, mip-mapped file)"));
+      if ((size & (size - 1)) != 0 || mips != floor_log2(size) + 1)
+        throw e.key_error("output",
+                          concat("holds no {mip}, so it is one tiled, mip-mapped OpenEXR cube whose levels are the "
+                                 "chain's: that needs a power-of-two size and mips = log2(size) + 1 (size ",
+                                 size, ", mips ", mips, ")"));
+    }
     if (mips == 1 && job::holds(output, job::kMipPlaceholder) && map != IblMap::Specular)
       throw e.key_error("output", concat("holds {mip}, but map = \"", word, "\" has no levels"));
   };
@@ -893,7 +937,7 @@ Baker ibl_baker() {
   b.schema = schema;
   b.outputs = [](const job::Entry& e) {
     const IblSettings s = ibl_settings(e);
-    if (s.map == IblMap::Sh || s.map == IblMap::Brdf) return job::OutputSet{{}};
+    if (s.map == IblMap::Sh || s.map == IblMap::Brdf || s.one_file) return job::OutputSet{{}};
     const int levels = s.map == IblMap::Specular ? s.mips : 1;
     job::OutputSet parts;
     for (int m = 0; m < levels; ++m)

@@ -11,6 +11,7 @@
 #include <ImfStringAttribute.h>
 #include <ImfTestFile.h>
 #include <ImfThreading.h>
+#include <ImfTiledOutputFile.h>
 #include <half.h>
 #include <signal.h>
 #include <unistd.h>
@@ -206,6 +207,73 @@ void set_exr_threads(int threads) {
   Imf::setGlobalThreadCount(threads);
 }
 
+namespace {
+
+Imf::Header exr_header(int width, int height, const std::vector<std::string>& channels, const ExrOptions& options) {
+  Imf::Header header(width, height);
+  header.compression() = to_imf(options.compression);
+  const Imf::PixelType file_type = options.pixel_type == PixelType::Half ? Imf::HALF : Imf::FLOAT;
+  for (const auto& name : channels) header.channels().insert(name, Imf::Channel(file_type));
+  for (const auto& [key, value] : options.attributes) header.insert(key, Imf::StringAttribute(value));
+  if (!options.envmap.empty())
+    Imf::addEnvmap(header, options.envmap == "cube" ? Imf::ENVMAP_CUBE : Imf::ENVMAP_LATLONG);
+  return header;
+}
+
+}  // namespace
+
+ExrWriteReport write_exr_mip_levels(const fs::path& path, const std::vector<Image>& levels, const ExrOptions& options) {
+  auto start = std::chrono::steady_clock::now();
+  ExrWriteReport report;
+  if (levels.empty()) throw Error(ExitCode::IoError, concat("internal: no levels for ", path.string()));
+  const Image& top = levels[0];
+  int count = 1;
+  while ((std::max(top.width, top.height) >> count) > 0) ++count;
+  if (int(levels.size()) != count)
+    throw Error(ExitCode::IoError,
+                concat("internal: ", path.string(), " needs ", count, " levels, got ", levels.size()));
+  for (int k = 0; k < count; ++k)
+    if (levels[k].width != std::max(1, top.width >> k) || levels[k].height != std::max(1, top.height >> k) ||
+        levels[k].channels != top.channels)
+      throw Error(ExitCode::IoError, concat("internal: level ", k, " of ", path.string(), " has the wrong shape"));
+  const Imf::PixelType file_type = options.pixel_type == PixelType::Half ? Imf::HALF : Imf::FLOAT;
+  const std::size_t nc = top.channel_count();
+  prepare_output_folder(path);
+  TemporaryFile tmp(path);
+  try {
+    Imf::Header header = exr_header(top.width, top.height, top.channels, options);
+    header.setTileDescription(Imf::TileDescription(64, 64, Imf::MIPMAP_LEVELS, Imf::ROUND_DOWN));
+    {
+      Imf::TiledOutputFile file(tmp.path().c_str(), header);
+      for (int k = 0; k < count; ++k) {
+        const Image& level = levels[k];
+        if (options.pixel_type == PixelType::Half)
+          for (float v : level.pixels)
+            if (std::isfinite(v) && std::fabs(v) > 65504.0f) ++report.half_overflows;
+        std::vector<Imath::half> halves;
+        if (file_type == Imf::HALF) halves.assign(level.pixels.begin(), level.pixels.end());
+        const std::size_t elem = file_type == Imf::HALF ? sizeof(Imath::half) : sizeof(float);
+        const std::size_t xstride = nc * elem, ystride = xstride * level.width;
+        char* data = file_type == Imf::HALF ? reinterpret_cast<char*>(halves.data())
+                                            : reinterpret_cast<char*>(const_cast<float*>(level.pixels.data()));
+        Imf::FrameBuffer fb;
+        for (std::size_t c = 0; c < nc; ++c)
+          fb.insert(top.channels[c], Imf::Slice(file_type, data + c * elem, xstride, ystride));
+        file.setFrameBuffer(fb);
+        file.writeTiles(0, file.numXTiles(k) - 1, 0, file.numYTiles(k) - 1, k);
+      }
+    }
+    report.bytes = fs::file_size(tmp.path());
+    tmp.commit();
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw Error(ExitCode::IoError, concat("cannot write ", path.string(), ": ", e.what()));
+  }
+  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return report;
+}
+
 ExrWriteReport write_exr(const fs::path& path, const Image& image, const ExrOptions& options) {
   auto start = std::chrono::steady_clock::now();
   ExrWriteReport report;
@@ -221,13 +289,8 @@ ExrWriteReport write_exr(const fs::path& path, const Image& image, const ExrOpti
   prepare_output_folder(path);
   TemporaryFile tmp(path);
   try {
-    Imf::Header header(image.width, rows);
-    header.compression() = to_imf(options.compression);
+    Imf::Header header = exr_header(image.width, rows, image.channels, options);
     const Imf::PixelType file_type = options.pixel_type == PixelType::Half ? Imf::HALF : Imf::FLOAT;
-    for (const auto& name : image.channels) header.channels().insert(name, Imf::Channel(file_type));
-    for (const auto& [key, value] : options.attributes) header.insert(key, Imf::StringAttribute(value));
-    if (!options.envmap.empty())
-      Imf::addEnvmap(header, options.envmap == "cube" ? Imf::ENVMAP_CUBE : Imf::ENVMAP_LATLONG);
     // OpenEXR writes a frame buffer of the file's own pixel type, so half data is converted here.
     std::vector<Imath::half> halves;
     if (file_type == Imf::HALF) halves.assign(begin, end);

@@ -23,6 +23,13 @@ EntryWriter::EntryWriter(const job::Job& job, const job::Entry& entry, const std
                   {"kiln:recipeHash", hash_hex(recipe)},
                   {"kiln:device", device}} {}
 
+void EntryWriter::warn_half_overflows(const std::filesystem::path& path, std::uint64_t count) const {
+  if (count)
+    log_.warn(concat(path.string(), ": ", count,
+                     " values exceed half's largest finite value 65504 and were stored as infinity; use "
+                     "format = \"float\""));
+}
+
 OutputReport EntryWriter::write_exr(const std::filesystem::path& path, const io::Image& image,
                                     const bakers::Header& header, const std::string& envmap, int first_row, int rows) {
   if (io::json_path(path)) {  // spherical-harmonic coefficients
@@ -42,10 +49,7 @@ OutputReport EntryWriter::write_exr(const std::filesystem::path& path, const io:
   exr.first_row = first_row;
   exr.rows = rows;
   const io::ExrWriteReport w = io::write_exr(path, image, exr);
-  if (w.half_overflows)
-    log_.warn(concat(path.string(), ": ", w.half_overflows,
-                     " values exceed half's largest finite value 65504 and were stored as infinity; use "
-                     "format = \"float\""));
+  warn_half_overflows(path, w.half_overflows);
   return announced({path.string(), w.bytes, w.seconds * 1e3});
 }
 
@@ -67,6 +71,20 @@ void EntryWriter::write(std::size_t part, const io::Image& image, const bakers::
   // The export first: the EXR, whose recipe says the part is up to date, lands last.
   if (exported && files_.export_per_part) streamed_.push_back(write_export(files_.exports.at(part), *exported));
   if (part < files_.outputs.size()) streamed_.push_back(write_exr(files_.outputs[part], image, header, envmap, 0, -1));
+}
+
+void EntryWriter::write_levels(std::size_t part, const std::vector<io::Image>& levels, const bakers::Header& header,
+                               const std::string& envmap) {
+  io::ExrOptions exr;
+  exr.pixel_type = pixel_types().value(entry_.text("format"));
+  exr.compression = resolved(compressions().value(entry_.text("compression")), exr.pixel_type);
+  exr.attributes = attributes_;
+  exr.attributes.insert(exr.attributes.end(), header.begin(), header.end());
+  exr.envmap = envmap;
+  const std::filesystem::path& path = files_.outputs.at(part);
+  const io::ExrWriteReport w = io::write_exr_mip_levels(path, levels, exr);
+  warn_half_overflows(path, w.half_overflows);
+  streamed_.push_back(announced({path.string(), w.bytes, w.seconds * 1e3}));
 }
 
 std::vector<OutputReport> EntryWriter::write_result(const std::vector<bakers::PartSource>& parts,

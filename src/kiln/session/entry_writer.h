@@ -20,6 +20,8 @@ class EntryWriter : public bakers::OutputSink {
   // A part the run streams (a frame), written now.
   void write(std::size_t part, const io::Image& image, const bakers::Header& header, const io::Image* exported,
              const std::string& envmap = "") override;
+  void write_levels(std::size_t part, const std::vector<io::Image>& levels, const bakers::Header& header,
+                    const std::string& envmap) override;
   // After the run: the parts it did not stream (`parts`: the plan's), from the result's rows, and
   // the export of the whole result. Returns what it wrote.
   std::vector<OutputReport> write_result(const std::vector<bakers::PartSource>& parts,
@@ -32,6 +34,7 @@ class EntryWriter : public bakers::OutputSink {
                          const std::string& envmap, int first_row, int rows);
   OutputReport write_export(const std::filesystem::path& path, const io::Image& image);
   OutputReport announced(OutputReport written) const;  // says "wrote PATH" on the log, now
+  void warn_half_overflows(const std::filesystem::path& path, std::uint64_t count) const;
 
   const job::Entry& entry_;
   const Log& log_;
