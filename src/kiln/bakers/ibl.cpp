@@ -79,20 +79,8 @@ std::vector<std::pair<double, double>> gauss_legendre_unit(int count) {
 
 namespace {
 
-// The GL face table (docs/CONVENTIONS.md): face f and (sc, tc) in [-1, 1]^2 -> a direction.
-std::array<double, 3> face_direction(int f, double sc, double tc) {
-  switch (f) {
-    case 0: return {1, -tc, -sc};
-    case 1: return {-1, -tc, sc};
-    case 2: return {sc, 1, tc};
-    case 3: return {sc, -1, -tc};
-    case 4: return {sc, -tc, 1};
-    default: return {-sc, -tc, -1};
-  }
-}
-
 std::array<double, 3> texel_direction(int f, int i, int j, int n) {
-  auto d = face_direction(f, (2.0 * i + 1) / n - 1, (2.0 * j + 1) / n - 1);
+  auto d = cube_face_direction(f, (2.0 * i + 1) / n - 1, (2.0 * j + 1) / n - 1);
   const double len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
   return {d[0] / len, d[1] / len, d[2] / len};
 }
@@ -232,7 +220,7 @@ std::vector<float> bordered(const Chain& chain, std::vector<std::pair<int, int>>
           int g = f, i = x, j = y;
           if (x < 0 || y < 0 || x >= n || y >= n) {
             double s = 0, t = 0;
-            g = cube_face_of(face_direction(f, (2.0 * x + 1) / n - 1, (2.0 * y + 1) / n - 1), s, t);
+            g = cube_face_of(cube_face_direction(f, (2.0 * x + 1) / n - 1, (2.0 * y + 1) / n - 1), s, t);
             i = std::clamp(int(std::floor(s * n)), 0, n - 1), j = std::clamp(int(std::floor(t * n)), 0, n - 1);
           }
           const float* v = src + ((std::size_t(g) * n + j) * n + i) * 4;

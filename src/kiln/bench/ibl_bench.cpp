@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "kiln/bakers/envmap.h"
 #include "kiln/bakers/ibl.h"
 #include "kiln/bench/bench.h"
 #include "kiln/core/text.h"
@@ -39,17 +40,9 @@ Vec3 environment(const Vec3& d0) {
   return {base + detail + s, base - 0.5 * detail + 0.8 * s, 0.7 + 0.2 * d[1] + 0.6 * s};
 }
 
-Vec3 face_dir(int f, double sc, double tc) {
-  switch (f) {
-    case 0: return {1, -tc, -sc};
-    case 1: return {-1, -tc, sc};
-    case 2: return {sc, 1, tc};
-    case 3: return {sc, -1, -tc};
-    case 4: return {sc, -tc, 1};
-    default: return {-sc, -tc, -1};
-  }
+Vec3 texel_dir(int f, int i, int j, int n) {
+  return unit(bakers::cube_face_direction(f, (2 * i + 1.0) / n - 1, (2 * j + 1.0) / n - 1));
 }
-Vec3 texel_dir(int f, int i, int j, int n) { return unit(face_dir(f, (2 * i + 1.0) / n - 1, (2 * j + 1.0) / n - 1)); }
 
 // The environment on a fine cube, at texel centres, with each texel's solid angle: the quadrature
 // of the brute-force references.

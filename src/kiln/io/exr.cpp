@@ -220,6 +220,28 @@ Imf::Header exr_header(int width, int height, const std::vector<std::string>& ch
   return header;
 }
 
+// The frame buffer OpenEXR writes from: `count` floats from `begin`, rows of `width` texels of the
+// image's channels, in the file's own pixel type (half data converted into `halves`, which it uses).
+Imf::FrameBuffer frame_buffer(const float* begin, std::size_t count, int width,
+                              const std::vector<std::string>& channels, Imf::PixelType file_type,
+                              std::vector<Imath::half>& halves) {
+  if (file_type == Imf::HALF) halves.assign(begin, begin + count);
+  const std::size_t nc = channels.size(), elem = file_type == Imf::HALF ? sizeof(Imath::half) : sizeof(float);
+  const std::size_t xstride = nc * elem, ystride = xstride * std::size_t(width);
+  char* data = file_type == Imf::HALF ? reinterpret_cast<char*>(halves.data())
+                                      : reinterpret_cast<char*>(const_cast<float*>(begin));
+  Imf::FrameBuffer fb;
+  for (std::size_t c = 0; c < nc; ++c) fb.insert(channels[c], Imf::Slice(file_type, data + c * elem, xstride, ystride));
+  return fb;
+}
+
+std::uint64_t half_overflows(const float* begin, const float* end) {
+  std::uint64_t n = 0;
+  for (const float* v = begin; v != end; ++v)
+    if (std::isfinite(*v) && std::fabs(*v) > 65504.0f) ++n;
+  return n;
+}
+
 }  // namespace
 
 ExrWriteReport write_exr_mip_levels(const fs::path& path, const std::vector<Image>& levels, const ExrOptions& options) {
@@ -237,7 +259,6 @@ ExrWriteReport write_exr_mip_levels(const fs::path& path, const std::vector<Imag
         levels[k].channels != top.channels)
       throw Error(ExitCode::IoError, concat("internal: level ", k, " of ", path.string(), " has the wrong shape"));
   const Imf::PixelType file_type = options.pixel_type == PixelType::Half ? Imf::HALF : Imf::FLOAT;
-  const std::size_t nc = top.channel_count();
   prepare_output_folder(path);
   TemporaryFile tmp(path);
   try {
@@ -248,17 +269,10 @@ ExrWriteReport write_exr_mip_levels(const fs::path& path, const std::vector<Imag
       for (int k = 0; k < count; ++k) {
         const Image& level = levels[k];
         if (options.pixel_type == PixelType::Half)
-          for (float v : level.pixels)
-            if (std::isfinite(v) && std::fabs(v) > 65504.0f) ++report.half_overflows;
+          report.half_overflows += half_overflows(level.pixels.data(), level.pixels.data() + level.pixels.size());
         std::vector<Imath::half> halves;
-        if (file_type == Imf::HALF) halves.assign(level.pixels.begin(), level.pixels.end());
-        const std::size_t elem = file_type == Imf::HALF ? sizeof(Imath::half) : sizeof(float);
-        const std::size_t xstride = nc * elem, ystride = xstride * level.width;
-        char* data = file_type == Imf::HALF ? reinterpret_cast<char*>(halves.data())
-                                            : reinterpret_cast<char*>(const_cast<float*>(level.pixels.data()));
-        Imf::FrameBuffer fb;
-        for (std::size_t c = 0; c < nc; ++c)
-          fb.insert(top.channels[c], Imf::Slice(file_type, data + c * elem, xstride, ystride));
+        const Imf::FrameBuffer fb =
+            frame_buffer(level.pixels.data(), level.pixels.size(), level.width, top.channels, file_type, halves);
         file.setFrameBuffer(fb);
         file.writeTiles(0, file.numXTiles(k) - 1, 0, file.numYTiles(k) - 1, k);
       }
@@ -282,9 +296,7 @@ ExrWriteReport write_exr(const fs::path& path, const Image& image, const ExrOpti
   const int rows = options.rows < 0 ? image.height - first_row : std::min(options.rows, image.height - first_row);
   const float* begin = image.pixels.data() + std::size_t(first_row) * image.width * nc;
   const float* end = begin + std::size_t(rows) * image.width * nc;
-  if (options.pixel_type == PixelType::Half)
-    for (const float* v = begin; v != end; ++v)
-      if (std::isfinite(*v) && std::fabs(*v) > 65504.0f) ++report.half_overflows;
+  if (options.pixel_type == PixelType::Half) report.half_overflows = half_overflows(begin, end);
 
   prepare_output_folder(path);
   TemporaryFile tmp(path);
@@ -293,14 +305,8 @@ ExrWriteReport write_exr(const fs::path& path, const Image& image, const ExrOpti
     const Imf::PixelType file_type = options.pixel_type == PixelType::Half ? Imf::HALF : Imf::FLOAT;
     // OpenEXR writes a frame buffer of the file's own pixel type, so half data is converted here.
     std::vector<Imath::half> halves;
-    if (file_type == Imf::HALF) halves.assign(begin, end);
-    Imf::FrameBuffer fb;
-    const std::size_t elem = file_type == Imf::HALF ? sizeof(Imath::half) : sizeof(float);
-    const std::size_t xstride = nc * elem, ystride = xstride * image.width;
-    char* data = file_type == Imf::HALF ? reinterpret_cast<char*>(halves.data())
-                                        : reinterpret_cast<char*>(const_cast<float*>(begin));
-    for (std::size_t c = 0; c < nc; ++c)
-      fb.insert(image.channels[c], Imf::Slice(file_type, data + c * elem, xstride, ystride));
+    const Imf::FrameBuffer fb =
+        frame_buffer(begin, std::size_t(end - begin), image.width, image.channels, file_type, halves);
     {
       Imf::OutputFile file(tmp.path().c_str(), header);
       file.setFrameBuffer(fb);

@@ -23,6 +23,16 @@ EntryWriter::EntryWriter(const job::Job& job, const job::Entry& entry, const std
                   {"kiln:recipeHash", hash_hex(recipe)},
                   {"kiln:device", device}} {}
 
+io::ExrOptions EntryWriter::exr_options(const bakers::Header& header, const std::string& envmap) const {
+  io::ExrOptions exr;
+  exr.pixel_type = pixel_types().value(entry_.text("format"));
+  exr.compression = resolved(compressions().value(entry_.text("compression")), exr.pixel_type);
+  exr.attributes = attributes_;
+  exr.attributes.insert(exr.attributes.end(), header.begin(), header.end());
+  exr.envmap = envmap;
+  return exr;
+}
+
 void EntryWriter::warn_half_overflows(const std::filesystem::path& path, std::uint64_t count) const {
   if (count)
     log_.warn(concat(path.string(), ": ", count,
@@ -40,12 +50,7 @@ OutputReport EntryWriter::write_exr(const std::filesystem::path& path, const io:
     return announced({path.string(), bytes,
                       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count()});
   }
-  io::ExrOptions exr;
-  exr.pixel_type = pixel_types().value(entry_.text("format"));
-  exr.compression = resolved(compressions().value(entry_.text("compression")), exr.pixel_type);
-  exr.attributes = attributes_;
-  exr.attributes.insert(exr.attributes.end(), header.begin(), header.end());
-  exr.envmap = envmap;
+  io::ExrOptions exr = exr_options(header, envmap);
   exr.first_row = first_row;
   exr.rows = rows;
   const io::ExrWriteReport w = io::write_exr(path, image, exr);
@@ -75,12 +80,7 @@ void EntryWriter::write(std::size_t part, const io::Image& image, const bakers::
 
 void EntryWriter::write_levels(std::size_t part, const std::vector<io::Image>& levels, const bakers::Header& header,
                                const std::string& envmap) {
-  io::ExrOptions exr;
-  exr.pixel_type = pixel_types().value(entry_.text("format"));
-  exr.compression = resolved(compressions().value(entry_.text("compression")), exr.pixel_type);
-  exr.attributes = attributes_;
-  exr.attributes.insert(exr.attributes.end(), header.begin(), header.end());
-  exr.envmap = envmap;
+  io::ExrOptions exr = exr_options(header, envmap);
   const std::filesystem::path& path = files_.outputs.at(part);
   const io::ExrWriteReport w = io::write_exr_mip_levels(path, levels, exr);
   warn_half_overflows(path, w.half_overflows);

@@ -7,6 +7,7 @@
 
 #include "kiln/bakers/baker.h"
 #include "kiln/core/log.h"
+#include "kiln/io/exr.h"
 #include "kiln/job/job.h"
 #include "kiln/session/report.h"
 
@@ -35,6 +36,8 @@ class EntryWriter : public bakers::OutputSink {
   OutputReport write_export(const std::filesystem::path& path, const io::Image& image);
   OutputReport announced(OutputReport written) const;  // says "wrote PATH" on the log, now
   void warn_half_overflows(const std::filesystem::path& path, std::uint64_t count) const;
+  // The entry's format and compression, its recipe attributes and `header`'s.
+  io::ExrOptions exr_options(const bakers::Header& header, const std::string& envmap) const;
 
   const job::Entry& entry_;
   const Log& log_;
