@@ -263,7 +263,8 @@ ExrWriteReport write_exr_mip_levels(const fs::path& path, const std::vector<Imag
   TemporaryFile tmp(path);
   try {
     Imf::Header header = exr_header(top.width, top.height, top.channels, options);
-    header.setTileDescription(Imf::TileDescription(64, 64, Imf::MIPMAP_LEVELS, Imf::ROUND_DOWN));
+    const int tile = std::min(64, top.width);  // no wider than the image
+    header.setTileDescription(Imf::TileDescription(tile, tile, Imf::MIPMAP_LEVELS, Imf::ROUND_DOWN));
     {
       Imf::TiledOutputFile file(tmp.path().c_str(), header);
       for (int k = 0; k < count; ++k) {
