@@ -3,10 +3,13 @@
 // and the environment map. Mirror: the environment in b = 2 (c . n) n - c. Diffuse: irradiance
 // from order-2 spherical harmonics. Glass: reflection and refraction weighted by the Fresnel
 // equations, leaving the object through the surface the refracted ray, marched through the
-// first pass's depths, crosses (the thickness model in docs/CONVENTIONS.md).
+// first pass's depths, crosses (the thickness model in docs/CONVENTIONS.md). PBR (metallic-
+// roughness): the split sum from a baked IBL set, or, for the reference, the environment itself
+// integrated against the same BRDF by a fixed GGX and cosine sample set.
 #extension GL_GOOGLE_include_directive : require
 #include "preview.glsl"
 #include "envmap.glsl"
+#include "ibl.glsl"
 
 layout(local_size_x = PREVIEW_GROUP_SIZE, local_size_y = PREVIEW_GROUP_SIZE, local_size_z = 1) in;
 
@@ -19,6 +22,7 @@ layout(constant_id = SHADE_SPEC_BUMP) const int BUMP = PREVIEW_BUMP_NONE;
 layout(constant_id = SHADE_SPEC_THICKNESS) const int THICKNESS = THICKNESS_RAY;
 layout(constant_id = SHADE_SPEC_FRESNEL) const int FRESNEL = FRESNEL_EXACT;
 layout(constant_id = SHADE_SPEC_REFINE) const int REFINE = 2;
+layout(constant_id = SHADE_SPEC_REFERENCE) const bool REFERENCE = false;
 const int MARCH_STEPS = 48;                       // glass: march steps of optics.z along the way in
 
 layout(std430, binding = 2) readonly buffer Front { vec4 front_in[]; };
@@ -29,6 +33,9 @@ layout(binding = 6) uniform samplerBuffer bump_texels;         // D, dD/du, dD/d
 layout(std430, binding = 7) writeonly buffer Colour { vec4 colour_out[]; };  // RGB, coverage
 layout(std430, binding = 8) writeonly buffer Aov { vec4 aov_out[]; };        // shading normal, distance
 layout(std430, binding = 9) writeonly buffer Aov2 { vec4 aov2_out[]; };      // Fresnel, u, v
+layout(binding = 10) uniform samplerBuffer chain_texels;       // pbr: the specular chain's levels stacked (RGB)
+layout(binding = 11) uniform samplerBuffer irradiance_texels;  // pbr: E / pi, six faces stacked (RGB)
+layout(binding = 12) uniform samplerBuffer brdf_texels;        // pbr: the BRDF table (scale, bias)
 
 vec4 env_texel(ivec2 pixel) { return texelFetch(environment_texels, pixel.y * scene.env_size.x + pixel.x); }
 
@@ -80,6 +87,91 @@ int outside_of(vec3 p, out int at) {
   return 0;
 }
 
+// ---- PBR. The IBL set's cubes are GL faces stacked (N x 6N), a chain's levels one under another
+// in an image as wide as level 0 (the ibl baker's result).
+
+vec3 stack_texel(samplerBuffer texels, int width, int row0, int n, int face, ivec2 t) {
+  cube_wrap(face, t, n);
+  return texelFetch(texels, (row0 + face * n + t.y) * width + t.x).rgb;
+}
+
+vec3 stack_bilinear(samplerBuffer texels, int width, int row0, int n, vec3 d) {
+  vec2 st;
+  int face = cube_face(d, st);
+  vec2 f = st * float(n) - 0.5, f0 = floor(f), t = f - f0;
+  ivec2 i = ivec2(f0);
+  return mix(mix(stack_texel(texels, width, row0, n, face, i), stack_texel(texels, width, row0, n, face, i + ivec2(1, 0)), t.x),
+             mix(stack_texel(texels, width, row0, n, face, i + ivec2(0, 1)), stack_texel(texels, width, row0, n, face, i + 1), t.x),
+             t.y);
+}
+
+// The prefiltered radiance at roughness r: the chain read at level r (mips - 1), between levels
+// linearly, as engines read it.
+vec3 prefiltered(vec3 d, float r) {
+  int size = scene.ibl.x, mips = scene.ibl.y;
+  float lod = r * float(mips - 1);
+  int m0 = min(int(lod), mips - 1), m1 = min(m0 + 1, mips - 1);
+  int row = 0;
+  for (int m = 0; m < m0; ++m) row += 6 * max(1, size >> m);
+  vec3 a = stack_bilinear(chain_texels, size, row, max(1, size >> m0), d);
+  vec3 b = stack_bilinear(chain_texels, size, row + 6 * max(1, size >> m0), max(1, size >> m1), d);
+  return mix(a, b, lod - float(m0));
+}
+
+vec2 brdf_terms(float nov, float r) {
+  int n = scene.ibl.w;
+  vec2 f = clamp(vec2(nov, r) * float(n) - 0.5, vec2(0.0), vec2(float(n - 1)));
+  ivec2 i = ivec2(floor(f));
+  ivec2 j = min(i + 1, ivec2(n - 1));
+  vec2 t = f - vec2(i);
+  vec2 a = texelFetch(brdf_texels, i.y * n + i.x).xy, b = texelFetch(brdf_texels, i.y * n + j.x).xy;
+  vec2 c = texelFetch(brdf_texels, j.y * n + i.x).xy, e = texelFetch(brdf_texels, j.y * n + j.x).xy;
+  return mix(mix(a, b, t.x), mix(c, e, t.x), t.y);
+}
+
+float radical_inverse(uint bits) {
+  bits = (bits << 16u) | (bits >> 16u);
+  bits = ((bits & 0x55555555u) << 1u) | ((bits & 0xAAAAAAAAu) >> 1u);
+  bits = ((bits & 0x33333333u) << 2u) | ((bits & 0xCCCCCCCCu) >> 2u);
+  bits = ((bits & 0x0F0F0F0Fu) << 4u) | ((bits & 0xF0F0F0F0u) >> 4u);
+  bits = ((bits & 0x00FF00FFu) << 8u) | ((bits & 0xFF00FF00u) >> 8u);
+  return float(bits) * 2.3283064365386963e-10;
+}
+
+// f = c_diff / pi + D V F (Schlick's F from F0 to 1), c_diff = base (1 - metallic),
+// F0 = mix(0.04, base, metallic), in the world frame (the environment turned as elsewhere).
+vec3 pbr_shade(vec3 n, vec3 v) {
+  vec3 base = scene.tint.rgb;
+  float metallic = scene.pbr.x, r = scene.pbr.y, a2 = r * r * r * r;
+  vec3 f0 = mix(vec3(0.04), base, metallic), c_diff = base * (1.0 - metallic);
+  float nov = max(dot(n, v), 1e-4);
+  if (!REFERENCE) {
+    mat3 turn = transpose(mat3(scene.turn[0].xyz, scene.turn[1].xyz, scene.turn[2].xyz));
+    vec2 ab = brdf_terms(nov, r);
+    vec3 irr = stack_bilinear(irradiance_texels, scene.ibl.z, 0, scene.ibl.z, turn * n);
+    return c_diff * irr + prefiltered(turn * reflect(-v, n), r) * (f0 * ab.x + ab.y);
+  }
+  // The reference: the same integral over the environment, by a fixed set of samples per texel.
+  mat3 to_world = frame_about(n);
+  int count = int(scene.pbr.z);
+  vec3 spec = vec3(0.0), diff = vec3(0.0);
+  for (int s = 0; s < count; ++s) {
+    float xi = (float(s) + 0.5) / float(count), phi = 2.0 * IBL_PI * radical_inverse(uint(s));
+    vec3 h = to_world * ggx_half_vector(xi, phi, a2);
+    float voh = dot(v, h);
+    vec3 l = 2.0 * voh * h - v;
+    float nol = dot(n, l), noh = dot(n, h);
+    if (nol > 0.0 && voh > 0.0 && noh > 0.0) {
+      float fc = pow(max(1.0 - voh, 0.0), 5.0);  // pow of a negative is undefined: voh may round past 1
+      spec += environment(l) * ((f0 + (1.0 - f0) * fc) * (4.0 * smith_visibility(nov, nol, a2) * nol * voh / noh));
+    }
+    // Cosine-weighted: l = (sqrt(xi) cos phi, sqrt(xi) sin phi, sqrt(1 - xi)), pdf = NoL / pi.
+    vec3 c = to_world * vec3(sqrt(xi) * cos(phi), sqrt(xi) * sin(phi), sqrt(1.0 - xi));
+    diff += environment(c);
+  }
+  return (c_diff * diff + spec) / float(count);
+}
+
 float fresnel(float cos_i, float n1, float n2) {
   return FRESNEL == FRESNEL_EXACT ? fresnel_exact(cos_i, n1, n2) : fresnel_schlick(cos_i, n1, n2);
 }
@@ -112,6 +204,8 @@ void main() {
     colour = scene.tint.rgb * environment(reflect(d, facing));
   } else if (MATERIAL == MATERIAL_DIFFUSE) {
     colour = scene.tint.rgb * irradiance(facing);
+  } else if (MATERIAL == MATERIAL_PBR) {
+    colour = pbr_shade(facing, -d);
   } else {
     float cos1 = min(1.0, abs(dot(d, facing)));
     vec3 mirrored = environment(reflect(d, facing));

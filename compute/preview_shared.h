@@ -19,6 +19,7 @@ const int OBJECT_TEAPOT = 3;
 const int MATERIAL_MIRROR = 0;
 const int MATERIAL_DIFFUSE = 1;
 const int MATERIAL_GLASS = 2;
+const int MATERIAL_PBR = 3;  // metallic-roughness, lit by a baked IBL set by the split sum
 
 // How the surface is bumped (key `bump_method`; both renders it twice).
 const int PREVIEW_BUMP_NONE = 0;
@@ -46,7 +47,8 @@ const int SHADE_SPEC_ENV_MAP = 2;  // the environment's MAP_* (compute/envmap_sh
 const int SHADE_SPEC_BUMP = 3;
 const int SHADE_SPEC_THICKNESS = 4;
 const int SHADE_SPEC_FRESNEL = 5;
-const int SHADE_SPEC_REFINE = 6;  // glass: steps towards the far surface's plane
+const int SHADE_SPEC_REFINE = 6;     // glass: steps towards the far surface's plane
+const int SHADE_SPEC_REFERENCE = 7;  // pbr: the brute-force render (the environment integrated per sample)
 
 // The uniform block both passes bind at 0 (std140).
 struct PreviewParams {
@@ -64,6 +66,8 @@ struct PreviewParams {
   ivec4 grid;       // sample grid width, height; bump map width, height
   ivec4 env_size;   // environment width, height, cube face size
   ivec4 env_faces[6];
+  vec4 pbr;   // metallic, roughness, reference samples (the brute force's per sample), unused
+  ivec4 ibl;  // the specular chain's face size and levels, the irradiance cube's face, the BRDF table's N
 };
 
 struct PreviewPush {
@@ -73,7 +77,7 @@ struct PreviewPush {
 KILN_SHADER_END
 
 #ifdef __cplusplus
-static_assert(sizeof(kiln::shader::PreviewParams) == 16 * 29);
+static_assert(sizeof(kiln::shader::PreviewParams) == 16 * 31);
 static_assert(sizeof(kiln::shader::PreviewPush) == 4);
 #endif
 

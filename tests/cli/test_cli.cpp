@@ -883,6 +883,15 @@ const BadInput kBadInputs[] = {
      "needs {mip} in its path"},
     {"ibl sh into an EXR", "[bake.a]\nkind = \"ibl\"\nmap = \"sh\"\ninput = \"pano.exr\"\noutput = \"a.exr\"\n", 1,
      "must end in .json"},
+    {"pbr preview without its IBL set",
+     "[bake.a]\nkind = \"preview\"\ninput = \"pano.exr\"\nmaterial = \"pbr\"\noutput = \"a.exr\"\n", 1,
+     "= \"pbr\" needs ibl_specular"},
+    {"pbr preview naming a non-IBL entry",
+     "[bake.n]\nkind = \"noise\"\n[bake.a]\nkind = \"preview\"\ninput = \"pano.exr\"\nmaterial = \"pbr\"\n"
+     "ibl_specular = \"n\"\nibl_irradiance = \"n\"\nibl_brdf = \"n\"\noutput = \"a.exr\"\n",
+     1, "must name an entry of this job with kind = \"ibl\" and map = \"specular\""},
+    {"metallic without pbr", "[bake.a]\nkind = \"preview\"\ninput = \"pano.exr\"\nmetallic = 1\noutput = \"a.exr\"\n",
+     1, "applies to material = \"pbr\" only"},
     {"ibl without an input", "[bake.a]\nkind = \"ibl\"\nmap = \"irradiance\"\noutput = \"a.exr\"\n", 1,
      "needs an environment"},
 };

@@ -458,3 +458,58 @@ TEST(Ibl, TheChainAsOneMipMappedOpenExrCubeHoldsEveryLevel) {
     EXPECT_NEAR(levels[6][c], mean6, 1e-5 * std::abs(mean6));
   }
 }
+
+// A pbr preview in a constant environment L: the split sum and the brute force both give
+// L ((1 - metallic) base + F0 scale + bias), scale and bias the BRDF table's integrals at the
+// pixel's NoV (here by this file's own quadrature). An orthographic camera on +z sees the sphere's
+// normal n at each pixel (the AOVs), with v = +z.
+TEST(Ibl, APbrPreviewInAConstantEnvironmentMatchesTheClosedFormOnBothHalves) {
+  const fs::path dir = kiln::test::fresh_dir("pbr_constant");
+  const fs::path in = latlong_file("constant", 256, constant);
+  const std::string env = in.string();
+  std::ofstream(dir / "job.toml") << concat(
+      "[bake.spec]\nkind = \"ibl\"\ninput = \"", env, "\"\nsize = 32\n",
+      "[bake.irr]\nkind = \"ibl\"\nmap = \"irradiance\"\ninput = \"", env, "\"\nsize = 8\n",
+      "[bake.brdf]\nkind = \"ibl\"\nmap = \"brdf\"\nsize = 64\n", "[bake.ball]\nkind = \"preview\"\ninput = \"", env,
+      "\"\nmaterial = \"pbr\"\ntint = [0.9, 0.5, 0.2]\nmetallic = 0.3\nroughness = 0.6\n",
+      "ibl_specular = \"spec\"\nibl_irradiance = \"irr\"\nibl_brdf = \"brdf\"\nprojection = \"orthographic\"\n",
+      "camera = [0, 0, 5]\ntarget = [0, 0, 0]\nsize = 24\nsamples = 1\naovs = true\noutput = \"ball.exr\"\n");
+  test_session().bake(kiln::load_job(dir / "job.toml", {}), {});
+  const kiln::io::Image img = kiln::io::read_exr(dir / "ball.exr");
+  ASSERT_EQ(img.width, 48);
+  const Vec3 base = {0.9, 0.5, 0.2};
+  const double metallic = 0.3, r = 0.6;
+  auto channel = [&](const char* name) {
+    for (std::size_t c = 0; c < img.channel_count(); ++c)
+      if (img.channels[c] == name) return int(c);
+    ADD_FAILURE() << "no channel " << name;
+    return 0;
+  };
+  const int cr = channel("R"), cg = channel("G"), cb = channel("B"), ca = channel("A"), cz = channel("N.Z");
+  const int rgb[3] = {cr, cg, cb};
+  int checked = 0;
+  double worst[2] = {0, 0};
+  for (int y = 0; y < 24; ++y)
+    for (int x = 0; x < 24; ++x) {
+      if (img.at(x, y, ca) < 1) continue;   // coverage
+      const double nov = img.at(x, y, cz);  // n . v with v = +z
+      if (nov < 0.2) continue;              // the grazing rim: both rules are least accurate there
+      const auto ab = brdf_reference(nov, r, 1000, 100);
+      for (int half = 0; half < 2; ++half) {
+        const int px = x + half * 24;
+        ASSERT_NEAR(img.at(px, y, cz), nov, 1e-5);
+        for (int c = 0; c < 3; ++c) {
+          const double f0 = 0.04 * (1 - metallic) + base[c] * metallic;
+          const double want = kConstant[c] * ((1 - metallic) * base[c] + f0 * ab[0] + ab[1]);
+          worst[half] = std::max(worst[half], std::abs(img.at(px, y, rgb[c]) - want) / want);
+        }
+      }
+      ++checked;
+    }
+  std::printf("pbr in a constant environment: split sum max relative error %.3g, brute force %.3g (%d pixels)\n",
+              worst[0], worst[1], checked);
+  for (float v : img.pixels) ASSERT_TRUE(std::isfinite(v));
+  EXPECT_GT(checked, 200);
+  EXPECT_LT(worst[0], 2e-3);  // the table read bilinearly, the irradiance's straddling texels
+  EXPECT_LT(worst[1], 5e-3);  // 1024 Hammersley samples of the BRDF
+}

@@ -25,8 +25,10 @@ const EnumTable<PreviewObject>& preview_objects() {
 }
 
 const EnumTable<PreviewMaterial>& preview_materials() {
-  static const EnumTable<PreviewMaterial> table = {
-      {"mirror", PreviewMaterial::Mirror}, {"diffuse", PreviewMaterial::Diffuse}, {"glass", PreviewMaterial::Glass}};
+  static const EnumTable<PreviewMaterial> table = {{"mirror", PreviewMaterial::Mirror},
+                                                   {"diffuse", PreviewMaterial::Diffuse},
+                                                   {"glass", PreviewMaterial::Glass},
+                                                   {"pbr", PreviewMaterial::Pbr}};
   return table;
 }
 
@@ -235,7 +237,7 @@ std::uint64_t preview_sample_limit(const gpu::DeviceProfile& device) {
 }
 
 RenderPlan plan_render(const gpu::DeviceProfile& device, const PreviewScene& scene, const EnvLayout& environment,
-                       int channels, int bump_width, int bump_height) {
+                       int channels, int bump_width, int bump_height, const IblShapes& ibl) {
   const int k = scene.samples_per_axis, gw = scene.width * k, gh = scene.height * k;
   const std::uint64_t samples = std::uint64_t(gw) * gh;
   if (samples > preview_sample_limit(device))
@@ -269,6 +271,16 @@ RenderPlan plan_render(const gpu::DeviceProfile& device, const PreviewScene& sce
   p.colour = p.buffers.add("preview colour", layer);
   p.normals = p.buffers.add("preview normals", layer);
   p.fresnel = p.buffers.add("preview fresnel", layer);
+  const bool pbr = scene.material == PreviewMaterial::Pbr;
+  p.ibl = pbr ? ibl : IblShapes{};
+  const std::uint64_t irr = std::uint64_t(p.ibl.irradiance_face) * 6 * p.ibl.irradiance_face;
+  p.chain = p.buffers.add("preview specular chain",
+                          std::max<std::uint64_t>(1, std::uint64_t(p.ibl.chain_width) * p.ibl.chain_height) * 16,
+                          Memory::Upload);
+  p.irradiance_cube = p.buffers.add("preview irradiance cube", std::max<std::uint64_t>(1, irr) * 16, Memory::Upload);
+  p.brdf =
+      p.buffers.add("preview BRDF table",
+                    std::max<std::uint64_t>(1, std::uint64_t(p.ibl.brdf_size) * p.ibl.brdf_size) * 16, Memory::Upload);
   return p;
 }
 
@@ -281,7 +293,7 @@ std::vector<gpu::BufferList> RenderPlan::phases() const {
 }
 
 PreviewRender run_render(gpu::Context& ctx, const RenderPlan& plan, const io::Image& environment,
-                         const BumpTexels* bump, bool keep_gbuffer) {
+                         const BumpTexels* bump, bool keep_gbuffer, const IblSet* ibl) {
   const PreviewScene& scene = plan.scene;
   const int k = scene.samples_per_axis, gw = scene.width * k, gh = scene.height * k;
   const std::uint64_t samples = std::uint64_t(gw) * gh;
@@ -302,6 +314,11 @@ PreviewRender run_render(gpu::Context& ctx, const RenderPlan& plan, const io::Im
     for (int i = 0; i < 9; ++i) put(params.sh[i], sh[i]);
   }
   params.grid = {gw, gh, bump ? bump->width : 1, bump ? bump->height : 1};
+  const bool pbr = scene.material == PreviewMaterial::Pbr;
+  if (pbr && (!ibl || !ibl->specular || !ibl->irradiance || !ibl->brdf))
+    throw Error(ExitCode::BadUsage, "internal: a pbr preview without its IBL set");
+  params.pbr = {float(scene.metallic), float(scene.roughness), float(scene.reference_samples), 0};
+  params.ibl = {plan.ibl.chain_width, pbr ? ibl->mips : 1, plan.ibl.irradiance_face, plan.ibl.brdf_size};
 
   gpu::Workspace ws(ctx, plan.buffers);
   ws.upload(plan.params, &params, sizeof params);
@@ -316,6 +333,20 @@ PreviewRender run_render(gpu::Context& ctx, const RenderPlan& plan, const io::Im
   std::fill(bump_rgba, bump_rgba + bump_count * 4, 0.0f);
   if (bump)
     for (std::size_t t = 0; t < bump_count; ++t) std::copy_n(&bump->d_du_dv[t * 3], 3, &bump_rgba[t * 4]);
+  // The IBL set as vec4 texels (one zero texel each when there is none).
+  auto upload_texels = [&](gpu::BufferList::Id id, const io::Image* image, std::uint64_t planned) {
+    auto* dst = static_cast<float*>(ws[id].data());
+    std::fill(dst, dst + 4, 0.0f);
+    if (!image) return;
+    const std::size_t nc = image->channel_count(), texels = std::size_t(image->width) * image->height;
+    if (texels != planned) throw Error(ExitCode::DeviceFailure, "internal: an IBL map of another size than planned");
+    for (std::size_t t = 0; t < texels; ++t)
+      for (std::size_t c = 0; c < 4; ++c) dst[t * 4 + c] = c < nc ? image->pixels[t * nc + c] : 0.0f;
+  };
+  upload_texels(plan.chain, pbr ? ibl->specular : nullptr, std::uint64_t(plan.ibl.chain_width) * plan.ibl.chain_height);
+  upload_texels(plan.irradiance_cube, pbr ? ibl->irradiance : nullptr,
+                std::uint64_t(plan.ibl.irradiance_face) * 6 * plan.ibl.irradiance_face);
+  upload_texels(plan.brdf, pbr ? ibl->brdf : nullptr, std::uint64_t(plan.ibl.brdf_size) * plan.ibl.brdf_size);
 
   using gpu::Binding;
   const auto object = static_cast<int>(scene.object);
@@ -327,7 +358,8 @@ PreviewRender run_render(gpu::Context& ctx, const RenderPlan& plan, const io::Im
   static const gpu::KernelDesc<shader::PreviewPush> shade_desc = {
       "preview_shade",
       {Binding::Uniform, Binding::Storage, Binding::Storage, Binding::Storage, Binding::Storage, Binding::Vec4Texels,
-       Binding::Vec4Texels, Binding::Storage, Binding::Storage, Binding::Storage},
+       Binding::Vec4Texels, Binding::Storage, Binding::Storage, Binding::Storage, Binding::Vec4Texels,
+       Binding::Vec4Texels, Binding::Vec4Texels},
       shader::PREVIEW_GROUP_SIZE,
       shader::PREVIEW_GROUP_SIZE};
   const gpu::Kernel<shader::PreviewPush> geometry(
@@ -343,7 +375,8 @@ PreviewRender run_render(gpu::Context& ctx, const RenderPlan& plan, const io::Im
                                                    .set(shader::SHADE_SPEC_BUMP, int(scene.bump))
                                                    .set(shader::SHADE_SPEC_THICKNESS, int(scene.thickness))
                                                    .set(shader::SHADE_SPEC_FRESNEL, scene.schlick)
-                                                   .set(shader::SHADE_SPEC_REFINE, scene.refine_steps));
+                                                   .set(shader::SHADE_SPEC_REFINE, scene.refine_steps)
+                                                   .set(shader::SHADE_SPEC_REFERENCE, scene.reference));
   const gpu::BandLayout bands = gpu::split_rows(gh, shader::PREVIEW_BAND_ROWS);
   gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(2 * bands.count()));
   const gpu::Buffer* geometry_bind[] = {&ws[plan.params], &ws[plan.teapot], &ws[plan.front], &ws[plan.back],
@@ -351,7 +384,8 @@ PreviewRender run_render(gpu::Context& ctx, const RenderPlan& plan, const io::Im
   const gpu::Buffer* shade_bind[] = {&ws[plan.params],      &ws[plan.teapot],  &ws[plan.front],
                                      &ws[plan.back],        &ws[plan.surface], &ws[plan.environment_texels],
                                      &ws[plan.bump_texels], &ws[plan.colour],  &ws[plan.normals],
-                                     &ws[plan.fresnel]};
+                                     &ws[plan.fresnel],     &ws[plan.chain],   &ws[plan.irradiance_cube],
+                                     &ws[plan.brdf]};
   for (int b = 0; b < bands.count(); ++b)
     rec.dispatch(geometry, geometry_bind, shader::PreviewPush{bands.first_row(b)}, std::uint32_t(gw),
                  std::uint32_t(bands.rows_in(b)));
@@ -442,6 +476,9 @@ PreviewScene scene_of(const job::Entry& e) {
   s.uv_repeat = {e.numbers("uv_repeat")[0], e.numbers("uv_repeat")[1]};
   s.env_rotate_degrees = e.number("rotate");
   if (e.has("background")) s.background = vec_key(e, "background");
+  s.metallic = e.number("metallic");
+  s.roughness = e.number("roughness");
+  s.reference_samples = int(e.integer("reference_samples"));
 
   PreviewCamera& cam = s.camera;
   cam.orthographic = e.text("projection") == "orthographic";
@@ -525,6 +562,11 @@ std::string material_text(const PreviewScene& s) {
     case PreviewMaterial::Mirror: return concat("mirror, tint ", vec_text(s.tint));
     case PreviewMaterial::Diffuse:
       return concat("diffuse, albedo ", vec_text(s.tint), ", irradiance by order-2 spherical harmonics");
+    case PreviewMaterial::Pbr:
+      return concat("pbr (metallic-roughness: f = c_diff / pi + D V F), base colour ", vec_text(s.tint), ", metallic ",
+                    format_double(s.metallic), ", roughness ", format_double(s.roughness),
+                    s.reference ? concat(", brute force: ", s.reference_samples, " GGX and cosine samples per sample")
+                                : ", split sum from the baked IBL set");
     default:
       return concat(
           "glass, ior ", format_double(s.ior), ", ", s.schlick ? "Schlick's" : "exact", " Fresnel, ",
@@ -536,8 +578,42 @@ std::string material_text(const PreviewScene& s) {
 // A preview's plan: its render (once, or twice side by side for bump_method = both).
 struct PreviewPlan {
   RenderPlan render;
-  bool side_by_side = false;
+  bool side_by_side = false;      // bump_method = both: Blinn left, exact right
+  bool reference_beside = false;  // pbr: the split sum left, the brute force right
+  int mips = 0;                   // pbr: the specular chain's levels
 };
+
+// The levels of a chain whose face stacks, max(1, w >> m) wide, fill h rows; 0 if none fits.
+int chain_levels(int w, int h) {
+  int rows = 0;
+  for (int m = 0; m < 16; ++m) {
+    rows += 6 * std::max(1, w >> m);
+    if (rows == h) return m + 1;
+  }
+  return 0;
+}
+
+// A pbr preview's IBL entry `key`: an ibl entry of this job with map = `map`, baked from the
+// preview's own environment unturned (the preview turns it by its rotate, as its environment).
+InputInfo ibl_input(const job::Entry& e, const PlanInputs& in, std::string_view key, const char* map) {
+  const InputInfo info = in.input(e, key);
+  const job::Entry* p = info.producer;
+  if (!p || p->kind != "ibl" || p->text("map") != map)
+    throw e.key_error(key, concat("must name an entry of this job with kind = \"ibl\" and map = \"", map,
+                                  "\" (the split sum's ", map, " map)"));
+  if (std::string_view(map) != "brdf") {
+    if (p->text("input") != e.text("input"))
+      throw e.key_error(key, concat("names bake.", p->name, ", baked from ", p->text("input"),
+                                    ", but this preview's "
+                                    "environment is ",
+                                    e.text("input"), ": the split sum needs the same one"));
+    if (p->number("rotate") != 0)
+      throw e.key_error(key, concat("names bake.", p->name,
+                                    ", which is rotated; leave it unturned and set rotate on "
+                                    "the preview, which turns both"));
+  }
+  return info;
+}
 
 BakePlan prepare_preview(const job::Entry& e, const PlanInputs& in) {
   const PreviewScene scene = scene_of(e);
@@ -549,10 +625,20 @@ BakePlan prepare_preview(const job::Entry& e, const PlanInputs& in) {
     bump_width = bump.shape.width;
     bump_height = bump.shape.height;
   }
-  PreviewPlan plan{plan_render(in.device, scene, layout, int(env.shape.channels.size()), bump_width, bump_height),
-                   e.text("bump_method") == "both" && e.has("bump")};
+  IblShapes ibl;
+  int mips = 0;
+  if (scene.material == PreviewMaterial::Pbr) {
+    const InputInfo spec = ibl_input(e, in, "ibl_specular", "specular");
+    const InputInfo irr = ibl_input(e, in, "ibl_irradiance", "irradiance");
+    const InputInfo brdf = ibl_input(e, in, "ibl_brdf", "brdf");
+    ibl = {spec.shape.width, spec.shape.height, irr.shape.width, brdf.shape.width};
+    mips = chain_levels(spec.shape.width, spec.shape.height);
+  }
+  PreviewPlan plan{plan_render(in.device, scene, layout, int(env.shape.channels.size()), bump_width, bump_height, ibl),
+                   e.text("bump_method") == "both" && e.has("bump"),
+                   scene.material == PreviewMaterial::Pbr && e.text("reference") == "beside", mips};
   BakePlan out;
-  out.result = {(plan.side_by_side ? 2 : 1) * scene.width, scene.height, {"R", "G", "B", "A"}};
+  out.result = {(plan.side_by_side || plan.reference_beside ? 2 : 1) * scene.width, scene.height, {"R", "G", "B", "A"}};
   if (e.flag("aovs"))
     for (const char* c : {"N.X", "N.Y", "N.Z", "Z", "F", "U", "V"}) out.result.channels.push_back(c);
   out.phases = plan.render.phases();
@@ -571,10 +657,14 @@ TaskResult run_preview(gpu::Context& ctx, const job::Entry& e, const BakePlan& b
   std::optional<BumpTexels> bump;
   if (e.has("bump")) bump = bump_texels(e, in, method != "blinn");
 
+  IblSet ibl;
+  if (scene.material == PreviewMaterial::Pbr)
+    ibl = {&in.entries.at(e.text("ibl_specular"))->image, &in.entries.at(e.text("ibl_irradiance"))->image,
+           &in.entries.at(e.text("ibl_brdf"))->image, plan.mips};
   TaskResult result;
   auto render = [&](BumpMethod m) {
     scene.bump = bump ? m : BumpMethod::None;
-    PreviewRender r = run_render(ctx, render_plan, env.image(), bump ? &*bump : nullptr, false);
+    PreviewRender r = run_render(ctx, render_plan, env.image(), bump ? &*bump : nullptr, false, &ibl);
     result.gpu_ms += r.gpu_ms;
     if (!e.flag("aovs")) return std::move(r.colour);
     io::Image both = r.colour;
@@ -586,8 +676,12 @@ TaskResult run_preview(gpu::Context& ctx, const job::Entry& e, const BakePlan& b
     }
     return both;
   };
-  if (plan.side_by_side) {  // Blinn's left, exact right
-    const io::Image left = render(BumpMethod::Blinn), right = render(BumpMethod::Exact);
+  const BumpMethod one = method == "exact" ? BumpMethod::Exact : BumpMethod::Blinn;
+  if (plan.side_by_side || plan.reference_beside) {  // Blinn's left, exact right; or split sum left, brute force right
+    const io::Image left = render(plan.side_by_side ? BumpMethod::Blinn : one);
+    scene.reference = plan.reference_beside;
+    const io::Image right = render(plan.side_by_side ? BumpMethod::Exact : one);
+    scene.reference = false;
     io::Image& out = result.image;
     out.width = 2 * left.width;
     out.height = left.height;
@@ -599,7 +693,7 @@ TaskResult run_preview(gpu::Context& ctx, const job::Entry& e, const BakePlan& b
       std::copy_n(&right.pixels[y * row], row, &out.pixels[y * 2 * row + row]);
     }
   } else {
-    result.image = render(method == "exact" ? BumpMethod::Exact : BumpMethod::Blinn);
+    result.image = render(one);
   }
   const PreviewCamera& cam = scene.camera;
   result.header = {
@@ -619,6 +713,11 @@ TaskResult run_preview(gpu::Context& ctx, const job::Entry& e, const BakePlan& b
                                          "Z (distance along the ray, world units), F (Fresnel reflectance), U V"
                                        : "R G B (linear radiance), A (coverage)"}};
   if (plan.side_by_side) result.header.push_back({"kiln:layout", "left half Blinn's bump, right half exact normals"});
+  if (plan.reference_beside)
+    result.header.push_back({"kiln:layout", concat("left half the split sum (IBL set ", e.text("ibl_specular"), ", ",
+                                                   e.text("ibl_irradiance"), ", ", e.text("ibl_brdf"),
+                                                   "), right half the brute force (", scene.reference_samples,
+                                                   " GGX and cosine samples per sample, the environment itself)")});
   if (e.has("export")) {
     io::DisplayOptions shown;
     shown.exposure = e.number("exposure");
@@ -643,7 +742,8 @@ Baker preview_baker() {
   job::KindSchema schema;
   schema.kind = "preview";
   schema.summary =
-      "preview renders: a sphere, torus, plane or the Utah teapot, mirror, diffuse or glass, in an environment map";
+      "preview renders: a sphere, torus, plane or the Utah teapot, mirror, diffuse, glass or pbr, in an environment "
+      "map";
   schema.keys = environment_keys();
   const std::vector<KeyDef> own = {
       {.name = "object",
@@ -680,14 +780,14 @@ Baker preview_baker() {
       {.name = "material",
        .type = ValueType::Enum,
        .help =
-           "mirror (the environment in b = 2 (c . n) n - c), diffuse (irradiance from order-2 spherical harmonics) or "
-           "glass "
-           "(reflection and refraction by the Fresnel equations, two passes)",
+           "mirror (the environment in b = 2 (c . n) n - c), diffuse (irradiance from order-2 spherical harmonics), "
+           "glass (reflection and refraction by the Fresnel equations, two passes) or pbr (metallic-roughness, lit by "
+           "a baked IBL set by the split sum)",
        .default_text = "mirror",
        .choices = preview_materials().words()},
       {.name = "tint",
        .type = ValueType::Vector,
-       .help = "mirror tint, diffuse albedo or glass transmittance: R,G,B (or one value for all)",
+       .help = "mirror tint, diffuse albedo, glass transmittance or pbr base colour: R,G,B (or one value for all)",
        .default_text = "1",
        .min = 0,
        .max = 1e6,
@@ -813,6 +913,37 @@ Baker preview_baker() {
        .max = 1e6,
        .max_len = 2,
        .pad = job::kRepeatLast},
+      {.name = "metallic",
+       .type = ValueType::Number,
+       .help = "pbr: 0 a dielectric (F0 = 0.04, diffuse colour tint), 1 a metal (F0 = tint, no diffuse)",
+       .default_text = "0",
+       .min = 0,
+       .max = 1},
+      {.name = "roughness",
+       .type = ValueType::Number,
+       .help = "pbr: perceptual roughness r (alpha = r^2), read from the specular chain at level r (mips - 1)",
+       .default_text = "0.5",
+       .min = 0,
+       .max = 1},
+      {.name = "ibl_specular",
+       .type = ValueType::Input,
+       .help = "pbr: an entry of this job with kind = \"ibl\", map = \"specular\", baked from this preview's input"},
+      {.name = "ibl_irradiance",
+       .type = ValueType::Input,
+       .help = "pbr: an entry with kind = \"ibl\", map = \"irradiance\", baked from this preview's input"},
+      {.name = "ibl_brdf", .type = ValueType::Input, .help = "pbr: an entry with kind = \"ibl\", map = \"brdf\""},
+      {.name = "reference",
+       .type = ValueType::Enum,
+       .help = "pbr: beside (also render, to the right, the brute force: the environment itself integrated against "
+               "the same BRDF per sample) or none",
+       .default_text = "beside",
+       .choices = {"beside", "none"}},
+      {.name = "reference_samples",
+       .type = ValueType::Int,
+       .help = "pbr, reference beside: GGX and cosine samples per render sample (a fixed Hammersley set)",
+       .default_text = "1024",
+       .min = 16,
+       .max = 65536},
       {.name = "aovs",
        .type = ValueType::Bool,
        .help = "add channels N.X N.Y N.Z (shading normal), Z (distance), F (Fresnel reflectance), U V",
@@ -856,6 +987,18 @@ Baker preview_baker() {
                           concat("is a point or direction: three numbers x,y,z (got ", e.numbers(key).size(), ")"));
     if (e.has("height") && !e.has("bump"))
       throw e.key_error("height", "needs bump = \"...\" too: the derivative map of the same D");
+    const bool pbr = e.text("material") == "pbr";
+    for (const char* key : {"ibl_specular", "ibl_irradiance", "ibl_brdf"}) {
+      if (pbr && !e.has(key))
+        throw e.key_error("material", concat("= \"pbr\" needs ", key,
+                                             " = \"...\": the split sum's baked set (three "
+                                             "entries of kind = \"ibl\": specular, irradiance, brdf)"));
+      if (!pbr && e.has(key)) throw e.key_error(key, concat("applies to material = \"pbr\" only"));
+    }
+    for (const char* key : {"metallic", "roughness", "reference", "reference_samples"})
+      if (!pbr && e.setting(key).origin != "default") throw e.key_error(key, "applies to material = \"pbr\" only");
+    if (pbr && e.text("reference") == "beside" && e.text("bump_method") == "both")
+      throw e.key_error("bump_method", "= \"both\" and reference = \"beside\" both ask for the right half: choose one");
   };
   Baker b;
   b.schema = schema;

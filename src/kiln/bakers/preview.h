@@ -30,6 +30,7 @@ enum class PreviewMaterial {
   Mirror = shader::MATERIAL_MIRROR,
   Diffuse = shader::MATERIAL_DIFFUSE,
   Glass = shader::MATERIAL_GLASS,
+  Pbr = shader::MATERIAL_PBR,
 };
 enum class BumpMethod {
   None = shader::PREVIEW_BUMP_NONE,
@@ -72,6 +73,22 @@ struct PreviewScene {
   std::array<double, 2> uv_repeat{1, 1};
   double env_rotate_degrees = 0;   // yaw of the environment about +y, as envmap's rotate
   std::optional<Vec3> background;  // shown where rays miss; default the environment
+  // Pbr: tint is the base colour.
+  double metallic = 0, roughness = 0.5;
+  bool reference = false;        // the brute-force render instead of the split sum
+  int reference_samples = 1024;  // its GGX and cosine samples per render sample
+};
+
+// A pbr preview's baked IBL set (the ibl baker's results): the specular chain (levels' face stacks
+// one under another, as wide as level 0), the irradiance cube (six faces stacked) and the BRDF table.
+struct IblSet {
+  const io::Image* specular = nullptr;
+  const io::Image* irradiance = nullptr;
+  const io::Image* brdf = nullptr;
+  int mips = 0;
+};
+struct IblShapes {  // what a plan needs of them
+  int chain_width = 0, chain_height = 0, irradiance_face = 0, brdf_size = 0;
 };
 
 // The surface's bump map: per texel D (world units), dD/du and dD/dv (per unit of the map's own
@@ -109,13 +126,15 @@ struct RenderPlan {
   gpu::BufferList buffers;
   gpu::BufferList::Id params = 0, teapot = 0, environment_texels = 0, bump_texels = 0;
   gpu::BufferList::Id front = 0, back = 0, surface = 0, colour = 0, normals = 0, fresnel = 0;
+  gpu::BufferList::Id chain = 0, irradiance_cube = 0, brdf = 0;  // pbr's IBL set (one texel each otherwise)
+  IblShapes ibl;
   std::vector<gpu::BufferList> phases() const;  // resample, irradiance, render
 };
 RenderPlan plan_render(const gpu::DeviceProfile& device, const PreviewScene& scene, const EnvLayout& environment,
-                       int channels, int bump_width, int bump_height);
-// `bump` is required when scene.bump is not None, of the planned size.
+                       int channels, int bump_width, int bump_height, const IblShapes& ibl = {});
+// `bump` is required when scene.bump is not None, of the planned size; `ibl` for material pbr.
 PreviewRender run_render(gpu::Context& ctx, const RenderPlan& plan, const io::Image& environment,
-                         const BumpTexels* bump, bool keep_gbuffer);
+                         const BumpTexels* bump, bool keep_gbuffer, const IblSet* ibl = nullptr);
 
 // Renders `scene` in `environment` (laid out as `layout`, 1 to 4 channels).
 PreviewRender render_preview(gpu::Context& ctx, const PreviewScene& scene, const io::Image& environment,

@@ -11,7 +11,7 @@
 
 namespace kiln::gpu {
 
-constexpr std::uint32_t kMaxBindings = 12;  // buffers one dispatch binds at most (the preview's shading binds 10)
+constexpr std::uint32_t kMaxBindings = 16;  // buffers one dispatch binds at most (the preview's shading binds 13)
 
 Buffer::Buffer(Context& ctx, std::uint64_t bytes, const std::string& what, Memory memory) : ctx_(&ctx), size_(bytes) {
   if (bytes > ctx.info().limits.max_storage_buffer_range)

@@ -31,9 +31,10 @@ struct ExrWriteReport {
 
 ExrWriteReport write_exr(const std::filesystem::path& path, const Image& image, const ExrOptions& options);
 
-// A tiled, mip-mapped EXR (OpenEXR's MIPMAP_LEVELS, ROUND_DOWN, tiles of 64^2 or the image's width): levels[k] is level k,
-// max(1, W >> k) x max(1, H >> k) of levels[0]'s W x H, down to 1x1; the same channels in each.
-// What renderers and OpenImageIO's texture system read directly. options.first_row/rows are unused.
+// A tiled, mip-mapped EXR (OpenEXR's MIPMAP_LEVELS, ROUND_DOWN; tiles of 64^2 or the image's
+// width): levels[k] is level k, max(1, W >> k) x max(1, H >> k) of levels[0]'s W x H, down to 1x1,
+// the same channels in each. What renderers and OpenImageIO's texture system read directly.
+// options.first_row and rows are unused.
 ExrWriteReport write_exr_mip_levels(const std::filesystem::path& path, const std::vector<Image>& levels,
                                     const ExrOptions& options);
 
