@@ -513,3 +513,40 @@ TEST(Ibl, APbrPreviewInAConstantEnvironmentMatchesTheClosedFormOnBothHalves) {
   EXPECT_LT(worst[0], 2e-3);  // the table read bilinearly, the irradiance's straddling texels
   EXPECT_LT(worst[1], 5e-3);  // 1024 Hammersley samples of the BRDF
 }
+
+// Numerical stress: a sun of 1e6 over a sky of 1e-6 (12 decades), the smallest sizes (1x1 faces,
+// one level; a 2x2 chain), and the BRDF table at its corners (NoV and r at 1/(2N) and 1 - 1/(2N)).
+TEST(IblStress, TwelveDecadesAndTheSmallestSizesStayFiniteAndBounded) {
+  const fs::path in = latlong_file("extreme", 512, [](const Vec3& d0) {
+    const Vec3 d = normalized(d0);
+    const double s = 1e6 * std::exp((dot(d, normalized({0.2, 0.9, 0.3})) - 1) / 1e-3);
+    return Vec3{1e-6 + s, 1e-6 + 0.5 * s, 1e-6 + 0.1 * s};
+  });
+  double most = 0;
+  for (const auto& [flags, output] : std::vector<std::pair<Flags, std::string>>{
+           {{{"size", "1"}}, "unused.exr"},
+           {{{"size", "2"}}, "unused_{mip}.exr"},
+           {{{"size", "16"}}, "unused_{mip}.exr"},
+           {{{"map", "irradiance"}, {"size", "1"}}, "unused.exr"},
+           {{{"map", "irradiance"}, {"size", "4"}, {"method", "sh"}}, "unused.exr"},
+           {{{"map", "sh"}, {"convolve", "true"}}, "unused.json"}}) {
+    const kiln::io::Image img = ibl(&in, flags, output);
+    for (float v : img.pixels) {
+      ASSERT_TRUE(std::isfinite(v)) << output << " " << flags[0].second;
+      most = std::max(most, double(v));
+    }
+    if (output != "unused.json" && flags[0].second != "irradiance")  // radiance: never negative
+      for (float v : img.pixels) EXPECT_GE(v, 0.0f) << output;
+  }
+  EXPECT_LT(most, 1.01e6);  // no filtered value exceeds the brightest texel
+  // The table: both terms in [0, 1] and their sum (the directional albedo at F0 = 1) at most 1.
+  const kiln::io::Image table = ibl(nullptr, {{"map", "brdf"}, {"size", "128"}});
+  for (int j = 0; j < 128; ++j)
+    for (int i = 0; i < 128; ++i) {
+      const double a = table.at(i, j, 0), b = table.at(i, j, 1);
+      ASSERT_TRUE(std::isfinite(a) && std::isfinite(b));
+      EXPECT_GE(a, 0);
+      EXPECT_GE(b, 0);
+      EXPECT_LE(a + b, 1 + 1e-4) << i << "," << j;
+    }
+}
