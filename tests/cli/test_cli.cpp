@@ -885,11 +885,17 @@ const BadInput kBadInputs[] = {
      "must end in .json"},
     {"pbr preview without its IBL set",
      "[bake.a]\nkind = \"preview\"\ninput = \"pano.exr\"\nmaterial = \"pbr\"\noutput = \"a.exr\"\n", 1,
-     "= \"pbr\" needs ibl_specular"},
+     "pbr is lit by a baked IBL set: give ibl_specular, ibl_irradiance, ibl_brdf"},
     {"pbr preview naming a non-IBL entry",
      "[bake.n]\nkind = \"noise\"\n[bake.a]\nkind = \"preview\"\ninput = \"pano.exr\"\nmaterial = \"pbr\"\n"
      "ibl_specular = \"n\"\nibl_irradiance = \"n\"\nibl_brdf = \"n\"\noutput = \"a.exr\"\n",
      1, "must name an entry of this job with kind = \"ibl\" and map = \"specular\""},
+    {"pbr preview with a one-level chain",
+     "[bake.s]\nkind = \"ibl\"\ninput = \"pano.exr\"\nsize = 8\nmips = 1\n[bake.i]\nkind = \"ibl\"\n"
+     "map = \"irradiance\"\ninput = \"pano.exr\"\n[bake.b]\nkind = \"ibl\"\nmap = \"brdf\"\n[bake.a]\n"
+     "kind = \"preview\"\ninput = \"pano.exr\"\nmaterial = \"pbr\"\nibl_specular = \"s\"\nibl_irradiance = \"i\"\n"
+     "ibl_brdf = \"b\"\noutput = \"a.exr\"\n",
+     1, "a chain of one level"},
     {"metallic without pbr", "[bake.a]\nkind = \"preview\"\ninput = \"pano.exr\"\nmetallic = 1\noutput = \"a.exr\"\n",
      1, "applies to material = \"pbr\" only"},
     {"ibl without an input", "[bake.a]\nkind = \"ibl\"\nmap = \"irradiance\"\noutput = \"a.exr\"\n", 1,

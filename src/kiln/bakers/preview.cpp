@@ -633,6 +633,12 @@ BakePlan prepare_preview(const job::Entry& e, const PlanInputs& in) {
     const InputInfo brdf = ibl_input(e, in, "ibl_brdf", "brdf");
     ibl = {spec.shape.width, spec.shape.height, irr.shape.width, brdf.shape.width};
     mips = chain_levels(spec.shape.width, spec.shape.height);
+    if (mips < 2)
+      throw e.key_error("ibl_specular",
+                        concat("names bake.", e.text("ibl_specular"),
+                               ", a chain of one level: pbr "
+                               "reads roughness r at level r (mips - 1), so it needs the chain's levels "
+                               "(leave mips at its default)"));
   }
   PreviewPlan plan{plan_render(in.device, scene, layout, int(env.shape.channels.size()), bump_width, bump_height, ibl),
                    e.text("bump_method") == "both" && e.has("bump"),
@@ -927,11 +933,15 @@ Baker preview_baker() {
        .max = 1},
       {.name = "ibl_specular",
        .type = ValueType::Input,
-       .help = "pbr: an entry of this job with kind = \"ibl\", map = \"specular\", baked from this preview's input"},
+       .help = "pbr: the name of an entry of this job (not a file) with kind = \"ibl\", map = \"specular\" (its "
+               "full chain), baked from this preview's input path, unturned"},
       {.name = "ibl_irradiance",
        .type = ValueType::Input,
-       .help = "pbr: an entry with kind = \"ibl\", map = \"irradiance\", baked from this preview's input"},
-      {.name = "ibl_brdf", .type = ValueType::Input, .help = "pbr: an entry with kind = \"ibl\", map = \"brdf\""},
+       .help = "pbr: the name of an entry of this job (not a file) with kind = \"ibl\", map = \"irradiance\", "
+               "baked from this preview's input path, unturned"},
+      {.name = "ibl_brdf",
+       .type = ValueType::Input,
+       .help = "pbr: the name of an entry of this job (not a file) with kind = \"ibl\", map = \"brdf\""},
       {.name = "reference",
        .type = ValueType::Enum,
        .help = "pbr: beside (also render, to the right, the brute force: the environment itself integrated against "
@@ -988,13 +998,18 @@ Baker preview_baker() {
     if (e.has("height") && !e.has("bump"))
       throw e.key_error("height", "needs bump = \"...\" too: the derivative map of the same D");
     const bool pbr = e.text("material") == "pbr";
+    std::string missing;
     for (const char* key : {"ibl_specular", "ibl_irradiance", "ibl_brdf"}) {
-      if (pbr && !e.has(key))
-        throw e.key_error("material", concat("= \"pbr\" needs ", key,
-                                             " = \"...\": the split sum's baked set (three "
-                                             "entries of kind = \"ibl\": specular, irradiance, brdf)"));
+      if (pbr && !e.has(key)) missing += concat(missing.empty() ? "" : ", ", key);
       if (!pbr && e.has(key)) throw e.key_error(key, concat("applies to material = \"pbr\" only"));
     }
+    if (!missing.empty())
+      throw e.key_error("material", concat("pbr is lit by a baked IBL set: give ", missing,
+                                           ", each naming an entry of kind = \"ibl\" in the same job file (map = "
+                                           "specular, irradiance, brdf; samples/showcase.toml has one); a one-shot "
+                                           "command has no entries"));
+    if (pbr && e.text("reference") == "none" && e.setting("reference_samples").origin != "default")
+      throw e.key_error("reference_samples", "applies to reference = \"beside\" only");
     for (const char* key : {"metallic", "roughness", "reference", "reference_samples"})
       if (!pbr && e.setting(key).origin != "default") throw e.key_error(key, "applies to material = \"pbr\" only");
     if (pbr && e.text("reference") == "beside" && e.text("bump_method") == "both")
