@@ -535,8 +535,9 @@ TEST(IblStress, TwelveDecadesAndTheSmallestSizesStayFiniteAndBounded) {
       ASSERT_TRUE(std::isfinite(v)) << output << " " << flags[0].second;
       most = std::max(most, double(v));
     }
-    if (output != "unused.json" && flags[0].second != "irradiance")  // radiance: never negative
+    if (output != "unused.json" && flags[0].second != "irradiance") {  // radiance: never negative
       for (float v : img.pixels) EXPECT_GE(v, 0.0f) << output;
+    }
   }
   EXPECT_LT(most, 1.01e6);  // no filtered value exceeds the brightest texel
   // The table: both terms in [0, 1] and their sum (the directional albedo at F0 = 1) at most 1.
