@@ -713,7 +713,10 @@ TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked
   gpu::CommandRecorder rec(ctx, std::uint32_t(std::max(1, s.mips - 1)));
   for (int m = 1; m < s.mips; ++m) {
     const double r = level_roughness(s, m);
-    const auto samples = specular_samples(r * r, s.samples, s.source_face, plan.chain_levels);
+    // Levels below r = 1/4 (narrow lobes, at most a quarter of a chain's levels but most of its
+    // texels) take half the samples: 1.3e-3 relative RMS at r = 1/6 with 256 (docs/BENCHMARKS.md).
+    const int count = r < 0.25 ? std::max(16, s.samples / 2) : s.samples;
+    const auto samples = specular_samples(r * r, count, s.source_face, plan.chain_levels);
     ws.upload(plan.samples[m - 1], samples.data(), samples.size() * 4);
     const int n = level_face(s, m);
     const shader::IblSpecularPush push = {n,
@@ -748,10 +751,10 @@ TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked
       h.push_back({"kiln:mip", concat(m, " of ", s.mips)});
       h.push_back({"kiln:roughness", format_double(level_roughness(s, m))});
       if (m > 0)
-        h.push_back({"kiln:quadrature", concat(s.samples,
-                                               " GGX samples (Hammersley), source level by each sample's "
-                                               "solid angle + ",
-                                               format_double(kLodBias))});
+        h.push_back(
+            {"kiln:quadrature", concat(bright.size() / 8, " bright texels summed exactly; the rest by ",
+                                       level_roughness(s, m) < 0.25 ? std::max(16, s.samples / 2) : s.samples,
+                                       " GGX samples (Hammersley), each read at the source level of its solid angle")});
       if (s.one_file)
         exr_levels.push_back(run_conversion(ctx, plan.openexr.at(m), level).image);
       else
@@ -834,7 +837,8 @@ Baker ibl_baker() {
        .choices = cube_layouts().words()},
       {.name = "samples",
        .type = ValueType::Int,
-       .help = "GGX samples per specular texel (a Hammersley set, the same for every texel: no noise, the same "
+       .help = "GGX samples per specular texel, half below roughness 1/4 (a Hammersley set, the same for every texel: "
+               "no noise, the same "
                "bytes every run)",
        .default_text = "512",
        .min = 16,
