@@ -35,6 +35,7 @@ add_executable(kiln_gpu_tests
   gpu/test_plans.cpp)
 # OpenEXR's own ImfEnvmap functions are a reference for the openexr convention.
 target_link_libraries(kiln_gpu_tests PRIVATE kiln_test_support GTest::gtest OpenEXR::OpenEXR)
+target_compile_definitions(kiln_gpu_tests PRIVATE KILN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")  # samples/courtyard.exr
 gtest_discover_tests(kiln_gpu_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "KILN_VALIDATION=1")
 
 # The kiln binary: arguments, exit codes, messages, and what is (not) written.

@@ -551,3 +551,61 @@ TEST(IblStress, TwelveDecadesAndTheSmallestSizesStayFiniteAndBounded) {
       EXPECT_LE(a + b, 1 + 1e-4) << i << "," << j;
     }
 }
+
+// A real HDRI (samples/courtyard.exr, CC0: a sun, sky through openings, sharp high-contrast
+// edges): the specular levels with r >= 1/3 against the brute-force sum over the same panorama
+// resampled to 128^2 faces (kiln's envmap conversion, 16 solid-angle-weighted taps per texel) with
+// the exact GGX weight of every texel; the reference is converged (64^2, 128^2 and 256^2 faces
+// agree to 1e-4). Measured: at the default 512 samples relative RMS 1.8e-2 to 2.9e-2, max 0.115;
+// at 8192, 1.4e-3 to 3.0e-3, max 0.02: the error falls as 1 / samples, and the bound
+// (2e-3 RMS, 1e-2 max) is NOT met at the default here. The bright split only takes 4096 gathered
+// texels, and this sky has more; what is left has edges the sample set resolves slowly.
+TEST(Ibl, SpecularLevelsOfARealHdriAgreeWithABruteForceSum) {
+  const fs::path in = fs::path(KILN_SOURCE_DIR) / "samples" / "courtyard.exr";
+  const int faces = 128;
+  const kiln::io::Image strip = test_session().compute(
+      kiln::oneshot_job("envmap",
+                        {{"input", in.string()}, {"layout", "strip"}, {"size", concat(faces)}, {"samples", "16"}},
+                        "unused.exr"),
+      "envmap");
+  const EnvFn cube = [&](const Vec3& d) {  // the strip's texel whose centre is d (every d asked is one)
+    const Vec3 a = {std::abs(d[0]), std::abs(d[1]), std::abs(d[2])};
+    int f = 0;
+    double sc = 0, tc = 0, ma = 0;
+    if (a[0] >= a[1] && a[0] >= a[2]) {
+      f = d[0] > 0 ? 0 : 1, ma = a[0], sc = d[0] > 0 ? -d[2] : d[2], tc = -d[1];
+    } else if (a[1] >= a[2]) {
+      f = d[1] > 0 ? 2 : 3, ma = a[1], sc = d[0], tc = d[1] > 0 ? d[2] : -d[2];
+    } else {
+      f = d[2] > 0 ? 4 : 5, ma = a[2], sc = d[2] > 0 ? d[0] : -d[0], tc = -d[1];
+    }
+    const int i = std::clamp(int((sc / ma + 1) / 2 * faces), 0, faces - 1);
+    const int j = std::clamp(int((tc / ma + 1) / 2 * faces), 0, faces - 1);
+    return texel(strip, f * faces + i, j);
+  };
+  const int size = 64;  // 7 levels
+  for (const char* samples : {"512", "8192"}) {
+    const bool fine = std::string(samples) == "8192";
+    const kiln::io::Image spec = ibl(&in, {{"size", concat(size)}, {"samples", samples}}, "unused_{mip}.exr");
+    for (int m = 2; m < 7; ++m) {
+      const int n = size >> m;
+      const double r = m / 6.0;
+      double sum2 = 0, worst = 0;
+      int count = 0;
+      for (int f = 0; f < 6; ++f)
+        for (int j = 0; j < n; j += std::max(1, n / 4))
+          for (int i = 0; i < n; i += std::max(1, n / 4)) {
+            const Vec3 want = specular_reference(cube, texel_dir(f, i, j, n), r * r, faces);
+            const Vec3 got = level_texel(spec, size, m, f, i, j);
+            for (int c = 0; c < 3; ++c) {
+              const double e = (got[c] - want[c]) / want[c];
+              sum2 += e * e, worst = std::max(worst, std::abs(e)), ++count;
+            }
+          }
+      const double rms = std::sqrt(sum2 / count);
+      std::printf("courtyard, %s samples, level %d (r %.3f): relative RMS %.3g, max %.3g\n", samples, m, r, rms, worst);
+      EXPECT_LT(rms, fine ? 4e-3 : 4e-2) << "level " << m;  // the measured, with a margin
+      EXPECT_LT(worst, fine ? 3e-2 : 0.15) << "level " << m;
+    }
+  }
+}
