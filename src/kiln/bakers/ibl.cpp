@@ -163,10 +163,11 @@ std::vector<float> rgba_of(const io::Image& image) {
   return out;
 }
 
-Chain build_chain(const io::Image& faces, int coarsest) {
+// The chain of a stack of n x n RGBA faces, down to faces of `coarsest` texels.
+Chain build_chain(std::vector<float> rgba, int n, int coarsest) {
   Chain chain;
-  chain.texels = rgba_of(faces);
-  chain.levels.push_back({0, faces.width});
+  chain.texels = std::move(rgba);
+  chain.levels.push_back({0, n});
   while (chain.levels.back().second > coarsest) {
     const auto [first, n] = chain.levels.back();
     const int m = std::max(1, n / 2);
@@ -691,8 +692,8 @@ TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked
   std::vector<float> rest = fine;
   const std::vector<float> bright = s.mips > 1 ? split_bright(rest, s.source_face) : std::vector<float>{};
   std::vector<std::pair<int, int>> chain_levels;
-  const std::vector<float> chain = bordered(build_chain(rgb_image(rest.data(), s.source_face), 1), chain_levels);
-  const Chain whole = build_chain(rgb_image(fine.data(), s.source_face), 1);  // level 0
+  const std::vector<float> chain = bordered(build_chain(std::move(rest), s.source_face, 1), chain_levels);
+  const Chain whole = build_chain(fine, s.source_face, s.size);  // down to level 0's faces only
   result.image.width = s.size;
   result.image.height = level_first_row(s, s.mips);
   result.image.channels = {"R", "G", "B"};
@@ -733,12 +734,11 @@ TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked
     rec.dispatch(kernel, bind, push, std::uint32_t(n), std::uint32_t(6 * n));
   }
   if (s.mips > 1) result.gpu_ms += rec.submit_and_wait();
-  int level0 = 0;  // the chain level of the output's face size
-  while (whole.levels[level0].second > s.size) ++level0;
   std::vector<io::Image> exr_levels;  // one_file: the levels in OpenEXR's layout
   for (int m = 0; m < s.mips; ++m) {
     const int n = level_face(s, m);
-    const float* rgba = m == 0 ? whole.level(level0) : static_cast<const float*>(ws[plan.levels[m - 1]].data());
+    const float* rgba =
+        m == 0 ? whole.level(int(whole.levels.size()) - 1) : static_cast<const float*>(ws[plan.levels[m - 1]].data());
     io::Image level = rgb_image(rgba, n);
     const int row0 = level_first_row(s, m);
     for (int y = 0; y < 6 * n; ++y)
