@@ -598,7 +598,7 @@ io::Image sh_image(const std::array<std::array<double, 3>, 9>& c, const IblSetti
   image.height = 1;
   image.channels = {"R", "G", "B"};
   for (int k = 0; k < 9; ++k) {
-    const double a = s.convolve ? sh_cosine_lobe(k == 0 ? 0 : k < 4 ? 1 : 2) : 1.0;
+    const double a = s.convolve ? sh_cosine_lobe(sh_band(k)) : 1.0;
     for (int ch = 0; ch < 3; ++ch) image.pixels.push_back(float(c[k][ch] * a));
   }
   return image;
@@ -618,7 +618,7 @@ io::Image sh_irradiance(const std::array<std::array<double, 3>, 9>& c, int n) {
         const auto y = sh_basis(d[0], d[1], d[2]);
         for (int ch = 0; ch < 3; ++ch) {
           double e = 0;
-          for (int k = 0; k < 9; ++k) e += sh_cosine_lobe(k == 0 ? 0 : k < 4 ? 1 : 2) / kPi * c[k][ch] * y[k];
+          for (int k = 0; k < 9; ++k) e += sh_cosine_lobe(sh_band(k)) / kPi * c[k][ch] * y[k];
           image.pixels[((std::size_t(f) * n + j) * n + i) * 3 + ch] = float(e);
         }
       }

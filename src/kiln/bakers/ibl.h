@@ -20,6 +20,8 @@ const EnumTable<IblMap>& ibl_maps();  // key map: "specular", "irradiance", "sh"
 std::array<double, 9> sh_basis(double x, double y, double z);
 // Lambert's convolution A_l of band l (pi, 2 pi / 3, pi / 4): irradiance E(n) = sum A_l c_lm Y_lm(n).
 double sh_cosine_lobe(int band);
+// The band l of coefficient i in sh_basis's order (0; 1, 1, 1; 2, ...).
+inline int sh_band(int coefficient) { return coefficient == 0 ? 0 : coefficient < 4 ? 1 : 2; }
 
 // The solid angle of texel (i, j) of an n x n cube face, steradians (exact).
 double cube_texel_solid_angle(int i, int j, int n);

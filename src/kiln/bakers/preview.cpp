@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "kiln/bakers/bump.h"
+#include "kiln/bakers/ibl.h"
 #include "kiln/bakers/teapot.h"
 #include "kiln/core/parallel.h"
 #include "kiln/core/text.h"
@@ -211,24 +212,15 @@ std::array<Vec3, 9> irradiance_coefficients(const io::Image& latlong) {
     for (int i = 0; i < w; ++i) {
       const double phi = 2 * kPi * ((i + 0.5) / w - 0.5);
       const double x = std::sin(theta) * std::sin(phi), y = std::cos(theta), z = std::sin(theta) * std::cos(phi);
-      const double basis[9] = {0.282095,
-                               0.488603 * y,
-                               0.488603 * z,
-                               0.488603 * x,
-                               1.092548 * x * y,
-                               1.092548 * y * z,
-                               0.315392 * (3 * z * z - 1),
-                               1.092548 * x * z,
-                               0.546274 * (x * x - y * y)};
+      const auto basis = sh_basis(x, y, z);
       for (int c = 0; c < 3; ++c) {
         const double v = latlong.at(i, j, nc == 1 ? 0 : std::min(c, nc - 1)) * (c < nc || nc == 1 ? 1.0 : 0.0);
         for (int k = 0; k < 9; ++k) L[k][c] += v * basis[k] * solid;
       }
     }
   }
-  // E / pi = sum (A_l / pi) L_lm Y_lm with the cosine lobe's A_0 = pi, A_1 = 2 pi / 3, A_2 = pi / 4.
-  const double band[9] = {1, 2.0 / 3, 2.0 / 3, 2.0 / 3, 0.25, 0.25, 0.25, 0.25, 0.25};
-  for (int k = 0; k < 9; ++k) L[k] = scaled(L[k], band[k]);
+  // E / pi = sum (A_l / pi) L_lm Y_lm with the cosine lobe's A_l (ibl.h).
+  for (int k = 0; k < 9; ++k) L[k] = scaled(L[k], sh_cosine_lobe(sh_band(k)) / kPi);
   return L;
 }
 
