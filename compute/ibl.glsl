@@ -21,6 +21,14 @@ vec3 ggx_half_vector(float xi, float phi, float a2) {
   return vec3(s * cos(phi), s * sin(phi), c);
 }
 
+// The specular lobe at v = n as a function of t = n.l > 0: (f, f', f'') in t, with f = D(h) t,
+// where (n.h)^2 = (1 + t) / 2; q = (n.h)^2 (a2 - 1) + 1 in a form that keeps its digits near t = 1.
+vec3 ggx_lobe(float t, float a2) {
+  float q = 0.5 * ((1.0 - t) + (1.0 + t) * a2);
+  float d = a2 / (IBL_PI * q * q), g = (a2 - 1.0) / q;
+  return vec3(d * t, d * (1.0 - t * g), d * g * (1.5 * t * g - 2.0));
+}
+
 // A right-handed frame (t, b, n) about the unit vector n, continuous away from n = -z.
 mat3 frame_about(vec3 n) {
   vec3 up = abs(n.y) < 0.999 ? vec3(0.0, 1.0, 0.0) : vec3(1.0, 0.0, 0.0);

@@ -7,39 +7,36 @@
 KILN_SHADER_BEGIN
 
 const int IBL_GROUP_SIZE = 64;  // invocations per workgroup (x), one output texel each
-const int IBL_MAX_LEVELS = 16;  // levels of the source chain the specular kernel reads (faces up to 2^15)
 
-// The specular kernel's uniform block (std140): where each level of the source chain lies in its
-// texel buffer. The chain is the environment as GL cube faces +X..-Z, each face stored with a
-// border of one texel from its neighbours ((N + 2)^2 texels), each level the 2x2 box average of
-// the one above.
-struct IblChain {
-  ivec4 levels[IBL_MAX_LEVELS];  // (first texel, face size N without the border, 0, 0) of each level
-  ivec4 count;                   // (levels, 0, 0, 0)
-};
-
-// One level of the prefiltered specular chain: each texel's LD(n, alpha) (docs/CONVENTIONS.md),
-// v = n, in two parts. The environment's bright texels (a sun) are summed exactly, each with its
-// GGX weight; the rest, smooth by construction, by a GGX sample set the host builds once per
-// level in the frame of n, each sample read from the chain level its solid angle selects
-// (Krivanek and Colbert 2007).
+// One level of the prefiltered specular chain by a sum over the environment's moment tree. Level
+// k of the tree has GL faces of 2^k texels and starts at tree texel 2 (4^k - 1); a tree texel is
+// IBL_TREE_TEXEL vec4: (c, A), (P, m_r.x), (m_r.yz, m_g.xy), (m_g.z, m_b), then the second
+// moments' xx yy zz for r, g, b and the solid angle (3 vec4), then their xy xz yz (3 vec4), where
+// A is the texel's solid angle, c = int l dl / A its centroid, P = int L dl its power, and
+// m = int L (l - c) dl and Q = int L (l - c)(l - c)^T dl (and the same with L = 1) its moments
+// about c. A texel is refined into its four children where it is coarse for the lobe there
+// (the cosine of its angle to n above refine_cos of its level) or straddles the horizon (|cosine|
+// below horizon_sin); otherwise it adds f P + f' n.m + f'' n^T Q n / 2 at t = n.c, f(t) = D(h) t
+// the lobe as a function of t = n.l (exact to second order in t across the texel), to a sum
+// normalised by the same sum for L = 1.
+const int IBL_TREE_TEXEL = 10;  // vec4 per tree texel
+const int IBL_TREE_LEVELS = 8;  // faces of 1 .. 128 texels, at most
 struct IblSpecularPush {
   int face;  // this level's face size, texels
-  int row0;  // the band of rows (of the N x 6N stack) this dispatch writes
+  int row0;
   int rows;
-  int samples;     // entries of the sample buffer, each (h in n's frame, source level)
-  int bright;      // entries of the bright list, each (direction, 0), (power r, g, b, 0)
-  float a2;        // alpha^2
-  float inv_norm;  // 1 / int D(h) (n.l)+ dl at v = n
-  int pad;
+  float a2;    // alpha^2
+  int levels;  // tree levels (the finest has faces of 2^(levels - 1))
+  int pad0, pad1, pad2;
+  vec4 refine_cos[IBL_TREE_LEVELS / 4];   // per tree level; above 1 where none is refined
+  vec4 horizon_sin[IBL_TREE_LEVELS / 4];  // per tree level; 0 where none is refined
 };
-const int IBL_MAX_SAMPLES = 8192;
 const int IBL_MAX_BRIGHT = 4096;  // bright texels summed exactly, at most
 
 // Irradiance E(n) / pi by the exact cosine convolution over the texels of a coarse source: each
 // source texel carries its first moments m_c = int L_c(l) l dl / pi (one vec4 per channel); the
-// environment's bright texels (a sun) come apart, each as a point with its power (ibl_specular's
-// bright list), so that no bright texel straddles a horizon coarsely.
+// environment's bright texels (a sun) come apart, each as a point with its power, so that no
+// bright texel straddles a horizon coarsely.
 struct IblIrradiancePush {
   int face;  // output face size, texels
   int row0;
@@ -64,8 +61,7 @@ struct IblBrdfNodes {
 KILN_SHADER_END
 
 #ifdef __cplusplus
-static_assert(sizeof(kiln::shader::IblChain) == 16 * (kiln::shader::IBL_MAX_LEVELS + 1));
-static_assert(sizeof(kiln::shader::IblSpecularPush) == 32);
+static_assert(sizeof(kiln::shader::IblSpecularPush) == 96);
 static_assert(sizeof(kiln::shader::IblIrradiancePush) == 32);
 static_assert(sizeof(kiln::shader::IblBrdfPush) == 16);
 static_assert(sizeof(kiln::shader::IblBrdfNodes) == 16 * kiln::shader::IBL_MAX_XI_NODES / 2);

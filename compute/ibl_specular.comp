@@ -1,38 +1,20 @@
 #version 450
-// One level of the prefiltered specular chain, v = n: LD(n) = sum_b P_b D(h_b) (n.l_b)+ / W over
-// the bright list, plus sum L(l) NoL / sum NoL over a GGX sample set about n for the rest of the
-// environment, each sample read trilinearly from the source chain at the level whose texels cover
-// its solid angle. The set and each sample's level come from the host (ibl.cpp), the same for
-// every texel, so that the result is deterministic and continuous over cube edges.
+// One level of the prefiltered specular chain, v = n: a depth-first sum over the environment's
+// moment tree (ibl_shared.h, IblSpecularPush), refined where a texel is coarse for the lobe. No
+// sampling: the result is deterministic and continuous over cube edges.
 #extension GL_GOOGLE_include_directive : require
 #include "ibl_shared.h"
-#include "envmap.glsl"
 #include "ibl.glsl"
+#include "envmap.glsl"
 
 layout(local_size_x = IBL_GROUP_SIZE, local_size_y = 1, local_size_z = 1) in;
 
-layout(std140, binding = 0) uniform ChainBlock { IblChain chain; };
-layout(std430, binding = 1) readonly buffer Samples { vec4 samples[]; };  // (h in n's frame, level)
-layout(binding = 2) uniform samplerBuffer source;                          // the chain, faces bordered
-layout(std430, binding = 3) readonly buffer Bright { vec4 bright[]; };   // (direction, 0), (power, 0)
-layout(std430, binding = 4) writeonly buffer Result { vec4 result[]; };
+layout(binding = 0) uniform samplerBuffer tree;  // IBL_TREE_TEXEL texels per tree texel
+layout(std430, binding = 1) writeonly buffer Result { vec4 result[]; };
 
 layout(push_constant) uniform Push { IblSpecularPush pc; };
 
 vec4 env_texel(ivec2 pixel) { return vec4(0.0); }  // envmap.glsl's samplers are not used here
-
-// Bilinear at (s, t) of `face` on chain level `level`. Each face is stored with a border of one
-// texel from its neighbours ((N + 2)^2 texels), so the four taps never leave it.
-vec4 level_sample(int level, int face, vec2 st) {
-  int n = chain.levels[level].y, w = n + 2;
-  vec2 f = st * float(n) + 0.5;  // in the bordered square: texel centres at i + 1.5 - 1
-  vec2 f0 = floor(f), t = f - f0;
-  ivec2 i = clamp(ivec2(f0), ivec2(0), ivec2(n));
-  int base = chain.levels[level].x + (face * w + i.y) * w + i.x;
-  vec4 a = texelFetch(source, base), b = texelFetch(source, base + 1);
-  vec4 c = texelFetch(source, base + w), d = texelFetch(source, base + w + 1);
-  return mix(mix(a, b, t.x), mix(c, d, t.x), t.y);
-}
 
 void main() {
   int n = pc.face;
@@ -41,33 +23,48 @@ void main() {
   int face = p.y / n;
   vec2 c = (2.0 * vec2(p.x, p.y - face * n) + 1.0) / float(n) - 1.0;
   vec3 normal = normalize(cube_direction(face, c));
-  mat3 to_world = frame_about(normal);
-  int top = chain.count.x - 1;
+
+  // n^T Q n = squares . (Qxx, Qyy, Qzz) + products . (Qxy, Qxz, Qyz)
+  vec3 squares = normal * normal;
+  vec3 products = 2.0 * vec3(normal.x * normal.y, normal.x * normal.z, normal.y * normal.z);
+  // Depth first without a stack: the node is (level k, face f, i, j); from a leaf (or a texel
+  // under the horizon) go to the next sibling in the order (0, 0), (1, 0), (0, 1), (1, 1), up
+  // through parents whose last child is done, and from a root to the next face.
+  int k = 0, f = 0, i = 0, j = 0;
   vec3 sum = vec3(0.0);
   float weight = 0.0;
-  for (int s = 0; s < pc.samples; ++s) {
-    vec4 hs = samples[s];
-    vec3 h = to_world * hs.xyz;
-    float nol = 2.0 * hs.z * hs.z - 1.0;
-    vec3 l = 2.0 * hs.z * h - normal;
-    vec2 st;
-    int lface = cube_face(l, st);
-    int level = min(int(hs.w), top);
-    float t = hs.w - float(level);
-    vec3 value = level_sample(level, lface, st).rgb;
-    if (t > 0.0 && level < top) value = mix(value, level_sample(level + 1, lface, st).rgb, t);
-    sum += nol * value;
-    weight += nol;
+  while (true) {
+    int nk = 1 << k;
+    int at = IBL_TREE_TEXEL * (2 * ((1 << (2 * k)) - 1) + (f * nk + j) * nk + i);
+    vec4 mean_l = texelFetch(tree, at);
+    float t = dot(normal, mean_l.xyz);
+    float cos_angle = t * inversesqrt(dot(mean_l.xyz, mean_l.xyz));
+    if (k + 1 < pc.levels &&
+        (cos_angle > pc.refine_cos[k >> 2][k & 3] || abs(cos_angle) < pc.horizon_sin[k >> 2][k & 3])) {
+      ++k, i *= 2, j *= 2;
+      continue;
+    }
+    if (t > 0.0) {
+      vec4 a = texelFetch(tree, at + 1), b = texelFetch(tree, at + 2), d = texelFetch(tree, at + 3);
+      vec4 q0 = texelFetch(tree, at + 4), q1 = texelFetch(tree, at + 5), q2 = texelFetch(tree, at + 6);
+      vec4 q3 = texelFetch(tree, at + 7), q4 = texelFetch(tree, at + 8), q5 = texelFetch(tree, at + 9);
+      vec3 lobe = ggx_lobe(t, pc.a2);
+      vec3 first = vec3(dot(normal, vec3(a.w, b.xy)), dot(normal, vec3(b.zw, d.x)), dot(normal, d.yzw));
+      vec3 second = vec3(dot(squares, q0.xyz) + dot(products, q3.xyz),
+                         dot(squares, vec3(q0.w, q1.xy)) + dot(products, vec3(q3.w, q4.xy)),
+                         dot(squares, vec3(q1.zw, q2.x)) + dot(products, vec3(q4.zw, q5.x)));
+      float second_area = dot(squares, q2.yzw) + dot(products, q5.yzw);
+      sum += lobe.x * a.rgb + lobe.y * first + 0.5 * lobe.z * second;
+      weight += lobe.x * mean_l.w + 0.5 * lobe.z * second_area;
+    }
+    while (k > 0 && (i & j & 1) == 1) --k, i >>= 1, j >>= 1;
+    if (k == 0) {
+      if (++f == 6) break;
+    } else if ((i & 1) == 0) {
+      ++i;
+    } else {
+      --i, ++j;
+    }
   }
-  vec3 peak = vec3(0.0);
-  for (int b = 0; b < pc.bright; ++b) {
-    vec3 l = bright[2 * b].xyz;
-    float nol = dot(normal, l);
-    if (nol <= 0.0) continue;
-    float noh2 = 0.5 * (1.0 + nol);  // (n.h)^2 with h = normalize(n + l)
-    float q = noh2 * (pc.a2 - 1.0) + 1.0;
-    peak += bright[2 * b + 1].rgb * (pc.a2 / (IBL_PI * q * q) * nol);
-  }
-  vec3 smooth_part = weight > 0.0 ? sum / weight : vec3(0.0);
-  result[(p.y - pc.row0) * n + p.x] = vec4(smooth_part + peak * pc.inv_norm, 1.0);
+  result[(p.y - pc.row0) * n + p.x] = vec4(weight > 0.0 ? max(sum / weight, vec3(0.0)) : vec3(0.0), 1.0);
 }

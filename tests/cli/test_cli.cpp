@@ -1002,6 +1002,24 @@ TEST(Cli, AMultiFileEntryWithAnUnwritableFileWritesNone) {
   EXPECT_EQ(listing(d), before);
 }
 
+// `samples` set the GGX sample count of an earlier method; a job that still sets it bakes the
+// same chain as one that does not (the key has no effect), and is told so.
+TEST(Cli, TheRetiredSamplesKeyWarnsAndChangesNothing) {
+  fs::path d = scratch("ibl_samples");
+  kiln::io::write_exr(d / "pano.exr", filled(64, 32, 3, 1.0f), {});
+  Outcome r = run_kiln({"ibl", "pano.exr", "--size", "8", "--samples", "64", "-o", "a_{mip}.exr"}, d);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_CONTAINS(r.err, "warning: bake.ibl: samples has no effect");
+  r = run_kiln({"ibl", "pano.exr", "--size", "8", "-o", "b_{mip}.exr"}, d);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err.find("has no effect"), std::string::npos) << r.err;
+  for (int m = 1; m < 4; ++m) {
+    const auto a = kiln::io::read_image(d / ("a_" + std::to_string(m) + ".exr"));
+    const auto b = kiln::io::read_image(d / ("b_" + std::to_string(m) + ".exr"));
+    EXPECT_EQ(a.pixels, b.pixels) << "level " << m;
+  }
+}
+
 // OpenImageIO costs some 250 shared libraries at start-up: kiln loads its module (kiln-oiio.so)
 // only to read or write a format other than EXR. The dynamic linker's own log says what was loaded.
 TEST(Cli, OnlyNonExrFilesLoadOpenImageIO) {

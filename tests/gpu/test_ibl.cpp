@@ -184,13 +184,15 @@ std::array<double, 2> brdf_reference(double nov, double r, int rows, int columns
 
 TEST(Ibl, AConstantEnvironmentGivesThatConstantInEveryMap) {
   const fs::path in = latlong_file("constant", 256, constant);
-  const kiln::io::Image spec = ibl(&in, {{"size", "16"}}, "unused_{mip}.exr");  // 5 levels, down to 1x1
+  // 5 levels, down to 1x1. Each level is a sum normalised by the same sum for L = 1, so a constant
+  // comes back but for float rounding over the few hundred texels each sum adds (measured 2.2e-6).
+  const kiln::io::Image spec = ibl(&in, {{"size", "16"}}, "unused_{mip}.exr");
   for (int m = 0; m < 5; ++m)
     for (int f = 0; f < 6; ++f) {
       const int n = std::max(1, 16 >> m);
       for (int j = 0; j < n; ++j)
         for (int i = 0; i < n; ++i)
-          EXPECT_LT(max_relative(level_texel(spec, 16, m, f, i, j), kConstant), 2e-6) << "level " << m;
+          EXPECT_LT(max_relative(level_texel(spec, 16, m, f, i, j), kConstant), 1e-5) << "level " << m;
     }
   // Irradiance: texels wholly above the horizon add exactly n . m; the straddling ones are approximated.
   const kiln::io::Image irr = ibl(&in, {{"map", "irradiance"}, {"size", "8"}});
@@ -220,6 +222,47 @@ TEST(Ibl, ALinearEnvironmentHasIrradianceAPlusTwoThirdsBDotN) {
     // to float rounding, so what is left is the quadrature.
     EXPECT_LT(worst, 1e-3) << method;
     std::printf("irradiance (%s) of a linear environment: max relative error %.3g\n", method, worst);
+  }
+}
+
+// For L = a + b.d the specular lobe's mean direction is n: LD(n) = a + R(alpha) b.n, with
+// R = int t f dl / int f dl, f = D(h) t and t = n.l; in GGX's sample variable xi (c^2 = (n.h)^2 =
+// 1 / (1 + alpha^2 xi / (1 - xi)), t = 2 c^2 - 1, dl = 4 c dh) R = int t^2 dxi / int t dxi over
+// t > 0, smooth, by the midpoint rule in double here.
+double linear_specular_ratio(double alpha) {
+  const double a2 = alpha * alpha, top = 1 / (1 + a2);
+  double num = 0, den = 0;
+  const int nodes = 200000;
+  for (int k = 0; k < nodes; ++k) {
+    const double xi = (k + 0.5) / nodes * top, c2 = 1 / (1 + a2 * xi / (1 - xi)), t = 2 * c2 - 1;
+    num += t * t, den += t;
+  }
+  return num / den;
+}
+
+// What is left is the tree's quadrature of the lobe itself (second order in each texel, the
+// horizon's ring refined to an estimated 2e-4 of W, r < 1/4 on a coarser tree): measured 1.8e-5
+// to 1.3e-4 relative at most over every texel of every level; held to 5e-4. The lat-long's
+// reading of a linear function is exact to rounding.
+TEST(Ibl, ALinearEnvironmentHasSpecularLevelsAPlusRBDotN) {
+  const fs::path in = latlong_file("linear", 1024, linear);
+  const int size = 32, mips = 6;
+  const kiln::io::Image spec = ibl(&in, {{"size", concat(size)}}, "unused_{mip}.exr");
+  for (int m = 1; m < mips; ++m) {
+    const int n = size >> m;
+    const double r = double(m) / (mips - 1), ratio = linear_specular_ratio(r * r);
+    double worst = 0;
+    for (int f = 0; f < 6; ++f)
+      for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i) {
+          const Vec3 d = texel_dir(f, i, j, n);
+          const Vec3 want = {kA[0] + ratio * dot(kB[0], d), kA[1] + ratio * dot(kB[1], d),
+                             kA[2] + ratio * dot(kB[2], d)};
+          worst = std::max(worst, max_relative(level_texel(spec, size, m, f, i, j), want));
+        }
+    std::printf("specular level %d (r %.2f, R %.4f) of a linear environment: max relative error %.3g\n", m, r, ratio,
+                worst);
+    EXPECT_LT(worst, 5e-4) << "level " << m;
   }
 }
 
@@ -318,45 +361,40 @@ TEST(Ibl, BrdfTableAgreesWithADoublePrecisionQuadratureAtTexelCentres) {
 }
 
 // The brute-force reference sums a 128^2-face cube of the analytic function (the sun spans about
-// 8 of its texels). Measured at the default 512 samples, r = 1/3 .. 1: relative RMS 6.5e-4 to
-// 1.5e-3, max 2.7e-3 to 4.6e-3; the bound is 2e-3 RMS and 1e-2 max for r >= 0.25.
+// 8 of its texels). Measured, r = 1/3 .. 1: relative RMS 2.1e-6 to 9.9e-5, max 4.8e-6 to 6.7e-4;
+// the bound is 2e-3 RMS and 1e-2 max for r >= 0.25. r = 1/6 (a coarser tree, below that
+// bound): RMS 7.7e-4, max 5.7e-3.
 struct LevelErrors {
   double rms = 0, worst = 0;
 };
-std::vector<LevelErrors> specular_errors(const kiln::io::Image& spec, int size, int mips) {
-  std::vector<LevelErrors> out;
-  for (int m = 2; m < mips; ++m) {  // r >= 1/3
-    const int n = size >> m;
-    const double r = double(m) / (mips - 1);
-    double sum2 = 0, worst = 0;
-    int count = 0;
-    for (int f = 0; f < 6; ++f)
-      for (int j = 0; j < n; j += std::max(1, n / 4))
-        for (int i = 0; i < n; i += std::max(1, n / 4)) {
-          const Vec3 want = specular_reference(sunny, texel_dir(f, i, j, n), r * r, 128);
-          const Vec3 got = level_texel(spec, size, m, f, i, j);
-          for (int c = 0; c < 3; ++c) {
-            const double e = (got[c] - want[c]) / want[c];
-            sum2 += e * e, worst = std::max(worst, std::abs(e)), ++count;
-          }
+LevelErrors specular_errors(const EnvFn& env, int faces, const kiln::io::Image& spec, int size, int mips, int m) {
+  const int n = size >> m;
+  const double r = double(m) / (mips - 1);
+  double sum2 = 0, worst = 0;
+  int count = 0;
+  for (int f = 0; f < 6; ++f)
+    for (int j = 0; j < n; j += std::max(1, n / 4))
+      for (int i = 0; i < n; i += std::max(1, n / 4)) {
+        const Vec3 want = specular_reference(env, texel_dir(f, i, j, n), r * r, faces);
+        const Vec3 got = level_texel(spec, size, m, f, i, j);
+        for (int c = 0; c < 3; ++c) {
+          const double e = (got[c] - want[c]) / want[c];
+          sum2 += e * e, worst = std::max(worst, std::abs(e)), ++count;
         }
-    out.push_back({std::sqrt(sum2 / count), worst});
-    std::printf("specular level %d (r %.3f): relative RMS %.3g, max %.3g over %d values\n", m, r, out.back().rms, worst,
-                count);
-  }
+      }
+  const LevelErrors out = {std::sqrt(sum2 / count), worst};
+  std::printf("specular level %d (r %.3f): relative RMS %.3g, max %.3g over %d values\n", m, r, out.rms, worst, count);
   return out;
 }
 
-TEST(Ibl, SpecularLevelsAgreeWithABruteForceIntegralAndConvergeWithSamples) {
+TEST(Ibl, SpecularLevelsAgreeWithABruteForceIntegral) {
   const fs::path in = latlong_file("sunny", 2048, sunny);
-  const int size = 64;  // 7 levels: r = 0, 1/6, ..., 1
-  const auto coarse =
-      specular_errors(ibl(&in, {{"size", concat(size)}, {"samples", "128"}}, "unused_{mip}.exr"), size, 7);
-  const auto fine = specular_errors(ibl(&in, {{"size", concat(size)}}, "unused_{mip}.exr"), size, 7);
-  for (std::size_t k = 0; k < fine.size(); ++k) {
-    EXPECT_LT(fine[k].rms, 2e-3) << "level " << k + 2;
-    EXPECT_LT(fine[k].worst, 1e-2) << "level " << k + 2;
-    EXPECT_LT(fine[k].rms, 0.5 * coarse[k].rms) << "level " << k + 2;  // 4x the samples: at least 2x better
+  const int size = 64, mips = 7;  // r = 0, 1/6, ..., 1
+  const kiln::io::Image spec = ibl(&in, {{"size", concat(size)}}, "unused_{mip}.exr");
+  for (int m = 1; m < mips; ++m) {
+    const LevelErrors e = specular_errors(sunny, 128, spec, size, mips, m);
+    EXPECT_LT(e.rms, m == 1 ? 2e-3 : 1e-3) << "level " << m;  // the bound is 2e-3 for r >= 1/4
+    EXPECT_LT(e.worst, m == 1 ? 1e-2 : 5e-3) << "level " << m;
   }
 }
 
@@ -553,13 +591,11 @@ TEST(IblStress, TwelveDecadesAndTheSmallestSizesStayFiniteAndBounded) {
 }
 
 // A real HDRI (samples/courtyard.exr, CC0: a sun, sky through openings, sharp high-contrast
-// edges): the specular levels with r >= 1/3 against the brute-force sum over the same panorama
-// resampled to 128^2 faces (kiln's envmap conversion, 16 solid-angle-weighted taps per texel) with
-// the exact GGX weight of every texel; the reference is converged (64^2, 128^2 and 256^2 faces
-// agree to 1e-4). Measured: at the default 512 samples relative RMS 1.8e-2 to 2.9e-2, max 0.115;
-// at 8192, 1.4e-3 to 3.0e-3, max 0.02: the error falls as 1 / samples, and the bound
-// (2e-3 RMS, 1e-2 max) is NOT met at the default here. The bright split only takes 4096 gathered
-// texels, and this sky has more; what is left has edges the sample set resolves slowly.
+// edges): each specular level against the brute-force sum over the same panorama resampled to
+// 128^2 faces (kiln's envmap conversion, 16 solid-angle-weighted taps per texel) with the exact
+// GGX weight of every texel; the reference is converged (64^2, 128^2 and 256^2 faces agree to
+// 1e-4). Before the moment tree, 512 GGX samples per texel (with the bright texels summed
+// exactly) were 1.8e-2 to 2.9e-2 RMS here, max 0.115.
 TEST(Ibl, SpecularLevelsOfARealHdriAgreeWithABruteForceSum) {
   const fs::path in = fs::path(KILN_SOURCE_DIR) / "samples" / "courtyard.exr";
   const int faces = 128;
@@ -583,29 +619,13 @@ TEST(Ibl, SpecularLevelsOfARealHdriAgreeWithABruteForceSum) {
     const int j = std::clamp(int((tc / ma + 1) / 2 * faces), 0, faces - 1);
     return texel(strip, f * faces + i, j);
   };
-  const int size = 64;  // 7 levels
-  for (const char* samples : {"512", "8192"}) {
-    const bool fine = std::string(samples) == "8192";
-    const kiln::io::Image spec = ibl(&in, {{"size", concat(size)}, {"samples", samples}}, "unused_{mip}.exr");
-    for (int m = 2; m < 7; ++m) {
-      const int n = size >> m;
-      const double r = m / 6.0;
-      double sum2 = 0, worst = 0;
-      int count = 0;
-      for (int f = 0; f < 6; ++f)
-        for (int j = 0; j < n; j += std::max(1, n / 4))
-          for (int i = 0; i < n; i += std::max(1, n / 4)) {
-            const Vec3 want = specular_reference(cube, texel_dir(f, i, j, n), r * r, faces);
-            const Vec3 got = level_texel(spec, size, m, f, i, j);
-            for (int c = 0; c < 3; ++c) {
-              const double e = (got[c] - want[c]) / want[c];
-              sum2 += e * e, worst = std::max(worst, std::abs(e)), ++count;
-            }
-          }
-      const double rms = std::sqrt(sum2 / count);
-      std::printf("courtyard, %s samples, level %d (r %.3f): relative RMS %.3g, max %.3g\n", samples, m, r, rms, worst);
-      EXPECT_LT(rms, fine ? 4e-3 : 4e-2) << "level " << m;  // the measured, with a margin
-      EXPECT_LT(worst, fine ? 3e-2 : 0.15) << "level " << m;
-    }
+  const int size = 64, mips = 7;
+  const kiln::io::Image spec = ibl(&in, {{"size", concat(size)}}, "unused_{mip}.exr");
+  for (int m = 1; m < mips; ++m) {
+    const LevelErrors e = specular_errors(cube, faces, spec, size, mips, m);
+    // The bound for r >= 1/4 (measured: RMS 1.8e-4 to 6.9e-4, max 4.3e-4 to 2.5e-3); r = 1/6
+    // takes the coarser tree (measured: RMS 3.5e-3, max 2.9e-2).
+    EXPECT_LT(e.rms, m == 1 ? 7e-3 : 2e-3) << "level " << m;
+    EXPECT_LT(e.worst, m == 1 ? 5e-2 : 1e-2) << "level " << m;
   }
 }

@@ -19,16 +19,24 @@ using job::ValueType;
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-// Added to each specular sample's source level. Krivanek and Colbert add 1; with the bright texels
-// taken out (below) the rest is smooth and 0 is 4x more accurate (docs/BENCHMARKS.md).
-constexpr double kLodBias = 0.0;
-// The coarsest chain level a specular sample reads has faces of 16 texels: coarser box levels
-// blur the broad lobes more than their footprints ask (the error at r = 1 fell 4x).
-constexpr int kCoarsestSampledFace = 16;
-// A texel is bright where its largest channel exceeds this many times the environment's mean
-// (solid-angle weighted); its excess is summed exactly instead of sampled.
+// For irradiance, a texel is bright where its largest channel exceeds this many times the
+// environment's mean (solid-angle weighted); its excess is summed as points, not through moments.
 constexpr double kBrightFactor = 4.0;
-constexpr int kBrightFace = 256;           // bright texels are gathered on faces of at most this size
+constexpr int kBrightFace = 256;  // bright texels are gathered on faces of at most this size
+// The moment tree (ibl_specular.comp) refines a texel while it is wider than `near` times the
+// lobe's width (2 alpha) and, near n, `far` times its distance from n: from 0.5 to 0.25 the error
+// fell 10x, the time rose 4x (docs/BENCHMARKS.md). Lobes below r = 1/4 (at most a quarter of a chain's levels,
+// not bound by the accuracy goal, but most of its texels) take a coarser tree.
+struct TreeTolerance {
+  double near, far;
+};
+TreeTolerance tree_tolerance(double alpha) { return alpha >= 0.0625 ? TreeTolerance{0.4, 0.4} : TreeTolerance{1, 1}; }
+// No texel wider than this (radians: faces of 8 texels) is summed whole, however broad the lobe:
+// a sun's share of a wide texel is only as good as f's second-order expansion across it.
+constexpr double kTreeWidestTexel = 0.25;
+// ... and a texel straddling the horizon, where D(h) (n.l)+ has a kink, while the error estimated
+// for the ring of them exceeds this fraction of W.
+constexpr double kTreeHorizonError = 2e-4;
 constexpr int kIrradianceSourceFace = 32;  // the exact convolution's source: 6 x 32^2 texels
 constexpr int kMaxSourceFace = 1024;       // the finest level read from the input for a specular chain
 constexpr int kMaxQuadratureFace = 512;    // ... for irradiance and SH: 1.5 M texels integrated in double
@@ -95,9 +103,8 @@ int floor_log2(long long v) {
 
 struct IblSettings {
   IblMap map = IblMap::Specular;
-  int size = 0;     // face size (or the BRDF table's N)
-  int mips = 1;     // specular levels
-  int samples = 0;  // GGX samples per specular texel
+  int size = 0;  // face size (or the BRDF table's N)
+  int mips = 1;  // specular levels
   bool sh_irradiance = false;
   bool convolve = false;
   CubeLayout layout = CubeLayout::HCross;
@@ -112,7 +119,6 @@ IblSettings ibl_settings(const job::Entry& e) {
   s.map = ibl_maps().value(e.text("map"));
   s.size = e.has("size") ? int(e.integer("size")) : default_size(s.map);
   s.mips = e.has("mips") ? int(e.integer("mips")) : floor_log2(s.size) + 1;
-  s.samples = int(e.integer("samples"));
   s.sh_irradiance = e.text("method") == "sh";
   s.convolve = e.flag("convolve");
   if (s.map == IblMap::Specular || s.map == IblMap::Irradiance) s.layout = output_cube_layout(e);
@@ -188,47 +194,6 @@ Chain build_chain(std::vector<float> rgba, int n, int coarsest) {
     chain.levels.push_back({int(at), m});
   }
   return chain;
-}
-
-// The face a direction hits and its (s, t) in [0, 1]^2 (envmap.glsl's cube_face, in double).
-int cube_face_of(const std::array<double, 3>& d, double& s, double& t) {
-  const double ax = std::abs(d[0]), ay = std::abs(d[1]), az = std::abs(d[2]);
-  int face;
-  double sc, tc, ma;
-  if (ax >= ay && ax >= az) {
-    face = d[0] > 0 ? 0 : 1, ma = ax, sc = d[0] > 0 ? -d[2] : d[2], tc = -d[1];
-  } else if (ay >= az) {
-    face = d[1] > 0 ? 2 : 3, ma = ay, sc = d[0], tc = d[1] > 0 ? d[2] : -d[2];
-  } else {
-    face = d[2] > 0 ? 4 : 5, ma = az, sc = d[2] > 0 ? d[0] : -d[0], tc = -d[1];
-  }
-  s = (sc / ma + 1) / 2, t = (tc / ma + 1) / 2;
-  return face;
-}
-
-// The chain as the specular kernel reads it: each face of each level with a border of one texel,
-// (N + 2)^2 texels, the border holding the texel its centre's direction hits on the neighbouring
-// face, so that a bilinear read never leaves the face's square (no branches in the kernel).
-std::vector<float> bordered(const Chain& chain, std::vector<std::pair<int, int>>& levels) {
-  std::vector<float> out;
-  levels.clear();
-  for (const auto& [first, n] : chain.levels) {
-    levels.push_back({int(out.size() / 4), n});
-    const float* src = chain.texels.data() + std::size_t(first) * 4;
-    for (int f = 0; f < 6; ++f)
-      for (int y = -1; y <= n; ++y)
-        for (int x = -1; x <= n; ++x) {
-          int g = f, i = x, j = y;
-          if (x < 0 || y < 0 || x >= n || y >= n) {
-            double s = 0, t = 0;
-            g = cube_face_of(cube_face_direction(f, (2.0 * x + 1) / n - 1, (2.0 * y + 1) / n - 1), s, t);
-            i = std::clamp(int(std::floor(s * n)), 0, n - 1), j = std::clamp(int(std::floor(t * n)), 0, n - 1);
-          }
-          const float* v = src + ((std::size_t(g) * n + j) * n + i) * 4;
-          out.insert(out.end(), v, v + 4);
-        }
-  }
-  return out;
 }
 
 // A stack of six faces (N x 6N, RGBA) as an RGB image.
@@ -308,32 +273,88 @@ std::vector<float> irradiance_moments(const float* rgba, int n_fine, int n_coars
   return out;
 }
 
-// The GGX sample set of one specular level in n's frame (v = n): Hammersley points through GGX's
-// CDF, those below the horizon dropped, each with the source level whose texels cover the
-// sample's solid angle 1 / (count pdf), pdf(l) = D / 4 when v = n.
-std::vector<float> specular_samples(double alpha, int count, int source_face, int source_levels) {
-  std::vector<float> out;
-  int top_level = 0;  // the coarsest level read
-  while (top_level + 1 < source_levels && (source_face >> (top_level + 1)) >= kCoarsestSampledFace) ++top_level;
-  const double a2 = alpha * alpha;
-  const double texel = 4 * kPi / (6.0 * source_face * source_face);
-  for (int k = 0; k < count; ++k) {
-    std::uint32_t bits = std::uint32_t(k);  // the radical inverse in base 2
-    bits = (bits << 16) | (bits >> 16);
-    bits = ((bits & 0x55555555u) << 1) | ((bits & 0xAAAAAAAAu) >> 1);
-    bits = ((bits & 0x33333333u) << 2) | ((bits & 0xCCCCCCCCu) >> 2);
-    bits = ((bits & 0x0F0F0F0Fu) << 4) | ((bits & 0xF0F0F0F0u) >> 4);
-    bits = ((bits & 0x00FF00FFu) << 8) | ((bits & 0xFF00FF00u) >> 8);
-    const double xi = (k + 0.5) / count, phi = 2 * kPi * (double(bits) / 4294967296.0);
-    const double t2 = a2 * xi / (1 - xi), cos_h = 1 / std::sqrt(1 + t2), sin_h = std::sqrt(t2) * cos_h;
-    if (2 * cos_h * cos_h - 1 <= 0) continue;  // l below n's horizon
-    const double q = cos_h * cos_h * (a2 - 1) + 1;
-    const double d = a2 / (kPi * q * q);
-    const double lod = 0.5 * std::log2(4 / (count * d) / texel) + kLodBias;
-    out.insert(out.end(), {float(sin_h * std::cos(phi)), float(sin_h * std::sin(phi)), float(cos_h),
-                           float(std::clamp(lod, 0.0, double(top_level)))});
+// The moment tree (ibl_shared.h, IblTreePush) of a stack of n x n RGBA faces with `levels` levels:
+// each texel of the finest (faces of F = 2^(levels - 1) <= n) gathers the texels of `rgba` whose
+// centres it holds, each a point with its exact solid angle; each coarser texel its four children.
+// Sums are raw (int l, int l l^T, ...) until the end, where they are taken about the centroid.
+std::vector<float> moment_tree(const float* rgba, int n, int levels) {
+  const int fine = 1 << (levels - 1);
+  // Per texel: weights 1, L_r, L_g, L_b (w), each with int w, int w l (3), int w l l^T (6: xx yy zz xy xz yz).
+  struct Sums {
+    double m[4][10] = {};
+    void add(const Sums& o) {
+      for (int c = 0; c < 4; ++c)
+        for (int k = 0; k < 10; ++k) m[c][k] += o.m[c][k];
+    }
+  };
+  std::vector<std::vector<Sums>> tree(levels);
+  for (int k = 0; k < levels; ++k) tree[k].resize(stack_texels(1 << k));
+  const std::vector<double> omega = face_solid_angles(n);
+  parallel_for(std::size_t(6) * fine, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t row = begin; row < end; ++row) {
+      const int f = int(row) / fine, jt = int(row) % fine;
+      for (int j = (jt * n + fine - 1) / fine; j < ((jt + 1) * n + fine - 1) / fine; ++j)
+        for (int i = 0; i < n; ++i) {
+          Sums& t = tree[levels - 1][row * fine + std::size_t(i) * fine / n];
+          const auto d = texel_direction(f, i, j, n);
+          const double basis[10] = {1,           d[0],        d[1],        d[2],        d[0] * d[0],
+                                    d[1] * d[1], d[2] * d[2], d[0] * d[1], d[0] * d[2], d[1] * d[2]};
+          const double w = omega[std::size_t(j) * n + i];
+          const float* l = rgba + ((std::size_t(f) * n + j) * n + i) * 4;
+          const double weights[4] = {w, w * l[0], w * l[1], w * l[2]};
+          for (int c = 0; c < 4; ++c)
+            for (int k = 0; k < 10; ++k) t.m[c][k] += weights[c] * basis[k];
+        }
+    }
+  });
+  for (int k = levels - 2; k >= 0; --k) {
+    const int m = 1 << k;
+    for (int f = 0; f < 6; ++f)
+      for (int j = 0; j < m; ++j)
+        for (int i = 0; i < m; ++i)
+          for (int b = 0; b < 2; ++b)
+            for (int a = 0; a < 2; ++a)
+              tree[k][(std::size_t(f) * m + j) * m + i].add(
+                  tree[k + 1][(std::size_t(f) * 2 * m + 2 * j + b) * 2 * m + 2 * i + a]);
   }
+  std::vector<float> out;
+  out.reserve(2 * ((std::size_t(1) << (2 * levels)) - 1) * 4 * shader::IBL_TREE_TEXEL);
+  for (const auto& level : tree)
+    for (const Sums& t : level) {
+      const double area = t.m[0][0];
+      double c[3];
+      for (int a = 0; a < 3; ++a) c[a] = area > 0 ? t.m[0][1 + a] / area : 0;
+      // About the centroid: first moments int w (l - c), second int w (l - c)(l - c)^T.
+      double first[4][3], second[4][6];
+      const int pair[6][2] = {{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}};
+      for (int w = 0; w < 4; ++w) {
+        const double p = t.m[w][0];
+        for (int a = 0; a < 3; ++a) first[w][a] = t.m[w][1 + a] - p * c[a];
+        for (int k = 0; k < 6; ++k) {
+          const int x = pair[k][0], y = pair[k][1];
+          second[w][k] = t.m[w][4 + k] - c[x] * t.m[w][1 + y] - c[y] * t.m[w][1 + x] + p * c[x] * c[y];
+        }
+      }
+      out.insert(out.end(), {float(c[0]), float(c[1]), float(c[2]), float(area)});
+      out.insert(out.end(), {float(t.m[1][0]), float(t.m[2][0]), float(t.m[3][0])});
+      for (int w = 1; w < 4; ++w)
+        for (int a = 0; a < 3; ++a) out.push_back(float(first[w][a]));
+      for (int half = 0; half < 2; ++half)  // the diagonals (r, g, b, 1), then the rest
+        for (int w : {1, 2, 3, 0})
+          for (int k = 3 * half; k < 3 * half + 3; ++k) out.push_back(float(second[w][k]));
+    }
   return out;
+}
+
+// The moment tree's levels for a chain: its finest faces (at most the source's, at most
+// 2^(IBL_TREE_LEVELS - 1)) as fine as the narrowest lobe's tolerance asks, and at least 64 (what
+// the horizon's refinement reaches for broad lobes).
+int tree_levels(const IblSettings& s) {
+  const double r = level_roughness(s, 1), alpha = std::max(r * r, 1e-6);
+  const double finest = std::max(64.0, 1 / (tree_tolerance(alpha).near * alpha));
+  int levels = 1;
+  while (levels < shader::IBL_TREE_LEVELS && (1 << levels) <= s.source_face && (1 << (levels - 1)) < finest) ++levels;
+  return levels;
 }
 
 // W = int D(h) (n.l)+ dl at v = n: with xi GGX's CDF, int D (n.h) dh = 1 and dl = 4 (n.h) dh, so
@@ -347,6 +368,20 @@ double specular_norm(double alpha) {
     w += weight * top * 4 * (2 * c2 - 1);
   }
   return w;
+}
+
+// The refinement thresholds of the tree for a lobe of roughness alpha.
+void tree_thresholds(double alpha, int levels, shader::IblSpecularPush& push) {
+  const double a2 = alpha * alpha, kink = 4 * a2 / (kPi * (1 + a2) * (1 + a2)), w = specular_norm(alpha);
+  const TreeTolerance tolerance = tree_tolerance(alpha);
+  for (int k = 0; k < shader::IBL_TREE_LEVELS; ++k) {
+    const double n = double(1 << k), width = 2 / n, radius = std::atan(std::sqrt(2.0) / n);
+    const bool narrow = k + 1 < levels && width > std::min(tolerance.near * 2 * alpha, kTreeWidestTexel);
+    push.refine_cos[k / 4][k % 4] = narrow ? float(std::cos(std::min(kPi, width / tolerance.far + radius))) : 2.0f;
+    // A straddling texel's kink costs about f'(0) radius^3 / 8 over a ring of 2 pi / radius of them.
+    const bool kinked = k + 1 < levels && kink * radius * radius * 0.8 > kTreeHorizonError * w;
+    push.horizon_sin[k / 4][k % 4] = kinked ? float(std::sin(radius)) : 0.0f;
+  }
 }
 
 // The bright part of the environment, split off in place: each texel's excess over a threshold
@@ -404,11 +439,10 @@ struct IblPlan {
   EnvLayout from;
   std::optional<ConversionPlan> conversion;  // the input to GL faces at settings.source_face
   gpu::BufferList work;                      // the second phase: the kernels
-  gpu::BufferList::Id chain_params = 0, chain_texels = 0, bright = 0, moments = 0, irradiance = 0, nodes = 0;
-  std::vector<gpu::BufferList::Id> samples, levels;  // specular levels 1.. (0 is the source's)
-  std::vector<ConversionPlan> openexr;               // per level: GL faces -> OpenEXR's cube
-  int chain_levels = 0;
-  std::size_t chain_texel_count = 0;
+  gpu::BufferList::Id bright = 0, moments = 0, irradiance = 0, nodes = 0, tree = 0;
+  std::vector<gpu::BufferList::Id> levels;  // specular levels 1.. (0 is the source's)
+  std::vector<ConversionPlan> openexr;      // per level: GL faces -> OpenEXR's cube
+  int tree_levels = 0;                      // of the specular moment tree
 };
 
 // The rows of level m in the specular result, which stacks the levels' face stacks, each level in
@@ -438,6 +472,10 @@ BakePlan prepare_ibl(const job::Entry& e, const PlanInputs& in) {
   }
   const InputInfo input = in.input(e, "input");
   plan.from = environment_layout(e, input, in.log);
+  if (e.has("samples"))
+    in.log.warn(concat("bake.", e.name,
+                       ": samples has no effect: the specular levels are summed over the "
+                       "environment's moment tree, not sampled (README, IBL keys)"));
   s.source_face = source_face(s, plan.from);
   EnvmapOptions options;
   options.rotate_degrees = e.number("rotate");
@@ -455,19 +493,12 @@ BakePlan prepare_ibl(const job::Entry& e, const PlanInputs& in) {
       plan.irradiance = plan.work.add("irradiance cube", stack_texels(s.size) * 16);
     }
   } else {
-    int levels = 1;
-    while ((s.source_face >> (levels - 1)) > 1) ++levels;
-    plan.chain_levels = std::min(levels, shader::IBL_MAX_LEVELS);
-    for (int l = 0; l < plan.chain_levels; ++l)
-      plan.chain_texel_count += stack_texels(std::max(1, s.source_face >> l) + 2);
-    plan.chain_params = plan.work.add("source chain levels", sizeof(shader::IblChain), gpu::Memory::Upload);
-    plan.chain_texels = plan.work.add("source chain", plan.chain_texel_count * 16, gpu::Memory::Upload);
-    plan.bright = plan.work.add("bright texels", std::uint64_t(shader::IBL_MAX_BRIGHT) * 32, gpu::Memory::Upload);
-    for (int m = 1; m < s.mips; ++m) {
-      plan.samples.push_back(
-          plan.work.add(concat("GGX samples, level ", m), std::uint64_t(s.samples) * 16, gpu::Memory::Upload));
+    plan.tree_levels = tree_levels(s);
+    plan.tree = plan.work.add("moment tree",
+                              2 * ((std::uint64_t(1) << (2 * plan.tree_levels)) - 1) * 16 * shader::IBL_TREE_TEXEL,
+                              gpu::Memory::Upload);
+    for (int m = 1; m < s.mips; ++m)
       plan.levels.push_back(plan.work.add(concat("specular level ", m), stack_texels(level_face(s, m)) * 16));
-    }
     out.result = {s.size, level_first_row(s, s.mips), rgb};
   }
   if (s.layout == CubeLayout::OpenExr && s.map != IblMap::Sh)
@@ -688,48 +719,35 @@ TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked
     result.header = header;
     return result;
   }
-  // Specular: the chain from the finest level, level 0 from it, the rest by the kernel.
-  std::vector<float> rest = fine;
-  const std::vector<float> bright = s.mips > 1 ? split_bright(rest, s.source_face) : std::vector<float>{};
-  std::vector<std::pair<int, int>> chain_levels;
-  const std::vector<float> chain = bordered(build_chain(std::move(rest), s.source_face, 1), chain_levels);
-  const Chain whole = build_chain(fine, s.source_face, s.size);  // down to level 0's faces only
+  // Specular: level 0 is the environment itself, each other level a sum over its moment tree.
+  const int tree_face = 1 << (plan.tree_levels - 1);
+  const Chain whole = build_chain(fine, s.source_face, std::min(s.size, 4 * tree_face));
+  auto whole_level = [&](int face) {  // the whole chain's level of faces `face`, or its finest
+    int l = 0;
+    while (l + 1 < int(whole.levels.size()) && whole.levels[l + 1].second >= face) ++l;
+    return l;
+  };
+  // The tree's finest texels each gather 4 x 4 texels (or all there are): points whose own
+  // spread, left out of the second moments, is 1/16 of theirs.
+  const int tree_from = whole_level(4 * tree_face);
+  const std::vector<float> tree = moment_tree(whole.level(tree_from), whole.levels[tree_from].second, plan.tree_levels);
+  gpu::Workspace ws(ctx, plan.work);
+  ws.upload(plan.tree, tree.data(), tree.size() * 4);
   result.image.width = s.size;
   result.image.height = level_first_row(s, s.mips);
   result.image.channels = {"R", "G", "B"};
   result.image.pixels.assign(std::size_t(result.image.width) * result.image.height * 3, 0.0f);
-  gpu::Workspace ws(ctx, plan.work);
-  shader::IblChain params{};
-  for (int l = 0; l < plan.chain_levels; ++l) params.levels[l] = {chain_levels[l].first, chain_levels[l].second, 0, 0};
-  params.count = {plan.chain_levels, 0, 0, 0};
-  ws.upload(plan.chain_params, &params, sizeof params);
-  ws.upload(plan.chain_texels, chain.data(), plan.chain_texel_count * 16);
-  if (!bright.empty()) ws.upload(plan.bright, bright.data(), bright.size() * 4);
   using gpu::Binding;
   static const gpu::KernelDesc<shader::IblSpecularPush> desc = {
-      "ibl_specular",
-      {Binding::Uniform, Binding::Storage, Binding::Vec4Texels, Binding::Storage, Binding::Storage},
-      shader::IBL_GROUP_SIZE};
+      "ibl_specular", {Binding::Vec4Texels, Binding::Storage}, shader::IBL_GROUP_SIZE};
   const gpu::Kernel<shader::IblSpecularPush> kernel(ctx, desc);
   gpu::CommandRecorder rec(ctx, std::uint32_t(std::max(1, s.mips - 1)));
   for (int m = 1; m < s.mips; ++m) {
-    const double r = level_roughness(s, m);
-    // Levels below r = 1/4 (narrow lobes, at most a quarter of a chain's levels but most of its
-    // texels) take half the samples: 1.3e-3 relative RMS at r = 1/6 with 256 (docs/BENCHMARKS.md).
-    const int count = r < 0.25 ? std::max(16, s.samples / 2) : s.samples;
-    const auto samples = specular_samples(r * r, count, s.source_face, plan.chain_levels);
-    ws.upload(plan.samples[m - 1], samples.data(), samples.size() * 4);
+    const double r = level_roughness(s, m), alpha = r * r;
     const int n = level_face(s, m);
-    const shader::IblSpecularPush push = {n,
-                                          0,
-                                          6 * n,
-                                          int(samples.size() / 4),
-                                          int(bright.size() / 8),
-                                          float(r * r * r * r),
-                                          float(1 / specular_norm(r * r)),
-                                          0};
-    const gpu::Buffer* bind[] = {&ws[plan.chain_params], &ws[plan.samples[m - 1]], &ws[plan.chain_texels],
-                                 &ws[plan.bright], &ws[plan.levels[m - 1]]};
+    shader::IblSpecularPush push = {n, 0, 6 * n, float(alpha * alpha), plan.tree_levels, 0, 0, 0, {}, {}};
+    tree_thresholds(alpha, plan.tree_levels, push);
+    const gpu::Buffer* bind[] = {&ws[plan.tree], &ws[plan.levels[m - 1]]};
     if (m > 1) rec.barrier();
     rec.dispatch(kernel, bind, push, std::uint32_t(n), std::uint32_t(6 * n));
   }
@@ -738,23 +756,23 @@ TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked
   for (int m = 0; m < s.mips; ++m) {
     const int n = level_face(s, m);
     const float* rgba =
-        m == 0 ? whole.level(int(whole.levels.size()) - 1) : static_cast<const float*>(ws[plan.levels[m - 1]].data());
+        m == 0 ? whole.level(whole_level(s.size)) : static_cast<const float*>(ws[plan.levels[m - 1]].data());
     io::Image level = rgb_image(rgba, n);
     const int row0 = level_first_row(s, m);
     for (int y = 0; y < 6 * n; ++y)
       std::copy(level.pixels.begin() + std::ptrdiff_t(y) * n * 3, level.pixels.begin() + std::ptrdiff_t(y + 1) * n * 3,
                 result.image.pixels.begin() + std::ptrdiff_t(row0 + y) * s.size * 3);
     if (in.sink) {
+      const double alpha = level_roughness(s, m) * level_roughness(s, m);
       Header h = cube_header(s, plan.from, input,
                              concat("LD(n) = int L(l) D(h) (n.l)+ dl / int D(h) (n.l)+ dl with v = n (GGX, alpha = "
                                     "r^2): the split sum's prefiltered radiance"));
       h.push_back({"kiln:mip", concat(m, " of ", s.mips)});
       h.push_back({"kiln:roughness", format_double(level_roughness(s, m))});
       if (m > 0)
-        h.push_back(
-            {"kiln:quadrature", concat(bright.size() / 8, " bright texels summed exactly; the rest by ",
-                                       level_roughness(s, m) < 0.25 ? std::max(16, s.samples / 2) : s.samples,
-                                       " GGX samples (Hammersley), each read at the source level of its solid angle")});
+        h.push_back({"kiln:quadrature", concat("a sum over the environment's moment tree (faces 1 to ", tree_face,
+                                               " texels; texels refined to ", tree_tolerance(alpha).near,
+                                               " of the lobe's width), exact to second order in each texel")});
       if (s.one_file)
         exr_levels.push_back(run_conversion(ctx, plan.openexr.at(m), level).image);
       else
@@ -837,12 +855,10 @@ Baker ibl_baker() {
        .choices = cube_layouts().words()},
       {.name = "samples",
        .type = ValueType::Int,
-       .help = "GGX samples per specular texel, half below roughness 1/4 (a Hammersley set, the same for every texel: "
-               "no noise, the same "
-               "bytes every run)",
-       .default_text = "512",
+       .help = "no longer used: the specular levels are summed over the environment's moment tree, with no "
+               "samples; a job that sets it still bakes, with a warning",
        .min = 16,
-       .max = shader::IBL_MAX_SAMPLES},
+       .max = 8192},
       {.name = "method",
        .type = ValueType::Enum,
        .help = "irradiance: exact (the cosine convolution over the environment) or sh (its order-2 approximation)",

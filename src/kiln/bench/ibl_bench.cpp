@@ -197,10 +197,9 @@ std::vector<BenchRow> bench_ibl(Session& session, const BenchOptions& options) {
     const int size = options.quick ? 32 : 128;
     int levels = 1;
     while ((size >> (levels - 1)) > 1) ++levels;
-    for (const int samples : {128, 512, 2048}) {
+    {
       double gpu = 0, wall = 0;
-      const io::Image spec =
-          bake({{"input", pano}, {"size", concat(size)}, {"samples", concat(samples)}}, "spec_{mip}.exr", gpu, wall);
+      const io::Image spec = bake({{"input", pano}, {"size", concat(size)}}, "spec_{mip}.exr", gpu, wall);
       double sum2 = 0, ref_ms = 0;
       int count = 0, texels = 0, row = 0;
       for (int m = 0; m < levels; ++m) {
@@ -231,11 +230,11 @@ std::vector<BenchRow> bench_ibl(Session& session, const BenchOptions& options) {
         row += 6 * n;
       }
       const std::string workload = concat("specular ", size, "^2, ", levels, " levels, from a ", source);
-      BenchRow k{workload, concat("kiln, ", samples, " samples (relative RMS, r >= 0.25)")};
+      BenchRow k{workload, "kiln, moment tree (relative RMS, r >= 0.25)"};
       k.wall_ms = wall, k.msamples_per_s = double(level_texels(size, levels)) / (wall * 1e3);
       k.max_error = std::sqrt(sum2 / count);
       rows.push_back(k);
-      if (samples == 512) {
+      {
         BenchRow nat{workload, concat("native C++ brute force over a ", cube.n, "^2-face cube, double, every core")};
         nat.wall_ms = ref_ms / texels * double(level_texels(size, levels));
         nat.msamples_per_s = double(level_texels(size, levels)) / (nat.wall_ms * 1e3);
