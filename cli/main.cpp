@@ -98,6 +98,7 @@ int main(int argc, char** argv) {
   std::signal(SIGXFSZ, SIG_IGN);
   // Ctrl-C or a kill mid-write leaves no temporary behind.
   remove_temporaries_on_signals();
+  if (wants_json(argc, argv)) report_signals_as_json();
   CLI::App app{
       "kiln bakes textures with Vulkan compute to OpenEXR, from TOML job files (kiln bake) or one\n"
       "entry at a time: a command per kind, with the kind's keys as flags (kiln KIND --help).",

@@ -1009,7 +1009,7 @@ TEST(Cli, TheRetiredSamplesKeyWarnsAndChangesNothing) {
   kiln::io::write_exr(d / "pano.exr", filled(64, 32, 3, 1.0f), {});
   Outcome r = run_kiln({"ibl", "pano.exr", "--size", "8", "--samples", "64", "-o", "a_{mip}.exr"}, d);
   EXPECT_EQ(r.code, 0) << r.err;
-  EXPECT_CONTAINS(r.err, "warning: bake.ibl: samples has no effect");
+  EXPECT_CONTAINS(r.err, "warning: --samples 64: has no effect");
   r = run_kiln({"ibl", "pano.exr", "--size", "8", "-o", "b_{mip}.exr"}, d);
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.err.find("has no effect"), std::string::npos) << r.err;
@@ -1018,6 +1018,39 @@ TEST(Cli, TheRetiredSamplesKeyWarnsAndChangesNothing) {
     const auto b = kiln::io::read_image(d / ("b_" + std::to_string(m) + ".exr"));
     EXPECT_EQ(a.pixels, b.pixels) << "level " << m;
   }
+}
+
+// One-shot commands all name their entry after the command: a second `kiln ibl` in the folder
+// must not take the first one's levels for its own stale parts (a trial found it removing them:
+// {mip} matched "0_tiny", and the entry name matched).
+TEST(Cli, AOneShotLeavesAnotherOneShotsFilesAlone) {
+  fs::path d = scratch("one_shots");
+  kiln::io::write_exr(d / "pano.exr", filled(64, 32, 3, 1.0f), {});
+  Outcome r = run_kiln({"ibl", "pano.exr", "--size", "8", "-o", "spec_{mip}_tiny.exr"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = run_kiln({"ibl", "pano.exr", "--size", "8", "--map", "irradiance", "-o", "spec_irr.exr"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::vector<std::string> before = listing(d);
+  r = run_kiln({"ibl", "pano.exr", "--size", "8", "-o", "spec_{mip}.exr"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err.find("removed"), std::string::npos) << r.err;
+  for (const std::string& f : before) EXPECT_TRUE(fs::exists(d / f)) << f;
+  // Its own levels it still tidies: a chain made shorter removes the levels it no longer makes.
+  r = run_kiln({"ibl", "pano.exr", "--size", "8", "--mips", "2", "-o", "spec_{mip}.exr"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_FALSE(fs::exists(d / "spec_3.exr"));
+  EXPECT_TRUE(fs::exists(d / "spec_3_tiny.exr"));
+}
+
+// --json promises a report on every exit: an interrupted bake's too (a trial found stdout empty).
+TEST(Cli, AnInterruptedBakeStillReportsInJson) {
+  fs::path d = scratch("interrupted_json");
+  Outcome r = run_kiln({"noise", "--size", "8192", "--octaves", "12", "-o", "big.exr", "--json"}, d,
+                       "timeout --preserve-status -s INT 1");
+  EXPECT_EQ(r.code, 130) << r.err;
+  EXPECT_CONTAINS(r.out, "\"error\": \"interrupted by SIGINT\"");
+  EXPECT_CONTAINS(r.out, "\"exit_code\": 130");
+  EXPECT_FALSE(fs::exists(d / "big.exr"));
 }
 
 // OpenImageIO costs some 250 shared libraries at start-up: kiln loads its module (kiln-oiio.so)

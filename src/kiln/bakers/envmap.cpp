@@ -290,11 +290,20 @@ const std::string& word_or(const job::Entry& e, std::string_view key, const std:
 }
 bool allow_aspect(const job::Entry& e) { return e.has("allow_aspect") && e.flag("allow_aspect"); }
 
+// How to say what the input is: with `keys` where this kind has them (envmap), else through an
+// envmap entry that converts it (ibl, preview read what envmap writes).
+std::string say_what_it_is(const job::Entry& e, const std::string& keys) {
+  if (e.kind == "envmap") return concat("set ", keys);
+  return concat("kind = \"", e.kind, "\" has no such keys: convert it with a kind = \"envmap\" entry (", keys,
+                ", to = \"cube\") and give that entry as input");
+}
+
 EnvLayout latlong_checked(const job::Entry& e, int w, int h, bool openexr, const std::string& what) {
   if (w != 2 * h && !allow_aspect(e))
-    bad_input(what, concat("is ", w, "x", h,
-                           ", not 2:1 as a lat-long map is; set allow_aspect = true to read it anyway "
-                           "(its rows still span pole to pole and its columns a full turn)"));
+    bad_input(what, concat("is ", w, "x", h, ", not 2:1 as a lat-long map is; ",
+                           say_what_it_is(e,
+                                          "allow_aspect = true to read it anyway, its rows still spanning pole "
+                                          "to pole and its columns a full turn")));
   if (w < 2 || h < 2) bad_input(what, concat("is ", w, "x", h, ": a lat-long map needs at least 2x2 texels"));
   return latlong_layout(w, h, openexr);
 }
@@ -321,11 +330,10 @@ EnvLayout input_layout(const job::Entry& e, int w, int h, const std::string& env
     else if (w == h)
       from = "sphere";
     else
-      bad_input(what,
-                concat("is ", w, "x", h,
-                       ", which is no environment map shape: lat-long 2:1, hcross 4:3, vcross "
-                       "3:4, strip 6:1, openexr cube 1:6, sphere map 1:1; set from (and allow_aspect = true for a "
-                       "lat-long of another aspect)"));
+      bad_input(what, concat("is ", w, "x", h,
+                             ", which is no environment map shape: lat-long 2:1, hcross 4:3, vcross "
+                             "3:4, strip 6:1, openexr cube 1:6, sphere map 1:1; ",
+                             say_what_it_is(e, "from, and allow_aspect = true for a lat-long of another aspect")));
   }
   if (from == "latlong") {
     if (envmap == "latlong" && !openexr)

@@ -472,10 +472,6 @@ BakePlan prepare_ibl(const job::Entry& e, const PlanInputs& in) {
   }
   const InputInfo input = in.input(e, "input");
   plan.from = environment_layout(e, input, in.log);
-  if (e.has("samples"))
-    in.log.warn(concat("bake.", e.name,
-                       ": samples has no effect: the specular levels are summed over the "
-                       "environment's moment tree, not sampled (README, IBL keys)"));
   s.source_face = source_face(s, plan.from);
   EnvmapOptions options;
   options.rotate_degrees = e.number("rotate");
@@ -857,8 +853,8 @@ Baker ibl_baker() {
        .type = ValueType::Int,
        .help = "no longer used: the specular levels are summed over the environment's moment tree, with no "
                "samples; a job that sets it still bakes, with a warning",
-       .min = 16,
-       .max = 8192},
+       .retired = "has no effect: the specular levels are summed over the environment's moment tree, not sampled "
+                  "(README, IBL keys)"},
       {.name = "method",
        .type = ValueType::Enum,
        .help = "irradiance: exact (the cosine convolution over the environment) or sh (its order-2 approximation)",
@@ -889,7 +885,6 @@ Baker ibl_baker() {
           throw e.key_error(key, "does not apply to map = \"brdf\", which reads no environment");
     only("mips", IblMap::Specular, "specular");
     only("convolve", IblMap::Sh, "sh");
-    only("samples", IblMap::Specular, "specular");
     only("method", IblMap::Irradiance, "irradiance");
     if (map == IblMap::Sh)
       for (const char* key : {"format", "compression"}) {
@@ -906,8 +901,9 @@ Baker ibl_baker() {
     if (e.has("mips")) {
       const int most = floor_log2(size) + 1;
       if (e.integer("mips") > most)
-        throw e.key_error("mips", concat("is more than faces of ", size,
-                                         " texels have levels: at most log2(size) + 1 = ", most, " (down to 1x1)"));
+        throw e.key_error("mips",
+                          concat("is more than faces of ", size, " texels have levels: at most log2(size) + 1 = ", most,
+                                 " (down to 1x1; got ", e.integer("mips"), ")"));
     }
     if (!e.has("output")) return;
     const std::string& output = e.text("output");

@@ -34,6 +34,7 @@ struct Slot {
   char path[4096] = {};
 };
 Slot slots[kSlots];
+volatile sig_atomic_t json_report = 0;         // report_signals_as_json
 volatile sig_atomic_t stderr_is_terminal = 0;  // set with the handler: isatty is no signal-safe call
 
 int take_slot(const fs::path& path) {
@@ -65,6 +66,12 @@ extern "C" void on_termination_signal(int sig) {
   say(name);
   say(removed ? "; the files being written were removed, those written before are whole\n"
               : "; the files written before are whole\n");
+  if (json_report) {  // the shell's 128 + signal number, which re-raising it gives
+    const char* code = sig == SIGINT ? "130" : sig == SIGTERM ? "143" : sig == SIGHUP ? "129" : "128";
+    for (const char* text :
+         {"{\n  \"error\": \"interrupted by ", name, "\",\n  \"exit_code\": ", code, ",\n  \"tasks\": []\n}\n"})
+      (void)!::write(STDOUT_FILENO, text, std::strlen(text));
+  }
   ::signal(sig, SIG_DFL);
   ::raise(sig);
 }
@@ -130,6 +137,8 @@ void TemporaryFile::commit() {
   if (ec) throw Error(ExitCode::IoError, concat("cannot write ", destination_.string(), ": ", ec.message()));
   committed_ = true;
 }
+
+void report_signals_as_json() { json_report = 1; }
 
 void remove_temporaries_on_signals() {
   stderr_is_terminal = ::isatty(STDERR_FILENO);

@@ -31,6 +31,8 @@ class TemporaryFile {
 // On SIGINT, SIGTERM or SIGHUP (each unless ignored when kiln started): removes this process's
 // temporaries, then ends it as the signal would.
 void remove_temporaries_on_signals();
+// ... and writes a JSON report of the interruption to stdout (`--json`: a report on every exit).
+void report_signals_as_json();
 
 // Removes the temporaries that kiln processes no longer running left in `folder` (a SIGKILL, a
 // power loss): nothing will ever rename them. Another machine's or container's temporaries (a

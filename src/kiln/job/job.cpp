@@ -174,6 +174,15 @@ void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string
     }
   }
   e.settings = std::move(ordered);
+  for (const auto& k : keys) {
+    if (k.retired.empty() || !e.has(k.name)) continue;
+    const Setting& s = e.setting(k.name);
+    e.warnings.push_back(s.pos.line != 0 ? concat(s.pos.file, ":", s.pos.line, ":", s.pos.column, ": bake.", e.name,
+                                                  ".", k.name, " ", k.retired)
+                                         : concat(s.origin, ": ", k.retired));
+    e.settings.erase(
+        std::find_if(e.settings.begin(), e.settings.end(), [&](const auto& x) { return x.first == k.name; }));
+  }
 
   // Output paths: the EXR, and an integer export where the kind has one.
   for (const auto& [key, extensions] : std::vector<std::pair<std::string, std::vector<std::string>>>{
@@ -208,7 +217,7 @@ void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string
       std::vector<std::string> names;
       for (const auto& other : job.entries) names.push_back(other.name);
       const std::string near = nearest(name, names);
-      throw e.key_error(k.name, concat("= \"", name, "\" names no entry of this job and no file",
+      throw e.key_error(k.name, concat("\"", name, "\" names no entry of this job and no file",
                                        near.empty() ? "" : concat(" (did you mean the entry '", near, "'?)")));
     }
   }

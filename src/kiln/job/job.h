@@ -26,6 +26,7 @@ class Entry {
   SourcePos pos;                                          // the [bake.NAME] header
   std::vector<std::pair<std::string, Setting>> settings;  // in schema order; absent optional keys omitted
   std::vector<std::string> inputs;                        // names of entries this one uses
+  std::vector<std::string> warnings;                      // for the log: retired keys it set, with where
 
   bool has(std::string_view key) const;
   // Whether a bake writes files for it: an output EXR, or an export alone (a PNG preview).

@@ -55,6 +55,9 @@ struct KeyDef {
   double pad = 0.0;                  // Vector: missing trailing components (or kRepeatLast, kUnpadded)
   std::string units;                 // shown in help
   bool required = false;             // an entry must give it ("bake.NAME needs KEY = ...: HELP")
+  // Non-empty: the key no longer does anything, and this says why. An entry that sets it still
+  // loads, with this as a warning; the key is dropped, so recipes (and up-to-date checks) ignore it.
+  std::string retired;
 
   // "integer 1..32", "one of fbm | turbulence | ridged", ... for help and errors.
   std::string allowed() const;

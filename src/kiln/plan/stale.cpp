@@ -9,10 +9,23 @@
 #include "kiln/core/text.h"
 #include "kiln/io/exr.h"
 #include "kiln/io/images.h"
+#include "kiln/plan/recipe.h"
 
 namespace kiln::plan {
 
 namespace fs = std::filesystem;
+
+namespace {
+
+// The line `key = ...` of a recipe's own entry (before the recipes of its inputs), or "".
+std::string own_line(const std::string& recipe, std::string_view key) {
+  const std::size_t end = std::min(recipe.find("\n[bake.", 1), recipe.size());
+  const std::size_t at = recipe.find(concat("\n", key, " = "));
+  if (at == std::string::npos || at >= end) return {};
+  return recipe.substr(at, recipe.find('\n', at + 1) - at);
+}
+
+}  // namespace
 
 std::vector<std::string> stale_files(const job::Job& job, const job::Entry& entry) {
   std::vector<std::string> stale;
@@ -23,19 +36,30 @@ std::vector<std::string> stale_files(const job::Job& job, const job::Entry& entr
     const std::string name = pattern.filename().string();
     if (pattern.empty() || !job::holds_placeholder(name) || job::holds_placeholder(pattern.parent_path().string()))
       continue;
-    // The file name with each placeholder a wildcard.
+    // The file name with each placeholder matching the values it takes: numbers for {frame} and
+    // {mip}, the six face names for {face} (spec_{mip}.exr is not spec_0_tiny.exr).
     std::string expression;
     for (std::size_t at = 0; at < name.size();) {
       std::size_t next = std::string::npos, length = 0;
+      std::string_view placeholder;
       for (std::string_view p : job::kPlaceholders)
-        if (auto found = name.find(p, at); found < next) next = found, length = p.size();
+        if (auto found = name.find(p, at); found < next) next = found, length = p.size(), placeholder = p;
       const std::string literal = name.substr(at, next == std::string::npos ? std::string::npos : next - at);
       for (char c : literal)
         expression += std::isalnum(static_cast<unsigned char>(c)) ? std::string(1, c) : concat("\\", c);
       if (next == std::string::npos) break;
-      expression += "[^/]+";
+      if (placeholder == job::kFacePlaceholder) {
+        expression += "(";
+        for (const char* face : job::kFaceNames) expression += concat(face == job::kFaceNames[0] ? "" : "|", face);
+        expression += ")";
+      } else {
+        expression += "[0-9]+";
+      }
       at = next + length;
     }
+    // ... and it was written for this output path: one-shot commands all name their entry after
+    // the command, so the entry's name alone does not say whose a file is.
+    const std::string written_for = own_line(entry_recipe(job, entry), key);
     const std::regex matches(expression);
     const std::set<fs::path> made(key == std::string("output") ? files.outputs.begin() : files.exports.begin(),
                                   key == std::string("output") ? files.outputs.end() : files.exports.end());
@@ -52,6 +76,7 @@ std::vector<std::string> stale_files(const job::Job& job, const job::Entry& entr
         continue;  // not kiln's, or unreadable: leave it
       }
       if (recipe.rfind(concat("[bake.", entry.name, "]\n"), 0) != 0) continue;
+      if (own_line(recipe, key) != written_for) continue;
       stale.push_back(path.string());
       // Its --preview thumbnail goes with it (a thumbnail says which file it shows).
       const fs::path thumb = job::thumbnail_path(path);

@@ -108,6 +108,7 @@ Session::Prepared Session::prepare(const job::Job& job, const std::vector<std::s
   for (std::size_t i : p.order) {
     const job::Entry& entry = job.entries[i];
     failed = entry.name;
+    for (const auto& w : entry.warnings) options_.log.warn(w);
     bakers::PlanInputs in{&job, profile, {}, p.fused[entry.name], options_.log};
     for (const auto& name : entry.inputs)
       if (auto plan = p.plans.find(name); plan != p.plans.end()) in.results[name] = plan->second.result;
