@@ -34,7 +34,7 @@ include(cmake/Shaders.cmake)
 
 # SPIR-V is built into the build tree and embedded into the library; the source tree holds GLSL only.
 kiln_add_shaders(kiln_shaders
-  SOURCES compute/noise.comp compute/bump.comp compute/bump_surface.comp compute/spectral_row.comp compute/envmap.comp
+  SOURCES compute/noise.comp compute/noise_field.comp compute/bump.comp compute/bump_surface.comp compute/spectral_row.comp compute/envmap.comp
           compute/rd.comp compute/rd_react.comp compute/rd_diffuse.comp compute/preview_geometry.comp
           compute/preview_shade.comp compute/ibl_specular.comp compute/ibl_irradiance.comp compute/ibl_brdf.comp
   INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/compute)
@@ -114,6 +114,13 @@ add_library(kiln_bench STATIC
 # The native peers at full strength, whatever the build type (native_peers.h).
 set_source_files_properties(src/kiln/bench/native_peers.cpp PROPERTIES COMPILE_OPTIONS "-O3")
 target_include_directories(kiln_bench PRIVATE ${STB_INCLUDE_DIR})
+# libnoise's Voronoi beside kiln's cellular noise, where it is installed (libnoise-dev).
+find_library(LIBNOISE_LIBRARY noise)
+find_path(LIBNOISE_INCLUDE_DIR libnoise/noise.h)
+if(LIBNOISE_LIBRARY AND LIBNOISE_INCLUDE_DIR)
+  target_compile_definitions(kiln_bench PRIVATE KILN_HAVE_LIBNOISE)
+  target_link_libraries(kiln_bench PRIVATE ${LIBNOISE_LIBRARY})
+endif()
 target_link_libraries(kiln_bench PUBLIC kiln_lib PRIVATE kiln_warnings glm::glm)
 
 add_executable(kiln

@@ -14,6 +14,8 @@ layout(constant_id = NOISE_SPEC_TILEABLE) const bool TILEABLE = false;
 // Every octave's slice lies on a lattice plane (z fraction 0, as for the default integer origin z):
 // the corners at Z + 1 then have weight fade(0) = 0 exactly, so skipping them changes no bit.
 layout(constant_id = NOISE_SPEC_FLAT_SLICE) const bool FLAT_SLICE = false;
+// Write the curl (dn/dv, -dn/du) of the noise (DERIVATIVES is on) instead of n and its gradient.
+layout(constant_id = NOISE_SPEC_CURL) const bool CURL = false;
 
 // The corner hashes of every octave, precomputed on the host from the permutation. Word
 // x + 256 y of octave k packs four bytes, for the cell's corners (x, y), (x+1, y), (x, y+1) and
@@ -26,25 +28,6 @@ layout(binding = 1) uniform utextureBuffer lattice;  // NOISE_TABLE_WORDS words 
 layout(std430, binding = 2) writeonly buffer Band { float texels[]; };
 
 layout(push_constant) uniform Push { NoisePush pc; };
-
-// The position of texel centre t = 2i+1 along one axis as an integer cell plus a fraction in [0,1).
-// precise: the two-sum below must not be reassociated.
-void texel_coordinate(float t, float hi, float lo, float frac0, float cell0, out float cell, out float f) {
-  precise float p_hi = t * hi;               // exact by construction of hi
-  precise float c_hi = floor(p_hi);
-  precise float f_hi = p_hi - c_hi;          // exact
-  precise float a = t * lo + frac0;          // small
-  precise float s = f_hi + a;
-  precise float bb = s - f_hi;
-  precise float err = (f_hi - (s - bb)) + (a - bb);  // s + err == f_hi + a exactly
-  precise float c = floor(s);
-  precise float r = (s - c) + err;
-  // err can carry r just outside [0,1): renormalise.
-  if (r < 0.0) { r += 1.0; c -= 1.0; }
-  if (r >= 1.0) { r -= 1.0; c += 1.0; }
-  cell = c_hi + c + cell0;
-  f = r;
-}
 
 // The corner word of table cell (x, y) of the octave whose table starts at `base`, where the
 // table's neighbours are wrong for this sample (rare: see lattice_axis) rebuilt from four loads.
@@ -70,37 +53,12 @@ const int GROUP = NOISE_GROUP_SIZE;
 // y part (Y, fy, v, dv), and the fade w of the slice's z.
 vec3 octave_sample(NoiseOctave o, uint base, ivec2 X, float fx, float u, float du, ivec2 Y, float fy, float v,
                    float dv, float w) {
-  float fz = o.origin.z, z1 = fz - 1.0;
-  float x1 = fx - 1.0, y1 = fy - 1.0;
   uint word = corner_word(base, X, Y);
   uint c00 = word & 0xffu, c10 = (word >> 8) & 0xffu, c01 = (word >> 16) & 0xffu, c11 = word >> 24;
-  int h000 = int(c00 & 15u), h100 = int(c10 & 15u), h010 = int(c01 & 15u), h110 = int(c11 & 15u);
-  int h001 = int(c00 >> 4), h101 = int(c10 >> 4), h011 = int(c01 >> 4), h111 = int(c11 >> 4);
-  float d000 = perlin_grad(h000, fx, fy, fz), d100 = perlin_grad(h100, x1, fy, fz);
-  float d010 = perlin_grad(h010, fx, y1, fz), d110 = perlin_grad(h110, x1, y1, fz);
-  float n = lerp_p(v, lerp_p(u, d000, d100), lerp_p(u, d010, d110));
-  float d001 = 0.0, d101 = 0.0, d011 = 0.0, d111 = 0.0;
-  if (!FLAT_SLICE) {
-    d001 = perlin_grad(h001, fx, fy, z1), d101 = perlin_grad(h101, x1, fy, z1);
-    d011 = perlin_grad(h011, fx, y1, z1), d111 = perlin_grad(h111, x1, y1, z1);
-    n = lerp_p(w, n, lerp_p(v, lerp_p(u, d001, d101), lerp_p(u, d011, d111)));
-  }
-  vec2 dn = vec2(0.0);
-  if (DERIVATIVES) {
-    // d/dx of the trilinear blend: the blended gradients plus S'(fx) times the blended x-steps.
-    vec3 g = mix(mix(perlin_gradient(h000), perlin_gradient(h100), u),
-                 mix(perlin_gradient(h010), perlin_gradient(h110), u), v);
-    float sx = mix(d100 - d000, d110 - d010, v);
-    float sy = mix(d010 - d000, d110 - d100, u);
-    if (!FLAT_SLICE) {
-      g = mix(g, mix(mix(perlin_gradient(h001), perlin_gradient(h101), u),
-                     mix(perlin_gradient(h011), perlin_gradient(h111), u), v), w);
-      sx = mix(sx, mix(d101 - d001, d111 - d011, v), w);
-      sy = mix(sy, mix(d011 - d001, d111 - d101, u), w);
-    }
-    dn = vec2(g.x + du * sx, g.y + dv * sy) * o.scale.xy;
-  }
-  return vec3(n, dn);
+  ivec4 low = ivec4(c00 & 15u, c10 & 15u, c01 & 15u, c11 & 15u);
+  ivec4 high = ivec4(c00 >> 4, c10 >> 4, c01 >> 4, c11 >> 4);
+  vec3 n = perlin_blend(low, high, vec3(fx, fy, o.origin.z), vec3(u, v, w), vec2(du, dv), DERIVATIVES, FLAT_SLICE);
+  return vec3(n.x, n.yz * o.scale.xy);
 }
 
 void main() {
@@ -139,20 +97,8 @@ void main() {
       float dv = DERIVATIVES ? fade_derivative(fy) : 0.0;
       [[unroll]] for (int r = 0; r < TEXELS; ++r) {
         vec3 nd = octave_sample(o, base, X[r], fx[r], u[r], du[r], Y, fy, v, dv, w);
-        float n = nd.x;
-        vec2 dn = nd.yz;
         int t = q * TEXELS + r;
-        if (FRACTAL == FRACTAL_FBM) {
-          value[t] += amp * n;
-          deriv[t] += amp * dn;
-        } else if (FRACTAL == FRACTAL_TURBULENCE) {
-          value[t] += amp * abs(n);
-          deriv[t] += amp * sign(n) * dn;
-        } else {
-          float ridge = 1.0 - abs(n);
-          value[t] += amp * ridge * ridge;
-          deriv[t] += amp * (-2.0 * ridge * sign(n)) * dn;
-        }
+        fractal_add(FRACTAL, amp, nd, value[t], deriv[t]);
       }
     }
   }
@@ -163,6 +109,12 @@ void main() {
       int i = first + GROUP * r;
       if (i >= pc.width) continue;
       int t = q * TEXELS + r;
+      if (CURL) {
+        uint at = (uint(jb) * uint(pc.width) + uint(i)) * 2u;
+        texels[at] = deriv[t].y * pc.value_scale;
+        texels[at + 1u] = -deriv[t].x * pc.value_scale;
+        continue;
+      }
       uint at = (uint(jb) * uint(pc.width) + uint(i)) * (DERIVATIVES ? 3u : 1u);
       texels[at] = value[t] * pc.value_scale + pc.value_bias;
       if (DERIVATIVES) {

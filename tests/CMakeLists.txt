@@ -25,6 +25,7 @@ add_executable(kiln_gpu_tests
   gpu/gpu_environment.cpp
   gpu/perlin_reference.cpp
   gpu/test_noise.cpp
+  gpu/test_noise_more.cpp
   gpu/test_bake.cpp
   gpu/test_bump.cpp
   gpu/test_envmap.cpp

@@ -900,6 +900,21 @@ const BadInput kBadInputs[] = {
      1, "applies to material = \"pbr\" only"},
     {"ibl without an input", "[bake.a]\nkind = \"ibl\"\nmap = \"irradiance\"\noutput = \"a.exr\"\n", 1,
      "needs an environment"},
+    {"curl of cellular noise", "[bake.a]\nkind = \"noise\"\nbasis = \"cellular\"\ncurl = true\noutput = \"a.exr\"\n", 1,
+     "job.toml:8:8: error: bake.a.curl needs a smooth potential"},
+    {"a cellular key without cellular noise", "[bake.a]\nkind = \"noise\"\njitter = 0.5\noutput = \"a.exr\"\n", 1,
+     "bake.a.jitter applies to basis = \"cellular\" (this entry's basis is \"perlin\")"},
+    {"warp keys without a warp", "[bake.a]\nkind = \"noise\"\nwarp_octaves = 3\noutput = \"a.exr\"\n", 1,
+     "bake.a.warp_octaves applies to a warped noise: set warp_amplitude"},
+    {"a tileable warp of a fractional period",
+     "[bake.a]\nkind = \"noise\"\ntileable = true\nwarp_amplitude = 1\nwarp_frequency = 2.5\noutput = \"a.exr\"\n", 1,
+     "needs the warp's periods to be whole too, but its octave 0 has 2.5 cells across"},
+    {"derivatives of cell values",
+     "[bake.a]\nkind = \"noise\"\nbasis = \"cellular\"\ncellular = \"cell\"\nderivatives = true\noutput = \"a.exr\"\n",
+     1, "bake.a.derivatives has nothing to give for cellular = \"cell\""},
+    {"unit normalisation of distances",
+     "[bake.a]\nkind = \"noise\"\nbasis = \"cellular\"\nnormalize = \"unit\"\noutput = \"a.exr\"\n", 1,
+     "cellular distances are not signed"},
 };
 
 // gtest names a failing row by what it is, not by its bytes.

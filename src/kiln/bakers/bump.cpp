@@ -711,7 +711,9 @@ Baker bump_baker() {
   b.schema = schema;
   b.prepare = prepare_bump;
   b.run = run_bump;
-  b.fuses = [](const job::Entry& input) { return input.kind == "noise"; };
+  // A noise entry's own pass gives its exact gradient (not cell values, nor a curl: those are read
+  // as heights like any image).
+  b.fuses = [](const job::Entry& input) { return input.kind == "noise" && noise_settings(input).smooth_height(); };
   b.signed_data = [](const job::Entry& e) {
     const std::string& map = e.text("map");
     return map == "derivatives" || map == "position" || e.text("encoding") != "unorm";

@@ -113,6 +113,43 @@ const EnumTable<int>& fractals() {
   return table;
 }
 
+const EnumTable<int>& noise_bases() {
+  static const EnumTable<int> table = {
+      {"perlin", shader::BASIS_PERLIN}, {"value", shader::BASIS_VALUE}, {"cellular", shader::BASIS_CELLULAR}};
+  return table;
+}
+
+const EnumTable<int>& cellular_outputs() {
+  static const EnumTable<int> table = {{"f1", shader::CELLULAR_F1},
+                                       {"f2", shader::CELLULAR_F2},
+                                       {"f2-f1", shader::CELLULAR_F2_MINUS_F1},
+                                       {"cell", shader::CELLULAR_CELL}};
+  return table;
+}
+
+const EnumTable<int>& cellular_distances() {
+  static const EnumTable<int> table = {{"euclidean", shader::DISTANCE_EUCLIDEAN},
+                                       {"manhattan", shader::DISTANCE_MANHATTAN},
+                                       {"chebyshev", shader::DISTANCE_CHEBYSHEV}};
+  return table;
+}
+
+NoiseSettings warp_component(const NoiseSettings& s, int component) {
+  NoiseSettings w = s;
+  w.basis = shader::BASIS_PERLIN;
+  w.frequency_x = s.warp_frequency_x;
+  w.frequency_y = s.warp_frequency_y;
+  w.octaves = s.warp_octaves;
+  w.fractal = shader::FRACTAL_FBM;
+  // w is a function of the noise's lattice point p: its own lattice point is p scaled by the ratio
+  // of the frequencies, so that moving the origin moves the whole warped pattern.
+  w.origin[0] = s.origin[0] * (s.warp_frequency_x / s.frequency_x);
+  w.origin[1] = s.origin[1] * (s.warp_frequency_y / s.frequency_y);
+  w.origin[2] = s.origin[2] + (component == 0 ? 101 : 211);
+  w.warp_amplitude = 0;
+  return w;
+}
+
 const EnumTable<Normalize>& normalizations() {
   static const EnumTable<Normalize> table = {
       {"none", Normalize::None}, {"amplitude", Normalize::Amplitude}, {"unit", Normalize::Unit}};
@@ -147,7 +184,8 @@ std::vector<shader::NoiseOctave> prepare_octaves(const NoiseSettings& s) {
     o.period[3] = 0;
     o.scale[0] = static_cast<float>(cells_x);
     o.scale[1] = static_cast<float>(cells_y);
-    o.scale[2] = o.scale[3] = 0;
+    o.scale[2] = static_cast<float>(scale);
+    o.scale[3] = 0;
     amplitude *= s.gain;
   }
   return out;
@@ -174,6 +212,23 @@ std::vector<std::uint32_t> lattice_hashes(const std::array<int, 256>& perm,
         const int x1 = next(x, px), y1 = next(y, py);
         words[k * shader::NOISE_TABLE_WORDS + y * 256 + x] =
             bytes[y][x] | bytes[y][x1] << 8 | bytes[y1][x] << 16 | bytes[y1][x1] << 24;
+      }
+  }
+  return words;
+}
+
+std::vector<std::uint32_t> cell_hashes(const std::array<int, 256>& perm,
+                                       const std::vector<shader::NoiseOctave>& octaves) {
+  std::vector<std::uint32_t> words(octaves.size() * shader::NOISE_TABLE_WORDS);
+  auto P = [&](int i) { return perm[i & 255]; };
+  for (std::size_t k = 0; k < octaves.size(); ++k) {
+    const int z0 = static_cast<int>(octaves[k].cell[2]);
+    for (int y = 0; y < 256; ++y)
+      for (int x = 0; x < 256; ++x) {
+        const int a = P(P(x) + y), h = P(a + z0);
+        words[k * shader::NOISE_TABLE_WORDS + y * 256 + x] = std::uint32_t(h) | std::uint32_t(P(a + z0 + 1)) << 8 |
+                                                             std::uint32_t(P(h ^ 0x55)) << 16 |
+                                                             std::uint32_t(P(h ^ 0xAA)) << 24;
       }
   }
   return words;
@@ -209,13 +264,66 @@ NoiseSettings noise_settings(const job::Entry& e) {
       perm.text.empty() ? seeded_permutation(static_cast<std::uint64_t>(perm.numbers[0])) : reference_permutation();
   s.derivatives = e.flag("derivatives");
   s.normalize = normalizations().value(e.text("normalize"));
+  s.basis = noise_bases().value(e.text("basis"));
+  s.cellular = cellular_outputs().value(e.text("cellular"));
+  s.distance = cellular_distances().value(e.text("distance"));
+  s.jitter = e.number("jitter");
+  s.warp_amplitude = e.number("warp_amplitude");
+  const auto& warp_frequency = e.has("warp_frequency") ? e.numbers("warp_frequency") : e.numbers("frequency");
+  s.warp_frequency_x = warp_frequency[0];
+  s.warp_frequency_y = warp_frequency[1];
+  s.warp_octaves = static_cast<int>(e.integer("warp_octaves"));
+  s.curl = e.flag("curl");
   return s;
 }
 
 namespace {
 
+// Whether the user set the key (not its default).
+bool given(const job::Entry& e, std::string_view key) { return e.has(key) && e.setting(key).origin != "default"; }
+
 void validate_noise(const job::Entry& e) {
   NoiseSettings s = noise_settings(e);
+  const std::string& basis = e.text("basis");
+  for (const char* key : {"cellular", "distance", "jitter"})
+    if (given(e, key) && s.basis != shader::BASIS_CELLULAR)
+      throw e.key_error(key, concat("applies to basis = \"cellular\" (this entry's basis is \"", basis, "\")"));
+  if (s.warp_amplitude == 0)
+    for (const char* key : {"warp_frequency", "warp_octaves"})
+      if (given(e, key))
+        throw e.key_error(key, "applies to a warped noise: set warp_amplitude (lattice cells, 0 = no warp)");
+  const bool cell = s.basis == shader::BASIS_CELLULAR && s.cellular == shader::CELLULAR_CELL;
+  if (s.curl) {
+    if (s.basis == shader::BASIS_CELLULAR)
+      throw e.key_error("curl",
+                        "needs a smooth potential: cellular noise's gradient jumps at every cell border, so "
+                        "its curl is not divergence-free there; use basis = \"perlin\" or \"value\"");
+    if (s.derivatives)
+      throw e.key_error("derivatives",
+                        "does not combine with curl: the curl is made of the derivatives already "
+                        "(its own would be second derivatives)");
+    if (s.normalize == Normalize::Unit)
+      throw e.key_error("normalize",
+                        "= \"unit\" offsets values into [0, 1]; a curl is a vector field: use "
+                        "\"amplitude\" or \"none\"");
+  }
+  if (cell && s.derivatives)
+    throw e.key_error("derivatives",
+                      "has nothing to give for cellular = \"cell\": cell values are constant "
+                      "within each cell and jump between them");
+  if (s.basis == shader::BASIS_CELLULAR && !cell && s.normalize == Normalize::Unit)
+    throw e.key_error("normalize",
+                      "= \"unit\" maps [-1, 1] to [0, 1]; cellular distances are not signed: use "
+                      "\"amplitude\" (divide by the octaves' total amplitude)");
+  if (s.tileable && s.warp_amplitude != 0)
+    for (int k = 0; k < s.warp_octaves; ++k) {
+      const long double scale = octave_scale(s.lacunarity, k);
+      for (double c : {double(s.warp_frequency_x * scale), double(s.warp_frequency_y * scale)})
+        if (std::fabs(c - std::round(c)) > 1e-9 * c || std::round(c) < 1)
+          throw e.key_error("tileable", concat("needs the warp's periods to be whole too, but its octave ", k, " has ",
+                                               format_double(c), " cells across (warp_frequency x lacunarity^", k,
+                                               "); use an integer warp_frequency"));
+    }
   for (int k = 0; k < s.octaves; ++k) {
     const long double scale = octave_scale(s.lacunarity, k);
     const double cells[2] = {double(s.frequency_x * scale), double(s.frequency_y * scale)};
@@ -243,41 +351,37 @@ NoisePlan plan_noise(const gpu::DeviceProfile& device, const NoiseSettings& s) {
   NoisePlan plan;
   plan.settings = s;
   plan.shape = {s.width, s.height,
-                s.derivatives ? std::vector<std::string>{"Y", "dYdu", "dYdv"} : std::vector<std::string>{"Y"}};
+                s.curl          ? std::vector<std::string>{"X", "Y"}
+                : s.derivatives ? std::vector<std::string>{"Y", "dYdu", "dYdv"}
+                                : std::vector<std::string>{"Y"}};
   const std::uint64_t row_bytes = std::uint64_t(s.width) * plan.shape.channels.size() * sizeof(float);
+  const int warp_octaves = s.warp_amplitude != 0 ? 2 * s.warp_octaves : 0;
   plan.octaves = plan.buffers.add("noise octaves", sizeof(shader::NoiseOctaves), gpu::Memory::Upload);
-  plan.lattice = plan.buffers.add("noise lattice hashes",
-                                  std::uint64_t(s.octaves) * shader::NOISE_TABLE_WORDS * sizeof(std::uint32_t),
-                                  gpu::Memory::Upload);
+  if (!s.perlin_rows()) plan.warp = plan.buffers.add("warp octaves", sizeof(shader::NoiseOctaves), gpu::Memory::Upload);
+  plan.lattice = plan.buffers.add(
+      "noise lattice hashes",
+      std::uint64_t(s.octaves + warp_octaves) * shader::NOISE_TABLE_WORDS * sizeof(std::uint32_t), gpu::Memory::Upload);
   plan.buffers.set_result(gpu::plan_bands(device.limits, device.band_bytes, row_bytes, s.height),
                           concat("noise ", s.width, "x", s.height, "x", plan.shape.channels.size(), " float"));
   return plan;
 }
 
-TaskResult run_noise(gpu::Context& ctx, const NoisePlan& plan) {
-  const NoiseSettings& s = plan.settings;
-  const auto octaves = prepare_octaves(s);
-  const auto lattice = lattice_hashes(s.permutation, octaves);
-  TaskResult result;
-  result.image.width = s.width;
-  result.image.height = s.height;
-  result.image.channels = plan.shape.channels;
-  result.image.pixels.resize(std::size_t(plan.shape.float_bytes() / sizeof(float)));
-  gpu::Workspace ws(ctx, plan.buffers, result.image.pixels.data());
-  shader::NoiseOctaves table{};
-  std::copy(octaves.begin(), octaves.end(), table.octave);
-  ws.upload(plan.octaves, &table, sizeof table);
-  ws.upload(plan.lattice, lattice.data(), lattice.size() * sizeof(std::uint32_t));
+namespace {
 
+// Runs noise.comp over the bands (unwarped Perlin noise over rows of texels); device ms.
+double bake_perlin_rows(gpu::Context& ctx, const NoisePlan& plan, gpu::Workspace& ws,
+                        const std::vector<shader::NoiseOctave>& octaves) {
+  const NoiseSettings& s = plan.settings;
   using gpu::Binding;
   static const gpu::KernelDesc<shader::NoisePush> kernel = {
       "noise", {Binding::Uniform, Binding::UintTexels, Binding::Storage}, shader::NOISE_GROUP_SIZE};
   const gpu::Kernel<shader::NoisePush> pipeline(ctx, kernel,
                                                 gpu::Specialization()
                                                     .set(shader::NOISE_SPEC_FRACTAL, s.fractal)
-                                                    .set(shader::NOISE_SPEC_DERIVATIVES, s.derivatives)
+                                                    .set(shader::NOISE_SPEC_DERIVATIVES, s.derivatives || s.curl)
                                                     .set(shader::NOISE_SPEC_TILEABLE, s.tileable)
-                                                    .set(shader::NOISE_SPEC_FLAT_SLICE, flat_slice(octaves)));
+                                                    .set(shader::NOISE_SPEC_FLAT_SLICE, flat_slice(octaves))
+                                                    .set(shader::NOISE_SPEC_CURL, s.curl));
   const gpu::BandLayout& bands = ws.bands();
   const auto [scale, bias] = normalization(s);
   gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(bands.count()));
@@ -288,13 +392,87 @@ TaskResult run_noise(gpu::Context& ctx, const NoisePlan& plan) {
     rec.dispatch(pipeline, bind, push, (s.width + shader::NOISE_TEXELS - 1) / shader::NOISE_TEXELS,
                  static_cast<std::uint32_t>((bands.rows_in(b) + shader::NOISE_ROWS - 1) / shader::NOISE_ROWS));
   }
-  result.gpu_ms = rec.submit_and_wait();
+  return rec.submit_and_wait();
+}
+
+// Runs noise_field.comp over the bands (value, cellular or warped noise, a texel per invocation);
+// device ms.
+double bake_field(gpu::Context& ctx, const NoisePlan& plan, gpu::Workspace& ws) {
+  const NoiseSettings& s = plan.settings;
+  using gpu::Binding;
+  static const gpu::KernelDesc<shader::NoiseFieldPush> kernel = {
+      "noise_field",
+      {Binding::Uniform, Binding::Uniform, Binding::UintTexels, Binding::Storage},
+      shader::NOISE_GROUP_SIZE};
+  const gpu::Kernel<shader::NoiseFieldPush> pipeline(ctx, kernel,
+                                                     gpu::Specialization()
+                                                         .set(shader::NOISE_SPEC_FRACTAL, s.fractal)
+                                                         .set(shader::NOISE_SPEC_DERIVATIVES, s.derivatives)
+                                                         .set(shader::NOISE_SPEC_TILEABLE, s.tileable)
+                                                         .set(shader::NOISE_SPEC_CURL, s.curl)
+                                                         .set(shader::NOISE_SPEC_BASIS, s.basis)
+                                                         .set(shader::NOISE_SPEC_CELLULAR, s.cellular)
+                                                         .set(shader::NOISE_SPEC_DISTANCE, s.distance)
+                                                         .set(shader::NOISE_SPEC_WARP, s.warp_amplitude != 0));
+  const gpu::BandLayout& bands = ws.bands();
+  const auto [scale, bias] = normalization(s);
+  gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(bands.count()));
+  for (int b = 0; b < bands.count(); ++b) {
+    const shader::NoiseFieldPush push = {{s.width, bands.first_row(b), bands.rows_in(b), s.octaves, scale, bias},
+                                         s.warp_amplitude != 0 ? s.warp_octaves : 0,
+                                         float(s.warp_amplitude),
+                                         float(s.jitter),
+                                         0,
+                                         0,
+                                         0};
+    const gpu::Buffer* bind[] = {&ws[plan.octaves], &ws[plan.warp], &ws[plan.lattice], &ws.result_band(b)};
+    rec.dispatch(pipeline, bind, push, static_cast<std::uint32_t>(s.width),
+                 static_cast<std::uint32_t>(bands.rows_in(b)));
+  }
+  return rec.submit_and_wait();
+}
+
+}  // namespace
+
+TaskResult run_noise(gpu::Context& ctx, const NoisePlan& plan) {
+  const NoiseSettings& s = plan.settings;
+  const auto octaves = prepare_octaves(s);
+  TaskResult result;
+  result.image.width = s.width;
+  result.image.height = s.height;
+  result.image.channels = plan.shape.channels;
+  result.image.pixels.resize(std::size_t(plan.shape.float_bytes() / sizeof(float)));
+  gpu::Workspace ws(ctx, plan.buffers, result.image.pixels.data());
+  shader::NoiseOctaves table{};
+  std::copy(octaves.begin(), octaves.end(), table.octave);
+  ws.upload(plan.octaves, &table, sizeof table);
+  if (s.perlin_rows()) {
+    const auto lattice = lattice_hashes(s.permutation, octaves);
+    ws.upload(plan.lattice, lattice.data(), lattice.size() * sizeof(std::uint32_t));
+    result.gpu_ms = bake_perlin_rows(ctx, plan, ws, octaves);
+  } else {
+    // The noise's octaves, then the warp's x and y octaves, each with its corner table.
+    std::vector<shader::NoiseOctave> all = octaves;
+    shader::NoiseOctaves warp{};
+    if (s.warp_amplitude != 0)
+      for (int c = 0; c < 2; ++c) {
+        const auto w = prepare_octaves(warp_component(s, c));
+        std::copy(w.begin(), w.end(), warp.octave + c * shader::NOISE_MAX_WARP_OCTAVES);
+        all.insert(all.end(), w.begin(), w.end());
+      }
+    ws.upload(plan.warp, &warp, sizeof warp);
+    const auto corners = cell_hashes(s.permutation, all);
+    ws.upload(plan.lattice, corners.data(), corners.size() * sizeof(std::uint32_t));
+    result.gpu_ms = bake_field(ctx, plan, ws);
+  }
   ws.finish();
   result.header = {
       {"kiln:axes", "u = (i + 0.5) / width rightwards, v = (j + 0.5) / height downwards (row 0 at the top)"},
-      {"kiln:channels", s.derivatives ? "Y: noise value (dimensionless); dYdu, dYdv: its derivatives per unit of "
-                                        "normalised texture coordinate"
-                                      : "Y: noise value (dimensionless)"},
+      {"kiln:channels", s.curl ? "X, Y: the curl (dn/dv, -dn/du) of the noise n, per unit of normalised texture "
+                                 "coordinate: a divergence-free field"
+                        : s.derivatives ? "Y: noise value (dimensionless); dYdu, dYdv: its derivatives per unit of "
+                                          "normalised texture coordinate"
+                                        : "Y: noise value (dimensionless)"},
   };
   return result;
 }
@@ -307,7 +485,8 @@ Baker noise_baker() {
   job::KindSchema schema;
   schema.kind = "noise";
   schema.summary =
-      "improved Perlin noise (Perlin 2002): fBm, turbulence or ridged, tileable, with analytic derivatives";
+      "improved Perlin noise (Perlin 2002), value and cellular noise: fBm, turbulence or ridged, tileable, warped, "
+      "curl, with analytic derivatives";
   schema.keys = {
       {.name = "size",
        .type = ValueType::Size,
@@ -377,6 +556,57 @@ Baker noise_baker() {
        .help = "output scaling: none (raw), amplitude (divide by the sum of octave amplitudes), unit (to [0,1])",
        .default_text = "none",
        .choices = normalizations().words()},
+      {.name = "basis",
+       .type = ValueType::Enum,
+       .help = "the lattice function: perlin (gradients), value (corner values, the same fade), cellular (distances "
+               "to one feature point per cell)",
+       .default_text = "perlin",
+       .choices = noise_bases().words()},
+      {.name = "cellular",
+       .type = ValueType::Enum,
+       .help = "basis cellular: f1 (distance to the nearest feature point), f2 (to the second nearest), f2-f1, or "
+               "cell (the nearest point's cell value in [-1, 1])",
+       .default_text = "f1",
+       .choices = cellular_outputs().words()},
+      {.name = "distance",
+       .type = ValueType::Enum,
+       .help = "basis cellular: the distance to feature points",
+       .default_text = "euclidean",
+       .choices = cellular_distances().words()},
+      {.name = "jitter",
+       .type = ValueType::Number,
+       .help = "basis cellular: how far feature points stray from their cells' centres, 0 (a grid) to 1 (anywhere "
+               "in the cell)",
+       .default_text = "1",
+       .min = 0,
+       .max = 1},
+      {.name = "warp_amplitude",
+       .type = ValueType::Number,
+       .help = "domain warp: the texture is n(p + A w(p)), w two fBm Perlin noises; A in lattice cells of octave 0 "
+               "(0: no warp)",
+       .default_text = "0",
+       .min = 0,
+       .max = 1e6,
+       .units = "cells"},
+      {.name = "warp_frequency",
+       .type = ValueType::Vector,
+       .help = "domain warp: lattice cells of w across the texture at its octave 0, F or Fx,Fy; default: frequency",
+       .min = 1e-6,
+       .max = kMaxCellsAcross,
+       .max_len = 2,
+       .pad = job::kRepeatLast,
+       .units = "cells"},
+      {.name = "warp_octaves",
+       .type = ValueType::Int,
+       .help = "domain warp: octaves of w (with the noise's lacunarity and gain)",
+       .default_text = "1",
+       .min = 1,
+       .max = shader::NOISE_MAX_WARP_OCTAVES},
+      {.name = "curl",
+       .type = ValueType::Bool,
+       .help = "write channels X, Y = (dn/dv, -dn/du), the 2D curl of the noise n per unit texture coordinate: a "
+               "divergence-free field (basis perlin or value)",
+       .default_text = "false"},
   };
   schema.validate = validate_noise;
   Baker b;

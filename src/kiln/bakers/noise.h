@@ -1,7 +1,9 @@
 #pragma once
-// The noise baker: improved Perlin noise (Perlin 2002) on a 2D slice of 3D noise, tileable, with
-// fBm / turbulence / ridged octaves and analytic derivatives (docs/CONVENTIONS.md, Noise).
-// Kernel: compute/noise.comp; its contract with the host: compute/noise_shared.h.
+// The noise baker: improved Perlin noise (Perlin 2002) on a 2D slice of 3D noise, value noise on
+// the same lattice and cellular noise (Worley 1996) on its cells, tileable, with fBm / turbulence /
+// ridged octaves, domain warping, curl and analytic derivatives (docs/CONVENTIONS.md, Noise).
+// Kernels: compute/noise.comp (Perlin noise, unwarped) and compute/noise_field.comp (the rest);
+// their contract with the host: compute/noise_shared.h.
 #include <array>
 #include <cstdint>
 #include <vector>
@@ -18,6 +20,12 @@ const EnumTable<int>& fractals();
 enum class Normalize { None, Amplitude, Unit };
 const EnumTable<Normalize>& normalizations();
 
+// Keys `basis`, `cellular` and `distance`: the words and the kernels' BASIS_*, CELLULAR_*,
+// DISTANCE_* values.
+const EnumTable<int>& noise_bases();
+const EnumTable<int>& cellular_outputs();
+const EnumTable<int>& cellular_distances();
+
 struct NoiseSettings {
   int width = 512, height = 512;            // texels
   double frequency_x = 4, frequency_y = 4;  // lattice cells across the texture at octave 0
@@ -30,7 +38,29 @@ struct NoiseSettings {
   std::array<int, 256> permutation{};
   bool derivatives = false;
   Normalize normalize = Normalize::None;
+  int basis = shader::BASIS_PERLIN;
+  int cellular = shader::CELLULAR_F1;  // basis cellular: what it returns
+  int distance = shader::DISTANCE_EUCLIDEAN;
+  double jitter = 1.0;  // basis cellular: 0 (points at cell centres) .. 1
+  // Domain warp: the texture is n(p + warp_amplitude w(p)), w two fBm Perlin noises of their own
+  // frequency and octaves (lacunarity, gain, origin and permutation the noise's); 0 is off.
+  double warp_amplitude = 0;  // octave 0's lattice cells
+  double warp_frequency_x = 4, warp_frequency_y = 4;
+  int warp_octaves = 1;
+  bool curl = false;  // write (dn/dv, -dn/du) as X, Y instead of n
+
+  // Whether noise.comp bakes it (unwarped Perlin noise), else noise_field.comp.
+  bool perlin_rows() const { return basis == shader::BASIS_PERLIN && warp_amplitude == 0; }
+  // Whether the texture has a gradient a bump map can take (not cell values, not a curl).
+  bool smooth_height() const {
+    return !curl && !(basis == shader::BASIS_CELLULAR && cellular == shader::CELLULAR_CELL);
+  }
 };
+
+// The settings of the warp's x (component 0) or y (1) noise: its frequency and octaves, its origin
+// the noise's scaled by warp_frequency / frequency (w is a function of the noise's lattice point),
+// the slice moved to its own hash plane (z + 101, z + 211 cells).
+NoiseSettings warp_component(const NoiseSettings& s, int component);
 
 // Perlin's published permutation (Perlin 2002, ImprovedNoise.java).
 const std::array<int, 256>& reference_permutation();
@@ -51,6 +81,11 @@ std::vector<shader::NoiseOctave> prepare_octaves(const NoiseSettings& s);
 std::vector<std::uint32_t> lattice_hashes(const std::array<int, 256>& perm,
                                           const std::vector<shader::NoiseOctave>& octaves);
 
+// noise_field.comp's corner table (compute/noise_shared.h): per octave, for each table cell the
+// bytes h(Z), h(Z + 1), P[h ^ 0x55], P[h ^ 0xAA] of Perlin's hash h = P[P[P[x] + y] + Z].
+std::vector<std::uint32_t> cell_hashes(const std::array<int, 256>& perm,
+                                       const std::vector<shader::NoiseOctave>& octaves);
+
 // True when every octave's slice lies on a lattice plane (z fraction 0): the kernel then skips
 // the corners at Z + 1, whose weight is exactly 0.
 bool flat_slice(const std::vector<shader::NoiseOctave>& octaves);
@@ -66,7 +101,7 @@ struct NoisePlan {
   NoiseSettings settings;
   ImageShape shape;  // Y, and dYdu, dYdv with derivatives
   gpu::BufferList buffers;
-  gpu::BufferList::Id octaves = 0, lattice = 0;
+  gpu::BufferList::Id octaves = 0, lattice = 0, warp = 0;  // warp: noise_field.comp only
 };
 NoisePlan plan_noise(const gpu::DeviceProfile& device, const NoiseSettings& s);
 TaskResult run_noise(gpu::Context& ctx, const NoisePlan& plan);

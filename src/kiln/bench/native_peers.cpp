@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <barrier>
+#include <cmath>
 #include <thread>
 #include <vector>
 
@@ -60,6 +61,33 @@ void gray_scott_row(const float* u, const float* v, float* nu, float* nv, int w,
   gray_scott_cell(um, u0, up, vm, v0, vp, ou, ov, 0, w - 1, 1, p);
   gray_scott_interior(um, u0, up, vm, v0, vp, ou, ov, w, p);
   gray_scott_cell(um, u0, up, vm, v0, vp, ou, ov, w - 1, w - 2, 0, p);
+}
+
+KILN_CLONES void cellular_f1_row(const std::uint32_t* table, int w, int h, float cells, int y, float* out) {
+  const float py = (y + 0.5f) * cells / h;
+  const int cy = int(std::floor(py));
+  const float fy = py - cy;
+  for (int x = 0; x < w; ++x) {
+    const float px = (x + 0.5f) * cells / w;
+    const int cx = int(std::floor(px));
+    const float fx = px - cx;
+    float best = 1e30f;
+    for (int ring = 1; ring <= 2; ++ring)
+      for (int dy = -ring; dy <= ring; ++dy)
+        for (int dx = -ring; dx <= ring; ++dx) {
+          if (ring == 2) {
+            if (std::max(std::abs(dx), std::abs(dy)) < 2) continue;
+            const float gx = std::max({0.0f, dx - fx, fx - dx - 1.0f}), gy = std::max({0.0f, dy - fy, fy - dy - 1.0f});
+            if (gx * gx + gy * gy >= best * best) continue;
+          }
+          const std::uint32_t word = table[((cx + dx) & 255) + 256 * ((cy + dy) & 255)];
+          const float ox = ((word >> 16) & 255u) * (1.0f / 256) + (0.5f / 256),
+                      oy = (word >> 24) * (1.0f / 256) + (0.5f / 256);
+          const float rx = fx - (dx + ox), ry = fy - (dy + oy);
+          best = std::min(best, std::sqrt(rx * rx + ry * ry));
+        }
+    out[std::size_t(y) * w + x] = best;
+  }
 }
 
 }  // namespace kiln::bench

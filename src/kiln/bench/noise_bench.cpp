@@ -14,8 +14,13 @@
 #include <glm/gtc/noise.hpp>
 #include <thread>
 
+#ifdef KILN_HAVE_LIBNOISE
+#include <libnoise/noise.h>
+#endif
+
 #include "kiln/bakers/noise.h"
 #include "kiln/bakers/noise_reference.h"
+#include "kiln/bench/native_peers.h"
 #include "kiln/core/text.h"
 #include "kiln/kiln.h"
 
@@ -118,6 +123,88 @@ std::vector<BenchRow> bench_noise(Session& session, const BenchOptions& options)
       for (int k = 0; k < octaves; ++k, amp *= 0.5f, f *= 2.0f) sum += amp * glm::perlin(glm::vec3(x * f, y * f, 0.0f));
       return sum;
     });
+  }
+  // D: cellular F1 beside the native loop of the same definition and search on every core (both
+  // against a double brute force over every point within three cells), and libnoise's Voronoi
+  // (a 3D search over 5 x 5 x 5 cells, its own points: timed, not compared).
+  {
+    NoiseSettings s;
+    s.width = s.height = options.quick ? 256 : 2048;
+    s.frequency_x = s.frequency_y = 16;
+    s.basis = shader::BASIS_CELLULAR;
+    s.permutation = bakers::reference_permutation();
+    const std::string workload = concat("D: ", s.width, "^2 cellular F1 (euclidean, jitter 1), 16 cells across",
+                                        options.quick ? " (quick)" : "");
+    const double samples = double(s.width) * s.height;
+    const auto table = bakers::cell_hashes(s.permutation, bakers::prepare_octaves(s));
+    // F1 in double over the 7 x 7 cells around the point, from the same table.
+    auto f1_reference = [&](int i, int j) {
+      const double x = (i + 0.5) * 16.0 / s.width, y = (j + 0.5) * 16.0 / s.height;
+      const int cx = int(std::floor(x)), cy = int(std::floor(y));
+      double best = 1e30;
+      for (int b = -3; b <= 3; ++b)
+        for (int a = -3; a <= 3; ++a) {
+          const std::uint32_t word = table[((cx + a) & 255) + 256 * ((cy + b) & 255)];
+          const double qx = cx + a + (((word >> 16) & 255u) + 0.5) / 256, qy = cy + b + ((word >> 24) + 0.5) / 256;
+          best = std::min(best, std::hypot(x - qx, y - qy));
+        }
+      return best;
+    };
+    auto max_error = [&](const float* pixels) {
+      const int stride = std::max(1, s.width / 512);
+      double worst = 0;
+      for (int j = 0; j < s.height; j += stride)
+        for (int i = 0; i < s.width; i += stride)
+          worst = std::max(worst, std::fabs(f1_reference(i, j) - pixels[std::size_t(j) * s.width + i]));
+      return worst;
+    };
+    bakers::TaskResult warm = bakers::bake_noise(ctx, s);
+    std::vector<double> walls, gpus;
+    std::optional<bakers::TaskResult> result;
+    for (int r = 0; r < options.repeats; ++r) {
+      result.reset();
+      walls.push_back(time_ms([&] { result.emplace(bakers::bake_noise(ctx, s)); }));
+      gpus.push_back(result->gpu_ms);
+    }
+    BenchRow k{workload, "kiln"};
+    k.gpu_ms = median(gpus), k.wall_ms = median(walls), k.msamples_per_s = samples / (k.wall_ms * 1e3);
+    k.max_error = max_error(warm.image.pixels.data());
+    rows.push_back(k);
+
+    std::vector<float> out(std::size_t(s.width) * s.height);
+    std::vector<double> native;
+    for (int r = 0; r < options.repeats; ++r)
+      native.push_back(time_ms([&] {
+        on_every_core(
+            s.height, 1,
+            [&](int y0, int y1) {
+              for (int y = y0; y < y1; ++y) cellular_f1_row(table.data(), s.width, s.height, 16.0f, y, out.data());
+            },
+            [] {});
+      }));
+    BenchRow n{workload, "native C++, the same definition and search, -O3 per instruction set, every core"};
+    n.wall_ms = median(native), n.msamples_per_s = samples / (n.wall_ms * 1e3);
+    n.max_error = max_error(out.data());
+    rows.push_back(n);
+#ifdef KILN_HAVE_LIBNOISE
+    noise::module::Voronoi voronoi;
+    voronoi.SetFrequency(1.0);
+    voronoi.SetDisplacement(0.0);
+    voronoi.EnableDistance(true);
+    std::vector<double> lib;
+    for (int r = 0; r < options.repeats; ++r)
+      lib.push_back(time_ms([&] {
+        parallel_rows(s.height, [&](int j) {
+          for (int i = 0; i < s.width; ++i)
+            out[std::size_t(j) * s.width + i] =
+                float(voronoi.GetValue((i + 0.5) * 16.0 / s.width, (j + 0.5) * 16.0 / s.height, 0.0));
+        });
+      }));
+    BenchRow v{workload, "libnoise Voronoi (libnoise-dev; 3D, 5 x 5 x 5 cells searched), every core"};
+    v.wall_ms = median(lib), v.msamples_per_s = samples / (v.wall_ms * 1e3);
+    v.note = "(its own points: not compared)";
+    rows.push_back(v);
+#endif
   }
   // C: what a warm `kiln noise --size 256 -o x.exr` does, in process: open the device, compile
   // the pipeline (from Mesa's shader cache once warm), bake, write the EXR.
