@@ -20,11 +20,17 @@ namespace {
 std::string unknown_option_message(CLI::App& app, int argc, char** argv) {
   auto selected = app.get_subcommands();
   CLI::App* cmd = selected.empty() ? &app : selected.front();
-  std::vector<std::string> names;
-  for (const CLI::Option* o : cmd->get_options())
+  std::vector<std::string> names, shorts;
+  for (const CLI::Option* o : cmd->get_options()) {
     for (const auto& n : o->get_lnames()) names.push_back("--" + n);
+    for (const auto& n : o->get_snames()) shorts.push_back("-" + n);
+  }
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
+    if (a.size() == 2 && a[0] == '-' && std::isalpha(static_cast<unsigned char>(a[1])) &&
+        std::find(shorts.begin(), shorts.end(), a) == shorts.end())
+      return kiln::concat("unknown option ", a, " for `kiln ", cmd->get_name(), "`",
+                          a == "-n" ? " (a dry run is `kiln bake JOB -n`: one-shot commands have none)" : "");
     if (a.rfind("--", 0) != 0) continue;
     std::string flag = a.substr(0, a.find('='));
     if (std::find(names.begin(), names.end(), flag) != names.end()) continue;

@@ -1068,6 +1068,18 @@ TEST(Cli, AnInterruptedBakeStillReportsInJson) {
   EXPECT_FALSE(fs::exists(d / "big.exr"));
 }
 
+// A one-shot has no -n: say where dry runs are, not CLI11's "argument was not expected".
+TEST(Cli, AOneShotDryRunFlagSaysWhereDryRunsAre) {
+  fs::path d = scratch("oneshot_n");
+  Outcome r = run_kiln({"noise", "-n", "-o", "a.exr"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "unknown option -n for `kiln noise` (a dry run is `kiln bake JOB -n`");
+  EXPECT_FALSE(fs::exists(d / "a.exr"));
+  r = run_kiln({"noise", "--warp-amplitude", "1", "-o", "a.exr"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "unknown option --warp-amplitude for `kiln noise` (did you mean --warp_amplitude?)");
+}
+
 // OpenImageIO costs some 250 shared libraries at start-up: kiln loads its module (kiln-oiio.so)
 // only to read or write a format other than EXR. The dynamic linker's own log says what was loaded.
 TEST(Cli, OnlyNonExrFilesLoadOpenImageIO) {
