@@ -912,6 +912,15 @@ const BadInput kBadInputs[] = {
     {"derivatives of cell values",
      "[bake.a]\nkind = \"noise\"\nbasis = \"cellular\"\ncellular = \"cell\"\nderivatives = true\noutput = \"a.exr\"\n",
      1, "bake.a.derivatives has nothing to give for cellular = \"cell\""},
+    {"a warp beyond float32's reach",
+     "[bake.a]\nkind = \"noise\"\noctaves = 8\nwarp_amplitude = 1000000\noutput = \"a.exr\"\n", 5,
+     "bake.a.warp_amplitude moves the last octave's points by up to 1.28e+08 of its cells"},
+    {"a warp spanning too many cells",
+     "[bake.a]\nkind = \"noise\"\nwarp_amplitude = 1\nwarp_frequency = 8000000\nwarp_octaves = 3\noutput = \"a.exr\"\n",
+     5,
+     "job.toml:9:16: error: bake.a.warp_octaves reach 1.6e+07 lattice cells across the texture at the warp's octave 1"},
+    {"curl of ridged noise", "[bake.a]\nkind = \"noise\"\nfractal = \"ridged\"\ncurl = true\noutput = \"a.exr\"\n", 1,
+     "bake.a.curl needs a smooth potential: ridged octaves have a crease"},
     {"unit normalisation of distances",
      "[bake.a]\nkind = \"noise\"\nbasis = \"cellular\"\nnormalize = \"unit\"\noutput = \"a.exr\"\n", 1,
      "cellular distances are not signed"},
@@ -1078,6 +1087,38 @@ TEST(Cli, AOneShotDryRunFlagSaysWhereDryRunsAre) {
   r = run_kiln({"noise", "--warp-amplitude", "1", "-o", "a.exr"}, d);
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, "unknown option --warp-amplitude for `kiln noise` (did you mean --warp_amplitude?)");
+}
+
+// A --set over a job file may switch a feature off: --set N.warp_amplitude=0 on a warped entry,
+// --set N.basis=value on a cellular one, without the file's now inert keys being refused. The
+// file's own conflicting keys still are.
+TEST(Cli, SetCanSwitchWarpAndCellularNoiseOff) {
+  fs::path d = scratch("switch_off");
+  write(d / "job.toml",
+        "[bake.w]\nkind = \"noise\"\nsize = 16\nwarp_amplitude = 1\nwarp_frequency = 3\noutput = \"w.exr\"\n"
+        "[bake.c]\nkind = \"noise\"\nsize = 16\nbasis = \"cellular\"\njitter = 0.5\noutput = \"c.exr\"\n");
+  Outcome r = run_kiln({"bake", "job.toml", "--set", "w.warp_amplitude=0", "--set", "c.basis=value", "-q"}, d);
+  EXPECT_EQ(r.code, 0) << r.err;
+  write(d / "bad.toml", "[bake.c]\nkind = \"noise\"\nsize = 16\nbasis = \"value\"\njitter = 0.5\noutput = \"c.exr\"\n");
+  r = run_kiln({"check", "bad.toml"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "bake.c.jitter applies to basis = \"cellular\"");
+}
+
+// A bump map fuses a noise entry only for its Y: channel 1 of a derivatives entry is read as the
+// image it is (a trial found the channel ignored).
+TEST(Cli, ABumpOfAnotherChannelOfANoiseEntryReadsThatChannel) {
+  fs::path d = scratch("bump_channel");
+  write(d / "job.toml",
+        "[bake.n]\nkind = \"noise\"\nsize = 32\nderivatives = true\n"
+        "[bake.y]\nkind = \"bump\"\ninput = \"n\"\noutput = \"y.exr\"\n"
+        "[bake.u]\nkind = \"bump\"\ninput = \"n\"\nchannel = 1\noutput = \"u.exr\"\n");
+  Outcome r = run_kiln({"bake", "job.toml", "-q"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = run_kiln({"plan", "job.toml"}, d);
+  const auto y = kiln::io::read_image(d / "y.exr"), u = kiln::io::read_image(d / "u.exr");
+  EXPECT_NE(y.pixels, u.pixels);
+  EXPECT_NE(kiln::io::read_exr_string_attributes(d / "y.exr").size(), 0u);
 }
 
 // OpenImageIO costs some 250 shared libraries at start-up: kiln loads its module (kiln-oiio.so)

@@ -403,8 +403,9 @@ TEST(NoiseBases, BumpMapsOfCellularAndWarpedEntriesUseTheirAnalyticGradient) {
 }
 
 // Far from the origin and under a violent warp: cellular noise at +-2^30 cells is as exact as at
-// the origin (the point's cell and fraction are split on the host), and a warp of 1000 cells over
-// eight octaves (fractions carried into cells far away) stays finite and within its bound.
+// the origin (the point's cell and fraction are split on the host), and a warp of 30 cells over
+// eight octaves (7200 cells at the last, near the 8192 kiln allows: fractions carried into cells
+// far away) stays finite and within its bound.
 TEST(NoiseStress, FarCellularAndViolentWarpsStayExactAndBounded) {
   const auto far = bake_noise_flags({{"basis", "cellular"},
                                      {"cellular", "f2"},
@@ -424,7 +425,7 @@ TEST(NoiseStress, FarCellularAndViolentWarpsStayExactAndBounded) {
                                      {"size", "128"},
                                      {"frequency", "4"},
                                      {"octaves", "8"},
-                                     {"warp_amplitude", "1000"},
+                                     {"warp_amplitude", "30"},
                                      {"warp_octaves", "4"},
                                      {"derivatives", "true"},
                                      {"tileable", "true"}});

@@ -36,7 +36,7 @@ Measured measure(kiln::Session& session, const kiln::job::Job& job, const std::s
   const kiln::bakers::Baker* baker = kiln::bakers::find_baker(entry.kind);
   kiln::bakers::PlanInputs in{&job, ctx.profile(), {}, {}, session.log()};
   for (const auto& input : entry.inputs)
-    if (baker->fuses && baker->fuses(*job.find(input))) in.fused[input] = job.find(input);
+    if (baker->fuses && baker->fuses(entry, *job.find(input))) in.fused[input] = job.find(input);
   const kiln::bakers::BakePlan plan = baker->prepare(entry, in);
   const std::uint64_t before = ctx.memory_in_use();
   ctx.reset_peak();

@@ -113,9 +113,9 @@ struct Baker {
   // What a thumbnail of one of the entry's EXRs shows, from the EXR's pixels (a sequence: the
   // channel its exports show, scaled as they are). Unset: the EXR's first three channels.
   std::function<io::Image(const job::Entry&, const io::Image& exr)> thumbnail_view;
-  // True when this baker computes what it needs from `input`'s recipe itself, in its own pass
-  // (a bump map of noise uses the noise's analytic gradient): `input` is then not baked for it.
-  std::function<bool(const job::Entry& input)> fuses;
+  // True when this baker computes what `consumer` needs from `input`'s recipe itself, in its own
+  // pass (a bump map of noise uses the noise's analytic gradient): `input` is then not baked for it.
+  std::function<bool(const job::Entry& consumer, const job::Entry& input)> fuses;
 };
 
 // The parts of an entry's output (Baker::outputs, or one file).

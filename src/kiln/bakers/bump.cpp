@@ -711,9 +711,11 @@ Baker bump_baker() {
   b.schema = schema;
   b.prepare = prepare_bump;
   b.run = run_bump;
-  // A noise entry's own pass gives its exact gradient (not cell values, nor a curl: those are read
-  // as heights like any image).
-  b.fuses = [](const job::Entry& input) { return input.kind == "noise" && noise_settings(input).smooth_height(); };
+  // A noise entry's own pass gives its exact gradient of Y (not of cell values, nor of a curl, nor
+  // of another channel: those are read as heights like any image).
+  b.fuses = [](const job::Entry& bump, const job::Entry& input) {
+    return input.kind == "noise" && noise_settings(input).smooth_height() && bump.integer("channel") == 0;
+  };
   b.signed_data = [](const job::Entry& e) {
     const std::string& map = e.text("map");
     return map == "derivatives" || map == "position" || e.text("encoding") != "unorm";

@@ -282,30 +282,45 @@ namespace {
 // Whether the user set the key (not its default).
 bool given(const job::Entry& e, std::string_view key) { return e.has(key) && e.setting(key).origin != "default"; }
 
+// Whether `key` came from a --set over a job file's entry: an override, which may leave keys of
+// the file that no longer apply (--set cells.basis=value on a cellular entry) without an error.
+bool overridden(const job::Entry& e, std::string_view key) {
+  return given(e, key) && e.setting(key).origin.rfind("--set", 0) == 0;
+}
+
+// The warp moves octave k's point by lacunarity^k A w, |w| up to the sum of the warp's octave
+// amplitudes; float32 then keeps about 1.3e-7 of that as the point's error (measured: 1.3e-5 of a
+// unit noise at 100 cells), so more than this many cells is refused.
+constexpr double kMaxWarpCells = 8192;
+
 void validate_noise(const job::Entry& e) {
   NoiseSettings s = noise_settings(e);
   const std::string& basis = e.text("basis");
   for (const char* key : {"cellular", "distance", "jitter"})
-    if (given(e, key) && s.basis != shader::BASIS_CELLULAR)
+    if (given(e, key) && s.basis != shader::BASIS_CELLULAR && !overridden(e, "basis"))
       throw e.key_error(key, concat("applies to basis = \"cellular\" (this entry's basis is \"", basis, "\")"));
-  if (s.warp_amplitude == 0)
+  if (!given(e, "warp_amplitude"))  // 0 is no warp; given explicitly, the other warp keys may stay
     for (const char* key : {"warp_frequency", "warp_octaves"})
       if (given(e, key))
-        throw e.key_error(key, "applies to a warped noise: set warp_amplitude (lattice cells, 0 = no warp)");
+        throw e.key_error(key, "applies to a warped noise: set warp_amplitude (lattice cells; 0 = no warp)");
   const bool cell = s.basis == shader::BASIS_CELLULAR && s.cellular == shader::CELLULAR_CELL;
   if (s.curl) {
     if (s.basis == shader::BASIS_CELLULAR)
       throw e.key_error("curl",
                         "needs a smooth potential: cellular noise's gradient jumps at every cell border, so "
                         "its curl is not divergence-free there; use basis = \"perlin\" or \"value\"");
+    if (s.fractal != shader::FRACTAL_FBM)
+      throw e.key_error("curl", concat("needs a smooth potential: ", e.text("fractal"),
+                                       " octaves have a crease wherever an octave crosses 0, where the curl is "
+                                       "not divergence-free; use fractal = \"fbm\""));
     if (s.derivatives)
       throw e.key_error("derivatives",
                         "does not combine with curl: the curl is made of the derivatives already "
                         "(its own would be second derivatives)");
     if (s.normalize == Normalize::Unit)
       throw e.key_error("normalize",
-                        "= \"unit\" offsets values into [0, 1]; a curl is a vector field: use "
-                        "\"amplitude\" or \"none\"");
+                        "offsets values into [0, 1] (unit); a curl is a vector field: use \"amplitude\" or "
+                        "\"none\"");
   }
   if (cell && s.derivatives)
     throw e.key_error("derivatives",
@@ -313,17 +328,37 @@ void validate_noise(const job::Entry& e) {
                       "within each cell and jump between them");
   if (s.basis == shader::BASIS_CELLULAR && !cell && s.normalize == Normalize::Unit)
     throw e.key_error("normalize",
-                      "= \"unit\" maps [-1, 1] to [0, 1]; cellular distances are not signed: use "
-                      "\"amplitude\" (divide by the octaves' total amplitude)");
-  if (s.tileable && s.warp_amplitude != 0)
+                      "maps [-1, 1] to [0, 1] (unit); cellular distances are not signed: use \"amplitude\" "
+                      "(divide by the octaves' total amplitude)");
+  if (s.warp_amplitude != 0) {
+    double reach = 0, amplitude = 1;  // the largest displacement, in the last octave's cells
+    for (int k = 0; k < s.warp_octaves; ++k, amplitude *= s.gain) reach += amplitude;
+    reach *= s.warp_amplitude * double(octave_scale(s.lacunarity, s.octaves - 1));
+    if (reach > kMaxWarpCells)
+      throw e
+          .key_error("warp_amplitude",
+                     concat("moves the last octave's points by up to ", format_double(reach),
+                            " of its cells (warp_amplitude x the warp's total amplitude x lacunarity^", s.octaves - 1,
+                            "); float32 keeps them to 1e-3 of a cell up to ", format_double(kMaxWarpCells),
+                            ": lower warp_amplitude or octaves"))
+          .with_code(ExitCode::Unsupported);
     for (int k = 0; k < s.warp_octaves; ++k) {
       const long double scale = octave_scale(s.lacunarity, k);
-      for (double c : {double(s.warp_frequency_x * scale), double(s.warp_frequency_y * scale)})
-        if (std::fabs(c - std::round(c)) > 1e-9 * c || std::round(c) < 1)
+      for (double c : {double(s.warp_frequency_x * scale), double(s.warp_frequency_y * scale)}) {
+        if (c > kMaxCellsAcross)
+          throw e
+              .key_error("warp_octaves", concat("reach ", format_double(c),
+                                                " lattice cells across the texture at the warp's octave ", k,
+                                                "; float32 indexes at most 2^23 cells (8388608): lower warp_frequency, "
+                                                "lacunarity or warp_octaves"))
+              .with_code(ExitCode::Unsupported);
+        if (s.tileable && (std::fabs(c - std::round(c)) > 1e-9 * c || std::round(c) < 1))
           throw e.key_error("tileable", concat("needs the warp's periods to be whole too, but its octave ", k, " has ",
                                                format_double(c), " cells across (warp_frequency x lacunarity^", k,
-                                               "); use an integer warp_frequency"));
+                                               "); use an integer warp_frequency and lacunarity"));
+      }
     }
+  }
   for (int k = 0; k < s.octaves; ++k) {
     const long double scale = octave_scale(s.lacunarity, k);
     const double cells[2] = {double(s.frequency_x * scale), double(s.frequency_y * scale)};
@@ -553,7 +588,8 @@ Baker noise_baker() {
        .default_text = "false"},
       {.name = "normalize",
        .type = ValueType::Enum,
-       .help = "output scaling: none (raw), amplitude (divide by the sum of octave amplitudes), unit (to [0,1])",
+       .help = "output scaling: none (raw), amplitude (divide by the sum of octave amplitudes), unit (to [0,1]; "
+               "signed noise only: not cellular distances, not a curl)",
        .default_text = "none",
        .choices = normalizations().words()},
       {.name = "basis",
@@ -590,7 +626,8 @@ Baker noise_baker() {
        .units = "cells"},
       {.name = "warp_frequency",
        .type = ValueType::Vector,
-       .help = "domain warp: lattice cells of w across the texture at its octave 0, F or Fx,Fy; default: frequency",
+       .help = "domain warp: lattice cells of w across the texture at its octave 0, F or Fx,Fy (needs "
+               "warp_amplitude); default: frequency",
        .min = 1e-6,
        .max = kMaxCellsAcross,
        .max_len = 2,
@@ -598,14 +635,14 @@ Baker noise_baker() {
        .units = "cells"},
       {.name = "warp_octaves",
        .type = ValueType::Int,
-       .help = "domain warp: octaves of w (with the noise's lacunarity and gain)",
+       .help = "domain warp: octaves of w, with the noise's lacunarity and gain (needs warp_amplitude)",
        .default_text = "1",
        .min = 1,
        .max = shader::NOISE_MAX_WARP_OCTAVES},
       {.name = "curl",
        .type = ValueType::Bool,
        .help = "write channels X, Y = (dn/dv, -dn/du), the 2D curl of the noise n per unit texture coordinate: a "
-               "divergence-free field (basis perlin or value)",
+               "divergence-free field (a smooth n: basis perlin or value, fractal fbm)",
        .default_text = "false"},
   };
   schema.validate = validate_noise;

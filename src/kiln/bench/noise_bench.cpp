@@ -78,7 +78,7 @@ std::vector<BenchRow> bench_noise(Session& session, const BenchOptions& options)
     // z = 0 is the default slice (on a lattice plane: 4 corners per sample); z = 0.5 is a general
     // slice (8 corners), as an animated or offset texture would take.
     for (const Variant& variant : {Variant{"kiln, slice z=0", false, 0.0}, Variant{"kiln, slice z=0.5", false, 0.5},
-                                   Variant{"kiln, slice z=0, value + derivatives", true, 0.0}}) {
+                                   Variant{"kiln, slice z=0, Y + derivatives", true, 0.0}}) {
       NoiseSettings sd = s;
       sd.derivatives = variant.derivatives;
       sd.origin[2] = variant.z;

@@ -138,7 +138,7 @@ std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::
     for (const auto& in : t.inputs) {
       PlannedTask& dep = tasks[index[in]];
       if (dep.action == Action::Bake) continue;
-      if (consumer->fuses && consumer->fuses(*job.find(in))) {
+      if (consumer->fuses && consumer->fuses(job.entries[p.order[k]], *job.find(in))) {
         if (dep.action == Action::NotNeeded || dep.action == Action::Fused) {
           dep.reason = concat("bake.", t.name, " evaluates it in its own pass");
           dep.action = Action::Fused;

@@ -91,7 +91,7 @@ Session::Prepared Session::prepare(const job::Job& job, const std::vector<std::s
     const job::Entry& consumer = job.entries[i];
     const bakers::Baker* baker = bakers::find_baker(consumer.kind);
     for (const auto& in : consumer.inputs) {
-      if (baker->fuses && baker->fuses(*job.find(in)))
+      if (baker->fuses && baker->fuses(consumer, *job.find(in)))
         p.fused[consumer.name][in] = job.find(in);
       else
         ++p.consumers[in];
