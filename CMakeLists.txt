@@ -130,7 +130,8 @@ add_executable(kiln
   cli/cmd_check.cpp
   cli/cmd_devices.cpp
   cli/cmd_oneshot.cpp
-  cli/cmd_bench.cpp)
+  cli/cmd_bench.cpp
+  cli/cmd_shell.cpp)
 target_link_libraries(kiln PRIVATE kiln_lib kiln_bench kiln_warnings CLI11::CLI11)
 install(TARGETS kiln RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 

@@ -53,6 +53,11 @@ void ReportOptions::add_to(CLI::App& app, For command) {
   app.add_flag("-q,--quiet", quiet, "print errors only");
   if (command == For::Plan) return;
   app.add_flag("-v,--verbose", verbose, "print the device and per-task timings");
+  app.add_option("--progress", progress,
+                 "progress on stderr: auto (a line that redraws itself, on a terminal only), tty (that line "
+                 "always), json (a JSON object per line as each task starts and ends, for CI log parsers), none")
+      ->check(CLI::IsMember({"auto", "tty", "json", "none"}))
+      ->capture_default_str();
   app.add_option("-j,--threads", threads, "threads for EXR encoding (default: all cores)")->check(CLI::Range(0, 1024));
 }
 
@@ -73,7 +78,8 @@ Log ReportOptions::log() const {
   Log l;
   l.stream = message_stream();
   l.level = quiet ? Verbosity::Quiet : verbose ? Verbosity::Verbose : Verbosity::Normal;
-  l.progress = !json && ::isatty(STDERR_FILENO);
+  l.progress = progress == "tty" || (progress == "auto" && !json && ::isatty(STDERR_FILENO));
+  l.events = progress == "json";
   l.writes = !json;  // the report lists them
   return l;
 }

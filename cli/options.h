@@ -25,6 +25,7 @@ std::FILE* message_stream();
 // --json, -q, -v, -j.
 struct ReportOptions {
   bool json = false, quiet = false, verbose = false;
+  std::string progress = "auto";  // --progress: auto, tty, json, none
   int threads = 0;
   enum class For { Bake, Plan, Bench };  // bake: all four; plan: --json (its tasks) and -q; bench: no --json
   void add_to(CLI::App& app, For command = For::Bake);
@@ -76,5 +77,6 @@ void add_check_command(CLI::App& app, Action& action);
 void add_devices_command(CLI::App& app, Action& action);
 void add_oneshot_commands(CLI::App& app, Action& action);
 void add_bench_command(CLI::App& app, Action& action);
+void add_shell_commands(CLI::App& app, Action& action);  // completion, man: after every other command
 
 }  // namespace kiln::cli

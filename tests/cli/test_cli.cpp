@@ -1121,6 +1121,83 @@ TEST(Cli, ABumpOfAnotherChannelOfANoiseEntryReadsThatChannel) {
   EXPECT_NE(kiln::io::read_exr_string_attributes(d / "y.exr").size(), 0u);
 }
 
+// --progress json: a JSON object per line on stderr as each baked task starts and ends (CI log
+// parsers), in the bake's order; a failing task's end carries its exit code and error.
+TEST(Cli, ProgressJsonWritesALinePerTaskStartAndEnd) {
+  fs::path d = scratch("progress_json");
+  write(d / "job.toml",
+        "[bake.n]\nkind = \"noise\"\nsize = 16\noutput = \"n.exr\"\n"
+        "[bake.b]\nkind = \"bump\"\ninput = \"n\"\noutput = \"b.exr\"\n");
+  Outcome r = run_kiln({"bake", "job.toml", "--progress", "json"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::vector<std::string> events;
+  for (const auto& line : kiln::split(r.err, '\n'))
+    if (!line.empty() && line[0] == '{') events.push_back(line);
+  ASSERT_EQ(events.size(), 4u) << r.err;
+  EXPECT_CONTAINS(events[0], "{\"event\": \"start\", \"task\": \"n\", \"kind\": \"noise\", \"step\": 1, \"steps\": 2}");
+  EXPECT_CONTAINS(events[1], "{\"event\": \"end\", \"task\": \"n\", \"status\": \"done\", \"wall_ms\": ");
+  EXPECT_CONTAINS(events[2], "\"task\": \"b\", \"kind\": \"bump\", \"step\": 2");
+  EXPECT_CONTAINS(events[3], "{\"event\": \"end\", \"task\": \"b\", \"status\": \"done\"");
+  // A failure: the task's end says so.
+  kiln::io::Image bad = filled(8, 8, 1, 0.5f);
+  bad.pixels[10] = std::nanf("");
+  kiln::io::write_exr(d / "nan.exr", bad, {});
+  write(d / "bad.toml", "[bake.b]\nkind = \"bump\"\ninput = \"nan.exr\"\noutput = \"b2.exr\"\n");
+  r = run_kiln({"bake", "bad.toml", "--progress", "json"}, d);
+  EXPECT_EQ(r.code, 3);
+  EXPECT_CONTAINS(r.err, "{\"event\": \"end\", \"task\": \"b\", \"status\": \"failed\", \"exit_code\": 3, \"error\": ");
+  r = run_kiln({"bake", "job.toml", "--progress", "jsn"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "--progress");
+}
+
+// `kiln completion bash` completes from kiln's own tables: commands, a kind's options and an
+// enum key's words (from its schema), and a job file's entries as bake targets. Run in bash the
+// way bash runs it: COMP_WORDS and COMP_CWORD set, the function called, COMPREPLY read.
+TEST(Cli, BashCompletionOffersCommandsKeysWordsAndTheJobsEntries) {
+  fs::path d = scratch("completion");
+  Outcome r = run_kiln({"completion", "bash"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  write(d / "kiln.bash", r.out);
+  write(d / "job.toml", "[bake.ground]\nkind = \"noise\"\n\n[bake.rock]\nkind = \"bump\"\ninput = \"ground\"\n");
+  write(d / "try.sh",
+        "source kiln.bash\n"
+        "offer() { COMP_WORDS=(\"$@\"); COMP_CWORD=$(( ${#COMP_WORDS[@]} - 1 )); COMPREPLY=(); _kiln; "
+        "echo \"${COMPREPLY[*]}\"; }\n"
+        "offer kiln noi\noffer kiln noise --fractal ''\noffer kiln noise --warp\noffer kiln ibl --map ''\n"
+        "offer kiln bake job.toml r\noffer kiln bake job.toml --progress j\noffer kiln completion ''\n");
+  const auto [code, out] = run_shell("bash try.sh", d);
+  ASSERT_EQ(code, 0) << out;
+  const auto lines = kiln::split(out, '\n');
+  ASSERT_GE(lines.size(), 7u) << out;
+  EXPECT_EQ(lines[0], "noise");
+  EXPECT_EQ(lines[1], "fbm turbulence ridged");
+  EXPECT_EQ(lines[2], "--warp_amplitude --warp_frequency --warp_octaves");
+  EXPECT_EQ(lines[3], "specular irradiance sh brdf");
+  EXPECT_EQ(lines[4], "rock");
+  EXPECT_EQ(lines[5], "json");
+  EXPECT_EQ(lines[6], "bash zsh");
+  r = run_kiln({"completion", "zsh"}, d);
+  EXPECT_EQ(r.code, 0);
+  EXPECT_EQ(r.out.rfind("#compdef kiln\nautoload -U +X bashcompinit && bashcompinit\n", 0), 0u);
+  EXPECT_EQ(run_kiln({"completion", "fish"}, d).code, 1);
+}
+
+// `kiln man`: a man page from the same help text: every command, every option of a kind, the exit
+// codes; hyphens escaped, as roff wants them.
+TEST(Cli, TheManPageHasEveryCommandAndOption) {
+  fs::path d = scratch("man");
+  Outcome r = run_kiln({"man"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out.rfind(".TH KILN 1 ", 0), 0u);
+  for (const char* command : {"bake", "plan", "check", "devices", "bench", "noise", "bump", "envmap", "rd", "ibl",
+                              "preview", "completion", "man"})
+    EXPECT_CONTAINS(r.out, kiln::concat(".SS \"kiln ", command, "\"\n"));
+  for (const char* option : {"\\-\\-warp_amplitude NUMBER", "\\-\\-basis WORD", "\\-\\-progress TEXT"})
+    EXPECT_CONTAINS(r.out, option);
+  EXPECT_CONTAINS(r.out, ".SH EXIT STATUS\nExit codes: 0 success, 1 bad command line or job file");
+}
+
 // OpenImageIO costs some 250 shared libraries at start-up: kiln loads its module (kiln-oiio.so)
 // only to read or write a format other than EXR. The dynamic linker's own log says what was loaded.
 TEST(Cli, OnlyNonExrFilesLoadOpenImageIO) {

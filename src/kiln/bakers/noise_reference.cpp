@@ -59,7 +59,7 @@ double reference_noise(const std::array<int, 256>& perm, double x, double y, dou
 }
 
 double reference_texel(const NoiseSettings& s, int i, int j, double* du, double* dv) {
-  double value = 0, sum_du = 0, sum_dv = 0, amp = 1, total = 0;
+  double value = 0, sum_du = 0, sum_dv = 0, amp = 1;
   long double scale = 1;
   for (int k = 0; k < s.octaves; ++k) {
     const long double cx = s.frequency_x * scale, cy = s.frequency_y * scale;
@@ -90,7 +90,6 @@ double reference_texel(const NoiseSettings& s, int i, int j, double* du, double*
         break;
       }
     }
-    total += amp;
     amp *= s.gain;
     scale *= s.lacunarity;
   }

@@ -11,6 +11,7 @@ struct Log {
   Verbosity level = Verbosity::Normal;
   bool progress = false;  // a progress line on stderr (set when stderr is a terminal)
   bool writes = true;     // a "wrote" line as each file lands (off when --json reports them)
+  bool events = false;    // --progress json: one JSON object per line for each task's start and end
   // Where messages go: stderr, or (the CLI) a duplicate of it, which keeps them while an image
   // library's own chatter on stderr is silenced on another thread.
   std::FILE* stream = stderr;
@@ -27,6 +28,9 @@ struct Log {
   // A file renamed into place, said at once: a bake cut short still leaves its record.
   void wrote(const std::string& m) const {
     if (writes) info(m);
+  }
+  void event(const std::string& json_object) const {  // a line for CI log parsers, whatever the level
+    if (events) std::fprintf(stream, "%s\n", json_object.c_str());
   }
   void status(const std::string& m) const {  // overwritten in place on a terminal
     if (progress && level >= Verbosity::Normal) std::fprintf(stream, "\r\033[K%s", m.c_str());

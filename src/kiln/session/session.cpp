@@ -3,6 +3,7 @@
 // the bakers run inputs first, and each result's files are written on the encoder's thread while
 // the next task computes.
 #include <chrono>
+#include <cstdio>
 #include <map>
 #include <mutex>
 #include <set>
@@ -27,8 +28,16 @@ double ms_since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
 }
 
+// Milliseconds to the microsecond, for --progress json.
+std::string fixed3(double ms) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.3f", ms);
+  return text;
+}
+
 // An entry's error, said where the entry is written (`job.toml:7:1: error: bake.a: ...`), so that
 // editors and CI problem matchers find it; one-shot commands and located errors stay as they are.
+
 Error at_entry(const job::Job& job, const job::Entry& entry, const Error& e) {
   if (job.file.empty() || e.located()) return e;
   const std::string name = concat("bake.", entry.name), what = e.what();
@@ -141,6 +150,9 @@ void Session::run(const job::Job& job, Prepared& prepared, const ResultHandler& 
     failed = entry.name;
     const auto start = std::chrono::steady_clock::now();
     options_.log.status(concat("[", ++step, "/", prepared.order.size(), "] baking ", entry.name));
+    const std::string task = concat("\"task\": \"", json_escape(entry.name), "\"");
+    options_.log.event(concat("{\"event\": \"start\", ", task, ", \"kind\": \"", entry.kind, "\", \"step\": ", step,
+                              ", \"steps\": ", prepared.order.size(), "}"));
     const bakers::BakePlan& plan = prepared.plans.at(entry.name);
     bakers::BakeInputs inputs;
     inputs.job = &job;
@@ -153,14 +165,21 @@ void Session::run(const job::Job& job, Prepared& prepared, const ResultHandler& 
       result = std::make_shared<bakers::TaskResult>(
           bakers::find_baker(entry.kind)->run(ctx, entry, plan, inputs, options_.log));
     } catch (const Error& e) {
-      throw at_entry(job, entry, e);
+      const Error located = at_entry(job, entry, e);
+      options_.log.event(concat(
+          "{\"event\": \"end\", ", task, ", \"status\": \"failed\", \"exit_code\": ", static_cast<int>(located.code()),
+          ", \"error\": \"", json_escape(located.what()), "\", \"wall_ms\": ", fixed3(ms_since(start)), "}"));
+      throw located;
     }
     if (result->image.width != plan.result.width || result->image.height != plan.result.height ||
         result->image.channels != plan.result.channels)
       throw Error(ExitCode::DeviceFailure,
                   concat("internal: bake.", entry.name, " planned a ", plan.result.width, "x", plan.result.height,
                          " result and made a ", result->image.width, "x", result->image.height, " one"));
-    on_result(entry, plan, result, ms_since(start));
+    const double wall_ms = ms_since(start);
+    on_result(entry, plan, result, wall_ms);
+    options_.log.event(concat("{\"event\": \"end\", ", task, ", \"status\": \"done\", \"wall_ms\": ", fixed3(wall_ms),
+                              ", \"device_ms\": ", fixed3(result->gpu_ms), "}"));
     // A result is dropped when no entry still to run needs it.
     for (const auto& [name, r] : inputs.entries)
       if (--prepared.consumers[name] == 0) results.erase(name);
