@@ -15,6 +15,7 @@
 #include "gpu_environment.h"
 #include "kiln/core/text.h"
 #include "perlin_reference.h"
+#include "support/test_support.h"
 
 using Flags = std::vector<std::pair<std::string, std::string>>;
 using kiln::concat;
@@ -386,8 +387,7 @@ TEST(NoiseBases, BumpMapsOfCellularAndWarpedEntriesUseTheirAnalyticGradient) {
     const std::string text = concat("[bake.n]\nkind = \"noise\"\nsize = 64\nfrequency = 4\n", extra,
                                     "[bake.nd]\nkind = \"noise\"\nsize = 64\nfrequency = 4\nderivatives = true\n",
                                     extra, "[bake.b]\nkind = \"bump\"\ninput = \"n\"\nheight_scale = 0.5\n");
-    const fs::path dir = fs::temp_directory_path() / concat("kiln_noise_more_", ::getpid());
-    fs::create_directories(dir);
+    const fs::path dir = kiln::test::fresh_dir("bump_of_noise");
     { std::ofstream(dir / "job.toml") << text; }
     const auto job = kiln::load_job(dir / "job.toml", {});
     const auto bump = test_session().compute(job, "b");
@@ -398,7 +398,6 @@ TEST(NoiseBases, BumpMapsOfCellularAndWarpedEntriesUseTheirAnalyticGradient) {
         ASSERT_FLOAT_EQ(bump.at(i, j, 0), 0.5f * noise.at(i, j, 1)) << extra;
         ASSERT_FLOAT_EQ(bump.at(i, j, 1), 0.5f * noise.at(i, j, 2)) << extra;
       }
-    fs::remove_all(dir);
   }
 }
 

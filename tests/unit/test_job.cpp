@@ -7,6 +7,7 @@
 #include "kiln/bakers/baker.h"
 #include "kiln/job/graph.h"
 #include "kiln/job/job.h"
+#include "support/test_support.h"
 
 using namespace kiln;
 using namespace kiln::job;
@@ -14,12 +15,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// A job file in a fresh temporary folder.
+// A job file in a fresh folder of the test's scratch folder (removed when the test exits).
 fs::path write_job(const std::string& text) {
   static int n = 0;
-  fs::path dir =
-      fs::temp_directory_path() / ("kiln_job_test_" + std::to_string(::getpid()) + "_" + std::to_string(n++));
-  fs::create_directories(dir);
+  fs::path dir = kiln::test::fresh_dir("job_" + std::to_string(n++));
   fs::path p = dir / "job.toml";
   std::ofstream(p) << text;
   return p;
