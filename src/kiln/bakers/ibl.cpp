@@ -870,7 +870,7 @@ Baker ibl_baker() {
     const IblMap map = ibl_maps().value(e.text("map"));
     const std::string& word = e.text("map");
     auto only = [&](std::string_view key, IblMap m, const char* which) {
-      if (e.has(key) && e.setting(key).origin != "default" && map != m)
+      if (e.given(key) && map != m)
         throw e.key_error(key, concat("applies to map = \"", which, "\" only (this entry's map is \"", word, "\")"));
     };
     if (map == IblMap::Brdf && e.has("input"))
@@ -881,8 +881,7 @@ Baker ibl_baker() {
                         "reads none");
     if (map == IblMap::Brdf)
       for (const char* key : {"convention", "rotate"})
-        if (e.setting(key).origin != "default")
-          throw e.key_error(key, "does not apply to map = \"brdf\", which reads no environment");
+        if (e.given(key)) throw e.key_error(key, "does not apply to map = \"brdf\", which reads no environment");
     only("mips", IblMap::Specular, "specular");
     only("convolve", IblMap::Sh, "sh");
     only("method", IblMap::Irradiance, "irradiance");

@@ -279,13 +279,10 @@ NoiseSettings noise_settings(const job::Entry& e) {
 
 namespace {
 
-// Whether the user set the key (not its default).
-bool given(const job::Entry& e, std::string_view key) { return e.has(key) && e.setting(key).origin != "default"; }
-
 // Whether `key` came from a --set over a job file's entry: an override, which may leave keys of
 // the file that no longer apply (--set cells.basis=value on a cellular entry) without an error.
 bool overridden(const job::Entry& e, std::string_view key) {
-  return given(e, key) && e.setting(key).origin.rfind("--set", 0) == 0;
+  return e.given(key) && e.setting(key).origin.rfind("--set", 0) == 0;
 }
 
 // The warp moves octave k's point by lacunarity^k A w, |w| up to the sum of the warp's octave
@@ -297,11 +294,11 @@ void validate_noise(const job::Entry& e) {
   NoiseSettings s = noise_settings(e);
   const std::string& basis = e.text("basis");
   for (const char* key : {"cellular", "distance", "jitter"})
-    if (given(e, key) && s.basis != shader::BASIS_CELLULAR && !overridden(e, "basis"))
+    if (e.given(key) && s.basis != shader::BASIS_CELLULAR && !overridden(e, "basis"))
       throw e.key_error(key, concat("applies to basis = \"cellular\" (this entry's basis is \"", basis, "\")"));
-  if (!given(e, "warp_amplitude"))  // 0 is no warp; given explicitly, the other warp keys may stay
+  if (!e.given("warp_amplitude"))  // 0 is no warp; given explicitly, the other warp keys may stay
     for (const char* key : {"warp_frequency", "warp_octaves"})
-      if (given(e, key))
+      if (e.given(key))
         throw e.key_error(key, "applies to a warped noise: set warp_amplitude (lattice cells; 0 = no warp)");
   const bool cell = s.basis == shader::BASIS_CELLULAR && s.cellular == shader::CELLULAR_CELL;
   if (s.curl) {

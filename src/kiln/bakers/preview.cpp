@@ -1000,10 +1000,10 @@ Baker preview_baker() {
                                            ", each naming an entry of kind = \"ibl\" in the same job file (map = "
                                            "specular, irradiance, brdf; samples/showcase.toml has one); a one-shot "
                                            "command has no entries"));
-    if (pbr && e.text("reference") == "none" && e.setting("reference_samples").origin != "default")
+    if (pbr && e.text("reference") == "none" && e.given("reference_samples"))
       throw e.key_error("reference_samples", "applies to reference = \"beside\" only");
     for (const char* key : {"metallic", "roughness", "reference", "reference_samples"})
-      if (!pbr && e.setting(key).origin != "default") throw e.key_error(key, "applies to material = \"pbr\" only");
+      if (!pbr && e.given(key)) throw e.key_error(key, "applies to material = \"pbr\" only");
     if (pbr && e.text("reference") == "beside" && e.text("bump_method") == "both")
       throw e.key_error("bump_method", "= \"both\" and reference = \"beside\" both ask for the right half: choose one");
   };

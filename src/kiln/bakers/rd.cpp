@@ -923,7 +923,7 @@ Baker rd_baker() {
     };
     for (const auto& [model, also, keys] : model_keys)
       for (const char* key : keys)
-        if (e.has(key) && e.setting(key).origin != "default" && s.model != model && s.model != also)
+        if (e.given(key) && s.model != model && s.model != also)
           throw e.key_error(key, concat("applies to model = \"", rd_models().word(model), "\"",
                                         also != model ? concat(" or \"", rd_models().word(also), "\"") : "",
                                         " only (model is \"", rd_models().word(s.model), "\")"));

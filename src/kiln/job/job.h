@@ -29,6 +29,8 @@ class Entry {
   std::vector<std::string> warnings;                      // for the log: retired keys it set, with where
 
   bool has(std::string_view key) const;
+  // Whether someone set the key (the file, [job], a flag or --set), not its default.
+  bool given(std::string_view key) const { return has(key) && setting(key).origin != "default"; }
   // Whether a bake writes files for it: an output EXR, or an export alone (a PNG preview).
   bool writes_files() const { return has("output") || has("export"); }
   const Setting& setting(std::string_view key) const;

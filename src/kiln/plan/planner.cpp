@@ -152,7 +152,8 @@ std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::
     }
   }
   for (auto& t : tasks)
-    if (t.action == Action::Bake && !t.for_others && !t.outputs.empty()) t.stale = stale_files(job, *job.find(t.name));
+    if (t.action == Action::Bake && !t.for_others && !t.outputs.empty())
+      t.stale = stale_files(job, *job.find(t.name), t.recipe);
   return tasks;
 }
 

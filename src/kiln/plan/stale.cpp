@@ -9,7 +9,6 @@
 #include "kiln/core/text.h"
 #include "kiln/io/exr.h"
 #include "kiln/io/images.h"
-#include "kiln/plan/recipe.h"
 
 namespace kiln::plan {
 
@@ -27,7 +26,7 @@ std::string own_line(const std::string& recipe, std::string_view key) {
 
 }  // namespace
 
-std::vector<std::string> stale_files(const job::Job& job, const job::Entry& entry) {
+std::vector<std::string> stale_files(const job::Job& job, const job::Entry& entry, const std::string& recipe) {
   std::vector<std::string> stale;
   const job::EntryFiles files = job::entry_files(job, entry, bakers::output_parts(entry));
   const std::set<fs::path> current(files.outputs.begin(), files.outputs.end());
@@ -59,7 +58,7 @@ std::vector<std::string> stale_files(const job::Job& job, const job::Entry& entr
     }
     // ... and it was written for this output path: one-shot commands all name their entry after
     // the command, so the entry's name alone does not say whose a file is.
-    const std::string written_for = own_line(entry_recipe(job, entry), key);
+    const std::string written_for = own_line(recipe, key);
     const std::regex matches(expression);
     const std::set<fs::path> made(key == std::string("output") ? files.outputs.begin() : files.exports.begin(),
                                   key == std::string("output") ? files.outputs.end() : files.exports.end());
@@ -67,16 +66,16 @@ std::vector<std::string> stale_files(const job::Job& job, const job::Entry& entr
     for (const auto& file : fs::directory_iterator(pattern.parent_path(), ec)) {
       const fs::path path = file.path().lexically_normal();
       if (made.count(path) || current.count(path) || !std::regex_match(path.filename().string(), matches)) continue;
-      std::string recipe;
+      std::string theirs;  // the file's recipe
       try {
         for (const auto& [k, v] :
              path.extension() == ".exr" ? io::read_exr_string_attributes(path) : io::read_kiln_attributes(path))
-          if (k == "kiln:recipe") recipe = v;
+          if (k == "kiln:recipe") theirs = v;
       } catch (const Error&) {
         continue;  // not kiln's, or unreadable: leave it
       }
-      if (recipe.rfind(concat("[bake.", entry.name, "]\n"), 0) != 0) continue;
-      if (own_line(recipe, key) != written_for) continue;
+      if (theirs.rfind(concat("[bake.", entry.name, "]\n"), 0) != 0) continue;
+      if (own_line(theirs, key) != written_for) continue;
       stale.push_back(path.string());
       // Its --preview thumbnail goes with it (a thumbnail says which file it shows).
       const fs::path thumb = job::thumbnail_path(path);

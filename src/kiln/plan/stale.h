@@ -9,7 +9,8 @@
 
 namespace kiln::plan {
 
-// Sorted paths. Files of other entries, of other names, or not kiln's are never listed.
-std::vector<std::string> stale_files(const job::Job& job, const job::Entry& entry);
+// Sorted paths. Files of other entries, of other names, or not kiln's are never listed. `recipe`
+// is the entry's recipe as its files carry it (the planner's: its inputs are hashed once).
+std::vector<std::string> stale_files(const job::Job& job, const job::Entry& entry, const std::string& recipe);
 
 }  // namespace kiln::plan
