@@ -96,10 +96,39 @@ set_target_properties(kiln_oiio PROPERTIES OUTPUT_NAME kiln-oiio PREFIX "" LIBRA
 target_include_directories(kiln_oiio PRIVATE src ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(kiln_oiio PRIVATE PkgConfig::OIIO kiln_warnings)
 install(TARGETS kiln_oiio LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/kiln)
+# Where the Python package is installed: Debian's folder for packaged modules (the .deb's); a
+# /usr/local install wants lib/python3.11/dist-packages, and `pip install .` sets its own.
+set(KILN_PYTHON_INSTALL_DIR lib/python3/dist-packages CACHE STRING "install folder of the Python package kiln")
+# The module is found relative to the binary that holds kiln's code: the executable, or the
+# Python package's extension module.
 file(RELATIVE_PATH KILN_MODULE_RELATIVE_DIR ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_LIBDIR}/kiln)
+file(RELATIVE_PATH KILN_MODULE_FROM_PYTHON ${CMAKE_INSTALL_PREFIX}/${KILN_PYTHON_INSTALL_DIR}/kiln
+     ${CMAKE_INSTALL_FULL_LIBDIR}/kiln)
 target_compile_definitions(kiln_lib PRIVATE KILN_MODULE_RELATIVE_DIR="${KILN_MODULE_RELATIVE_DIR}"
+                                            KILN_MODULE_FROM_PYTHON="${KILN_MODULE_FROM_PYTHON}"
                                             KILN_MODULE_BUILD_DIR="${CMAKE_BINARY_DIR}")
 add_dependencies(kiln_lib kiln_oiio)
+
+# The Python module (python/): the package kiln, its extension kiln._kiln linked with the library,
+# in BUILD/python/kiln (PYTHONPATH=BUILD/python imports it). Needs pybind11-dev and python3-dev.
+option(KILN_PYTHON "Build the Python module" ON)
+if(KILN_PYTHON)
+  find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 2.6 CONFIG REQUIRED)
+  set_target_properties(kiln_lib kiln_shaders PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  set(KILN_PYTHON_DIR ${CMAKE_BINARY_DIR}/python/kiln)
+  pybind11_add_module(kiln_python NO_EXTRAS python/_kiln.cpp)  # no LTO: the library is not built with it
+  set_target_properties(kiln_python PROPERTIES OUTPUT_NAME _kiln LIBRARY_OUTPUT_DIRECTORY ${KILN_PYTHON_DIR})
+  target_link_libraries(kiln_python PRIVATE kiln_lib kiln_warnings)
+  configure_file(python/kiln/__init__.py ${KILN_PYTHON_DIR}/__init__.py COPYONLY)
+  if(SKBUILD)  # a wheel (pyproject.toml): the package at its root, the OpenImageIO module inside it
+    install(TARGETS kiln_python kiln_oiio LIBRARY DESTINATION kiln COMPONENT python)
+    install(FILES python/kiln/__init__.py DESTINATION kiln COMPONENT python)
+  else()
+    install(TARGETS kiln_python LIBRARY DESTINATION ${KILN_PYTHON_INSTALL_DIR}/kiln COMPONENT python)
+    install(FILES python/kiln/__init__.py DESTINATION ${KILN_PYTHON_INSTALL_DIR}/kiln COMPONENT python)
+  endif()
+endif()
 
 # `kiln bench`: each baker's run time against its error, beside native implementations.
 add_library(kiln_bench STATIC
@@ -162,7 +191,11 @@ set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_DEBIAN_PACKAGE_SECTION graphics)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+# The Python module needs the Python it was built for, and numpy; the command line needs neither.
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "mesa-vulkan-drivers")
+if(KILN_PYTHON)
+  set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "${CPACK_DEBIAN_PACKAGE_RECOMMENDS}, python3 (>= ${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}), python3 (<< ${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}.99), python3-numpy")
+endif()
 include(CPack)
 
 if(KILN_BUILD_TESTS)

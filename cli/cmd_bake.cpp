@@ -103,22 +103,8 @@ void add_plan_command(CLI::App& app, Action& action) {
       job::Job job = args->job.load();
       Session session(session_options(args->device, args->report));
       const auto tasks = session.plan(job, args->job.targets, args->plan.resolve());
-      auto list = [](const std::vector<std::string>& v) {
-        std::string s = "[";
-        for (std::size_t i = 0; i < v.size(); ++i) s += concat(i ? ", " : "", "\"", json_escape(v[i]), "\"");
-        return s + "]";
-      };
       if (args->report.json) {
-        std::string s = "{\n  \"tasks\": [";
-        for (std::size_t i = 0; i < tasks.size(); ++i) {
-          const auto& t = tasks[i];
-          s += concat(i ? "," : "", "\n    {\"name\": \"", json_escape(t.name), "\", \"kind\": \"", t.kind,
-                      "\", \"action\": \"", plan::actions().word(t.action), "\", \"reason\": \"", json_escape(t.reason),
-                      "\", \"hash\": \"", t.hash, "\", \"shard\": ", t.shard, ", \"inputs\": ", list(t.inputs),
-                      ", \"files\": ", list(t.files), ", \"outputs\": ", list(t.outputs),
-                      ", \"would_remove\": ", list(t.stale), "}");
-        }
-        std::fputs((s + "\n  ]\n}\n").c_str(), stdout);
+        std::fputs(plan_json(tasks).c_str(), stdout);
         return 0;
       }
       for (const auto& t : tasks) {

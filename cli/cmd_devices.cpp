@@ -18,26 +18,14 @@ void add_devices_command(CLI::App& app, Action& action) {
         throw Error(ExitCode::DeviceFailure,
                     "no Vulkan device found. On a machine without a GPU install Mesa's CPU driver lavapipe "
                     "(Debian/Ubuntu: apt-get install mesa-vulkan-drivers)");
-      if (*json) std::printf("[");
-      int best = -1;
-      for (const auto& d : devices)
-        if (d.usable && (best < 0 || d.rank > devices[best].rank)) best = static_cast<int>(d.index);
+      const gpu::DeviceInfo* best = gpu::preferred_device(devices);
+      if (*json) {
+        std::fputs(devices_json(devices).c_str(), stdout);
+        return best ? 0 : static_cast<int>(ExitCode::DeviceFailure);
+      }
       for (const auto& d : devices) {
         const auto& l = d.limits;
-        if (*json) {
-          std::printf(
-              "%s\n  {\"index\": %u, \"name\": \"%s\", \"type\": \"%s\", \"driver\": \"%s\", \"api\": \"%s\", "
-              "\"usable\": %s, \"why_unusable\": \"%s\", \"default\": %s, \"max_storage_buffer_range\": %llu, "
-              "\"max_workgroup_invocations\": %u, \"max_push_constants\": %u, \"max_image_dimension_2d\": %u, "
-              "\"device_local_heap\": %llu, \"timestamps\": %s}",
-              d.index ? "," : "", d.index, json_escape(d.name).c_str(), d.type.c_str(), json_escape(d.driver).c_str(),
-              d.api_version.c_str(), d.usable ? "true" : "false", json_escape(d.why_unusable).c_str(),
-              int(d.index) == best ? "true" : "false", static_cast<unsigned long long>(l.max_storage_buffer_range),
-              l.max_workgroup_invocations, l.max_push_constants, l.max_image_dimension_2d,
-              static_cast<unsigned long long>(l.device_local_heap), l.timestamp_period_ns > 0 ? "true" : "false");
-          continue;
-        }
-        std::printf("[%u] %s%s\n", d.index, d.name.c_str(), int(d.index) == best ? "  (default)" : "");
+        std::printf("[%u] %s%s\n", d.index, d.name.c_str(), &d == best ? "  (default)" : "");
         std::printf("    type %s, Vulkan %s, driver %s\n", d.type.c_str(), d.api_version.c_str(), d.driver.c_str());
         std::printf(
             "    storage buffer binding %s, workgroup %u invocations, push constants %u B, image %u px,\n"
@@ -47,8 +35,7 @@ void add_devices_command(CLI::App& app, Action& action) {
             l.timestamp_period_ns > 0 ? "yes" : "no");
         std::printf("    %s\n", d.usable ? "usable" : ("unusable: " + d.why_unusable).c_str());
       }
-      if (*json) std::printf("\n]\n");
-      return best >= 0 ? 0 : static_cast<int>(ExitCode::DeviceFailure);
+      return best ? 0 : static_cast<int>(ExitCode::DeviceFailure);
     };
   });
 }

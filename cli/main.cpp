@@ -111,11 +111,12 @@ int main(int argc, char** argv) {
       "kiln"};
   app.set_version_flag("--version", kVersion);
   app.require_subcommand(1);
-  app.footer(
-      "Exit codes: 0 success, 1 bad command line or job file, 2 I/O error, 3 invalid input data,\n"
-      "            4 runtime or device failure, 5 unsupported request (over budget or a device limit).\n"
-      "Errors go to stderr as `kiln: error: ...`, a job file's as `job.toml:LINE:COLUMN: error: ...`.\n"
-      "Run `kiln COMMAND --help` for a command's options.");
+  std::string footer = "Exit codes: 0 success";
+  for (const auto& c : exit_codes())
+    footer += concat(c.code == ExitCode::BadUsage ? ", " : ",\n            ", int(c.code), " ", c.meaning);
+  app.footer(footer +
+             ".\nErrors go to stderr as `kiln: error: ...`, a job file's as `job.toml:LINE:COLUMN: error: ...`.\n"
+             "Run `kiln COMMAND --help` for a command's options.");
   cli::Action action;
   cli::add_bake_command(app, action);
   cli::add_plan_command(app, action);

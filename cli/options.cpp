@@ -26,20 +26,11 @@ void DeviceOptions::add_to(CLI::App& app, bool with_budget) {
 }
 
 gpu::ContextOptions DeviceOptions::resolve() const {
-  gpu::ContextOptions o;
-  auto env = [](const char* name) -> std::string {
-    const char* v = std::getenv(name);
-    return v ? v : "";
-  };
-  o.device = !device.empty() ? device : env("KILN_DEVICE");
-  o.device_spelled = !device.empty() ? concat("--device ", device) : concat("KILN_DEVICE=", o.device);
-  std::string v = env("KILN_VALIDATION");
-  o.validation = validation || (!v.empty() && v != "0" && v != "false");
-  if (!memory_budget.empty())
-    o.memory_budget = parse_bytes("--memory-budget", memory_budget);
-  else if (!env("KILN_MEMORY_BUDGET").empty())
-    o.memory_budget = parse_bytes("KILN_MEMORY_BUDGET", env("KILN_MEMORY_BUDGET"));
-  return o;
+  return device_options({.device = device,
+                         .device_spelled = concat("--device ", device),
+                         .validation = validation,
+                         .memory_budget = memory_budget,
+                         .memory_budget_spelled = "--memory-budget"});
 }
 
 void ReportOptions::add_to(CLI::App& app, For command) {
@@ -162,36 +153,6 @@ SessionOptions session_options(const DeviceOptions& device, const ReportOptions&
   s.log = report.log();
   s.threads = report.threads;
   return s;
-}
-
-std::uint64_t parse_bytes(const std::string& option, const std::string& text) {
-  std::string t = trim(text);
-  std::size_t end = 0;
-  double v = 0;
-  try {
-    v = std::stod(t, &end);
-  } catch (...) {
-    end = 0;
-  }
-  std::string unit = trim(t.substr(end));
-  double mult = 0;
-  if (unit.empty() || unit == "B")
-    mult = 1;
-  else if (unit == "K" || unit == "KiB" || unit == "k")
-    mult = 1024.0;
-  else if (unit == "M" || unit == "MiB")
-    mult = 1024.0 * 1024;
-  else if (unit == "G" || unit == "GiB")
-    mult = 1024.0 * 1024 * 1024;
-  else if (unit == "KB")
-    mult = 1e3;
-  else if (unit == "MB")
-    mult = 1e6;
-  else if (unit == "GB")
-    mult = 1e9;
-  if (end == 0 || mult == 0 || !(v > 0) || !std::isfinite(v))
-    throw Error(ExitCode::BadUsage, concat(option, " ", text, ": expected a positive size such as 512MiB or 8GiB"));
-  return static_cast<std::uint64_t>(v * mult);
 }
 
 }  // namespace kiln::cli

@@ -65,9 +65,6 @@ std::string plan_line(const std::string& name, plan::Action action, const std::s
 
 SessionOptions session_options(const DeviceOptions& device, const ReportOptions& report);
 
-// "512MiB", "2G", "1000000" -> bytes; exit 1 naming the option on anything else.
-std::uint64_t parse_bytes(const std::string& option, const std::string& text);
-
 // What a subcommand does once the command line is parsed; returns the exit code.
 using Action = std::function<int()>;
 

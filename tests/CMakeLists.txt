@@ -47,3 +47,20 @@ target_compile_definitions(kiln_cli_tests PRIVATE
   KILN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(kiln_cli_tests kiln)
 gtest_discover_tests(kiln_cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "KILN_VALIDATION=1")
+
+# The Python module (pytest): against the kiln binary and numpy references, validation layer on.
+# Python's test tools are python3-pytest and python3-numpy; without them the tests are not added,
+# and configuring says so.
+if(KILN_PYTHON)
+  execute_process(COMMAND ${Python_EXECUTABLE} -c "import pytest, numpy" RESULT_VARIABLE KILN_NO_PYTEST
+                  OUTPUT_QUIET ERROR_QUIET)
+  if(KILN_NO_PYTEST)
+    message(WARNING "pytest or numpy is missing for ${Python_EXECUTABLE}: the Python module's tests are not added "
+                    "(apt-get install python3-pytest python3-numpy)")
+  else()
+    add_test(NAME python.pytest
+             COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+    set_tests_properties(python.pytest PROPERTIES ENVIRONMENT
+      "PYTHONPATH=${CMAKE_BINARY_DIR}/python;KILN_EXE=$<TARGET_FILE:kiln>;KILN_VALIDATION=1;PYTHONDONTWRITEBYTECODE=1")
+  endif()
+endif()

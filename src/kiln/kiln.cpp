@@ -2,6 +2,8 @@
 // session/session.cpp.
 #include "kiln/kiln.h"
 
+#include <cstdlib>
+
 #include "kiln/bakers/baker.h"
 #include "kiln/core/text.h"
 
@@ -16,6 +18,23 @@ job::Job oneshot_job(const std::string& kind, const std::vector<std::pair<std::s
   const bakers::Baker* b = bakers::find_baker(kind);
   if (!b) throw Error(ExitCode::BadUsage, concat("unknown kind '", kind, "'"));
   return job::make_oneshot_job(b->schema, flags, output);
+}
+
+gpu::ContextOptions device_options(const DeviceRequest& request) {
+  gpu::ContextOptions o;
+  auto env = [](const char* name) -> std::string {
+    const char* v = std::getenv(name);
+    return v ? v : "";
+  };
+  o.device = !request.device.empty() ? request.device : env("KILN_DEVICE");
+  o.device_spelled = !request.device.empty() ? request.device_spelled : concat("KILN_DEVICE=", o.device);
+  const std::string v = env("KILN_VALIDATION");
+  o.validation = request.validation || (!v.empty() && v != "0" && v != "false");
+  if (!request.memory_budget.empty())
+    o.memory_budget = parse_bytes(request.memory_budget_spelled, request.memory_budget);
+  else if (!env("KILN_MEMORY_BUDGET").empty())
+    o.memory_budget = parse_bytes("KILN_MEMORY_BUDGET", env("KILN_MEMORY_BUDGET"));
+  return o;
 }
 
 std::vector<gpu::DeviceInfo> list_devices(bool validation) {

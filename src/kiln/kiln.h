@@ -1,5 +1,6 @@
 #pragma once
 // The one entry point of the kiln library, called by the CLI and the tests alike.
+#include <atomic>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -31,7 +32,12 @@ struct SessionOptions {
   gpu::ContextOptions device;
   Log log;
   int threads = 0;  // OpenEXR encoding threads; 0 = all cores
+  // When set and true, a bake stops before its next task with kStopped (the Python module's
+  // Ctrl-C; the CLI's signals end the process instead). What finished stays, whole.
+  const std::atomic<bool>* stop = nullptr;
 };
+
+inline constexpr const char* kStopped = "stopped before its next task";
 
 struct BakeOptions {
   bool force = false;             // rebake outputs that are up to date
@@ -60,6 +66,15 @@ job::Job load_job(const std::filesystem::path& file, const job::ParseOptions& op
 // A one-shot command's job (kiln noise ...): flag name -> value text.
 job::Job oneshot_job(const std::string& kind, const std::vector<std::pair<std::string, std::string>>& flags,
                      const std::filesystem::path& output);
+
+// The device options as given (a flag, a keyword argument; empty or false where not given), each
+// over its environment variable: KILN_DEVICE, KILN_VALIDATION=1, KILN_MEMORY_BUDGET.
+struct DeviceRequest {
+  std::string device, device_spelled;  // spelled: how messages name it ("--device 1")
+  bool validation = false;
+  std::string memory_budget, memory_budget_spelled;  // "512MiB", "8GiB", bytes
+};
+gpu::ContextOptions device_options(const DeviceRequest& request);
 
 // Every Vulkan device, with why any is unusable. Needs no device to be usable.
 std::vector<gpu::DeviceInfo> list_devices(bool validation);

@@ -788,7 +788,7 @@ TEST(Cli, PreviewFlagWritesThumbnailsInFalseColourAndAContactSheetOnce) {
 TEST(Cli, DeviceFaultsAreExit4WithTheCallNamedAndLeaveNoPartialOutput) {
   const std::string job =
       "[bake.a]\nkind = \"noise\"\nsize = 64\noutput = \"a.exr\"\n"
-      "[bake.b]\nkind = \"noise\"\nsize = 64\nfrequency = 3\noutput = \"b.exr\"\n";
+      "[bake.b]\nkind = \"noise\"\nsize = 64\nbasis = \"value\"\noutput = \"b.exr\"\n";  // another kernel
   fs::path clean = scratch("faults_clean");
   write(clean / "job.toml", job);
   ASSERT_EQ(run_kiln({"bake", "job.toml", "-q"}, clean).code, 0);
@@ -810,6 +810,20 @@ TEST(Cli, DeviceFaultsAreExit4WithTheCallNamedAndLeaveNoPartialOutput) {
       }
     }
   }
+}
+
+// lavapipe spends ~30 ms making each pipeline: entries that run one kernel with one specialisation
+// share it (gpu::Context::pipeline), so the second creation call, made to fail here, never comes.
+TEST(Cli, EntriesOfOneKernelShareItsPipeline) {
+  fs::path d = scratch("shared_pipeline");
+  write(d / "job.toml",
+        "[bake.a]\nkind = \"noise\"\nsize = 64\noutput = \"a.exr\"\n"
+        "[bake.b]\nkind = \"noise\"\nsize = 32\nfrequency = 3\noutput = \"b.exr\"\n"
+        "[bake.c]\nkind = \"noise\"\nsize = 32\nbasis = \"value\"\noutput = \"c.exr\"\n");
+  Outcome r = run_kiln({"bake", "job.toml", "a", "b"}, d, "KILN_INJECT_FAULT=vkCreateComputePipelines:2");
+  EXPECT_EQ(r.code, 0) << r.err;
+  r = run_kiln({"bake", "job.toml", "c", "-f"}, d, "KILN_INJECT_FAULT=vkCreateComputePipelines:1");
+  EXPECT_EQ(r.code, 4) << r.err;  // the hook works: the one creation that happens fails
 }
 
 // A full disk, simulated by a file-size limit (ulimit -f): the write fails with exit 2 naming the

@@ -21,6 +21,11 @@ InputInfo PlanInputs::input(const job::Entry& e, std::string_view key) const {
     if (auto r = results.find(name); r != results.end()) info.shape = r->second;
     return info;
   }
+  if (const io::Image* held = job->held_image(e, key)) {
+    info.what = name;
+    info.shape = {held->width, held->height, held->channels};
+    return info;
+  }
   info.files = job->input_files(e, key);
   info.what = info.files.size() == 6 ? job->input_path(e, key).string() : info.files[0].string();
   const io::ImageInfo header = io::image_info(info.files[0]);
@@ -44,6 +49,7 @@ job::OutputSet output_parts(const job::Entry& e) {
 InputImage input_image(const job::Entry& e, std::string_view key, const BakeInputs& in, io::Image& storage) {
   const std::string& name = e.text(key);
   if (auto r = in.entries.find(name); r != in.entries.end()) return {&r->second->image, concat("bake.", name), false};
+  if (const io::Image* held = in.job->held_image(e, key)) return {held, name, true};
   const auto path = in.job->input_path(e, key);
   storage = io::read_image(path);
   return {&storage, path.string(), true};

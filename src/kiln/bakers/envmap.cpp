@@ -438,6 +438,11 @@ EnvSource read_environment(const job::Entry& e, std::string_view key, const Bake
     src.what = concat("bake.", source);
     return src;
   }
+  if (const io::Image* held = in.job->held_image(e, key)) {
+    src.entry_image = held;
+    src.what = source;
+    return src;
+  }
   const auto files = in.job->input_files(e, key);
   if (files.size() == 6) {
     src.owned = read_faces(files);

@@ -102,7 +102,7 @@ EnvLayout environment_layout(const job::Entry& e, const InputInfo& input, const 
 
 // Its pixels: an entry's result, or a file (six files stacked where its path holds {face}).
 struct EnvSource {
-  const io::Image* entry_image = nullptr;  // another entry's result
+  const io::Image* entry_image = nullptr;  // another entry's result, or a held image
   io::Image owned;                         // else the file, read
   std::string what;                        // for messages: the file or "bake.NAME"
   const io::Image& image() const { return entry_image ? *entry_image : owned; }

@@ -2,6 +2,7 @@
 // The one error type of kiln: every failure carries the exit code that the CLI returns for it.
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace kiln {
 
@@ -14,6 +15,15 @@ enum class ExitCode : int {
   DeviceFailure = 4,  // Vulkan or runtime failure, or no usable device
   Unsupported = 5,    // a valid request that kiln cannot do (over budget, over a device limit)
 };
+
+// Each failing exit code's name (the Python module's exception class, kiln.NAME) and meaning
+// (--help, the man page, the exceptions' help), in code order.
+struct ExitCodeInfo {
+  ExitCode code;
+  const char* name;
+  const char* meaning;
+};
+const std::vector<ExitCodeInfo>& exit_codes();
 
 struct SourcePos;
 

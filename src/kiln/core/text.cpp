@@ -1,7 +1,10 @@
 #include "kiln/core/text.h"
 
+#include "kiln/core/error.h"
+
 #include <algorithm>
 #include <charconv>
+#include <cmath>
 #include <cstdio>
 
 namespace kiln {
@@ -91,6 +94,36 @@ std::string format_fixed(double v, int decimals) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
   return buf;
+}
+
+std::uint64_t parse_bytes(const std::string& option, const std::string& text) {
+  std::string t = trim(text);
+  std::size_t end = 0;
+  double v = 0;
+  try {
+    v = std::stod(t, &end);
+  } catch (...) {
+    end = 0;
+  }
+  std::string unit = trim(t.substr(end));
+  double mult = 0;
+  if (unit.empty() || unit == "B")
+    mult = 1;
+  else if (unit == "K" || unit == "KiB" || unit == "k")
+    mult = 1024.0;
+  else if (unit == "M" || unit == "MiB")
+    mult = 1024.0 * 1024;
+  else if (unit == "G" || unit == "GiB")
+    mult = 1024.0 * 1024 * 1024;
+  else if (unit == "KB")
+    mult = 1e3;
+  else if (unit == "MB")
+    mult = 1e6;
+  else if (unit == "GB")
+    mult = 1e9;
+  if (end == 0 || mult == 0 || !(v > 0) || !std::isfinite(v))
+    throw Error(ExitCode::BadUsage, concat(option, " ", text, ": expected a positive size such as 512MiB or 8GiB"));
+  return static_cast<std::uint64_t>(v * mult);
 }
 
 }  // namespace kiln

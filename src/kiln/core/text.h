@@ -1,5 +1,6 @@
 #pragma once
 // Small text helpers shared by the job parser, the CLI and the reports.
+#include <cstdint>
 #include <sstream>
 #include <string>
 #include <string_view>
@@ -30,5 +31,7 @@ std::string trim(std::string_view s);
 std::string json_escape(std::string_view s);
 std::string human_bytes(double bytes);                 // "1.5 MiB"
 std::string format_fixed(double v, int decimals = 3);  // "12.500": timings in reports
+// "512MiB", "2G", "1000000" -> bytes; exit 1 naming the option on anything else.
+std::uint64_t parse_bytes(const std::string& option, const std::string& text);
 
 }  // namespace kiln

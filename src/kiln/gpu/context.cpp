@@ -9,6 +9,7 @@
 
 #include "kiln/core/error.h"
 #include "kiln/core/text.h"
+#include "kiln/gpu/pipeline.h"
 #include "kiln/gpu/vk_check.h"
 
 namespace kiln::gpu {
@@ -324,9 +325,7 @@ const DeviceInfo& choose_device(const std::vector<DeviceInfo>& devices, const st
       throw Error(ExitCode::DeviceFailure, concat(spelled, ": ", match->name, " is unusable: ", match->why_unusable));
     return *match;
   }
-  const DeviceInfo* best = nullptr;
-  for (const auto& d : devices)
-    if (d.usable && (!best || d.rank > best->rank)) best = &d;
+  const DeviceInfo* best = preferred_device(devices);
   if (!best) throw Error(ExitCode::DeviceFailure, concat(kNoDeviceHelp, ". Devices found:", reasons()));
   return *best;
 }
@@ -340,6 +339,13 @@ std::string spelled_device(const ContextOptions& options) {
 }
 
 }  // namespace
+
+const DeviceInfo* preferred_device(const std::vector<DeviceInfo>& devices) {
+  const DeviceInfo* best = nullptr;
+  for (const auto& d : devices)
+    if (d.usable && (!best || d.rank > best->rank)) best = &d;
+  return best;
+}
 
 DeviceInfo chosen_device(const ContextOptions& options) {
   const Instance instance(false);
@@ -388,8 +394,16 @@ Context::Context(const ContextOptions& options) : instance_(options.validation) 
 Context::~Context() {
   if (device_) {
     vkDeviceWaitIdle(device_);
+    pipelines_.clear();
     vkDestroyDevice(device_, nullptr);
   }
+}
+
+std::shared_ptr<const PipelineObjects> Context::pipeline(
+    const std::string& key, const std::function<std::shared_ptr<const PipelineObjects>()>& make) {
+  auto& slot = pipelines_[key];
+  if (!slot) slot = make();  // a throw leaves the slot empty: the next try makes it again
+  return slot;
 }
 
 std::uint32_t Context::memory_type(std::uint32_t type_bits, bool readback) const {

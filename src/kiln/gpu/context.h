@@ -6,12 +6,16 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
 #include <vector>
 
 namespace kiln::gpu {
+
+struct PipelineObjects;  // gpu/pipeline.h
 
 struct ContextOptions {
   std::string device;               // "" = best device; else an index or a name substring
@@ -108,6 +112,11 @@ class Context {
   std::uint64_t host_import_alignment() const { return info_.limits.host_import_alignment; }
   PFN_vkGetMemoryHostPointerPropertiesEXT host_pointer_properties() const { return host_pointer_properties_; }
 
+  // The pipeline made for `key` (kernel, bindings, push size, specialisation), made by `make` the
+  // first time; kept until the Context closes.
+  std::shared_ptr<const PipelineObjects> pipeline(const std::string& key,
+                                                  const std::function<std::shared_ptr<const PipelineObjects>()>& make);
+
   std::size_t validation_message_count();
   std::vector<std::string> validation_messages();
 
@@ -122,8 +131,12 @@ class Context {
   ContextOptions options_;
   std::uint64_t budget_ = 0;
   std::uint64_t in_use_ = 0, peak_ = 0;
+  std::map<std::string, std::shared_ptr<const PipelineObjects>> pipelines_;  // destroyed before the device
   PFN_vkGetMemoryHostPointerPropertiesEXT host_pointer_properties_ = nullptr;
 };
+
+// The device a bake uses when none is named: the usable one of highest rank; null if none is usable.
+const DeviceInfo* preferred_device(const std::vector<DeviceInfo>& devices);
 
 // The device a Context with `options` would open, from the instance alone: no device is opened
 // (its name is in every recipe, and its limits shape every plan).

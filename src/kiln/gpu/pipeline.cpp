@@ -44,40 +44,42 @@ Specialization& Specialization::set(int id, std::uint32_t value) {
 ComputePipeline::ComputePipeline(Context& ctx, const char* kernel, std::vector<Binding> bindings,
                                  std::uint32_t push_bytes, std::uint32_t group_x, std::uint32_t group_y,
                                  const Specialization& specialization)
-    : ctx_(ctx), bindings_(std::move(bindings)), group_x_(group_x), group_y_(group_y) {
-  try {
-    create(kernel, push_bytes, specialization);
-  } catch (...) {
-    destroy();  // the destructor does not run for a constructor that throws
-    throw;
-  }
+    : bindings_(std::move(bindings)), group_x_(group_x), group_y_(group_y) {
+  std::string key = concat(kernel, "/", push_bytes);
+  for (Binding b : bindings_) key += concat(",", int(b));
+  for (const auto& [id, value] : specialization.values()) key += concat(";", id, "=", value);
+  objects_ =
+      ctx.pipeline(key, [&] { return make_pipeline(ctx.device(), kernel, bindings_, push_bytes, specialization); });
 }
 
-void ComputePipeline::create(const char* kernel, std::uint32_t push_bytes, const Specialization& specialization) {
+std::shared_ptr<const PipelineObjects> make_pipeline(VkDevice dev, const char* kernel,
+                                                     const std::vector<Binding>& binding_kinds,
+                                                     std::uint32_t push_bytes, const Specialization& specialization) {
   auto words = embedded_spirv(kernel);
   if (words.empty()) throw Error(ExitCode::DeviceFailure, concat("no embedded SPIR-V for kernel '", kernel, "'"));
-  VkDevice dev = ctx_.device();
+  auto p = std::make_shared<PipelineObjects>();
+  p->device = dev;  // from here on its destructor frees whatever was made, on a throw too
 
-  std::vector<VkDescriptorSetLayoutBinding> bindings(bindings_.size());
+  std::vector<VkDescriptorSetLayoutBinding> bindings(binding_kinds.size());
   for (std::uint32_t i = 0; i < bindings.size(); ++i)
-    bindings[i] = {i, descriptor_type(bindings_[i]), 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
+    bindings[i] = {i, descriptor_type(binding_kinds[i]), 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
   VkDescriptorSetLayoutCreateInfo set_info{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
   set_info.bindingCount = static_cast<std::uint32_t>(bindings.size());
   set_info.pBindings = bindings.data();
-  KILN_VK(vkCreateDescriptorSetLayout, dev, &set_info, nullptr, &set_layout_);
+  KILN_VK(vkCreateDescriptorSetLayout, dev, &set_info, nullptr, &p->set_layout);
 
   VkPushConstantRange push{VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes};
   VkPipelineLayoutCreateInfo layout_info{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
   layout_info.setLayoutCount = 1;
-  layout_info.pSetLayouts = &set_layout_;
+  layout_info.pSetLayouts = &p->set_layout;
   layout_info.pushConstantRangeCount = push_bytes ? 1 : 0;
   layout_info.pPushConstantRanges = &push;
-  KILN_VK(vkCreatePipelineLayout, dev, &layout_info, nullptr, &layout_);
+  KILN_VK(vkCreatePipelineLayout, dev, &layout_info, nullptr, &p->layout);
 
   VkShaderModuleCreateInfo module_info{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
   module_info.codeSize = words.size() * sizeof(std::uint32_t);
   module_info.pCode = words.data();
-  KILN_VK(vkCreateShaderModule, dev, &module_info, nullptr, &module_);
+  KILN_VK(vkCreateShaderModule, dev, &module_info, nullptr, &p->module);
 
   const auto& values = specialization.values();
   std::vector<VkSpecializationMapEntry> entries(values.size());
@@ -91,21 +93,19 @@ void ComputePipeline::create(const char* kernel, std::uint32_t push_bytes, const
   VkComputePipelineCreateInfo info{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
   info.stage = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO};
   info.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
-  info.stage.module = module_;
+  info.stage.module = p->module;
   info.stage.pName = "main";
   info.stage.pSpecializationInfo = entries.empty() ? nullptr : &spec;
-  info.layout = layout_;
-  KILN_VK(vkCreateComputePipelines, dev, VK_NULL_HANDLE, 1, &info, nullptr, &pipeline_);
+  info.layout = p->layout;
+  KILN_VK(vkCreateComputePipelines, dev, VK_NULL_HANDLE, 1, &info, nullptr, &p->pipeline);
+  return p;
 }
 
-ComputePipeline::~ComputePipeline() { destroy(); }
-
-void ComputePipeline::destroy() {
-  VkDevice dev = ctx_.device();
-  if (pipeline_) vkDestroyPipeline(dev, pipeline_, nullptr);
-  if (module_) vkDestroyShaderModule(dev, module_, nullptr);
-  if (layout_) vkDestroyPipelineLayout(dev, layout_, nullptr);
-  if (set_layout_) vkDestroyDescriptorSetLayout(dev, set_layout_, nullptr);
+PipelineObjects::~PipelineObjects() {
+  if (pipeline) vkDestroyPipeline(device, pipeline, nullptr);
+  if (module) vkDestroyShaderModule(device, module, nullptr);
+  if (layout) vkDestroyPipelineLayout(device, layout, nullptr);
+  if (set_layout) vkDestroyDescriptorSetLayout(device, set_layout, nullptr);
 }
 
 }  // namespace kiln::gpu

@@ -5,6 +5,7 @@
 #include <vulkan/vulkan.h>
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -44,33 +45,45 @@ struct KernelDesc {
   std::uint32_t group_x = 1, group_y = 1;
 };
 
-// The Vulkan objects of one pipeline.
+// The Vulkan objects of one pipeline, made once per device and kept by the Context: lavapipe
+// spends some 30 ms turning a kernel into code, which a session with many tasks (a job, the
+// Python module) would otherwise pay for every task.
+struct PipelineObjects {
+  VkDevice device = VK_NULL_HANDLE;
+  VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;
+  VkPipelineLayout layout = VK_NULL_HANDLE;
+  VkShaderModule module = VK_NULL_HANDLE;
+  VkPipeline pipeline = VK_NULL_HANDLE;
+  PipelineObjects() = default;
+  ~PipelineObjects();
+  PipelineObjects(const PipelineObjects&) = delete;
+  PipelineObjects& operator=(const PipelineObjects&) = delete;
+};
+
+// A kernel with its bindings, push-constant size and specialisation: the pipeline, from the
+// Context's pipelines when it has made it before.
 class ComputePipeline {
  public:
   ComputePipeline(Context& ctx, const char* kernel, std::vector<Binding> bindings, std::uint32_t push_bytes,
                   std::uint32_t group_x, std::uint32_t group_y, const Specialization& specialization);
-  ~ComputePipeline();
-  ComputePipeline(const ComputePipeline&) = delete;
-  ComputePipeline& operator=(const ComputePipeline&) = delete;
 
-  VkPipeline handle() const { return pipeline_; }
-  VkPipelineLayout layout() const { return layout_; }
-  VkDescriptorSetLayout set_layout() const { return set_layout_; }
+  VkPipeline handle() const { return objects_->pipeline; }
+  VkPipelineLayout layout() const { return objects_->layout; }
+  VkDescriptorSetLayout set_layout() const { return objects_->set_layout; }
   const std::vector<Binding>& bindings() const { return bindings_; }
   std::uint32_t group_x() const { return group_x_; }
   std::uint32_t group_y() const { return group_y_; }
 
  private:
-  void create(const char* kernel, std::uint32_t push_bytes, const Specialization& specialization);
-  void destroy();
-  Context& ctx_;
-  VkDescriptorSetLayout set_layout_ = VK_NULL_HANDLE;
-  VkPipelineLayout layout_ = VK_NULL_HANDLE;
-  VkShaderModule module_ = VK_NULL_HANDLE;
-  VkPipeline pipeline_ = VK_NULL_HANDLE;
+  std::shared_ptr<const PipelineObjects> objects_;
   std::vector<Binding> bindings_;
   std::uint32_t group_x_, group_y_;
 };
+
+// Makes a pipeline's Vulkan objects (Context::pipeline calls it on a miss).
+std::shared_ptr<const PipelineObjects> make_pipeline(VkDevice device, const char* kernel,
+                                                     const std::vector<Binding>& bindings, std::uint32_t push_bytes,
+                                                     const Specialization& specialization);
 
 // A pipeline typed by its push constants: CommandRecorder::dispatch takes exactly a `Push`.
 template <typename Push>

@@ -348,4 +348,9 @@ std::string read_exr_envmap(const fs::path& path) {
   }
 }
 
+void round_as_stored(Image& image, PixelType type) {
+  if (type != PixelType::Half) return;
+  for (float& v : image.pixels) v = float(Imath::half(v));  // halves.assign's conversion, as written
+}
+
 }  // namespace kiln::io

@@ -41,6 +41,10 @@ ExrWriteReport write_exr_mip_levels(const std::filesystem::path& path, const std
 // Sizes OpenEXR's global thread pool (used for compression); 0 = all cores.
 void set_exr_threads(int threads);
 
+// Rounds every value as an output of `type` stores it (half: to the nearest half, as write_exr
+// converts), so that an image returned in memory equals the file the CLI would write.
+void round_as_stored(Image& image, PixelType type);
+
 // An EXR's first part as float, every channel, in the order OpenImageIO presents them (per layer,
 // the unlayered channels first: R G B A, or X Y Z A for vectors, then Z, then the rest by name;
 // docs/CONVENTIONS.md). stored_as is "half", "float" or "uint".

@@ -83,10 +83,16 @@ std::vector<fs::path> Job::input_files(const Entry& e, std::string_view key) con
   return files;
 }
 
+const io::Image* Job::held_image(const Entry& e, std::string_view key) const {
+  const auto it = held_images.find(e.text(key));
+  return it == held_images.end() ? nullptr : it->second.get();
+}
+
 std::vector<std::pair<std::string, std::vector<fs::path>>> Job::file_inputs(const Entry& e) const {
   std::vector<std::pair<std::string, std::vector<fs::path>>> out;
   for (const auto& [key, setting] : e.settings)
-    if (setting.value.type == ValueType::Input && !setting.value.word && !find(setting.value.text))
+    if (setting.value.type == ValueType::Input && !setting.value.word && !find(setting.value.text) &&
+        !held_images.count(setting.value.text))
       out.emplace_back(key, input_files(e, key));
   return out;
 }
@@ -410,7 +416,7 @@ Job make_oneshot_job(const KindSchema& schema, const std::vector<std::pair<std::
   };
   add("kind", schema.kind, "kind");
   for (const auto& [key, text] : flags) add(key, text, concat("--", key, " ", text));
-  add("output", output.string(), concat("-o ", output.string()));
+  if (!output.empty()) add("output", output.string(), concat("-o ", output.string()));
   job.entries.push_back(std::move(e));
   finish_entry(job.entries.back(), schema, {}, job);
   return job;

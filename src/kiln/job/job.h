@@ -2,12 +2,15 @@
 // A job: entries to bake, each with every key of its kind resolved (defaults, [job] table, the
 // entry's own keys, then --set overrides), remembering where each value came from.
 #include <filesystem>
+#include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "kiln/core/error.h"
+#include "kiln/io/image.h"
 #include "kiln/job/outputs.h"
 #include "kiln/job/schema.h"
 
@@ -58,6 +61,9 @@ struct Job {
   std::filesystem::path input_dir;   // file inputs are relative to it: the job file's folder, or the cwd
   bool allow_outside = false;        // outputs may leave output_dir (one-shot commands, --allow-outside)
   std::vector<Entry> entries;        // in file order
+  // Images handed over in memory (the Python module's arrays), by the name an Input key gives
+  // them: read instead of a file, and hashed by their pixels in recipes.
+  std::map<std::string, std::shared_ptr<const io::Image>, std::less<>> held_images;
 
   const Entry* find(std::string_view name) const;
   // Where `key` (output, or export) of an entry writes; "" when it has none.
@@ -66,7 +72,9 @@ struct Job {
   std::filesystem::path input_path(const Entry& e, std::string_view key) const;
   // The files it names: one, or six where the path holds {face} (px nx py ny pz nz, a cube's faces).
   std::vector<std::filesystem::path> input_files(const Entry& e, std::string_view key) const;
-  // Every Input key of an entry that names files (not an entry, not a reserved word), with them.
+  // The held image an Input key names, or null.
+  const io::Image* held_image(const Entry& e, std::string_view key) const;
+  // Every Input key of an entry that names files (not an entry, a held image or a reserved word), with them.
   std::vector<std::pair<std::string, std::vector<std::filesystem::path>>> file_inputs(const Entry& e) const;
 };
 
@@ -90,7 +98,8 @@ Job parse_job_file(const std::filesystem::path& file, const std::vector<KindSche
 Job parse_job_text(std::string_view text, const std::filesystem::path& file, const std::vector<KindSchema>& kinds,
                    const ParseOptions& options);
 
-// A one-shot command's job: one entry named after its kind, from flag values (flag name -> text).
+// A one-shot command's job: one entry named after its kind, from flag values (flag name -> text);
+// without an output (empty) it is baked for the caller, in memory.
 Job make_oneshot_job(const KindSchema& kind, const std::vector<std::pair<std::string, std::string>>& flags,
                      const std::filesystem::path& output);
 

@@ -33,6 +33,15 @@ std::string relative_to(const std::filesystem::path& path, const std::filesystem
       .generic_string();
 }
 
+// A held image's size, channels and pixels, as a file's digest stands for its content.
+std::string hash_image(const io::Image& image) {
+  Hasher h;
+  h.update(concat(image.width, "x", image.height));
+  for (const auto& c : image.channels) h.update(concat(" ", c));
+  h.update(image.pixels.data(), image.pixels.size() * sizeof(float));
+  return h.hex();
+}
+
 std::string recipe_from(const job::Job& job, const job::Entry& e, const std::filesystem::path& base) {
   std::string s = concat("[bake.", e.name, "]\n");
   for (const auto& [key, setting] : e.settings) {
@@ -40,7 +49,7 @@ std::string recipe_from(const job::Job& job, const job::Entry& e, const std::fil
     std::string value = v.canonical();
     if (key == "output" || key == "export")
       value = quoted(relative_to(job.output_path(e, key), base));
-    else if (v.type == job::ValueType::Input && !v.word && !job.find(v.text))
+    else if (v.type == job::ValueType::Input && !v.word && !job.find(v.text) && !job.held_image(e, key))
       value = quoted(relative_to(job.input_path(e, key), base));
     s += concat(key, " = ", value, "\n");
   }
@@ -49,6 +58,9 @@ std::string recipe_from(const job::Job& job, const job::Entry& e, const std::fil
     for (const auto& path : files)
       s += concat("# bake.", e.name, ".", key, " ", relative_to(path, base), ": ", kHashName, " ",
                   hash_file(path.string()), "\n");
+  for (const auto& [key, setting] : e.settings)
+    if (const io::Image* held = setting.value.type == job::ValueType::Input ? job.held_image(e, key) : nullptr)
+      s += concat("# bake.", e.name, ".", key, " ", setting.value.text, ": ", kHashName, " ", hash_image(*held), "\n");
   return s;
 }
 

@@ -55,6 +55,11 @@ void EncodeQueue::loop() {
       std::unique_lock<std::mutex> lock(mutex_);
       ready_.wait(lock, [&] { return !jobs_.empty() || closing_; });
       if (jobs_.empty()) return;
+      if (failure_) {  // the bake stops at a failed write: what was queued after it is not written
+        jobs_.clear();
+        room_.notify_all();
+        continue;
+      }
       job = std::move(jobs_.front());
     }
     try {

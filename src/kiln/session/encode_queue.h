@@ -11,7 +11,8 @@
 namespace kiln {
 
 // At most `depth` jobs wait (each holds its result's image): push() then blocks, and says for how
-// long. Depth 0 runs each job at once, on the caller's thread.
+// long. Depth 0 runs each job at once, on the caller's thread. After a job fails, the jobs queued
+// behind it are dropped, not run: a bake ends at its first failed write, whatever the timing.
 class EncodeQueue {
  public:
   explicit EncodeQueue(std::size_t depth);

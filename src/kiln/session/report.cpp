@@ -51,4 +51,46 @@ std::string BakeReport::to_json() const {
   return s + "\n}\n";
 }
 
+namespace {
+
+std::string json_list(const std::vector<std::string>& v) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < v.size(); ++i) s += concat(i ? ", " : "", "\"", json_escape(v[i]), "\"");
+  return s + "]";
+}
+
+}  // namespace
+
+std::string plan_json(const std::vector<plan::PlannedTask>& tasks) {
+  std::string s = "{\n  \"tasks\": [";
+  for (std::size_t i = 0; i < tasks.size(); ++i) {
+    const auto& t = tasks[i];
+    s += concat(i ? "," : "", "\n    {\"name\": \"", json_escape(t.name), "\", \"kind\": \"", t.kind,
+                "\", \"action\": \"", plan::actions().word(t.action), "\", \"reason\": \"", json_escape(t.reason),
+                "\", \"hash\": \"", t.hash, "\", \"shard\": ", t.shard, ", \"inputs\": ", json_list(t.inputs),
+                ", \"files\": ", json_list(t.files), ", \"outputs\": ", json_list(t.outputs),
+                ", \"would_remove\": ", json_list(t.stale), "}");
+  }
+  return s + "\n  ]\n}\n";
+}
+
+std::string devices_json(const std::vector<gpu::DeviceInfo>& devices) {
+  const gpu::DeviceInfo* best = gpu::preferred_device(devices);
+  std::string s = "[";
+  for (const auto& d : devices) {
+    const auto& l = d.limits;
+    s += concat(d.index ? "," : "", "\n  {\"index\": ", d.index, ", \"name\": \"", json_escape(d.name),
+                "\", \"type\": \"", d.type, "\", \"driver\": \"", json_escape(d.driver), "\", \"api\": \"",
+                d.api_version, "\", \"usable\": ", d.usable ? "true" : "false", ", \"why_unusable\": \"",
+                json_escape(d.why_unusable), "\", \"default\": ", &d == best ? "true" : "false",
+                ", \"max_storage_buffer_range\": ", l.max_storage_buffer_range,
+                ", \"max_workgroup_invocations\": ", l.max_workgroup_invocations,
+                ", \"max_push_constants\": ", l.max_push_constants,
+                ", \"max_image_dimension_2d\": ", l.max_image_dimension_2d,
+                ", \"device_local_heap\": ", l.device_local_heap,
+                ", \"timestamps\": ", l.timestamp_period_ns > 0 ? "true" : "false", "}");
+  }
+  return s + "\n]\n";
+}
+
 }  // namespace kiln

@@ -1,10 +1,12 @@
 #pragma once
-// What a bake did, task by task: the `--json` report and the CLI's "wrote" lines.
+// What a bake did, task by task: the `--json` report and the CLI's "wrote" lines; and the JSON of
+// `kiln plan` and `kiln devices`, which the Python module returns too.
 #include <cstdint>
 #include <string>
 #include <vector>
 
 #include "kiln/core/enum_table.h"
+#include "kiln/gpu/context.h"
 #include "kiln/plan/planner.h"
 
 namespace kiln {
@@ -48,5 +50,11 @@ struct BakeReport {
   std::string failed;                  // the entry whose bake or write failed, or ""
   std::string to_json() const;
 };
+
+// `kiln plan --json`: each task's name, kind, action, reason, recipe hash, shard, inputs, files, outputs.
+std::string plan_json(const std::vector<plan::PlannedTask>& tasks);
+
+// `kiln devices --json`: every device, the limits kiln relies on, why any is unusable, the default.
+std::string devices_json(const std::vector<gpu::DeviceInfo>& devices);
 
 }  // namespace kiln

@@ -148,6 +148,7 @@ void Session::run(const job::Job& job, Prepared& prepared, const ResultHandler& 
   for (std::size_t i : prepared.order) {
     const job::Entry& entry = job.entries[i];
     failed = entry.name;
+    if (options_.stop && *options_.stop) throw Error(ExitCode::DeviceFailure, kStopped);
     const auto start = std::chrono::steady_clock::now();
     options_.log.status(concat("[", ++step, "/", prepared.order.size(), "] baking ", entry.name));
     const std::string task = concat("\"task\": \"", json_escape(entry.name), "\"");

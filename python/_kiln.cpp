@@ -1,0 +1,278 @@
+// kiln._kiln: the library's entry point (kiln/kiln.h) for Python. python/kiln/__init__.py builds
+// the public API on it (a function per kind, its help, the exception classes); this file only
+// converts: numpy arrays to held images and results to arrays, kiln::Error to those classes.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <chrono>
+#include <cstring>
+#include <future>
+#include <memory>
+#include <optional>
+
+#include "kiln/bakers/baker.h"
+#include "kiln/core/formats.h"
+#include "kiln/core/text.h"
+#include "kiln/core/version.h"
+#include "kiln/io/exr.h"
+#include "kiln/kiln.h"
+
+namespace py = pybind11;
+
+namespace {
+
+const char* type_word(kiln::job::ValueType t) {
+  using T = kiln::job::ValueType;
+  switch (t) {
+    case T::Int: return "int";
+    case T::Number: return "number";
+    case T::Bool: return "bool";
+    case T::Enum: return "enum";
+    case T::Size: return "size";
+    case T::Vector: return "vector";
+    case T::WordOrInt: return "word_or_int";
+    case T::Input: return "input";
+    case T::Words: return "words";
+    default: return "string";
+  }
+}
+
+// Every kind's schema: what __init__.py makes kiln.noise(...) and the others, and their help, from.
+py::list kinds() {
+  py::list out;
+  for (const auto& baker : kiln::bakers::all_bakers()) {
+    py::list keys;
+    for (const auto& k : kiln::job::kind_keys(baker.schema)) {
+      if (k.name == "kind" || k.name == "output" || !k.retired.empty()) continue;
+      py::dict key;
+      key["name"] = k.name;
+      key["type"] = type_word(k.type);
+      key["help"] = k.help;
+      key["units"] = k.units;
+      key["allowed"] = k.allowed();
+      key["default"] = k.default_text;
+      key["choices"] = k.choices;
+      key["required"] = k.required;
+      keys.append(key);
+    }
+    py::dict kind;
+    kind["kind"] = baker.schema.kind;
+    kind["summary"] = baker.schema.summary;
+    kind["keys"] = keys;
+    out.append(kind);
+  }
+  return out;
+}
+
+py::list exit_codes() {
+  py::list out;
+  for (const auto& c : kiln::exit_codes()) out.append(py::make_tuple(int(c.code), c.name, c.meaning));
+  return out;
+}
+
+template <typename T>
+void copy_texels(const py::buffer_info& b, float* out, float scale) {
+  const auto* base = static_cast<const char*>(b.ptr);
+  const py::ssize_t h = b.shape[0], w = b.shape[1], c = b.ndim == 3 ? b.shape[2] : 1;
+  const py::ssize_t sc = b.ndim == 3 ? b.strides[2] : 0;
+  for (py::ssize_t y = 0; y < h; ++y)
+    for (py::ssize_t x = 0; x < w; ++x)
+      for (py::ssize_t k = 0; k < c; ++k) {
+        T v;
+        std::memcpy(&v, base + y * b.strides[0] + x * b.strides[1] + k * sc, sizeof(T));
+        *out++ = scale == 1.0f ? float(v) : float(v) / scale;
+      }
+}
+
+// A numpy array (H, W) or (H, W, C), C = 1..4, as a held image: copied once, whatever its
+// strides, from float32, float64, uint8 (v / 255) or uint16 (v / 65535), as an image file of
+// that type reads.
+std::shared_ptr<const kiln::io::Image> held_image(const std::string& key, const py::array& array) {
+  const py::buffer_info b = array.request();
+  auto refuse = [&](const std::string& why) {
+    throw kiln::Error(kiln::ExitCode::BadUsage, kiln::concat(key, "=: ", why));
+  };
+  if (b.ndim != 2 && b.ndim != 3) refuse(kiln::concat("an image array is (H, W) or (H, W, C); got ", b.ndim, " axes"));
+  const py::ssize_t c = b.ndim == 3 ? b.shape[2] : 1;
+  if (c < 1 || c > 4) refuse(kiln::concat("an image array has 1 to 4 channels (its last axis); got ", c));
+  if (b.shape[0] < 1 || b.shape[1] < 1) refuse("the image array is empty");
+  auto image = std::make_shared<kiln::io::Image>();
+  image->height = int(b.shape[0]);
+  image->width = int(b.shape[1]);
+  static const std::vector<std::vector<std::string>> names = {{"Y"}, {"Y", "A"}, {"R", "G", "B"}, {"R", "G", "B", "A"}};
+  image->channels = names[c - 1];
+  image->pixels.resize(std::size_t(b.shape[0]) * b.shape[1] * c);
+  // The buffer protocol's type code, not numpy's descriptor (whose layout numpy 2 changed).
+  const char code = b.format.empty() ? '?' : b.format.back();
+  if (code == 'f' && b.itemsize == 4) {
+    copy_texels<float>(b, image->pixels.data(), 1.0f);
+  } else if (code == 'd' && b.itemsize == 8) {
+    copy_texels<double>(b, image->pixels.data(), 1.0f);
+  } else if (code == 'B' && b.itemsize == 1) {
+    copy_texels<std::uint8_t>(b, image->pixels.data(), 255.0f);
+    image->stored_as = "uint8";
+  } else if (code == 'H' && b.itemsize == 2) {
+    copy_texels<std::uint16_t>(b, image->pixels.data(), 65535.0f);
+    image->stored_as = "uint16";
+  } else {
+    refuse(kiln::concat("an image array is float32, float64, uint8 or uint16; got ",
+                        py::str(array.dtype()).cast<std::string>()));
+  }
+  return image;
+}
+
+// The result as a numpy array (H, W, C) that owns its pixels: moved, not copied.
+py::array to_array(kiln::io::Image&& image) {
+  auto* pixels = new kiln::io::Pixels(std::move(image.pixels));
+  py::capsule owner(pixels, [](void* p) { delete static_cast<kiln::io::Pixels*>(p); });
+  const py::ssize_t nc = py::ssize_t(image.channels.size());
+  return py::array_t<float>({py::ssize_t(image.height), py::ssize_t(image.width), nc}, pixels->data(), owner);
+}
+
+// The device opens on first use and stays open with the object (kiln/__init__.py keeps one per
+// process); every call releases the GIL while kiln works.
+class PySession {
+ public:
+  PySession(const std::string& device, bool validation, const std::string& memory_budget, int threads) {
+    kiln::SessionOptions options;
+    options.device = kiln::device_options({.device = device,
+                                           .device_spelled = kiln::concat("device='", device, "'"),
+                                           .validation = validation,
+                                           .memory_budget = memory_budget,
+                                           .memory_budget_spelled = "memory_budget="});
+    options.log.writes = false;  // the report lists them
+    options.threads = threads;
+    options.stop = &stop_;
+    session_ = std::make_unique<kiln::Session>(std::move(options));
+  }
+
+  // Runs `work` on a thread of its own without the GIL, while this thread looks for Ctrl-C every
+  // 50 ms: on one, the bake stops before its next task and KeyboardInterrupt is raised here.
+  template <typename Work>
+  auto interruptible(Work work) -> decltype(work()) {
+    stop_ = false;
+    auto done = std::async(std::launch::async, std::move(work));
+    for (;;) {
+      {
+        py::gil_scoped_release release;
+        if (done.wait_for(std::chrono::milliseconds(50)) == std::future_status::ready) break;
+      }
+      if (PyErr_CheckSignals() != 0) {  // KeyboardInterrupt (or a handler's exception) is set
+        stop_ = true;
+        {
+          py::gil_scoped_release release;
+          done.wait();
+        }
+        try {
+          done.get();
+        } catch (const kiln::Error&) {  // kStopped, or what failed meanwhile: the interrupt wins
+        }
+        throw py::error_already_set();
+      }
+    }
+    return done.get();
+  }
+
+  // One entry of `kind`, baked in memory: (array, channel names).
+  py::tuple compute(const std::string& kind, const std::vector<std::pair<std::string, std::string>>& flags,
+                    const std::map<std::string, py::array>& arrays) {
+    std::vector<std::pair<std::string, std::string>> given = flags;
+    std::map<std::string, std::shared_ptr<const kiln::io::Image>> held;
+    for (const auto& [key, array] : arrays) {
+      const std::string name = kiln::concat("<array ", key, ">");
+      held[name] = held_image(key, array);
+      given.emplace_back(key, name);
+    }
+    kiln::io::Image image = interruptible([&] {
+      kiln::job::Job job = kiln::oneshot_job(kind, given, {});
+      for (auto& [name, image] : held) job.held_images.emplace(name, std::move(image));
+      kiln::io::Image result = session_->compute(job, kind);
+      kiln::io::round_as_stored(result, kiln::pixel_types().value(job.entries.at(0).text("format")));
+      return result;
+    });
+    const std::vector<std::string> channels = image.channels;
+    return py::make_tuple(to_array(std::move(image)), channels);
+  }
+
+  // kiln bake: the --json report, as text.
+  std::string bake(const std::string& job_file, const std::vector<std::string>& targets,
+                   const std::vector<std::string>& sets, const std::optional<std::string>& output_dir, bool force,
+                   bool dry_run, const std::string& shard, bool allow_outside) {
+    return interruptible([&] {
+      const kiln::job::Job job = load(job_file, sets, output_dir, allow_outside);
+      kiln::BakeOptions options;
+      options.force = force;
+      options.dry_run = dry_run;
+      std::tie(options.shard, options.shards) = kiln::plan::parse_shard(shard, 0);
+      return session_->bake(job, targets, options).to_json();
+    });
+  }
+
+  // kiln plan --json, as text.
+  std::string plan(const std::string& job_file, const std::vector<std::string>& targets,
+                   const std::vector<std::string>& sets, const std::optional<std::string>& output_dir, bool force,
+                   const std::string& shard, bool allow_outside) {
+    py::gil_scoped_release release;
+    const kiln::job::Job job = load(job_file, sets, output_dir, allow_outside);
+    kiln::BakeOptions options;
+    options.force = force;
+    std::tie(options.shard, options.shards) = kiln::plan::parse_shard(shard, 0);
+    return kiln::plan_json(session_->plan(job, targets, options));
+  }
+
+  std::string device() {
+    py::gil_scoped_release release;
+    return session_->device().name;
+  }
+
+ private:
+  static kiln::job::Job load(const std::string& job_file, const std::vector<std::string>& sets,
+                             const std::optional<std::string>& output_dir, bool allow_outside) {
+    kiln::job::ParseOptions parse;
+    if (output_dir) parse.output_dir = *output_dir;
+    for (const auto& s : sets) parse.overrides.push_back(kiln::job::parse_override(s));
+    parse.allow_outside = allow_outside;
+    return kiln::load_job(job_file, parse);
+  }
+
+  std::atomic<bool> stop_{false};
+  std::unique_ptr<kiln::Session> session_;
+};
+
+}  // namespace
+
+PYBIND11_MODULE(_kiln, m) {
+  m.doc() = "kiln's library for Python; use the kiln package, not this module";
+  m.attr("version") = kiln::kVersion;
+  m.def("kinds", &kinds);
+  m.def("exit_codes", &exit_codes);
+  m.def("devices_json", [] {
+    py::gil_scoped_release release;
+    return kiln::devices_json(kiln::list_devices(false));
+  });
+
+  py::class_<PySession>(m, "Session")
+      .def(py::init<const std::string&, bool, const std::string&, int>(), py::arg("device"), py::arg("validation"),
+           py::arg("memory_budget"), py::arg("threads"))
+      .def("compute", &PySession::compute)
+      .def("bake", &PySession::bake)
+      .def("plan", &PySession::plan)
+      .def("device", &PySession::device);
+
+  // kiln::Error -> the class kiln/__init__.py registered for its exit code, with the CLI's message
+  // (and, for a bake that failed midway, its --json report).
+  m.attr("error_classes") = py::dict();
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const kiln::Error& e) {
+      py::dict classes = py::module_::import("kiln._kiln").attr("error_classes");
+      py::object cls = classes[py::int_(int(e.code()))];
+      py::object report = py::none();
+      if (const auto* failed = dynamic_cast<const kiln::BakeFailed*>(&e)) report = py::str(failed->report().to_json());
+      py::object error = cls(py::str(e.what()), report);
+      PyErr_SetObject(cls.ptr(), error.ptr());
+    }
+  });
+}

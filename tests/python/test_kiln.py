@@ -1,0 +1,345 @@
+"""The Python module against the command line (the same values, bit for bit, read back by a small
+EXR reader written here), against numpy references, and for its errors, help and reports.
+
+Run by ctest (tests/CMakeLists.txt) with PYTHONPATH=BUILD/python, KILN_EXE=the built kiln and
+KILN_VALIDATION=1, so that any validation-layer message fails the call that caused it.
+"""
+
+import json
+import os
+import re
+import signal
+import struct
+import subprocess
+import threading
+
+import numpy as np
+import pytest
+
+import kiln
+
+KILN = os.environ.get("KILN_EXE", "kiln")
+
+
+def run_cli(*args, cwd=None, check=True):
+    r = subprocess.run([KILN, *map(str, args)], cwd=cwd, capture_output=True, text=True)
+    if check and r.returncode != 0:
+        raise AssertionError(f"kiln {' '.join(map(str, args))}: exit {r.returncode}\n{r.stderr}")
+    return r
+
+
+def read_exr(path):
+    """An uncompressed scanline EXR (kiln's float default; compression = "none" for half) as
+    (array (H, W, C) float32, channel names in the file's order), by OpenEXR's file layout: magic,
+    version, header attributes up to an empty name, the line offset table, then per line its y,
+    its byte count and each channel's row."""
+    data = open(path, "rb").read()
+    assert data[:4] == b"\x76\x2f\x31\x01", "not an EXR file"
+    pos, attrs = 8, {}
+    while data[pos] != 0:
+        name_end = data.index(b"\0", pos)
+        type_end = data.index(b"\0", name_end + 1)
+        name, kind = data[pos:name_end].decode(), data[name_end + 1:type_end].decode()
+        (size,) = struct.unpack_from("<i", data, type_end + 1)
+        attrs[name] = (kind, data[type_end + 5:type_end + 5 + size])
+        pos = type_end + 5 + size
+    pos += 1
+    assert attrs["compression"][1] == b"\0", "this reader reads uncompressed files only"
+    xmin, ymin, xmax, ymax = struct.unpack("<4i", attrs["dataWindow"][1])
+    w, h = xmax - xmin + 1, ymax - ymin + 1
+    channels, raw, at = [], attrs["channels"][1], 0
+    while raw[at] != 0:
+        end = raw.index(b"\0", at)
+        (pixel_type,) = struct.unpack_from("<i", raw, end + 1)
+        channels.append((raw[at:end].decode(), {1: np.float16, 2: np.float32}[pixel_type]))
+        at = end + 1 + 16
+    pos += 8 * h  # the offset table: lines are stored in order
+    out = np.empty((h, w, len(channels)), np.float32)
+    for _ in range(h):
+        y, _size = struct.unpack_from("<ii", data, pos)
+        pos += 8
+        for c, (_, dtype) in enumerate(channels):
+            row = np.frombuffer(data, dtype, w, pos)
+            out[y - ymin, :, c] = row
+            pos += row.nbytes
+    return out, [name for name, _ in channels]
+
+
+def write_exr(path, image, names):
+    """An uncompressed float scanline EXR of `image` (H, W, C), channels `names` in sorted order."""
+    h, w, _ = image.shape
+    def attr(name, kind, payload):
+        return name.encode() + b"\0" + kind.encode() + b"\0" + struct.pack("<i", len(payload)) + payload
+    chlist = b"".join(n.encode() + b"\0" + struct.pack("<iB3xii", 2, 0, 1, 1) for n in names) + b"\0"
+    header = (b"\x76\x2f\x31\x01" + struct.pack("<i", 2) + attr("channels", "chlist", chlist)
+              + attr("compression", "compression", b"\0")
+              + attr("dataWindow", "box2i", struct.pack("<4i", 0, 0, w - 1, h - 1))
+              + attr("displayWindow", "box2i", struct.pack("<4i", 0, 0, w - 1, h - 1))
+              + attr("lineOrder", "lineOrder", b"\0") + attr("pixelAspectRatio", "float", struct.pack("<f", 1))
+              + attr("screenWindowCenter", "v2f", struct.pack("<2f", 0, 0))
+              + attr("screenWindowWidth", "float", struct.pack("<f", 1)) + b"\0")
+    line_bytes = 8 + 4 * w * len(names)
+    table = b"".join(struct.pack("<Q", len(header) + 8 * h + y * line_bytes) for y in range(h))
+    lines = b"".join(struct.pack("<ii", y, line_bytes - 8) + image[y].T.astype("<f4").tobytes() for y in range(h))
+    open(path, "wb").write(header + table + lines)
+
+
+def as_file_order(image, names):
+    """kiln's channels reordered as an EXR file stores them (sorted by name)."""
+    return image[..., [image.channels.index(n) for n in names]]
+
+
+def test_noise_equals_the_cli_bit_for_bit(tmp_path):
+    keys = dict(size=[96, 64], frequency=4, octaves=3, derivatives=True, origin=[0.25, -3])
+    image = kiln.noise(**keys)
+    assert image.dtype == np.float32 and image.shape == (64, 96, 3)
+    assert image.channels == ["Y", "dYdu", "dYdv"]
+    run_cli("noise", "--size", "96,64", "--frequency", 4, "--octaves", 3, "--derivatives", "--origin", "0.25,-3",
+            "-o", tmp_path / "n.exr")
+    file, names = read_exr(tmp_path / "n.exr")
+    assert sorted(names) == sorted(image.channels)
+    np.testing.assert_array_equal(as_file_order(image, names), file)  # bit for bit: no tolerance
+
+
+def test_a_float_keeps_every_bit_on_its_way_to_the_cli_parser(tmp_path):
+    # 0.1 and float32(0.3) are not short decimals in binary: repr() keeps each double exact.
+    image = kiln.noise(size=32, frequency=np.float32(0.3) * 10, lacunarity=2.1, gain=0.1, octaves=2)
+    run_cli("noise", "--size", 32, "--frequency", repr(float(np.float32(0.3) * 10)), "--lacunarity", 2.1,
+            "--gain", 0.1, "--octaves", 2, "-o", tmp_path / "n.exr")
+    file, names = read_exr(tmp_path / "n.exr")
+    np.testing.assert_array_equal(as_file_order(image, names), file)
+
+
+def test_half_outputs_are_rounded_as_the_cli_stores_them(tmp_path):
+    image = kiln.noise(size=48, frequency=3, format="half", compression="none")
+    run_cli("noise", "--size", 48, "--frequency", 3, "--format", "half", "--compression", "none",
+            "-o", tmp_path / "h.exr")
+    file, names = read_exr(tmp_path / "h.exr")
+    np.testing.assert_array_equal(as_file_order(image, names), file)
+    assert np.array_equal(image, image.astype(np.float16).astype(np.float32))  # every value a half
+
+
+def test_cellular_and_warped_noise_equal_the_cli(tmp_path):
+    for keys, flags in [
+        (dict(basis="cellular", cellular="f2-f1", size=40, frequency=5),
+         ["--basis", "cellular", "--cellular", "f2-f1", "--size", 40, "--frequency", 5]),
+        (dict(warp_amplitude=0.5, size=40, frequency=3, derivatives=True),
+         ["--warp_amplitude", 0.5, "--size", 40, "--frequency", 3, "--derivatives"]),
+    ]:
+        image = kiln.noise(**keys)
+        run_cli("noise", *flags, "-o", tmp_path / "c.exr")
+        file, names = read_exr(tmp_path / "c.exr")
+        np.testing.assert_array_equal(as_file_order(image, names), file)
+
+
+def test_bump_of_an_array_is_the_central_difference_in_double():
+    rng = np.random.default_rng(1)
+    height = rng.random((32, 48))  # float64: kiln reads it as float32, as an EXR of it would hold
+    d = kiln.bump(height, filter="central")
+    assert d.channels == ["dDdu", "dDdv"]
+    h = height.astype(np.float32).astype(np.float64)
+    H, W = h.shape
+    # tile_size 1: u spans the width, so a texel is 1/W and the central difference is (h+ - h-) W / 2;
+    # the default wrap is periodic.
+    du = (np.roll(h, -1, 1) - np.roll(h, 1, 1)) * W / 2
+    dv = (np.roll(h, -1, 0) - np.roll(h, 1, 0)) * H / 2
+    # float32 arithmetic on values below 1: each difference is within 2^-23, times W / 2 = 24
+    # (2.9e-6), plus the result's own rounding (|d| < 25: 1.5e-6).
+    np.testing.assert_allclose(d[..., 0], du, rtol=0, atol=5e-6)
+    np.testing.assert_allclose(d[..., 1], dv, rtol=0, atol=5e-6)
+
+
+def test_bump_of_an_array_equals_the_cli_bump_of_the_same_file(tmp_path):
+    run_cli("noise", "--size", 64, "--frequency", 4, "--octaves", 2, "-o", tmp_path / "h.exr")
+    height, _ = read_exr(tmp_path / "h.exr")
+    strided = np.ascontiguousarray(height[..., 0].T).T  # a column-major view: strides are honoured
+    from_array = kiln.bump(strided, filter="sobel", height_scale=0.25)
+    from_path = kiln.bump(tmp_path / "h.exr", filter="sobel", height_scale=0.25)
+    run_cli("bump", tmp_path / "h.exr", "--filter", "sobel", "--height_scale", 0.25, "-o", tmp_path / "d.exr")
+    file, names = read_exr(tmp_path / "d.exr")
+    np.testing.assert_array_equal(as_file_order(from_array, names), file)
+    np.testing.assert_array_equal(from_path, from_array)
+
+
+def test_integer_arrays_read_as_image_files_of_that_type_do():
+    levels = np.arange(256, dtype=np.uint8).reshape(16, 16)
+    a = kiln.bump(levels, filter="central")
+    b = kiln.bump(levels.astype(np.float32) / np.float32(255), filter="central")
+    np.testing.assert_array_equal(a, b)
+
+
+def test_each_exit_code_has_its_error_class(tmp_path):
+    with pytest.raises(kiln.BadUsage) as e:
+        kiln.noise(frequency=-1)
+    assert e.value.exit_code == 1 and "--frequency -1" in str(e.value)
+    with pytest.raises(kiln.BadUsage, match="did you mean 'frequency'"):
+        kiln.noise(frekuency=1)
+    with pytest.raises(kiln.IoError, match="no such file"):
+        kiln.bump(tmp_path / "missing.exr")
+    bad = np.zeros((8, 8), np.float32)
+    bad[2, 3] = np.nan
+    with pytest.raises(kiln.InvalidInput, match=r"texel \(3, 2\)"):
+        kiln.bump(bad)
+    with pytest.raises(kiln.BadUsage, match="1 to 4 channels"):
+        kiln.bump(np.zeros((4, 4, 5), np.float32))
+    assert issubclass(kiln.Unsupported, kiln.Error) and kiln.Unsupported.exit_code == 5
+    assert kiln.DeviceFailure.exit_code == 4
+    # The classes are the command line's exit codes: each documented in its --help.
+    footer = run_cli("--help").stdout
+    for cls in (kiln.BadUsage, kiln.IoError, kiln.InvalidInput, kiln.DeviceFailure, kiln.Unsupported):
+        assert f"{cls.exit_code} " in footer and cls.__doc__.startswith(f"Exit code {cls.exit_code}:")
+
+
+def test_over_the_budget_is_unsupported_and_a_missing_device_a_device_failure():
+    try:
+        kiln.configure(memory_budget="1MiB")
+        with pytest.raises(kiln.Unsupported, match="budget"):
+            kiln.noise(size=2048)
+        kiln.configure(device="no such device")
+        with pytest.raises(kiln.DeviceFailure, match="no such device"):
+            kiln.noise(size=8)
+    finally:
+        kiln.configure(device="", memory_budget="")
+    assert kiln.noise(size=8).shape == (8, 8, 1)
+
+
+def write_job(folder, text):
+    job = folder / "job.toml"
+    job.write_text(text)
+    return job
+
+
+JOB = """
+[job]
+output_dir = "out"
+
+[bake.height]
+kind = "noise"
+size = 64
+frequency = 4
+output = "height.exr"
+
+[bake.slopes]
+kind = "bump"
+input = "height"
+filter = "central"
+output = "slopes.exr"
+"""
+
+
+def without_timings(report):
+    drop = {"wall_ms", "gpu_ms", "compute_ms", "encode_ms", "wait_ms", "encode_wait_ms"}
+    if isinstance(report, dict):
+        return {k: without_timings(v) for k, v in report.items() if k not in drop}
+    if isinstance(report, list):
+        return [without_timings(v) for v in report]
+    return report
+
+
+def test_bake_returns_the_clis_json_report(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir(), b.mkdir()
+    report = kiln.bake(write_job(a, JOB))
+    assert [t["status"] for t in report["tasks"]] == ["baked", "baked"]
+    cli = json.loads(run_cli("bake", write_job(b, JOB), "--json").stdout)
+    strip = lambda r: json.loads(json.dumps(without_timings(r)).replace(str(a), "").replace(str(b), ""))
+    assert strip(report) == strip(cli)
+    for name in ("height.exr", "slopes.exr"):
+        assert (a / "out" / name).read_bytes() == (b / "out" / name).read_bytes()
+    again = kiln.bake(a / "job.toml")
+    assert [t["action"] for t in again["tasks"]] == ["up to date", "up to date"]
+    changed = kiln.bake(a / "job.toml", set={"height.frequency": 5}, dry_run=True)
+    assert changed["dry_run"] and [t["status"] for t in changed["tasks"]] == ["would bake", "would bake"]
+    assert "frequency" in changed["tasks"][0]["reason"]
+
+
+def test_plan_equals_kiln_plan_json(tmp_path):
+    job = write_job(tmp_path, JOB)
+    assert kiln.plan(job, targets=["slopes"]) == json.loads(run_cli("plan", job, "slopes", "--json").stdout)
+
+
+def test_a_failed_bake_raises_its_exit_codes_class_with_the_report(tmp_path):
+    job = write_job(tmp_path, JOB + '\n[bake.broken]\nkind = "bump"\ninput = "nothing.exr"\noutput = "b.exr"\n')
+    with pytest.raises(kiln.IoError, match=r"job.toml:\d+:\d+: error: bake.broken.input: no such file") as e:
+        kiln.bake(job)
+    assert e.value.report is None  # refused while planning: nothing was baked
+    heights = np.zeros((16, 16, 1), np.float32)
+    heights[5, 9] = np.nan  # found only while baking, after bake.height and bake.slopes are done
+    write_exr(tmp_path / "nan.exr", heights, ["Y"])
+    job = write_job(tmp_path, JOB + '\n[bake.broken]\nkind = "bump"\ninput = "nan.exr"\noutput = "b.exr"\n')
+    with pytest.raises(kiln.InvalidInput, match=r"nan.exr: texel \(9, 5\) of channel Y is NaN") as e:
+        kiln.bake(job)
+    statuses = {t["name"]: t["status"] for t in e.value.report["tasks"]}
+    assert statuses == {"height": "baked", "slopes": "baked", "broken": "failed"}
+    assert e.value.report["tasks"][2]["exit_code"] == 3
+    assert not (tmp_path / "out" / "b.exr").exists()
+
+
+def test_help_lists_every_key_the_cli_lists():
+    for kind in ("noise", "bump", "envmap", "rd", "ibl", "preview"):
+        fn = getattr(kiln, kind)
+        text = run_cli(kind, "--help").stdout
+        flags = set(re.findall(r"^\s+--(?:\[no-\])?([a-z_0-9-]+)", text, re.M))
+        flags -= set(re.findall(r"^\s+--([a-z_0-9]+) \S+\s+no longer used", text, re.M))  # retired
+        flags -= {"output", "force", "help", "preview", "preview_size", "device", "validation", "memory_budget",
+                  "json", "quiet", "verbose", "progress", "threads", "no"}
+        flags = {f for f in flags if "-" not in f}
+        documented = set(re.findall(r"^  ([a-z_0-9]+): ", fn.__doc__, re.M))
+        documented = {d.rstrip("_") for d in documented}
+        assert flags <= documented, f"{kind}: {sorted(flags - documented)} missing from help"
+    doc = kiln.noise.__doc__
+    assert "octaves:" in doc and "integer 1..32" in doc and "default 1" in doc
+    params = kiln.noise.__signature__.parameters  # what help() and editors show
+    assert params["frequency"].default == "4" and params["octaves"].kind.name == "KEYWORD_ONLY"
+
+
+def test_a_python_keyword_key_takes_a_trailing_underscore():
+    env = kiln.noise(size=[64, 32], frequency=2)
+    a = kiln.envmap(np.repeat(env, 3, axis=2), from_="latlong", to="sphere", size=32)
+    b = kiln.envmap(np.repeat(env, 3, axis=2), **{"from": "latlong"}, to="sphere", size=32)
+    np.testing.assert_array_equal(a, b)
+
+
+def test_the_gil_is_released_while_kiln_works():
+    counted, done = [0], threading.Event()
+
+    def bake():
+        kiln.noise(size=1024, octaves=8)
+        done.set()
+
+    worker = threading.Thread(target=bake)
+    worker.start()
+    while not done.is_set():
+        counted[0] += 1  # runs only while the worker does not hold the GIL
+    worker.join()
+    assert counted[0] > 1000
+
+
+def test_devices_lists_the_default_device():
+    devices = kiln.devices()
+    assert sum(d["default"] for d in devices) == 1
+    assert devices == json.loads(run_cli("devices", "--json").stdout)
+
+
+def test_ctrl_c_stops_a_bake_before_its_next_task_and_keeps_what_finished(tmp_path):
+    entries = "".join(f'\n[bake.n{i}]\nkind = "noise"\nsize = 384\noctaves = 8\nfrequency = {i + 2}\n'
+                      f'output = "n{i}.exr"\n' for i in range(12))
+    job = write_job(tmp_path, '[job]\noutput_dir = "out"\n' + entries)
+    out = tmp_path / "out"
+
+    def interrupt_after_the_first_output():
+        while not (out / "n0.exr").exists():
+            threading.Event().wait(0.005)
+        signal.raise_signal(signal.SIGINT)  # as Ctrl-C: Python's handler, then KeyboardInterrupt
+
+    timer = threading.Thread(target=interrupt_after_the_first_output)
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        kiln.bake(job)
+    timer.join()
+    written = sorted(p.name for p in out.iterdir())
+    assert 1 <= len(written) < 12 and all(re.fullmatch(r"n\d+\.exr", n) for n in written), written  # no temporaries
+    for name in written:
+        read_exr(out / name)  # each whole
+    again = kiln.bake(job)  # the session still works, and bakes what the interrupt left
+    assert sum(t["status"] == "baked" for t in again["tasks"]) == 12 - len(written)
