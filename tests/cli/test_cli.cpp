@@ -1080,6 +1080,35 @@ TEST(Cli, AOneShotLeavesAnotherOneShotsFilesAlone) {
   EXPECT_TRUE(fs::exists(d / "spec_3_tiny.exr"));
 }
 
+// An output's bytes say what it is, not where it is: the same recipe under two names and folders
+// gives the same file, and the copy is up to date where it lands (what a shared cache needs).
+TEST(Cli, OutputsDoNotDependOnTheirNameOrFolder) {
+  fs::path d = scratch("name_free");
+  Outcome r = run_kiln({"noise", "--size", "32", "--octaves", "2", "-o", "a.exr"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = run_kiln({"noise", "--size", "32", "--octaves", "2", "-o", "sub/b.exr"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(read_file(d / "a.exr"), read_file(d / "sub" / "b.exr"));
+  fs::create_directories(d / "h");
+  write(d / "h" / "job.toml",
+        "[bake.n]\nkind = \"noise\"\nsize = 32\noutput = \"n.exr\"\n"
+        "[bake.d]\nkind = \"bump\"\ninput = \"n\"\nmap = \"normal\"\noutput = \"maps/d.exr\"\n"
+        "export = \"maps/d.png\"\n");
+  for (const char* out : {"one", "two/deeper"}) {
+    r = run_kiln({"bake", "h/job.toml", "-o", out}, d);
+    ASSERT_EQ(r.code, 0) << r.err;
+  }
+  for (const char* file : {"n.exr", "maps/d.exr", "maps/d.png"})
+    EXPECT_EQ(read_file(d / "one" / file), read_file(d / "two" / "deeper" / file)) << file;
+  // A file copied from another folder is current where it lands: its recipe is its content's.
+  fs::remove(d / "two" / "deeper" / "n.exr");
+  fs::copy_file(d / "one" / "n.exr", d / "two" / "deeper" / "n.exr");
+  r = run_kiln({"bake", "h/job.toml", "-o", "two/deeper", "-n"}, d);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_CONTAINS(r.out, "n: up to date");
+  EXPECT_CONTAINS(r.out, "d: up to date");
+}
+
 // --json promises a report on every exit: an interrupted bake's too (a trial found stdout empty).
 TEST(Cli, AnInterruptedBakeStillReportsInJson) {
   fs::path d = scratch("interrupted_json");

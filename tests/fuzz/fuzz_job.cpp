@@ -15,7 +15,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string_view text(reinterpret_cast<const char*>(data), size);
   try {
     const kiln::job::Job job = kiln::job::parse_job_text(text, "fuzz.toml", kinds, {});
-    for (const auto& e : job.entries) (void)e.recipe_hash();
+    for (const auto& e : job.entries) (void)e.keys_hash();
     (void)kiln::job::plan(job, {});
   } catch (const kiln::Error&) {
   }

@@ -10,6 +10,7 @@
 #include "kiln/core/text.h"
 #include "kiln/io/exr.h"
 #include "kiln/io/images.h"
+#include "kiln/plan/recipe.h"
 #include "support/test_support.h"
 
 namespace fs = std::filesystem;
@@ -52,7 +53,8 @@ TEST(Bake, HeaderCarriesVersionRecipeAndItsHash) {
   EXPECT_NE(m["kiln:recipe"].find("octaves = 2\n"), std::string::npos);
   EXPECT_NE(m["kiln:recipe"].find("gain = 0.5\n"), std::string::npos);  // defaults are written out
   // the entry's recipe, then the kiln and device that baked it; the hash covers all of it
-  EXPECT_EQ(m["kiln:recipe"].rfind(job.entries[0].recipe(), 0), 0u);
+  EXPECT_EQ(m["kiln:recipe"].rfind(kiln::plan::entry_recipe(job, job.entries[0]), 0), 0u);
+  EXPECT_NE(m["kiln:recipe"].find("\noutput = \".exr\"\n"), std::string::npos);  // its form, not its name
   EXPECT_NE(m["kiln:recipe"].find(kiln::concat("# kiln ", m["kiln:version"], " on ", m["kiln:device"], "\n")),
             std::string::npos);
   EXPECT_EQ(m["kiln:recipeHash"], kiln::hash_hex(m["kiln:recipe"]));

@@ -24,7 +24,7 @@ TEST(FuzzCorpus, EveryInputParsesOrFailsWithAMessage) {
       ++files;
       try {
         const kiln::job::Job job = kiln::job::parse_job_text(text, entry.path(), kinds, {});
-        for (const auto& e : job.entries) (void)e.recipe_hash();
+        for (const auto& e : job.entries) (void)e.keys_hash();
         (void)kiln::job::plan(job, {});
       } catch (const kiln::Error& e) {
         EXPECT_GT(std::string(e.what()).size(), 10u) << entry.path();

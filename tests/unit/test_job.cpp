@@ -127,8 +127,8 @@ TEST(Job, DefaultsJobTableEntryAndOverridesStackInThatOrder) {
   EXPECT_EQ(j.find("b")->text("format"), "float");
   EXPECT_EQ(a.number("gain"), 0.5);  // schema default
   EXPECT_EQ(j.output_path(a), (p.parent_path() / "out" / "a.exr").lexically_normal());
-  EXPECT_NE(a.recipe().find("octaves = 5\n"), std::string::npos);
-  EXPECT_NE(a.recipe_hash(), j.find("b")->recipe_hash());
+  EXPECT_NE(a.keys_text().find("octaves = 5\n"), std::string::npos);
+  EXPECT_NE(a.keys_hash(), j.find("b")->keys_hash());
 }
 
 TEST(Job, EntriesKeepFileOrderAndTheFirstErrorInTheFileIsReported) {

@@ -129,7 +129,7 @@ TEST(Plan, CurrentOutputsAreUpToDateAndEachChangeSaysWhat) {
   EXPECT_EQ(task(changed, "normals").reason, "entry height changed");
   kiln::io::write_exr(f.dir / "h.exr", flat(8, 9), {});
   changed = kiln::plan::plan_tasks(job, {}, {}, kDevice);
-  EXPECT_EQ(task(changed, "from_file").reason, "input ../h.exr changed");  // relative to the output's folder
+  EXPECT_EQ(task(changed, "from_file").reason, "input h.exr changed");  // by its name
   changed = kiln::plan::plan_tasks(job, {}, {}, "another device");
   EXPECT_EQ(task(changed, "height").reason, "kiln's version or device changed");
   // -f bakes what is current.
@@ -185,15 +185,15 @@ TEST(Plan, ShardsTakeTheOutputsInTurnAndNeedTheirInputs) {
   EXPECT_EQ(task(tasks, "height").action, Action::OtherShard);  // normals evaluates it itself
 }
 
-TEST(Plan, RecipesNameFilesRelativeToTheJobAndTheirContent) {
+TEST(Plan, RecipesNameInputFilesByNameAndContentAndOutputsByForm) {
   Fixture f;
   const auto job = f.load();
   const std::string recipe = kiln::plan::stamped_recipe(job, *job.find("from_file"), kDevice);
   EXPECT_NE(recipe.find("[bake.from_file]\nkind = \"bump\"\n"), std::string::npos) << recipe;
-  // Paths relative to the output's folder (out/): the same recipe wherever kiln runs.
-  EXPECT_NE(recipe.find("input = \"../h.exr\"\n"), std::string::npos) << recipe;
-  EXPECT_NE(recipe.find("output = \"from_file.exr\"\n"), std::string::npos) << recipe;
-  EXPECT_NE(recipe.find("# bake.from_file.input ../h.exr: xxh3-128 " + kiln::hash_file((f.dir / "h.exr").string())),
+  // No folders and no output name: the same recipe (and bytes) wherever kiln runs and writes.
+  EXPECT_NE(recipe.find("input = \"h.exr\"\n"), std::string::npos) << recipe;
+  EXPECT_NE(recipe.find("output = \".exr\"\n"), std::string::npos) << recipe;
+  EXPECT_NE(recipe.find("# bake.from_file.input h.exr: xxh3-128 " + kiln::hash_file((f.dir / "h.exr").string())),
             std::string::npos)
       << recipe;
   EXPECT_NE(recipe.find(std::string("# kiln ") + kiln::kVersion + " on test device"), std::string::npos) << recipe;
@@ -215,6 +215,9 @@ TEST(Plan, RecipesDoNotDependOnWhereKilnRunsOrHowPathsAreTyped) {
   };
   EXPECT_EQ(recipe_from(f.dir, "h.exr", "d.exr"), recipe_from(sub, "../h.exr", "../d.exr"));
   EXPECT_NE(recipe_from(f.dir, "h.exr", "d.exr"), recipe_from(f.dir, "pano.exr", "d.exr"));
+  // Nor on the output's name or folder; but on its form, which can choose what is made.
+  EXPECT_EQ(recipe_from(f.dir, "h.exr", "d.exr"), recipe_from(f.dir, "h.exr", "sub/other.exr"));
+  EXPECT_NE(recipe_from(f.dir, "h.exr", "d.exr"), recipe_from(f.dir, "h.exr", "d_{frame}.exr"));
 }
 
 TEST(Plan, DepfilesListTheShardsOutputsThenTheJobAndItsInputs) {

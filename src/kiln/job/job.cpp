@@ -50,13 +50,13 @@ std::string Entry::spelled(std::string_view key) const {
   return concat("bake.", name, ".", key, " = ", s.value.canonical());
 }
 
-std::string Entry::recipe() const {
+std::string Entry::keys_text() const {
   std::string s = concat("[bake.", name, "]\n");
   for (const auto& [k, set] : settings) s += concat(k, " = ", set.value.canonical(), "\n");
   return s;
 }
 
-std::string Entry::recipe_hash() const { return hash_hex(recipe()); }
+std::string Entry::keys_hash() const { return hash_hex(keys_text()); }
 
 const Entry* Job::find(std::string_view name) const {
   for (const auto& e : entries)

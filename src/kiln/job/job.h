@@ -44,9 +44,10 @@ class Entry {
   const std::string& text(std::string_view key) const { return setting(key).value.text; }
   const std::vector<double>& numbers(std::string_view key) const { return setting(key).value.numbers; }
 
-  // The full recipe as canonical TOML (every key after defaults and overrides), and its hash.
-  std::string recipe() const;
-  std::string recipe_hash() const;
+  // Every key after defaults and overrides as canonical TOML, and its hash (the recipe an output
+  // carries is plan::entry_recipe: these keys as it writes them, and what the entry reads).
+  std::string keys_text() const;
+  std::string keys_hash() const;
 
   // The key as its user wrote it: "--channel 3" from a flag or --set, else "bake.NAME.channel = 3".
   std::string spelled(std::string_view key) const;

@@ -17,22 +17,6 @@ std::string quoted(const std::string& text) {
   return v.canonical();  // a String's canonical form: quoted and escaped
 }
 
-// The folder a recipe's paths are written relative to: that of the entry's first output, so that
-// the same output made from the same files has the same recipe wherever kiln runs and however
-// the paths were typed (`kiln bump ../h.png -o ../d.exr` from a subfolder included).
-std::filesystem::path recipe_base(const job::Job& job, const job::Entry& e) {
-  for (const char* key : {"output", "export"})
-    if (auto path = job.output_path(e, key); !path.empty()) return std::filesystem::absolute(path).parent_path();
-  return std::filesystem::absolute(job.input_dir);
-}
-
-std::string relative_to(const std::filesystem::path& path, const std::filesystem::path& base) {
-  return std::filesystem::absolute(path)
-      .lexically_normal()
-      .lexically_relative(base.lexically_normal())
-      .generic_string();
-}
-
 // A held image's size, channels and pixels, as a file's digest stands for its content.
 std::string hash_image(const io::Image& image) {
   Hasher h;
@@ -42,22 +26,42 @@ std::string hash_image(const io::Image& image) {
   return h.hex();
 }
 
-std::string recipe_from(const job::Job& job, const job::Entry& e, const std::filesystem::path& base) {
+// An output path as what it makes, not where: its placeholders, in order, and its extension
+// ("sky_{face}.exr" and "out/b_{face}.exr" are "{face}.exr"), which choose a layout or a format.
+std::string output_form(const std::string& path) {
+  const std::string name = std::filesystem::path(path).filename().string();
+  std::string form;
+  for (std::size_t at = 0; at < name.size();) {
+    std::size_t next = std::string::npos, length = 0;
+    for (std::string_view p : job::kPlaceholders)
+      if (auto found = name.find(p, at); found < next) next = found, length = p.size();
+    if (next == std::string::npos) break;
+    form += name.substr(next, length);
+    at = next + length;
+  }
+  return form + std::filesystem::path(name).extension().string();
+}
+
+// A file input by its name alone: its folder, like the output's name and folder, changes no byte
+// of what is baked, and its content is in the recipe by hash.
+std::string file_name(const std::filesystem::path& path) { return path.filename().generic_string(); }
+
+std::string recipe_from(const job::Job& job, const job::Entry& e) {
   std::string s = concat("[bake.", e.name, "]\n");
   for (const auto& [key, setting] : e.settings) {
     const job::Value& v = setting.value;
     std::string value = v.canonical();
     if (key == "output" || key == "export")
-      value = quoted(relative_to(job.output_path(e, key), base));
+      value = quoted(output_form(v.text));
     else if (v.type == job::ValueType::Input && !v.word && !job.find(v.text) && !job.held_image(e, key))
-      value = quoted(relative_to(job.input_path(e, key), base));
+      value = quoted(file_name(job.input_path(e, key)));
     s += concat(key, " = ", value, "\n");
   }
-  for (const auto& in : e.inputs) s += recipe_from(job, *job.find(in), base);
+  for (const auto& in : e.inputs) s += recipe_from(job, *job.find(in));
   for (const auto& [key, files] : job.file_inputs(e))
     for (const auto& path : files)
-      s += concat("# bake.", e.name, ".", key, " ", relative_to(path, base), ": ", kHashName, " ",
-                  hash_file(path.string()), "\n");
+      s += concat("# bake.", e.name, ".", key, " ", file_name(path), ": ", kHashName, " ", hash_file(path.string()),
+                  "\n");
   for (const auto& [key, setting] : e.settings)
     if (const io::Image* held = setting.value.type == job::ValueType::Input ? job.held_image(e, key) : nullptr)
       s += concat("# bake.", e.name, ".", key, " ", setting.value.text, ": ", kHashName, " ", hash_image(*held), "\n");
@@ -66,7 +70,7 @@ std::string recipe_from(const job::Job& job, const job::Entry& e, const std::fil
 
 }  // namespace
 
-std::string entry_recipe(const job::Job& job, const job::Entry& e) { return recipe_from(job, e, recipe_base(job, e)); }
+std::string entry_recipe(const job::Job& job, const job::Entry& e) { return recipe_from(job, e); }
 
 std::string stamped_recipe(const job::Job& job, const job::Entry& e, const std::string& device) {
   return concat(entry_recipe(job, e), "# kiln ", kVersion, " on ", device, "\n");

@@ -8,9 +8,11 @@
 namespace kiln::plan {
 
 // What made an entry's output: its own keys as canonical TOML, then the recipes of the entries it
-// uses, and the content hash of each file it reads. Paths are relative to the folder of the
-// entry's output, so that the same output from the same files has the same recipe wherever the
-// job is checked out, wherever kiln runs, and however the paths were typed.
+// uses, and the content hash of each file it reads. Neither the output's name and folder nor the
+// inputs' folders are in it (an output by its placeholders and extension, "{face}.exr"; an input
+// file by its file name, and known by its hash): the
+// same output from the same files has the same recipe, and so the same bytes, under any name,
+// wherever the job is checked out, wherever kiln runs, and however the paths were typed.
 std::string entry_recipe(const job::Job& job, const job::Entry& e);
 
 // The recipe an entry's outputs carry: entry_recipe() and the kiln and device that baked it.

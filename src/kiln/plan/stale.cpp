@@ -56,8 +56,9 @@ std::vector<std::string> stale_files(const job::Job& job, const job::Entry& entr
       }
       at = next + length;
     }
-    // ... and it was written for this output path: one-shot commands all name their entry after
-    // the command, so the entry's name alone does not say whose a file is.
+    // ... and it was written for an output of this form (the same placeholders): one-shot commands
+    // all name their entry after the command, so the entry's name alone does not say whose a
+    // file is (`kiln ibl -o 3.exr` writes a single file that spec_{mip}.exr's pattern matches).
     const std::string written_for = own_line(recipe, key);
     const std::regex matches(expression);
     const std::set<fs::path> made(key == std::string("output") ? files.outputs.begin() : files.exports.begin(),
