@@ -21,6 +21,7 @@ pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 find_package(Threads REQUIRED)
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # SHA-256 for the shared cache's file names
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 find_path(STB_INCLUDE_DIR stb/stb_perlin.h REQUIRED)
 
@@ -79,12 +80,13 @@ add_library(kiln_lib STATIC
   src/kiln/session/encode_queue.cpp
   src/kiln/session/report.cpp
   src/kiln/session/thumbnails.cpp
+  src/kiln/cache/store.cpp
   src/kiln/kiln.cpp)
 # `compute/` is reachable as "compute/..." so that C++ includes the headers the kernels share with it.
 target_include_directories(kiln_lib PUBLIC src ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(kiln_lib
   PUBLIC Vulkan::Vulkan PkgConfig::TOMLPP Threads::Threads ${CMAKE_DL_LIBS}
-  PRIVATE kiln_shaders kiln_warnings OpenEXR::OpenEXR PkgConfig::XXHASH)
+  PRIVATE kiln_shaders kiln_warnings OpenEXR::OpenEXR PkgConfig::XXHASH OpenSSL::Crypto)
 
 # OpenImageIO, for formats other than EXR, in a module of its own that kiln opens with dlopen
 # when such a file is read or written: loading it costs some 250 shared libraries, and most runs
@@ -160,6 +162,7 @@ add_executable(kiln
   cli/cmd_devices.cpp
   cli/cmd_oneshot.cpp
   cli/cmd_bench.cpp
+  cli/cmd_cache.cpp
   cli/cmd_shell.cpp)
 target_link_libraries(kiln PRIVATE kiln_lib kiln_bench kiln_warnings CLI11::CLI11)
 install(TARGETS kiln RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -57,6 +57,7 @@ void add_bake_command(CLI::App& app, Action& action) {
     JobOptions job;
     PlanOptions plan;
     PreviewOptions preview;
+    CacheOptions cache;
     DeviceOptions device;
     ReportOptions report;
   };
@@ -68,6 +69,7 @@ void add_bake_command(CLI::App& app, Action& action) {
   args->job.add_to(*cmd, true);
   args->plan.add_to(*cmd, true);
   args->preview.add_to(*cmd);
+  args->cache.add_to(*cmd);
   args->device.add_to(*cmd);
   args->report.add_to(*cmd);
   cmd->callback([args, &action] {
@@ -75,6 +77,7 @@ void add_bake_command(CLI::App& app, Action& action) {
       job::Job job = args->job.load();
       BakeOptions options = args->plan.resolve();
       args->preview.apply(options);
+      args->cache.apply(options);
       Session session(session_options(args->device, args->report));
       bake_and_report(session, job, args->job.targets, options, args->report.json);
       return 0;

@@ -46,6 +46,7 @@ void add_oneshot_commands(CLI::App& app, Action& action) {
       DeviceOptions device;
       ReportOptions report;
       PreviewOptions preview;
+      CacheOptions cache;
       bool force = false;
     };
     auto args = std::make_shared<Args>();
@@ -71,6 +72,7 @@ void add_oneshot_commands(CLI::App& app, Action& action) {
         if (name == "input") args->positional->excludes(opt);  // two inputs: refused, not one ignored
     }
     args->preview.add_to(*cmd);
+    args->cache.add_to(*cmd);
     args->device.add_to(*cmd);
     args->report.add_to(*cmd);
     cmd->callback([args, &action] {
@@ -84,6 +86,7 @@ void add_oneshot_commands(CLI::App& app, Action& action) {
         BakeOptions options;
         options.force = args->force;
         args->preview.apply(options);
+        args->cache.apply(options);
         bake_and_report(session, job, {}, options, args->report.json);
         return 0;
       };

@@ -124,6 +124,7 @@ int main(int argc, char** argv) {
   cli::add_devices_command(app, action);
   cli::add_oneshot_commands(app, action);
   cli::add_bench_command(app, action);
+  cli::add_cache_command(app, action);
   cli::add_shell_commands(app, action);
   const bool json = wants_json(argc, argv);
   auto usage_error = [&](const std::string& message, const char* hint) {

@@ -94,6 +94,25 @@ job::Job JobOptions::load() const {
   return load_job(job, parse);
 }
 
+void CacheOptions::add_to(CLI::App& app) {
+  app.add_option("--cache", dir,
+                 "a shared bake cache folder (env KILN_CACHE): outputs whose recipe some kiln baked before on this "
+                 "device and driver, under any name and in any folder, are taken from it instead of baked; what "
+                 "is baked is stored (the --json report says \"cache\": \"hit\" or \"miss\" per task)");
+  app.add_option("--cache-max-size", max_size,
+                 "the cache's bound, e.g. 2GiB (env KILN_CACHE_MAX_SIZE; default 10GiB): least recently used "
+                 "entries are removed past it");
+}
+
+CacheRequest CacheOptions::request() const {
+  return {.folder = dir,
+          .folder_spelled = concat("--cache ", dir),
+          .max_size = max_size,
+          .max_size_spelled = "--cache-max-size"};
+}
+
+void CacheOptions::apply(BakeOptions& options) const { apply_cache(request(), options); }
+
 void PreviewOptions::add_to(CLI::App& app) {
   app.add_flag("--preview", preview,
                "also write a PNG thumbnail beside each EXR (NAME.thumb.png: HDR tonemapped, signed data such as "

@@ -52,6 +52,15 @@ struct PreviewOptions {
   void apply(BakeOptions& options) const { options.thumbnails = preview || size_option->count() ? size : 0; }
 };
 
+// --cache DIR (env KILN_CACHE) and --cache-max-size SIZE (env KILN_CACHE_MAX_SIZE): the shared
+// bake cache, for bake and the one-shot commands.
+struct CacheOptions {
+  std::string dir, max_size;
+  void add_to(CLI::App& app);
+  CacheRequest request() const;
+  void apply(BakeOptions& options) const;
+};
+
 // After a bake: the JSON summary on stdout with --json, else a line per written file on stderr.
 void print_report(const Session& session, const BakeReport& report, bool json);
 
@@ -74,6 +83,7 @@ void add_check_command(CLI::App& app, Action& action);
 void add_devices_command(CLI::App& app, Action& action);
 void add_oneshot_commands(CLI::App& app, Action& action);
 void add_bench_command(CLI::App& app, Action& action);
+void add_cache_command(CLI::App& app, Action& action);
 void add_shell_commands(CLI::App& app, Action& action);  // completion, man: after every other command
 
 }  // namespace kiln::cli

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <future>
 #include <memory>
+#include <mutex>
 #include <optional>
 
 #include "kiln/bakers/baker.h"
@@ -102,9 +103,20 @@ std::shared_ptr<const kiln::io::Image> held_image(const std::string& key, const 
   image->width = int(b.shape[1]);
   static const std::vector<std::vector<std::string>> names = {{"Y"}, {"Y", "A"}, {"R", "G", "B"}, {"R", "G", "B", "A"}};
   image->channels = names[c - 1];
-  image->pixels.resize(std::size_t(b.shape[0]) * b.shape[1] * c);
-  // The buffer protocol's type code, not numpy's descriptor (whose layout numpy 2 changed).
+  const std::size_t values = std::size_t(b.shape[0]) * std::size_t(b.shape[1]) * std::size_t(c);
+  try {
+    image->pixels.resize(values);
+  } catch (const std::bad_alloc&) {
+    throw kiln::Error(kiln::ExitCode::Unsupported,
+                      kiln::concat(key, "=: a ", b.shape[1], "x", b.shape[0], " image of ", c, " channel(s) takes ",
+                                   kiln::human_bytes(double(values) * sizeof(float)),
+                                   " as float32, more memory than this process can have"));
+  }
+  // The buffer protocol's type code, not numpy's descriptor (whose layout numpy 2 changed);
+  // kiln/__init__.py has already turned a foreign byte order into this machine's.
   const char code = b.format.empty() ? '?' : b.format.back();
+  if (!b.format.empty() && (b.format[0] == '>' || b.format[0] == '!'))
+    refuse("a big-endian array: convert it with array.astype(array.dtype.newbyteorder('='))");
   if (code == 'f' && b.itemsize == 4) {
     copy_texels<float>(b, image->pixels.data(), 1.0f);
   } else if (code == 'd' && b.itemsize == 8) {
@@ -141,16 +153,22 @@ class PySession {
                                            .validation = validation,
                                            .memory_budget = memory_budget,
                                            .memory_budget_spelled = "memory_budget="});
-    options.log.writes = false;  // the report lists them
+    options.log.writes = false;                              // the report lists them
+    options.log.on_warning = [this](const std::string& m) {  // raised as Python warnings after the call
+      std::lock_guard<std::mutex> lock(warnings_mutex_);
+      warnings_.push_back(m);
+    };
     options.threads = threads;
-    options.stop = &stop_;
+    options.device.stop = &stop_;
     session_ = std::make_unique<kiln::Session>(std::move(options));
   }
 
   // Runs `work` on a thread of its own without the GIL, while this thread looks for Ctrl-C every
   // 50 ms: on one, the bake stops before its next task and KeyboardInterrupt is raised here.
+  // stack_level: the Python frame warnings name (3: the caller of kiln.KIND(), past bake_kind and
+  // _call; 2: the caller of kiln.bake()).
   template <typename Work>
-  auto interruptible(Work work) -> decltype(work()) {
+  auto interruptible(Work work, int stack_level = 3) -> decltype(work()) {
     stop_ = false;
     auto done = std::async(std::launch::async, std::move(work));
     for (;;) {
@@ -171,7 +189,26 @@ class PySession {
         throw py::error_already_set();
       }
     }
-    return done.get();
+    try {
+      auto result = done.get();
+      warn(stack_level);
+      return result;
+    } catch (const kiln::Error&) {
+      warn(stack_level);
+      throw;
+    }
+  }
+
+  // The warnings of the call, as kiln.KilnWarning (warnings.simplefilter("error") makes them raise).
+  void warn(int stack_level) {
+    std::vector<std::string> said;
+    {
+      std::lock_guard<std::mutex> lock(warnings_mutex_);
+      said.swap(warnings_);
+    }
+    py::object category = py::module_::import("kiln._kiln").attr("warning_class");
+    for (const auto& m : said)
+      if (PyErr_WarnEx(category.ptr(), m.c_str(), stack_level) != 0) throw py::error_already_set();
   }
 
   // One entry of `kind`, baked in memory: (array, channel names).
@@ -185,7 +222,7 @@ class PySession {
       given.emplace_back(key, name);
     }
     kiln::io::Image image = interruptible([&] {
-      kiln::job::Job job = kiln::oneshot_job(kind, given, {});
+      kiln::job::Job job = kiln::oneshot_job(kind, given, {}, kiln::job::Spelling::Keywords);
       for (auto& [name, image] : held) job.held_images.emplace(name, std::move(image));
       kiln::io::Image result = session_->compute(job, kind);
       kiln::io::round_as_stored(result, kiln::pixel_types().value(job.entries.at(0).text("format")));
@@ -198,15 +235,23 @@ class PySession {
   // kiln bake: the --json report, as text.
   std::string bake(const std::string& job_file, const std::vector<std::string>& targets,
                    const std::vector<std::string>& sets, const std::optional<std::string>& output_dir, bool force,
-                   bool dry_run, const std::string& shard, bool allow_outside) {
-    return interruptible([&] {
-      const kiln::job::Job job = load(job_file, sets, output_dir, allow_outside);
-      kiln::BakeOptions options;
-      options.force = force;
-      options.dry_run = dry_run;
-      std::tie(options.shard, options.shards) = kiln::plan::parse_shard(shard, 0);
-      return session_->bake(job, targets, options).to_json();
-    });
+                   bool dry_run, const std::string& shard, bool allow_outside, const std::string& cache,
+                   const std::string& cache_max_size) {
+    return interruptible(
+        [&] {
+          const kiln::job::Job job = load(job_file, sets, output_dir, allow_outside);
+          kiln::BakeOptions options;
+          options.force = force;
+          options.dry_run = dry_run;
+          kiln::apply_cache({.folder = cache,
+                             .folder_spelled = kiln::concat("cache='", cache, "'"),
+                             .max_size = cache_max_size,
+                             .max_size_spelled = "cache_max_size="},
+                            options);
+          std::tie(options.shard, options.shards) = kiln::plan::parse_shard(shard, 0);
+          return session_->bake(job, targets, options).to_json();
+        },
+        2);
   }
 
   // kiln plan --json, as text.
@@ -237,6 +282,8 @@ class PySession {
   }
 
   std::atomic<bool> stop_{false};
+  std::mutex warnings_mutex_;
+  std::vector<std::string> warnings_;
   std::unique_ptr<kiln::Session> session_;
 };
 
@@ -247,6 +294,8 @@ PYBIND11_MODULE(_kiln, m) {
   m.attr("version") = kiln::kVersion;
   m.def("kinds", &kinds);
   m.def("exit_codes", &exit_codes);
+  m.def("parse_bytes",
+        [](const std::string& spelled, const std::string& text) { return kiln::parse_bytes(spelled, text); });
   m.def("devices_json", [] {
     py::gil_scoped_release release;
     return kiln::devices_json(kiln::list_devices(false));
@@ -263,6 +312,7 @@ PYBIND11_MODULE(_kiln, m) {
   // kiln::Error -> the class kiln/__init__.py registered for its exit code, with the CLI's message
   // (and, for a bake that failed midway, its --json report).
   m.attr("error_classes") = py::dict();
+  m.attr("warning_class") = py::reinterpret_borrow<py::object>(PyExc_UserWarning);  // kiln/__init__.py sets its own
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);

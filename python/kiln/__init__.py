@@ -24,6 +24,7 @@ import inspect as _inspect
 import json as _json
 import keyword as _keyword
 import os as _os
+import sys as _sys
 import threading as _threading
 
 import numpy as _np
@@ -55,11 +56,47 @@ for _code, _name, _meaning in _kiln.exit_codes():
     _kiln.error_classes[_code] = _cls
 
 
+class KilnWarning(UserWarning):
+    """What kiln warns of (a retired key, a height map too coarse to differentiate well)."""
+
+
+_kiln.warning_class = KilnWarning
+
+
 class Image(_np.ndarray):
-    """A float32 array (H, W, C) with ``channels``, the names of its last axis."""
+    """A float32 array (H, W, C) with ``channels``, the names of its last axis.
+
+    Slices that keep the last axis whole keep the names; anything else (a channel alone, a
+    transpose, a reduction) is a plain array without them.
+    """
 
     def __array_finalize__(self, obj):
-        self.channels = getattr(obj, "channels", None)
+        self._channels = getattr(obj, "_channels", None)
+
+    @property
+    def channels(self):
+        names = self._channels
+        return names if names is not None and self.ndim == 3 and self.shape[-1] == len(names) else None
+
+    @channels.setter
+    def channels(self, names):
+        self._channels = None if names is None else list(names)
+
+    def __array_wrap__(self, array, context=None, return_scalar=False):
+        if array.ndim == 3 and self.channels is not None and array.shape[-1] == len(self.channels):
+            result = array.view(Image)  # an elementwise result: the same channels
+            result.channels = self.channels
+            return result
+        plain = array.view(_np.ndarray)  # a reduction or another shape: no names
+        return plain[()] if plain.ndim == 0 else plain
+
+    def __reduce__(self):
+        constructor, args, state = super().__reduce__()
+        return constructor, args, (state, self.channels)
+
+    def __setstate__(self, state):
+        array_state, self.channels = state
+        super().__setstate__(array_state)
 
 
 _lock = _threading.Lock()
@@ -67,22 +104,48 @@ _settings = {"device": "", "validation": False, "memory_budget": "", "threads": 
 _open = None  # the session, opened on first use
 
 
-def configure(device=None, validation=None, memory_budget=None, threads=None):
-    """Choose the device for the calls that follow (closing the one open, if any).
+def _flag(name, value):
+    """A boolean setting as the command line reads one: true/false, 1/0, yes/no, on/off."""
+    if isinstance(value, (bool, _np.bool_)):
+        return bool(value)
+    words = {"true": True, "1": True, "yes": True, "on": True, "false": False, "0": False, "no": False, "off": False}
+    if isinstance(value, (str, int)) and str(value).lower() in words:
+        return words[str(value).lower()]
+    raise BadUsage(f"{name}={value!r}: expected True or False")  # noqa: F821 (BadUsage: from the table above)
 
-    device: an index or a name substring from kiln.devices() (default: KILN_DEVICE, else the best
-    usable device); validation: enable VK_LAYER_KHRONOS_validation and fail (kiln.DeviceFailure)
-    on any message (default: KILN_VALIDATION); memory_budget: device memory kiln may use, e.g.
-    "512MiB" (default: KILN_MEMORY_BUDGET, else the command line's default); threads: EXR
-    encoding threads for kiln.bake (default 0: all cores). A None leaves a setting as it is.
+
+def configure(device=None, validation=None, memory_budget=None, threads=None):
+    """Choose the device for the calls that follow, and check it now (closing the one open).
+
+    device: an index or a name substring from kiln.devices() (default "": KILN_DEVICE, else the
+    best usable device); validation: enable VK_LAYER_KHRONOS_validation and fail
+    (kiln.DeviceFailure) on any message it reports (default: KILN_VALIDATION); memory_budget:
+    device memory kiln may use, "512MiB", "8GiB" or bytes (default "": KILN_MEMORY_BUDGET, else
+    4 GiB or half the device's memory); threads: threads for encoding EXR files in kiln.bake,
+    0..1024 (default 0: all cores). None leaves a setting as it is. A setting that cannot work
+    raises here (kiln.BadUsage, kiln.DeviceFailure) and changes nothing.
     """
     global _open
-    given = {"device": device, "validation": validation, "memory_budget": memory_budget, "threads": threads}
+    new = dict(_settings)
+    if device is not None:
+        if isinstance(device, bool) or not isinstance(device, (str, int)) or (isinstance(device, int) and device < 0):
+            raise BadUsage(f"device={device!r}: an index from kiln.devices() or a name substring")  # noqa: F821
+        new["device"] = str(device)
+    if validation is not None:
+        new["validation"] = _flag("validation", validation)
+    if memory_budget is not None:
+        new["memory_budget"] = str(memory_budget)
+        if new["memory_budget"]:
+            _kiln.parse_bytes("memory_budget=", new["memory_budget"])
+    if threads is not None:
+        if isinstance(threads, bool) or not isinstance(threads, (int, _np.integer)) or not 0 <= threads <= 1024:
+            raise BadUsage(f"threads={threads!r}: an integer 0..1024 (0: all cores)")  # noqa: F821
+        new["threads"] = int(threads)
     with _lock:
-        for key, value in given.items():
-            if value is not None:
-                _settings[key] = str(value) if key in ("device", "memory_budget") else type(_settings[key])(value)
-        _open = None
+        session = _kiln.Session(new["device"], new["validation"], new["memory_budget"], new["threads"])
+        session.device()  # finds the device (without opening it): a bad one raises now
+        _settings.update(new)
+        _open = session
 
 
 def _session():
@@ -93,30 +156,45 @@ def _session():
     return _open
 
 
-def _text(value):
-    """A keyword argument's value as the command line spells it (so it parses to the same value)."""
+def _text(value, key=None):
+    """A value as the command line spells it (so it parses to the same value)."""
     if isinstance(value, (bool, _np.bool_)):
         return "true" if value else "false"
     if isinstance(value, (int, _np.integer)):
         return str(int(value))
     if isinstance(value, (float, _np.floating)):
+        if key is not None and key.get("type") in ("int", "size", "word_or_int") and float(value).is_integer():
+            return str(int(value))  # 16.0 for an integer key is 16
         return repr(float(value))  # round-trip precision: the same double the CLI parses
-    if isinstance(value, (str, _os.PathLike)):
-        return _os.fspath(value)
-    if isinstance(value, (list, tuple, _np.ndarray)):
-        return ",".join(_text(v) for v in value)
-    raise BadUsage(f"cannot pass {type(value).__name__} {value!r} as a kiln value")  # noqa: F821 (from the table)
+    if isinstance(value, (str, _os.PathLike, bytes)):
+        return _os.fsdecode(value)
+    if isinstance(value, (list, tuple, _np.ndarray)) and not isinstance(value, Image):
+        return ",".join(_text(v, key) for v in value)
+    raise TypeError(f"cannot pass {type(value).__name__} {value!r} as a kiln value (a number, bool, string, path or "
+                    "a list of them)")
+
+
+# Keys of a job entry that say how files are written: a kind function returns the image instead.
+_FILE_KEYS = ("kind", "output", "export", "export_bits", "compression")
 
 
 def _call(kind, keys, kwargs):
     flags, arrays = [], {}
     for name, value in kwargs.items():
+        if name in _FILE_KEYS:
+            raise TypeError(f"{kind}() returns the image and writes no file: {name}= is for job files "
+                            "(kiln.bake) and the command line")
         if value is None:
             continue  # the key's default
-        if keys.get(name, {}).get("type") == "input" and not isinstance(value, (str, _os.PathLike)):
-            arrays[name] = _np.asarray(value)
+        key = keys.get(name)
+        if key is not None and key["type"] == "input" and not isinstance(value, (str, _os.PathLike, bytes)):
+            array = _np.asarray(value)
+            if array.dtype.byteorder not in ("=", "|") and array.dtype.byteorder != \
+                    {"little": "<", "big": ">"}[_sys.byteorder]:
+                array = array.astype(array.dtype.newbyteorder("="))  # another byte order: this machine's
+            arrays[name] = array
         else:
-            flags.append((name, _text(value)))
+            flags.append((name, _text(value, key)))
     with _lock:
         pixels, channels = _session().compute(kind, flags, arrays)
     image = pixels.view(Image)
@@ -126,6 +204,25 @@ def _call(kind, keys, kwargs):
 
 def _python_name(key):
     return key + "_" if _keyword.iskeyword(key) else key  # envmap's from: from_=
+
+
+def _default(key):
+    """A key's default as a Python value, for signatures: 512, 4.0, False, "fbm", [1.0, 1.0]."""
+    text, kind = key["default"], key["type"]
+    if not text:
+        return None
+    if kind == "bool":
+        return text == "true"
+    try:
+        if kind in ("int", "size", "word_or_int"):
+            values = [int(v) for v in text.split(",")]
+        elif kind in ("number", "vector"):
+            values = [float(v) for v in text.split(",")]
+        else:
+            return text
+    except ValueError:
+        return text
+    return values[0] if len(values) == 1 else values
 
 
 def _doc(kind):
@@ -138,6 +235,8 @@ def _doc(kind):
                   "v / 255) or uint16 (v / 65535); or paths of image files.", ""]
     lines.append("Keys:")
     for k in kind["keys"]:
+        if k["name"] in _FILE_KEYS:
+            continue
         units = f" [{k['units']}]" if k["units"] else ""
         default = f"; default {k['default']}" if k["default"] else ("; required" if k["required"] else "")
         lines.append(f"  {_python_name(k['name'])}: {k['help']}{units}; {k['allowed']}{default}")
@@ -161,9 +260,11 @@ def _kind_function(kind):
 
     params = []
     if positional:
-        params.append(_inspect.Parameter("input", _inspect.Parameter.POSITIONAL_ONLY, default=None))
-    params += [_inspect.Parameter(_python_name(name), _inspect.Parameter.KEYWORD_ONLY, default=k["default"] or None)
-               for name, k in keys.items() if name != "input"]
+        required = keys["input"]["required"]
+        params.append(_inspect.Parameter("input", _inspect.Parameter.POSITIONAL_OR_KEYWORD,
+                                         default=_inspect.Parameter.empty if required else None))
+    params += [_inspect.Parameter(_python_name(name), _inspect.Parameter.KEYWORD_ONLY, default=_default(k))
+               for name, k in keys.items() if name != "input" and name not in _FILE_KEYS]
     bake_kind.__signature__ = _inspect.Signature(params)
     bake_kind.__name__ = bake_kind.__qualname__ = kind["kind"]
     bake_kind.__doc__ = _doc(kind)
@@ -179,35 +280,62 @@ for _kind in _kiln.kinds():
 def _sets(set):
     if set is None:
         return []
+    if isinstance(set, str):
+        return [set]
     if isinstance(set, dict):
-        return [f"{key}={_text(value)}" for key, value in set.items()]
+        for key, value in set.items():
+            if isinstance(value, _np.ndarray) and value.ndim > 1:
+                raise TypeError(f"set={{{key!r}: array}}: an image goes to a kind function (kiln.bump(array)); "
+                                "set= takes values")
+        return [f"{key}={_text(value)}" for key, value in set.items() if value is not None]
     return [str(s) for s in set]
 
 
-def bake(job, targets=(), set=None, output_dir=None, force=False, dry_run=False, shard=None, allow_outside=False):
+def _targets(targets):
+    if targets is None:
+        return []
+    return [targets] if isinstance(targets, str) else [str(t) for t in targets]
+
+
+def _shard(shard):
+    if shard is None:
+        return ""
+    if not isinstance(shard, str):
+        raise TypeError(f"shard={shard!r}: \"I/N\" (counting from 0, as \"0/4\") or \"auto\"")
+    return shard
+
+
+def bake(job, targets=(), set=None, output_dir=None, force=False, dry_run=False, shard=None, allow_outside=False,
+         cache=None, cache_max_size=None):
     """Bake a job file, as `kiln bake JOB [TARGET...]` does; returns its --json report as a dict.
 
     targets: entries to bake (and what they need; default: every entry with an output);
     set: overrides, {"NAME.KEY": value} or ["NAME.KEY=VALUE", ...] (--set); output_dir: write
     outputs here instead of the job's output_dir (-o); force: rebake up-to-date outputs (-f);
     dry_run: bake nothing, report what would be baked and why (-n); shard: "I/N" or "auto"
-    (--shard); allow_outside: allow outputs that leave the output folder (--allow-outside).
+    (--shard); allow_outside: allow outputs that leave the output folder (--allow-outside);
+    cache: a shared cache folder (--cache; default KILN_CACHE): outputs baked before, anywhere,
+    are copied from it, and what is baked is stored; cache_max_size: its bound, "2GiB"
+    (--cache-max-size; default KILN_CACHE_MAX_SIZE, else 10GiB).
     A failed bake raises the kiln.Error of its exit code, its .report saying what was done.
+    Ctrl-C stops it at its next task or band, raising KeyboardInterrupt (with no report); what
+    finished stays, whole.
     """
     with _lock:
-        text = _session().bake(_os.fspath(job), [str(t) for t in targets], _sets(set),
-                               None if output_dir is None else _os.fspath(output_dir), bool(force), bool(dry_run),
-                               shard or "", bool(allow_outside))
+        text = _session().bake(_os.fsdecode(job), _targets(targets), _sets(set),
+                               None if output_dir is None else _os.fsdecode(output_dir), bool(force), bool(dry_run),
+                               _shard(shard), bool(allow_outside), "" if cache is None else _os.fsdecode(cache),
+                               "" if cache_max_size is None else str(cache_max_size))
     return _json.loads(text)
 
 
 def plan(job, targets=(), set=None, output_dir=None, force=False, shard=None, allow_outside=False):
     """What a bake would do, as `kiln plan --json` lists it: {"tasks": [...]} with each task's name,
     kind, action, reason, recipe hash, shard, inputs, files and outputs. Bakes nothing; takes
-    bake()'s arguments."""
+    bake()'s job, targets, set, output_dir, force, shard and allow_outside."""
     with _lock:
-        text = _session().plan(_os.fspath(job), [str(t) for t in targets], _sets(set),
-                               None if output_dir is None else _os.fspath(output_dir), bool(force), shard or "",
+        text = _session().plan(_os.fsdecode(job), _targets(targets), _sets(set),
+                               None if output_dir is None else _os.fsdecode(output_dir), bool(force), _shard(shard),
                                bool(allow_outside))
     return _json.loads(text)
 
@@ -218,4 +346,4 @@ def devices():
     return _json.loads(_kiln.devices_json())
 
 
-__all__ = ["Error", "Image", "configure", "bake", "plan", "devices"] + [c[1] for c in _kiln.exit_codes()] + _KINDS
+__all__ = ["Error", "KilnWarning", "Image", "configure", "bake", "plan", "devices"] + [c[1] for c in _kiln.exit_codes()] + _KINDS

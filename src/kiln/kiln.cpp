@@ -14,10 +14,10 @@ job::Job load_job(const std::filesystem::path& file, const job::ParseOptions& op
 }
 
 job::Job oneshot_job(const std::string& kind, const std::vector<std::pair<std::string, std::string>>& flags,
-                     const std::filesystem::path& output) {
+                     const std::filesystem::path& output, job::Spelling style) {
   const bakers::Baker* b = bakers::find_baker(kind);
   if (!b) throw Error(ExitCode::BadUsage, concat("unknown kind '", kind, "'"));
-  return job::make_oneshot_job(b->schema, flags, output);
+  return job::make_oneshot_job(b->schema, flags, output, style);
 }
 
 gpu::ContextOptions device_options(const DeviceRequest& request) {
@@ -35,6 +35,26 @@ gpu::ContextOptions device_options(const DeviceRequest& request) {
   else if (!env("KILN_MEMORY_BUDGET").empty())
     o.memory_budget = parse_bytes("KILN_MEMORY_BUDGET", env("KILN_MEMORY_BUDGET"));
   return o;
+}
+
+void apply_cache(const CacheRequest& request, BakeOptions& options) {
+  const char* env = std::getenv("KILN_CACHE");
+  const std::string folder = !request.folder.empty() ? request.folder : env ? env : "";
+  const std::string spelled = !request.folder.empty() ? request.folder_spelled : concat("KILN_CACHE=", folder);
+  if (folder.rfind("http://", 0) == 0 || folder.rfind("https://", 0) == 0)
+    throw Error(ExitCode::BadUsage,
+                concat(spelled, ": this kiln has no remote cache yet; give a folder (a shared one, NFS included)"));
+  std::error_code ec;
+  if (!folder.empty() && std::filesystem::exists(folder, ec) && !std::filesystem::is_directory(folder, ec))
+    throw Error(ExitCode::BadUsage, concat(spelled, ": not a folder"));
+  options.cache = folder;
+  if (!folder.empty()) options.cache_max_bytes = cache_max_bytes(request);
+}
+
+std::uint64_t cache_max_bytes(const CacheRequest& request) {
+  if (!request.max_size.empty()) return parse_bytes(request.max_size_spelled, request.max_size);
+  if (const char* env = std::getenv("KILN_CACHE_MAX_SIZE"); env && *env) return parse_bytes("KILN_CACHE_MAX_SIZE", env);
+  return kDefaultCacheBytes;
 }
 
 std::vector<gpu::DeviceInfo> list_devices(bool validation) {

@@ -32,12 +32,7 @@ struct SessionOptions {
   gpu::ContextOptions device;
   Log log;
   int threads = 0;  // OpenEXR encoding threads; 0 = all cores
-  // When set and true, a bake stops before its next task with kStopped (the Python module's
-  // Ctrl-C; the CLI's signals end the process instead). What finished stays, whole.
-  const std::atomic<bool>* stop = nullptr;
 };
-
-inline constexpr const char* kStopped = "stopped before its next task";
 
 struct BakeOptions {
   bool force = false;             // rebake outputs that are up to date
@@ -47,6 +42,10 @@ struct BakeOptions {
   std::string depfile_target;     // the depfile's target instead of the outputs (a stamp file, for Make)
   bool overlap = true;            // encode outputs on a thread of their own while the next task computes
   int thumbnails = 0;  // > 0: a PNG thumbnail of at most this many texels a side beside each EXR, and a contact sheet
+  // A shared cache folder (cache/store.h): an entry whose outputs are there (baked anywhere, under
+  // any name) is taken from it, not baked; what is baked is stored.
+  std::filesystem::path cache;
+  std::uint64_t cache_max_bytes = 0;  // the cache's bound: least recently used entries go (0: none)
 };
 
 // A bake that stopped at an error: the error itself (its exit code and message), and the report
@@ -65,7 +64,7 @@ class BakeFailed : public Error {
 job::Job load_job(const std::filesystem::path& file, const job::ParseOptions& options);
 // A one-shot command's job (kiln noise ...): flag name -> value text.
 job::Job oneshot_job(const std::string& kind, const std::vector<std::pair<std::string, std::string>>& flags,
-                     const std::filesystem::path& output);
+                     const std::filesystem::path& output, job::Spelling style = job::Spelling::Flags);
 
 // The device options as given (a flag, a keyword argument; empty or false where not given), each
 // over its environment variable: KILN_DEVICE, KILN_VALIDATION=1, KILN_MEMORY_BUDGET.
@@ -75,6 +74,16 @@ struct DeviceRequest {
   std::string memory_budget, memory_budget_spelled;  // "512MiB", "8GiB", bytes
 };
 gpu::ContextOptions device_options(const DeviceRequest& request);
+
+// The shared cache as given (a flag, a keyword argument; empty where not given): the folder, else
+// KILN_CACHE (none where neither is set); its bound, else KILN_CACHE_MAX_SIZE, else 10 GiB.
+struct CacheRequest {
+  std::string folder, folder_spelled;  // spelled: how messages name it ("--cache DIR")
+  std::string max_size, max_size_spelled;
+};
+inline constexpr std::uint64_t kDefaultCacheBytes = std::uint64_t(10) << 30;
+void apply_cache(const CacheRequest& request, BakeOptions& options);
+std::uint64_t cache_max_bytes(const CacheRequest& request);
 
 // Every Vulkan device, with why any is unusable. Needs no device to be usable.
 std::vector<gpu::DeviceInfo> list_devices(bool validation);

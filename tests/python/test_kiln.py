@@ -111,7 +111,7 @@ def test_a_float_keeps_every_bit_on_its_way_to_the_cli_parser(tmp_path):
 
 
 def test_half_outputs_are_rounded_as_the_cli_stores_them(tmp_path):
-    image = kiln.noise(size=48, frequency=3, format="half", compression="none")
+    image = kiln.noise(size=48, frequency=3, format="half")
     run_cli("noise", "--size", 48, "--frequency", 3, "--format", "half", "--compression", "none",
             "-o", tmp_path / "h.exr")
     file, names = read_exr(tmp_path / "h.exr")
@@ -163,7 +163,8 @@ def test_bump_of_an_array_equals_the_cli_bump_of_the_same_file(tmp_path):
 
 def test_integer_arrays_read_as_image_files_of_that_type_do():
     levels = np.arange(256, dtype=np.uint8).reshape(16, 16)
-    a = kiln.bump(levels, filter="central")
+    with pytest.warns(kiln.KilnWarning, match="uint8"):  # as a PNG of 8 bits warns
+        a = kiln.bump(levels, filter="central")
     b = kiln.bump(levels.astype(np.float32) / np.float32(255), filter="central")
     np.testing.assert_array_equal(a, b)
 
@@ -171,8 +172,8 @@ def test_integer_arrays_read_as_image_files_of_that_type_do():
 def test_each_exit_code_has_its_error_class(tmp_path):
     with pytest.raises(kiln.BadUsage) as e:
         kiln.noise(frequency=-1)
-    assert e.value.exit_code == 1 and "--frequency -1" in str(e.value)
-    with pytest.raises(kiln.BadUsage, match="did you mean 'frequency'"):
+    assert e.value.exit_code == 1 and "frequency=-1: must be" in str(e.value)  # as Python spells it
+    with pytest.raises(kiln.BadUsage, match="frekuency=1: unknown keyword .did you mean 'frequency'"):
         kiln.noise(frekuency=1)
     with pytest.raises(kiln.IoError, match="no such file"):
         kiln.bump(tmp_path / "missing.exr")
@@ -195,9 +196,10 @@ def test_over_the_budget_is_unsupported_and_a_missing_device_a_device_failure():
         kiln.configure(memory_budget="1MiB")
         with pytest.raises(kiln.Unsupported, match="budget"):
             kiln.noise(size=2048)
-        kiln.configure(device="no such device")
         with pytest.raises(kiln.DeviceFailure, match="no such device"):
-            kiln.noise(size=8)
+            kiln.configure(device="no such device")  # refused at once, and nothing changed
+        with pytest.raises(kiln.Unsupported, match="budget"):
+            kiln.noise(size=2048)
     finally:
         kiln.configure(device="", memory_budget="")
     assert kiln.noise(size=8).shape == (8, 8, 1)
@@ -282,7 +284,8 @@ def test_help_lists_every_key_the_cli_lists():
         flags = set(re.findall(r"^\s+--(?:\[no-\])?([a-z_0-9-]+)", text, re.M))
         flags -= set(re.findall(r"^\s+--([a-z_0-9]+) \S+\s+no longer used", text, re.M))  # retired
         flags -= {"output", "force", "help", "preview", "preview_size", "device", "validation", "memory_budget",
-                  "json", "quiet", "verbose", "progress", "threads", "no"}
+                  "json", "quiet", "verbose", "progress", "threads", "no", "cache"}
+        flags -= {"export", "export_bits", "compression"}  # how files are written: kind functions write none
         flags = {f for f in flags if "-" not in f}
         documented = set(re.findall(r"^  ([a-z_0-9]+): ", fn.__doc__, re.M))
         documented = {d.rstrip("_") for d in documented}
@@ -290,7 +293,8 @@ def test_help_lists_every_key_the_cli_lists():
     doc = kiln.noise.__doc__
     assert "octaves:" in doc and "integer 1..32" in doc and "default 1" in doc
     params = kiln.noise.__signature__.parameters  # what help() and editors show
-    assert params["frequency"].default == "4" and params["octaves"].kind.name == "KEYWORD_ONLY"
+    assert params["frequency"].default == 4.0 and params["size"].default == 512  # Python values, not text
+    assert params["tileable"].default is False and params["octaves"].kind.name == "KEYWORD_ONLY"
 
 
 def test_a_python_keyword_key_takes_a_trailing_underscore():
@@ -343,3 +347,69 @@ def test_ctrl_c_stops_a_bake_before_its_next_task_and_keeps_what_finished(tmp_pa
         read_exr(out / name)  # each whole
     again = kiln.bake(job)  # the session still works, and bakes what the interrupt left
     assert sum(t["status"] == "baked" for t in again["tasks"]) == 12 - len(written)
+
+
+def test_a_foreign_byte_order_is_this_machines_values():
+    a = np.linspace(0, 1, 64, dtype=np.float32).reshape(8, 8)
+    np.testing.assert_array_equal(kiln.bump(a.astype(">f4")), kiln.bump(a))
+    levels = np.arange(64, dtype=np.uint16).reshape(8, 8) * 1000
+    np.testing.assert_array_equal(kiln.bump(levels.astype(">u2")), kiln.bump(levels))
+
+
+def test_configure_refuses_what_cannot_work_and_keeps_what_worked():
+    before = kiln.noise(size=8)
+    for bad, error in [(dict(threads=100000), kiln.BadUsage), (dict(threads="many"), kiln.BadUsage),
+                       (dict(memory_budget="lots"), kiln.BadUsage), (dict(validation="maybe"), kiln.BadUsage),
+                       (dict(device=-1), kiln.BadUsage), (dict(device="no such device"), kiln.DeviceFailure)]:
+        with pytest.raises(error):
+            kiln.configure(**bad)
+    np.testing.assert_array_equal(kiln.noise(size=8), before)  # the session still works
+
+
+def test_keys_that_write_files_are_refused_not_ignored():
+    for key in ("output", "export", "compression", "kind"):
+        with pytest.raises(TypeError, match=f"{key}= is for job files"):
+            kiln.noise(size=8, **{key: "x"})
+    with pytest.raises(TypeError, match="cannot pass set"):
+        kiln.noise(size={8})
+    assert kiln.noise(size=16.0).shape == (16, 16, 1)  # an integral float for an integer key
+
+
+def test_channel_names_stay_only_where_they_still_name_the_last_axis():
+    n = kiln.noise(size=[8, 4], derivatives=True)
+    assert n[1:3].channels == n.channels and (n * 2).channels == n.channels
+    for other in (n[..., 1], n[..., :2], n.sum(axis=2), np.transpose(n, (2, 0, 1))):
+        assert getattr(other, "channels", None) is None
+    assert isinstance(n.mean(), np.floating)
+    import pickle
+    assert pickle.loads(pickle.dumps(n)).channels == n.channels
+
+
+def test_warnings_are_python_warnings():
+    with pytest.warns(kiln.KilnWarning, match="stores heights as uint8"):
+        kiln.bump(np.zeros((8, 8), np.uint8))
+
+
+def test_ctrl_c_stops_one_long_call():
+    threading.Timer(0.5, lambda: signal.raise_signal(signal.SIGINT)).start()
+    with pytest.raises(KeyboardInterrupt):
+        kiln.rd(size=256, steps=200000)  # minutes of work: stopped between its steps
+    assert kiln.noise(size=8).shape == (8, 8, 1)
+
+
+def test_bake_takes_one_target_as_a_string(tmp_path):
+    job = write_job(tmp_path, JOB)
+    report = kiln.bake(job, targets="height", set="height.octaves=2")
+    assert [t["status"] for t in report["tasks"]] == ["baked", "skipped"]
+    with pytest.raises(TypeError, match="shard"):
+        kiln.bake(job, shard=1)
+
+
+def test_bake_through_a_shared_cache(tmp_path):
+    job = write_job(tmp_path, JOB)
+    first = kiln.bake(job, cache=tmp_path / "cache")
+    second = kiln.bake(job, output_dir=tmp_path / "elsewhere", cache=tmp_path / "cache")
+    assert [t["cache"] for t in first["tasks"]] == ["miss", "miss"]
+    assert [t["cache"] for t in second["tasks"]] == ["hit", "hit"]
+    for name in ("height.exr", "slopes.exr"):
+        assert (tmp_path / "out" / name).read_bytes() == (tmp_path / "elsewhere" / name).read_bytes()

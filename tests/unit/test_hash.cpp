@@ -27,3 +27,15 @@ TEST(Hash, AFileReadInChunksHashesAsItsBytesDoAtOnce) {
   EXPECT_NE(kiln::hash_file((dir / "f.bin").string()), kiln::hash_hex(bytes));
   EXPECT_EQ(kiln::hash_hex("abc").size(), 32u);
 }
+
+// FIPS 180-2's examples (appendix B): the names of a shared cache's files must be SHA-256's.
+TEST(Hash, Sha256OfThePublishedExamples) {
+  EXPECT_EQ(kiln::sha256_hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+  EXPECT_EQ(kiln::sha256_hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  EXPECT_EQ(kiln::sha256_hex("abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq"),
+            "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
+  kiln::Sha256 million;  // a million 'a's, fed in pieces
+  const std::string chunk(1000, 'a');
+  for (int i = 0; i < 1000; ++i) million.update(chunk);
+  EXPECT_EQ(million.hex(), "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
+}

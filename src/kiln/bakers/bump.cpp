@@ -512,11 +512,11 @@ TaskResult run_bump(gpu::Context& ctx, const job::Entry& e, const BakePlan& bake
     const int channel = static_cast<int>(e.integer("channel"));
     io::Image file;
     const auto [heights, what, from_file] = input_image(e, "input", in, file);
-    if (from_file && (file.stored_as == "uint8" || file.stored_as == "half"))
-      log.warn(
-          concat(what, " stores heights as ", file.stored_as,
-                 file.stored_as == "half" ? " (11 significant bits: about 10% slope error at 4K)" : " (256 levels)",
-                 ", too coarse to differentiate well; use a 16-bit or float height map"));
+    const std::string& stored = heights->stored_as;  // a file's, or a held array's
+    if (from_file && (stored == "uint8" || stored == "half"))
+      log.warn(concat(what, " stores heights as ", stored,
+                      stored == "half" ? " (11 significant bits: about 10% slope error at 4K)" : " (256 levels)",
+                      ", too coarse to differentiate well; use a 16-bit or float height map"));
     if (channel >= int(heights->channel_count()))
       throw Error(ExitCode::InvalidInput, concat(what, " has ", heights->channel_count(), " channel(s); ",
                                                  e.spelled("channel"), " names none of them"));

@@ -417,14 +417,16 @@ double bake_perlin_rows(gpu::Context& ctx, const NoisePlan& plan, gpu::Workspace
   const gpu::BandLayout& bands = ws.bands();
   const auto [scale, bias] = normalization(s);
   gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(bands.count()));
+  double ms = 0;
   for (int b = 0; b < bands.count(); ++b) {
     const shader::NoisePush push = {s.width, bands.first_row(b), bands.rows_in(b), s.octaves, scale, bias};
     const gpu::Buffer* bind[] = {&ws[plan.octaves], &ws[plan.lattice], &ws.result_band(b)};
     // Each invocation bakes NOISE_TEXELS texels in each of NOISE_ROWS rows.
     rec.dispatch(pipeline, bind, push, (s.width + shader::NOISE_TEXELS - 1) / shader::NOISE_TEXELS,
                  static_cast<std::uint32_t>((bands.rows_in(b) + shader::NOISE_ROWS - 1) / shader::NOISE_ROWS));
+    if (ctx.interruptible() && b + 1 < bands.count()) ms += rec.submit_and_wait();  // a chance to stop
   }
-  return rec.submit_and_wait();
+  return ms + rec.submit_and_wait();
 }
 
 // Runs noise_field.comp over the bands (value, cellular or warped noise, a texel per invocation);
@@ -449,6 +451,7 @@ double bake_field(gpu::Context& ctx, const NoisePlan& plan, gpu::Workspace& ws) 
   const gpu::BandLayout& bands = ws.bands();
   const auto [scale, bias] = normalization(s);
   gpu::CommandRecorder rec(ctx, static_cast<std::uint32_t>(bands.count()));
+  double ms = 0;
   for (int b = 0; b < bands.count(); ++b) {
     const shader::NoiseFieldPush push = {{s.width, bands.first_row(b), bands.rows_in(b), s.octaves, scale, bias},
                                          s.warp_amplitude != 0 ? s.warp_octaves : 0,
@@ -460,8 +463,9 @@ double bake_field(gpu::Context& ctx, const NoisePlan& plan, gpu::Workspace& ws) 
     const gpu::Buffer* bind[] = {&ws[plan.octaves], &ws[plan.warp], &ws[plan.lattice], &ws.result_band(b)};
     rec.dispatch(pipeline, bind, push, static_cast<std::uint32_t>(s.width),
                  static_cast<std::uint32_t>(bands.rows_in(b)));
+    if (ctx.interruptible() && b + 1 < bands.count()) ms += rec.submit_and_wait();  // a chance to stop
   }
-  return rec.submit_and_wait();
+  return ms + rec.submit_and_wait();
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "kiln/core/hash.h"
 
 #include <fcntl.h>
+#include <openssl/evp.h>
 #include <unistd.h>
 #include <xxhash.h>
 
@@ -39,6 +40,38 @@ std::string Hasher::hex() const {
 
 std::string hash_hex(std::string_view s) {
   Hasher h;
+  h.update(s);
+  return h.hex();
+}
+
+struct Sha256::State {
+  EVP_MD_CTX* ctx = EVP_MD_CTX_new();
+  ~State() { EVP_MD_CTX_free(ctx); }
+};
+
+Sha256::Sha256() : state_(std::make_unique<State>()) {
+  if (!state_->ctx || EVP_DigestInit_ex(state_->ctx, EVP_sha256(), nullptr) != 1) throw std::bad_alloc();
+}
+
+Sha256::~Sha256() = default;
+
+void Sha256::update(const void* data, std::size_t bytes) { EVP_DigestUpdate(state_->ctx, data, bytes); }
+
+std::string Sha256::hex() {
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int n = 0;
+  EVP_DigestFinal_ex(state_->ctx, digest, &n);
+  std::string out;
+  char buf[3];
+  for (unsigned int i = 0; i < n; ++i) {
+    std::snprintf(buf, sizeof buf, "%02x", digest[i]);
+    out += buf;
+  }
+  return out;
+}
+
+std::string sha256_hex(std::string_view s) {
+  Sha256 h;
   h.update(s);
   return h.hex();
 }

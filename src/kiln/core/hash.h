@@ -30,6 +30,26 @@ class Hasher {
 
 std::string hash_hex(std::string_view s);
 
+// SHA-256 (OpenSSL), as 64 hex digits: the names of a shared cache's files, which Bazel's remote
+// caches (and their servers) use; slower than XXH3, so recipes keep XXH3.
+class Sha256 {
+ public:
+  Sha256();
+  ~Sha256();
+  Sha256(const Sha256&) = delete;
+  Sha256& operator=(const Sha256&) = delete;
+
+  void update(const void* data, std::size_t bytes);
+  void update(std::string_view s) { update(s.data(), s.size()); }
+  std::string hex();  // of everything so far; ends the hash
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
+
+std::string sha256_hex(std::string_view s);
+
 // The hash of a file's content (exit 2 if it cannot be read).
 std::string hash_file(const std::string& path);
 

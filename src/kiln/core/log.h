@@ -1,6 +1,7 @@
 #pragma once
 // Where kiln's messages go. Passed explicitly to whatever speaks; there is no global logger.
 #include <cstdio>
+#include <functional>
 #include <string>
 
 namespace kiln {
@@ -15,6 +16,8 @@ struct Log {
   // Where messages go: stderr, or (the CLI) a duplicate of it, which keeps them while an image
   // library's own chatter on stderr is silenced on another thread.
   std::FILE* stream = stderr;
+  // Where warnings go instead of `stream`, where set (the Python module: its warnings module).
+  std::function<void(const std::string&)> on_warning;
 
   void info(const std::string& m) const {
     if (level >= Verbosity::Normal) std::fprintf(stream, "%skiln: %s\n", clear(), m.c_str());
@@ -23,7 +26,10 @@ struct Log {
     if (level >= Verbosity::Verbose) std::fprintf(stream, "%skiln: %s\n", clear(), m.c_str());
   }
   void warn(const std::string& m) const {
-    if (level >= Verbosity::Normal) std::fprintf(stream, "%skiln: warning: %s\n", clear(), m.c_str());
+    if (on_warning)
+      on_warning(m);
+    else if (level >= Verbosity::Normal)
+      std::fprintf(stream, "%skiln: warning: %s\n", clear(), m.c_str());
   }
   // A file renamed into place, said at once: a bake cut short still leaves its record.
   void wrote(const std::string& m) const {

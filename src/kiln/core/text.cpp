@@ -122,7 +122,9 @@ std::uint64_t parse_bytes(const std::string& option, const std::string& text) {
   else if (unit == "GB")
     mult = 1e9;
   if (end == 0 || mult == 0 || !(v > 0) || !std::isfinite(v))
-    throw Error(ExitCode::BadUsage, concat(option, " ", text, ": expected a positive size such as 512MiB or 8GiB"));
+    throw Error(ExitCode::BadUsage,
+                concat(option, option.ends_with('=') ? "'" : " ", text, option.ends_with('=') ? "'" : "",
+                       ": expected a positive size such as 512MiB or 8GiB"));
   return static_cast<std::uint64_t>(v * mult);
 }
 

@@ -5,6 +5,7 @@
 #include <vulkan/vulkan.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -23,7 +24,12 @@ struct ContextOptions {
   bool validation = false;          // enable VK_LAYER_KHRONOS_validation and count its messages
   std::uint64_t memory_budget = 0;  // bytes kiln may allocate on the device; 0 = default
   std::uint64_t band_bytes = 0;     // largest band of a banded result; 0 = 64 MiB (or the binding limit)
+  // When set and true, the next submission (and the next task) stops with kStopped: the Python
+  // module's Ctrl-C (the CLI's signals end the process instead). What finished stays, whole.
+  const std::atomic<bool>* stop = nullptr;
 };
+
+inline constexpr const char* kStopped = "stopped (interrupted)";
 
 // Device limits kiln relies on, as reported.
 struct DeviceLimits {
@@ -116,6 +122,10 @@ class Context {
   // first time; kept until the Context closes.
   std::shared_ptr<const PipelineObjects> pipeline(const std::string& key,
                                                   const std::function<std::shared_ptr<const PipelineObjects>()>& make);
+
+  bool stop_requested() const { return options_.stop && *options_.stop; }
+  // Whether a caller may stop a bake midway (the Python module): long bakes then submit band by band.
+  bool interruptible() const { return options_.stop != nullptr; }
 
   std::size_t validation_message_count();
   std::vector<std::string> validation_messages();

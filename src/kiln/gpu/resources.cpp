@@ -323,6 +323,7 @@ void CommandRecorder::barrier() {
 
 double CommandRecorder::submit_and_wait() {
   if (!recording_) return 0.0;
+  if (ctx_.stop_requested()) throw Error(ExitCode::DeviceFailure, kStopped);  // between bands and steps
   VkDevice dev = ctx_.device();
   // Results are read on the host by mapping: make shader writes visible to host reads.
   VkMemoryBarrier b{VK_STRUCTURE_TYPE_MEMORY_BARRIER};

@@ -21,25 +21,30 @@ namespace {
 
 std::atomic<bool> loaded{false};
 
-// Where kiln-oiio.so may be: $KILN_MODULE_DIR alone where it is set; else beside the executable
-// (a build tree) and the install tree's module folder relative to it; beside the Python module
-// (a wheel) and the install tree's folder relative to that; and the build tree kiln was built in.
+// Where kiln-oiio.so may be: $KILN_MODULE_DIR alone where it is set; else, for the Python module,
+// beside it (a wheel) and the install tree's folder relative to it, and for the executable,
+// beside it (a build tree) and the install tree's folder relative to it; last the build tree
+// kiln was built in.
 std::vector<fs::path> module_candidates() {
   std::vector<fs::path> dirs;
   if (const char* dir = std::getenv("KILN_MODULE_DIR"); dir && *dir) return {fs::path(dir)};
   std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    dirs.push_back(exe.parent_path());
-    dirs.push_back((exe.parent_path() / KILN_MODULE_RELATIVE_DIR).lexically_normal());
-  }
-  // dladdr names a shared object by the path it was loaded from (the main program by argv[0]).
+  // Code in a shared object is the Python module's: its own folder first (a wheel, the build
+  // tree), so that a kiln installed for the python executable's folder does not shadow it.
+  // (dladdr names a shared object by the path it was loaded from, the main program by argv[0].)
   Dl_info info{};
   if (::dladdr(reinterpret_cast<void*>(&module_candidates), &info) && info.dli_fname &&
       fs::path(info.dli_fname).extension() == ".so") {
     const fs::path here = fs::absolute(info.dli_fname, ec).parent_path();
     dirs.push_back(here);
     dirs.push_back((here / KILN_MODULE_FROM_PYTHON).lexically_normal());
+    dirs.emplace_back(KILN_MODULE_BUILD_DIR);
+    return dirs;
+  }
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    dirs.push_back(exe.parent_path());
+    dirs.push_back((exe.parent_path() / KILN_MODULE_RELATIVE_DIR).lexically_normal());
   }
   dirs.emplace_back(KILN_MODULE_BUILD_DIR);
   return dirs;

@@ -33,9 +33,10 @@ SourcePos Entry::where(std::string_view key) const {
 Error Entry::key_error(std::string_view key, const std::string& what) const {
   for (const auto& [k, s] : settings) {
     if (k != key) continue;
-    if (s.pos.line == 0 && s.origin != "default" && s.origin != "entry")
-      return Error(ExitCode::BadUsage, concat(s.origin, ": ", what));  // from a flag or --set
-    if (s.origin == "default") {                                       // nobody wrote it: say which value was taken
+    if (s.pos.line == 0 && s.origin != "default" && s.origin != "entry")  // from a flag or --set
+      return Error(ExitCode::BadUsage, pos.file.empty() ? concat(s.origin, ": ", what)
+                                                        : concat(s.origin, ": bake.", name, ".", key, " ", what));
+    if (s.origin == "default") {  // nobody wrote it: say which value was taken
       const std::string value = s.value.canonical();
       if (pos.file.empty()) return Error(ExitCode::BadUsage, concat("--", key, " ", value, " (the default): ", what));
       return job_error(where(key), concat("bake.", name, ".", key, " = ", value, " (the default) ", what));
@@ -398,7 +399,7 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
 }
 
 Job make_oneshot_job(const KindSchema& schema, const std::vector<std::pair<std::string, std::string>>& flags,
-                     const fs::path& output) {
+                     const fs::path& output, Spelling style) {
   Job job;
   job.allow_outside = true;
   job.output_dir = fs::current_path();
@@ -409,13 +410,16 @@ Job make_oneshot_job(const KindSchema& schema, const std::vector<std::pair<std::
   const auto keys = kind_keys(schema);
   auto add = [&](const std::string& key, const std::string& text, const std::string& spelled) {
     const KeyDef* def = find_key(keys, key);
-    if (!def) throw Error(ExitCode::BadUsage, concat(spelled, ": unknown option", suggest(key, keys)));
+    if (!def)
+      throw Error(ExitCode::BadUsage, concat(spelled, ": unknown ", style == Spelling::Keywords ? "keyword" : "option",
+                                             suggest(key, keys)));
     Parsed parsed = parse_text(*def, text);
     if (!parsed) throw Error(ExitCode::BadUsage, concat(spelled, ": ", parsed.error));
     set(e, key, unplaced(std::move(parsed.value), spelled));
   };
   add("kind", schema.kind, "kind");
-  for (const auto& [key, text] : flags) add(key, text, concat("--", key, " ", text));
+  for (const auto& [key, text] : flags)
+    add(key, text, style == Spelling::Keywords ? concat(key, "=", text) : concat("--", key, " ", text));
   if (!output.empty()) add("output", output.string(), concat("-o ", output.string()));
   job.entries.push_back(std::move(e));
   finish_entry(job.entries.back(), schema, {}, job);

@@ -101,7 +101,10 @@ Job parse_job_text(std::string_view text, const std::filesystem::path& file, con
 
 // A one-shot command's job: one entry named after its kind, from flag values (flag name -> text);
 // without an output (empty) it is baked for the caller, in memory.
+// How messages spell a one-shot's keys: as the CLI's flags (--octaves 3) or Python's keyword
+// arguments (octaves=3).
+enum class Spelling { Flags, Keywords };
 Job make_oneshot_job(const KindSchema& kind, const std::vector<std::pair<std::string, std::string>>& flags,
-                     const std::filesystem::path& output);
+                     const std::filesystem::path& output, Spelling style = Spelling::Flags);
 
 }  // namespace kiln::job

@@ -22,6 +22,7 @@ std::string BakeReport::to_json() const {
     s += concat(i ? "," : "", "\n    {\"name\": \"", json_escape(t.name), "\", \"kind\": \"", t.kind,
                 "\", \"status\": \"", task_statuses().word(t.status), "\", \"action\": \"",
                 plan::actions().word(t.action), "\", \"reason\": \"", json_escape(t.reason), "\"");
+    if (!t.cache.empty()) s += concat(", \"cache\": \"", t.cache, "\"");
     if (t.status == TaskStatus::Failed)
       s += concat(", \"error\": \"", json_escape(t.error), "\", \"exit_code\": ", t.exit_code);
     if (t.status == TaskStatus::Baked) {

@@ -36,6 +36,7 @@ struct TaskReport {
   int exit_code = 0;                              // Failed: the exit code of that error
   std::vector<OutputReport> outputs;              // written, or (up to date) already there
   std::vector<std::string> removed;               // stale parts removed (a dry run: that it would remove)
+  std::string cache;                              // with a cache: "hit" (its files came from it) or "miss"
   double wall_ms = 0, gpu_ms = 0, compute_ms = 0, encode_ms = 0;
   double wait_ms = 0;  // from the end of its compute to the start of its encoding (queued behind others)
 };

@@ -6,9 +6,11 @@
 #include <cstdio>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 
 #include "kiln/bakers/baker.h"
+#include "kiln/cache/store.h"
 #include "kiln/core/temporary.h"
 #include "kiln/core/text.h"
 #include "kiln/io/exr.h"
@@ -148,7 +150,7 @@ void Session::run(const job::Job& job, Prepared& prepared, const ResultHandler& 
   for (std::size_t i : prepared.order) {
     const job::Entry& entry = job.entries[i];
     failed = entry.name;
-    if (options_.stop && *options_.stop) throw Error(ExitCode::DeviceFailure, kStopped);
+    if (options_.device.stop && *options_.device.stop) throw Error(ExitCode::DeviceFailure, gpu::kStopped);
     const auto start = std::chrono::steady_clock::now();
     options_.log.status(concat("[", ++step, "/", prepared.order.size(), "] baking ", entry.name));
     const std::string task = concat("\"task\": \"", json_escape(entry.name), "\"");
@@ -222,10 +224,44 @@ std::vector<PlannedTask> Session::plan(const job::Job& job, const std::vector<st
 BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& targets, const BakeOptions& options) {
   using plan::Action;
   const auto start = std::chrono::steady_clock::now();
-  const std::vector<PlannedTask> tasks = plan(job, targets, options);
+  std::vector<PlannedTask> tasks = plan(job, targets, options);
   BakeReport report;
   report.device = device().name;
   report.dry_run = options.dry_run;
+  // The shared cache first: what it holds lands now, and is then current like any up-to-date file.
+  std::optional<cache::Store> store;
+  std::map<std::string, std::string> hits, misses;  // entry -> cache key
+  std::map<std::string, double> fetch_ms;
+  if (!options.cache.empty() && !options.dry_run) {
+    store.emplace(options.cache, options.cache_max_bytes, options_.log);
+    for (auto& t : tasks) {
+      if (t.action != Action::Bake || t.for_others || t.outputs.empty()) continue;
+      const std::string key = cache::entry_key(t.recipe, device().driver);
+      const auto fetch_start = std::chrono::steady_clock::now();
+      const bool hit = store->fetch(key, {t.outputs.begin(), t.outputs.end()});
+      fetch_ms[t.name] = ms_since(fetch_start);
+      if (!hit) {
+        misses[t.name] = key;
+        continue;
+      }
+      hits[t.name] = key;
+      t.action = Action::UpToDate;
+    }
+    // An input baked only for entries that came from the cache is needed no more.
+    for (bool dropped = true; dropped;) {
+      dropped = false;
+      for (auto& t : tasks) {
+        if (t.action != Action::Bake || !t.for_others) continue;
+        if (std::any_of(tasks.begin(), tasks.end(), [&](const PlannedTask& user) {
+              return user.action == Action::Bake && std::count(user.inputs.begin(), user.inputs.end(), t.name);
+            }))
+          continue;
+        t.action = Action::NotNeeded;
+        t.reason = "the entries that use it came from the cache";
+        dropped = true;
+      }
+    }
+  }
   std::map<std::string, TaskReport> by_name;
   std::map<std::string, std::string> recipes;  // of the entries whose outputs this bake writes
   for (const auto& t : tasks) {
@@ -243,8 +279,32 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
         r.outputs.push_back({o, std::filesystem::file_size(o, ec), 0});
       }
     if (t.action == Action::Bake && !t.for_others && !t.outputs.empty()) recipes[t.name] = t.recipe;
+    if (auto hit = hits.find(t.name); hit != hits.end()) {
+      r.status = TaskStatus::Baked;
+      r.action = Action::Bake;
+      r.cache = "hit";
+      r.wall_ms = fetch_ms[t.name];  // the copy out of the cache, checked against its hash
+      for (const auto& o : r.outputs)
+        options_.log.wrote(concat("wrote ", o.path, " (", human_bytes(double(o.bytes)), ", from the cache)"));
+      options_.log.verbose(concat(t.name, ": from the cache (entry ", hit->second.substr(0, 12), "...)"));
+    }
+    if (misses.count(t.name)) r.cache = "miss";
     by_name[t.name] = r;
   }
+  // What was baked goes into the cache, once its files are whole: after the bake, or after the
+  // entries that finished before a failure.
+  auto store_baked = [&] {
+    for (const auto& [name, key] : misses) {
+      const TaskReport& t = by_name[name];
+      if (t.status != TaskStatus::Baked || t.outputs.empty()) continue;
+      // In the plan's order (EXRs, then exports), as fetch() puts them back; the report's is the
+      // order they were written in.
+      const auto planned =
+          std::find_if(tasks.begin(), tasks.end(), [&](const PlannedTask& p) { return p.name == name; });
+      store->store(key, {planned->outputs.begin(), planned->outputs.end()});
+      options_.log.verbose(concat(name, ": stored in the cache (entry ", key.substr(0, 12), "...)"));
+    }
+  };
   if (!options.dry_run) {
     // Temporaries that killed kilns left where this bake writes, whether or not it writes there now.
     std::set<std::filesystem::path> folders;
@@ -332,6 +392,7 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
         t->outputs.insert(t->outputs.end(), streamed.begin(), streamed.end());
       }
     }
+    if (store) store_baked();
     for (const auto& entry : job.entries) report.tasks.push_back(by_name.at(entry.name));
     report.wall_ms = ms_since(start);
     throw BakeFailed(e, std::move(report));
@@ -347,6 +408,7 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
       t.removed.push_back(path);
     }
   }
+  if (store) store_baked();
   for (const auto& e : job.entries) report.tasks.push_back(by_name.at(e.name));
   if (!options.depfile.empty() && !options.dry_run)
     write_text_file(

@@ -1,0 +1,271 @@
+#include "kiln/cache/store.h"
+
+#include <fcntl.h>
+#include <linux/fs.h>
+#include <sys/ioctl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <utility>
+
+#include "kiln/core/error.h"
+#include "kiln/core/hash.h"
+#include "kiln/core/temporary.h"
+#include "kiln/core/text.h"
+
+namespace kiln::cache {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kEntryHeader = "kiln-cache 1";
+// A stored file that no entry names yet may be one another process is about to name: it is
+// removed as an orphan only once this old.
+constexpr auto kOrphanAge = std::chrono::minutes(1);
+
+class Descriptor {  // a file descriptor, closed on every path out
+ public:
+  explicit Descriptor(int fd) : fd_(fd) {}
+  ~Descriptor() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  Descriptor(const Descriptor&) = delete;
+  Descriptor& operator=(const Descriptor&) = delete;
+  int get() const { return fd_; }
+  int release() { return std::exchange(fd_, -1); }
+
+ private:
+  int fd_;
+};
+
+Error io_error(const std::string& what, const fs::path& path) {
+  return Error(ExitCode::IoError, concat(what, " ", path.string(), ": ", std::strerror(errno)));
+}
+
+struct Copied {
+  std::string sha256;
+  std::uint64_t bytes = 0;
+};
+
+// Hashes the bytes of `from` and, where `to` is given, copies them to a new file there (a
+// copy-on-write clone where the file system makes them, else bytes): one read of the data.
+Copied read_hashing(const fs::path& from, const fs::path* to = nullptr) {
+  Descriptor in(::open(from.c_str(), O_RDONLY | O_CLOEXEC));
+  if (in.get() < 0) throw io_error("cannot read", from);
+  Descriptor out(to ? ::open(to->c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644) : -1);
+  if (to && out.get() < 0) throw io_error("cannot write", *to);
+  const bool write = to && ::ioctl(out.get(), FICLONE, in.get()) != 0;
+  std::vector<char> chunk(std::size_t(4) << 20);
+  Sha256 sha;
+  Copied c;
+  for (;;) {
+    const ssize_t n = ::read(in.get(), chunk.data(), chunk.size());
+    if (n == 0) break;
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw io_error("cannot read", from);
+    }
+    sha.update(chunk.data(), std::size_t(n));
+    c.bytes += std::uint64_t(n);
+    for (ssize_t done = 0; write && done < n;) {
+      const ssize_t w = ::write(out.get(), chunk.data() + done, std::size_t(n - done));
+      if (w < 0 && errno == EINTR) continue;
+      if (w < 0) throw io_error("cannot write", *to);
+      done += w;
+    }
+  }
+  if (to && ::close(out.release()) != 0) throw io_error("cannot write", *to);  // NFS reports write errors at close
+  c.sha256 = sha.hex();
+  return c;
+}
+
+struct StoredFile {
+  std::string sha256;
+  std::uint64_t bytes = 0;
+};
+
+// An entry's files, or empty where it is not a whole entry of this format.
+std::vector<StoredFile> read_entry(const fs::path& path) {
+  std::ifstream in(path);
+  std::string line;
+  if (!std::getline(in, line) || line != kEntryHeader) return {};
+  std::vector<StoredFile> files;
+  while (std::getline(in, line)) {
+    std::istringstream fields(line);
+    StoredFile f;
+    if (!(fields >> f.sha256 >> f.bytes) || f.sha256.size() != 64) return {};
+    files.push_back(f);
+  }
+  return files;
+}
+
+bool is_hex_name(const fs::path& p, std::size_t length) {
+  const std::string n = p.filename().string();
+  return n.size() == length && std::all_of(n.begin(), n.end(), [](char c) { return std::isxdigit(c); });
+}
+
+}  // namespace
+
+Store::Store(fs::path dir, std::uint64_t max_bytes, const Log& log)
+    : dir_(fs::absolute(std::move(dir)).lexically_normal()), max_bytes_(max_bytes), log_(log) {}
+
+fs::path Store::blob_path(const std::string& sha256) const { return dir_ / "cas" / sha256.substr(0, 2) / sha256; }
+
+fs::path Store::entry_path(const std::string& key) const { return dir_ / "ac" / key.substr(0, 2) / key; }
+
+void Store::count(bool hit) const {
+  // One short O_APPEND write per lookup: lines from many processes do not interleave.
+  std::error_code ec;
+  fs::create_directories(dir_, ec);
+  const int fd = ::open((dir_ / "log").c_str(), O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) return;
+  const char* line = hit ? "hit\n" : "miss\n";
+  [[maybe_unused]] const ssize_t n = ::write(fd, line, std::strlen(line));
+  ::close(fd);
+}
+
+bool Store::fetch(const std::string& key, const std::vector<fs::path>& destinations) {
+  const fs::path entry = entry_path(key);
+  const std::vector<StoredFile> files = read_entry(entry);
+  if (files.empty() || files.size() != destinations.size()) {
+    count(false);
+    return false;
+  }
+  std::vector<std::unique_ptr<TemporaryFile>> copies;
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    const fs::path blob = blob_path(files[i].sha256);
+    std::error_code ec;
+    if (!fs::is_regular_file(blob, ec)) {  // evicted under it, or an entry another process is still storing
+      log_.warn(concat("cache ", dir_.string(), ": entry ", key.substr(0, 12), "... lacks ", blob.string(),
+                       "; baking it again"));
+      count(false);
+      return false;
+    }
+    prepare_output_folder(destinations[i]);
+    copies.push_back(std::make_unique<TemporaryFile>(destinations[i]));
+    const Copied c = read_hashing(blob, &copies.back()->path());
+    if (c.sha256 != files[i].sha256 || c.bytes != files[i].bytes) {
+      log_.warn(concat("cache ", dir_.string(), ": ", blob.string(), " is corrupt (", c.bytes, " bytes hashing to ",
+                       c.sha256.substr(0, 12), "..., not ", files[i].bytes, " to ", files[i].sha256.substr(0, 12),
+                       "...); removed, and the entry is baked again"));
+      std::error_code ec;
+      fs::remove(blob, ec);
+      fs::remove(entry, ec);
+      count(false);
+      return false;
+    }
+  }
+  for (auto& c : copies) c->commit();
+  ::utimensat(AT_FDCWD, entry.c_str(), nullptr, 0);  // its last use, for eviction
+  count(true);
+  return true;
+}
+
+void Store::store(const std::string& key, const std::vector<fs::path>& files) {
+  try {
+    std::string text = concat(kEntryHeader, "\n");
+    for (const auto& file : files) {
+      const Copied made = read_hashing(file);
+      const std::string& sha = made.sha256;
+      const fs::path blob = blob_path(sha);
+      std::error_code ec;
+      // Identical bytes are stored once; a stored copy that no longer hashes to its name is replaced.
+      if (fs::exists(blob, ec) && read_hashing(blob).sha256 != sha) fs::remove(blob, ec);
+      if (!fs::exists(blob, ec)) {
+        fs::create_directories(blob.parent_path());
+        TemporaryFile t(blob);
+        const Copied c = read_hashing(file, &t.path());
+        if (c.sha256 != sha) throw Error(ExitCode::IoError, concat(file.string(), " changed while it was stored"));
+        ::chmod(t.path().c_str(), 0444);  // stored bytes are never written again
+        t.commit();
+      }
+      text += concat(sha, " ", made.bytes, "\n");
+    }
+    const fs::path entry = entry_path(key);
+    fs::create_directories(entry.parent_path());
+    write_text_file(entry, text, "cache entry");
+    if (max_bytes_ > 0 && stats().bytes > max_bytes_) prune(max_bytes_);
+  } catch (const std::exception& e) {  // Error, filesystem_error, bad_alloc: the bake itself is done
+    log_.warn(concat("cache ", dir_.string(), ": not stored: ", e.what()));
+  }
+}
+
+Stats Store::stats() const {
+  Stats s;
+  std::error_code ec;
+  for (const auto& fan : fs::directory_iterator(dir_ / "ac", ec))
+    for (const auto& entry : fs::directory_iterator(fan.path(), ec))
+      if (is_hex_name(entry.path(), 64)) ++s.entries;
+  for (const auto& fan : fs::directory_iterator(dir_ / "cas", ec))
+    for (const auto& blob : fs::directory_iterator(fan.path(), ec))
+      if (is_hex_name(blob.path(), 64)) {
+        ++s.files;
+        s.bytes += blob.file_size(ec);
+      }
+  std::ifstream log(dir_ / "log");
+  for (std::string line; std::getline(log, line);) (line == "hit" ? s.hits : s.misses) += 1;
+  return s;
+}
+
+Stats Store::prune(std::uint64_t max_bytes) {
+  struct Entry {
+    fs::path path;
+    fs::file_time_type used;
+    std::vector<StoredFile> files;
+  };
+  std::vector<Entry> entries;
+  std::map<std::string, int> references;
+  std::error_code ec;
+  for (const auto& fan : fs::directory_iterator(dir_ / "ac", ec))
+    for (const auto& e : fs::directory_iterator(fan.path(), ec)) {
+      if (!is_hex_name(e.path(), 64)) continue;
+      Entry entry{e.path(), e.last_write_time(ec), read_entry(e.path())};
+      for (const auto& f : entry.files) ++references[f.sha256];
+      entries.push_back(std::move(entry));
+    }
+  std::map<std::string, std::pair<fs::path, std::uint64_t>> blobs;  // sha -> (path, bytes)
+  std::uint64_t total = 0;
+  const auto now = fs::file_time_type::clock::now();
+  Stats removed;
+  for (const auto& fan : fs::directory_iterator(dir_ / "cas", ec))
+    for (const auto& b : fs::directory_iterator(fan.path(), ec)) {
+      if (!is_hex_name(b.path(), 64)) continue;
+      const std::uint64_t bytes = b.file_size(ec);
+      const std::string sha = b.path().filename().string();
+      if (!references.count(sha) && now - b.last_write_time(ec) > kOrphanAge) {
+        if (fs::remove(b.path(), ec)) ++removed.files, removed.bytes += bytes;
+        continue;
+      }
+      blobs[sha] = {b.path(), bytes};
+      total += bytes;
+    }
+  std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) { return a.used < b.used; });
+  for (const auto& e : entries) {
+    if (total <= max_bytes) break;
+    if (!fs::remove(e.path, ec)) continue;
+    ++removed.entries;
+    for (const auto& f : e.files) {
+      if (--references[f.sha256] > 0) continue;
+      auto b = blobs.find(f.sha256);
+      if (b == blobs.end() || !fs::remove(b->second.first, ec)) continue;
+      ++removed.files;
+      removed.bytes += b->second.second;
+      total -= b->second.second;
+      blobs.erase(b);
+    }
+  }
+  return removed;
+}
+
+std::string entry_key(const std::string& stamped_recipe, const std::string& driver) {
+  return sha256_hex(concat(stamped_recipe, "# driver ", driver, "\n"));
+}
+
+}  // namespace kiln::cache

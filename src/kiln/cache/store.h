@@ -1,0 +1,64 @@
+#pragma once
+// The shared bake cache: an entry's output files, stored by content under the key of what made
+// them, in a folder that many processes and machines share (NFS included). Its layout, in the
+// words of Bazel's remote caches:
+//   DIR/cas/XX/SHA256   a file's bytes, named by their SHA-256 (XX: its first two digits)
+//   DIR/ac/XX/KEY       an entry: the line "kiln-cache 1", then "SHA256 BYTES" per file, in the
+//                       order of the entry's files (EXRs, then exports); its mtime is its last use
+//   DIR/log             a line per lookup, "hit" or "miss", for the hit rate
+// Each file is written to a temporary beside it and renamed into place (core/temporary.h), so
+// readers see whole files or none. A file whose bytes do not hash to its name (a disk
+// error, a truncated copy) is a miss, and is removed; the entry is baked and stored again.
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "kiln/core/log.h"
+
+namespace kiln::cache {
+
+struct Stats {
+  std::uint64_t entries = 0, files = 0, bytes = 0;  // bytes: of the stored files
+  std::uint64_t hits = 0, misses = 0;               // lookups since the folder was made
+};
+
+class Store {
+ public:
+  // max_bytes: after each store, the least recently used entries are removed until the stored
+  // files take at most this much (0: no bound).
+  Store(std::filesystem::path dir, std::uint64_t max_bytes, const Log& log);
+
+  const std::filesystem::path& dir() const { return dir_; }
+
+  // Puts entry `key`'s files at `destinations` (each through a temporary renamed into place: a
+  // copy-on-write clone where the file system has them, else a copy), every byte checked against
+  // its hash on the way. False, with nothing written, where the cache lacks the entry whole.
+  bool fetch(const std::string& key, const std::vector<std::filesystem::path>& destinations);
+
+  // Stores `files` (an entry's outputs, just written) as entry `key`. A cache never fails a bake:
+  // what goes wrong (a full disk, a read-only folder) is a warning.
+  void store(const std::string& key, const std::vector<std::filesystem::path>& files);
+
+  Stats stats() const;
+
+  // Removes the least recently used entries until the stored files take at most `max_bytes`,
+  // then every file that no entry names. Returns what was removed.
+  Stats prune(std::uint64_t max_bytes);
+
+ private:
+  std::filesystem::path blob_path(const std::string& sha256) const;
+  std::filesystem::path entry_path(const std::string& key) const;
+  void count(bool hit) const;
+
+  std::filesystem::path dir_;
+  std::uint64_t max_bytes_;
+  const Log& log_;
+};
+
+// The key of an entry's files: SHA-256 of its stamped recipe (its keys, what it reads, kiln's
+// version and the device) and the device's driver. The recipe names neither the output nor a
+// folder, so one key means one set of bytes wherever and under whatever names they are written.
+std::string entry_key(const std::string& stamped_recipe, const std::string& driver);
+
+}  // namespace kiln::cache

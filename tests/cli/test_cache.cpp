@@ -1,0 +1,184 @@
+// The shared bake cache (--cache DIR): hits under other names and folders give the bytes a bake
+// gives, a changed key misses, concurrent bakes share one folder, a corrupt file is baked again,
+// the bound holds. Each compares with a bake that used no cache (the independent answer).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <map>
+#include <regex>
+#include <sstream>
+
+#include "cli_support.h"
+
+namespace fs = std::filesystem;
+using namespace kiln::clitest;
+
+namespace {
+
+const char* kJob =
+    "[job]\noutput_dir = \"out\"\n"
+    "[bake.height]\nkind = \"noise\"\nsize = 96\noctaves = 3\noutput = \"height.exr\"\n"
+    "[bake.normals]\nkind = \"bump\"\ninput = \"height\"\nmap = \"normal\"\noutput = \"normals.exr\"\n"
+    "export = \"normals.png\"\n"
+    "[bake.cells]\nkind = \"noise\"\nbasis = \"cellular\"\nsize = 64\noutput = \"cells/cells.exr\"\n";
+
+// Each task's "cache" word in a --json report, by task name ("" where it has none).
+std::map<std::string, std::string> cache_words(const std::string& report) {
+  std::map<std::string, std::string> words;
+  const std::regex name(R"re(\{"name": "([^"]+)")re"), cache(R"re("cache": "([a-z]+)")re");
+  std::istringstream lines(report);
+  for (std::string line; std::getline(lines, line);) {
+    std::smatch n, c;
+    if (!std::regex_search(line, n, name)) continue;
+    words[n[1]] = std::regex_search(line, c, cache) ? c[1].str() : "";
+  }
+  return words;
+}
+
+std::size_t files_under(const fs::path& dir) {
+  std::size_t n = 0;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file()) ++n;
+  return n;
+}
+
+std::uintmax_t bytes_under(const fs::path& dir) {
+  std::uintmax_t n = 0;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file()) n += e.file_size();
+  return n;
+}
+
+}  // namespace
+
+TEST(Cache, AnotherNameAndFolderIsAHitWithTheBytesOfABake) {
+  fs::path d = scratch("cache_names");
+  write(d / "job.toml", kJob);
+  Outcome r = run_kiln({"bake", "job.toml", "-o", "plain"}, d);  // no cache: the reference
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = run_kiln({"bake", "job.toml", "--cache", "cache", "--json"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(cache_words(r.out),
+            (std::map<std::string, std::string>{{"height", "miss"}, {"normals", "miss"}, {"cells", "miss"}}));
+  // The same job into another folder, and one entry as a one-shot under another name: all hits.
+  r = run_kiln({"bake", "job.toml", "-o", "elsewhere/deeper", "--json"}, d, "KILN_CACHE=cache");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(cache_words(r.out),
+            (std::map<std::string, std::string>{{"height", "hit"}, {"normals", "hit"}, {"cells", "hit"}}));
+  EXPECT_CONTAINS(r.out, "\"status\": \"baked\"");
+  for (const char* f : {"height.exr", "normals.exr", "normals.png", "cells/cells.exr"}) {
+    EXPECT_EQ(read_file(d / "elsewhere" / "deeper" / f), read_file(d / "plain" / f)) << f;
+    EXPECT_EQ(read_file(d / "out" / f), read_file(d / "plain" / f)) << f;
+  }
+  r = run_kiln({"noise", "--basis", "cellular", "--size", "64", "-o", "one/shot.exr", "--cache", "cache", "--json"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(cache_words(r.out)["noise"], "miss");
+  // A one-shot's entry is named after its kind ([bake.noise]), so this is another recipe: a miss
+  // that is stored; the same one-shot again is then a hit with the bytes of the first.
+  r = run_kiln({"noise", "--basis", "cellular", "--size", "64", "-o", "again.exr", "--cache", "cache", "-v"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_CONTAINS(r.err, "noise: from the cache");
+  EXPECT_CONTAINS(r.err, "again.exr (");
+  EXPECT_EQ(read_file(d / "again.exr"), read_file(d / "one" / "shot.exr"));
+  // What landed is current: the next bake there bakes nothing and looks nothing up.
+  r = run_kiln({"bake", "job.toml", "-o", "elsewhere/deeper", "--cache", "cache", "-n"}, d);
+  EXPECT_EQ(count_of(r.out, "up to date"), 3u) << r.out;
+}
+
+TEST(Cache, AChangedKeyMisses) {
+  fs::path d = scratch("cache_key");
+  write(d / "job.toml", kJob);
+  ASSERT_EQ(run_kiln({"bake", "job.toml", "--cache", "cache", "-q"}, d).code, 0);
+  Outcome r = run_kiln({"bake", "job.toml", "-o", "b", "--cache", "cache", "--set", "height.frequency=5", "--json"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  // height's key changed, and so did normals' (it reads height); cells is as it was.
+  EXPECT_EQ(cache_words(r.out),
+            (std::map<std::string, std::string>{{"height", "miss"}, {"normals", "miss"}, {"cells", "hit"}}));
+  ASSERT_EQ(run_kiln({"bake", "job.toml", "-o", "c", "--set", "height.frequency=5", "-q"}, d).code, 0);
+  EXPECT_EQ(read_file(d / "b" / "normals.exr"), read_file(d / "c" / "normals.exr"));
+}
+
+TEST(Cache, TwoBakesAtOnceIntoOneCacheBothSucceedAndStoreOneEntryPerKey) {
+  fs::path d = scratch("cache_concurrent");
+  write(d / "job.toml", kJob);
+  auto [code, out] =
+      run_shell(kiln::concat(quote(KILN_BINARY), " bake job.toml -o a --cache cache -q & ", quote(KILN_BINARY),
+                             " bake job.toml -o b --cache cache -q & wait %1 && wait %2"),
+                d);
+  ASSERT_EQ(code, 0) << out;
+  std::size_t entries = 0;
+  for (const auto& e : fs::recursive_directory_iterator(d / "cache" / "ac"))
+    if (e.is_regular_file()) ++entries;
+  EXPECT_EQ(entries, 3u);                                    // one per entry with outputs, whoever stored it
+  EXPECT_EQ(files_under(d / "cache" / "cas"), 4u);           // height, normals (EXR and PNG), cells
+  for (const auto& e : fs::recursive_directory_iterator(d))  // no temporary left behind
+    EXPECT_EQ(e.path().string().find("kiln-tmp"), std::string::npos) << e.path();
+  for (const char* f : {"height.exr", "normals.exr", "normals.png", "cells/cells.exr"})
+    EXPECT_EQ(read_file(d / "a" / f), read_file(d / "b" / f)) << f;
+}
+
+TEST(Cache, ACorruptFileIsBakedAgainAndReplaced) {
+  fs::path d = scratch("cache_corrupt");
+  write(d / "job.toml", kJob);
+  ASSERT_EQ(run_kiln({"bake", "job.toml", "--cache", "cache", "-q", "-o", "first"}, d).code, 0);
+  // Flip one byte of every stored file, as a disk error would (they are read-only: make them writable).
+  for (const auto& e : fs::recursive_directory_iterator(d / "cache" / "cas")) {
+    if (!e.is_regular_file()) continue;
+    fs::permissions(e.path(), fs::perms::owner_write, fs::perm_options::add);
+    std::fstream f(e.path(), std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(static_cast<std::streamoff>(e.file_size() / 2));
+    f.put('\x5a');
+  }
+  Outcome r = run_kiln({"bake", "job.toml", "--cache", "cache", "--json", "-o", "second"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_CONTAINS(r.err, "is corrupt");
+  EXPECT_EQ(cache_words(r.out),
+            (std::map<std::string, std::string>{{"height", "miss"}, {"normals", "miss"}, {"cells", "miss"}}));
+  for (const char* f : {"height.exr", "normals.exr", "normals.png", "cells/cells.exr"})
+    EXPECT_EQ(read_file(d / "second" / f), read_file(d / "first" / f)) << f;           // baked, not the corrupt copy
+  r = run_kiln({"bake", "job.toml", "--cache", "cache", "--json", "-o", "third"}, d);  // replaced: hits again
+  EXPECT_EQ(cache_words(r.out)["normals"], "hit") << r.err;
+  EXPECT_EQ(read_file(d / "third" / "normals.exr"), read_file(d / "first" / "normals.exr"));
+}
+
+TEST(Cache, EvictionKeepsTheBoundAndStatsCountTheLookups) {
+  fs::path d = scratch("cache_bound");
+  std::string job = "[job]\noutput_dir = \"out\"\n";
+  for (int i = 0; i < 6; ++i)
+    job += kiln::concat("[bake.n", i, "]\nkind = \"noise\"\nsize = 128\nfrequency = ", i + 2, "\noutput = \"n", i,
+                        ".exr\"\n");
+  write(d / "job.toml", job);
+  // Each output is 128 * 128 * 4 bytes plus a header (about 66 KiB): a bound of 200 KiB keeps two or three.
+  Outcome r = run_kiln({"bake", "job.toml", "--cache", "cache", "--cache-max-size", "200KiB", "-q"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_LE(bytes_under(d / "cache" / "cas"), 200u * 1024);
+  EXPECT_GE(files_under(d / "cache" / "cas"), 2u);
+  // The most recently stored survive: n5 is a hit, n0 a miss.
+  r = run_kiln(
+      {"bake", "job.toml", "n5", "n0", "-o", "again", "--cache", "cache", "--cache-max-size", "200KiB", "--json"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(cache_words(r.out)["n5"], "hit");
+  EXPECT_EQ(cache_words(r.out)["n0"], "miss");
+  r = run_kiln({"cache", "stats", "--cache", "cache", "--json"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_CONTAINS(r.out, "\"hits\": 1, \"misses\": 7, \"hit_rate\": 0.1250");
+  r = run_kiln({"cache", "prune", "--cache", "cache", "--max-size", "0"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(files_under(d / "cache" / "cas"), 0u);
+  EXPECT_CONTAINS(r.out, "cache: 0 entries, 0 files, 0 B");
+}
+
+TEST(Cache, BadCacheOptionsSayWhat) {
+  fs::path d = scratch("cache_bad");
+  write(d / "file", "not a folder");
+  Outcome r = run_kiln({"noise", "-o", "n.exr", "--cache", "file"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "--cache file: not a folder");
+  r = run_kiln({"noise", "-o", "n.exr", "--cache", "c", "--cache-max-size", "lots"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "--cache-max-size lots: expected a positive size");
+  r = run_kiln({"cache", "stats"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "give --cache DIR or set KILN_CACHE");
+  EXPECT_FALSE(fs::exists(d / "n.exr"));
+}
