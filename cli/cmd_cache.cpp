@@ -22,11 +22,10 @@ void add_cache_command(CLI::App& app, Action& action) {
       "prune", "remove least recently used entries until the cache fits, then every file no entry names");
   for (CLI::App* sub : {stats, prune}) {
     sub->add_option("--cache", args->cache.dir, "the cache folder (env KILN_CACHE)");
-    sub->add_flag("--json", args->json, "print the figures as JSON");
+    sub->add_flag("--json", args->json, "print the figures as one JSON object");
   }
   prune->add_option("--max-size", args->max_size,
-                    "the size to fit in, e.g. 2GiB; 0 empties it (default: --cache-max-size's, "
-                    "KILN_CACHE_MAX_SIZE or 10GiB)");
+                    "the size to fit in, e.g. 2GiB; 0 empties it (default: KILN_CACHE_MAX_SIZE, else 10GiB)");
   auto folder = [args] {
     BakeOptions resolved;
     apply_cache(args->cache.request(), resolved);
@@ -38,40 +37,49 @@ void add_cache_command(CLI::App& app, Action& action) {
                   concat("--cache ", dir.string(), ": no such folder (a bake with --cache makes it)"));
     return dir;
   };
-  auto print = [args](const char* what, const cache::Stats& s, bool with_use) {
+  // One set of figures: a JSON member, or a line (and the lookups' line).
+  auto figures = [args](const char* what, const cache::Stats& s, bool with_use) {
     const std::uint64_t lookups = s.hits + s.misses;
     if (args->json) {
-      std::printf("{\"%s\": {\"entries\": %llu, \"files\": %llu, \"bytes\": %llu", what, (unsigned long long)s.entries,
-                  (unsigned long long)s.files, (unsigned long long)s.bytes);
+      std::string o =
+          concat("\"", what, "\": {\"entries\": ", s.entries, ", \"files\": ", s.files, ", \"bytes\": ", s.bytes);
       if (with_use)
-        std::printf(", \"hits\": %llu, \"misses\": %llu, \"hit_rate\": %s", (unsigned long long)s.hits,
-                    (unsigned long long)s.misses, lookups ? format_fixed(double(s.hits) / lookups, 4).c_str() : "null");
-      std::printf("}}\n");
-      return;
+        o += concat(", \"hits\": ", s.hits, ", \"misses\": ", s.misses,
+                    ", \"hit_rate\": ", lookups ? format_fixed(double(s.hits) / double(lookups), 4) : "null");
+      return o + "}";
     }
-    std::printf("%s: %llu entries, %llu files, %s\n", what, (unsigned long long)s.entries, (unsigned long long)s.files,
-                human_bytes(double(s.bytes)).c_str());
+    std::string line = concat(what, ": ", s.entries, s.entries == 1 ? " entry, " : " entries, ", s.files,
+                              s.files == 1 ? " file, " : " files, ", human_bytes(double(s.bytes)), "\n");
     if (with_use)
-      std::printf("lookups: %llu hits, %llu misses (hit rate %s)\n", (unsigned long long)s.hits,
-                  (unsigned long long)s.misses,
-                  lookups ? concat(format_fixed(100.0 * double(s.hits) / lookups, 1), "%").c_str() : "none yet");
+      line +=
+          concat("lookups: ", s.hits, " hits, ", s.misses, " misses (hit rate ",
+                 lookups ? concat(format_fixed(100.0 * double(s.hits) / double(lookups), 1), "%") : "none yet", ")\n");
+    return line;
   };
-  stats->callback([args, folder, print, &action] {
-    action = [args, folder, print] {
+  auto print = [args](const std::vector<std::string>& parts) {
+    std::string out;
+    for (std::size_t i = 0; i < parts.size(); ++i) out += concat(args->json && i ? ", " : "", parts[i]);
+    std::fputs((args->json ? concat("{", out, "}\n") : out).c_str(), stdout);
+  };
+  stats->callback([folder, figures, print, &action] {
+    action = [folder, figures, print] {
       const Log quiet{.level = Verbosity::Quiet};
-      print("cache", cache::Store(folder(), 0, quiet).stats(), true);
+      print({figures("cache", cache::Store(folder(), 0, quiet).stats(), true)});
       return 0;
     };
   });
-  prune->callback([args, folder, print, &action] {
-    action = [args, folder, print] {
+  prune->callback([args, folder, figures, print, &action] {
+    action = [args, folder, figures, print] {
       const std::uint64_t max = args->max_size.empty()  ? cache_max_bytes(args->cache.request())
                                 : args->max_size == "0" ? 0
                                                         : parse_bytes("--max-size", args->max_size);
       const Log quiet{.level = Verbosity::Quiet};
       cache::Store store(folder(), max, quiet);
-      print("removed", store.prune(max), false);
-      print("cache", store.stats(), true);
+      const cache::Stats removed = store.prune(max);
+      print({figures("removed", removed, false), figures("cache", store.stats(), true)});
+      if (removed.failures > 0)
+        throw Error(ExitCode::IoError, concat("--cache ", store.dir().string(), ": ", removed.failures,
+                                              " file(s) could not be removed (permissions?)"));
       return 0;
     };
   });

@@ -100,15 +100,17 @@ void CacheOptions::add_to(CLI::App& app) {
                  "device and driver, under any name and in any folder, are taken from it instead of baked; what "
                  "is baked is stored (the --json report says \"cache\": \"hit\" or \"miss\" per task)");
   app.add_option("--cache-max-size", max_size,
-                 "the cache's bound, e.g. 2GiB (env KILN_CACHE_MAX_SIZE; default 10GiB): least recently used "
-                 "entries are removed past it");
+                 "the cache's bound, e.g. 2GiB (env KILN_CACHE_MAX_SIZE; default 10GiB; units B, K/KiB, M/MiB, "
+                 "G/GiB, KB, MB, GB): least recently used entries are removed past it");
+  app.add_flag("--no-cache", disabled, "use no cache, whatever KILN_CACHE says (-f with a cache rebakes, and stores)");
 }
 
 CacheRequest CacheOptions::request() const {
   return {.folder = dir,
           .folder_spelled = concat("--cache ", dir),
           .max_size = max_size,
-          .max_size_spelled = "--cache-max-size"};
+          .max_size_spelled = "--cache-max-size",
+          .disabled = disabled};
 }
 
 void CacheOptions::apply(BakeOptions& options) const { apply_cache(request(), options); }

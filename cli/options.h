@@ -56,6 +56,7 @@ struct PreviewOptions {
 // bake cache, for bake and the one-shot commands.
 struct CacheOptions {
   std::string dir, max_size;
+  bool disabled = false;
   void add_to(CLI::App& app);
   CacheRequest request() const;
   void apply(BakeOptions& options) const;

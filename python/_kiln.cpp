@@ -236,7 +236,7 @@ class PySession {
   std::string bake(const std::string& job_file, const std::vector<std::string>& targets,
                    const std::vector<std::string>& sets, const std::optional<std::string>& output_dir, bool force,
                    bool dry_run, const std::string& shard, bool allow_outside, const std::string& cache,
-                   const std::string& cache_max_size) {
+                   const std::string& cache_max_size, bool no_cache) {
     return interruptible(
         [&] {
           const kiln::job::Job job = load(job_file, sets, output_dir, allow_outside);
@@ -246,7 +246,8 @@ class PySession {
           kiln::apply_cache({.folder = cache,
                              .folder_spelled = kiln::concat("cache='", cache, "'"),
                              .max_size = cache_max_size,
-                             .max_size_spelled = "cache_max_size="},
+                             .max_size_spelled = "cache_max_size=",
+                             .disabled = no_cache},
                             options);
           std::tie(options.shard, options.shards) = kiln::plan::parse_shard(shard, 0);
           return session_->bake(job, targets, options).to_json();

@@ -314,8 +314,8 @@ def bake(job, targets=(), set=None, output_dir=None, force=False, dry_run=False,
     outputs here instead of the job's output_dir (-o); force: rebake up-to-date outputs (-f);
     dry_run: bake nothing, report what would be baked and why (-n); shard: "I/N" or "auto"
     (--shard); allow_outside: allow outputs that leave the output folder (--allow-outside);
-    cache: a shared cache folder (--cache; default KILN_CACHE): outputs baked before, anywhere,
-    are copied from it, and what is baked is stored; cache_max_size: its bound, "2GiB"
+    cache: a shared cache folder (--cache; default KILN_CACHE; False: none, --no-cache): outputs
+    baked before, anywhere, are copied from it, and what is baked is stored; cache_max_size: its bound, "2GiB"
     (--cache-max-size; default KILN_CACHE_MAX_SIZE, else 10GiB).
     A failed bake raises the kiln.Error of its exit code, its .report saying what was done.
     Ctrl-C stops it at its next task or band, raising KeyboardInterrupt (with no report); what
@@ -324,8 +324,9 @@ def bake(job, targets=(), set=None, output_dir=None, force=False, dry_run=False,
     with _lock:
         text = _session().bake(_os.fsdecode(job), _targets(targets), _sets(set),
                                None if output_dir is None else _os.fsdecode(output_dir), bool(force), bool(dry_run),
-                               _shard(shard), bool(allow_outside), "" if cache is None else _os.fsdecode(cache),
-                               "" if cache_max_size is None else str(cache_max_size))
+                               _shard(shard), bool(allow_outside),
+                               "" if cache is None or cache is False else _os.fsdecode(cache),
+                               "" if cache_max_size is None else str(cache_max_size), cache is False)
     return _json.loads(text)
 
 

@@ -2,6 +2,8 @@
 // session/session.cpp.
 #include "kiln/kiln.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cstdlib>
 
 #include "kiln/bakers/baker.h"
@@ -38,11 +40,14 @@ gpu::ContextOptions device_options(const DeviceRequest& request) {
 }
 
 void apply_cache(const CacheRequest& request, BakeOptions& options) {
+  if (request.disabled) return;
   const char* env = std::getenv("KILN_CACHE");
   const std::string folder = !request.folder.empty() ? request.folder : env ? env : "";
   const std::string spelled = !request.folder.empty() ? request.folder_spelled : concat("KILN_CACHE=", folder);
-  if (folder.rfind("http://", 0) == 0 || folder.rfind("https://", 0) == 0)
-    throw Error(ExitCode::BadUsage,
+  if (const auto scheme = folder.find("://");
+      scheme != std::string::npos && scheme > 0 &&
+      std::all_of(folder.begin(), folder.begin() + scheme, [](char c) { return std::isalnum((unsigned char)c); }))
+    throw Error(ExitCode::Unsupported,
                 concat(spelled, ": this kiln has no remote cache yet; give a folder (a shared one, NFS included)"));
   std::error_code ec;
   if (!folder.empty() && std::filesystem::exists(folder, ec) && !std::filesystem::is_directory(folder, ec))

@@ -80,6 +80,7 @@ gpu::ContextOptions device_options(const DeviceRequest& request);
 struct CacheRequest {
   std::string folder, folder_spelled;  // spelled: how messages name it ("--cache DIR")
   std::string max_size, max_size_spelled;
+  bool disabled = false;  // --no-cache: none, whatever KILN_CACHE says
 };
 inline constexpr std::uint64_t kDefaultCacheBytes = std::uint64_t(10) << 30;
 void apply_cache(const CacheRequest& request, BakeOptions& options);

@@ -166,6 +166,9 @@ TEST(Cache, EvictionKeepsTheBoundAndStatsCountTheLookups) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(files_under(d / "cache" / "cas"), 0u);
   EXPECT_CONTAINS(r.out, "cache: 0 entries, 0 files, 0 B");
+  r = run_kiln({"cache", "prune", "--cache", "cache", "--json"}, d);  // one JSON object
+  EXPECT_EQ(r.out.rfind("{\"removed\": {\"entries\": 0", 0), 0u) << r.out;
+  EXPECT_EQ(count_of(r.out, "\n"), 1u) << r.out;
 }
 
 TEST(Cache, BadCacheOptionsSayWhat) {
@@ -181,4 +184,40 @@ TEST(Cache, BadCacheOptionsSayWhat) {
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, "give --cache DIR or set KILN_CACHE");
   EXPECT_FALSE(fs::exists(d / "n.exr"));
+}
+
+// The commonest CI edit: a key of an entry that reads another changed, the other unchanged. The
+// one it reads comes from the cache and is baked in memory for its reader (a trial found a
+// failed bake here).
+TEST(Cache, AHitThatAMissReadsIsBakedInMemoryForIt) {
+  fs::path d = scratch("cache_upstream");
+  write(d / "job.toml", kJob);
+  ASSERT_EQ(run_kiln({"bake", "job.toml", "--cache", "cache", "-q", "-o", "a"}, d).code, 0);
+  Outcome r =
+      run_kiln({"bake", "job.toml", "--cache", "cache", "-o", "b", "--set", "normals.height_scale=3", "--json"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(cache_words(r.out),
+            (std::map<std::string, std::string>{{"height", "hit"}, {"normals", "miss"}, {"cells", "hit"}}));
+  ASSERT_EQ(run_kiln({"bake", "job.toml", "-q", "-o", "c", "--set", "normals.height_scale=3"}, d).code, 0);
+  for (const char* f : {"height.exr", "normals.exr", "normals.png"})
+    EXPECT_EQ(read_file(d / "b" / f), read_file(d / "c" / f)) << f;
+}
+
+TEST(Cache, ForceRebakesADryRunLooksAndNoCacheIgnoresIt) {
+  fs::path d = scratch("cache_force");
+  write(d / "job.toml", kJob);
+  ASSERT_EQ(run_kiln({"bake", "job.toml", "--cache", "cache", "-q"}, d).code, 0);
+  Outcome r = run_kiln({"bake", "job.toml", "-o", "n", "--cache", "cache", "-n", "--json"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(cache_words(r.out)["height"], "hit");
+  EXPECT_FALSE(fs::exists(d / "n"));  // a dry run writes nothing
+  r = run_kiln({"bake", "job.toml", "-f", "--cache", "cache", "--json"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(cache_words(r.out)["height"], "miss");  // -f bakes (and stores)
+  r = run_kiln({"bake", "job.toml", "-o", "m", "--no-cache", "--json"}, d, "KILN_CACHE=cache");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(cache_words(r.out)["height"], "");
+  r = run_kiln({"noise", "-o", "x.exr", "--cache", "http://cache.example:8080/kiln"}, d);
+  EXPECT_EQ(r.code, 5);  // a valid request this kiln cannot do
+  EXPECT_CONTAINS(r.err, "no remote cache yet");
 }

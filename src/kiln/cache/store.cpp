@@ -49,6 +49,11 @@ Error io_error(const std::string& what, const fs::path& path) {
   return Error(ExitCode::IoError, concat(what, " ", path.string(), ": ", std::strerror(errno)));
 }
 
+// A stored file that could not be read: gone (another kiln's prune) or broken. A miss, not an error.
+struct Unreadable : Error {
+  explicit Unreadable(const fs::path& path) : Error(io_error("cannot read", path)) {}
+};
+
 struct Copied {
   std::string sha256;
   std::uint64_t bytes = 0;
@@ -58,7 +63,7 @@ struct Copied {
 // copy-on-write clone where the file system makes them, else bytes): one read of the data.
 Copied read_hashing(const fs::path& from, const fs::path* to = nullptr) {
   Descriptor in(::open(from.c_str(), O_RDONLY | O_CLOEXEC));
-  if (in.get() < 0) throw io_error("cannot read", from);
+  if (in.get() < 0) throw Unreadable(from);
   Descriptor out(to ? ::open(to->c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644) : -1);
   if (to && out.get() < 0) throw io_error("cannot write", *to);
   const bool write = to && ::ioctl(out.get(), FICLONE, in.get()) != 0;
@@ -70,7 +75,7 @@ Copied read_hashing(const fs::path& from, const fs::path* to = nullptr) {
     if (n == 0) break;
     if (n < 0) {
       if (errno == EINTR) continue;
-      throw io_error("cannot read", from);
+      throw Unreadable(from);
     }
     sha.update(chunk.data(), std::size_t(n));
     c.bytes += std::uint64_t(n);
@@ -150,7 +155,14 @@ bool Store::fetch(const std::string& key, const std::vector<fs::path>& destinati
     }
     prepare_output_folder(destinations[i]);
     copies.push_back(std::make_unique<TemporaryFile>(destinations[i]));
-    const Copied c = read_hashing(blob, &copies.back()->path());
+    Copied c;
+    try {
+      c = read_hashing(blob, &copies.back()->path());
+    } catch (const Unreadable& e) {  // removed under us by another kiln's prune, or unreadable
+      log_.warn(concat("cache ", dir_.string(), ": ", e.what(), "; baking it again"));
+      count(false);
+      return false;
+    }
     if (c.sha256 != files[i].sha256 || c.bytes != files[i].bytes) {
       log_.warn(concat("cache ", dir_.string(), ": ", blob.string(), " is corrupt (", c.bytes, " bytes hashing to ",
                        c.sha256.substr(0, 12), "..., not ", files[i].bytes, " to ", files[i].sha256.substr(0, 12),
@@ -168,7 +180,15 @@ bool Store::fetch(const std::string& key, const std::vector<fs::path>& destinati
   return true;
 }
 
-void Store::store(const std::string& key, const std::vector<fs::path>& files) {
+bool Store::holds(const std::string& key, std::size_t files) const {
+  const std::vector<StoredFile> stored = read_entry(entry_path(key));
+  std::error_code ec;
+  return stored.size() == files && std::all_of(stored.begin(), stored.end(), [&](const StoredFile& f) {
+           return fs::is_regular_file(blob_path(f.sha256), ec);
+         });
+}
+
+bool Store::store(const std::string& key, const std::vector<fs::path>& files) {
   try {
     std::string text = concat(kEntryHeader, "\n");
     for (const auto& file : files) {
@@ -192,9 +212,14 @@ void Store::store(const std::string& key, const std::vector<fs::path>& files) {
     fs::create_directories(entry.parent_path());
     write_text_file(entry, text, "cache entry");
     if (max_bytes_ > 0 && stats().bytes > max_bytes_) prune(max_bytes_);
+    std::error_code ec;
+    if (fs::exists(entry, ec)) return true;
+    log_.warn(concat("cache ", dir_.string(), ": entry ", key.substr(0, 12), "... not kept: its files are larger than ",
+                     "the cache's bound (--cache-max-size)"));
   } catch (const std::exception& e) {  // Error, filesystem_error, bad_alloc: the bake itself is done
     log_.warn(concat("cache ", dir_.string(), ": not stored: ", e.what()));
   }
+  return false;
 }
 
 Stats Store::stats() const {
@@ -240,7 +265,10 @@ Stats Store::prune(std::uint64_t max_bytes) {
       const std::uint64_t bytes = b.file_size(ec);
       const std::string sha = b.path().filename().string();
       if (!references.count(sha) && now - b.last_write_time(ec) > kOrphanAge) {
-        if (fs::remove(b.path(), ec)) ++removed.files, removed.bytes += bytes;
+        if (fs::remove(b.path(), ec))
+          ++removed.files, removed.bytes += bytes;
+        else
+          ++removed.failures;
         continue;
       }
       blobs[sha] = {b.path(), bytes};
@@ -249,12 +277,19 @@ Stats Store::prune(std::uint64_t max_bytes) {
   std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) { return a.used < b.used; });
   for (const auto& e : entries) {
     if (total <= max_bytes) break;
-    if (!fs::remove(e.path, ec)) continue;
+    if (!fs::remove(e.path, ec)) {
+      ++removed.failures;
+      continue;
+    }
     ++removed.entries;
     for (const auto& f : e.files) {
       if (--references[f.sha256] > 0) continue;
       auto b = blobs.find(f.sha256);
-      if (b == blobs.end() || !fs::remove(b->second.first, ec)) continue;
+      if (b == blobs.end()) continue;
+      if (!fs::remove(b->second.first, ec)) {
+        ++removed.failures;
+        continue;
+      }
       ++removed.files;
       removed.bytes += b->second.second;
       total -= b->second.second;

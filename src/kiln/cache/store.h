@@ -21,6 +21,7 @@ namespace kiln::cache {
 struct Stats {
   std::uint64_t entries = 0, files = 0, bytes = 0;  // bytes: of the stored files
   std::uint64_t hits = 0, misses = 0;               // lookups since the folder was made
+  std::uint64_t failures = 0;                       // prune: files it could not remove
 };
 
 class Store {
@@ -36,9 +37,13 @@ class Store {
   // its hash on the way. False, with nothing written, where the cache lacks the entry whole.
   bool fetch(const std::string& key, const std::vector<std::filesystem::path>& destinations);
 
-  // Stores `files` (an entry's outputs, just written) as entry `key`. A cache never fails a bake:
-  // what goes wrong (a full disk, a read-only folder) is a warning.
-  void store(const std::string& key, const std::vector<std::filesystem::path>& files);
+  // Whether entry `key` is there with `files` files, by its names alone (a dry run's look).
+  bool holds(const std::string& key, std::size_t files) const;
+
+  // Stores `files` (an entry's outputs, just written) as entry `key`; whether it is there after
+  // (not when larger than the bound). A cache never fails a bake: what goes wrong (a full disk,
+  // a read-only folder) is a warning. Safe to call from another thread than fetch's.
+  bool store(const std::string& key, const std::vector<std::filesystem::path>& files);
 
   Stats stats() const;
 

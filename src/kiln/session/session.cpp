@@ -30,6 +30,59 @@ double ms_since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
 }
 
+// What the shared cache did for a bake: the key of each entry looked up, and for a hit the time
+// its files took to land.
+struct CacheLookups {
+  std::map<std::string, std::string> hits, misses;  // entry -> cache key
+  std::map<std::string, double> fetch_ms;
+};
+
+// Looks up every entry the bake would write (-f: none; they are baked, and stored). A hit's files
+// land now (a dry run only looks), and the entry is then up to date, unless an entry still to
+// bake reads its result, which is then baked in memory for it, as for an up-to-date input; an
+// input that only entries from the cache needed is needed no more.
+CacheLookups take_from_cache(std::vector<PlannedTask>& tasks, cache::Store& store, const std::string& driver,
+                             const BakeOptions& options) {
+  using plan::Action;
+  CacheLookups c;
+  for (auto& t : tasks) {
+    if (t.action != Action::Bake || t.for_others || t.outputs.empty()) continue;
+    const std::string key = cache::entry_key(t.recipe, driver);
+    if (options.force) {
+      c.misses[t.name] = key;
+      continue;
+    }
+    const auto start = std::chrono::steady_clock::now();
+    const bool hit =
+        options.dry_run ? store.holds(key, t.outputs.size()) : store.fetch(key, {t.outputs.begin(), t.outputs.end()});
+    c.fetch_ms[t.name] = ms_since(start);
+    (hit ? c.hits : c.misses)[t.name] = key;
+    if (hit && !options.dry_run) t.action = Action::UpToDate;
+  }
+  auto used = [&](const PlannedTask& t) {
+    return std::any_of(tasks.begin(), tasks.end(), [&](const PlannedTask& user) {
+      return user.action == Action::Bake && std::count(user.inputs.begin(), user.inputs.end(), t.name);
+    });
+  };
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (auto& t : tasks) {
+      const bool hit = c.hits.count(t.name) && !options.dry_run;
+      if (t.action == Action::Bake && t.for_others && !used(t)) {
+        t.action = hit ? Action::UpToDate : Action::NotNeeded;
+        t.for_others = false;
+        if (!hit) t.reason = "the entries that use it came from the cache";
+        changed = true;
+      } else if (t.action == Action::UpToDate && hit && used(t)) {
+        t.action = Action::Bake;  // its files came from the cache; its result is made for its readers
+        t.for_others = true;
+        changed = true;
+      }
+    }
+  }
+  return c;
+}
+
 // Milliseconds to the microsecond, for --progress json.
 std::string fixed3(double ms) {
   char text[32];
@@ -230,37 +283,10 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
   report.dry_run = options.dry_run;
   // The shared cache first: what it holds lands now, and is then current like any up-to-date file.
   std::optional<cache::Store> store;
-  std::map<std::string, std::string> hits, misses;  // entry -> cache key
-  std::map<std::string, double> fetch_ms;
-  if (!options.cache.empty() && !options.dry_run) {
+  CacheLookups cached;
+  if (!options.cache.empty()) {
     store.emplace(options.cache, options.cache_max_bytes, options_.log);
-    for (auto& t : tasks) {
-      if (t.action != Action::Bake || t.for_others || t.outputs.empty()) continue;
-      const std::string key = cache::entry_key(t.recipe, device().driver);
-      const auto fetch_start = std::chrono::steady_clock::now();
-      const bool hit = store->fetch(key, {t.outputs.begin(), t.outputs.end()});
-      fetch_ms[t.name] = ms_since(fetch_start);
-      if (!hit) {
-        misses[t.name] = key;
-        continue;
-      }
-      hits[t.name] = key;
-      t.action = Action::UpToDate;
-    }
-    // An input baked only for entries that came from the cache is needed no more.
-    for (bool dropped = true; dropped;) {
-      dropped = false;
-      for (auto& t : tasks) {
-        if (t.action != Action::Bake || !t.for_others) continue;
-        if (std::any_of(tasks.begin(), tasks.end(), [&](const PlannedTask& user) {
-              return user.action == Action::Bake && std::count(user.inputs.begin(), user.inputs.end(), t.name);
-            }))
-          continue;
-        t.action = Action::NotNeeded;
-        t.reason = "the entries that use it came from the cache";
-        dropped = true;
-      }
-    }
+    cached = take_from_cache(tasks, *store, device().driver, options);
   }
   std::map<std::string, TaskReport> by_name;
   std::map<std::string, std::string> recipes;  // of the entries whose outputs this bake writes
@@ -279,31 +305,38 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
         r.outputs.push_back({o, std::filesystem::file_size(o, ec), 0});
       }
     if (t.action == Action::Bake && !t.for_others && !t.outputs.empty()) recipes[t.name] = t.recipe;
-    if (auto hit = hits.find(t.name); hit != hits.end()) {
-      r.status = TaskStatus::Baked;
-      r.action = Action::Bake;
+    if (auto hit = cached.hits.find(t.name); hit != cached.hits.end()) {
       r.cache = "hit";
-      r.wall_ms = fetch_ms[t.name];  // the copy out of the cache, checked against its hash
-      for (const auto& o : r.outputs)
-        options_.log.wrote(concat("wrote ", o.path, " (", human_bytes(double(o.bytes)), ", from the cache)"));
-      options_.log.verbose(concat(t.name, ": from the cache (entry ", hit->second.substr(0, 12), "...)"));
+      if (options.dry_run) {
+        r.reason += "; the cache holds it";
+      } else {
+        r.status = TaskStatus::Baked;
+        r.action = Action::Bake;
+        r.wall_ms = cached.fetch_ms[t.name];  // the copy out of the cache, checked against its hash
+        r.outputs.clear();
+        for (const auto& o : t.outputs) {
+          std::error_code ec;
+          r.outputs.push_back({o, std::filesystem::file_size(o, ec), 0});
+          options_.log.wrote(
+              concat("wrote ", o, " (", human_bytes(double(r.outputs.back().bytes)), ", from the cache)"));
+        }
+        options_.log.verbose(concat(t.name, ": from the cache (entry ", hit->second.substr(0, 12), "...)"));
+        options_.log.event(concat("{\"event\": \"end\", \"task\": \"", json_escape(t.name),
+                                  "\", \"status\": \"from the cache\", \"wall_ms\": ", fixed3(r.wall_ms), "}"));
+      }
     }
-    if (misses.count(t.name)) r.cache = "miss";
+    if (cached.misses.count(t.name)) r.cache = "miss";
     by_name[t.name] = r;
   }
-  // What was baked goes into the cache, once its files are whole: after the bake, or after the
-  // entries that finished before a failure.
-  auto store_baked = [&] {
-    for (const auto& [name, key] : misses) {
-      const TaskReport& t = by_name[name];
-      if (t.status != TaskStatus::Baked || t.outputs.empty()) continue;
-      // In the plan's order (EXRs, then exports), as fetch() puts them back; the report's is the
-      // order they were written in.
-      const auto planned =
-          std::find_if(tasks.begin(), tasks.end(), [&](const PlannedTask& p) { return p.name == name; });
-      store->store(key, {planned->outputs.begin(), planned->outputs.end()});
-      options_.log.verbose(concat(name, ": stored in the cache (entry ", key.substr(0, 12), "...)"));
-    }
+  // What was baked goes into the cache as soon as its files are whole (on the encoder's thread),
+  // so that a bake stopped later, by a failure or a signal, keeps what it finished.
+  auto store_baked = [&](const std::string& name) {
+    auto miss = cached.misses.find(name);
+    if (!store || miss == cached.misses.end()) return;
+    // In the plan's order (EXRs, then exports), as fetch() puts them back.
+    const auto planned = std::find_if(tasks.begin(), tasks.end(), [&](const PlannedTask& p) { return p.name == name; });
+    if (store->store(miss->second, {planned->outputs.begin(), planned->outputs.end()}))
+      options_.log.verbose(concat(name, ": stored in the cache (entry ", miss->second.substr(0, 12), "...)"));
   };
   if (!options.dry_run) {
     // Temporaries that killed kilns left where this bake writes, whether or not it writes there now.
@@ -357,6 +390,7 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
       options_.log.verbose(concat(name, ": ", format_fixed(r.wall_ms), " ms (device ", format_fixed(r.gpu_ms),
                                   " ms, encode ", format_fixed(r.encode_ms), " ms, waited ", format_fixed(r.wait_ms),
                                   " ms for the encoder)"));
+      store_baked(name);
     });
   };
   auto sink_for = [&](const job::Entry& entry) -> bakers::OutputSink* {
@@ -392,7 +426,6 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
         t->outputs.insert(t->outputs.end(), streamed.begin(), streamed.end());
       }
     }
-    if (store) store_baked();
     for (const auto& entry : job.entries) report.tasks.push_back(by_name.at(entry.name));
     report.wall_ms = ms_since(start);
     throw BakeFailed(e, std::move(report));
@@ -408,7 +441,6 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
       t.removed.push_back(path);
     }
   }
-  if (store) store_baked();
   for (const auto& e : job.entries) report.tasks.push_back(by_name.at(e.name));
   if (!options.depfile.empty() && !options.dry_run)
     write_text_file(
