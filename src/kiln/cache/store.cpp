@@ -200,6 +200,7 @@ bool Store::store(const std::string& key, const std::vector<fs::path>& files) {
       if (fs::exists(blob, ec) && read_hashing(blob).sha256 != sha) fs::remove(blob, ec);
       if (!fs::exists(blob, ec)) {
         fs::create_directories(blob.parent_path());
+        sweep_temporaries(blob.parent_path());  // what killed kilns left half stored
         TemporaryFile t(blob);
         const Copied c = read_hashing(file, &t.path());
         if (c.sha256 != sha) throw Error(ExitCode::IoError, concat(file.string(), " changed while it was stored"));
