@@ -76,11 +76,18 @@ void add_cache_command(CLI::App& app, Action& action) {
       const Log quiet{.level = Verbosity::Quiet};
       cache::Store store(folder(), max, quiet);
       const cache::Stats removed = store.prune(max);
-      print({figures("removed", removed, false), figures("cache", store.stats(), true)});
-      if (removed.failures > 0)
-        throw Error(ExitCode::IoError, concat("--cache ", store.dir().string(), ": ", removed.failures,
-                                              " file(s) could not be removed (permissions?)"));
-      return 0;
+      std::vector<std::string> parts = {figures("removed", removed, false), figures("cache", store.stats(), true)};
+      if (removed.failures == 0) {
+        print(parts);
+        return 0;
+      }
+      // Said in the one report (--json: one object), then exit 2.
+      const std::string why = concat("--cache ", store.dir().string(), ": ", removed.failures,
+                                     " file(s) could not be removed (permissions?)");
+      parts.push_back(args->json ? concat("\"error\": \"", json_escape(why), "\", \"exit_code\": 2") : "");
+      print(parts);
+      if (!args->json) std::fprintf(stderr, "kiln: error: %s\n", why.c_str());
+      return static_cast<int>(ExitCode::IoError);
     };
   });
 }

@@ -99,6 +99,9 @@ std::shared_ptr<const kiln::io::Image> held_image(const std::string& key, const 
   if (c < 1 || c > 4) refuse(kiln::concat("an image array has 1 to 4 channels (its last axis); got ", c));
   if (b.shape[0] < 1 || b.shape[1] < 1) refuse("the image array is empty");
   auto image = std::make_shared<kiln::io::Image>();
+  if (b.shape[0] > (1 << 30) || b.shape[1] > (1 << 30))
+    throw kiln::Error(kiln::ExitCode::Unsupported,
+                      kiln::concat(key, "=: ", b.shape[1], "x", b.shape[0], " is larger than any image kiln bakes"));
   image->height = int(b.shape[0]);
   image->width = int(b.shape[1]);
   static const std::vector<std::vector<std::string>> names = {{"Y"}, {"Y", "A"}, {"R", "G", "B"}, {"R", "G", "B", "A"}};
@@ -184,8 +187,9 @@ class PySession {
         }
         try {
           done.get();
-        } catch (const kiln::Error&) {  // kStopped, or what failed meanwhile: the interrupt wins
+        } catch (...) {  // kStopped, or what failed meanwhile: the interrupt wins
         }
+        clear_warnings();
         throw py::error_already_set();
       }
     }
@@ -193,10 +197,15 @@ class PySession {
       auto result = done.get();
       warn(stack_level);
       return result;
-    } catch (const kiln::Error&) {
-      warn(stack_level);
+    } catch (...) {
+      clear_warnings();  // the error says what went wrong; its warnings must not reach the next call
       throw;
     }
+  }
+
+  void clear_warnings() {
+    std::lock_guard<std::mutex> lock(warnings_mutex_);
+    warnings_.clear();
   }
 
   // The warnings of the call, as kiln.KilnWarning (warnings.simplefilter("error") makes them raise).
@@ -237,19 +246,21 @@ class PySession {
                    const std::vector<std::string>& sets, const std::optional<std::string>& output_dir, bool force,
                    bool dry_run, const std::string& shard, bool allow_outside, const std::string& cache,
                    const std::string& cache_max_size, bool no_cache) {
+    // The environment (KILN_CACHE, the shard variables) is read here, with the GIL held: a Python
+    // thread may be setting os.environ meanwhile.
+    kiln::BakeOptions options;
+    options.force = force;
+    options.dry_run = dry_run;
+    std::tie(options.shard, options.shards) = kiln::plan::parse_shard(shard, 0);
+    kiln::apply_cache({.folder = cache,
+                       .folder_spelled = kiln::concat("cache='", cache, "'"),
+                       .max_size = cache_max_size,
+                       .max_size_spelled = "cache_max_size=",
+                       .disabled = no_cache},
+                      options);
     return interruptible(
         [&] {
           const kiln::job::Job job = load(job_file, sets, output_dir, allow_outside);
-          kiln::BakeOptions options;
-          options.force = force;
-          options.dry_run = dry_run;
-          kiln::apply_cache({.folder = cache,
-                             .folder_spelled = kiln::concat("cache='", cache, "'"),
-                             .max_size = cache_max_size,
-                             .max_size_spelled = "cache_max_size=",
-                             .disabled = no_cache},
-                            options);
-          std::tie(options.shard, options.shards) = kiln::plan::parse_shard(shard, 0);
           return session_->bake(job, targets, options).to_json();
         },
         2);

@@ -221,3 +221,34 @@ TEST(Cache, ForceRebakesADryRunLooksAndNoCacheIgnoresIt) {
   EXPECT_EQ(r.code, 5);  // a valid request this kiln cannot do
   EXPECT_CONTAINS(r.err, "no remote cache yet");
 }
+
+// A chain: height -> normals -> detail. After an edit of detail alone, height and normals come
+// from the cache, and normals (with what it reads) is baked in memory for detail: the planner
+// decides that once the hits are current (a review found a hand-written pass that dropped
+// height).
+TEST(Cache, AChainOfHitsFeedingAMissBakesWhatTheMissNeeds) {
+  fs::path d = scratch("cache_chain");
+  // height has no file and normals reads a channel of it that it cannot evaluate itself (not
+  // channel 0), so height is baked in memory for whatever bakes normals: the review's case.
+  write(d / "job.toml",
+        "[job]\noutput_dir = \"out\"\n"
+        "[bake.height]\nkind = \"noise\"\nsize = 64\nderivatives = true\n"  // an intermediate: no file
+        "[bake.normals]\nkind = \"bump\"\ninput = \"height\"\nchannel = 1\noutput = \"normals.exr\"\n"
+        "[bake.detail]\nkind = \"bump\"\ninput = \"normals\"\nchannel = 1\noutput = \"detail.exr\"\n");
+  ASSERT_EQ(run_kiln({"bake", "job.toml", "--cache", "cache", "-q", "-o", "a"}, d).code, 0);
+  for (const char* shard : {"0/1", "1/2", "0/2"}) {
+    const std::string out = kiln::concat("b", shard[0], shard[2]);
+    Outcome r = run_kiln({"bake", "job.toml", "--cache", "cache", "-o", out, "--set", "detail.height_scale=2",
+                          "--shard", shard, "--json"},
+                         d);
+    ASSERT_EQ(r.code, 0) << shard << ": " << r.err;
+    Outcome plain = run_kiln(
+        {"bake", "job.toml", "-o", out + "_plain", "--set", "detail.height_scale=2", "--shard", shard, "-q"}, d);
+    ASSERT_EQ(plain.code, 0) << plain.err;
+    EXPECT_EQ(listing(d / out).size(), listing(d / (out + "_plain")).size()) << shard;
+    for (const auto& f : listing(d / (out + "_plain"))) {
+      if (!fs::is_regular_file(d / out / f)) continue;
+      EXPECT_EQ(read_file(d / out / f), read_file(d / (out + "_plain") / f)) << f;
+    }
+  }
+}

@@ -27,9 +27,9 @@ std::string hash_image(const io::Image& image) {
 }
 
 // An output path as what it makes, not where: its placeholders, in order, and its extension
-// ("sky_{face}.exr" and "out/b_{face}.exr" are "{face}.exr"), which choose a layout or a format.
+// ("sky_{face}.exr" and "out/{face}/b.exr" are "{face}.exr"), which choose a layout or a format.
 std::string output_form(const std::string& path) {
-  const std::string name = std::filesystem::path(path).filename().string();
+  const std::string& name = path;  // the whole path: a folder's {face} makes six files too
   std::string form;
   for (std::size_t at = 0; at < name.size();) {
     std::size_t next = std::string::npos, length = 0;
@@ -39,7 +39,7 @@ std::string output_form(const std::string& path) {
     form += name.substr(next, length);
     at = next + length;
   }
-  return form + std::filesystem::path(name).extension().string();
+  return form + std::filesystem::path(path).extension().string();
 }
 
 // A file input by its name alone: its folder, like the output's name and folder, changes no byte

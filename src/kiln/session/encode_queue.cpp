@@ -55,7 +55,7 @@ void EncodeQueue::loop() {
       std::unique_lock<std::mutex> lock(mutex_);
       ready_.wait(lock, [&] { return !jobs_.empty() || closing_; });
       if (jobs_.empty()) return;
-      if (failure_) {  // the bake stops at a failed write: what was queued after it is not written
+      if (failed_) {  // the bake stops at a failed write: what was queued after it is not written
         jobs_.clear();
         room_.notify_all();
         continue;
@@ -67,6 +67,7 @@ void EncodeQueue::loop() {
     } catch (...) {
       std::lock_guard<std::mutex> lock(mutex_);
       if (!failure_) failure_ = std::current_exception();
+      failed_ = true;  // stays set when push() hands the failure on
     }
     std::lock_guard<std::mutex> lock(mutex_);
     jobs_.pop_front();  // only now: a waiting result's memory counts until it is written

@@ -33,7 +33,8 @@ class EncodeQueue {
   std::deque<std::function<void()>> jobs_;
   bool closing_ = false;
   std::exception_ptr failure_;
-  std::thread worker_;  // last: started once the members it uses exist
+  bool failed_ = false;  // a job failed: the ones queued after it are dropped
+  std::thread worker_;   // last: started once the members it uses exist
 };
 
 }  // namespace kiln

@@ -35,17 +35,17 @@ double ms_since(std::chrono::steady_clock::time_point t) {
 struct CacheLookups {
   std::map<std::string, std::string> hits, misses;  // entry -> cache key
   std::map<std::string, double> fetch_ms;
+  std::map<std::string, std::string> reasons;  // why a hit was to be baked (planned again, it is up to date)
 };
 
-// Looks up every entry the bake would write (-f: none; they are baked, and stored). A hit's files
-// land now (a dry run only looks), and the entry is then up to date, unless an entry still to
-// bake reads its result, which is then baked in memory for it, as for an up-to-date input; an
-// input that only entries from the cache needed is needed no more.
-CacheLookups take_from_cache(std::vector<PlannedTask>& tasks, cache::Store& store, const std::string& driver,
+// Looks up every entry the bake would write (-f: none; they are baked, and stored): a hit's files
+// land now (a dry run only looks). The caller then plans again, so that what came from the cache
+// is up to date and the planner alone decides what is baked, and in memory for whom.
+CacheLookups take_from_cache(const std::vector<PlannedTask>& tasks, cache::Store& store, const std::string& driver,
                              const BakeOptions& options) {
   using plan::Action;
   CacheLookups c;
-  for (auto& t : tasks) {
+  for (const auto& t : tasks) {
     if (t.action != Action::Bake || t.for_others || t.outputs.empty()) continue;
     const std::string key = cache::entry_key(t.recipe, driver);
     if (options.force) {
@@ -57,28 +57,7 @@ CacheLookups take_from_cache(std::vector<PlannedTask>& tasks, cache::Store& stor
         options.dry_run ? store.holds(key, t.outputs.size()) : store.fetch(key, {t.outputs.begin(), t.outputs.end()});
     c.fetch_ms[t.name] = ms_since(start);
     (hit ? c.hits : c.misses)[t.name] = key;
-    if (hit && !options.dry_run) t.action = Action::UpToDate;
-  }
-  auto used = [&](const PlannedTask& t) {
-    return std::any_of(tasks.begin(), tasks.end(), [&](const PlannedTask& user) {
-      return user.action == Action::Bake && std::count(user.inputs.begin(), user.inputs.end(), t.name);
-    });
-  };
-  for (bool changed = true; changed;) {
-    changed = false;
-    for (auto& t : tasks) {
-      const bool hit = c.hits.count(t.name) && !options.dry_run;
-      if (t.action == Action::Bake && t.for_others && !used(t)) {
-        t.action = hit ? Action::UpToDate : Action::NotNeeded;
-        t.for_others = false;
-        if (!hit) t.reason = "the entries that use it came from the cache";
-        changed = true;
-      } else if (t.action == Action::UpToDate && hit && used(t)) {
-        t.action = Action::Bake;  // its files came from the cache; its result is made for its readers
-        t.for_others = true;
-        changed = true;
-      }
-    }
+    if (hit) c.reasons[t.name] = t.reason;
   }
   return c;
 }
@@ -286,7 +265,12 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
   CacheLookups cached;
   if (!options.cache.empty()) {
     store.emplace(options.cache, options.cache_max_bytes, options_.log);
+    if (!options.dry_run) {
+      std::string failed;
+      prepare(job, targets, tasks, failed);  // what the bake would refuse, refused before anything lands
+    }
     cached = take_from_cache(tasks, *store, device().driver, options);
+    if (!cached.hits.empty() && !options.dry_run) tasks = plan(job, targets, options);
   }
   std::map<std::string, TaskReport> by_name;
   std::map<std::string, std::string> recipes;  // of the entries whose outputs this bake writes
@@ -312,6 +296,7 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
       } else {
         r.status = TaskStatus::Baked;
         r.action = Action::Bake;
+        r.reason = cached.reasons[t.name];
         r.wall_ms = cached.fetch_ms[t.name];  // the copy out of the cache, checked against its hash
         r.outputs.clear();
         for (const auto& o : t.outputs) {
@@ -379,18 +364,20 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
         failed_write = name;
         throw;
       }
-      std::lock_guard<std::mutex> lock(reports);
-      TaskReport& r = by_name[name];
-      r.wait_ms = waited;
-      for (auto& o : outputs) {
-        r.encode_ms += o.encode_ms;
-        r.outputs.push_back(std::move(o));
+      {
+        std::lock_guard<std::mutex> lock(reports);
+        TaskReport& r = by_name[name];
+        r.wait_ms = waited;
+        for (auto& o : outputs) {
+          r.encode_ms += o.encode_ms;
+          r.outputs.push_back(std::move(o));
+        }
+        r.wall_ms = r.compute_ms + r.encode_ms;
+        options_.log.verbose(concat(name, ": ", format_fixed(r.wall_ms), " ms (device ", format_fixed(r.gpu_ms),
+                                    " ms, encode ", format_fixed(r.encode_ms), " ms, waited ", format_fixed(r.wait_ms),
+                                    " ms for the encoder)"));
       }
-      r.wall_ms = r.compute_ms + r.encode_ms;
-      options_.log.verbose(concat(name, ": ", format_fixed(r.wall_ms), " ms (device ", format_fixed(r.gpu_ms),
-                                  " ms, encode ", format_fixed(r.encode_ms), " ms, waited ", format_fixed(r.wait_ms),
-                                  " ms for the encoder)"));
-      store_baked(name);
+      store_baked(name);  // outside the lock: the next entry's report need not wait for it
     });
   };
   auto sink_for = [&](const job::Entry& entry) -> bakers::OutputSink* {
