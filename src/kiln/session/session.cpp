@@ -182,7 +182,7 @@ void Session::run(const job::Job& job, Prepared& prepared, const ResultHandler& 
   for (std::size_t i : prepared.order) {
     const job::Entry& entry = job.entries[i];
     failed = entry.name;
-    if (options_.device.stop && *options_.device.stop) throw Error(ExitCode::DeviceFailure, gpu::kStopped);
+    if (ctx.stop_requested()) throw Error(ExitCode::DeviceFailure, gpu::kStopped);
     const auto start = std::chrono::steady_clock::now();
     options_.log.status(concat("[", ++step, "/", prepared.order.size(), "] baking ", entry.name));
     const std::string task = concat("\"task\": \"", json_escape(entry.name), "\"");
@@ -283,13 +283,14 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
     r.status = t.action != Action::Bake ? TaskStatus::Skipped
                : options.dry_run        ? TaskStatus::WouldBake
                                         : TaskStatus::NotReached;  // until it is baked
-    if (t.action == Action::UpToDate)                       // the outputs that are there, and current
+    const auto hit = cached.hits.find(t.name);
+    if (t.action == Action::UpToDate || (hit != cached.hits.end() && !options.dry_run))  // the outputs there, current
       for (const auto& o : t.outputs) {
         std::error_code ec;
         r.outputs.push_back({o, std::filesystem::file_size(o, ec), 0});
       }
     if (t.action == Action::Bake && !t.for_others && !t.outputs.empty()) recipes[t.name] = t.recipe;
-    if (auto hit = cached.hits.find(t.name); hit != cached.hits.end()) {
+    if (hit != cached.hits.end()) {
       r.cache = "hit";
       if (options.dry_run) {
         r.reason += "; the cache holds it";
@@ -298,13 +299,8 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
         r.action = Action::Bake;
         r.reason = cached.reasons[t.name];
         r.wall_ms = cached.fetch_ms[t.name];  // the copy out of the cache, checked against its hash
-        r.outputs.clear();
-        for (const auto& o : t.outputs) {
-          std::error_code ec;
-          r.outputs.push_back({o, std::filesystem::file_size(o, ec), 0});
-          options_.log.wrote(
-              concat("wrote ", o, " (", human_bytes(double(r.outputs.back().bytes)), ", from the cache)"));
-        }
+        for (const auto& o : r.outputs)
+          options_.log.wrote(concat("wrote ", o.path, " (", human_bytes(double(o.bytes)), ", from the cache)"));
         options_.log.verbose(concat(t.name, ": from the cache (entry ", hit->second.substr(0, 12), "...)"));
         options_.log.event(concat("{\"event\": \"end\", \"task\": \"", json_escape(t.name),
                                   "\", \"status\": \"from the cache\", \"wall_ms\": ", fixed3(r.wall_ms), "}"));
