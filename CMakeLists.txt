@@ -80,6 +80,8 @@ add_library(kiln_lib STATIC
   src/kiln/session/encode_queue.cpp
   src/kiln/session/report.cpp
   src/kiln/session/thumbnails.cpp
+  src/kiln/cache/http.cpp
+  src/kiln/cache/remote.cpp
   src/kiln/cache/store.cpp
   src/kiln/kiln.cpp)
 # `compute/` is reachable as "compute/..." so that C++ includes the headers the kernels share with it.

@@ -1,4 +1,4 @@
-// kiln cache stats | prune: the shared bake cache that --cache DIR (or KILN_CACHE) names.
+// kiln cache stats | prune: the shared bake cache folder that --cache DIR (or KILN_CACHE) names.
 #include <cstdio>
 #include <memory>
 
@@ -21,7 +21,11 @@ void add_cache_command(CLI::App& app, Action& action) {
   CLI::App* prune = cmd->add_subcommand(
       "prune", "remove least recently used entries until the cache fits, then every file no entry names");
   for (CLI::App* sub : {stats, prune}) {
-    sub->add_option("--cache", args->cache.dir, "the cache folder (env KILN_CACHE)");
+    sub->add_option("--cache", args->cache.locations,
+                    "the cache folder (env KILN_CACHE); with an http:// URL alone, its first level, ~/.cache/kiln (a "
+                    "server keeps its own figures)")
+        ->expected(1)
+        ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
     sub->add_flag("--json", args->json, "print the figures as one JSON object");
   }
   prune->add_option("--max-size", args->max_size,
@@ -44,16 +48,17 @@ void add_cache_command(CLI::App& app, Action& action) {
       std::string o =
           concat("\"", what, "\": {\"entries\": ", s.entries, ", \"files\": ", s.files, ", \"bytes\": ", s.bytes);
       if (with_use)
-        o += concat(", \"hits\": ", s.hits, ", \"misses\": ", s.misses,
+        o += concat(", \"hits\": ", s.hits, ", \"remote_hits\": ", s.remote_hits, ", \"misses\": ", s.misses,
                     ", \"hit_rate\": ", lookups ? format_fixed(double(s.hits) / double(lookups), 4) : "null");
       return o + "}";
     }
     std::string line = concat(what, ": ", s.entries, s.entries == 1 ? " entry, " : " entries, ", s.files,
                               s.files == 1 ? " file, " : " files, ", human_bytes(double(s.bytes)), "\n");
     if (with_use)
-      line +=
-          concat("lookups: ", s.hits, " hits, ", s.misses, " misses (hit rate ",
-                 lookups ? concat(format_fixed(100.0 * double(s.hits) / double(lookups), 1), "%") : "none yet", ")\n");
+      line += concat(
+          "lookups: ", s.hits, " hits", s.remote_hits ? concat(" (", s.remote_hits, " from the remote level)") : "",
+          ", ", s.misses, " misses (hit rate ",
+          lookups ? concat(format_fixed(100.0 * double(s.hits) / double(lookups), 1), "%") : "none yet", ")\n");
     return line;
   };
   auto print = [args](const std::vector<std::string>& parts) {

@@ -95,10 +95,14 @@ job::Job JobOptions::load() const {
 }
 
 void CacheOptions::add_to(CLI::App& app) {
-  app.add_option("--cache", dir,
-                 "a shared bake cache folder (env KILN_CACHE): outputs whose recipe some kiln baked before on this "
-                 "device and driver, under any name and in any folder, are taken from it instead of baked; what "
-                 "is baked is stored (the --json report says \"cache\": \"hit\" or \"miss\" per task)");
+  app.add_option("--cache", locations,
+                 "a shared bake cache (env KILN_CACHE): a folder (NFS too), or http://HOST:PORT/PREFIX, a server "
+                 "that speaks Bazel's HTTP cache protocol (bazel-remote), with ~/.cache/kiln as its first level; "
+                 "give both for another first level. Outputs whose recipe some kiln baked before on this device "
+                 "and driver, under any name and in any folder, are taken from it instead of baked; what is baked "
+                 "is stored (the --json report says \"cache\": \"hit\" or \"miss\" per task)")
+      ->expected(1)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   app.add_option("--cache-max-size", max_size,
                  "the cache's bound, e.g. 2GiB (env KILN_CACHE_MAX_SIZE; default 10GiB; units B, K/KiB, M/MiB, "
                  "G/GiB, KB, MB, GB): least recently used entries are removed past it");
@@ -106,8 +110,10 @@ void CacheOptions::add_to(CLI::App& app) {
 }
 
 CacheRequest CacheOptions::request() const {
-  return {.folder = dir,
-          .folder_spelled = concat("--cache ", dir),
+  std::vector<std::string> spelled;
+  for (const auto& l : locations) spelled.push_back(concat("--cache ", l));
+  return {.locations = locations,
+          .locations_spelled = spelled,
           .max_size = max_size,
           .max_size_spelled = "--cache-max-size",
           .disabled = disabled};

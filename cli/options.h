@@ -55,7 +55,8 @@ struct PreviewOptions {
 // --cache DIR (env KILN_CACHE) and --cache-max-size SIZE (env KILN_CACHE_MAX_SIZE): the shared
 // bake cache, for bake and the one-shot commands.
 struct CacheOptions {
-  std::string dir, max_size;
+  std::vector<std::string> locations;  // a folder, a URL, or one of each
+  std::string max_size;
   bool disabled = false;
   void add_to(CLI::App& app);
   CacheRequest request() const;

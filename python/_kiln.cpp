@@ -156,6 +156,7 @@ class PySession {
                                            .validation = validation,
                                            .memory_budget = memory_budget,
                                            .memory_budget_spelled = "memory_budget="});
+    validation_ = options.device.validation;
     options.log.writes = false;                              // the report lists them
     options.log.on_warning = [this](const std::string& m) {  // raised as Python warnings after the call
       std::lock_guard<std::mutex> lock(warnings_mutex_);
@@ -244,16 +245,18 @@ class PySession {
   // kiln bake: the --json report, as text.
   std::string bake(const std::string& job_file, const std::vector<std::string>& targets,
                    const std::vector<std::string>& sets, const std::optional<std::string>& output_dir, bool force,
-                   bool dry_run, const std::string& shard, bool allow_outside, const std::string& cache,
-                   const std::string& cache_max_size, bool no_cache) {
+                   bool dry_run, const std::string& shard, int shard_count, bool allow_outside,
+                   const std::vector<std::string>& cache, const std::string& cache_max_size, bool no_cache) {
     // The environment (KILN_CACHE, the shard variables) is read here, with the GIL held: a Python
     // thread may be setting os.environ meanwhile.
     kiln::BakeOptions options;
     options.force = force;
     options.dry_run = dry_run;
-    std::tie(options.shard, options.shards) = kiln::plan::parse_shard(shard, 0);
-    kiln::apply_cache({.folder = cache,
-                       .folder_spelled = kiln::concat("cache='", cache, "'"),
+    std::tie(options.shard, options.shards) = kiln::plan::parse_shard(shard, shard_count);
+    std::vector<std::string> spelled;
+    for (const auto& c : cache) spelled.push_back(kiln::concat("cache='", c, "'"));
+    kiln::apply_cache({.locations = cache,
+                       .locations_spelled = spelled,
                        .max_size = cache_max_size,
                        .max_size_spelled = "cache_max_size=",
                        .disabled = no_cache},
@@ -269,21 +272,28 @@ class PySession {
   // kiln plan --json, as text.
   std::string plan(const std::string& job_file, const std::vector<std::string>& targets,
                    const std::vector<std::string>& sets, const std::optional<std::string>& output_dir, bool force,
-                   const std::string& shard, bool allow_outside) {
+                   const std::string& shard, int shard_count, bool allow_outside) {
     py::gil_scoped_release release;
     const kiln::job::Job job = load(job_file, sets, output_dir, allow_outside);
     kiln::BakeOptions options;
     options.force = force;
-    std::tie(options.shard, options.shards) = kiln::plan::parse_shard(shard, 0);
+    std::tie(options.shard, options.shards) = kiln::plan::parse_shard(shard, shard_count);
     return kiln::plan_json(session_->plan(job, targets, options));
   }
 
+  // In a forked child: the parent's session is left as it is, never used or closed.
+  void abandon() { [[maybe_unused]] kiln::Session* parents = session_.release(); }
+
+  // The device, found without opening it, and the validation layer where asked for: what
+  // configure() checks at once.
   std::string device() {
     py::gil_scoped_release release;
+    if (validation_) kiln::gpu::Instance probe(true);
     return session_->device().name;
   }
 
  private:
+  bool validation_ = false;
   static kiln::job::Job load(const std::string& job_file, const std::vector<std::string>& sets,
                              const std::optional<std::string>& output_dir, bool allow_outside) {
     kiln::job::ParseOptions parse;
@@ -319,7 +329,8 @@ PYBIND11_MODULE(_kiln, m) {
       .def("compute", &PySession::compute)
       .def("bake", &PySession::bake)
       .def("plan", &PySession::plan)
-      .def("device", &PySession::device);
+      .def("device", &PySession::device)
+      .def("abandon", &PySession::abandon);
 
   // kiln::Error -> the class kiln/__init__.py registered for its exit code, with the CLI's message
   // (and, for a bake that failed midway, its --json report).

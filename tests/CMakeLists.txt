@@ -14,6 +14,7 @@ add_executable(kiln_unit_tests
   unit/test_plan.cpp
   unit/test_fuzz_corpus.cpp
   unit/test_hash.cpp
+  unit/test_cache_protocol.cpp
   unit/test_exr_channels.cpp)
 # OpenEXR directly, to write the luminance-chroma file kiln's own writer never makes.
 target_link_libraries(kiln_unit_tests PRIVATE kiln_test_support GTest::gtest_main OpenEXR::OpenEXR)

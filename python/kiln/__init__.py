@@ -104,6 +104,20 @@ _settings = {"device": "", "validation": False, "memory_budget": "", "threads": 
 _open = None  # the session, opened on first use
 
 
+def _after_fork_in_child():
+    # A forked child shares the parent's device handles (a GPU's memory is the parent's): it opens
+    # a device of its own at its first call, and never touches, or closes, the parent's.
+    global _open, _lock
+    _lock = _threading.Lock()  # another thread may have held it at the fork
+    if _open is not None:
+        _open.abandon()
+        _open = None
+
+
+if hasattr(_os, "register_at_fork"):
+    _os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
 def _flag(name, value):
     """A boolean setting as the command line reads one: true/false, 1/0, yes/no, on/off."""
     if isinstance(value, (bool, _np.bool_)):
@@ -297,6 +311,14 @@ def _targets(targets):
     return [targets] if isinstance(targets, str) else [str(t) for t in targets]
 
 
+def _shard_count(count):
+    if count is None:
+        return 0
+    if isinstance(count, bool) or not isinstance(count, (int, _np.integer)) or not 1 <= count <= 1048576:
+        raise BadUsage(f"shard_count={count!r}: an integer 1..1048576")  # noqa: F821
+    return int(count)
+
+
 def _shard(shard):
     if shard is None:
         return ""
@@ -305,17 +327,29 @@ def _shard(shard):
     return shard
 
 
+def _caches(cache):
+    if cache is None or cache is False:
+        return []
+    if isinstance(cache, (str, bytes, _os.PathLike)):
+        return [_os.fsdecode(cache)]
+    if isinstance(cache, (list, tuple)) and all(isinstance(c, (str, bytes, _os.PathLike)) for c in cache):
+        return [_os.fsdecode(c) for c in cache]
+    raise TypeError(f"cache={cache!r}: a folder, an http:// URL, or a list of one of each")
+
+
 def bake(job, targets=(), set=None, output_dir=None, force=False, dry_run=False, shard=None, allow_outside=False,
-         cache=None, cache_max_size=None):
+         cache=None, cache_max_size=None, shard_count=None):
     """Bake a job file, as `kiln bake JOB [TARGET...]` does; returns its --json report as a dict.
 
     targets: entries to bake (and what they need; default: every entry with an output);
     set: overrides, {"NAME.KEY": value} or ["NAME.KEY=VALUE", ...] (--set); output_dir: write
     outputs here instead of the job's output_dir (-o); force: rebake up-to-date outputs (-f);
     dry_run: bake nothing, report what would be baked and why (-n); shard: "I/N" or "auto"
-    (--shard); allow_outside: allow outputs that leave the output folder (--allow-outside);
-    cache: a shared cache folder (--cache; default KILN_CACHE; False: none, --no-cache): outputs
-    baked before, anywhere, are copied from it, and what is baked is stored; cache_max_size: its bound, "2GiB"
+    (--shard); shard_count: the count for shard="auto" where the engine does not say it (a
+    Kubernetes Indexed Job's completions; --shard-count); allow_outside: allow outputs that leave the output folder (--allow-outside);
+    cache: a shared cache folder, an http://HOST:PORT/PREFIX remote cache, or a list of one of
+    each (--cache; default KILN_CACHE; False: none, --no-cache): outputs baked before, anywhere,
+    are copied from it, and what is baked is stored; cache_max_size: the folder's bound, "2GiB"
     (--cache-max-size; default KILN_CACHE_MAX_SIZE, else 10GiB).
     A failed bake raises the kiln.Error of its exit code, its .report saying what was done.
     Ctrl-C stops it at its next task or band, raising KeyboardInterrupt (with no report); what
@@ -324,20 +358,19 @@ def bake(job, targets=(), set=None, output_dir=None, force=False, dry_run=False,
     with _lock:
         text = _session().bake(_os.fsdecode(job), _targets(targets), _sets(set),
                                None if output_dir is None else _os.fsdecode(output_dir), bool(force), bool(dry_run),
-                               _shard(shard), bool(allow_outside),
-                               "" if cache is None or cache is False else _os.fsdecode(cache),
+                               _shard(shard), _shard_count(shard_count), bool(allow_outside), _caches(cache),
                                "" if cache_max_size is None else str(cache_max_size), cache is False)
     return _json.loads(text)
 
 
-def plan(job, targets=(), set=None, output_dir=None, force=False, shard=None, allow_outside=False):
+def plan(job, targets=(), set=None, output_dir=None, force=False, shard=None, allow_outside=False, shard_count=None):
     """What a bake would do, as `kiln plan --json` lists it: {"tasks": [...]} with each task's name,
     kind, action, reason, recipe hash, shard, inputs, files and outputs. Bakes nothing; takes
-    bake()'s job, targets, set, output_dir, force, shard and allow_outside."""
+    bake()'s job, targets, set, output_dir, force, shard, shard_count and allow_outside."""
     with _lock:
         text = _session().plan(_os.fsdecode(job), _targets(targets), _sets(set),
                                None if output_dir is None else _os.fsdecode(output_dir), bool(force), _shard(shard),
-                               bool(allow_outside))
+                               _shard_count(shard_count), bool(allow_outside))
     return _json.loads(text)
 
 

@@ -7,6 +7,7 @@
 #include <cstdlib>
 
 #include "kiln/bakers/baker.h"
+#include "kiln/cache/http.h"
 #include "kiln/core/text.h"
 
 namespace kiln {
@@ -41,19 +42,43 @@ gpu::ContextOptions device_options(const DeviceRequest& request) {
 
 void apply_cache(const CacheRequest& request, BakeOptions& options) {
   if (request.disabled) return;
-  const char* env = std::getenv("KILN_CACHE");
-  const std::string folder = !request.folder.empty() ? request.folder : env ? env : "";
-  const std::string spelled = !request.folder.empty() ? request.folder_spelled : concat("KILN_CACHE=", folder);
-  if (const auto scheme = folder.find("://");
-      scheme != std::string::npos && scheme > 0 &&
-      std::all_of(folder.begin(), folder.begin() + scheme, [](char c) { return std::isalnum((unsigned char)c); }))
-    throw Error(ExitCode::Unsupported,
-                concat(spelled, ": this kiln has no remote cache yet; give a folder (a shared one, NFS included)"));
+  std::vector<std::string> locations = request.locations, spelled = request.locations_spelled;
+  if (locations.empty())
+    if (const char* env = std::getenv("KILN_CACHE"); env && *env)
+      locations = {env}, spelled = {concat("KILN_CACHE=", env)};
+  std::string folder, folder_spelled, url, url_spelled;
+  for (std::size_t i = 0; i < locations.size(); ++i) {
+    const bool remote = cache::is_url(locations[i]);
+    std::string& slot = remote ? url : folder;
+    if (!slot.empty())
+      throw Error(ExitCode::BadUsage,
+                  concat(spelled[i], ": a second ", remote ? "URL" : "folder", " (after ",
+                         remote ? url_spelled : folder_spelled, "); give at most one folder and one http:// URL"));
+    slot = locations[i];
+    (remote ? url_spelled : folder_spelled) = spelled[i];
+    if (remote) cache::parse_url(url, url_spelled);  // refused now, before anything is baked
+  }
+  if (!url.empty() && folder.empty()) {
+    folder = default_cache_folder().string();
+    folder_spelled = concat("the first level of ", url_spelled, ", ", folder);
+    if (folder.empty())
+      throw Error(ExitCode::BadUsage, concat(url_spelled, ": a remote cache needs a folder as its first level, and ",
+                                             "neither XDG_CACHE_HOME nor HOME is set: give --cache DIR as well"));
+  }
   std::error_code ec;
   if (!folder.empty() && std::filesystem::exists(folder, ec) && !std::filesystem::is_directory(folder, ec))
-    throw Error(ExitCode::BadUsage, concat(spelled, ": not a folder"));
+    throw Error(ExitCode::BadUsage, concat(folder_spelled, ": not a folder"));
   options.cache = folder;
+  options.cache_remote = url;
   if (!folder.empty()) options.cache_max_bytes = cache_max_bytes(request);
+}
+
+std::filesystem::path default_cache_folder() {
+  const char* xdg = std::getenv("XDG_CACHE_HOME");
+  if (xdg && *xdg == '/') return std::filesystem::path(xdg) / "kiln";  // the XDG spec ignores relative ones
+  const char* home = std::getenv("HOME");
+  if (home && *home) return std::filesystem::path(home) / ".cache" / "kiln";
+  return {};
 }
 
 std::uint64_t cache_max_bytes(const CacheRequest& request) {

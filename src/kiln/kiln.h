@@ -46,6 +46,9 @@ struct BakeOptions {
   // any name) is taken from it, not baked; what is baked is stored.
   std::filesystem::path cache;
   std::uint64_t cache_max_bytes = 0;  // the cache's bound: least recently used entries go (0: none)
+  // A remote level (http://HOST:PORT/PREFIX, Bazel's HTTP cache protocol): asked where `cache`
+  // misses, and given what is baked. Needs `cache`, its first level.
+  std::string cache_remote;
 };
 
 // A bake that stopped at an error: the error itself (its exit code and message), and the report
@@ -75,16 +78,19 @@ struct DeviceRequest {
 };
 gpu::ContextOptions device_options(const DeviceRequest& request);
 
-// The shared cache as given (a flag, a keyword argument; empty where not given): the folder, else
-// KILN_CACHE (none where neither is set); its bound, else KILN_CACHE_MAX_SIZE, else 10 GiB.
+// The shared cache as given (a flag, a keyword argument; empty where not given): a folder, a URL
+// or both (else KILN_CACHE: one of them; none where neither is set); its bound, else
+// KILN_CACHE_MAX_SIZE, else 10 GiB. A URL alone has the folder default_cache_folder() as its first level.
 struct CacheRequest {
-  std::string folder, folder_spelled;  // spelled: how messages name it ("--cache DIR")
+  std::vector<std::string> locations, locations_spelled;  // spelled: how messages name each ("--cache DIR")
   std::string max_size, max_size_spelled;
   bool disabled = false;  // --no-cache: none, whatever KILN_CACHE says
 };
 inline constexpr std::uint64_t kDefaultCacheBytes = std::uint64_t(10) << 30;
 void apply_cache(const CacheRequest& request, BakeOptions& options);
 std::uint64_t cache_max_bytes(const CacheRequest& request);
+// $XDG_CACHE_HOME/kiln, else ~/.cache/kiln; "" where neither variable is set.
+std::filesystem::path default_cache_folder();
 
 // Every Vulkan device, with why any is unusable. Needs no device to be usable.
 std::vector<gpu::DeviceInfo> list_devices(bool validation);

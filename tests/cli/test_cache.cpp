@@ -6,9 +6,12 @@
 #include <filesystem>
 #include <map>
 #include <regex>
+#include <set>
 #include <sstream>
 
+#include "cache_test_server.h"
 #include "cli_support.h"
+#include "kiln/core/hash.h"
 
 namespace fs = std::filesystem;
 using namespace kiln::clitest;
@@ -48,6 +51,70 @@ std::uintmax_t bytes_under(const fs::path& dir) {
     if (e.is_regular_file()) n += e.file_size();
   return n;
 }
+
+// The output files (SHA-256, size) of an ActionResult, by the protobuf wire format's rules: field
+// 2 of ActionResult is an OutputFile, whose field 2 is a Digest, whose fields 1 and 2 are the hash
+// and the size. Fails the test where `m` is malformed.
+std::vector<std::pair<std::string, std::uint64_t>> output_files(const std::string& m) {
+  struct Field {
+    int number, type;
+    std::uint64_t value;
+    std::string bytes;
+  };
+  auto fields = [](const std::string& s) {
+    std::vector<Field> out;
+    std::size_t i = 0;
+    auto varint = [&] {
+      std::uint64_t v = 0;
+      for (int shift = 0; i < s.size(); shift += 7) {
+        const auto b = static_cast<unsigned char>(s[i++]);
+        v |= std::uint64_t(b & 0x7f) << shift;
+        if (!(b & 0x80)) return v;
+      }
+      ADD_FAILURE() << "a varint runs past the message";
+      return v;
+    };
+    while (i < s.size()) {
+      const std::uint64_t tag = varint();
+      Field f{int(tag >> 3), int(tag & 7), 0, {}};
+      if (f.type == 0) {
+        f.value = varint();
+      } else if (f.type == 2) {
+        const std::uint64_t n = varint();
+        if (i + n > s.size()) {
+          ADD_FAILURE() << "a field runs past the message";
+          break;
+        }
+        f.bytes = s.substr(i, n);
+        i += n;
+      } else {
+        ADD_FAILURE() << "wire type " << f.type << " is not one an ActionResult of files has";
+        break;
+      }
+      out.push_back(f);
+    }
+    return out;
+  };
+  std::vector<std::pair<std::string, std::uint64_t>> files;
+  for (const Field& of : fields(m)) {
+    EXPECT_EQ(of.number, 2);
+    bool path = false;
+    for (const Field& f : fields(of.bytes)) {
+      if (f.number == 1) path = !f.bytes.empty() && f.bytes[0] != '/';  // bazel-remote refuses empty and absolute paths
+      if (f.number != 2) continue;
+      std::pair<std::string, std::uint64_t> digest;
+      for (const Field& g : fields(f.bytes)) {
+        if (g.number == 1) digest.first = g.bytes;
+        if (g.number == 2) digest.second = g.value;
+      }
+      files.push_back(digest);
+    }
+    EXPECT_TRUE(path) << "an OutputFile without a relative path";
+  }
+  return files;
+}
+
+const char* kOutputs[] = {"height.exr", "normals.exr", "normals.png", "cells/cells.exr"};
 
 }  // namespace
 
@@ -161,7 +228,7 @@ TEST(Cache, EvictionKeepsTheBoundAndStatsCountTheLookups) {
   EXPECT_EQ(cache_words(r.out)["n0"], "miss");
   r = run_kiln({"cache", "stats", "--cache", "cache", "--json"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_CONTAINS(r.out, "\"hits\": 1, \"misses\": 7, \"hit_rate\": 0.1250");
+  EXPECT_CONTAINS(r.out, "\"hits\": 1, \"remote_hits\": 0, \"misses\": 7, \"hit_rate\": 0.1250");
   r = run_kiln({"cache", "prune", "--cache", "cache", "--max-size", "0"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(files_under(d / "cache" / "cas"), 0u);
@@ -183,6 +250,26 @@ TEST(Cache, BadCacheOptionsSayWhat) {
   r = run_kiln({"cache", "stats"}, d);
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, "give --cache DIR or set KILN_CACHE");
+  // URLs: each mistake named, before anything is baked.
+  const std::pair<std::string, std::string> bad_urls[] = {
+      {"http://", "--cache http://: no host"},
+      {"http://host:99999/p", "port '99999' is not a number from 1 to 65535"},
+      {"http://host:80/p?x=1", "a query or fragment is not allowed"},
+      {"http://@host/p", "an empty user name"}};
+  for (const auto& [url, message] : bad_urls) {
+    r = run_kiln({"noise", "-o", "n.exr", "--cache", url}, d);
+    EXPECT_EQ(r.code, 1) << url;
+    EXPECT_CONTAINS(r.err, message);
+  }
+  r = run_kiln({"noise", "-o", "n.exr", "--cache", "https://cache.example/kiln"}, d);
+  EXPECT_EQ(r.code, 5);  // a valid request this kiln cannot do
+  EXPECT_CONTAINS(r.err, "plain http:// only");
+  r = run_kiln({"noise", "-o", "n.exr", "--cache", "a", "--cache", "b"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "--cache b: a second folder (after --cache a)");
+  r = run_kiln({"noise", "-o", "n.exr", "--cache", "http://h/a"}, d, "env -u HOME -u XDG_CACHE_HOME");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "give --cache DIR as well");
   EXPECT_FALSE(fs::exists(d / "n.exr"));
 }
 
@@ -217,9 +304,6 @@ TEST(Cache, ForceRebakesADryRunLooksAndNoCacheIgnoresIt) {
   r = run_kiln({"bake", "job.toml", "-o", "m", "--no-cache", "--json"}, d, "KILN_CACHE=cache");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(cache_words(r.out)["height"], "");
-  r = run_kiln({"noise", "-o", "x.exr", "--cache", "http://cache.example:8080/kiln"}, d);
-  EXPECT_EQ(r.code, 5);  // a valid request this kiln cannot do
-  EXPECT_CONTAINS(r.err, "no remote cache yet");
 }
 
 // A chain: height -> normals -> detail. After an edit of detail alone, height and normals come
@@ -250,5 +334,129 @@ TEST(Cache, AChainOfHitsFeedingAMissBakesWhatTheMissNeeds) {
       if (!fs::is_regular_file(d / out / f)) continue;
       EXPECT_EQ(read_file(d / out / f), read_file(d / (out + "_plain") / f)) << f;
     }
+  }
+}
+
+// The remote level: a bake into one folder puts its entries on the server, as Bazel's HTTP
+// protocol has them (files under cas/ by their SHA-256, an ActionResult naming them under ac/); a
+// bake on another machine (another first-level folder, another output folder) takes them from it.
+TEST(Cache, ARemoteServerGivesOtherMachinesWhatOneBaked) {
+  fs::path d = scratch("cache_remote");
+  write(d / "job.toml", kJob);
+  ASSERT_EQ(run_kiln({"bake", "job.toml", "-o", "plain", "-q"}, d).code, 0);  // no cache: the reference
+  CacheTestServer server;
+  Outcome r = run_kiln({"bake", "job.toml", "--cache", "first", "--cache", server.url(), "--json"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(cache_words(r.out),
+            (std::map<std::string, std::string>{{"height", "miss"}, {"normals", "miss"}, {"cells", "miss"}}));
+  EXPECT_EQ(r.err, "");  // no warning
+  // What the server holds: three entries, each naming files it holds, whose bytes hash to their
+  // names and are the bytes of the uncached bake.
+  std::map<std::string, std::string> objects = server.objects();
+  std::set<std::string> plain_bytes;
+  for (const char* f : kOutputs) plain_bytes.insert(read_file(d / "plain" / f));
+  std::size_t entries = 0, files = 0;
+  for (const auto& [path, bytes] : objects) {
+    if (path.rfind("/team/ac/", 0) != 0) continue;
+    ++entries;
+    for (const auto& [sha, size] : output_files(bytes)) {
+      ++files;
+      ASSERT_TRUE(objects.count("/team/cas/" + sha)) << sha;
+      const std::string& blob = objects["/team/cas/" + sha];
+      EXPECT_EQ(kiln::sha256_hex(blob), sha);
+      EXPECT_EQ(blob.size(), size);
+      EXPECT_TRUE(plain_bytes.count(blob)) << "a stored file that the bake did not write";
+    }
+  }
+  EXPECT_EQ(entries, 3u);
+  EXPECT_EQ(files, 4u);
+  // Another machine: a dry run says what the server holds, then the bake takes all of it (in
+  // chunked replies, as some servers send), with the bytes of the uncached bake.
+  server.chunked = true;
+  r = run_kiln({"bake", "job.toml", "-o", "second", "-n", "--cache", "other", "--cache", server.url()}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(count_of(r.out, "the remote cache " + server.url() + " holds it"), 3u) << r.out;
+  r = run_kiln({"bake", "job.toml", "-o", "second", "-v", "--json", "--cache", "other", "--cache", server.url()}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(cache_words(r.out),
+            (std::map<std::string, std::string>{{"height", "hit"}, {"normals", "hit"}, {"cells", "hit"}}));
+  EXPECT_EQ(count_of(r.err, "fetched from " + server.url()), 3u) << r.err;
+  for (const char* f : kOutputs) EXPECT_EQ(read_file(d / "second" / f), read_file(d / "plain" / f)) << f;
+  // The first level keeps what the server gave: with the server gone, a third bake hits there.
+  const std::string url = server.url();
+  server.get_status = 500;
+  r = run_kiln({"bake", "job.toml", "-o", "third", "--json", "--cache", "other"}, d);
+  EXPECT_EQ(cache_words(r.out)["normals"], "hit") << r.err;
+  r = run_kiln({"cache", "stats", "--cache", "other", "--json"}, d);
+  EXPECT_CONTAINS(r.out, "\"hits\": 6, \"remote_hits\": 3, \"misses\": 0");
+  // A URL alone: the first level is $XDG_CACHE_HOME/kiln; a user and password go as Basic auth.
+  server.get_status = 0;
+  server.basic_auth = true;
+  const std::string with_user = "http://kiln:s3cret@127.0.0.1:" + std::to_string(server.port()) + "/team";
+  r = run_kiln({"noise", "--basis", "cellular", "--size", "64", "-o", "n.exr", "--cache", with_user, "-v"}, d,
+               "XDG_CACHE_HOME=" + (d / "xdg").string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("s3cret"), std::string::npos) << r.err;  // messages hide the password
+  EXPECT_TRUE(fs::is_directory(d / "xdg" / "kiln" / "ac"));
+  r = run_kiln({"cache", "stats", "--cache", with_user, "--json"}, d, "XDG_CACHE_HOME=" + (d / "xdg").string());
+  EXPECT_CONTAINS(r.out, "\"entries\": 1,");
+}
+
+// A cache never fails a bake: a server that is down, broken, read-only or corrupt is a warning
+// (once), the entries are baked, and the bytes are those of a bake without a cache.
+TEST(Cache, ARemoteServerDownBrokenOrReadOnlyIsAMissAndAWarning) {
+  fs::path d = scratch("cache_remote_down");
+  write(d / "job.toml", kJob);
+  ASSERT_EQ(run_kiln({"bake", "job.toml", "-o", "plain", "-q"}, d).code, 0);
+  std::string down_url;
+  {
+    CacheTestServer gone;
+    down_url = gone.url();
+  }  // nothing listens at its port now
+  Outcome r = run_kiln({"bake", "job.toml", "-o", "down", "--json", "--cache", "c1", "--cache", down_url}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(cache_words(r.out),
+            (std::map<std::string, std::string>{{"height", "miss"}, {"normals", "miss"}, {"cells", "miss"}}));
+  EXPECT_EQ(count_of(r.err, "warning:"), 1u) << r.err;
+  EXPECT_CONTAINS(r.err, "cannot connect to 127.0.0.1:");
+  for (const char* f : kOutputs) EXPECT_EQ(read_file(d / "down" / f), read_file(d / "plain" / f)) << f;
+
+  CacheTestServer server;
+  server.get_status = 500;
+  r = run_kiln({"bake", "job.toml", "-o", "broken", "--json", "--cache", "c2", "--cache", server.url()}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(count_of(r.err, "warning:"), 1u) << r.err;
+  EXPECT_CONTAINS(r.err, "answered 500; going on without it for this bake");
+  EXPECT_EQ(server.requests().size(), 1u);  // not asked again
+
+  server.get_status = 0;
+  server.put_status = 403;  // read-only for this client: it reads, and stops storing after one refusal
+  r = run_kiln({"bake", "job.toml", "-o", "readonly", "--json", "--cache", "c3", "--cache", server.url()}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(count_of(r.err, "warning:"), 1u) << r.err;
+  EXPECT_CONTAINS(r.err, "answered 403; going on without storing there for this bake");
+  EXPECT_TRUE(server.objects().empty());
+  std::size_t puts = 0;
+  for (const auto& q : server.requests()) puts += q.rfind("PUT ", 0) == 0;
+  EXPECT_EQ(puts, 1u);
+
+  server.put_status = 200;
+  ASSERT_EQ(run_kiln({"bake", "job.toml", "-o", "stored", "-q", "--cache", "c4", "--cache", server.url()}, d).code, 0);
+  for (auto& [path, bytes] : server.objects()) {  // a byte flipped in every file the server holds
+    if (path.rfind("/team/cas/", 0) != 0) continue;
+    std::string flipped = bytes;
+    flipped[flipped.size() / 2] ^= 0x5a;
+    server.put(path, flipped);
+  }
+  r = run_kiln({"bake", "job.toml", "-o", "corrupt", "--json", "--cache", "c5", "--cache", server.url()}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(cache_words(r.out),
+            (std::map<std::string, std::string>{{"height", "miss"}, {"normals", "miss"}, {"cells", "miss"}}));
+  EXPECT_CONTAINS(r.err, "a corrupt copy on the server");
+  for (const char* f : kOutputs) EXPECT_EQ(read_file(d / "corrupt" / f), read_file(d / "plain" / f)) << f;
+  for (const auto& [path, bytes] : server.objects()) {  // put again, whole
+    if (path.rfind("/team/cas/", 0) != 0) continue;
+    EXPECT_EQ(kiln::sha256_hex(bytes), path.substr(10)) << path;
   }
 }

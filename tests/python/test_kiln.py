@@ -405,6 +405,18 @@ def test_bake_takes_one_target_as_a_string(tmp_path):
         kiln.bake(job, shard=1)
 
 
+def test_shard_auto_takes_its_count_as_the_cli_does(tmp_path, monkeypatch):
+    job = write_job(tmp_path, JOB)
+    monkeypatch.setenv("JOB_COMPLETION_INDEX", "1")  # a Kubernetes Indexed Job: the index alone
+    cli = json.loads(run_cli("plan", job, "--json", "--shard", "auto", "--shard-count", "2").stdout)
+    assert kiln.plan(job, shard="auto", shard_count=2) == cli
+    baked = kiln.bake(job, shard="auto", shard_count=2, dry_run=True)
+    assert [(t["name"], t["action"]) for t in baked["tasks"]] == [(t["name"], t["action"]) for t in cli["tasks"]]
+    assert "other shard" in [t["action"] for t in cli["tasks"]]
+    with pytest.raises(kiln.BadUsage, match="shard_count=0"):
+        kiln.plan(job, shard="auto", shard_count=0)
+
+
 def test_bake_through_a_shared_cache(tmp_path):
     job = write_job(tmp_path, JOB)
     first = kiln.bake(job, cache=tmp_path / "cache")
@@ -413,3 +425,83 @@ def test_bake_through_a_shared_cache(tmp_path):
     assert [t["cache"] for t in second["tasks"]] == ["hit", "hit"]
     for name in ("height.exr", "slopes.exr"):
         assert (tmp_path / "out" / name).read_bytes() == (tmp_path / "elsewhere" / name).read_bytes()
+
+
+def test_bake_through_a_remote_cache(tmp_path):
+    """A remote level served by Python's own http.server (HTTP/1.0 replies, another server than
+    the C++ tests'): what one first level put there, another takes, with the same bytes."""
+    import hashlib
+    import http.server
+
+    objects = {}
+
+    class Handler(http.server.BaseHTTPRequestHandler):
+        def do_GET(self):
+            body = objects.get(self.path)
+            self.send_response(200 if body is not None else 404)
+            self.send_header("Content-Length", str(len(body or b"")))
+            self.end_headers()
+            self.wfile.write(body or b"")
+
+        def do_HEAD(self):
+            self.send_response(200 if self.path in objects else 404)
+            self.send_header("Content-Length", "0")
+            self.end_headers()
+
+        def do_PUT(self):
+            objects[self.path] = self.rfile.read(int(self.headers["Content-Length"]))
+            self.send_response(200)
+            self.send_header("Content-Length", "0")
+            self.end_headers()
+
+        def log_message(self, *args):
+            pass
+
+    server = http.server.HTTPServer(("127.0.0.1", 0), Handler)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        url = f"http://127.0.0.1:{server.server_address[1]}/kiln"
+        job = write_job(tmp_path, JOB)
+        first = kiln.bake(job, cache=[tmp_path / "one", url])
+        assert [t["cache"] for t in first["tasks"]] == ["miss", "miss"]
+        blobs = {p: b for p, b in objects.items() if p.startswith("/kiln/cas/")}
+        assert blobs and all(hashlib.sha256(b).hexdigest() == p[len("/kiln/cas/"):] for p, b in blobs.items())
+        second = kiln.bake(job, output_dir=tmp_path / "elsewhere", cache=(url, tmp_path / "two"))
+        assert [t["cache"] for t in second["tasks"]] == ["hit", "hit"]
+        for name in ("height.exr", "slopes.exr"):
+            assert (tmp_path / "out" / name).read_bytes() == (tmp_path / "elsewhere" / name).read_bytes()
+    finally:
+        server.shutdown()
+    with pytest.raises(TypeError, match="a folder, an http:// URL"):
+        kiln.bake(job, cache=3)
+
+
+def test_a_forked_child_opens_a_device_of_its_own(tmp_path):
+    before = kiln.noise(size=16, octaves=2)  # the parent's device is open
+    pid = os.fork()
+    if pid == 0:  # the child: its own device, the same values; it never closes the parent's
+        code = 0
+        try:
+            if not np.array_equal(kiln.noise(size=16, octaves=2), before):
+                code = 3
+        except BaseException:
+            code = 4
+        os._exit(code)
+    import time
+    deadline = time.monotonic() + 60  # the parent's device used in the child hangs it: fail, not hang
+    while (done := os.waitpid(pid, os.WNOHANG))[0] == 0 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    if done[0] == 0:
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+        pytest.fail("the forked child hung using the parent's device")
+    assert os.waitstatus_to_exitcode(done[1]) == 0
+    assert np.array_equal(kiln.noise(size=16, octaves=2), before)  # the parent's still works
+
+
+def test_configure_checks_the_validation_layer_at_once(monkeypatch):
+    monkeypatch.setenv("VK_LAYER_PATH", "/nonexistent")  # no layers found
+    with pytest.raises(kiln.DeviceFailure, match="is not installed"):
+        kiln.configure(validation=True)
+    monkeypatch.delenv("VK_LAYER_PATH")
+    kiln.configure(validation=True)  # as ctest runs these tests

@@ -14,6 +14,7 @@
 #include <sstream>
 #include <utility>
 
+#include "kiln/core/descriptor.h"
 #include "kiln/core/error.h"
 #include "kiln/core/hash.h"
 #include "kiln/core/temporary.h"
@@ -29,21 +30,10 @@ constexpr const char* kEntryHeader = "kiln-cache 1";
 // A stored file that no entry names yet may be one another process is about to name: it is
 // removed as an orphan only once this old.
 constexpr auto kOrphanAge = std::chrono::minutes(1);
-
-class Descriptor {  // a file descriptor, closed on every path out
- public:
-  explicit Descriptor(int fd) : fd_(fd) {}
-  ~Descriptor() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  Descriptor(const Descriptor&) = delete;
-  Descriptor& operator=(const Descriptor&) = delete;
-  int get() const { return fd_; }
-  int release() { return std::exchange(fd_, -1); }
-
- private:
-  int fd_;
-};
+// Past this size the log's lines are summed into a few (lookups that land meanwhile may be lost:
+// the hit rate is approximate, as it is on NFS, where appends are not atomic across clients).
+constexpr std::uintmax_t kLogCompactBytes = 256 * 1024;
+constexpr const char* kLogWords[] = {"miss", "hit", "remote"};  // by Found
 
 Error io_error(const std::string& what, const fs::path& path) {
   return Error(ExitCode::IoError, concat(what, " ", path.string(), ": ", std::strerror(errno)));
@@ -91,20 +81,15 @@ Copied read_hashing(const fs::path& from, const fs::path* to = nullptr) {
   return c;
 }
 
-struct StoredFile {
-  std::string sha256;
-  std::uint64_t bytes = 0;
-};
-
 // An entry's files, or empty where it is not a whole entry of this format.
-std::vector<StoredFile> read_entry(const fs::path& path) {
+std::vector<Digest> read_entry(const fs::path& path) {
   std::ifstream in(path);
   std::string line;
   if (!std::getline(in, line) || line != kEntryHeader) return {};
-  std::vector<StoredFile> files;
+  std::vector<Digest> files;
   while (std::getline(in, line)) {
     std::istringstream fields(line);
-    StoredFile f;
+    Digest f;
     if (!(fields >> f.sha256 >> f.bytes) || f.sha256.size() != 64) return {};
     files.push_back(f);
   }
@@ -118,29 +103,47 @@ bool is_hex_name(const fs::path& p, std::size_t length) {
 
 }  // namespace
 
-Store::Store(fs::path dir, std::uint64_t max_bytes, const Log& log)
-    : dir_(fs::absolute(std::move(dir)).lexically_normal()), max_bytes_(max_bytes), log_(log) {}
+Store::Store(fs::path dir, std::uint64_t max_bytes, const Log& log, const std::string& remote)
+    : dir_(fs::absolute(std::move(dir)).lexically_normal()), max_bytes_(max_bytes), log_(log) {
+  if (!remote.empty()) remote_ = std::make_unique<Remote>(parse_url(remote, concat("--cache ", remote)), log);
+}
+
+Store::~Store() = default;
+
+const std::string& Store::remote() const {
+  static const std::string none;
+  return remote_ ? remote_->shown() : none;
+}
 
 fs::path Store::blob_path(const std::string& sha256) const { return dir_ / "cas" / sha256.substr(0, 2) / sha256; }
 
 fs::path Store::entry_path(const std::string& key) const { return dir_ / "ac" / key.substr(0, 2) / key; }
 
-void Store::count(bool hit) const {
+void Store::count(Found found) const {
   // One short O_APPEND write per lookup: lines from many processes do not interleave.
   std::error_code ec;
   fs::create_directories(dir_, ec);
-  const int fd = ::open((dir_ / "log").c_str(), O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0644);
+  const fs::path path = dir_ / "log";
+  const int fd = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0644);
   if (fd < 0) return;
-  const char* line = hit ? "hit\n" : "miss\n";
-  [[maybe_unused]] const ssize_t n = ::write(fd, line, std::strlen(line));
+  const std::string line = concat(kLogWords[int(found)], "\n");
+  [[maybe_unused]] const ssize_t n = ::write(fd, line.data(), line.size());
+  struct stat st {};
+  const bool compact = ::fstat(fd, &st) == 0 && std::uintmax_t(st.st_size) > kLogCompactBytes;
   ::close(fd);
+  if (!compact) return;
+  const Stats s = stats();
+  try {
+    write_text_file(path, concat("hit ", s.hits - s.remote_hits, "\nremote ", s.remote_hits, "\nmiss ", s.misses, "\n"),
+                    "cache log");
+  } catch (const Error&) {  // another kiln compacting it at the same moment
+  }
 }
 
-bool Store::fetch(const std::string& key, const std::vector<fs::path>& destinations) {
+bool Store::fetch_here(const std::string& key, const std::vector<fs::path>& destinations) {
   const fs::path entry = entry_path(key);
-  const std::vector<StoredFile> files = read_entry(entry);
+  const std::vector<Digest> files = read_entry(entry);
   if (files.empty() || files.size() != destinations.size()) {
-    count(false);
     return false;
   }
   std::vector<std::unique_ptr<TemporaryFile>> copies;
@@ -148,9 +151,7 @@ bool Store::fetch(const std::string& key, const std::vector<fs::path>& destinati
     const fs::path blob = blob_path(files[i].sha256);
     std::error_code ec;
     if (!fs::is_regular_file(blob, ec)) {  // evicted under it, or an entry another process is still storing
-      log_.warn(concat("cache ", dir_.string(), ": entry ", key.substr(0, 12), "... lacks ", blob.string(),
-                       "; baking it again"));
-      count(false);
+      log_.warn(concat("cache ", dir_.string(), ": entry ", key.substr(0, 12), "... lacks ", blob.string()));
       return false;
     }
     prepare_output_folder(destinations[i]);
@@ -160,7 +161,6 @@ bool Store::fetch(const std::string& key, const std::vector<fs::path>& destinati
       c = read_hashing(blob, &copies.back()->path());
     } catch (const Unreadable& e) {  // removed under us by another kiln's prune, or unreadable
       log_.warn(concat("cache ", dir_.string(), ": ", e.what(), "; baking it again"));
-      count(false);
       return false;
     }
     if (c.sha256 != files[i].sha256 || c.bytes != files[i].bytes) {
@@ -170,57 +170,138 @@ bool Store::fetch(const std::string& key, const std::vector<fs::path>& destinati
       std::error_code ec;
       fs::remove(blob, ec);
       fs::remove(entry, ec);
-      count(false);
       return false;
     }
   }
   for (auto& c : copies) c->commit();
   ::utimensat(AT_FDCWD, entry.c_str(), nullptr, 0);  // its last use, for eviction
-  count(true);
   return true;
 }
 
-bool Store::holds(const std::string& key, std::size_t files) const {
-  const std::vector<StoredFile> stored = read_entry(entry_path(key));
-  std::error_code ec;
-  return stored.size() == files && std::all_of(stored.begin(), stored.end(), [&](const StoredFile& f) {
-           return fs::is_regular_file(blob_path(f.sha256), ec);
-         });
+Found Store::fetch(const std::string& key, const std::vector<fs::path>& destinations) {
+  Found found = Found::Nowhere;
+  if (fetch_here(key, destinations))
+    found = Found::Here;
+  else if (remote_ && pull(key, destinations.size()) && fetch_here(key, destinations))
+    found = Found::Remote;
+  count(found);
+  return found;
 }
 
-bool Store::store(const std::string& key, const std::vector<fs::path>& files) {
+bool Store::pull(const std::string& key, std::size_t expected) {
+  const std::vector<Digest> files = remote_->entry(key);
+  if (files.size() != expected) return false;  // none there, or not an entry of this kiln's
   try {
     std::string text = concat(kEntryHeader, "\n");
-    for (const auto& file : files) {
-      const Copied made = read_hashing(file);
-      const std::string& sha = made.sha256;
-      const fs::path blob = blob_path(sha);
+    std::uint64_t added = 0;
+    for (const Digest& f : files) {
+      const fs::path blob = blob_path(f.sha256);
       std::error_code ec;
-      // Identical bytes are stored once; a stored copy that no longer hashes to its name is replaced.
-      if (fs::exists(blob, ec) && read_hashing(blob).sha256 != sha) fs::remove(blob, ec);
-      if (!fs::exists(blob, ec)) {
+      if (!fs::is_regular_file(blob, ec)) {
         fs::create_directories(blob.parent_path());
-        sweep_temporaries(blob.parent_path());  // what killed kilns left half stored
+        sweep_temporaries(blob.parent_path());
         TemporaryFile t(blob);
-        const Copied c = read_hashing(file, &t.path());
-        if (c.sha256 != sha) throw Error(ExitCode::IoError, concat(file.string(), " changed while it was stored"));
-        ::chmod(t.path().c_str(), 0444);  // stored bytes are never written again
+        if (!remote_->download(key, f, t.path())) return false;
+        ::chmod(t.path().c_str(), 0444);
         t.commit();
+        added += f.bytes;
       }
-      text += concat(sha, " ", made.bytes, "\n");
+      text += concat(f.sha256, " ", f.bytes, "\n");
     }
     const fs::path entry = entry_path(key);
     fs::create_directories(entry.parent_path());
     write_text_file(entry, text, "cache entry");
-    if (max_bytes_ > 0 && stats().bytes > max_bytes_) prune(max_bytes_);
+    grew(added);
+    return true;
+  } catch (const std::exception& e) {  // a full disk, a read-only folder: baked instead
+    log_.warn(concat("cache ", dir_.string(), ": cannot keep what ", remote_->shown(), " holds: ", e.what()));
+    return false;
+  }
+}
+
+bool Store::holds_here(const std::string& key, std::size_t expected) const {
+  const std::vector<Digest> stored = read_entry(entry_path(key));
+  std::error_code ec;
+  return stored.size() == expected && std::all_of(stored.begin(), stored.end(), [&](const Digest& f) {
+           return fs::is_regular_file(blob_path(f.sha256), ec);
+         });
+}
+
+Found Store::holds(const std::string& key, std::size_t expected) {
+  if (holds_here(key, expected)) return Found::Here;
+  if (!remote_) return Found::Nowhere;
+  const std::vector<Digest> there = remote_->entry(key);
+  return there.size() == expected &&
+                 std::all_of(there.begin(), there.end(), [&](const Digest& f) { return remote_->holds(f); })
+             ? Found::Remote
+             : Found::Nowhere;
+}
+
+bool Store::store(const std::string& key, const std::vector<fs::path>& files) {
+  std::vector<Digest> digests;
+  bool kept = false;
+  try {
+    for (const auto& file : files) {
+      const Copied made = read_hashing(file);
+      digests.push_back({made.sha256, made.bytes});
+    }
+    std::string text = concat(kEntryHeader, "\n");
+    std::uint64_t added = 0;
+    for (std::size_t i = 0; i < files.size(); ++i) {
+      const std::string& sha = digests[i].sha256;
+      const fs::path blob = blob_path(sha);
+      std::error_code ec;
+      // Identical bytes are stored once; a stored copy that no longer hashes to its name is replaced.
+      if (fs::exists(blob, ec) && read_hashing(blob).sha256 != sha) fs::remove(blob, ec);
+      if (fs::exists(blob, ec)) {
+        ::utimensat(AT_FDCWD, blob.c_str(), nullptr, 0);  // named again: no prune takes it for an orphan
+      } else {
+        fs::create_directories(blob.parent_path());
+        sweep_temporaries(blob.parent_path());  // what killed kilns left half stored
+        TemporaryFile t(blob);
+        const Copied c = read_hashing(files[i], &t.path());
+        if (c.sha256 != sha) throw Error(ExitCode::IoError, concat(files[i].string(), " changed while it was stored"));
+        ::chmod(t.path().c_str(), 0444);  // stored bytes are never written again
+        t.commit();
+        added += c.bytes;
+      }
+      text += concat(sha, " ", digests[i].bytes, "\n");
+    }
+    const fs::path entry = entry_path(key);
+    fs::create_directories(entry.parent_path());
+    write_text_file(entry, text, "cache entry");
+    grew(added);
     std::error_code ec;
-    if (fs::exists(entry, ec)) return true;
-    log_.warn(concat("cache ", dir_.string(), ": entry ", key.substr(0, 12), "... not kept: its files are larger than ",
-                     "the cache's bound (--cache-max-size)"));
+    kept = fs::exists(entry, ec);
+    if (!kept)
+      log_.warn(concat("cache ", dir_.string(), ": entry ", key.substr(0, 12), "... not kept: its files are larger ",
+                       "than the cache's bound (--cache-max-size)"));
   } catch (const std::exception& e) {  // Error, filesystem_error, bad_alloc: the bake itself is done
     log_.warn(concat("cache ", dir_.string(), ": not stored: ", e.what()));
   }
-  return false;
+  if (!remote_ || digests.size() != files.size()) return kept;
+  // The stored copies where they are kept (they are never written again), else the outputs.
+  std::vector<fs::path> sources;
+  std::vector<std::string> paths;
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    std::error_code ec;
+    const fs::path blob = blob_path(digests[i].sha256);
+    sources.push_back(kept && fs::is_regular_file(blob, ec) ? blob : files[i]);
+    paths.push_back(concat(i, files[i].extension().string()));
+  }
+  return remote_->upload(key, digests, sources, paths) || kept;
+}
+
+void Store::grew(std::uint64_t added) {
+  if (max_bytes_ == 0) return;
+  std::lock_guard lock(size_lock_);
+  if (!size_)
+    size_ = stats().bytes;  // what is there now, `added` included
+  else
+    *size_ += added;
+  if (*size_ <= max_bytes_) return;
+  prune(max_bytes_);
+  size_ = stats().bytes;
 }
 
 Stats Store::stats() const {
@@ -236,7 +317,18 @@ Stats Store::stats() const {
         s.bytes += blob.file_size(ec);
       }
   std::ifstream log(dir_ / "log");
-  for (std::string line; std::getline(log, line);) (line == "hit" ? s.hits : s.misses) += 1;
+  for (std::string line; std::getline(log, line);) {  // "hit", or "hit N" where the log was summed
+    std::istringstream words(line);
+    std::string word;
+    std::uint64_t n = 1;
+    if (!(words >> word)) continue;
+    words >> n;
+    if (word == "miss")
+      s.misses += n;
+    else if (word == "hit" || word == "remote")
+      s.hits += n;
+    if (word == "remote") s.remote_hits += n;
+  }
   return s;
 }
 
@@ -244,7 +336,7 @@ Stats Store::prune(std::uint64_t max_bytes) {
   struct Entry {
     fs::path path;
     fs::file_time_type used;
-    std::vector<StoredFile> files;
+    std::vector<Digest> files;
   };
   std::vector<Entry> entries;
   std::map<std::string, int> references;

@@ -5,15 +5,22 @@
 //   DIR/cas/XX/SHA256   a file's bytes, named by their SHA-256 (XX: its first two digits)
 //   DIR/ac/XX/KEY       an entry: the line "kiln-cache 1", then "SHA256 BYTES" per file, in the
 //                       order of the entry's files (EXRs, then exports); its mtime is its last use
-//   DIR/log             a line per lookup, "hit" or "miss", for the hit rate
+//   DIR/log             a line per lookup, "hit", "remote" (a hit from the remote level) or "miss",
+//                       for the hit rate; past 256 KiB it is summed into lines "hit N" and the like
+// Where a remote level is given (cache/remote.h), a lookup that misses here asks it, and what it
+// holds is fetched into DIR first; what is stored here is put there too.
 // Each file is written to a temporary beside it and renamed into place (core/temporary.h), so
 // readers see whole files or none. A file whose bytes do not hash to its name (a disk
 // error, a truncated copy) is a miss, and is removed; the entry is baked and stored again.
 #include <cstdint>
 #include <filesystem>
+#include <memory>
+#include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "kiln/cache/remote.h"
 #include "kiln/core/log.h"
 
 namespace kiln::cache {
@@ -21,28 +28,37 @@ namespace kiln::cache {
 struct Stats {
   std::uint64_t entries = 0, files = 0, bytes = 0;  // bytes: of the stored files
   std::uint64_t hits = 0, misses = 0;               // lookups since the folder was made
+  std::uint64_t remote_hits = 0;                    // of the hits, those the remote level had
   std::uint64_t failures = 0;                       // prune: files it could not remove
 };
+
+// Where a lookup found an entry.
+enum class Found { Nowhere, Here, Remote };
 
 class Store {
  public:
   // max_bytes: after each store, the least recently used entries are removed until the stored
-  // files take at most this much (0: no bound).
-  Store(std::filesystem::path dir, std::uint64_t max_bytes, const Log& log);
+  // files take at most this much (0: no bound). remote: a URL (http://...) or "" for none.
+  Store(std::filesystem::path dir, std::uint64_t max_bytes, const Log& log, const std::string& remote = "");
+  ~Store();
 
   const std::filesystem::path& dir() const { return dir_; }
+  const std::string& remote() const;  // the URL as messages show it, or ""
 
   // Puts entry `key`'s files at `destinations` (each through a temporary renamed into place: a
   // copy-on-write clone where the file system has them, else a copy), every byte checked against
-  // its hash on the way. False, with nothing written, where the cache lacks the entry whole.
-  bool fetch(const std::string& key, const std::vector<std::filesystem::path>& destinations);
+  // its hash on the way. Nowhere, with nothing written, where neither level has the entry whole.
+  Found fetch(const std::string& key, const std::vector<std::filesystem::path>& destinations);
 
-  // Whether entry `key` is there with `files` files, by its names alone (a dry run's look).
-  bool holds(const std::string& key, std::size_t files) const;
+  // Whether entry `key` is there with `files` files, by its names alone (a dry run's look);
+  // holds_here() looks in the folder alone.
+  Found holds(const std::string& key, std::size_t files);
+  bool holds_here(const std::string& key, std::size_t files) const;
 
-  // Stores `files` (an entry's outputs, just written) as entry `key`; whether it is there after
-  // (not when larger than the bound). A cache never fails a bake: what goes wrong (a full disk,
-  // a read-only folder) is a warning. Safe to call from another thread than fetch's.
+  // Stores `files` (an entry's outputs, just written) as entry `key`; whether some level has it
+  // after (not here when larger than the bound). A cache never fails a bake: what goes wrong (a
+  // full disk, a read-only folder, a server down) is a warning. Safe to call from another thread
+  // than fetch's.
   bool store(const std::string& key, const std::vector<std::filesystem::path>& files);
 
   Stats stats() const;
@@ -54,11 +70,19 @@ class Store {
  private:
   std::filesystem::path blob_path(const std::string& sha256) const;
   std::filesystem::path entry_path(const std::string& key) const;
-  void count(bool hit) const;
+  bool fetch_here(const std::string& key, const std::vector<std::filesystem::path>& destinations);
+  bool pull(const std::string& key, std::size_t expected);  // the remote's entry, fetched into DIR
+  void count(Found found) const;
+  // After `added` bytes were stored: prunes past the bound, which is checked against the size
+  // this Store first saw plus what it added since (a walk of cas/ per store would cost more).
+  void grew(std::uint64_t added);
 
   std::filesystem::path dir_;
   std::uint64_t max_bytes_;
   const Log& log_;
+  std::unique_ptr<Remote> remote_;
+  std::mutex size_lock_;
+  std::optional<std::uint64_t> size_;  // of the stored files, as far as this Store knows
 };
 
 // The key of an entry's files: SHA-256 of its stamped recipe (its keys, what it reads, kiln's

@@ -121,7 +121,8 @@ std::uint64_t parse_bytes(const std::string& option, const std::string& text) {
     mult = 1e6;
   else if (unit == "GB")
     mult = 1e9;
-  if (end == 0 || mult == 0 || !(v > 0) || !std::isfinite(v) || v * mult >= 9.2e18)  // past 2^63 bytes: a typo
+  // Under one byte ("0.5") would be 0, which means "no bound" where sizes bound things; past 2^63 bytes: a typo.
+  if (end == 0 || mult == 0 || !(v * mult >= 1) || !std::isfinite(v) || v * mult >= 9.2e18)
     throw Error(ExitCode::BadUsage,
                 concat(option, option.ends_with('=') ? "'" : " ", text, option.ends_with('=') ? "'" : "",
                        ": expected a positive size such as 512MiB or 8GiB"));

@@ -36,6 +36,7 @@ struct CacheLookups {
   std::map<std::string, std::string> hits, misses;  // entry -> cache key
   std::map<std::string, double> fetch_ms;
   std::map<std::string, std::string> reasons;  // why a hit was to be baked (planned again, it is up to date)
+  std::set<std::string> remote;                // the hits the remote level had
 };
 
 // Looks up every entry the bake would write (-f: none; they are baked, and stored): a hit's files
@@ -53,11 +54,13 @@ CacheLookups take_from_cache(const std::vector<PlannedTask>& tasks, cache::Store
       continue;
     }
     const auto start = std::chrono::steady_clock::now();
-    const bool hit =
+    const cache::Found found =
         options.dry_run ? store.holds(key, t.outputs.size()) : store.fetch(key, {t.outputs.begin(), t.outputs.end()});
     c.fetch_ms[t.name] = ms_since(start);
+    const bool hit = found != cache::Found::Nowhere;
     (hit ? c.hits : c.misses)[t.name] = key;
     if (hit) c.reasons[t.name] = t.reason;
+    if (found == cache::Found::Remote) c.remote.insert(t.name);
   }
   return c;
 }
@@ -264,10 +267,17 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
   std::optional<cache::Store> store;
   CacheLookups cached;
   if (!options.cache.empty()) {
-    store.emplace(options.cache, options.cache_max_bytes, options_.log);
-    if (!options.dry_run) {
+    store.emplace(options.cache, options.cache_max_bytes, options_.log, options.cache_remote);
+    // What the bake would refuse, refused before anything lands; not needed where the folder holds
+    // every entry to bake (their recipes baked before), and costly there: it reads every input's
+    // header (a PNG's loads OpenImageIO).
+    const bool all_here = !options.force && std::all_of(tasks.begin(), tasks.end(), [&](const PlannedTask& t) {
+      return t.action != Action::Bake || t.for_others || t.outputs.empty() ||
+             store->holds_here(cache::entry_key(t.recipe, device().driver), t.outputs.size());
+    });
+    if (!options.dry_run && !all_here) {
       std::string failed;
-      prepare(job, targets, tasks, failed);  // what the bake would refuse, refused before anything lands
+      prepare(job, targets, tasks, failed);
     }
     cached = take_from_cache(tasks, *store, device().driver, options);
     if (!cached.hits.empty() && !options.dry_run) tasks = plan(job, targets, options);
@@ -293,7 +303,8 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
     if (hit != cached.hits.end()) {
       r.cache = "hit";
       if (options.dry_run) {
-        r.reason += "; the cache holds it";
+        r.reason += cached.remote.count(t.name) ? concat("; the remote cache ", store->remote(), " holds it")
+                                                : "; the cache holds it";
       } else {
         r.status = TaskStatus::Baked;
         r.action = Action::Bake;
@@ -301,7 +312,9 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
         r.wall_ms = cached.fetch_ms[t.name];  // the copy out of the cache, checked against its hash
         for (const auto& o : r.outputs)
           options_.log.wrote(concat("wrote ", o.path, " (", human_bytes(double(o.bytes)), ", from the cache)"));
-        options_.log.verbose(concat(t.name, ": from the cache (entry ", hit->second.substr(0, 12), "...)"));
+        options_.log.verbose(concat(t.name, ": from the cache (entry ", hit->second.substr(0, 12), "...",
+                                    cached.remote.count(t.name) ? concat(", fetched from ", store->remote()) : "",
+                                    ")"));
         options_.log.event(concat("{\"event\": \"end\", \"task\": \"", json_escape(t.name),
                                   "\", \"status\": \"from the cache\", \"wall_ms\": ", fixed3(r.wall_ms), "}"));
       }

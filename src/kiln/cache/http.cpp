@@ -1,0 +1,309 @@
+#include "kiln/cache/http.h"
+
+#include <fcntl.h>
+#include <netdb.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <cstring>
+#include <memory>
+#include <utility>
+#include <vector>
+
+#include "kiln/core/descriptor.h"
+#include "kiln/core/error.h"
+#include "kiln/core/text.h"
+#include "kiln/core/version.h"
+
+namespace kiln::cache {
+
+namespace {
+
+std::string lower(std::string s) {
+  for (char& c : s) c = char(std::tolower((unsigned char)c));
+  return s;
+}
+
+std::string base64(const std::string& in) {
+  static const char* digits = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  for (std::size_t i = 0; i < in.size(); i += 3) {
+    const std::size_t n = std::min<std::size_t>(3, in.size() - i);
+    std::uint32_t v = 0;
+    for (std::size_t k = 0; k < 3; ++k) v = v << 8 | (k < n ? (unsigned char)in[i + k] : 0);
+    for (std::size_t k = 0; k < 4; ++k) out += k <= n ? digits[(v >> (18 - 6 * k)) & 63] : '=';
+  }
+  return out;
+}
+
+// %XX escapes in a URL's user and password (RFC 3986); false where one is malformed.
+bool percent_decode(const std::string& in, std::string& out) {
+  out.clear();
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    if (in[i] != '%') {
+      out += in[i];
+      continue;
+    }
+    if (i + 2 >= in.size() || !std::isxdigit((unsigned char)in[i + 1]) || !std::isxdigit((unsigned char)in[i + 2]))
+      return false;
+    out += char(std::stoi(in.substr(i + 1, 2), nullptr, 16));
+    i += 2;
+  }
+  return true;
+}
+
+std::string where(const Url& url) { return concat(url.host, ":", url.port); }
+
+// Connects to the URL's host within the timeout, trying each of its addresses.
+int connect_to(const Url& url, const HttpTimeouts& timeouts) {
+  addrinfo hints{};
+  hints.ai_family = AF_UNSPEC;
+  hints.ai_socktype = SOCK_STREAM;
+  addrinfo* found = nullptr;
+  if (const int rc = ::getaddrinfo(url.host.c_str(), url.port.c_str(), &hints, &found); rc != 0)
+    throw HttpFailure(concat("cannot find host ", url.host, ": ", ::gai_strerror(rc)));
+  std::unique_ptr<addrinfo, decltype(&::freeaddrinfo)> addresses(found, &::freeaddrinfo);
+  std::string why = "no address";
+  for (const addrinfo* a = found; a; a = a->ai_next) {
+    const int fd = ::socket(a->ai_family, a->ai_socktype | SOCK_CLOEXEC | SOCK_NONBLOCK, a->ai_protocol);
+    if (fd < 0) {
+      why = std::strerror(errno);
+      continue;
+    }
+    int rc = ::connect(fd, a->ai_addr, a->ai_addrlen);
+    if (rc != 0 && errno == EINPROGRESS) {
+      pollfd p{fd, POLLOUT, 0};
+      rc = ::poll(&p, 1, int(timeouts.connect.count()));
+      int error = 0;
+      socklen_t size = sizeof error;
+      if (rc == 0)
+        errno = ETIMEDOUT, rc = -1;
+      else if (rc > 0 && ::getsockopt(fd, SOL_SOCKET, SO_ERROR, &error, &size) == 0)
+        errno = error, rc = error ? -1 : 0;
+    }
+    if (rc == 0) {
+      ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);
+      const timeval io{long(timeouts.io.count() / 1000), long(timeouts.io.count() % 1000 * 1000)};
+      ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &io, sizeof io);
+      ::setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &io, sizeof io);
+      const int one = 1;
+      ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+      return fd;
+    }
+    why = std::strerror(errno);
+    ::close(fd);
+  }
+  throw HttpFailure(concat("cannot connect to ", where(url), ": ", why));
+}
+
+bool send_all(int fd, const char* data, std::size_t size) {
+  while (size > 0) {
+    const ssize_t n = ::send(fd, data, size, MSG_NOSIGNAL);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    data += n;
+    size -= std::size_t(n);
+  }
+  return true;
+}
+
+// A reply, read as it arrives.
+class Reader {
+ public:
+  Reader(int fd, const Url& url) : fd_(fd), url_(url) {}
+
+  // The next line without its CRLF; throws at the end of the stream.
+  std::string line() {
+    for (;;) {
+      if (const auto eol = buffer_.find("\r\n", start_); eol != std::string::npos) {
+        std::string l = buffer_.substr(start_, eol - start_);
+        start_ = eol + 2;
+        return l;
+      }
+      if (buffer_.size() - start_ > 65536) throw HttpFailure(concat(where(url_), " sent a header line over 64 KiB"));
+      if (!fill()) throw HttpFailure(concat(where(url_), " closed the connection mid-reply"));
+    }
+  }
+  // Up to `most` bytes of what follows, or none at the end of the stream.
+  std::size_t some(std::uint64_t most, const std::function<void(const char*, std::size_t)>& to) {
+    if (start_ == buffer_.size() && !fill()) return 0;
+    const std::size_t n = std::size_t(std::min<std::uint64_t>(most, buffer_.size() - start_));
+    if (to) to(buffer_.data() + start_, n);
+    start_ += n;
+    return n;
+  }
+  void exactly(std::uint64_t bytes, const std::function<void(const char*, std::size_t)>& to) {
+    while (bytes > 0) {
+      const std::size_t n = some(bytes, to);
+      if (n == 0) throw HttpFailure(concat(where(url_), " closed the connection mid-reply"));
+      bytes -= n;
+    }
+  }
+
+ private:
+  bool fill() {
+    if (start_ > 0) buffer_.erase(0, std::exchange(start_, 0));
+    char chunk[65536];
+    for (;;) {
+      const ssize_t n = ::recv(fd_, chunk, sizeof chunk, 0);
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK))
+        throw HttpFailure(concat(where(url_), " stopped answering (a timeout)"));
+      if (n < 0) throw HttpFailure(concat("reading from ", where(url_), ": ", std::strerror(errno)));
+      buffer_.append(chunk, std::size_t(n));
+      return n > 0;
+    }
+  }
+
+  int fd_;
+  const Url& url_;
+  std::string buffer_;
+  std::size_t start_ = 0;
+};
+
+std::uint64_t parse_size(const std::string& text, int base, const Url& url, const char* what) {
+  const std::string t = trim(text);
+  std::size_t end = 0;
+  std::uint64_t v = 0;
+  try {
+    v = std::stoull(t, &end, base);
+  } catch (...) {
+    end = 0;
+  }
+  if (t.empty() || end == 0 || (base == 10 && end != t.size()))
+    throw HttpFailure(concat(where(url), " sent a malformed ", what, " '", text, "'"));
+  return v;
+}
+
+}  // namespace
+
+bool is_url(const std::string& text) {
+  const auto scheme = text.find("://");
+  return scheme != std::string::npos && scheme > 0 && std::isalpha((unsigned char)text[0]) &&
+         std::all_of(text.begin(), text.begin() + long(scheme),
+                     [](char c) { return std::isalnum((unsigned char)c) || c == '+' || c == '-' || c == '.'; });
+}
+
+Url parse_url(const std::string& text, const std::string& spelled) {
+  auto bad = [&](const std::string& why) {
+    return Error(ExitCode::BadUsage, concat(spelled, ": ", why, " (expected http://HOST[:PORT][/PREFIX])"));
+  };
+  const std::string scheme = lower(text.substr(0, text.find("://")));
+  if (scheme != "http")
+    throw Error(ExitCode::Unsupported,
+                concat(spelled, ": kiln's remote cache speaks plain http:// only (", scheme,
+                       ":// is not supported); for TLS, put a proxy such as stunnel or nginx in front of the server"));
+  std::string rest = text.substr(scheme.size() + 3);
+  if (rest.find_first_of("?#") != std::string::npos) throw bad("a query or fragment is not allowed");
+  Url url;
+  const auto slash = rest.find('/');
+  std::string authority = rest.substr(0, slash);
+  url.prefix = slash == std::string::npos ? "" : rest.substr(slash);
+  while (!url.prefix.empty() && url.prefix.back() == '/') url.prefix.pop_back();
+  std::string shown_authority = authority;
+  if (const auto at = authority.rfind('@'); at != std::string::npos) {
+    const std::string userinfo = authority.substr(0, at);
+    authority = authority.substr(at + 1);
+    const auto colon = userinfo.find(':');
+    std::string user, password;
+    if (!percent_decode(userinfo.substr(0, colon), user) ||
+        (colon != std::string::npos && !percent_decode(userinfo.substr(colon + 1), password)))
+      throw bad("a malformed %XX escape in its user or password");
+    if (user.empty()) throw bad("an empty user name before '@'");
+    url.authorization = "Basic " + base64(user + ":" + password);
+    shown_authority = concat(userinfo.substr(0, colon), colon != std::string::npos ? ":***" : "", "@", authority);
+  }
+  std::string port;
+  if (!authority.empty() && authority.front() == '[') {  // [IPv6]:PORT
+    const auto close = authority.find(']');
+    if (close == std::string::npos) throw bad("an unclosed '[' in its host");
+    url.host = authority.substr(1, close - 1);
+    const std::string after = authority.substr(close + 1);
+    if (!after.empty() && after.front() != ':') throw bad("text after ']' in its host");
+    if (!after.empty()) port = after.substr(1);
+  } else {
+    const auto colon = authority.rfind(':');
+    url.host = authority.substr(0, colon);
+    if (colon != std::string::npos) port = authority.substr(colon + 1);
+  }
+  if (url.host.empty()) throw bad("no host");
+  if (!port.empty()) {
+    if (port.size() > 5 ||
+        !std::all_of(port.begin(), port.end(), [](char c) { return std::isdigit((unsigned char)c); }) ||
+        std::stoi(port) < 1 || std::stoi(port) > 65535)
+      throw bad(concat("port '", port, "' is not a number from 1 to 65535"));
+    url.port = port;
+  }
+  url.shown = concat("http://", shown_authority, url.prefix);
+  return url;
+}
+
+int http_exchange(const Url& url, const HttpRequest& request,
+                  const std::function<void(const char*, std::size_t)>& on_body, const HttpTimeouts& timeouts) {
+  Descriptor socket(connect_to(url, timeouts));
+  const bool ipv6 = url.host.find(':') != std::string::npos;
+  std::string head = concat(request.method, " ", url.prefix, "/", request.path, " HTTP/1.1\r\nHost: ", ipv6 ? "[" : "",
+                            url.host, ipv6 ? "]" : "", url.port == "80" ? "" : ":" + url.port, "\r\nUser-Agent: kiln/",
+                            kVersion, "\r\nConnection: close\r\n");
+  if (!url.authorization.empty()) head += concat("Authorization: ", url.authorization, "\r\n");
+  if (request.method == "PUT")
+    head += concat("Content-Type: application/octet-stream\r\nContent-Length: ", request.body_bytes, "\r\n");
+  head += "\r\n";
+  // A server may answer before it has read the body (401, 413) and close: its answer is read all
+  // the same.
+  bool sent = send_all(socket.get(), head.data(), head.size());
+  std::vector<char> piece(std::size_t(1) << 20);
+  for (std::uint64_t left = request.body_bytes; sent && left > 0;) {
+    const std::size_t n = request.body(piece.data(), std::size_t(std::min<std::uint64_t>(left, piece.size())));
+    if (n == 0) throw HttpFailure(concat("the body of PUT ", request.path, " ended early"));
+    sent = send_all(socket.get(), piece.data(), n);
+    left -= n;
+  }
+  const int send_errno = errno;
+  Reader reply(socket.get(), url);
+  int status = 0;
+  std::uint64_t length = 0;
+  bool has_length = false, chunked = false;
+  try {
+    do {  // past any 1xx interim replies
+      const std::string status_line = reply.line();
+      if (status_line.rfind("HTTP/1.", 0) != 0 || status_line.size() < 12)
+        throw HttpFailure(concat(where(url), " sent no HTTP reply ('", status_line.substr(0, 40), "')"));
+      status = int(parse_size(status_line.substr(9, 3), 10, url, "status"));
+      for (std::string line = reply.line(); !line.empty(); line = reply.line()) {
+        const auto colon = line.find(':');
+        if (colon == std::string::npos) continue;
+        const std::string name = lower(trim(line.substr(0, colon))), value = trim(line.substr(colon + 1));
+        if (name == "content-length") length = parse_size(value, 10, url, "Content-Length"), has_length = true;
+        if (name == "transfer-encoding") chunked = lower(value).find("chunked") != std::string::npos;
+      }
+    } while (status >= 100 && status < 200);
+  } catch (const HttpFailure& e) {
+    if (!sent) throw HttpFailure(concat("sending to ", where(url), ": ", std::strerror(send_errno)));
+    throw;
+  }
+  if (status != 200 || request.method == "HEAD") return status;  // Connection: close drops the rest
+  if (chunked) {
+    for (;;) {
+      const std::string size_line = reply.line();
+      const std::uint64_t size = parse_size(size_line.substr(0, size_line.find(';')), 16, url, "chunk size");
+      if (size == 0) break;
+      reply.exactly(size, on_body);
+      reply.line();
+    }
+  } else if (has_length) {
+    reply.exactly(length, on_body);
+  } else {
+    while (reply.some(std::uint64_t(-1), on_body) > 0) {
+    }
+  }
+  return status;
+}
+
+}  // namespace kiln::cache

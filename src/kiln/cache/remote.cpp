@@ -1,0 +1,283 @@
+#include "kiln/cache/remote.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <cstring>
+#include <utility>
+
+#include "kiln/core/descriptor.h"
+#include "kiln/core/error.h"
+#include "kiln/core/hash.h"
+#include "kiln/core/text.h"
+
+namespace kiln::cache {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// The protobuf wire format, as far as ActionResult needs it: field numbers from
+// build/bazel/remote/execution/v2/remote_execution.proto.
+constexpr int kActionResultOutputFiles = 2, kOutputFilePath = 1, kOutputFileDigest = 2, kDigestHash = 1,
+              kDigestSizeBytes = 2;
+enum WireType { Varint = 0, Fixed64 = 1, Length = 2, Fixed32 = 5 };
+
+void put_varint(std::string& out, std::uint64_t v) {
+  for (; v >= 0x80; v >>= 7) out += char((v & 0x7f) | 0x80);
+  out += char(v);
+}
+
+void put_field(std::string& out, int field, std::string_view bytes) {
+  put_varint(out, std::uint64_t(field) << 3 | Length);
+  put_varint(out, bytes.size());
+  out += bytes;
+}
+
+class WireReader {  // the fields of one message; ok() false once it is malformed
+ public:
+  explicit WireReader(std::string_view bytes) : rest_(bytes) {}
+  bool next(int& field, int& type, std::uint64_t& number, std::string_view& bytes) {
+    if (rest_.empty() || !ok_) return false;
+    std::uint64_t tag = 0;
+    if (!varint(tag)) return ok_ = false;
+    field = int(tag >> 3), type = int(tag & 7);
+    switch (type) {
+      case Varint: return ok_ = varint(number);
+      case Fixed64:
+      case Fixed32: {
+        const std::size_t n = type == Fixed64 ? 8 : 4;
+        if (rest_.size() < n) return ok_ = false;
+        rest_.remove_prefix(n);
+        return true;
+      }
+      case Length: {
+        std::uint64_t n = 0;
+        if (!varint(n) || n > rest_.size()) return ok_ = false;
+        bytes = rest_.substr(0, std::size_t(n));
+        rest_.remove_prefix(std::size_t(n));
+        return true;
+      }
+      default: return ok_ = false;
+    }
+  }
+  bool ok() const { return ok_; }
+
+ private:
+  bool varint(std::uint64_t& v) {
+    v = 0;
+    for (int shift = 0; shift < 64 && !rest_.empty(); shift += 7) {
+      const auto byte = static_cast<unsigned char>(rest_.front());
+      rest_.remove_prefix(1);
+      v |= std::uint64_t(byte & 0x7f) << shift;
+      if (!(byte & 0x80)) return true;
+    }
+    return false;
+  }
+  std::string_view rest_;
+  bool ok_ = true;
+};
+
+bool is_sha256(std::string_view s) {
+  return s.size() == 64 && std::all_of(s.begin(), s.end(),
+                                       [](char c) { return std::isdigit((unsigned char)c) || (c >= 'a' && c <= 'f'); });
+}
+
+// A file read in pieces for a PUT's body.
+class Source {
+ public:
+  explicit Source(const fs::path& path) : fd_(::open(path.c_str(), O_RDONLY | O_CLOEXEC)) {}
+  bool open() const { return fd_.get() >= 0; }
+  std::size_t read(char* to, std::size_t most) {
+    for (;;) {
+      const ssize_t n = ::read(fd_.get(), to, most);
+      if (n < 0 && errno == EINTR) continue;
+      return n > 0 ? std::size_t(n) : 0;
+    }
+  }
+
+ private:
+  Descriptor fd_;
+};
+
+}  // namespace
+
+std::string encode_action_result(const std::vector<Digest>& files, const std::vector<std::string>& paths) {
+  std::string message;
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    std::string digest, output_file;
+    put_field(digest, kDigestHash, files[i].sha256);
+    put_varint(digest, kDigestSizeBytes << 3 | Varint);
+    put_varint(digest, files[i].bytes);
+    put_field(output_file, kOutputFilePath, paths[i]);
+    put_field(output_file, kOutputFileDigest, digest);
+    put_field(message, kActionResultOutputFiles, output_file);
+  }
+  return message;
+}
+
+std::vector<Digest> decode_action_result(std::string_view message) {
+  std::vector<Digest> files;
+  WireReader result(message);
+  int field = 0, type = 0;
+  std::uint64_t number = 0;
+  std::string_view bytes;
+  while (result.next(field, type, number, bytes)) {
+    if (field != kActionResultOutputFiles || type != Length) continue;  // exit code, stdout...: not kiln's
+    WireReader output_file(bytes);
+    Digest d;
+    bool has_digest = false;
+    while (output_file.next(field, type, number, bytes)) {
+      if (field != kOutputFileDigest || type != Length) continue;
+      WireReader digest(bytes);
+      has_digest = true;
+      while (digest.next(field, type, number, bytes)) {
+        if (field == kDigestHash && type == Length) d.sha256 = std::string(bytes);
+        if (field == kDigestSizeBytes && type == Varint) d.bytes = number;
+      }
+      if (!digest.ok()) return {};
+    }
+    if (!output_file.ok() || !has_digest || !is_sha256(d.sha256)) return {};
+    files.push_back(d);
+  }
+  return result.ok() ? files : std::vector<Digest>{};
+}
+
+Remote::Remote(Url url, const Log& log, HttpTimeouts timeouts) : url_(std::move(url)), log_(log), timeouts_(timeouts) {}
+
+void Remote::give_up(bool writes_only, const std::string& why) {
+  std::lock_guard lock(warned_);
+  std::atomic<bool>& flag = writes_only ? writes_ : reads_;
+  if (!flag.exchange(false)) return;
+  log_.warn(concat("cache ", url_.shown, ": ", why, "; going on without ", writes_only ? "storing there" : "it",
+                   " for this bake"));
+}
+
+std::vector<Digest> Remote::entry(const std::string& key) {
+  if (!reads()) return {};
+  std::string message;
+  try {
+    const int status = http_exchange(
+        url_, {.method = "GET", .path = "ac/" + key}, [&](const char* data, std::size_t n) { message.append(data, n); },
+        timeouts_);
+    if (status == 404) return {};
+    if (status != 200) {
+      give_up(false, concat("GET ac/", key.substr(0, 12), "... answered ", status));
+      return {};
+    }
+  } catch (const HttpFailure& e) {
+    give_up(false, e.what());
+    return {};
+  }
+  std::vector<Digest> files = decode_action_result(message);
+  if (files.empty())
+    log_.warn(concat("cache ", url_.shown, ": entry ", key.substr(0, 12), "... is not an ActionResult that names ",
+                     "SHA-256 digests (", message.size(), " bytes); baking it again"));
+  return files;
+}
+
+bool Remote::holds(const Digest& file) {
+  if (!reads()) return false;
+  try {
+    const int status = http_exchange(url_, {.method = "HEAD", .path = "cas/" + file.sha256}, {}, timeouts_);
+    if (status == 200 || status == 404) return status == 200;
+    give_up(false, concat("HEAD cas/", file.sha256.substr(0, 12), "... answered ", status));
+  } catch (const HttpFailure& e) {
+    give_up(false, e.what());
+  }
+  return false;
+}
+
+bool Remote::download(const std::string& key, const Digest& file, const fs::path& to) {
+  if (!reads()) return false;
+  Descriptor out(::open(to.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644));
+  if (out.get() < 0) throw Error(ExitCode::IoError, concat("cannot write ", to.string(), ": ", std::strerror(errno)));
+  Sha256 sha;
+  std::uint64_t bytes = 0;
+  bool written = true;
+  int status = 0;
+  try {
+    status = http_exchange(
+        url_, {.method = "GET", .path = "cas/" + file.sha256},
+        [&](const char* data, std::size_t n) {
+          sha.update(data, n);
+          bytes += n;
+          for (std::size_t done = 0; written && done < n;) {
+            const ssize_t w = ::write(out.get(), data + done, n - done);
+            if (w < 0 && errno == EINTR) continue;
+            written = w > 0;
+            done += w > 0 ? std::size_t(w) : 0;
+          }
+        },
+        timeouts_);
+  } catch (const HttpFailure& e) {
+    give_up(false, e.what());
+    return false;
+  }
+  if (::close(out.release()) != 0 || !written)
+    throw Error(ExitCode::IoError, concat("cannot write ", to.string(), ": ", std::strerror(errno)));
+  if (status == 404) return false;  // evicted since its entry was put
+  if (status != 200) {
+    give_up(false, concat("GET cas/", file.sha256.substr(0, 12), "... answered ", status));
+    return false;
+  }
+  if (const std::string got = sha.hex(); got != file.sha256 || bytes != file.bytes) {
+    {
+      std::lock_guard lock(warned_);
+      corrupt_.insert(key);
+    }
+    log_.warn(concat("cache ", url_.shown, ": cas/", file.sha256.substr(0, 12), "... came as ", bytes,
+                     " bytes hashing to ", got.substr(0, 12), "..., not ", file.bytes, " to ",
+                     file.sha256.substr(0, 12),
+                     "... (a corrupt copy on the server, or one cut short); baking it again"));
+    return false;
+  }
+  return true;
+}
+
+bool Remote::upload(const std::string& key, const std::vector<Digest>& files, const std::vector<fs::path>& sources,
+                    const std::vector<std::string>& paths) {
+  auto put = [&](const std::string& path, std::uint64_t bytes,
+                 const std::function<std::size_t(char*, std::size_t)>& body) {
+    const int status =
+        http_exchange(url_, {.method = "PUT", .path = path, .body_bytes = bytes, .body = body}, {}, timeouts_);
+    if (status / 100 == 2) return true;
+    give_up(true, concat("PUT ", path.substr(0, 15), "... answered ", status));
+    return false;
+  };
+  bool corrupt = false;
+  {
+    std::lock_guard lock(warned_);
+    corrupt = corrupt_.count(key) > 0;
+  }
+  try {
+    for (std::size_t i = 0; i < files.size() && writes(); ++i) {
+      if (!corrupt && holds(files[i])) continue;  // identical bytes, from another entry or machine
+      if (!reads()) return false;
+      Source source(sources[i]);
+      if (!source.open()) {
+        log_.warn(concat("cache ", url_.shown, ": not stored: cannot read ", sources[i].string()));
+        return false;
+      }
+      if (!put("cas/" + files[i].sha256, files[i].bytes, [&](char* to, std::size_t n) { return source.read(to, n); }))
+        return false;
+    }
+    if (!writes()) return false;
+    const std::string message = encode_action_result(files, paths);
+    std::size_t sent = 0;
+    return put("ac/" + key, message.size(), [&](char* to, std::size_t n) {
+      const std::size_t k = std::min(n, message.size() - sent);
+      std::memcpy(to, message.data() + sent, k);
+      sent += k;
+      return k;
+    });
+  } catch (const HttpFailure& e) {
+    give_up(false, e.what());
+  }
+  return false;
+}
+
+}  // namespace kiln::cache
