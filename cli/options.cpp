@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "kiln/cache/http.h"
 #include "kiln/core/text.h"
 
 namespace kiln::cli {
@@ -111,7 +112,7 @@ void CacheOptions::add_to(CLI::App& app) {
 
 CacheRequest CacheOptions::request() const {
   std::vector<std::string> spelled;
-  for (const auto& l : locations) spelled.push_back(concat("--cache ", l));
+  for (const auto& l : locations) spelled.push_back(concat("--cache ", cache::redact_url(l)));
   return {.locations = locations,
           .locations_spelled = spelled,
           .max_size = max_size,

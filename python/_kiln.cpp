@@ -13,6 +13,7 @@
 #include <optional>
 
 #include "kiln/bakers/baker.h"
+#include "kiln/cache/http.h"
 #include "kiln/core/formats.h"
 #include "kiln/core/text.h"
 #include "kiln/core/version.h"
@@ -254,7 +255,7 @@ class PySession {
     options.dry_run = dry_run;
     std::tie(options.shard, options.shards) = kiln::plan::parse_shard(shard, shard_count);
     std::vector<std::string> spelled;
-    for (const auto& c : cache) spelled.push_back(kiln::concat("cache='", c, "'"));
+    for (const auto& c : cache) spelled.push_back(kiln::concat("cache='", kiln::cache::redact_url(c), "'"));
     kiln::apply_cache({.locations = cache,
                        .locations_spelled = spelled,
                        .max_size = cache_max_size,

@@ -42,10 +42,13 @@ gpu::ContextOptions device_options(const DeviceRequest& request) {
 
 void apply_cache(const CacheRequest& request, BakeOptions& options) {
   if (request.disabled) return;
-  std::vector<std::string> locations = request.locations, spelled = request.locations_spelled;
+  std::vector<std::string> locations, spelled;  // an empty one (an unset CI secret) is none
+  for (std::size_t i = 0; i < request.locations.size(); ++i)
+    if (!request.locations[i].empty())
+      locations.push_back(request.locations[i]), spelled.push_back(request.locations_spelled[i]);
   if (locations.empty())
     if (const char* env = std::getenv("KILN_CACHE"); env && *env)
-      locations = {env}, spelled = {concat("KILN_CACHE=", env)};
+      locations = {env}, spelled = {concat("KILN_CACHE=", cache::redact_url(env))};
   std::string folder, folder_spelled, url, url_spelled;
   for (std::size_t i = 0; i < locations.size(); ++i) {
     const bool remote = cache::is_url(locations[i]);

@@ -136,9 +136,10 @@ class Session {
   struct Prepared;  // the entries of a bake, each with its plan
   // Plans the `tasks` to bake, inputs first (only those that are wanted, or needed by another entry
   // that does not fuse them), and checks each plan against the memory budget; opens no device.
-  // When an entry's plan throws, `failed` names it.
+  // When an entry's plan throws, `failed` names it. say_warnings: the entries' warnings (retired
+  // keys), which a check before the bake leaves to the bake.
   Prepared prepare(const job::Job& job, const std::vector<std::string>& targets, const std::vector<PlannedTask>& tasks,
-                   std::string& failed);
+                   std::string& failed, bool say_warnings = true);
   // Runs the prepared entries in order (opening the device if there are any); `on_result` gets
   // each result (and may keep it). When an entry's run throws, `failed` names it.
   void run(const job::Job& job, Prepared& prepared, const ResultHandler& on_result, const SinkFor& sink_for,

@@ -69,6 +69,7 @@ class CacheTestServer {
   std::atomic<int> get_status{0};       // where not 0, what every GET and HEAD gets (500: a broken server)
   std::atomic<bool> chunked{false};     // replies in chunks (Transfer-Encoding: chunked), not Content-Length
   std::atomic<bool> basic_auth{false};  // requests without "Authorization: Basic a2lsbjpzM2NyZXQ=" get 401
+  std::atomic<bool> web_page{false};    // a web server, not a cache: 200 and a page for every GET and HEAD
 
  private:
   void serve() {
@@ -121,6 +122,9 @@ class CacheTestServer {
         if (status == 200) objects_[path] = body;
       } else if (get_status != 0) {
         status = get_status;
+      } else if (web_page) {
+        status = 200;
+        reply = "<!doctype html><title>Not a cache</title>";
       } else if (auto o = objects_.find(path); o != objects_.end()) {
         status = 200;
         reply = o->second;

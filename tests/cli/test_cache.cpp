@@ -9,6 +9,10 @@
 #include <set>
 #include <sstream>
 
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include "cache_test_server.h"
 #include "cli_support.h"
 #include "kiln/core/hash.h"
@@ -264,6 +268,16 @@ TEST(Cache, BadCacheOptionsSayWhat) {
   r = run_kiln({"noise", "-o", "n.exr", "--cache", "https://cache.example/kiln"}, d);
   EXPECT_EQ(r.code, 5);  // a valid request this kiln cannot do
   EXPECT_CONTAINS(r.err, "plain http:// only");
+  // A password never in a message, even in a URL that does not parse (a '/' not percent-encoded).
+  for (const char* url : {"https://ci:s3cret@cache.example/kiln", "http://ci:s3/cret@cache.example/kiln",
+                          "http://ci:s3cret@cache.example:99999/kiln", "http://s3cret@cache.example:0/k"}) {
+    r = run_kiln({"noise", "-o", "n.exr", "--cache", url, "--json"}, d);
+    EXPECT_NE(r.code, 0) << url;
+    EXPECT_EQ((r.err + r.out).find("s3"), std::string::npos) << r.err << r.out;
+    r = run_kiln({"noise", "-o", "n.exr"}, d, "KILN_CACHE=" + quote(url));
+    EXPECT_NE(r.code, 0) << url;
+    EXPECT_EQ(r.err.find("s3"), std::string::npos) << r.err;
+  }
   r = run_kiln({"noise", "-o", "n.exr", "--cache", "a", "--cache", "b"}, d);
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, "--cache b: a second folder (after --cache a)");
@@ -382,11 +396,14 @@ TEST(Cache, ARemoteServerGivesOtherMachinesWhatOneBaked) {
             (std::map<std::string, std::string>{{"height", "hit"}, {"normals", "hit"}, {"cells", "hit"}}));
   EXPECT_EQ(count_of(r.err, "fetched from " + server.url()), 3u) << r.err;
   for (const char* f : kOutputs) EXPECT_EQ(read_file(d / "second" / f), read_file(d / "plain" / f)) << f;
-  // The first level keeps what the server gave: with the server gone, a third bake hits there.
-  const std::string url = server.url();
+  // The first level keeps what the server gave: a third bake hits there, and asks the server nothing.
+  const std::size_t asked = server.requests().size();
   server.get_status = 500;
-  r = run_kiln({"bake", "job.toml", "-o", "third", "--json", "--cache", "other"}, d);
-  EXPECT_EQ(cache_words(r.out)["normals"], "hit") << r.err;
+  r = run_kiln({"bake", "job.toml", "-o", "third", "--json", "--cache", "other", "--cache", server.url()}, d);
+  EXPECT_EQ(cache_words(r.out),
+            (std::map<std::string, std::string>{{"height", "hit"}, {"normals", "hit"}, {"cells", "hit"}}));
+  EXPECT_EQ(r.err, "");
+  EXPECT_EQ(server.requests().size(), asked);
   r = run_kiln({"cache", "stats", "--cache", "other", "--json"}, d);
   EXPECT_CONTAINS(r.out, "\"hits\": 6, \"remote_hits\": 3, \"misses\": 0");
   // A URL alone: the first level is $XDG_CACHE_HOME/kiln; a user and password go as Basic auth.
@@ -409,11 +426,16 @@ TEST(Cache, ARemoteServerDownBrokenOrReadOnlyIsAMissAndAWarning) {
   fs::path d = scratch("cache_remote_down");
   write(d / "job.toml", kJob);
   ASSERT_EQ(run_kiln({"bake", "job.toml", "-o", "plain", "-q"}, d).code, 0);
-  std::string down_url;
-  {
-    CacheTestServer gone;
-    down_url = gone.url();
-  }  // nothing listens at its port now
+  // A port that is bound and not listening, for the whole test: connections to it are refused (a
+  // freed port could be taken by another test meanwhile).
+  const int bound = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t size = sizeof a;
+  ASSERT_EQ(::bind(bound, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  ASSERT_EQ(::getsockname(bound, reinterpret_cast<sockaddr*>(&a), &size), 0);
+  const std::string down_url = "http://127.0.0.1:" + std::to_string(ntohs(a.sin_port)) + "/team";
   Outcome r = run_kiln({"bake", "job.toml", "-o", "down", "--json", "--cache", "c1", "--cache", down_url}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(cache_words(r.out),
@@ -422,13 +444,23 @@ TEST(Cache, ARemoteServerDownBrokenOrReadOnlyIsAMissAndAWarning) {
   EXPECT_CONTAINS(r.err, "cannot connect to 127.0.0.1:");
   for (const char* f : kOutputs) EXPECT_EQ(read_file(d / "down" / f), read_file(d / "plain" / f)) << f;
 
+  ::close(bound);
+
   CacheTestServer server;
+  server.web_page = true;  // a URL that names a web server: not a cache, said once
+  r = run_kiln({"bake", "job.toml", "-o", "page", "--json", "--cache", "c0", "--cache", server.url()}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(count_of(r.err, "warning:"), 1u) << r.err;
+  EXPECT_CONTAINS(r.err, "is the URL a cache's?");
+  EXPECT_EQ(server.requests().size(), 1u);
+  server.web_page = false;
+
   server.get_status = 500;
   r = run_kiln({"bake", "job.toml", "-o", "broken", "--json", "--cache", "c2", "--cache", server.url()}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(count_of(r.err, "warning:"), 1u) << r.err;
   EXPECT_CONTAINS(r.err, "answered 500; going on without it for this bake");
-  EXPECT_EQ(server.requests().size(), 1u);  // not asked again
+  EXPECT_EQ(server.requests().size(), 2u);  // not asked again
 
   server.get_status = 0;
   server.put_status = 403;  // read-only for this client: it reads, and stops storing after one refusal
@@ -459,4 +491,21 @@ TEST(Cache, ARemoteServerDownBrokenOrReadOnlyIsAMissAndAWarning) {
     if (path.rfind("/team/cas/", 0) != 0) continue;
     EXPECT_EQ(kiln::sha256_hex(bytes), path.substr(10)) << path;
   }
+}
+
+// A hit whose output cannot be written (a folder of its name) fails as the bake without a cache
+// does, with the same report, and takes nothing from the cache for the others.
+TEST(Cache, AHitThatCannotLandFailsAsTheBakeWould) {
+  fs::path d = scratch("cache_cannot_land");
+  write(d / "job.toml", kJob);
+  ASSERT_EQ(run_kiln({"bake", "job.toml", "--cache", "cache", "-q"}, d).code, 0);
+  fs::create_directories(d / "a" / "normals.exr");
+  fs::create_directories(d / "b" / "normals.exr");
+  const Outcome plain = run_kiln({"bake", "job.toml", "-o", "b", "--json"}, d);
+  const Outcome cached = run_kiln({"bake", "job.toml", "-o", "a", "--json", "--cache", "cache"}, d);
+  EXPECT_EQ(plain.code, 2);
+  EXPECT_EQ(cached.code, plain.code) << cached.err;
+  EXPECT_CONTAINS(cached.err, "job.toml:8:1: error: bake.normals: cannot write");
+  EXPECT_CONTAINS(cached.out, "\"failed\": \"normals\"");
+  EXPECT_EQ(fs::exists(d / "a" / "height.exr"), fs::exists(d / "b" / "height.exr"));
 }

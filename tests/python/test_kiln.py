@@ -503,5 +503,6 @@ def test_configure_checks_the_validation_layer_at_once(monkeypatch):
     monkeypatch.setenv("VK_LAYER_PATH", "/nonexistent")  # no layers found
     with pytest.raises(kiln.DeviceFailure, match="is not installed"):
         kiln.configure(validation=True)
-    monkeypatch.delenv("VK_LAYER_PATH")
-    kiln.configure(validation=True)  # as ctest runs these tests
+    monkeypatch.undo()
+    kiln.configure(validation=True)  # the layer found again
+    kiln.configure(validation=False)  # as it was (KILN_VALIDATION, as ctest sets it, still holds)

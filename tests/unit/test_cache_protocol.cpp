@@ -2,6 +2,11 @@
 // ActionResult of files, byte by byte, with the varint example of the protobuf documentation: 300
 // is AC 02), URLs as RFC 3986 and Bazel's docs write them, and sizes.
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <thread>
 
 #include "kiln/cache/http.h"
 #include "kiln/cache/remote.h"
@@ -60,7 +65,12 @@ TEST(CacheUrl, PartsAsRfc3986NamesThem) {
   u = kiln::cache::parse_url("http://Aladdin:open%20sesame@host:8080", "--cache");
   EXPECT_EQ(u.authorization, "Basic QWxhZGRpbjpvcGVuIHNlc2FtZQ==");
   EXPECT_EQ(u.prefix, "");
-  EXPECT_EQ(u.shown, "http://Aladdin:***@host:8080");  // the password never in a message
+  EXPECT_EQ(u.shown, "http://Aladdin:***@host:8080");         // the password never in a message
+  u = kiln::cache::parse_url("http://:tok@host", "--cache");  // a token as the password, no user
+  EXPECT_EQ(u.authorization, "Basic OnRvaw==");
+  EXPECT_EQ(kiln::cache::redact_url("http://tok@host/p"), "http://***@host/p");  // a user alone may be a token
+  EXPECT_EQ(kiln::cache::redact_url("http://u:a/b@host/p"), "http://u:***@host/p");
+  EXPECT_EQ(kiln::cache::redact_url("some/folder@2"), "some/folder@2");
 }
 
 TEST(CacheUrl, SchemesAreTold) {
@@ -74,6 +84,61 @@ TEST(CacheUrl, SchemesAreTold) {
   } catch (const kiln::Error& e) {
     EXPECT_EQ(e.code(), kiln::ExitCode::Unsupported);
   }
+}
+
+// One GET against a server that reads the request and sends `reply` as it is, then closes: the
+// status and body http_exchange returns (a failure as status -1 and its message).
+std::pair<int, std::string> get_with_reply(const std::string& reply) {
+  const int listener = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t size = sizeof a;
+  if (::bind(listener, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 || ::listen(listener, 1) != 0 ||
+      ::getsockname(listener, reinterpret_cast<sockaddr*>(&a), &size) != 0)
+    return {-2, "no socket"};
+  std::thread server([&] {
+    const int fd = ::accept(listener, nullptr, nullptr);
+    std::string request;
+    char c;
+    while (request.find("\r\n\r\n") == std::string::npos && ::recv(fd, &c, 1, 0) == 1) request += c;
+    [[maybe_unused]] const ssize_t n = ::send(fd, reply.data(), reply.size(), MSG_NOSIGNAL);
+    ::close(fd);
+  });
+  const kiln::cache::Url url =
+      kiln::cache::parse_url("http://127.0.0.1:" + std::to_string(ntohs(a.sin_port)) + "/p", "--cache");
+  std::pair<int, std::string> got;
+  try {
+    got.first = kiln::cache::http_exchange(url, {.method = "GET", .path = "cas/x"},
+                                           [&](const char* d, std::size_t n) { got.second.append(d, n); });
+  } catch (const kiln::cache::HttpFailure& e) {
+    got = {-1, e.what()};
+  }
+  server.join();
+  ::close(listener);
+  return got;
+}
+
+// Replies as RFC 9112 allows them, and as it does not.
+TEST(Http, RepliesAsTheRfcWritesThem) {
+  using R = std::pair<int, std::string>;
+  EXPECT_EQ(get_with_reply("HTTP/1.1 200 OK\r\nContent-Length: 5\r\n\r\nhello"), (R{200, "hello"}));
+  EXPECT_EQ(get_with_reply("HTTP/1.1 100 Continue\r\nContent-Length: 99\r\n\r\n"
+                           "HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n3\r\nabc\r\n2;x=y\r\nde\r\n0\r\n\r\n"),
+            (R{200, "abcde"}));  // an interim reply's headers are its own; chunk extensions are skipped
+  EXPECT_EQ(get_with_reply("HTTP/1.0 200 OK\nContent-Length: 2\n\nhi"), (R{200, "hi"}));  // bare LF lines
+  EXPECT_EQ(get_with_reply("HTTP/1.0 200\r\n\r\nto the end"), (R{200, "to the end"}));    // no length: until closed
+  EXPECT_EQ(get_with_reply("HTTP/1.1 404 Not Found\r\nContent-Length: 9\r\n\r\nnot found"), (R{404, ""}));
+}
+
+TEST(Http, MalformedRepliesAreFailuresNotGuesses) {
+  for (const char* reply :
+       {"HTTP/1.1 2000 OK\r\n\r\n", "HTTP/1.1 20x OK\r\n\r\n", "SSH-2.0-OpenSSH\r\n\r\n",
+        "HTTP/1.1 200 OK\r\nContent-Length: -1\r\n\r\n", "HTTP/1.1 200 OK\r\nContent-Length: 5x\r\n\r\nhello",
+        "HTTP/1.1 200 OK\r\nContent-Length: 10\r\n\r\nshort",  // closed mid-body
+        "HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n3\r\nabcd\r\n0\r\n\r\n",
+        "HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n0x3\r\nabc\r\n0\r\n\r\n", ""})
+    EXPECT_EQ(get_with_reply(reply).first, -1) << reply;
 }
 
 TEST(Sizes, UnderOneByteIsRefusedNotUnbounded) {

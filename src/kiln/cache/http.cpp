@@ -60,7 +60,8 @@ bool percent_decode(const std::string& in, std::string& out) {
 
 std::string where(const Url& url) { return concat(url.host, ":", url.port); }
 
-// Connects to the URL's host within the timeout, trying each of its addresses.
+// Connects to the URL's host, trying each of its addresses, all within the connect timeout (the
+// name lookup itself is the system resolver's, with its own timeout: /etc/resolv.conf).
 int connect_to(const Url& url, const HttpTimeouts& timeouts) {
   addrinfo hints{};
   hints.ai_family = AF_UNSPEC;
@@ -69,35 +70,45 @@ int connect_to(const Url& url, const HttpTimeouts& timeouts) {
   if (const int rc = ::getaddrinfo(url.host.c_str(), url.port.c_str(), &hints, &found); rc != 0)
     throw HttpFailure(concat("cannot find host ", url.host, ": ", ::gai_strerror(rc)));
   std::unique_ptr<addrinfo, decltype(&::freeaddrinfo)> addresses(found, &::freeaddrinfo);
+  const auto deadline = std::chrono::steady_clock::now() + timeouts.connect;
   std::string why = "no address";
   for (const addrinfo* a = found; a; a = a->ai_next) {
-    const int fd = ::socket(a->ai_family, a->ai_socktype | SOCK_CLOEXEC | SOCK_NONBLOCK, a->ai_protocol);
-    if (fd < 0) {
+    Descriptor fd(::socket(a->ai_family, a->ai_socktype | SOCK_CLOEXEC | SOCK_NONBLOCK, a->ai_protocol));
+    if (fd.get() < 0) {
       why = std::strerror(errno);
       continue;
     }
-    int rc = ::connect(fd, a->ai_addr, a->ai_addrlen);
-    if (rc != 0 && errno == EINPROGRESS) {
-      pollfd p{fd, POLLOUT, 0};
-      rc = ::poll(&p, 1, int(timeouts.connect.count()));
-      int error = 0;
+    int rc = ::connect(fd.get(), a->ai_addr, a->ai_addrlen);
+    int error = rc == 0 ? 0 : errno;
+    while (error == EINPROGRESS || error == EINTR) {
+      const auto left =
+          std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+      if (left.count() <= 0) {
+        error = ETIMEDOUT;
+        break;
+      }
+      pollfd p{fd.get(), POLLOUT, 0};
+      rc = ::poll(&p, 1, int(left.count()));
+      if (rc < 0) {
+        error = errno;  // EINTR: poll again, within what is left
+        continue;
+      }
+      if (rc == 0) continue;  // the deadline, checked above
       socklen_t size = sizeof error;
-      if (rc == 0)
-        errno = ETIMEDOUT, rc = -1;
-      else if (rc > 0 && ::getsockopt(fd, SOL_SOCKET, SO_ERROR, &error, &size) == 0)
-        errno = error, rc = error ? -1 : 0;
+      if (::getsockopt(fd.get(), SOL_SOCKET, SO_ERROR, &error, &size) != 0) error = errno;
     }
-    if (rc == 0) {
-      ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);
+    if (error == 0) {
+      ::fcntl(fd.get(), F_SETFL, ::fcntl(fd.get(), F_GETFL) & ~O_NONBLOCK);
+      // Bounds each wait for the server (no progress for this long ends the request), not the
+      // request: a large file on a slow link takes what it takes.
       const timeval io{long(timeouts.io.count() / 1000), long(timeouts.io.count() % 1000 * 1000)};
-      ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &io, sizeof io);
-      ::setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &io, sizeof io);
+      ::setsockopt(fd.get(), SOL_SOCKET, SO_RCVTIMEO, &io, sizeof io);
+      ::setsockopt(fd.get(), SOL_SOCKET, SO_SNDTIMEO, &io, sizeof io);
       const int one = 1;
-      ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-      return fd;
+      ::setsockopt(fd.get(), IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+      return fd.release();
     }
-    why = std::strerror(errno);
-    ::close(fd);
+    why = error == ETIMEDOUT ? concat("no answer in ", timeouts.connect.count() / 1000.0, " s") : std::strerror(error);
   }
   throw HttpFailure(concat("cannot connect to ", where(url), ": ", why));
 }
@@ -118,12 +129,14 @@ class Reader {
  public:
   Reader(int fd, const Url& url) : fd_(fd), url_(url) {}
 
-  // The next line without its CRLF; throws at the end of the stream.
+  // The next line without its CRLF (or bare LF, which RFC 9112 lets a reader accept); throws at
+  // the end of the stream.
   std::string line() {
     for (;;) {
-      if (const auto eol = buffer_.find("\r\n", start_); eol != std::string::npos) {
+      if (const auto eol = buffer_.find('\n', start_); eol != std::string::npos) {
         std::string l = buffer_.substr(start_, eol - start_);
-        start_ = eol + 2;
+        if (!l.empty() && l.back() == '\r') l.pop_back();
+        start_ = eol + 1;
         return l;
       }
       if (buffer_.size() - start_ > 65536) throw HttpFailure(concat(where(url_), " sent a header line over 64 KiB"));
@@ -167,18 +180,14 @@ class Reader {
   std::size_t start_ = 0;
 };
 
+// A Content-Length (decimal) or a chunk size (hex): digits alone, as RFC 9112 writes them.
 std::uint64_t parse_size(const std::string& text, int base, const Url& url, const char* what) {
   const std::string t = trim(text);
-  std::size_t end = 0;
-  std::uint64_t v = 0;
-  try {
-    v = std::stoull(t, &end, base);
-  } catch (...) {
-    end = 0;
-  }
-  if (t.empty() || end == 0 || (base == 10 && end != t.size()))
-    throw HttpFailure(concat(where(url), " sent a malformed ", what, " '", text, "'"));
-  return v;
+  const bool digits = !t.empty() && t.size() <= 15 && std::all_of(t.begin(), t.end(), [base](char c) {
+    return base == 16 ? std::isxdigit((unsigned char)c) != 0 : std::isdigit((unsigned char)c) != 0;
+  });
+  if (!digits) throw HttpFailure(concat(where(url), " sent a malformed ", what, " '", text.substr(0, 40), "'"));
+  return std::stoull(t, nullptr, base);
 }
 
 }  // namespace
@@ -188,6 +197,17 @@ bool is_url(const std::string& text) {
   return scheme != std::string::npos && scheme > 0 && std::isalpha((unsigned char)text[0]) &&
          std::all_of(text.begin(), text.begin() + long(scheme),
                      [](char c) { return std::isalnum((unsigned char)c) || c == '+' || c == '-' || c == '.'; });
+}
+
+std::string redact_url(const std::string& text) {
+  if (!is_url(text)) return text;
+  const std::size_t start = text.find("://") + 3, at = text.rfind('@');
+  if (at == std::string::npos || at < start) return text;
+  const std::string userinfo = text.substr(start, at - start);
+  const std::size_t colon = userinfo.find(':');
+  // user:*** where there is a password; a user alone may be a token, and is hidden whole.
+  return concat(text.substr(0, start), colon == std::string::npos ? "***" : userinfo.substr(0, colon) + ":***",
+                text.substr(at));
 }
 
 Url parse_url(const std::string& text, const std::string& spelled) {
@@ -206,7 +226,10 @@ Url parse_url(const std::string& text, const std::string& spelled) {
   std::string authority = rest.substr(0, slash);
   url.prefix = slash == std::string::npos ? "" : rest.substr(slash);
   while (!url.prefix.empty() && url.prefix.back() == '/') url.prefix.pop_back();
-  std::string shown_authority = authority;
+  if (authority.find('@') == std::string::npos && url.prefix.find('@') != std::string::npos)
+    throw bad(
+        "an '@' after the host's '/': percent-encode '/', '?', '#' and '@' in a user or password (%2F, %3F, "
+        "%23, %40)");
   if (const auto at = authority.rfind('@'); at != std::string::npos) {
     const std::string userinfo = authority.substr(0, at);
     authority = authority.substr(at + 1);
@@ -215,9 +238,8 @@ Url parse_url(const std::string& text, const std::string& spelled) {
     if (!percent_decode(userinfo.substr(0, colon), user) ||
         (colon != std::string::npos && !percent_decode(userinfo.substr(colon + 1), password)))
       throw bad("a malformed %XX escape in its user or password");
-    if (user.empty()) throw bad("an empty user name before '@'");
+    if (user.empty() && password.empty()) throw bad("an empty user name before '@'");
     url.authorization = "Basic " + base64(user + ":" + password);
-    shown_authority = concat(userinfo.substr(0, colon), colon != std::string::npos ? ":***" : "", "@", authority);
   }
   std::string port;
   if (!authority.empty() && authority.front() == '[') {  // [IPv6]:PORT
@@ -240,7 +262,7 @@ Url parse_url(const std::string& text, const std::string& spelled) {
       throw bad(concat("port '", port, "' is not a number from 1 to 65535"));
     url.port = port;
   }
-  url.shown = concat("http://", shown_authority, url.prefix);
+  url.shown = redact_url(concat("http://", rest.substr(0, slash), url.prefix));
   return url;
 }
 
@@ -258,7 +280,7 @@ int http_exchange(const Url& url, const HttpRequest& request,
   // A server may answer before it has read the body (401, 413) and close: its answer is read all
   // the same.
   bool sent = send_all(socket.get(), head.data(), head.size());
-  std::vector<char> piece(std::size_t(1) << 20);
+  std::vector<char> piece(request.body_bytes > 0 ? std::size_t(1) << 20 : 0);
   for (std::uint64_t left = request.body_bytes; sent && left > 0;) {
     const std::size_t n = request.body(piece.data(), std::size_t(std::min<std::uint64_t>(left, piece.size())));
     if (n == 0) throw HttpFailure(concat("the body of PUT ", request.path, " ended early"));
@@ -271,11 +293,17 @@ int http_exchange(const Url& url, const HttpRequest& request,
   std::uint64_t length = 0;
   bool has_length = false, chunked = false;
   try {
-    do {  // past any 1xx interim replies
+    do {  // past any 1xx interim replies, each with headers of its own
       const std::string status_line = reply.line();
-      if (status_line.rfind("HTTP/1.", 0) != 0 || status_line.size() < 12)
+      // "HTTP/1.1 200 OK": a version, a space, three digits, then a space or nothing.
+      const bool well_formed = status_line.size() >= 12 && status_line.rfind("HTTP/1.", 0) == 0 &&
+                               status_line[8] == ' ' && (status_line.size() == 12 || status_line[12] == ' ') &&
+                               std::all_of(status_line.begin() + 9, status_line.begin() + 12,
+                                           [](char c) { return std::isdigit((unsigned char)c); });
+      if (!well_formed)
         throw HttpFailure(concat(where(url), " sent no HTTP reply ('", status_line.substr(0, 40), "')"));
-      status = int(parse_size(status_line.substr(9, 3), 10, url, "status"));
+      status = std::stoi(status_line.substr(9, 3));
+      length = 0, has_length = false, chunked = false;
       for (std::string line = reply.line(); !line.empty(); line = reply.line()) {
         const auto colon = line.find(':');
         if (colon == std::string::npos) continue;
@@ -295,7 +323,7 @@ int http_exchange(const Url& url, const HttpRequest& request,
       const std::uint64_t size = parse_size(size_line.substr(0, size_line.find(';')), 16, url, "chunk size");
       if (size == 0) break;
       reply.exactly(size, on_body);
-      reply.line();
+      if (!reply.line().empty()) throw HttpFailure(concat(where(url), " sent a chunk longer than its size"));
     }
   } else if (has_length) {
     reply.exactly(length, on_body);

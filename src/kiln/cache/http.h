@@ -17,12 +17,15 @@ struct Url {
   std::string port = "80";    // digits
   std::string prefix;         // "" or "/a/b": every path the cache asks for is under it
   std::string authorization;  // "Basic ..." where the URL names a user
-  std::string shown;          // the URL without its password, for messages
+  std::string shown;          // the URL as redact_url() shows it, for messages
 };
 
 // Whether `text` starts with a scheme ("http://", "https://", "s3://"): a URL, not a folder.
 bool is_url(const std::string& text);
-// Throws BadUsage naming `spelled` where `text` is not such a URL, Unsupported for other schemes.
+// `text` for messages: a URL's password (or a user alone, which may be a token) as ***.
+std::string redact_url(const std::string& text);
+// Throws BadUsage naming `spelled` (redacted: messages never show a password) where `text` is not such a URL,
+// Unsupported for other schemes.
 Url parse_url(const std::string& text, const std::string& spelled);
 
 // A request that got no answer: no such host, connection refused, a timeout, a malformed reply.

@@ -25,6 +25,8 @@ namespace {
 constexpr int kActionResultOutputFiles = 2, kOutputFilePath = 1, kOutputFileDigest = 2, kDigestHash = 1,
               kDigestSizeBytes = 2;
 enum WireType { Varint = 0, Fixed64 = 1, Length = 2, Fixed32 = 5 };
+// An entry names a few files: a reply longer than this is not one.
+constexpr std::size_t kMaxEntryBytes = std::size_t(4) << 20;
 
 void put_varint(std::string& out, std::uint64_t v) {
   for (; v >= 0x80; v >>= 7) out += char((v & 0x7f) | 0x80);
@@ -86,20 +88,25 @@ bool is_sha256(std::string_view s) {
                                        [](char c) { return std::isdigit((unsigned char)c) || (c >= 'a' && c <= 'f'); });
 }
 
-// A file read in pieces for a PUT's body.
+// A file read in pieces for a PUT's body; what goes wrong is an Error (kiln's, not the server's).
 class Source {
  public:
-  explicit Source(const fs::path& path) : fd_(::open(path.c_str(), O_RDONLY | O_CLOEXEC)) {}
-  bool open() const { return fd_.get() >= 0; }
+  explicit Source(const fs::path& path) : path_(path), fd_(::open(path.c_str(), O_RDONLY | O_CLOEXEC)) {
+    if (fd_.get() < 0)
+      throw Error(ExitCode::IoError, concat("cannot read ", path.string(), ": ", std::strerror(errno)));
+  }
   std::size_t read(char* to, std::size_t most) {
     for (;;) {
       const ssize_t n = ::read(fd_.get(), to, most);
       if (n < 0 && errno == EINTR) continue;
-      return n > 0 ? std::size_t(n) : 0;
+      if (n < 0) throw Error(ExitCode::IoError, concat("cannot read ", path_.string(), ": ", std::strerror(errno)));
+      if (n == 0) throw Error(ExitCode::IoError, concat(path_.string(), " became shorter while it was sent"));
+      return std::size_t(n);
     }
   }
 
  private:
+  fs::path path_;
   Descriptor fd_;
 };
 
@@ -161,7 +168,13 @@ std::vector<Digest> Remote::entry(const std::string& key) {
   std::string message;
   try {
     const int status = http_exchange(
-        url_, {.method = "GET", .path = "ac/" + key}, [&](const char* data, std::size_t n) { message.append(data, n); },
+        url_, {.method = "GET", .path = "ac/" + key},
+        [&](const char* data, std::size_t n) {
+          if (message.size() + n > kMaxEntryBytes)
+            throw HttpFailure(concat("GET ac/", key.substr(0, 12), "... sent over ", kMaxEntryBytes >> 20,
+                                     " MiB: not a cache entry"));
+          message.append(data, n);
+        },
         timeouts_);
     if (status == 404) return {};
     if (status != 200) {
@@ -173,9 +186,11 @@ std::vector<Digest> Remote::entry(const std::string& key) {
     return {};
   }
   std::vector<Digest> files = decode_action_result(message);
+  // Not the protocol (a wrong prefix on a web server, a proxy's error page sent as 200): the
+  // server is not a cache, and is not asked again.
   if (files.empty())
-    log_.warn(concat("cache ", url_.shown, ": entry ", key.substr(0, 12), "... is not an ActionResult that names ",
-                     "SHA-256 digests (", message.size(), " bytes); baking it again"));
+    give_up(false, concat("GET ac/", key.substr(0, 12), "... answered 200 with ", message.size(),
+                          " bytes that are not an ActionResult naming SHA-256 digests (is the URL a cache's?)"));
   return files;
 }
 
@@ -183,7 +198,8 @@ bool Remote::holds(const Digest& file) {
   if (!reads()) return false;
   try {
     const int status = http_exchange(url_, {.method = "HEAD", .path = "cas/" + file.sha256}, {}, timeouts_);
-    if (status == 200 || status == 404) return status == 200;
+    // 405, 501: a server without HEAD, whose GET and PUT may work: not known to hold it.
+    if (status == 200 || status == 404 || status == 405 || status == 501) return status == 200;
     give_up(false, concat("HEAD cas/", file.sha256.substr(0, 12), "... answered ", status));
   } catch (const HttpFailure& e) {
     give_up(false, e.what());
@@ -197,42 +213,49 @@ bool Remote::download(const std::string& key, const Digest& file, const fs::path
   if (out.get() < 0) throw Error(ExitCode::IoError, concat("cannot write ", to.string(), ": ", std::strerror(errno)));
   Sha256 sha;
   std::uint64_t bytes = 0;
-  bool written = true;
-  int status = 0;
+  int write_errno = 0, status = 0;
+  bool too_long = false;
   try {
     status = http_exchange(
         url_, {.method = "GET", .path = "cas/" + file.sha256},
         [&](const char* data, std::size_t n) {
           sha.update(data, n);
           bytes += n;
-          for (std::size_t done = 0; written && done < n;) {
+          if (bytes > file.bytes) {  // never more on the disk than the file is
+            too_long = true;
+            throw HttpFailure("longer than its digest says");
+          }
+          for (std::size_t done = 0; write_errno == 0 && done < n;) {
             const ssize_t w = ::write(out.get(), data + done, n - done);
             if (w < 0 && errno == EINTR) continue;
-            written = w > 0;
+            if (w <= 0) write_errno = w < 0 ? errno : ENOSPC;
             done += w > 0 ? std::size_t(w) : 0;
           }
         },
         timeouts_);
   } catch (const HttpFailure& e) {
-    give_up(false, e.what());
-    return false;
+    if (!too_long) {
+      give_up(false, e.what());
+      return false;
+    }
   }
-  if (::close(out.release()) != 0 || !written)
-    throw Error(ExitCode::IoError, concat("cannot write ", to.string(), ": ", std::strerror(errno)));
+  if (::close(out.release()) != 0 && write_errno == 0) write_errno = errno;  // NFS reports write errors at close
+  if (write_errno != 0)
+    throw Error(ExitCode::IoError, concat("cannot write ", to.string(), ": ", std::strerror(write_errno)));
   if (status == 404) return false;  // evicted since its entry was put
   if (status != 200) {
     give_up(false, concat("GET cas/", file.sha256.substr(0, 12), "... answered ", status));
     return false;
   }
-  if (const std::string got = sha.hex(); got != file.sha256 || bytes != file.bytes) {
+  if (const std::string got = sha.hex(); too_long || got != file.sha256 || bytes != file.bytes) {
     {
       std::lock_guard lock(warned_);
       corrupt_.insert(key);
     }
-    log_.warn(concat("cache ", url_.shown, ": cas/", file.sha256.substr(0, 12), "... came as ", bytes,
-                     " bytes hashing to ", got.substr(0, 12), "..., not ", file.bytes, " to ",
-                     file.sha256.substr(0, 12),
-                     "... (a corrupt copy on the server, or one cut short); baking it again"));
+    log_.warn(concat(
+        "cache ", url_.shown, ": cas/", file.sha256.substr(0, 12), "... came as ", too_long ? "more than " : "", bytes,
+        " bytes", too_long ? "" : concat(" hashing to ", got.substr(0, 12), "..."), ", not ", file.bytes, " to ",
+        file.sha256.substr(0, 12), "... (a corrupt copy on the server, or one cut short); baking it again"));
     return false;
   }
   return true;
@@ -258,10 +281,6 @@ bool Remote::upload(const std::string& key, const std::vector<Digest>& files, co
       if (!corrupt && holds(files[i])) continue;  // identical bytes, from another entry or machine
       if (!reads()) return false;
       Source source(sources[i]);
-      if (!source.open()) {
-        log_.warn(concat("cache ", url_.shown, ": not stored: cannot read ", sources[i].string()));
-        return false;
-      }
       if (!put("cas/" + files[i].sha256, files[i].bytes, [&](char* to, std::size_t n) { return source.read(to, n); }))
         return false;
     }
@@ -276,6 +295,8 @@ bool Remote::upload(const std::string& key, const std::vector<Digest>& files, co
     });
   } catch (const HttpFailure& e) {
     give_up(false, e.what());
+  } catch (const std::exception& e) {  // here, not the server's: a file that cannot be read
+    log_.warn(concat("cache ", url_.shown, ": not stored there: ", e.what()));
   }
   return false;
 }

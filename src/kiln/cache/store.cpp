@@ -96,6 +96,27 @@ std::vector<Digest> read_entry(const fs::path& path) {
   return files;
 }
 
+// Adds the log's counts to `s`: lines "hit", "remote", "miss", or "hit N" where it was summed.
+// False where it has no line (unreadable, or not there yet).
+bool read_log(const fs::path& path, Stats& s) {
+  std::ifstream log(path);
+  bool any = false;
+  for (std::string line; std::getline(log, line);) {
+    std::istringstream words(line);
+    std::string word;
+    std::uint64_t n = 1;
+    if (!(words >> word)) continue;
+    words >> n;
+    any = true;
+    if (word == "miss")
+      s.misses += n;
+    else if (word == "hit" || word == "remote")
+      s.hits += n;
+    if (word == "remote") s.remote_hits += n;
+  }
+  return any;
+}
+
 bool is_hex_name(const fs::path& p, std::size_t length) {
   const std::string n = p.filename().string();
   return n.size() == length && std::all_of(n.begin(), n.end(), [](char c) { return std::isxdigit(c); });
@@ -105,7 +126,8 @@ bool is_hex_name(const fs::path& p, std::size_t length) {
 
 Store::Store(fs::path dir, std::uint64_t max_bytes, const Log& log, const std::string& remote)
     : dir_(fs::absolute(std::move(dir)).lexically_normal()), max_bytes_(max_bytes), log_(log) {
-  if (!remote.empty()) remote_ = std::make_unique<Remote>(parse_url(remote, concat("--cache ", remote)), log);
+  if (!remote.empty())
+    remote_ = std::make_unique<Remote>(parse_url(remote, concat("--cache ", redact_url(remote))), log);
 }
 
 Store::~Store() = default;
@@ -132,7 +154,8 @@ void Store::count(Found found) const {
   const bool compact = ::fstat(fd, &st) == 0 && std::uintmax_t(st.st_size) > kLogCompactBytes;
   ::close(fd);
   if (!compact) return;
-  const Stats s = stats();
+  Stats s;
+  if (!read_log(path, s)) return;  // unreadable just now: compacting would lose the counts
   try {
     write_text_file(path, concat("hit ", s.hits - s.remote_hits, "\nremote ", s.remote_hits, "\nmiss ", s.misses, "\n"),
                     "cache log");
@@ -189,6 +212,7 @@ Found Store::fetch(const std::string& key, const std::vector<fs::path>& destinat
 }
 
 bool Store::pull(const std::string& key, std::size_t expected) {
+  if (pull_broken_) return false;
   const std::vector<Digest> files = remote_->entry(key);
   if (files.size() != expected) return false;  // none there, or not an entry of this kiln's
   try {
@@ -197,7 +221,9 @@ bool Store::pull(const std::string& key, std::size_t expected) {
     for (const Digest& f : files) {
       const fs::path blob = blob_path(f.sha256);
       std::error_code ec;
-      if (!fs::is_regular_file(blob, ec)) {
+      if (fs::is_regular_file(blob, ec)) {
+        ::utimensat(AT_FDCWD, blob.c_str(), nullptr, 0);  // named again: no prune takes it for an orphan
+      } else {
         fs::create_directories(blob.parent_path());
         sweep_temporaries(blob.parent_path());
         TemporaryFile t(blob);
@@ -213,8 +239,10 @@ bool Store::pull(const std::string& key, std::size_t expected) {
     write_text_file(entry, text, "cache entry");
     grew(added);
     return true;
-  } catch (const std::exception& e) {  // a full disk, a read-only folder: baked instead
-    log_.warn(concat("cache ", dir_.string(), ": cannot keep what ", remote_->shown(), " holds: ", e.what()));
+  } catch (const std::exception& e) {  // a full disk, a read-only folder: baked instead, and not pulled again
+    pull_broken_ = true;
+    log_.warn(concat("cache ", dir_.string(), ": cannot keep what ", remote_->shown(), " holds: ", e.what(),
+                     "; going on without it for this bake"));
     return false;
   }
 }
@@ -289,7 +317,12 @@ bool Store::store(const std::string& key, const std::vector<fs::path>& files) {
     sources.push_back(kept && fs::is_regular_file(blob, ec) ? blob : files[i]);
     paths.push_back(concat(i, files[i].extension().string()));
   }
-  return remote_->upload(key, digests, sources, paths) || kept;
+  try {
+    return remote_->upload(key, digests, sources, paths) || kept;
+  } catch (const std::exception& e) {  // bad_alloc and the like: the bake itself is done
+    log_.warn(concat("cache ", remote_->shown(), ": not stored there: ", e.what()));
+    return kept;
+  }
 }
 
 void Store::grew(std::uint64_t added) {
@@ -316,19 +349,7 @@ Stats Store::stats() const {
         ++s.files;
         s.bytes += blob.file_size(ec);
       }
-  std::ifstream log(dir_ / "log");
-  for (std::string line; std::getline(log, line);) {  // "hit", or "hit N" where the log was summed
-    std::istringstream words(line);
-    std::string word;
-    std::uint64_t n = 1;
-    if (!(words >> word)) continue;
-    words >> n;
-    if (word == "miss")
-      s.misses += n;
-    else if (word == "hit" || word == "remote")
-      s.hits += n;
-    if (word == "remote") s.remote_hits += n;
-  }
+  read_log(dir_ / "log", s);
   return s;
 }
 

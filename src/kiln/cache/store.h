@@ -83,6 +83,7 @@ class Store {
   std::unique_ptr<Remote> remote_;
   std::mutex size_lock_;
   std::optional<std::uint64_t> size_;  // of the stored files, as far as this Store knows
+  bool pull_broken_ = false;           // the folder could not keep what the remote held: not tried again
 };
 
 // The key of an entry's files: SHA-256 of its stamped recipe (its keys, what it reads, kiln's

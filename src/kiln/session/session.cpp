@@ -43,7 +43,7 @@ struct CacheLookups {
 // land now (a dry run only looks). The caller then plans again, so that what came from the cache
 // is up to date and the planner alone decides what is baked, and in memory for whom.
 CacheLookups take_from_cache(const std::vector<PlannedTask>& tasks, cache::Store& store, const std::string& driver,
-                             const BakeOptions& options) {
+                             const BakeOptions& options, const std::atomic<bool>* stop, const Log& log) {
   using plan::Action;
   CacheLookups c;
   for (const auto& t : tasks) {
@@ -53,9 +53,15 @@ CacheLookups take_from_cache(const std::vector<PlannedTask>& tasks, cache::Store
       c.misses[t.name] = key;
       continue;
     }
+    if (stop && *stop) throw Error(ExitCode::DeviceFailure, gpu::kStopped);  // Python's Ctrl-C, between lookups
     const auto start = std::chrono::steady_clock::now();
-    const cache::Found found =
-        options.dry_run ? store.holds(key, t.outputs.size()) : store.fetch(key, {t.outputs.begin(), t.outputs.end()});
+    cache::Found found = cache::Found::Nowhere;
+    try {
+      found =
+          options.dry_run ? store.holds(key, t.outputs.size()) : store.fetch(key, {t.outputs.begin(), t.outputs.end()});
+    } catch (const Error& e) {  // a destination that cannot be written: baked, and the bake says why
+      log.warn(concat("cache ", store.dir().string(), ": ", t.name, " not taken from it: ", e.what()));
+    }
     c.fetch_ms[t.name] = ms_since(start);
     const bool hit = found != cache::Found::Nowhere;
     (hit ? c.hits : c.misses)[t.name] = key;
@@ -121,7 +127,7 @@ struct Session::Prepared {
 };
 
 Session::Prepared Session::prepare(const job::Job& job, const std::vector<std::string>& targets,
-                                   const std::vector<PlannedTask>& tasks, std::string& failed) {
+                                   const std::vector<PlannedTask>& tasks, std::string& failed, bool say_warnings) {
   std::set<std::string> to_bake, wanted;  // wanted: for its outputs, or as a target (not only for others)
   for (const auto& t : tasks)
     if (t.action == plan::Action::Bake) {
@@ -154,7 +160,8 @@ Session::Prepared Session::prepare(const job::Job& job, const std::vector<std::s
   for (std::size_t i : p.order) {
     const job::Entry& entry = job.entries[i];
     failed = entry.name;
-    for (const auto& w : entry.warnings) options_.log.warn(w);
+    if (say_warnings)
+      for (const auto& w : entry.warnings) options_.log.warn(w);
     bakers::PlanInputs in{&job, profile, {}, p.fused[entry.name], options_.log};
     for (const auto& name : entry.inputs)
       if (auto plan = p.plans.find(name); plan != p.plans.end()) in.results[name] = plan->second.result;
@@ -268,18 +275,28 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
   CacheLookups cached;
   if (!options.cache.empty()) {
     store.emplace(options.cache, options.cache_max_bytes, options_.log, options.cache_remote);
-    // What the bake would refuse, refused before anything lands; not needed where the folder holds
-    // every entry to bake (their recipes baked before), and costly there: it reads every input's
-    // header (a PNG's loads OpenImageIO).
+    // What the bake would refuse is refused before anything lands: a refused bake takes nothing
+    // from the cache, and the bake below refuses it, with its report. Where the folder holds every
+    // entry to bake (recipes baked before) their plans are not made again (that reads every
+    // input's header, and a PNG's loads OpenImageIO): only their files' places are checked.
     const bool all_here = !options.force && std::all_of(tasks.begin(), tasks.end(), [&](const PlannedTask& t) {
       return t.action != Action::Bake || t.for_others || t.outputs.empty() ||
              store->holds_here(cache::entry_key(t.recipe, device().driver), t.outputs.size());
     });
-    if (!options.dry_run && !all_here) {
-      std::string failed;
-      prepare(job, targets, tasks, failed);
-    }
-    cached = take_from_cache(tasks, *store, device().driver, options);
+    bool refused = false;
+    if (!options.dry_run) try {
+        if (all_here) {
+          for (const auto& t : tasks)
+            for (const auto& o : t.outputs)
+              if (t.action == Action::Bake) require_writable_path(o);
+        } else {
+          std::string failed;
+          prepare(job, targets, tasks, failed, false);  // its warnings are the bake's to say
+        }
+      } catch (const Error&) {
+        refused = true;
+      }
+    if (!refused) cached = take_from_cache(tasks, *store, device().driver, options, options_.device.stop, options_.log);
     if (!cached.hits.empty() && !options.dry_run) tasks = plan(job, targets, options);
   }
   std::map<std::string, TaskReport> by_name;
