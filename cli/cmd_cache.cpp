@@ -22,9 +22,10 @@ void add_cache_command(CLI::App& app, Action& action) {
       "prune", "remove least recently used entries until the cache fits, then every file no entry names");
   for (CLI::App* sub : {stats, prune}) {
     sub->add_option("--cache", args->cache.locations,
-                    "the cache folder (env KILN_CACHE); with an http:// URL alone, its first level, ~/.cache/kiln (a "
-                    "server keeps its own figures)")
+                    "the cache folder (env KILN_CACHE); with an http:// URL alone, its first level "
+                    "($XDG_CACHE_HOME/kiln, else ~/.cache/kiln); a server keeps its own figures")
         ->expected(1)
+        ->allow_extra_args(false)
         ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
     sub->add_flag("--json", args->json, "print the figures as one JSON object");
   }
@@ -32,7 +33,9 @@ void add_cache_command(CLI::App& app, Action& action) {
                     "the size to fit in, e.g. 2GiB; 0 empties it (default: KILN_CACHE_MAX_SIZE, else 10GiB)");
   auto folder = [args] {
     BakeOptions resolved;
-    apply_cache(args->cache.request(), resolved);
+    CacheRequest request = args->cache.request();
+    request.with_bound = false;  // prune reads its own
+    apply_cache(request, resolved);
     const std::filesystem::path dir = resolved.cache;
     if (dir.empty()) throw Error(ExitCode::BadUsage, "no cache named: give --cache DIR or set KILN_CACHE");
     std::error_code ec;

@@ -97,17 +97,21 @@ job::Job JobOptions::load() const {
 
 void CacheOptions::add_to(CLI::App& app) {
   app.add_option("--cache", locations,
-                 "a shared bake cache (env KILN_CACHE): a folder (NFS too), or http://HOST:PORT/PREFIX, a server "
-                 "that speaks Bazel's HTTP cache protocol (bazel-remote), with ~/.cache/kiln as its first level; "
-                 "give both for another first level. Outputs whose recipe some kiln baked before on this device "
-                 "and driver, under any name and in any folder, are taken from it instead of baked; what is baked "
-                 "is stored (the --json report says \"cache\": \"hit\" or \"miss\" per task)")
+                 "a shared bake cache: a folder (NFS too), or http://[USER:PASSWORD@]HOST[:PORT]/PREFIX, a server "
+                 "that speaks Bazel's HTTP cache protocol (bazel-remote, nginx WebDAV), whose first level is the "
+                 "folder given too, else $XDG_CACHE_HOME/kiln or ~/.cache/kiln. Env KILN_CACHE (a folder or a URL) "
+                 "gives what these do not. Outputs whose recipe some kiln baked before on this device and driver, "
+                 "under any name and in any folder, are taken from it instead of baked; what is baked is stored "
+                 "(--json: \"cache\": \"hit\" or \"miss\" per task, \"cache_warnings\" for the bake)")
       ->expected(1)
+      ->allow_extra_args(false)  // one value each time: `--cache DIR TARGET` leaves TARGET a target
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
-  app.add_option("--cache-max-size", max_size,
-                 "the cache's bound, e.g. 2GiB (env KILN_CACHE_MAX_SIZE; default 10GiB; units B, K/KiB, M/MiB, "
-                 "G/GiB, KB, MB, GB): least recently used entries are removed past it");
-  app.add_flag("--no-cache", disabled, "use no cache, whatever KILN_CACHE says (-f with a cache rebakes, and stores)");
+  app.add_option(
+      "--cache-max-size", max_size,
+      "the cache folder's bound, e.g. 2GiB (env KILN_CACHE_MAX_SIZE; default 10GiB; units B, K/KiB, "
+      "M/MiB, G/GiB, KB, MB, GB): least recently used entries are removed past it (a server bounds its own)");
+  app.add_flag("--no-cache", disabled,
+               "use no cache, whatever KILN_CACHE says (not with --cache; -f with a cache rebakes, and stores)");
 }
 
 CacheRequest CacheOptions::request() const {

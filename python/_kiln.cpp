@@ -260,7 +260,8 @@ class PySession {
                        .locations_spelled = spelled,
                        .max_size = cache_max_size,
                        .max_size_spelled = "cache_max_size=",
-                       .disabled = no_cache},
+                       .disabled = no_cache,
+                       .disabled_spelled = "cache=False"},
                       options);
     return interruptible(
         [&] {

@@ -40,18 +40,41 @@ gpu::ContextOptions device_options(const DeviceRequest& request) {
   return o;
 }
 
+namespace {
+
+// A folder name that is surely a URL mistyped ("http:/host", "http//host", "host:8080/kiln"): a
+// bake would make that folder and never reach the server.
+void require_folder_not_url(const std::string& text, const std::string& spelled) {
+  std::string head = text.substr(0, 6);
+  for (char& c : head) c = char(std::tolower((unsigned char)c));
+  const bool scheme_typo = head.rfind("http:", 0) == 0 || head.rfind("https:", 0) == 0 || head.rfind("http/", 0) == 0;
+  const auto colon = text.find(':');
+  const bool host_port =
+      colon != std::string::npos && colon > 0 && colon + 1 < text.size() && text.find('/') > colon &&
+      std::isdigit((unsigned char)text[colon + 1]) &&
+      std::all_of(text.begin() + long(colon) + 1, text.begin() + long(std::min(text.find('/'), text.size())),
+                  [](char c) { return std::isdigit((unsigned char)c); });
+  if (scheme_typo || host_port)
+    throw Error(ExitCode::BadUsage, concat(spelled, ": a URL mistyped? A remote cache is http://HOST[:PORT][/PREFIX]; ",
+                                           "for a folder of that name, write ./", cache::redact_url(text)));
+}
+
+}  // namespace
+
 void apply_cache(const CacheRequest& request, BakeOptions& options) {
-  if (request.disabled) return;
   std::vector<std::string> locations, spelled;  // an empty one (an unset CI secret) is none
   for (std::size_t i = 0; i < request.locations.size(); ++i)
     if (!request.locations[i].empty())
       locations.push_back(request.locations[i]), spelled.push_back(request.locations_spelled[i]);
-  if (locations.empty())
-    if (const char* env = std::getenv("KILN_CACHE"); env && *env)
-      locations = {env}, spelled = {concat("KILN_CACHE=", cache::redact_url(env))};
+  if (request.disabled) {
+    if (!locations.empty())
+      throw Error(ExitCode::BadUsage, concat(request.disabled_spelled, " and ", spelled.front(), ": give one of them"));
+    return;
+  }
   std::string folder, folder_spelled, url, url_spelled;
   for (std::size_t i = 0; i < locations.size(); ++i) {
     const bool remote = cache::is_url(locations[i]);
+    if (!remote) require_folder_not_url(locations[i], spelled[i]);
     std::string& slot = remote ? url : folder;
     if (!slot.empty())
       throw Error(ExitCode::BadUsage,
@@ -59,8 +82,16 @@ void apply_cache(const CacheRequest& request, BakeOptions& options) {
                          remote ? url_spelled : folder_spelled, "); give at most one folder and one http:// URL"));
     slot = locations[i];
     (remote ? url_spelled : folder_spelled) = spelled[i];
-    if (remote) cache::parse_url(url, url_spelled);  // refused now, before anything is baked
   }
+  // KILN_CACHE gives what the flags do not: a folder or a URL of its own kind.
+  if (const char* env = std::getenv("KILN_CACHE"); env && *env) {
+    const bool remote = cache::is_url(env);
+    const std::string env_spelled = concat("KILN_CACHE=", cache::redact_url(env));
+    if (!remote) require_folder_not_url(env, env_spelled);
+    if ((remote ? url : folder).empty())
+      (remote ? url : folder) = env, (remote ? url_spelled : folder_spelled) = env_spelled;
+  }
+  if (!url.empty()) cache::parse_url(url, url_spelled);  // refused now, before anything is baked
   if (!url.empty() && folder.empty()) {
     folder = default_cache_folder().string();
     folder_spelled = concat("the first level of ", url_spelled, ", ", folder);
@@ -73,7 +104,7 @@ void apply_cache(const CacheRequest& request, BakeOptions& options) {
     throw Error(ExitCode::BadUsage, concat(folder_spelled, ": not a folder"));
   options.cache = folder;
   options.cache_remote = url;
-  if (!folder.empty()) options.cache_max_bytes = cache_max_bytes(request);
+  if (!folder.empty() && request.with_bound) options.cache_max_bytes = cache_max_bytes(request);
 }
 
 std::filesystem::path default_cache_folder() {

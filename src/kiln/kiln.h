@@ -79,12 +79,14 @@ struct DeviceRequest {
 gpu::ContextOptions device_options(const DeviceRequest& request);
 
 // The shared cache as given (a flag, a keyword argument; empty where not given): a folder, a URL
-// or both (else KILN_CACHE: one of them; none where neither is set); its bound, else
+// or both, and KILN_CACHE (a folder or a URL) where they give none of its kind; its bound, else
 // KILN_CACHE_MAX_SIZE, else 10 GiB. A URL alone has the folder default_cache_folder() as its first level.
 struct CacheRequest {
   std::vector<std::string> locations, locations_spelled;  // spelled: how messages name each ("--cache DIR")
   std::string max_size, max_size_spelled;
-  bool disabled = false;  // --no-cache: none, whatever KILN_CACHE says
+  bool disabled = false;  // --no-cache: none, whatever KILN_CACHE says (and refused beside a location)
+  std::string disabled_spelled = "--no-cache";
+  bool with_bound = true;  // false: the bound is not read (kiln cache stats needs none)
 };
 inline constexpr std::uint64_t kDefaultCacheBytes = std::uint64_t(10) << 30;
 void apply_cache(const CacheRequest& request, BakeOptions& options);

@@ -151,6 +151,13 @@ TEST(Cache, AnotherNameAndFolderIsAHitWithTheBytesOfABake) {
   EXPECT_CONTAINS(r.err, "noise: from the cache");
   EXPECT_CONTAINS(r.err, "again.exr (");
   EXPECT_EQ(read_file(d / "again.exr"), read_file(d / "one" / "shot.exr"));
+  // One value per --cache: a target after it stays a target.
+  r = run_kiln({"bake", "job.toml", "-o", "only", "--cache", "cache", "cells", "--json"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(cache_words(r.out),
+            (std::map<std::string, std::string>{{"height", ""}, {"normals", ""}, {"cells", "hit"}}));
+  EXPECT_CONTAINS(r.out, "\"cache_level\": \"folder\"");
+  EXPECT_CONTAINS(r.out, "\"cache_warnings\": []");
   // What landed is current: the next bake there bakes nothing and looks nothing up.
   r = run_kiln({"bake", "job.toml", "-o", "elsewhere/deeper", "--cache", "cache", "-n"}, d);
   EXPECT_EQ(count_of(r.out, "up to date"), 3u) << r.out;
@@ -233,6 +240,13 @@ TEST(Cache, EvictionKeepsTheBoundAndStatsCountTheLookups) {
   r = run_kiln({"cache", "stats", "--cache", "cache", "--json"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_CONTAINS(r.out, "\"hits\": 1, \"remote_hits\": 0, \"misses\": 7, \"hit_rate\": 0.1250");
+  // An entry larger than the bound is not kept, and pushes out nothing (a trial found it emptied
+  // the folder).
+  const std::size_t kept = files_under(d / "cache" / "cas");
+  r = run_kiln({"noise", "--size", "512", "-o", "big.exr", "--cache", "cache", "--cache-max-size", "200KiB"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_CONTAINS(r.err, "not kept there: its files (1.0 MiB) are larger than the folder's bound");
+  EXPECT_EQ(files_under(d / "cache" / "cas"), kept);
   r = run_kiln({"cache", "prune", "--cache", "cache", "--max-size", "0"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(files_under(d / "cache" / "cas"), 0u);
@@ -250,7 +264,7 @@ TEST(Cache, BadCacheOptionsSayWhat) {
   EXPECT_CONTAINS(r.err, "--cache file: not a folder");
   r = run_kiln({"noise", "-o", "n.exr", "--cache", "c", "--cache-max-size", "lots"}, d);
   EXPECT_EQ(r.code, 1);
-  EXPECT_CONTAINS(r.err, "--cache-max-size lots: expected a positive size");
+  EXPECT_CONTAINS(r.err, "--cache-max-size lots: expected a size of at least one byte");
   r = run_kiln({"cache", "stats"}, d);
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, "give --cache DIR or set KILN_CACHE");
@@ -259,7 +273,13 @@ TEST(Cache, BadCacheOptionsSayWhat) {
       {"http://", "--cache http://: no host"},
       {"http://host:99999/p", "port '99999' is not a number from 1 to 65535"},
       {"http://host:80/p?x=1", "a query or fragment is not allowed"},
-      {"http://@host/p", "an empty user name"}};
+      {"http://@host/p", "an empty user name"},
+      {"http://host/a b", "percent-encode it"},
+      {"http:/127.0.0.1:8080/k", "a URL mistyped?"},
+      {"http//127.0.0.1:8080/k", "a URL mistyped?"},
+      {"localhost:8080/k",
+       "a URL mistyped? A remote cache is http://HOST[:PORT][/PREFIX]; for a folder of that name, "
+       "write ./localhost:8080/k"}};
   for (const auto& [url, message] : bad_urls) {
     r = run_kiln({"noise", "-o", "n.exr", "--cache", url}, d);
     EXPECT_EQ(r.code, 1) << url;
@@ -278,6 +298,9 @@ TEST(Cache, BadCacheOptionsSayWhat) {
     EXPECT_NE(r.code, 0) << url;
     EXPECT_EQ(r.err.find("s3"), std::string::npos) << r.err;
   }
+  r = run_kiln({"noise", "-o", "n.exr", "--cache", "a", "--no-cache"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "--no-cache and --cache a: give one of them");
   r = run_kiln({"noise", "-o", "n.exr", "--cache", "a", "--cache", "b"}, d);
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, "--cache b: a second folder (after --cache a)");
@@ -406,8 +429,17 @@ TEST(Cache, ARemoteServerGivesOtherMachinesWhatOneBaked) {
   EXPECT_EQ(server.requests().size(), asked);
   r = run_kiln({"cache", "stats", "--cache", "other", "--json"}, d);
   EXPECT_CONTAINS(r.out, "\"hits\": 6, \"remote_hits\": 3, \"misses\": 0");
-  // A URL alone: the first level is $XDG_CACHE_HOME/kiln; a user and password go as Basic auth.
+  // KILN_CACHE's URL with a --cache folder: both levels. And a folder whose bound is smaller than
+  // the entries: they come from the server straight into place.
   server.get_status = 0;
+  r = run_kiln({"bake", "job.toml", "-o", "fourth", "--json", "--cache", "other3", "--cache-max-size", "1KiB"}, d,
+               "KILN_CACHE=" + server.url());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(count_of(r.out, "\"cache_level\": \"remote\""), 3u) << r.out;
+  EXPECT_EQ(r.err, "");
+  for (const char* f : kOutputs) EXPECT_EQ(read_file(d / "fourth" / f), read_file(d / "plain" / f)) << f;
+  EXPECT_FALSE(fs::exists(d / "other3" / "cas"));  // nothing kept: it would not fit
+  // A URL alone: the first level is $XDG_CACHE_HOME/kiln; a user and password go as Basic auth.
   server.basic_auth = true;
   const std::string with_user = "http://kiln:s3cret@127.0.0.1:" + std::to_string(server.port()) + "/team";
   r = run_kiln({"noise", "--basis", "cellular", "--size", "64", "-o", "n.exr", "--cache", with_user, "-v"}, d,
@@ -438,6 +470,8 @@ TEST(Cache, ARemoteServerDownBrokenOrReadOnlyIsAMissAndAWarning) {
   const std::string down_url = "http://127.0.0.1:" + std::to_string(ntohs(a.sin_port)) + "/team";
   Outcome r = run_kiln({"bake", "job.toml", "-o", "down", "--json", "--cache", "c1", "--cache", down_url}, d);
   ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_CONTAINS(r.out,
+                  "\"cache_warnings\": [\"cache " + down_url + ": cannot connect to 127.0.0.1:");  // for CI parsers
   EXPECT_EQ(cache_words(r.out),
             (std::map<std::string, std::string>{{"height", "miss"}, {"normals", "miss"}, {"cells", "miss"}}));
   EXPECT_EQ(count_of(r.err, "warning:"), 1u) << r.err;
@@ -490,6 +524,24 @@ TEST(Cache, ARemoteServerDownBrokenOrReadOnlyIsAMissAndAWarning) {
   for (const auto& [path, bytes] : server.objects()) {  // put again, whole
     if (path.rfind("/team/cas/", 0) != 0) continue;
     EXPECT_EQ(kiln::sha256_hex(bytes), path.substr(10)) << path;
+  }
+  // A file cut short on the server (its HEAD says another size) and an empty entry: baked, and
+  // both put again whole.
+  std::size_t cut = 0, emptied = 0;
+  for (auto& [path, bytes] : server.objects()) {
+    if (path.rfind("/team/cas/", 0) == 0 && cut++ == 0) server.put(path, bytes.substr(0, 1000));
+    if (path.rfind("/team/ac/", 0) == 0 && emptied++ == 0) server.put(path, "");
+  }
+  r = run_kiln({"bake", "job.toml", "-o", "cut", "--json", "--cache", "c6", "--cache", server.url()}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_CONTAINS(r.err, "is broken (0 bytes");
+  for (const char* f : kOutputs) EXPECT_EQ(read_file(d / "cut" / f), read_file(d / "plain" / f)) << f;
+  for (const auto& [path, bytes] : server.objects()) {
+    if (path.rfind("/team/cas/", 0) == 0) {
+      EXPECT_EQ(kiln::sha256_hex(bytes), path.substr(10)) << path;
+    } else {
+      EXPECT_FALSE(output_files(bytes).empty()) << path;
+    }
   }
 }
 

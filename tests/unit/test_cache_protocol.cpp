@@ -109,8 +109,9 @@ std::pair<int, std::string> get_with_reply(const std::string& reply) {
       kiln::cache::parse_url("http://127.0.0.1:" + std::to_string(ntohs(a.sin_port)) + "/p", "--cache");
   std::pair<int, std::string> got;
   try {
-    got.first = kiln::cache::http_exchange(url, {.method = "GET", .path = "cas/x"},
-                                           [&](const char* d, std::size_t n) { got.second.append(d, n); });
+    got.first = kiln::cache::http_exchange(url, {.method = "GET", .path = "cas/x"}, [&](const char* d, std::size_t n) {
+                  got.second.append(d, n);
+                }).status;
   } catch (const kiln::cache::HttpFailure& e) {
     got = {-1, e.what()};
   }
@@ -145,7 +146,7 @@ TEST(Sizes, UnderOneByteIsRefusedNotUnbounded) {
   EXPECT_EQ(kiln::parse_bytes("--x", "0.5KiB"), 512u);
   EXPECT_EQ(kiln::parse_bytes("--x", "1"), 1u);
   EXPECT_EQ(kiln::parse_bytes("--x", "2GiB"), 2ull << 30);
-  for (const char* bad : {"0.5", "0", "-1", "1e30", "lots"})
+  for (const char* bad : {"0.5", "0", "-1", "1e30", "1e3", "0x10", "0x1p3", "inf", "1.", "lots"})
     EXPECT_THROW(kiln::parse_bytes("--x", bad), kiln::Error) << bad;
 }
 

@@ -217,8 +217,9 @@ Url parse_url(const std::string& text, const std::string& spelled) {
   const std::string scheme = lower(text.substr(0, text.find("://")));
   if (scheme != "http")
     throw Error(ExitCode::Unsupported,
-                concat(spelled, ": kiln's remote cache speaks plain http:// only (", scheme,
-                       ":// is not supported); for TLS, put a proxy such as stunnel or nginx in front of the server"));
+                concat(spelled, ": kiln's remote cache speaks plain http:// only (", scheme, ":// is not supported)",
+                       scheme == "https" ? "; for TLS, put a proxy such as stunnel or nginx in front of the server"
+                                         : "; bazel-remote and nginx serve http://"));
   std::string rest = text.substr(scheme.size() + 3);
   if (rest.find_first_of("?#") != std::string::npos) throw bad("a query or fragment is not allowed");
   Url url;
@@ -226,6 +227,12 @@ Url parse_url(const std::string& text, const std::string& spelled) {
   std::string authority = rest.substr(0, slash);
   url.prefix = slash == std::string::npos ? "" : rest.substr(slash);
   while (!url.prefix.empty() && url.prefix.back() == '/') url.prefix.pop_back();
+  // The prefix goes into the request line as it is: RFC 3986's path characters only.
+  if (const auto bad_char = url.prefix.find_first_not_of(
+          "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-._~%!$&'()*+,;=:@/");
+      bad_char != std::string::npos)
+    throw bad(concat("a character in its prefix that a URL cannot hold as it is (byte ",
+                     int((unsigned char)url.prefix[bad_char]), "); percent-encode it"));
   if (authority.find('@') == std::string::npos && url.prefix.find('@') != std::string::npos)
     throw bad(
         "an '@' after the host's '/': percent-encode '/', '?', '#' and '@' in a user or password (%2F, %3F, "
@@ -266,8 +273,8 @@ Url parse_url(const std::string& text, const std::string& spelled) {
   return url;
 }
 
-int http_exchange(const Url& url, const HttpRequest& request,
-                  const std::function<void(const char*, std::size_t)>& on_body, const HttpTimeouts& timeouts) {
+HttpReply http_exchange(const Url& url, const HttpRequest& request,
+                        const std::function<void(const char*, std::size_t)>& on_body, const HttpTimeouts& timeouts) {
   Descriptor socket(connect_to(url, timeouts));
   const bool ipv6 = url.host.find(':') != std::string::npos;
   std::string head = concat(request.method, " ", url.prefix, "/", request.path, " HTTP/1.1\r\nHost: ", ipv6 ? "[" : "",
@@ -316,7 +323,8 @@ int http_exchange(const Url& url, const HttpRequest& request,
     if (!sent) throw HttpFailure(concat("sending to ", where(url), ": ", std::strerror(send_errno)));
     throw;
   }
-  if (status != 200 || request.method == "HEAD") return status;  // Connection: close drops the rest
+  HttpReply got{status, has_length ? std::optional<std::uint64_t>(length) : std::nullopt};
+  if (status != 200 || request.method == "HEAD") return got;  // Connection: close drops the rest
   if (chunked) {
     for (;;) {
       const std::string size_line = reply.line();
@@ -331,7 +339,7 @@ int http_exchange(const Url& url, const HttpRequest& request,
     while (reply.some(std::uint64_t(-1), on_body) > 0) {
     }
   }
-  return status;
+  return got;
 }
 
 }  // namespace kiln::cache

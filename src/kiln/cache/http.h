@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -46,9 +47,15 @@ struct HttpRequest {
   std::function<std::size_t(char*, std::size_t)> body;
 };
 
+struct HttpReply {
+  int status = 0;
+  std::optional<std::uint64_t> content_length;  // as the reply's header says (a HEAD's: the body it would send)
+};
+
 // Sends `request` and returns the reply's status. A 200 reply's body is given to `on_body` in
 // pieces (any other's is dropped). Throws HttpFailure where there is no whole reply.
-int http_exchange(const Url& url, const HttpRequest& request,
-                  const std::function<void(const char*, std::size_t)>& on_body = {}, const HttpTimeouts& timeouts = {});
+HttpReply http_exchange(const Url& url, const HttpRequest& request,
+                        const std::function<void(const char*, std::size_t)>& on_body = {},
+                        const HttpTimeouts& timeouts = {});
 
 }  // namespace kiln::cache

@@ -168,14 +168,15 @@ std::vector<Digest> Remote::entry(const std::string& key) {
   std::string message;
   try {
     const int status = http_exchange(
-        url_, {.method = "GET", .path = "ac/" + key},
-        [&](const char* data, std::size_t n) {
-          if (message.size() + n > kMaxEntryBytes)
-            throw HttpFailure(concat("GET ac/", key.substr(0, 12), "... sent over ", kMaxEntryBytes >> 20,
-                                     " MiB: not a cache entry"));
-          message.append(data, n);
-        },
-        timeouts_);
+                           url_, {.method = "GET", .path = "ac/" + key},
+                           [&](const char* data, std::size_t n) {
+                             if (message.size() + n > kMaxEntryBytes)
+                               throw HttpFailure(concat("GET ac/", key.substr(0, 12), "... sent over ",
+                                                        kMaxEntryBytes >> 20, " MiB: not a cache entry"));
+                             message.append(data, n);
+                           },
+                           timeouts_)
+                           .status;
     if (status == 404) return {};
     if (status != 200) {
       give_up(false, concat("GET ac/", key.substr(0, 12), "... answered ", status));
@@ -186,20 +187,33 @@ std::vector<Digest> Remote::entry(const std::string& key) {
     return {};
   }
   std::vector<Digest> files = decode_action_result(message);
-  // Not the protocol (a wrong prefix on a web server, a proxy's error page sent as 200): the
-  // server is not a cache, and is not asked again.
-  if (files.empty())
+  if (!files.empty()) return files;
+  // Empty, or an entry's first field cut short: a broken entry, baked and put again whole. Anything
+  // else (a web page at a wrong prefix, a proxy's error page sent as 200) is not a cache: it is
+  // not asked again.
+  if (message.empty() || message[0] == '\x12') {
+    {
+      std::lock_guard lock(warned_);
+      corrupt_.insert(key);
+    }
+    log_.warn(concat("cache ", url_.shown, ": entry ", key.substr(0, 12), "... is broken (", message.size(),
+                     " bytes that are no whole ActionResult); baking it again"));
+  } else {
     give_up(false, concat("GET ac/", key.substr(0, 12), "... answered 200 with ", message.size(),
                           " bytes that are not an ActionResult naming SHA-256 digests (is the URL a cache's?)"));
+  }
   return files;
 }
 
 bool Remote::holds(const Digest& file) {
   if (!reads()) return false;
   try {
-    const int status = http_exchange(url_, {.method = "HEAD", .path = "cas/" + file.sha256}, {}, timeouts_);
+    const HttpReply reply = http_exchange(url_, {.method = "HEAD", .path = "cas/" + file.sha256}, {}, timeouts_);
+    const int status = reply.status;
+    // A copy of another size (cut short on the server) is not held: it is put again, whole.
+    if (status == 200) return !reply.content_length || *reply.content_length == file.bytes;
     // 405, 501: a server without HEAD, whose GET and PUT may work: not known to hold it.
-    if (status == 200 || status == 404 || status == 405 || status == 501) return status == 200;
+    if (status == 404 || status == 405 || status == 501) return false;
     give_up(false, concat("HEAD cas/", file.sha256.substr(0, 12), "... answered ", status));
   } catch (const HttpFailure& e) {
     give_up(false, e.what());
@@ -217,22 +231,23 @@ bool Remote::download(const std::string& key, const Digest& file, const fs::path
   bool too_long = false;
   try {
     status = http_exchange(
-        url_, {.method = "GET", .path = "cas/" + file.sha256},
-        [&](const char* data, std::size_t n) {
-          sha.update(data, n);
-          bytes += n;
-          if (bytes > file.bytes) {  // never more on the disk than the file is
-            too_long = true;
-            throw HttpFailure("longer than its digest says");
-          }
-          for (std::size_t done = 0; write_errno == 0 && done < n;) {
-            const ssize_t w = ::write(out.get(), data + done, n - done);
-            if (w < 0 && errno == EINTR) continue;
-            if (w <= 0) write_errno = w < 0 ? errno : ENOSPC;
-            done += w > 0 ? std::size_t(w) : 0;
-          }
-        },
-        timeouts_);
+                 url_, {.method = "GET", .path = "cas/" + file.sha256},
+                 [&](const char* data, std::size_t n) {
+                   sha.update(data, n);
+                   bytes += n;
+                   if (bytes > file.bytes) {  // never more on the disk than the file is
+                     too_long = true;
+                     throw HttpFailure("longer than its digest says");
+                   }
+                   for (std::size_t done = 0; write_errno == 0 && done < n;) {
+                     const ssize_t w = ::write(out.get(), data + done, n - done);
+                     if (w < 0 && errno == EINTR) continue;
+                     if (w <= 0) write_errno = w < 0 ? errno : ENOSPC;
+                     done += w > 0 ? std::size_t(w) : 0;
+                   }
+                 },
+                 timeouts_)
+                 .status;
   } catch (const HttpFailure& e) {
     if (!too_long) {
       give_up(false, e.what());
@@ -266,7 +281,7 @@ bool Remote::upload(const std::string& key, const std::vector<Digest>& files, co
   auto put = [&](const std::string& path, std::uint64_t bytes,
                  const std::function<std::size_t(char*, std::size_t)>& body) {
     const int status =
-        http_exchange(url_, {.method = "PUT", .path = path, .body_bytes = bytes, .body = body}, {}, timeouts_);
+        http_exchange(url_, {.method = "PUT", .path = path, .body_bytes = bytes, .body = body}, {}, timeouts_).status;
     if (status / 100 == 2) return true;
     give_up(true, concat("PUT ", path.substr(0, 15), "... answered ", status));
     return false;

@@ -124,13 +124,23 @@ bool is_hex_name(const fs::path& p, std::size_t length) {
 
 }  // namespace
 
-Store::Store(fs::path dir, std::uint64_t max_bytes, const Log& log, const std::string& remote)
-    : dir_(fs::absolute(std::move(dir)).lexically_normal()), max_bytes_(max_bytes), log_(log) {
+Store::Store(fs::path dir, std::uint64_t max_bytes, const Log& log, const std::string& remote,
+             const std::atomic<bool>* stop)
+    : dir_(fs::absolute(std::move(dir)).lexically_normal()), max_bytes_(max_bytes), log_(log), stop_(stop) {
   if (!remote.empty())
     remote_ = std::make_unique<Remote>(parse_url(remote, concat("--cache ", redact_url(remote))), log);
 }
 
-Store::~Store() = default;
+Store::~Store() { finish(); }
+
+void Store::finish() {
+  {
+    std::lock_guard lock(uploads_lock_);
+    closing_ = true;
+  }
+  uploads_ready_.notify_all();
+  if (uploader_.joinable()) uploader_.join();
+}
 
 const std::string& Store::remote() const {
   static const std::string none;
@@ -203,18 +213,26 @@ bool Store::fetch_here(const std::string& key, const std::vector<fs::path>& dest
 
 Found Store::fetch(const std::string& key, const std::vector<fs::path>& destinations) {
   Found found = Found::Nowhere;
-  if (fetch_here(key, destinations))
+  if (fetch_here(key, destinations)) {
     found = Found::Here;
-  else if (remote_ && pull(key, destinations.size()) && fetch_here(key, destinations))
-    found = Found::Remote;
+  } else if (remote_) {
+    const std::vector<Digest> files = remote_->entry(key);
+    if (files.size() == destinations.size()) {  // else none there, or not an entry of this kiln's
+      const Pull pulled = pull(key, files);
+      if ((pulled == Pull::Kept && fetch_here(key, destinations)) ||
+          (pulled == Pull::CannotKeep && fetch_there(key, files, destinations)))
+        found = Found::Remote;
+    }
+  }
   count(found);
   return found;
 }
 
-bool Store::pull(const std::string& key, std::size_t expected) {
-  if (pull_broken_) return false;
-  const std::vector<Digest> files = remote_->entry(key);
-  if (files.size() != expected) return false;  // none there, or not an entry of this kiln's
+Store::Pull Store::pull(const std::string& key, const std::vector<Digest>& files) {
+  if (pull_broken_) return Pull::CannotKeep;
+  std::uint64_t total = 0;
+  for (const Digest& f : files) total += f.bytes;
+  if (max_bytes_ > 0 && total > max_bytes_) return Pull::CannotKeep;  // it would push out all the rest
   try {
     std::string text = concat(kEntryHeader, "\n");
     std::uint64_t added = 0;
@@ -227,7 +245,7 @@ bool Store::pull(const std::string& key, std::size_t expected) {
         fs::create_directories(blob.parent_path());
         sweep_temporaries(blob.parent_path());
         TemporaryFile t(blob);
-        if (!remote_->download(key, f, t.path())) return false;
+        if (!remote_->download(key, f, t.path())) return Pull::Failed;
         ::chmod(t.path().c_str(), 0444);
         t.commit();
         added += f.bytes;
@@ -238,13 +256,25 @@ bool Store::pull(const std::string& key, std::size_t expected) {
     fs::create_directories(entry.parent_path());
     write_text_file(entry, text, "cache entry");
     grew(added);
-    return true;
-  } catch (const std::exception& e) {  // a full disk, a read-only folder: baked instead, and not pulled again
+    return Pull::Kept;
+  } catch (const std::exception& e) {  // a full disk, a read-only folder: not tried again during this bake
     pull_broken_ = true;
-    log_.warn(concat("cache ", dir_.string(), ": cannot keep what ", remote_->shown(), " holds: ", e.what(),
-                     "; going on without it for this bake"));
-    return false;
+    log_.warn(concat("cache ", dir_.string(), ": cannot keep what ", remote_->shown(), " holds (", e.what(),
+                     "); its files go straight into place during this bake"));
+    return Pull::CannotKeep;
   }
+}
+
+bool Store::fetch_there(const std::string& key, const std::vector<Digest>& files,
+                        const std::vector<fs::path>& destinations) {
+  std::vector<std::unique_ptr<TemporaryFile>> copies;
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    prepare_output_folder(destinations[i]);
+    copies.push_back(std::make_unique<TemporaryFile>(destinations[i]));
+    if (!remote_->download(key, files[i], copies.back()->path())) return false;
+  }
+  for (auto& c : copies) c->commit();
+  return true;
 }
 
 bool Store::holds_here(const std::string& key, std::size_t expected) const {
@@ -265,64 +295,94 @@ Found Store::holds(const std::string& key, std::size_t expected) {
              : Found::Nowhere;
 }
 
-bool Store::store(const std::string& key, const std::vector<fs::path>& files) {
+bool Store::store(const std::string& key, const std::vector<fs::path>& files, const std::string& name) {
   std::vector<Digest> digests;
-  bool kept = false;
+  struct {
+    bool here = false;
+  } stored;
   try {
+    std::uint64_t total = 0;
     for (const auto& file : files) {
       const Copied made = read_hashing(file);
       digests.push_back({made.sha256, made.bytes});
+      total += made.bytes;
     }
-    std::string text = concat(kEntryHeader, "\n");
-    std::uint64_t added = 0;
-    for (std::size_t i = 0; i < files.size(); ++i) {
-      const std::string& sha = digests[i].sha256;
-      const fs::path blob = blob_path(sha);
-      std::error_code ec;
-      // Identical bytes are stored once; a stored copy that no longer hashes to its name is replaced.
-      if (fs::exists(blob, ec) && read_hashing(blob).sha256 != sha) fs::remove(blob, ec);
-      if (fs::exists(blob, ec)) {
-        ::utimensat(AT_FDCWD, blob.c_str(), nullptr, 0);  // named again: no prune takes it for an orphan
-      } else {
-        fs::create_directories(blob.parent_path());
-        sweep_temporaries(blob.parent_path());  // what killed kilns left half stored
-        TemporaryFile t(blob);
-        const Copied c = read_hashing(files[i], &t.path());
-        if (c.sha256 != sha) throw Error(ExitCode::IoError, concat(files[i].string(), " changed while it was stored"));
-        ::chmod(t.path().c_str(), 0444);  // stored bytes are never written again
-        t.commit();
-        added += c.bytes;
+    if (max_bytes_ > 0 && total > max_bytes_) {  // stored, it would push out every other entry, then itself
+      log_.warn(concat("cache ", dir_.string(), ": entry ", key.substr(0, 12), "... not kept there: its files (",
+                       human_bytes(double(total)), ") are larger than the folder's bound (--cache-max-size ",
+                       human_bytes(double(max_bytes_)), ")"));
+    } else {
+      std::string text = concat(kEntryHeader, "\n");
+      std::uint64_t added = 0;
+      for (std::size_t i = 0; i < files.size(); ++i) {
+        const std::string& sha = digests[i].sha256;
+        const fs::path blob = blob_path(sha);
+        std::error_code ec;
+        // Identical bytes are stored once; a stored copy that no longer hashes to its name is replaced.
+        if (fs::exists(blob, ec) && read_hashing(blob).sha256 != sha) fs::remove(blob, ec);
+        if (fs::exists(blob, ec)) {
+          ::utimensat(AT_FDCWD, blob.c_str(), nullptr, 0);  // named again: no prune takes it for an orphan
+        } else {
+          fs::create_directories(blob.parent_path());
+          sweep_temporaries(blob.parent_path());  // what killed kilns left half stored
+          TemporaryFile t(blob);
+          const Copied c = read_hashing(files[i], &t.path());
+          if (c.sha256 != sha)
+            throw Error(ExitCode::IoError, concat(files[i].string(), " changed while it was stored"));
+          ::chmod(t.path().c_str(), 0444);  // stored bytes are never written again
+          t.commit();
+          added += c.bytes;
+        }
+        text += concat(sha, " ", digests[i].bytes, "\n");
       }
-      text += concat(sha, " ", digests[i].bytes, "\n");
+      const fs::path entry = entry_path(key);
+      fs::create_directories(entry.parent_path());
+      write_text_file(entry, text, "cache entry");
+      grew(added);
+      std::error_code ec;
+      stored.here = fs::exists(entry, ec);
     }
-    const fs::path entry = entry_path(key);
-    fs::create_directories(entry.parent_path());
-    write_text_file(entry, text, "cache entry");
-    grew(added);
-    std::error_code ec;
-    kept = fs::exists(entry, ec);
-    if (!kept)
-      log_.warn(concat("cache ", dir_.string(), ": entry ", key.substr(0, 12), "... not kept: its files are larger ",
-                       "than the cache's bound (--cache-max-size)"));
   } catch (const std::exception& e) {  // Error, filesystem_error, bad_alloc: the bake itself is done
     log_.warn(concat("cache ", dir_.string(), ": not stored: ", e.what()));
   }
-  if (!remote_ || digests.size() != files.size()) return kept;
+  if (!remote_ || digests.size() != files.size()) return stored.here;
   // The stored copies where they are kept (they are never written again), else the outputs.
   std::vector<fs::path> sources;
   std::vector<std::string> paths;
   for (std::size_t i = 0; i < files.size(); ++i) {
     std::error_code ec;
     const fs::path blob = blob_path(digests[i].sha256);
-    sources.push_back(kept && fs::is_regular_file(blob, ec) ? blob : files[i]);
+    sources.push_back(stored.here && fs::is_regular_file(blob, ec) ? blob : files[i]);
     paths.push_back(concat(i, files[i].extension().string()));
   }
-  try {
-    return remote_->upload(key, digests, sources, paths) || kept;
-  } catch (const std::exception& e) {  // bad_alloc and the like: the bake itself is done
-    log_.warn(concat("cache ", remote_->shown(), ": not stored there: ", e.what()));
-    return kept;
+  auto upload = [this, key, digests, sources, paths, name] {
+    try {
+      if (remote_->upload(key, digests, sources, paths)) log_.verbose(concat(name, ": stored at ", remote_->shown()));
+    } catch (const std::exception& e) {  // bad_alloc and the like: the bake itself is done
+      log_.warn(concat("cache ", remote_->shown(), ": not stored there: ", e.what()));
+    }
+  };
+  {
+    std::lock_guard lock(uploads_lock_);
+    if (closing_) return stored.here;
+    uploads_.push_back(std::move(upload));
+    if (!uploader_.joinable())
+      uploader_ = std::thread([this] {
+        for (;;) {
+          std::function<void()> next;
+          {
+            std::unique_lock lock(uploads_lock_);
+            uploads_ready_.wait(lock, [this] { return closing_ || !uploads_.empty(); });
+            if (uploads_.empty() || (stop_ && *stop_)) return;  // closing, and all put (or stopped)
+            next = std::move(uploads_.front());
+            uploads_.pop_front();
+          }
+          next();
+        }
+      });
   }
+  uploads_ready_.notify_one();
+  return stored.here;
 }
 
 void Store::grew(std::uint64_t added) {

@@ -12,12 +12,17 @@
 // Each file is written to a temporary beside it and renamed into place (core/temporary.h), so
 // readers see whole files or none. A file whose bytes do not hash to its name (a disk
 // error, a truncated copy) is a miss, and is removed; the entry is baked and stored again.
+#include <atomic>
+#include <condition_variable>
 #include <cstdint>
+#include <deque>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "kiln/cache/remote.h"
@@ -39,7 +44,8 @@ class Store {
  public:
   // max_bytes: after each store, the least recently used entries are removed until the stored
   // files take at most this much (0: no bound). remote: a URL (http://...) or "" for none.
-  Store(std::filesystem::path dir, std::uint64_t max_bytes, const Log& log, const std::string& remote = "");
+  Store(std::filesystem::path dir, std::uint64_t max_bytes, const Log& log, const std::string& remote = "",
+        const std::atomic<bool>* stop = nullptr);
   ~Store();
 
   const std::filesystem::path& dir() const { return dir_; }
@@ -55,11 +61,15 @@ class Store {
   Found holds(const std::string& key, std::size_t files);
   bool holds_here(const std::string& key, std::size_t files) const;
 
-  // Stores `files` (an entry's outputs, just written) as entry `key`; whether some level has it
-  // after (not here when larger than the bound). A cache never fails a bake: what goes wrong (a
-  // full disk, a read-only folder, a server down) is a warning. Safe to call from another thread
-  // than fetch's.
-  bool store(const std::string& key, const std::vector<std::filesystem::path>& files);
+  // Stores `files` (an entry's outputs, just written, named `name` in messages) as entry `key`;
+  // whether the folder has it after (not when its files are larger than the bound: it would push
+  // out every other). Puts it on the remote level on a thread of its own, so that a slow server
+  // does not hold up the bake; finish() waits for that. A cache never fails a bake: what goes
+  // wrong (a full disk, a read-only folder, a server down) is a warning. Safe to call from
+  // another thread than fetch's.
+  bool store(const std::string& key, const std::vector<std::filesystem::path>& files, const std::string& name);
+  // Waits for the puts store() started (none after `stop` is set: Python's Ctrl-C).
+  void finish();
 
   Stats stats() const;
 
@@ -71,7 +81,12 @@ class Store {
   std::filesystem::path blob_path(const std::string& sha256) const;
   std::filesystem::path entry_path(const std::string& key) const;
   bool fetch_here(const std::string& key, const std::vector<std::filesystem::path>& destinations);
-  bool pull(const std::string& key, std::size_t expected);  // the remote's entry, fetched into DIR
+  // The remote's entry `files`, fetched into DIR; CannotKeep where DIR cannot hold it (read-only,
+  // full, or the entry larger than the bound), whose files then go straight into place (fetch_there).
+  enum class Pull { Kept, Failed, CannotKeep };
+  Pull pull(const std::string& key, const std::vector<Digest>& files);
+  bool fetch_there(const std::string& key, const std::vector<Digest>& files,
+                   const std::vector<std::filesystem::path>& destinations);
   void count(Found found) const;
   // After `added` bytes were stored: prunes past the bound, which is checked against the size
   // this Store first saw plus what it added since (a walk of cas/ per store would cost more).
@@ -84,6 +99,13 @@ class Store {
   std::mutex size_lock_;
   std::optional<std::uint64_t> size_;  // of the stored files, as far as this Store knows
   bool pull_broken_ = false;           // the folder could not keep what the remote held: not tried again
+  // The remote level's puts, in the order stored, on a thread started at the first.
+  const std::atomic<bool>* stop_;
+  std::mutex uploads_lock_;
+  std::condition_variable uploads_ready_;
+  std::deque<std::function<void()>> uploads_;
+  bool closing_ = false;
+  std::thread uploader_;
 };
 
 // The key of an entry's files: SHA-256 of its stamped recipe (its keys, what it reads, kiln's

@@ -98,13 +98,12 @@ std::string format_fixed(double v, int decimals) {
 
 std::uint64_t parse_bytes(const std::string& option, const std::string& text) {
   std::string t = trim(text);
+  // A decimal number as people write one ("512", "1.5"): not stod's hex, exponents or infinities.
   std::size_t end = 0;
-  double v = 0;
-  try {
-    v = std::stod(t, &end);
-  } catch (...) {
-    end = 0;
-  }
+  while (end < t.size() && std::isdigit((unsigned char)t[end])) ++end;
+  if (end > 0 && end + 1 < t.size() && t[end] == '.' && std::isdigit((unsigned char)t[end + 1]))
+    for (++end; end < t.size() && std::isdigit((unsigned char)t[end]);) ++end;
+  const double v = end > 0 ? std::stod(t.substr(0, end)) : 0;
   std::string unit = trim(t.substr(end));
   double mult = 0;
   if (unit.empty() || unit == "B")
@@ -122,10 +121,10 @@ std::uint64_t parse_bytes(const std::string& option, const std::string& text) {
   else if (unit == "GB")
     mult = 1e9;
   // Under one byte ("0.5") would be 0, which means "no bound" where sizes bound things; past 2^63 bytes: a typo.
-  if (end == 0 || mult == 0 || !(v * mult >= 1) || !std::isfinite(v) || v * mult >= 9.2e18)
+  if (end == 0 || mult == 0 || !(v * mult >= 1) || v * mult >= 9.2e18)
     throw Error(ExitCode::BadUsage,
                 concat(option, option.ends_with('=') ? "'" : " ", text, option.ends_with('=') ? "'" : "",
-                       ": expected a positive size such as 512MiB or 8GiB"));
+                       ": expected a size of at least one byte, such as 512MiB or 8GiB"));
   return static_cast<std::uint64_t>(v * mult);
 }
 

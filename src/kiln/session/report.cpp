@@ -13,6 +13,10 @@ const EnumTable<TaskStatus>& task_statuses() {
   return table;
 }
 
+namespace {
+std::string json_list(const std::vector<std::string>& v);
+}
+
 std::string BakeReport::to_json() const {
   std::string s = concat("{\n  \"device\": \"", json_escape(device), "\",\n  \"dry_run\": ", dry_run ? "true" : "false",
                          ",\n  \"wall_ms\": ", format_fixed(wall_ms), ",\n  \"gpu_ms\": ", format_fixed(gpu_ms),
@@ -23,6 +27,7 @@ std::string BakeReport::to_json() const {
                 "\", \"status\": \"", task_statuses().word(t.status), "\", \"action\": \"",
                 plan::actions().word(t.action), "\", \"reason\": \"", json_escape(t.reason), "\"");
     if (!t.cache.empty()) s += concat(", \"cache\": \"", t.cache, "\"");
+    if (!t.cache_level.empty()) s += concat(", \"cache_level\": \"", t.cache_level, "\"");
     if (t.status == TaskStatus::Failed)
       s += concat(", \"error\": \"", json_escape(t.error), "\", \"exit_code\": ", t.exit_code);
     if (t.status == TaskStatus::Baked) {
@@ -48,6 +53,7 @@ std::string BakeReport::to_json() const {
     s += concat(o ? ", " : "", "{\"path\": \"", json_escape(previews[o].path), "\", \"bytes\": ", previews[o].bytes,
                 "}");
   s += "]";
+  if (cached) s += concat(",\n  \"cache_warnings\": ", json_list(cache_warnings));
   if (!failed.empty()) s += concat(",\n  \"failed\": \"", json_escape(failed), "\"");
   return s + "\n}\n";
 }

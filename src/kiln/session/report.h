@@ -37,6 +37,7 @@ struct TaskReport {
   std::vector<OutputReport> outputs;              // written, or (up to date) already there
   std::vector<std::string> removed;               // stale parts removed (a dry run: that it would remove)
   std::string cache;                              // with a cache: "hit" (its files came from it) or "miss"
+  std::string cache_level;                        // a hit's: "folder", or "remote" (fetched from the server)
   double wall_ms = 0, gpu_ms = 0, compute_ms = 0, encode_ms = 0;
   double wait_ms = 0;  // from the end of its compute to the start of its encoding (queued behind others)
 };
@@ -46,9 +47,11 @@ struct BakeReport {
   double wall_ms = 0, gpu_ms = 0;
   double encode_wait_ms = 0;  // time the bakes waited for the encoder (a full queue, and at the end)
   bool dry_run = false;
-  std::vector<TaskReport> tasks;       // every entry of the job, baked or skipped
-  std::vector<OutputReport> previews;  // thumbnails and the contact sheet written (BakeOptions::thumbnails)
-  std::string failed;                  // the entry whose bake or write failed, or ""
+  std::vector<TaskReport> tasks;            // every entry of the job, baked or skipped
+  std::vector<OutputReport> previews;       // thumbnails and the contact sheet written (BakeOptions::thumbnails)
+  std::string failed;                       // the entry whose bake or write failed, or ""
+  bool cached = false;                      // a cache was used: cache_warnings is reported, empty or not
+  std::vector<std::string> cache_warnings;  // what the cache said (a server down, a file not stored)
   std::string to_json() const;
 };
 

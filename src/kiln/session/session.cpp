@@ -39,6 +39,13 @@ struct CacheLookups {
   std::set<std::string> remote;                // the hits the remote level had
 };
 
+// Milliseconds to the microsecond, for --progress json.
+std::string fixed3(double ms) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.3f", ms);
+  return text;
+}
+
 // Looks up every entry the bake would write (-f: none; they are baked, and stored): a hit's files
 // land now (a dry run only looks). The caller then plans again, so that what came from the cache
 // is up to date and the planner alone decides what is baked, and in memory for whom.
@@ -67,15 +74,18 @@ CacheLookups take_from_cache(const std::vector<PlannedTask>& tasks, cache::Store
     (hit ? c.hits : c.misses)[t.name] = key;
     if (hit) c.reasons[t.name] = t.reason;
     if (found == cache::Found::Remote) c.remote.insert(t.name);
+    if (!hit || options.dry_run) continue;
+    // Said as the files land, as a bake's are: a bake stopped later still leaves its record.
+    for (const auto& o : t.outputs) {
+      std::error_code ec;
+      log.wrote(concat("wrote ", o, " (", human_bytes(double(std::filesystem::file_size(o, ec))), ", from the cache)"));
+    }
+    log.verbose(concat(t.name, ": from the cache (entry ", key.substr(0, 12), "...",
+                       found == cache::Found::Remote ? concat(", fetched from ", store.remote()) : "", ")"));
+    log.event(concat("{\"event\": \"end\", \"task\": \"", json_escape(t.name),
+                     "\", \"status\": \"from the cache\", \"wall_ms\": ", fixed3(c.fetch_ms[t.name]), "}"));
   }
   return c;
-}
-
-// Milliseconds to the microsecond, for --progress json.
-std::string fixed3(double ms) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.3f", ms);
-  return text;
 }
 
 // An entry's error, said where the entry is written (`job.toml:7:1: error: bake.a: ...`), so that
@@ -271,10 +281,22 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
   report.device = device().name;
   report.dry_run = options.dry_run;
   // The shared cache first: what it holds lands now, and is then current like any up-to-date file.
-  std::optional<cache::Store> store;
+  // The cache's warnings are said as any are, and kept for the report (a CI parser sees a server
+  // that is down); stores say theirs on the encoder's thread.
+  std::mutex cache_warnings_lock;
+  Log cache_log = options_.log;
+  cache_log.on_warning = [&](const std::string& m) {
+    {
+      std::lock_guard lock(cache_warnings_lock);
+      report.cache_warnings.push_back(m);
+    }
+    options_.log.warn(m);
+  };
+  std::optional<cache::Store> store;  // after its log: it holds it
   CacheLookups cached;
   if (!options.cache.empty()) {
-    store.emplace(options.cache, options.cache_max_bytes, options_.log, options.cache_remote);
+    report.cached = true;
+    store.emplace(options.cache, options.cache_max_bytes, cache_log, options.cache_remote, options_.device.stop);
     // What the bake would refuse is refused before anything lands: a refused bake takes nothing
     // from the cache, and the bake below refuses it, with its report. Where the folder holds every
     // entry to bake (recipes baked before) their plans are not made again (that reads every
@@ -296,7 +318,7 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
       } catch (const Error&) {
         refused = true;
       }
-    if (!refused) cached = take_from_cache(tasks, *store, device().driver, options, options_.device.stop, options_.log);
+    if (!refused) cached = take_from_cache(tasks, *store, device().driver, options, options_.device.stop, cache_log);
     if (!cached.hits.empty() && !options.dry_run) tasks = plan(job, targets, options);
   }
   std::map<std::string, TaskReport> by_name;
@@ -319,6 +341,7 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
     if (t.action == Action::Bake && !t.for_others && !t.outputs.empty()) recipes[t.name] = t.recipe;
     if (hit != cached.hits.end()) {
       r.cache = "hit";
+      r.cache_level = cached.remote.count(t.name) ? "remote" : "folder";
       if (options.dry_run) {
         r.reason += cached.remote.count(t.name) ? concat("; the remote cache ", store->remote(), " holds it")
                                                 : "; the cache holds it";
@@ -327,13 +350,6 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
         r.action = Action::Bake;
         r.reason = cached.reasons[t.name];
         r.wall_ms = cached.fetch_ms[t.name];  // the copy out of the cache, checked against its hash
-        for (const auto& o : r.outputs)
-          options_.log.wrote(concat("wrote ", o.path, " (", human_bytes(double(o.bytes)), ", from the cache)"));
-        options_.log.verbose(concat(t.name, ": from the cache (entry ", hit->second.substr(0, 12), "...",
-                                    cached.remote.count(t.name) ? concat(", fetched from ", store->remote()) : "",
-                                    ")"));
-        options_.log.event(concat("{\"event\": \"end\", \"task\": \"", json_escape(t.name),
-                                  "\", \"status\": \"from the cache\", \"wall_ms\": ", fixed3(r.wall_ms), "}"));
       }
     }
     if (cached.misses.count(t.name)) r.cache = "miss";
@@ -346,8 +362,9 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
     if (!store || miss == cached.misses.end()) return;
     // In the plan's order (EXRs, then exports), as fetch() puts them back.
     const auto planned = std::find_if(tasks.begin(), tasks.end(), [&](const PlannedTask& p) { return p.name == name; });
-    if (store->store(miss->second, {planned->outputs.begin(), planned->outputs.end()}))
-      options_.log.verbose(concat(name, ": stored in the cache (entry ", miss->second.substr(0, 12), "...)"));
+    if (store->store(miss->second, {planned->outputs.begin(), planned->outputs.end()}, name))
+      options_.log.verbose(
+          concat(name, ": stored in ", store->dir().string(), " (entry ", miss->second.substr(0, 12), "...)"));
   };
   if (!options.dry_run) {
     // Temporaries that killed kilns left where this bake writes, whether or not it writes there now.
@@ -440,6 +457,7 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
       }
     }
     for (const auto& entry : job.entries) report.tasks.push_back(by_name.at(entry.name));
+    if (store) store->finish();  // what finished is on the server too
     report.wall_ms = ms_since(start);
     throw BakeFailed(e, std::move(report));
   }
@@ -462,6 +480,7 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
         "--depfile");
   if (options.thumbnails > 0 && !options.dry_run)
     report.previews = write_thumbnails(job, tasks, options.thumbnails, options.shards == 1, options_.log);
+  if (store) store->finish();  // the puts to the server, which ran beside the bake
   report.wall_ms = ms_since(start);
   check_validation();
   return report;
