@@ -297,9 +297,7 @@ Found Store::holds(const std::string& key, std::size_t expected) {
 
 bool Store::store(const std::string& key, const std::vector<fs::path>& files, const std::string& name) {
   std::vector<Digest> digests;
-  struct {
-    bool here = false;
-  } stored;
+  bool kept = false;  // in the folder
   try {
     std::uint64_t total = 0;
     for (const auto& file : files) {
@@ -340,22 +338,22 @@ bool Store::store(const std::string& key, const std::vector<fs::path>& files, co
       write_text_file(entry, text, "cache entry");
       grew(added);
       std::error_code ec;
-      stored.here = fs::exists(entry, ec);
+      kept = fs::exists(entry, ec);
     }
   } catch (const std::exception& e) {  // Error, filesystem_error, bad_alloc: the bake itself is done
     log_.warn(concat("cache ", dir_.string(), ": not stored: ", e.what()));
   }
-  if (!remote_ || digests.size() != files.size()) return stored.here;
-  // The stored copies where they are kept (they are never written again), else the outputs.
-  std::vector<fs::path> sources;
+  if (!remote_ || digests.size() != files.size()) return kept;
   std::vector<std::string> paths;
-  for (std::size_t i = 0; i < files.size(); ++i) {
-    std::error_code ec;
-    const fs::path blob = blob_path(digests[i].sha256);
-    sources.push_back(stored.here && fs::is_regular_file(blob, ec) ? blob : files[i]);
-    paths.push_back(concat(i, files[i].extension().string()));
-  }
-  auto upload = [this, key, digests, sources, paths, name] {
+  for (std::size_t i = 0; i < files.size(); ++i) paths.push_back(concat(i, files[i].extension().string()));
+  auto upload = [this, key, digests, files, paths, name] {
+    // The stored copies where they are still kept (they are never written again), else the outputs.
+    std::vector<fs::path> sources;
+    for (std::size_t i = 0; i < files.size(); ++i) {
+      std::error_code ec;
+      const fs::path blob = blob_path(digests[i].sha256);
+      sources.push_back(fs::is_regular_file(blob, ec) ? blob : files[i]);
+    }
     try {
       if (remote_->upload(key, digests, sources, paths)) log_.verbose(concat(name, ": stored at ", remote_->shown()));
     } catch (const std::exception& e) {  // bad_alloc and the like: the bake itself is done
@@ -364,7 +362,7 @@ bool Store::store(const std::string& key, const std::vector<fs::path>& files, co
   };
   {
     std::lock_guard lock(uploads_lock_);
-    if (closing_) return stored.here;
+    if (closing_) return kept;
     uploads_.push_back(std::move(upload));
     if (!uploader_.joinable())
       uploader_ = std::thread([this] {
@@ -382,7 +380,7 @@ bool Store::store(const std::string& key, const std::vector<fs::path>& files, co
       });
   }
   uploads_ready_.notify_one();
-  return stored.here;
+  return kept;
 }
 
 void Store::grew(std::uint64_t added) {
