@@ -18,8 +18,13 @@ namespace {
 
 // CLI11 reports an unknown flag as "arguments were not expected"; name it, and the nearest real one.
 std::string unknown_option_message(CLI::App& app, int argc, char** argv) {
-  auto selected = app.get_subcommands();
-  CLI::App* cmd = selected.empty() ? &app : selected.front();
+  CLI::App* cmd = &app;  // the innermost command given: `kiln cache prune`, not `kiln cache`
+  std::string name = "kiln";
+  while (!cmd->get_subcommands().empty()) {
+    cmd = cmd->get_subcommands().front();
+    name += " " + cmd->get_name();
+  }
+  const bool one_shot = cmd->get_parent() == &app && cmd->get_name() != "bake";
   std::vector<std::string> names, shorts;
   for (const CLI::Option* o : cmd->get_options()) {
     for (const auto& n : o->get_lnames()) names.push_back("--" + n);
@@ -29,13 +34,14 @@ std::string unknown_option_message(CLI::App& app, int argc, char** argv) {
     std::string a = argv[i];
     if (a.size() == 2 && a[0] == '-' && std::isalpha(static_cast<unsigned char>(a[1])) &&
         std::find(shorts.begin(), shorts.end(), a) == shorts.end())
-      return kiln::concat("unknown option ", a, " for `kiln ", cmd->get_name(), "`",
-                          a == "-n" ? " (a dry run is `kiln bake JOB -n`: one-shot commands have none)" : "");
+      return kiln::concat(
+          "unknown option ", a, " for `", name, "`",
+          a == "-n" && one_shot ? " (a dry run is `kiln bake JOB -n`: one-shot commands have none)" : "");
     if (a.rfind("--", 0) != 0) continue;
     std::string flag = a.substr(0, a.find('='));
     if (std::find(names.begin(), names.end(), flag) != names.end()) continue;
     std::string near = kiln::nearest(flag, names);
-    return kiln::concat("unknown option ", flag, " for `kiln ", cmd->get_name(), "`",
+    return kiln::concat("unknown option ", flag, " for `", name, "`",
                         near.empty() ? "" : kiln::concat(" (did you mean ", near, "?)"));
   }
   return "";

@@ -106,10 +106,10 @@ void CacheOptions::add_to(CLI::App& app) {
       ->expected(1)
       ->allow_extra_args(false)  // one value each time: `--cache DIR TARGET` leaves TARGET a target
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
-  app.add_option(
-      "--cache-max-size", max_size,
-      "the cache folder's bound, e.g. 2GiB (env KILN_CACHE_MAX_SIZE; default 10GiB; units B, K/KiB, "
-      "M/MiB, G/GiB, KB, MB, GB): least recently used entries are removed past it (a server bounds its own)");
+  app.add_option("--cache-max-size", max_size,
+                 "the cache folder's bound, e.g. 2GiB or 1.5GiB (env KILN_CACHE_MAX_SIZE; default 10GiB; units B, "
+                 "K/KiB, M/MiB, G/GiB, T/TiB, KB, MB, GB, TB): least recently used entries are removed past it (a "
+                 "server bounds its own)");
   app.add_flag("--no-cache", disabled,
                "use no cache, whatever KILN_CACHE says (not with --cache; -f with a cache rebakes, and stores)");
 }

@@ -48,15 +48,23 @@ void require_folder_not_url(const std::string& text, const std::string& spelled)
   std::string head = text.substr(0, 6);
   for (char& c : head) c = char(std::tolower((unsigned char)c));
   const bool scheme_typo = head.rfind("http:", 0) == 0 || head.rfind("https:", 0) == 0 || head.rfind("http/", 0) == 0;
-  const auto colon = text.find(':');
-  const bool host_port =
-      colon != std::string::npos && colon > 0 && colon + 1 < text.size() && text.find('/') > colon &&
-      std::isdigit((unsigned char)text[colon + 1]) &&
-      std::all_of(text.begin() + long(colon) + 1, text.begin() + long(std::min(text.find('/'), text.size())),
-                  [](char c) { return std::isdigit((unsigned char)c); });
-  if (scheme_typo || host_port)
+  // "host:8080/kiln", "user:pw@host/kiln": before the first '/', a user's '@' or a port.
+  std::string authority = text.substr(0, text.find('/'));
+  const bool userinfo = authority.find('@') != std::string::npos && authority.find(':') != std::string::npos;
+  authority = authority.substr(authority.rfind('@') == std::string::npos ? 0 : authority.rfind('@') + 1);
+  const auto colon = authority.rfind(':');
+  const bool host_port = colon != std::string::npos && colon > 0 && colon + 1 < authority.size() &&
+                         std::all_of(authority.begin() + long(colon) + 1, authority.end(),
+                                     [](char c) { return std::isdigit((unsigned char)c); });
+  if (scheme_typo || userinfo || host_port)
     throw Error(ExitCode::BadUsage, concat(spelled, ": a URL mistyped? A remote cache is http://HOST[:PORT][/PREFIX]; ",
                                            "for a folder of that name, write ./", cache::redact_url(text)));
+}
+
+// A location with a space at either end (a CI secret pasted with one) is surely a mistake.
+void require_trimmed(const std::string& text, const std::string& spelled) {
+  if (!text.empty() && (std::isspace((unsigned char)text.front()) || std::isspace((unsigned char)text.back())))
+    throw Error(ExitCode::BadUsage, concat(spelled, ": a space at its start or end (pasted with one?)"));
 }
 
 }  // namespace
@@ -73,6 +81,7 @@ void apply_cache(const CacheRequest& request, BakeOptions& options) {
   }
   std::string folder, folder_spelled, url, url_spelled;
   for (std::size_t i = 0; i < locations.size(); ++i) {
+    require_trimmed(locations[i], spelled[i]);
     const bool remote = cache::is_url(locations[i]);
     if (!remote) require_folder_not_url(locations[i], spelled[i]);
     std::string& slot = remote ? url : folder;
@@ -87,6 +96,7 @@ void apply_cache(const CacheRequest& request, BakeOptions& options) {
   if (const char* env = std::getenv("KILN_CACHE"); env && *env) {
     const bool remote = cache::is_url(env);
     const std::string env_spelled = concat("KILN_CACHE=", cache::redact_url(env));
+    require_trimmed(env, env_spelled);
     if (!remote) require_folder_not_url(env, env_spelled);
     if ((remote ? url : folder).empty())
       (remote ? url : folder) = env, (remote ? url_spelled : folder_spelled) = env_spelled;

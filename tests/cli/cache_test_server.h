@@ -132,6 +132,7 @@ class CacheTestServer {
     }
     std::string out = "HTTP/1.1 " + std::to_string(status) + (status == 200 ? " OK" : " Not OK") + "\r\n";
     const bool with_body = status == 200 && method == "GET";
+    if (web_page && status == 200) out += "Content-Type: text/html; charset=utf-8\r\n";
     if (with_body && chunked) {
       out += "Transfer-Encoding: chunked\r\n\r\n";
       for (std::size_t i = 0; i < reply.size(); i += 1000) {

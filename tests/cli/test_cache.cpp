@@ -264,7 +264,7 @@ TEST(Cache, BadCacheOptionsSayWhat) {
   EXPECT_CONTAINS(r.err, "--cache file: not a folder");
   r = run_kiln({"noise", "-o", "n.exr", "--cache", "c", "--cache-max-size", "lots"}, d);
   EXPECT_EQ(r.code, 1);
-  EXPECT_CONTAINS(r.err, "--cache-max-size lots: expected a size of at least one byte");
+  EXPECT_CONTAINS(r.err, "--cache-max-size lots: expected a number and a unit");
   r = run_kiln({"cache", "stats"}, d);
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, "give --cache DIR or set KILN_CACHE");
@@ -290,6 +290,7 @@ TEST(Cache, BadCacheOptionsSayWhat) {
   EXPECT_CONTAINS(r.err, "plain http:// only");
   // A password never in a message, even in a URL that does not parse (a '/' not percent-encoded).
   for (const char* url : {"https://ci:s3cret@cache.example/kiln", "http://ci:s3/cret@cache.example/kiln",
+                          "http:/ci:s3cret@127.0.0.1:8080/kiln", "ci:s3cret@localhost:80/k", "HTTP//ci:s3cret@h/k",
                           "http://ci:s3cret@cache.example:99999/kiln", "http://s3cret@cache.example:0/k"}) {
     r = run_kiln({"noise", "-o", "n.exr", "--cache", url, "--json"}, d);
     EXPECT_NE(r.code, 0) << url;

@@ -71,6 +71,8 @@ TEST(CacheUrl, PartsAsRfc3986NamesThem) {
   EXPECT_EQ(kiln::cache::redact_url("http://tok@host/p"), "http://***@host/p");  // a user alone may be a token
   EXPECT_EQ(kiln::cache::redact_url("http://u:a/b@host/p"), "http://u:***@host/p");
   EXPECT_EQ(kiln::cache::redact_url("some/folder@2"), "some/folder@2");
+  EXPECT_EQ(kiln::cache::redact_url("http:/u:pw@h/k"), "http:/u:***@h/k");  // mistyped URLs too
+  EXPECT_EQ(kiln::cache::redact_url("u:pw@h:80/k"), "u:***@h:80/k");
 }
 
 TEST(CacheUrl, SchemesAreTold) {
@@ -146,7 +148,10 @@ TEST(Sizes, UnderOneByteIsRefusedNotUnbounded) {
   EXPECT_EQ(kiln::parse_bytes("--x", "0.5KiB"), 512u);
   EXPECT_EQ(kiln::parse_bytes("--x", "1"), 1u);
   EXPECT_EQ(kiln::parse_bytes("--x", "2GiB"), 2ull << 30);
-  for (const char* bad : {"0.5", "0", "-1", "1e30", "1e3", "0x10", "0x1p3", "inf", "1.", "lots"})
+  EXPECT_EQ(kiln::parse_bytes("--x", "1.5GiB"), 3ull << 29);
+  EXPECT_EQ(kiln::parse_bytes("--x", "1TiB"), 1ull << 40);
+  for (const char* bad :
+       {"0.5", "1.5", "1.5B", "0", "-1", "1e30", "1e3", "0x10", "0x1p3", "inf", "1.", ".5M", "10GIB", "lots"})
     EXPECT_THROW(kiln::parse_bytes("--x", bad), kiln::Error) << bad;
 }
 

@@ -200,11 +200,18 @@ bool is_url(const std::string& text) {
 }
 
 std::string redact_url(const std::string& text) {
-  if (!is_url(text)) return text;
-  const std::size_t start = text.find("://") + 3, at = text.rfind('@');
-  if (at == std::string::npos || at < start) return text;
+  const std::size_t at = text.rfind('@');
+  if (at == std::string::npos) return text;
+  // The user information starts after "://", else (a URL mistyped: "http:/u:pw@h") after the
+  // last '/' before the '@', else at the start ("u:pw@host:80").
+  const std::size_t scheme = text.find("://");
+  const std::size_t slash = text.rfind('/', at);
+  const std::size_t start = scheme != std::string::npos && scheme < at ? scheme + 3
+                            : slash != std::string::npos               ? slash + 1
+                                                                       : 0;
   const std::string userinfo = text.substr(start, at - start);
   const std::size_t colon = userinfo.find(':');
+  if (colon == std::string::npos && !is_url(text)) return text;  // a folder with an '@' in its name
   // user:*** where there is a password; a user alone may be a token, and is hidden whole.
   return concat(text.substr(0, start), colon == std::string::npos ? "***" : userinfo.substr(0, colon) + ":***",
                 text.substr(at));
@@ -233,6 +240,10 @@ Url parse_url(const std::string& text, const std::string& spelled) {
       bad_char != std::string::npos)
     throw bad(concat("a character in its prefix that a URL cannot hold as it is (byte ",
                      int((unsigned char)url.prefix[bad_char]), "); percent-encode it"));
+  for (std::size_t p = url.prefix.find('%'); p != std::string::npos; p = url.prefix.find('%', p + 1))
+    if (p + 2 >= url.prefix.size() || !std::isxdigit((unsigned char)url.prefix[p + 1]) ||
+        !std::isxdigit((unsigned char)url.prefix[p + 2]))
+      throw bad("a '%' in its prefix that is not a %XX escape");
   if (authority.find('@') == std::string::npos && url.prefix.find('@') != std::string::npos)
     throw bad(
         "an '@' after the host's '/': percent-encode '/', '?', '#' and '@' in a user or password (%2F, %3F, "
@@ -262,6 +273,11 @@ Url parse_url(const std::string& text, const std::string& spelled) {
     if (colon != std::string::npos) port = authority.substr(colon + 1);
   }
   if (url.host.empty()) throw bad("no host");
+  const bool ipv6 = !authority.empty() && authority.front() == '[';
+  if (url.host.find_first_not_of(ipv6 ? "0123456789abcdefABCDEF:."
+                                      : "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789.-") !=
+      std::string::npos)
+    throw bad(concat("'", url.host.substr(0, 60), "' is not a host name or address"));
   if (!port.empty()) {
     if (port.size() > 5 ||
         !std::all_of(port.begin(), port.end(), [](char c) { return std::isdigit((unsigned char)c); }) ||
@@ -299,6 +315,7 @@ HttpReply http_exchange(const Url& url, const HttpRequest& request,
   int status = 0;
   std::uint64_t length = 0;
   bool has_length = false, chunked = false;
+  std::string content_type;
   try {
     do {  // past any 1xx interim replies, each with headers of its own
       const std::string status_line = reply.line();
@@ -310,20 +327,21 @@ HttpReply http_exchange(const Url& url, const HttpRequest& request,
       if (!well_formed)
         throw HttpFailure(concat(where(url), " sent no HTTP reply ('", status_line.substr(0, 40), "')"));
       status = std::stoi(status_line.substr(9, 3));
-      length = 0, has_length = false, chunked = false;
+      length = 0, has_length = false, chunked = false, content_type.clear();
       for (std::string line = reply.line(); !line.empty(); line = reply.line()) {
         const auto colon = line.find(':');
         if (colon == std::string::npos) continue;
         const std::string name = lower(trim(line.substr(0, colon))), value = trim(line.substr(colon + 1));
         if (name == "content-length") length = parse_size(value, 10, url, "Content-Length"), has_length = true;
         if (name == "transfer-encoding") chunked = lower(value).find("chunked") != std::string::npos;
+        if (name == "content-type") content_type = lower(value);
       }
     } while (status >= 100 && status < 200);
   } catch (const HttpFailure& e) {
     if (!sent) throw HttpFailure(concat("sending to ", where(url), ": ", std::strerror(send_errno)));
     throw;
   }
-  HttpReply got{status, has_length ? std::optional<std::uint64_t>(length) : std::nullopt};
+  HttpReply got{status, has_length ? std::optional<std::uint64_t>(length) : std::nullopt, content_type};
   if (status != 200 || request.method == "HEAD") return got;  // Connection: close drops the rest
   if (chunked) {
     for (;;) {

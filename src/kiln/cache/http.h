@@ -50,6 +50,7 @@ struct HttpRequest {
 struct HttpReply {
   int status = 0;
   std::optional<std::uint64_t> content_length;  // as the reply's header says (a HEAD's: the body it would send)
+  std::string content_type;                     // lower case, "" where not said
 };
 
 // Sends `request` and returns the reply's status. A 200 reply's body is given to `on_body` in

@@ -153,7 +153,8 @@ std::vector<Digest> decode_action_result(std::string_view message) {
   return result.ok() ? files : std::vector<Digest>{};
 }
 
-Remote::Remote(Url url, const Log& log, HttpTimeouts timeouts) : url_(std::move(url)), log_(log), timeouts_(timeouts) {}
+Remote::Remote(Url url, const Log& log, const std::atomic<bool>* stop, HttpTimeouts timeouts)
+    : url_(std::move(url)), log_(log), stop_(stop), timeouts_(timeouts) {}
 
 void Remote::give_up(bool writes_only, const std::string& why) {
   std::lock_guard lock(warned_);
@@ -165,18 +166,19 @@ void Remote::give_up(bool writes_only, const std::string& why) {
 
 std::vector<Digest> Remote::entry(const std::string& key) {
   if (!reads()) return {};
-  std::string message;
+  std::string message, content_type;
   try {
-    const int status = http_exchange(
-                           url_, {.method = "GET", .path = "ac/" + key},
-                           [&](const char* data, std::size_t n) {
-                             if (message.size() + n > kMaxEntryBytes)
-                               throw HttpFailure(concat("GET ac/", key.substr(0, 12), "... sent over ",
-                                                        kMaxEntryBytes >> 20, " MiB: not a cache entry"));
-                             message.append(data, n);
-                           },
-                           timeouts_)
-                           .status;
+    const HttpReply reply = http_exchange(
+        url_, {.method = "GET", .path = "ac/" + key},
+        [&](const char* data, std::size_t n) {
+          if (message.size() + n > kMaxEntryBytes)
+            throw HttpFailure(concat("GET ac/", key.substr(0, 12), "... sent over ", kMaxEntryBytes >> 20,
+                                     " MiB: not a cache entry"));
+          message.append(data, n);
+        },
+        timeouts_);
+    content_type = reply.content_type;
+    const int status = reply.status;
     if (status == 404) return {};
     if (status != 200) {
       give_up(false, concat("GET ac/", key.substr(0, 12), "... answered ", status));
@@ -188,10 +190,10 @@ std::vector<Digest> Remote::entry(const std::string& key) {
   }
   std::vector<Digest> files = decode_action_result(message);
   if (!files.empty()) return files;
-  // Empty, or an entry's first field cut short: a broken entry, baked and put again whole. Anything
-  // else (a web page at a wrong prefix, a proxy's error page sent as 200) is not a cache: it is
-  // not asked again.
-  if (message.empty() || message[0] == '\x12') {
+  // Text (a web page at a wrong prefix, a proxy's error page sent as 200) is not a cache: it is
+  // not asked again. Anything else is a broken entry (cut short, overwritten), baked and put
+  // again whole.
+  if (content_type.rfind("text/", 0) != 0) {
     {
       std::lock_guard lock(warned_);
       corrupt_.insert(key);
@@ -233,6 +235,7 @@ bool Remote::download(const std::string& key, const Digest& file, const fs::path
     status = http_exchange(
                  url_, {.method = "GET", .path = "cas/" + file.sha256},
                  [&](const char* data, std::size_t n) {
+                   if (stop_ && *stop_) throw Stopped();
                    sha.update(data, n);
                    bytes += n;
                    if (bytes > file.bytes) {  // never more on the disk than the file is
@@ -296,7 +299,10 @@ bool Remote::upload(const std::string& key, const std::vector<Digest>& files, co
       if (!corrupt && holds(files[i])) continue;  // identical bytes, from another entry or machine
       if (!reads()) return false;
       Source source(sources[i]);
-      if (!put("cas/" + files[i].sha256, files[i].bytes, [&](char* to, std::size_t n) { return source.read(to, n); }))
+      if (!put("cas/" + files[i].sha256, files[i].bytes, [&](char* to, std::size_t n) {
+            if (stop_ && *stop_) throw Stopped();
+            return source.read(to, n);
+          }))
         return false;
     }
     if (!writes()) return false;
@@ -310,6 +316,7 @@ bool Remote::upload(const std::string& key, const std::vector<Digest>& files, co
     });
   } catch (const HttpFailure& e) {
     give_up(false, e.what());
+  } catch (const Stopped&) {           // the bake was stopped: nothing to say
   } catch (const std::exception& e) {  // here, not the server's: a file that cannot be read
     log_.warn(concat("cache ", url_.shown, ": not stored there: ", e.what()));
   }

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <mutex>
 #include <set>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -34,9 +35,15 @@ struct Digest {
 std::string encode_action_result(const std::vector<Digest>& files, const std::vector<std::string>& paths);
 std::vector<Digest> decode_action_result(std::string_view message);
 
+// Thrown mid-transfer where the caller asked to stop (Python's Ctrl-C): the bake stops too.
+struct Stopped : std::runtime_error {
+  Stopped() : std::runtime_error("stopped (interrupted)") {}
+};
+
 class Remote {
  public:
-  Remote(Url url, const Log& log, HttpTimeouts timeouts = {});
+  // stop: where set and true, a transfer stops at its next piece (Stopped).
+  Remote(Url url, const Log& log, const std::atomic<bool>* stop = nullptr, HttpTimeouts timeouts = {});
 
   const std::string& shown() const { return url_.shown; }
 
@@ -60,6 +67,7 @@ class Remote {
 
   Url url_;
   const Log& log_;
+  const std::atomic<bool>* stop_;
   HttpTimeouts timeouts_;
   std::atomic<bool> reads_{true}, writes_{true};  // stores run on the encoder's thread
   std::mutex warned_;                             // guards corrupt_ too

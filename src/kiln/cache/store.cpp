@@ -128,7 +128,7 @@ Store::Store(fs::path dir, std::uint64_t max_bytes, const Log& log, const std::s
              const std::atomic<bool>* stop)
     : dir_(fs::absolute(std::move(dir)).lexically_normal()), max_bytes_(max_bytes), log_(log), stop_(stop) {
   if (!remote.empty())
-    remote_ = std::make_unique<Remote>(parse_url(remote, concat("--cache ", redact_url(remote))), log);
+    remote_ = std::make_unique<Remote>(parse_url(remote, concat("--cache ", redact_url(remote))), log, stop);
 }
 
 Store::~Store() { finish(); }
@@ -197,9 +197,10 @@ bool Store::fetch_here(const std::string& key, const std::vector<fs::path>& dest
       return false;
     }
     if (c.sha256 != files[i].sha256 || c.bytes != files[i].bytes) {
-      log_.warn(concat("cache ", dir_.string(), ": ", blob.string(), " is corrupt (", c.bytes, " bytes hashing to ",
-                       c.sha256.substr(0, 12), "..., not ", files[i].bytes, " to ", files[i].sha256.substr(0, 12),
-                       "...); removed, and the entry is baked again"));
+      log_.warn(concat(
+          "cache ", dir_.string(), ": ", blob.string(), " is corrupt (", c.bytes, " bytes hashing to ",
+          c.sha256.substr(0, 12), "..., not ", files[i].bytes, " to ", files[i].sha256.substr(0, 12), "...); removed",
+          remote_ ? "; the entry is fetched from the server or baked again" : ", and the entry is baked again"));
       std::error_code ec;
       fs::remove(blob, ec);
       fs::remove(entry, ec);
@@ -257,6 +258,8 @@ Store::Pull Store::pull(const std::string& key, const std::vector<Digest>& files
     write_text_file(entry, text, "cache entry");
     grew(added);
     return Pull::Kept;
+  } catch (const Stopped&) {
+    throw;
   } catch (const std::exception& e) {  // a full disk, a read-only folder: not tried again during this bake
     pull_broken_ = true;
     log_.warn(concat("cache ", dir_.string(), ": cannot keep what ", remote_->shown(), " holds (", e.what(),
@@ -301,11 +304,13 @@ bool Store::store(const std::string& key, const std::vector<fs::path>& files, co
   try {
     std::uint64_t total = 0;
     for (const auto& file : files) {
-      const Copied made = read_hashing(file);
+      const Copied made = read_hashing(file);  // the digests, for the server too
       digests.push_back({made.sha256, made.bytes});
       total += made.bytes;
     }
-    if (max_bytes_ > 0 && total > max_bytes_) {  // stored, it would push out every other entry, then itself
+    if (store_broken_) {
+      // an earlier store here failed: the server may still take it
+    } else if (max_bytes_ > 0 && total > max_bytes_) {  // stored, it would push out every other entry, then itself
       log_.warn(concat("cache ", dir_.string(), ": entry ", key.substr(0, 12), "... not kept there: its files (",
                        human_bytes(double(total)), ") are larger than the folder's bound (--cache-max-size ",
                        human_bytes(double(max_bytes_)), ")"));
@@ -340,8 +345,10 @@ bool Store::store(const std::string& key, const std::vector<fs::path>& files, co
       std::error_code ec;
       kept = fs::exists(entry, ec);
     }
-  } catch (const std::exception& e) {  // Error, filesystem_error, bad_alloc: the bake itself is done
-    log_.warn(concat("cache ", dir_.string(), ": not stored: ", e.what()));
+  } catch (const std::exception& e) {   // Error, filesystem_error, bad_alloc: the bake itself is done
+    if (!store_broken_.exchange(true))  // said once: a read-only or full folder fails every store alike
+      log_.warn(concat("cache ", dir_.string(), ": ", name, " not stored: ", e.what(),
+                       "; nothing more is stored there during this bake"));
   }
   if (!remote_ || digests.size() != files.size()) return kept;
   std::vector<std::string> paths;

@@ -97,8 +97,9 @@ class Store {
   const Log& log_;
   std::unique_ptr<Remote> remote_;
   std::mutex size_lock_;
-  std::optional<std::uint64_t> size_;  // of the stored files, as far as this Store knows
-  bool pull_broken_ = false;           // the folder could not keep what the remote held: not tried again
+  std::optional<std::uint64_t> size_;      // of the stored files, as far as this Store knows
+  bool pull_broken_ = false;               // the folder could not keep what the remote held: not tried again
+  std::atomic<bool> store_broken_{false};  // a store here failed: not tried again (stores run on the encoder's thread)
   // The remote level's puts, in the order stored, on a thread started at the first.
   const std::atomic<bool>* stop_;
   std::mutex uploads_lock_;

@@ -97,14 +97,19 @@ std::string format_fixed(double v, int decimals) {
 }
 
 std::uint64_t parse_bytes(const std::string& option, const std::string& text) {
-  std::string t = trim(text);
+  const std::string t = trim(text);
+  auto refuse = [&](const std::string& why) {
+    return Error(ExitCode::BadUsage,
+                 concat(option, option.ends_with('=') ? "'" : " ", text, option.ends_with('=') ? "'" : "", ": ", why));
+  };
   // A decimal number as people write one ("512", "1.5"): not stod's hex, exponents or infinities.
   std::size_t end = 0;
   while (end < t.size() && std::isdigit((unsigned char)t[end])) ++end;
   if (end > 0 && end + 1 < t.size() && t[end] == '.' && std::isdigit((unsigned char)t[end + 1]))
     for (++end; end < t.size() && std::isdigit((unsigned char)t[end]);) ++end;
-  const double v = end > 0 ? std::stod(t.substr(0, end)) : 0;
-  std::string unit = trim(t.substr(end));
+  if (end == 0) throw refuse("expected a number and a unit, such as 512MiB, 1.5GiB or 8GiB");
+  const double v = std::stod(t.substr(0, end));
+  const std::string unit = trim(t.substr(end));
   double mult = 0;
   if (unit.empty() || unit == "B")
     mult = 1;
@@ -114,17 +119,22 @@ std::uint64_t parse_bytes(const std::string& option, const std::string& text) {
     mult = 1024.0 * 1024;
   else if (unit == "G" || unit == "GiB")
     mult = 1024.0 * 1024 * 1024;
+  else if (unit == "T" || unit == "TiB")
+    mult = 1024.0 * 1024 * 1024 * 1024;
   else if (unit == "KB")
     mult = 1e3;
   else if (unit == "MB")
     mult = 1e6;
   else if (unit == "GB")
     mult = 1e9;
-  // Under one byte ("0.5") would be 0, which means "no bound" where sizes bound things; past 2^63 bytes: a typo.
-  if (end == 0 || mult == 0 || !(v * mult >= 1) || v * mult >= 9.2e18)
-    throw Error(ExitCode::BadUsage,
-                concat(option, option.ends_with('=') ? "'" : " ", text, option.ends_with('=') ? "'" : "",
-                       ": expected a size of at least one byte, such as 512MiB or 8GiB"));
+  else if (unit == "TB")
+    mult = 1e12;
+  if (mult == 0)
+    throw refuse(concat("unknown unit '", unit, "' (B, K or KiB, M or MiB, G or GiB, T or TiB, KB, MB, GB, TB)"));
+  // Under one byte ("0.5") would be 0, which means "no bound" where sizes bound things.
+  if (mult == 1 && v != std::floor(v)) throw refuse("a fraction of a byte");
+  if (!(v * mult >= 1)) throw refuse("under one byte");
+  if (v * mult >= 9.2e18) throw refuse("over 2^63 bytes");
   return static_cast<std::uint64_t>(v * mult);
 }
 
