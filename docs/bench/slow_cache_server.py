@@ -11,7 +11,10 @@ class H(http.server.BaseHTTPRequestHandler):
     def do_PUT(self):
         n = int(self.headers["Content-Length"]); data = b""
         while len(data) < n:  # about 3.2 MB/s
-            data += self.rfile.read(min(65536, n - len(data))); time.sleep(0.02)
+            piece = self.rfile.read(min(65536, n - len(data)))
+            if not piece:  # the client went away (an interrupted kiln)
+                return
+            data += piece; time.sleep(0.02)
         objects[self.path] = data; self.reply(201)
     def log_message(self, *a): pass
 http.server.HTTPServer(("127.0.0.1", int(sys.argv[1])), H).serve_forever()

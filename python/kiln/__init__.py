@@ -334,7 +334,8 @@ def _caches(cache):
         return [_os.fsdecode(cache)]
     if isinstance(cache, (list, tuple)) and all(isinstance(c, (str, bytes, _os.PathLike)) for c in cache):
         return [_os.fsdecode(c) for c in cache]
-    raise TypeError(f"cache={cache!r}: a folder, an http:// URL, or a list of one of each")
+    # The value is not echoed: it may hold a password.
+    raise TypeError(f"cache: a folder, an http:// URL, or a list of one of each (got a {type(cache).__name__})")
 
 
 def bake(job, targets=(), set=None, output_dir=None, force=False, dry_run=False, shard=None, allow_outside=False,

@@ -56,7 +56,9 @@ void require_folder_not_url(const std::string& text, const std::string& spelled)
   const bool host_port = colon != std::string::npos && colon > 0 && colon + 1 < authority.size() &&
                          std::all_of(authority.begin() + long(colon) + 1, authority.end(),
                                      [](char c) { return std::isdigit((unsigned char)c); });
-  if (scheme_typo || userinfo || host_port)
+  // Anything with a password in it ("//u:pw@h", "ftp:/u:pw@h", "u:p/w@h") is no folder either.
+  const bool password = cache::redact_url(text) != text;
+  if (scheme_typo || userinfo || host_port || password)
     throw Error(ExitCode::BadUsage, concat(spelled, ": a URL mistyped? A remote cache is http://HOST[:PORT][/PREFIX]; ",
                                            "for a folder of that name, write ./", cache::redact_url(text)));
 }
@@ -65,6 +67,9 @@ void require_folder_not_url(const std::string& text, const std::string& spelled)
 void require_trimmed(const std::string& text, const std::string& spelled) {
   if (!text.empty() && (std::isspace((unsigned char)text.front()) || std::isspace((unsigned char)text.back())))
     throw Error(ExitCode::BadUsage, concat(spelled, ": a space at its start or end (pasted with one?)"));
+  if (text.find('\0') != std::string::npos)
+    throw Error(ExitCode::BadUsage,
+                concat(cache::redact_url(concat(spelled.substr(0, spelled.find('\0')), "'")), ": a NUL byte in it"));
 }
 
 }  // namespace

@@ -291,6 +291,7 @@ TEST(Cache, BadCacheOptionsSayWhat) {
   // A password never in a message, even in a URL that does not parse (a '/' not percent-encoded).
   for (const char* url : {"https://ci:s3cret@cache.example/kiln", "http://ci:s3/cret@cache.example/kiln",
                           "http:/ci:s3cret@127.0.0.1:8080/kiln", "ci:s3cret@localhost:80/k", "HTTP//ci:s3cret@h/k",
+                          "//ci:s3cret@localhost:80/k", "ftp:/ci:s3cret@h/k", "ci:s3/cret@h/k", "http:/ci:s3/cret@h/k",
                           "http://ci:s3cret@cache.example:99999/kiln", "http://s3cret@cache.example:0/k"}) {
     r = run_kiln({"noise", "-o", "n.exr", "--cache", url, "--json"}, d);
     EXPECT_NE(r.code, 0) << url;

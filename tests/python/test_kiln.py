@@ -474,6 +474,12 @@ def test_bake_through_a_remote_cache(tmp_path):
         server.shutdown()
     with pytest.raises(TypeError, match="a folder, an http:// URL"):
         kiln.bake(job, cache=3)
+    with pytest.raises(TypeError) as refused:  # its message never holds the value: it may hold a password
+        kiln.bake(job, cache=["http://ci:s3cret@127.0.0.1:9/k", None])
+    assert "s3cret" not in str(refused.value)
+    with pytest.raises(kiln.BadUsage, match="a NUL byte in it") as refused:
+        kiln.bake(job, cache="http://ci:s3cret@h/k\x00x")
+    assert "s3cret" not in str(refused.value)
 
 
 def test_a_forked_child_opens_a_device_of_its_own(tmp_path):

@@ -73,6 +73,9 @@ TEST(CacheUrl, PartsAsRfc3986NamesThem) {
   EXPECT_EQ(kiln::cache::redact_url("some/folder@2"), "some/folder@2");
   EXPECT_EQ(kiln::cache::redact_url("http:/u:pw@h/k"), "http:/u:***@h/k");  // mistyped URLs too
   EXPECT_EQ(kiln::cache::redact_url("u:pw@h:80/k"), "u:***@h:80/k");
+  EXPECT_EQ(kiln::cache::redact_url("u:p/w@h/k"), "u:***@h/k");
+  EXPECT_EQ(kiln::cache::redact_url("//u:pw@h/k"), "//u:***@h/k");
+  EXPECT_EQ(kiln::cache::redact_url("ftp:/u:p/w@h/k"), "ftp:/u:***@h/k");
 }
 
 TEST(CacheUrl, SchemesAreTold) {

@@ -113,10 +113,27 @@ int connect_to(const Url& url, const HttpTimeouts& timeouts) {
   throw HttpFailure(concat("cannot connect to ", where(url), ": ", why));
 }
 
-bool send_all(int fd, const char* data, std::size_t size) {
+// Waits until `fd` is ready for `events`, in slices, so that a stop request (Python's Ctrl-C) is
+// seen within 0.1 s even while the server is silent; false after the io timeout.
+bool wait_ready(int fd, short events, const HttpTimeouts& timeouts) {
+  const auto deadline = std::chrono::steady_clock::now() + timeouts.io;
+  for (;;) {
+    if (timeouts.stop && *timeouts.stop) throw Stopped();
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0) return false;
+    pollfd p{fd, events, 0};
+    const int rc = ::poll(&p, 1, int(std::min<long long>(left.count(), 100)));
+    if (rc > 0) return true;  // ready, or an error that the next send or recv reports
+    if (rc < 0 && errno != EINTR) return true;
+  }
+}
+
+bool send_all(int fd, const char* data, std::size_t size, const HttpTimeouts& timeouts) {
   while (size > 0) {
-    const ssize_t n = ::send(fd, data, size, MSG_NOSIGNAL);
-    if (n < 0 && errno == EINTR) continue;
+    if (!wait_ready(fd, POLLOUT, timeouts)) return false;
+    const ssize_t n = ::send(fd, data, size, MSG_NOSIGNAL | MSG_DONTWAIT);
+    if (n < 0 && (errno == EINTR || errno == EAGAIN || errno == EWOULDBLOCK)) continue;
     if (n <= 0) return false;
     data += n;
     size -= std::size_t(n);
@@ -127,7 +144,7 @@ bool send_all(int fd, const char* data, std::size_t size) {
 // A reply, read as it arrives.
 class Reader {
  public:
-  Reader(int fd, const Url& url) : fd_(fd), url_(url) {}
+  Reader(int fd, const Url& url, const HttpTimeouts& timeouts) : fd_(fd), url_(url), timeouts_(timeouts) {}
 
   // The next line without its CRLF (or bare LF, which RFC 9112 lets a reader accept); throws at
   // the end of the stream.
@@ -164,8 +181,9 @@ class Reader {
     if (start_ > 0) buffer_.erase(0, std::exchange(start_, 0));
     char chunk[65536];
     for (;;) {
-      const ssize_t n = ::recv(fd_, chunk, sizeof chunk, 0);
-      if (n < 0 && errno == EINTR) continue;
+      if (!wait_ready(fd_, POLLIN, timeouts_)) throw HttpFailure(concat(where(url_), " stopped answering (a timeout)"));
+      const ssize_t n = ::recv(fd_, chunk, sizeof chunk, MSG_DONTWAIT);
+      if (n < 0 && (errno == EINTR || errno == EAGAIN || errno == EWOULDBLOCK)) continue;
       if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK))
         throw HttpFailure(concat(where(url_), " stopped answering (a timeout)"));
       if (n < 0) throw HttpFailure(concat("reading from ", where(url_), ": ", std::strerror(errno)));
@@ -176,6 +194,7 @@ class Reader {
 
   int fd_;
   const Url& url_;
+  const HttpTimeouts& timeouts_;
   std::string buffer_;
   std::size_t start_ = 0;
 };
@@ -202,13 +221,19 @@ bool is_url(const std::string& text) {
 std::string redact_url(const std::string& text) {
   const std::size_t at = text.rfind('@');
   if (at == std::string::npos) return text;
-  // The user information starts after "://", else (a URL mistyped: "http:/u:pw@h") after the
-  // last '/' before the '@', else at the start ("u:pw@host:80").
-  const std::size_t scheme = text.find("://");
-  const std::size_t slash = text.rfind('/', at);
-  const std::size_t start = scheme != std::string::npos && scheme < at ? scheme + 3
-                            : slash != std::string::npos               ? slash + 1
-                                                                       : 0;
+  // The user information starts after "://", else (a URL mistyped) after a leading "//" or
+  // "SCHEME:/", else at the start ("u:pw@host:80", "u:p/w@host").
+  std::size_t start = 0;
+  if (const std::size_t scheme = text.find("://"); scheme != std::string::npos && scheme < at) {
+    start = scheme + 3;
+  } else if (text.rfind("//", 0) == 0) {
+    start = 2;
+  } else if (const std::size_t colon = text.find(":/");
+             colon != std::string::npos && colon < at && colon > 0 && std::isalpha((unsigned char)text[0]) &&
+             std::all_of(text.begin(), text.begin() + long(colon),
+                         [](char c) { return std::isalnum((unsigned char)c) || c == '+' || c == '-' || c == '.'; })) {
+    start = text.find_first_not_of('/', colon + 1);
+  }
   const std::string userinfo = text.substr(start, at - start);
   const std::size_t colon = userinfo.find(':');
   if (colon == std::string::npos && !is_url(text)) return text;  // a folder with an '@' in its name
@@ -302,16 +327,16 @@ HttpReply http_exchange(const Url& url, const HttpRequest& request,
   head += "\r\n";
   // A server may answer before it has read the body (401, 413) and close: its answer is read all
   // the same.
-  bool sent = send_all(socket.get(), head.data(), head.size());
+  bool sent = send_all(socket.get(), head.data(), head.size(), timeouts);
   std::vector<char> piece(request.body_bytes > 0 ? std::size_t(1) << 20 : 0);
   for (std::uint64_t left = request.body_bytes; sent && left > 0;) {
     const std::size_t n = request.body(piece.data(), std::size_t(std::min<std::uint64_t>(left, piece.size())));
     if (n == 0) throw HttpFailure(concat("the body of PUT ", request.path, " ended early"));
-    sent = send_all(socket.get(), piece.data(), n);
+    sent = send_all(socket.get(), piece.data(), n, timeouts);
     left -= n;
   }
   const int send_errno = errno;
-  Reader reply(socket.get(), url);
+  Reader reply(socket.get(), url, timeouts);
   int status = 0;
   std::uint64_t length = 0;
   bool has_length = false, chunked = false;

@@ -3,6 +3,7 @@
 // of whole bodies over plain TCP, one connection per request, every wait bounded. Enough for the
 // HTTP cache protocol that Bazel speaks and bazel-remote, nginx's WebDAV module and the like
 // serve; not a general client (no TLS, no redirects, no proxies).
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <functional>
@@ -34,9 +35,15 @@ struct HttpFailure : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Thrown where the caller asked to stop (Python's Ctrl-C) mid-request: the bake stops too.
+struct Stopped : std::runtime_error {
+  Stopped() : std::runtime_error("stopped (interrupted)") {}
+};
+
 struct HttpTimeouts {
   std::chrono::milliseconds connect{3000};  // a dead server costs a bake at most this, once
   std::chrono::milliseconds io{60000};      // between any two pieces of one request or reply
+  const std::atomic<bool>* stop = nullptr;  // where set and true: Stopped within 0.1 s
 };
 
 struct HttpRequest {

@@ -154,7 +154,9 @@ std::vector<Digest> decode_action_result(std::string_view message) {
 }
 
 Remote::Remote(Url url, const Log& log, const std::atomic<bool>* stop, HttpTimeouts timeouts)
-    : url_(std::move(url)), log_(log), stop_(stop), timeouts_(timeouts) {}
+    : url_(std::move(url)), log_(log), stop_(stop), timeouts_(timeouts) {
+  timeouts_.stop = stop;
+}
 
 void Remote::give_up(bool writes_only, const std::string& why) {
   std::lock_guard lock(warned_);
@@ -190,10 +192,10 @@ std::vector<Digest> Remote::entry(const std::string& key) {
   }
   std::vector<Digest> files = decode_action_result(message);
   if (!files.empty()) return files;
-  // Text (a web page at a wrong prefix, a proxy's error page sent as 200) is not a cache: it is
-  // not asked again. Anything else is a broken entry (cut short, overwritten), baked and put
-  // again whole.
-  if (content_type.rfind("text/", 0) != 0) {
+  // A web page (at a wrong prefix, or a proxy's error page sent as 200) is not a cache: it is not
+  // asked again. Anything else is a broken entry (cut short, overwritten; nginx may call it
+  // text/plain), baked and put again whole.
+  if (content_type.rfind("text/html", 0) != 0 && content_type.rfind("application/xhtml", 0) != 0) {
     {
       std::lock_guard lock(warned_);
       corrupt_.insert(key);

@@ -35,11 +35,6 @@ struct Digest {
 std::string encode_action_result(const std::vector<Digest>& files, const std::vector<std::string>& paths);
 std::vector<Digest> decode_action_result(std::string_view message);
 
-// Thrown mid-transfer where the caller asked to stop (Python's Ctrl-C): the bake stops too.
-struct Stopped : std::runtime_error {
-  Stopped() : std::runtime_error("stopped (interrupted)") {}
-};
-
 class Remote {
  public:
   // stop: where set and true, a transfer stops at its next piece (Stopped).

@@ -134,7 +134,7 @@ std::uint64_t parse_bytes(const std::string& option, const std::string& text) {
   // Under one byte ("0.5") would be 0, which means "no bound" where sizes bound things.
   if (mult == 1 && v != std::floor(v)) throw refuse("a fraction of a byte");
   if (!(v * mult >= 1)) throw refuse("under one byte");
-  if (v * mult >= 9.2e18) throw refuse("over 2^63 bytes");
+  if (v * mult >= 0x1p63) throw refuse("2^63 bytes or more");
   return static_cast<std::uint64_t>(v * mult);
 }
 
