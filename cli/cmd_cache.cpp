@@ -1,7 +1,9 @@
 // kiln cache stats | prune: the shared bake cache folder that --cache DIR (or KILN_CACHE) names.
+#include <algorithm>
 #include <cstdio>
 #include <memory>
 
+#include "kiln/cache/http.h"
 #include "kiln/cache/store.h"
 #include "kiln/core/text.h"
 #include "options.h"
@@ -17,16 +19,15 @@ void add_cache_command(CLI::App& app, Action& action) {
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand("cache", "the shared bake cache (--cache DIR or KILN_CACHE): its size and use");
   cmd->require_subcommand(1);
+  // `kiln cache --cache DIR stats` as well as `kiln cache stats --cache DIR`.
+  add_cache_locations(*cmd, args->cache.locations, "the cache folder (env KILN_CACHE), for the command that follows");
   CLI::App* stats = cmd->add_subcommand("stats", "print the cache's entries, files, bytes and hit rate");
   CLI::App* prune = cmd->add_subcommand(
       "prune", "remove least recently used entries until the cache fits, then every file no entry names");
   for (CLI::App* sub : {stats, prune}) {
-    sub->add_option("--cache", args->cache.locations,
-                    "the cache folder (env KILN_CACHE); with an http:// URL alone, its first level "
-                    "($XDG_CACHE_HOME/kiln, else ~/.cache/kiln); a server keeps its own figures")
-        ->expected(1)
-        ->allow_extra_args(false)
-        ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+    add_cache_locations(*sub, args->cache.locations,
+                        "the cache folder (env KILN_CACHE); with an http:// URL alone, its first level "
+                        "($XDG_CACHE_HOME/kiln, else ~/.cache/kiln); a server keeps its own figures");
     sub->add_flag("--json", args->json, "print the figures as one JSON object");
   }
   prune->add_option("--max-size", args->max_size,
@@ -39,9 +40,16 @@ void add_cache_command(CLI::App& app, Action& action) {
     const std::filesystem::path dir = resolved.cache;
     if (dir.empty()) throw Error(ExitCode::BadUsage, "no cache named: give --cache DIR or set KILN_CACHE");
     std::error_code ec;
-    if (!std::filesystem::is_directory(dir, ec))
-      throw Error(ExitCode::IoError,
-                  concat("--cache ", dir.string(), ": no such folder (a bake with --cache makes it)"));
+    if (!std::filesystem::is_directory(dir, ec)) {
+      // Named by the user, or the first level of the URL they gave (its default folder).
+      const bool named = std::any_of(args->cache.locations.begin(), args->cache.locations.end(),
+                                     [](const std::string& l) { return !l.empty() && !cache::is_url(l); });
+      const std::string what =
+          named || resolved.cache_remote.empty()
+              ? concat("--cache ", dir.string())
+              : concat("the first level of ", cache::redact_url(resolved.cache_remote), ", ", dir.string());
+      throw Error(ExitCode::IoError, concat(what, ": no such folder (a bake with --cache makes it)"));
+    }
     return dir;
   };
   // One set of figures: a JSON member, or a line (and the lookups' line).
@@ -58,10 +66,11 @@ void add_cache_command(CLI::App& app, Action& action) {
     std::string line = concat(what, ": ", s.entries, s.entries == 1 ? " entry, " : " entries, ", s.files,
                               s.files == 1 ? " file, " : " files, ", human_bytes(double(s.bytes)), "\n");
     if (with_use)
-      line += concat(
-          "lookups: ", s.hits, " hits", s.remote_hits ? concat(" (", s.remote_hits, " from the remote level)") : "",
-          ", ", s.misses, " misses (hit rate ",
-          lookups ? concat(format_fixed(100.0 * double(s.hits) / double(lookups), 1), "%") : "none yet", ")\n");
+      line +=
+          concat("lookups: ", s.hits, s.hits == 1 ? " hit" : " hits",
+                 s.remote_hits ? concat(" (", s.remote_hits, " from the remote level)") : "", ", ", s.misses,
+                 s.misses == 1 ? " miss (hit rate " : " misses (hit rate ",
+                 lookups ? concat(format_fixed(100.0 * double(s.hits) / double(lookups), 1), "%") : "none yet", ")\n");
     return line;
   };
   auto print = [args](const std::vector<std::string>& parts) {

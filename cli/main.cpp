@@ -53,7 +53,29 @@ std::string unknown_command_message(CLI::App& app, int argc, char** argv) {
   std::vector<std::string> names;
   for (const CLI::App* cmd : app.get_subcommands([](CLI::App*) { return true; })) names.push_back(cmd->get_name());
   const std::string word = argv[1];
-  if (std::find(names.begin(), names.end(), word) != names.end()) return "";
+  if (std::find(names.begin(), names.end(), word) != names.end()) {
+    // `kiln cache frob`: a command of a command (its options may come first: `--cache DIR`)
+    CLI::App* cmd = app.get_subcommand(word);
+    std::vector<std::string> inner;
+    for (const CLI::App* sub : cmd->get_subcommands([](CLI::App*) { return true; })) inner.push_back(sub->get_name());
+    if (inner.empty()) return "";
+    for (int i = 2; i < argc; ++i) {
+      const std::string w = argv[i];
+      if (w.rfind("-", 0) == 0) {
+        const CLI::Option* o = cmd->get_option_no_throw(w.substr(0, w.find('=')));
+        if (o && o->get_expected_max() > 0 && w.find('=') == std::string::npos) ++i;  // its value
+        continue;
+      }
+      if (std::find(inner.begin(), inner.end(), w) != inner.end()) return "";
+      std::string list;
+      for (const auto& n : inner) list += kiln::concat(list.empty() ? "" : ", ", n);
+      const std::string near = kiln::nearest(w, inner);
+      return kiln::concat("unknown command '", w, "' for `kiln ", word, "`",
+                          near.empty() ? "" : kiln::concat(" (did you mean '", near, "'?)"), "; its commands are ",
+                          list);
+    }
+    return "";
+  }
   std::string near = word == "version" || word == "help" ? "--" + word : kiln::nearest(word, names);
   std::string list;
   for (const auto& n : names) list += kiln::concat(list.empty() ? "" : ", ", n);

@@ -95,17 +95,22 @@ job::Job JobOptions::load() const {
   return load_job(job, parse);
 }
 
-void CacheOptions::add_to(CLI::App& app) {
-  app.add_option("--cache", locations,
-                 "a shared bake cache: a folder (NFS too), or http://[USER:PASSWORD@]HOST[:PORT]/PREFIX, a server "
-                 "that speaks Bazel's HTTP cache protocol (bazel-remote, nginx WebDAV), whose first level is the "
-                 "folder given too, else $XDG_CACHE_HOME/kiln or ~/.cache/kiln. Env KILN_CACHE (a folder or a URL) "
-                 "gives what these do not. Outputs whose recipe some kiln baked before on this device and driver, "
-                 "under any name and in any folder, are taken from it instead of baked; what is baked is stored "
-                 "(--json: \"cache\": \"hit\" or \"miss\" per task, \"cache_warnings\" for the bake)")
+void add_cache_locations(CLI::App& app, std::vector<std::string>& locations, const std::string& help) {
+  app.add_option("--cache", locations, help)
       ->expected(1)
       ->allow_extra_args(false)  // one value each time: `--cache DIR TARGET` leaves TARGET a target
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+}
+
+void CacheOptions::add_to(CLI::App& app) {
+  add_cache_locations(
+      app, locations,
+      "a shared bake cache: a folder (NFS too), or http://[USER:PASSWORD@]HOST[:PORT]/PREFIX, a server "
+      "that speaks Bazel's HTTP cache protocol (bazel-remote, nginx WebDAV), whose first level is the "
+      "folder given too, else $XDG_CACHE_HOME/kiln or ~/.cache/kiln. Env KILN_CACHE (a folder or a URL) "
+      "gives what these do not. Outputs whose recipe some kiln baked before on this device and driver, "
+      "under any name and in any folder, are taken from it instead of baked; what is baked is stored "
+      "(--json: \"cache\": \"hit\" or \"miss\" per task, \"cache_warnings\" for the bake)");
   app.add_option("--cache-max-size", max_size,
                  "the cache folder's bound, e.g. 2GiB or 1.5GiB (env KILN_CACHE_MAX_SIZE; default 10GiB; units B, "
                  "K/KiB, M/MiB, G/GiB, T/TiB, KB, MB, GB, TB): least recently used entries are removed past it (a "

@@ -54,6 +54,9 @@ struct PreviewOptions {
 
 // --cache DIR (env KILN_CACHE) and --cache-max-size SIZE (env KILN_CACHE_MAX_SIZE): the shared
 // bake cache, for bake and the one-shot commands.
+// --cache, given up to twice (a folder and a URL), one value each time.
+void add_cache_locations(CLI::App& app, std::vector<std::string>& locations, const std::string& help);
+
 struct CacheOptions {
   std::vector<std::string> locations;  // a folder, a URL, or one of each
   std::string max_size;

@@ -247,6 +247,8 @@ TEST(Cache, EvictionKeepsTheBoundAndStatsCountTheLookups) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_CONTAINS(r.err, "not kept there: its files (1.0 MiB) are larger than the folder's bound");
   EXPECT_EQ(files_under(d / "cache" / "cas"), kept);
+  r = run_kiln({"cache", "--cache", "cache", "stats"}, d);              // the folder before the command, too
+  EXPECT_CONTAINS(r.out, "lookups: 1 hit, 8 misses (hit rate 11.1%)");  // the big one-shot was a miss
   r = run_kiln({"cache", "prune", "--cache", "cache", "--max-size", "0"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(files_under(d / "cache" / "cas"), 0u);
@@ -268,6 +270,13 @@ TEST(Cache, BadCacheOptionsSayWhat) {
   r = run_kiln({"cache", "stats"}, d);
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, "give --cache DIR or set KILN_CACHE");
+  r = run_kiln({"cache", "--cache", "c", "prun"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "unknown command 'prun' for `kiln cache` (did you mean 'prune'?)");
+  r = run_kiln({"cache", "stats", "--cache", "http://ci:s3cret@h/k"}, d, "XDG_CACHE_HOME=" + (d / "none").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_CONTAINS(r.err,
+                  "the first level of http://ci:***@h/k, " + (d / "none" / "kiln").string() + ": no such folder");
   // URLs: each mistake named, before anything is baked.
   const std::pair<std::string, std::string> bad_urls[] = {
       {"http://", "--cache http://: no host"},
