@@ -154,8 +154,18 @@ std::vector<Digest> decode_action_result(std::string_view message) {
 }
 
 Remote::Remote(Url url, const Log& log, const std::atomic<bool>* stop, HttpTimeouts timeouts)
-    : url_(std::move(url)), log_(log), stop_(stop), timeouts_(timeouts) {
-  timeouts_.stop = stop;
+    : url_(std::move(url)), log_(log), timeouts_(timeouts) {
+  timeouts_.stop = stop;  // every wait for the server sees it (http.cpp)
+}
+
+void Remote::mark_corrupt(const std::string& key) {
+  std::lock_guard lock(warned_);
+  corrupt_.insert(key);
+}
+
+bool Remote::corrupt(const std::string& key) {
+  std::lock_guard lock(warned_);
+  return corrupt_.count(key) > 0;
 }
 
 void Remote::give_up(bool writes_only, const std::string& why) {
@@ -196,10 +206,7 @@ std::vector<Digest> Remote::entry(const std::string& key) {
   // asked again. Anything else is a broken entry (cut short, overwritten; nginx may call it
   // text/plain), baked and put again whole.
   if (content_type.rfind("text/html", 0) != 0 && content_type.rfind("application/xhtml", 0) != 0) {
-    {
-      std::lock_guard lock(warned_);
-      corrupt_.insert(key);
-    }
+    mark_corrupt(key);
     log_.warn(concat("cache ", url_.shown, ": entry ", key.substr(0, 12), "... is broken (", message.size(),
                      " bytes that are no whole ActionResult); baking it again"));
   } else {
@@ -237,7 +244,6 @@ bool Remote::download(const std::string& key, const Digest& file, const fs::path
     status = http_exchange(
                  url_, {.method = "GET", .path = "cas/" + file.sha256},
                  [&](const char* data, std::size_t n) {
-                   if (stop_ && *stop_) throw Stopped();
                    sha.update(data, n);
                    bytes += n;
                    if (bytes > file.bytes) {  // never more on the disk than the file is
@@ -268,10 +274,7 @@ bool Remote::download(const std::string& key, const Digest& file, const fs::path
     return false;
   }
   if (const std::string got = sha.hex(); too_long || got != file.sha256 || bytes != file.bytes) {
-    {
-      std::lock_guard lock(warned_);
-      corrupt_.insert(key);
-    }
+    mark_corrupt(key);
     log_.warn(concat(
         "cache ", url_.shown, ": cas/", file.sha256.substr(0, 12), "... came as ", too_long ? "more than " : "", bytes,
         " bytes", too_long ? "" : concat(" hashing to ", got.substr(0, 12), "..."), ", not ", file.bytes, " to ",
@@ -291,20 +294,13 @@ bool Remote::upload(const std::string& key, const std::vector<Digest>& files, co
     give_up(true, concat("PUT ", path.substr(0, 15), "... answered ", status));
     return false;
   };
-  bool corrupt = false;
-  {
-    std::lock_guard lock(warned_);
-    corrupt = corrupt_.count(key) > 0;
-  }
+  const bool put_whole = corrupt(key);
   try {
     for (std::size_t i = 0; i < files.size() && writes(); ++i) {
-      if (!corrupt && holds(files[i])) continue;  // identical bytes, from another entry or machine
+      if (!put_whole && holds(files[i])) continue;  // identical bytes, from another entry or machine
       if (!reads()) return false;
       Source source(sources[i]);
-      if (!put("cas/" + files[i].sha256, files[i].bytes, [&](char* to, std::size_t n) {
-            if (stop_ && *stop_) throw Stopped();
-            return source.read(to, n);
-          }))
+      if (!put("cas/" + files[i].sha256, files[i].bytes, [&](char* to, std::size_t n) { return source.read(to, n); }))
         return false;
     }
     if (!writes()) return false;

@@ -57,12 +57,13 @@ class Remote {
  private:
   // Says why the server is no longer asked (reads and writes, or writes alone); once each.
   void give_up(bool writes_only, const std::string& why);
+  void mark_corrupt(const std::string& key);  // a file of it came corrupt
+  bool corrupt(const std::string& key);
   bool reads() const { return reads_; }
   bool writes() const { return reads_ && writes_; }
 
   Url url_;
   const Log& log_;
-  const std::atomic<bool>* stop_;
   HttpTimeouts timeouts_;
   std::atomic<bool> reads_{true}, writes_{true};  // stores run on the encoder's thread
   std::mutex warned_;                             // guards corrupt_ too

@@ -96,6 +96,13 @@ std::vector<Digest> read_entry(const fs::path& path) {
   return files;
 }
 
+// An entry's text, as read_entry() reads it.
+std::string entry_text(const std::vector<Digest>& files) {
+  std::string text = concat(kEntryHeader, "\n");
+  for (const Digest& f : files) text += concat(f.sha256, " ", f.bytes, "\n");
+  return text;
+}
+
 // Adds the log's counts to `s`: lines "hit", "remote", "miss", or "hit N" where it was summed.
 // False where it has no line (unreadable, or not there yet).
 bool read_log(const fs::path& path, Stats& s) {
@@ -235,28 +242,13 @@ Store::Pull Store::pull(const std::string& key, const std::vector<Digest>& files
   for (const Digest& f : files) total += f.bytes;
   if (max_bytes_ > 0 && total > max_bytes_) return Pull::CannotKeep;  // it would push out all the rest
   try {
-    std::string text = concat(kEntryHeader, "\n");
     std::uint64_t added = 0;
     for (const Digest& f : files) {
-      const fs::path blob = blob_path(f.sha256);
-      std::error_code ec;
-      if (fs::is_regular_file(blob, ec)) {
-        ::utimensat(AT_FDCWD, blob.c_str(), nullptr, 0);  // named again: no prune takes it for an orphan
-      } else {
-        fs::create_directories(blob.parent_path());
-        sweep_temporaries(blob.parent_path());
-        TemporaryFile t(blob);
-        if (!remote_->download(key, f, t.path())) return Pull::Failed;
-        ::chmod(t.path().c_str(), 0444);
-        t.commit();
-        added += f.bytes;
-      }
-      text += concat(f.sha256, " ", f.bytes, "\n");
+      const auto kept = keep_blob(f, [&](const fs::path& to) { return remote_->download(key, f, to); });
+      if (!kept) return Pull::Failed;
+      added += *kept;
     }
-    const fs::path entry = entry_path(key);
-    fs::create_directories(entry.parent_path());
-    write_text_file(entry, text, "cache entry");
-    grew(added);
+    keep_entry(key, files, added);
     return Pull::Kept;
   } catch (const Stopped&) {
     throw;
@@ -278,6 +270,30 @@ bool Store::fetch_there(const std::string& key, const std::vector<Digest>& files
   }
   for (auto& c : copies) c->commit();
   return true;
+}
+
+std::optional<std::uint64_t> Store::keep_blob(const Digest& file, const std::function<bool(const fs::path&)>& write) {
+  const fs::path blob = blob_path(file.sha256);
+  std::error_code ec;
+  if (fs::is_regular_file(blob, ec)) {
+    ::utimensat(AT_FDCWD, blob.c_str(), nullptr, 0);  // named again: no prune takes it for an orphan
+    return 0;
+  }
+  fs::create_directories(blob.parent_path());
+  sweep_temporaries(blob.parent_path());  // what killed kilns left half stored
+  TemporaryFile t(blob);
+  if (!write(t.path())) return std::nullopt;
+  ::chmod(t.path().c_str(), 0444);  // stored bytes are never written again
+  t.commit();
+  return file.bytes;
+}
+
+fs::path Store::keep_entry(const std::string& key, const std::vector<Digest>& files, std::uint64_t added) {
+  const fs::path entry = entry_path(key);
+  fs::create_directories(entry.parent_path());
+  write_text_file(entry, entry_text(files), "cache entry");
+  grew(added);
+  return entry;
 }
 
 bool Store::holds_here(const std::string& key, std::size_t expected) const {
@@ -315,33 +331,19 @@ bool Store::store(const std::string& key, const std::vector<fs::path>& files, co
                        human_bytes(double(total)), ") are larger than the folder's bound (--cache-max-size ",
                        human_bytes(double(max_bytes_)), ")"));
     } else {
-      std::string text = concat(kEntryHeader, "\n");
       std::uint64_t added = 0;
       for (std::size_t i = 0; i < files.size(); ++i) {
-        const std::string& sha = digests[i].sha256;
-        const fs::path blob = blob_path(sha);
+        const fs::path blob = blob_path(digests[i].sha256);
         std::error_code ec;
         // Identical bytes are stored once; a stored copy that no longer hashes to its name is replaced.
-        if (fs::exists(blob, ec) && read_hashing(blob).sha256 != sha) fs::remove(blob, ec);
-        if (fs::exists(blob, ec)) {
-          ::utimensat(AT_FDCWD, blob.c_str(), nullptr, 0);  // named again: no prune takes it for an orphan
-        } else {
-          fs::create_directories(blob.parent_path());
-          sweep_temporaries(blob.parent_path());  // what killed kilns left half stored
-          TemporaryFile t(blob);
-          const Copied c = read_hashing(files[i], &t.path());
-          if (c.sha256 != sha)
+        if (fs::exists(blob, ec) && read_hashing(blob).sha256 != digests[i].sha256) fs::remove(blob, ec);
+        added += *keep_blob(digests[i], [&](const fs::path& to) {
+          if (read_hashing(files[i], &to).sha256 != digests[i].sha256)
             throw Error(ExitCode::IoError, concat(files[i].string(), " changed while it was stored"));
-          ::chmod(t.path().c_str(), 0444);  // stored bytes are never written again
-          t.commit();
-          added += c.bytes;
-        }
-        text += concat(sha, " ", digests[i].bytes, "\n");
+          return true;
+        });
       }
-      const fs::path entry = entry_path(key);
-      fs::create_directories(entry.parent_path());
-      write_text_file(entry, text, "cache entry");
-      grew(added);
+      const fs::path entry = keep_entry(key, digests, added);
       std::error_code ec;
       kept = fs::exists(entry, ec);
     }

@@ -87,6 +87,12 @@ class Store {
   Pull pull(const std::string& key, const std::vector<Digest>& files);
   bool fetch_there(const std::string& key, const std::vector<Digest>& files,
                    const std::vector<std::filesystem::path>& destinations);
+  // Puts `file` into cas/ through a temporary that `write` fills (false: nothing kept), or touches
+  // it where it is there already (no prune then takes it for an orphan): the bytes added.
+  std::optional<std::uint64_t> keep_blob(const Digest& file,
+                                         const std::function<bool(const std::filesystem::path&)>& write);
+  // Writes entry `key` naming `files` (in cas/ now), then applies the bound; its path.
+  std::filesystem::path keep_entry(const std::string& key, const std::vector<Digest>& files, std::uint64_t added);
   void count(Found found) const;
   // After `added` bytes were stored: prunes past the bound, which is checked against the size
   // this Store first saw plus what it added since (a walk of cas/ per store would cost more).

@@ -30,6 +30,12 @@ double ms_since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
 }
 
+// Whether the bake writes a task's files (not an input baked in memory for others): the tasks
+// the cache looks up and stores, and whose recipes the written files carry.
+bool writes_files(const PlannedTask& t) {
+  return t.action == plan::Action::Bake && !t.for_others && !t.outputs.empty();
+}
+
 // What the shared cache did for a bake: the key of each entry looked up, and for a hit the time
 // its files took to land.
 struct CacheLookups {
@@ -54,7 +60,7 @@ CacheLookups take_from_cache(const std::vector<PlannedTask>& tasks, cache::Store
   using plan::Action;
   CacheLookups c;
   for (const auto& t : tasks) {
-    if (t.action != Action::Bake || t.for_others || t.outputs.empty()) continue;
+    if (!writes_files(t)) continue;
     const std::string key = cache::entry_key(t.recipe, driver);
     if (options.force) {
       c.misses[t.name] = key;
@@ -302,8 +308,7 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
     // entry to bake (recipes baked before) their plans are not made again (that reads every
     // input's header, and a PNG's loads OpenImageIO): only their files' places are checked.
     const bool all_here = !options.force && std::all_of(tasks.begin(), tasks.end(), [&](const PlannedTask& t) {
-      return t.action != Action::Bake || t.for_others || t.outputs.empty() ||
-             store->holds_here(cache::entry_key(t.recipe, device().driver), t.outputs.size());
+      return !writes_files(t) || store->holds_here(cache::entry_key(t.recipe, device().driver), t.outputs.size());
     });
     bool refused = false;
     if (!options.dry_run) try {
@@ -338,7 +343,7 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
         std::error_code ec;
         r.outputs.push_back({o, std::filesystem::file_size(o, ec), 0});
       }
-    if (t.action == Action::Bake && !t.for_others && !t.outputs.empty()) recipes[t.name] = t.recipe;
+    if (writes_files(t)) recipes[t.name] = t.recipe;
     if (hit != cached.hits.end()) {
       r.cache = "hit";
       r.cache_level = cached.remote.count(t.name) ? "remote" : "folder";
