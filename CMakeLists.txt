@@ -75,6 +75,7 @@ add_library(kiln_lib STATIC
   src/kiln/plan/depfile.cpp
   src/kiln/plan/shard.cpp
   src/kiln/plan/stale.cpp
+  src/kiln/plan/output_log.cpp
   src/kiln/session/session.cpp
   src/kiln/session/entry_writer.cpp
   src/kiln/session/encode_queue.cpp

@@ -15,7 +15,8 @@ add_executable(kiln_unit_tests
   unit/test_fuzz_corpus.cpp
   unit/test_hash.cpp
   unit/test_cache_protocol.cpp
-  unit/test_exr_channels.cpp)
+  unit/test_exr_channels.cpp
+  unit/test_output_log.cpp)
 # OpenEXR directly, to write the luminance-chroma file kiln's own writer never makes.
 target_link_libraries(kiln_unit_tests PRIVATE kiln_test_support GTest::gtest_main OpenEXR::OpenEXR)
 target_compile_definitions(kiln_unit_tests PRIVATE KILN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -60,10 +60,12 @@ inline std::pair<int, std::string> run_shell(const std::string& cmd, const fs::p
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
 
-// Everything in a folder, for "nothing was written" checks.
+// Everything in a folder, for "nothing was written" checks; each folder's output log
+// (.kiln_log, the records of what kiln wrote there) aside: it has tests of its own.
 inline std::vector<std::string> listing(const fs::path& dir) {
   std::vector<std::string> names;
-  for (const auto& e : fs::recursive_directory_iterator(dir)) names.push_back(fs::relative(e.path(), dir).string());
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.path().filename() != ".kiln_log") names.push_back(fs::relative(e.path(), dir).string());
   std::sort(names.begin(), names.end());
   return names;
 }

@@ -142,7 +142,8 @@ TEST(Bake, IntermediatesFeedTheirConsumersFromMemory) {
     for (int i = 0; i < 64; ++i) ASSERT_NEAR(c.at(i, j, 0), 1.0, 1e-4) << i;  // float heights (ulp 6e-8) x 64^2
   EXPECT_EQ(std::vector<std::string>({"c.exr", "h.exr", "job.toml"}), [&] {
     std::vector<std::string> names;
-    for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
+    for (const auto& e : fs::directory_iterator(dir))
+      if (e.path().filename() != ".kiln_log") names.push_back(e.path().filename().string());
     std::sort(names.begin(), names.end());
     return names;
   }());

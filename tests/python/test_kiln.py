@@ -341,7 +341,7 @@ def test_ctrl_c_stops_a_bake_before_its_next_task_and_keeps_what_finished(tmp_pa
     with pytest.raises(KeyboardInterrupt):
         kiln.bake(job)
     timer.join()
-    written = sorted(p.name for p in out.iterdir())
+    written = sorted(p.name for p in out.iterdir() if p.name != ".kiln_log")  # the records of what was written
     assert 1 <= len(written) < 12 and all(re.fullmatch(r"n\d+\.exr", n) for n in written), written  # no temporaries
     for name in written:
         read_exr(out / name)  # each whole

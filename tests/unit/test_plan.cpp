@@ -11,6 +11,7 @@
 #include "kiln/io/exr.h"
 #include "kiln/kiln.h"
 #include "kiln/plan/depfile.h"
+#include "kiln/plan/output_log.h"
 #include "kiln/plan/planner.h"
 #include "kiln/plan/recipe.h"
 #include "kiln/plan/shard.h"
@@ -79,14 +80,17 @@ struct Fixture {
     options.overrides = overrides;
     return kiln::load_job(dir / "job.toml", options);
   }
-  // Writes every output of `name` as a bake would: an EXR carrying the entry's stamped recipe.
+  // Writes every output of `name` as a bake would: an EXR carrying the entry's stamped recipe,
+  // recorded in its folder's log.
   void write_current(const kiln::job::Job& job, const std::string& name) const {
     const auto& e = *job.find(name);
     const std::string recipe = kiln::plan::stamped_recipe(job, e, kDevice);
     kiln::io::ExrOptions exr;
     exr.attributes = {{"kiln:recipe", recipe}, {"kiln:recipeHash", kiln::hash_hex(recipe)}};
-    for (const auto& f : kiln::job::entry_files(job, e, kiln::bakers::output_parts(e)).all())
+    for (const auto& f : kiln::job::entry_files(job, e, kiln::bakers::output_parts(e)).all()) {
       kiln::io::write_exr(f, flat(4, 4), exr);
+      kiln::plan::record_output(f);
+    }
   }
 };
 

@@ -11,6 +11,7 @@
 #include "kiln/io/exr.h"
 #include "kiln/io/images.h"
 #include "kiln/job/graph.h"
+#include "kiln/plan/output_log.h"
 #include "kiln/plan/recipe.h"
 #include "kiln/plan/stale.h"
 
@@ -27,11 +28,18 @@ const EnumTable<Action>& actions() {
 
 namespace {
 
-// Why `t`'s outputs must be baked again, or "" when every one carries its recipe hash.
-std::string staleness(const PlannedTask& t) {
-  std::error_code ec;
+// Why `t`'s outputs must be baked again, or "" when every one is as kiln wrote it (its folder's
+// log says so) and carries its recipe hash. `refresh`: record again an intact output whose stat
+// changed (a copy, a touch), so that the next plan need not hash it.
+std::string staleness(const PlannedTask& t, OutputLogs& logs, bool refresh) {
   for (const auto& file : t.outputs) {
-    if (!std::filesystem::is_regular_file(file, ec)) return concat("missing ", file);
+    const OutputCheck content = logs.check(file);
+    if (content.state != OutputState::Intact) return content.reason;
+    if (content.refreshed && refresh) try {
+        record_output(file);
+      } catch (const Error&) {
+        // a log that cannot be written: the next plan hashes the file again
+      }
     const bool exr = std::filesystem::path(file).extension() == ".exr";
     std::string old_hash, old_recipe;
     try {
@@ -87,6 +95,7 @@ std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::
       recipes[e.name] = std::async(std::launch::async, [&job, &e, &device] { return stamped_recipe(job, e, device); });
   std::vector<PlannedTask> tasks;
   std::map<std::string, std::size_t> index;
+  OutputLogs logs;
   int with_output = 0;
   for (const auto& e : job.entries) {
     PlannedTask t;
@@ -122,7 +131,7 @@ std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::
         t.action = Action::Bake;
         t.reason = "forced";
       } else {
-        t.reason = staleness(t);
+        t.reason = staleness(t, logs, options.refresh_records);
         t.action = t.reason.empty() ? Action::UpToDate : Action::Bake;
         if (t.reason.empty()) t.reason = "its outputs carry the recipe a bake would write";
       }

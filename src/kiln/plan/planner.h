@@ -25,6 +25,7 @@ inline constexpr const char* kTargetWithoutOutputs = "a target without output or
 struct PlanOptions {
   bool force = false;         // bake outputs that are up to date
   int shard = 0, shards = 1;  // bake and write only the tasks of this shard (and bake what they need)
+  bool refresh_records = false;  // a bake: an intact output with a new stat is recorded again (output_log.h)
 };
 
 // One entry of a job as a bake would treat it.

@@ -10,6 +10,7 @@
 #include "kiln/io/coefficients.h"
 #include "kiln/io/exr.h"
 #include "kiln/io/images.h"
+#include "kiln/plan/output_log.h"
 
 namespace kiln {
 
@@ -66,6 +67,12 @@ OutputReport EntryWriter::write_export(const std::filesystem::path& path, const 
 }
 
 OutputReport EntryWriter::announced(OutputReport written) const {
+  // In place and whole: its record in the folder's log is what lets the next plan trust it.
+  try {
+    plan::record_output(written.path);
+  } catch (const Error& e) {
+    log_.warn(concat(e.what(), "; the next bake cannot tell it is intact and bakes it again"));
+  }
   log_.wrote(concat("wrote ", written.path, " (", human_bytes(double(written.bytes)), ", ",
                     static_cast<long long>(written.encode_ms + 0.5), " ms to write)"));
   return written;

@@ -18,6 +18,7 @@
 #include "kiln/job/graph.h"
 #include "kiln/kiln.h"
 #include "kiln/plan/depfile.h"
+#include "kiln/plan/output_log.h"
 #include "kiln/session/encode_queue.h"
 #include "kiln/session/entry_writer.h"
 #include "kiln/session/thumbnails.h"
@@ -84,6 +85,11 @@ CacheLookups take_from_cache(const std::vector<PlannedTask>& tasks, cache::Store
     // Said as the files land, as a bake's are: a bake stopped later still leaves its record.
     for (const auto& o : t.outputs) {
       std::error_code ec;
+      try {
+        plan::record_output(o);
+      } catch (const Error& e) {
+        log.warn(concat(e.what(), "; the next bake cannot tell it is intact and bakes it again"));
+      }
       log.wrote(concat("wrote ", o, " (", human_bytes(double(std::filesystem::file_size(o, ec))), ", from the cache)"));
     }
     log.verbose(concat(t.name, ": from the cache (entry ", key.substr(0, 12), "...",
@@ -282,7 +288,12 @@ std::vector<PlannedTask> Session::plan(const job::Job& job, const std::vector<st
 BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& targets, const BakeOptions& options) {
   using plan::Action;
   const auto start = std::chrono::steady_clock::now();
-  std::vector<PlannedTask> tasks = plan(job, targets, options);
+  // A bake records again the outputs it finds intact under a new stat (a copy, a touch).
+  auto plan_bake = [&] {
+    return plan::plan_tasks(job, targets, {options.force, options.shard, options.shards, !options.dry_run},
+                            device().name);
+  };
+  std::vector<PlannedTask> tasks = plan_bake();
   BakeReport report;
   report.device = device().name;
   report.dry_run = options.dry_run;
@@ -324,7 +335,7 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
         refused = true;
       }
     if (!refused) cached = take_from_cache(tasks, *store, device().driver, options, options_.device.stop, cache_log);
-    if (!cached.hits.empty() && !options.dry_run) tasks = plan(job, targets, options);
+    if (!cached.hits.empty() && !options.dry_run) tasks = plan_bake();
   }
   std::map<std::string, TaskReport> by_name;
   std::map<std::string, std::string> recipes;  // of the entries whose outputs this bake writes

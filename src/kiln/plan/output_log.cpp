@@ -1,0 +1,218 @@
+#include "kiln/plan/output_log.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "kiln/core/error.h"
+#include "kiln/core/hash.h"
+#include "kiln/core/temporary.h"
+#include "kiln/core/text.h"
+
+namespace kiln::plan {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kHeader = "# kiln output log 1: XXH3-128 digest, bytes, mtime (ns), file name\n";
+// Compacted once it holds this much and at least twice as many records as files.
+constexpr std::uint64_t kCompactBytes = 256 << 10;
+
+std::int64_t mtime_ns(const struct stat& st) { return std::int64_t(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec; }
+
+std::string record_line(const std::string& name, const OutputRecord& r) {
+  return concat(r.digest, " ", r.size, " ", r.mtime_ns, " ", name, "\n");
+}
+
+// Records in log order; a line that does not parse (a record cut short by a crash) is passed over.
+std::map<std::string, OutputRecord> parse_log(const std::string& text, std::size_t* records = nullptr) {
+  std::map<std::string, OutputRecord> out;
+  std::size_t count = 0;
+  for (std::size_t at = 0; at < text.size();) {
+    const std::size_t end = text.find('\n', at);
+    if (end == std::string::npos) break;  // no newline: an append still under way, or cut short
+    const std::string line = text.substr(at, end - at);
+    at = end + 1;
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream in(line);
+    OutputRecord r;
+    if (!(in >> r.digest >> r.size >> r.mtime_ns) || r.digest.size() != 32 || in.get() != ' ') continue;
+    std::string name;
+    std::getline(in, name);
+    if (name.empty() || name.find('/') != std::string::npos) continue;
+    out[name] = r;
+    ++count;
+  }
+  if (records) *records = count;
+  return out;
+}
+
+std::string read_all(int fd) {
+  std::string text;
+  char chunk[1 << 16];
+  for (off_t at = 0;;) {
+    const ssize_t n = ::pread(fd, chunk, sizeof chunk, at);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    text.append(chunk, std::size_t(n));
+    at += n;
+  }
+  return text;
+}
+
+// An open log, locked for writing; its descriptor is the file the path names now (a kiln that
+// compacted it meanwhile renamed a new file over the one this one waited on).
+class LockedLog {
+ public:
+  explicit LockedLog(const fs::path& path) : path_(path) {
+    for (;;) {
+      fd_ = ::open(path.c_str(), O_RDWR | O_APPEND | O_CREAT | O_CLOEXEC, 0644);
+      if (fd_ < 0) fail("cannot open");
+      struct flock lock {};
+      lock.l_type = F_WRLCK;
+      lock.l_whence = SEEK_SET;
+      while (::fcntl(fd_, F_OFD_SETLKW, &lock) != 0)
+        if (errno != EINTR) fail("cannot lock");
+      struct stat held {}, named {};
+      if (::fstat(fd_, &held) == 0 && ::stat(path.c_str(), &named) == 0 && held.st_ino == named.st_ino &&
+          held.st_dev == named.st_dev)
+        return;
+      ::close(fd_);  // replaced while this one waited: lock the new one
+    }
+  }
+  ~LockedLog() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  LockedLog(const LockedLog&) = delete;
+  LockedLog& operator=(const LockedLog&) = delete;
+  int fd() const { return fd_; }
+  [[noreturn]] void fail(const char* what) const {
+    const std::string why = std::strerror(errno);
+    throw Error(ExitCode::IoError, concat(what, " ", path_.string(), ": ", why));
+  }
+
+ private:
+  fs::path path_;
+  int fd_ = -1;
+};
+
+void write_all(const LockedLog& log, const std::string& text) {
+  for (std::size_t done = 0; done < text.size();) {
+    const ssize_t n = ::write(log.fd(), text.data() + done, text.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) log.fail("cannot write");
+    done += std::size_t(n);
+  }
+}
+
+// One record per file that is still there, through a temporary renamed over the log (the lock held).
+void compact(const LockedLog& log, const fs::path& path) {
+  std::size_t records = 0;
+  const std::string text = read_all(log.fd());
+  if (text.size() < kCompactBytes) return;
+  const auto live = parse_log(text, &records);
+  if (records < 2 * live.size()) return;
+  std::string kept = kHeader;
+  std::error_code ec;
+  for (const auto& [name, r] : live)
+    if (fs::is_regular_file(path.parent_path() / name, ec)) kept += record_line(name, r);
+  write_text_file(path, kept, concat("the output log ", path.string()));
+}
+
+}  // namespace
+
+const EnumTable<OutputState>& output_states() {
+  static const EnumTable<OutputState> table = {{"intact", OutputState::Intact},
+                                               {"damaged", OutputState::Changed},
+                                               {"unrecorded", OutputState::Unrecorded},
+                                               {"missing", OutputState::Missing}};
+  return table;
+}
+
+std::map<std::string, OutputRecord> read_output_log(const fs::path& dir) {
+  std::ifstream in(dir / kOutputLogName, std::ios::binary);
+  if (!in) return {};
+  const std::string text{std::istreambuf_iterator<char>(in), {}};
+  return parse_log(text);
+}
+
+const std::map<std::string, OutputRecord>& OutputLogs::folder(const fs::path& dir) {
+  auto it = folders_.find(dir);
+  if (it == folders_.end()) it = folders_.emplace(dir, read_output_log(dir)).first;
+  return it->second;
+}
+
+OutputCheck OutputLogs::check(const fs::path& file, bool always_hash) {
+  OutputCheck c;
+  struct stat st {};
+  if (::stat(file.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) {
+    c.reason = concat("missing ", file.string());
+    return c;
+  }
+  const fs::path path = fs::absolute(file).lexically_normal();
+  const auto& records = folder(path.parent_path());
+  const auto it = records.find(path.filename().string());
+  if (it == records.end()) {
+    c.state = OutputState::Unrecorded;
+    c.reason = concat(file.string(), ": no record of its content in ", kOutputLogName,
+                      " (written by another tool or an older kiln, or the log was not kept)");
+    return c;
+  }
+  const OutputRecord& r = it->second;
+  const bool same_stat = std::uint64_t(st.st_size) == r.size && mtime_ns(st) == r.mtime_ns;
+  if (same_stat && !always_hash) {
+    c.state = OutputState::Intact;
+    return c;
+  }
+  std::string digest;
+  try {
+    digest = std::uint64_t(st.st_size) == r.size ? hash_file(file.string()) : "";
+  } catch (const Error& e) {
+    c.state = OutputState::Changed;
+    c.reason = concat(file.string(), ": its content cannot be read (", e.what(), ")");
+    return c;
+  }
+  if (digest == r.digest) {
+    c.state = OutputState::Intact;
+    c.refreshed = !same_stat;
+    return c;
+  }
+  c.state = OutputState::Changed;
+  c.reason = std::uint64_t(st.st_size) == r.size
+                 ? concat(file.string(), ": its content changed since kiln wrote it")
+                 : concat(file.string(), ": its content changed since kiln wrote it (", st.st_size, " bytes, ",
+                          r.size, " when written)");
+  return c;
+}
+
+void record_output(const fs::path& file) {
+  const fs::path path = fs::absolute(file).lexically_normal();
+  const std::string name = path.filename().string();
+  if (name.find('\n') != std::string::npos) return;  // no record can hold it: it stays unrecorded
+  OutputRecord r;
+  r.digest = hash_file(path.string());
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0)
+    throw Error(ExitCode::IoError, concat("cannot stat ", path.string(), ": ", std::strerror(errno)));
+  r.size = std::uint64_t(st.st_size);
+  r.mtime_ns = mtime_ns(st);
+  const fs::path log_path = path.parent_path() / kOutputLogName;
+  LockedLog log(log_path);
+  struct stat held {};
+  std::string line = record_line(name, r);
+  char last = '\n';  // a record a crash cut short ends without one: this one starts a line of its own
+  if (::fstat(log.fd(), &held) == 0 && held.st_size > 0 && ::pread(log.fd(), &last, 1, held.st_size - 1) == 1 &&
+      last != '\n')
+    line = "\n" + line;
+  if (held.st_size == 0) line = kHeader + line;
+  write_all(log, line);
+  compact(log, log_path);
+}
+
+}  // namespace kiln::plan
