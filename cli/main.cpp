@@ -153,6 +153,7 @@ int main(int argc, char** argv) {
   cli::add_oneshot_commands(app, action);
   cli::add_bench_command(app, action);
   cli::add_cache_command(app, action);
+  cli::add_verify_command(app, action);
   cli::add_shell_commands(app, action);
   const bool json = wants_json(argc, argv);
   auto usage_error = [&](const std::string& message, const char* hint) {
@@ -194,6 +195,8 @@ int main(int argc, char** argv) {
     return action ? action() : 0;
   } catch (const BakeFailed& e) {  // its report is printed already
     return failure(e.what(), e.code(), e.located(), true);
+  } catch (const cli::Reported& e) {
+    return failure(e.what(), e.code(), e.located(), e.json_printed());
   } catch (const Error& e) {
     return failure(e.what(), e.code(), e.located(), false);
   } catch (const std::bad_alloc&) {

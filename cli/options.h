@@ -79,6 +79,17 @@ std::string plan_line(const std::string& name, plan::Action action, const std::s
 
 SessionOptions session_options(const DeviceOptions& device, const ReportOptions& report);
 
+// An error whose --json report the command has printed already (main prints its message only).
+class Reported : public Error {
+ public:
+  Reported(ExitCode code, const std::string& message, bool json_printed)
+      : Error(code, message), json_printed_(json_printed) {}
+  bool json_printed() const { return json_printed_; }
+
+ private:
+  bool json_printed_;
+};
+
 // What a subcommand does once the command line is parsed; returns the exit code.
 using Action = std::function<int()>;
 
@@ -89,6 +100,7 @@ void add_devices_command(CLI::App& app, Action& action);
 void add_oneshot_commands(CLI::App& app, Action& action);
 void add_bench_command(CLI::App& app, Action& action);
 void add_cache_command(CLI::App& app, Action& action);
+void add_verify_command(CLI::App& app, Action& action);
 void add_shell_commands(CLI::App& app, Action& action);  // completion, man: after every other command
 
 }  // namespace kiln::cli

@@ -42,7 +42,7 @@ target_compile_definitions(kiln_gpu_tests PRIVATE KILN_SOURCE_DIR="${PROJECT_SOU
 gtest_discover_tests(kiln_gpu_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "KILN_VALIDATION=1")
 
 # The kiln binary: arguments, exit codes, messages, and what is (not) written.
-add_executable(kiln_cli_tests cli/test_cli.cpp cli/test_scenes.cpp cli/test_cache.cpp)
+add_executable(kiln_cli_tests cli/test_cli.cpp cli/test_scenes.cpp cli/test_cache.cpp cli/test_trust.cpp)
 target_link_libraries(kiln_cli_tests PRIVATE kiln_test_support GTest::gtest_main)
 target_compile_definitions(kiln_cli_tests PRIVATE
   KILN_BINARY="$<TARGET_FILE:kiln>"

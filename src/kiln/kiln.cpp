@@ -5,10 +5,15 @@
 #include <algorithm>
 #include <cctype>
 #include <cstdlib>
+#include <map>
+#include <set>
+
+#include <nlohmann/json.hpp>
 
 #include "kiln/bakers/baker.h"
 #include "kiln/cache/http.h"
 #include "kiln/core/text.h"
+#include "kiln/job/graph.h"
 
 namespace kiln {
 
@@ -134,6 +139,61 @@ std::uint64_t cache_max_bytes(const CacheRequest& request) {
   if (!request.max_size.empty()) return parse_bytes(request.max_size_spelled, request.max_size);
   if (const char* env = std::getenv("KILN_CACHE_MAX_SIZE"); env && *env) return parse_bytes("KILN_CACHE_MAX_SIZE", env);
   return kDefaultCacheBytes;
+}
+
+std::vector<VerifiedOutput> verify_outputs(const job::Job& job, const std::vector<std::string>& targets) {
+  job::plan(job, targets);  // unknown targets refused, as a bake refuses them
+  const std::set<std::string> named(targets.begin(), targets.end());
+  plan::OutputLogs logs;
+  std::vector<VerifiedOutput> out;
+  for (const auto& e : job.entries) {
+    if (named.empty() ? !e.writes_files() : !named.count(e.name)) continue;
+    for (const auto& file : job::entry_files(job, e, bakers::output_parts(e)).all()) {
+      const plan::OutputCheck c = logs.check(file, true);
+      out.push_back({file.string(), e.name, c.state, c.why});
+    }
+  }
+  return out;
+}
+
+std::vector<VerifiedOutput> verify_files(const std::vector<std::filesystem::path>& paths) {
+  plan::OutputLogs logs;
+  std::vector<VerifiedOutput> out;
+  std::error_code ec;
+  for (const auto& path : paths) {
+    if (!std::filesystem::is_directory(path, ec)) {
+      const plan::OutputCheck c = logs.check(path, true);
+      out.push_back({path.string(), "", c.state, c.why});
+      continue;
+    }
+    if (!std::filesystem::exists(path / plan::kOutputLogName, ec))
+      throw Error(ExitCode::IoError, concat(path.string(), " holds no ", plan::kOutputLogName,
+                                            ": kiln has written no output there (or the log was removed)"));
+    for (const auto& [name, record] : plan::read_output_log(path)) {
+      const std::filesystem::path file = path / name;
+      const plan::OutputCheck c = logs.check(file, true);
+      out.push_back({file.string(), "", c.state, c.why});
+    }
+  }
+  return out;
+}
+
+std::string verify_json(const std::vector<VerifiedOutput>& outputs) {
+  nlohmann::ordered_json j;
+  j["outputs"] = nlohmann::ordered_json::array();
+  std::map<plan::OutputState, int> counts;
+  for (const auto& o : outputs) {
+    ++counts[o.state];
+    nlohmann::ordered_json one = {{"path", o.path}};
+    if (!o.entry.empty()) one["entry"] = o.entry;
+    one["status"] = plan::output_states().word(o.state);
+    if (!o.reason.empty()) one["reason"] = o.reason;
+    j["outputs"].push_back(one);
+  }
+  for (const auto& word : plan::output_states().words()) j[word] = counts[plan::output_states().value(word)];
+  const bool intact = counts[plan::OutputState::Intact] == int(outputs.size());
+  j["exit_code"] = intact ? 0 : int(ExitCode::InvalidInput);
+  return j.dump(2) + "\n";
 }
 
 std::vector<gpu::DeviceInfo> list_devices(bool validation) {

@@ -14,6 +14,7 @@
 #include "kiln/gpu/context.h"
 #include "kiln/io/image.h"
 #include "kiln/job/job.h"
+#include "kiln/plan/output_log.h"
 #include "kiln/plan/planner.h"
 #include "kiln/plan/shard.h"
 #include "kiln/session/report.h"
@@ -93,6 +94,21 @@ void apply_cache(const CacheRequest& request, BakeOptions& options);
 std::uint64_t cache_max_bytes(const CacheRequest& request);
 // $XDG_CACHE_HOME/kiln, else ~/.cache/kiln; "" where neither variable is set.
 std::filesystem::path default_cache_folder();
+
+// `kiln verify`: outputs re-hashed against the records their folders' logs keep of them
+// (plan/output_log.h), so that a truncated, edited or replaced output is named.
+struct VerifiedOutput {
+  std::string path;
+  std::string entry;  // the entry that writes it (verify_outputs), else ""
+  plan::OutputState state = plan::OutputState::Missing;
+  std::string reason;  // empty when intact
+};
+// Every output of the targets (all entries with outputs when there are none), in file order.
+std::vector<VerifiedOutput> verify_outputs(const job::Job& job, const std::vector<std::string>& targets);
+// Files, and folders: every file a folder's log records (kiln's outputs there).
+std::vector<VerifiedOutput> verify_files(const std::vector<std::filesystem::path>& paths);
+// The JSON of a verification: each output's path, entry, status and reason, then the counts.
+std::string verify_json(const std::vector<VerifiedOutput>& outputs);
 
 // Every Vulkan device, with why any is unusable. Needs no device to be usable.
 std::vector<gpu::DeviceInfo> list_devices(bool validation);

@@ -21,6 +21,7 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr const char* kHeader = "# kiln output log 1: XXH3-128 digest, bytes, mtime (ns), file name\n";
+constexpr const char* kRemoved = "removed ";  // then the file name: its record ends
 // Compacted once it holds this much and at least twice as many records as files.
 constexpr std::uint64_t kCompactBytes = 256 << 10;
 
@@ -40,6 +41,11 @@ std::map<std::string, OutputRecord> parse_log(const std::string& text, std::size
     const std::string line = text.substr(at, end - at);
     at = end + 1;
     if (line.empty() || line[0] == '#') continue;
+    if (line.rfind(kRemoved, 0) == 0) {
+      out.erase(line.substr(std::strlen(kRemoved)));
+      ++count;
+      continue;
+    }
     std::istringstream in(line);
     OutputRecord r;
     if (!(in >> r.digest >> r.size >> r.mtime_ns) || r.digest.size() != 32 || in.get() != ' ') continue;
@@ -125,6 +131,19 @@ void compact(const LockedLog& log, const fs::path& path) {
   write_text_file(path, kept, concat("the output log ", path.string()));
 }
 
+// Appends `line` under the log's lock, then compacts the log where it is due.
+void append(const fs::path& log_path, std::string line) {
+  LockedLog log(log_path);
+  struct stat held {};
+  char last = '\n';  // a record a crash cut short ends without one: this one starts a line of its own
+  if (::fstat(log.fd(), &held) == 0 && held.st_size > 0 && ::pread(log.fd(), &last, 1, held.st_size - 1) == 1 &&
+      last != '\n')
+    line = "\n" + line;
+  if (held.st_size == 0) line = kHeader + line;
+  write_all(log, line);
+  compact(log, log_path);
+}
+
 }  // namespace
 
 const EnumTable<OutputState>& output_states() {
@@ -153,6 +172,7 @@ OutputCheck OutputLogs::check(const fs::path& file, bool always_hash) {
   struct stat st {};
   if (::stat(file.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) {
     c.reason = concat("missing ", file.string());
+    c.why = "no such file";
     return c;
   }
   const fs::path path = fs::absolute(file).lexically_normal();
@@ -160,8 +180,9 @@ OutputCheck OutputLogs::check(const fs::path& file, bool always_hash) {
   const auto it = records.find(path.filename().string());
   if (it == records.end()) {
     c.state = OutputState::Unrecorded;
-    c.reason = concat(file.string(), ": no record of its content in ", kOutputLogName,
-                      " (written by another tool or an older kiln, or the log was not kept)");
+    c.why = concat("no record of its content in ", kOutputLogName,
+                   " (written by another tool or an older kiln, or the log was not kept)");
+    c.reason = concat(file.string(), ": ", c.why);
     return c;
   }
   const OutputRecord& r = it->second;
@@ -175,7 +196,8 @@ OutputCheck OutputLogs::check(const fs::path& file, bool always_hash) {
     digest = std::uint64_t(st.st_size) == r.size ? hash_file(file.string()) : "";
   } catch (const Error& e) {
     c.state = OutputState::Changed;
-    c.reason = concat(file.string(), ": its content cannot be read (", e.what(), ")");
+    c.why = concat("its content cannot be read (", e.what(), ")");
+    c.reason = concat(file.string(), ": ", c.why);
     return c;
   }
   if (digest == r.digest) {
@@ -184,10 +206,10 @@ OutputCheck OutputLogs::check(const fs::path& file, bool always_hash) {
     return c;
   }
   c.state = OutputState::Changed;
-  c.reason = std::uint64_t(st.st_size) == r.size
-                 ? concat(file.string(), ": its content changed since kiln wrote it")
-                 : concat(file.string(), ": its content changed since kiln wrote it (", st.st_size, " bytes, ",
-                          r.size, " when written)");
+  c.why = std::uint64_t(st.st_size) == r.size ? "its content changed since kiln wrote it"
+                                              : concat("its content changed since kiln wrote it (", st.st_size,
+                                                       " bytes, ", r.size, " when written)");
+  c.reason = concat(file.string(), ": ", c.why);
   return c;
 }
 
@@ -202,17 +224,15 @@ void record_output(const fs::path& file) {
     throw Error(ExitCode::IoError, concat("cannot stat ", path.string(), ": ", std::strerror(errno)));
   r.size = std::uint64_t(st.st_size);
   r.mtime_ns = mtime_ns(st);
-  const fs::path log_path = path.parent_path() / kOutputLogName;
-  LockedLog log(log_path);
-  struct stat held {};
-  std::string line = record_line(name, r);
-  char last = '\n';  // a record a crash cut short ends without one: this one starts a line of its own
-  if (::fstat(log.fd(), &held) == 0 && held.st_size > 0 && ::pread(log.fd(), &last, 1, held.st_size - 1) == 1 &&
-      last != '\n')
-    line = "\n" + line;
-  if (held.st_size == 0) line = kHeader + line;
-  write_all(log, line);
-  compact(log, log_path);
+  append(path.parent_path() / kOutputLogName, record_line(name, r));
+}
+
+void forget_output(const fs::path& file) {
+  const fs::path path = fs::absolute(file).lexically_normal();
+  const std::string name = path.filename().string();
+  std::error_code ec;
+  if (name.find('\n') != std::string::npos || !fs::exists(path.parent_path() / kOutputLogName, ec)) return;
+  append(path.parent_path() / kOutputLogName, concat(kRemoved, name, "\n"));
 }
 
 }  // namespace kiln::plan

@@ -36,7 +36,8 @@ const EnumTable<OutputState>& output_states();
 
 struct OutputCheck {
   OutputState state = OutputState::Missing;
-  std::string reason;  // for the plan and kiln verify: "its content changed (20000 bytes, recorded 131072)"
+  std::string reason;  // for the plan: "F: its content changed since kiln wrote it (20000 bytes, 131072 when written)"
+  std::string why;     // the same without the path, for kiln verify
   bool refreshed = false;  // intact by its digest though its stat differed: record it again (see refresh)
 };
 
@@ -55,6 +56,9 @@ class OutputLogs {
 // (renamed into place), or found it intact with another stat. Throws (exit 2) where the log
 // cannot be written: the output is whole, but the next plan will not trust it.
 void record_output(const std::filesystem::path& file);
+
+// Appends that kiln removed `file` (a part an entry no longer makes): its record ends.
+void forget_output(const std::filesystem::path& file);
 
 // The records of a folder's log, the last one of each file name ({} where there is no log).
 std::map<std::string, OutputRecord> read_output_log(const std::filesystem::path& dir);

@@ -485,6 +485,11 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
     for (const auto& path : planned.stale) {
       std::error_code ec;
       if (!options.dry_run && !std::filesystem::remove(path, ec)) continue;
+      if (!options.dry_run) try {
+          plan::forget_output(path);
+        } catch (const Error&) {
+          // its record outlives it: kiln verify of the folder calls it missing
+        }
       t.removed.push_back(path);
     }
   }
