@@ -113,6 +113,31 @@ TEST(Job, TwoEntriesMayNotWriteOneFile) {
   EXPECT_NE(e.find("which bake.a writes too"), std::string::npos) << e;
 }
 
+TEST(Job, TwoEntriesMayNotWriteOneFileThroughAPlaceholder) {
+  // {face} against a literal face file: the faces are expanded before the check (they were not).
+  std::string e = error_of(
+      "[bake.a]\nkind = \"envmap\"\ninput = \"p.exr\"\nsize = 32\noutput = \"c_{face}.exr\"\n"
+      "[bake.b]\nkind = \"noise\"\noutput = \"c_px.exr\"\n");
+  EXPECT_EQ(e, "job.toml:8:10: error: bake.b.output writes c_px.exr, which bake.a writes too (its output = "
+               "\"c_{face}.exr\"): give one of them another name");
+  // {frame} (the last step, 4 digits) against a literal frame, the placeholder's entry second.
+  e = error_of(
+      "[bake.b]\nkind = \"noise\"\noutput = \"f_1000.exr\"\n"
+      "[bake.a]\nkind = \"rd\"\nsize = 16\nsteps = 1000\nevery = 500\noutput = \"f_{frame}.exr\"\n");
+  EXPECT_NE(e.find("bake.a.output writes f_1000.exr, which bake.b writes too (its output = \"f_1000.exr\")"),
+            std::string::npos)
+      << e;
+  // A frame before the last, and a folder spelled two ways.
+  e = error_of(
+      "[bake.a]\nkind = \"rd\"\nsize = 16\nsteps = 1000\nevery = 500\noutput = \"sub/f_{frame}.exr\"\n"
+      "[bake.b]\nkind = \"noise\"\noutput = \"sub/../sub/./f_0500.exr\"\n");
+  EXPECT_NE(e.find("bake.b.output writes f_0500.exr, which bake.a writes too"), std::string::npos) << e;
+  // Frames that do not meet are fine: f_0250.exr is no frame of steps 1000 every 500.
+  EXPECT_EQ(error_of("[bake.a]\nkind = \"rd\"\nsize = 16\nsteps = 1000\nevery = 500\noutput = \"f_{frame}.exr\"\n"
+                     "[bake.b]\nkind = \"noise\"\noutput = \"f_0250.exr\"\n"),
+            "");
+}
+
 TEST(Job, DefaultsJobTableEntryAndOverridesStackInThatOrder) {
   fs::path p = write_job(
       "[job]\noutput_dir = \"out\"\nformat = \"half\"\n[bake.a]\nkind = \"noise\"\noctaves = 2\noutput = \"a.exr\"\n"

@@ -42,7 +42,7 @@ std::uint64_t BakePlan::device_bytes() const {
 
 job::OutputSet output_parts(const job::Entry& e) {
   const Baker* baker = find_baker(e.kind);
-  if (baker && baker->outputs) return baker->outputs(e);
+  if (baker && baker->schema.outputs) return baker->schema.outputs(e);
   return {job::OutputPart{}};
 }
 

@@ -101,10 +101,7 @@ struct BakeInputs {
 };
 
 struct Baker {
-  job::KindSchema schema;
-  // The parts of an entry's output, from its keys alone (so that a plan knows every file a bake
-  // writes without reading an input). Unset: one file.
-  std::function<job::OutputSet(const job::Entry&)> outputs;
+  job::KindSchema schema;  // its keys, and the parts of an entry's output (schema.outputs)
   std::function<BakePlan(const job::Entry&, const PlanInputs&)> prepare;
   std::function<TaskResult(gpu::Context&, const job::Entry&, const BakePlan&, const BakeInputs&, const Log&)> run;
   // Whether the entry's result is signed by nature (derivatives, signed normals, raw noise): its
@@ -118,7 +115,7 @@ struct Baker {
   std::function<bool(const job::Entry& consumer, const job::Entry& input)> fuses;
 };
 
-// The parts of an entry's output (Baker::outputs, or one file).
+// The parts of an entry's output (its schema's outputs, or one file).
 job::OutputSet output_parts(const job::Entry& e);
 
 // The image an Input key names: another entry's result, or its file, read into `storage`.

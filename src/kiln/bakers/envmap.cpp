@@ -659,7 +659,7 @@ Baker envmap_baker() {
   };
   Baker b;
   b.schema = schema;
-  b.outputs = [](const job::Entry& e) {
+  b.schema.outputs = [](const job::Entry& e) {
     if (!e.has("output") || !job::holds(e.text("output"), job::kFacePlaceholder)) return job::OutputSet{{}};
     job::OutputSet faces;
     for (const char* face : job::kFaceNames) faces.push_back({{{job::kFacePlaceholder, face}}});

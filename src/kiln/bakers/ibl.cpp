@@ -938,7 +938,7 @@ Baker ibl_baker() {
   };
   Baker b;
   b.schema = schema;
-  b.outputs = [](const job::Entry& e) {
+  b.schema.outputs = [](const job::Entry& e) {
     const IblSettings s = ibl_settings(e);
     if (s.map == IblMap::Sh || s.map == IblMap::Brdf || s.one_file) return job::OutputSet{{}};
     const int levels = s.map == IblMap::Specular ? s.mips : 1;

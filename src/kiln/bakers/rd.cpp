@@ -966,7 +966,7 @@ Baker rd_baker() {
   };
   Baker b;
   b.schema = schema;
-  b.outputs = [](const job::Entry& e) {
+  b.schema.outputs = [](const job::Entry& e) {
     if (!e.has("output") || !job::holds(e.text("output"), job::kFramePlaceholder)) return job::OutputSet{{}};
     job::OutputSet frames;
     const std::int64_t last = e.integer("steps");

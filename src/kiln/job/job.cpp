@@ -238,14 +238,37 @@ void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string
   if (schema.validate) schema.validate(e);
 }
 
-void check_unique_outputs(const Job& job) {
-  std::map<fs::path, const Entry*> seen;
-  for (const auto& e : job.entries) {
-    fs::path p = job.output_path(e);
-    if (p.empty()) continue;
-    auto [it, fresh] = seen.emplace(p, &e);
-    if (!fresh)
-      throw e.key_error("output", concat("writes ", p.string(), ", which bake.", it->second->name, " writes too"));
+// No two entries write one file, whatever the spelling: each entry's files with their
+// placeholders filled ({face}, {frame}, {mip}), compared as the paths they resolve to.
+void check_unique_outputs(const Job& job, const std::vector<const KindSchema*>& schemas) {
+  struct Writer {
+    const Entry* entry;
+    std::string key;
+  };
+  std::map<fs::path, Writer> seen;
+  std::map<fs::path, fs::path> folders;  // each folder as it resolves (through links), found once
+  auto resolved = [&](const fs::path& f) {
+    auto it = folders.find(f.parent_path());
+    if (it == folders.end()) {
+      std::error_code ec;
+      fs::path dir = fs::weakly_canonical(f.parent_path(), ec);
+      it = folders.emplace(f.parent_path(), ec ? f.parent_path().lexically_normal() : dir).first;
+    }
+    return it->second / f.filename();
+  };
+  for (std::size_t i = 0; i < job.entries.size(); ++i) {
+    const Entry& e = job.entries[i];
+    const OutputSet parts = schemas[i]->outputs ? schemas[i]->outputs(e) : OutputSet{OutputPart{}};
+    const EntryFiles files = entry_files(job, e, parts);
+    for (const char* key : {"output", "export"})
+      for (const auto& f : std::string_view(key) == "output" ? files.outputs : files.exports) {
+        auto [it, fresh] = seen.emplace(resolved(f), Writer{&e, key});
+        if (fresh || it->second.entry == &e) continue;
+        const Writer& first = it->second;
+        throw e.key_error(key, concat("writes ", f.filename().string(), ", which bake.", first.entry->name,
+                                      " writes too (its ", first.key, " = \"", first.entry->text(first.key),
+                                      "\"): give one of them another name"));
+      }
   }
 }
 
@@ -394,7 +417,7 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
   }
 
   for (std::size_t i = 0; i < job.entries.size(); ++i) finish_entry(job.entries[i], *schemas[i], job_defaults, job);
-  check_unique_outputs(job);
+  check_unique_outputs(job, schemas);
   return job;
 }
 

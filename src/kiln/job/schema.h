@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "kiln/core/error.h"
+#include "kiln/job/outputs.h"
 
 namespace kiln::job {
 
@@ -72,6 +73,9 @@ struct KindSchema {
   std::vector<std::string> output_extensions = {".exr"};  // what `output` may end in
   // Checks that span several keys (e.g. tiling needs integer periods); throws job errors.
   std::function<void(const Entry&)> validate;
+  // The parts of an entry's output, from its keys alone (so that a plan knows every file a bake
+  // writes without reading an input, and no two entries write one file). Unset: one file.
+  std::function<OutputSet(const Entry&)> outputs;
 };
 
 // Keys every entry has (kind, output, format, compression), then the kind's own.
