@@ -63,10 +63,10 @@ void add_verify_command(CLI::App& app, Action& action) {
         }
       if (args->json) std::fputs(verify_json(outputs).c_str(), stdout);
       if (bad)
-        throw Reported(ExitCode::InvalidInput,
+        throw Reported(Error(ExitCode::InvalidInput,
                     concat(bad, " of ", outputs.size(), " output", outputs.size() == 1 ? "" : "s",
                            " not as kiln wrote ", outputs.size() == 1 ? "it" : "them", " (the first: ", first,
-                           "); a bake rebakes ", bad == 1 ? "it" : "them"),
+                           "); a bake rebakes ", bad == 1 ? "it" : "them")),
                        args->json);
       if (!args->quiet && !args->json)
         std::printf("verified %zu output%s: all intact\n", outputs.size(), outputs.size() == 1 ? "" : "s");

@@ -117,12 +117,6 @@ bool wants_json(int argc, char** argv) {
   return false;
 }
 
-// The --json answer of a run that stopped before any entry was baked.
-void print_json_error(const std::string& message, kiln::ExitCode code) {
-  std::printf("{\n  \"error\": \"%s\",\n  \"exit_code\": %d,\n  \"tasks\": []\n}\n", kiln::json_escape(message).c_str(),
-              static_cast<int>(code));
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -158,7 +152,7 @@ int main(int argc, char** argv) {
   const bool json = wants_json(argc, argv);
   auto usage_error = [&](const std::string& message, const char* hint) {
     std::fprintf(stderr, "kiln: error: %s\n%s\n", message.c_str(), hint);
-    if (json) print_json_error(message, ExitCode::BadUsage);
+    if (json) std::fputs(error_json(Error(ExitCode::BadUsage, message)).c_str(), stdout);
     return static_cast<int>(ExitCode::BadUsage);
   };
   if (const std::string unknown = unknown_command_message(app, argc, argv); !unknown.empty())
@@ -185,23 +179,27 @@ int main(int argc, char** argv) {
       if (std::string twice = repeated_option_message(argc, argv); !twice.empty()) message = twice;
     return usage_error(message, "Run with --help for more information.");
   }
-  auto failure = [&](const std::string& message, ExitCode code, bool located, bool reported) {
-    // A job file's error leads with its position, as a compiler's does.
-    std::fprintf(stderr, located ? "%s\n" : "kiln: error: %s\n", message.c_str());
-    if (json && !reported) print_json_error(message, code);
-    return static_cast<int>(code);
+  // Every error said (a job's errors, all of them), each as a compiler says one: a job file's
+  // leads with its position. With --json, one JSON answer on stdout, unless the command printed it.
+  auto failure = [&](const Error& error, const std::vector<Error>& all, bool reported) {
+    for (const Error& e : all.empty() ? std::vector<Error>{error} : all)
+      std::fprintf(stderr, e.located() ? "%s\n" : "kiln: error: %s\n", e.what());
+    if (json && !reported) std::fputs(error_json(error).c_str(), stdout);
+    return static_cast<int>(error.code());
   };
   try {
     return action ? action() : 0;
   } catch (const BakeFailed& e) {  // its report is printed already
-    return failure(e.what(), e.code(), e.located(), true);
+    return failure(e, {}, true);
   } catch (const cli::Reported& e) {
-    return failure(e.what(), e.code(), e.located(), e.json_printed());
+    return failure(e, e.all(), e.json_printed());
+  } catch (const Errors& e) {
+    return failure(e, e.all(), false);
   } catch (const Error& e) {
-    return failure(e.what(), e.code(), e.located(), false);
+    return failure(e, {}, false);
   } catch (const std::bad_alloc&) {
-    return failure("out of host memory", ExitCode::DeviceFailure, false, false);
+    return failure(Error(ExitCode::DeviceFailure, "out of host memory"), {}, false);
   } catch (const std::exception& e) {
-    return failure(e.what(), ExitCode::DeviceFailure, false, false);
+    return failure(Error(ExitCode::DeviceFailure, e.what()), {}, false);
   }
 }

@@ -87,8 +87,9 @@ void JobOptions::add_to(CLI::App& app, bool with_output_dir) {
   app.add_flag("--allow-outside", allow_outside, "allow output paths that leave the output folder (.., absolute)");
 }
 
-job::Job JobOptions::load() const {
+job::Job JobOptions::load(bool keep_going) const {
   job::ParseOptions parse;
+  parse.keep_going = keep_going;
   if (!output_dir.empty()) parse.output_dir = output_dir;
   for (const auto& s : sets) parse.overrides.push_back(job::parse_override(s));
   parse.allow_outside = allow_outside;

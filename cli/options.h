@@ -39,7 +39,8 @@ struct JobOptions {
   std::string output_dir;
   bool allow_outside = false;
   void add_to(CLI::App& app, bool with_output_dir);
-  job::Job load() const;
+  // keep_going: entries with errors are kept in Job::errors, the others loaded (kiln check).
+  job::Job load(bool keep_going = false) const;
 };
 
 // --preview, --preview-size: thumbnails beside each EXR and a contact sheet of the job.
@@ -82,12 +83,15 @@ SessionOptions session_options(const DeviceOptions& device, const ReportOptions&
 // An error whose --json report the command has printed already (main prints its message only).
 class Reported : public Error {
  public:
-  Reported(ExitCode code, const std::string& message, bool json_printed)
-      : Error(code, message), json_printed_(json_printed) {}
+  Reported(const Error& error, bool json_printed) : Error(error), json_printed_(json_printed) {
+    if (const auto* many = dynamic_cast<const Errors*>(&error)) all_ = many->all();
+  }
   bool json_printed() const { return json_printed_; }
+  const std::vector<Error>& all() const { return all_; }  // where it was several: each of them
 
  private:
   bool json_printed_;
+  std::vector<Error> all_;
 };
 
 // What a subcommand does once the command line is parsed; returns the exit code.

@@ -156,8 +156,10 @@ class Session {
   // that does not fuse them), and checks each plan against the memory budget; opens no device.
   // When an entry's plan throws, `failed` names it. say_warnings: the entries' warnings (retired
   // keys), which a check before the bake leaves to the bake.
+  // errors: where set, an entry's error is kept there and the rest are planned (but for the
+  // entries that use it), so that a check says them all.
   Prepared prepare(const job::Job& job, const std::vector<std::string>& targets, const std::vector<PlannedTask>& tasks,
-                   std::string& failed, bool say_warnings = true);
+                   std::string& failed, bool say_warnings = true, ErrorList* errors = nullptr);
   // Runs the prepared entries in order (opening the device if there are any); `on_result` gets
   // each result (and may keep it). When an entry's run throws, `failed` names it.
   void run(const job::Job& job, Prepared& prepared, const ResultHandler& on_result, const SinkFor& sink_for,

@@ -723,7 +723,9 @@ TEST(Cli, PreviewWritesAnExrAndATonemappedPngAndRefusesBadKeysWritingNothing) {
       {{"--bump", "pano.exr", "--bump_method", "both"}, 1, "needs height"},
       {{"--samples", "3"}, 1, "must be a square"},
       {{"--camera", "1,2"}, 1, "three numbers"},
-      {{"--camera", "0,0,0", "--target", "0,0,0"}, 3, "stands on its target"},
+      // The view follows from the keys: a key error before any bake (it was exit 3 at the bake).
+      {{"--camera", "0,0,0", "--target", "0,0,0"}, 1, "--camera 0,0,0: puts the camera on its target"},
+      {{"--camera", "0,5,0"}, 1, "--camera 0,5,0: looks along the up vector (0, 1, 0)"},
       {{"--object", "cube"}, 1, "one of sphere | torus | plane | teapot"},
   };
   for (const auto& b : bad) {

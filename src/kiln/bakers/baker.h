@@ -118,6 +118,15 @@ struct Baker {
 // The parts of an entry's output (its schema's outputs, or one file).
 job::OutputSet output_parts(const job::Entry& e);
 
+// What a run would refuse of an input's shape, refused by prepare() (so that kiln check and -n
+// say it before anything is baked), at the key (exit 3): another size than width x height, or
+// fewer channels than `channels`. `but` says what the run needs ("the grid is 32x32 (...)").
+// An input whose shape is not known before its run (an entry its user evaluates) passes.
+void require_input_size(const job::Entry& e, std::string_view key, const InputInfo& input, int width, int height,
+                        const std::string& but);
+void require_input_channels(const job::Entry& e, std::string_view key, const InputInfo& input, std::size_t channels,
+                            const std::string& but);
+
 // The image an Input key names: another entry's result, or its file, read into `storage`.
 // `what` names it for messages ("bake.NAME" or the path).
 struct InputImage {

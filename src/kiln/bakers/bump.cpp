@@ -481,6 +481,10 @@ BakePlan prepare_bump(const job::Entry& e, const PlanInputs& in) {
     plan.fields = plan_fields(in.device, ns.width, ns.height, s);
   } else {
     const InputInfo input = in.input(e, "input");
+    if (input.shape.width > 0 && e.integer("channel") >= static_cast<long long>(input.shape.channels.size()))
+      throw e.key_error("channel", concat("is ", e.integer("channel"), ", but ", input.what, " has ",
+                                          input.shape.channels.size(), " channel(s), counted from 0"))
+          .with_code(ExitCode::InvalidInput);
     plan = plan_from_heights(in.device, input.shape.width, input.shape.height, s);
   }
   BakePlan out;

@@ -616,6 +616,19 @@ BakePlan prepare_preview(const job::Entry& e, const PlanInputs& in) {
     const InputInfo bump = in.input(e, "bump");
     bump_width = bump.shape.width;
     bump_height = bump.shape.height;
+    // What the run would refuse of the maps' shapes, refused now.
+    require_input_channels(e, "bump", bump, 2,
+                           "a derivative map has two channels, dD/du and dD/dv (a kind = \"bump\" entry's output)");
+    if (e.text("bump_method") != "blinn" && e.has("height")) {
+      const InputInfo height = in.input(e, "height");
+      require_input_size(e, "height", height, bump_width, bump_height,
+                         concat("the derivative map ", bump.what, " is ", bump_width, "x", bump_height,
+                                ": exact normals need D and its derivatives at the same texels"));
+      if (height.shape.width > 0 && e.integer("channel") >= static_cast<long long>(height.shape.channels.size()))
+        throw e.key_error("channel", concat("is ", e.integer("channel"), ", but ", height.what, " has ",
+                                            height.shape.channels.size(), " channel(s), counted from 0"))
+            .with_code(ExitCode::InvalidInput);
+    }
   }
   IblShapes ibl;
   int mips = 0;
@@ -1006,6 +1019,16 @@ Baker preview_baker() {
       if (!pbr && e.given(key)) throw e.key_error(key, "applies to material = \"pbr\" only");
     if (pbr && e.text("reference") == "beside" && e.text("bump_method") == "both")
       throw e.key_error("bump_method", "= \"both\" and reference = \"beside\" both ask for the right half: choose one");
+    // The view, from the keys alone (the object's centre is the default target): the key that
+    // leaves it without a direction or an orientation, before any bake.
+    const PreviewCamera cam = scene_of(e).camera;
+    const Vec3 f = sub(cam.target, cam.eye);
+    if (!(length(f) > 0))
+      throw e.key_error(e.given("camera") ? "camera" : "target", "puts the camera on its target: no view direction");
+    if (length(cross(scaled(f, 1 / length(f)), cam.up)) < 1e-9)
+      throw e.key_error(e.given("up") || !e.given("camera") ? "up" : "camera",
+                        concat("looks along the up vector ", vec_text(cam.up), ": no image orientation; set up to ",
+                               "another direction (up = [0, 0, 1] looks down the y axis)"));
   };
   Baker b;
   b.schema = schema;

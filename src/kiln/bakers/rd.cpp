@@ -398,10 +398,26 @@ BakePlan prepare_rd(const job::Entry& e, const PlanInputs& in) {
   RdPlan p;
   RdSettings& s = p.settings;
   s = rd_settings(e);
-  if (!e.setting("init").value.word && e.setting("size").origin == "default") {
+  if (!e.setting("init").value.word) {
     const InputInfo init = in.input(e, "init");
-    s.width = init.shape.width;
-    s.height = init.shape.height;
+    if (e.setting("size").origin == "default") {
+      s.width = init.shape.width;
+      s.height = init.shape.height;
+    }
+    require_input_size(e, "init", init, s.width, s.height,
+                       concat("the grid is ", s.width, "x", s.height, " (set size to match, or leave it out)"));
+    require_input_channels(e, "init", init, s.model == RdModel::Linear ? 1 : 2,
+                           concat(s.model == RdModel::Linear ? "the linear model needs C" : "its model needs U and V",
+                                  " (one channel per morphogen)"));
+  }
+  // The coefficient maps' shapes, which the run would refuse.
+  for (const auto& m : kFieldMaps)
+    if (e.has(m.key))
+      require_input_size(e, m.key, in.input(e, m.key), s.width, s.height, concat("the grid is ", s.width, "x", s.height));
+  if (e.has("anisotropy_map")) {
+    const InputInfo map = in.input(e, "anisotropy_map");
+    require_input_size(e, "anisotropy_map", map, s.width, s.height, concat("the grid is ", s.width, "x", s.height));
+    require_input_channels(e, "anisotropy_map", map, 2, "an anisotropy map holds an angle and a ratio per cell");
   }
   p.fields_used = s.model == RdModel::Turing ? 1u << shader::FIELD_BETA : 0u;
   for (const auto& m : kFieldMaps)

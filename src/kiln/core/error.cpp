@@ -21,6 +21,8 @@ Error job_error(const SourcePos& pos, const std::string& what) {
   const std::string where = pos.str();
   Error e(ExitCode::BadUsage, where.empty() ? what : where + ": error: " + what);
   e.located_ = !where.empty();
+  e.pos_ = pos;
+  e.message_ = what;
   return e;
 }
 

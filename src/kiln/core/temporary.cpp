@@ -131,6 +131,13 @@ TemporaryFile::~TemporaryFile() {
   release_slot(slot_);
 }
 
+std::string TemporaryFile::named_as_destination(std::string message) const {
+  const std::string tmp = path_.string(), dest = destination_.string();
+  for (auto at = message.find(tmp); at != std::string::npos; at = message.find(tmp, at + dest.size()))
+    message.replace(at, tmp.size(), dest);
+  return message;
+}
+
 void TemporaryFile::commit() {
   std::error_code ec;
   fs::rename(path_, destination_, ec);
@@ -191,6 +198,7 @@ void prepare_output_folder(const fs::path& destination) {
 
 void require_writable_path(const fs::path& destination) {
   std::error_code ec;
+  if (destination.parent_path().empty()) return require_writable_path(fs::path(".") / destination);
   if (fs::is_directory(destination, ec))
     throw Error(ExitCode::IoError, concat("cannot write ", destination.string(), ": it is a folder"));
   for (fs::path dir = destination.parent_path(); !dir.empty(); dir = dir.parent_path()) {
@@ -198,6 +206,12 @@ void require_writable_path(const fs::path& destination) {
       if (!fs::is_directory(dir, ec))
         throw Error(ExitCode::IoError,
                     concat("cannot write ", destination.string(), ": ", dir.string(), " is a file, not a folder"));
+      // The folder that will hold it (or its missing folders) must take a new file: the
+      // temporary, then the rename.
+      if (::access(dir.c_str(), W_OK | X_OK) != 0)
+        throw Error(ExitCode::IoError, concat("cannot write ", destination.string(), ": the folder ", dir.string(),
+                                              errno == EROFS ? " is on a read-only file system"
+                                                             : " is not writable (permission denied)"));
       break;
     }
     if (dir == dir.parent_path()) break;

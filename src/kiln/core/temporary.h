@@ -2,6 +2,7 @@
 // Outputs are written under a temporary name in their destination folder and renamed into
 // place, so no reader ever sees a partial file, and an interrupted kiln leaves nothing behind.
 #include <filesystem>
+#include <string>
 #include <string_view>
 
 namespace kiln {
@@ -19,6 +20,9 @@ class TemporaryFile {
   TemporaryFile& operator=(const TemporaryFile&) = delete;
 
   const std::filesystem::path& path() const { return path_; }
+  // A library's message about the temporary, naming the destination instead (users never named
+  // the temporary).
+  std::string named_as_destination(std::string message) const;
   // Renames the temporary into place (exit 2 naming the destination if that fails).
   void commit();
 

@@ -283,7 +283,7 @@ ExrWriteReport write_exr_mip_levels(const fs::path& path, const std::vector<Imag
   } catch (const Error&) {
     throw;
   } catch (const std::exception& e) {
-    throw Error(ExitCode::IoError, concat("cannot write ", path.string(), ": ", e.what()));
+    throw Error(ExitCode::IoError, concat("cannot write ", path.string(), ": ", tmp.named_as_destination(e.what())));
   }
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return report;
@@ -318,7 +318,7 @@ ExrWriteReport write_exr(const fs::path& path, const Image& image, const ExrOpti
   } catch (const Error&) {
     throw;
   } catch (const std::exception& e) {
-    throw Error(ExitCode::IoError, concat("cannot write ", path.string(), ": ", e.what()));
+    throw Error(ExitCode::IoError, concat("cannot write ", path.string(), ": ", tmp.named_as_destination(e.what())));
   }
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return report;

@@ -160,7 +160,7 @@ std::uint64_t write_integer_image(const fs::path& path, const Image& image, int 
   TemporaryFile tmp(path);
   std::string error;
   if (!module.write_integer_image(tmp.path().c_str(), path.c_str(), &image, bits, &attributes, &error))
-    throw Error(ExitCode::IoError, error);
+    throw Error(ExitCode::IoError, tmp.named_as_destination(error));
   tmp.commit();
   return fs::file_size(path);
 }

@@ -339,47 +339,52 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
   if (!bt) throw job_error(pos_of(file, bake->source()), "bake must be a table of entries");
 
   // Read every entry's own keys first, so that inputs can name entries defined later. toml++
-  // keeps keys sorted; kiln works (and reports the first error) in file order.
-  std::vector<const KindSchema*> schemas;
+  // keeps keys sorted; kiln works in file order, and goes on past an entry's error to report the
+  // errors of every entry (an entry with an error is kept by name, so that others may use it).
+  ErrorList errors;
+  std::vector<const KindSchema*> schemas;  // null for an entry whose keys could not be read
   for (const Item& item : in_file_order(*bt)) {
     const toml::key& name = *item.key;
     const toml::node& node = *item.node;
     Entry e;
     e.name = std::string(name.str());
     e.pos = pos_of(file, node.source());
-    if (!valid_name(e.name))
-      throw job_error(pos_of(file, name.source()),
-                      concat("entry name '", e.name, "' may use only letters, digits, '_' and '-'"));
-    auto* t = node.as_table();
-    if (!t) throw job_error(e.pos, concat("bake.", e.name, " must be a table"));
-    auto* kind_node = t->get("kind");
-    if (!kind_node || !kind_node->is_string())
-      throw job_error(e.pos, concat("bake.", e.name, " needs kind = \"...\" (one of ", kind_names(kinds), ")"));
-    e.kind = kind_node->as_string()->get();
-    const KindSchema* schema = find_kind(kinds, e.kind);
-    if (!schema) {
-      std::vector<std::string> names;
-      for (const auto& k : kinds) names.push_back(k.kind);
-      std::string near = nearest(e.kind, names);
-      throw job_error(pos_of(file, kind_node->source()),
-                      concat("bake.", e.name, ".kind '", e.kind, "' is not a kind of kiln (kinds: ", kind_names(kinds),
-                             ")", near.empty() ? "" : concat("; did you mean '", near, "'?")));
-    }
-    const auto keys = kind_keys(*schema);
-    for (const Item& item : in_file_order(*t)) {
-      const toml::key& k = *item.key;
-      const toml::node& v = *item.node;
-      const KeyDef* def = find_key(keys, k.str());
-      if (!def)
-        throw job_error(pos_of(file, k.source()), concat("unknown key '", k.str(), "' in bake.", e.name, " (kind ",
-                                                         e.kind, ")", suggest(k.str(), keys)));
-      Parsed parsed = parse_toml(*def, v);
-      Setting s{std::move(parsed.value), pos_of(file, v.source()), "entry"};
-      if (!parsed) throw job_error(s.pos, concat("bake.", e.name, ".", k.str(), " ", parsed.error));
-      set(e, def->name, std::move(s));
-    }
+    const KindSchema* schema = nullptr;
+    const bool read = errors.attempt([&] {
+      if (!valid_name(e.name))
+        throw job_error(pos_of(file, name.source()),
+                        concat("entry name '", e.name, "' may use only letters, digits, '_' and '-'"));
+      auto* t = node.as_table();
+      if (!t) throw job_error(e.pos, concat("bake.", e.name, " must be a table"));
+      auto* kind_node = t->get("kind");
+      if (!kind_node || !kind_node->is_string())
+        throw job_error(e.pos, concat("bake.", e.name, " needs kind = \"...\" (one of ", kind_names(kinds), ")"));
+      e.kind = kind_node->as_string()->get();
+      schema = find_kind(kinds, e.kind);
+      if (!schema) {
+        std::vector<std::string> names;
+        for (const auto& k : kinds) names.push_back(k.kind);
+        std::string near = nearest(e.kind, names);
+        throw job_error(pos_of(file, kind_node->source()),
+                        concat("bake.", e.name, ".kind '", e.kind, "' is not a kind of kiln (kinds: ",
+                               kind_names(kinds), ")", near.empty() ? "" : concat("; did you mean '", near, "'?")));
+      }
+      const auto keys = kind_keys(*schema);
+      for (const Item& item : in_file_order(*t)) {
+        const toml::key& k = *item.key;
+        const toml::node& v = *item.node;
+        const KeyDef* def = find_key(keys, k.str());
+        if (!def)
+          throw job_error(pos_of(file, k.source()), concat("unknown key '", k.str(), "' in bake.", e.name, " (kind ",
+                                                           e.kind, ")", suggest(k.str(), keys)));
+        Parsed parsed = parse_toml(*def, v);
+        Setting s{std::move(parsed.value), pos_of(file, v.source()), "entry"};
+        if (!parsed) throw job_error(s.pos, concat("bake.", e.name, ".", k.str(), " ", parsed.error));
+        set(e, def->name, std::move(s));
+      }
+    });
     job.entries.push_back(std::move(e));
-    schemas.push_back(schema);
+    schemas.push_back(read ? schema : nullptr);
   }
 
   for (const auto& o : options.overrides) {
@@ -403,6 +408,7 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
       throw Error(ExitCode::BadUsage, concat(o.spelled, ": the job has no entry '", o.entry, "'",
                                              near.empty() ? "" : concat(" (did you mean '", near, "'?)")));
     }
+    if (!schemas[it - job.entries.begin()]) continue;  // its entry's error is said already
     const auto keys = kind_keys(*schemas[it - job.entries.begin()]);
     const KeyDef* def = find_key(keys, o.key);
     if (def && def->name == "kind")
@@ -416,8 +422,28 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
     set(*it, def->name, unplaced(std::move(parsed.value), o.spelled));
   }
 
-  for (std::size_t i = 0; i < job.entries.size(); ++i) finish_entry(job.entries[i], *schemas[i], job_defaults, job);
-  check_unique_outputs(job, schemas);
+  for (std::size_t i = 0; i < job.entries.size(); ++i)
+    if (schemas[i] && !errors.attempt([&] { finish_entry(job.entries[i], *schemas[i], job_defaults, job); }))
+      schemas[i] = nullptr;
+  if (!options.keep_going) errors.throw_if_any();
+  job.errors = errors.all();
+  // The entries with errors go, and those that use them (whose errors a fixed input may change).
+  for (bool dropped = !job.errors.empty(); dropped;) {
+    dropped = false;
+    for (std::size_t i = 0; i < job.entries.size(); ++i) {
+      const bool broken = !schemas[i] || std::any_of(job.entries[i].inputs.begin(), job.entries[i].inputs.end(),
+                                                     [&](const std::string& in) { return !job.find(in); });
+      if (!broken) continue;
+      job.entries.erase(job.entries.begin() + long(i));
+      schemas.erase(schemas.begin() + long(i));
+      dropped = true;
+      break;
+    }
+  }
+  if (options.keep_going)
+    errors.attempt([&] { check_unique_outputs(job, schemas); }), job.errors = errors.all();
+  else
+    check_unique_outputs(job, schemas);
   return job;
 }
 

@@ -65,6 +65,9 @@ struct Job {
   // Images handed over in memory (the Python module's arrays), by the name an Input key gives
   // them: read instead of a file, and hashed by their pixels in recipes.
   std::map<std::string, std::shared_ptr<const io::Image>, std::less<>> held_images;
+  // ParseOptions::keep_going: the entries' errors, in file order; the entries they are in, and
+  // the entries that use those, are left out of `entries`.
+  std::vector<Error> errors;
 
   const Entry* find(std::string_view name) const;
   // Where `key` (output, or export) of an entry writes; "" when it has none.
@@ -88,6 +91,9 @@ struct ParseOptions {
   std::optional<std::filesystem::path> output_dir;  // -o: replaces [job].output_dir (relative to cwd)
   std::vector<Override> overrides;
   bool allow_outside = false;
+  // Where entries have errors, keep them in Job::errors and return the job of the other entries
+  // (kiln check, which goes on to check those); else throw them (Errors where there are several).
+  bool keep_going = false;
 };
 
 // "NAME.KEY=VALUE" -> Override; exit 1 on a malformed one.

@@ -59,17 +59,22 @@ std::string staleness(const PlannedTask& t, OutputLogs& logs, bool refresh) {
 }  // namespace
 
 std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::string>& targets,
-                                    const PlanOptions& options, const std::string& device) {
+                                    const PlanOptions& options, const std::string& device, ErrorList* errors) {
   const job::Plan p = job::plan(job, targets);
   std::set<std::string> planned;
   for (std::size_t i : p.order) planned.insert(job.entries[i].name);
-  // A missing input is the user's slip in the job: said where it was written, before any hashing.
+  // A missing input is the user's slip in the job: said where it was written, before any hashing
+  // (every one of them).
+  ErrorList missing;
+  std::set<std::string> unplanned;  // with `errors`: entries whose inputs are missing, and their users
   for (std::size_t i : p.order) {
     const job::Entry& e = job.entries[i];
+    for (const auto& in : e.inputs)
+      if (unplanned.count(in)) unplanned.insert(e.name);
     for (const auto& [key, files] : job.file_inputs(e)) {
       std::error_code ec;
       for (const auto& path : files)
-        if (!std::filesystem::is_regular_file(path, ec)) {
+        if (!std::filesystem::is_regular_file(path, ec) && !missing.attempt([&, &key = key] {
           std::string what = std::filesystem::is_directory(path, ec)
                                  ? concat(path.string(), " is a folder, not an image file")
                                  : concat("no such file ", path.string());
@@ -81,9 +86,13 @@ std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::
           if (job.file.empty())  // a one-shot command: the flag
             throw Error(ExitCode::IoError, concat("--", key, ": ", what));
           throw job_error(e.where(key), concat("bake.", e.name, ".", key, ": ", what)).with_code(ExitCode::IoError);
-        }
+        }))
+          unplanned.insert(e.name);
     }
   }
+  if (!errors) missing.throw_if_any();
+  for (const Error& e : missing.all()) errors->attempt([&] { throw e; });
+  for (const auto& name : unplanned) planned.erase(name);
   std::set<std::string> wanted(targets.begin(), targets.end());
   if (targets.empty())
     for (std::size_t i : p.order)

@@ -44,7 +44,10 @@ struct PlannedTask {
 
 // Every entry of `job`, in file order. Hashes every file input (on every core), reads the headers
 // of existing outputs, and writes nothing. `device` names the device whose outputs are current.
+// `errors`: where set, an entry whose input file is missing has its error kept there, and it
+// (with the entries that use it) is left unplanned ("not needed"), the rest planned; else it throws.
 std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::string>& targets,
-                                    const PlanOptions& options, const std::string& device);
+                                    const PlanOptions& options, const std::string& device,
+                                    ErrorList* errors = nullptr);
 
 }  // namespace kiln::plan

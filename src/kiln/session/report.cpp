@@ -2,6 +2,8 @@
 
 #include "kiln/core/text.h"
 
+#include <nlohmann/json.hpp>
+
 namespace kiln {
 
 const EnumTable<TaskStatus>& task_statuses() {
@@ -79,6 +81,41 @@ std::string plan_json(const std::vector<plan::PlannedTask>& tasks) {
                 ", \"would_remove\": ", json_list(t.stale), "}");
   }
   return s + "\n  ]\n}\n";
+}
+
+namespace {
+
+nlohmann::ordered_json errors_of(const Error& error) {
+  const auto* many = dynamic_cast<const Errors*>(&error);
+  nlohmann::ordered_json list = nlohmann::ordered_json::array();
+  for (const Error& e : many ? many->all() : std::vector<Error>{error}) {
+    nlohmann::ordered_json one;
+    if (e.located()) one = {{"file", e.pos().file}, {"line", e.pos().line}, {"column", e.pos().column}};
+    one["message"] = e.message();
+    one["exit_code"] = int(e.code());
+    list.push_back(one);
+  }
+  return list;
+}
+
+}  // namespace
+
+std::string error_json(const Error& error) {
+  nlohmann::ordered_json j = {{"error", error.what()},
+                              {"exit_code", int(error.code())},
+                              {"tasks", nlohmann::ordered_json::array()},
+                              {"errors", errors_of(error)}};
+  return j.dump(2) + "\n";
+}
+
+std::string check_json(const std::string& job, const std::vector<plan::PlannedTask>& tasks, const Error* error,
+                       const std::vector<std::string>& warnings) {
+  nlohmann::ordered_json j = {{"job", job}, {"ok", error == nullptr}};
+  j["exit_code"] = error ? int(error->code()) : 0;
+  j["errors"] = error ? errors_of(*error) : nlohmann::ordered_json::array();
+  j["warnings"] = warnings;
+  j["tasks"] = nlohmann::ordered_json::parse(plan_json(tasks))["tasks"];
+  return j.dump(2) + "\n";
 }
 
 std::string devices_json(const std::vector<gpu::DeviceInfo>& devices) {

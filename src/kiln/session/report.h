@@ -58,6 +58,15 @@ struct BakeReport {
 // `kiln plan --json`: each task's name, kind, action, reason, recipe hash, shard, inputs, files, outputs.
 std::string plan_json(const std::vector<plan::PlannedTask>& tasks);
 
+// The JSON of a run that stopped at an error before baking: the error (the first, where there
+// are several), its exit code, no tasks, and every error with its position ("errors").
+std::string error_json(const Error& error);
+
+// `kiln check --json`: "ok", then the errors (each located, as error_json's), the warnings, and
+// what a bake would do (the tasks of plan_json, where the check got that far).
+std::string check_json(const std::string& job, const std::vector<plan::PlannedTask>& tasks, const Error* error,
+                       const std::vector<std::string>& warnings);
+
 // `kiln devices --json`: every device, the limits kiln relies on, why any is unusable, the default.
 std::string devices_json(const std::vector<gpu::DeviceInfo>& devices);
 

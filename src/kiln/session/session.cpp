@@ -2,6 +2,7 @@
 // baker's prepare() plans its entry, and the whole job is checked against the memory budget;
 // the bakers run inputs first, and each result's files are written on the encoder's thread while
 // the next task computes.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <map>
@@ -149,7 +150,8 @@ struct Session::Prepared {
 };
 
 Session::Prepared Session::prepare(const job::Job& job, const std::vector<std::string>& targets,
-                                   const std::vector<PlannedTask>& tasks, std::string& failed, bool say_warnings) {
+                                   const std::vector<PlannedTask>& tasks, std::string& failed, bool say_warnings,
+                                   ErrorList* errors) {
   std::set<std::string> to_bake, wanted;  // wanted: for its outputs, or as a target (not only for others)
   for (const auto& t : tasks)
     if (t.action == plan::Action::Bake) {
@@ -179,11 +181,16 @@ Session::Prepared Session::prepare(const job::Job& job, const std::vector<std::s
   const gpu::DeviceInfo& info = device();
   const gpu::DeviceProfile profile = gpu::device_profile(info, options_.device);
   const std::uint64_t budget = gpu::memory_budget(info, options_.device);
+  std::set<std::string> refused;  // with `errors`: the entries whose plans threw (their users are not planned)
   for (std::size_t i : p.order) {
     const job::Entry& entry = job.entries[i];
     failed = entry.name;
     if (say_warnings)
       for (const auto& w : entry.warnings) options_.log.warn(w);
+    if (std::any_of(entry.inputs.begin(), entry.inputs.end(), [&](const std::string& in) { return refused.count(in); })) {
+      refused.insert(entry.name);
+      continue;
+    }
     bakers::PlanInputs in{&job, profile, {}, p.fused[entry.name], options_.log};
     for (const auto& name : entry.inputs)
       if (auto plan = p.plans.find(name); plan != p.plans.end()) in.results[name] = plan->second.result;
@@ -198,7 +205,9 @@ Session::Prepared Session::prepare(const job::Job& job, const std::vector<std::s
                           job.file.empty() ? concat("kiln ", entry.kind) : concat("bake.", entry.name));
       p.plans.emplace(entry.name, std::move(plan));
     } catch (const Error& e) {
-      throw at_entry(job, entry, e);
+      if (!errors) throw at_entry(job, entry, e);
+      errors->attempt([&] { throw at_entry(job, entry, e); });
+      refused.insert(entry.name);
     }
   }
   failed.clear();
@@ -274,9 +283,26 @@ io::Image Session::compute(const job::Job& job, const std::string& name) {
 
 std::vector<PlannedTask> Session::check(const job::Job& job, const std::vector<std::string>& targets,
                                         const BakeOptions& options) {
-  const std::vector<PlannedTask> tasks = plan(job, targets, options);
+  ErrorList errors;  // every entry's, not only the first: the parse's (keep_going), the plan's, the plans'
+  for (const Error& e : job.errors) errors.attempt([&] { throw e; });
+  std::vector<PlannedTask> tasks;
+  if (!errors.attempt([&] {
+        tasks = plan::plan_tasks(job, targets, {options.force, options.shard, options.shards}, device().name, &errors);
+      })) {
+    errors.sort_by_position();
+    errors.throw_if_any();
+  }
+  for (const auto& t : tasks)  // surely a slip: an output key forgotten, or a misspelt input
+    if (t.action == plan::Action::NotNeeded && !job.find(t.name)->writes_files() &&
+        std::none_of(job.entries.begin(), job.entries.end(), [&](const job::Entry& e) {
+          return std::find(e.inputs.begin(), e.inputs.end(), t.name) != e.inputs.end();
+        }))
+      options_.log.warn(concat(job.file.empty() ? "" : concat(job.find(t.name)->pos.str(), ": "), "bake.", t.name,
+                               " has neither output nor export, and no entry uses it: nothing bakes it"));
   std::string failed;
-  prepare(job, targets, tasks, failed);
+  prepare(job, targets, tasks, failed, true, &errors);
+  errors.sort_by_position();
+  errors.throw_if_any();
   return tasks;
 }
 
