@@ -75,8 +75,9 @@ void add_oneshot_commands(CLI::App& app, Action& action) {
     args->cache.add_to(*cmd);
     args->device.add_to(*cmd);
     args->report.add_to(*cmd);
-    cmd->callback([args, &action] {
-      action = [args] {
+    cmd->callback([args, cmd, &action] {
+      action = [args, cmd] {
+        require_path_given(*cmd, "--output", args->output);
         std::vector<std::pair<std::string, std::string>> given;
         if (args->positional && args->positional->count() > 0) given.emplace_back("input", args->positional_input);
         for (const auto& [name, opt] : args->flags)

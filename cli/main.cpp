@@ -182,13 +182,16 @@ int main(int argc, char** argv) {
   // Every error said (a job's errors, all of them), each as a compiler says one: a job file's
   // leads with its position. With --json, one JSON answer on stdout, unless the command printed it.
   auto failure = [&](const Error& error, const std::vector<Error>& all, bool reported) {
+    end_as_interrupted();  // a stop Ctrl-C asked for, its report printed: ended by that signal
     for (const Error& e : all.empty() ? std::vector<Error>{error} : all)
       std::fprintf(stderr, e.located() ? "%s\n" : "kiln: error: %s\n", e.what());
     if (json && !reported) std::fputs(error_json(error).c_str(), stdout);
     return static_cast<int>(error.code());
   };
   try {
-    return action ? action() : 0;
+    const int code = action ? action() : 0;
+    end_as_interrupted();  // a signal that came after the last chance to stop
+    return code;
   } catch (const BakeFailed& e) {  // its report is printed already
     return failure(e, {}, true);
   } catch (const cli::Reported& e) {

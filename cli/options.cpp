@@ -7,6 +7,7 @@
 #include <cstdlib>
 
 #include "kiln/cache/http.h"
+#include "kiln/core/temporary.h"
 #include "kiln/core/text.h"
 
 namespace kiln::cli {
@@ -72,7 +73,7 @@ Log ReportOptions::log() const {
   l.level = quiet ? Verbosity::Quiet : verbose ? Verbosity::Verbose : Verbosity::Normal;
   l.progress = progress == "tty" || (progress == "auto" && !json && ::isatty(STDERR_FILENO));
   l.events = progress == "json";
-  l.writes = !json;  // the report lists them
+  l.writes = true;  // on stderr, with --json too (its report lists them as well)
   return l;
 }
 
@@ -85,6 +86,13 @@ void JobOptions::add_to(CLI::App& app, bool with_output_dir) {
   app.add_option("--set", sets, "override a key: NAME.KEY=VALUE, one per --set (repeat it; lists comma-separated)")
       ->allow_extra_args(false);
   app.add_flag("--allow-outside", allow_outside, "allow output paths that leave the output folder (.., absolute)");
+}
+
+void require_path_given(const CLI::App& cmd, const std::string& option, const std::string& value) {
+  const CLI::Option* o = cmd.get_option_no_throw(option);
+  if (o && o->count() > 0 && value.empty())
+    throw Error(ExitCode::BadUsage, concat(option, " '': an empty path (an unset variable?); give the path, or leave ",
+                                           option, " out"));
 }
 
 job::Job JobOptions::load(bool keep_going) const {
@@ -176,7 +184,7 @@ void print_report(const Session& session, const BakeReport& report, bool json) {
       continue;
     }
     if (t.status == TaskStatus::NotReached) session.log().info(concat(t.name, ": not reached"));
-    if (t.status == TaskStatus::Baked && t.reason == plan::kTargetWithoutOutputs)
+    if (t.status == TaskStatus::InMemory && t.reason == plan::kTargetWithoutOutputs)
       session.log().info(concat(t.name, ": baked; ", plan::kTargetWithoutOutputs));
     for (const auto& r : t.removed)
       session.log().info(concat("removed ", r, " (bake.", t.name, " no longer makes it)"));
@@ -188,6 +196,7 @@ void print_report(const Session& session, const BakeReport& report, bool json) {
 SessionOptions session_options(const DeviceOptions& device, const ReportOptions& report) {
   SessionOptions s;
   s.device = device.resolve();
+  s.device.stop = stop_cooperatively_on_signals();  // Ctrl-C: the bake winds down and reports
   s.log = report.log();
   s.threads = report.threads;
   return s;

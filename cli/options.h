@@ -94,6 +94,10 @@ class Reported : public Error {
   std::vector<Error> all_;
 };
 
+// Refuses (exit 1) a path option given as "" (an unset variable: -o "$OUT"), which would
+// otherwise mean "none" and write nothing without a word.
+void require_path_given(const CLI::App& cmd, const std::string& option, const std::string& value);
+
 // What a subcommand does once the command line is parsed; returns the exit code.
 using Action = std::function<int()>;
 

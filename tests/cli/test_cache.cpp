@@ -136,7 +136,7 @@ TEST(Cache, AnotherNameAndFolderIsAHitWithTheBytesOfABake) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(cache_words(r.out),
             (std::map<std::string, std::string>{{"height", "hit"}, {"normals", "hit"}, {"cells", "hit"}}));
-  EXPECT_CONTAINS(r.out, "\"status\": \"baked\"");
+  EXPECT_CONTAINS(r.out, "\"status\": \"from the cache\"");  // not baked: its files came from the cache
   for (const char* f : {"height.exr", "normals.exr", "normals.png", "cells/cells.exr"}) {
     EXPECT_EQ(read_file(d / "elsewhere" / "deeper" / f), read_file(d / "plain" / f)) << f;
     EXPECT_EQ(read_file(d / "out" / f), read_file(d / "plain" / f)) << f;
@@ -397,7 +397,7 @@ TEST(Cache, ARemoteServerGivesOtherMachinesWhatOneBaked) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(cache_words(r.out),
             (std::map<std::string, std::string>{{"height", "miss"}, {"normals", "miss"}, {"cells", "miss"}}));
-  EXPECT_EQ(r.err, "");  // no warning
+  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;  // no warning (the wrote lines only)
   // What the server holds: three entries, each naming files it holds, whose bytes hash to their
   // names and are the bytes of the uncached bake.
   std::map<std::string, std::string> objects = server.objects();
@@ -436,7 +436,7 @@ TEST(Cache, ARemoteServerGivesOtherMachinesWhatOneBaked) {
   r = run_kiln({"bake", "job.toml", "-o", "third", "--json", "--cache", "other", "--cache", server.url()}, d);
   EXPECT_EQ(cache_words(r.out),
             (std::map<std::string, std::string>{{"height", "hit"}, {"normals", "hit"}, {"cells", "hit"}}));
-  EXPECT_EQ(r.err, "");
+  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
   EXPECT_EQ(server.requests().size(), asked);
   r = run_kiln({"cache", "stats", "--cache", "other", "--json"}, d);
   EXPECT_CONTAINS(r.out, "\"hits\": 6, \"remote_hits\": 3, \"misses\": 0");
@@ -447,7 +447,7 @@ TEST(Cache, ARemoteServerGivesOtherMachinesWhatOneBaked) {
                "KILN_CACHE=" + server.url());
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(count_of(r.out, "\"cache_level\": \"remote\""), 3u) << r.out;
-  EXPECT_EQ(r.err, "");
+  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
   for (const char* f : kOutputs) EXPECT_EQ(read_file(d / "fourth" / f), read_file(d / "plain" / f)) << f;
   EXPECT_FALSE(fs::exists(d / "other3" / "cas"));  // nothing kept: it would not fit
   // A URL alone: the first level is $XDG_CACHE_HOME/kiln; a user and password go as Basic auth.

@@ -1111,15 +1111,37 @@ TEST(Cli, OutputsDoNotDependOnTheirNameOrFolder) {
   EXPECT_CONTAINS(r.out, "d: up to date");
 }
 
-// --json promises a report on every exit: an interrupted bake's too (a trial found stdout empty).
+// --json promises a report on every exit: an interrupted bake's too (a trial found stdout empty),
+// with what it did before the signal; the process still ends by the signal (130 to the shell).
 TEST(Cli, AnInterruptedBakeStillReportsInJson) {
   fs::path d = scratch("interrupted_json");
-  Outcome r = run_kiln({"noise", "--size", "8192", "--octaves", "12", "-o", "big.exr", "--json"}, d,
+  // A long simulation: it stops between its steps, within a moment of the signal.
+  Outcome r = run_kiln({"rd", "--size", "256", "--steps", "10000000", "-o", "big.exr", "--json"}, d,
                        "timeout --preserve-status -s INT 1");
   EXPECT_EQ(r.code, 130) << r.err;
-  EXPECT_CONTAINS(r.out, "\"error\": \"interrupted by SIGINT\"");
-  EXPECT_CONTAINS(r.out, "\"exit_code\": 130");
+  EXPECT_CONTAINS(r.out, "\"status\": \"interrupted\"");
+  EXPECT_CONTAINS(r.out, "\"interrupted\": true");
+  EXPECT_CONTAINS(r.err, "kiln: interrupted by SIGINT");
   EXPECT_FALSE(fs::exists(d / "big.exr"));
+}
+
+// A job interrupted between entries reports what it wrote: the entries that finished are whole,
+// listed with their files, and the one the signal stopped wrote nothing.
+TEST(Cli, AnInterruptedJobReportsTheFilesItWrote) {
+  fs::path d = scratch("interrupted_job");
+  std::ofstream(d / "job.toml") << "[bake.a]\nkind = \"noise\"\nsize = 64\noutput = \"a.exr\"\n"
+                                   "[bake.b]\nkind = \"rd\"\nsize = 256\nsteps = 10000000\noutput = \"b.exr\"\n"
+                                   "[bake.c]\nkind = \"noise\"\nsize = 64\noutput = \"c.exr\"\n";
+  Outcome r = run_kiln({"bake", "job.toml", "--json"}, d, "timeout --preserve-status -s TERM 1.5");
+  EXPECT_EQ(r.code, 143) << r.err;
+  EXPECT_CONTAINS(r.out, "{\"name\": \"a\", \"kind\": \"noise\", \"status\": \"baked\"");
+  EXPECT_CONTAINS(r.out, "\"outputs\": [{\"path\": \"" + (d / "a.exr").string() + "\"");
+  EXPECT_CONTAINS(r.out, "{\"name\": \"b\", \"kind\": \"rd\", \"status\": \"interrupted\"");
+  EXPECT_CONTAINS(r.out, "{\"name\": \"c\", \"kind\": \"noise\", \"status\": \"not reached\"");
+  EXPECT_CONTAINS(r.err, "kiln: wrote " + (d / "a.exr").string());  // --json keeps the wrote lines
+  EXPECT_EQ(kiln::io::read_image(d / "a.exr").width, 64);
+  EXPECT_FALSE(fs::exists(d / "b.exr"));
+  EXPECT_EQ(listing(d), (std::vector<std::string>{"a.exr", "job.toml"}));  // no temporary of b left
 }
 
 // A one-shot has no -n: say where dry runs are, not CLI11's "argument was not expected".

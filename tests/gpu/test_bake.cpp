@@ -135,7 +135,7 @@ TEST(Bake, IntermediatesFeedTheirConsumersFromMemory) {
                     "[bake.slope]\nkind = \"bump\"\ninput = \"h.exr\"\nwrap = \"clamp\"\n"
                     "[bake.curvature]\nkind = \"bump\"\ninput = \"slope\"\nwrap = \"clamp\"\noutput = \"c.exr\"\n");
   auto report = test_session().bake(job, {});
-  EXPECT_EQ(report.tasks[0].status, kiln::TaskStatus::Baked);
+  EXPECT_EQ(report.tasks[0].status, kiln::TaskStatus::InMemory);  // an intermediate: nothing of it written
   EXPECT_TRUE(report.tasks[0].outputs.empty());
   auto c = kiln::io::read_image(dir / "c.exr");
   for (int j = 0; j < 16; ++j)

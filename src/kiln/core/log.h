@@ -11,7 +11,7 @@ enum class Verbosity { Quiet = 0, Normal = 1, Verbose = 2 };
 struct Log {
   Verbosity level = Verbosity::Normal;
   bool progress = false;  // a progress line on stderr (set when stderr is a terminal)
-  bool writes = true;     // a "wrote" line as each file lands (off when --json reports them)
+  bool writes = true;     // a "wrote" line as each file lands
   bool events = false;    // --progress json: one JSON object per line for each task's start and end
   // Where messages go: stderr, or (the CLI) a duplicate of it, which keeps them while an image
   // library's own chatter on stderr is silenced on another thread.

@@ -9,6 +9,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cstdlib>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <string>
@@ -20,6 +21,10 @@
 namespace kiln {
 
 namespace fs = std::filesystem;
+
+const char* signal_name(int sig) {
+  return sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : sig == SIGHUP ? "SIGHUP" : "a signal";
+}
 
 namespace {
 
@@ -54,12 +59,24 @@ void release_slot(int i) {
   if (i >= 0) slots[i].used.store(false);
 }
 
+// Cooperative stops (stop_cooperatively_on_signals): the first signal only asks, and this says
+// which it was; the wind-down has kGraceSeconds before the handler ends the process itself.
+std::atomic<bool> stop_requested{false};
+volatile sig_atomic_t cooperative = 0, asked_by = 0;
+constexpr unsigned kGraceSeconds = 5;
+
 extern "C" void on_termination_signal(int sig) {
+  if (cooperative && sig != SIGALRM && !stop_requested.exchange(true)) {
+    asked_by = sig;
+    ::alarm(kGraceSeconds);
+    return;
+  }
+  if (sig == SIGALRM || asked_by) sig = asked_by;  // the wind-down took too long, or a second signal
   int removed = 0;
   for (auto& slot : slots)
     if (slot.used.load() && ::unlink(slot.path) == 0) ++removed;
   // Only async-signal-safe calls here: write(2) of fixed text.
-  const char* name = sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : sig == SIGHUP ? "SIGHUP" : "a signal";
+  const char* name = signal_name(sig);
   auto say = [](const char* text) { (void)!::write(STDERR_FILENO, text, std::strlen(text)); };
   if (stderr_is_terminal) say("\r\033[K");  // over the progress line
   say("kiln: interrupted by ");
@@ -146,6 +163,28 @@ void TemporaryFile::commit() {
 }
 
 void report_signals_as_json() { json_report = 1; }
+
+const std::atomic<bool>* stop_cooperatively_on_signals() {
+  cooperative = 1;
+  struct sigaction action = {};
+  action.sa_handler = on_termination_signal;
+  sigemptyset(&action.sa_mask);
+  ::sigaction(SIGALRM, &action, nullptr);
+  return &stop_requested;
+}
+
+int interrupting_signal() { return asked_by; }
+
+void end_as_interrupted() {
+  const int sig = asked_by;
+  if (!sig) return;
+  ::alarm(0);
+  if (stderr_is_terminal) std::fputs("\r\033[K", stderr);
+  std::fprintf(stderr, "kiln: interrupted by %s; the files written before are whole\n", signal_name(sig));
+  std::fflush(nullptr);
+  ::signal(sig, SIG_DFL);
+  ::raise(sig);  // the shell sees what it sent: 128 + the signal's number
+}
 
 void remove_temporaries_on_signals() {
   stderr_is_terminal = ::isatty(STDERR_FILENO);

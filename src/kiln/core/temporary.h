@@ -1,6 +1,7 @@
 #pragma once
 // Outputs are written under a temporary name in their destination folder and renamed into
 // place, so no reader ever sees a partial file, and an interrupted kiln leaves nothing behind.
+#include <atomic>
 #include <filesystem>
 #include <string>
 #include <string_view>
@@ -37,6 +38,19 @@ class TemporaryFile {
 void remove_temporaries_on_signals();
 // ... and writes a JSON report of the interruption to stdout (`--json`: a report on every exit).
 void report_signals_as_json();
+
+// From now on the first SIGINT, SIGTERM or SIGHUP only sets the flag returned (give it to the
+// device as ContextOptions::stop): the bake stops at its next band, writes what finished and
+// reports it, and the caller then calls end_as_interrupted(). A second signal, or a wind-down
+// longer than a few seconds, ends the process as remove_temporaries_on_signals() does.
+const std::atomic<bool>* stop_cooperatively_on_signals();
+// The signal that asked for the stop (0: none).
+int interrupting_signal();
+// "SIGINT", "SIGTERM", "SIGHUP"
+const char* signal_name(int sig);
+// After a stop a signal asked for: says so, and ends the process by that signal (128 + its number
+// to the shell). Returns at once where no signal asked.
+void end_as_interrupted();
 
 // Removes the temporaries that kiln processes no longer running left in `folder` (a SIGKILL, a
 // power loss): nothing will ever rename them. Another machine's or container's temporaries (a

@@ -90,6 +90,24 @@ std::string human_bytes(double bytes) {
   return buf;
 }
 
+namespace {
+std::string bytes_with(double bytes, int decimals) {
+  const char* units[] = {"B", "KiB", "MiB", "GiB", "TiB"};
+  int u = 0;
+  while (bytes >= 1024.0 && u < 4) bytes /= 1024.0, ++u;
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.*f %s", u == 0 ? 0 : decimals, bytes, units[u]);
+  return buf;
+}
+}  // namespace
+
+std::pair<std::string, std::string> human_bytes_apart(double a, double b) {
+  for (int decimals = 1; decimals <= 4; ++decimals)
+    if (bytes_with(a, decimals) != bytes_with(b, decimals)) return {bytes_with(a, decimals), bytes_with(b, decimals)};
+  if (a == b) return {human_bytes(a), human_bytes(b)};
+  return {concat(human_bytes(a), " (", std::uint64_t(a), " bytes)"), concat(human_bytes(b), " (", std::uint64_t(b), " bytes)")};
+}
+
 std::string format_fixed(double v, int decimals) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.*f", decimals, v);

@@ -4,6 +4,7 @@
 #include <sstream>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace kiln {
@@ -29,7 +30,10 @@ std::string nearest(std::string_view word, const std::vector<std::string>& candi
 std::vector<std::string> split(std::string_view s, char sep);
 std::string trim(std::string_view s);
 std::string json_escape(std::string_view s);
-std::string human_bytes(double bytes);                 // "1.5 MiB"
+std::string human_bytes(double bytes);  // "1.5 MiB"
+// Two sizes to compare in one message ("needs A, over the budget of B"), each with as many digits
+// as they need to differ (up to 4 decimals, then their exact bytes too).
+std::pair<std::string, std::string> human_bytes_apart(double a, double b);
 std::string format_fixed(double v, int decimals = 3);  // "12.500": timings in reports
 // "512MiB", "2G", "1000000" -> bytes; exit 1 naming the option on anything else.
 std::uint64_t parse_bytes(const std::string& option, const std::string& text);

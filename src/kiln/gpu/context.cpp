@@ -425,10 +425,12 @@ std::uint32_t Context::memory_type(std::uint32_t type_bits, bool readback) const
 
 void require_budget(std::uint64_t bytes, std::uint64_t in_use, std::uint64_t budget, const std::string& what) {
   if (in_use + bytes <= budget) return;
+  const auto [need, have] = human_bytes_apart(double(in_use + bytes), double(budget));
   throw Error(ExitCode::Unsupported,
-              concat(what, " needs ", human_bytes(double(bytes)), " of device memory, ",
-                     in_use ? concat("with ", human_bytes(double(in_use)), " already in use, ") : std::string(),
-                     "over the memory budget of ", human_bytes(double(budget)),
+              concat(what, " needs ", in_use ? human_bytes(double(bytes)) : need, " of device memory, ",
+                     in_use ? concat("with ", human_bytes(double(in_use)), " already in use (", need, " in all), ")
+                            : std::string(),
+                     "over the memory budget of ", have,
                      "; raise it with --memory-budget (or KILN_MEMORY_BUDGET) or bake a smaller size"));
 }
 

@@ -11,7 +11,10 @@ const EnumTable<TaskStatus>& task_statuses() {
                                               {"would bake", TaskStatus::WouldBake},
                                               {"skipped", TaskStatus::Skipped},
                                               {"failed", TaskStatus::Failed},
-                                              {"not reached", TaskStatus::NotReached}};
+                                              {"not reached", TaskStatus::NotReached},
+                                              {"from the cache", TaskStatus::FromCache},
+                                              {"baked in memory", TaskStatus::InMemory},
+                                              {"interrupted", TaskStatus::Interrupted}};
   return table;
 }
 
@@ -32,7 +35,8 @@ std::string BakeReport::to_json() const {
     if (!t.cache_level.empty()) s += concat(", \"cache_level\": \"", t.cache_level, "\"");
     if (t.status == TaskStatus::Failed)
       s += concat(", \"error\": \"", json_escape(t.error), "\", \"exit_code\": ", t.exit_code);
-    if (t.status == TaskStatus::Baked) {
+    if (t.status == TaskStatus::Interrupted) s += concat(", \"error\": \"", json_escape(t.error), "\"");
+    if (t.status == TaskStatus::Baked || t.status == TaskStatus::FromCache || t.status == TaskStatus::InMemory) {
       s += concat(", \"wall_ms\": ", format_fixed(t.wall_ms), ", \"gpu_ms\": ", format_fixed(t.gpu_ms),
                   ", \"compute_ms\": ", format_fixed(t.compute_ms), ", \"encode_ms\": ", format_fixed(t.encode_ms),
                   ", \"wait_ms\": ", format_fixed(t.wait_ms));
@@ -57,6 +61,7 @@ std::string BakeReport::to_json() const {
   s += "]";
   if (cached) s += concat(",\n  \"cache_warnings\": ", json_list(cache_warnings));
   if (!failed.empty()) s += concat(",\n  \"failed\": \"", json_escape(failed), "\"");
+  if (interrupted) s += ",\n  \"interrupted\": true";
   return s + "\n}\n";
 }
 

@@ -17,8 +17,11 @@ enum class TaskStatus {
   Skipped,     // not baked: `action` and `reason` say why (up to date, another shard, fused, not needed)
   Failed,      // its bake or its write failed: `error`; it wrote nothing (a sequence keeps its earlier frames)
   NotReached,  // to be baked, but the bake stopped at a failure first
+  FromCache,   // its files came from the shared cache: not baked
+  InMemory,    // baked in memory only: for the entries that use it, or a target without outputs
+  Interrupted,  // stopped by a signal (Ctrl-C) or the Python caller while it baked; it wrote nothing
 };
-// "baked", "would bake", "skipped", "failed", "not reached"
+// "baked", "would bake", "skipped", "failed", "not reached", "from the cache", "baked in memory", "interrupted"
 const EnumTable<TaskStatus>& task_statuses();
 
 struct OutputReport {
@@ -50,6 +53,7 @@ struct BakeReport {
   std::vector<TaskReport> tasks;            // every entry of the job, baked or skipped
   std::vector<OutputReport> previews;       // thumbnails and the contact sheet written (BakeOptions::thumbnails)
   std::string failed;                       // the entry whose bake or write failed, or ""
+  bool interrupted = false;                 // a signal (or the Python caller) stopped it
   bool cached = false;                      // a cache was used: cache_warnings is reported, empty or not
   std::vector<std::string> cache_warnings;  // what the cache said (a server down, a file not stored)
   std::string to_json() const;

@@ -95,6 +95,9 @@ CacheLookups take_from_cache(const std::vector<PlannedTask>& tasks, cache::Store
     }
     log.verbose(concat(t.name, ": from the cache (entry ", key.substr(0, 12), "...",
                        found == cache::Found::Remote ? concat(", fetched from ", store.remote()) : "", ")"));
+    // A start and an end, as a bake has (a parser pairs them), once the files are in place.
+    log.event(concat("{\"event\": \"start\", \"task\": \"", json_escape(t.name), "\", \"kind\": \"", t.kind,
+                     "\", \"from\": \"cache\"}"));
     log.event(concat("{\"event\": \"end\", \"task\": \"", json_escape(t.name),
                      "\", \"status\": \"from the cache\", \"wall_ms\": ", fixed3(c.fetch_ms[t.name]), "}"));
   }
@@ -388,7 +391,7 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
         r.reason += cached.remote.count(t.name) ? concat("; the remote cache ", store->remote(), " holds it")
                                                 : "; the cache holds it";
       } else {
-        r.status = TaskStatus::Baked;
+        r.status = TaskStatus::FromCache;
         r.action = Action::Bake;
         r.reason = cached.reasons[t.name];
         r.wall_ms = cached.fetch_ms[t.name];  // the copy out of the cache, checked against its hash
@@ -424,7 +427,7 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
   auto on_result = [&](const job::Entry& entry, const bakers::BakePlan& plan,
                        const std::shared_ptr<bakers::TaskResult>& done, double compute_ms) {
     TaskReport t = by_name[entry.name];
-    t.status = TaskStatus::Baked;
+    t.status = writers.count(entry.name) ? TaskStatus::Baked : TaskStatus::InMemory;
     t.gpu_ms = done->gpu_ms;
     t.compute_ms = compute_ms;
     EntryWriter* writer = writers.count(entry.name) ? writers.at(entry.name).get() : nullptr;
@@ -489,8 +492,10 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
         t.status = TaskStatus::NotReached;
         t.gpu_ms = t.compute_ms = 0;
       }
+    // A stop that was asked for (Ctrl-C, the Python caller): the entry it stopped was interrupted.
+    report.interrupted = options_.device.stop && *options_.device.stop;
     if (TaskReport* t = report.failed.empty() ? nullptr : &by_name[report.failed]) {
-      t->status = TaskStatus::Failed;
+      t->status = report.interrupted && failed_write.empty() ? TaskStatus::Interrupted : TaskStatus::Failed;
       t->error = e.what();
       t->exit_code = static_cast<int>(e.code());
       if (writers.count(t->name)) {  // a sequence's frames made before the failure are kept
@@ -507,7 +512,8 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
   // look current, so a bake removes them (a dry run says it would).
   for (const auto& planned : tasks) {
     TaskReport& t = by_name[planned.name];
-    if (t.status != TaskStatus::Baked && t.status != TaskStatus::WouldBake) continue;
+    if (t.status != TaskStatus::Baked && t.status != TaskStatus::FromCache && t.status != TaskStatus::WouldBake)
+      continue;
     for (const auto& path : planned.stale) {
       std::error_code ec;
       if (!options.dry_run && !std::filesystem::remove(path, ec)) continue;
