@@ -11,6 +11,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <type_traits>
 
 #include "kiln/bakers/baker.h"
 #include "kiln/cache/http.h"
@@ -73,8 +74,9 @@ py::list exit_codes() {
   return out;
 }
 
+// Integers through unorm_value, as an image file of that type reads (kiln/io/image.h).
 template <typename T>
-void copy_texels(const py::buffer_info& b, float* out, float scale) {
+void copy_texels(const py::buffer_info& b, float* out) {
   const auto* base = static_cast<const char*>(b.ptr);
   const py::ssize_t h = b.shape[0], w = b.shape[1], c = b.ndim == 3 ? b.shape[2] : 1;
   const py::ssize_t sc = b.ndim == 3 ? b.strides[2] : 0;
@@ -83,7 +85,10 @@ void copy_texels(const py::buffer_info& b, float* out, float scale) {
       for (py::ssize_t k = 0; k < c; ++k) {
         T v;
         std::memcpy(&v, base + y * b.strides[0] + x * b.strides[1] + k * sc, sizeof(T));
-        *out++ = scale == 1.0f ? float(v) : float(v) / scale;
+        if constexpr (std::is_integral_v<T>)
+          *out++ = kiln::io::unorm_value(v);
+        else
+          *out++ = float(v);
       }
 }
 
@@ -122,14 +127,14 @@ std::shared_ptr<const kiln::io::Image> held_image(const std::string& key, const 
   if (!b.format.empty() && (b.format[0] == '>' || b.format[0] == '!'))
     refuse("a big-endian array: convert it with array.astype(array.dtype.newbyteorder('='))");
   if (code == 'f' && b.itemsize == 4) {
-    copy_texels<float>(b, image->pixels.data(), 1.0f);
+    copy_texels<float>(b, image->pixels.data());
   } else if (code == 'd' && b.itemsize == 8) {
-    copy_texels<double>(b, image->pixels.data(), 1.0f);
+    copy_texels<double>(b, image->pixels.data());
   } else if (code == 'B' && b.itemsize == 1) {
-    copy_texels<std::uint8_t>(b, image->pixels.data(), 255.0f);
+    copy_texels<std::uint8_t>(b, image->pixels.data());
     image->stored_as = "uint8";
   } else if (code == 'H' && b.itemsize == 2) {
-    copy_texels<std::uint16_t>(b, image->pixels.data(), 65535.0f);
+    copy_texels<std::uint16_t>(b, image->pixels.data());
     image->stored_as = "uint16";
   } else {
     refuse(kiln::concat("an image array is float32, float64, uint8 or uint16; got ",
@@ -226,15 +231,14 @@ class PySession {
   py::tuple compute(const std::string& kind, const std::vector<std::pair<std::string, std::string>>& flags,
                     const std::map<std::string, py::array>& arrays) {
     std::vector<std::pair<std::string, std::string>> given = flags;
-    std::map<std::string, std::shared_ptr<const kiln::io::Image>> held;
+    kiln::job::HeldImages held;
     for (const auto& [key, array] : arrays) {
       const std::string name = kiln::concat("<array ", key, ">");
       held[name] = held_image(key, array);
       given.emplace_back(key, name);
     }
     kiln::io::Image image = interruptible([&] {
-      kiln::job::Job job = kiln::oneshot_job(kind, given, {}, kiln::job::Spelling::Keywords);
-      for (auto& [name, image] : held) job.held_images.emplace(name, std::move(image));
+      kiln::job::Job job = kiln::oneshot_job(kind, given, {}, kiln::job::Spelling::Keywords, held);
       kiln::io::Image result = session_->compute(job, kind);
       kiln::io::round_as_stored(result, kiln::pixel_types().value(job.entries.at(0).text("format")));
       return result;
@@ -253,7 +257,8 @@ class PySession {
     kiln::BakeOptions options;
     options.force = force;
     options.dry_run = dry_run;
-    std::tie(options.shard, options.shards) = kiln::plan::parse_shard(shard, shard_count);
+    std::tie(options.shard, options.shards) =
+        kiln::plan::parse_shard(shard, shard_count, kiln::job::Spelling::Keywords);
     std::vector<std::string> spelled;
     for (const auto& c : cache) spelled.push_back(kiln::concat("cache='", kiln::cache::redact_url(c), "'"));
     kiln::apply_cache({.locations = cache,
@@ -261,7 +266,8 @@ class PySession {
                        .max_size = cache_max_size,
                        .max_size_spelled = "cache_max_size=",
                        .disabled = no_cache,
-                       .disabled_spelled = "cache=False"},
+                       .disabled_spelled = "cache=False",
+                       .folder_advice = "cache=[FOLDER, URL]"},
                       options);
     return interruptible(
         [&] {
@@ -279,7 +285,8 @@ class PySession {
     const kiln::job::Job job = load(job_file, sets, output_dir, allow_outside);
     kiln::BakeOptions options;
     options.force = force;
-    std::tie(options.shard, options.shards) = kiln::plan::parse_shard(shard, shard_count);
+    std::tie(options.shard, options.shards) =
+        kiln::plan::parse_shard(shard, shard_count, kiln::job::Spelling::Keywords);
     return kiln::plan_json(session_->plan(job, targets, options));
   }
 
@@ -300,8 +307,9 @@ class PySession {
                              const std::optional<std::string>& output_dir, bool allow_outside) {
     kiln::job::ParseOptions parse;
     if (output_dir) parse.output_dir = *output_dir;
-    for (const auto& s : sets) parse.overrides.push_back(kiln::job::parse_override(s));
+    for (const auto& s : sets) parse.overrides.push_back(kiln::job::parse_override(s, kiln::job::Spelling::Keywords));
     parse.allow_outside = allow_outside;
+    parse.spelling = kiln::job::Spelling::Keywords;
     return kiln::load_job(job_file, parse);
   }
 

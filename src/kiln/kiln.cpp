@@ -17,10 +17,10 @@ job::Job load_job(const std::filesystem::path& file, const job::ParseOptions& op
 }
 
 job::Job oneshot_job(const std::string& kind, const std::vector<std::pair<std::string, std::string>>& flags,
-                     const std::filesystem::path& output, job::Spelling style) {
+                     const std::filesystem::path& output, job::Spelling style, const job::HeldImages& held) {
   const bakers::Baker* b = bakers::find_baker(kind);
   if (!b) throw Error(ExitCode::BadUsage, concat("unknown kind '", kind, "'"));
-  return job::make_oneshot_job(b->schema, flags, output, style);
+  return job::make_oneshot_job(b->schema, flags, output, style, held);
 }
 
 gpu::ContextOptions device_options(const DeviceRequest& request) {
@@ -111,8 +111,9 @@ void apply_cache(const CacheRequest& request, BakeOptions& options) {
     folder = default_cache_folder().string();
     folder_spelled = concat("the first level of ", url_spelled, ", ", folder);
     if (folder.empty())
-      throw Error(ExitCode::BadUsage, concat(url_spelled, ": a remote cache needs a folder as its first level, and ",
-                                             "neither XDG_CACHE_HOME nor HOME is set: give --cache DIR as well"));
+      throw Error(ExitCode::BadUsage,
+                  concat(url_spelled, ": a remote cache needs a folder as its first level, and ",
+                         "neither XDG_CACHE_HOME nor HOME is set: give ", request.folder_advice, " as well"));
   }
   std::error_code ec;
   if (!folder.empty() && std::filesystem::exists(folder, ec) && !std::filesystem::is_directory(folder, ec))

@@ -67,7 +67,8 @@ class BakeFailed : public Error {
 job::Job load_job(const std::filesystem::path& file, const job::ParseOptions& options);
 // A one-shot command's job (kiln noise ...): flag name -> value text.
 job::Job oneshot_job(const std::string& kind, const std::vector<std::pair<std::string, std::string>>& flags,
-                     const std::filesystem::path& output, job::Spelling style = job::Spelling::Flags);
+                     const std::filesystem::path& output, job::Spelling style = job::Spelling::Flags,
+                     const job::HeldImages& held = {});
 
 // The device options as given (a flag, a keyword argument; empty or false where not given), each
 // over its environment variable: KILN_DEVICE, KILN_VALIDATION=1, KILN_MEMORY_BUDGET.
@@ -86,7 +87,8 @@ struct CacheRequest {
   std::string max_size, max_size_spelled;
   bool disabled = false;  // --no-cache: none, whatever KILN_CACHE says (and refused beside a location)
   std::string disabled_spelled = "--no-cache";
-  bool with_bound = true;  // false: the bound is not read (kiln cache stats needs none)
+  std::string folder_advice = "--cache DIR";  // how to give a folder beside a URL
+  bool with_bound = true;                     // false: the bound is not read (kiln cache stats needs none)
 };
 inline constexpr std::uint64_t kDefaultCacheBytes = std::uint64_t(10) << 30;
 void apply_cache(const CacheRequest& request, BakeOptions& options);

@@ -12,6 +12,7 @@ import signal
 import struct
 import subprocess
 import threading
+import warnings
 
 import numpy as np
 import pytest
@@ -161,7 +162,37 @@ def test_bump_of_an_array_equals_the_cli_bump_of_the_same_file(tmp_path):
     np.testing.assert_array_equal(from_path, from_array)
 
 
-def test_integer_arrays_read_as_image_files_of_that_type_do():
+def write_png(path, levels):
+    """A greyscale PNG of `levels` (H, W), uint8 or uint16, by the PNG specification: the signature,
+    IHDR (width, height, bit depth, colour type 0), one zlib-compressed IDAT of unfiltered rows
+    (filter byte 0, samples big-endian), IEND; each chunk with its CRC-32."""
+    import zlib
+    h, w = levels.shape
+    rows = b"".join(b"\0" + levels[y].astype(levels.dtype.newbyteorder(">")).tobytes() for y in range(h))
+
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+    header = struct.pack(">IIBBBBB", w, h, 8 * levels.dtype.itemsize, 0, 0, 0, 0)
+    open(path, "wb").write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(rows))
+                           + chunk(b"IEND", b""))
+
+
+def test_integer_arrays_read_as_image_files_of_that_type_do(tmp_path):
+    # Every uint16 and uint8 value, as an array and as the same PNG, reads as v / max (the
+    # correctly rounded quotient) bit for bit: one conversion for both. A plane's displaced
+    # position Z is the height itself (height_scale 1, mid_level 0). Before, the file went
+    # through OpenImageIO's v * (1 / max), an ulp away for 512 of the 65536 uint16 values and 126
+    # of the 256 uint8 ones.
+    for levels in (np.arange(65536, dtype=np.uint16).reshape(256, 256), np.arange(256, dtype=np.uint8).reshape(16, 16)):
+        png = tmp_path / f"levels{levels.dtype.itemsize}.png"
+        write_png(png, levels)
+        want = levels.astype(np.float32) / np.float32(np.iinfo(levels.dtype).max)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", kiln.KilnWarning)  # 8-bit heights: coarse, and said so
+            from_array = kiln.bump(levels, map="position", height_scale=1, mid_level=0)
+            from_file = kiln.bump(png, map="position", height_scale=1, mid_level=0)
+        np.testing.assert_array_equal(from_array[..., 2], want)
+        np.testing.assert_array_equal(from_file, from_array)
     levels = np.arange(256, dtype=np.uint8).reshape(16, 16)
     with pytest.warns(kiln.KilnWarning, match="uint8"):  # as a PNG of 8 bits warns
         a = kiln.bump(levels, filter="central")
@@ -189,6 +220,26 @@ def test_each_exit_code_has_its_error_class(tmp_path):
     footer = run_cli("--help").stdout
     for cls in (kiln.BadUsage, kiln.IoError, kiln.InvalidInput, kiln.DeviceFailure, kiln.Unsupported):
         assert f"{cls.exit_code} " in footer and cls.__doc__.startswith(f"Exit code {cls.exit_code}:")
+
+
+def test_errors_name_python_keywords_not_command_line_flags(tmp_path):
+    job = write_job(tmp_path, JOB)
+    cases = [
+        (kiln.IoError, lambda: kiln.bump(tmp_path / "missing.exr"), "input=: no such file "),
+        (kiln.IoError, lambda: kiln.envmap(tmp_path / "f_{face}.exr"), "input=: no such file "),
+        (kiln.BadUsage, lambda: kiln.bump(), "bump() needs an input (its first argument): a height map"),
+        (kiln.BadUsage, lambda: kiln.rd(model="linear", dt=1), "dt=1: exceeds the explicit Euler stability limit"),
+        (kiln.BadUsage, lambda: kiln.rd(model="linear"), "dt=1 (the default): exceeds"),
+        (kiln.BadUsage, lambda: kiln.bake(job, set=["height.octaves"]), 'set="height.octaves": expected NAME.KEY=VALUE'),
+        (kiln.BadUsage, lambda: kiln.bake(job, set={"height.octaves": 99}), 'set["height.octaves"]=99: must be'),
+        (kiln.BadUsage, lambda: kiln.bake(job, shard="3/2"), "shard=3/2: expected I/N"),
+        (kiln.BadUsage, lambda: kiln.bake(job, set={"height.output": "../up.exr"}), "pass allow_outside=True"),
+    ]
+    for cls, call, message in cases:
+        with pytest.raises(cls) as e:
+            call()
+        assert message in str(e.value)
+        assert "--" not in str(e.value), str(e.value)
 
 
 def test_over_the_budget_is_unsupported_and_a_missing_device_a_device_failure():

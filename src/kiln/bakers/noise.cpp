@@ -279,11 +279,9 @@ NoiseSettings noise_settings(const job::Entry& e) {
 
 namespace {
 
-// Whether `key` came from a --set over a job file's entry: an override, which may leave keys of
+// Whether `key` came from a --set (or Python's set=) over a job file's entry: an override, which may leave keys of
 // the file that no longer apply (--set cells.basis=value on a cellular entry) without an error.
-bool overridden(const job::Entry& e, std::string_view key) {
-  return e.given(key) && e.setting(key).origin.rfind("--set", 0) == 0;
-}
+bool overridden(const job::Entry& e, std::string_view key) { return e.given(key) && e.setting(key).overridden; }
 
 // The warp moves octave k's point by lacunarity^k A w, |w| up to the sum of the warp's octave
 // amplitudes; float32 then keeps about 1.3e-7 of that as the point's error (measured: 1.3e-5 of a

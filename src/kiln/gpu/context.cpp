@@ -69,7 +69,8 @@ void vk_check(VkResult r, const char* call) {
   throw Error(
       ExitCode::DeviceFailure,
       concat(call, " failed: ", vk_result_name(r), injected,
-             oom                         ? "; the device ran out of memory: lower --memory-budget or the size"
+             oom ? "; the device ran out of memory: lower the memory budget (--memory-budget; in Python "
+                   "kiln.configure(memory_budget=...)) or the size"
              : r == VK_ERROR_DEVICE_LOST ? "; the device was lost (a driver reset or a GPU fault); the task's outputs "
                                            "were not written"
                                          : ""));
@@ -429,7 +430,8 @@ void require_budget(std::uint64_t bytes, std::uint64_t in_use, std::uint64_t bud
               concat(what, " needs ", human_bytes(double(bytes)), " of device memory, ",
                      in_use ? concat("with ", human_bytes(double(in_use)), " already in use, ") : std::string(),
                      "over the memory budget of ", human_bytes(double(budget)),
-                     "; raise it with --memory-budget (or KILN_MEMORY_BUDGET) or bake a smaller size"));
+                     "; raise it with --memory-budget (in Python kiln.configure(memory_budget=...); or "
+                     "KILN_MEMORY_BUDGET) or bake a smaller size"));
 }
 
 DeviceProfile Context::profile() const { return device_profile(info_, options_); }

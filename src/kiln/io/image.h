@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <cstdlib>
+#include <limits>
 #include <new>
 #include <string>
 #include <vector>
@@ -49,6 +50,16 @@ struct PixelAllocator {
 };
 
 using Pixels = std::vector<float, PixelAllocator<float>>;
+
+// An unsigned integer sample (uint8, uint16) as kiln reads it, from an image file and from a
+// Python array alike: v / max, the correctly rounded quotient. (OpenImageIO's own conversion
+// multiplies by 1/max instead, an ulp away for some values: kiln reads integer files natively and
+// converts them here.)
+template <typename T>
+float unorm_value(T v) {
+  static_assert(std::numeric_limits<T>::is_integer && !std::numeric_limits<T>::is_signed);
+  return float(v) / float(std::numeric_limits<T>::max());
+}
 
 struct Image {
   int width = 0, height = 0;

@@ -77,12 +77,30 @@ bool read_image(const char* path, Image* image, std::string* error) {
   image->channels.clear();
   for (int c = 0; c < spec.nchannels; ++c) image->channels.push_back(spec.channel_name(c));
   image->stored_as = spec.format.c_str();
-  image->pixels.resize(std::size_t(spec.width) * spec.height * spec.nchannels);
+  const std::size_t values = std::size_t(spec.width) * spec.height * spec.nchannels;
+  image->pixels.resize(values);
   QuietStderr quiet;
-  if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, image->pixels.data())) {
+  // 8- and 16-bit samples as they are stored, then unorm_value (image.h): what a Python array of
+  // the same integers reads as, bit for bit.
+  auto read_as = [&](OIIO::TypeDesc type, void* data) {
+    if (in->read_image(0, 0, 0, spec.nchannels, type, data)) return true;
     *error = std::string("cannot read ") + path + ": " + one_line(in->geterror());
     return false;
-  }
+  };
+  auto read_integers = [&](auto zero, OIIO::TypeDesc type) {
+    std::vector<decltype(zero)> stored(values);
+    if (!read_as(type, stored.data())) return false;
+    for (std::size_t k = 0; k < values; ++k) image->pixels[k] = unorm_value(stored[k]);
+    return true;
+  };
+  bool ok = false;
+  if (spec.format == OIIO::TypeDesc::UINT8)
+    ok = read_integers(std::uint8_t{}, OIIO::TypeDesc::UINT8);
+  else if (spec.format == OIIO::TypeDesc::UINT16)
+    ok = read_integers(std::uint16_t{}, OIIO::TypeDesc::UINT16);
+  else
+    ok = read_as(OIIO::TypeDesc::FLOAT, image->pixels.data());
+  if (!ok) return false;
   in->close();
   return true;
 }

@@ -30,6 +30,19 @@ SourcePos Entry::where(std::string_view key) const {
   return pos;
 }
 
+namespace {
+
+// A one-shot's key with its value, as the command line or Python writes it: "--octaves 3", "octaves=3".
+std::string spelled_setting(Spelling style, std::string_view key, const std::string& value) {
+  return style == Spelling::Keywords ? concat(key, "=", value) : concat("--", key, " ", value);
+}
+
+}  // namespace
+
+std::string Entry::key_name(std::string_view key) const {
+  return spelling == Spelling::Keywords ? concat(key, "=") : concat("--", key);
+}
+
 Error Entry::key_error(std::string_view key, const std::string& what) const {
   for (const auto& [k, s] : settings) {
     if (k != key) continue;
@@ -38,7 +51,8 @@ Error Entry::key_error(std::string_view key, const std::string& what) const {
                                                         : concat(s.origin, ": bake.", name, ".", key, " ", what));
     if (s.origin == "default") {  // nobody wrote it: say which value was taken
       const std::string value = s.value.canonical();
-      if (pos.file.empty()) return Error(ExitCode::BadUsage, concat("--", key, " ", value, " (the default): ", what));
+      if (pos.file.empty())
+        return Error(ExitCode::BadUsage, concat(spelled_setting(spelling, key, value), " (the default): ", what));
       return job_error(where(key), concat("bake.", name, ".", key, " = ", value, " (the default) ", what));
     }
   }
@@ -98,12 +112,16 @@ std::vector<std::pair<std::string, std::vector<fs::path>>> Job::file_inputs(cons
   return out;
 }
 
-Override parse_override(const std::string& spelled) {
+Override parse_override(const std::string& spelled, Spelling style) {
+  const bool keywords = style == Spelling::Keywords;
   auto eq = spelled.find('=');
   auto dot = spelled.find('.');
   if (eq == std::string::npos || dot == std::string::npos || dot > eq || dot == 0 || dot + 1 == eq)
-    throw Error(ExitCode::BadUsage, concat("--set ", spelled, ": expected NAME.KEY=VALUE"));
-  return {spelled.substr(0, dot), spelled.substr(dot + 1, eq - dot - 1), spelled.substr(eq + 1), "--set " + spelled};
+    throw Error(ExitCode::BadUsage,
+                concat(keywords ? concat("set=\"", spelled, "\"") : "--set " + spelled, ": expected NAME.KEY=VALUE"));
+  const std::string name = spelled.substr(0, eq), value = spelled.substr(eq + 1);
+  return {spelled.substr(0, dot), spelled.substr(dot + 1, eq - dot - 1), value,
+          keywords ? concat("set[\"", name, "\"]=", value) : "--set " + spelled};
 }
 
 namespace {
@@ -205,8 +223,9 @@ void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string
       fs::path norm = out.lexically_normal();
       bool escapes = out.is_absolute() || (!norm.empty() && *norm.begin() == "..");
       if (escapes)
-        throw e.key_error(key,
-                          concat("'", out.string(), "' leaves the output folder; pass --allow-outside to permit it"));
+        throw e.key_error(key, concat("'", out.string(), "' leaves the output folder; pass ",
+                                      job.spelling == Spelling::Keywords ? "allow_outside=True" : "--allow-outside",
+                                      " to permit it"));
     }
   }
   for (const auto& k : keys) {
@@ -230,9 +249,13 @@ void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string
   }
   for (const auto& k : keys) {
     if (!k.required || e.has(k.name)) continue;
+    if (e.pos.file.empty() && e.spelling == Spelling::Keywords)  // a Python call: input is its first argument
+      throw Error(ExitCode::BadUsage,
+                  concat(e.kind, "() needs ", k.name == "input" ? "an input (its first argument)" : e.key_name(k.name),
+                         ": ", k.help));
     if (e.pos.file.empty())  // a one-shot command: its INPUT is the first argument
       throw Error(ExitCode::BadUsage, concat("kiln ", e.kind, " needs ",
-                                             k.name == "input" ? "an INPUT" : concat("--", k.name), ": ", k.help));
+                                             k.name == "input" ? "an INPUT" : e.key_name(k.name), ": ", k.help));
     throw job_error(e.pos, concat("bake.", e.name, " needs ", k.name, " = \"...\": ", k.help));
   }
   if (schema.validate) schema.validate(e);
@@ -277,6 +300,7 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
   Job job;
   job.file = file;
   job.allow_outside = options.allow_outside;
+  job.spelling = options.spelling;
   const fs::path base = fs::absolute(file).parent_path();
 
   static const std::vector<KeyDef> top_keys = {{"job", ValueType::String, ""}, {"bake", ValueType::String, ""}};
@@ -371,6 +395,7 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
       Parsed parsed = parse_text(*def, o.value);
       if (!parsed) throw Error(ExitCode::BadUsage, concat(o.spelled, ": ", parsed.error));
       job_defaults[def->name] = unplaced(std::move(parsed.value), o.spelled);
+      job_defaults[def->name].overridden = true;
       continue;
     }
     if (it == job.entries.end()) {
@@ -390,7 +415,9 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
                                              o.key, "'", suggest(o.key, keys)));
     Parsed parsed = parse_text(*def, o.value);
     if (!parsed) throw Error(ExitCode::BadUsage, concat(o.spelled, ": ", parsed.error));
-    set(*it, def->name, unplaced(std::move(parsed.value), o.spelled));
+    Setting setting = unplaced(std::move(parsed.value), o.spelled);
+    setting.overridden = true;
+    set(*it, def->name, std::move(setting));
   }
 
   for (std::size_t i = 0; i < job.entries.size(); ++i) finish_entry(job.entries[i], *schemas[i], job_defaults, job);
@@ -399,14 +426,17 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
 }
 
 Job make_oneshot_job(const KindSchema& schema, const std::vector<std::pair<std::string, std::string>>& flags,
-                     const fs::path& output, Spelling style) {
+                     const fs::path& output, Spelling style, const HeldImages& held) {
   Job job;
   job.allow_outside = true;
   job.output_dir = fs::current_path();
   job.input_dir = fs::current_path();
+  job.held_images = held;
+  job.spelling = style;
   Entry e;
   e.name = schema.kind;
   e.kind = schema.kind;
+  e.spelling = style;
   const auto keys = kind_keys(schema);
   auto add = [&](const std::string& key, const std::string& text, const std::string& spelled) {
     const KeyDef* def = find_key(keys, key);
@@ -418,11 +448,22 @@ Job make_oneshot_job(const KindSchema& schema, const std::vector<std::pair<std::
     set(e, key, unplaced(std::move(parsed.value), spelled));
   };
   add("kind", schema.kind, "kind");
-  for (const auto& [key, text] : flags)
-    add(key, text, style == Spelling::Keywords ? concat(key, "=", text) : concat("--", key, " ", text));
+  for (const auto& [key, text] : flags) add(key, text, spelled_setting(style, key, text));
   if (!output.empty()) add("output", output.string(), concat("-o ", output.string()));
   job.entries.push_back(std::move(e));
-  finish_entry(job.entries.back(), schema, {}, job);
+  Entry& entry = job.entries.back();
+  finish_entry(entry, schema, {}, job);
+  // Its input files, named by the key as its caller spelled it (a job file's are checked when it
+  // is planned, at their keys in the file).
+  for (const auto& [key, files] : job.file_inputs(entry)) {
+    std::error_code ec;
+    for (const auto& path : files)
+      if (!fs::is_regular_file(path, ec))
+        throw Error(ExitCode::IoError,
+                    concat(entry.key_name(key), ": ",
+                           fs::is_directory(path, ec) ? concat(path.string(), " is a folder, not an image file")
+                                                      : concat("no such file ", path.string())));
+  }
   return job;
 }
 

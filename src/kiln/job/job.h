@@ -18,14 +18,20 @@ namespace kiln::job {
 
 struct Setting {
   Value value;
-  SourcePos pos;       // where it was written (line 0 for defaults)
-  std::string origin;  // "default", "[job]", "entry", "--set", or the flag that set it
+  SourcePos pos;            // where it was written (line 0 for defaults)
+  std::string origin;       // "default", "[job]", "entry", or the override, flag or keyword that set it
+  bool overridden = false;  // set by an override (--set, Python's set=) over the job file
 };
+
+// How messages spell a one-shot's keys: as the CLI's flags (--octaves 3) or Python's keyword
+// arguments (octaves=3).
+enum class Spelling { Flags, Keywords };
 
 class Entry {
  public:
   std::string name;
   std::string kind;
+  Spelling spelling = Spelling::Flags;                    // a one-shot's: how its keys are named
   SourcePos pos;                                          // the [bake.NAME] header
   std::vector<std::pair<std::string, Setting>> settings;  // in schema order; absent optional keys omitted
   std::vector<std::string> inputs;                        // names of entries this one uses
@@ -51,20 +57,27 @@ class Entry {
 
   // The key as its user wrote it: "--channel 3" from a flag or --set, else "bake.NAME.channel = 3".
   std::string spelled(std::string_view key) const;
+  // A one-shot's key by name alone, as its caller spells it: "--channel" (a flag) or "channel="
+  // (a Python keyword).
+  std::string key_name(std::string_view key) const;
 
   // A job error about `key` of this entry: "file:line:col: error: bake.NAME.KEY <what>".
   Error key_error(std::string_view key, const std::string& what) const;
 };
 
+// Images handed over in memory by name (Job::held_images).
+using HeldImages = std::map<std::string, std::shared_ptr<const io::Image>, std::less<>>;
+
 struct Job {
-  std::filesystem::path file;        // the job file; empty for one-shot commands
-  std::filesystem::path output_dir;  // absolute
-  std::filesystem::path input_dir;   // file inputs are relative to it: the job file's folder, or the cwd
-  bool allow_outside = false;        // outputs may leave output_dir (one-shot commands, --allow-outside)
-  std::vector<Entry> entries;        // in file order
+  std::filesystem::path file;           // the job file; empty for one-shot commands
+  std::filesystem::path output_dir;     // absolute
+  std::filesystem::path input_dir;      // file inputs are relative to it: the job file's folder, or the cwd
+  bool allow_outside = false;           // outputs may leave output_dir (one-shot commands, --allow-outside)
+  Spelling spelling = Spelling::Flags;  // how messages name the caller's options: flags or Python keywords
+  std::vector<Entry> entries;           // in file order
   // Images handed over in memory (the Python module's arrays), by the name an Input key gives
   // them: read instead of a file, and hashed by their pixels in recipes.
-  std::map<std::string, std::shared_ptr<const io::Image>, std::less<>> held_images;
+  HeldImages held_images;
 
   const Entry* find(std::string_view name) const;
   // Where `key` (output, or export) of an entry writes; "" when it has none.
@@ -88,10 +101,12 @@ struct ParseOptions {
   std::optional<std::filesystem::path> output_dir;  // -o: replaces [job].output_dir (relative to cwd)
   std::vector<Override> overrides;
   bool allow_outside = false;
+  Spelling spelling = Spelling::Flags;  // the caller's: kiln bake's flags or kiln.bake()'s keywords
 };
 
-// "NAME.KEY=VALUE" -> Override; exit 1 on a malformed one.
-Override parse_override(const std::string& spelled);
+// "NAME.KEY=VALUE" -> Override; exit 1 on a malformed one. Spelled in messages as --set's
+// ("--set NAME.KEY=VALUE") or Python's set= ("set["NAME.KEY"]=VALUE").
+Override parse_override(const std::string& spelled, Spelling style = Spelling::Flags);
 
 Job parse_job_file(const std::filesystem::path& file, const std::vector<KindSchema>& kinds,
                    const ParseOptions& options);
@@ -100,11 +115,11 @@ Job parse_job_text(std::string_view text, const std::filesystem::path& file, con
                    const ParseOptions& options);
 
 // A one-shot command's job: one entry named after its kind, from flag values (flag name -> text);
-// without an output (empty) it is baked for the caller, in memory.
-// How messages spell a one-shot's keys: as the CLI's flags (--octaves 3) or Python's keyword
-// arguments (octaves=3).
-enum class Spelling { Flags, Keywords };
+// without an output (empty) it is baked for the caller, in memory. `held` are the images its Input
+// keys may name instead of files (Job::held_images). Its input files are checked here (exit 2,
+// naming the key as `style` spells it).
 Job make_oneshot_job(const KindSchema& kind, const std::vector<std::pair<std::string, std::string>>& flags,
-                     const std::filesystem::path& output, Spelling style = Spelling::Flags);
+                     const std::filesystem::path& output, Spelling style = Spelling::Flags,
+                     const HeldImages& held = {});
 
 }  // namespace kiln::job
