@@ -52,8 +52,19 @@ vec4 sample_input(vec3 d) {
   return sample_map(SRC_MAP, d, params.src_size.xy, params.src_size.z, params.src_faces);
 }
 
-// The direction through point q (output pixel coordinates) of the output's face `face`, and the
-// solid angle per unit of output area there (up to a constant); false where the map has none.
+// Output texel p in the map's own coordinates: in a GL cube layout, its texel of face `face`
+// (a turned face's turned back), so that a face's texels are the same bytes in every layout;
+// else p itself.
+ivec2 own_texel(ivec2 p, int face) {
+  if (DST_MAP != MAP_CUBE) return p;
+  ivec4 place = params.dst_faces[face];
+  ivec2 t = p - place.xy;
+  return place.z != 0 ? ivec2(params.dst_size.z - 1) - t : t;
+}
+
+// The direction through point q (own_texel's coordinates, continuous) of the output's face
+// `face`, and the solid angle per unit of output area there (up to a constant); false where the
+// map has none.
 bool output_direction(vec2 q, int face, out vec3 d, out float solid_angle) {
   vec2 size = vec2(params.dst_size.xy);
   float n = float(params.dst_size.z);
@@ -62,10 +73,7 @@ bool output_direction(vec2 q, int face, out vec3 d, out float solid_angle) {
     case MAP_LATLONG: d = latlong_direction(q, size, solid_angle); return true;
     case MAP_LATLONG_OPENEXR: d = latlong_openexr_direction(q - 0.5, size, solid_angle); return true;
     case MAP_CUBE: {
-      ivec4 place = params.dst_faces[face];
-      vec2 local = q - vec2(place.xy);
-      if (place.z != 0) local = vec2(n) - local;
-      vec2 c = 2.0 * local / n - 1.0;
+      vec2 c = 2.0 * q / n - 1.0;
       solid_angle = cube_solid_angle(c);
       d = cube_direction(face, c);
       return true;
@@ -100,9 +108,10 @@ void main() {
   float weight = 0.0;
   if (face >= 0) {
     const float step = 1.0 / float(TAPS);
+    ivec2 t = own_texel(p, face);
     for (int a = 0; a < TAPS; ++a)
       for (int b = 0; b < TAPS; ++b) {
-        vec2 q = vec2(p) + (vec2(b, a) + 0.5) * step;
+        vec2 q = vec2(t) + (vec2(b, a) + 0.5) * step;
         vec3 d;
         float w;
         if (!output_direction(q, face, d, w)) continue;

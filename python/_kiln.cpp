@@ -227,7 +227,8 @@ class PySession {
       if (PyErr_WarnEx(category.ptr(), m.c_str(), stack_level) != 0) throw py::error_already_set();
   }
 
-  // One entry of `kind`, baked in memory: (array, channel names).
+  // One entry of `kind`, baked in memory: (array, channel names, its cube layout or "", as
+  // Baker::result_cube_layout says: what the array is read as when it is passed back).
   py::tuple compute(const std::string& kind, const std::vector<std::pair<std::string, std::string>>& flags,
                     const std::map<std::string, py::array>& arrays) {
     std::vector<std::pair<std::string, std::string>> given = flags;
@@ -237,14 +238,18 @@ class PySession {
       held[name] = held_image(key, array);
       given.emplace_back(key, name);
     }
+    std::string layout;
     kiln::io::Image image = interruptible([&] {
       kiln::job::Job job = kiln::oneshot_job(kind, given, {}, kiln::job::Spelling::Keywords, held);
       kiln::io::Image result = session_->compute(job, kind);
-      kiln::io::round_as_stored(result, kiln::pixel_types().value(job.entries.at(0).text("format")));
+      const kiln::job::Entry& entry = job.entries.at(0);
+      kiln::io::round_as_stored(result, kiln::pixel_types().value(entry.text("format")));
+      const kiln::bakers::Baker* baker = kiln::bakers::find_baker(kind);
+      if (baker && baker->result_cube_layout) layout = baker->result_cube_layout(entry);
       return result;
     });
     const std::vector<std::string> channels = image.channels;
-    return py::make_tuple(to_array(std::move(image)), channels);
+    return py::make_tuple(to_array(std::move(image)), channels, layout);
   }
 
   // kiln bake: the --json report, as text.

@@ -64,14 +64,24 @@ _kiln.warning_class = KilnWarning
 
 
 class Image(_np.ndarray):
-    """A float32 array (H, W, C) with ``channels``, the names of its last axis.
+    """A float32 array (H, W, C) with ``channels``, the names of its last axis, and ``layout``.
 
     Slices that keep the last axis whole keep the names; anything else (a channel alone, a
     transpose, a reduction) is a plain array without them.
+
+    ``layout`` is, for a cube map kiln returned, its layout as the key input_layout names it
+    ("faces": six faces stacked +X -X +Y -Y +Z -Z, each in kiln's GL orientation), so that passing
+    the array back as an input reads it so; else None. It stays only while the texels do: through
+    elementwise arithmetic and whole views, not through slices, flips, copies or reductions.
     """
 
     def __array_finalize__(self, obj):
         self._channels = getattr(obj, "_channels", None)
+        # A view of the same texels (the same buffer, shape and strides) is the same cube; any other
+        # array made from it (a slice, a flip, a copy, np.roll) is not known to be.
+        same = (isinstance(obj, _np.ndarray) and self.shape == obj.shape and self.strides == obj.strides
+                and self.__array_interface__["data"][0] == obj.__array_interface__["data"][0])
+        self._layout = getattr(obj, "_layout", None) if same else None
 
     @property
     def channels(self):
@@ -82,20 +92,26 @@ class Image(_np.ndarray):
     def channels(self, names):
         self._channels = None if names is None else list(names)
 
+    @property
+    def layout(self):
+        return self._layout
+
     def __array_wrap__(self, array, context=None, return_scalar=False):
         if array.ndim == 3 and self.channels is not None and array.shape[-1] == len(self.channels):
             result = array.view(Image)  # an elementwise result: the same channels
             result.channels = self.channels
+            if context is not None and array.shape == self.shape:  # a ufunc's: texel by texel, the same cube
+                result._layout = self._layout
             return result
         plain = array.view(_np.ndarray)  # a reduction or another shape: no names
         return plain[()] if plain.ndim == 0 else plain
 
     def __reduce__(self):
         constructor, args, state = super().__reduce__()
-        return constructor, args, (state, self.channels)
+        return constructor, args, (state, self.channels, self._layout)
 
     def __setstate__(self, state):
-        array_state, self.channels = state
+        array_state, self.channels, self._layout = state if len(state) == 3 else (*state, None)
         super().__setstate__(array_state)
 
 
@@ -194,6 +210,10 @@ _FILE_KEYS = ("kind", "output", "export", "export_bits", "compression")
 
 def _call(kind, keys, kwargs):
     flags, arrays = [], {}
+    given = kwargs.get("input")
+    if isinstance(given, Image) and given.layout is not None and "input_layout" in keys \
+            and kwargs.get("input_layout") is None:
+        kwargs = dict(kwargs, input_layout=given.layout)  # a cube kiln returned: read as what it is
     for name, value in kwargs.items():
         if name in _FILE_KEYS:
             raise TypeError(f"{kind}() returns the image and writes no file: {name}= is for job files "
@@ -210,9 +230,10 @@ def _call(kind, keys, kwargs):
         else:
             flags.append((name, _text(value, key)))
     with _lock:
-        pixels, channels = _session().compute(kind, flags, arrays)
+        pixels, channels, layout = _session().compute(kind, flags, arrays)
     image = pixels.view(Image)
     image.channels = channels
+    image._layout = layout or None
     return image
 
 

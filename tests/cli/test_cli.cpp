@@ -376,6 +376,64 @@ TEST(Cli, EnvmapReadsSixFaceFilesAndNamesAMissingOne) {
   EXPECT_CONTAINS(r.err, "face_ny.exr");
 }
 
+// input_layout = "faces": one N x 6N image of six faces stacked +X..-Z in kiln's GL orientation
+// (what layout = "faces" holds in memory, and the Python module returns). Read back to a lat-long
+// it must equal the cross's round trip bit for bit: every layout places the same face texels (the
+// kernel takes a texel's direction from its place within its face), and a cube is sampled face by
+// face whatever its layout. Without the key the same file is OpenEXR's cube (another orientation),
+// as kiln always read an N x 6N file, with a warning that says how to read it otherwise.
+TEST(Cli, EnvmapReadsSixFacesStackedInOneFileAsInputLayoutFaces) {
+  fs::path d = scratch("env_stack");
+  const fs::path pano = fs::path(KILN_SOURCE_DIR) / "samples" / "courtyard.exr";
+  ASSERT_EQ(run_kiln({"envmap", pano.string(), "--size", "32", "-o", "f_{face}.exr"}, d).code, 0);
+  ASSERT_EQ(run_kiln({"envmap", pano.string(), "--size", "32", "--layout", "hcross", "-o", "cross.exr"}, d).code, 0);
+  kiln::io::Image stack;
+  for (const char* f : {"px", "nx", "py", "ny", "pz", "nz"}) {
+    const kiln::io::Image face = kiln::io::read_image(d / (std::string("f_") + f + ".exr"));
+    stack.width = face.width;
+    stack.height += face.height;
+    stack.channels = face.channels;
+    stack.pixels.insert(stack.pixels.end(), face.pixels.begin(), face.pixels.end());
+  }
+  kiln::io::write_exr(d / "stack.exr", stack, {});  // no envmap attribute
+  Outcome r = run_kiln({"envmap", "cross.exr", "--to", "latlong", "--size", "128", "-o", "via_cross.exr"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = run_kiln(
+      {"envmap", "stack.exr", "--input_layout", "faces", "--to", "latlong", "--size", "128", "-o", "via_stack.exr"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+  const kiln::io::Image want = kiln::io::read_image(d / "via_cross.exr");
+  EXPECT_EQ(kiln::io::read_image(d / "via_stack.exr").pixels, want.pixels);
+
+  // Undeclared, the file is read as OpenEXR's cube, and the warning says so and names the key.
+  r = run_kiln({"envmap", "stack.exr", "--to", "latlong", "--size", "128", "-o", "as_openexr.exr"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_CONTAINS(r.err, "stack.exr is 32x192 without OpenEXR's envmap attribute: read as OpenEXR's cube");
+  EXPECT_CONTAINS(r.err, "set input_layout = \"openexr\" to say so, or \"faces\" for six faces stacked");
+  EXPECT_NE(kiln::io::read_image(d / "as_openexr.exr").pixels, want.pixels);
+
+  // The key in a job file, for every kind that reads an environment: ibl's SH of the stack are
+  // those of the six face files.
+  write(d / "job.toml",
+        "[bake.files]\nkind = \"ibl\"\nmap = \"sh\"\ninput = \"f_{face}.exr\"\noutput = \"files.json\"\n"
+        "[bake.stack]\nkind = \"ibl\"\nmap = \"sh\"\ninput = \"stack.exr\"\ninput_layout = \"faces\"\n"
+        "output = \"stack.json\"\n");
+  r = run_kiln({"bake", "job.toml"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string files = read_file(d / "files.json"), stacked = read_file(d / "stack.json");
+  EXPECT_EQ(files.substr(0, files.find("\"kiln:")), stacked.substr(0, stacked.find("\"kiln:")));
+
+  // A layout the input cannot be is refused at the key, writing nothing.
+  r = run_kiln({"envmap", "cross.exr", "--input_layout", "faces", "--to", "latlong", "-o", "bad.exr"}, d);
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_CONTAINS(r.err, "is 128x96, which is no faces cube of square faces (a faces cube is N x 6N");
+  r = run_kiln({"envmap", "f_{face}.exr", "--input_layout", "hcross", "--to", "latlong", "-o", "bad.exr"}, d);
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_CONTAINS(r.err, "--input_layout hcross: is \"hcross\", but ");
+  EXPECT_CONTAINS(r.err, "f_{face}.exr is six face files ({face} in its path), which are faces");
+  EXPECT_FALSE(fs::exists(d / "bad.exr"));
+}
+
 TEST(Cli, EnvmapHalfOutputReportsValuesAboveHalfsRange) {
   fs::path d = scratch("env_half");
   env_image(d, "sun.exr", 64, 32, 1e5f);

@@ -355,6 +355,42 @@ def test_a_python_keyword_key_takes_a_trailing_underscore():
     np.testing.assert_array_equal(a, b)
 
 
+COURTYARD = os.path.join(os.path.dirname(__file__), "..", "..", "samples", "courtyard.exr")
+# Where each GL face lies in a horizontal cross, in faces (docs/CONVENTIONS.md): +X -X +Y -Y +Z -Z.
+HCROSS = [(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (3, 1)]
+
+
+def test_six_stacked_faces_kiln_returned_are_read_back_as_faces():
+    # A faces result is six faces stacked (N x 6N) in kiln's GL orientation, declared by its
+    # .layout, so passing it back reads it so. Back to a lat-long it equals the cross's round trip
+    # bit for bit (tolerance 0): every layout places the same face texels (the kernel takes a
+    # texel's direction from its place within its face) and a cube is sampled face by face
+    # whatever its layout. Read as OpenEXR's N x 6N cube (what kiln did before), it was 71-75 % off.
+    f = kiln.envmap(COURTYARD, layout="faces", size=64)
+    assert f.shape == (384, 64, 3) and f.layout == "faces"
+    via_cross = kiln.envmap(kiln.envmap(COURTYARD, layout="hcross", size=64), to="latlong", size=256)
+    np.testing.assert_array_equal(kiln.envmap(f, to="latlong", size=256), via_cross)
+    np.testing.assert_array_equal(kiln.envmap(f * 1, to="latlong", size=256), via_cross)  # arithmetic keeps it
+    plain = np.asarray(f)  # a plain array says nothing: the key says what it is
+    np.testing.assert_array_equal(kiln.envmap(plain, input_layout="faces", to="latlong", size=256), via_cross)
+    for undeclared in (plain, f[::-1], f.copy()):  # N x 6N is two layouts: never guessed for an array
+        assert getattr(undeclared, "layout", None) is None
+        with pytest.raises(kiln.BadUsage, match=r'input_layout="auto" \(the default\): .* is 64x384, which is either '
+                                                 r"six faces stacked .* or OpenEXR's cube"):
+            kiln.envmap(undeclared, to="latlong")
+    # ibl's cubes are stacks too: its irradiance laid out as a cross is its faces placed there
+    # (one bilinear tap at each texel's own centre: the neighbours' weights are the rounding of
+    # the centre's coordinates, below 1e-6 of a texel).
+    irradiance = kiln.ibl(COURTYARD, map="irradiance", size=16)
+    assert irradiance.shape == (96, 16, 3) and irradiance.layout == "faces"
+    want = np.zeros((48, 64, 3), np.float32)
+    for face, (x, y) in enumerate(HCROSS):
+        want[16 * y:16 * y + 16, 16 * x:16 * x + 16] = irradiance[16 * face:16 * face + 16]
+    np.testing.assert_allclose(kiln.envmap(irradiance, layout="hcross"), want, rtol=1e-6, atol=0)
+    import pickle
+    assert pickle.loads(pickle.dumps(f)).layout == "faces"
+
+
 def test_the_gil_is_released_while_kiln_works():
     counted, done = [0], threading.Event()
 

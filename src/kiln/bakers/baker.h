@@ -113,6 +113,10 @@ struct Baker {
   // What a thumbnail of one of the entry's EXRs shows, from the EXR's pixels (a sequence: the
   // channel its exports show, scaled as they are). Unset: the EXR's first three channels.
   std::function<io::Image(const job::Entry&, const io::Image& exr)> thumbnail_view;
+  // Where the entry's result is a cube map, its layout as input_layout names it ("faces": six GL
+  // faces stacked, as a cube result is held in memory): what entries that read it, and the Python
+  // module's arrays of it, are read as. Unset or "": it is no cube map.
+  std::function<std::string(const job::Entry&)> result_cube_layout;
   // True when this baker computes what `consumer` needs from `input`'s recipe itself, in its own
   // pass (a bump map of noise uses the noise's analytic gradient): `input` is then not baked for it.
   std::function<bool(const job::Entry& consumer, const job::Entry& input)> fuses;

@@ -308,16 +308,26 @@ EnvLayout latlong_checked(const job::Entry& e, int w, int h, bool openexr, const
   return latlong_layout(w, h, openexr);
 }
 
-// What the input is. `envmap` is the file's OpenEXR envmap attribute; `stacked` marks six faces.
-EnvLayout input_layout(const job::Entry& e, int w, int h, const std::string& envmap, bool stacked,
+// Where an input's pixels come from, for what its shape alone may say.
+enum class Source {
+  File,       // one image file: its OpenEXR envmap attribute says what it is, else its shape
+  FaceFiles,  // six {face} files, stacked: GL faces
+  Memory,     // an array held in memory, or an entry's result that declares no layout
+};
+
+// What the input is. `envmap` is the file's OpenEXR envmap attribute.
+EnvLayout input_layout(const job::Entry& e, int w, int h, const std::string& envmap, Source source,
                        const std::string& what, const Log& log) {
   static const std::string automatic = "auto", gl = "gl";
   const bool openexr = word_or(e, "convention", gl) == "openexr";
   std::string from = word_or(e, "from", automatic);
   const std::string& given_layout = word_or(e, "input_layout", automatic);
-  if (stacked) {
+  if (source == Source::FaceFiles) {
     if (from != "auto" && from != "cube")
       throw e.key_error("from", concat("is \"", from, "\", but ", what, " is six cube faces"));
+    if (given_layout != "auto" && given_layout != "faces")
+      throw e.key_error("input_layout", concat("is \"", given_layout, "\", but ", what,
+                                               " is six face files ({face} in its path), which are faces"));
     return cube_of_size(CubeLayout::Faces, w, h, what);
   }
   if (from == "auto") {
@@ -346,9 +356,29 @@ EnvLayout input_layout(const job::Entry& e, int w, int h, const std::string& env
     if (w != h) bad_input(what, concat("is ", w, "x", h, ": a sphere map is square"));
     return sphere_layout(w);
   }
-  if (given_layout != "auto") return cube_of_size(layout_of(given_layout), w, h, what);
+  if (given_layout != "auto") {
+    if (envmap == "cube" && given_layout != "openexr")
+      log.warn(concat(what, " says it is an OpenEXR cube (envmap = cube) but is read as input_layout = \"",
+                      given_layout, "\", as asked"));
+    return cube_of_size(layout_of(given_layout), w, h, what);
+  }
   if (envmap == "cube") return cube_of_size(CubeLayout::OpenExr, w, h, what);
-  if (auto l = cube_by_aspect(w, h)) return cube_of_size(*l, w, h, what);
+  if (auto l = cube_by_aspect(w, h)) {
+    // N x 6N is two layouts: six GL faces stacked (kiln's faces) or OpenEXR's cube, each face
+    // oriented otherwise. A file without OpenEXR's attribute is read as OpenEXR's, as kiln always
+    // read it (exrenvmap's layout), and says so; an image in memory has no history: it must say.
+    if (*l == CubeLayout::OpenExr && source == Source::Memory)
+      throw e.key_error("input_layout",
+                        concat(what, " is ", w, "x", h,
+                               ", which is either six faces stacked in kiln's GL orientation (input_layout = "
+                               "\"faces\", as kiln returns a cube's faces) or OpenEXR's cube (input_layout = "
+                               "\"openexr\"): say which"));
+    if (*l == CubeLayout::OpenExr)
+      log.warn(concat(what, " is ", w, "x", h,
+                      " without OpenEXR's envmap attribute: read as OpenEXR's cube (N x 6N); set input_layout = "
+                      "\"openexr\" to say so, or \"faces\" for six faces stacked in kiln's GL orientation"));
+    return cube_of_size(*l, w, h, what);
+  }
   bad_input(what, concat("is ", w, "x", h,
                          ", which is no cube layout: hcross 4:3, vcross 3:4, strip 6:1, openexr 1:6 "
                          "(or six files through {face} in the path)"));
@@ -421,13 +451,18 @@ CubeLayout output_cube_layout(const job::Entry& e) {
 
 EnvLayout environment_layout(const job::Entry& e, const InputInfo& input, const Log& log) {
   const int w = input.shape.width, h = input.shape.height;
-  if (input.producer)
-    return input.producer->kind == "envmap" ? produced_layout(*input.producer, w, h)
-                                            : input_layout(e, w, h, "", false, input.what, log);
+  if (const job::Entry* producer = input.producer) {  // read as what that entry made
+    if (producer->kind == "envmap") return produced_layout(*producer, w, h);
+    const Baker* baker = find_baker(producer->kind);
+    const std::string made = baker && baker->result_cube_layout ? baker->result_cube_layout(*producer) : "";
+    if (!made.empty()) return cube_of_size(layout_of(made), w, h, input.what);
+    return input_layout(e, w, h, "", Source::Memory, input.what, log);
+  }
+  if (input.files.empty()) return input_layout(e, w, h, "", Source::Memory, input.what, log);  // held
   const bool stacked = input.files.size() == 6;
   if (stacked && w * 6 != h)
     bad_input(input.files[0].string(), concat("is ", w, "x", h / 6, ": cube faces are square"));
-  return input_layout(e, w, h, input.envmap, stacked, input.what, log);
+  return input_layout(e, w, h, input.envmap, stacked ? Source::FaceFiles : Source::File, input.what, log);
 }
 
 EnvSource read_environment(const job::Entry& e, std::string_view key, const BakeInputs& in) {
@@ -536,6 +571,17 @@ TaskResult run_envmap(gpu::Context& ctx, const job::Entry& e, const BakePlan& ba
 
 }  // namespace
 
+namespace {
+
+// Key input_layout's words: auto, then every cube layout.
+std::vector<std::string> input_layouts() {
+  std::vector<std::string> words = {"auto"};
+  for (const auto& w : cube_layouts().words()) words.push_back(w);
+  return words;
+}
+
+}  // namespace
+
 std::vector<KeyDef> environment_keys() {
   return {
       {.name = "input",
@@ -543,6 +589,15 @@ std::vector<KeyDef> environment_keys() {
        .help = "an environment map: an image file (lat-long, any cube layout, sphere map; a path with {face} reads "
                "six face files px nx py ny pz nz) or an entry",
        .required = true},
+      {.name = "input_layout",
+       .type = ValueType::Enum,
+       .help = "the input cube's layout: auto (six {face} files; OpenEXR's envmap attribute; an entry's or a kiln "
+               "array's own; else by its shape: hcross 4:3, vcross 3:4, strip 6:1, and a 1:6 file OpenEXR's cube, "
+               "with a warning, while a 1:6 array must say), faces (N x 6N: six faces stacked +X -X +Y -Y +Z -Z, "
+               "each in kiln's GL orientation, as layout = \"faces\" holds them in memory), hcross, vcross, strip, "
+               "openexr (OpenEXR's N x 6N cube)",
+       .default_text = "auto",
+       .choices = input_layouts()},
       {.name = "convention",
        .type = ValueType::Enum,
        .help = "lat-long maps read and written: gl (the GL cube frame: the faces cmft, filament and py360convert "
@@ -565,21 +620,14 @@ Baker envmap_baker() {
   schema.kind = "envmap";
   schema.summary = "environment maps: lat-long to cube (faces, crosses, strip, OpenEXR) or sphere map, and back";
   schema.keys = environment_keys();
-  std::vector<std::string> input_layouts = {"auto"};
-  for (const auto& w : cube_layouts().words())
-    if (w != "faces") input_layouts.push_back(w);
   const std::vector<KeyDef> own = {
       {.name = "from",
        .type = ValueType::Enum,
        .help = "what the input is: auto (its OpenEXR envmap attribute, {face} in its path, else its shape: lat-long "
-               "2:1, hcross 4:3, vcross 3:4, strip 6:1, openexr cube 1:6, sphere map 1:1), latlong, cube or sphere",
+               "2:1, a cube 4:3, 3:4, 6:1 or 1:6 (input_layout says which layout), sphere map 1:1), latlong, cube or "
+               "sphere",
        .default_text = "auto",
        .choices = {"auto", "latlong", "cube", "sphere"}},
-      {.name = "input_layout",
-       .type = ValueType::Enum,
-       .help = "the input cube's layout: auto (by its shape), hcross, vcross, strip, openexr",
-       .default_text = "auto",
-       .choices = input_layouts},
       {.name = "to",
        .type = ValueType::Enum,
        .help = "what to write: cube, sphere (OpenGL sphere map seen from +z) or latlong",
@@ -664,6 +712,9 @@ Baker envmap_baker() {
     job::OutputSet faces;
     for (const char* face : job::kFaceNames) faces.push_back({{{job::kFacePlaceholder, face}}});
     return faces;
+  };
+  b.result_cube_layout = [](const job::Entry& e) {
+    return e.text("to") == "cube" ? layout_name(output_cube_layout(e)) : std::string();
   };
   b.prepare = prepare_envmap;
   b.run = run_envmap;

@@ -952,6 +952,11 @@ Baker ibl_baker() {
       }
     return parts;
   };
+  b.result_cube_layout = [](const job::Entry& e) {  // one level's faces, stacked (a chain's levels are not one cube)
+    const IblSettings s = ibl_settings(e);
+    const bool cube = s.map == IblMap::Irradiance || (s.map == IblMap::Specular && s.mips == 1);
+    return cube ? std::string(cube_layouts().word(CubeLayout::Faces)) : std::string();
+  };
   b.prepare = prepare_ibl;
   b.run = run_ibl;
   b.signed_data = [](const job::Entry&) { return false; };

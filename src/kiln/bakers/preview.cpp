@@ -599,6 +599,10 @@ InputInfo ibl_input(const job::Entry& e, const PlanInputs& in, std::string_view 
                                     ", but this preview's "
                                     "environment is ",
                                     e.text("input"), ": the split sum needs the same one"));
+    if (p->text("input_layout") != e.text("input_layout"))
+      throw e.key_error(key, concat("names bake.", p->name, ", which reads its input as input_layout = \"",
+                                    p->text("input_layout"), "\", but this preview reads it as \"",
+                                    e.text("input_layout"), "\": the split sum needs the same environment"));
     if (p->number("rotate") != 0)
       throw e.key_error(key, concat("names bake.", p->name,
                                     ", which is rotated; leave it unturned and set rotate on "
