@@ -590,6 +590,82 @@ TEST(IblStress, TwelveDecadesAndTheSmallestSizesStayFiniteAndBounded) {
     }
 }
 
+// The order-2 SH of a lat-long are those of its own texels (docs/CONVENTIONS.md), here in double
+// two ways. A gl texel (i, j) of a W x H map is the cell phi in 2pi (i / W - 1/2) + [0, 2pi / W],
+// theta in pi [j, j + 1] / H (d = (sin theta sin phi, cos theta, sin theta cos phi), solid angle
+// 2pi / W (cos theta_j - cos theta_j+1)); an OpenEXR pixel is the sample at (lon, lat) =
+// (-2pi (x / (W-1) - 1/2), -pi (y / (H-1) - 1/2)), mirrored in x, whose cell reaches halfway to its
+// neighbours (half a cell at the poles' rows and at the seam's two columns, one meridian).
+// rotate = a moves the content towards +longitude: a texel at phi is seen at phi + a.
+// - exact: int over each cell of L Y_i, by a 3 x 3 Gauss-Legendre rule in (theta, phi) (its error
+//   is of order (pi / H)^6: nil here). What kiln computes; measured 4.1e-8 of c0 (the rounding of
+//   the float result).
+// - centres: L Y_i(centre) times the cell's exact solid angle, the form, which differs
+//   from the exact integral by the midpoint rule's error (measured 8.2e-6 of c0: the sun's texels).
+// Both within 1e-5 of c0, the bound. Before, the coefficients were taken after resampling
+// the input to cube faces (512^2): up to 5.0e-5 of c0 off (1.0e-4 read as OpenEXR's; 2.8e-5 for
+// the irradiance by SH).
+TEST(Ibl, ShOfALatLongAreItsOwnTexelsQuadrature) {
+  const fs::path in = fs::path(KILN_SOURCE_DIR) / "samples" / "courtyard.exr";
+  const kiln::io::Image pano = kiln::io::read_exr(in);
+  const int w = pano.width, h = pano.height;
+  const double node[3] = {-std::sqrt(0.6), 0, std::sqrt(0.6)}, weight[3] = {5.0 / 9, 8.0 / 9, 5.0 / 9};
+  struct Case {
+    const char* convention;
+    double rotate;
+  };
+  for (const Case& c : {Case{"gl", 0}, Case{"gl", 90}, Case{"openexr", 0}}) {
+    const bool openexr = std::string(c.convention) == "openexr";
+    std::array<Vec3, 9> exact{}, centres{};
+    auto add = [](std::array<Vec3, 9>& sum, double theta, double phi, double l[3], double w) {
+      const auto y =
+          kiln::bakers::sh_basis(std::sin(theta) * std::sin(phi), std::cos(theta), std::sin(theta) * std::cos(phi));
+      for (int k = 0; k < 9; ++k)
+        for (int ch = 0; ch < 3; ++ch) sum[k][ch] += l[ch] * y[k] * w;
+    };
+    for (int j = 0; j < h; ++j) {
+      const double dt = openexr ? kPi / (h - 1) : kPi / h, theta = openexr ? j * dt : (j + 0.5) * dt;
+      const double t0 = std::max(0.0, theta - dt / 2), t1 = std::min(kPi, theta + dt / 2);
+      for (int i = 0; i < w; ++i) {
+        // OpenEXR's longitude at pixel x, in the GL frame (x mirrored): phi = -lon.
+        const double dp = openexr ? 2 * kPi / (w - 1) : 2 * kPi / w;
+        const double phi =
+            (openexr ? 2 * kPi * (double(i) / (w - 1) - 0.5) : 2 * kPi * ((i + 0.5) / w - 0.5)) + c.rotate * kPi / 180;
+        const double p0 = openexr && i == 0 ? phi : phi - dp / 2, p1 = openexr && i == w - 1 ? phi : phi + dp / 2;
+        double l[3];
+        for (int ch = 0; ch < 3; ++ch) l[ch] = pano.at(i, j, ch);
+        add(centres, theta, phi, l, (p1 - p0) * (std::cos(t0) - std::cos(t1)));
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b) {
+            const double t = (t0 + t1) / 2 + node[a] * (t1 - t0) / 2, p = (p0 + p1) / 2 + node[b] * (p1 - p0) / 2;
+            add(exact, t, p, l, weight[a] * weight[b] * (t1 - t0) * (p1 - p0) / 4 * std::sin(t));
+          }
+      }
+    }
+    const Flags flags = {{"map", "sh"}, {"convention", c.convention}, {"rotate", concat(c.rotate)}};
+    const kiln::io::Image sh = ibl(&in, flags, "unused.json");
+    for (int ch = 0; ch < 3; ++ch)
+      for (int k = 0; k < 9; ++k) {
+        const std::string what = concat(c.convention, " rotate ", c.rotate, ", coefficient ", k, ", channel ", ch);
+        EXPECT_NEAR(sh.at(k, 0, ch), exact[k][ch], 1e-5 * exact[0][ch]) << what;
+        EXPECT_NEAR(sh.at(k, 0, ch), centres[k][ch], 1e-5 * centres[0][ch]) << what << " (centres)";
+      }
+    // The irradiance by SH evaluates the same coefficients: E(n) / pi = sum A_l / pi c_i Y_i(n).
+    if (c.rotate != 0 || openexr) continue;
+    const kiln::io::Image irradiance = ibl(&in, {{"map", "irradiance"}, {"method", "sh"}, {"size", "8"}});
+    for (int f = 0; f < 6; ++f) {
+      const Vec3 n = texel_dir(f, 3, 5, 8);
+      const auto y = kiln::bakers::sh_basis(n[0], n[1], n[2]);
+      for (int ch = 0; ch < 3; ++ch) {
+        double e = 0;
+        for (int k = 0; k < 9; ++k)
+          e += kiln::bakers::sh_cosine_lobe(kiln::bakers::sh_band(k)) / kPi * exact[k][ch] * y[k];
+        EXPECT_NEAR(irradiance.at(3, f * 8 + 5, ch), e, 1e-5 * exact[0][ch]) << "face " << f << ", channel " << ch;
+      }
+    }
+  }
+}
+
 // A real HDRI (samples/courtyard.exr, CC0: a sun, sky through openings, sharp high-contrast
 // edges): each specular level against the brute-force sum over the same panorama resampled to
 // 128^2 faces (kiln's envmap conversion, 16 solid-angle-weighted taps per texel) with the exact

@@ -117,6 +117,18 @@ TEST(Plans, IblHoldsWhatItsPlanStates) {
   expect_truthful(test_session(), job({{"input", pano}, {"size", "16"}}, "unused_{mip}.exr"), "ibl", "ibl specular");
   expect_truthful(test_session(), job({{"input", pano}, {"map", "irradiance"}, {"size", "8"}}, "unused.exr"), "ibl",
                   "ibl irradiance");
-  expect_truthful(test_session(), job({{"input", pano}, {"map", "sh"}}, "unused.json"), "ibl", "ibl sh");
+  const std::string cross = image_file("ibl_cross", 64, 48, 3, 1.0f).string();  // SH of a cube: read as GL faces
+  expect_truthful(test_session(), job({{"input", cross}, {"map", "sh"}}, "unused.json"), "ibl", "ibl sh of a cube");
   expect_truthful(test_session(), job({{"map", "brdf"}, {"size", "16"}}, "unused.exr"), "ibl", "ibl brdf");
+  // A lat-long's SH are summed over its own texels on the host: the plan states no device memory,
+  // and the bake holds none.
+  for (const std::string map : {"sh", "irradiance"}) {
+    Flags flags = {{"input", pano}, {"map", map}};
+    if (map == "irradiance") flags.push_back({"method", "sh"});
+    const Measured m = measure(test_session(), job(flags, map == "sh" ? "unused.json" : "unused.exr"), "ibl");
+    EXPECT_EQ(m.held, m.planned) << map;
+    if (map == "sh") {
+      EXPECT_EQ(m.planned, 0u);
+    }
+  }
 }

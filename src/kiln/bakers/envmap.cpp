@@ -110,6 +110,11 @@ EnvLayout sphere_layout(int size) {
   return l;
 }
 
+Turn envmap_turn(const EnvmapOptions& options) {
+  const double a = -options.rotate_degrees * 3.14159265358979323846 / 180.0, m = options.mirror ? -1.0 : 1.0;
+  return {{{m * std::cos(a), 0, m * std::sin(a)}, {0, 1, 0}, {-std::sin(a), 0, std::cos(a)}}};
+}
+
 int auto_taps_per_axis(const EnvLayout& from, const EnvLayout& to) {
   const double ratio = std::sqrt(texels_on_sphere(from) / texels_on_sphere(to));
   return std::clamp(static_cast<int>(std::lround(ratio)), 1, shader::ENVMAP_MAX_TAPS);
@@ -207,10 +212,7 @@ EnvmapResult run_conversion(gpu::Context& ctx, const ConversionPlan& p, const io
   }
   params.src_size = {from.width, from.height, from.face, p.shift};
   params.dst_size = {to.width, to.height, to.face, 0};
-  // Output direction d shows the input at M R(-rotate) d: R turns longitude about +y, M mirrors x.
-  const EnvmapOptions& options = p.options;
-  const double a = -options.rotate_degrees * 3.14159265358979323846 / 180.0, m = options.mirror ? -1.0 : 1.0;
-  const double turn[3][3] = {{m * std::cos(a), 0, m * std::sin(a)}, {0, 1, 0}, {-std::sin(a), 0, std::cos(a)}};
+  const Turn turn = envmap_turn(p.options);
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) params.turn[r][c] = float(turn[r][c]);
   ws.upload(p.params, &params, sizeof params);

@@ -62,6 +62,12 @@ struct EnvmapOptions {
   bool mirror = false;        // left-right: x -> -x in the GL frame, after the rotation
 };
 
+// The matrix (rows) from an output direction to the input direction it shows: M R(-rotate), R
+// turning longitude about +y and M mirroring x. It is orthogonal: its transpose takes an input
+// direction to where the output shows it.
+using Turn = std::array<std::array<double, 3>, 3>;
+Turn envmap_turn(const EnvmapOptions& options);
+
 // K chosen from the resolutions: one tap when the output is about as fine as the input, else
 // about as many taps per axis as input texels span an output texel (at most 16).
 int auto_taps_per_axis(const EnvLayout& from, const EnvLayout& to);

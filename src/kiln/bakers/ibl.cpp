@@ -129,6 +129,9 @@ IblSettings ibl_settings(const job::Entry& e) {
 
 int level_face(const IblSettings& s, int m) { return std::max(1, s.size >> m); }
 
+// Whether the map is made from the environment's spherical harmonics alone.
+bool uses_sh(const IblSettings& s) { return s.map == IblMap::Sh || (s.map == IblMap::Irradiance && s.sh_irradiance); }
+
 double level_roughness(const IblSettings& s, int m) { return s.mips > 1 ? double(m) / (s.mips - 1) : 0.0; }
 
 // The finest source level: for a specular chain, the output's face times a power of two, about as
@@ -160,12 +163,18 @@ struct Chain {
   const float* level(int l) const { return texels.data() + std::size_t(levels[l].first) * 4; }
 };
 
-// The first three channels of each texel as RGB (one channel: grey), A = 0.
+// The channels an environment's R, G, B are: its first three, or its first as grey.
+std::array<int, 3> rgb_channels(const io::Image& image) {
+  return image.channel_count() >= 3 ? std::array<int, 3>{0, 1, 2} : std::array<int, 3>{0, 0, 0};
+}
+
+// Each texel as RGB (rgb_channels), A = 0.
 std::vector<float> rgba_of(const io::Image& image) {
   const std::size_t nc = image.channel_count(), texels = std::size_t(image.width) * image.height;
+  const std::array<int, 3> rgb = rgb_channels(image);
   std::vector<float> out(texels * 4, 0.0f);
   for (std::size_t t = 0; t < texels; ++t)
-    for (int c = 0; c < 3; ++c) out[t * 4 + c] = image.pixels[t * nc + (nc >= 3 ? c : 0)];
+    for (int c = 0; c < 3; ++c) out[t * 4 + c] = image.pixels[t * nc + rgb[c]];
   return out;
 }
 
@@ -219,7 +228,7 @@ std::vector<double> face_solid_angles(int n) {
   return omega;
 }
 
-std::array<std::array<double, 3>, 9> project_sh(const float* rgba, int n) {
+ShCoefficients project_sh(const float* rgba, int n) {
   const int rows = 6 * n;
   const std::vector<double> omega = face_solid_angles(n);
   std::vector<std::array<std::array<double, 3>, 9>> per_row(rows);
@@ -238,12 +247,160 @@ std::array<std::array<double, 3>, 9> project_sh(const float* rgba, int n) {
       }
     }
   });
-  std::array<std::array<double, 3>, 9> sum{};
+  ShCoefficients sum{};
   for (const auto& r : per_row)  // in row order, whatever the threads: the same bytes every run
     for (int k = 0; k < 9; ++k)
       for (int c = 0; c < 3; ++c) sum[k][c] += r[k][c];
   return sum;
 }
+
+// sh_basis is a polynomial of degree 2 in (x, y, z): Y_i(d) = a_i + b_i . d + d^T C_i d. Its
+// coefficients, read off it (at 0, +-e_k and e_k + e_l), so that integrating it over a region
+// needs only the region's moments int 1, int d, int d d^T.
+struct ShQuadratic {
+  std::array<double, 9> a{};
+  std::array<std::array<double, 3>, 9> b{};
+  std::array<std::array<std::array<double, 3>, 3>, 9> c{};
+};
+
+const ShQuadratic& sh_quadratic() {
+  static const ShQuadratic q = [] {
+    ShQuadratic q;
+    auto at = [](double x, double y, double z) { return sh_basis(x, y, z); };
+    const auto zero = at(0, 0, 0);
+    std::array<std::array<double, 9>, 3> plus, minus;
+    for (int k = 0; k < 3; ++k) {
+      double e[3] = {0, 0, 0};
+      e[k] = 1;
+      plus[k] = at(e[0], e[1], e[2]);
+      minus[k] = at(-e[0], -e[1], -e[2]);
+    }
+    for (int i = 0; i < 9; ++i) {
+      q.a[i] = zero[i];
+      for (int k = 0; k < 3; ++k) {
+        q.b[i][k] = (plus[k][i] - minus[k][i]) / 2;
+        q.c[i][k][k] = (plus[k][i] + minus[k][i]) / 2 - zero[i];
+      }
+      for (int k = 0; k < 3; ++k)
+        for (int l = k + 1; l < 3; ++l) {
+          double e[3] = {0, 0, 0};
+          e[k] = e[l] = 1;
+          const double both = at(e[0], e[1], e[2])[i];
+          const double cross = (both - zero[i] - q.b[i][k] - q.b[i][l] - q.c[i][k][k] - q.c[i][l][l]) / 2;
+          q.c[i][k][l] = q.c[i][l][k] = cross;
+        }
+    }
+    return q;
+  }();
+  return q;
+}
+
+}  // namespace
+
+ShCoefficients project_sh_latlong(const io::Image& image, const EnvLayout& layout, const std::array<int, 3>& channels,
+                                  const EnvmapOptions& options) {
+  const int w = layout.width, h = layout.height;
+  const std::size_t nc = image.channel_count();
+  if (image.width != w || image.height != h ||
+      (layout.mapping != EnvMapping::LatLong && layout.mapping != EnvMapping::LatLongOpenExr))
+    throw Error(ExitCode::InvalidInput,
+                concat("internal: a ", image.width, "x", image.height, " image projected as ", layout.describe()));
+  // Each texel stands for a cell of the sphere: a band of polar angle theta (from +y) by an arc
+  // of longitude phi (atan2(x, z)). A gl texel is a cell of the W x H grid; an OpenEXR pixel is a
+  // sample on the poles-to-poles, seam-to-seam grid, its cell reaching halfway to its neighbours
+  // (half a cell at the poles' rows and at columns 0 and W-1, one meridian), mirrored in x
+  // (phi = -lon). With d = (sin t sin p, cos t, sin t cos p) and dOmega = sin t dt dp, the cell's
+  // moments int 1, int d, int d d^T are products of a row's integrals in t and a column's in p,
+  // exact: the SH of a texel of constant radiance, whatever its size (a constant environment's
+  // are exactly c0's), with the cell's exact solid angle dp (cos t0 - cos t1).
+  const bool openexr = layout.mapping == EnvMapping::LatLongOpenExr;
+  enum { kOne, kSin, kCos, kSinSin, kSinCos, kCosCos };  // column integrals of 1, sin p, cos p, ...
+  std::vector<std::array<double, 6>> column(w);
+  for (int i = 0; i < w; ++i) {
+    const double step = openexr ? 2 * kPi / (w - 1) : 2 * kPi / w;
+    const double centre = openexr ? 2 * kPi * (double(i) / (w - 1) - 0.5) : 2 * kPi * ((i + 0.5) / w - 0.5);
+    const double p0 = openexr && i == 0 ? centre : centre - step / 2;
+    const double p1 = openexr && i == w - 1 ? centre : centre + step / 2;
+    auto span = [&](auto f) { return f(p1) - f(p0); };
+    column[i] = {p1 - p0,
+                 span([](double p) { return -std::cos(p); }),
+                 span([](double p) { return std::sin(p); }),
+                 span([](double p) { return (p - std::sin(p) * std::cos(p)) / 2; }),
+                 span([](double p) { return std::sin(p) * std::sin(p) / 2; }),
+                 span([](double p) { return (p + std::sin(p) * std::cos(p)) / 2; })};
+  }
+  // Row integrals of sin t times 1, sin t, cos t, sin t cos t, sin^2 t, cos^2 t (u = cos t).
+  enum { kS, kSS, kSC, kSSC, kSSS, kSCC };
+  std::vector<std::array<double, 6>> row(h);
+  for (int j = 0; j < h; ++j) {
+    const double step = openexr ? kPi / (h - 1) : kPi / h;
+    const double centre = openexr ? j * step : (j + 0.5) * step;
+    const double t0 = std::max(0.0, centre - step / 2), t1 = std::min(kPi, centre + step / 2);
+    auto span = [&](auto f) { return f(t1) - f(t0); };
+    row[j] = {span([](double t) { return -std::cos(t); }),
+              span([](double t) { return (t - std::sin(t) * std::cos(t)) / 2; }),
+              span([](double t) { return std::sin(t) * std::sin(t) / 2; }),
+              span([](double t) { return std::pow(std::sin(t), 3) / 3; }),
+              span([](double t) {
+                const double u = std::cos(t);
+                return u * u * u / 3 - u;
+              }),
+              span([](double t) { return -std::pow(std::cos(t), 3) / 3; })};
+  }
+  // Per row and channel, sum L m over its texels of the moments m: 1, x, y, z, xx, yy, zz, xy, xz, yz.
+  using Moments = std::array<std::array<double, 10>, 3>;
+  std::vector<Moments> per_row(h);
+  parallel_for(std::size_t(h), [&](std::size_t begin, std::size_t end) {
+    for (std::size_t j = begin; j < end; ++j) {
+      Moments& acc = per_row[j];
+      acc = {};
+      const auto& t = row[j];
+      for (int i = 0; i < w; ++i) {
+        const auto& p = column[i];
+        const double m[10] = {t[kS] * p[kOne],      t[kSS] * p[kSin],  t[kSC] * p[kOne],     t[kSS] * p[kCos],
+                              t[kSSS] * p[kSinSin], t[kSCC] * p[kOne], t[kSSS] * p[kCosCos], t[kSSC] * p[kSin],
+                              t[kSSS] * p[kSinCos], t[kSSC] * p[kCos]};
+        const float* l = image.pixels.data() + (j * w + i) * nc;
+        for (int c = 0; c < 3; ++c) {
+          if (channels[c] < 0) continue;
+          const double v = l[channels[c]];
+          for (int k = 0; k < 10; ++k) acc[c][k] += v * m[k];
+        }
+      }
+    }
+  });
+  Moments sum{};
+  for (const auto& r : per_row)  // in row order, whatever the threads: the same bytes every run
+    for (int c = 0; c < 3; ++c)
+      for (int k = 0; k < 10; ++k) sum[c][k] += r[c][k];
+  // A texel in direction d is seen at d' = T^T d (T = envmap_turn): its moments int d' = T^T int d
+  // and int d' d'^T = T^T (int d d^T) T; then each Y_i is a + b . d' + d'^T C d'.
+  const Turn turn = envmap_turn(options);
+  const ShQuadratic& q = sh_quadratic();
+  ShCoefficients out{};
+  for (int c = 0; c < 3; ++c) {
+    const auto& s = sum[c];
+    const double first[3] = {s[1], s[2], s[3]};
+    const double second[3][3] = {{s[4], s[7], s[8]}, {s[7], s[5], s[9]}, {s[8], s[9], s[6]}};
+    double v[3] = {}, mm[3][3] = {};
+    for (int r = 0; r < 3; ++r)
+      for (int k = 0; k < 3; ++k) v[r] += turn[k][r] * first[k];
+    for (int r = 0; r < 3; ++r)
+      for (int u = 0; u < 3; ++u)
+        for (int k = 0; k < 3; ++k)
+          for (int l = 0; l < 3; ++l) mm[r][u] += turn[k][r] * second[k][l] * turn[l][u];
+    for (int i = 0; i < 9; ++i) {
+      double y = q.a[i] * s[0];
+      for (int r = 0; r < 3; ++r) y += q.b[i][r] * v[r];
+      for (int r = 0; r < 3; ++r)
+        for (int u = 0; u < 3; ++u) y += q.c[i][r][u] * mm[r][u];
+      out[i][c] = y;
+    }
+  }
+  return out;
+}
+
+namespace {
 
 // The first moments m_c = int L_c(l) l dl / pi of each texel of an n_coarse face stack, from the
 // texels of a finer stack (n_fine a multiple of n_coarse): 3 vec4 per coarse texel.
@@ -437,7 +594,9 @@ std::vector<float> split_bright(std::vector<float>& rgba, int n) {
 struct IblPlan {
   IblSettings settings;
   EnvLayout from;
-  std::optional<ConversionPlan> conversion;  // the input to GL faces at settings.source_face
+  EnvmapOptions options;                     // the input's turn (rotate)
+  std::optional<ConversionPlan> conversion;  // the input to GL faces at settings.source_face; none
+                                             // where SH are projected from a lat-long's own texels
   gpu::BufferList work;                      // the second phase: the kernels
   gpu::BufferList::Id bright = 0, moments = 0, irradiance = 0, nodes = 0, tree = 0;
   std::vector<gpu::BufferList::Id> levels;  // specular levels 1.. (0 is the source's)
@@ -473,10 +632,11 @@ BakePlan prepare_ibl(const job::Entry& e, const PlanInputs& in) {
   const InputInfo input = in.input(e, "input");
   plan.from = environment_layout(e, input, in.log);
   s.source_face = source_face(s, plan.from);
-  EnvmapOptions options;
-  options.rotate_degrees = e.number("rotate");
-  plan.conversion = plan_conversion(device, plan.from, cube_layout(CubeLayout::Faces, s.source_face),
-                                    int(input.shape.channels.size()), options);
+  plan.options.rotate_degrees = e.number("rotate");
+  const bool latlong = plan.from.mapping == EnvMapping::LatLong || plan.from.mapping == EnvMapping::LatLongOpenExr;
+  if (!(latlong && uses_sh(s)))  // a lat-long's SH are its own texels' (project_sh_latlong)
+    plan.conversion = plan_conversion(device, plan.from, cube_layout(CubeLayout::Faces, s.source_face),
+                                      int(input.shape.channels.size()), plan.options);
   const std::vector<std::string> rgb = {"R", "G", "B"};
   if (s.map == IblMap::Sh) {
     out.result = {9, 1, rgb};
@@ -505,7 +665,8 @@ BakePlan prepare_ibl(const job::Entry& e, const PlanInputs& in) {
       plan.openexr.push_back(
           plan_conversion(device, cube_layout(CubeLayout::Faces, n), cube_layout(CubeLayout::OpenExr, n), 3, copy));
     }
-  out.phases = {plan.conversion->buffers, plan.work};
+  if (plan.conversion) out.phases.push_back(plan.conversion->buffers);
+  out.phases.push_back(plan.work);
   for (const auto& c : plan.openexr) out.phases.push_back(c.buffers);
   // Cube outputs are written as they are made (level after level, in their layout).
   for (std::size_t p = 0; p < output_parts(e).size(); ++p) out.parts.push_back({0, -1, s.map != IblMap::Sh});
@@ -570,11 +731,11 @@ void write_level(gpu::Context& ctx, const IblPlan& plan, const io::Image& stack,
 
 std::size_t parts_per_level(const IblSettings& s) { return s.layout == CubeLayout::Faces ? 6 : 1; }
 
-Header cube_header(const IblSettings& s, const EnvLayout& from, const std::string& input, const std::string& what) {
+// `read` says how the input was read ("read as GL faces of N x N texels").
+Header cube_header(const EnvLayout& from, const std::string& input, const std::string& read, const std::string& what) {
   return {{"kiln:axes", kCubeAxes},
           {"kiln:channels", concat("R, G, B: ", what)},
-          {"kiln:source", concat(from.describe(), " from ", input, ", read as GL faces of ", s.source_face, "x",
-                                 s.source_face, " texels")}};
+          {"kiln:source", concat(from.describe(), " from ", input, ", ", read)}};
 }
 
 // ---- Running each map.
@@ -657,20 +818,28 @@ TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked
   const IblSettings& s = plan.settings;
   if (s.map == IblMap::Brdf) return run_brdf(ctx, plan);
   TaskResult result;
-  io::Image faces;
+  std::vector<float> fine;           // the input as RGBA GL faces of source_face texels
+  std::optional<ShCoefficients> sh;  // or, for a lat-long's SH, its own texels' projection
   {
     const EnvSource src = read_environment(e, "input", in);
     require_finite(src.image(), -1, src.what,
                    "an environment map must be finite (kiln never clamps, and cannot filter NaN or infinity)");
-    EnvmapResult r = run_conversion(ctx, *plan.conversion, src.image());
-    result.gpu_ms += r.gpu_ms;
-    faces = std::move(r.image);
+    if (plan.conversion) {
+      EnvmapResult r = run_conversion(ctx, *plan.conversion, src.image());
+      result.gpu_ms += r.gpu_ms;
+      fine = rgba_of(r.image);
+    } else {
+      sh = project_sh_latlong(src.image(), plan.from, rgb_channels(src.image()), plan.options);
+    }
   }
-  const std::vector<float> fine = rgba_of(faces);
-  faces = {};
+  const auto coefficients = [&] { return sh ? *sh : project_sh(fine.data(), s.source_face); };
   const std::string& input = e.text("input");
+  const std::string faces_read = concat("GL faces of ", s.source_face, "x", s.source_face, " texels");
+  const std::string own_read =
+      concat("its own ", plan.from.width, "x", plan.from.height, " texels, each with its exact solid angle");
+  const std::string read = sh ? "its spherical harmonics integrated over " + own_read : "read as " + faces_read;
   if (s.map == IblMap::Sh) {
-    result.image = sh_image(project_sh(fine.data(), s.source_face), s);
+    result.image = sh_image(coefficients(), s);
     result.header = {
         {"kiln:axes",
          "the order-2 real orthonormal spherical harmonics of the GL world's x, y, z: Y00, Y1-1 (y), "
@@ -678,15 +847,15 @@ TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked
         {"kiln:channels", s.convolve ? "R, G, B: irradiance coefficients A_l c_lm (A = pi, 2pi/3, pi/4), so that "
                                        "E(n) = sum A_l c_lm Y_lm(n)"
                                      : "R, G, B: radiance coefficients c_lm = int L(l) Y_lm(l) dl"},
-        {"kiln:source", concat(plan.from.describe(), " from ", input, ", integrated over GL faces of ", s.source_face,
-                               "x", s.source_face, " texels")}};
+        {"kiln:source",
+         concat(plan.from.describe(), " from ", input, ", integrated over ", sh ? own_read : faces_read)}};
     return result;
   }
   Header header;
   if (s.map == IblMap::Irradiance) {
     io::Image cube;
     if (s.sh_irradiance) {
-      cube = sh_irradiance(project_sh(fine.data(), s.source_face), s.size);
+      cube = sh_irradiance(coefficients(), s.size);
     } else {
       const int nc = std::min(kIrradianceSourceFace, s.source_face);
       std::vector<float> rest = fine;
@@ -707,7 +876,7 @@ TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked
       result.gpu_ms += rec.submit_and_wait();
       cube = rgb_image(static_cast<const float*>(ws[plan.irradiance].data()), s.size);
     }
-    header = cube_header(s, plan.from, input,
+    header = cube_header(plan.from, input, read,
                          s.sh_irradiance ? "E(n) / pi from the order-2 spherical harmonics of the environment"
                                          : "E(n) / pi = (1 / pi) int L(l) (n.l)+ dl, the exact cosine convolution");
     if (in.sink) write_level(ctx, plan, cube, 0, 0, header, *in.sink);
@@ -760,7 +929,7 @@ TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked
                 result.image.pixels.begin() + std::ptrdiff_t(row0 + y) * s.size * 3);
     if (in.sink) {
       const double alpha = level_roughness(s, m) * level_roughness(s, m);
-      Header h = cube_header(s, plan.from, input,
+      Header h = cube_header(plan.from, input, read,
                              concat("LD(n) = int L(l) D(h) (n.l)+ dl / int D(h) (n.l)+ dl with v = n (GGX, alpha = "
                                     "r^2): the split sum's prefiltered radiance"));
       h.push_back({"kiln:mip", concat(m, " of ", s.mips)});
@@ -794,7 +963,7 @@ TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked
       }
       exr_levels.push_back(std::move(next));
     }
-    Header h = cube_header(s, plan.from, input,
+    Header h = cube_header(plan.from, input, read,
                            "LD(n) = int L(l) D(h) (n.l)+ dl / int D(h) (n.l)+ dl with v = n (GGX, alpha = r^2)");
     h[0].second =
         "cube, OpenEXR CubeMap: faces +X -X +Y -Y +Z -Z stacked top to bottom, each oriented and "
@@ -803,7 +972,7 @@ TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked
     h.push_back({"kiln:roughness", concat("level m: m / ", s.mips - 1, " (", s.mips, " levels)")});
     in.sink->write_levels(0, exr_levels, h, "cube");
   }
-  result.header = cube_header(s, plan.from, input,
+  result.header = cube_header(plan.from, input, read,
                               concat("the prefiltered chain, ", s.mips, " levels stacked: level m's six faces (",
                                      "max(1, N >> m) wide) below level m - 1's, roughness m / (mips - 1)"));
   return result;

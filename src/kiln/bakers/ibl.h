@@ -8,6 +8,7 @@
 
 #include "compute/ibl_shared.h"
 #include "kiln/bakers/baker.h"
+#include "kiln/bakers/envmap.h"
 #include "kiln/core/enum_table.h"
 
 namespace kiln::bakers {
@@ -22,6 +23,17 @@ std::array<double, 9> sh_basis(double x, double y, double z);
 double sh_cosine_lobe(int band);
 // The band l of coefficient i in sh_basis's order (0; 1, 1, 1; 2, ...).
 inline int sh_band(int coefficient) { return coefficient == 0 ? 0 : coefficient < 4 ? 1 : 2; }
+
+// Order-2 coefficients, [coefficient][R, G, B].
+using ShCoefficients = std::array<std::array<double, 3>, 9>;
+
+// c_i = int L(l) Y_i(l) dl of a lat-long `image` laid out as `layout` (either convention), from
+// its own texels, in double: each at its centre's direction with the exact solid angle of its cell
+// (docs/CONVENTIONS.md), so that nothing is resampled first. Channel c of the result is the
+// image's channel `channels[c]` (-1: zero); the environment is turned by `options` as envmap
+// turns its output. The same bytes on every run.
+ShCoefficients project_sh_latlong(const io::Image& image, const EnvLayout& layout, const std::array<int, 3>& channels,
+                                  const EnvmapOptions& options);
 
 // The solid angle of texel (i, j) of an n x n cube face, steradians (exact).
 double cube_texel_solid_angle(int i, int j, int n);

@@ -203,24 +203,15 @@ std::vector<float> rgba_texels(const io::Image& src) {
 
 }  // namespace
 
-std::array<Vec3, 9> irradiance_coefficients(const io::Image& latlong) {
-  const int w = latlong.width, h = latlong.height, nc = static_cast<int>(latlong.channel_count());
-  std::array<Vec3, 9> L{};
-  for (int j = 0; j < h; ++j) {
-    const double theta = kPi * (j + 0.5) / h;
-    const double solid = (2 * kPi / w) * (std::cos(kPi * j / h) - std::cos(kPi * (j + 1) / h));
-    for (int i = 0; i < w; ++i) {
-      const double phi = 2 * kPi * ((i + 0.5) / w - 0.5);
-      const double x = std::sin(theta) * std::sin(phi), y = std::cos(theta), z = std::sin(theta) * std::cos(phi);
-      const auto basis = sh_basis(x, y, z);
-      for (int c = 0; c < 3; ++c) {
-        const double v = latlong.at(i, j, nc == 1 ? 0 : std::min(c, nc - 1)) * (c < nc || nc == 1 ? 1.0 : 0.0);
-        for (int k = 0; k < 9; ++k) L[k][c] += v * basis[k] * solid;
-      }
-    }
-  }
+std::array<Vec3, 9> irradiance_coefficients(const io::Image& latlong, const EnvLayout& layout) {
+  // R, G, B as the preview reads an environment's texels (rgba_texels): one channel grey, else
+  // the first three, a missing one zero.
+  const int nc = static_cast<int>(latlong.channel_count());
+  const std::array<int, 3> rgb = {0, nc == 1 ? 0 : 1, nc == 1 ? 0 : nc >= 3 ? 2 : -1};
+  const ShCoefficients c = project_sh_latlong(latlong, layout, rgb, {});
   // E / pi = sum (A_l / pi) L_lm Y_lm with the cosine lobe's A_l (ibl.h).
-  for (int k = 0; k < 9; ++k) L[k] = scaled(L[k], sh_cosine_lobe(sh_band(k)) / kPi);
+  std::array<Vec3, 9> L{};
+  for (int k = 0; k < 9; ++k) L[k] = scaled(c[k], sh_cosine_lobe(sh_band(k)) / kPi);
   return L;
 }
 
@@ -246,7 +237,9 @@ RenderPlan plan_render(const gpu::DeviceProfile& device, const PreviewScene& sce
     p.texels = *smaller;
     p.resample = plan_conversion(device, environment, *smaller, channels, {});
   }
-  if (scene.material == PreviewMaterial::Diffuse)
+  // Diffuse: the SH of a lat-long are its own texels'; any other map is resampled to one first.
+  const bool latlong = environment.mapping == EnvMapping::LatLong || environment.mapping == EnvMapping::LatLongOpenExr;
+  if (scene.material == PreviewMaterial::Diffuse && !latlong)
     p.irradiance = plan_conversion(device, environment, latlong_layout(256, 128, false), channels, {});
   p.bump_width = std::max(bump_width, 1);
   p.bump_height = std::max(bump_height, 1);
@@ -301,8 +294,10 @@ PreviewRender run_render(gpu::Context& ctx, const RenderPlan& plan, const io::Im
     const FacePlace& p = plan.texels.faces[f];
     params.env_faces[f] = {p.x, p.y, p.rotated, p.present};
   }
-  if (plan.irradiance) {
-    const auto sh = irradiance_coefficients(run_conversion(ctx, *plan.irradiance, environment).image);
+  if (scene.material == PreviewMaterial::Diffuse) {
+    const auto sh = plan.irradiance ? irradiance_coefficients(run_conversion(ctx, *plan.irradiance, environment).image,
+                                                              plan.irradiance->to)
+                                    : irradiance_coefficients(environment, plan.environment);
     for (int i = 0; i < 9; ++i) put(params.sh[i], sh[i]);
   }
   params.grid = {gw, gh, bump ? bump->width : 1, bump ? bump->height : 1};

@@ -142,8 +142,9 @@ PreviewRender render_preview(gpu::Context& ctx, const PreviewScene& scene, const
 
 // Irradiance / pi of an environment as 9 spherical-harmonic coefficients per colour channel
 // (order 2, Ramamoorthi and Hanrahan 2001; basis order as preview_shade.comp evaluates it), from
-// its lat-long resampling `latlong` (convention gl).
-std::array<Vec3, 9> irradiance_coefficients(const io::Image& latlong);
+// the texels of `latlong`, a lat-long laid out as `layout` (ibl.h's project_sh_latlong): the
+// environment itself where it is one, else its resampling.
+std::array<Vec3, 9> irradiance_coefficients(const io::Image& latlong, const EnvLayout& layout);
 
 Baker preview_baker();
 
