@@ -50,18 +50,25 @@ add_dependencies(kiln_cli_tests kiln)
 gtest_discover_tests(kiln_cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "KILN_VALIDATION=1")
 
 # The Python module (pytest): against the kiln binary and numpy references, validation layer on.
-# Python's test tools are python3-pytest and python3-numpy; without them the tests are not added,
-# and configuring says so.
+# Python's test tools are python3-pytest and python3-numpy; where the interpreter lacks them the
+# suite is reported skipped, with the reason (python/run_pytest.py exits 77), not left out.
 if(KILN_PYTHON)
-  execute_process(COMMAND ${Python_EXECUTABLE} -c "import pytest, numpy" RESULT_VARIABLE KILN_NO_PYTEST
-                  OUTPUT_QUIET ERROR_QUIET)
-  if(KILN_NO_PYTEST)
-    message(WARNING "pytest or numpy is missing for ${Python_EXECUTABLE}: the Python module's tests are not added "
-                    "(apt-get install python3-pytest python3-numpy)")
-  else()
-    add_test(NAME python.pytest
-             COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
-    set_tests_properties(python.pytest PROPERTIES ENVIRONMENT
-      "PYTHONPATH=${CMAKE_BINARY_DIR}/python;KILN_EXE=$<TARGET_FILE:kiln>;KILN_VALIDATION=1;PYTHONDONTWRITEBYTECODE=1")
+  add_test(NAME python.pytest
+           COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/run_pytest.py -q -p no:cacheprovider
+                   ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python.pytest PROPERTIES SKIP_RETURN_CODE 77 ENVIRONMENT
+    "PYTHONPATH=${CMAKE_BINARY_DIR}/python;KILN_EXE=$<TARGET_FILE:kiln>;KILN_VALIDATION=1;PYTHONDONTWRITEBYTECODE=1")
+  # Which interpreter configure chooses where the first python3 on the PATH lacks numpy (a pyenv's).
+  add_test(NAME cmake.PythonChoice
+           COMMAND ${CMAKE_COMMAND} -DGOOD=${Python_EXECUTABLE} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+                   -DSCRATCH=${CMAKE_CURRENT_BINARY_DIR}/python_choice -P
+                   ${CMAKE_CURRENT_SOURCE_DIR}/cmake/python_choice.cmake)
+  set_tests_properties(cmake.PythonChoice PROPERTIES
+    PASS_REGULAR_EXPRESSION "python choice: all cases as expected"
+    SKIP_REGULAR_EXPRESSION "SKIP: "
+    FAIL_REGULAR_EXPRESSION "CMake Error")
+  kiln_python_lacks(${Python_EXECUTABLE} 1 kiln_python_lacks_now)
+  if(kiln_python_lacks_now)
+    message(WARNING "${Python_EXECUTABLE} lacks ${kiln_python_lacks_now}: ctest reports python.pytest skipped")
   endif()
 endif()
