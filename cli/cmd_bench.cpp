@@ -9,6 +9,13 @@
 
 namespace kiln::cli {
 
+std::vector<std::string> bench_choices() {
+  std::vector<std::string> names;
+  for (const auto& suite : bench::all_benches()) names.push_back(suite.name);
+  names.push_back("all");
+  return names;
+}
+
 void add_bench_command(CLI::App& app, Action& action) {
   struct Args {
     std::string what = "noise", csv, svg;
@@ -19,11 +26,9 @@ void add_bench_command(CLI::App& app, Action& action) {
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand("bench", "measure a baker's run time and error side by side (not a test)");
-  std::vector<std::string> names;
-  for (const auto& suite : bench::all_benches()) names.push_back(suite.name);
+  const std::vector<std::string> names = bench_choices();
   std::string list;
-  for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
-  names.push_back("all");
+  for (std::size_t i = 0; i + 1 < names.size(); ++i) list += (list.empty() ? "" : ", ") + names[i];
   cmd->add_option("baker", args->what,
                   concat("which baker to measure: ", list, ", or all of them (one table per baker, and one CSV)"))
       ->check(CLI::IsMember(names))

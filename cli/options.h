@@ -88,6 +88,8 @@ void add_check_command(CLI::App& app, Action& action);
 void add_devices_command(CLI::App& app, Action& action);
 void add_oneshot_commands(CLI::App& app, Action& action);
 void add_bench_command(CLI::App& app, Action& action);
+// What `kiln bench` measures: each suite's name, then "all" (its argument's words).
+std::vector<std::string> bench_choices();
 void add_cache_command(CLI::App& app, Action& action);
 void add_shell_commands(CLI::App& app, Action& action);  // completion, man: after every other command
 

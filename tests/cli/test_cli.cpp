@@ -996,6 +996,16 @@ const BadInput kBadInputs[] = {
     {"unit normalisation of distances",
      "[bake.a]\nkind = \"noise\"\nbasis = \"cellular\"\nnormalize = \"unit\"\noutput = \"a.exr\"\n", 1,
      "cellular distances are not signed"},
+    {"a faces stack that is not N x 6N",
+     "[bake.a]\nkind = \"envmap\"\ninput = \"pano.exr\"\ninput_layout = \"faces\"\nto = \"latlong\"\noutput = "
+     "\"a.exr\"\n",
+     3, "pano.exr: is 32x16, which is no faces cube of square faces (a faces cube is N x 6N (six faces stacked))"},
+    {"a placeholder the entry does not fill", "[bake.a]\nkind = \"noise\"\noutput = \"a_{frame}.exr\"\n", 1,
+     "job.toml:7:10: error: bake.a.output holds {frame}, which this noise entry does not fill (it writes one file)"},
+    {"an export placeholder the entry does not fill",
+     "[bake.a]\nkind = \"rd\"\nsize = 8\nsteps = 2\nevery = 1\noutput = \"a_{frame}.exr\"\nexport = "
+     "\"a_{frame}_{mip}.png\"\n",
+     1, "bake.a.export holds {mip}, which this rd entry does not fill (its files are named by {frame})"},
 };
 
 // gtest names a failing row by what it is, not by its bytes.
@@ -1253,35 +1263,181 @@ TEST(Cli, ProgressJsonWritesALinePerTaskStartAndEnd) {
 }
 
 // `kiln completion bash` completes from kiln's own tables: commands, a kind's options and an
-// enum key's words (from its schema), and a job file's entries as bake targets. Run in bash the
-// way bash runs it: COMP_WORDS and COMP_CWORD set, the function called, COMPREPLY read.
+// enum key's words (from its schema), kiln cache's subcommands, kiln bench's suites, a job file's
+// entries as bake targets, and --set NAME.KEY=VALUE from that file's entries, their kinds' keys
+// and a key's words. Run in bash the way bash runs it: COMP_WORDS and COMP_CWORD set, the
+// function called, COMPREPLY read; --set's value both as one word (zsh) and as bash splits it at
+// its = (COMP_WORDBREAKS): NAME.KEY, =, VALUE.
+const char* kCompletionJob =
+    "[job]\nformat = \"half\"\n\n[bake.ground]\nkind = \"noise\"   # the terrain\n\n[bake.rock]\nkind = 'bump'\n"
+    "input = \"ground\"\n";
+const char* kCompletionCases =
+    "offer kiln noi\noffer kiln noise --fractal ''\noffer kiln noise --warp\noffer kiln ibl --map ''\n"
+    "offer kiln bake job.toml r\noffer kiln bake job.toml --progress j\noffer kiln completion ''\n"
+    "offer kiln cache ''\noffer kiln cache --cache /tmp st\noffer kiln cache prune --\noffer kiln bench ''\n"
+    "offer kiln bench i\noffer kiln bake job.toml --set ''\noffer kiln bake job.toml --set gr\n"
+    "offer kiln bake job.toml --set ground.oct\noffer kiln plan job.toml --set rock.fil\n"
+    "offer kiln bake job.toml --set rock.filter=so\noffer kiln bake job.toml --set rock.filter = s\n"
+    "offer kiln check job.toml --set rock.filter =\noffer kiln bake job.toml --set job.comp\n"
+    "offer kiln bake job.toml --set ground.fractal=\noffer kiln noise --size ''\n";
+const std::vector<std::string> kCompletionWants = {
+    "noise",
+    "fbm turbulence ridged",
+    "--warp_amplitude --warp_frequency --warp_octaves",
+    "specular irradiance sh brdf",
+    "rock",
+    "json",
+    "bash zsh fish",
+    "stats prune",
+    "stats",
+    "--cache --help --json --max-size",
+    "noise bump envmap ibl rd preview all",
+    "ibl",
+    "ground. rock. job.",
+    "ground.",
+    "ground.octaves=",
+    "rock.filter=",
+    "rock.filter=sobel",
+    "sobel scharr spectral",
+    "central central4 sobel scharr spectral",
+    "job.compression=",
+    "ground.fractal=fbm ground.fractal=turbulence ground.fractal=ridged",
+    "",  // a value of its own (an integer): nothing offered, not file names
+};
+
 TEST(Cli, BashCompletionOffersCommandsKeysWordsAndTheJobsEntries) {
   fs::path d = scratch("completion");
   Outcome r = run_kiln({"completion", "bash"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   write(d / "kiln.bash", r.out);
-  write(d / "job.toml", "[bake.ground]\nkind = \"noise\"\n\n[bake.rock]\nkind = \"bump\"\ninput = \"ground\"\n");
+  write(d / "job.toml", kCompletionJob);
   write(d / "try.sh",
-        "source kiln.bash\n"
-        "offer() { COMP_WORDS=(\"$@\"); COMP_CWORD=$(( ${#COMP_WORDS[@]} - 1 )); COMPREPLY=(); _kiln; "
-        "echo \"${COMPREPLY[*]}\"; }\n"
-        "offer kiln noi\noffer kiln noise --fractal ''\noffer kiln noise --warp\noffer kiln ibl --map ''\n"
-        "offer kiln bake job.toml r\noffer kiln bake job.toml --progress j\noffer kiln completion ''\n");
+        kiln::concat("source kiln.bash\n"
+                     "offer() { COMP_WORDS=(\"$@\"); COMP_CWORD=$(( ${#COMP_WORDS[@]} - 1 )); COMPREPLY=(); "
+                     "_kiln; echo \"${COMPREPLY[*]}\"; }\n",
+                     kCompletionCases));
   const auto [code, out] = run_shell("bash try.sh", d);
   ASSERT_EQ(code, 0) << out;
   const auto lines = kiln::split(out, '\n');
-  ASSERT_GE(lines.size(), 7u) << out;
-  EXPECT_EQ(lines[0], "noise");
-  EXPECT_EQ(lines[1], "fbm turbulence ridged");
-  EXPECT_EQ(lines[2], "--warp_amplitude --warp_frequency --warp_octaves");
-  EXPECT_EQ(lines[3], "specular irradiance sh brdf");
-  EXPECT_EQ(lines[4], "rock");
-  EXPECT_EQ(lines[5], "json");
-  EXPECT_EQ(lines[6], "bash zsh");
-  r = run_kiln({"completion", "zsh"}, d);
-  EXPECT_EQ(r.code, 0);
+  ASSERT_GE(lines.size(), kCompletionWants.size()) << out;
+  for (std::size_t i = 0; i < kCompletionWants.size(); ++i) EXPECT_EQ(lines[i], kCompletionWants[i]) << "case " << i;
+}
+
+// zsh runs the bash script through its bashcompinit, under `emulate sh`, with no compopt: the
+// script registers `complete -o nospace` there and adds the space itself after every reply that
+// ends a word (not after NAME. or NAME.KEY=). bashcompinit's compgen leaves the filtering by what
+// is typed to zsh's own matching, so each reply here is the full list, which holds the bash one.
+TEST(Cli, ZshCompletionIsTheBashOneWithItsSpacesSaid) {
+  fs::path d = scratch("completion_zsh");
+  Outcome r = run_kiln({"completion", "zsh"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.out.rfind("#compdef kiln\nautoload -U +X bashcompinit && bashcompinit\n", 0), 0u);
-  EXPECT_EQ(run_kiln({"completion", "fish"}, d).code, 1);
+  EXPECT_CONTAINS(r.out, "complete -o nospace -F _kiln_zsh kiln\n");
+  if (run_shell("command -v zsh", d).first != 0) GTEST_SKIP() << "zsh is not installed (apt-get install zsh)";
+  write(d / "_kiln", r.out);
+  write(d / "job.toml", kCompletionJob);
+  write(d / "try.zsh",
+        kiln::concat("autoload -U compinit && compinit -u -D\nsource ./_kiln\n"
+                     "offer() { COMP_WORDS=(\"$@\"); COMP_CWORD=$(( ${#COMP_WORDS[@]} - 1 )); COMPREPLY=(); "
+                     "emulate sh -c _kiln_zsh; print -r -- \"${(j:|:)COMPREPLY}\"; }\n",
+                     kCompletionCases));
+  const auto [code, out] = run_shell("zsh -f try.zsh", d);
+  ASSERT_EQ(code, 0) << out;
+  const auto lines = kiln::split(out, '\n');
+  ASSERT_GE(lines.size(), kCompletionWants.size()) << out;
+  for (std::size_t i = 0; i < kCompletionWants.size(); ++i) {
+    const std::vector<std::string> offered = kiln::split(lines[i], '|');
+    for (const auto& want : kiln::split(kCompletionWants[i], ' ')) {
+      if (want.empty()) continue;
+      const bool continues = want.back() == '.' || want.back() == '=';
+      EXPECT_NE(std::find(offered.begin(), offered.end(), continues ? want : want + " "), offered.end())
+          << "case " << i << ": " << want << " in " << lines[i];
+    }
+  }
+}
+
+// fish: `kiln completion fish` is a script of fish's own `complete` commands and functions (as
+// `fish --no-execute` parses it), and `complete -C` gives the same words as bash for each case.
+TEST(Cli, FishCompletionOffersWhatBashOffers) {
+  fs::path d = scratch("completion_fish");
+  Outcome r = run_kiln({"completion", "fish"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_CONTAINS(r.out, "complete -c kiln -n '__fish_use_subcommand' -a bake -d 'bake a job file'\n");
+  EXPECT_CONTAINS(r.out, "complete -c kiln -n '__kiln_is noise' -l fractal -d ");
+  EXPECT_EQ(r.out.find("COMPREPLY"), std::string::npos);  // nothing of bash's
+  if (run_shell("command -v fish", d).first != 0) GTEST_SKIP() << "fish is not installed (apt-get install fish)";
+  write(d / "kiln.fish", r.out);
+  write(d / "job.toml", kCompletionJob);
+  auto [code, out] = run_shell("fish --no-execute kiln.fish", d);
+  ASSERT_EQ(code, 0) << out;
+  struct Case {
+    std::string line, want;  // the words, one per line, as fish sorts them (descriptions cut off)
+  };
+  const std::vector<Case> cases = {
+      {"kiln cache ", "prune stats"},
+      {"kiln cache --cache /tmp st", "stats"},
+      {"kiln bench ", "all bump envmap ibl noise preview rd"},
+      {"kiln bake job.toml --set ", "ground. job. rock."},
+      {"kiln bake job.toml --set ground.oct", "ground.octaves="},
+      {"kiln bake job.toml --set rock.filter=s", "rock.filter=scharr rock.filter=sobel rock.filter=spectral"},
+      {"kiln bake job.toml r", "rock"},
+      {"kiln noise --fractal ", "fbm ridged turbulence"},
+      {"kiln completion ", "bash fish zsh"},
+  };
+  for (const Case& c : cases) {
+    std::tie(code, out) =
+        run_shell(kiln::concat("fish -c ", quote(kiln::concat("source kiln.fish; complete -C ", quote(c.line)))), d);
+    ASSERT_EQ(code, 0) << out;
+    std::vector<std::string> words;
+    for (const auto& line : kiln::split(out, '\n'))
+      if (!line.empty()) words.push_back(line.substr(0, line.find('\t')));
+    std::string said;
+    for (const auto& w : words) said += (said.empty() ? "" : " ") + w;
+    EXPECT_EQ(said, c.want) << c.line;
+  }
+}
+
+// Placeholders only where the entry fills them ({face}, {frame}, {mip}: else a file would be
+// named n_{frame}.exr), and output extensions in any case (.EXR, .Png, .JSON), written as the
+// lower-case ones are and up to date by the same recipe.
+TEST(Cli, UnfilledPlaceholdersAreRefusedAndExtensionsAreTakenInAnyCase) {
+  fs::path d = scratch("placeholders");
+  env_image(d, "pano.exr", 64, 32);
+  const auto before = listing(d);
+  struct Case {
+    std::vector<std::string> args;
+    std::string says;
+  };
+  for (const Case& c : std::vector<Case>{
+           {{"noise", "--size", "8", "-o", "n_{frame}.exr"},
+            "-o n_{frame}.exr: holds {frame}, which this noise entry does not fill (it writes one file)"},
+           {{"bump", "pano.exr", "--map", "normal", "-o", "b.exr", "--export", "b_{face}.png"},
+            "--export b_{face}.png: holds {face}, which this bump entry does not fill"},
+           {{"envmap", "pano.exr", "--size", "8", "-o", "c_{face}_{mip}.exr"},
+            "holds {mip}, which this envmap entry does not fill (its files are named by {face})"},
+           {{"ibl", "pano.exr", "--map", "irradiance", "--size", "4", "-o", "i_{mip}.exr"},
+            "holds {mip}, but map = \"irradiance\" has no levels"},  // the kind's own check says more
+       }) {
+    Outcome r = run_kiln(c.args, d);
+    EXPECT_EQ(r.code, 1) << c.args[0] << ": " << r.err;
+    EXPECT_CONTAINS(r.err, c.says);
+  }
+  EXPECT_EQ(listing(d), before);
+
+  Outcome r = run_kiln({"bump", "pano.exr", "--map", "normal", "-o", "n.EXR", "--export", "n.Png"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(kiln::io::is_exr(d / "n.EXR"));
+  EXPECT_EQ(read_file(d / "n.Png").substr(1, 3), "PNG");
+  EXPECT_EQ(kiln::io::read_image(d / "n.Png").width, 64);
+  r = run_kiln({"bump", "pano.exr", "--map", "normal", "-o", "n.EXR", "--export", "n.Png"}, d);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_CONTAINS(r.err, "up to date");  // its recipe read back from both files
+  r = run_kiln({"ibl", "pano.exr", "--map", "sh", "-o", "sh.JSON"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_CONTAINS(read_file(d / "sh.JSON"), "\"order\": 2");
+  r = run_kiln({"noise", "-o", "n.jpg"}, d);
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_CONTAINS(r.err, "must name a .exr file (got 'n.jpg')");
 }
 
 // `kiln man`: a man page from the same help text: every command, every option of a kind, the exit

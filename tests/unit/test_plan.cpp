@@ -205,19 +205,22 @@ TEST(Plan, RecipesDoNotDependOnWhereKilnRunsOrHowPathsAreTyped) {
   // from two folders have one recipe.
   const fs::path sub = f.dir / "sub";
   fs::create_directories(sub);
-  auto recipe_from = [&](const fs::path& cwd, const std::string& input, const std::string& output) {
+  auto recipe_from = [&](const fs::path& cwd, const std::string& input, const std::string& output,
+                         const std::string& kind = "bump") {
     const fs::path previous = fs::current_path();
     fs::current_path(cwd);
-    const auto job = kiln::oneshot_job("bump", {{"input", input}}, output);
+    const auto job = kiln::oneshot_job(kind, {{"input", input}}, output);
     const std::string recipe = kiln::plan::stamped_recipe(job, job.entries[0], kDevice);
     fs::current_path(previous);
     return recipe;
   };
   EXPECT_EQ(recipe_from(f.dir, "h.exr", "d.exr"), recipe_from(sub, "../h.exr", "../d.exr"));
   EXPECT_NE(recipe_from(f.dir, "h.exr", "d.exr"), recipe_from(f.dir, "pano.exr", "d.exr"));
-  // Nor on the output's name or folder; but on its form, which can choose what is made.
+  // Nor on the output's name or folder; but on its form, which can choose what is made (an
+  // envmap's {face}: six face files).
   EXPECT_EQ(recipe_from(f.dir, "h.exr", "d.exr"), recipe_from(f.dir, "h.exr", "sub/other.exr"));
-  EXPECT_NE(recipe_from(f.dir, "h.exr", "d.exr"), recipe_from(f.dir, "h.exr", "d_{frame}.exr"));
+  EXPECT_NE(recipe_from(f.dir, "pano.exr", "c.exr", "envmap"),
+            recipe_from(f.dir, "pano.exr", "c_{face}.exr", "envmap"));
 }
 
 TEST(Plan, DepfilesListTheShardsOutputsThenTheJobAndItsInputs) {

@@ -10,6 +10,7 @@
 #include "kiln/gpu/context.h"
 #include "kiln/gpu/pipeline.h"
 #include "kiln/gpu/resources.h"
+#include "kiln/io/coefficients.h"
 
 namespace kiln::bakers {
 
@@ -1075,7 +1076,7 @@ Baker ibl_baker() {
     }
     if (!e.has("output")) return;
     const std::string& output = e.text("output");
-    const bool json = output.size() >= 5 && output.compare(output.size() - 5, 5, ".json") == 0;
+    const bool json = io::json_path(output);
     if (map == IblMap::Sh && !json)
       throw e.key_error("output", "must end in .json: map = \"sh\" writes its coefficients as JSON");
     if (map != IblMap::Sh && json)

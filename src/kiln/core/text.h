@@ -28,6 +28,13 @@ std::string nearest(std::string_view word, const std::vector<std::string>& candi
 
 std::vector<std::string> split(std::string_view s, char sep);
 std::string trim(std::string_view s);
+// A-Z to a-z: file extensions compared in any case (inline: the OpenImageIO module links no kiln code).
+inline std::string ascii_lower(std::string_view s) {
+  std::string out(s);
+  for (char& c : out)
+    if (c >= 'A' && c <= 'Z') c = char(c - 'A' + 'a');
+  return out;
+}
 std::string json_escape(std::string_view s);
 std::string human_bytes(double bytes);                 // "1.5 MiB"
 std::string format_fixed(double v, int decimals = 3);  // "12.500": timings in reports

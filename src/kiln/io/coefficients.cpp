@@ -84,11 +84,7 @@ std::string shortest(float v) {
 
 }  // namespace
 
-bool json_path(const fs::path& path) {
-  std::string ext = path.extension().string();
-  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return ext == ".json";
-}
+bool json_path(const fs::path& path) { return ascii_lower(path.extension().string()) == ".json"; }
 
 std::uint64_t write_coefficients_json(const fs::path& path, const Image& c, const Attributes& attributes) {
   std::ostringstream out;

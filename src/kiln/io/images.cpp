@@ -102,16 +102,12 @@ const OiioModule& oiio(const fs::path& why) {
   return *module;
 }
 
-bool exr_extension(const fs::path& path) {
-  std::string ext = path.extension().string();
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return ext == ".exr";
-}
-
 // An EXR by content (a .exr path that is no EXR is still read by OpenEXR, to say why it fails).
 bool read_as_exr(const fs::path& path) { return exr_extension(path) || is_exr(path); }
 
 }  // namespace
+
+bool exr_extension(const fs::path& path) { return ascii_lower(path.extension().string()) == ".exr"; }
 
 void require_writer_for(const fs::path& path) {
   if (exr_extension(path) || json_path(path) || module_present()) return;

@@ -15,6 +15,9 @@ namespace kiln::io {
 
 Image read_image(const std::filesystem::path& path);
 
+// Whether the path ends in .exr, in any case (.EXR): kiln writes such outputs with OpenEXR.
+bool exr_extension(const std::filesystem::path& path);
+
 // An 8- or 16-bit integer copy (PNG, TIFF, ... by the path's extension) of an image whose values lie
 // in [0, 1]: each value v is clamped and stored as round(v * (2^bits - 1)), never truncated.
 // Written to a temporary name and renamed, like EXR outputs. Returns the bytes written.

@@ -2,6 +2,8 @@
 // 16-bit integer exports. Loaded by io/images.cpp with dlopen; links no other part of kiln.
 #include "kiln/io/oiio_module.h"
 
+#include "kiln/core/text.h"
+
 #include <OpenImageIO/imageio.h>
 #include <fcntl.h>
 #include <unistd.h>
@@ -56,8 +58,8 @@ std::unique_ptr<OIIO::ImageInput> open_image(const char* path, std::string* erro
 }
 
 bool keeps_free_text(const std::string& path) {
-  const std::string ext = path.substr(std::min(path.size(), path.find_last_of('.')));
-  return ext != ".tif" && ext != ".tiff" && ext != ".TIF" && ext != ".TIFF";
+  const std::string ext = ascii_lower(path.substr(std::min(path.size(), path.find_last_of('.'))));
+  return ext != ".tif" && ext != ".tiff";
 }
 
 bool image_info(const char* path, ImageInfo* info, std::string* error) {

@@ -214,7 +214,7 @@ void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string
            {"output", schema.output_extensions}, {"export", {".png", ".tif", ".tiff"}}}) {
     if (!e.has(key)) continue;
     fs::path out(e.text(key));
-    if (std::find(extensions.begin(), extensions.end(), out.extension().string()) == extensions.end()) {
+    if (std::find(extensions.begin(), extensions.end(), ascii_lower(out.extension().string())) == extensions.end()) {
       std::string list;
       for (const auto& x : extensions) list += (list.empty() ? "" : " or ") + x;
       throw e.key_error(key, concat("must name a ", list, " file (got '", out.string(), "')"));

@@ -42,7 +42,7 @@ std::vector<OutputReport> write_thumbnails(const job::Job& job, const std::vecto
     if (t.for_others || (t.action != plan::Action::Bake && t.action != plan::Action::UpToDate)) continue;
     for (const auto& output : t.outputs) {
       const fs::path exr = output;
-      if (exr.extension() != ".exr") continue;
+      if (!io::exr_extension(exr)) continue;
       const std::string hash = attribute(io::read_exr_string_attributes(exr), "kiln:recipeHash");
       const fs::path thumb = job::thumbnail_path(exr);
       const std::string recipe =
