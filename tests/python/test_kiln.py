@@ -234,6 +234,7 @@ def test_errors_name_python_keywords_not_command_line_flags(tmp_path):
         (kiln.BadUsage, lambda: kiln.bake(job, set={"height.octaves": 99}), 'set["height.octaves"]=99: must be'),
         (kiln.BadUsage, lambda: kiln.bake(job, shard="3/2"), "shard=3/2: expected I/N"),
         (kiln.BadUsage, lambda: kiln.bake(job, set={"height.output": "../up.exr"}), "pass allow_outside=True"),
+        (kiln.BadUsage, lambda: kiln.bake(job, set={"job.output_dir": "x"}), "use output_dir=DIR"),
     ]
     for cls, call, message in cases:
         with pytest.raises(cls) as e:

@@ -391,7 +391,9 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
         throw Error(ExitCode::BadUsage,
                     concat(o.spelled, ": the [job] table has no key '", o.key, "'", suggest(o.key, job_table_keys())));
       if (def->name == "output_dir")
-        throw Error(ExitCode::BadUsage, concat(o.spelled, ": use -o DIR to bake into another folder"));
+        throw Error(ExitCode::BadUsage,
+                    concat(o.spelled, ": use ", options.spelling == Spelling::Keywords ? "output_dir=DIR" : "-o DIR",
+                           " to bake into another folder"));
       Parsed parsed = parse_text(*def, o.value);
       if (!parsed) throw Error(ExitCode::BadUsage, concat(o.spelled, ": ", parsed.error));
       job_defaults[def->name] = unplaced(std::move(parsed.value), o.spelled);
