@@ -12,6 +12,7 @@ import signal
 import struct
 import subprocess
 import threading
+import warnings
 
 import numpy as np
 import pytest
@@ -161,7 +162,37 @@ def test_bump_of_an_array_equals_the_cli_bump_of_the_same_file(tmp_path):
     np.testing.assert_array_equal(from_path, from_array)
 
 
-def test_integer_arrays_read_as_image_files_of_that_type_do():
+def write_png(path, levels):
+    """A greyscale PNG of `levels` (H, W), uint8 or uint16, by the PNG specification: the signature,
+    IHDR (width, height, bit depth, colour type 0), one zlib-compressed IDAT of unfiltered rows
+    (filter byte 0, samples big-endian), IEND; each chunk with its CRC-32."""
+    import zlib
+    h, w = levels.shape
+    rows = b"".join(b"\0" + levels[y].astype(levels.dtype.newbyteorder(">")).tobytes() for y in range(h))
+
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+    header = struct.pack(">IIBBBBB", w, h, 8 * levels.dtype.itemsize, 0, 0, 0, 0)
+    open(path, "wb").write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(rows))
+                           + chunk(b"IEND", b""))
+
+
+def test_integer_arrays_read_as_image_files_of_that_type_do(tmp_path):
+    # Every uint16 and uint8 value, as an array and as the same PNG, reads as v / max (the
+    # correctly rounded quotient) bit for bit: one conversion for both. A plane's displaced
+    # position Z is the height itself (height_scale 1, mid_level 0). Before, the file went
+    # through OpenImageIO's v * (1 / max), an ulp away for 512 of the 65536 uint16 values and 126
+    # of the 256 uint8 ones.
+    for levels in (np.arange(65536, dtype=np.uint16).reshape(256, 256), np.arange(256, dtype=np.uint8).reshape(16, 16)):
+        png = tmp_path / f"levels{levels.dtype.itemsize}.png"
+        write_png(png, levels)
+        want = levels.astype(np.float32) / np.float32(np.iinfo(levels.dtype).max)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", kiln.KilnWarning)  # 8-bit heights: coarse, and said so
+            from_array = kiln.bump(levels, map="position", height_scale=1, mid_level=0)
+            from_file = kiln.bump(png, map="position", height_scale=1, mid_level=0)
+        np.testing.assert_array_equal(from_array[..., 2], want)
+        np.testing.assert_array_equal(from_file, from_array)
     levels = np.arange(256, dtype=np.uint8).reshape(16, 16)
     with pytest.warns(kiln.KilnWarning, match="uint8"):  # as a PNG of 8 bits warns
         a = kiln.bump(levels, filter="central")
@@ -189,6 +220,27 @@ def test_each_exit_code_has_its_error_class(tmp_path):
     footer = run_cli("--help").stdout
     for cls in (kiln.BadUsage, kiln.IoError, kiln.InvalidInput, kiln.DeviceFailure, kiln.Unsupported):
         assert f"{cls.exit_code} " in footer and cls.__doc__.startswith(f"Exit code {cls.exit_code}:")
+
+
+def test_errors_name_python_keywords_not_command_line_flags(tmp_path):
+    job = write_job(tmp_path, JOB)
+    cases = [
+        (kiln.IoError, lambda: kiln.bump(tmp_path / "missing.exr"), "input=: no such file "),
+        (kiln.IoError, lambda: kiln.envmap(tmp_path / "f_{face}.exr"), "input=: no such file "),
+        (kiln.BadUsage, lambda: kiln.bump(), "bump() needs an input (its first argument): a height map"),
+        (kiln.BadUsage, lambda: kiln.rd(model="linear", dt=1), "dt=1: exceeds the explicit Euler stability limit"),
+        (kiln.BadUsage, lambda: kiln.rd(model="linear"), "dt=1 (the default): exceeds"),
+        (kiln.BadUsage, lambda: kiln.bake(job, set=["height.octaves"]), 'set="height.octaves": expected NAME.KEY=VALUE'),
+        (kiln.BadUsage, lambda: kiln.bake(job, set={"height.octaves": 99}), 'set["height.octaves"]=99: must be'),
+        (kiln.BadUsage, lambda: kiln.bake(job, shard="3/2"), "shard=3/2: expected I/N"),
+        (kiln.BadUsage, lambda: kiln.bake(job, set={"height.output": "../up.exr"}), "pass allow_outside=True"),
+        (kiln.BadUsage, lambda: kiln.bake(job, set={"job.output_dir": "x"}), "use output_dir=DIR"),
+    ]
+    for cls, call, message in cases:
+        with pytest.raises(cls) as e:
+            call()
+        assert message in str(e.value)
+        assert "--" not in str(e.value), str(e.value)
 
 
 def test_over_the_budget_is_unsupported_and_a_missing_device_a_device_failure():
@@ -302,6 +354,42 @@ def test_a_python_keyword_key_takes_a_trailing_underscore():
     a = kiln.envmap(np.repeat(env, 3, axis=2), from_="latlong", to="sphere", size=32)
     b = kiln.envmap(np.repeat(env, 3, axis=2), **{"from": "latlong"}, to="sphere", size=32)
     np.testing.assert_array_equal(a, b)
+
+
+COURTYARD = os.path.join(os.path.dirname(__file__), "..", "..", "samples", "courtyard.exr")
+# Where each GL face lies in a horizontal cross, in faces (docs/CONVENTIONS.md): +X -X +Y -Y +Z -Z.
+HCROSS = [(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (3, 1)]
+
+
+def test_six_stacked_faces_kiln_returned_are_read_back_as_faces():
+    # A faces result is six faces stacked (N x 6N) in kiln's GL orientation, declared by its
+    # .layout, so passing it back reads it so. Back to a lat-long it equals the cross's round trip
+    # bit for bit (tolerance 0): every layout places the same face texels (the kernel takes a
+    # texel's direction from its place within its face) and a cube is sampled face by face
+    # whatever its layout. Read as OpenEXR's N x 6N cube (what kiln did before), it was 71-75 % off.
+    f = kiln.envmap(COURTYARD, layout="faces", size=64)
+    assert f.shape == (384, 64, 3) and f.layout == "faces"
+    via_cross = kiln.envmap(kiln.envmap(COURTYARD, layout="hcross", size=64), to="latlong", size=256)
+    np.testing.assert_array_equal(kiln.envmap(f, to="latlong", size=256), via_cross)
+    np.testing.assert_array_equal(kiln.envmap(f * 1, to="latlong", size=256), via_cross)  # arithmetic keeps it
+    plain = np.asarray(f)  # a plain array says nothing: the key says what it is
+    np.testing.assert_array_equal(kiln.envmap(plain, input_layout="faces", to="latlong", size=256), via_cross)
+    for undeclared in (plain, f[::-1], f.copy()):  # N x 6N is two layouts: never guessed for an array
+        assert getattr(undeclared, "layout", None) is None
+        with pytest.raises(kiln.BadUsage, match=r'input_layout="auto" \(the default\): .* is 64x384, which is either '
+                                                 r"six faces stacked .* or OpenEXR's cube"):
+            kiln.envmap(undeclared, to="latlong")
+    # ibl's cubes are stacks too: its irradiance laid out as a cross is its faces placed there
+    # (one bilinear tap at each texel's own centre: the neighbours' weights are the rounding of
+    # the centre's coordinates, below 1e-6 of a texel).
+    irradiance = kiln.ibl(COURTYARD, map="irradiance", size=16)
+    assert irradiance.shape == (96, 16, 3) and irradiance.layout == "faces"
+    want = np.zeros((48, 64, 3), np.float32)
+    for face, (x, y) in enumerate(HCROSS):
+        want[16 * y:16 * y + 16, 16 * x:16 * x + 16] = irradiance[16 * face:16 * face + 16]
+    np.testing.assert_allclose(kiln.envmap(irradiance, layout="hcross"), want, rtol=1e-6, atol=0)
+    import pickle
+    assert pickle.loads(pickle.dumps(f)).layout == "faces"
 
 
 def test_the_gil_is_released_while_kiln_works():

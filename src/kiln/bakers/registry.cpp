@@ -1,3 +1,5 @@
+#include <algorithm>
+
 #include "kiln/bakers/baker.h"
 #include "kiln/bakers/bump.h"
 #include "kiln/bakers/envmap.h"
@@ -5,6 +7,7 @@
 #include "kiln/bakers/noise.h"
 #include "kiln/bakers/preview.h"
 #include "kiln/bakers/rd.h"
+#include "kiln/core/text.h"
 
 namespace kiln::bakers {
 

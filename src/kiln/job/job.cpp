@@ -30,6 +30,19 @@ SourcePos Entry::where(std::string_view key) const {
   return pos;
 }
 
+namespace {
+
+// A one-shot's key with its value, as the command line or Python writes it: "--octaves 3", "octaves=3".
+std::string spelled_setting(Spelling style, std::string_view key, const std::string& value) {
+  return style == Spelling::Keywords ? concat(key, "=", value) : concat("--", key, " ", value);
+}
+
+}  // namespace
+
+std::string Entry::key_name(std::string_view key) const {
+  return spelling == Spelling::Keywords ? concat(key, "=") : concat("--", key);
+}
+
 Error Entry::key_error(std::string_view key, const std::string& what) const {
   for (const auto& [k, s] : settings) {
     if (k != key) continue;
@@ -38,7 +51,8 @@ Error Entry::key_error(std::string_view key, const std::string& what) const {
                                                         : concat(s.origin, ": bake.", name, ".", key, " ", what));
     if (s.origin == "default") {  // nobody wrote it: say which value was taken
       const std::string value = s.value.canonical();
-      if (pos.file.empty()) return Error(ExitCode::BadUsage, concat("--", key, " ", value, " (the default): ", what));
+      if (pos.file.empty())
+        return Error(ExitCode::BadUsage, concat(spelled_setting(spelling, key, value), " (the default): ", what));
       return job_error(where(key), concat("bake.", name, ".", key, " = ", value, " (the default) ", what));
     }
   }
@@ -98,12 +112,16 @@ std::vector<std::pair<std::string, std::vector<fs::path>>> Job::file_inputs(cons
   return out;
 }
 
-Override parse_override(const std::string& spelled) {
+Override parse_override(const std::string& spelled, Spelling style) {
+  const bool keywords = style == Spelling::Keywords;
   auto eq = spelled.find('=');
   auto dot = spelled.find('.');
   if (eq == std::string::npos || dot == std::string::npos || dot > eq || dot == 0 || dot + 1 == eq)
-    throw Error(ExitCode::BadUsage, concat("--set ", spelled, ": expected NAME.KEY=VALUE"));
-  return {spelled.substr(0, dot), spelled.substr(dot + 1, eq - dot - 1), spelled.substr(eq + 1), "--set " + spelled};
+    throw Error(ExitCode::BadUsage,
+                concat(keywords ? concat("set=\"", spelled, "\"") : "--set " + spelled, ": expected NAME.KEY=VALUE"));
+  const std::string name = spelled.substr(0, eq), value = spelled.substr(eq + 1);
+  return {spelled.substr(0, dot), spelled.substr(dot + 1, eq - dot - 1), value,
+          keywords ? concat("set[\"", name, "\"]=", value) : "--set " + spelled};
 }
 
 namespace {
@@ -163,6 +181,28 @@ void set(Entry& e, const std::string& key, Setting s) {
   e.settings.emplace_back(key, std::move(s));
 }
 
+// A placeholder in `output` or `export` that none of the entry's parts fills would be written
+// into a file's name as it is (n_{frame}.exr): refused at the key, after the kind's own checks,
+// which say more where they know more.
+void require_filled_placeholders(const Entry& e, const OutputSet& parts) {
+  std::string fills;  // the placeholders the parts do fill, for the message
+  for (std::string_view p : kPlaceholders)
+    for (const auto& part : parts)
+      if (std::any_of(part.values.begin(), part.values.end(), [&](const auto& v) { return v.first == p; })) {
+        fills += concat(fills.empty() ? "" : ", ", p);
+        break;
+      }
+  for (const char* key : {"output", "export"}) {
+    if (!e.has(key)) continue;
+    for (std::string_view p : kPlaceholders)
+      if (holds(e.text(key), p) && fills.find(p) == std::string::npos)
+        throw e.key_error(
+            key, concat("holds ", p, ", which this ", e.kind, " entry does not fill (",
+                        fills.empty() ? std::string("it writes one file") : concat("its files are named by ", fills),
+                        "): it would be part of the file's name"));
+  }
+}
+
 // Fills defaults, puts settings into schema order, checks the output path, runs the kind's checks.
 void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string, Setting>& job_defaults,
                   const Job& job) {
@@ -196,7 +236,7 @@ void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string
            {"output", schema.output_extensions}, {"export", {".png", ".tif", ".tiff"}}}) {
     if (!e.has(key)) continue;
     fs::path out(e.text(key));
-    if (std::find(extensions.begin(), extensions.end(), out.extension().string()) == extensions.end()) {
+    if (std::find(extensions.begin(), extensions.end(), ascii_lower(out.extension().string())) == extensions.end()) {
       std::string list;
       for (const auto& x : extensions) list += (list.empty() ? "" : " or ") + x;
       throw e.key_error(key, concat("must name a ", list, " file (got '", out.string(), "')"));
@@ -205,8 +245,9 @@ void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string
       fs::path norm = out.lexically_normal();
       bool escapes = out.is_absolute() || (!norm.empty() && *norm.begin() == "..");
       if (escapes)
-        throw e.key_error(key,
-                          concat("'", out.string(), "' leaves the output folder; pass --allow-outside to permit it"));
+        throw e.key_error(key, concat("'", out.string(), "' leaves the output folder; pass ",
+                                      job.spelling == Spelling::Keywords ? "allow_outside=True" : "--allow-outside",
+                                      " to permit it"));
     }
   }
   for (const auto& k : keys) {
@@ -230,12 +271,17 @@ void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string
   }
   for (const auto& k : keys) {
     if (!k.required || e.has(k.name)) continue;
+    if (e.pos.file.empty() && e.spelling == Spelling::Keywords)  // a Python call: input is its first argument
+      throw Error(ExitCode::BadUsage,
+                  concat(e.kind, "() needs ", k.name == "input" ? "an input (its first argument)" : e.key_name(k.name),
+                         ": ", k.help));
     if (e.pos.file.empty())  // a one-shot command: its INPUT is the first argument
       throw Error(ExitCode::BadUsage, concat("kiln ", e.kind, " needs ",
-                                             k.name == "input" ? "an INPUT" : concat("--", k.name), ": ", k.help));
+                                             k.name == "input" ? "an INPUT" : e.key_name(k.name), ": ", k.help));
     throw job_error(e.pos, concat("bake.", e.name, " needs ", k.name, " = \"...\": ", k.help));
   }
   if (schema.validate) schema.validate(e);
+  require_filled_placeholders(e, schema.outputs ? schema.outputs(e) : OutputSet{OutputPart{}});
 }
 
 // No two entries write one file, whatever the spelling: each entry's files with their
@@ -300,6 +346,7 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
   Job job;
   job.file = file;
   job.allow_outside = options.allow_outside;
+  job.spelling = options.spelling;
   const fs::path base = fs::absolute(file).parent_path();
 
   static const std::vector<KeyDef> top_keys = {{"job", ValueType::String, ""}, {"bake", ValueType::String, ""}};
@@ -395,10 +442,13 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
         throw Error(ExitCode::BadUsage,
                     concat(o.spelled, ": the [job] table has no key '", o.key, "'", suggest(o.key, job_table_keys())));
       if (def->name == "output_dir")
-        throw Error(ExitCode::BadUsage, concat(o.spelled, ": use -o DIR to bake into another folder"));
+        throw Error(ExitCode::BadUsage,
+                    concat(o.spelled, ": use ", options.spelling == Spelling::Keywords ? "output_dir=DIR" : "-o DIR",
+                           " to bake into another folder"));
       Parsed parsed = parse_text(*def, o.value);
       if (!parsed) throw Error(ExitCode::BadUsage, concat(o.spelled, ": ", parsed.error));
       job_defaults[def->name] = unplaced(std::move(parsed.value), o.spelled);
+      job_defaults[def->name].overridden = true;
       continue;
     }
     if (it == job.entries.end()) {
@@ -419,7 +469,9 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
                                              o.key, "'", suggest(o.key, keys)));
     Parsed parsed = parse_text(*def, o.value);
     if (!parsed) throw Error(ExitCode::BadUsage, concat(o.spelled, ": ", parsed.error));
-    set(*it, def->name, unplaced(std::move(parsed.value), o.spelled));
+    Setting setting = unplaced(std::move(parsed.value), o.spelled);
+    setting.overridden = true;
+    set(*it, def->name, std::move(setting));
   }
 
   for (std::size_t i = 0; i < job.entries.size(); ++i)
@@ -448,14 +500,17 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
 }
 
 Job make_oneshot_job(const KindSchema& schema, const std::vector<std::pair<std::string, std::string>>& flags,
-                     const fs::path& output, Spelling style) {
+                     const fs::path& output, Spelling style, const HeldImages& held) {
   Job job;
   job.allow_outside = true;
   job.output_dir = fs::current_path();
   job.input_dir = fs::current_path();
+  job.held_images = held;
+  job.spelling = style;
   Entry e;
   e.name = schema.kind;
   e.kind = schema.kind;
+  e.spelling = style;
   const auto keys = kind_keys(schema);
   auto add = [&](const std::string& key, const std::string& text, const std::string& spelled) {
     const KeyDef* def = find_key(keys, key);
@@ -467,11 +522,22 @@ Job make_oneshot_job(const KindSchema& schema, const std::vector<std::pair<std::
     set(e, key, unplaced(std::move(parsed.value), spelled));
   };
   add("kind", schema.kind, "kind");
-  for (const auto& [key, text] : flags)
-    add(key, text, style == Spelling::Keywords ? concat(key, "=", text) : concat("--", key, " ", text));
+  for (const auto& [key, text] : flags) add(key, text, spelled_setting(style, key, text));
   if (!output.empty()) add("output", output.string(), concat("-o ", output.string()));
   job.entries.push_back(std::move(e));
-  finish_entry(job.entries.back(), schema, {}, job);
+  Entry& entry = job.entries.back();
+  finish_entry(entry, schema, {}, job);
+  // Its input files, named by the key as its caller spelled it (a job file's are checked when it
+  // is planned, at their keys in the file).
+  for (const auto& [key, files] : job.file_inputs(entry)) {
+    std::error_code ec;
+    for (const auto& path : files)
+      if (!fs::is_regular_file(path, ec))
+        throw Error(ExitCode::IoError,
+                    concat(entry.key_name(key), ": ",
+                           fs::is_directory(path, ec) ? concat(path.string(), " is a folder, not an image file")
+                                                      : concat("no such file ", path.string())));
+  }
   return job;
 }
 
