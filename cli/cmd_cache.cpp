@@ -26,9 +26,13 @@ void add_cache_command(CLI::App& app, Action& action) {
       "prune", "remove least recently used entries until the cache fits, then every file no entry names");
   for (CLI::App* sub : {stats, prune}) {
     add_cache_locations(*sub, args->cache.locations,
-                        "the cache folder (env KILN_CACHE); with an http:// URL alone, its first level "
-                        "($XDG_CACHE_HOME/kiln, else ~/.cache/kiln); a server keeps its own figures");
+                        "the cache folder (env KILN_CACHE); with an http[s]:// URL, stats also asks the server "
+                        "whether it answers (and, from bazel-remote, what it holds); a URL alone has its first "
+                        "level ($XDG_CACHE_HOME/kiln, else ~/.cache/kiln)");
     sub->add_flag("--json", args->json, "print the figures as one JSON object");
+    if (sub != stats) continue;
+    sub->add_option("--cache-timeout", args->cache.timeout, "the longest wait for a remote cache (as for kiln bake)");
+    sub->add_option("--cache-ca", args->cache.ca, "the certificates an https:// cache is checked against");
   }
   prune->add_option("--max-size", args->max_size,
                     "the size to fit in, e.g. 2GiB; 0 empties it (default: KILN_CACHE_MAX_SIZE, else 10GiB)");
@@ -78,10 +82,35 @@ void add_cache_command(CLI::App& app, Action& action) {
     for (std::size_t i = 0; i < parts.size(); ++i) out += concat(args->json && i ? ", " : "", parts[i]);
     std::fputs((args->json ? concat("{", out, "}\n") : out).c_str(), stdout);
   };
-  stats->callback([folder, figures, print, &action] {
-    action = [folder, figures, print] {
+  // The remote level's state: whether it answers, how fast, and what it holds where it says.
+  auto remote_figures = [args](const cache::RemoteStatus& r, const std::string& url) {
+    if (args->json) {
+      std::string o = concat("\"remote\": {\"url\": \"", json_escape(url), "\", \"answers\": ", r.answers ? "true" : "false");
+      if (r.answers) o += concat(", \"ms\": ", format_fixed(r.ms, 1));
+      if (!r.why.empty()) o += concat(", \"error\": \"", json_escape(r.why), "\"");
+      if (r.files) o += concat(", \"files\": ", *r.files);
+      if (r.bytes) o += concat(", \"bytes\": ", *r.bytes, ", \"max_bytes\": ", r.max_bytes.value_or(0));
+      return o + "}";
+    }
+    if (!r.answers) return concat("remote: ", url, ": ", r.why, "\n");
+    std::string line = concat("remote: ", url, ": answers (", format_fixed(r.ms, 1), " ms there and back)");
+    if (r.bytes)
+      line += concat("; holds ", r.files ? concat(*r.files, " files, ") : "", human_bytes(double(*r.bytes)), " of ",
+                     human_bytes(double(r.max_bytes.value_or(0))));
+    return line + "\n";
+  };
+  stats->callback([args, folder, figures, remote_figures, print, &action] {
+    action = [args, folder, figures, remote_figures, print] {
       const Log quiet{.level = Verbosity::Quiet};
-      print({figures("cache", cache::Store(folder(), 0, quiet).stats(), true)});
+      BakeOptions resolved;
+      CacheRequest request = args->cache.request();
+      request.with_bound = false;
+      apply_cache(request, resolved);
+      cache::Store store(folder(), 0, quiet, resolved.cache_remote,
+                         {.timeout = resolved.cache_timeout, .ca_file = resolved.cache_ca});
+      std::vector<std::string> parts = {figures("cache", store.stats(), true)};
+      if (const auto remote = store.remote_status()) parts.push_back(remote_figures(*remote, store.remote()));
+      print(parts);
       return 0;
     };
   });

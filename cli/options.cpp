@@ -114,7 +114,7 @@ void add_cache_locations(CLI::App& app, std::vector<std::string>& locations, con
 void CacheOptions::add_to(CLI::App& app) {
   add_cache_locations(
       app, locations,
-      "a shared bake cache: a folder (NFS too), or http://[USER:PASSWORD@]HOST[:PORT]/PREFIX, a server "
+      "a shared bake cache: a folder (NFS too), or http[s]://[USER:PASSWORD@]HOST[:PORT]/PREFIX, a server "
       "that speaks Bazel's HTTP cache protocol (bazel-remote, nginx WebDAV), whose first level is the "
       "folder given too, else $XDG_CACHE_HOME/kiln or ~/.cache/kiln. Env KILN_CACHE (a folder or a URL) "
       "gives what these do not. Outputs whose recipe some kiln baked before on this device and driver, "
@@ -124,6 +124,13 @@ void CacheOptions::add_to(CLI::App& app) {
                  "the cache folder's bound, e.g. 2GiB or 1.5GiB (env KILN_CACHE_MAX_SIZE; default 10GiB; units B, "
                  "K/KiB, M/MiB, G/GiB, T/TiB, KB, MB, GB, TB): least recently used entries are removed past it (a "
                  "server bounds its own)");
+  app.add_option("--cache-timeout", timeout,
+                 "the longest wait for a remote cache, to connect and between any two pieces of a reply, in seconds "
+                 "or with a unit (500ms, 2.5s; env KILN_CACHE_TIMEOUT; default 10s): a server that accepts but never "
+                 "answers costs a bake this much, once (it is not asked again)");
+  app.add_option("--cache-ca", ca,
+                 "the certificates (a PEM file) an https:// cache's server is checked against (env SSL_CERT_FILE; "
+                 "default: the system's)");
   app.add_flag("--no-cache", disabled,
                "use no cache, whatever KILN_CACHE says (not with --cache; -f with a cache rebakes, and stores)");
 }
@@ -135,7 +142,9 @@ CacheRequest CacheOptions::request() const {
           .locations_spelled = spelled,
           .max_size = max_size,
           .max_size_spelled = "--cache-max-size",
-          .disabled = disabled};
+          .disabled = disabled,
+          .timeout = timeout,
+          .ca = ca};
 }
 
 void CacheOptions::apply(BakeOptions& options) const { apply_cache(request(), options); }

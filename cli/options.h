@@ -60,7 +60,7 @@ void add_cache_locations(CLI::App& app, std::vector<std::string>& locations, con
 
 struct CacheOptions {
   std::vector<std::string> locations;  // a folder, a URL, or one of each
-  std::string max_size;
+  std::string max_size, timeout, ca;
   bool disabled = false;
   void add_to(CLI::App& app);
   CacheRequest request() const;

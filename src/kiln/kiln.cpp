@@ -47,6 +47,23 @@ gpu::ContextOptions device_options(const DeviceRequest& request) {
 
 namespace {
 
+// "10", "2.5", "10s", "500ms" -> milliseconds, at least 1 ms and at most an hour; exit 1 naming
+// the option otherwise.
+std::chrono::milliseconds parse_duration(const std::string& option, const std::string& text) {
+  std::size_t used = 0;
+  double value = -1;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+  }
+  const std::string unit = trim(text.substr(std::min(used, text.size())));
+  const double ms = unit == "ms" ? value : (unit == "s" || unit.empty()) ? value * 1000 : -1;
+  if (!(ms >= 1 && ms <= 3600e3) || text.empty() || !std::isdigit((unsigned char)text[0]))
+    throw Error(ExitCode::BadUsage, concat(option, " ", text, ": a time from 1 ms to an hour, as seconds (10, 2.5) or ",
+                                           "with a unit (10s, 500ms)"));
+  return std::chrono::milliseconds(static_cast<long long>(ms + 0.5));
+}
+
 // A folder name that is surely a URL mistyped ("http:/host", "http//host", "host:8080/kiln"): a
 // bake would make that folder and never reach the server.
 void require_folder_not_url(const std::string& text, const std::string& spelled) {
@@ -125,6 +142,19 @@ void apply_cache(const CacheRequest& request, BakeOptions& options) {
     throw Error(ExitCode::BadUsage, concat(folder_spelled, ": not a folder"));
   options.cache = folder;
   options.cache_remote = url;
+  auto env = [](const char* name) -> std::string {
+    const char* v = std::getenv(name);
+    return v ? v : "";
+  };
+  if (!request.timeout.empty())
+    options.cache_timeout = parse_duration(request.timeout_spelled, request.timeout);
+  else if (!env("KILN_CACHE_TIMEOUT").empty())
+    options.cache_timeout = parse_duration("KILN_CACHE_TIMEOUT", env("KILN_CACHE_TIMEOUT"));
+  const std::string ca = !request.ca.empty() ? request.ca : env("SSL_CERT_FILE");
+  const std::string ca_spelled = !request.ca.empty() ? request.ca_spelled : "SSL_CERT_FILE";
+  if (!ca.empty() && !std::filesystem::is_regular_file(ca, ec))
+    throw Error(ExitCode::IoError, concat(ca_spelled, " ", ca, ": no such file (a PEM file of certificates)"));
+  options.cache_ca = ca;
   if (!folder.empty() && request.with_bound) options.cache_max_bytes = cache_max_bytes(request);
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 // The one entry point of the kiln library, called by the CLI and the tests alike.
 #include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -47,9 +48,11 @@ struct BakeOptions {
   // any name) is taken from it, not baked; what is baked is stored.
   std::filesystem::path cache;
   std::uint64_t cache_max_bytes = 0;  // the cache's bound: least recently used entries go (0: none)
-  // A remote level (http://HOST:PORT/PREFIX, Bazel's HTTP cache protocol): asked where `cache`
+  // A remote level (http[s]://HOST:PORT/PREFIX, Bazel's HTTP cache protocol): asked where `cache`
   // misses, and given what is baked. Needs `cache`, its first level.
   std::string cache_remote;
+  std::chrono::milliseconds cache_timeout{10000};  // the longest wait for the server (connect, each piece)
+  std::string cache_ca;  // certificates to trust for https:// ("": the system's)
 };
 
 // A bake that stopped at an error: the error itself (its exit code and message), and the report
@@ -90,6 +93,10 @@ struct CacheRequest {
   std::string disabled_spelled = "--no-cache";
   std::string folder_advice = "--cache DIR";  // how to give a folder beside a URL
   bool with_bound = true;                     // false: the bound is not read (kiln cache stats needs none)
+  // The remote level's longest wait (seconds, or with a unit: 500ms, 2.5s), else
+  // KILN_CACHE_TIMEOUT, else 10 s; its certificates for https:// (a PEM file), else SSL_CERT_FILE.
+  std::string timeout, timeout_spelled = "--cache-timeout";
+  std::string ca, ca_spelled = "--cache-ca";
 };
 inline constexpr std::uint64_t kDefaultCacheBytes = std::uint64_t(10) << 30;
 void apply_cache(const CacheRequest& request, BakeOptions& options);

@@ -1,8 +1,8 @@
 #pragma once
 // A cache server for the tests: Bazel's HTTP cache protocol (GET, HEAD and PUT of
 // /PREFIX/ac/KEY and /PREFIX/cas/SHA256) on 127.0.0.1, at a port the kernel picks, kept in memory
-// and served on a thread of its own, one connection at a time. Written from the protocol's
-// description, not from kiln's client, so that the two can disagree.
+// and served on a thread per connection (it counts how many are open at once). Written from the
+// protocol's description, not from kiln's client, so that the two can disagree.
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <map>
@@ -39,6 +40,7 @@ class CacheTestServer {
   ~CacheTestServer() {
     [[maybe_unused]] const ssize_t n = ::write(stop_[1], "x", 1);
     thread_.join();
+    for (auto& c : connections_) c.join();
     ::close(listener_);
     ::close(stop_[0]);
     ::close(stop_[1]);
@@ -70,6 +72,13 @@ class CacheTestServer {
   std::atomic<bool> chunked{false};     // replies in chunks (Transfer-Encoding: chunked), not Content-Length
   std::atomic<bool> basic_auth{false};  // requests without "Authorization: Basic a2lsbjpzM2NyZXQ=" get 401
   std::atomic<bool> web_page{false};    // a web server, not a cache: 200 and a page for every GET and HEAD
+  // GETs of cas/ paths holding this text (a SHA-256): 200 and the whole length said, then half the
+  // body, then closed (bazel-remote's answer where a stored copy fails its checksum).
+  std::string cut_short;
+  std::atomic<std::size_t> max_put_bytes{0};  // where not 0, a PUT of a larger body gets 413
+  std::atomic<int> latency_ms{0};             // each reply waits this long (a server across a WAN)
+  int most_at_once() const { return most_at_once_; }  // requests it was answering at one time
+
 
  private:
   void serve() {
@@ -81,8 +90,15 @@ class CacheTestServer {
       if (fd < 0) continue;
       timeval t{10, 0};  // a test that hangs fails instead
       ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &t, sizeof t);
-      answer(fd);
-      ::close(fd);
+      std::lock_guard l(lock_);
+      connections_.emplace_back([this, fd] {
+        const int now = ++at_once_;
+        for (int most = most_at_once_; now > most && !most_at_once_.compare_exchange_weak(most, now);) {
+        }
+        answer(fd);
+        --at_once_;
+        ::close(fd);
+      });
     }
   }
 
@@ -118,7 +134,7 @@ class CacheTestServer {
       if (!authorised) {
         status = 401;
       } else if (method == "PUT") {
-        status = put_status;
+        status = max_put_bytes && body.size() > max_put_bytes ? 413 : int(put_status);
         if (status == 200) objects_[path] = body;
       } else if (get_status != 0) {
         status = get_status;
@@ -130,8 +146,15 @@ class CacheTestServer {
         reply = o->second;
       }
     }
+    if (latency_ms) std::this_thread::sleep_for(std::chrono::milliseconds(int(latency_ms)));
     std::string out = "HTTP/1.1 " + std::to_string(status) + (status == 200 ? " OK" : " Not OK") + "\r\n";
     const bool with_body = status == 200 && method == "GET";
+    if (with_body && !cut_short.empty() && path.find("/cas/" + cut_short) != std::string::npos) {
+      out += "Content-Length: " + std::to_string(reply.size()) + "\r\nConnection: close\r\n\r\n" +
+             reply.substr(0, reply.size() / 2);
+      [[maybe_unused]] const ssize_t n = ::send(fd, out.data(), out.size(), MSG_NOSIGNAL);
+      return;
+    }
     if (web_page && status == 200) out += "Content-Type: text/html; charset=utf-8\r\n";
     if (with_body && chunked) {
       out += "Transfer-Encoding: chunked\r\n\r\n";
@@ -160,6 +183,8 @@ class CacheTestServer {
   int listener_ = -1, port_ = 0;
   int stop_[2] = {-1, -1};
   std::thread thread_;
+  std::vector<std::thread> connections_;  // under lock_
+  std::atomic<int> at_once_{0}, most_at_once_{0};
   mutable std::mutex lock_;
   std::map<std::string, std::string> objects_;
   std::vector<std::string> requests_;

@@ -294,11 +294,11 @@ TEST(Cache, BadCacheOptionsSayWhat) {
     EXPECT_EQ(r.code, 1) << url;
     EXPECT_CONTAINS(r.err, message);
   }
-  r = run_kiln({"noise", "-o", "n.exr", "--cache", "https://cache.example/kiln"}, d);
+  r = run_kiln({"noise", "-o", "n.exr", "--cache", "grpcs://cache.example/kiln"}, d);
   EXPECT_EQ(r.code, 5);  // a valid request this kiln cannot do
-  EXPECT_CONTAINS(r.err, "plain http:// only");
+  EXPECT_CONTAINS(r.err, "kiln's remote cache speaks http:// and https:// (grpcs:// is not supported");
   // A password never in a message, even in a URL that does not parse (a '/' not percent-encoded).
-  for (const char* url : {"https://ci:s3cret@cache.example/kiln", "http://ci:s3/cret@cache.example/kiln",
+  for (const char* url : {"grpcs://ci:s3cret@cache.example/kiln", "http://ci:s3/cret@cache.example/kiln",
                           "http:/ci:s3cret@127.0.0.1:8080/kiln", "ci:s3cret@localhost:80/k", "HTTP//ci:s3cret@h/k",
                           "//ci:s3cret@localhost:80/k", "ftp:/ci:s3cret@h/k", "ci:s3/cret@h/k", "http:/ci:s3/cret@h/k",
                           "http://ci:s3cret@cache.example:99999/kiln", "http://s3cret@cache.example:0/k"}) {
@@ -497,15 +497,16 @@ TEST(Cache, ARemoteServerDownBrokenOrReadOnlyIsAMissAndAWarning) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(count_of(r.err, "warning:"), 1u) << r.err;
   EXPECT_CONTAINS(r.err, "is the URL a cache's?");
-  EXPECT_EQ(server.requests().size(), 1u);
+  EXPECT_LE(server.requests().size(), 3u);  // the three lookups, in parallel; nothing after them
   server.web_page = false;
+  const std::size_t before = server.requests().size();
 
   server.get_status = 500;
   r = run_kiln({"bake", "job.toml", "-o", "broken", "--json", "--cache", "c2", "--cache", server.url()}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(count_of(r.err, "warning:"), 1u) << r.err;
   EXPECT_CONTAINS(r.err, "answered 500; going on without it for this bake");
-  EXPECT_EQ(server.requests().size(), 2u);  // not asked again
+  EXPECT_LE(server.requests().size() - before, 3u);  // not asked again after the lookups in flight
 
   server.get_status = 0;
   server.put_status = 403;  // read-only for this client: it reads, and stops storing after one refusal
@@ -571,4 +572,99 @@ TEST(Cache, AHitThatCannotLandFailsAsTheBakeWould) {
   EXPECT_CONTAINS(cached.err, "job.toml:8:1: error: bake.normals: cannot write");
   EXPECT_CONTAINS(cached.out, "\"failed\": \"normals\"");
   EXPECT_EQ(fs::exists(d / "a" / "height.exr"), fs::exists(d / "b" / "height.exr"));
+}
+
+// bazel-remote answers 200, then cuts a body short whose stored copy fails its checksum: that
+// entry's miss (baked, put again whole), not the server's end: the others are hits, and later
+// bakes hit it too.
+TEST(Cache, ABodyCutShortIsThatEntrysMissAndIsPutAgainWhole) {
+  const fs::path d = scratch("cache_cut_short");
+  write(d / "job.toml", kJob);
+  ASSERT_EQ(run_kiln({"bake", "job.toml", "-o", "plain", "-q"}, d).code, 0);
+  CacheTestServer server;
+  ASSERT_EQ(run_kiln({"bake", "job.toml", "-o", "first", "-q", "--cache", "c1", "--cache", server.url()}, d).code, 0);
+  server.cut_short = kiln::sha256_hex(read_file(d / "plain" / "cells" / "cells.exr"));
+  Outcome r = run_kiln({"bake", "job.toml", "-o", "second", "--json", "--cache", "c2", "--cache", server.url()}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(cache_words(r.out),
+            (std::map<std::string, std::string>{{"height", "hit"}, {"normals", "hit"}, {"cells", "miss"}}));
+  EXPECT_CONTAINS(r.err, "came cut short after");
+  EXPECT_EQ(count_of(r.err, "warning:"), 1u) << r.err;
+  for (const char* f : kOutputs) EXPECT_EQ(read_file(d / "second" / f), read_file(d / "plain" / f)) << f;
+  // Put again whole (not trusted to HEAD, which says its size): a later bake from an empty first
+  // level hits all three.
+  std::size_t puts = 0;
+  for (const auto& q : server.requests()) puts += q == "PUT /team/cas/" + server.cut_short;
+  EXPECT_EQ(puts, 2u);  // the first bake's, and this one's
+  server.cut_short.clear();
+  r = run_kiln({"bake", "job.toml", "-o", "third", "--json", "--cache", "c3", "--cache", server.url()}, d);
+  EXPECT_EQ(cache_words(r.out),
+            (std::map<std::string, std::string>{{"height", "hit"}, {"normals", "hit"}, {"cells", "hit"}}));
+}
+
+// One output over the server's size limit (413, or bazel-remote's 400): that entry is not stored
+// there, and the others are.
+TEST(Cache, AFileOverTheServersLimitLeavesOnlyItsEntryUnstored) {
+  const fs::path d = scratch("cache_blob_limit");
+  write(d / "job.toml", kJob);
+  CacheTestServer server;
+  server.max_put_bytes = 60000;  // normals.exr (111 KiB) is over it, the rest under
+  Outcome r = run_kiln({"bake", "job.toml", "-o", "first", "--cache", "c1", "--cache", server.url()}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_CONTAINS(r.err, ": normals not stored there: PUT cas/");
+  EXPECT_CONTAINS(r.err, "answered 413");
+  EXPECT_EQ(r.err.find("going on without"), std::string::npos) << r.err;  // storing goes on
+  r = run_kiln({"bake", "job.toml", "-o", "second", "--json", "--cache", "c2", "--cache", server.url()}, d);
+  EXPECT_EQ(cache_words(r.out),
+            (std::map<std::string, std::string>{{"height", "hit"}, {"normals", "miss"}, {"cells", "hit"}}));
+}
+
+// Lookups run at once, so a server's latency is paid about once, not once per entry; a server
+// that accepts and never answers costs a bake --cache-timeout, once.
+TEST(Cache, LookupsRunInParallelAndASilentServerCostsOneTimeout) {
+  const fs::path d = scratch("cache_parallel");
+  write(d / "job.toml", kJob);
+  CacheTestServer server;
+  ASSERT_EQ(run_kiln({"bake", "job.toml", "-o", "first", "-q", "--cache", "c1", "--cache", server.url()}, d).code, 0);
+  server.latency_ms = 300;
+  Outcome r = run_kiln({"bake", "job.toml", "-o", "second", "--json", "--cache", "c2", "--cache", server.url()}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(cache_words(r.out),
+            (std::map<std::string, std::string>{{"height", "hit"}, {"normals", "hit"}, {"cells", "hit"}}));
+  EXPECT_GE(server.most_at_once(), 3);  // the three lookups at once
+  // Accepts, never answers: the wait is bounded by --cache-timeout, said once, and the bake goes on.
+  const int silent = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t size = sizeof a;
+  ASSERT_EQ(::bind(silent, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  ASSERT_EQ(::listen(silent, 16), 0);  // the kernel completes connections; nothing reads them
+  ASSERT_EQ(::getsockname(silent, reinterpret_cast<sockaddr*>(&a), &size), 0);
+  const std::string url = "http://127.0.0.1:" + std::to_string(ntohs(a.sin_port)) + "/k";
+  r = run_kiln({"bake", "job.toml", "-o", "third", "--cache", "c3", "--cache", url, "--cache-timeout", "500ms"}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(count_of(r.err, "warning:"), 1u) << r.err;
+  EXPECT_CONTAINS(r.err, "no answer for 0.5 s (--cache-timeout); going on without it for this bake");
+  ::close(silent);
+  r = run_kiln({"bake", "job.toml", "--cache", "c4", "--cache", url, "--cache-timeout", "soon"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "--cache-timeout soon: a time from 1 ms to an hour");
+}
+
+// kiln cache stats asks the server too; -v names each file put.
+TEST(Cache, StatsSayHowTheServerIsAndVerboseNamesEachPut) {
+  const fs::path d = scratch("cache_stats_remote");
+  write(d / "job.toml", kJob);
+  CacheTestServer server;
+  Outcome r = run_kiln({"bake", "job.toml", "-v", "--cache", "c1", "--cache", server.url()}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(count_of(r.err, ": put cas/"), 4u) << r.err;  // four files
+  EXPECT_EQ(count_of(r.err, ": put ac/"), 3u) << r.err;   // three entries
+  r = run_kiln({"cache", "stats", "--cache", "c1", "--cache", server.url()}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_CONTAINS(r.out, "remote: " + server.url() + ": answers (");
+  r = run_kiln({"cache", "stats", "--cache", "c1", "--cache", "http://127.0.0.1:9/k", "--json"}, d);
+  EXPECT_EQ(r.code, 0) << r.err;  // the folder's figures stand; the server's state is one of them
+  EXPECT_CONTAINS(r.out, "\"remote\": {\"url\": \"http://127.0.0.1:9/k\", \"answers\": false, \"error\": \"cannot connect");
 }

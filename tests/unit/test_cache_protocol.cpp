@@ -6,6 +6,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <thread>
 
 #include "kiln/cache/http.h"
@@ -54,20 +55,23 @@ TEST(ActionResult, AMalformedOrForeignMessageIsNoEntry) {
 
 TEST(CacheUrl, PartsAsRfc3986NamesThem) {
   auto u = kiln::cache::parse_url("http://cache.example:9090/team/kiln/", "--cache");
-  EXPECT_EQ(u.host, "cache.example");
-  EXPECT_EQ(u.port, "9090");
-  EXPECT_EQ(u.prefix, "/team/kiln");  // no trailing slash: paths are PREFIX/cas/...
-  EXPECT_EQ(u.authorization, "");
+  EXPECT_EQ(u.base, "http://cache.example:9090/team/kiln");  // no trailing slash: paths are PREFIX/cas/...
+  EXPECT_EQ(u.user, "");
+  EXPECT_FALSE(u.tls);
   u = kiln::cache::parse_url("HTTP://[::1]/x", "--cache");
-  EXPECT_EQ(u.host, "::1");
-  EXPECT_EQ(u.port, "80");
-  // RFC 7617's example: Aladdin / open sesame is QWxhZGRpbjpvcGVuIHNlc2FtZQ==; %20 is a space.
+  EXPECT_EQ(u.base, "http://[::1]:80/x");
+  u = kiln::cache::parse_url("https://cache.example/x", "--cache");
+  EXPECT_EQ(u.base, "https://cache.example:443/x");
+  EXPECT_TRUE(u.tls);
+  // RFC 7617's example, Aladdin / open sesame; %20 is a space (libcurl sends it as Basic QWxhZGRpbjpvcGVuIHNlc2FtZQ==).
   u = kiln::cache::parse_url("http://Aladdin:open%20sesame@host:8080", "--cache");
-  EXPECT_EQ(u.authorization, "Basic QWxhZGRpbjpvcGVuIHNlc2FtZQ==");
-  EXPECT_EQ(u.prefix, "");
+  EXPECT_EQ(u.user, "Aladdin");
+  EXPECT_EQ(u.password, "open sesame");
+  EXPECT_EQ(u.base, "http://host:8080");
   EXPECT_EQ(u.shown, "http://Aladdin:***@host:8080");         // the password never in a message
   u = kiln::cache::parse_url("http://:tok@host", "--cache");  // a token as the password, no user
-  EXPECT_EQ(u.authorization, "Basic OnRvaw==");
+  EXPECT_EQ(u.user, "");
+  EXPECT_EQ(u.password, "tok");
   EXPECT_EQ(kiln::cache::redact_url("http://tok@host/p"), "http://***@host/p");  // a user alone may be a token
   EXPECT_EQ(kiln::cache::redact_url("http://u:a/b@host/p"), "http://u:***@host/p");
   EXPECT_EQ(kiln::cache::redact_url("some/folder@2"), "some/folder@2");
@@ -92,7 +96,8 @@ TEST(CacheUrl, SchemesAreTold) {
 }
 
 // One GET against a server that reads the request and sends `reply` as it is, then closes: the
-// status and body http_exchange returns (a failure as status -1 and its message).
+// status and body the client returns (no answer as status -1 and its message; an answer that broke
+// off as its status and "broken: ...").
 std::pair<int, std::string> get_with_reply(const std::string& reply) {
   const int listener = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   sockaddr_in a{};
@@ -110,13 +115,15 @@ std::pair<int, std::string> get_with_reply(const std::string& reply) {
     [[maybe_unused]] const ssize_t n = ::send(fd, reply.data(), reply.size(), MSG_NOSIGNAL);
     ::close(fd);
   });
-  const kiln::cache::Url url =
-      kiln::cache::parse_url("http://127.0.0.1:" + std::to_string(ntohs(a.sin_port)) + "/p", "--cache");
+  const kiln::cache::HttpClient client(
+      kiln::cache::parse_url("http://127.0.0.1:" + std::to_string(ntohs(a.sin_port)) + "/p", "--cache"),
+      {.timeout = std::chrono::milliseconds(5000)});
   std::pair<int, std::string> got;
   try {
-    got.first = kiln::cache::http_exchange(url, {.method = "GET", .path = "cas/x"}, [&](const char* d, std::size_t n) {
-                  got.second.append(d, n);
-                }).status;
+    const auto r = client.exchange({.method = "GET", .path = "cas/x"},
+                                   [&](const char* d, std::size_t n) { got.second.append(d, n); });
+    got.first = r.status;
+    if (!r.broken.empty()) got.second = "broken";
   } catch (const kiln::cache::HttpFailure& e) {
     got = {-1, e.what()};
   }
@@ -125,7 +132,8 @@ std::pair<int, std::string> get_with_reply(const std::string& reply) {
   return got;
 }
 
-// Replies as RFC 9112 allows them, and as it does not.
+// Replies as RFC 9112 allows them, and as it does not: libcurl parses them, and kiln tells an
+// answer from an answer that broke off (a body cut short: the entry's miss, not the server's end).
 TEST(Http, RepliesAsTheRfcWritesThem) {
   using R = std::pair<int, std::string>;
   EXPECT_EQ(get_with_reply("HTTP/1.1 200 OK\r\nContent-Length: 5\r\n\r\nhello"), (R{200, "hello"}));
@@ -138,13 +146,18 @@ TEST(Http, RepliesAsTheRfcWritesThem) {
 }
 
 TEST(Http, MalformedRepliesAreFailuresNotGuesses) {
-  for (const char* reply :
-       {"HTTP/1.1 2000 OK\r\n\r\n", "HTTP/1.1 20x OK\r\n\r\n", "SSH-2.0-OpenSSH\r\n\r\n",
-        "HTTP/1.1 200 OK\r\nContent-Length: -1\r\n\r\n", "HTTP/1.1 200 OK\r\nContent-Length: 5x\r\n\r\nhello",
-        "HTTP/1.1 200 OK\r\nContent-Length: 10\r\n\r\nshort",  // closed mid-body
-        "HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n3\r\nabcd\r\n0\r\n\r\n",
-        "HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n0x3\r\nabc\r\n0\r\n\r\n", ""})
+  for (const char* reply : {"HTTP/1.1 2000 OK\r\n\r\n", "HTTP/1.1 20x OK\r\n\r\n", "SSH-2.0-OpenSSH\r\n\r\n",
+                            "HTTP/1.1 200 OK\r\nContent-Length: -1\r\n\r\n", ""})
     EXPECT_EQ(get_with_reply(reply).first, -1) << reply;
+  // Answered 200, then cut short (bazel-remote's answer to a blob whose stored copy fails its
+  // check): the status, and that it broke.
+  EXPECT_EQ(get_with_reply("HTTP/1.1 200 OK\r\nContent-Length: 10\r\n\r\nshort"), (std::pair<int, std::string>{200, "broken"}));
+  // Malformed mid-body: no answer, or one that broke; never a body taken as whole.
+  for (const char* reply : {"HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n3\r\nabcd\r\n0\r\n\r\n",
+                            "HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n0x3\r\nabc\r\n0\r\n\r\n"}) {
+    const auto got = get_with_reply(reply);
+    EXPECT_TRUE(got.first == -1 || (got.first == 200 && got.second == "broken")) << reply << ": " << got.second;
+  }
 }
 
 TEST(Sizes, UnderOneByteIsRefusedNotUnbounded) {

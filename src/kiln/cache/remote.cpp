@@ -4,10 +4,13 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cctype>
 #include <cerrno>
 #include <cstring>
 #include <utility>
+
+#include <nlohmann/json.hpp>
 
 #include "kiln/core/descriptor.h"
 #include "kiln/core/error.h"
@@ -153,10 +156,7 @@ std::vector<Digest> decode_action_result(std::string_view message) {
   return result.ok() ? files : std::vector<Digest>{};
 }
 
-Remote::Remote(Url url, const Log& log, const std::atomic<bool>* stop, HttpTimeouts timeouts)
-    : url_(std::move(url)), log_(log), timeouts_(timeouts) {
-  timeouts_.stop = stop;  // every wait for the server sees it (http.cpp)
-}
+Remote::Remote(Url url, const Log& log, HttpOptions options) : http_(std::move(url), std::move(options)), log_(log) {}
 
 void Remote::mark_corrupt(const std::string& key) {
   std::lock_guard lock(warned_);
@@ -172,7 +172,7 @@ void Remote::give_up(bool writes_only, const std::string& why) {
   std::lock_guard lock(warned_);
   std::atomic<bool>& flag = writes_only ? writes_ : reads_;
   if (!flag.exchange(false)) return;
-  log_.warn(concat("cache ", url_.shown, ": ", why, "; going on without ", writes_only ? "storing there" : "it",
+  log_.warn(concat("cache ", shown(), ": ", why, "; going on without ", writes_only ? "storing there" : "it",
                    " for this bake"));
 }
 
@@ -180,18 +180,21 @@ std::vector<Digest> Remote::entry(const std::string& key) {
   if (!reads()) return {};
   std::string message, content_type;
   try {
-    const HttpReply reply = http_exchange(
-        url_, {.method = "GET", .path = "ac/" + key},
-        [&](const char* data, std::size_t n) {
-          if (message.size() + n > kMaxEntryBytes)
-            throw HttpFailure(concat("GET ac/", key.substr(0, 12), "... sent over ", kMaxEntryBytes >> 20,
-                                     " MiB: not a cache entry"));
-          message.append(data, n);
-        },
-        timeouts_);
+    const HttpReply reply = http_.exchange({.method = "GET", .path = "ac/" + key}, [&](const char* data, std::size_t n) {
+      if (message.size() + n > kMaxEntryBytes)
+        throw HttpFailure(
+            concat("GET ac/", key.substr(0, 12), "... sent over ", kMaxEntryBytes >> 20, " MiB: not a cache entry"));
+      message.append(data, n);
+    });
     content_type = reply.content_type;
     const int status = reply.status;
     if (status == 404) return {};
+    if (!reply.broken.empty()) {  // answered, then cut short: this entry's miss, not the server's end
+      mark_corrupt(key);
+      log_.warn(concat("cache ", shown(), ": entry ", key.substr(0, 12), "... came cut short (", reply.broken,
+                       "); baking it again"));
+      return {};
+    }
     if (status != 200) {
       give_up(false, concat("GET ac/", key.substr(0, 12), "... answered ", status));
       return {};
@@ -207,7 +210,7 @@ std::vector<Digest> Remote::entry(const std::string& key) {
   // text/plain), baked and put again whole.
   if (content_type.rfind("text/html", 0) != 0 && content_type.rfind("application/xhtml", 0) != 0) {
     mark_corrupt(key);
-    log_.warn(concat("cache ", url_.shown, ": entry ", key.substr(0, 12), "... is broken (", message.size(),
+    log_.warn(concat("cache ", shown(), ": entry ", key.substr(0, 12), "... is broken (", message.size(),
                      " bytes that are no whole ActionResult); baking it again"));
   } else {
     give_up(false, concat("GET ac/", key.substr(0, 12), "... answered 200 with ", message.size(),
@@ -216,10 +219,44 @@ std::vector<Digest> Remote::entry(const std::string& key) {
   return files;
 }
 
+RemoteStatus Remote::status() {
+  RemoteStatus r;
+  const auto start = std::chrono::steady_clock::now();
+  try {
+    // The empty file: every cache can say whether it holds it (bazel-remote always does).
+    const HttpReply head =
+        http_.exchange({.method = "HEAD", .path = "cas/e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855"});
+    r.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    r.answers = head.status == 200 || head.status == 404;
+    if (!r.answers) r.why = concat("HEAD cas/... answered ", head.status);
+  } catch (const HttpFailure& e) {
+    r.why = e.what();
+    return r;
+  }
+  // bazel-remote's figures, at the server's root (the prefix is its instance name).
+  try {
+    std::string body;
+    const std::string base = http_.url().base, root = base.substr(0, base.find('/', base.find("://") + 3));
+    HttpClient at_root(parse_url(root, "the server's root"), {.timeout = std::chrono::milliseconds(3000)});
+    const HttpReply got = at_root.exchange({.method = "GET", .path = "status"}, [&](const char* d, std::size_t n) {
+      if (body.size() + n > 65536) throw HttpFailure("a long reply: not bazel-remote's status");
+      body.append(d, n);
+    });
+    const auto j = nlohmann::json::parse(body, nullptr, false);
+    if (got.status == 200 && j.is_object() && j.contains("CurrSize") && j.contains("MaxSize")) {
+      r.bytes = j.value("UncompressedSize", j.value("CurrSize", std::uint64_t(0)));
+      r.max_bytes = j.value("MaxSize", std::uint64_t(0));
+      if (j.contains("NumFiles")) r.files = j.value("NumFiles", std::uint64_t(0));
+    }
+  } catch (const std::exception&) {  // not bazel-remote, or it does not say: nothing more to show
+  }
+  return r;
+}
+
 bool Remote::holds(const Digest& file) {
   if (!reads()) return false;
   try {
-    const HttpReply reply = http_exchange(url_, {.method = "HEAD", .path = "cas/" + file.sha256}, {}, timeouts_);
+    const HttpReply reply = http_.exchange({.method = "HEAD", .path = "cas/" + file.sha256});
     const int status = reply.status;
     // A copy of another size (cut short on the server) is not held: it is put again, whole.
     if (status == 200) return !reply.content_length || *reply.content_length == file.bytes;
@@ -240,25 +277,25 @@ bool Remote::download(const std::string& key, const Digest& file, const fs::path
   std::uint64_t bytes = 0;
   int write_errno = 0, status = 0;
   bool too_long = false;
+  std::string broken;
   try {
-    status = http_exchange(
-                 url_, {.method = "GET", .path = "cas/" + file.sha256},
-                 [&](const char* data, std::size_t n) {
-                   sha.update(data, n);
-                   bytes += n;
-                   if (bytes > file.bytes) {  // never more on the disk than the file is
-                     too_long = true;
-                     throw HttpFailure("longer than its digest says");
-                   }
-                   for (std::size_t done = 0; write_errno == 0 && done < n;) {
-                     const ssize_t w = ::write(out.get(), data + done, n - done);
-                     if (w < 0 && errno == EINTR) continue;
-                     if (w <= 0) write_errno = w < 0 ? errno : ENOSPC;
-                     done += w > 0 ? std::size_t(w) : 0;
-                   }
-                 },
-                 timeouts_)
-                 .status;
+    const HttpReply reply =
+        http_.exchange({.method = "GET", .path = "cas/" + file.sha256}, [&](const char* data, std::size_t n) {
+          sha.update(data, n);
+          bytes += n;
+          if (bytes > file.bytes) {  // never more on the disk than the file is
+            too_long = true;
+            throw HttpFailure("longer than its digest says");
+          }
+          for (std::size_t done = 0; write_errno == 0 && done < n;) {
+            const ssize_t w = ::write(out.get(), data + done, n - done);
+            if (w < 0 && errno == EINTR) continue;
+            if (w <= 0) write_errno = w < 0 ? errno : ENOSPC;
+            done += w > 0 ? std::size_t(w) : 0;
+          }
+        });
+    status = reply.status;
+    broken = reply.broken;
   } catch (const HttpFailure& e) {
     if (!too_long) {
       give_up(false, e.what());
@@ -269,6 +306,12 @@ bool Remote::download(const std::string& key, const Digest& file, const fs::path
   if (write_errno != 0)
     throw Error(ExitCode::IoError, concat("cannot write ", to.string(), ": ", std::strerror(write_errno)));
   if (status == 404) return false;  // evicted since its entry was put
+  if (status == 200 && !broken.empty()) {  // bazel-remote cuts a blob short whose stored copy fails its check
+    mark_corrupt(key);
+    log_.warn(concat("cache ", shown(), ": cas/", file.sha256.substr(0, 12), "... came cut short after ", bytes,
+                     " of ", file.bytes, " bytes (", broken, "; a corrupt copy on the server?); baking it again"));
+    return false;
+  }
   if (status != 200) {
     give_up(false, concat("GET cas/", file.sha256.substr(0, 12), "... answered ", status));
     return false;
@@ -276,7 +319,7 @@ bool Remote::download(const std::string& key, const Digest& file, const fs::path
   if (const std::string got = sha.hex(); too_long || got != file.sha256 || bytes != file.bytes) {
     mark_corrupt(key);
     log_.warn(concat(
-        "cache ", url_.shown, ": cas/", file.sha256.substr(0, 12), "... came as ", too_long ? "more than " : "", bytes,
+        "cache ", shown(), ": cas/", file.sha256.substr(0, 12), "... came as ", too_long ? "more than " : "", bytes,
         " bytes", too_long ? "" : concat(" hashing to ", got.substr(0, 12), "..."), ", not ", file.bytes, " to ",
         file.sha256.substr(0, 12), "... (a corrupt copy on the server, or one cut short); baking it again"));
     return false;
@@ -284,13 +327,27 @@ bool Remote::download(const std::string& key, const Digest& file, const fs::path
   return true;
 }
 
-bool Remote::upload(const std::string& key, const std::vector<Digest>& files, const std::vector<fs::path>& sources,
-                    const std::vector<std::string>& paths) {
+bool Remote::upload(const std::string& key, const std::string& name, const std::vector<Digest>& files,
+                    const std::vector<fs::path>& sources, const std::vector<std::string>& paths) {
   auto put = [&](const std::string& path, std::uint64_t bytes,
                  const std::function<std::size_t(char*, std::size_t)>& body) {
-    const int status =
-        http_exchange(url_, {.method = "PUT", .path = path, .body_bytes = bytes, .body = body}, {}, timeouts_).status;
-    if (status / 100 == 2) return true;
+    const HttpReply reply = http_.exchange({.method = "PUT", .path = path, .body_bytes = bytes, .body = body});
+    const int status = reply.status;
+    if (status / 100 == 2 && reply.broken.empty()) {
+      log_.verbose(concat("cache ", shown(), ": put ", path.substr(0, 16), "... (", human_bytes(double(bytes)), ")"));
+      return true;
+    }
+    // Too large for this server (bazel-remote's --max_blob_size answers 400; others 413), or an
+    // entry it will not take: this entry is not stored there; the others still are.
+    if (status == 400 || status == 413 || !reply.broken.empty()) {
+      log_.warn(concat("cache ", shown(), ": ", name, " not stored there: PUT ",
+                       path.substr(0, 16), "... (", human_bytes(double(bytes)), ") ",
+                       reply.broken.empty() ? concat("answered ", status, status == 413 || path.rfind("cas/", 0) == 0
+                                                                             ? " (over the server's size limit?)"
+                                                                             : "")
+                                            : concat("broke off (", reply.broken, ")")));
+      return false;
+    }
     give_up(true, concat("PUT ", path.substr(0, 15), "... answered ", status));
     return false;
   };
@@ -316,7 +373,7 @@ bool Remote::upload(const std::string& key, const std::vector<Digest>& files, co
     give_up(false, e.what());
   } catch (const Stopped&) {           // the bake was stopped: nothing to say
   } catch (const std::exception& e) {  // here, not the server's: a file that cannot be read
-    log_.warn(concat("cache ", url_.shown, ": not stored there: ", e.what()));
+    log_.warn(concat("cache ", shown(), ": not stored there: ", e.what()));
   }
   return false;
 }

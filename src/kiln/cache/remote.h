@@ -7,11 +7,14 @@
 // An entry is put after its files, so a server that holds it holds them (until it evicts them:
 // a lookup that then lacks a file is a miss). Every byte fetched is checked against its hash.
 // A server that cannot be reached, or answers with an error, is a warning, once, and is not asked
-// again during that bake: a cache never fails a bake.
+// again during that bake: a cache never fails a bake. What concerns one entry alone (a body cut
+// short, a file over the server's size limit) is that entry's miss or that entry not stored.
+// Safe to use from several threads at once (lookups run in parallel; puts beside the bake).
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -35,15 +38,26 @@ struct Digest {
 std::string encode_action_result(const std::vector<Digest>& files, const std::vector<std::string>& paths);
 std::vector<Digest> decode_action_result(std::string_view message);
 
+// What `kiln cache stats` says of a server: whether it answers as a cache, how fast, and what it
+// holds where it says (bazel-remote's /status).
+struct RemoteStatus {
+  bool answers = false;
+  std::string why;  // where it does not: what went wrong
+  double ms = 0;    // one HEAD, there and back
+  std::optional<std::uint64_t> files, bytes, max_bytes;
+};
+
 class Remote {
  public:
-  // stop: where set and true, a transfer stops at its next piece (Stopped).
-  Remote(Url url, const Log& log, const std::atomic<bool>* stop = nullptr, HttpTimeouts timeouts = {});
+  // options.stop: where set and true, a transfer stops within 0.1 s (Stopped).
+  Remote(Url url, const Log& log, HttpOptions options = {});
 
-  const std::string& shown() const { return url_.shown; }
+  const std::string& shown() const { return http_.url().shown; }
 
   // Entry `key`'s files where the server holds it; empty where it does not or cannot say.
   std::vector<Digest> entry(const std::string& key);
+  // Asks the server how it is (one HEAD of the empty file, and bazel-remote's /status).
+  RemoteStatus status();
   // Whether the server holds a file (HEAD).
   bool holds(const Digest& file);
   // Writes a file of entry `key` to `to` (a new file); false, with a warning where it is not a
@@ -51,7 +65,8 @@ class Remote {
   bool download(const std::string& key, const Digest& file, const std::filesystem::path& to);
   // Puts the files the server lacks (read from `sources`), then the entry; the last only once the
   // files are there. Whether the server has it all after.
-  bool upload(const std::string& key, const std::vector<Digest>& files,
+  // `name` names the entry in messages (bake.NAME).
+  bool upload(const std::string& key, const std::string& name, const std::vector<Digest>& files,
               const std::vector<std::filesystem::path>& sources, const std::vector<std::string>& paths);
 
  private:
@@ -62,9 +77,8 @@ class Remote {
   bool reads() const { return reads_; }
   bool writes() const { return reads_ && writes_; }
 
-  Url url_;
+  HttpClient http_;
   const Log& log_;
-  HttpTimeouts timeouts_;
   std::atomic<bool> reads_{true}, writes_{true};  // stores run on the encoder's thread
   std::mutex warned_;                             // guards corrupt_ too
   std::set<std::string> corrupt_;  // entries a file of which came corrupt: put again whole, whatever HEAD says

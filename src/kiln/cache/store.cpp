@@ -131,11 +131,10 @@ bool is_hex_name(const fs::path& p, std::size_t length) {
 
 }  // namespace
 
-Store::Store(fs::path dir, std::uint64_t max_bytes, const Log& log, const std::string& remote,
-             const std::atomic<bool>* stop)
-    : dir_(fs::absolute(std::move(dir)).lexically_normal()), max_bytes_(max_bytes), log_(log), stop_(stop) {
+Store::Store(fs::path dir, std::uint64_t max_bytes, const Log& log, const std::string& remote, HttpOptions http)
+    : dir_(fs::absolute(std::move(dir)).lexically_normal()), max_bytes_(max_bytes), log_(log), stop_(http.stop) {
   if (!remote.empty())
-    remote_ = std::make_unique<Remote>(parse_url(remote, concat("--cache ", redact_url(remote))), log, stop);
+    remote_ = std::make_unique<Remote>(parse_url(remote, concat("--cache ", redact_url(remote))), log, http);
 }
 
 Store::~Store() { finish(); }
@@ -364,7 +363,8 @@ bool Store::store(const std::string& key, const std::vector<fs::path>& files, co
       sources.push_back(fs::is_regular_file(blob, ec) ? blob : files[i]);
     }
     try {
-      if (remote_->upload(key, digests, sources, paths)) log_.verbose(concat(name, ": stored at ", remote_->shown()));
+      if (remote_->upload(key, name, digests, sources, paths))
+        log_.verbose(concat(name, ": stored at ", remote_->shown()));
     } catch (const std::exception& e) {  // bad_alloc and the like: the bake itself is done
       log_.warn(concat("cache ", remote_->shown(), ": not stored there: ", e.what()));
     }
@@ -402,6 +402,11 @@ void Store::grew(std::uint64_t added) {
   if (*size_ <= max_bytes_) return;
   prune(max_bytes_);
   size_ = stats().bytes;
+}
+
+std::optional<RemoteStatus> Store::remote_status() const {
+  if (!remote_) return std::nullopt;
+  return remote_->status();
 }
 
 Stats Store::stats() const {

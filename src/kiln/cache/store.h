@@ -43,9 +43,10 @@ enum class Found { Nowhere, Here, Remote };
 class Store {
  public:
   // max_bytes: after each store, the least recently used entries are removed until the stored
-  // files take at most this much (0: no bound). remote: a URL (http://...) or "" for none.
+  // files take at most this much (0: no bound). remote: a URL (http[s]://...) or "" for none,
+  // reached with `http` (its timeout, certificates, and the stop flag, which the puts see too).
   Store(std::filesystem::path dir, std::uint64_t max_bytes, const Log& log, const std::string& remote = "",
-        const std::atomic<bool>* stop = nullptr);
+        HttpOptions http = {});
   ~Store();
 
   const std::filesystem::path& dir() const { return dir_; }
@@ -54,6 +55,7 @@ class Store {
   // Puts entry `key`'s files at `destinations` (each through a temporary renamed into place: a
   // copy-on-write clone where the file system has them, else a copy), every byte checked against
   // its hash on the way. Nowhere, with nothing written, where neither level has the entry whole.
+  // Lookups of different entries may run at once, on several threads (as may holds()).
   Found fetch(const std::string& key, const std::vector<std::filesystem::path>& destinations);
 
   // Whether entry `key` is there with `files` files, by its names alone (a dry run's look);
@@ -72,6 +74,8 @@ class Store {
   void finish();
 
   Stats stats() const;
+  // The remote level's state (none where there is no remote level).
+  std::optional<RemoteStatus> remote_status() const;
 
   // Removes the least recently used entries until the stored files take at most `max_bytes`,
   // then every file that no entry names. Returns what was removed.
@@ -104,7 +108,7 @@ class Store {
   std::unique_ptr<Remote> remote_;
   std::mutex size_lock_;
   std::optional<std::uint64_t> size_;      // of the stored files, as far as this Store knows
-  bool pull_broken_ = false;               // the folder could not keep what the remote held: not tried again
+  std::atomic<bool> pull_broken_{false};   // the folder could not keep what the remote held: not tried again
   std::atomic<bool> store_broken_{false};  // a store here failed: not tried again (stores run on the encoder's thread)
   // The remote level's puts, in the order stored, on a thread started at the first.
   const std::atomic<bool>* stop_;

@@ -1,6 +1,9 @@
 #include "kiln/core/parallel.h"
 
 #include <algorithm>
+#include <atomic>
+#include <exception>
+#include <mutex>
 #include <cstring>
 #include <thread>
 #include <vector>
@@ -34,6 +37,25 @@ void parallel_for(std::size_t n, const std::function<void(std::size_t, std::size
     pool.emplace_back([&, start] { body(start, std::min(n, start + chunk)); });
   body(0, std::min(n, chunk));
   for (auto& t : pool) t.join();
+}
+
+void concurrently(std::size_t n, std::size_t width, const std::function<void(std::size_t)>& task) {
+  std::atomic<std::size_t> next{0};
+  std::mutex lock;
+  std::exception_ptr first;
+  auto work = [&] {
+    for (std::size_t i; (i = next++) < n;) try {
+        task(i);
+      } catch (...) {
+        std::lock_guard hold(lock);
+        if (!first) first = std::current_exception();
+      }
+  };
+  std::vector<std::thread> pool;
+  for (std::size_t t = 1; t < std::min(width, n); ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  if (first) std::rethrow_exception(first);
 }
 
 }  // namespace kiln

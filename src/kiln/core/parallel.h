@@ -12,4 +12,9 @@ void parallel_copy(void* dst, const void* src, std::size_t bytes);
 // Runs body(i) for i in [0, n) on every core, in contiguous blocks (n small or one core: inline).
 void parallel_for(std::size_t n, const std::function<void(std::size_t begin, std::size_t end)>& body);
 
+// Runs task(i) for i in [0, n), at most `width` at once (waits on servers, not cores: width need
+// not be the core count). Returns once all have ended; then throws the first exception a task
+// threw (the others still ran).
+void concurrently(std::size_t n, std::size_t width, const std::function<void(std::size_t)>& task);
+
 }  // namespace kiln

@@ -12,6 +12,7 @@
 
 #include "kiln/bakers/baker.h"
 #include "kiln/cache/store.h"
+#include "kiln/core/parallel.h"
 #include "kiln/core/temporary.h"
 #include "kiln/core/text.h"
 #include "kiln/io/exr.h"
@@ -47,6 +48,9 @@ struct CacheLookups {
   std::set<std::string> remote;                // the hits the remote level had
 };
 
+// Lookups at once where there is a server: its latency, not this machine, sets their pace.
+constexpr std::size_t kRemoteLookups = 8;
+
 // Milliseconds to the microsecond, for --progress json.
 std::string fixed3(double ms) {
   char text[32];
@@ -59,16 +63,21 @@ std::string fixed3(double ms) {
 // is up to date and the planner alone decides what is baked, and in memory for whom.
 CacheLookups take_from_cache(const std::vector<PlannedTask>& tasks, cache::Store& store, const std::string& driver,
                              const BakeOptions& options, const std::atomic<bool>* stop, const Log& log) {
-  using plan::Action;
   CacheLookups c;
+  std::vector<const PlannedTask*> asked;
   for (const auto& t : tasks) {
     if (!writes_files(t)) continue;
+    if (options.force)
+      c.misses[t.name] = cache::entry_key(t.recipe, driver);
+    else
+      asked.push_back(&t);
+  }
+  // In parallel: a server's latency is paid once for all of them, not once per entry.
+  std::mutex lock;  // c, and the order of one hit's lines
+  concurrently(asked.size(), store.remote().empty() ? 2 : kRemoteLookups, [&](std::size_t i) {
+    const PlannedTask& t = *asked[i];
+    if (stop && *stop) throw Error(ExitCode::DeviceFailure, gpu::kStopped);  // Ctrl-C, between lookups
     const std::string key = cache::entry_key(t.recipe, driver);
-    if (options.force) {
-      c.misses[t.name] = key;
-      continue;
-    }
-    if (stop && *stop) throw Error(ExitCode::DeviceFailure, gpu::kStopped);  // Python's Ctrl-C, between lookups
     const auto start = std::chrono::steady_clock::now();
     cache::Found found = cache::Found::Nowhere;
     try {
@@ -77,12 +86,14 @@ CacheLookups take_from_cache(const std::vector<PlannedTask>& tasks, cache::Store
     } catch (const Error& e) {  // a destination that cannot be written: baked, and the bake says why
       log.warn(concat("cache ", store.dir().string(), ": ", t.name, " not taken from it: ", e.what()));
     }
-    c.fetch_ms[t.name] = ms_since(start);
+    const double ms = ms_since(start);
     const bool hit = found != cache::Found::Nowhere;
+    std::lock_guard hold(lock);
+    c.fetch_ms[t.name] = ms;
     (hit ? c.hits : c.misses)[t.name] = key;
     if (hit) c.reasons[t.name] = t.reason;
     if (found == cache::Found::Remote) c.remote.insert(t.name);
-    if (!hit || options.dry_run) continue;
+    if (!hit || options.dry_run) return;
     // Said as the files land, as a bake's are: a bake stopped later still leaves its record.
     for (const auto& o : t.outputs) {
       std::error_code ec;
@@ -99,8 +110,8 @@ CacheLookups take_from_cache(const std::vector<PlannedTask>& tasks, cache::Store
     log.event(concat("{\"event\": \"start\", \"task\": \"", json_escape(t.name), "\", \"kind\": \"", t.kind,
                      "\", \"from\": \"cache\"}"));
     log.event(concat("{\"event\": \"end\", \"task\": \"", json_escape(t.name),
-                     "\", \"status\": \"from the cache\", \"wall_ms\": ", fixed3(c.fetch_ms[t.name]), "}"));
-  }
+                     "\", \"status\": \"from the cache\", \"wall_ms\": ", fixed3(ms), "}"));
+  });
   return c;
 }
 
@@ -342,7 +353,8 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
   CacheLookups cached;
   if (!options.cache.empty()) {
     report.cached = true;
-    store.emplace(options.cache, options.cache_max_bytes, cache_log, options.cache_remote, options_.device.stop);
+    store.emplace(options.cache, options.cache_max_bytes, cache_log, options.cache_remote,
+                  cache::HttpOptions{options.cache_timeout, options.cache_ca, options_.device.stop});
     // What the bake would refuse is refused before anything lands: a refused bake takes nothing
     // from the cache, and the bake below refuses it, with its report. Where the folder holds every
     // entry to bake (recipes baked before) their plans are not made again (that reads every
