@@ -256,7 +256,8 @@ class PySession {
   std::string bake(const std::string& job_file, const std::vector<std::string>& targets,
                    const std::vector<std::string>& sets, const std::optional<std::string>& output_dir, bool force,
                    bool dry_run, const std::string& shard, int shard_count, bool allow_outside,
-                   const std::vector<std::string>& cache, const std::string& cache_max_size, bool no_cache) {
+                   const std::vector<std::string>& cache, const std::string& cache_max_size, bool no_cache,
+                   const std::string& cache_timeout, const std::string& cache_ca) {
     // The environment (KILN_CACHE, the shard variables) is read here, with the GIL held: a Python
     // thread may be setting os.environ meanwhile.
     kiln::BakeOptions options;
@@ -272,7 +273,11 @@ class PySession {
                        .max_size_spelled = "cache_max_size=",
                        .disabled = no_cache,
                        .disabled_spelled = "cache=False",
-                       .folder_advice = "cache=[FOLDER, URL]"},
+                       .folder_advice = "cache=[FOLDER, URL]",
+                       .timeout = cache_timeout,
+                       .timeout_spelled = "cache_timeout=",
+                       .ca = cache_ca,
+                       .ca_spelled = "cache_ca="},
                       options);
     return interruptible(
         [&] {

@@ -360,7 +360,7 @@ def _caches(cache):
 
 
 def bake(job, targets=(), set=None, output_dir=None, force=False, dry_run=False, shard=None, allow_outside=False,
-         cache=None, cache_max_size=None, shard_count=None):
+         cache=None, cache_max_size=None, shard_count=None, cache_timeout=None, cache_ca=None):
     """Bake a job file, as `kiln bake JOB [TARGET...]` does; returns its --json report as a dict.
 
     targets: entries to bake (and what they need; default: every entry with an output);
@@ -369,10 +369,13 @@ def bake(job, targets=(), set=None, output_dir=None, force=False, dry_run=False,
     dry_run: bake nothing, report what would be baked and why (-n); shard: "I/N" or "auto"
     (--shard); shard_count: the count for shard="auto" where the engine does not say it (a
     Kubernetes Indexed Job's completions; --shard-count); allow_outside: allow outputs that leave the output folder (--allow-outside);
-    cache: a shared cache folder, an http://HOST:PORT/PREFIX remote cache, or a list of one of
+    cache: a shared cache folder, an http[s]://HOST:PORT/PREFIX remote cache, or a list of one of
     each (--cache; default KILN_CACHE; False: none, --no-cache): outputs baked before, anywhere,
     are copied from it, and what is baked is stored; cache_max_size: the folder's bound, "2GiB"
-    (--cache-max-size; default KILN_CACHE_MAX_SIZE, else 10GiB).
+    (--cache-max-size; default KILN_CACHE_MAX_SIZE, else 10GiB); cache_timeout: the longest
+    wait for the server, seconds or "500ms" (--cache-timeout; default KILN_CACHE_TIMEOUT, else
+    10 s); cache_ca: a PEM file of the certificates an https:// server is checked against
+    (--cache-ca; default SSL_CERT_FILE, else the system's).
     A failed bake raises the kiln.Error of its exit code, its .report saying what was done.
     Ctrl-C stops it at its next task or band, raising KeyboardInterrupt (with no report); what
     finished stays, whole.
@@ -381,7 +384,9 @@ def bake(job, targets=(), set=None, output_dir=None, force=False, dry_run=False,
         text = _session().bake(_os.fsdecode(job), _targets(targets), _sets(set),
                                None if output_dir is None else _os.fsdecode(output_dir), bool(force), bool(dry_run),
                                _shard(shard), _shard_count(shard_count), bool(allow_outside), _caches(cache),
-                               "" if cache_max_size is None else str(cache_max_size), cache is False)
+                               "" if cache_max_size is None else str(cache_max_size), cache is False,
+                               "" if cache_timeout is None else str(cache_timeout),
+                               "" if cache_ca is None else _os.fsdecode(cache_ca))
     return _json.loads(text)
 
 

@@ -7,6 +7,7 @@ KILN_VALIDATION=1, so that any validation-layer message fails the call that caus
 
 import json
 import os
+import pathlib
 import re
 import signal
 import struct
@@ -545,7 +546,7 @@ def test_bake_through_a_remote_cache(tmp_path):
         def log_message(self, *args):
             pass
 
-    server = http.server.HTTPServer(("127.0.0.1", 0), Handler)
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
     threading.Thread(target=server.serve_forever, daemon=True).start()
     try:
         url = f"http://127.0.0.1:{server.server_address[1]}/kiln"
@@ -568,6 +569,65 @@ def test_bake_through_a_remote_cache(tmp_path):
     with pytest.raises(kiln.BadUsage, match="a NUL byte in it") as refused:
         kiln.bake(job, cache="http://ci:s3cret@h/k\x00x")
     assert "s3cret" not in str(refused.value)
+
+
+def test_bake_through_a_remote_cache_over_https(tmp_path):
+    """The same over TLS (Python's ssl module serving a test certificate): refused with a warning
+    until the server's certificate is trusted (cache_ca=, or SSL_CERT_FILE), then hits."""
+    import http.server
+    import ssl
+
+    objects = {}
+    tls = pathlib.Path(__file__).parent / "tls"
+
+    class Handler(http.server.BaseHTTPRequestHandler):
+        protocol_version = "HTTP/1.1"  # connections kept, as a real server keeps them
+
+        def reply(self, status, body=b""):
+            self.send_response(status)
+            self.send_header("Content-Length", str(len(body)))
+            self.end_headers()
+            if self.command != "HEAD":
+                self.wfile.write(body)
+
+        def do_GET(self):
+            body = objects.get(self.path)
+            self.reply(200 if body is not None else 404, body or b"")
+
+        def do_HEAD(self):
+            self.reply(200 if self.path in objects else 404)
+
+        def do_PUT(self):
+            objects[self.path] = self.rfile.read(int(self.headers["Content-Length"]))
+            self.reply(200)
+
+        def log_message(self, *args):
+            pass
+
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+    context = ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER)
+    context.load_cert_chain(tls / "server.crt", tls / "server.key")
+    server.socket = context.wrap_socket(server.socket, server_side=True)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        url = f"https://localhost:{server.server_address[1]}/kiln"
+        job = write_job(tmp_path, JOB)
+        with pytest.warns(kiln.KilnWarning, match="SSL certificate problem"):
+            untrusted = kiln.bake(job, output_dir=tmp_path / "a", cache=[tmp_path / "one", url])
+        assert untrusted["cache_warnings"] and not objects
+        first = kiln.bake(job, output_dir=tmp_path / "b", cache=[tmp_path / "two", url], cache_ca=tls / "server.crt")
+        assert [t["cache"] for t in first["tasks"]] == ["miss", "miss"] and first["cache_warnings"] == []
+        second = kiln.bake(job, output_dir=tmp_path / "c", cache=[tmp_path / "three", url],
+                           cache_ca=tls / "server.crt")
+        assert [t.get("cache_level") for t in second["tasks"]] == ["remote", "remote"]
+        for name in ("height.exr", "slopes.exr"):
+            assert (tmp_path / "b" / name).read_bytes() == (tmp_path / "c" / name).read_bytes()
+        with pytest.raises(kiln.IoError, match="cache_ca= .*: no such file"):
+            kiln.bake(job, cache=[tmp_path / "four", url], cache_ca=tmp_path / "none.pem")
+        with pytest.raises(kiln.BadUsage, match="cache_timeout= soon"):
+            kiln.bake(job, cache=[tmp_path / "four", url], cache_timeout="soon")
+    finally:
+        server.shutdown()
 
 
 def test_a_forked_child_opens_a_device_of_its_own(tmp_path):
