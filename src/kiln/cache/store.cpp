@@ -223,7 +223,7 @@ Found Store::fetch(const std::string& key, const std::vector<fs::path>& destinat
   if (fetch_here(key, destinations)) {
     found = Found::Here;
   } else if (remote_) {
-    const std::vector<Digest> files = remote_->entry(key);
+    const std::vector<Digest> files = remote_entry(key);
     if (files.size() == destinations.size()) {  // else none there, or not an entry of this kiln's
       const Pull pulled = pull(key, files);
       if ((pulled == Pull::Kept && fetch_here(key, destinations)) ||
@@ -295,6 +295,21 @@ fs::path Store::keep_entry(const std::string& key, const std::vector<Digest>& fi
   return entry;
 }
 
+std::vector<Digest> Store::remote_entry(const std::string& key) {
+  {
+    std::lock_guard lock(entries_lock_);
+    if (auto known = remote_entries_.find(key); known != remote_entries_.end()) return known->second;
+  }
+  std::vector<Digest> files = remote_->entry(key);
+  std::lock_guard lock(entries_lock_);
+  remote_entries_[key] = files;
+  return files;
+}
+
+bool Store::available(const std::string& key, std::size_t files) {
+  return holds_here(key, files) || (remote_ && remote_entry(key).size() == files);
+}
+
 bool Store::holds_here(const std::string& key, std::size_t expected) const {
   const std::vector<Digest> stored = read_entry(entry_path(key));
   std::error_code ec;
@@ -306,7 +321,7 @@ bool Store::holds_here(const std::string& key, std::size_t expected) const {
 Found Store::holds(const std::string& key, std::size_t expected) {
   if (holds_here(key, expected)) return Found::Here;
   if (!remote_) return Found::Nowhere;
-  const std::vector<Digest> there = remote_->entry(key);
+  const std::vector<Digest> there = remote_entry(key);
   return there.size() == expected &&
                  std::all_of(there.begin(), there.end(), [&](const Digest& f) { return remote_->holds(f); })
              ? Found::Remote

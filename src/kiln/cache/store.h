@@ -18,6 +18,7 @@
 #include <deque>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -62,6 +63,9 @@ class Store {
   // holds_here() looks in the folder alone.
   Found holds(const std::string& key, std::size_t files);
   bool holds_here(const std::string& key, std::size_t files) const;
+  // Whether the folder holds entry `key` whole, or the server names its `files` files (their bytes
+  // not asked for: fetch() finds out, using the entry learnt here).
+  bool available(const std::string& key, std::size_t files);
 
   // Stores `files` (an entry's outputs, just written, named `name` in messages) as entry `key`;
   // whether the folder has it after (not when its files are larger than the bound: it would push
@@ -106,6 +110,9 @@ class Store {
   std::uint64_t max_bytes_;
   const Log& log_;
   std::unique_ptr<Remote> remote_;
+  std::vector<Digest> remote_entry(const std::string& key);  // asked once per key
+  std::mutex entries_lock_;
+  std::map<std::string, std::vector<Digest>> remote_entries_;
   std::mutex size_lock_;
   std::optional<std::uint64_t> size_;      // of the stored files, as far as this Store knows
   std::atomic<bool> pull_broken_{false};   // the folder could not keep what the remote held: not tried again

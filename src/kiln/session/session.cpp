@@ -356,15 +356,23 @@ BakeReport Session::bake(const job::Job& job, const std::vector<std::string>& ta
     store.emplace(options.cache, options.cache_max_bytes, cache_log, options.cache_remote,
                   cache::HttpOptions{options.cache_timeout, options.cache_ca, options_.device.stop});
     // What the bake would refuse is refused before anything lands: a refused bake takes nothing
-    // from the cache, and the bake below refuses it, with its report. Where the folder holds every
-    // entry to bake (recipes baked before) their plans are not made again (that reads every
-    // input's header, and a PNG's loads OpenImageIO): only their files' places are checked.
-    const bool all_here = !options.force && std::all_of(tasks.begin(), tasks.end(), [&](const PlannedTask& t) {
-      return !writes_files(t) || store->holds_here(cache::entry_key(t.recipe, device().driver), t.outputs.size());
-    });
+    // from the cache, and the bake below refuses it, with its report. Where the cache (the folder,
+    // or the server's entries, asked at once) holds every entry to bake, nothing is baked, so their
+    // plans are not made (that reads every input's header, and a PNG's loads OpenImageIO): only
+    // their files' places are checked.
+    std::vector<const PlannedTask*> to_write;
+    for (const auto& t : tasks)
+      if (writes_files(t)) to_write.push_back(&t);
+    std::atomic<bool> all_cached = !options.force && !options.dry_run;
+    if (all_cached)
+      concurrently(to_write.size(), store->remote().empty() ? 1 : kRemoteLookups, [&](std::size_t i) {
+        const PlannedTask& t = *to_write[i];
+        if (all_cached && !store->available(cache::entry_key(t.recipe, device().driver), t.outputs.size()))
+          all_cached = false;
+      });
     bool refused = false;
     if (!options.dry_run) try {
-        if (all_here) {
+        if (all_cached) {
           for (const auto& t : tasks)
             for (const auto& o : t.outputs)
               if (t.action == Action::Bake) require_writable_path(o);
