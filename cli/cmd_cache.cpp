@@ -85,7 +85,8 @@ void add_cache_command(CLI::App& app, Action& action) {
   // The remote level's state: whether it answers, how fast, and what it holds where it says.
   auto remote_figures = [args](const cache::RemoteStatus& r, const std::string& url) {
     if (args->json) {
-      std::string o = concat("\"remote\": {\"url\": \"", json_escape(url), "\", \"answers\": ", r.answers ? "true" : "false");
+      std::string o =
+          concat("\"remote\": {\"url\": \"", json_escape(url), "\", \"answers\": ", r.answers ? "true" : "false");
       if (r.answers) o += concat(", \"ms\": ", format_fixed(r.ms, 1));
       if (!r.why.empty()) o += concat(", \"error\": \"", json_escape(r.why), "\"");
       if (r.files) o += concat(", \"files\": ", *r.files);

@@ -56,17 +56,17 @@ void add_verify_command(CLI::App& app, Action& action) {
         if (o.state != plan::OutputState::Intact) {
           if (!bad++) first = o.path;
           if (!args->json)
-            std::fprintf(message_stream(), "%s\n",
-                         concat(o.path, ": ", plan::output_states().word(o.state), o.reason.empty() ? "" : ": ",
-                                o.reason)
-                             .c_str());
+            std::fprintf(
+                message_stream(), "%s\n",
+                concat(o.path, ": ", plan::output_states().word(o.state), o.reason.empty() ? "" : ": ", o.reason)
+                    .c_str());
         }
       if (args->json) std::fputs(verify_json(outputs).c_str(), stdout);
       if (bad)
         throw Reported(Error(ExitCode::InvalidInput,
-                    concat(bad, " of ", outputs.size(), " output", outputs.size() == 1 ? "" : "s",
-                           " not as kiln wrote ", outputs.size() == 1 ? "it" : "them", " (the first: ", first,
-                           "); a bake rebakes ", bad == 1 ? "it" : "them")),
+                             concat(bad, " of ", outputs.size(), " output", outputs.size() == 1 ? "" : "s",
+                                    " not as kiln wrote ", outputs.size() == 1 ? "it" : "them", " (the first: ", first,
+                                    "); a bake rebakes ", bad == 1 ? "it" : "them")),
                        args->json);
       if (!args->quiet && !args->json)
         std::printf("verified %zu output%s: all intact\n", outputs.size(), outputs.size() == 1 ? "" : "s");

@@ -91,8 +91,8 @@ void JobOptions::add_to(CLI::App& app, bool with_output_dir) {
 void require_path_given(const CLI::App& cmd, const std::string& option, const std::string& value) {
   const CLI::Option* o = cmd.get_option_no_throw(option);
   if (o && o->count() > 0 && value.empty())
-    throw Error(ExitCode::BadUsage, concat(option, " '': an empty path (an unset variable?); give the path, or leave ",
-                                           option, " out"));
+    throw Error(ExitCode::BadUsage,
+                concat(option, " '': an empty path (an unset variable?); give the path, or leave ", option, " out"));
 }
 
 job::Job JobOptions::load(bool keep_going) const {

@@ -52,7 +52,7 @@ struct BakeOptions {
   // misses, and given what is baked. Needs `cache`, its first level.
   std::string cache_remote;
   std::chrono::milliseconds cache_timeout{10000};  // the longest wait for the server (connect, each piece)
-  std::string cache_ca;  // certificates to trust for https:// ("": the system's)
+  std::string cache_ca;                            // certificates to trust for https:// ("": the system's)
 };
 
 // A bake that stopped at an error: the error itself (its exit code and message), and the report

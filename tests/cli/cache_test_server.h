@@ -75,10 +75,9 @@ class CacheTestServer {
   // GETs of cas/ paths holding this text (a SHA-256): 200 and the whole length said, then half the
   // body, then closed (bazel-remote's answer where a stored copy fails its checksum).
   std::string cut_short;
-  std::atomic<std::size_t> max_put_bytes{0};  // where not 0, a PUT of a larger body gets 413
-  std::atomic<int> latency_ms{0};             // each reply waits this long (a server across a WAN)
+  std::atomic<std::size_t> max_put_bytes{0};          // where not 0, a PUT of a larger body gets 413
+  std::atomic<int> latency_ms{0};                     // each reply waits this long (a server across a WAN)
   int most_at_once() const { return most_at_once_; }  // requests it was answering at one time
-
 
  private:
   void serve() {

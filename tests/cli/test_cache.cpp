@@ -666,5 +666,6 @@ TEST(Cache, StatsSayHowTheServerIsAndVerboseNamesEachPut) {
   EXPECT_CONTAINS(r.out, "remote: " + server.url() + ": answers (");
   r = run_kiln({"cache", "stats", "--cache", "c1", "--cache", "http://127.0.0.1:9/k", "--json"}, d);
   EXPECT_EQ(r.code, 0) << r.err;  // the folder's figures stand; the server's state is one of them
-  EXPECT_CONTAINS(r.out, "\"remote\": {\"url\": \"http://127.0.0.1:9/k\", \"answers\": false, \"error\": \"cannot connect");
+  EXPECT_CONTAINS(r.out,
+                  "\"remote\": {\"url\": \"http://127.0.0.1:9/k\", \"answers\": false, \"error\": \"cannot connect");
 }

@@ -124,9 +124,7 @@ void write_gray_png(const fs::path& p, int w, int h) {
     }
     return c ^ 0xffffffffu;
   };
-  auto be32 = [](std::uint32_t v) {
-    return std::string{char(v >> 24), char(v >> 16), char(v >> 8), char(v)};
-  };
+  auto be32 = [](std::uint32_t v) { return std::string{char(v >> 24), char(v >> 16), char(v >> 8), char(v)}; };
   auto chunk = [&](const std::string& type, const std::string& data) {
     return be32(std::uint32_t(data.size())) + type + data + be32(crc32(type + data));
   };
@@ -160,13 +158,13 @@ TEST(Trust, CheckSaysEveryErrorABakeWouldMeetWithItsPlace) {
   write_gray_png(d / "g.png", 64, 64);
   std::ofstream(d / "job.toml")
       << "[bake.r]\nkind = \"rd\"\nsize = 32\nsteps = 10\ninit = \"n256.exr\"\noutput = \"r.exr\"\n"      // 1-6
-         "[bake.b]\nkind = \"bump\"\ninput = \"g.png\"\nchannel = 3\noutput = \"b.exr\"\n"                 // 7-11
-         "[bake.p]\nkind = \"preview\"\ninput = \"pano.exr\"\nbump = \"n256.exr\"\noutput = \"p.exr\"\n"   // 12-16
-         "[bake.d]\nkind = \"bump\"\ninput = \"n256.exr\"\n"                                                 // 17-19
-         "[bake.q]\nkind = \"preview\"\ninput = \"pano.exr\"\nheight = \"n512.exr\"\nbump = \"d\"\n"         // 20-23
-         "bump_method = \"exact\"\noutput = \"q.exr\"\n"                                                     // 24-25
-         "[bake.c]\nkind = \"preview\"\ninput = \"pano.exr\"\ncamera = [0, 5, 0]\noutput = \"c.exr\"\n"    // 26-30
-         "[bake.idle]\nkind = \"noise\"\n";                                                                 // 31-32
+         "[bake.b]\nkind = \"bump\"\ninput = \"g.png\"\nchannel = 3\noutput = \"b.exr\"\n"                // 7-11
+         "[bake.p]\nkind = \"preview\"\ninput = \"pano.exr\"\nbump = \"n256.exr\"\noutput = \"p.exr\"\n"  // 12-16
+         "[bake.d]\nkind = \"bump\"\ninput = \"n256.exr\"\n"                                              // 17-19
+         "[bake.q]\nkind = \"preview\"\ninput = \"pano.exr\"\nheight = \"n512.exr\"\nbump = \"d\"\n"      // 20-23
+         "bump_method = \"exact\"\noutput = \"q.exr\"\n"                                                  // 24-25
+         "[bake.c]\nkind = \"preview\"\ninput = \"pano.exr\"\ncamera = [0, 5, 0]\noutput = \"c.exr\"\n"   // 26-30
+         "[bake.idle]\nkind = \"noise\"\n";                                                               // 31-32
   Outcome r = run_kiln({"check", "job.toml"}, d);
   EXPECT_EQ(r.code, 3) << r.err;  // the first's (file order): a shape the run would refuse
   for (const std::string& said :
@@ -180,7 +178,8 @@ TEST(Trust, CheckSaysEveryErrorABakeWouldMeetWithItsPlace) {
   EXPECT_CONTAINS(r.err, "warning: job.toml:32:1: bake.idle has neither output nor export, and no entry uses it");
   // -n and the bake refuse the job whole, before anything is baked (the key error first: a job
   // file that does not parse is not planned).
-  for (const std::vector<std::string>& args : {std::vector<std::string>{"bake", "job.toml", "-n"}, {"bake", "job.toml"}}) {
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"bake", "job.toml", "-n"}, {"bake", "job.toml"}}) {
     Outcome refused = run_kiln(args, d);
     EXPECT_EQ(refused.code, 1);
     EXPECT_CONTAINS(refused.err, "job.toml:30:10: error: bake.c.camera looks along the up vector");

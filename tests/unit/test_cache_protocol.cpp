@@ -151,7 +151,8 @@ TEST(Http, MalformedRepliesAreFailuresNotGuesses) {
     EXPECT_EQ(get_with_reply(reply).first, -1) << reply;
   // Answered 200, then cut short (bazel-remote's answer to a blob whose stored copy fails its
   // check): the status, and that it broke.
-  EXPECT_EQ(get_with_reply("HTTP/1.1 200 OK\r\nContent-Length: 10\r\n\r\nshort"), (std::pair<int, std::string>{200, "broken"}));
+  EXPECT_EQ(get_with_reply("HTTP/1.1 200 OK\r\nContent-Length: 10\r\n\r\nshort"),
+            (std::pair<int, std::string>{200, "broken"}));
   // Malformed mid-body: no answer, or one that broke; never a body taken as whole.
   for (const char* reply : {"HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n3\r\nabcd\r\n0\r\n\r\n",
                             "HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n0x3\r\nabc\r\n0\r\n\r\n"}) {

@@ -118,8 +118,9 @@ TEST(Job, TwoEntriesMayNotWriteOneFileThroughAPlaceholder) {
   std::string e = error_of(
       "[bake.a]\nkind = \"envmap\"\ninput = \"p.exr\"\nsize = 32\noutput = \"c_{face}.exr\"\n"
       "[bake.b]\nkind = \"noise\"\noutput = \"c_px.exr\"\n");
-  EXPECT_EQ(e, "job.toml:8:10: error: bake.b.output writes c_px.exr, which bake.a writes too (its output = "
-               "\"c_{face}.exr\"): give one of them another name");
+  EXPECT_EQ(e,
+            "job.toml:8:10: error: bake.b.output writes c_px.exr, which bake.a writes too (its output = "
+            "\"c_{face}.exr\"): give one of them another name");
   // {frame} (the last step, 4 digits) against a literal frame, the placeholder's entry second.
   e = error_of(
       "[bake.b]\nkind = \"noise\"\noutput = \"f_1000.exr\"\n"

@@ -124,8 +124,7 @@ TEST(OutputLog, ProcessesAppendingAtOnceLoseNoRecordAndCompactionKeepsTheLast) {
   const fs::path dir = kiln::test::fresh_dir("output_log_shared");
   constexpr int kWriters = 8, kFiles = 40, kRounds = 20;
   for (int w = 0; w < kWriters; ++w)
-    for (int i = 0; i < kFiles; ++i)
-      write(writer_file(dir, w, i), "0");
+    for (int i = 0; i < kFiles; ++i) write(writer_file(dir, w, i), "0");
   std::vector<pid_t> children;
   for (int w = 0; w < kWriters; ++w) {
     const pid_t pid = ::fork();

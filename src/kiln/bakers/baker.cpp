@@ -43,16 +43,18 @@ std::uint64_t BakePlan::device_bytes() const {
 void require_input_size(const job::Entry& e, std::string_view key, const InputInfo& input, int width, int height,
                         const std::string& but) {
   if (input.shape.width <= 0 || (input.shape.width == width && input.shape.height == height)) return;
-  throw e.key_error(key, concat("names ", input.what, ", which is ", input.shape.width, "x", input.shape.height,
-                                ", but ", but))
+  throw e
+      .key_error(key,
+                 concat("names ", input.what, ", which is ", input.shape.width, "x", input.shape.height, ", but ", but))
       .with_code(ExitCode::InvalidInput);
 }
 
 void require_input_channels(const job::Entry& e, std::string_view key, const InputInfo& input, std::size_t channels,
                             const std::string& but) {
   if (input.shape.width <= 0 || input.shape.channels.size() >= channels) return;
-  throw e.key_error(key, concat("names ", input.what, ", which has ", input.shape.channels.size(), " channel",
-                                input.shape.channels.size() == 1 ? "" : "s", ", but ", but))
+  throw e
+      .key_error(key, concat("names ", input.what, ", which has ", input.shape.channels.size(), " channel",
+                             input.shape.channels.size() == 1 ? "" : "s", ", but ", but))
       .with_code(ExitCode::InvalidInput);
 }
 

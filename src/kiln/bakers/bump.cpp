@@ -482,8 +482,9 @@ BakePlan prepare_bump(const job::Entry& e, const PlanInputs& in) {
   } else {
     const InputInfo input = in.input(e, "input");
     if (input.shape.width > 0 && e.integer("channel") >= static_cast<long long>(input.shape.channels.size()))
-      throw e.key_error("channel", concat("is ", e.integer("channel"), ", but ", input.what, " has ",
-                                          input.shape.channels.size(), " channel(s), counted from 0"))
+      throw e
+          .key_error("channel", concat("is ", e.integer("channel"), ", but ", input.what, " has ",
+                                       input.shape.channels.size(), " channel(s), counted from 0"))
           .with_code(ExitCode::InvalidInput);
     plan = plan_from_heights(in.device, input.shape.width, input.shape.height, s);
   }

@@ -624,8 +624,9 @@ BakePlan prepare_preview(const job::Entry& e, const PlanInputs& in) {
                          concat("the derivative map ", bump.what, " is ", bump_width, "x", bump_height,
                                 ": exact normals need D and its derivatives at the same texels"));
       if (height.shape.width > 0 && e.integer("channel") >= static_cast<long long>(height.shape.channels.size()))
-        throw e.key_error("channel", concat("is ", e.integer("channel"), ", but ", height.what, " has ",
-                                            height.shape.channels.size(), " channel(s), counted from 0"))
+        throw e
+            .key_error("channel", concat("is ", e.integer("channel"), ", but ", height.what, " has ",
+                                         height.shape.channels.size(), " channel(s), counted from 0"))
             .with_code(ExitCode::InvalidInput);
     }
   }

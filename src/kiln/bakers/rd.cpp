@@ -413,7 +413,8 @@ BakePlan prepare_rd(const job::Entry& e, const PlanInputs& in) {
   // The coefficient maps' shapes, which the run would refuse.
   for (const auto& m : kFieldMaps)
     if (e.has(m.key))
-      require_input_size(e, m.key, in.input(e, m.key), s.width, s.height, concat("the grid is ", s.width, "x", s.height));
+      require_input_size(e, m.key, in.input(e, m.key), s.width, s.height,
+                         concat("the grid is ", s.width, "x", s.height));
   if (e.has("anisotropy_map")) {
     const InputInfo map = in.input(e, "anisotropy_map");
     require_input_size(e, "anisotropy_map", map, s.width, s.height, concat("the grid is ", s.width, "x", s.height));

@@ -26,7 +26,8 @@ std::string lower(std::string s) {
 // Whether every '%' in `text` starts a %XX escape (RFC 3986).
 bool escapes_whole(const std::string& text) {
   for (std::size_t p = text.find('%'); p != std::string::npos; p = text.find('%', p + 1))
-    if (p + 2 >= text.size() || !std::isxdigit((unsigned char)text[p + 1]) || !std::isxdigit((unsigned char)text[p + 2]))
+    if (p + 2 >= text.size() || !std::isxdigit((unsigned char)text[p + 1]) ||
+        !std::isxdigit((unsigned char)text[p + 2]))
       return false;
   return true;
 }
@@ -132,9 +133,9 @@ Url parse_url(const std::string& text, const std::string& spelled) {
                                   : "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789.-") !=
       std::string::npos)
     throw bad(concat("'", host.substr(0, 60), "' is not a host name or address"));
-  if (!port.empty() &&
-      (port.size() > 5 || !std::all_of(port.begin(), port.end(), [](char c) { return std::isdigit((unsigned char)c); }) ||
-       std::stoi(port) < 1 || std::stoi(port) > 65535))
+  if (!port.empty() && (port.size() > 5 ||
+                        !std::all_of(port.begin(), port.end(), [](char c) { return std::isdigit((unsigned char)c); }) ||
+                        std::stoi(port) < 1 || std::stoi(port) > 65535))
     throw bad(concat("port '", port, "' is not a number from 1 to 65535"));
 
   global_init();
@@ -160,12 +161,13 @@ struct HttpClient::Shared {
     global_init();
     share = curl_share_init();
     if (!share) throw std::bad_alloc();
-    curl_share_setopt(share, CURLSHOPT_LOCKFUNC, +[](CURL*, curl_lock_data data, curl_lock_access, void* self) {
-      static_cast<Shared*>(self)->locks[data].lock();
-    });
-    curl_share_setopt(share, CURLSHOPT_UNLOCKFUNC, +[](CURL*, curl_lock_data data, void* self) {
-      static_cast<Shared*>(self)->locks[data].unlock();
-    });
+    curl_share_setopt(
+        share, CURLSHOPT_LOCKFUNC, +[](CURL*, curl_lock_data data, curl_lock_access, void* self) {
+          static_cast<Shared*>(self)->locks[data].lock();
+        });
+    curl_share_setopt(
+        share, CURLSHOPT_UNLOCKFUNC,
+        +[](CURL*, curl_lock_data data, void* self) { static_cast<Shared*>(self)->locks[data].unlock(); });
     curl_share_setopt(share, CURLSHOPT_USERDATA, this);
     for (curl_lock_data d : {CURL_LOCK_DATA_CONNECT, CURL_LOCK_DATA_DNS, CURL_LOCK_DATA_SSL_SESSION})
       curl_share_setopt(share, CURLSHOPT_SHARE, d);

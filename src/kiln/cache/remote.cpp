@@ -4,9 +4,9 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cctype>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <utility>
 
@@ -180,12 +180,13 @@ std::vector<Digest> Remote::entry(const std::string& key) {
   if (!reads()) return {};
   std::string message, content_type;
   try {
-    const HttpReply reply = http_.exchange({.method = "GET", .path = "ac/" + key}, [&](const char* data, std::size_t n) {
-      if (message.size() + n > kMaxEntryBytes)
-        throw HttpFailure(
-            concat("GET ac/", key.substr(0, 12), "... sent over ", kMaxEntryBytes >> 20, " MiB: not a cache entry"));
-      message.append(data, n);
-    });
+    const HttpReply reply =
+        http_.exchange({.method = "GET", .path = "ac/" + key}, [&](const char* data, std::size_t n) {
+          if (message.size() + n > kMaxEntryBytes)
+            throw HttpFailure(concat("GET ac/", key.substr(0, 12), "... sent over ", kMaxEntryBytes >> 20,
+                                     " MiB: not a cache entry"));
+          message.append(data, n);
+        });
     content_type = reply.content_type;
     const int status = reply.status;
     if (status == 404) return {};
@@ -224,8 +225,8 @@ RemoteStatus Remote::status() {
   const auto start = std::chrono::steady_clock::now();
   try {
     // The empty file: every cache can say whether it holds it (bazel-remote always does).
-    const HttpReply head =
-        http_.exchange({.method = "HEAD", .path = "cas/e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855"});
+    const HttpReply head = http_.exchange(
+        {.method = "HEAD", .path = "cas/e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855"});
     r.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     r.answers = head.status == 200 || head.status == 404;
     if (!r.answers) r.why = concat("HEAD cas/... answered ", head.status);
@@ -305,11 +306,11 @@ bool Remote::download(const std::string& key, const Digest& file, const fs::path
   if (::close(out.release()) != 0 && write_errno == 0) write_errno = errno;  // NFS reports write errors at close
   if (write_errno != 0)
     throw Error(ExitCode::IoError, concat("cannot write ", to.string(), ": ", std::strerror(write_errno)));
-  if (status == 404) return false;  // evicted since its entry was put
+  if (status == 404) return false;         // evicted since its entry was put
   if (status == 200 && !broken.empty()) {  // bazel-remote cuts a blob short whose stored copy fails its check
     mark_corrupt(key);
-    log_.warn(concat("cache ", shown(), ": cas/", file.sha256.substr(0, 12), "... came cut short after ", bytes,
-                     " of ", file.bytes, " bytes (", broken, "; a corrupt copy on the server?); baking it again"));
+    log_.warn(concat("cache ", shown(), ": cas/", file.sha256.substr(0, 12), "... came cut short after ", bytes, " of ",
+                     file.bytes, " bytes (", broken, "; a corrupt copy on the server?); baking it again"));
     return false;
   }
   if (status != 200) {
@@ -340,12 +341,13 @@ bool Remote::upload(const std::string& key, const std::string& name, const std::
     // Too large for this server (bazel-remote's --max_blob_size answers 400; others 413), or an
     // entry it will not take: this entry is not stored there; the others still are.
     if (status == 400 || status == 413 || !reply.broken.empty()) {
-      log_.warn(concat("cache ", shown(), ": ", name, " not stored there: PUT ",
-                       path.substr(0, 16), "... (", human_bytes(double(bytes)), ") ",
-                       reply.broken.empty() ? concat("answered ", status, status == 413 || path.rfind("cas/", 0) == 0
-                                                                             ? " (over the server's size limit?)"
-                                                                             : "")
-                                            : concat("broke off (", reply.broken, ")")));
+      log_.warn(
+          concat("cache ", shown(), ": ", name, " not stored there: PUT ", path.substr(0, 16), "... (",
+                 human_bytes(double(bytes)), ") ",
+                 reply.broken.empty()
+                     ? concat("answered ", status,
+                              status == 413 || path.rfind("cas/", 0) == 0 ? " (over the server's size limit?)" : "")
+                     : concat("broke off (", reply.broken, ")")));
       return false;
     }
     give_up(true, concat("PUT ", path.substr(0, 15), "... answered ", status));

@@ -2,8 +2,8 @@
 // The one error type of kiln: every failure carries the exit code that the CLI returns for it.
 #include <algorithm>
 #include <stdexcept>
-#include <tuple>
 #include <string>
+#include <tuple>
 #include <vector>
 
 namespace kiln {
@@ -42,7 +42,7 @@ class Error : public std::runtime_error {
   // The message starts with its position, `file:line:col: error: ` (job_error): printed as it is,
   // as compilers print theirs, for editors and CI problem matchers.
   bool located() const { return located_; }
-  const SourcePos& pos() const { return pos_; }       // a located error's position
+  const SourcePos& pos() const { return pos_; }            // a located error's position
   const std::string& message() const { return message_; }  // without its position
   // The same error with another exit code (a job-file error that is an I/O error, say).
   Error with_code(ExitCode code) const {
@@ -95,7 +95,8 @@ class ErrorList {
   void sort_by_position() {
     std::stable_sort(errors_.begin(), errors_.end(), [](const Error& a, const Error& b) {
       if (a.located() != b.located()) return a.located();
-      return std::tie(a.pos().file, a.pos().line, a.pos().column) < std::tie(b.pos().file, b.pos().line, b.pos().column);
+      return std::tie(a.pos().file, a.pos().line, a.pos().column) <
+             std::tie(b.pos().file, b.pos().line, b.pos().column);
     });
   }
   // Throws what was kept: the one error as it is, several as Errors.

@@ -8,8 +8,8 @@
 #include <cctype>
 #include <cerrno>
 #include <chrono>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <string>
@@ -248,9 +248,9 @@ void require_writable_path(const fs::path& destination) {
       // The folder that will hold it (or its missing folders) must take a new file: the
       // temporary, then the rename.
       if (::access(dir.c_str(), W_OK | X_OK) != 0)
-        throw Error(ExitCode::IoError, concat("cannot write ", destination.string(), ": the folder ", dir.string(),
-                                              errno == EROFS ? " is on a read-only file system"
-                                                             : " is not writable (permission denied)"));
+        throw Error(ExitCode::IoError,
+                    concat("cannot write ", destination.string(), ": the folder ", dir.string(),
+                           errno == EROFS ? " is on a read-only file system" : " is not writable (permission denied)"));
       break;
     }
     if (dir == dir.parent_path()) break;

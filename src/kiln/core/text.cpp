@@ -105,7 +105,8 @@ std::pair<std::string, std::string> human_bytes_apart(double a, double b) {
   for (int decimals = 1; decimals <= 4; ++decimals)
     if (bytes_with(a, decimals) != bytes_with(b, decimals)) return {bytes_with(a, decimals), bytes_with(b, decimals)};
   if (a == b) return {human_bytes(a), human_bytes(b)};
-  return {concat(human_bytes(a), " (", std::uint64_t(a), " bytes)"), concat(human_bytes(b), " (", std::uint64_t(b), " bytes)")};
+  return {concat(human_bytes(a), " (", std::uint64_t(a), " bytes)"),
+          concat(human_bytes(b), " (", std::uint64_t(b), " bytes)")};
 }
 
 std::string format_fixed(double v, int decimals) {

@@ -311,9 +311,9 @@ void check_unique_outputs(const Job& job, const std::vector<const KindSchema*>& 
         auto [it, fresh] = seen.emplace(resolved(f), Writer{&e, key});
         if (fresh || it->second.entry == &e) continue;
         const Writer& first = it->second;
-        throw e.key_error(key, concat("writes ", f.filename().string(), ", which bake.", first.entry->name,
-                                      " writes too (its ", first.key, " = \"", first.entry->text(first.key),
-                                      "\"): give one of them another name"));
+        throw e.key_error(
+            key, concat("writes ", f.filename().string(), ", which bake.", first.entry->name, " writes too (its ",
+                        first.key, " = \"", first.entry->text(first.key), "\"): give one of them another name"));
       }
   }
 }

@@ -25,7 +25,9 @@ constexpr const char* kRemoved = "removed ";  // then the file name: its record 
 // Compacted once it holds this much and at least twice as many records as files.
 constexpr std::uint64_t kCompactBytes = 256 << 10;
 
-std::int64_t mtime_ns(const struct stat& st) { return std::int64_t(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec; }
+std::int64_t mtime_ns(const struct stat& st) {
+  return std::int64_t(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
+}
 
 std::string record_line(const std::string& name, const OutputRecord& r) {
   return concat(r.digest, " ", r.size, " ", r.mtime_ns, " ", name, "\n");
@@ -85,7 +87,8 @@ class LockedLog {
       lock.l_whence = SEEK_SET;
       while (::fcntl(fd_, F_OFD_SETLKW, &lock) != 0)
         if (errno != EINTR) fail("cannot lock");
-      struct stat held {}, named {};
+      struct stat held {
+      }, named{};
       if (::fstat(fd_, &held) == 0 && ::stat(path.c_str(), &named) == 0 && held.st_ino == named.st_ino &&
           held.st_dev == named.st_dev)
         return;
@@ -206,9 +209,9 @@ OutputCheck OutputLogs::check(const fs::path& file, bool always_hash) {
     return c;
   }
   c.state = OutputState::Changed;
-  c.why = std::uint64_t(st.st_size) == r.size ? "its content changed since kiln wrote it"
-                                              : concat("its content changed since kiln wrote it (", st.st_size,
-                                                       " bytes, ", r.size, " when written)");
+  c.why = std::uint64_t(st.st_size) == r.size
+              ? "its content changed since kiln wrote it"
+              : concat("its content changed since kiln wrote it (", st.st_size, " bytes, ", r.size, " when written)");
   c.reason = concat(file.string(), ": ", c.why);
   return c;
 }

@@ -75,18 +75,18 @@ std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::
       std::error_code ec;
       for (const auto& path : files)
         if (!std::filesystem::is_regular_file(path, ec) && !missing.attempt([&, &key = key] {
-          std::string what = std::filesystem::is_directory(path, ec)
-                                 ? concat(path.string(), " is a folder, not an image file")
-                                 : concat("no such file ", path.string());
-          for (const auto& other : job.entries)  // the file another entry writes: name the entry instead
-            for (const auto& f : job::entry_files(job, other, bakers::output_parts(other)).all())
-              if (f.lexically_normal() == path.lexically_normal())
-                what += concat(" (bake.", other.name, " writes it; ", key, " = \"", other.name,
-                               "\" uses that entry, baked first)");
-          if (job.file.empty())  // a one-shot command: the flag
-            throw Error(ExitCode::IoError, concat("--", key, ": ", what));
-          throw job_error(e.where(key), concat("bake.", e.name, ".", key, ": ", what)).with_code(ExitCode::IoError);
-        }))
+              std::string what = std::filesystem::is_directory(path, ec)
+                                     ? concat(path.string(), " is a folder, not an image file")
+                                     : concat("no such file ", path.string());
+              for (const auto& other : job.entries)  // the file another entry writes: name the entry instead
+                for (const auto& f : job::entry_files(job, other, bakers::output_parts(other)).all())
+                  if (f.lexically_normal() == path.lexically_normal())
+                    what += concat(" (bake.", other.name, " writes it; ", key, " = \"", other.name,
+                                   "\" uses that entry, baked first)");
+              if (job.file.empty())  // a one-shot command: the flag
+                throw Error(ExitCode::IoError, concat("--", key, ": ", what));
+              throw job_error(e.where(key), concat("bake.", e.name, ".", key, ": ", what)).with_code(ExitCode::IoError);
+            }))
           unplanned.insert(e.name);
     }
   }

@@ -23,8 +23,8 @@ const EnumTable<Action>& actions();
 inline constexpr const char* kTargetWithoutOutputs = "a target without output or export: nothing is written";
 
 struct PlanOptions {
-  bool force = false;         // bake outputs that are up to date
-  int shard = 0, shards = 1;  // bake and write only the tasks of this shard (and bake what they need)
+  bool force = false;            // bake outputs that are up to date
+  int shard = 0, shards = 1;     // bake and write only the tasks of this shard (and bake what they need)
   bool refresh_records = false;  // a bake: an intact output with a new stat is recorded again (output_log.h)
 };
 
@@ -47,7 +47,6 @@ struct PlannedTask {
 // `errors`: where set, an entry whose input file is missing has its error kept there, and it
 // (with the entries that use it) is left unplanned ("not needed"), the rest planned; else it throws.
 std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::string>& targets,
-                                    const PlanOptions& options, const std::string& device,
-                                    ErrorList* errors = nullptr);
+                                    const PlanOptions& options, const std::string& device, ErrorList* errors = nullptr);
 
 }  // namespace kiln::plan

@@ -12,13 +12,13 @@
 namespace kiln {
 
 enum class TaskStatus {
-  Baked,       // baked (and its outputs written, where it has any)
-  WouldBake,   // a dry run's bake
-  Skipped,     // not baked: `action` and `reason` say why (up to date, another shard, fused, not needed)
-  Failed,      // its bake or its write failed: `error`; it wrote nothing (a sequence keeps its earlier frames)
-  NotReached,  // to be baked, but the bake stopped at a failure first
-  FromCache,   // its files came from the shared cache: not baked
-  InMemory,    // baked in memory only: for the entries that use it, or a target without outputs
+  Baked,        // baked (and its outputs written, where it has any)
+  WouldBake,    // a dry run's bake
+  Skipped,      // not baked: `action` and `reason` say why (up to date, another shard, fused, not needed)
+  Failed,       // its bake or its write failed: `error`; it wrote nothing (a sequence keeps its earlier frames)
+  NotReached,   // to be baked, but the bake stopped at a failure first
+  FromCache,    // its files came from the shared cache: not baked
+  InMemory,     // baked in memory only: for the entries that use it, or a target without outputs
   Interrupted,  // stopped by a signal (Ctrl-C) or the Python caller while it baked; it wrote nothing
 };
 // "baked", "would bake", "skipped", "failed", "not reached", "from the cache", "baked in memory", "interrupted"

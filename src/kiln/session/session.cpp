@@ -201,7 +201,8 @@ Session::Prepared Session::prepare(const job::Job& job, const std::vector<std::s
     failed = entry.name;
     if (say_warnings)
       for (const auto& w : entry.warnings) options_.log.warn(w);
-    if (std::any_of(entry.inputs.begin(), entry.inputs.end(), [&](const std::string& in) { return refused.count(in); })) {
+    if (std::any_of(entry.inputs.begin(), entry.inputs.end(),
+                    [&](const std::string& in) { return refused.count(in); })) {
       refused.insert(entry.name);
       continue;
     }
