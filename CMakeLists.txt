@@ -47,6 +47,7 @@ configure_file(src/kiln/core/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/
 add_library(kiln_lib STATIC
   src/kiln/core/error.cpp
   src/kiln/core/hash.cpp
+  src/kiln/core/json.cpp
   src/kiln/core/text.cpp
   src/kiln/core/parallel.cpp
   src/kiln/core/temporary.cpp
@@ -79,6 +80,7 @@ add_library(kiln_lib STATIC
   src/kiln/plan/stale.cpp
   src/kiln/plan/output_log.cpp
   src/kiln/session/session.cpp
+  src/kiln/session/bake_run.cpp
   src/kiln/session/entry_writer.cpp
   src/kiln/session/encode_queue.cpp
   src/kiln/session/report.cpp
@@ -90,9 +92,8 @@ add_library(kiln_lib STATIC
 # `compute/` is reachable as "compute/..." so that C++ includes the headers the kernels share with it.
 target_include_directories(kiln_lib PUBLIC src ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(kiln_lib
-  PUBLIC Vulkan::Vulkan PkgConfig::TOMLPP Threads::Threads ${CMAKE_DL_LIBS}
-  PRIVATE kiln_shaders kiln_warnings OpenEXR::OpenEXR PkgConfig::XXHASH OpenSSL::Crypto nlohmann_json::nlohmann_json
-          CURL::libcurl)
+  PUBLIC Vulkan::Vulkan PkgConfig::TOMLPP Threads::Threads nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS}
+  PRIVATE kiln_shaders kiln_warnings OpenEXR::OpenEXR PkgConfig::XXHASH OpenSSL::Crypto CURL::libcurl)
 
 # OpenImageIO, for formats other than EXR, in a module of its own that kiln opens with dlopen
 # when such a file is read or written: loading it costs some 250 shared libraries, and most runs

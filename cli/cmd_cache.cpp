@@ -5,6 +5,7 @@
 
 #include "kiln/cache/http.h"
 #include "kiln/cache/store.h"
+#include "kiln/core/json.h"
 #include "kiln/core/text.h"
 #include "options.h"
 
@@ -57,48 +58,57 @@ void add_cache_command(CLI::App& app, Action& action) {
     return dir;
   };
   // One set of figures: a JSON member, or a line (and the lookups' line).
-  auto figures = [args](const char* what, const cache::Stats& s, bool with_use) {
+  struct Part {
+    std::string key;
+    Json json;
+    std::string text;
+  };
+  auto figures = [](const char* what, const cache::Stats& s, bool with_use) {
     const std::uint64_t lookups = s.hits + s.misses;
-    if (args->json) {
-      std::string o =
-          concat("\"", what, "\": {\"entries\": ", s.entries, ", \"files\": ", s.files, ", \"bytes\": ", s.bytes);
-      if (with_use)
-        o += concat(", \"hits\": ", s.hits, ", \"remote_hits\": ", s.remote_hits, ", \"misses\": ", s.misses,
-                    ", \"hit_rate\": ", lookups ? format_fixed(double(s.hits) / double(lookups), 4) : "null");
-      return o + "}";
+    Part p{what, {{"entries", s.entries}, {"files", s.files}, {"bytes", s.bytes}}, ""};
+    if (with_use) {
+      p.json["hits"] = s.hits;
+      p.json["remote_hits"] = s.remote_hits;
+      p.json["misses"] = s.misses;
+      p.json["hit_rate"] = lookups ? Json(double(s.hits) / double(lookups)) : Json(nullptr);
     }
-    std::string line = concat(what, ": ", s.entries, s.entries == 1 ? " entry, " : " entries, ", s.files,
-                              s.files == 1 ? " file, " : " files, ", human_bytes(double(s.bytes)), "\n");
+    p.text = concat(what, ": ", s.entries, s.entries == 1 ? " entry, " : " entries, ", s.files,
+                    s.files == 1 ? " file, " : " files, ", human_bytes(double(s.bytes)), "\n");
     if (with_use)
-      line +=
+      p.text +=
           concat("lookups: ", s.hits, s.hits == 1 ? " hit" : " hits",
                  s.remote_hits ? concat(" (", s.remote_hits, " from the remote level)") : "", ", ", s.misses,
                  s.misses == 1 ? " miss (hit rate " : " misses (hit rate ",
                  lookups ? concat(format_fixed(100.0 * double(s.hits) / double(lookups), 1), "%") : "none yet", ")\n");
-    return line;
-  };
-  auto print = [args](const std::vector<std::string>& parts) {
-    std::string out;
-    for (std::size_t i = 0; i < parts.size(); ++i) out += concat(args->json && i ? ", " : "", parts[i]);
-    std::fputs((args->json ? concat("{", out, "}\n") : out).c_str(), stdout);
+    return p;
   };
   // The remote level's state: whether it answers, how fast, and what it holds where it says.
-  auto remote_figures = [args](const cache::RemoteStatus& r, const std::string& url) {
-    if (args->json) {
-      std::string o =
-          concat("\"remote\": {\"url\": \"", json_escape(url), "\", \"answers\": ", r.answers ? "true" : "false");
-      if (r.answers) o += concat(", \"ms\": ", format_fixed(r.ms, 1));
-      if (!r.why.empty()) o += concat(", \"error\": \"", json_escape(r.why), "\"");
-      if (r.files) o += concat(", \"files\": ", *r.files);
-      if (r.bytes) o += concat(", \"bytes\": ", *r.bytes, ", \"max_bytes\": ", r.max_bytes.value_or(0));
-      return o + "}";
+  auto remote_figures = [](const cache::RemoteStatus& r, const std::string& url) {
+    Part p{"remote", {{"url", url}, {"answers", r.answers}}, ""};
+    if (r.answers) p.json["ms"] = ms3(r.ms);
+    if (!r.why.empty()) p.json["error"] = r.why;
+    if (r.files) p.json["files"] = *r.files;
+    if (r.bytes) p.json["bytes"] = *r.bytes, p.json["max_bytes"] = r.max_bytes.value_or(0);
+    if (!r.answers) {
+      p.text = concat("remote: ", url, ": ", r.why, "\n");
+      return p;
     }
-    if (!r.answers) return concat("remote: ", url, ": ", r.why, "\n");
-    std::string line = concat("remote: ", url, ": answers (", format_fixed(r.ms, 1), " ms there and back)");
+    p.text = concat("remote: ", url, ": answers (", format_fixed(r.ms, 1), " ms there and back)");
     if (r.bytes)
-      line += concat("; holds ", r.files ? concat(*r.files, " files, ") : "", human_bytes(double(*r.bytes)), " of ",
-                     human_bytes(double(r.max_bytes.value_or(0))));
-    return line + "\n";
+      p.text += concat("; holds ", r.files ? concat(*r.files, " files, ") : "", human_bytes(double(*r.bytes)), " of ",
+                       human_bytes(double(r.max_bytes.value_or(0))));
+    p.text += "\n";
+    return p;
+  };
+  // --json: one object of the parts, on one line; else their lines.
+  auto print = [args](const std::vector<Part>& parts) {
+    Json j = Json::object();
+    std::string text;
+    for (const auto& p : parts) {
+      if (!p.key.empty()) j[p.key] = p.json;
+      text += p.text;
+    }
+    std::fputs(args->json ? (json_line(j) + "\n").c_str() : text.c_str(), stdout);
   };
   stats->callback([args, folder, figures, remote_figures, print, &action] {
     action = [args, folder, figures, remote_figures, print] {
@@ -109,7 +119,7 @@ void add_cache_command(CLI::App& app, Action& action) {
       apply_cache(request, resolved);
       cache::Store store(folder(), 0, quiet, resolved.cache_remote,
                          {.timeout = resolved.cache_timeout, .ca_file = resolved.cache_ca});
-      std::vector<std::string> parts = {figures("cache", store.stats(), true)};
+      std::vector<Part> parts = {figures("cache", store.stats(), true)};
       if (const auto remote = store.remote_status()) parts.push_back(remote_figures(*remote, store.remote()));
       print(parts);
       return 0;
@@ -123,7 +133,7 @@ void add_cache_command(CLI::App& app, Action& action) {
       const Log quiet{.level = Verbosity::Quiet};
       cache::Store store(folder(), max, quiet);
       const cache::Stats removed = store.prune(max);
-      std::vector<std::string> parts = {figures("removed", removed, false), figures("cache", store.stats(), true)};
+      std::vector<Part> parts = {figures("removed", removed, false), figures("cache", store.stats(), true)};
       if (removed.failures == 0) {
         print(parts);
         return 0;
@@ -131,7 +141,8 @@ void add_cache_command(CLI::App& app, Action& action) {
       // Said in the one report (--json: one object), then exit 2.
       const std::string why = concat("--cache ", store.dir().string(), ": ", removed.failures,
                                      " file(s) could not be removed (permissions?)");
-      parts.push_back(args->json ? concat("\"error\": \"", json_escape(why), "\", \"exit_code\": 2") : "");
+      parts.push_back({"error", why, ""});
+      parts.push_back({"exit_code", 2, ""});
       print(parts);
       if (!args->json) std::fprintf(stderr, "kiln: error: %s\n", why.c_str());
       return static_cast<int>(ExitCode::IoError);

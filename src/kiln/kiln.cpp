@@ -8,10 +8,9 @@
 #include <map>
 #include <set>
 
-#include <nlohmann/json.hpp>
-
 #include "kiln/bakers/baker.h"
 #include "kiln/cache/http.h"
+#include "kiln/core/json.h"
 #include "kiln/core/text.h"
 #include "kiln/job/graph.h"
 
@@ -210,12 +209,11 @@ std::vector<VerifiedOutput> verify_files(const std::vector<std::filesystem::path
 }
 
 std::string verify_json(const std::vector<VerifiedOutput>& outputs) {
-  nlohmann::ordered_json j;
-  j["outputs"] = nlohmann::ordered_json::array();
+  Json j = {{"outputs", Json::array()}};
   std::map<plan::OutputState, int> counts;
   for (const auto& o : outputs) {
     ++counts[o.state];
-    nlohmann::ordered_json one = {{"path", o.path}};
+    Json one = {{"path", o.path}};
     if (!o.entry.empty()) one["entry"] = o.entry;
     one["status"] = plan::output_states().word(o.state);
     if (!o.reason.empty()) one["reason"] = o.reason;
@@ -224,7 +222,7 @@ std::string verify_json(const std::vector<VerifiedOutput>& outputs) {
   for (const auto& word : plan::output_states().words()) j[word] = counts[plan::output_states().value(word)];
   const bool intact = counts[plan::OutputState::Intact] == int(outputs.size());
   j["exit_code"] = intact ? 0 : int(ExitCode::InvalidInput);
-  return j.dump(2) + "\n";
+  return json_lines(j);
 }
 
 std::vector<gpu::DeviceInfo> list_devices(bool validation) {

@@ -239,7 +239,7 @@ TEST(Cache, EvictionKeepsTheBoundAndStatsCountTheLookups) {
   EXPECT_EQ(cache_words(r.out)["n0"], "miss");
   r = run_kiln({"cache", "stats", "--cache", "cache", "--json"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_CONTAINS(r.out, "\"hits\": 1, \"remote_hits\": 0, \"misses\": 7, \"hit_rate\": 0.1250");
+  EXPECT_CONTAINS(r.out, "\"hits\": 1, \"remote_hits\": 0, \"misses\": 7, \"hit_rate\": 0.125}");
   // An entry larger than the bound is not kept, and pushes out nothing (a trial found it emptied
   // the folder).
   const std::size_t kept = files_under(d / "cache" / "cas");

@@ -557,7 +557,7 @@ TEST(Cli, ASecondBakeRewritesNothingAndOneChangedKeyRebakesItsEntryAndDependents
   std::string second = bake_json(d);
   EXPECT_EQ(count_of(second, "\"action\": \"up to date\""), 4u) << second;
   EXPECT_EQ(count_of(second, "\"status\": \"baked\""), 0u);
-  EXPECT_CONTAINS(second, "\"gpu_ms\": 0.000");
+  EXPECT_CONTAINS(second, "\"gpu_ms\": 0.0,");
   for (const auto& [f, t] : mtimes) EXPECT_EQ(fs::last_write_time(d / f), t) << f;
   // height changes: it and normals (which uses it) are rebaked, the others are not
   Outcome dry = run_kiln({"bake", "job.toml", "-n", "--set", "height.frequency=5"}, d);

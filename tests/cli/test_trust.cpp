@@ -194,7 +194,7 @@ TEST(Trust, CheckSaysEveryErrorABakeWouldMeetWithItsPlace) {
   Outcome j = run_kiln({"check", "job.toml", "--json"}, d);
   EXPECT_EQ(j.code, 3);
   EXPECT_CONTAINS(j.out, "\"ok\": false");
-  EXPECT_CONTAINS(j.out, "\"line\": 5,\n      \"column\": 8,");
+  EXPECT_CONTAINS(j.out, "{\"file\": \"job.toml\", \"line\": 5, \"column\": 8, \"message\": \"bake.r.init names");
   EXPECT_CONTAINS(j.out, "\"line\": 30,");
   EXPECT_EQ(count_of(j.out, "\"message\":"), 5u) << j.out;
   EXPECT_EQ(count_of(j.out, "\"job\":"), 1u);  // one object

@@ -36,7 +36,6 @@ inline std::string ascii_lower(std::string_view s) {
     if (c >= 'A' && c <= 'Z') c = char(c - 'A' + 'a');
   return out;
 }
-std::string json_escape(std::string_view s);
 std::string human_bytes(double bytes);  // "1.5 MiB"
 // Two sizes to compare in one message ("needs A, over the budget of B"), each with as many digits
 // as they need to differ (up to 4 decimals, then their exact bytes too).

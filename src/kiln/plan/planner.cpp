@@ -58,8 +58,8 @@ std::string staleness(const PlannedTask& t, OutputLogs& logs, bool refresh) {
 
 }  // namespace
 
-std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::string>& targets,
-                                    const PlanOptions& options, const std::string& device, ErrorList* errors) {
+std::vector<PlannedTask> assess_tasks(const job::Job& job, const std::vector<std::string>& targets,
+                                      const PlanOptions& options, const std::string& device, ErrorList* errors) {
   const job::Plan p = job::plan(job, targets);
   std::set<std::string> planned;
   for (std::size_t i : p.order) planned.insert(job.entries[i].name);
@@ -147,6 +147,19 @@ std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::
     }
     tasks.push_back(t);
   }
+  return tasks;
+}
+
+std::vector<PlannedTask> settle_tasks(const job::Job& job, const std::vector<std::string>& targets,
+                                      std::vector<PlannedTask> tasks, const std::set<std::string>& from_cache) {
+  const job::Plan p = job::plan(job, targets);
+  std::map<std::string, std::size_t> index;
+  for (std::size_t i = 0; i < tasks.size(); ++i) index[tasks[i].name] = i;
+  for (auto& t : tasks)
+    if (from_cache.count(t.name)) {  // its files are in place now: current, as an up-to-date entry's
+      t.action = Action::UpToDate;
+      t.from_cache = true;
+    }
   // What the tasks to bake need, consumers first (the plan's order puts inputs before them): an
   // input is baked in memory for them, unless each one that needs it evaluates it itself.
   for (std::size_t k = p.order.size(); k-- > 0;) {
@@ -173,6 +186,11 @@ std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::
     if (t.action == Action::Bake && !t.for_others && !t.outputs.empty())
       t.stale = stale_files(job, *job.find(t.name), t.recipe);
   return tasks;
+}
+
+std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::string>& targets,
+                                    const PlanOptions& options, const std::string& device, ErrorList* errors) {
+  return settle_tasks(job, targets, assess_tasks(job, targets, options, device, errors), {});
 }
 
 }  // namespace kiln::plan

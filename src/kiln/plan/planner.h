@@ -2,6 +2,7 @@
 // What a bake would do with each entry of a job, worked out without a device: which entries are
 // baked and why (missing, a key changed, an input changed), which are up to date, which belong to
 // another shard. `kiln bake -n`, `kiln plan` and the bake itself all read this one plan.
+#include <set>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,7 @@ struct PlannedTask {
   std::string recipe, hash;          // the kiln:recipe its outputs carry, and its kiln:recipeHash
   int shard = -1;                    // its shard, for entries with outputs
   bool for_others = false;           // baked only in memory, for the entries that use it: not written
+  bool from_cache = false;           // its files came from the shared cache (settle_tasks): not baked
   std::vector<std::string> stale;    // files an earlier bake of it made that it makes no more: a bake removes them
 };
 
@@ -48,5 +50,16 @@ struct PlannedTask {
 // (with the entries that use it) is left unplanned ("not needed"), the rest planned; else it throws.
 std::vector<PlannedTask> plan_tasks(const job::Job& job, const std::vector<std::string>& targets,
                                     const PlanOptions& options, const std::string& device, ErrorList* errors = nullptr);
+
+// plan_tasks in its two steps, for a bake with a shared cache, which looks up between them what
+// the first step would bake: each entry on its own (recipes hashed, outputs checked; the
+// expensive step), then what the entries to bake need of the others (baked in memory for them,
+// fused) and the stale files, with the entries `from_cache` names taken from the cache (their
+// files in place: current, as up-to-date ones).
+std::vector<PlannedTask> assess_tasks(const job::Job& job, const std::vector<std::string>& targets,
+                                      const PlanOptions& options, const std::string& device,
+                                      ErrorList* errors = nullptr);
+std::vector<PlannedTask> settle_tasks(const job::Job& job, const std::vector<std::string>& targets,
+                                      std::vector<PlannedTask> assessed, const std::set<std::string>& from_cache);
 
 }  // namespace kiln::plan
