@@ -74,7 +74,6 @@ void add_bake_command(CLI::App& app, Action& action) {
   args->report.add_to(*cmd);
   cmd->callback([args, cmd, &action] {
     action = [args, cmd] {
-      require_path_given(*cmd, "--output-dir", args->job.output_dir);
       require_path_given(*cmd, "--depfile", args->plan.depfile);
       job::Job job = args->job.load();
       BakeOptions options = args->plan.resolve();

@@ -79,7 +79,7 @@ Completion completion(const CLI::App& cmd) {
       continue;
     }
     const bool image = def && (def->type == job::ValueType::Input || key == "export" || key == "output");
-    if (image || key == "depfile" || key == "csv" || key == "svg")
+    if (image || key == "depfile" || key == "csv" || key == "svg" || key == "cache-ca")
       where = &c.files;
     else if (key == "output-dir" || key == "cache")
       where = &c.folders;
@@ -87,7 +87,7 @@ Completion completion(const CLI::App& cmd) {
   }
   std::sort(c.options.begin(), c.options.end());
   c.options.erase(std::unique(c.options.begin(), c.options.end()), c.options.end());
-  c.job = c.name == "bake" || c.name == "plan" || c.name == "check";
+  c.job = c.name == "bake" || c.name == "plan" || c.name == "check" || c.name == "verify";
   c.paths = kind != nullptr;
   if (c.name == "bench") c.arguments = bench_choices();
   if (c.name == "completion") c.arguments = kShells;
@@ -477,7 +477,7 @@ void add_shell_commands(CLI::App& app, Action& action) {
     action = [&app, shell] {
       const std::string script = *shell == "fish"  ? fish_script(app)
                                  : *shell == "zsh" ? zsh_script(app)
-                                                   : bash_script(app);
+                                                   : bash_script(app) + "complete -F _kiln kiln\n";
       std::fputs(script.c_str(), stdout);
       return 0;
     };

@@ -31,8 +31,9 @@ void add_verify_command(CLI::App& app, Action& action) {
                 "print a JSON report on stdout: each output's path, entry, status (intact, damaged, missing, "
                 "unrecorded) and reason, then the counts and the exit code");
   cmd->add_flag("-q,--quiet", args->quiet, "print errors only");
-  cmd->callback([args, &action] {
-    action = [args] {
+  cmd->callback([args, cmd, &action] {
+    action = [args, cmd] {
+      require_path_given(*cmd, "--output-dir", args->output_dir);
       const bool with_job = !args->paths.empty() && std::filesystem::path(args->paths[0]).extension() == ".toml";
       std::vector<VerifiedOutput> outputs;
       if (with_job) {

@@ -182,7 +182,11 @@ int main(int argc, char** argv) {
   // Every error said (a job's errors, all of them), each as a compiler says one: a job file's
   // leads with its position. With --json, one JSON answer on stdout, unless the command printed it.
   auto failure = [&](const Error& error, const std::vector<Error>& all, bool reported) {
-    end_as_interrupted();  // a stop Ctrl-C asked for, its report printed: ended by that signal
+    if (const int sig = interrupting_signal()) {  // a stop Ctrl-C asked for: ended by that signal
+      if (json && !reported)
+        std::fputs(error_json(Error(ExitCode(128 + sig), concat("interrupted by ", signal_name(sig)))).c_str(), stdout);
+      end_as_interrupted();
+    }
     for (const Error& e : all.empty() ? std::vector<Error>{error} : all)
       std::fprintf(stderr, e.located() ? "%s\n" : "kiln: error: %s\n", e.what());
     if (json && !reported) std::fputs(error_json(error).c_str(), stdout);

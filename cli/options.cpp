@@ -82,7 +82,10 @@ void JobOptions::add_to(CLI::App& app, bool with_output_dir) {
   app.add_option("targets", targets,
                  "entries to bake; their inputs are baked too (default: every entry with an output)");
   if (with_output_dir)
-    app.add_option("-o,--output-dir", output_dir, "write outputs here instead of the job's output_dir");
+    output_dir_option = app.add_option("-o,--output-dir", output_dir,
+                                       app.get_name() == "bake"
+                                           ? "write outputs here instead of the job's output_dir"
+                                           : "the outputs are there instead of the job's output_dir (as a bake's -o)");
   app.add_option("--set", sets, "override a key: NAME.KEY=VALUE, one per --set (repeat it; lists comma-separated)")
       ->allow_extra_args(false);
   app.add_flag("--allow-outside", allow_outside, "allow output paths that leave the output folder (.., absolute)");
@@ -96,6 +99,10 @@ void require_path_given(const CLI::App& cmd, const std::string& option, const st
 }
 
 job::Job JobOptions::load(bool keep_going) const {
+  if (output_dir_option && output_dir_option->count() > 0 && output_dir.empty())
+    throw Error(ExitCode::BadUsage,
+                "--output-dir '': an empty path (an unset variable?); give the folder, or leave "
+                "--output-dir out");
   job::ParseOptions parse;
   parse.keep_going = keep_going;
   if (!output_dir.empty()) parse.output_dir = output_dir;

@@ -38,6 +38,7 @@ struct JobOptions {
   std::vector<std::string> targets, sets;
   std::string output_dir;
   bool allow_outside = false;
+  CLI::Option* output_dir_option = nullptr;  // -o "" (an unset variable) is refused, not taken as none
   void add_to(CLI::App& app, bool with_output_dir);
   // keep_going: entries with errors are kept in Job::errors, the others loaded (kiln check).
   job::Job load(bool keep_going = false) const;

@@ -316,6 +316,8 @@ class PySession {
   static kiln::job::Job load(const std::string& job_file, const std::vector<std::string>& sets,
                              const std::optional<std::string>& output_dir, bool allow_outside) {
     kiln::job::ParseOptions parse;
+    if (output_dir && output_dir->empty())
+      throw kiln::Error(kiln::ExitCode::BadUsage, "output_dir='': an empty path; give the folder, or leave it out");
     if (output_dir) parse.output_dir = *output_dir;
     for (const auto& s : sets) parse.overrides.push_back(kiln::job::parse_override(s, kiln::job::Spelling::Keywords));
     parse.allow_outside = allow_outside;

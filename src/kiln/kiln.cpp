@@ -56,10 +56,15 @@ std::chrono::milliseconds parse_duration(const std::string& option, const std::s
   } catch (const std::exception&) {
   }
   const std::string unit = trim(text.substr(std::min(used, text.size())));
-  const double ms = unit == "ms" ? value : (unit == "s" || unit.empty()) ? value * 1000 : -1;
+  const double ms = unit == "ms"                  ? value
+                    : unit == "s" || unit.empty() ? value * 1e3
+                    : unit == "min"               ? value * 60e3
+                    : unit == "h"                 ? value * 3600e3
+                                                  : -1;
   if (!(ms >= 1 && ms <= 3600e3) || text.empty() || !std::isdigit((unsigned char)text[0]))
-    throw Error(ExitCode::BadUsage, concat(option, " ", text, ": a time from 1 ms to an hour, as seconds (10, 2.5) or ",
-                                           "with a unit (10s, 500ms)"));
+    throw Error(ExitCode::BadUsage,
+                concat(option, option.back() == '=' ? "" : " ", text,
+                       ": a time from 1 ms to an hour, as seconds (10, 2.5) or with a unit (500ms, 10s, 2min, 1h)"));
   return std::chrono::milliseconds(static_cast<long long>(ms + 0.5));
 }
 
@@ -149,11 +154,15 @@ void apply_cache(const CacheRequest& request, BakeOptions& options) {
     options.cache_timeout = parse_duration(request.timeout_spelled, request.timeout);
   else if (!env("KILN_CACHE_TIMEOUT").empty())
     options.cache_timeout = parse_duration("KILN_CACHE_TIMEOUT", env("KILN_CACHE_TIMEOUT"));
-  const std::string ca = !request.ca.empty() ? request.ca : env("SSL_CERT_FILE");
-  const std::string ca_spelled = !request.ca.empty() ? request.ca_spelled : "SSL_CERT_FILE";
-  if (!ca.empty() && !std::filesystem::is_regular_file(ca, ec))
-    throw Error(ExitCode::IoError, concat(ca_spelled, " ", ca, ": no such file (a PEM file of certificates)"));
-  options.cache_ca = ca;
+  // Certificates matter to an https:// server alone: without one, neither is read. A --cache-ca
+  // given for one must be there; SSL_CERT_FILE (the environment's, for every program) is the TLS
+  // library's to read, and a wrong one is the server's warning, never a failed bake.
+  if (ascii_lower(url.substr(0, 8)) == "https://") {
+    if (!request.ca.empty() && !std::filesystem::is_regular_file(request.ca, ec))
+      throw Error(ExitCode::IoError, concat(request.ca_spelled, request.ca_spelled.back() == '=' ? "" : " ", request.ca,
+                                            ": no such file (a PEM file of certificates)"));
+    options.cache_ca = !request.ca.empty() ? request.ca : env("SSL_CERT_FILE");
+  }
   if (!folder.empty() && request.with_bound) options.cache_max_bytes = cache_max_bytes(request);
 }
 

@@ -1286,6 +1286,16 @@ TEST(Cli, ProgressJsonWritesALinePerTaskStartAndEnd) {
   EXPECT_CONTAINS(r.err, "--progress");
 }
 
+// The script registers itself: `source <(kiln completion bash)` is all a user does (a trial found
+// it defined the function and never told bash to call it).
+TEST(Cli, TheBashCompletionScriptRegistersItself) {
+  const fs::path d = scratch("completion_registered");
+  const auto [code, out] =
+      run_shell(kiln::concat("bash -c 'source <(", quote(KILN_BINARY), " completion bash); complete -p kiln'"), d);
+  EXPECT_EQ(code, 0) << out;
+  EXPECT_CONTAINS(out, "complete -F _kiln kiln");
+}
+
 // `kiln completion bash` completes from kiln's own tables: commands, a kind's options and an
 // enum key's words (from its schema), kiln cache's subcommands, kiln bench's suites, a job file's
 // entries as bake targets, and --set NAME.KEY=VALUE from that file's entries, their kinds' keys
@@ -1303,7 +1313,8 @@ const char* kCompletionCases =
     "offer kiln bake job.toml --set ground.oct\noffer kiln plan job.toml --set rock.fil\n"
     "offer kiln bake job.toml --set rock.filter=so\noffer kiln bake job.toml --set rock.filter = s\n"
     "offer kiln check job.toml --set rock.filter =\noffer kiln bake job.toml --set job.comp\n"
-    "offer kiln bake job.toml --set ground.fractal=\noffer kiln noise --size ''\n";
+    "offer kiln bake job.toml --set ground.fractal=\noffer kiln noise --size ''\n"
+    "offer kiln verify job.toml r\noffer kiln verify job.toml --set gr\n";
 const std::vector<std::string> kCompletionWants = {
     "noise",
     "fbm turbulence ridged",
@@ -1326,7 +1337,9 @@ const std::vector<std::string> kCompletionWants = {
     "central central4 sobel scharr spectral",
     "job.compression=",
     "ground.fractal=fbm ground.fractal=turbulence ground.fractal=ridged",
-    "",  // a value of its own (an integer): nothing offered, not file names
+    "",         // a value of its own (an integer): nothing offered, not file names
+    "rock",     // kiln verify's targets, as kiln bake's
+    "ground.",  // and its --set
 };
 
 TEST(Cli, BashCompletionOffersCommandsKeysWordsAndTheJobsEntries) {

@@ -622,9 +622,9 @@ def test_bake_through_a_remote_cache_over_https(tmp_path):
         assert [t.get("cache_level") for t in second["tasks"]] == ["remote", "remote"]
         for name in ("height.exr", "slopes.exr"):
             assert (tmp_path / "b" / name).read_bytes() == (tmp_path / "c" / name).read_bytes()
-        with pytest.raises(kiln.IoError, match="cache_ca= .*: no such file"):
+        with pytest.raises(kiln.IoError, match="cache_ca=.*: no such file"):
             kiln.bake(job, cache=[tmp_path / "four", url], cache_ca=tmp_path / "none.pem")
-        with pytest.raises(kiln.BadUsage, match="cache_timeout= soon"):
+        with pytest.raises(kiln.BadUsage, match="cache_timeout=soon"):
             kiln.bake(job, cache=[tmp_path / "four", url], cache_timeout="soon")
     finally:
         server.shutdown()

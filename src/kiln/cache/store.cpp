@@ -252,7 +252,7 @@ Store::Pull Store::pull(const std::string& key, const std::vector<Digest>& files
   } catch (const Stopped&) {
     throw;
   } catch (const std::exception& e) {  // a full disk, a read-only folder: not tried again during this bake
-    pull_broken_ = true;
+    if (pull_broken_.exchange(true)) return Pull::CannotKeep;  // said once, by the first lookup to meet it
     log_.warn(concat("cache ", dir_.string(), ": cannot keep what ", remote_->shown(), " holds (", e.what(),
                      "); its files go straight into place during this bake"));
     return Pull::CannotKeep;
@@ -395,7 +395,12 @@ bool Store::store(const std::string& key, const std::vector<fs::path>& files, co
           {
             std::unique_lock lock(uploads_lock_);
             uploads_ready_.wait(lock, [this] { return closing_ || !uploads_.empty(); });
-            if (uploads_.empty() || (stop_ && *stop_)) return;  // closing, and all put (or stopped)
+            if (!uploads_.empty() && stop_ && *stop_) {  // stopped: what is left is not put, and that is said
+              log_.warn(concat("cache ", remote_->shown(), ": ", uploads_.size(), " entr",
+                               uploads_.size() == 1 ? "y" : "ies", " not put there: the bake was interrupted"));
+              uploads_.clear();
+            }
+            if (uploads_.empty()) return;  // closing, and all put (or stopped)
             next = std::move(uploads_.front());
             uploads_.pop_front();
           }

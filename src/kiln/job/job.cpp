@@ -286,7 +286,7 @@ void finish_entry(Entry& e, const KindSchema& schema, const std::map<std::string
 
 // No two entries write one file, whatever the spelling: each entry's files with their
 // placeholders filled ({face}, {frame}, {mip}), compared as the paths they resolve to.
-void check_unique_outputs(const Job& job, const std::vector<const KindSchema*>& schemas) {
+void check_unique_outputs(const Job& job, const std::vector<const KindSchema*>& schemas, ErrorList& errors) {
   struct Writer {
     const Entry* entry;
     std::string key;
@@ -303,17 +303,22 @@ void check_unique_outputs(const Job& job, const std::vector<const KindSchema*>& 
     return it->second / f.filename();
   };
   for (std::size_t i = 0; i < job.entries.size(); ++i) {
+    if (!schemas[i]) continue;  // its keys are in error: its files are not known
     const Entry& e = job.entries[i];
     const OutputSet parts = schemas[i]->outputs ? schemas[i]->outputs(e) : OutputSet{OutputPart{}};
+    bool clashed = false;  // one error per entry (its six faces all clash alike)
     const EntryFiles files = entry_files(job, e, parts);
     for (const char* key : {"output", "export"})
       for (const auto& f : std::string_view(key) == "output" ? files.outputs : files.exports) {
         auto [it, fresh] = seen.emplace(resolved(f), Writer{&e, key});
-        if (fresh || it->second.entry == &e) continue;
+        if (fresh || it->second.entry == &e || clashed) continue;
         const Writer& first = it->second;
-        throw e.key_error(
-            key, concat("writes ", f.filename().string(), ", which bake.", first.entry->name, " writes too (its ",
-                        first.key, " = \"", first.entry->text(first.key), "\"): give one of them another name"));
+        clashed = true;
+        errors.attempt([&] {
+          throw e.key_error(
+              key, concat("writes ", f.filename().string(), ", which bake.", first.entry->name, " writes too (its ",
+                          first.key, " = \"", first.entry->text(first.key), "\"): give one of them another name"));
+        });
       }
   }
 }
@@ -349,10 +354,18 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
   job.spelling = options.spelling;
   const fs::path base = fs::absolute(file).parent_path();
 
+  // Every error of the file, in its order: the parse goes on past each one it can.
+  ErrorList errors;
+  auto finish = [&errors] {
+    errors.sort_by_position();
+    errors.throw_if_any();
+  };
   static const std::vector<KeyDef> top_keys = {{"job", ValueType::String, ""}, {"bake", ValueType::String, ""}};
   for (auto&& [k, v] : root)
     if (!find_key(top_keys, k.str()))
-      throw job_error(pos_of(file, k.source()), concat("unknown table '", k.str(), "'", suggest(k.str(), top_keys)));
+      errors.attempt([&, &k = k] {
+        throw job_error(pos_of(file, k.source()), concat("unknown table '", k.str(), "'", suggest(k.str(), top_keys)));
+      });
 
   // [job] defaults.
   std::map<std::string, Setting> job_defaults;
@@ -360,35 +373,37 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
   if (auto* jt = root.get("job")) {
     auto* t = jt->as_table();
     if (!t) throw job_error(pos_of(file, jt->source()), "job must be a table");
-    for (const Item& item : in_file_order(*t)) {
-      const toml::key& k = *item.key;
-      const toml::node& v = *item.node;
-      const KeyDef* def = find_key(job_table_keys(), k.str());
-      if (!def)
-        throw job_error(pos_of(file, k.source()),
-                        concat("unknown key 'job.", k.str(), "'", suggest(k.str(), job_table_keys())));
-      Parsed parsed = parse_toml(*def, v);
-      const Setting s{std::move(parsed.value), pos_of(file, v.source()), "[job]"};
-      if (!parsed) throw job_error(s.pos, concat("job.", k.str(), " ", parsed.error));
-      if (def->name == "output_dir")
-        output_dir = s.value.text;
-      else
-        job_defaults[std::string(k.str())] = s;
-    }
+    for (const Item& item : in_file_order(*t))
+      errors.attempt([&] {
+        const toml::key& k = *item.key;
+        const toml::node& v = *item.node;
+        const KeyDef* def = find_key(job_table_keys(), k.str());
+        if (!def)
+          throw job_error(pos_of(file, k.source()),
+                          concat("unknown key 'job.", k.str(), "'", suggest(k.str(), job_table_keys())));
+        Parsed parsed = parse_toml(*def, v);
+        const Setting s{std::move(parsed.value), pos_of(file, v.source()), "[job]"};
+        if (!parsed) throw job_error(s.pos, concat("job.", k.str(), " ", parsed.error));
+        if (def->name == "output_dir")
+          output_dir = s.value.text;
+        else
+          job_defaults[std::string(k.str())] = s;
+      });
   }
   job.output_dir = options.output_dir ? fs::absolute(*options.output_dir) : (base / output_dir);
   job.input_dir = base;
   job.output_dir = job.output_dir.lexically_normal();
 
   auto* bake = root.get("bake");
-  if (!bake) throw job_error({file.string(), 1, 1}, "the job has no [bake.NAME] entries");
-  auto* bt = bake->as_table();
-  if (!bt) throw job_error(pos_of(file, bake->source()), "bake must be a table of entries");
+  if (!bake) errors.attempt([&] { throw job_error({file.string(), 1, 1}, "the job has no [bake.NAME] entries"); });
+  auto* bt = bake ? bake->as_table() : nullptr;
+  if (bake && !bt)
+    errors.attempt([&] { throw job_error(pos_of(file, bake->source()), "bake must be a table of entries"); });
+  if (!bt) finish();  // no entries to read
 
   // Read every entry's own keys first, so that inputs can name entries defined later. toml++
   // keeps keys sorted; kiln works in file order, and goes on past an entry's error to report the
   // errors of every entry (an entry with an error is kept by name, so that others may use it).
-  ErrorList errors;
   std::vector<const KindSchema*> schemas;  // null for an entry whose keys could not be read
   for (const Item& item : in_file_order(*bt)) {
     const toml::key& name = *item.key;
@@ -477,7 +492,10 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
   for (std::size_t i = 0; i < job.entries.size(); ++i)
     if (schemas[i] && !errors.attempt([&] { finish_entry(job.entries[i], *schemas[i], job_defaults, job); }))
       schemas[i] = nullptr;
-  if (!options.keep_going) errors.throw_if_any();
+  // Two entries that write one file: every such pair (the entries with errors left aside).
+  check_unique_outputs(job, schemas, errors);
+  if (!options.keep_going) finish();
+  errors.sort_by_position();
   job.errors = errors.all();
   // The entries with errors go, and those that use them (whose errors a fixed input may change).
   for (bool dropped = !job.errors.empty(); dropped;) {
@@ -492,10 +510,6 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
       break;
     }
   }
-  if (options.keep_going)
-    errors.attempt([&] { check_unique_outputs(job, schemas); }), job.errors = errors.all();
-  else
-    check_unique_outputs(job, schemas);
   return job;
 }
 

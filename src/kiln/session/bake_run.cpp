@@ -52,7 +52,11 @@ BakeRun::~BakeRun() = default;
 
 BakeReport BakeRun::bake() {
   plan();
-  look_up();
+  try {
+    look_up();  // a stop while a server is asked (Ctrl-C) is the bake's failure, with its report
+  } catch (const Error& e) {
+    fail(e);
+  }
   open_reports();
   prepare_and_run();
   finish();
@@ -299,6 +303,7 @@ void BakeRun::fail(const Error& e) {
     encoder_.close();
   } catch (const Error&) {
   }
+  if (by_name_.empty()) open_reports();  // it stopped before they were opened (looking up)
   {
     std::lock_guard lock(lock_);
     report_.failed = failed_write_.empty() ? failed_ : failed_write_;
@@ -353,6 +358,10 @@ void BakeRun::finish() {
   if (options_.thumbnails > 0 && !options_.dry_run)
     report_.previews = write_thumbnails(job_, tasks_, options_.thumbnails, options_.shards == 1, session_.options_.log);
   if (store_) store_->finish();  // the puts to the server, which ran beside the bake
+  // A signal after the last entry (while the puts ran, or the thumbnails): what was baked is
+  // whole, and the report says the bake was interrupted all the same.
+  const std::atomic<bool>* stop = session_.options_.device.stop;
+  report_.interrupted = stop && *stop;
   report_.wall_ms = ms_since(start_);
   session_.check_validation();
 }

@@ -164,12 +164,16 @@ void Session::run(const job::Job& job, Prepared& prepared, const ResultHandler& 
           bakers::find_baker(entry.kind)->run(ctx, entry, plan, inputs, options_.log));
     } catch (const Error& e) {
       const Error located = at_entry(job, entry, e);
-      options_.log.event(json_line(Json{{"event", "end"},
-                                        {"task", entry.name},
-                                        {"status", "failed"},
-                                        {"exit_code", int(located.code())},
-                                        {"error", located.what()},
-                                        {"wall_ms", ms3(ms_since(start))}}));
+      Json end = {{"event", "end"}, {"task", entry.name}};
+      if (ctx.stop_requested()) {  // a stop that was asked for, not a failure of the device
+        end["status"] = "interrupted";
+      } else {
+        end["status"] = "failed";
+        end["exit_code"] = int(located.code());
+        end["error"] = located.what();
+      }
+      end["wall_ms"] = ms3(ms_since(start));
+      options_.log.event(json_line(end));
       throw located;
     }
     if (result->image.width != plan.result.width || result->image.height != plan.result.height ||
