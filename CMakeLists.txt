@@ -53,6 +53,8 @@ add_library(kiln_lib STATIC
   src/kiln/gpu/resources.cpp
   src/kiln/gpu/pipeline.cpp
   src/kiln/io/exr.cpp
+  src/kiln/io/exr_read.cpp
+  src/kiln/io/selection.cpp
   src/kiln/io/images.cpp
   src/kiln/io/text_attributes.cpp
   src/kiln/io/coefficients.cpp

@@ -355,7 +355,7 @@ DeviceInfo chosen_device(const ContextOptions& options) {
 
 DeviceProfile device_profile(const DeviceInfo& device, const ContextOptions& options) {
   return {device.limits, options.band_bytes ? options.band_bytes : (std::uint64_t(64) << 20),
-          device.limits.host_import_alignment};
+          device.limits.host_import_alignment, memory_budget(device, options)};
 }
 
 std::uint64_t memory_budget(const DeviceInfo& device, const ContextOptions& options) {

@@ -49,6 +49,7 @@ struct DeviceProfile {
   DeviceLimits limits;
   std::uint64_t band_bytes = std::uint64_t(64) << 20;
   std::uint64_t host_import_alignment = 0;  // 0: no import
+  std::uint64_t memory_budget = 0;          // the budget (memory_budget()): what an input image may take as float
 };
 
 struct DeviceInfo {

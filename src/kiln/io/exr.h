@@ -9,6 +9,7 @@
 
 #include "kiln/core/formats.h"
 #include "kiln/io/image.h"
+#include "kiln/io/selection.h"
 
 namespace kiln::io {
 
@@ -45,18 +46,26 @@ void set_exr_threads(int threads);
 // converts), so that an image returned in memory equals the file the CLI would write.
 void round_as_stored(Image& image, PixelType type);
 
-// An EXR's first part as float, every channel, in the order OpenImageIO presents them (per layer,
-// the unlayered channels first: R G B A, or X Y Z A for vectors, then Z, then the rest by name;
-// docs/CONVENTIONS.md). stored_as is "half", "float" or "uint".
 // Refuses (exit 2) what is not a readable file before an image library says it less clearly.
 void require_image_file(const std::filesystem::path& path);
 
-Image read_exr(const std::filesystem::path& path);
-// Its size and channel names, from the header alone.
-ImageInfo exr_info(const std::filesystem::path& path);
+// An EXR input (exr_read.cpp), as float: the part, view and channels `selection` chooses
+// (io/selection.h), in the order OpenImageIO presents them (per layer, the unlayered channels
+// first: R G B A, or X Y Z A for vectors, then Z, then the rest by name; docs/CONVENTIONS.md);
+// luminance-chroma images as R, G, B (and A). stored_as is "half", "float" or "uint".
+// Every size the file's headers declare is checked against the file's size first, and the image
+// against kiln's limits and `memory_budget` (bytes; 0: none), before anything is allocated for
+// it: a damaged file is refused (exit 2) saying what is wrong with it, a deep image or one too
+// large exit 5, a selection the file cannot meet exit 3 (SelectionError).
+Image read_exr(const std::filesystem::path& path, const ImageSelection& selection = ImageSelection::every_channel(),
+               std::uint64_t memory_budget = 0);
+// The same from the headers alone.
+ImageInfo exr_info(const std::filesystem::path& path, const ImageSelection& selection = ImageSelection::every_channel(),
+                   std::uint64_t memory_budget = 0);
 bool is_exr(const std::filesystem::path& path);  // by its first four bytes
 
-// String attributes of an EXR header, for tests and for up-to-date checks.
+// String attributes of an EXR's first header, for tests and for up-to-date checks (checked as
+// read_exr checks it).
 std::vector<std::pair<std::string, std::string>> read_exr_string_attributes(const std::filesystem::path& path);
 
 // OpenEXR's envmap attribute of an EXR file: "latlong", "cube", or "" (none, or not an EXR).

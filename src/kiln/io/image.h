@@ -75,7 +75,13 @@ struct Image {
 // Size and channel names from a file's header alone (for planning a bake before reading it).
 struct ImageInfo {
   int width = 0, height = 0;
-  std::vector<std::string> channels;
+  std::vector<std::string> channels;  // those a read takes (all, or an input's selection)
+  int parts = 1, part = 0;            // a multi-part EXR's part count, and the part read
+  std::string part_name;              // that part's name attribute ("" if none)
+  std::string envmap;                 // OpenEXR's envmap attribute of the part: "latlong", "cube" or ""
+  std::string stored_as;              // the pixel type as stored ("half", "uint8", ...)
+  std::string format;                 // "openexr", or OpenImageIO's name of the format ("png", "tiff", ...)
+  std::string compression;            // OpenImageIO's compression attribute ("lzw", "zip", ...; "" if none)
 };
 
 }  // namespace kiln::io

@@ -116,22 +116,91 @@ void require_writer_for(const fs::path& path) {
 
 bool oiio_loaded() { return loaded; }
 
-ImageInfo image_info(const fs::path& path) {
-  require_image_file(path);
-  if (read_as_exr(path)) return exr_info(path);
+void require_image_limits(const std::string& what, std::uint64_t width, std::uint64_t height, std::size_t channels,
+                          std::uint64_t memory_budget) {
+  if (width > kMaxImageSide || height > kMaxImageSide)
+    throw Error(ExitCode::Unsupported, concat(what, " is ", width, "x", height, ": kiln reads images of at most ",
+                                              kMaxImageSide, " texels a side"));
+  const double bytes = double(width) * double(height) * double(channels) * sizeof(float);
+  if (memory_budget == 0 || bytes <= double(memory_budget)) return;
+  const auto [need, have] = human_bytes_apart(bytes, double(memory_budget));
+  throw Error(ExitCode::Unsupported,
+              concat(what, " is ", width, "x", height, " with ", channels, " channel", channels == 1 ? "" : "s",
+                     ", which takes ", need, " as float, over the memory budget of ", have,
+                     "; raise it with --memory-budget (in Python kiln.configure(memory_budget=...); or "
+                     "KILN_MEMORY_BUDGET), or read fewer channels"));
+}
+
+namespace {
+
+// The most texels a file of another format can hold per byte, from its codec (where one bounds
+// it): deflate (PNG, TIFF's zip) expands at most 1032:1 and a texel takes at least one bit; LZW's
+// 12-bit codes stand for at most 4096 bytes; PackBits at most 128 bytes in 2; JPEG at least one
+// bit per 8x8 block; Radiance's RLE at most 127 bytes in 2, of 4 bytes a texel. 0: no bound
+// (JPEG 2000, WebP, TIFF's fax codes, ...): the budget and kiln's limits alone.
+double texels_per_byte(const ImageInfo& info) {
+  const std::string& f = info.format;
+  const std::string c = ascii_lower(info.compression);
+  if (f == "png") return 8 * 1032;
+  if (f == "hdr") return 64.0 / 4;
+  if (f == "jpeg") return 64 * 8;
+  if (f == "tiff") {
+    if (c.empty() || c == "none") return 8;
+    if (c == "zip" || c == "deflate" || c == "adobe_deflate") return 8 * 1032;
+    if (c == "lzw") return 8 * 4096.0 / 1.5;
+    if (c == "packbits") return 8 * 64;
+    if (c == "jpeg") return 64 * 8;
+  }
+  return 0;
+}
+
+// What a file of another format declares, checked before OpenImageIO reads its pixels.
+void check_header(const fs::path& path, const ImageInfo& info, std::uint64_t memory_budget) {
+  std::error_code ec;
+  const std::uint64_t bytes = fs::file_size(path, ec);
+  const double texels = double(info.width) * double(info.height);
+  if (info.width <= 0 || info.height <= 0 || info.channels.empty())
+    throw Error(ExitCode::IoError, concat("cannot read ", path.string(), ": its header declares a ", info.width, "x",
+                                          info.height, " image of ", info.channels.size(), " channels"));
+  if (const double most = texels_per_byte(info); most > 0 && !ec && texels > most * double(bytes) + 4096)
+    throw Error(ExitCode::IoError, concat("cannot read ", path.string(), ": its header declares a ", info.width, "x",
+                                          info.height, " image, more texels than a ", bytes, "-byte ", info.format,
+                                          info.compression.empty() ? "" : concat(" (", info.compression, ")"),
+                                          " file can hold: the file is damaged or cut short"));
+  require_image_limits(path.string(), std::uint64_t(info.width), std::uint64_t(info.height), info.channels.size(),
+                       memory_budget);
+}
+
+ImageInfo oiio_info(const fs::path& path) {
   ImageInfo info;
   std::string error;
   if (!oiio(path).image_info(path.c_str(), &info, &error)) throw Error(ExitCode::IoError, error);
   return info;
 }
 
-Image read_image(const fs::path& path) {
+}  // namespace
+
+ImageInfo image_info(const fs::path& path, const ImageSelection& selection, std::uint64_t memory_budget) {
   require_image_file(path);
-  if (read_as_exr(path)) return read_exr(path);
+  if (read_as_exr(path)) return exr_info(path, selection, memory_budget);
+  ImageInfo info = oiio_info(path);
+  check_header(path, info, memory_budget);
+  require_single_image(selection, path.string());
+  info.channels = select_channels(info.channels, selection, path.string());
+  return info;
+}
+
+Image read_image(const fs::path& path, const ImageSelection& selection, std::uint64_t memory_budget) {
+  require_image_file(path);
+  if (read_as_exr(path)) return read_exr(path, selection, memory_budget);
+  const ImageInfo info = oiio_info(path);
+  check_header(path, info, memory_budget);
+  require_single_image(selection, path.string());
+  const std::vector<std::string> channels = select_channels(info.channels, selection, path.string());
   Image image;
   std::string error;
-  if (!oiio(path).read_image(path.c_str(), &image, &error)) throw Error(ExitCode::IoError, error);
-  return image;
+  if (!oiio(path).read_image(path.c_str(), &info, &image, &error)) throw Error(ExitCode::IoError, error);
+  return channels == image.channels ? image : with_channels(image, channels);
 }
 
 Attributes read_kiln_attributes(const fs::path& path) {

@@ -65,15 +65,26 @@ bool keeps_free_text(const std::string& path) {
 bool image_info(const char* path, ImageInfo* info, std::string* error) {
   auto in = open_image(path, error);
   if (!in) return false;
-  *info = ImageInfo{in->spec().width, in->spec().height, {}};
-  for (int c = 0; c < in->spec().nchannels; ++c) info->channels.push_back(in->spec().channel_name(c));
+  const OIIO::ImageSpec& spec = in->spec();
+  *info = ImageInfo{};
+  info->width = spec.width;
+  info->height = spec.height;
+  for (int c = 0; c < spec.nchannels; ++c) info->channels.push_back(spec.channel_name(c));
+  info->stored_as = spec.format.c_str();
+  info->format = in->format_name();
+  info->compression = spec.get_string_attribute("compression");
   return true;
 }
 
-bool read_image(const char* path, Image* image, std::string* error) {
+bool read_image(const char* path, const ImageInfo* expected, Image* image, std::string* error) {
   auto in = open_image(path, error);
   if (!in) return false;
   const OIIO::ImageSpec& spec = in->spec();
+  if (spec.width != expected->width || spec.height != expected->height ||
+      std::size_t(spec.nchannels) != expected->channels.size()) {
+    *error = std::string("cannot read ") + path + ": it changed while it was read";
+    return false;
+  }
   image->width = spec.width;
   image->height = spec.height;
   image->channels.clear();

@@ -15,7 +15,7 @@ namespace kiln::io {
 
 // Types cross the boundary as C++ objects, so a module of another build must be refused, not
 // called: both sides compare this stamp of kiln's version and the layouts they share.
-inline constexpr int kOiioModuleAbi = 1;  // bump on any change to OiioModule
+inline constexpr int kOiioModuleAbi = 2;  // bump on any change to OiioModule
 struct OiioModuleStamp {
   int abi = kOiioModuleAbi;
   std::uint32_t sizes[4] = {sizeof(Image), sizeof(ImageInfo), sizeof(Attributes), sizeof(std::string)};
@@ -40,8 +40,11 @@ inline constexpr const char* kOiioModuleEntry = "kiln_oiio_module";
 struct OiioModule {
   OiioModuleStamp stamp;
   // Each returns false with *error set (one line, the file named) when it fails.
+  // The header: size, every channel, format, compression and pixel type.
   bool (*image_info)(const char* path, ImageInfo* info, std::string* error);
-  bool (*read_image)(const char* path, Image* image, std::string* error);
+  // Every channel's pixels, of a file whose header is still `expected` (which kiln has checked
+  // against the file's size and its budget before this allocates anything for it).
+  bool (*read_image)(const char* path, const ImageInfo* expected, Image* image, std::string* error);
   // kiln:* string attributes of any format (EXR, PNG, TIFF, ...).
   bool (*read_attributes)(const char* path, Attributes* attributes, std::string* error);
   // Writes `image` to `path` as 8- or 16-bit integers in the format of `format_from`'s extension.
