@@ -29,6 +29,8 @@ std::string type_name(const job::KeyDef& k) {
     case job::ValueType::Size: return "N|W,H";
     case job::ValueType::Vector: return "X[,Y...]";
     case job::ValueType::WordOrInt: return k.choices.at(0) + "|INT";
+    case job::ValueType::Names: return "NAME[,NAME...]";
+    case job::ValueType::NameOrIndex: return "NAME|INDEX";
     default: return "TEXT";
   }
 }

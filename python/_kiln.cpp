@@ -37,6 +37,8 @@ const char* type_word(kiln::job::ValueType t) {
     case T::WordOrInt: return "word_or_int";
     case T::Input: return "input";
     case T::Words: return "words";
+    case T::Names: return "names";
+    case T::NameOrIndex: return "name_or_index";
     default: return "string";
   }
 }
@@ -94,8 +96,10 @@ void copy_texels(const py::buffer_info& b, float* out) {
 
 // A numpy array (H, W) or (H, W, C), C = 1..4, as a held image: copied once, whatever its
 // strides, from float32, float64, uint8 (v / 255) or uint16 (v / 65535), as an image file of
-// that type reads.
-std::shared_ptr<const kiln::io::Image> held_image(const std::string& key, const py::array& array) {
+// that type reads. Its channels are named `names` (a kiln.Image's own), else Y, Y A, R G B or
+// R G B A by their count.
+std::shared_ptr<const kiln::io::Image> held_image(const std::string& key, const py::array& array,
+                                                  const std::vector<std::string>& names) {
   const py::buffer_info b = array.request();
   auto refuse = [&](const std::string& why) {
     throw kiln::Error(kiln::ExitCode::BadUsage, kiln::concat(key, "=: ", why));
@@ -110,8 +114,9 @@ std::shared_ptr<const kiln::io::Image> held_image(const std::string& key, const 
                       kiln::concat(key, "=: ", b.shape[1], "x", b.shape[0], " is larger than any image kiln bakes"));
   image->height = int(b.shape[0]);
   image->width = int(b.shape[1]);
-  static const std::vector<std::vector<std::string>> names = {{"Y"}, {"Y", "A"}, {"R", "G", "B"}, {"R", "G", "B", "A"}};
-  image->channels = names[c - 1];
+  static const std::vector<std::vector<std::string>> by_count = {
+      {"Y"}, {"Y", "A"}, {"R", "G", "B"}, {"R", "G", "B", "A"}};
+  image->channels = names.size() == std::size_t(c) ? names : by_count[c - 1];
   const std::size_t values = std::size_t(b.shape[0]) * std::size_t(b.shape[1]) * std::size_t(c);
   try {
     image->pixels.resize(values);
@@ -229,13 +234,16 @@ class PySession {
 
   // One entry of `kind`, baked in memory: (array, channel names, its cube layout or "", as
   // Baker::result_cube_layout says: what the array is read as when it is passed back).
+  // `channels`: the channel names of the arrays that are kiln.Images, by key.
   py::tuple compute(const std::string& kind, const std::vector<std::pair<std::string, std::string>>& flags,
-                    const std::map<std::string, py::array>& arrays) {
+                    const std::map<std::string, py::array>& arrays,
+                    const std::map<std::string, std::vector<std::string>>& channels) {
     std::vector<std::pair<std::string, std::string>> given = flags;
     kiln::job::HeldImages held;
     for (const auto& [key, array] : arrays) {
       const std::string name = kiln::concat("<array ", key, ">");
-      held[name] = held_image(key, array);
+      const auto named = channels.find(key);
+      held[name] = held_image(key, array, named == channels.end() ? std::vector<std::string>{} : named->second);
       given.emplace_back(key, name);
     }
     std::string layout;
@@ -248,8 +256,8 @@ class PySession {
       if (baker && baker->result_cube_layout) layout = baker->result_cube_layout(entry);
       return result;
     });
-    const std::vector<std::string> channels = image.channels;
-    return py::make_tuple(to_array(std::move(image)), channels, layout);
+    const std::vector<std::string> names = image.channels;
+    return py::make_tuple(to_array(std::move(image)), names, layout);
   }
 
   // kiln bake: the --json report, as text.

@@ -16,8 +16,10 @@ add_executable(kiln_unit_tests
   unit/test_hash.cpp
   unit/test_cache_protocol.cpp
   unit/test_exr_channels.cpp
+  unit/test_openexr_images.cpp
   unit/test_output_log.cpp)
-# OpenEXR directly, to write the luminance-chroma file kiln's own writer never makes.
+# OpenEXR directly: the luminance-chroma file kiln's own writer never makes, and the reference reads of
+# the OpenEXR project's test images.
 target_link_libraries(kiln_unit_tests PRIVATE kiln_test_support GTest::gtest_main OpenEXR::OpenEXR)
 target_compile_definitions(kiln_unit_tests PRIVATE KILN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(kiln_unit_tests DISCOVERY_TIMEOUT 60)
@@ -42,8 +44,10 @@ target_compile_definitions(kiln_gpu_tests PRIVATE KILN_SOURCE_DIR="${PROJECT_SOU
 gtest_discover_tests(kiln_gpu_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "KILN_VALIDATION=1")
 
 # The kiln binary: arguments, exit codes, messages, and what is (not) written.
-add_executable(kiln_cli_tests cli/test_cli.cpp cli/test_scenes.cpp cli/test_cache.cpp cli/test_trust.cpp)
-target_link_libraries(kiln_cli_tests PRIVATE kiln_test_support GTest::gtest_main)
+add_executable(kiln_cli_tests cli/test_cli.cpp cli/test_scenes.cpp cli/test_cache.cpp cli/test_trust.cpp
+  cli/test_openexr_images.cpp cli/test_input_selection.cpp)
+# OpenEXR directly, to write the multi-part and multi-view inputs kiln's writer never makes.
+target_link_libraries(kiln_cli_tests PRIVATE kiln_test_support GTest::gtest_main OpenEXR::OpenEXR)
 target_compile_definitions(kiln_cli_tests PRIVATE
   KILN_BINARY="$<TARGET_FILE:kiln>"
   KILN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -193,7 +193,7 @@ def _text(value, key=None):
     if isinstance(value, (int, _np.integer)):
         return str(int(value))
     if isinstance(value, (float, _np.floating)):
-        if key is not None and key.get("type") in ("int", "size", "word_or_int") and float(value).is_integer():
+        if key is not None and key.get("type") in ("int", "size", "word_or_int", "name_or_index") and float(value).is_integer():
             return str(int(value))  # 16.0 for an integer key is 16
         return repr(float(value))  # round-trip precision: the same double the CLI parses
     if isinstance(value, (str, _os.PathLike, bytes)):
@@ -209,7 +209,7 @@ _FILE_KEYS = ("kind", "output", "export", "export_bits", "compression")
 
 
 def _call(kind, keys, kwargs):
-    flags, arrays = [], {}
+    flags, arrays, channels = [], {}, {}
     given = kwargs.get("input")
     if isinstance(given, Image) and given.layout is not None and "input_layout" in keys \
             and kwargs.get("input_layout") is None:
@@ -227,12 +227,14 @@ def _call(kind, keys, kwargs):
                     {"little": "<", "big": ">"}[_sys.byteorder]:
                 array = array.astype(array.dtype.newbyteorder("="))  # another byte order: this machine's
             arrays[name] = array
+            if isinstance(value, Image) and value.channels is not None:
+                channels[name] = value.channels  # read by their names (input_channels=["dYdu"])
         else:
             flags.append((name, _text(value, key)))
     with _lock:
-        pixels, channels, layout = _session().compute(kind, flags, arrays)
+        pixels, names, layout = _session().compute(kind, flags, arrays, channels)
     image = pixels.view(Image)
-    image.channels = channels
+    image.channels = names
     image._layout = layout or None
     return image
 

@@ -1,9 +1,15 @@
 // The kiln binary as scripts use it: arguments, exit codes, messages on stderr, JSON on stdout,
 // and nothing written when a run fails.
+#include <ImfChannelList.h>
+#include <ImfDeepFrameBuffer.h>
+#include <ImfDeepScanLineOutputFile.h>
+#include <ImfHeader.h>
+#include <ImfPartType.h>
 #include <gtest/gtest.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 
+#include <array>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -137,6 +143,23 @@ TEST(Cli, OverBudgetIsExit5AndWritesNothing) {
   r = run_kiln({"noise", "--memory-budget", "lots", "-o", "n.exr"}, d);
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, "--memory-budget lots");
+}
+
+// An input image is held to the budget from its header, before it is read: as float it would
+// take 512 x 512 x 3 x 4 bytes = 3 MiB, over 2 MiB (the bump's own buffers are not reached). Of one
+// channel (1 MiB) it passes, and the bump's own 3 MiB are what is refused.
+TEST(Cli, AnInputOverTheMemoryBudgetIsRefusedFromItsHeader) {
+  fs::path d = scratch("budget_input");
+  kiln::io::write_exr(d / "big.exr", filled(512, 512, 3, 0.5f), {.pixel_type = kiln::PixelType::Half});
+  Outcome r = run_kiln({"bump", "big.exr", "--memory-budget", "2MiB", "-o", "n.exr"}, d);
+  EXPECT_EQ(r.code, 5);
+  EXPECT_CONTAINS(r.err, (d / "big.exr").string() +
+                             " is 512x512 with 3 channels, which takes 3.0 MiB as float, over "
+                             "the memory budget of 2.0 MiB");
+  EXPECT_EQ(listing(d), (std::vector<std::string>{"big.exr"}));
+  r = run_kiln({"bump", "big.exr", "--memory-budget", "2MiB", "--input_channels", "G", "-o", "n.exr"}, d);
+  EXPECT_EQ(r.code, 5);
+  EXPECT_CONTAINS(r.err, "kiln bump needs 3.0 MiB of device memory, over the memory budget of 2.0 MiB");
 }
 
 TEST(Cli, AJobWhoseLaterEntryIsOverBudgetWritesNothingAtAll) {
@@ -934,7 +957,7 @@ const BadInput kBadInputs[] = {
     {"unreadable input image", "[bake.a]\nkind = \"bump\"\ninput = \"garbage.png\"\noutput = \"a.exr\"\n", 2,
      "cannot read"},
     {"truncated input image", "[bake.a]\nkind = \"bump\"\ninput = \"cut.exr\"\noutput = \"a.exr\"\n", 2,
-     "Early end of file"},
+     "past the end of the file"},
     {"image with NaN", "[bake.a]\nkind = \"bump\"\ninput = \"nan.exr\"\noutput = \"a.exr\"\n", 3, "is NaN"},
     {"image with infinity", "[bake.a]\nkind = \"envmap\"\ninput = \"inf.exr\"\noutput = \"a.exr\"\n", 3, "is infinite"},
     {"wrong aspect", "[bake.a]\nkind = \"envmap\"\ninput = \"wide.exr\"\nfrom = \"latlong\"\noutput = \"a.exr\"\n", 3,
@@ -1004,11 +1027,105 @@ const BadInput kBadInputs[] = {
      3, "pano.exr: is 32x16, which is no faces cube of square faces (a faces cube is N x 6N (six faces stacked))"},
     {"a placeholder the entry does not fill", "[bake.a]\nkind = \"noise\"\noutput = \"a_{frame}.exr\"\n", 1,
      "job.toml:7:10: error: bake.a.output holds {frame}, which this noise entry does not fill (it writes one file)"},
+    {"a damaged EXR header (openexr-images' 85-byte fuzz case)",
+     "[bake.a]\nkind = \"envmap\"\ninput = \"hostile.exr\"\nsize = 16\noutput = \"a.exr\"\n", 2,
+     "hostile.exr: its header attribute \"channels\" declares 538976288 bytes, but the file has 57 bytes after it"},
+    {"a deep image", "[bake.a]\nkind = \"bump\"\ninput = \"deep.exr\"\noutput = \"a.exr\"\n", 3,
+     "deep.exr is a deep image (deepscanline: any number of samples per pixel); deep images are not supported"},
+    {"a layer the input does not have",
+     "[bake.a]\nkind = \"envmap\"\ninput = \"layers.exr\"\ninput_layer = \"difuse\"\noutput = \"a.exr\"\n", 3,
+     "job.toml:8:15: error: bake.a.input_layer = \"difuse\": "},
+    {"channels the input does not have",
+     "[bake.a]\nkind = \"bump\"\ninput = \"layers.exr\"\ninput_channels = [\"diffuse.R\", \"Q\"]\noutput = "
+     "\"a.exr\"\n",
+     3, "layers.exr has no channel \"Q\"; its channels are R, G, B, diffuse.R, diffuse.G, diffuse.B"},
+    {"a part the input does not have",
+     "[bake.a]\nkind = \"bump\"\ninput = \"layers.exr\"\ninput_part = 1\noutput = \"a.exr\"\n", 3,
+     "layers.exr has no part 1: it has one part, 0 (unnamed)"},
+    {"a view the input does not have",
+     "[bake.a]\nkind = \"bump\"\ninput = \"layers.exr\"\ninput_view = \"left\"\noutput = \"a.exr\"\n", 3,
+     "layers.exr holds no views (no multiView attribute)"},
+    {"a PNG header larger than its file", "[bake.a]\nkind = \"bump\"\ninput = \"huge.png\"\noutput = \"a.exr\"\n", 2,
+     "huge.png: its header declares a 40000x40000 image, more texels than a 69-byte png file can hold"},
+    {"a TIFF header larger than its file", "[bake.a]\nkind = \"bump\"\ninput = \"huge.tif\"\noutput = \"a.exr\"\n", 2,
+     "huge.tif: its header declares a 50000x50000 image, more texels than a 130-byte tiff (none) file can hold"},
+    {"an HDR header larger than its file", "[bake.a]\nkind = \"bump\"\ninput = \"huge.hdr\"\noutput = \"a.exr\"\n", 2,
+     "huge.hdr: its header declares a 30000x30000 image, more texels than a 73-byte hdr file can hold"},
     {"an export placeholder the entry does not fill",
      "[bake.a]\nkind = \"rd\"\nsize = 8\nsteps = 2\nevery = 1\noutput = \"a_{frame}.exr\"\nexport = "
      "\"a_{frame}_{mip}.png\"\n",
      1, "bake.a.export holds {mip}, which this rd entry does not fill (its files are named by {frame})"},
 };
+
+// The hostile inputs of the table: an OpenEXR fuzz case (openexr-images' Damaged/clusterfuzz-testcase-
+// minimized-openexr_exrcheck_fuzzer-5367816090943488, BSD-3-Clause), whose header once made kiln
+// allocate 24 GB; a deep image (OpenEXR's DeepScanLineOutputFile); headers of PNG, TIFF and
+// Radiance HDR files that declare far more texels than their few bytes hold.
+const std::string kFuzzedExr(
+    "\x76\x2f\x31\x01\x02\x00\x00\x00\x63\x68\x61\x6e\x6e\x65\x6c\x73\x00\x63\x68\x6c\x69\x73\x74\x00\x20\x20\x20\x20"
+    "\x20\x00\x02\x00\x00\x00\x20\x20\x20\x20\x01\x00\x00\x00\x01\x00\x00\x00\x00\x64\x61\x74\x61\x57\x69\x6e\x64\x6f"
+    "\x77\x00\x62\x6f\x78\x32\x69\x00\x20\x20\x20\x20\xff\xff\xff\xff\x03\x00\x00\xc0\xff\xff\xff\xff\xfe\xff\xff\x3f"
+    "\x00",
+    85);
+
+void write_deep_exr(const fs::path& path) {
+  Imf::Header header(2, 2);
+  header.channels().insert("Z", Imf::Channel(Imf::FLOAT));
+  header.setType(Imf::DEEPSCANLINE);
+  header.compression() = Imf::NO_COMPRESSION;
+  Imf::DeepScanLineOutputFile file(path.c_str(), header);
+  std::vector<unsigned> counts(4, 1);
+  std::vector<float> depths = {1, 2, 3, 4};
+  std::vector<float*> samples = {&depths[0], &depths[1], &depths[2], &depths[3]};
+  Imf::DeepFrameBuffer fb;
+  fb.insertSampleCountSlice(
+      Imf::Slice(Imf::UINT, reinterpret_cast<char*>(counts.data()), sizeof(unsigned), 2 * sizeof(unsigned)));
+  fb.insert("Z", Imf::DeepSlice(Imf::FLOAT, reinterpret_cast<char*>(samples.data()), sizeof(float*), 2 * sizeof(float*),
+                                sizeof(float)));
+  file.setFrameBuffer(fb);
+  file.writePixels(2);
+}
+
+std::uint32_t crc32(const std::string& bytes) {  // PNG's (ISO 3309) CRC
+  std::uint32_t c = 0xffffffffu;
+  for (unsigned char b : bytes) {
+    c ^= b;
+    for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
+  }
+  return c ^ 0xffffffffu;
+}
+
+std::string big_endian(std::uint32_t v) {
+  return {char(v >> 24), char((v >> 16) & 0xff), char((v >> 8) & 0xff), char(v & 0xff)};
+}
+
+// A PNG whose IHDR says 40000 x 40000 RGB, with one IDAT of a few bytes (valid CRCs: libpng reads it).
+std::string huge_png() {
+  auto chunk = [](const std::string& type, const std::string& data) {
+    return big_endian(std::uint32_t(data.size())) + type + data + big_endian(crc32(type + data));
+  };
+  const std::string ihdr = big_endian(40000) + big_endian(40000) + std::string("\x08\x02\x00\x00\x00", 5);
+  const std::string idat("\x78\x9c\x63\x60\xa0\x0c\x00\x00\x00\x40\x00\x01", 12);  // zlib of 64 zero bytes
+  return std::string("\x89PNG\r\n\x1a\n", 8) + chunk("IHDR", ihdr) + chunk("IDAT", idat) + chunk("IEND", "");
+}
+
+// A baseline TIFF (no compression) whose IFD says 50000 x 50000 grey, with one strip of 8 bytes.
+std::string huge_tiff() {
+  auto le = [](std::uint32_t v, int bytes) {
+    std::string s;
+    for (int i = 0; i < bytes; ++i) s += char((v >> (8 * i)) & 0xff);
+    return s;
+  };
+  const std::vector<std::array<std::uint32_t, 3>> entries = {{256, 4, 50000}, {257, 4, 50000}, {258, 3, 8},
+                                                             {259, 3, 1},     {262, 3, 1},     {273, 4, 122},
+                                                             {277, 3, 1},     {278, 4, 50000}, {279, 4, 8}};
+  std::string t = std::string("II*\0", 4) + le(8, 4) + le(std::uint32_t(entries.size()), 2);
+  for (const auto& [tag, type, value] : entries) t += le(tag, 2) + le(type, 2) + le(1, 4) + le(value, 4);
+  return t + le(0, 4) + std::string(8, '\0');
+}
+
+const std::string kHugeHdr = std::string("#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 30000 +X 30000\n") +
+                             std::string("\x02\x02\x75\x30", 4) + std::string(16, '\x01');
 
 // gtest names a failing row by what it is, not by its bytes.
 void PrintTo(const BadInput& row, std::ostream* os) { *os << row.what; }
@@ -1036,6 +1153,15 @@ TEST_P(BadInputMatrix, HasItsExitCodeAndMessageAndLosesNothing) {
   const std::string full = read_file(d / "full.exr");
   write(d / "cut.exr", full.substr(0, full.size() / 2));
   write(d / "garbage.png", "not an image");
+  write(d / "hostile.exr", kFuzzedExr);
+  write_deep_exr(d / "deep.exr");
+  kiln::io::Image layers = filled(16, 8, 3, 0.5f);
+  for (const char* c : {"diffuse.R", "diffuse.G", "diffuse.B"}) layers.channels.emplace_back(c);
+  layers.pixels.assign(std::size_t(16) * 8 * 6, 0.5f);
+  kiln::io::write_exr(d / "layers.exr", layers, {});
+  write(d / "huge.png", huge_png());
+  write(d / "huge.tif", huge_tiff());
+  write(d / "huge.hdr", kHugeHdr);
   write(d / "blocker", "a file where a folder should be");
   const std::vector<std::string> files = listing(d);
   write(d / "job.toml", keep + row.job);

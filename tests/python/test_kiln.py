@@ -162,6 +162,33 @@ def test_bump_of_an_array_equals_the_cli_bump_of_the_same_file(tmp_path):
     np.testing.assert_array_equal(from_path, from_array)
 
 
+def test_image_inputs_choose_channels_and_layers_by_keyword(tmp_path):
+    # The schema's selection keys are keywords: each choice reads what an array of that channel
+    # alone reads, bit for bit; a kiln.Image is read by its channels' names; a name the input lacks
+    # is kiln.InvalidInput, naming the keyword and the channels there are.
+    rng = np.random.default_rng(3)
+    render = rng.uniform(0.25, 0.75, (16, 32, 5)).astype(np.float32)
+    write_exr(tmp_path / "render.exr", render, ["R", "Z", "diffuse.B", "diffuse.G", "diffuse.R"])
+    path = tmp_path / "render.exr"
+    # diffuse read as R, G, B: channel 2 is diffuse.B
+    np.testing.assert_array_equal(kiln.bump(path, input_layer="diffuse", channel=2), kiln.bump(render[..., 2]))
+    np.testing.assert_array_equal(kiln.bump(path, input_channels=["Z"]), kiln.bump(render[..., 1]))
+    np.testing.assert_array_equal(kiln.bump(path), kiln.bump(render[..., 0]))  # unlayered R and Z: R first
+    noise = kiln.noise(size=[32, 16], derivatives=True)
+    np.testing.assert_array_equal(kiln.bump(noise, input_channels=["dYdv"]), kiln.bump(np.asarray(noise)[..., 2]))
+    with pytest.raises(kiln.InvalidInput, match=r'input_layer=difuse: .*render.exr has no layer "difuse"'):
+        kiln.bump(path, input_layer="difuse")
+    with pytest.raises(kiln.InvalidInput, match=r'has no channel "dYdw"; its channels are Y, dYdu, dYdv'):
+        kiln.bump(noise, input_channels=["dYdw"])
+    assert "input_channels" in kiln.envmap.__doc__ and "rd" in kiln.__all__
+    assert str(_signature_default(kiln.rd, "init_layer")) == "None"
+
+
+def _signature_default(function, name):
+    import inspect
+    return inspect.signature(function).parameters[name].default
+
+
 def write_png(path, levels):
     """A greyscale PNG of `levels` (H, W), uint8 or uint16, by the PNG specification: the signature,
     IHDR (width, height, bit depth, colour type 0), one zlib-compressed IDAT of unfiltered rows

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <initializer_list>
 #include <map>
 #include <optional>
 #include <string>
@@ -19,6 +20,7 @@
 #include "kiln/gpu/context.h"
 #include "kiln/gpu/resources.h"
 #include "kiln/io/image.h"
+#include "kiln/io/selection.h"
 #include "kiln/job/job.h"
 
 namespace kiln::bakers {
@@ -33,6 +35,17 @@ struct ImageShape {
   std::uint64_t float_bytes() const { return std::uint64_t(width) * height * channels.size() * sizeof(float); }
 };
 
+// An image input's key and the keys that choose what of the image it reads, written once for every
+// image input (bump's input, an environment's, a preview's bump and height, rd's init and maps):
+// KEY_channels (names, within KEY_layer), KEY_layer, KEY_part (a multi-part EXR's part, by name or
+// index) and KEY_view (a multi-view EXR's view). docs/CONVENTIONS.md, "Input channels".
+std::vector<job::KeyDef> image_input_keys(const job::KeyDef& input);
+// `keys`, each Input key named in `inputs` followed by its selection keys (image_input_keys).
+std::vector<job::KeyDef> with_image_inputs(std::vector<job::KeyDef> keys,
+                                           std::initializer_list<std::string_view> inputs);
+// The selection an entry's keys make for its image input `key` (none given: the defaults).
+io::ImageSelection input_selection(const job::Entry& e, std::string_view key);
+
 // What an Input key names, as a plan sees it: another entry's planned result, or a file's header.
 struct InputInfo {
   const job::Entry* producer = nullptr;      // the entry that makes it; null for a file
@@ -41,6 +54,8 @@ struct InputInfo {
   std::string envmap;                        // a file's OpenEXR envmap attribute ("latlong", "cube", "")
   std::string what;                          // for messages: "bake.NAME" or the path
 };
+// Its shape's channels are those the input's selection reads (input_selection), and a file's
+// header has been checked against its size, kiln's limits and the memory budget.
 
 // What prepare() may know: the job, the device's limits, and the plans of the entries used.
 struct PlanInputs {
@@ -131,14 +146,17 @@ void require_input_size(const job::Entry& e, std::string_view key, const InputIn
 void require_input_channels(const job::Entry& e, std::string_view key, const InputInfo& input, std::size_t channels,
                             const std::string& but);
 
-// The image an Input key names: another entry's result, or its file, read into `storage`.
-// `what` names it for messages ("bake.NAME" or the path).
+// The image an Input key names: another entry's result, or its file, read into `storage`, of the
+// channels its selection chooses (input_selection). `what` names it for messages ("bake.NAME" or
+// the path).
 struct InputImage {
   const io::Image* image = nullptr;
   std::string what;
   bool from_file = false;
 };
 InputImage input_image(const job::Entry& e, std::string_view key, const BakeInputs& in, io::Image& storage);
+// A file of an image input, read as its keys select (a cube's {face} files one by one).
+io::Image read_input_file(const job::Entry& e, std::string_view key, const std::filesystem::path& file);
 
 // Throws (exit 3) naming the first texel whose value in `channel` (-1: any channel) is NaN or
 // infinite: "WHAT: texel (x, y) of channel C is NaN; WHY".

@@ -482,8 +482,10 @@ BakePlan prepare_bump(const job::Entry& e, const PlanInputs& in) {
   } else {
     const InputInfo input = in.input(e, "input");
     if (input.shape.width > 0 && e.integer("channel") >= static_cast<long long>(input.shape.channels.size()))
-      throw e.key_error("channel", concat("is ", e.integer("channel"), ", but ", input.what, " has ",
-                                          input.shape.channels.size(), " channel(s), counted from 0"))
+      throw e
+          .key_error("channel", concat("is ", e.integer("channel"), ", but ", input.what, " is read as ",
+                                       input.shape.channels.size(), " channel(s), ", io::listed(input.shape.channels),
+                                       ", counted from 0 (input_channels chooses others)"))
           .with_code(ExitCode::InvalidInput);
     plan = plan_from_heights(in.device, input.shape.width, input.shape.height, s);
   }
@@ -608,12 +610,11 @@ Baker bump_baker() {
   schema.kind = "bump";
   schema.summary =
       "derivative maps (dD/du, dD/dv), normal maps and displaced surfaces from a height map or a noise entry";
-  schema.keys = {
+  schema.keys = image_input_keys(
       {.name = "input",
        .type = ValueType::Input,
        .help = "a height map: an image file, or the name of an entry (a noise entry is differentiated exactly)",
-       .required = true},
-  };
+       .required = true});
   for (auto& k : height_keys()) schema.keys.push_back(k);
   const std::vector<KeyDef> own = {
       {.name = "filter",
@@ -718,7 +719,9 @@ Baker bump_baker() {
   // A noise entry's own pass gives its exact gradient of Y (not of cell values, nor of a curl, nor
   // of another channel: those are read as heights like any image).
   b.fuses = [](const job::Entry& bump, const job::Entry& input) {
-    return input.kind == "noise" && noise_settings(input).smooth_height() && bump.integer("channel") == 0;
+    const io::ImageSelection chosen = input_selection(bump, "input");
+    const bool height = chosen.layer.empty() && (chosen.channels.empty() || chosen.channels[0] == "Y");
+    return input.kind == "noise" && noise_settings(input).smooth_height() && height && bump.integer("channel") == 0;
   };
   b.signed_data = [](const job::Entry& e) {
     const std::string& map = e.text("map");

@@ -420,11 +420,12 @@ EnvLayout produced_layout(const job::Entry& e, int w, int h) {
   return cube_of_size(output_cube_layout(e), w, h, concat("bake.", e.name));
 }
 
-// Six square face files stacked into one image, +X at the top.
-io::Image read_faces(const std::vector<std::filesystem::path>& files) {
+// Six square face files stacked into one image, +X at the top, each read as the entry's `key`
+// selects.
+io::Image read_faces(const job::Entry& e, std::string_view key, const std::vector<std::filesystem::path>& files) {
   io::Image stack;
   for (std::size_t f = 0; f < files.size(); ++f) {
-    io::Image face = io::read_image(files[f]);
+    io::Image face = read_input_file(e, key, files[f]);
     if (face.width != face.height)
       bad_input(files[f].string(), concat("is ", face.width, "x", face.height, ": cube faces are square"));
     if (f == 0) {
@@ -469,23 +470,18 @@ EnvLayout environment_layout(const job::Entry& e, const InputInfo& input, const 
 
 EnvSource read_environment(const job::Entry& e, std::string_view key, const BakeInputs& in) {
   EnvSource src;
-  const std::string& source = e.text(key);
-  if (auto r = in.entries.find(source); r != in.entries.end()) {
-    src.entry_image = &r->second->image;
-    src.what = concat("bake.", source);
-    return src;
-  }
-  if (const io::Image* held = in.job->held_image(e, key)) {
-    src.entry_image = held;
-    src.what = source;
+  if (in.entries.count(e.text(key)) || in.job->held_image(e, key)) {
+    const InputImage held = input_image(e, key, in, src.owned);  // src.owned where a selection copies it
+    if (held.image != &src.owned) src.entry_image = held.image;
+    src.what = held.what;
     return src;
   }
   const auto files = in.job->input_files(e, key);
   if (files.size() == 6) {
-    src.owned = read_faces(files);
+    src.owned = read_faces(e, key, files);
     src.what = in.job->input_path(e, key).string();
   } else {
-    src.owned = io::read_image(files[0]);
+    src.owned = read_input_file(e, key, files[0]);
     src.what = files[0].string();
   }
   return src;
@@ -585,12 +581,13 @@ std::vector<std::string> input_layouts() {
 }  // namespace
 
 std::vector<KeyDef> environment_keys() {
-  return {
+  std::vector<KeyDef> keys = image_input_keys(
       {.name = "input",
        .type = ValueType::Input,
        .help = "an environment map: an image file (lat-long, any cube layout, sphere map; a path with {face} reads "
                "six face files px nx py ny pz nz) or an entry",
-       .required = true},
+       .required = true});
+  const std::vector<KeyDef> more = {
       {.name = "input_layout",
        .type = ValueType::Enum,
        .help = "the input cube's layout: auto (six {face} files; OpenEXR's envmap attribute; an entry's or a kiln "
@@ -615,6 +612,8 @@ std::vector<KeyDef> environment_keys() {
        .max = 36000,
        .units = "degrees"},
   };
+  keys.insert(keys.end(), more.begin(), more.end());
+  return keys;
 }
 
 Baker envmap_baker() {

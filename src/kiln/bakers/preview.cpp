@@ -624,8 +624,9 @@ BakePlan prepare_preview(const job::Entry& e, const PlanInputs& in) {
                          concat("the derivative map ", bump.what, " is ", bump_width, "x", bump_height,
                                 ": exact normals need D and its derivatives at the same texels"));
       if (height.shape.width > 0 && e.integer("channel") >= static_cast<long long>(height.shape.channels.size()))
-        throw e.key_error("channel", concat("is ", e.integer("channel"), ", but ", height.what, " has ",
-                                            height.shape.channels.size(), " channel(s), counted from 0"))
+        throw e
+            .key_error("channel", concat("is ", e.integer("channel"), ", but ", height.what, " has ",
+                                         height.shape.channels.size(), " channel(s), counted from 0"))
             .with_code(ExitCode::InvalidInput);
     }
   }
@@ -963,7 +964,7 @@ Baker preview_baker() {
        .help = "add channels N.X N.Y N.Z (shading normal), Z (distance), F (Fresnel reflectance), U V",
        .default_text = "false"},
   };
-  schema.keys.insert(schema.keys.end(), own.begin(), own.end());
+  for (auto& k : with_image_inputs(own, {"bump", "height"})) schema.keys.push_back(k);
   for (auto& k : height_keys()) schema.keys.push_back(k);
   for (auto& k : job::export_keys("the image tonemapped and sRGB-encoded", 8)) schema.keys.push_back(k);
   schema.keys.push_back({.name = "export_alpha",

@@ -413,7 +413,8 @@ BakePlan prepare_rd(const job::Entry& e, const PlanInputs& in) {
   // The coefficient maps' shapes, which the run would refuse.
   for (const auto& m : kFieldMaps)
     if (e.has(m.key))
-      require_input_size(e, m.key, in.input(e, m.key), s.width, s.height, concat("the grid is ", s.width, "x", s.height));
+      require_input_size(e, m.key, in.input(e, m.key), s.width, s.height,
+                         concat("the grid is ", s.width, "x", s.height));
   if (e.has("anisotropy_map")) {
     const InputInfo map = in.input(e, "anisotropy_map");
     require_input_size(e, "anisotropy_map", map, s.width, s.height, concat("the grid is ", s.width, "x", s.height));
@@ -911,6 +912,8 @@ Baker rd_baker() {
        .min = 0,
        .max = 1e9},
   };
+  schema.keys =
+      with_image_inputs(schema.keys, {"anisotropy_map", "diffusion_map", "feed_map", "kill_map", "source_map", "init"});
   for (auto& k : job::export_keys("the state, V for gray-scott and turing, C for linear, scaled from [0, its "
                                   "maximum] to [0, 1]; with {frame} in its path, one per frame",
                                   8))

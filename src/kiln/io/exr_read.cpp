@@ -450,12 +450,17 @@ struct Channel {
 
 // The part a selection chooses, by name or index; the first by default.
 std::size_t chosen_part(const ExrFile& exr, const ImageSelection& s, const fs::path& path) {
+  // "has 2 parts, 0 to 1: 0 "beauty" (view left), 1 "extra"", or "has one part, 0 (unnamed)"
   auto parts = [&] {
-    std::string list;
+    std::string list = exr.parts.size() == 1
+                           ? "has one part, 0"
+                           : concat("has ", exr.parts.size(), " parts, 0 to ", exr.parts.size() - 1, ":");
     for (std::size_t p = 0; p < exr.parts.size(); ++p) {
       const ExrPart& part = exr.parts[p];
-      list += concat(p ? ", " : "", p, part.name().empty() ? "" : concat(" \"", printable(part.name()), "\""),
-                     part.header.hasView() ? concat(" (view ", printable(part.header.view()), ")") : "");
+      if (exr.parts.size() > 1) list += concat(p ? ", " : " ", p);
+      list += part.name().empty() ? (exr.parts.size() == 1 ? " (unnamed)" : "")
+                                  : concat(" \"", printable(part.name()), "\"");
+      if (part.header.hasView()) list += concat(" (view ", printable(part.header.view()), ")");
     }
     return list;
   };
@@ -465,16 +470,12 @@ std::size_t chosen_part(const ExrFile& exr, const ImageSelection& s, const fs::p
         std::find_if(exr.parts.begin(), exr.parts.end(), [&](const ExrPart& p) { return p.name() == s.part_name; });
     if (at == exr.parts.end())
       throw SelectionError(SelectionField::Part,
-                           concat(path.string(), " has no part named \"", s.part_name, "\"; its parts are ", parts()));
+                           concat(path.string(), " has no part named \"", s.part_name, "\": it ", parts()));
     index = std::size_t(at - exr.parts.begin());
   } else if (s.part_index) {
     if (*s.part_index < 0 || std::size_t(*s.part_index) >= exr.parts.size())
-      throw SelectionError(
-          SelectionField::Part,
-          concat(path.string(),
-                 exr.parts.size() == 1 ? " is one part, 0"
-                                       : concat(" has ", exr.parts.size(), " parts, 0 to ", exr.parts.size() - 1),
-                 "; its parts are ", parts()));
+      throw SelectionError(SelectionField::Part,
+                           concat(path.string(), " has no part ", *s.part_index, ": it ", parts()));
     index = std::size_t(*s.part_index);
   }
   const ExrPart& part = exr.parts[index];

@@ -100,6 +100,16 @@ Refusal finish_words(const KeyDef& k, std::vector<std::string> words, Value& out
   return std::nullopt;
 }
 
+Refusal finish_names(const KeyDef& k, std::vector<std::string> names, Value& out) {
+  if (names.empty() || int(names.size()) > k.max_len)
+    return concat("takes 1 to ", k.max_len, " names (got ", names.size(), ")");
+  for (const auto& n : names)
+    if (n.empty()) return "takes names, and an empty one names nothing";
+  out.type = k.type;
+  out.words = std::move(names);
+  return std::nullopt;
+}
+
 Refusal check_choice(const KeyDef& k, const std::string& s, Value& out) {
   for (const auto& c : k.choices)
     if (c == s) {
@@ -127,11 +137,13 @@ std::string Value::canonical() const {
       for (std::size_t i = 0; i < numbers.size(); ++i) s += (i ? ", " : "") + format_double(numbers[i]);
       return s + "]";
     }
-    case ValueType::Words: {
+    case ValueType::Words:
+    case ValueType::Names: {
       std::string s = "[";
       for (std::size_t i = 0; i < words.size(); ++i) s += (i ? ", " : "") + quote(words[i]);
       return s + "]";
     }
+    case ValueType::NameOrIndex: return text.empty() ? concat(static_cast<long long>(numbers.at(0))) : quote(text);
     default: return quote(text);
   }
 }
@@ -152,6 +164,8 @@ std::string KeyDef::allowed() const {
       return std::isnan(pad) && max_len > 2 ? concat("1 or ", max_len, " numbers ", range_text(*this))
                                             : concat("1 to ", max_len, " numbers ", range_text(*this));
     case ValueType::WordOrInt: return concat("\"", choices.at(0), "\" or an integer ", range_text(*this));
+    case ValueType::Names: return concat("1 to ", max_len, " names");
+    case ValueType::NameOrIndex: return concat("a name or an index ", range_text(*this));
   }
   return "";
 }
@@ -162,7 +176,7 @@ Refusal read_text(const KeyDef& k, std::string_view raw, Value& out) {
   std::string text = trim(raw);
   // A word written as in TOML, quotes and all (--set 'a.permutation="reference"').
   const bool word_key = k.type == ValueType::String || k.type == ValueType::Input || k.type == ValueType::Enum ||
-                        k.type == ValueType::WordOrInt;
+                        k.type == ValueType::WordOrInt || k.type == ValueType::NameOrIndex;
   if (word_key && text.size() >= 2 && text.front() == '"' && text.back() == '"') text = text.substr(1, text.size() - 2);
   out = Value{};
   out.type = k.type;
@@ -209,7 +223,8 @@ Refusal read_text(const KeyDef& k, std::string_view raw, Value& out) {
       }
       return finish_numbers(k, std::move(nums), out);
     }
-    case ValueType::Words: {
+    case ValueType::Words:
+    case ValueType::Names: {
       std::vector<std::string> words;
       std::string t = trim(text);
       if (t.size() >= 2 && t.front() == '[' && t.back() == ']') t = t.substr(1, t.size() - 2);  // as in TOML
@@ -218,7 +233,15 @@ Refusal read_text(const KeyDef& k, std::string_view raw, Value& out) {
         if (word.size() >= 2 && word.front() == '"' && word.back() == '"') word = word.substr(1, word.size() - 2);
         words.push_back(word);
       }
-      return finish_words(k, std::move(words), out);
+      return k.type == ValueType::Names ? finish_names(k, std::move(words), out)
+                                        : finish_words(k, std::move(words), out);
+    }
+    case ValueType::NameOrIndex: {
+      double v;
+      if (parse_integer(text, v)) return finish_numbers(k, {v}, out);
+      if (text.empty()) return "must not be empty";
+      out.text = text;
+      return std::nullopt;
     }
     case ValueType::WordOrInt: {
       if (text == k.choices.at(0)) {
@@ -306,7 +329,8 @@ Refusal read_toml(const KeyDef& k, const toml::node& node, Value& out) {
       }
       return finish_numbers(k, std::move(nums), out);
     }
-    case ValueType::Words: {
+    case ValueType::Words:
+    case ValueType::Names: {
       std::vector<std::string> words;
       if (auto s = node.as_string()) {
         words.push_back(s->get());
@@ -319,7 +343,18 @@ Refusal read_toml(const KeyDef& k, const toml::node& node, Value& out) {
       } else {
         return wrong();
       }
-      return finish_words(k, std::move(words), out);
+      return k.type == ValueType::Names ? finish_names(k, std::move(words), out)
+                                        : finish_words(k, std::move(words), out);
+    }
+    case ValueType::NameOrIndex: {
+      if (auto s = node.as_string()) {
+        if (s->get().empty()) return "must not be empty";
+        out.text = s->get();
+        return std::nullopt;
+      }
+      double v;
+      if (!number_of(node, true, v)) return wrong();
+      return finish_numbers(k, {v}, out);
     }
     case ValueType::WordOrInt: {
       if (auto s = node.as_string()) {

@@ -22,18 +22,20 @@ enum class ValueType {
   Bool,
   Enum,  // one of `choices`
   String,
-  Size,       // N or [W, H], integers in [min, max]; always held as two numbers
-  Vector,     // 1..max_len reals in [min, max]; shorter lists are padded with `pad`
-  WordOrInt,  // the word choices[0] (e.g. "reference", "auto") or an integer in [min, max]
-  Input,      // the name of another entry, a file path relative to the job file, or one of `choices`
-  Words,      // 1..max_len of `choices` (e.g. one wrap mode per axis); shorter lists repeat the last
+  Size,         // N or [W, H], integers in [min, max]; always held as two numbers
+  Vector,       // 1..max_len reals in [min, max]; shorter lists are padded with `pad`
+  WordOrInt,    // the word choices[0] (e.g. "reference", "auto") or an integer in [min, max]
+  Input,        // the name of another entry, a file path relative to the job file, or one of `choices`
+  Words,        // 1..max_len of `choices` (e.g. one wrap mode per axis); shorter lists repeat the last
+  Names,        // 1..max_len free names (an image's channels), in the order given
+  NameOrIndex,  // a name (text) or an integer index in [min, max] (numbers): a part of a file
 };
 
 struct Value {
   ValueType type = ValueType::String;
-  std::vector<double> numbers;     // Int, Number, Bool (0/1), Size, Vector, WordOrInt (when numeric)
-  std::string text;                // Enum, String, Input, WordOrInt (when a word)
-  std::vector<std::string> words;  // Words
+  std::vector<double> numbers;     // Int, Number, Bool (0/1), Size, Vector, WordOrInt and NameOrIndex (when numeric)
+  std::string text;                // Enum, String, Input, WordOrInt and NameOrIndex (when a word)
+  std::vector<std::string> words;  // Words, Names
   bool word = false;               // Input: one of the key's reserved words (choices), not a file or entry
 
   // The value as TOML, for recipes: integers plainly, reals at round-trip precision.
@@ -52,7 +54,7 @@ struct KeyDef {
   double min = -std::numeric_limits<double>::infinity();
   double max = std::numeric_limits<double>::infinity();
   std::vector<std::string> choices;  // Enum and Words choices, WordOrInt's word, Input's reserved words
-  int max_len = 1;                   // Vector, Words: the most components
+  int max_len = 1;                   // Vector, Words, Names: the most components
   double pad = 0.0;                  // Vector: missing trailing components (or kRepeatLast, kUnpadded)
   std::string units;                 // shown in help
   bool required = false;             // an entry must give it ("bake.NAME needs KEY = ...: HELP")
