@@ -269,7 +269,9 @@ def _doc(kind):
              "command line's values bit for bit, its channel names in .channels.", ""]
     if any(k["type"] == "input" for k in kind["keys"]):
         lines += ["Image inputs are numpy arrays (H, W) or (H, W, C): float32, float64, uint8 (read as",
-                  "v / 255) or uint16 (v / 65535); or paths of image files.", ""]
+                  "v / 255) or uint16 (v / 65535); or paths of image files. Each input's _channels,",
+                  "_layer, _part and _view keywords choose what of it is read (a kiln.Image by its",
+                  "channels' names).", ""]
     lines.append("Keys:")
     for k in kind["keys"]:
         if k["name"] in _FILE_KEYS:

@@ -585,7 +585,8 @@ std::vector<KeyDef> height_keys() {
   return {
       {.name = "channel",
        .type = ValueType::Int,
-       .help = "the height map's channel holding heights (0 = first)",
+       .help = "the height map's channel holding heights, counted from 0 among the channels its input reads (the "
+               "input's _channels and _layer keys choose them)",
        .default_text = "0",
        .min = 0,
        .max = 63},

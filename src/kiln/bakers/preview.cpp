@@ -494,9 +494,10 @@ BumpTexels bump_texels(const job::Entry& e, const BakeInputs& in, bool exact) {
   const InputImage map = input_image(e, "bump", in, storage);
   const io::Image& m = *map.image;
   int cu = 0, cv = 1;
-  for (std::size_t c = 0; c < m.channel_count(); ++c) {
-    if (m.channels[c] == "dDdu" || m.channels[c] == "dYdu") cu = int(c);  // a bump entry's, or a noise entry's
-    if (m.channels[c] == "dDdv" || m.channels[c] == "dYdv") cv = int(c);
+  for (std::size_t c = 0; c < m.channel_count(); ++c) {  // a bump entry's, or a noise entry's, in any layer
+    const std::string name = io::suffix_of(m.channels[c]);
+    if (name == "dDdu" || name == "dYdu") cu = int(c);
+    if (name == "dDdv" || name == "dYdv") cv = int(c);
   }
   if (m.channel_count() < 2)
     throw Error(ExitCode::InvalidInput, concat(map.what,

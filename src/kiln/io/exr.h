@@ -68,7 +68,5 @@ bool is_exr(const std::filesystem::path& path);  // by its first four bytes
 // read_exr checks it).
 std::vector<std::pair<std::string, std::string>> read_exr_string_attributes(const std::filesystem::path& path);
 
-// OpenEXR's envmap attribute of an EXR file: "latlong", "cube", or "" (none, or not an EXR).
-std::string read_exr_envmap(const std::filesystem::path& path);
 
 }  // namespace kiln::io

@@ -310,10 +310,11 @@ void check_chunks(const RawFile& file, const fs::path& path, ExrFile& exr, std::
     const Imath::Box2i& dw = part.header.dataWindow();
     const std::uint64_t w = std::uint64_t(std::int64_t(dw.max.x) - dw.min.x + 1);
     const std::uint64_t h = std::uint64_t(std::int64_t(dw.max.y) - dw.min.y + 1);
-    // The bytes one row of pixels takes as stored, and the part's whole level 0.
-    std::uint64_t row = 0, stored = 0;
+    // The bytes a pixel, one row of pixels and the part's whole level 0 take as stored.
+    std::uint64_t pixel = 0, row = 0, stored = 0;
     for (auto c = part.header.channels().begin(); c != part.header.channels().end(); ++c) {
       const auto& ch = c.channel();
+      pixel += pixel_bytes(ch.type);
       row += pixel_bytes(ch.type) * ((w + ch.xSampling - 1) / ch.xSampling);
       stored +=
           pixel_bytes(ch.type) * ((w + ch.xSampling - 1) / ch.xSampling) * ((h + ch.ySampling - 1) / ch.ySampling);
@@ -335,23 +336,24 @@ void check_chunks(const RawFile& file, const fs::path& path, ExrFile& exr, std::
                                   ": the file is damaged"));
         at += 4;
       }
-      std::uint64_t size = 0, most = 0;
-      if (part.tiled()) {
+      std::uint64_t size = 0;
+      double most = 0;  // the bytes the chunk's pixels take as stored, at most
+      if (part.tiled()) {  // (tiles are never subsampled)
         const Imf::TileDescription& t = part.header.tileDescription();
         at += 16;
-        most = (row / std::max<std::uint64_t>(w, 1) + 16) * t.xSize * t.ySize;  // a tile's pixels, as stored
+        most = double(pixel) * double(t.xSize) * double(t.ySize);
       } else {
         const std::int64_t y = std::int32_t(le32(at)), want = std::int64_t(dw.min.y) + std::int64_t(k) * lines;
         if (y != want)
           unreadable(path, concat("chunk ", k, which, " holds rows from y = ", y,
                                   ", where its place in the table says ", want, ": the file is damaged"));
         at += 4;
-        most = row * std::uint64_t(lines);
+        most = double(row) * lines;
       }
       if (part.deep()) {  // the sample count table and the packed data; their unpacked size is not stored here
         size = le64(at) + le64(at + 8);
         if (le64(at) > file.size() || le64(at + 8) > file.size()) size = file.size();
-        most = file.size();
+        most = double(file.size());
       } else {
         const std::int32_t s = std::int32_t(le32(at));
         size = s < 0 ? file.size() : std::uint64_t(s);
@@ -360,9 +362,9 @@ void check_chunks(const RawFile& file, const fs::path& path, ExrFile& exr, std::
         unreadable(path, concat("chunk ", k, which, " at byte ", offset, " declares ", size,
                                 " bytes of data, past the end of the file (", file.size(),
                                 " bytes): the file is cut short or damaged"));
-      if (size > most)
+      if (double(size) > most)
         unreadable(path, concat("chunk ", k, which, " declares ", size, " bytes of data, more than its pixels take (",
-                                most, " bytes): the file is damaged"));
+                                std::uint64_t(most), " bytes): the file is damaged"));
       data += size;
     }
     if (!part.deep() && double(stored) > double(data) * compression_bound(part.header.compression()))
@@ -718,14 +720,6 @@ std::vector<std::pair<std::string, std::string>> read_exr_string_attributes(cons
     if (const auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute()))
       out.emplace_back(it.name(), s->value());
   return out;
-}
-
-std::string read_exr_envmap(const fs::path& path) {
-  if (!is_exr(path)) return "";
-  const ExrFile exr = inspect(path);
-  const Imf::Header& header = exr.parts.at(0).header;
-  if (!Imf::hasEnvmap(header)) return "";
-  return Imf::envmap(header) == Imf::ENVMAP_CUBE ? "cube" : "latlong";
 }
 
 }  // namespace kiln::io
