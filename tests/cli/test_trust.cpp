@@ -169,7 +169,7 @@ TEST(Trust, CheckSaysEveryErrorABakeWouldMeetWithItsPlace) {
   EXPECT_EQ(r.code, 3) << r.err;  // the first's (file order): a shape the run would refuse
   for (const std::string& said :
        {":5:8: error: bake.r.init names " + (d / "n256.exr").string() + ", which is 256x256, but the grid is 32x32",
-        ":10:11: error: bake.b.channel is 3, but " + (d / "g.png").string() + " has 1 channel(s)",
+        ":10:11: error: bake.b.channel is 3, but " + (d / "g.png").string() + " is read as 1 channel(s), Y",
         ":15:8: error: bake.p.bump names " + (d / "n256.exr").string() + ", which has 1 channel, but a derivative map",
         ":23:10: error: bake.q.height names " + (d / "n512.exr").string() +
             ", which is 512x512, but the derivative map bake.d is 256x256",

@@ -494,9 +494,10 @@ BumpTexels bump_texels(const job::Entry& e, const BakeInputs& in, bool exact) {
   const InputImage map = input_image(e, "bump", in, storage);
   const io::Image& m = *map.image;
   int cu = 0, cv = 1;
-  for (std::size_t c = 0; c < m.channel_count(); ++c) {
-    if (m.channels[c] == "dDdu" || m.channels[c] == "dYdu") cu = int(c);  // a bump entry's, or a noise entry's
-    if (m.channels[c] == "dDdv" || m.channels[c] == "dYdv") cv = int(c);
+  for (std::size_t c = 0; c < m.channel_count(); ++c) {  // a bump entry's, or a noise entry's, in any layer
+    const std::string name = io::suffix_of(m.channels[c]);
+    if (name == "dDdu" || name == "dYdu") cu = int(c);
+    if (name == "dDdv" || name == "dYdv") cv = int(c);
   }
   if (m.channel_count() < 2)
     throw Error(ExitCode::InvalidInput, concat(map.what,
@@ -964,7 +965,7 @@ Baker preview_baker() {
        .help = "add channels N.X N.Y N.Z (shading normal), Z (distance), F (Fresnel reflectance), U V",
        .default_text = "false"},
   };
-  schema.keys.insert(schema.keys.end(), own.begin(), own.end());
+  for (auto& k : with_image_inputs(own, {"bump", "height"})) schema.keys.push_back(k);
   for (auto& k : height_keys()) schema.keys.push_back(k);
   for (auto& k : job::export_keys("the image tonemapped and sRGB-encoded", 8)) schema.keys.push_back(k);
   schema.keys.push_back({.name = "export_alpha",

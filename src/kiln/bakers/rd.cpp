@@ -912,6 +912,8 @@ Baker rd_baker() {
        .min = 0,
        .max = 1e9},
   };
+  schema.keys =
+      with_image_inputs(schema.keys, {"anisotropy_map", "diffusion_map", "feed_map", "kill_map", "source_map", "init"});
   for (auto& k : job::export_keys("the state, V for gray-scott and turing, C for linear, scaled from [0, its "
                                   "maximum] to [0, 1]; with {frame} in its path, one per frame",
                                   8))
