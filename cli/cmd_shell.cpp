@@ -3,6 +3,7 @@
 // schemas (each key's words), so that neither can drift from what kiln accepts.
 #include <algorithm>
 #include <cstdio>
+#include <functional>
 #include <map>
 #include <memory>
 #include <set>
@@ -439,25 +440,43 @@ std::string roff(const std::string& text) {
   return s;
 }
 
+std::string env_entry(const char* name, const char* what) { return concat(".TP\n.B ", name, "\n", what, "\n"); }
+
 std::string man_page(CLI::App& app) {
   std::string s =
       concat(".TH KILN 1 \"\" \"kiln ", kVersion, "\" \"User Commands\"\n", ".SH NAME\n",
              "kiln \\- a texture baker: Vulkan compute kernels that write OpenEXR\n", ".SH SYNOPSIS\n",
              ".B kiln\n.I COMMAND\n[\\fIOPTIONS\\fR]\n", ".SH DESCRIPTION\n", roff(app.get_description()),
              "\n.PP\nEvery command's options follow; `kiln COMMAND \\-\\-help` prints the same.\n", ".SH COMMANDS\n");
-  for (CLI::App* cmd : commands(app)) {
-    s += concat(".SS \"kiln ", cmd->get_name(), "\"\n", roff(cmd->get_description()), "\n");
+  // Each command, then its own commands (kiln cache stats, kiln cache prune), with every option.
+  std::function<void(CLI::App*, const std::string&)> section = [&](CLI::App* cmd, const std::string& parent) {
+    const std::string name = concat(parent, " ", cmd->get_name());
+    s += concat(".SS \"", name, "\"\n", roff(cmd->get_description()), "\n");
     for (const CLI::Option* o : cmd->get_options()) {
       if (o->get_name().empty()) continue;
       std::string names = o->get_name(false, true);
       if (!o->get_type_name().empty() && o->get_expected_max() != 0) names += " " + o->get_type_name();
       s += concat(".TP\n.B ", roff(names), "\n", roff(o->get_description()), "\n");
     }
-  }
-  s += concat(".SH EXIT STATUS\n", roff(app.get_footer()), "\n",
-              ".SH ENVIRONMENT\n.TP\n.B KILN_DEVICE\nthe Vulkan device, as \\-\\-device\n",
-              ".TP\n.B KILN_VALIDATION\n1: the Vulkan validation layer, as \\-\\-validation\n",
-              ".TP\n.B KILN_MEMORY_BUDGET\nthe device memory kiln may use, as \\-\\-memory\\-budget\n",
+    for (CLI::App* sub : commands(*cmd)) section(sub, name);
+  };
+  for (CLI::App* cmd : commands(app)) section(cmd, "kiln");
+  s += concat(".SH EXIT STATUS\n", roff(app.get_footer()), "\n", ".SH ENVIRONMENT\n",
+              env_entry("KILN_DEVICE", "the Vulkan device, as \\-\\-device"),
+              env_entry("KILN_VALIDATION", "1: the Vulkan validation layer, as \\-\\-validation"),
+              env_entry("KILN_MEMORY_BUDGET", "the device memory kiln may use, as \\-\\-memory\\-budget"),
+              env_entry("KILN_CACHE",
+                        "a shared cache, a folder or an http[s]:// server, used where \\-\\-cache "
+                        "gives none of its kind"),
+              env_entry("KILN_CACHE_MAX_SIZE", "the cache folder's size limit, as \\-\\-cache\\-max\\-size"),
+              env_entry("KILN_CACHE_TIMEOUT", "the longest wait for a cache server, as \\-\\-cache\\-timeout"),
+              env_entry("SSL_CERT_FILE",
+                        "the certificate authorities an https:// cache server is checked against, "
+                        "as \\-\\-cache\\-ca (used for https:// servers only)"),
+              env_entry("XDG_CACHE_HOME", "the default cache folder is $XDG_CACHE_HOME/kiln (else ~/.cache/kiln)"),
+              env_entry("KILN_MODULE_DIR",
+                        "the one folder to look in for kiln\\-oiio.so, the module that reads and "
+                        "writes formats other than EXR through OpenImageIO"),
               ".SH SEE ALSO\nREADME.md and docs/ in kiln's source: the job-file format, every kind's keys and the\n"
               "conventions each map follows.\n");
   return s;

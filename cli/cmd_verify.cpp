@@ -22,7 +22,8 @@ void add_verify_command(CLI::App& app, Action& action) {
       "or unrecorded");
   cmd->add_option("paths", args->paths,
                   "a job file (every output of its entries, or of the TARGETs after it), or output files and "
-                  "folders (every output a folder's log records); default: the current folder");
+                  "folders (every output the logs in a folder and the folders below it record); default: the "
+                  "current folder");
   cmd->add_option("-o,--output-dir", args->output_dir, "with a job: its outputs are here instead of its output_dir");
   cmd->add_option("--set", args->sets, "with a job: override a key, NAME.KEY=VALUE, as the bake did")
       ->allow_extra_args(false);
@@ -34,7 +35,8 @@ void add_verify_command(CLI::App& app, Action& action) {
   cmd->callback([args, cmd, &action] {
     action = [args, cmd] {
       require_path_given(*cmd, "--output-dir", args->output_dir);
-      const bool with_job = !args->paths.empty() && std::filesystem::path(args->paths[0]).extension() == ".toml";
+      const bool with_job =
+          !args->paths.empty() && ascii_lower(std::filesystem::path(args->paths[0]).extension().string()) == ".toml";
       std::vector<VerifiedOutput> outputs;
       if (with_job) {
         job::ParseOptions parse;

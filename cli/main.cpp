@@ -137,6 +137,8 @@ int main(int argc, char** argv) {
   for (const auto& c : exit_codes())
     footer += concat(c.code == ExitCode::BadUsage ? ", " : ",\n            ", int(c.code), " ", c.meaning);
   app.footer(footer +
+             ",\n            129, 130, 143 stopped by SIGHUP, SIGINT (Ctrl-C) or SIGTERM: what was baked is whole, "
+             "nothing partial is left"
              ".\nErrors go to stderr as `kiln: error: ...`, a job file's as `job.toml:LINE:COLUMN: error: ...`.\n"
              "Run `kiln COMMAND --help` for a command's options.");
   cli::Action action;

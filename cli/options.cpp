@@ -199,7 +199,8 @@ void print_report(const Session& session, const BakeReport& report, bool json) {
       session.log().info(concat(t.name, ": up to date, not rebaked (-f rebakes it)"));
       continue;
     }
-    if (t.status == TaskStatus::NotReached) session.log().info(concat(t.name, ": not reached"));
+    if (t.status == TaskStatus::NotReached)
+      session.log().info(concat(t.name, ": not baked: the bake stopped before it"));
     if (t.status == TaskStatus::InMemory && t.reason == plan::kTargetWithoutOutputs)
       session.log().info(concat(t.name, ": baked; ", plan::kTargetWithoutOutputs));
     for (const auto& r : t.removed)

@@ -180,6 +180,25 @@ std::uint64_t cache_max_bytes(const CacheRequest& request) {
   return kDefaultCacheBytes;
 }
 
+namespace {
+
+// One output re-hashed. A damaged one is marked so in its log, so that the next bake rebakes it
+// even where its size and time still match the record (a bit flipped in place, a restore that
+// kept the time), as verify's message promises.
+VerifiedOutput verify_one(plan::OutputLogs& logs, const std::filesystem::path& file, const std::string& entry) {
+  plan::OutputCheck c = logs.check(file, true);
+  if (c.state == plan::OutputState::Changed) {
+    try {
+      plan::mark_damaged(file);
+    } catch (const Error& e) {
+      c.why += concat(" (and its log could not say so: ", e.what(), ")");
+    }
+  }
+  return {file.string(), entry, c.state, c.why};
+}
+
+}  // namespace
+
 std::vector<VerifiedOutput> verify_outputs(const job::Job& job, const std::vector<std::string>& targets) {
   job::plan(job, targets);  // unknown targets refused, as a bake refuses them
   const std::set<std::string> named(targets.begin(), targets.end());
@@ -187,32 +206,40 @@ std::vector<VerifiedOutput> verify_outputs(const job::Job& job, const std::vecto
   std::vector<VerifiedOutput> out;
   for (const auto& e : job.entries) {
     if (named.empty() ? !e.writes_files() : !named.count(e.name)) continue;
-    for (const auto& file : job::entry_files(job, e, bakers::output_parts(e)).all()) {
-      const plan::OutputCheck c = logs.check(file, true);
-      out.push_back({file.string(), e.name, c.state, c.why});
-    }
+    for (const auto& file : job::entry_files(job, e, bakers::output_parts(e)).all())
+      out.push_back(verify_one(logs, file, e.name));
   }
   return out;
 }
 
 std::vector<VerifiedOutput> verify_files(const std::vector<std::filesystem::path>& paths) {
+  namespace fs = std::filesystem;
   plan::OutputLogs logs;
   std::vector<VerifiedOutput> out;
   std::error_code ec;
   for (const auto& path : paths) {
-    if (!std::filesystem::is_directory(path, ec)) {
-      const plan::OutputCheck c = logs.check(path, true);
-      out.push_back({path.string(), "", c.state, c.why});
+    if (!fs::exists(path, ec)) {
+      out.push_back({path.string(), "", plan::OutputState::Missing, "no such file or folder"});
       continue;
     }
-    if (!std::filesystem::exists(path / plan::kOutputLogName, ec))
-      throw Error(ExitCode::IoError, concat(path.string(), " holds no ", plan::kOutputLogName,
-                                            ": kiln has written no output there (or the log was removed)"));
-    for (const auto& [name, record] : plan::read_output_log(path)) {
-      const std::filesystem::path file = path / name;
-      const plan::OutputCheck c = logs.check(file, true);
-      out.push_back({file.string(), "", c.state, c.why});
+    if (!fs::is_directory(path, ec)) {
+      out.push_back(verify_one(logs, path, ""));
+      continue;
     }
+    // A folder: every output that a log in it, or in a folder below it, records (a job's outputs
+    // spread over sub-folders by their paths), in the order of their paths.
+    std::vector<fs::path> logged;
+    if (fs::exists(path / plan::kOutputLogName, ec)) logged.push_back(path);
+    for (fs::recursive_directory_iterator it(path, fs::directory_options::skip_permission_denied, ec), end;
+         !ec && it != end; it.increment(ec))
+      if (it->is_directory(ec) && fs::exists(it->path() / plan::kOutputLogName, ec)) logged.push_back(it->path());
+    std::sort(logged.begin() + (logged.empty() || logged[0] != path ? 0 : 1), logged.end());
+    if (logged.empty())
+      out.push_back({path.string(), "", plan::OutputState::Unrecorded,
+                     concat("a folder with no ", plan::kOutputLogName,
+                            " in it or below it: kiln has written no output there (or the logs were removed)")});
+    for (const auto& dir : logged)
+      for (const auto& [name, record] : plan::read_output_log(dir)) out.push_back(verify_one(logs, dir / name, ""));
   }
   return out;
 }

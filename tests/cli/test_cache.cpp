@@ -569,7 +569,7 @@ TEST(Cache, AHitThatCannotLandFailsAsTheBakeWould) {
   const Outcome cached = run_kiln({"bake", "job.toml", "-o", "a", "--json", "--cache", "cache"}, d);
   EXPECT_EQ(plain.code, 2);
   EXPECT_EQ(cached.code, plain.code) << cached.err;
-  EXPECT_CONTAINS(cached.err, "job.toml:8:1: error: bake.normals: cannot write");
+  EXPECT_CONTAINS(cached.err, "job.toml:12:10: error: bake.normals.output cannot write");
   EXPECT_CONTAINS(cached.out, "\"failed\": \"normals\"");
   EXPECT_EQ(fs::exists(d / "a" / "height.exr"), fs::exists(d / "b" / "height.exr"));
 }

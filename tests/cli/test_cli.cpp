@@ -1230,7 +1230,8 @@ TEST(Cli, AMultiFileEntryWithAnUnwritableFileWritesNone) {
         std::vector<std::string>{"bake", "job.toml"}}) {
     r = run_kiln(args, d);
     EXPECT_EQ(r.code, 2) << args[0] << ": " << r.err;
-    EXPECT_CONTAINS(r.err, "job.toml:1:1: error: bake.s: cannot write");
+    EXPECT_CONTAINS(
+        r.err, "job.toml:5:10: error: bake.s.output cannot write " + (d / "s_3.exr").string() + ": it is a folder");
   }
   fs::remove(d / "job.toml");
   EXPECT_EQ(listing(d), before);
@@ -1611,8 +1612,12 @@ TEST(Cli, TheManPageHasEveryCommandAndOption) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.out.rfind(".TH KILN 1 ", 0), 0u);
   for (const char* command : {"bake", "plan", "check", "devices", "bench", "noise", "bump", "envmap", "rd", "ibl",
-                              "preview", "completion", "man"})
+                              "preview", "completion", "man", "verify", "cache", "cache stats", "cache prune"})
     EXPECT_CONTAINS(r.out, kiln::concat(".SS \"kiln ", command, "\"\n"));
+  for (const char* variable : {"KILN_DEVICE", "KILN_MEMORY_BUDGET", "KILN_CACHE", "KILN_CACHE_MAX_SIZE",
+                               "KILN_CACHE_TIMEOUT", "SSL_CERT_FILE", "KILN_MODULE_DIR"})
+    EXPECT_CONTAINS(r.out, kiln::concat(".TP\n.B ", variable, "\n"));
+  EXPECT_CONTAINS(r.out, "129, 130, 143 stopped by SIGHUP, SIGINT (Ctrl\\-C) or SIGTERM");
   for (const char* option : {"\\-\\-warp_amplitude NUMBER", "\\-\\-basis WORD", "\\-\\-progress TEXT"})
     EXPECT_CONTAINS(r.out, option);
   EXPECT_CONTAINS(r.out, ".SH EXIT STATUS\nExit codes: 0 success, 1 bad command line or job file");

@@ -167,7 +167,7 @@ TEST(Scenes, AFailedBakeReportsWhatItWroteWhatFailedAndWhatItDidNotReach) {
   Outcome r = run_kiln({"bake", "job.toml"}, d);
   EXPECT_EQ(r.code, 3);
   EXPECT_CONTAINS(r.err, "wrote " + (d / "first.exr").string());
-  EXPECT_CONTAINS(r.err, "third: not reached");
+  EXPECT_CONTAINS(r.err, "third: not baked: the bake stopped before it");
   EXPECT_CONTAINS(r.err,
                   "job.toml:5:1: error: bake.bad: " + (d / "nan.exr").string() + ": texel (3, 2) of channel Y is NaN");
   EXPECT_TRUE(fs::exists(d / "first.exr"));

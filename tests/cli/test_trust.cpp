@@ -99,9 +99,12 @@ TEST(Trust, ACopiedFolderIsIntactByItsDigestsAndAForeignFileIsNot) {
 
 TEST(Trust, VerifyRefusesWhatItCannotVerify) {
   const fs::path d = scratch("trust_verify_usage");
-  Outcome none = run_kiln({"verify"}, d);  // no log here: nothing kiln wrote
-  EXPECT_EQ(none.code, 2);
-  EXPECT_CONTAINS(none.err, "holds no .kiln_log");
+  // A folder with no log in it or below it, and a path that is not there: each said, in one run.
+  fs::create_directories(d / "empty");
+  Outcome none = run_kiln({"verify", "empty", "nowhere.exr"}, d);
+  EXPECT_EQ(none.code, 3) << none.err;
+  EXPECT_CONTAINS(none.err, "empty: unrecorded: a folder with no .kiln_log in it or below it");
+  EXPECT_CONTAINS(none.err, "nowhere.exr: missing: no such file or folder");
   std::ofstream(d / "job.toml") << "[bake.n]\nkind = \"noise\"\nsize = 32\noutput = \"n.exr\"\n";
   Outcome missing = run_kiln({"verify", "job.toml"}, d);  // not baked yet
   EXPECT_EQ(missing.code, 3);
@@ -109,6 +112,43 @@ TEST(Trust, VerifyRefusesWhatItCannotVerify) {
   Outcome typo = run_kiln({"verify", "job.toml", "nn"}, d);
   EXPECT_EQ(typo.code, 1);
   EXPECT_CONTAINS(typo.err, "nn");
+  fs::copy_file(d / "job.toml", d / "JOB.TOML");  // a job file by its extension, in any case
+  Outcome upper = run_kiln({"verify", "JOB.TOML"}, d);
+  EXPECT_EQ(upper.code, 3);
+  EXPECT_CONTAINS(upper.err, "n.exr: missing: no such file");
+}
+
+TEST(Trust, VerifyFindsLogsBelowAFolderAndADamagedOutputIsRebakedThoughItsStatMatches) {
+  // Outputs in sub-folders; one damaged in place with its size and time restored (bit rot, or a
+  // restore that keeps times): the plan's stat alone trusts it, verify hashes it and ends its
+  // record, so the bake after verify rebakes it.
+  const fs::path d = scratch("trust_verify_below");
+  std::ofstream(d / "job.toml") << "[job]\noutput_dir = \"out\"\n"
+                                   "[bake.a]\nkind = \"noise\"\nsize = 32\noutput = \"a/a.exr\"\n"
+                                   "[bake.b]\nkind = \"noise\"\nsize = 32\nfrequency = 3\noutput = \"b/deep/b.exr\"\n";
+  ASSERT_EQ(run_kiln({"bake", "job.toml"}, d).code, 0);
+  Outcome all = run_kiln({"verify", "out"}, d);
+  EXPECT_EQ(all.code, 0) << all.err;
+  EXPECT_CONTAINS(all.out, "verified 2 outputs: all intact");
+  const fs::path b = d / "out" / "b" / "deep" / "b.exr";
+  const auto when = fs::last_write_time(b);
+  scribble(b, fs::file_size(b) - 100, 8);
+  fs::last_write_time(b, when);
+  Outcome trusted = run_kiln({"bake", "job.toml", "-n"}, d);
+  EXPECT_CONTAINS(trusted.out, "b: up to date");  // by its stat: no digest asked
+  Outcome v = run_kiln({"verify", "out"}, d);
+  EXPECT_EQ(v.code, 3);
+  EXPECT_CONTAINS(v.err, "out/b/deep/b.exr: damaged: its content changed since kiln wrote it");  // as given
+  EXPECT_CONTAINS(v.err, "1 of 2 outputs not as kiln wrote them");
+  Outcome dry = run_kiln({"bake", "job.toml", "-n"}, d);
+  EXPECT_CONTAINS(dry.out,
+                  "b: bake (" + b.string() + ": its content changed since kiln wrote it (found by kiln verify)");
+  EXPECT_CONTAINS(dry.out, "a: up to date");
+  Outcome again = run_kiln({"verify", "out/"}, d);  // still named until rebaked
+  EXPECT_CONTAINS(again.err,
+                  "out/b/deep/b.exr: damaged: its content changed since kiln wrote it (found by kiln verify)");
+  ASSERT_EQ(run_kiln({"bake", "job.toml"}, d).code, 0);
+  EXPECT_EQ(run_kiln({"verify", "job.toml"}, d).code, 0);
 }
 
 namespace {
@@ -196,9 +236,11 @@ TEST(Trust, CheckSaysEveryErrorABakeWouldMeetWithItsPlace) {
   EXPECT_CONTAINS(j.out, "\"ok\": false");
   EXPECT_CONTAINS(j.out, "{\"file\": \"job.toml\", \"line\": 5, \"column\": 8, \"message\": \"bake.r.init names");
   EXPECT_CONTAINS(j.out, "\"line\": 30,");
-  EXPECT_EQ(count_of(j.out, "\"message\":"), 5u) << j.out;
-  EXPECT_EQ(count_of(j.out, "\"job\":"), 1u);  // one object
-  EXPECT_CONTAINS(j.out, "bake.idle has neither output nor export");
+  EXPECT_EQ(count_of(j.out, "\"message\":"), 6u) << j.out;  // five errors and the warning
+  EXPECT_EQ(count_of(j.out, "\"job\":"), 1u);               // one object
+  EXPECT_CONTAINS(j.out,
+                  "\"warnings\": [\n    {\"file\": \"job.toml\", \"line\": 32, \"column\": 1, \"message\": "
+                  "\"bake.idle has neither output nor export");
 }
 
 TEST(Trust, CheckGoesOnPastAKeyErrorAndALoneMissingInput) {
@@ -233,8 +275,8 @@ TEST(Trust, AnUnwritableOutputFolderIsRefusedBeforeTheBakeNamingTheOutput) {
        {std::vector<std::string>{"check", "job.toml"}, {"bake", "job.toml", "-n"}, {"bake", "job.toml"}}) {
     Outcome r = run_kiln(args, d, as);
     EXPECT_EQ(r.code, 2) << args[0] << ": " << r.err;
-    EXPECT_CONTAINS(r.err, "cannot write " + (d / "out" / "n.exr").string() + ": the folder " + (d / "out").string() +
-                               " is not writable (permission denied)");
+    EXPECT_CONTAINS(r.err, "job.toml:6:10: error: bake.n.output cannot write " + (d / "out" / "n.exr").string() +
+                               ": the folder " + (d / "out").string() + " is not writable (permission denied)");
     EXPECT_EQ(r.err.find("kiln-tmp"), std::string::npos) << r.err;  // the output named, never its temporary
   }
   EXPECT_TRUE(listing(d / "out").empty());
@@ -250,6 +292,13 @@ TEST(Trust, CheckTakesTheMemoryBudgetItsMessageNamesAndTellsTheSizesApart) {
   EXPECT_CONTAINS(r.err, "raise it with --memory-budget");
   Outcome ok = run_kiln({"check", "job.toml", "--memory-budget", "5GiB"}, d, "KILN_MEMORY_BUDGET=4GiB");
   EXPECT_EQ(ok.code, 0) << ok.err;
+  // The verdict does not depend on what is on disk: an up-to-date output is checked as a bake of
+  // it would be (a small one, baked with room, then checked under a budget it does not fit).
+  std::ofstream(d / "small.toml") << "[bake.s]\nkind = \"noise\"\nsize = 512\noutput = \"s.exr\"\n";
+  ASSERT_EQ(run_kiln({"bake", "small.toml"}, d).code, 0);
+  Outcome tight = run_kiln({"check", "small.toml", "--memory-budget", "64KiB"}, d);
+  EXPECT_EQ(tight.code, 5) << tight.err;
+  EXPECT_CONTAINS(tight.err, "over the memory budget");
 }
 
 TEST(Trust, EmptyPathsAreRefusedNotTakenAsNone) {
@@ -286,4 +335,20 @@ TEST(Trust, AHitHasAStartAndAnEndAndItsOwnStatus) {
   r = run_kiln({"bake", "chain.toml", "-o", "three", "--json"}, d);
   EXPECT_CONTAINS(r.out, "{\"name\": \"s\", \"kind\": \"bump\", \"status\": \"baked in memory\"");
   EXPECT_CONTAINS(r.out, "{\"name\": \"h\", \"kind\": \"noise\", \"status\": \"baked\"");
+}
+
+TEST(Trust, AnOutputLogThatCannotBeWrittenIsAWarningNamingTheOutput) {
+  // A folder in the log's place (as root may write anywhere, mode bits would not stop it): the
+  // output is written whole, the warning names it, and the next plan does not trust it.
+  const fs::path d = scratch("trust_log_unwritable");
+  fs::create_directories(d / ".kiln_log");
+  Outcome r = run_kiln({"noise", "--size", "32", "-o", "n.exr"}, d);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_CONTAINS(r.err,
+                  "warning: cannot record " + (d / "n.exr").string() + " in its folder's .kiln_log (cannot open");
+  EXPECT_CONTAINS(r.err, "the next bake cannot tell it is intact and bakes it again");
+  EXPECT_EQ(kiln::io::read_image(d / "n.exr").width, 32);
+  Outcome again = run_kiln({"noise", "--size", "32", "-o", "n.exr", "--json"}, d);
+  EXPECT_CONTAINS(again.out, "\"status\": \"baked\"");
+  EXPECT_CONTAINS(again.out, "no record of its content in .kiln_log");
 }

@@ -639,7 +639,8 @@ def test_bake_through_a_remote_cache_over_https(tmp_path):
     try:
         url = f"https://localhost:{server.server_address[1]}/kiln"
         job = write_job(tmp_path, JOB)
-        with pytest.warns(kiln.KilnWarning, match="SSL certificate problem"):
+        # Refused by the system's authorities, or (a machine without ca-certificates) for want of any.
+        with pytest.warns(kiln.KilnWarning, match="SSL certificate problem|error setting certificate file"):
             untrusted = kiln.bake(job, output_dir=tmp_path / "a", cache=[tmp_path / "one", url])
         assert untrusted["cache_warnings"] and not objects
         first = kiln.bake(job, output_dir=tmp_path / "b", cache=[tmp_path / "two", url], cache_ca=tls / "server.crt")

@@ -75,6 +75,9 @@ TEST(CacheUrl, PartsAsRfc3986NamesThem) {
   EXPECT_EQ(kiln::cache::redact_url("http://tok@host/p"), "http://***@host/p");  // a user alone may be a token
   EXPECT_EQ(kiln::cache::redact_url("http://u:a/b@host/p"), "http://u:***@host/p");
   EXPECT_EQ(kiln::cache::redact_url("some/folder@2"), "some/folder@2");
+  EXPECT_EQ(kiln::cache::redact_url("http://u:pw@host/cache@v2"), "http://u:***@host/cache@v2");  // the host's '@'
+  EXPECT_EQ(kiln::cache::redact_url("http://ci:s3/cret@host/p"), "http://ci:***@host/p");
+  EXPECT_EQ(kiln::cache::redact_url("http://host/a@b"), "http://host/a@b");
   EXPECT_EQ(kiln::cache::redact_url("http:/u:pw@h/k"), "http:/u:***@h/k");  // mistyped URLs too
   EXPECT_EQ(kiln::cache::redact_url("u:pw@h:80/k"), "u:***@h:80/k");
   EXPECT_EQ(kiln::cache::redact_url("u:p/w@h/k"), "u:***@h/k");

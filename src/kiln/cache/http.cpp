@@ -59,24 +59,32 @@ bool is_url(const std::string& text) {
 }
 
 std::string redact_url(const std::string& text) {
-  const std::size_t at = text.rfind('@');
-  if (at == std::string::npos) return text;
+  if (text.find('@') == std::string::npos) return text;
   // The user information starts after "://", else (a URL mistyped) after a leading "//" or
   // "SCHEME:/", else at the start ("u:pw@host:80", "u:p/w@host").
   std::size_t start = 0;
-  if (const std::size_t scheme = text.find("://"); scheme != std::string::npos && scheme < at) {
+  if (const std::size_t scheme = text.find("://"); scheme != std::string::npos) {
     start = scheme + 3;
   } else if (text.rfind("//", 0) == 0) {
     start = 2;
   } else if (const std::size_t colon = text.find(":/");
-             colon != std::string::npos && colon < at && colon > 0 && std::isalpha((unsigned char)text[0]) &&
+             colon != std::string::npos && colon > 0 && std::isalpha((unsigned char)text[0]) &&
              std::all_of(text.begin(), text.begin() + long(colon),
                          [](char c) { return std::isalnum((unsigned char)c) || c == '+' || c == '-' || c == '.'; })) {
     start = text.find_first_not_of('/', colon + 1);
   }
+  // It ends at the last '@' before the host's end ("u:pw@host/cache@v2" keeps its prefix), else
+  // at the last '@' of all: a password with a '/' in it ("u:s3/cret@host") is hidden too.
+  // (rfind from npos, where there is no '/', looks at the whole text.)
+  const std::size_t slash = text.find('/', start);
+  std::size_t at = text.rfind('@', slash);
+  const bool in_host = at != std::string::npos && at >= start;
+  if (!in_host) at = text.rfind('@');
+  if (at == std::string::npos || at < start) return text;
   const std::string userinfo = text.substr(start, at - start);
   const std::size_t colon = userinfo.find(':');
-  if (colon == std::string::npos && !is_url(text)) return text;  // a folder with an '@' in its name
+  // A folder with an '@' in its name; a path's '@' ("http://host/a@b") past a host without one.
+  if (colon == std::string::npos && (!is_url(text) || !in_host)) return text;
   // user:*** where there is a password; a user alone may be a token, and is hidden whole.
   return concat(text.substr(0, start), colon == std::string::npos ? "***" : userinfo.substr(0, colon) + ":***",
                 text.substr(at));

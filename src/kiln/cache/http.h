@@ -73,6 +73,7 @@ class HttpClient {
   HttpClient& operator=(const HttpClient&) = delete;
 
   const Url& url() const { return url_; }
+  const HttpOptions& options() const { return options_; }
   // Sends `request` and returns the reply. A 2xx reply's body is given to `on_body` in pieces (any
   // other's is dropped); what on_body throws ends the request and is thrown on. Throws HttpFailure
   // where the server gave no answer, Stopped where the caller asked. Safe to call from several

@@ -238,7 +238,9 @@ RemoteStatus Remote::status() {
   try {
     std::string body;
     const std::string base = http_.url().base, root = base.substr(0, base.find('/', base.find("://") + 3));
-    HttpClient at_root(parse_url(root, "the server's root"), {.timeout = std::chrono::milliseconds(3000)});
+    HttpOptions root_options = http_.options();  // its CA file and stop flag, a shorter wait
+    root_options.timeout = std::min(root_options.timeout, std::chrono::milliseconds(3000));
+    HttpClient at_root(parse_url(root, "the server's root"), root_options);
     const HttpReply got = at_root.exchange({.method = "GET", .path = "status"}, [&](const char* d, std::size_t n) {
       if (body.size() + n > 65536) throw HttpFailure("a long reply: not bazel-remote's status");
       body.append(d, n);

@@ -11,6 +11,7 @@
 
 #include "kiln/core/error.h"
 #include "kiln/core/hash.h"
+#include "kiln/core/log.h"
 #include "kiln/core/temporary.h"
 #include "kiln/core/text.h"
 
@@ -22,6 +23,7 @@ namespace {
 
 constexpr const char* kHeader = "# kiln output log 1: XXH3-128 digest, bytes, mtime (ns), file name\n";
 constexpr const char* kRemoved = "removed ";  // then the file name: its record ends
+constexpr const char* kDamaged = "damaged ";  // then the file name: kiln verify found it damaged
 // Compacted once it holds this much and at least twice as many records as files.
 constexpr std::uint64_t kCompactBytes = 256 << 10;
 
@@ -30,7 +32,7 @@ std::int64_t mtime_ns(const struct stat& st) {
 }
 
 std::string record_line(const std::string& name, const OutputRecord& r) {
-  return concat(r.digest, " ", r.size, " ", r.mtime_ns, " ", name, "\n");
+  return concat(r.digest, " ", r.size, " ", r.mtime_ns, " ", name, "\n", r.damaged ? concat(kDamaged, name, "\n") : "");
 }
 
 // Records in log order; a line that does not parse (a record cut short by a crash) is passed over.
@@ -45,6 +47,11 @@ std::map<std::string, OutputRecord> parse_log(const std::string& text, std::size
     if (line.empty() || line[0] == '#') continue;
     if (line.rfind(kRemoved, 0) == 0) {
       out.erase(line.substr(std::strlen(kRemoved)));
+      ++count;
+      continue;
+    }
+    if (line.rfind(kDamaged, 0) == 0) {
+      if (const auto it = out.find(line.substr(std::strlen(kDamaged))); it != out.end()) it->second.damaged = true;
       ++count;
       continue;
     }
@@ -158,9 +165,18 @@ const EnumTable<OutputState>& output_states() {
 }
 
 std::map<std::string, OutputRecord> read_output_log(const fs::path& dir) {
+  // A log that cannot be read (unreadable, or a folder in its place) vouches for nothing: its
+  // outputs are unrecorded, and baked again.
+  std::error_code ec;
+  if (!fs::is_regular_file(dir / kOutputLogName, ec)) return {};
   std::ifstream in(dir / kOutputLogName, std::ios::binary);
   if (!in) return {};
-  const std::string text{std::istreambuf_iterator<char>(in), {}};
+  std::string text;
+  try {
+    text.assign(std::istreambuf_iterator<char>(in), {});
+  } catch (const std::exception&) {
+    return {};
+  }
   return parse_log(text);
 }
 
@@ -190,7 +206,7 @@ OutputCheck OutputLogs::check(const fs::path& file, bool always_hash) {
   }
   const OutputRecord& r = it->second;
   const bool same_stat = std::uint64_t(st.st_size) == r.size && mtime_ns(st) == r.mtime_ns;
-  if (same_stat && !always_hash) {
+  if (same_stat && !always_hash && !r.damaged) {
     c.state = OutputState::Intact;
     return c;
   }
@@ -205,13 +221,14 @@ OutputCheck OutputLogs::check(const fs::path& file, bool always_hash) {
   }
   if (digest == r.digest) {
     c.state = OutputState::Intact;
-    c.refreshed = !same_stat;
+    c.refreshed = !same_stat || r.damaged;  // (put back as it was written: its mark ends)
     return c;
   }
   c.state = OutputState::Changed;
   c.why = std::uint64_t(st.st_size) == r.size
               ? "its content changed since kiln wrote it"
               : concat("its content changed since kiln wrote it (", st.st_size, " bytes, ", r.size, " when written)");
+  if (r.damaged && same_stat) c.why += " (found by kiln verify)";
   c.reason = concat(file.string(), ": ", c.why);
   return c;
 }
@@ -230,12 +247,29 @@ void record_output(const fs::path& file) {
   append(path.parent_path() / kOutputLogName, record_line(name, r));
 }
 
+void record_output_or_warn(const fs::path& file, const Log& log) {
+  try {
+    record_output(file);
+  } catch (const Error& e) {
+    log.warn(concat("cannot record ", file.string(), " in its folder's ", kOutputLogName, " (", e.what(),
+                    "): the next bake cannot tell it is intact and bakes it again"));
+  }
+}
+
 void forget_output(const fs::path& file) {
   const fs::path path = fs::absolute(file).lexically_normal();
   const std::string name = path.filename().string();
   std::error_code ec;
   if (name.find('\n') != std::string::npos || !fs::exists(path.parent_path() / kOutputLogName, ec)) return;
   append(path.parent_path() / kOutputLogName, concat(kRemoved, name, "\n"));
+}
+
+void mark_damaged(const fs::path& file) {
+  const fs::path path = fs::absolute(file).lexically_normal();
+  const std::string name = path.filename().string();
+  std::error_code ec;
+  if (name.find('\n') != std::string::npos || !fs::exists(path.parent_path() / kOutputLogName, ec)) return;
+  append(path.parent_path() / kOutputLogName, concat(kDamaged, name, "\n"));
 }
 
 }  // namespace kiln::plan

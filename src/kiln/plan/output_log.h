@@ -15,6 +15,10 @@
 
 #include "kiln/core/enum_table.h"
 
+namespace kiln {
+class Log;
+}
+
 namespace kiln::plan {
 
 inline constexpr const char* kOutputLogName = ".kiln_log";
@@ -23,6 +27,7 @@ struct OutputRecord {
   std::uint64_t size = 0;
   std::int64_t mtime_ns = 0;  // st_mtim, nanoseconds since the epoch
   std::string digest;         // XXH3-128 of the file's bytes, 32 hex digits
+  bool damaged = false;       // kiln verify found other bytes: stale whatever its stat (until rebaked)
 };
 
 enum class OutputState {
@@ -57,8 +62,16 @@ class OutputLogs {
 // cannot be written: the output is whole, but the next plan will not trust it.
 void record_output(const std::filesystem::path& file);
 
+// record_output, where a log that cannot be written is a warning naming the output: the output
+// is whole, and the next bake bakes it again.
+void record_output_or_warn(const std::filesystem::path& file, const Log& log);
+
 // Appends that kiln removed `file` (a part an entry no longer makes): its record ends.
 void forget_output(const std::filesystem::path& file);
+
+// Appends that kiln verify found `file` damaged: a plan then hashes it whatever its stat, and
+// rebakes it unless its bytes are those recorded again. Its record stays, so verify still names it.
+void mark_damaged(const std::filesystem::path& file);
 
 // The records of a folder's log, the last one of each file name ({} where there is no log).
 std::map<std::string, OutputRecord> read_output_log(const std::filesystem::path& dir);

@@ -157,11 +157,7 @@ void BakeRun::take_from_cache() {
     if (!hit || options_.dry_run) return;
     for (const auto& o : t.outputs) {
       std::error_code ec;
-      try {
-        plan::record_output(o);
-      } catch (const Error& e) {
-        log.warn(concat(e.what(), "; the next bake cannot tell it is intact and bakes it again"));
-      }
+      plan::record_output_or_warn(o, log);
       log.wrote(concat("wrote ", o, " (", human_bytes(double(std::filesystem::file_size(o, ec))), ", from the cache)"));
     }
     log.verbose(concat(t.name, ": from the cache (entry ", key.substr(0, 12), "...",

@@ -68,11 +68,7 @@ OutputReport EntryWriter::write_export(const std::filesystem::path& path, const 
 
 OutputReport EntryWriter::announced(OutputReport written) const {
   // In place and whole: its record in the folder's log is what lets the next plan trust it.
-  try {
-    plan::record_output(written.path);
-  } catch (const Error& e) {
-    log_.warn(concat(e.what(), "; the next bake cannot tell it is intact and bakes it again"));
-  }
+  plan::record_output_or_warn(written.path, log_);
   log_.wrote(concat("wrote ", written.path, " (", human_bytes(double(written.bytes)), ", ",
                     static_cast<long long>(written.encode_ms + 0.5), " ms to write)"));
   return written;

@@ -1,5 +1,7 @@
 #include "kiln/session/report.h"
 
+#include <regex>
+
 #include "kiln/core/json.h"
 #include "kiln/core/text.h"
 
@@ -34,6 +36,23 @@ Json errors_of(const Error& error) {
     one["message"] = e.message();
     one["exit_code"] = int(e.code());
     list.push_back(one);
+  }
+  return list;
+}
+
+// A warning as errors_of gives an error: where it says "FILE:LINE:COLUMN: " first, that place.
+Json warnings_of(const std::vector<std::string>& warnings) {
+  static const std::regex located(R"(^(.+?):([0-9]+):([0-9]+): ([\s\S]*)$)");
+  Json list = Json::array();
+  for (const std::string& w : warnings) {
+    std::smatch m;
+    if (std::regex_match(w, m, located))
+      list.push_back({{"file", m[1].str()},
+                      {"line", std::stoi(m[2].str())},
+                      {"column", std::stoi(m[3].str())},
+                      {"message", m[4].str()}});
+    else
+      list.push_back({{"message", w}});
   }
   return list;
 }
@@ -108,7 +127,7 @@ std::string check_json(const std::string& job, const std::vector<plan::PlannedTa
                          {"ok", error == nullptr},
                          {"exit_code", error ? int(error->code()) : 0},
                          {"errors", error ? errors_of(*error) : Json::array()},
-                         {"warnings", warnings},
+                         {"warnings", warnings_of(warnings)},
                          {"tasks", plan_tasks_of(tasks)}});
 }
 

@@ -120,7 +120,12 @@ Session::Prepared Session::prepare(const job::Job& job, const std::vector<std::s
       // on its third file would leave the first two behind.
       const job::EntryFiles files = job::entry_files(job, entry, bakers::output_parts(entry));
       for (const auto& path : files.exports) io::require_writer_for(path);
-      for (const auto& path : files.all()) require_writable_path(path);
+      for (const auto& path : files.all()) try {
+          require_writable_path(path);
+        } catch (const Error& e) {  // said at the key that names it
+          const bool exported = std::find(files.exports.begin(), files.exports.end(), path) != files.exports.end();
+          throw entry.key_error(exported ? "export" : "output", e.message()).with_code(e.code());
+        }
       gpu::require_budget(plan.device_bytes(), 0, budget,
                           job.file.empty() ? concat("kiln ", entry.kind) : concat("bake.", entry.name));
       p.plans.emplace(entry.name, std::move(plan));
@@ -231,8 +236,18 @@ std::vector<PlannedTask> Session::check(const job::Job& job, const std::vector<s
         }))
       options_.log.warn(concat(job.file.empty() ? "" : concat(job.find(t.name)->pos.str(), ": "), "bake.", t.name,
                                " has neither output nor export, and no entry uses it: nothing bakes it"));
+  // Every entry is prepared as a forced bake would prepare it, so that the verdict (the budget,
+  // the inputs' shapes) does not depend on which outputs happen to be up to date on this disk.
+  std::vector<PlannedTask> forced = tasks;
+  if (!options.force && std::any_of(tasks.begin(), tasks.end(),
+                                    [](const PlannedTask& t) { return t.action == plan::Action::UpToDate; })) {
+    ErrorList again;  // the same missing inputs as the plan above: said once
+    again.attempt([&] {
+      forced = plan::plan_tasks(job, targets, {true, options.shard, options.shards}, device().name, &again);
+    });
+  }
   std::string failed;
-  prepare(job, targets, tasks, failed, true, &errors);
+  prepare(job, targets, forced, failed, true, &errors);
   errors.sort_by_position();
   errors.throw_if_any();
   return tasks;
