@@ -58,6 +58,24 @@ struct IblBrdfNodes {
   vec4 nodes[IBL_MAX_XI_NODES / 2];  // (x_2k, w_2k, x_2k+1, w_2k+1) on [0, 1]
 };
 
+// The real spherical-harmonic basis to order 2 (Ramamoorthi and Hanrahan 2001), in the order
+// (l, m) = (0, 0), (1, -1), (1, 0), (1, 1), (2, -2), (2, -1), (2, 0), (2, 1), (2, 2): the SH map's
+// coefficients and the preview's irradiance from them. Double on the host, float in kernels.
+#ifdef __cplusplus
+#define KILN_SH_REAL double
+#else
+#define KILN_SH_REAL float
+#endif
+const KILN_SH_REAL SH_C0 = 0.28209479177387814;  // sqrt(1 / 4pi)
+const KILN_SH_REAL SH_C1 = 0.4886025119029199;   // sqrt(3 / 4pi)
+const KILN_SH_REAL SH_C2 = 1.0925484305920792;   // sqrt(15 / 4pi)
+const KILN_SH_REAL SH_C3 = 0.31539156525252005;  // sqrt(5 / 16pi)
+const KILN_SH_REAL SH_C4 = 0.5462742152960396;   // sqrt(15 / 16pi)
+// The nine basis functions at the unit direction (x, y, z), as an initialiser list.
+#define KILN_SH_BASIS(x, y, z)                                                                                 \
+  SH_C0, SH_C1 * (y), SH_C1 * (z), SH_C1 * (x), SH_C2 * (x) * (y), SH_C2 * (y) * (z),                        \
+      SH_C3 * (3.0 * (z) * (z) - 1.0), SH_C2 * (x) * (z), SH_C4 * ((x) * (x) - (y) * (y))
+
 KILN_SHADER_END
 
 #ifdef __cplusplus

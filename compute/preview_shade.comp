@@ -10,6 +10,7 @@
 #include "preview.glsl"
 #include "envmap.glsl"
 #include "ibl.glsl"
+#include "ibl_shared.h"
 
 layout(local_size_x = PREVIEW_GROUP_SIZE, local_size_y = PREVIEW_GROUP_SIZE, local_size_z = 1) in;
 
@@ -48,9 +49,7 @@ vec3 environment(vec3 w) {
 vec3 irradiance(vec3 w) {
   mat3 turn = transpose(mat3(scene.turn[0].xyz, scene.turn[1].xyz, scene.turn[2].xyz));
   vec3 n = turn * w;
-  float basis[9] = float[9](0.282095, 0.488603 * n.y, 0.488603 * n.z, 0.488603 * n.x, 1.092548 * n.x * n.y,
-                            1.092548 * n.y * n.z, 0.315392 * (3.0 * n.z * n.z - 1.0), 1.092548 * n.x * n.z,
-                            0.546274 * (n.x * n.x - n.y * n.y));
+  float basis[9] = float[9](KILN_SH_BASIS(n.x, n.y, n.z));
   vec3 e = vec3(0.0);
   for (int i = 0; i < 9; ++i) e += basis[i] * scene.sh[i].rgb;
   return max(e, vec3(0.0));

@@ -51,10 +51,8 @@ const EnumTable<IblMap>& ibl_maps() {
 }
 
 std::array<double, 9> sh_basis(double x, double y, double z) {
-  // The constants: sqrt(1 / 4pi), sqrt(3 / 4pi), sqrt(15 / 4pi), sqrt(5 / 16pi), sqrt(15 / 16pi).
-  const double c0 = 0.28209479177387814, c1 = 0.4886025119029199, c2 = 1.0925484305920792, c3 = 0.31539156525252005,
-               c4 = 0.5462742152960396;
-  return {c0, c1 * y, c1 * z, c1 * x, c2 * x * y, c2 * y * z, c3 * (3 * z * z - 1), c2 * x * z, c4 * (x * x - y * y)};
+  using namespace shader;  // SH_C0 ... SH_C4, written once for the kernels and the host
+  return {KILN_SH_BASIS(x, y, z)};
 }
 
 double sh_cosine_lobe(int band) { return band == 0 ? kPi : band == 1 ? 2 * kPi / 3 : kPi / 4; }
