@@ -54,6 +54,7 @@ add_library(kiln_lib STATIC
   src/kiln/gpu/context.cpp
   src/kiln/gpu/resources.cpp
   src/kiln/gpu/pipeline.cpp
+  src/kiln/gpu/spirv.cpp
   src/kiln/io/exr.cpp
   src/kiln/io/exr_read.cpp
   src/kiln/io/selection.cpp

@@ -72,9 +72,9 @@ const KILN_SH_REAL SH_C2 = 1.0925484305920792;   // sqrt(15 / 4pi)
 const KILN_SH_REAL SH_C3 = 0.31539156525252005;  // sqrt(5 / 16pi)
 const KILN_SH_REAL SH_C4 = 0.5462742152960396;   // sqrt(15 / 16pi)
 // The nine basis functions at the unit direction (x, y, z), as an initialiser list.
-#define KILN_SH_BASIS(x, y, z)                                                                                 \
-  SH_C0, SH_C1 * (y), SH_C1 * (z), SH_C1 * (x), SH_C2 * (x) * (y), SH_C2 * (y) * (z),                        \
-      SH_C3 * (3.0 * (z) * (z) - 1.0), SH_C2 * (x) * (z), SH_C4 * ((x) * (x) - (y) * (y))
+#define KILN_SH_BASIS(x, y, z)                                                                           \
+  SH_C0, SH_C1*(y), SH_C1*(z), SH_C1*(x), SH_C2*(x) * (y), SH_C2*(y) * (z), SH_C3*(3.0 * (z) * (z)-1.0), \
+      SH_C2*(x) * (z), SH_C4*((x) * (x) - (y) * (y))
 
 KILN_SHADER_END
 

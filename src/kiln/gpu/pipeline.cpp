@@ -5,6 +5,7 @@
 #include "kiln/core/error.h"
 #include "kiln/core/text.h"
 #include "kiln/gpu/context.h"
+#include "kiln/gpu/spirv.h"
 #include "kiln/gpu/vk_check.h"
 
 namespace kiln::gpu {
@@ -52,11 +53,41 @@ ComputePipeline::ComputePipeline(Context& ctx, const char* kernel, std::vector<B
       ctx.pipeline(key, [&] { return make_pipeline(ctx.device(), kernel, bindings_, push_bytes, specialization); });
 }
 
+namespace {
+
+ShaderBindingKind shader_kind(Binding b) {
+  switch (b) {
+    case Binding::Uniform: return ShaderBindingKind::UniformBlock;
+    case Binding::Storage: return ShaderBindingKind::StorageBlock;
+    case Binding::UintTexels: return ShaderBindingKind::UintTexels;
+    default: return ShaderBindingKind::FloatTexels;  // FloatTexels, Vec4Texels: the format is the host's
+  }
+}
+
+}  // namespace
+
+void require_bindings_match(const char* kernel, const std::vector<Binding>& host,
+                            const std::map<std::uint32_t, ShaderBindingKind>& shader) {
+  // Every binding the kernel declares is the host's, of its kind, at its place; a host binding
+  // the kernel does not declare (an optional input left out by a specialisation) is allowed.
+  for (const auto& [index, kind] : shader) {
+    if (index >= host.size())
+      throw Error(ExitCode::DeviceFailure, concat("kernel ", kernel, " declares binding ", index, " (",
+                                                  shader_binding_kind_name(kind), "), but its host lists ", host.size(),
+                                                  " binding", host.size() == 1 ? "" : "s", " (its KernelDesc)"));
+    if (shader_kind(host[index]) != kind)
+      throw Error(ExitCode::DeviceFailure,
+                  concat("kernel ", kernel, "'s binding ", index, " is ", shader_binding_kind_name(kind),
+                         ", but its host binds ", shader_binding_kind_name(shader_kind(host[index])), " there"));
+  }
+}
+
 std::shared_ptr<const PipelineObjects> make_pipeline(VkDevice dev, const char* kernel,
                                                      const std::vector<Binding>& binding_kinds,
                                                      std::uint32_t push_bytes, const Specialization& specialization) {
   auto words = embedded_spirv(kernel);
   if (words.empty()) throw Error(ExitCode::DeviceFailure, concat("no embedded SPIR-V for kernel '", kernel, "'"));
+  require_bindings_match(kernel, binding_kinds, spirv_bindings(words));
   auto p = std::make_shared<PipelineObjects>();
   p->device = dev;  // from here on its destructor frees whatever was made, on a throw too
 

@@ -5,6 +5,7 @@
 #include <vulkan/vulkan.h>
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <string>
 #include <utility>
@@ -20,6 +21,12 @@ class Context;
 enum class Binding { Uniform, Storage, UintTexels, FloatTexels, Vec4Texels };
 
 VkDescriptorType descriptor_type(Binding b);
+
+enum class ShaderBindingKind;
+// Throws (exit 4, naming the kernel and the binding) where the host's list of a kernel's
+// bindings disagrees with what its SPIR-V declares (spirv_bindings): a place or a kind.
+void require_bindings_match(const char* kernel, const std::vector<Binding>& host,
+                            const std::map<std::uint32_t, ShaderBindingKind>& shader);
 bool is_texel_buffer(Binding b);
 VkFormat texel_format(Binding b);
 
