@@ -24,6 +24,7 @@ find_package(Threads REQUIRED)
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # SHA-256 for the shared cache's file names
 find_package(nlohmann_json 3 REQUIRED)             # every JSON kiln writes and reads
 find_package(CURL 7.85 REQUIRED)                   # the shared cache's remote level (http, https)
+find_package(TBB REQUIRED)                         # the host's parallel loops: one pool, exceptions carried back
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 find_path(STB_INCLUDE_DIR stb/stb_perlin.h REQUIRED)
 
@@ -96,7 +97,7 @@ add_library(kiln_lib STATIC
 target_include_directories(kiln_lib PUBLIC src ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(kiln_lib
   PUBLIC Vulkan::Vulkan PkgConfig::TOMLPP Threads::Threads nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS}
-  PRIVATE kiln_shaders kiln_warnings OpenEXR::OpenEXR PkgConfig::XXHASH OpenSSL::Crypto CURL::libcurl)
+  PRIVATE kiln_shaders kiln_warnings OpenEXR::OpenEXR PkgConfig::XXHASH OpenSSL::Crypto CURL::libcurl TBB::tbb)
 
 # OpenImageIO, for formats other than EXR, in a module of its own that kiln opens with dlopen
 # when such a file is read or written: loading it costs some 250 shared libraries, and most runs

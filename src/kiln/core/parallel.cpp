@@ -8,35 +8,33 @@
 #include <thread>
 #include <vector>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 namespace kiln {
 
 void parallel_copy(void* dst, const void* src, std::size_t bytes) {
-  const std::size_t threads = std::max(1u, std::thread::hardware_concurrency());
-  if (bytes < (std::size_t(16) << 20) || threads == 1) {
+  if (bytes < (std::size_t(16) << 20) || std::thread::hardware_concurrency() < 2) {
     std::memcpy(dst, src, bytes);
     return;
   }
-  const std::size_t chunk = (bytes / threads + 4095) / 4096 * 4096;
-  std::vector<std::thread> pool;
-  for (std::size_t start = 0; start < bytes; start += chunk) {
-    const std::size_t n = std::min(chunk, bytes - start);
-    pool.emplace_back([=] { std::memcpy(static_cast<char*>(dst) + start, static_cast<const char*>(src) + start, n); });
-  }
-  for (auto& t : pool) t.join();
+  constexpr std::size_t kPiece = std::size_t(4) << 20;  // pages, whole
+  parallel_for((bytes + kPiece - 1) / kPiece, [&](std::size_t begin, std::size_t end) {
+    const std::size_t from = begin * kPiece, to = std::min(bytes, end * kPiece);
+    std::memcpy(static_cast<char*>(dst) + from, static_cast<const char*>(src) + from, to - from);
+  });
 }
 
 void parallel_for(std::size_t n, const std::function<void(std::size_t, std::size_t)>& body) {
-  const std::size_t threads = std::max(1u, std::thread::hardware_concurrency());
-  if (threads == 1 || n < 2) {
+  if (n < 2) {
     body(0, n);
     return;
   }
-  const std::size_t chunk = (n + threads - 1) / threads;
-  std::vector<std::thread> pool;
-  for (std::size_t start = chunk; start < n; start += chunk)
-    pool.emplace_back([&, start] { body(start, std::min(n, start + chunk)); });
-  body(0, std::min(n, chunk));
-  for (auto& t : pool) t.join();
+  // TBB's pool, made once per process and shared by every loop; an exception a block throws
+  // cancels the blocks not yet begun and is thrown here. The blocks' bounds vary from run to run:
+  // every caller writes each index's result alone, so its results do not.
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n),
+                    [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); });
 }
 
 void concurrently(std::size_t n, std::size_t width, const std::function<void(std::size_t)>& task) {
