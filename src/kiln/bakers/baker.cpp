@@ -60,6 +60,29 @@ std::vector<std::string> held_channels(const std::vector<std::string>& channels,
 
 }  // namespace
 
+std::vector<job::KeyDef> surface_keys(const char* radius_help) {
+  // Kernels take them as float: the range keeps their squares and ratios well inside its range.
+  return {{.name = "radius",
+           .type = job::ValueType::Number,
+           .help = radius_help,
+           .default_text = "1",
+           .min = 1e-6,
+           .max = 1e6,
+           .units = "world units"},
+          {.name = "minor_radius",
+           .type = job::ValueType::Number,
+           .help = "torus tube radius",
+           .default_text = "0.25",
+           .min = 1e-6,
+           .max = 1e6,
+           .units = "world units"}};
+}
+
+void insert_keys_after(std::vector<job::KeyDef>& keys, std::string_view after, const std::vector<job::KeyDef>& more) {
+  const auto at = std::find_if(keys.begin(), keys.end(), [&](const job::KeyDef& k) { return k.name == after; });
+  keys.insert(at == keys.end() ? at : at + 1, more.begin(), more.end());
+}
+
 std::vector<job::KeyDef> image_input_keys(const job::KeyDef& input) {
   using job::ValueType;
   const std::string& k = input.name;

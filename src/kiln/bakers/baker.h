@@ -35,6 +35,13 @@ struct ImageShape {
   std::uint64_t float_bytes() const { return std::uint64_t(width) * height * channels.size() * sizeof(float); }
 };
 
+// The curved surfaces' sizes, shared by bump (the surface a map is baked for) and preview (the
+// object it is shown on), so that a preview of a bump map on a torus is the bump's torus:
+// radius (sphere and cylinder; a torus's major radius) and minor_radius (a torus's tube).
+std::vector<job::KeyDef> surface_keys(const char* radius_help);
+// Inserts `more` into `keys` after the key named `after` (so that --help lists a group in place).
+void insert_keys_after(std::vector<job::KeyDef>& keys, std::string_view after, const std::vector<job::KeyDef>& more);
+
 // An image input's key and the keys that choose what of the image it reads, written once for every
 // image input (bump's input, an environment's, a preview's bump and height, rd's init and maps):
 // KEY_channels (names, within KEY_layer), KEY_layer, KEY_part (a multi-part EXR's part, by name or

@@ -617,7 +617,7 @@ Baker bump_baker() {
        .help = "a height map: an image file, or the name of an entry (a noise entry is differentiated exactly)",
        .required = true});
   for (auto& k : height_keys()) schema.keys.push_back(k);
-  const std::vector<KeyDef> own = {
+  std::vector<KeyDef> own = {
       {.name = "filter",
        .type = ValueType::Enum,
        .help = "derivative filter: central (2nd order), central4 (4th order), sobel, scharr (2nd order + cross blur), "
@@ -656,20 +656,6 @@ Baker bump_baker() {
        .max_len = 2,
        .pad = job::kRepeatLast,
        .units = "world units"},
-      {.name = "radius",
-       .type = ValueType::Number,
-       .help = "sphere and cylinder radius; torus major radius",
-       .default_text = "1",
-       .min = 1e-9,
-       .max = 1e12,
-       .units = "world units"},
-      {.name = "minor_radius",
-       .type = ValueType::Number,
-       .help = "torus tube radius",
-       .default_text = "0.25",
-       .min = 1e-9,
-       .max = 1e12,
-       .units = "world units"},
       {.name = "length",
        .type = ValueType::Number,
        .help = "cylinder length (v runs from +length/2 at the top row down)",
@@ -696,6 +682,7 @@ Baker bump_baker() {
        .default_text = "signed",
        .choices = {"signed", "unorm"}},
   };
+  insert_keys_after(own, "tile_size", surface_keys("sphere and cylinder radius; torus major radius"));  // shared with preview
   schema.keys.insert(schema.keys.end(), own.begin(), own.end());
   for (auto& k : job::export_keys("the normal map as 8- or 16-bit integers (signed normals as n * 0.5 + 0.5)", 16))
     schema.keys.push_back(k);

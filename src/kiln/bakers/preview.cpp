@@ -757,7 +757,7 @@ Baker preview_baker() {
       "preview renders: a sphere, torus, plane or the Utah teapot, mirror, diffuse, glass or pbr, in an environment "
       "map";
   schema.keys = environment_keys();
-  const std::vector<KeyDef> own = {
+  std::vector<KeyDef> own = {
       {.name = "object",
        .type = ValueType::Enum,
        .help =
@@ -766,20 +766,6 @@ Baker preview_baker() {
            "(the Utah teapot's Bezier patches, 3.15 tall, standing on y = 0, spout towards +x)",
        .default_text = "sphere",
        .choices = preview_objects().words()},
-      {.name = "radius",
-       .type = ValueType::Number,
-       .help = "sphere radius; torus major radius",
-       .default_text = "1",
-       .min = 1e-6,
-       .max = 1e6,
-       .units = "world units"},
-      {.name = "minor_radius",
-       .type = ValueType::Number,
-       .help = "torus tube radius",
-       .default_text = "0.4",
-       .min = 1e-6,
-       .max = 1e6,
-       .units = "world units"},
       {.name = "tile_size",
        .type = ValueType::Vector,
        .help = "plane: width (x) and depth (z), L or Lx,Lz",
@@ -965,6 +951,7 @@ Baker preview_baker() {
        .help = "add channels N.X N.Y N.Z (shading normal), Z (distance), F (Fresnel reflectance), U V",
        .default_text = "false"},
   };
+  insert_keys_after(own, "object", surface_keys("sphere radius; torus major radius"));  // shared with bump
   for (auto& k : with_image_inputs(own, {"bump", "height"})) schema.keys.push_back(k);
   for (auto& k : height_keys()) schema.keys.push_back(k);
   for (auto& k : job::export_keys("the image tonemapped and sRGB-encoded", 8)) schema.keys.push_back(k);
