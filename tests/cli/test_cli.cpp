@@ -531,16 +531,18 @@ TEST(Cli, RdFramesAtListedStepsAndFeedingABumpMap) {
       d / "job.toml",
       "[bake.pattern]\nkind = \"rd\"\nsize = 64\nsteps = 400\ninit = \"spots\"\nframes = [0, 7, 150]\n"
       "output = \"p_{frame}.exr\"\n\n"
-      "[bake.relief]\nkind = \"bump\"\ninput = \"pattern\"\nchannel = 1\nheight_scale = 2\noutput = \"relief.exr\"\n\n"
-      "[bake.relief_from_file]\nkind = \"bump\"\ninput = \"p_0400.exr\"\nchannel = 1\nheight_scale = 2\n"
-      "output = \"relief_file.exr\"\n");
+      "[bake.relief]\nkind = \"bump\"\ninput = \"pattern\"\nchannel = 1\nheight_scale = 2\noutput = \"relief.exr\"\n");
+  // (Another job reads the frame as a file: within one job, a file an entry writes is read through the entry.)
+  write(d / "file.toml",
+        "[bake.relief_from_file]\nkind = \"bump\"\ninput = \"p_0400.exr\"\nchannel = 1\nheight_scale = 2\n"
+        "output = \"relief_file.exr\"\n");
   Outcome r = run_kiln({"bake", "job.toml", "pattern", "relief"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   for (const char* f : {"p_0000.exr", "p_0007.exr", "p_0150.exr", "p_0400.exr", "relief.exr"})
     EXPECT_TRUE(fs::exists(d / f)) << f;
   EXPECT_FALSE(fs::exists(d / "p_0001.exr"));
   // The bump map of the entry in memory is the bump map of its last frame on disk: V, untouched.
-  r = run_kiln({"bake", "job.toml", "relief_from_file"}, d);
+  r = run_kiln({"bake", "file.toml"}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   const auto a = kiln::io::read_image(d / "relief.exr"), b = kiln::io::read_image(d / "relief_file.exr");
   EXPECT_TRUE(a.pixels == b.pixels);

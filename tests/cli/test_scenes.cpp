@@ -347,12 +347,25 @@ TEST(Scenes, MessagesSayWhatWasWrongWhereTheUserWroteIt) {
   write(d / "two.toml",
         "[bake.h]\nkind = \"noise\"\nsize = 8\noutput = \"h.exr\"\n"
         "[bake.n]\nkind = \"bump\"\ninput = \"h.exr\"\noutput = \"n.exr\"\n");
+  const std::string named = "two.toml:7:9: error: bake.n.input names " + (d / "h.exr").string() +
+                            ", which bake.h writes: write input = \"h\" to use that entry (baked first, and rebaked with it)";
   r = run_kiln({"check", "two.toml"}, d);
-  EXPECT_CONTAINS(r.err, "(bake.h writes it; input = \"h\" uses that entry, baked first)");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, named);
   r = run_kiln({"bake", "two.toml", "h", "--set", "job.format=half", "--json"}, d);
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(kiln::io::image_info(d / "h.exr").channels.size(), 1u);
   EXPECT_EQ(kiln::io::read_image(d / "h.exr").stored_as, "half");
+  // Once the file is there, too: read as a file, it would be read before h is rebaked, and stay
+  // stale after it (a bake of the whole job would say it was up to date).
+  for (const std::vector<std::string>& args : {std::vector<std::string>{"check", "two.toml"},
+                                               std::vector<std::string>{"bake", "two.toml", "-n"},
+                                               std::vector<std::string>{"bake", "two.toml"}}) {
+    r = run_kiln(args, d);
+    EXPECT_EQ(r.code, 1) << args[0];
+    EXPECT_CONTAINS(r.err, named);
+  }
+  EXPECT_FALSE(fs::exists(d / "n.exr"));
 }
 
 // The same output from the same input is up to date however the paths were typed, from whichever
@@ -391,11 +404,15 @@ TEST(Scenes, StaleFramesAreRemovedAndADryRunListsThem) {
   EXPECT_CONTAINS(r.out, "; would remove 2 files no longer made");
   r = run_kiln({"bake", "job.toml", "--preview", "-q"}, d);  // thumbnails beside the frames
   ASSERT_TRUE(fs::exists(d / "rd/f_0002.thumb.png"));
+  // A copy the user keeps under a frame's name carries the recipe, but kiln did not write it there
+  // (no record in the folder's .kiln_log): it is the user's, and stays.
+  fs::copy_file(d / "rd/f_0002.exr", d / "rd/f_0001.exr");
   r = run_kiln({"bake", "job.toml", "--set", "r.every=4", "--preview"}, d);
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_CONTAINS(r.err, "removed " + (d / "rd/f_0002.exr").string() + " (bake.r no longer makes it)");
   EXPECT_CONTAINS(r.err, "removed " + (d / "rd/f_0002.thumb.png").string() + " (bake.r no longer makes it)");
-  EXPECT_EQ(listing(d / "rd"), (std::vector<std::string>{"f_0000.exr", "f_0000.thumb.png", "f_0004.exr",
+  EXPECT_EQ(r.err.find("f_0001.exr"), std::string::npos) << r.err;
+  EXPECT_EQ(listing(d / "rd"), (std::vector<std::string>{"f_0000.exr", "f_0000.thumb.png", "f_0001.exr", "f_0004.exr",
                                                          "f_0004.thumb.png", "v_0000.png", "v_0004.png"}));
 }
 

@@ -67,27 +67,39 @@ std::vector<PlannedTask> assess_tasks(const job::Job& job, const std::vector<std
   // (every one of them).
   ErrorList missing;
   std::set<std::string> unplanned;  // with `errors`: entries whose inputs are missing, and their users
+  // A file another entry writes is that entry's result: read as a file it would be read before
+  // that entry is rebaked, and stay stale after. The entry is named instead (exit 1).
+  std::map<std::filesystem::path, std::string> written_by;
+  for (const auto& other : job.entries)
+    for (const auto& f : job::entry_files(job, other, bakers::output_parts(other)).all())
+      written_by.emplace(std::filesystem::absolute(f).lexically_normal(), other.name);
   for (std::size_t i : p.order) {
     const job::Entry& e = job.entries[i];
     for (const auto& in : e.inputs)
       if (unplanned.count(in)) unplanned.insert(e.name);
     for (const auto& [key, files] : job.file_inputs(e)) {
       std::error_code ec;
-      for (const auto& path : files)
+      for (const auto& path : files) {
+        const auto writer = written_by.find(std::filesystem::absolute(path).lexically_normal());
+        if (writer != written_by.end() && !missing.attempt([&, &key = key] {
+              throw job_error(e.where(key), concat("bake.", e.name, ".", key, " names ", path.string(), ", which bake.",
+                                                   writer->second, " writes: write ", key, " = \"", writer->second,
+                                                   "\" to use that entry (baked first, and rebaked with it)"))
+                  .with_code(ExitCode::BadUsage);
+            })) {
+          unplanned.insert(e.name);
+          continue;
+        }
         if (!std::filesystem::is_regular_file(path, ec) && !missing.attempt([&, &key = key] {
               std::string what = std::filesystem::is_directory(path, ec)
                                      ? concat(path.string(), " is a folder, not an image file")
                                      : concat("no such file ", path.string());
-              for (const auto& other : job.entries)  // the file another entry writes: name the entry instead
-                for (const auto& f : job::entry_files(job, other, bakers::output_parts(other)).all())
-                  if (f.lexically_normal() == path.lexically_normal())
-                    what += concat(" (bake.", other.name, " writes it; ", key, " = \"", other.name,
-                                   "\" uses that entry, baked first)");
               if (job.file.empty())  // a one-shot command: the flag
                 throw Error(ExitCode::IoError, concat("--", key, ": ", what));
               throw job_error(e.where(key), concat("bake.", e.name, ".", key, ": ", what)).with_code(ExitCode::IoError);
             }))
           unplanned.insert(e.name);
+      }
     }
   }
   if (!errors) missing.throw_if_any();

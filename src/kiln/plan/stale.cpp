@@ -9,6 +9,7 @@
 #include "kiln/core/text.h"
 #include "kiln/io/exr.h"
 #include "kiln/io/images.h"
+#include "kiln/plan/output_log.h"
 
 namespace kiln::plan {
 
@@ -28,6 +29,7 @@ std::string own_line(const std::string& recipe, std::string_view key) {
 
 std::vector<std::string> stale_files(const job::Job& job, const job::Entry& entry, const std::string& recipe) {
   std::vector<std::string> stale;
+  OutputLogs logs;
   const job::EntryFiles files = job::entry_files(job, entry, bakers::output_parts(entry));
   const std::set<fs::path> current(files.outputs.begin(), files.outputs.end());
   for (const char* key : {"output", "export"}) {
@@ -77,6 +79,9 @@ std::vector<std::string> stale_files(const job::Job& job, const job::Entry& entr
       }
       if (theirs.rfind(concat("[bake.", entry.name, "]\n"), 0) != 0) continue;
       if (own_line(theirs, key) != written_for) continue;
+      // ... and kiln wrote it there, as it is: a copy kept under a frame's name, or a file edited
+      // since, is the user's (its folder's .kiln_log has no record of it, or another).
+      if (logs.check(path).state != OutputState::Intact) continue;
       stale.push_back(path.string());
       // Its --preview thumbnail goes with it (a thumbnail says which file it shows).
       const fs::path thumb = job::thumbnail_path(path);

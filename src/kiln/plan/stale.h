@@ -1,7 +1,8 @@
 #pragma once
 // Files an earlier bake of an entry wrote as parts it no longer makes (the frames of a sequence
 // whose `every` changed): they match the output path with other placeholder values, and carry
-// this entry's recipe. Stale files look current, so a bake removes them, with their thumbnails.
+// this entry's recipe, and their folder's .kiln_log records them as kiln wrote them. Stale files
+// look current, so a bake removes them, with their thumbnails.
 #include <string>
 #include <vector>
 
