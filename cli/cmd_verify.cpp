@@ -66,11 +66,16 @@ void add_verify_command(CLI::App& app, Action& action) {
         }
       if (args->json) std::fputs(verify_json(outputs).c_str(), stdout);
       if (bad)
-        throw Reported(Error(ExitCode::InvalidInput,
-                             concat(bad, " of ", outputs.size(), " output", outputs.size() == 1 ? "" : "s",
+        throw Reported(
+            Error(ExitCode::InvalidInput,
+                  with_job ? concat(bad, " of ", outputs.size(), " output", outputs.size() == 1 ? "" : "s",
                                     " not as kiln wrote ", outputs.size() == 1 ? "it" : "them", " (the first: ", first,
-                                    "); a bake rebakes ", bad == 1 ? "it" : "them")),
-                       args->json);
+                                    "); a bake of the job rebakes ", bad == 1 ? "it" : "them")
+                           // paths: a folder without a log, a path that is not there, files of any job
+                           : concat(bad, " of ", outputs.size(), " path", outputs.size() == 1 ? "" : "s", " checked ",
+                                    bad == 1 ? "is" : "are", " not an output as kiln wrote it (the first: ", first,
+                                    "); a bake of the job that writes one rebakes it")),
+            args->json);
       if (!args->quiet && !args->json)
         std::printf("verified %zu output%s: all intact\n", outputs.size(), outputs.size() == 1 ? "" : "s");
       return 0;

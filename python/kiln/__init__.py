@@ -188,6 +188,12 @@ def _session():
 
 def _text(value, key=None):
     """A value as the command line spells it (so it parses to the same value)."""
+    kind = key.get("type") if key is not None else None
+    if kind in ("name_or_index", "names") and (isinstance(value, (bool, _np.bool_)) or (
+            isinstance(value, (float, _np.floating)) and not (kind == "name_or_index" and float(value).is_integer()))):
+        what = "a name or an index" if kind == "name_or_index" else "names"
+        raise BadUsage(f"{key['name']}={value!r}: must be {what}, as in a job file (got a "  # noqa: F821
+                       f"{'boolean' if isinstance(value, (bool, _np.bool_)) else 'float'})")
     if isinstance(value, (bool, _np.bool_)):
         return "true" if value else "false"
     if isinstance(value, (int, _np.integer)):

@@ -220,6 +220,14 @@ TEST(InputSelection, AChoiceTheFileCannotMeetNamesWhatItHas) {
                   "View.Depth); choose a layer with input_layer = LAYER, or channels with input_channels = NAMES");
   EXPECT_EQ(run_kiln({"check", "job.toml"}, d).code, 3);  // kiln check says it too
   fs::remove(d / "job.toml");
+  // More channels than an environment holds: said at the key, with what was read.
+  r = run_kiln({"envmap", "render.exr", "--from", "latlong", "--allow_aspect", "--input_channels", "R,G,B,A,diffuse.R",
+                "-o", "o.exr"},
+               d);
+  EXPECT_EQ(r.code, 3);
+  EXPECT_CONTAINS(r.err,
+                  "--input render.exr: names " + (d / "render.exr").string() +
+                      ", which is read as 5 channels (R, G, B, A, diffuse.R), but an environment map has 1 to 4");
   EXPECT_EQ(listing(d), before);
 }
 

@@ -182,7 +182,8 @@ TEST(Scenes, AFailedBakeReportsWhatItWroteWhatFailedAndWhatItDidNotReach) {
   EXPECT_CONTAINS(r.out, "\"name\": \"bad\", \"kind\": \"bump\", \"status\": \"failed\"");
   EXPECT_CONTAINS(r.out, "of channel Y is NaN; a height map must be finite\", \"exit_code\": 3");
   EXPECT_CONTAINS(r.out, "\"name\": \"third\", \"kind\": \"noise\", \"status\": \"not reached\"");
-  EXPECT_CONTAINS(r.out, "\"failed\": \"bad\"");
+  EXPECT_CONTAINS(r.out, "\"failed\": \"bad\",\n  \"error\": \"job.toml:5:1: error: bake.bad: ");  // at the top too
+  EXPECT_CONTAINS(r.out, "a height map must be finite\",\n  \"exit_code\": 3\n}");
 
   // What can be seen before baking (an input that is no image) stops the bake before it writes
   // anything, and `kiln check` and `-n` find it too, at the entry.
@@ -347,8 +348,9 @@ TEST(Scenes, MessagesSayWhatWasWrongWhereTheUserWroteIt) {
   write(d / "two.toml",
         "[bake.h]\nkind = \"noise\"\nsize = 8\noutput = \"h.exr\"\n"
         "[bake.n]\nkind = \"bump\"\ninput = \"h.exr\"\noutput = \"n.exr\"\n");
-  const std::string named = "two.toml:7:9: error: bake.n.input names " + (d / "h.exr").string() +
-                            ", which bake.h writes: write input = \"h\" to use that entry (baked first, and rebaked with it)";
+  const std::string named =
+      "two.toml:7:9: error: bake.n.input names " + (d / "h.exr").string() +
+      ", which bake.h writes: write input = \"h\" to use that entry (baked first, and rebaked with it)";
   r = run_kiln({"check", "two.toml"}, d);
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, named);
@@ -358,9 +360,9 @@ TEST(Scenes, MessagesSayWhatWasWrongWhereTheUserWroteIt) {
   EXPECT_EQ(kiln::io::read_image(d / "h.exr").stored_as, "half");
   // Once the file is there, too: read as a file, it would be read before h is rebaked, and stay
   // stale after it (a bake of the whole job would say it was up to date).
-  for (const std::vector<std::string>& args : {std::vector<std::string>{"check", "two.toml"},
-                                               std::vector<std::string>{"bake", "two.toml", "-n"},
-                                               std::vector<std::string>{"bake", "two.toml"}}) {
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"check", "two.toml"}, std::vector<std::string>{"bake", "two.toml", "-n"},
+        std::vector<std::string>{"bake", "two.toml"}}) {
     r = run_kiln(args, d);
     EXPECT_EQ(r.code, 1) << args[0];
     EXPECT_CONTAINS(r.err, named);

@@ -105,6 +105,7 @@ TEST(Trust, VerifyRefusesWhatItCannotVerify) {
   EXPECT_EQ(none.code, 3) << none.err;
   EXPECT_CONTAINS(none.err, "empty: unrecorded: a folder with no .kiln_log in it or below it");
   EXPECT_CONTAINS(none.err, "nowhere.exr: missing: no such file or folder");
+  EXPECT_CONTAINS(none.err, "2 of 2 paths checked are not an output as kiln wrote it (the first: empty)");
   std::ofstream(d / "job.toml") << "[bake.n]\nkind = \"noise\"\nsize = 32\noutput = \"n.exr\"\n";
   Outcome missing = run_kiln({"verify", "job.toml"}, d);  // not baked yet
   EXPECT_EQ(missing.code, 3);
@@ -139,7 +140,7 @@ TEST(Trust, VerifyFindsLogsBelowAFolderAndADamagedOutputIsRebakedThoughItsStatMa
   Outcome v = run_kiln({"verify", "out"}, d);
   EXPECT_EQ(v.code, 3);
   EXPECT_CONTAINS(v.err, "out/b/deep/b.exr: damaged: its content changed since kiln wrote it");  // as given
-  EXPECT_CONTAINS(v.err, "1 of 2 outputs not as kiln wrote them");
+  EXPECT_CONTAINS(v.err, "1 of 2 paths checked is not an output as kiln wrote it (the first: out/b/deep/b.exr)");
   Outcome dry = run_kiln({"bake", "job.toml", "-n"}, d);
   EXPECT_CONTAINS(dry.out,
                   "b: bake (" + b.string() + ": its content changed since kiln wrote it (found by kiln verify)");

@@ -181,6 +181,12 @@ def test_image_inputs_choose_channels_and_layers_by_keyword(tmp_path):
         kiln.bump(path, input_layer="difuse")
     with pytest.raises(kiln.InvalidInput, match=r'has no channel "dYdw"; its channels are Y, dYdu, dYdv'):
         kiln.bump(noise, input_channels=["dYdw"])
+    # As a job file takes them: a part by a name or a whole index, not a float or a boolean.
+    for wrong in (1.5, True):
+        with pytest.raises(kiln.BadUsage, match=r"input_part=.*: must be a name or an index"):
+            kiln.bump(path, input_part=wrong)
+    with pytest.raises(kiln.BadUsage, match=r"input_channels=.*: must be names"):
+        kiln.bump(path, input_channels=[True])
     assert "input_channels" in kiln.envmap.__doc__ and "rd" in kiln.__all__
     assert str(_signature_default(kiln.rd, "init_layer")) == "None"
 

@@ -682,7 +682,8 @@ Baker bump_baker() {
        .default_text = "signed",
        .choices = {"signed", "unorm"}},
   };
-  insert_keys_after(own, "tile_size", surface_keys("sphere and cylinder radius; torus major radius"));  // shared with preview
+  insert_keys_after(own, "tile_size",
+                    surface_keys("sphere and cylinder radius; torus major radius"));  // shared with preview
   schema.keys.insert(schema.keys.end(), own.begin(), own.end());
   for (auto& k : job::export_keys("the normal map as 8- or 16-bit integers (signed normals as n * 0.5 + 0.5)", 16))
     schema.keys.push_back(k);

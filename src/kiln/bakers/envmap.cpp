@@ -454,6 +454,13 @@ CubeLayout output_cube_layout(const job::Entry& e) {
 
 EnvLayout environment_layout(const job::Entry& e, const InputInfo& input, const Log& log) {
   const int w = input.shape.width, h = input.shape.height;
+  if (input.shape.channels.size() > 4)  // said at the key, with what was read and what chooses fewer
+    throw e
+        .key_error("input", concat("names ", input.what, ", which is read as ", input.shape.channels.size(),
+                                   " channels (", io::listed(input.shape.channels),
+                                   "), but an environment map has 1 to 4: choose them with input_channels "
+                                   "or input_layer"))
+        .with_code(ExitCode::InvalidInput);
   if (const job::Entry* producer = input.producer) {  // read as what that entry made
     if (producer->kind == "envmap") return produced_layout(*producer, w, h);
     const Baker* baker = find_baker(producer->kind);

@@ -15,8 +15,8 @@ void parallel_copy(void* dst, const void* src, std::size_t bytes);
 void parallel_for(std::size_t n, const std::function<void(std::size_t begin, std::size_t end)>& body);
 
 // Runs task(i) for i in [0, n), at most `width` at once, each on a thread of its own (they wait
-// on servers, not cores: width need not be the core count, and a pool's workers are not blocked). Returns once all have ended; then throws the first exception a task
-// threw (the others still ran).
+// on servers, not cores: width need not be the core count, and a pool's workers are not blocked). Returns once all have
+// ended; then throws the first exception a task threw (the others still ran).
 void concurrently(std::size_t n, std::size_t width, const std::function<void(std::size_t)>& task);
 
 }  // namespace kiln

@@ -347,9 +347,9 @@ Refusal read_toml(const KeyDef& k, const toml::node& node, Value& out) {
                                         : finish_words(k, std::move(words), out);
     }
     case ValueType::NameOrIndex: {
-      if (auto s = node.as_string()) {
-        if (s->get().empty()) return "must not be empty";
-        out.text = s->get();
+      if (auto s = node.as_string()) {  // spaces around a name are dropped, as a flag's are
+        if (trim(s->get()).empty()) return "must not be empty";
+        out.text = trim(s->get());
         return std::nullopt;
       }
       double v;

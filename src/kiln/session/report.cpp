@@ -105,7 +105,14 @@ std::string BakeReport::to_json() const {
   }
   j["previews"] = files_of(previews);
   if (cached) j["cache_warnings"] = cache_warnings;
-  if (!failed.empty()) j["failed"] = failed;
+  if (!failed.empty()) {  // the failure at the top as well, where an error before baking has it
+    j["failed"] = failed;
+    for (const auto& t : tasks)
+      if (t.name == failed && t.status == TaskStatus::Failed) {
+        j["error"] = t.error;
+        j["exit_code"] = t.exit_code;
+      }
+  }
   if (interrupted) j["interrupted"] = true;
   return json_lines(j);
 }
