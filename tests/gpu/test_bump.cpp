@@ -161,15 +161,19 @@ TEST(Bump, RepeatWrappedTileableMapHasNoSeam) {
 TEST(Bump, NoiseInputUsesTheAnalyticGradientAndMatchesDifferences) {
   const std::string job_text =
       "[bake.n]\nkind = \"noise\"\nsize = 1024\nfrequency = 4\noctaves = 2\ntileable = true\noutput = \"n.exr\"\n"
-      "[bake.fused]\nkind = \"bump\"\ninput = \"n\"\nheight_scale = 0.5\n"
-      "[bake.differenced]\nkind = \"bump\"\ninput = \"n.exr\"\nheight_scale = 0.5\n";
+      "[bake.fused]\nkind = \"bump\"\ninput = \"n\"\nheight_scale = 0.5\n";
   fs::path dir = scratch_dir() / "fused";
   fs::create_directories(dir);
   { std::ofstream(dir / "job.toml") << job_text; }
+  // The noise's file, differenced, from another job (within one, a file an entry writes is read
+  // through the entry).
+  {
+    std::ofstream(dir / "file.toml") << "[bake.differenced]\nkind = \"bump\"\ninput = \"n.exr\"\nheight_scale = 0.5\n";
+  }
   auto job = kiln::load_job(dir / "job.toml", {});
   auto report = test_session().bake(job, {"n"});
   auto fused = test_session().compute(job, "fused");
-  auto differenced = test_session().compute(job, "differenced");
+  auto differenced = test_session().compute(kiln::load_job(dir / "file.toml", {}), "differenced");
   ASSERT_EQ(fused.channels, (std::vector<std::string>{"dDdu", "dDdv"}));
   double worst = 0, largest = 0;
   for (std::size_t k = 0; k < fused.pixels.size(); ++k) {
