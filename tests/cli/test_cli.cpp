@@ -1314,7 +1314,7 @@ TEST(Cli, AnInterruptedBakeStillReportsInJson) {
   fs::path d = scratch("interrupted_json");
   // A long simulation: it stops between its steps, within a moment of the signal.
   Outcome r = run_kiln({"rd", "--size", "256", "--steps", "10000000", "-o", "big.exr", "--json"}, d,
-                       "timeout --preserve-status -s INT 1");
+                       "timeout --preserve-status -s INT 3");  // time to start on a loaded machine
   EXPECT_EQ(r.code, 130) << r.err;
   EXPECT_CONTAINS(r.out, "\"status\": \"interrupted\"");
   EXPECT_CONTAINS(r.out, "\"interrupted\": true");
@@ -1329,7 +1329,13 @@ TEST(Cli, AnInterruptedJobReportsTheFilesItWrote) {
   std::ofstream(d / "job.toml") << "[bake.a]\nkind = \"noise\"\nsize = 64\noutput = \"a.exr\"\n"
                                    "[bake.b]\nkind = \"rd\"\nsize = 256\nsteps = 10000000\noutput = \"b.exr\"\n"
                                    "[bake.c]\nkind = \"noise\"\nsize = 64\noutput = \"c.exr\"\n";
-  Outcome r = run_kiln({"bake", "job.toml", "--json"}, d, "timeout --preserve-status -s TERM 1.5");
+  // SIGTERM once a.exr is in place and b runs (not after a fixed time: a loaded machine may take
+  // longer than that to start).
+  std::ofstream(d / "term_after_a.sh") << "\"$@\" & pid=$!\ni=0\n"
+                                          "while [ ! -e a.exr ] && [ $i -lt 1200 ]; do sleep 0.05; i=$((i + 1)); done\n"
+                                          "sleep 0.5\nkill -TERM $pid\nwait $pid\n";
+  Outcome r = run_kiln({"bake", "job.toml", "--json"}, d, "sh term_after_a.sh");
+  fs::remove(d / "term_after_a.sh");
   EXPECT_EQ(r.code, 143) << r.err;
   EXPECT_CONTAINS(r.out, "{\"name\": \"a\", \"kind\": \"noise\", \"status\": \"baked\"");
   EXPECT_CONTAINS(r.out, "\"outputs\": [{\"path\": \"" + (d / "a.exr").string() + "\"");
