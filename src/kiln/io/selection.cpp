@@ -95,8 +95,9 @@ std::vector<std::string> select_channels(const std::vector<std::string>& names, 
 void require_single_image(const ImageSelection& selection, const std::string& what) {
   if (selection.part_chosen() && selection.part_index.value_or(-1) != 0)
     throw SelectionError(SelectionField::Part,
-                         concat(what, " is not a multi-part EXR file: parts are an EXR's (of a file of another "
-                                      "format, such as a multi-page TIFF, kiln reads the first image)"));
+                         concat(what,
+                                " is not a multi-part EXR file: parts are an EXR's (of a file of another "
+                                "format, such as a multi-page TIFF, kiln reads the first image)"));
   if (!selection.view.empty())
     throw SelectionError(SelectionField::View, concat(what, " holds no views (only a multi-view EXR file does)"));
 }
