@@ -31,7 +31,8 @@ find_path(STB_INCLUDE_DIR stb/stb_perlin.h REQUIRED)
 # One set of warnings for every target, the tests included. Designated initialisers name only
 # the fields that differ from their defaults, which -Wmissing-field-initializers would flag.
 add_library(kiln_warnings INTERFACE)
-target_compile_options(kiln_warnings INTERFACE -Wall -Wextra -Wno-missing-field-initializers
+# -Wshadow: a name that hides another (a parameter, an outer local, a capture) is renamed.
+target_compile_options(kiln_warnings INTERFACE -Wall -Wextra -Wshadow -Wno-missing-field-initializers
                                                $<$<BOOL:${KILN_WERROR}>:-Werror>)
 
 include(cmake/Shaders.cmake)

@@ -57,10 +57,10 @@ void add_check_command(CLI::App& app, Action& action) {
           stale += t.stale.size();
         }
         for (const auto& word : plan::actions().words()) {
-          const plan::Action action = plan::actions().value(word);
-          if (action == plan::Action::Bake) continue;
+          const plan::Action counted = plan::actions().value(word);
+          if (counted == plan::Action::Bake) continue;
           int n = 0;
-          for (const auto& t : tasks) n += t.action == action;
+          for (const auto& t : tasks) n += t.action == counted;
           if (n) others += concat("; ", word, ": ", n);
         }
         if (stale) others += concat("; would remove ", stale, " file", stale == 1 ? "" : "s", " no longer made");

@@ -248,9 +248,9 @@ TEST(Cli, HalfPrecisionHeightsGetAWarning) {
   img.channels = {"Y"};
   img.pixels.resize(256);
   for (int k = 0; k < 256; ++k) img.pixels[k] = float(k % 16) / 16;
-  kiln::io::ExrOptions half;
-  half.pixel_type = kiln::io::PixelType::Half;
-  kiln::io::write_exr(d / "h.exr", img, half);
+  kiln::io::ExrOptions as_half;
+  as_half.pixel_type = kiln::io::PixelType::Half;
+  kiln::io::write_exr(d / "h.exr", img, as_half);
   Outcome r = run_kiln({"bump", "h.exr", "-o", "d.exr"}, d);
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_CONTAINS(r.err, "kiln: warning: ");
@@ -1174,9 +1174,9 @@ TEST_P(BadInputMatrix, HasItsExitCodeAndMessageAndLosesNothing) {
   EXPECT_EQ(listing(d), files) << row.what;
 }
 
-INSTANTIATE_TEST_SUITE_P(Cli, BadInputMatrix, testing::ValuesIn(kBadInputs), [](const auto& info) {
+INSTANTIATE_TEST_SUITE_P(Cli, BadInputMatrix, testing::ValuesIn(kBadInputs), [](const auto& test) {
   std::string name;
-  for (char c : info.param.what) name += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
+  for (char c : test.param.what) name += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
   return name;
 });
 

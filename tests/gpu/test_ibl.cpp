@@ -533,13 +533,13 @@ TEST(Ibl, APbrPreviewInAConstantEnvironmentMatchesTheClosedFormOnBothHalves) {
       const double nov = img.at(x, y, cz);  // n . v with v = +z
       if (nov < 0.2) continue;              // the grazing rim: both rules are least accurate there
       const auto ab = brdf_reference(nov, r, 1000, 100);
-      for (int half = 0; half < 2; ++half) {
-        const int px = x + half * 24;
+      for (int side = 0; side < 2; ++side) {
+        const int px = x + side * 24;
         ASSERT_NEAR(img.at(px, y, cz), nov, 1e-5);
         for (int c = 0; c < 3; ++c) {
           const double f0 = 0.04 * (1 - metallic) + base[c] * metallic;
           const double want = kConstant[c] * ((1 - metallic) * base[c] + f0 * ab[0] + ab[1]);
-          worst[half] = std::max(worst[half], std::abs(img.at(px, y, rgb[c]) - want) / want);
+          worst[side] = std::max(worst[side], std::abs(img.at(px, y, rgb[c]) - want) / want);
         }
       }
       ++checked;
@@ -617,11 +617,11 @@ TEST(Ibl, ShOfALatLongAreItsOwnTexelsQuadrature) {
   for (const Case& c : {Case{"gl", 0}, Case{"gl", 90}, Case{"openexr", 0}}) {
     const bool openexr = std::string(c.convention) == "openexr";
     std::array<Vec3, 9> exact{}, centres{};
-    auto add = [](std::array<Vec3, 9>& sum, double theta, double phi, double l[3], double w) {
+    auto add = [](std::array<Vec3, 9>& sum, double theta, double phi, double l[3], double solid) {
       const auto y =
           kiln::bakers::sh_basis(std::sin(theta) * std::sin(phi), std::cos(theta), std::sin(theta) * std::cos(phi));
       for (int k = 0; k < 9; ++k)
-        for (int ch = 0; ch < 3; ++ch) sum[k][ch] += l[ch] * y[k] * w;
+        for (int ch = 0; ch < 3; ++ch) sum[k][ch] += l[ch] * y[k] * solid;
     };
     for (int j = 0; j < h; ++j) {
       const double dt = openexr ? kPi / (h - 1) : kPi / h, theta = openexr ? j * dt : (j + 0.5) * dt;

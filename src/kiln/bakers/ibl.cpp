@@ -178,10 +178,10 @@ std::vector<float> rgba_of(const io::Image& image) {
 }
 
 // The chain of a stack of n x n RGBA faces, down to faces of `coarsest` texels.
-Chain build_chain(std::vector<float> rgba, int n, int coarsest) {
+Chain build_chain(std::vector<float> rgba, int face, int coarsest) {
   Chain chain;
   chain.texels = std::move(rgba);
-  chain.levels.push_back({0, n});
+  chain.levels.push_back({0, face});
   while (chain.levels.back().second > coarsest) {
     const auto [first, n] = chain.levels.back();
     const int m = std::max(1, n / 2);
@@ -263,7 +263,7 @@ struct ShQuadratic {
 };
 
 const ShQuadratic& sh_quadratic() {
-  static const ShQuadratic q = [] {
+  static const ShQuadratic quadratic = [] {
     ShQuadratic q;
     auto at = [](double x, double y, double z) { return sh_basis(x, y, z); };
     const auto zero = at(0, 0, 0);
@@ -291,7 +291,7 @@ const ShQuadratic& sh_quadratic() {
     }
     return q;
   }();
-  return q;
+  return quadratic;
 }
 
 }  // namespace

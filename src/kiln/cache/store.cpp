@@ -207,7 +207,6 @@ bool Store::fetch_here(const std::string& key, const std::vector<fs::path>& dest
           "cache ", dir_.string(), ": ", blob.string(), " is corrupt (", c.bytes, " bytes hashing to ",
           c.sha256.substr(0, 12), "..., not ", files[i].bytes, " to ", files[i].sha256.substr(0, 12), "...); removed",
           remote_ ? "; the entry is fetched from the server or baked again" : ", and the entry is baked again"));
-      std::error_code ec;
       fs::remove(blob, ec);
       fs::remove(entry, ec);
       return false;
@@ -393,8 +392,8 @@ bool Store::store(const std::string& key, const std::vector<fs::path>& files, co
         for (;;) {
           std::function<void()> next;
           {
-            std::unique_lock lock(uploads_lock_);
-            uploads_ready_.wait(lock, [this] { return closing_ || !uploads_.empty(); });
+            std::unique_lock waiting(uploads_lock_);
+            uploads_ready_.wait(waiting, [this] { return closing_ || !uploads_.empty(); });
             if (!uploads_.empty() && stop_ && *stop_) {  // stopped: what is left is not put, and that is said
               log_.warn(concat("cache ", remote_->shown(), ": ", uploads_.size(), " entr",
                                uploads_.size() == 1 ? "y" : "ies", " not put there: the bake was interrupted"));

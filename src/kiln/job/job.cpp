@@ -432,9 +432,9 @@ Job parse_job_text(std::string_view text, const fs::path& file, const std::vecto
                                kind_names(kinds), ")", near.empty() ? "" : concat("; did you mean '", near, "'?")));
       }
       const auto keys = kind_keys(*schema);
-      for (const Item& item : in_file_order(*t)) {
-        const toml::key& k = *item.key;
-        const toml::node& v = *item.node;
+      for (const Item& key_item : in_file_order(*t)) {
+        const toml::key& k = *key_item.key;
+        const toml::node& v = *key_item.node;
         const KeyDef* def = find_key(keys, k.str());
         if (!def)
           throw job_error(pos_of(file, k.source()), concat("unknown key '", k.str(), "' in bake.", e.name, " (kind ",
