@@ -256,20 +256,21 @@ void record_output_or_warn(const fs::path& file, const Log& log) {
   }
 }
 
-void forget_output(const fs::path& file) {
+namespace {
+
+// Appends "WORD NAME" about `file` to its folder's log, where there is a log: a record to end or mark.
+void append_about(const fs::path& file, const char* word) {
   const fs::path path = fs::absolute(file).lexically_normal();
   const std::string name = path.filename().string();
   std::error_code ec;
   if (name.find('\n') != std::string::npos || !fs::exists(path.parent_path() / kOutputLogName, ec)) return;
-  append(path.parent_path() / kOutputLogName, concat(kRemoved, name, "\n"));
+  append(path.parent_path() / kOutputLogName, concat(word, name, "\n"));
 }
 
-void mark_damaged(const fs::path& file) {
-  const fs::path path = fs::absolute(file).lexically_normal();
-  const std::string name = path.filename().string();
-  std::error_code ec;
-  if (name.find('\n') != std::string::npos || !fs::exists(path.parent_path() / kOutputLogName, ec)) return;
-  append(path.parent_path() / kOutputLogName, concat(kDamaged, name, "\n"));
-}
+}  // namespace
+
+void forget_output(const fs::path& file) { append_about(file, kRemoved); }
+
+void mark_damaged(const fs::path& file) { append_about(file, kDamaged); }
 
 }  // namespace kiln::plan
