@@ -60,22 +60,24 @@ std::vector<std::string> held_channels(const std::vector<std::string>& channels,
 
 }  // namespace
 
-std::vector<job::KeyDef> surface_keys(const char* radius_help) {
+job::SettingsKeys<SurfaceSize> surface_keys(const char* radius_help) {
   // Kernels take them as float: the range keeps their squares and ratios well inside its range.
-  return {{.name = "radius",
-           .type = job::ValueType::Number,
-           .help = radius_help,
-           .default_text = "1",
-           .min = 1e-6,
-           .max = 1e6,
-           .units = "world units"},
-          {.name = "minor_radius",
-           .type = job::ValueType::Number,
-           .help = "torus tube radius",
-           .default_text = "0.25",
-           .min = 1e-6,
-           .max = 1e6,
-           .units = "world units"}};
+  job::SettingsKeys<SurfaceSize> keys;
+  keys.bind(&SurfaceSize::radius, {.name = "radius",
+                                   .type = job::ValueType::Number,
+                                   .help = radius_help,
+                                   .default_text = "1",
+                                   .min = 1e-6,
+                                   .max = 1e6,
+                                   .units = "world units"})
+      .bind(&SurfaceSize::minor_radius, {.name = "minor_radius",
+                                         .type = job::ValueType::Number,
+                                         .help = "torus tube radius",
+                                         .default_text = "0.25",
+                                         .min = 1e-6,
+                                         .max = 1e6,
+                                         .units = "world units"});
+  return keys;
 }
 
 void insert_keys_after(std::vector<job::KeyDef>& keys, std::string_view after, const std::vector<job::KeyDef>& more) {

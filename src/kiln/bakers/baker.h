@@ -4,12 +4,12 @@
 // result's shape, every device buffer, the bands, where each output file's pixels come from),
 // so that a session can check the whole job against the memory budget before anything runs;
 // run() executes the plan on the device.
-#include <any>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <initializer_list>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -22,6 +22,7 @@
 #include "kiln/io/image.h"
 #include "kiln/io/selection.h"
 #include "kiln/job/job.h"
+#include "kiln/job/settings_keys.h"
 
 namespace kiln::bakers {
 
@@ -36,9 +37,12 @@ struct ImageShape {
 };
 
 // The curved surfaces' sizes, shared by bump (the surface a map is baked for) and preview (the
-// object it is shown on), so that a preview of a bump map on a torus is the bump's torus:
-// radius (sphere and cylinder; a torus's major radius) and minor_radius (a torus's tube).
-std::vector<job::KeyDef> surface_keys(const char* radius_help);
+// object it is shown on), so that a preview of a bump map on a torus is the bump's torus.
+struct SurfaceSize {
+  double radius = 1.0;         // sphere and cylinder; a torus's major radius (world units)
+  double minor_radius = 0.25;  // a torus's tube (world units)
+};
+job::SettingsKeys<SurfaceSize> surface_keys(const char* radius_help);
 // Inserts `more` into `keys` after the key named `after` (so that --help lists a group in place).
 void insert_keys_after(std::vector<job::KeyDef>& keys, std::string_view after, const std::vector<job::KeyDef>& more);
 
@@ -82,14 +86,6 @@ struct PartSource {
   bool streamed = false;
 };
 
-struct BakePlan {
-  ImageShape result;                    // the image run() returns, for the entries that use it
-  std::vector<gpu::BufferList> phases;  // device buffers, phase after phase (a phase's live together)
-  std::vector<PartSource> parts;        // one per part of the entry's OutputSet; empty: all the result
-  std::any detail;                      // the baker's own plan (settings, buffer ids), for run()
-  std::uint64_t device_bytes() const;   // the largest phase: the most device memory the run holds
-};
-
 // The result of one entry, kept in memory for the entries that use it.
 struct TaskResult {
   io::Image image;
@@ -122,10 +118,33 @@ struct BakeInputs {
   OutputSink* sink = nullptr;                        // null when the bake writes nothing
 };
 
+// The run of one entry, bound to its baker's own plan (settings, buffer ids).
+using BoundRun = std::function<TaskResult(gpu::Context&, const BakeInputs&, const Log&)>;
+
+struct BakePlan {
+  ImageShape result;                    // the image run() returns, for the entries that use it
+  std::vector<gpu::BufferList> phases;  // device buffers, phase after phase (a phase's live together)
+  std::vector<PartSource> parts;        // one per part of the entry's OutputSet; empty: all the result
+  BoundRun run;                         // executes the plan on the device (bind_run sets it)
+  std::uint64_t device_bytes() const;   // the largest phase: the most device memory the run holds
+};
+
+// A baker's run of its own plan type: prepare() binds one to the plan it made, so that the plan's
+// type is checked where it is bound and run() takes it as it is, with no cast.
+template <class Plan>
+using RunOf = TaskResult (*)(gpu::Context&, const job::Entry&, const Plan&, const BakeInputs&, const Log&);
+
+template <class Plan>
+void bind_run(BakePlan& out, const job::Entry& e, Plan plan, RunOf<Plan> run) {
+  // The entry outlives its plan (both belong to the session's job); the plan is shared by copies.
+  out.run = [&e, plan = std::make_shared<const Plan>(std::move(plan)), run](
+                gpu::Context& ctx, const BakeInputs& in, const Log& log) { return run(ctx, e, *plan, in, log); };
+}
+
 struct Baker {
   job::KindSchema schema;  // its keys, and the parts of an entry's output (schema.outputs)
+  // Plans an entry, with its run bound to the plan (bind_run).
   std::function<BakePlan(const job::Entry&, const PlanInputs&)> prepare;
-  std::function<TaskResult(gpu::Context&, const job::Entry&, const BakePlan&, const BakeInputs&, const Log&)> run;
   // Whether the entry's result is signed by nature (derivatives, signed normals, raw noise): its
   // thumbnails show it in false colour. Unset: it is not (radiance, concentrations).
   std::function<bool(const job::Entry&)> signed_data;

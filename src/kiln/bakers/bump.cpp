@@ -69,7 +69,7 @@ std::pair<float, float> surface_dimensions(const BumpSettings& s) {
     case shader::SURFACE_SPHERE: return {float(s.radius), 0.0f};
     case shader::SURFACE_CYLINDER: return {float(s.radius), float(s.length)};
     case shader::SURFACE_TORUS: return {float(s.radius), float(s.minor_radius)};
-    default: return {float(s.tile_u), float(s.tile_v)};
+    default: return {float(s.tile_size[0]), float(s.tile_size[1])};
   }
 }
 
@@ -224,7 +224,7 @@ struct BumpPlan {
 void check_heights(int W, int H, const BumpSettings& s) {
   if (s.filter == shader::FILTER_SPECTRAL) {
     auto power_of_two = [](int n) { return n > 0 && (n & (n - 1)) == 0; };
-    if (s.wrap_u != Wrap::Repeat || s.wrap_v != Wrap::Repeat || s.surface == shader::SURFACE_SPHERE)
+    if (s.wrap[0] != Wrap::Repeat || s.wrap[1] != Wrap::Repeat || s.surface == shader::SURFACE_SPHERE)
       throw Error(ExitCode::Unsupported,
                   "filter = \"spectral\" differentiates periodic maps only: it needs wrap = "
                   "\"repeat\" on both axes (and no sphere, whose v runs over the poles)");
@@ -235,7 +235,7 @@ void check_heights(int W, int H, const BumpSettings& s) {
     return;
   }
   const int min_texels = s.filter == shader::FILTER_CENTRAL4 ? 5 : 3;
-  if ((s.wrap_u == Wrap::Clamp && W < min_texels) || (s.wrap_v == Wrap::Clamp && H < min_texels))
+  if ((s.wrap[0] == Wrap::Clamp && W < min_texels) || (s.wrap[1] == Wrap::Clamp && H < min_texels))
     throw Error(ExitCode::InvalidInput, concat("a ", W, "x", H,
                                                " height map is too small for one-sided stencils under "
                                                "wrap = clamp (at least ",
@@ -382,7 +382,7 @@ TaskResult run_heights(gpu::Context& ctx, const BumpPlan& plan, const io::Image&
   const int stride4 = pass.stride4;
   // The padded column of each input column.
   std::vector<int> column(std::size_t(stride4) * 4);
-  for (int p = 0; p < int(column.size()); ++p) column[p] = wrap_index(p - BUMP_HALO, W, s.wrap_u);
+  for (int p = 0; p < int(column.size()); ++p) column[p] = wrap_index(p - BUMP_HALO, W, s.wrap[0]);
   const bool over_poles = s.surface == shader::SURFACE_SPHERE;
 
   TaskResult result;
@@ -392,12 +392,13 @@ TaskResult run_heights(gpu::Context& ctx, const BumpPlan& plan, const io::Image&
   result.image.pixels.resize(std::size_t(W) * H * result.image.channels.size());
   gpu::Workspace ws(ctx, pass.buffers, result.image.pixels.data());
   const gpu::BandLayout& bands = ws.bands();
-  const gpu::Kernel<shader::BumpPush> derive(ctx, kDeriveKernel,
-                                             gpu::Specialization()
-                                                 .set(shader::BUMP_SPEC_FILTER, s.filter)
-                                                 .set(shader::BUMP_SPEC_CLAMP_U, s.wrap_u == Wrap::Clamp)
-                                                 .set(shader::BUMP_SPEC_CLAMP_V, s.wrap_v == Wrap::Clamp && !over_poles)
-                                                 .set(shader::BUMP_SPEC_WRITE_DISPLACEMENT, surface_map(s)));
+  const gpu::Kernel<shader::BumpPush> derive(
+      ctx, kDeriveKernel,
+      gpu::Specialization()
+          .set(shader::BUMP_SPEC_FILTER, s.filter)
+          .set(shader::BUMP_SPEC_CLAMP_U, s.wrap[0] == Wrap::Clamp)
+          .set(shader::BUMP_SPEC_CLAMP_V, s.wrap[1] == Wrap::Clamp && !over_poles)
+          .set(shader::BUMP_SPEC_WRITE_DISPLACEMENT, surface_map(s)));
   std::optional<gpu::Kernel<shader::BumpSurfacePush>> surface;
   if (surface_map(s)) surface.emplace(ctx, kSurfaceKernel, surface_specialization(s));
 
@@ -413,7 +414,7 @@ TaskResult run_heights(gpu::Context& ctx, const BumpPlan& plan, const io::Image&
           r = r < 0 ? -1 - r : 2 * H - 1 - r;
           shift = W / 2;
         } else {
-          r = wrap_index(r, H, s.wrap_v);
+          r = wrap_index(r, H, s.wrap[1]);
         }
         const float* src = h + std::size_t(r) * W;
         float* out = dst + std::size_t(lr) * stride4 * 4;
@@ -466,6 +467,8 @@ io::Image export_of(const io::Image& normals, const BumpSettings& s) {
   return out;
 }
 
+TaskResult run_bump(gpu::Context& ctx, const job::Entry& e, const BumpPlan& plan, const BakeInputs& in, const Log& log);
+
 BakePlan prepare_bump(const job::Entry& e, const PlanInputs& in) {
   const BumpSettings s = bump_settings(e);
   BumpPlan plan;
@@ -481,9 +484,9 @@ BakePlan prepare_bump(const job::Entry& e, const PlanInputs& in) {
     plan.fields = plan_fields(in.device, ns.width, ns.height, s);
   } else {
     const InputInfo input = in.input(e, "input");
-    if (input.shape.width > 0 && e.integer("channel") >= static_cast<long long>(input.shape.channels.size()))
+    if (input.shape.width > 0 && s.channel >= int(input.shape.channels.size()))
       throw e
-          .key_error("channel", concat("is ", e.integer("channel"), ", but ", input.what, " is read as ",
+          .key_error("channel", concat("is ", s.channel, ", but ", input.what, " is read as ",
                                        input.shape.channels.size(), " channel(s), ", io::listed(input.shape.channels),
                                        ", counted from 0 (input_channels chooses others)"))
           .with_code(ExitCode::InvalidInput);
@@ -492,13 +495,12 @@ BakePlan prepare_bump(const job::Entry& e, const PlanInputs& in) {
   BakePlan out;
   out.result = {plan.width, plan.height, map_channels(s)};
   out.phases = plan.phases();
-  out.detail = std::move(plan);
+  bind_run(out, e, std::move(plan), run_bump);
   return out;
 }
 
-TaskResult run_bump(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked, const BakeInputs& in,
+TaskResult run_bump(gpu::Context& ctx, const job::Entry& e, const BumpPlan& plan, const BakeInputs& in,
                     const Log& log) {
-  const BumpPlan& plan = std::any_cast<const BumpPlan&>(baked.detail);
   const BumpSettings& s = plan.settings;
   const std::string& source = e.text("input");
   TaskResult r;
@@ -515,7 +517,7 @@ TaskResult run_bump(gpu::Context& ctx, const job::Entry& e, const BakePlan& bake
     r.gpu_ms += noise.gpu_ms;
     r.header.emplace_back("kiln:source", concat("analytic gradient of noise entry '", source, "'"));
   } else {
-    const int channel = static_cast<int>(e.integer("channel"));
+    const int channel = s.channel;
     io::Image file;
     const auto [heights, what, from_file] = input_image(e, "input", in, file);
     const std::string& stored = heights->stored_as;  // a file's, or a held array's
@@ -529,7 +531,7 @@ TaskResult run_bump(gpu::Context& ctx, const job::Entry& e, const BakePlan& bake
     require_finite(*heights, channel, what, "a height map must be finite");
     r = run_heights(ctx, plan, *heights, channel);
     // as the job names it: headers do not depend on where the job is checked out
-    r.header.emplace_back("kiln:source", concat(e.text("filter"), " differences of ", source));
+    r.header.emplace_back("kiln:source", concat(bump_filters().word(s.filter), " differences of ", source));
   }
   if (e.has("export")) r.export_image = export_of(r.image, s);
   return r;
@@ -549,27 +551,10 @@ int wrap_index(int r, int n, Wrap w) {
 }
 
 BumpSettings bump_settings(const job::Entry& e) {
-  BumpSettings s;
-  s.height_scale = e.number("height_scale");
-  s.mid_level = e.number("mid_level");
-  s.filter = bump_filters().value(e.text("filter"));
-  s.wrap_u = wraps().value(e.setting("wrap").value.words.at(0));
-  s.wrap_v = wraps().value(e.setting("wrap").value.words.at(1));
-  s.map = bump_maps().value(e.text("map"));
-  s.surface = surfaces().value(e.text("surface"));
-  s.tile_u = e.numbers("tile_size")[0];
-  s.tile_v = e.numbers("tile_size")[1];
-  s.radius = e.number("radius");
-  s.minor_radius = e.number("minor_radius");
-  s.length = e.number("length");
-  s.exact = e.text("normals") == "exact";
-  s.fold = e.flag("fold");
-  s.angle = e.flag("angle");
-  if (s.surface == shader::SURFACE_SPHERE) s.wrap_u = Wrap::Repeat;  // longitude wraps; v crosses the poles
+  BumpSettings s = bump_keys().read(e);
+  if (s.surface == shader::SURFACE_SPHERE) s.wrap[0] = Wrap::Repeat;  // longitude wraps; v crosses the poles
   // A cylinder's ends are open: unless told otherwise, its v is clamped rather than tiled.
-  if (s.surface == shader::SURFACE_CYLINDER && e.setting("wrap").origin == "default") s.wrap_v = Wrap::Clamp;
-  s.green_up = e.text("green") == "gl";
-  s.unorm = e.text("encoding") == "unorm";
+  if (s.surface == shader::SURFACE_CYLINDER && !e.given("wrap")) s.wrap[1] = Wrap::Clamp;
   return s;
 }
 
@@ -581,29 +566,128 @@ TaskResult bump_from_fields(gpu::Context& ctx, const io::Image& fields, const Bu
   return run_fields(ctx, plan_fields(ctx.profile(), fields.width, fields.height, s), fields, s);
 }
 
-std::vector<KeyDef> height_keys() {
-  return {
-      {.name = "channel",
-       .type = ValueType::Int,
-       .help = "the height map's channel holding heights, counted from 0 among the channels its input reads (the "
-               "input's _channels and _layer keys choose them)",
-       .default_text = "0",
-       .min = 0,
-       .max = 63},
-      {.name = "height_scale",
-       .type = ValueType::Number,
-       .help = "displacement per unit of height value: D = height_scale * (h - mid_level)",
-       .default_text = "1",
-       .min = -1e9,
-       .max = 1e9,
-       .units = "world units"},
-      {.name = "mid_level",
-       .type = ValueType::Number,
-       .help = "the height value of zero displacement (does not change derivatives)",
-       .default_text = "0",
-       .min = -1e9,
-       .max = 1e9},
-  };
+job::SettingsKeys<HeightSettings> height_keys() {
+  job::SettingsKeys<HeightSettings> keys;
+  keys.bind(&HeightSettings::channel,
+            {.name = "channel",
+             .type = ValueType::Int,
+             .help = "the height map's channel holding heights, counted from 0 among the channels its input reads "
+                     "(the input's _channels and _layer keys choose them)",
+             .default_text = "0",
+             .min = 0,
+             .max = 63})
+      .bind(&HeightSettings::height_scale,
+            {.name = "height_scale",
+             .type = ValueType::Number,
+             .help = "displacement per unit of height value: D = height_scale * (h - mid_level)",
+             .default_text = "1",
+             .min = -1e9,
+             .max = 1e9,
+             .units = "world units"})
+      .bind(&HeightSettings::mid_level, {.name = "mid_level",
+                                         .type = ValueType::Number,
+                                         .help = "the height value of zero displacement (does not change derivatives)",
+                                         .default_text = "0",
+                                         .min = -1e9,
+                                         .max = 1e9});
+  return keys;
+}
+
+namespace {
+
+const EnumTable<bool>& normal_kinds() {  // exact?
+  static const EnumTable<bool> table = {{"exact", true}, {"blinn", false}};
+  return table;
+}
+const EnumTable<bool>& green_directions() {  // green up?
+  static const EnumTable<bool> table = {{"gl", true}, {"dx", false}};
+  return table;
+}
+const EnumTable<bool>& normal_encodings() {  // unorm?
+  static const EnumTable<bool> table = {{"signed", false}, {"unorm", true}};
+  return table;
+}
+
+}  // namespace
+
+const job::SettingsKeys<BumpSettings>& bump_keys() {
+  static const job::SettingsKeys<BumpSettings> keys = [] {
+    using S = BumpSettings;
+    job::SettingsKeys<S> k;
+    k.add(image_input_keys(
+        {.name = "input",
+         .type = ValueType::Input,
+         .help = "a height map: an image file, or the name of an entry (a noise entry is differentiated exactly)",
+         .required = true}));
+    k.include(height_keys());
+    k.bind(&S::filter, bump_filters(),
+           {.name = "filter",
+            .type = ValueType::Enum,
+            .help = "derivative filter: central (2nd order), central4 (4th order), sobel, scharr (2nd order + cross "
+                    "blur), spectral (FFT, exact below Nyquist; periodic maps, power-of-two sizes up to 4096)",
+            .default_text = "central4"});
+    k.bind(&S::wrap, wraps(),
+           {.name = "wrap",
+            .type = ValueType::Words,
+            .help = "edges, for u then v: repeat (tiles), clamp (one-sided stencils), mirror; a cylinder's v defaults "
+                    "to clamp, a sphere's u repeats and its v crosses the poles",
+            .default_text = "repeat",
+            .max_len = 2});
+    k.bind(&S::map, bump_maps(),
+           {.name = "map",
+            .type = ValueType::Enum,
+            .help = "what to write: derivatives (dDdu, dDdv), normal (tangent space, R G B), object_normal, position "
+                    "(X Y Z of p + D n)",
+            .default_text = "derivatives"});
+    k.bind(&S::surface, surfaces(),
+           {.name = "surface",
+            .type = ValueType::Enum,
+            .help = "the surface the map displaces (docs/CONVENTIONS.md gives each parametrisation)",
+            .default_text = "plane"});
+    k.bind(&S::exact, normal_kinds(),
+           {.name = "normals",
+            .type = ValueType::Enum,
+            .help = "exact (keeps the D n_u, D n_v terms) or Blinn's approximation (exact on a plane)",
+            .default_text = "exact"});
+    k.bind(&S::tile_size, {.name = "tile_size",
+                           .type = ValueType::Vector,
+                           .help = "plane: world size of the tile, L or Lu,Lv",
+                           .default_text = "1",
+                           .min = 1e-12,
+                           .max = 1e12,
+                           .max_len = 2,
+                           .pad = job::kRepeatLast,
+                           .units = "world units"});
+    k.include(surface_keys("sphere and cylinder radius; torus major radius"));  // shared with preview
+    k.bind(&S::length, {.name = "length",
+                        .type = ValueType::Number,
+                        .help = "cylinder length (v runs from +length/2 at the top row down)",
+                        .default_text = "1",
+                        .min = 1e-9,
+                        .max = 1e12,
+                        .units = "world units"});
+    k.bind(&S::fold, {.name = "fold",
+                      .type = ValueType::Bool,
+                      .help = "add channel fold: 1 where 1 + D k <= 0, the displaced surface folding over itself",
+                      .default_text = "false"});
+    k.bind(&S::angle, {.name = "angle",
+                       .type = ValueType::Bool,
+                       .help = "add channel angle: degrees between Blinn's and the exact normal",
+                       .default_text = "false"});
+    k.bind(&S::green_up, green_directions(),
+           {.name = "green",
+            .type = ValueType::Enum,
+            .help = "normal map green: gl (+Y towards the top row) or dx (+Y towards the bottom row)",
+            .default_text = "gl"});
+    k.bind(&S::unorm, normal_encodings(),
+           {.name = "encoding",
+            .type = ValueType::Enum,
+            .help = "normal map values: signed (n) or unorm (n * 0.5 + 0.5)",
+            .default_text = "signed"});
+    k.add(job::export_keys("the normal map as 8- or 16-bit integers (signed normals as n * 0.5 + 0.5)", 16));
+    return k;
+  }();
+  return keys;
 }
 
 Baker bump_baker() {
@@ -611,110 +695,32 @@ Baker bump_baker() {
   schema.kind = "bump";
   schema.summary =
       "derivative maps (dD/du, dD/dv), normal maps and displaced surfaces from a height map or a noise entry";
-  schema.keys = image_input_keys(
-      {.name = "input",
-       .type = ValueType::Input,
-       .help = "a height map: an image file, or the name of an entry (a noise entry is differentiated exactly)",
-       .required = true});
-  for (auto& k : height_keys()) schema.keys.push_back(k);
-  std::vector<KeyDef> own = {
-      {.name = "filter",
-       .type = ValueType::Enum,
-       .help = "derivative filter: central (2nd order), central4 (4th order), sobel, scharr (2nd order + cross blur), "
-               "spectral (FFT, exact below Nyquist; periodic maps, power-of-two sizes up to 4096)",
-       .default_text = "central4",
-       .choices = bump_filters().words()},
-      {.name = "wrap",
-       .type = ValueType::Words,
-       .help = "edges, for u then v: repeat (tiles), clamp (one-sided stencils), mirror; a cylinder's v defaults to "
-               "clamp, a sphere's u repeats and its v crosses the poles",
-       .default_text = "repeat",
-       .choices = wraps().words(),
-       .max_len = 2},
-      {.name = "map",
-       .type = ValueType::Enum,
-       .help = "what to write: derivatives (dDdu, dDdv), normal (tangent space, R G B), object_normal, position (X Y "
-               "Z of p + D n)",
-       .default_text = "derivatives",
-       .choices = bump_maps().words()},
-      {.name = "surface",
-       .type = ValueType::Enum,
-       .help = "the surface the map displaces (docs/CONVENTIONS.md gives each parametrisation)",
-       .default_text = "plane",
-       .choices = surfaces().words()},
-      {.name = "normals",
-       .type = ValueType::Enum,
-       .help = "exact (keeps the D n_u, D n_v terms) or Blinn's approximation (exact on a plane)",
-       .default_text = "exact",
-       .choices = {"exact", "blinn"}},
-      {.name = "tile_size",
-       .type = ValueType::Vector,
-       .help = "plane: world size of the tile, L or Lu,Lv",
-       .default_text = "1",
-       .min = 1e-12,
-       .max = 1e12,
-       .max_len = 2,
-       .pad = job::kRepeatLast,
-       .units = "world units"},
-      {.name = "length",
-       .type = ValueType::Number,
-       .help = "cylinder length (v runs from +length/2 at the top row down)",
-       .default_text = "1",
-       .min = 1e-9,
-       .max = 1e12,
-       .units = "world units"},
-      {.name = "fold",
-       .type = ValueType::Bool,
-       .help = "add channel fold: 1 where 1 + D k <= 0, the displaced surface folding over itself",
-       .default_text = "false"},
-      {.name = "angle",
-       .type = ValueType::Bool,
-       .help = "add channel angle: degrees between Blinn's and the exact normal",
-       .default_text = "false"},
-      {.name = "green",
-       .type = ValueType::Enum,
-       .help = "normal map green: gl (+Y towards the top row) or dx (+Y towards the bottom row)",
-       .default_text = "gl",
-       .choices = {"gl", "dx"}},
-      {.name = "encoding",
-       .type = ValueType::Enum,
-       .help = "normal map values: signed (n) or unorm (n * 0.5 + 0.5)",
-       .default_text = "signed",
-       .choices = {"signed", "unorm"}},
-  };
-  insert_keys_after(own, "tile_size",
-                    surface_keys("sphere and cylinder radius; torus major radius"));  // shared with preview
-  schema.keys.insert(schema.keys.end(), own.begin(), own.end());
-  for (auto& k : job::export_keys("the normal map as 8- or 16-bit integers (signed normals as n * 0.5 + 0.5)", 16))
-    schema.keys.push_back(k);
+  schema.keys = bump_keys().defs();
   schema.validate = [](const job::Entry& e) {
     require_export_bits(e);
-    if (e.text("filter") == "spectral") {  // seen from the keys alone, so `kiln check` says it too
-      const auto& wrap = e.setting("wrap").value.words;
-      if (std::any_of(wrap.begin(), wrap.end(), [](const std::string& w) { return w != "repeat"; }) ||
-          e.text("surface") == "sphere")
-        throw e.key_error("filter",
-                          "spectral differentiates periodic maps only: it needs wrap = \"repeat\" on both axes, and "
-                          "no sphere (whose v runs over the poles)");
-    }
-    if (e.has("export") && e.text("map") != "normal" && e.text("map") != "object_normal")
-      throw e.key_error("export", concat("exports normal maps only; map = \"", e.text("map"),
+    const BumpSettings s = bump_keys().read(e);  // as given: a sphere's wrap is not yet implied
+    if (s.filter == shader::FILTER_SPECTRAL &&   // seen from the keys alone, so `kiln check` says it too
+        (s.wrap[0] != Wrap::Repeat || s.wrap[1] != Wrap::Repeat || s.surface == shader::SURFACE_SPHERE))
+      throw e.key_error("filter",
+                        "spectral differentiates periodic maps only: it needs wrap = \"repeat\" on both axes, and "
+                        "no sphere (whose v runs over the poles)");
+    if (e.has("export") && s.map != shader::BUMP_MAP_TANGENT_NORMAL && s.map != shader::BUMP_MAP_OBJECT_NORMAL)
+      throw e.key_error("export", concat("exports normal maps only; map = \"", bump_maps().word(s.map),
                                          "\" holds values outside [0, 1] (keep them in the EXR)"));
   };
   Baker b;
   b.schema = schema;
   b.prepare = prepare_bump;
-  b.run = run_bump;
   // A noise entry's own pass gives its exact gradient of Y (not of cell values, nor of a curl, nor
   // of another channel: those are read as heights like any image).
   b.fuses = [](const job::Entry& bump, const job::Entry& input) {
     const io::ImageSelection chosen = input_selection(bump, "input");
     const bool height = chosen.layer.empty() && (chosen.channels.empty() || chosen.channels[0] == "Y");
-    return input.kind == "noise" && noise_settings(input).smooth_height() && height && bump.integer("channel") == 0;
+    return input.kind == "noise" && noise_settings(input).smooth_height() && height && bump_settings(bump).channel == 0;
   };
   b.signed_data = [](const job::Entry& e) {
-    const std::string& map = e.text("map");
-    return map == "derivatives" || map == "position" || e.text("encoding") != "unorm";
+    const BumpSettings s = bump_settings(e);
+    return s.map == shader::BUMP_MAP_DERIVATIVES || s.map == shader::BUMP_MAP_POSITION || !s.unorm;
   };
   return b;
 }

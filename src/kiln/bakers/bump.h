@@ -4,6 +4,8 @@
 // Bump maps). Kernels: compute/bump.comp (difference stencils), compute/spectral_row.comp (FFT
 // derivative), compute/bump_surface.comp (normals and positions, with compute/surface.glsl); their
 // contract with the host: compute/bump_shared.h.
+#include <array>
+
 #include "compute/bump_shared.h"
 #include "kiln/bakers/baker.h"
 #include "kiln/core/enum_table.h"
@@ -18,30 +20,33 @@ const EnumTable<Wrap>& wraps();
 const EnumTable<int>& bump_maps();
 const EnumTable<int>& surfaces();
 
-struct BumpSettings {
+// The keys of a height map, shared with the kinds that read one (a preview's exact normals).
+struct HeightSettings {
+  int channel = 0;            // the input's channel holding heights
   double height_scale = 1.0;  // world units of displacement per unit of input value
   double mid_level = 0.0;     // input value of zero displacement
+};
+job::SettingsKeys<HeightSettings> height_keys();
+
+struct BumpSettings : HeightSettings, SurfaceSize {
   int filter = shader::FILTER_CENTRAL4;
-  Wrap wrap_u = Wrap::Repeat, wrap_v = Wrap::Repeat;
+  std::array<Wrap, 2> wrap = {Wrap::Repeat, Wrap::Repeat};  // u, v
   int map = shader::BUMP_MAP_DERIVATIVES;
   int surface = shader::SURFACE_PLANE;
-  double tile_u = 1.0, tile_v = 1.0;  // plane: world size of the tile
-  double radius = 1.0;                // sphere, cylinder; torus: major radius
-  double minor_radius = 0.25;         // torus tube
-  double length = 1.0;                // cylinder
-  bool exact = true;                  // exact normals (keep D n_u, D n_v) or Blinn's
-  bool fold = false;                  // add channel `fold`: 1 where 1 + D k <= 0
-  bool angle = false;                 // add channel `angle`: degrees between Blinn and exact
-  bool green_up = true;               // OpenGL: +Y towards the top row; DirectX: towards the bottom
-  bool unorm = false;                 // normals stored as n * 0.5 + 0.5
+  std::array<double, 2> tile_size = {1.0, 1.0};  // plane: world size of the tile, u and v
+  double length = 1.0;                           // cylinder
+  bool exact = true;                             // exact normals (keep D n_u, D n_v) or Blinn's
+  bool fold = false;                             // add channel `fold`: 1 where 1 + D k <= 0
+  bool angle = false;                            // add channel `angle`: degrees between Blinn and exact
+  bool green_up = true;                          // OpenGL: +Y towards the top row; DirectX: towards the bottom
+  bool unorm = false;                            // normals stored as n * 0.5 + 0.5
 };
 
+// The kind's keys, each bound to its member of the settings.
+const job::SettingsKeys<BumpSettings>& bump_keys();
+// An entry's settings: its keys, with the wrap a sphere or a cylinder implies.
 BumpSettings bump_settings(const job::Entry& e);
 Baker bump_baker();
-
-// The keys of a height map, shared with the kinds that read one (a preview's exact normals):
-// channel, height_scale, mid_level.
-std::vector<job::KeyDef> height_keys();
 
 // Row or column `r` of a map of `n` under a wrap mode (clamp returns the edge).
 int wrap_index(int r, int n, Wrap w);

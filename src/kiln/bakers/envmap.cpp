@@ -535,6 +535,9 @@ struct EnvmapPlan {
   ConversionPlan conversion;
 };
 
+TaskResult run_envmap(gpu::Context& ctx, const job::Entry& e, const EnvmapPlan& plan, const BakeInputs& in,
+                      const Log& log);
+
 BakePlan prepare_envmap(const job::Entry& e, const PlanInputs& in) {
   const InputInfo input = in.input(e, "input");
   const EnvLayout from = environment_layout(e, input, in.log);
@@ -545,12 +548,13 @@ BakePlan prepare_envmap(const job::Entry& e, const PlanInputs& in) {
   out.phases = {plan.conversion.buffers};
   if (to.mapping == EnvMapping::Cube && to.cube == CubeLayout::Faces)
     for (int f = 0; f < 6; ++f) out.parts.push_back({f * to.face, to.face});
-  out.detail = std::move(plan);
+  bind_run(out, e, std::move(plan), run_envmap);
   return out;
 }
 
-TaskResult run_envmap(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked, const BakeInputs& in, const Log&) {
-  const ConversionPlan& plan = std::any_cast<const EnvmapPlan&>(baked.detail).conversion;
+TaskResult run_envmap(gpu::Context& ctx, const job::Entry& e, const EnvmapPlan& whole, const BakeInputs& in,
+                      const Log&) {
+  const ConversionPlan& plan = whole.conversion;
   const EnvSource src = read_environment(e, "input", in);
   require_finite(src.image(), -1, src.what,
                  "an environment map must be finite (kiln never clamps, and cannot filter "
@@ -725,7 +729,6 @@ Baker envmap_baker() {
     return e.text("to") == "cube" ? layout_name(output_cube_layout(e)) : std::string();
   };
   b.prepare = prepare_envmap;
-  b.run = run_envmap;
   return b;
 }
 

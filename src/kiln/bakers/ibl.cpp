@@ -613,6 +613,8 @@ int level_first_row(const IblSettings& s, int m) {
 
 constexpr int kBrdfNodes = 48;  // per axis
 
+TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const IblPlan& plan, const BakeInputs& in, const Log& log);
+
 BakePlan prepare_ibl(const job::Entry& e, const PlanInputs& in) {
   IblPlan plan;
   IblSettings& s = plan.settings;
@@ -625,7 +627,7 @@ BakePlan prepare_ibl(const job::Entry& e, const PlanInputs& in) {
                          "BRDF table band");
     out.result = {s.size, s.size, {"R", "G"}};
     out.phases = {plan.work};
-    out.detail = std::move(plan);
+    bind_run(out, e, std::move(plan), run_ibl);
     return out;
   }
   const InputInfo input = in.input(e, "input");
@@ -669,7 +671,7 @@ BakePlan prepare_ibl(const job::Entry& e, const PlanInputs& in) {
   for (const auto& c : plan.openexr) out.phases.push_back(c.buffers);
   // Cube outputs are written as they are made (level after level, in their layout).
   for (std::size_t p = 0; p < output_parts(e).size(); ++p) out.parts.push_back({0, -1, s.map != IblMap::Sh});
-  out.detail = std::move(plan);
+  bind_run(out, e, std::move(plan), run_ibl);
   return out;
 }
 
@@ -812,8 +814,7 @@ io::Image sh_irradiance(const std::array<std::array<double, 3>, 9>& c, int n) {
   return image;
 }
 
-TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked, const BakeInputs& in, const Log&) {
-  const IblPlan& plan = std::any_cast<const IblPlan&>(baked.detail);
+TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const IblPlan& plan, const BakeInputs& in, const Log&) {
   const IblSettings& s = plan.settings;
   if (s.map == IblMap::Brdf) return run_brdf(ctx, plan);
   TaskResult result;
@@ -1126,7 +1127,6 @@ Baker ibl_baker() {
     return cube ? std::string(cube_layouts().word(CubeLayout::Faces)) : std::string();
   };
   b.prepare = prepare_ibl;
-  b.run = run_ibl;
   b.signed_data = [](const job::Entry&) { return false; };
   return b;
 }

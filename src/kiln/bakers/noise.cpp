@@ -652,11 +652,12 @@ Baker noise_baker() {
     BakePlan plan;
     plan.result = noise.shape;
     plan.phases = {noise.buffers};
-    plan.detail = std::move(noise);
+    bind_run(
+        plan, e, std::move(noise),
+        +[](gpu::Context& ctx, const job::Entry&, const NoisePlan& p, const BakeInputs&, const Log&) {
+          return run_noise(ctx, p);
+        });
     return plan;
-  };
-  b.run = [](gpu::Context& ctx, const job::Entry&, const BakePlan& plan, const BakeInputs&, const Log&) {
-    return run_noise(ctx, std::any_cast<const NoisePlan&>(plan.detail));
   };
   b.signed_data = [](const job::Entry& e) { return e.text("normalize") != "unit"; };
   return b;

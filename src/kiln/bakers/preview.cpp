@@ -607,6 +607,9 @@ InputInfo ibl_input(const job::Entry& e, const PlanInputs& in, std::string_view 
   return info;
 }
 
+TaskResult run_preview(gpu::Context& ctx, const job::Entry& e, const PreviewPlan& plan, const BakeInputs& in,
+                       const Log& log);
+
 BakePlan prepare_preview(const job::Entry& e, const PlanInputs& in) {
   const PreviewScene scene = scene_of(e);
   const InputInfo env = in.input(e, "input");
@@ -654,13 +657,12 @@ BakePlan prepare_preview(const job::Entry& e, const PlanInputs& in) {
   if (e.flag("aovs"))
     for (const char* c : {"N.X", "N.Y", "N.Z", "Z", "F", "U", "V"}) out.result.channels.push_back(c);
   out.phases = plan.render.phases();
-  out.detail = std::move(plan);
+  bind_run(out, e, std::move(plan), run_preview);
   return out;
 }
 
-TaskResult run_preview(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked, const BakeInputs& in,
+TaskResult run_preview(gpu::Context& ctx, const job::Entry& e, const PreviewPlan& plan, const BakeInputs& in,
                        const Log&) {
-  const PreviewPlan& plan = std::any_cast<const PreviewPlan&>(baked.detail);
   RenderPlan render_plan = plan.render;
   PreviewScene& scene = render_plan.scene;
   const EnvSource env = read_environment(e, "input", in);
@@ -951,9 +953,10 @@ Baker preview_baker() {
        .help = "add channels N.X N.Y N.Z (shading normal), Z (distance), F (Fresnel reflectance), U V",
        .default_text = "false"},
   };
-  insert_keys_after(own, "object", surface_keys("sphere radius; torus major radius"));  // shared with bump
+  insert_keys_after(own, "object", surface_keys("sphere radius; torus major radius").defs());  // shared with bump
   for (auto& k : with_image_inputs(own, {"bump", "height"})) schema.keys.push_back(k);
-  for (auto& k : height_keys()) schema.keys.push_back(k);
+  const auto height = height_keys();
+  for (auto& k : height.defs()) schema.keys.push_back(k);
   for (auto& k : job::export_keys("the image tonemapped and sRGB-encoded", 8)) schema.keys.push_back(k);
   schema.keys.push_back({.name = "export_alpha",
                          .type = ValueType::Bool,
@@ -1021,7 +1024,6 @@ Baker preview_baker() {
   Baker b;
   b.schema = schema;
   b.prepare = prepare_preview;
-  b.run = run_preview;
   return b;
 }
 

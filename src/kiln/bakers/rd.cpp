@@ -394,6 +394,8 @@ struct RdPlan {
 
 std::uint64_t plane_floats(const RdSettings& s) { return std::uint64_t(stride4(s)) * 4 * s.height; }
 
+TaskResult run_rd(gpu::Context& ctx, const job::Entry& e, const RdPlan& plan, const BakeInputs& in, const Log& log);
+
 BakePlan prepare_rd(const job::Entry& e, const PlanInputs& in) {
   RdPlan p;
   RdSettings& s = p.settings;
@@ -454,12 +456,11 @@ BakePlan prepare_rd(const job::Entry& e, const PlanInputs& in) {
     plan.parts.assign(p.frame_steps.size(), PartSource{0, -1, true});
     plan.parts.push_back({});
   }
-  plan.detail = std::move(p);
+  bind_run(plan, e, std::move(p), run_rd);
   return plan;
 }
 
-TaskResult run_rd(gpu::Context& ctx, const job::Entry& e, const BakePlan& baked, const BakeInputs& in, const Log& log) {
-  const RdPlan& plan = std::any_cast<const RdPlan&>(baked.detail);
+TaskResult run_rd(gpu::Context& ctx, const job::Entry& e, const RdPlan& plan, const BakeInputs& in, const Log& log) {
   RdSettings s = plan.settings;
   std::vector<float> state = initial_state(e, s, in);
   const Bounds bounds = model_bounds(s, state);
@@ -995,7 +996,6 @@ Baker rd_baker() {
     return frames;
   };
   b.prepare = prepare_rd;
-  b.run = run_rd;
   b.thumbnail_view = [](const job::Entry&, const io::Image& frame) { return export_of(frame); };
   return b;
 }

@@ -165,8 +165,7 @@ void Session::run(const job::Job& job, Prepared& prepared, const ResultHandler& 
     inputs.sink = sink_for ? sink_for(entry) : nullptr;
     std::shared_ptr<bakers::TaskResult> result;
     try {
-      result = std::make_shared<bakers::TaskResult>(
-          bakers::find_baker(entry.kind)->run(ctx, entry, plan, inputs, options_.log));
+      result = std::make_shared<bakers::TaskResult>(plan.run(ctx, inputs, options_.log));
     } catch (const Error& e) {
       const Error located = at_entry(job, entry, e);
       Json end = {{"event", "end"}, {"task", entry.name}};
