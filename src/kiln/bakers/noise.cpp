@@ -247,33 +247,18 @@ std::pair<float, float> normalization(const NoiseSettings& s) {
   return {static_cast<float>(1.0 / total), 0.0f};
 }
 
+namespace {
+
+// Key `permutation`: Perlin's reference table, or the one a seed gives.
+std::array<int, 256> permutation_of(const job::Value& v) {
+  return v.text.empty() ? seeded_permutation(static_cast<std::uint64_t>(v.numbers.at(0))) : reference_permutation();
+}
+
+}  // namespace
+
 NoiseSettings noise_settings(const job::Entry& e) {
-  NoiseSettings s;
-  s.width = static_cast<int>(e.numbers("size")[0]);
-  s.height = static_cast<int>(e.numbers("size")[1]);
-  s.frequency_x = e.numbers("frequency")[0];
-  s.frequency_y = e.numbers("frequency")[1];
-  for (int i = 0; i < 3; ++i) s.origin[i] = e.numbers("origin")[i];
-  s.octaves = static_cast<int>(e.integer("octaves"));
-  s.lacunarity = e.number("lacunarity");
-  s.gain = e.number("gain");
-  s.fractal = fractals().value(e.text("fractal"));
-  s.tileable = e.flag("tileable");
-  const auto& perm = e.setting("permutation").value;
-  s.permutation =
-      perm.text.empty() ? seeded_permutation(static_cast<std::uint64_t>(perm.numbers[0])) : reference_permutation();
-  s.derivatives = e.flag("derivatives");
-  s.normalize = normalizations().value(e.text("normalize"));
-  s.basis = noise_bases().value(e.text("basis"));
-  s.cellular = cellular_outputs().value(e.text("cellular"));
-  s.distance = cellular_distances().value(e.text("distance"));
-  s.jitter = e.number("jitter");
-  s.warp_amplitude = e.number("warp_amplitude");
-  const auto& warp_frequency = e.has("warp_frequency") ? e.numbers("warp_frequency") : e.numbers("frequency");
-  s.warp_frequency_x = warp_frequency[0];
-  s.warp_frequency_y = warp_frequency[1];
-  s.warp_octaves = static_cast<int>(e.integer("warp_octaves"));
-  s.curl = e.flag("curl");
+  NoiseSettings s = noise_keys().read(e);
+  if (!e.has("warp_frequency")) s.warp_frequency_x = s.frequency_x, s.warp_frequency_y = s.frequency_y;
   return s;
 }
 
@@ -290,7 +275,7 @@ constexpr double kMaxWarpCells = 8192;
 
 void validate_noise(const job::Entry& e) {
   NoiseSettings s = noise_settings(e);
-  const std::string& basis = e.text("basis");
+  const std::string_view basis = noise_bases().word(s.basis);
   for (const char* key : {"cellular", "distance", "jitter"})
     if (e.given(key) && s.basis != shader::BASIS_CELLULAR && !overridden(e, "basis"))
       throw e.key_error(key, concat("applies to basis = \"cellular\" (this entry's basis is \"", basis, "\")"));
@@ -305,7 +290,7 @@ void validate_noise(const job::Entry& e) {
                         "needs a smooth potential: cellular noise's gradient jumps at every cell border, so "
                         "its curl is not divergence-free there; use basis = \"perlin\" or \"value\"");
     if (s.fractal != shader::FRACTAL_FBM)
-      throw e.key_error("curl", concat("needs a smooth potential: ", e.text("fractal"),
+      throw e.key_error("curl", concat("needs a smooth potential: ", fractals().word(s.fractal),
                                        " octaves have a crease wherever an octave crosses 0, where the curl is "
                                        "not divergence-free; use fractal = \"fbm\""));
     if (s.derivatives)
@@ -515,135 +500,154 @@ TaskResult bake_noise(gpu::Context& ctx, const NoiseSettings& s) {
   return run_noise(ctx, plan_noise(ctx.profile(), s));
 }
 
+const job::SettingsKeys<NoiseSettings>& noise_keys() {
+  static const job::SettingsKeys<NoiseSettings> keys = [] {
+    using S = NoiseSettings;
+    job::SettingsKeys<S> k;
+    k.bind(&S::width, &S::height,
+           {.name = "size",
+            .type = ValueType::Size,
+            .help = "texture size in texels, N or W,H",
+            .default_text = "512",
+            .min = 1,
+            .max = 65536,
+            .units = "texels"});
+    k.bind(&S::frequency_x, &S::frequency_y,
+           {.name = "frequency",
+            .type = ValueType::Vector,
+            .help = "lattice cells across the texture at octave 0, F or Fx,Fy",
+            .default_text = "4",
+            .min = 1e-6,
+            .max = kMaxCellsAcross,
+            .max_len = 2,
+            .pad = job::kRepeatLast,
+            .units = "cells"});
+    k.bind(&S::origin, {.name = "origin",
+                        .type = ValueType::Vector,
+                        .help = "lattice coordinates of the texture's top-left corner, x,y[,z] (double precision)",
+                        .default_text = "0,0,0",
+                        .min = -1e15,
+                        .max = 1e15,
+                        .max_len = 3,
+                        .pad = 0.0,
+                        .units = "cells"});
+    k.bind(&S::octaves, {.name = "octaves",
+                         .type = ValueType::Int,
+                         .help = "number of octaves summed",
+                         .default_text = "1",
+                         .min = 1,
+                         .max = shader::NOISE_MAX_OCTAVES});
+    k.bind(&S::lacunarity, {.name = "lacunarity",
+                            .type = ValueType::Number,
+                            .help = "frequency ratio between successive octaves",
+                            .default_text = "2",
+                            .min = 1,
+                            .max = 16});
+    k.bind(&S::gain, {.name = "gain",
+                      .type = ValueType::Number,
+                      .help = "amplitude ratio between successive octaves",
+                      .default_text = "0.5",
+                      .min = 0,
+                      .max = 4});
+    k.bind(&S::fractal, fractals(),
+           {.name = "fractal",
+            .type = ValueType::Enum,
+            .help = "how octaves combine: sum (fbm), sum of |n| (turbulence), sum of (1-|n|)^2 (ridged)",
+            .default_text = "fbm"});
+    k.bind(&S::tileable, {.name = "tileable",
+                          .type = ValueType::Bool,
+                          .help = "wrap the lattice so the texture tiles (needs integer periods)",
+                          .default_text = "false"});
+    k.bind(&S::permutation,
+           {.name = "permutation",
+            .type = ValueType::WordOrInt,
+            .help = "hash permutation: Perlin's reference table or a seed",
+            .default_text = "reference",
+            .min = 0,
+            .max = 9007199254740991.0,
+            .choices = {"reference"}},
+           permutation_of);
+    k.bind(&S::derivatives, {.name = "derivatives",
+                             .type = ValueType::Bool,
+                             .help = "add channels dYdu, dYdv: analytic derivatives per unit texture coordinate",
+                             .default_text = "false"});
+    k.bind(&S::normalize, normalizations(),
+           {.name = "normalize",
+            .type = ValueType::Enum,
+            .help = "output scaling: none (raw), amplitude (divide by the sum of octave amplitudes), unit (to [0,1]; "
+                    "signed noise only: not cellular distances, not a curl)",
+            .default_text = "none"});
+    k.bind(
+        &S::basis, noise_bases(),
+        {.name = "basis",
+         .type = ValueType::Enum,
+         .help = "the lattice function: perlin (gradients), value (corner values, the same fade), cellular (distances "
+                 "to one feature point per cell)",
+         .default_text = "perlin"});
+    k.bind(&S::cellular, cellular_outputs(),
+           {.name = "cellular",
+            .type = ValueType::Enum,
+            .help = "basis cellular: f1 (distance to the nearest feature point), f2 (to the second nearest), f2-f1, or "
+                    "cell (the nearest point's cell value in [-1, 1])",
+            .default_text = "f1"});
+    k.bind(&S::distance, cellular_distances(),
+           {.name = "distance",
+            .type = ValueType::Enum,
+            .help = "basis cellular: the distance to feature points",
+            .default_text = "euclidean"});
+    k.bind(&S::jitter,
+           {.name = "jitter",
+            .type = ValueType::Number,
+            .help = "basis cellular: how far feature points stray from their cells' centres, 0 (a grid) to 1 (anywhere "
+                    "in the cell)",
+            .default_text = "1",
+            .min = 0,
+            .max = 1});
+    k.bind(
+        &S::warp_amplitude,
+        {.name = "warp_amplitude",
+         .type = ValueType::Number,
+         .help = "domain warp: the texture is n(p + A w(p)), w two fBm Perlin noises; A in lattice cells of octave 0 "
+                 "(0: no warp)",
+         .default_text = "0",
+         .min = 0,
+         .max = 1e6,
+         .units = "cells"});
+    k.bind(&S::warp_frequency_x, &S::warp_frequency_y,
+           {.name = "warp_frequency",
+            .type = ValueType::Vector,
+            .help = "domain warp: lattice cells of w across the texture at its octave 0, F or Fx,Fy (needs "
+                    "warp_amplitude); default: frequency",
+            .min = 1e-6,
+            .max = kMaxCellsAcross,
+            .max_len = 2,
+            .pad = job::kRepeatLast,
+            .units = "cells"});
+    k.bind(&S::warp_octaves,
+           {.name = "warp_octaves",
+            .type = ValueType::Int,
+            .help = "domain warp: octaves of w, with the noise's lacunarity and gain (needs warp_amplitude)",
+            .default_text = "1",
+            .min = 1,
+            .max = shader::NOISE_MAX_WARP_OCTAVES});
+    k.bind(&S::curl,
+           {.name = "curl",
+            .type = ValueType::Bool,
+            .help = "write channels X, Y = (dn/dv, -dn/du), the 2D curl of the noise n per unit texture coordinate: a "
+                    "divergence-free field (a smooth n: basis perlin or value, fractal fbm)",
+            .default_text = "false"});
+    return k;
+  }();
+  return keys;
+}
+
 Baker noise_baker() {
   job::KindSchema schema;
   schema.kind = "noise";
   schema.summary =
       "improved Perlin noise (Perlin 2002), value and cellular noise: fBm, turbulence or ridged, tileable, warped, "
       "curl, with analytic derivatives";
-  schema.keys = {
-      {.name = "size",
-       .type = ValueType::Size,
-       .help = "texture size in texels, N or W,H",
-       .default_text = "512",
-       .min = 1,
-       .max = 65536,
-       .units = "texels"},
-      {.name = "frequency",
-       .type = ValueType::Vector,
-       .help = "lattice cells across the texture at octave 0, F or Fx,Fy",
-       .default_text = "4",
-       .min = 1e-6,
-       .max = kMaxCellsAcross,
-       .max_len = 2,
-       .pad = job::kRepeatLast,
-       .units = "cells"},
-      {.name = "origin",
-       .type = ValueType::Vector,
-       .help = "lattice coordinates of the texture's top-left corner, x,y[,z] (double precision)",
-       .default_text = "0,0,0",
-       .min = -1e15,
-       .max = 1e15,
-       .max_len = 3,
-       .pad = 0.0,
-       .units = "cells"},
-      {.name = "octaves",
-       .type = ValueType::Int,
-       .help = "number of octaves summed",
-       .default_text = "1",
-       .min = 1,
-       .max = shader::NOISE_MAX_OCTAVES},
-      {.name = "lacunarity",
-       .type = ValueType::Number,
-       .help = "frequency ratio between successive octaves",
-       .default_text = "2",
-       .min = 1,
-       .max = 16},
-      {.name = "gain",
-       .type = ValueType::Number,
-       .help = "amplitude ratio between successive octaves",
-       .default_text = "0.5",
-       .min = 0,
-       .max = 4},
-      {.name = "fractal",
-       .type = ValueType::Enum,
-       .help = "how octaves combine: sum (fbm), sum of |n| (turbulence), sum of (1-|n|)^2 (ridged)",
-       .default_text = "fbm",
-       .choices = fractals().words()},
-      {.name = "tileable",
-       .type = ValueType::Bool,
-       .help = "wrap the lattice so the texture tiles (needs integer periods)",
-       .default_text = "false"},
-      {.name = "permutation",
-       .type = ValueType::WordOrInt,
-       .help = "hash permutation: Perlin's reference table or a seed",
-       .default_text = "reference",
-       .min = 0,
-       .max = 9007199254740991.0,
-       .choices = {"reference"}},
-      {.name = "derivatives",
-       .type = ValueType::Bool,
-       .help = "add channels dYdu, dYdv: analytic derivatives per unit texture coordinate",
-       .default_text = "false"},
-      {.name = "normalize",
-       .type = ValueType::Enum,
-       .help = "output scaling: none (raw), amplitude (divide by the sum of octave amplitudes), unit (to [0,1]; "
-               "signed noise only: not cellular distances, not a curl)",
-       .default_text = "none",
-       .choices = normalizations().words()},
-      {.name = "basis",
-       .type = ValueType::Enum,
-       .help = "the lattice function: perlin (gradients), value (corner values, the same fade), cellular (distances "
-               "to one feature point per cell)",
-       .default_text = "perlin",
-       .choices = noise_bases().words()},
-      {.name = "cellular",
-       .type = ValueType::Enum,
-       .help = "basis cellular: f1 (distance to the nearest feature point), f2 (to the second nearest), f2-f1, or "
-               "cell (the nearest point's cell value in [-1, 1])",
-       .default_text = "f1",
-       .choices = cellular_outputs().words()},
-      {.name = "distance",
-       .type = ValueType::Enum,
-       .help = "basis cellular: the distance to feature points",
-       .default_text = "euclidean",
-       .choices = cellular_distances().words()},
-      {.name = "jitter",
-       .type = ValueType::Number,
-       .help = "basis cellular: how far feature points stray from their cells' centres, 0 (a grid) to 1 (anywhere "
-               "in the cell)",
-       .default_text = "1",
-       .min = 0,
-       .max = 1},
-      {.name = "warp_amplitude",
-       .type = ValueType::Number,
-       .help = "domain warp: the texture is n(p + A w(p)), w two fBm Perlin noises; A in lattice cells of octave 0 "
-               "(0: no warp)",
-       .default_text = "0",
-       .min = 0,
-       .max = 1e6,
-       .units = "cells"},
-      {.name = "warp_frequency",
-       .type = ValueType::Vector,
-       .help = "domain warp: lattice cells of w across the texture at its octave 0, F or Fx,Fy (needs "
-               "warp_amplitude); default: frequency",
-       .min = 1e-6,
-       .max = kMaxCellsAcross,
-       .max_len = 2,
-       .pad = job::kRepeatLast,
-       .units = "cells"},
-      {.name = "warp_octaves",
-       .type = ValueType::Int,
-       .help = "domain warp: octaves of w, with the noise's lacunarity and gain (needs warp_amplitude)",
-       .default_text = "1",
-       .min = 1,
-       .max = shader::NOISE_MAX_WARP_OCTAVES},
-      {.name = "curl",
-       .type = ValueType::Bool,
-       .help = "write channels X, Y = (dn/dv, -dn/du), the 2D curl of the noise n per unit texture coordinate: a "
-               "divergence-free field (a smooth n: basis perlin or value, fractal fbm)",
-       .default_text = "false"},
-  };
+  schema.keys = noise_keys().defs();
   schema.validate = validate_noise;
   Baker b;
   b.schema = schema;
@@ -659,7 +663,7 @@ Baker noise_baker() {
         });
     return plan;
   };
-  b.signed_data = [](const job::Entry& e) { return e.text("normalize") != "unit"; };
+  b.signed_data = [](const job::Entry& e) { return noise_settings(e).normalize != Normalize::Unit; };
   return b;
 }
 

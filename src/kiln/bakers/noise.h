@@ -27,9 +27,9 @@ const EnumTable<int>& cellular_outputs();
 const EnumTable<int>& cellular_distances();
 
 struct NoiseSettings {
-  int width = 512, height = 512;            // texels
-  double frequency_x = 4, frequency_y = 4;  // lattice cells across the texture at octave 0
-  double origin[3] = {0, 0, 0};             // lattice coordinates of the texture's corner (u=v=0)
+  int width = 512, height = 512;             // texels
+  double frequency_x = 4, frequency_y = 4;   // lattice cells across the texture at octave 0
+  std::array<double, 3> origin = {0, 0, 0};  // lattice coordinates of the texture's corner (u=v=0)
   int octaves = 1;
   double lacunarity = 2.0;  // frequency ratio between octaves
   double gain = 0.5;        // amplitude ratio between octaves
@@ -93,6 +93,9 @@ bool flat_slice(const std::vector<shader::NoiseOctave>& octaves);
 // Output scale and bias for the normalisation option.
 std::pair<float, float> normalization(const NoiseSettings& s);
 
+// The kind's keys, each bound to its member of the settings.
+const job::SettingsKeys<NoiseSettings>& noise_keys();
+// An entry's settings (warp_frequency: the noise's own where not given).
 NoiseSettings noise_settings(const job::Entry& e);
 Baker noise_baker();
 

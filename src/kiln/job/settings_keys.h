@@ -98,6 +98,9 @@ class SettingsKeys {
   SettingsKeys& bind(T S::*member, KeyDef def) {
     using V = typename detail::Held<T>::type;
     detail::require_holds(detail::holds<V>(def.type), def);
+    if constexpr (detail::IsArray<V>::value)  // the parser pads a Vector to max_len; a Size is two
+      detail::require_holds(def.type == ValueType::Size ? V{}.size() == 2 : V{}.size() == std::size_t(def.max_len),
+                            def);
     add(def, [member, key = def.name](const Entry& e, S& s) {
       if (e.has(key)) s.*member = detail::value_of<V>(e, key);
     });
@@ -123,6 +126,29 @@ class SettingsKeys {
     add(def, [member, &table, key = def.name](const Entry& e, S& s) {
       const std::vector<std::string>& words = e.setting(key).value.words;  // padded to N by the parser
       for (std::size_t i = 0; i < N; ++i) (s.*member)[i] = table.value(words.at(i));
+    });
+    return *this;
+  }
+
+  // A Size, or a Vector of two, into two members (width and height; x and y).
+  template <class T>
+  SettingsKeys& bind(T S::*first, T S::*second, KeyDef def) {
+    detail::require_holds(
+        detail::holds<std::array<T, 2>>(def.type) && (def.type == ValueType::Size || def.max_len == 2), def);
+    add(def, [first, second, key = def.name](const Entry& e, S& s) {
+      if (!e.has(key)) return;
+      const auto v = detail::value_of<std::array<T, 2>>(e, key);
+      s.*first = v[0];
+      s.*second = v[1];
+    });
+    return *this;
+  }
+
+  // A key whose value the member holds as `convert` makes it (a seed, as the permutation it seeds).
+  template <class T>
+  SettingsKeys& bind(T S::*member, KeyDef def, T (*convert)(const Value&)) {
+    add(def, [member, convert, key = def.name](const Entry& e, S& s) {
+      if (e.has(key)) s.*member = convert(e.setting(key).value);
     });
     return *this;
   }
