@@ -286,12 +286,6 @@ std::optional<CubeLayout> cube_by_aspect(int w, int h) {
   return std::nullopt;
 }
 
-// Keys a kind that reads environments may leave out (a preview has no `from`): their defaults.
-const std::string& word_or(const job::Entry& e, std::string_view key, const std::string& fallback) {
-  return e.has(key) ? e.text(key) : fallback;
-}
-bool allow_aspect(const job::Entry& e) { return e.has("allow_aspect") && e.flag("allow_aspect"); }
-
 // How to say what the input is: with `keys` where this kind has them (envmap), else through an
 // envmap entry that converts it (ibl, preview read what envmap writes).
 std::string say_what_it_is(const job::Entry& e, const std::string& keys) {
@@ -301,7 +295,7 @@ std::string say_what_it_is(const job::Entry& e, const std::string& keys) {
 }
 
 EnvLayout latlong_checked(const job::Entry& e, int w, int h, bool openexr, const std::string& what) {
-  if (w != 2 * h && !allow_aspect(e))
+  if (w != 2 * h && !environment_settings(e).allow_aspect)
     bad_input(what, concat("is ", w, "x", h, ", not 2:1 as a lat-long map is; ",
                            say_what_it_is(e,
                                           "allow_aspect = true to read it anyway, its rows still spanning pole "
@@ -320,10 +314,10 @@ enum class Source {
 // What the input is. `envmap` is the file's OpenEXR envmap attribute.
 EnvLayout input_layout(const job::Entry& e, int w, int h, const std::string& envmap, Source source,
                        const std::string& what, const Log& log) {
-  static const std::string automatic = "auto", gl = "gl";
-  const bool openexr = word_or(e, "convention", gl) == "openexr";
-  std::string from = word_or(e, "from", automatic);
-  const std::string& given_layout = word_or(e, "input_layout", automatic);
+  const EnvironmentSettings settings = environment_settings(e);
+  const bool openexr = settings.openexr;
+  std::string from = settings.from;
+  const std::string& given_layout = settings.input_layout;
   if (source == Source::FaceFiles) {
     if (from != "auto" && from != "cube")
       throw e.key_error("from", concat("is \"", from, "\", but ", what, " is six cube faces"));
@@ -389,14 +383,15 @@ EnvLayout input_layout(const job::Entry& e, int w, int h, const std::string& env
 // ---- The output: what `to`, `layout` and `size` ask for.
 
 EnvLayout output_layout(const job::Entry& e, const EnvLayout& from) {
-  const std::string& to = e.text("to");
-  const bool sized = e.has("size");
-  const int sw = sized ? int(e.numbers("size")[0]) : 0, sh = sized ? int(e.numbers("size")[1]) : 0;
+  const EnvmapSettings s = envmap_settings(e);
+  const std::string& to = s.to;
+  const bool sized = s.size.has_value();
+  const int sw = sized ? (*s.size)[0] : 0, sh = sized ? (*s.size)[1] : 0;
   const bool from_cube = from.mapping == EnvMapping::Cube || from.mapping == EnvMapping::CubeOpenExr;
   const bool from_sphere = from.mapping == EnvMapping::Sphere;
   if (to == "cube") {
     const int n = sized ? sw : from_cube ? from.face : std::max(1, from.width / (from_sphere ? 2 : 4));
-    return cube_layout(output_cube_layout(e), n);
+    return cube_layout(output_cube_layout(e, s.layout, s.openexr), n);
   }
   if (to == "sphere")
     return sphere_layout(sized ? sw : from_cube ? 2 * from.face : std::max(1, from.width / (from_sphere ? 1 : 2)));
@@ -409,15 +404,15 @@ EnvLayout output_layout(const job::Entry& e, const EnvLayout& from) {
     w = 2 * from.width, h = from.width;
   else
     w = from.width, h = from.height;
-  return latlong_layout(std::max(w, 2), std::max(h, 2), e.text("convention") == "openexr");
+  return latlong_layout(std::max(w, 2), std::max(h, 2), s.openexr);
 }
 
 // The layout an envmap entry writes, for an image of that size (its result).
 EnvLayout produced_layout(const job::Entry& e, int w, int h) {
-  const std::string& to = e.text("to");
-  if (to == "sphere") return sphere_layout(w);
-  if (to == "latlong") return latlong_layout(w, h, e.text("convention") == "openexr");
-  return cube_of_size(output_cube_layout(e), w, h, concat("bake.", e.name));
+  const EnvmapSettings s = envmap_settings(e);
+  if (s.to == "sphere") return sphere_layout(w);
+  if (s.to == "latlong") return latlong_layout(w, h, s.openexr);
+  return cube_of_size(output_cube_layout(e, s.layout, s.openexr), w, h, concat("bake.", e.name));
 }
 
 // Six square face files stacked into one image, +X at the top, each read as the entry's `key`
@@ -446,10 +441,10 @@ io::Image read_faces(const job::Entry& e, std::string_view key, const std::vecto
 
 }  // namespace
 
-CubeLayout output_cube_layout(const job::Entry& e) {
-  if (e.has("layout")) return layout_of(e.text("layout"));
+CubeLayout output_cube_layout(const job::Entry& e, std::optional<CubeLayout> layout, bool openexr) {
+  if (layout) return *layout;
   if (e.has("output") && job::holds(e.text("output"), job::kFacePlaceholder)) return CubeLayout::Faces;
-  return e.text("convention") == "openexr" ? CubeLayout::OpenExr : CubeLayout::HCross;
+  return openexr ? CubeLayout::OpenExr : CubeLayout::HCross;
 }
 
 EnvLayout environment_layout(const job::Entry& e, const InputInfo& input, const Log& log) {
@@ -523,11 +518,11 @@ const char* axes_of(EnvMapping m) {
 }
 
 EnvmapOptions envmap_options(const job::Entry& e) {
+  const EnvmapSettings s = envmap_settings(e);
   EnvmapOptions options;
-  if (e.setting("samples").value.text.empty())
-    options.taps_per_axis = static_cast<int>(std::lround(std::sqrt(e.number("samples"))));
-  options.rotate_degrees = e.number("rotate");
-  options.mirror = e.flag("mirror");
+  if (s.samples > 0) options.taps_per_axis = static_cast<int>(std::lround(std::sqrt(double(s.samples))));
+  options.rotate_degrees = s.rotate_degrees;
+  options.mirror = s.mirror;
   return options;
 }
 
@@ -591,129 +586,172 @@ std::vector<std::string> input_layouts() {
 
 }  // namespace
 
-std::vector<KeyDef> environment_keys() {
-  std::vector<KeyDef> keys = image_input_keys(
+namespace {
+
+const EnumTable<bool>& conventions() {  // OpenEXR's?
+  static const EnumTable<bool> table = {{"gl", false}, {"openexr", true}};
+  return table;
+}
+
+}  // namespace
+
+job::SettingsKeys<EnvironmentSettings> environment_keys() {
+  using S = EnvironmentSettings;
+  job::SettingsKeys<S> k;
+  k.add(image_input_keys(
       {.name = "input",
        .type = ValueType::Input,
        .help = "an environment map: an image file (lat-long, any cube layout, sphere map; a path with {face} reads "
                "six face files px nx py ny pz nz) or an entry",
-       .required = true});
-  const std::vector<KeyDef> more = {
-      {.name = "input_layout",
-       .type = ValueType::Enum,
-       .help = "the input cube's layout: auto (six {face} files; OpenEXR's envmap attribute; an entry's or a kiln "
-               "array's own; else by its shape: hcross 4:3, vcross 3:4, strip 6:1, and a 1:6 file OpenEXR's cube, "
-               "with a warning, while a 1:6 array must say), faces (N x 6N: six faces stacked +X -X +Y -Y +Z -Z, "
-               "each in kiln's GL orientation, as layout = \"faces\" holds them in memory), hcross, vcross, strip, "
-               "openexr (OpenEXR's N x 6N cube)",
-       .default_text = "auto",
-       .choices = input_layouts()},
-      {.name = "convention",
-       .type = ValueType::Enum,
-       .help = "lat-long maps read and written: gl (the GL cube frame: the faces cmft, filament and py360convert "
-               "make) or openexr (OpenEXR's LatLongMap, as exrenvmap and Blender read it)",
-       .default_text = "gl",
-       .choices = {"gl", "openexr"}},
-      {.name = "rotate",
-       .type = ValueType::Number,
-       .help = "turn the environment about the up axis (+y); content moves towards +longitude, rightwards in a gl "
-               "lat-long",
-       .default_text = "0",
-       .min = -36000,
-       .max = 36000,
-       .units = "degrees"},
-  };
-  keys.insert(keys.end(), more.begin(), more.end());
+       .required = true}));
+  k.bind(&S::input_layout,
+         {.name = "input_layout",
+          .type = ValueType::Enum,
+          .help = "the input cube's layout: auto (six {face} files; OpenEXR's envmap attribute; an entry's or a kiln "
+                  "array's own; else by its shape: hcross 4:3, vcross 3:4, strip 6:1, and a 1:6 file OpenEXR's cube, "
+                  "with a warning, while a 1:6 array must say), faces (N x 6N: six faces stacked +X -X +Y -Y +Z -Z, "
+                  "each in kiln's GL orientation, as layout = \"faces\" holds them in memory), hcross, vcross, strip, "
+                  "openexr (OpenEXR's N x 6N cube)",
+          .default_text = "auto",
+          .choices = input_layouts()});
+  k.bind(&S::openexr, conventions(),
+         {.name = "convention",
+          .type = ValueType::Enum,
+          .help = "lat-long maps read and written: gl (the GL cube frame: the faces cmft, filament and py360convert "
+                  "make) or openexr (OpenEXR's LatLongMap, as exrenvmap and Blender read it)",
+          .default_text = "gl",
+          .choices = {"gl", "openexr"}});
+  k.bind(&S::rotate_degrees,
+         {.name = "rotate",
+          .type = ValueType::Number,
+          .help = "turn the environment about the up axis (+y); content moves towards +longitude, rightwards in a gl "
+                  "lat-long",
+          .default_text = "0",
+          .min = -36000,
+          .max = 36000,
+          .units = "degrees"});
+  return k;
+}
+
+EnvironmentSettings environment_settings(const job::Entry& e) {
+  if (e.kind == "envmap") return envmap_settings(e);
+  return environment_keys().read(e);
+}
+
+namespace {
+
+// Key `samples`: "auto" (0), or K x K taps.
+int samples_of(const job::Value& v) { return v.text.empty() ? int(v.numbers.at(0)) : 0; }
+
+}  // namespace
+
+const job::SettingsKeys<EnvmapSettings>& envmap_keys() {
+  static const job::SettingsKeys<EnvmapSettings> keys = [] {
+    using S = EnvmapSettings;
+    job::SettingsKeys<S> k;
+    k.include(environment_keys());
+    k.bind(
+        &S::from,
+        {.name = "from",
+         .type = ValueType::Enum,
+         .help = "what the input is: auto (its OpenEXR envmap attribute, {face} in its path, else its shape: lat-long "
+                 "2:1, a cube 4:3, 3:4, 6:1 or 1:6 (input_layout says which layout), sphere map 1:1), latlong, cube or "
+                 "sphere",
+         .default_text = "auto",
+         .choices = {"auto", "latlong", "cube", "sphere"}});
+    k.bind(&S::to, {.name = "to",
+                    .type = ValueType::Enum,
+                    .help = "what to write: cube, sphere (OpenGL sphere map seen from +z) or latlong",
+                    .default_text = "cube",
+                    .choices = {"cube", "sphere", "latlong"}});
+    k.bind(&S::layout, cube_layouts(),
+           {.name = "layout",
+            .type = ValueType::Enum,
+            .help = "the output cube's layout: faces (six files: {face} in the output path becomes px nx py ny pz nz), "
+                    "hcross, vcross (-Z turned half a turn), strip (6x1, +X to -Z), openexr (N x 6N, envmap = cube, "
+                    "OpenEXR's orientation); default: faces if the output holds {face}, openexr under convention = "
+                    "openexr, else hcross"});
+    k.bind(&S::size,
+           {.name = "size",
+            .type = ValueType::Size,
+            .help = "output size: the cube's face N; the lat-long's width N (height N/2) or W,H; the sphere map's N. "
+                    "Default: the input's resolution (a W-wide lat-long, W/4 faces and a W/2 sphere map match)",
+            .min = 1,
+            .max = 32768,
+            .units = "texels"});
+    k.bind(&S::samples,
+           {.name = "samples",
+            .type = ValueType::WordOrInt,
+            .help = "taps per output texel, a square (1, 4, 9, ..., 256), averaged over its footprint with solid-angle "
+                    "weights; auto: 1 when the output is about as fine as the input, more when it is coarser",
+            .default_text = "auto",
+            .min = 1,
+            .max = shader::ENVMAP_MAX_TAPS * shader::ENVMAP_MAX_TAPS,
+            .choices = {"auto"}},
+           samples_of);
+    k.bind(&S::mirror, {.name = "mirror",
+                        .type = ValueType::Bool,
+                        .help = "mirror the environment left-right (x -> -x in the GL frame), after the rotation",
+                        .default_text = "false"});
+    k.bind(
+        &S::allow_aspect,
+        {.name = "allow_aspect",
+         .type = ValueType::Bool,
+         .help = "accept a lat-long input or size that is not 2:1 (rows still span pole to pole, columns a full turn)",
+         .default_text = "false"});
+    k.add(
+        job::export_keys("a preview of the output, clamped to [0, 1] and sRGB-encoded (the EXR keeps every "
+                         "value)",
+                         8));
+    return k;
+  }();
   return keys;
 }
+
+EnvmapSettings envmap_settings(const job::Entry& e) { return envmap_keys().read(e); }
 
 Baker envmap_baker() {
   job::KindSchema schema;
   schema.kind = "envmap";
   schema.summary = "environment maps: lat-long to cube (faces, crosses, strip, OpenEXR) or sphere map, and back";
-  schema.keys = environment_keys();
-  const std::vector<KeyDef> own = {
-      {.name = "from",
-       .type = ValueType::Enum,
-       .help = "what the input is: auto (its OpenEXR envmap attribute, {face} in its path, else its shape: lat-long "
-               "2:1, a cube 4:3, 3:4, 6:1 or 1:6 (input_layout says which layout), sphere map 1:1), latlong, cube or "
-               "sphere",
-       .default_text = "auto",
-       .choices = {"auto", "latlong", "cube", "sphere"}},
-      {.name = "to",
-       .type = ValueType::Enum,
-       .help = "what to write: cube, sphere (OpenGL sphere map seen from +z) or latlong",
-       .default_text = "cube",
-       .choices = {"cube", "sphere", "latlong"}},
-      {.name = "layout",
-       .type = ValueType::Enum,
-       .help = "the output cube's layout: faces (six files: {face} in the output path becomes px nx py ny pz nz), "
-               "hcross, vcross (-Z turned half a turn), strip (6x1, +X to -Z), openexr (N x 6N, envmap = cube, "
-               "OpenEXR's orientation); default: faces if the output holds {face}, openexr under convention = "
-               "openexr, else hcross",
-       .choices = cube_layouts().words()},
-      {.name = "size",
-       .type = ValueType::Size,
-       .help = "output size: the cube's face N; the lat-long's width N (height N/2) or W,H; the sphere map's N. "
-               "Default: the input's resolution (a W-wide lat-long, W/4 faces and a W/2 sphere map match)",
-       .min = 1,
-       .max = 32768,
-       .units = "texels"},
-      {.name = "samples",
-       .type = ValueType::WordOrInt,
-       .help = "taps per output texel, a square (1, 4, 9, ..., 256), averaged over its footprint with solid-angle "
-               "weights; auto: 1 when the output is about as fine as the input, more when it is coarser",
-       .default_text = "auto",
-       .min = 1,
-       .max = shader::ENVMAP_MAX_TAPS * shader::ENVMAP_MAX_TAPS,
-       .choices = {"auto"}},
-      {.name = "mirror",
-       .type = ValueType::Bool,
-       .help = "mirror the environment left-right (x -> -x in the GL frame), after the rotation",
-       .default_text = "false"},
-      {.name = "allow_aspect",
-       .type = ValueType::Bool,
-       .help = "accept a lat-long input or size that is not 2:1 (rows still span pole to pole, columns a full turn)",
-       .default_text = "false"},
-  };
-  schema.keys.insert(schema.keys.end(), own.begin(), own.end());
-  for (auto& k : job::export_keys("a preview of the output, clamped to [0, 1] and sRGB-encoded (the EXR keeps every "
-                                  "value)",
-                                  8))
-    schema.keys.push_back(k);
+  schema.keys = envmap_keys().defs();
   schema.validate = [](const job::Entry& e) {
     require_export_bits(e);
     if (e.has("export") && job::holds(e.text("export"), job::kFacePlaceholder))
       throw e.key_error("export", "is one preview of the whole output (faces stacked, +X first); it takes no {face}");
-    if (e.setting("samples").value.text.empty()) {
-      const long long n = e.integer("samples");
+    const EnvmapSettings s = envmap_settings(e);
+    if (s.samples > 0) {
+      const long long n = s.samples;
       const long long k = std::lround(std::sqrt(double(n)));
       if (k * k != n)
         throw e.key_error("samples", concat("must be a square, K x K taps per texel (got ", n, "; ",
                                             (k - 1) * (k - 1) > 0 ? concat((k - 1) * (k - 1), ", ") : "", k * k,
                                             " and ", (k + 1) * (k + 1), " are near)"));
     }
-    const std::string& to = e.text("to");
-    if (e.has("layout") && to != "cube")
-      throw e.key_error("layout", concat("lays out cube faces, but to = \"", to, "\""));
+    const std::string& to = s.to;
+    if (s.layout && to != "cube") throw e.key_error("layout", concat("lays out cube faces, but to = \"", to, "\""));
     const bool face_files = e.has("output") && job::holds(e.text("output"), job::kFacePlaceholder);
-    if (face_files && (to != "cube" || output_cube_layout(e) != CubeLayout::Faces))
+    if (face_files && (to != "cube" || output_cube_layout(e, s.layout, s.openexr) != CubeLayout::Faces))
       throw e.key_error(
-          "output", concat("holds {face}, which only layout = \"faces\" fills (to = \"", to, "\"",
-                           to == "cube" ? concat(", layout = \"", layout_name(output_cube_layout(e)), "\"") : "", ")"));
-    if (e.has("output") && to == "cube" && output_cube_layout(e) == CubeLayout::Faces && !face_files)
+          "output",
+          concat("holds {face}, which only layout = \"faces\" fills (to = \"", to, "\"",
+                 to == "cube" ? concat(", layout = \"", layout_name(output_cube_layout(e, s.layout, s.openexr)), "\"")
+                              : "",
+                 ")"));
+    if (e.has("output") && to == "cube" && output_cube_layout(e, s.layout, s.openexr) == CubeLayout::Faces &&
+        !face_files)
       throw e.key_error("output",
                         "needs {face} in its path for layout = \"faces\": one file per face (px nx py ny pz nz)");
-    if (e.has("size")) {
-      const auto& s = e.numbers("size");
-      if ((to == "cube" || to == "sphere") && s[0] != s[1])
-        throw e.key_error("size", concat("must be square for to = \"", to, "\" (got ", s[0], "x", s[1],
+    if (s.size) {
+      const auto [w, h] = *s.size;
+      if ((to == "cube" || to == "sphere") && w != h)
+        throw e.key_error("size", concat("must be square for to = \"", to, "\" (got ", w, "x", h,
                                          "): ", to == "cube" ? "cube faces are square" : "a sphere map is square"));
-      if (to == "latlong" && s[0] != s[1] && s[0] != 2 * s[1] && !e.flag("allow_aspect"))
-        throw e.key_error("size", concat("is ", s[0], "x", s[1],
+      if (to == "latlong" && w != h && w != 2 * h && !s.allow_aspect)
+        throw e.key_error("size", concat("is ", w, "x", h,
                                          ", not 2:1 as a lat-long map is; give its width alone, or "
                                          "set allow_aspect = true"));
-      if (to == "latlong" && (s[0] < 2 || (s[0] != s[1] && s[1] < 2)))
+      if (to == "latlong" && (w < 2 || (w != h && h < 2)))
         throw e.key_error("size", "must be at least 2x2 for a lat-long map");
     }
   };
@@ -726,7 +764,8 @@ Baker envmap_baker() {
     return faces;
   };
   b.result_cube_layout = [](const job::Entry& e) {
-    return e.text("to") == "cube" ? layout_name(output_cube_layout(e)) : std::string();
+    const EnvmapSettings s = envmap_settings(e);
+    return s.to == "cube" ? layout_name(output_cube_layout(e, s.layout, s.openexr)) : std::string();
   };
   b.prepare = prepare_envmap;
   return b;

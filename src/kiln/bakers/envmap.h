@@ -3,6 +3,7 @@
 // by compute/envmap.comp (contract: compute/envmap_shared.h). docs/CONVENTIONS.md draws every
 // convention.
 #include <array>
+#include <optional>
 #include <string>
 
 #include "compute/envmap_shared.h"
@@ -117,10 +118,32 @@ EnvSource read_environment(const job::Entry& e, std::string_view key, const Bake
 
 // The cube layout an entry's output asks for: its `layout` key; else faces where its output path
 // holds {face}, openexr under convention = "openexr", else hcross.
-CubeLayout output_cube_layout(const job::Entry& e);
+CubeLayout output_cube_layout(const job::Entry& e, std::optional<CubeLayout> layout, bool openexr);
 
-// The keys of a kind that reads an environment: input, convention, rotate (envmap's, the preview's).
-std::vector<job::KeyDef> environment_keys();
+// The keys of a kind that reads an environment (envmap, ibl, preview): input (and its selection),
+// input_layout, convention, rotate.
+struct EnvironmentSettings {
+  std::string input_layout = "auto";  // auto, or a cube layout's word
+  bool openexr = false;               // convention: OpenEXR's lat-long, else GL's
+  double rotate_degrees = 0;          // yaw about +y
+  // envmap's own keys, which the environment's reading honours; a kind without them reads what an
+  // envmap entry writes: from "auto", no other aspect.
+  std::string from = "auto";  // auto, latlong, cube, sphere
+  bool allow_aspect = false;  // a lat-long of another aspect than 2:1
+};
+job::SettingsKeys<EnvironmentSettings> environment_keys();
+// An entry's environment settings, of any kind that reads one.
+EnvironmentSettings environment_settings(const job::Entry& e);
+
+struct EnvmapSettings : EnvironmentSettings {
+  std::string to = "cube";                 // cube, sphere, latlong
+  std::optional<CubeLayout> layout;        // the output cube's; default: output_cube_layout
+  std::optional<std::array<int, 2>> size;  // texels; default: the input's resolution
+  int samples = 0;                         // taps per texel, a square; 0: auto
+  bool mirror = false;                     // left-right, after the rotation
+};
+const job::SettingsKeys<EnvmapSettings>& envmap_keys();
+EnvmapSettings envmap_settings(const job::Entry& e);
 
 Baker envmap_baker();
 

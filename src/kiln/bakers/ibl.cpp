@@ -100,12 +100,15 @@ int floor_log2(long long v) {
   return k;
 }
 
-struct IblSettings {
+struct IblSettings : EnvironmentSettings {
   IblMap map = IblMap::Specular;
+  std::optional<int> size_key, mips_key;  // keys size and mips, where given
+  bool sh_irradiance = false;             // method = "sh"
+  bool convolve = false;
+  std::optional<CubeLayout> layout_key;  // key layout, where given
+  // What the keys come to:
   int size = 0;  // face size (or the BRDF table's N)
   int mips = 1;  // specular levels
-  bool sh_irradiance = false;
-  bool convolve = false;
   CubeLayout layout = CubeLayout::HCross;
   bool one_file = false;  // the whole specular chain as one tiled, mip-mapped OpenEXR cube
   int source_face = 0;    // the finest source level, GL faces
@@ -113,14 +116,14 @@ struct IblSettings {
 
 int default_size(IblMap map) { return map == IblMap::Specular ? 256 : map == IblMap::Brdf ? 128 : 32; }
 
+const job::SettingsKeys<IblSettings>& ibl_keys();
+
 IblSettings ibl_settings(const job::Entry& e) {
-  IblSettings s;
-  s.map = ibl_maps().value(e.text("map"));
-  s.size = e.has("size") ? int(e.integer("size")) : default_size(s.map);
-  s.mips = e.has("mips") ? int(e.integer("mips")) : floor_log2(s.size) + 1;
-  s.sh_irradiance = e.text("method") == "sh";
-  s.convolve = e.flag("convolve");
-  if (s.map == IblMap::Specular || s.map == IblMap::Irradiance) s.layout = output_cube_layout(e);
+  IblSettings s = ibl_keys().read(e);
+  s.size = s.size_key.value_or(default_size(s.map));
+  s.mips = s.mips_key.value_or(floor_log2(s.size) + 1);
+  if (s.map == IblMap::Specular || s.map == IblMap::Irradiance)
+    s.layout = output_cube_layout(e, s.layout_key, s.openexr);
   s.one_file = s.map == IblMap::Specular && s.layout == CubeLayout::OpenExr && s.mips > 1 && e.has("output") &&
                !job::holds(e.text("output"), job::kMipPlaceholder);
   return s;
@@ -633,7 +636,7 @@ BakePlan prepare_ibl(const job::Entry& e, const PlanInputs& in) {
   const InputInfo input = in.input(e, "input");
   plan.from = environment_layout(e, input, in.log);
   s.source_face = source_face(s, plan.from);
-  plan.options.rotate_degrees = e.number("rotate");
+  plan.options.rotate_degrees = s.rotate_degrees;
   const bool latlong = plan.from.mapping == EnvMapping::LatLong || plan.from.mapping == EnvMapping::LatLongOpenExr;
   if (!(latlong && uses_sh(s)))  // a lat-long's SH are its own texels' (project_sh_latlong)
     plan.conversion = plan_conversion(device, plan.from, cube_layout(CubeLayout::Faces, s.source_face),
@@ -980,6 +983,77 @@ TaskResult run_ibl(gpu::Context& ctx, const job::Entry& e, const IblPlan& plan, 
 
 }  // namespace
 
+namespace {
+
+const EnumTable<bool>& irradiance_methods() {  // by SH?
+  static const EnumTable<bool> table = {{"exact", false}, {"sh", true}};
+  return table;
+}
+
+const job::SettingsKeys<IblSettings>& ibl_keys() {
+  static const job::SettingsKeys<IblSettings> keys = [] {
+    using S = IblSettings;
+    job::SettingsKeys<EnvironmentSettings> environment = environment_keys();
+    job::KeyDef& input = environment.def("input");
+    input.required = false;
+    input.help += "; every map but brdf reads one";
+    job::SettingsKeys<S> k;
+    k.include(environment);
+    k.bind(
+        &S::map, ibl_maps(),
+        {.name = "map",
+         .type = ValueType::Enum,
+         .help = "what to bake: specular (a GGX-prefiltered cube mip chain), irradiance (a cube of E/pi), sh (order-2 "
+                 "spherical-harmonic coefficients, JSON), brdf (the split-sum table: R scale, G bias; no input)",
+         .default_text = "specular"});
+    k.bind(
+        &S::size_key,
+        {.name = "size",
+         .type = ValueType::Int,
+         .help = "the cube's face size at level 0 (specular, irradiance) or the BRDF table's N; default: specular 256, "
+                 "irradiance 32, brdf 128",
+         .min = 1,
+         .max = 2048,
+         .units = "texels"});
+    k.bind(
+        &S::mips_key,
+        {.name = "mips",
+         .type = ValueType::Int,
+         .help = "specular levels: level m has faces of max(1, size >> m) texels and roughness m / (mips - 1); at most "
+                 "log2(size) + 1, its default (down to 1x1 faces)",
+         .min = 1,
+         .max = 16});
+    k.bind(&S::layout_key, cube_layouts(),
+           {.name = "layout",
+            .type = ValueType::Enum,
+            .help =
+                "the cubes' layout, as envmap's: faces (six files: {face} in the output path), hcross, vcross, strip, "
+                "openexr; default: faces if the output holds {face}, openexr under convention = openexr, else hcross"});
+    k.add({.name = "samples",
+           .type = ValueType::Int,
+           .help = "no longer used: the specular levels are summed over the environment's moment tree, with no "
+                   "samples; a job that sets it still bakes, with a warning",
+           .retired = "has no effect: the specular levels are summed over the environment's moment tree, not sampled "
+                      "(README, IBL keys)"});
+    k.bind(&S::sh_irradiance, irradiance_methods(),
+           {.name = "method",
+            .type = ValueType::Enum,
+            .help = "irradiance: exact (the cosine convolution over the environment) or sh (its order-2 approximation)",
+            .default_text = "exact",
+            .choices = {"exact", "sh"}});
+    k.bind(
+        &S::convolve,
+        {.name = "convolve",
+         .type = ValueType::Bool,
+         .help = "sh: write the irradiance coefficients A_l c_lm (A = pi, 2pi/3, pi/4) instead of the radiance's c_lm",
+         .default_text = "false"});
+    return k;
+  }();
+  return keys;
+}
+
+}  // namespace
+
 Baker ibl_baker() {
   job::KindSchema schema;
   schema.kind = "ibl";
@@ -987,57 +1061,11 @@ Baker ibl_baker() {
       "image-based lighting by the split sum: GGX-prefiltered specular mips, irradiance, spherical harmonics, the "
       "BRDF table";
   schema.output_extensions = {".exr", ".json"};
-  schema.keys = environment_keys();
-  for (auto& k : schema.keys)
-    if (k.name == "input") {
-      k.required = false;
-      k.help += "; every map but brdf reads one";
-    }
-  const std::vector<KeyDef> own = {
-      {.name = "map",
-       .type = ValueType::Enum,
-       .help = "what to bake: specular (a GGX-prefiltered cube mip chain), irradiance (a cube of E/pi), sh (order-2 "
-               "spherical-harmonic coefficients, JSON), brdf (the split-sum table: R scale, G bias; no input)",
-       .default_text = "specular",
-       .choices = ibl_maps().words()},
-      {.name = "size",
-       .type = ValueType::Int,
-       .help = "the cube's face size at level 0 (specular, irradiance) or the BRDF table's N; default: specular 256, "
-               "irradiance 32, brdf 128",
-       .min = 1,
-       .max = 2048,
-       .units = "texels"},
-      {.name = "mips",
-       .type = ValueType::Int,
-       .help = "specular levels: level m has faces of max(1, size >> m) texels and roughness m / (mips - 1); at most "
-               "log2(size) + 1, its default (down to 1x1 faces)",
-       .min = 1,
-       .max = 16},
-      {.name = "layout",
-       .type = ValueType::Enum,
-       .help = "the cubes' layout, as envmap's: faces (six files: {face} in the output path), hcross, vcross, strip, "
-               "openexr; default: faces if the output holds {face}, openexr under convention = openexr, else hcross",
-       .choices = cube_layouts().words()},
-      {.name = "samples",
-       .type = ValueType::Int,
-       .help = "no longer used: the specular levels are summed over the environment's moment tree, with no "
-               "samples; a job that sets it still bakes, with a warning",
-       .retired = "has no effect: the specular levels are summed over the environment's moment tree, not sampled "
-                  "(README, IBL keys)"},
-      {.name = "method",
-       .type = ValueType::Enum,
-       .help = "irradiance: exact (the cosine convolution over the environment) or sh (its order-2 approximation)",
-       .default_text = "exact",
-       .choices = {"exact", "sh"}},
-      {.name = "convolve",
-       .type = ValueType::Bool,
-       .help = "sh: write the irradiance coefficients A_l c_lm (A = pi, 2pi/3, pi/4) instead of the radiance's c_lm",
-       .default_text = "false"},
-  };
-  schema.keys.insert(schema.keys.end(), own.begin(), own.end());
+  schema.keys = ibl_keys().defs();
   schema.validate = [](const job::Entry& e) {
-    const IblMap map = ibl_maps().value(e.text("map"));
-    const std::string& word = e.text("map");
+    const IblSettings s = ibl_settings(e);
+    const IblMap map = s.map;
+    const std::string_view word = ibl_maps().word(map);
     auto only = [&](std::string_view key, IblMap m, const char* which) {
       if (e.given(key) && map != m)
         throw e.key_error(key, concat("applies to map = \"", which, "\" only (this entry's map is \"", word, "\")"));
@@ -1061,17 +1089,17 @@ Baker ibl_baker() {
           throw e.key_error(key, "does not apply to map = \"sh\", which writes JSON");
       }
     if (map == IblMap::Sh || map == IblMap::Brdf) {
-      if (e.has("layout")) throw e.key_error("layout", concat("lays out cubes, but map = \"", word, "\""));
-      if (e.has("size") && map == IblMap::Sh)
+      if (s.layout_key) throw e.key_error("layout", concat("lays out cubes, but map = \"", word, "\""));
+      if (s.size_key && map == IblMap::Sh)
         throw e.key_error("size", "does not apply to map = \"sh\" (9 coefficients per channel)");
     }
-    const int size = e.has("size") ? int(e.integer("size")) : default_size(map);
-    if (e.has("mips")) {
+    const int size = s.size;
+    if (s.mips_key) {
       const int most = floor_log2(size) + 1;
-      if (e.integer("mips") > most)
+      if (*s.mips_key > most)
         throw e.key_error("mips",
                           concat("is more than faces of ", size, " texels have levels: at most log2(size) + 1 = ", most,
-                                 " (down to 1x1; got ", e.integer("mips"), ")"));
+                                 " (down to 1x1; got ", *s.mips_key, ")"));
     }
     if (!e.has("output")) return;
     const std::string& output = e.text("output");
@@ -1082,15 +1110,16 @@ Baker ibl_baker() {
       throw e.key_error(
           "output", concat("ends in .json, which only map = \"sh\" writes; map = \"", word, "\" writes EXR images"));
     const bool cube = map == IblMap::Specular || map == IblMap::Irradiance;
-    const bool faces = cube && output_cube_layout(e) == CubeLayout::Faces;
+    const bool faces = cube && output_cube_layout(e, s.layout_key, s.openexr) == CubeLayout::Faces;
     if (job::holds(output, job::kFacePlaceholder) && !faces)
-      throw e.key_error("output", cube ? concat("holds {face}, which only layout = \"faces\" fills (layout = \"",
-                                                cube_layouts().word(output_cube_layout(e)), "\")")
-                                       : concat("holds {face}, but map = \"", word, "\" writes one file"));
+      throw e.key_error("output",
+                        cube ? concat("holds {face}, which only layout = \"faces\" fills (layout = \"",
+                                      cube_layouts().word(output_cube_layout(e, s.layout_key, s.openexr)), "\")")
+                             : concat("holds {face}, but map = \"", word, "\" writes one file"));
     if (faces && !job::holds(output, job::kFacePlaceholder))
       throw e.key_error("output", "needs {face} in its path for layout = \"faces\": one file per face");
-    const int mips = map == IblMap::Specular ? (e.has("mips") ? int(e.integer("mips")) : floor_log2(size) + 1) : 1;
-    const bool openexr = cube && output_cube_layout(e) == CubeLayout::OpenExr;
+    const int mips = map == IblMap::Specular ? s.mips : 1;
+    const bool openexr = cube && output_cube_layout(e, s.layout_key, s.openexr) == CubeLayout::OpenExr;
     if (mips > 1 && !job::holds(output, job::kMipPlaceholder)) {
       if (!openexr)
         throw e.key_error("output", concat("needs {mip} in its path: the specular chain has ", mips,

@@ -461,7 +461,7 @@ PreviewScene scene_of(const job::Entry& e) {
   s.refine_steps = int(e.integer("refine"));
   s.bump_scale = e.number("bump_scale");
   s.uv_repeat = {e.numbers("uv_repeat")[0], e.numbers("uv_repeat")[1]};
-  s.env_rotate_degrees = e.number("rotate");
+  s.env_rotate_degrees = environment_settings(e).rotate_degrees;
   if (e.has("background")) s.background = vec_key(e, "background");
   s.metallic = e.number("metallic");
   s.roughness = e.number("roughness");
@@ -758,7 +758,7 @@ Baker preview_baker() {
   schema.summary =
       "preview renders: a sphere, torus, plane or the Utah teapot, mirror, diffuse, glass or pbr, in an environment "
       "map";
-  schema.keys = environment_keys();
+  schema.keys = environment_keys().defs();
   std::vector<KeyDef> own = {
       {.name = "object",
        .type = ValueType::Enum,

@@ -9,6 +9,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <type_traits>
 #include <utility>
 #include <vector>
@@ -94,8 +95,9 @@ class SettingsKeys {
 
   // A key whose value goes to `member` (std::optional<T>: an optional key, empty where not given).
   // An optional key that is not given leaves a plain member at its default.
-  template <class T>
-  SettingsKeys& bind(T S::*member, KeyDef def) {
+  template <class T, class B>
+  SettingsKeys& bind(T B::*member, KeyDef def) {
+    static_assert(std::is_base_of_v<B, S>, "a member of the settings or of a base");
     using V = typename detail::Held<T>::type;
     detail::require_holds(detail::holds<V>(def.type), def);
     if constexpr (detail::IsArray<V>::value)  // the parser pads a Vector to max_len; a Size is two
@@ -108,8 +110,9 @@ class SettingsKeys {
   }
 
   // An Enum key whose words and values are `table`'s (its choices are the table's words).
-  template <class T>
-  SettingsKeys& bind(T S::*member, const EnumTable<T>& table, KeyDef def) {
+  template <class T, class B>
+  SettingsKeys& bind(T B::*member, const EnumTable<T>& table, KeyDef def) {
+    static_assert(std::is_base_of_v<B, S>, "a member of the settings or of a base");
     detail::require_holds(def.type == ValueType::Enum, def);
     def.choices = table.words();
     add(def, [member, &table, key = def.name](const Entry& e, S& s) {
@@ -119,8 +122,21 @@ class SettingsKeys {
   }
 
   // A Words key of one word per component (e.g. a wrap mode per axis), each a word of `table`.
-  template <class T, std::size_t N>
-  SettingsKeys& bind(std::array<T, N> S::*member, const EnumTable<T>& table, KeyDef def) {
+  // An optional Enum key: empty where not given.
+  template <class T, class B>
+  SettingsKeys& bind(std::optional<T> B::*member, const EnumTable<T>& table, KeyDef def) {
+    static_assert(std::is_base_of_v<B, S>, "a member of the settings or of a base");
+    detail::require_holds(def.type == ValueType::Enum && def.default_text.empty(), def);
+    def.choices = table.words();
+    add(def, [member, &table, key = def.name](const Entry& e, S& s) {
+      if (e.has(key)) s.*member = table.value(e.text(key));
+    });
+    return *this;
+  }
+
+  template <class T, std::size_t N, class B>
+  SettingsKeys& bind(std::array<T, N> B::*member, const EnumTable<T>& table, KeyDef def) {
+    static_assert(std::is_base_of_v<B, S>, "a member of the settings or of a base");
     detail::require_holds(def.type == ValueType::Words && def.max_len == int(N), def);
     def.choices = table.words();
     add(def, [member, &table, key = def.name](const Entry& e, S& s) {
@@ -131,8 +147,9 @@ class SettingsKeys {
   }
 
   // A Size, or a Vector of two, into two members (width and height; x and y).
-  template <class T>
-  SettingsKeys& bind(T S::*first, T S::*second, KeyDef def) {
+  template <class T, class B>
+  SettingsKeys& bind(T B::*first, T B::*second, KeyDef def) {
+    static_assert(std::is_base_of_v<B, S>, "members of the settings or of a base");
     detail::require_holds(
         detail::holds<std::array<T, 2>>(def.type) && (def.type == ValueType::Size || def.max_len == 2), def);
     add(def, [first, second, key = def.name](const Entry& e, S& s) {
@@ -145,8 +162,9 @@ class SettingsKeys {
   }
 
   // A key whose value the member holds as `convert` makes it (a seed, as the permutation it seeds).
-  template <class T>
-  SettingsKeys& bind(T S::*member, KeyDef def, T (*convert)(const Value&)) {
+  template <class T, class B>
+  SettingsKeys& bind(T B::*member, KeyDef def, T (*convert)(const Value&)) {
+    static_assert(std::is_base_of_v<B, S>, "a member of the settings or of a base");
     add(def, [member, convert, key = def.name](const Entry& e, S& s) {
       if (e.has(key)) s.*member = convert(e.setting(key).value);
     });
@@ -178,6 +196,12 @@ class SettingsKeys {
   }
 
   const std::vector<KeyDef>& defs() const { return defs_; }
+  // A key's definition, to adjust for one kind (an input that kind may leave out).
+  KeyDef& def(std::string_view name) {
+    for (KeyDef& d : defs_)
+      if (d.name == name) return d;
+    throw Error(ExitCode::DeviceFailure, "internal: no key " + std::string(name) + " to adjust");
+  }
   const std::vector<Reader>& readers() const { return readers_; }
 
  private:
