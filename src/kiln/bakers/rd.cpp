@@ -27,6 +27,21 @@ using job::ValueType;
 
 namespace {
 
+const EnumTable<bool>& rd_boundaries() {  // periodic?
+  static const EnumTable<bool> table = {{"periodic", true}, {"neumann", false}};
+  return table;
+}
+const EnumTable<bool>& rd_stencils() {  // 9-point?
+  static const EnumTable<bool> table = {{"5-point", false}, {"9-point", true}};
+  return table;
+}
+const EnumTable<bool>& rd_solvers() {  // split (gaussian)?
+  static const EnumTable<bool> table = {{"euler", false}, {"gaussian", true}};
+  return table;
+}
+// Key `substeps`: "auto" (0), or a count.
+int substeps_of(const job::Value& v) { return v.text.empty() ? int(v.numbers.at(0)) : 0; }
+
 constexpr int kStepsPerSubmission = 256;  // dispatches recorded into one command buffer
 
 // Most negative eigenvalue of h^2 lap: the checkerboard mode, -8 (5-point) or -16/3 (9-point).
@@ -64,53 +79,30 @@ std::vector<std::string> preset_names() {
 }
 
 RdSettings rd_settings(const job::Entry& e) {
-  RdSettings s;
-  s.model = rd_models().value(e.text("model"));
-  s.width = int(e.numbers("size")[0]);
-  s.height = int(e.numbers("size")[1]);
-  s.spacing = e.number("spacing");
-  s.nine_point = e.text("stencil") == "9-point";
-  s.periodic = e.text("boundary") == "periodic";
-  s.dt = e.number("dt");
-  s.steps = e.integer("steps");
-  s.diffusion = e.number("diffusion");
-  s.decay = e.number("decay");
-  s.source = e.number("source");
-  s.du = e.number("du");
-  s.dv = e.number("dv");
-  s.feed = e.number("feed");
-  s.kill = e.number("kill");
-  s.scale = e.number("scale");
-  s.alpha = e.number("alpha");
-  s.beta = e.number("beta");
-  s.beta_noise = e.number("beta_noise");
+  RdSettings s = rd_keys().read(e);
   if (s.model == RdModel::Turing) {  // Turk's rates unless given
-    if (e.setting("du").origin == "default") s.du = 0.125;
-    if (e.setting("dv").origin == "default") s.dv = 0.03125;
+    if (!e.given("du")) s.du = 0.125;
+    if (!e.given("dv")) s.dv = 0.03125;
   }
-  if (e.text("preset") != "none") {
+  if (s.preset != "none") {
     // A preset sets what the entry leaves at its default.
     const Preset* p = nullptr;
     for (const auto& q : kPresets)
-      if (e.text("preset") == q.name) p = &q;
-    auto unset = [&](const char* key) { return e.setting(key).origin == "default"; };
+      if (s.preset == q.name) p = &q;
     s.model = RdModel::GrayScott;
-    if (unset("du")) s.du = p->du;
-    if (unset("dv")) s.dv = p->dv;
-    if (unset("feed")) s.feed = p->feed;
-    if (unset("kill")) s.kill = p->kill;
-    if (unset("stencil")) s.nine_point = p->nine_point;
+    if (!e.given("du")) s.du = p->du;
+    if (!e.given("dv")) s.dv = p->dv;
+    if (!e.given("feed")) s.feed = p->feed;
+    if (!e.given("kill")) s.kill = p->kill;
+    if (!e.given("stencil")) s.nine_point = p->nine_point;
   }
-  s.split = e.text("solver") == "gaussian";
-  s.tensor_angle = e.numbers("anisotropy")[0];
-  s.tensor_ratio = e.numbers("anisotropy")[1];
   const double limit = rd_stability_limit(s);
   if (s.split)
     s.substeps = 1;
-  else if (!e.setting("substeps").value.text.empty())
+  else if (s.substeps_key == 0)
     s.substeps = std::max(1, int(std::ceil(s.dt / limit * (1 - 1e-12))));
   else
-    s.substeps = int(e.integer("substeps"));
+    s.substeps = s.substeps_key;
   return s;
 }
 
@@ -132,11 +124,11 @@ std::vector<float> initial_state(const job::Entry& e, RdSettings& s, const BakeI
     auto named = input_image(e, "init", in, file);
     image = named.image;
     what = named.what;
-    if (e.setting("size").origin == "default") s.width = image->width, s.height = image->height;
+    if (!e.given("size")) s.width = image->width, s.height = image->height;
   }
   const int W = s.width, H = s.height;
   std::vector<float> state(std::size_t(W) * H * 2);
-  std::uint64_t seed = std::uint64_t(e.integer("seed"));
+  std::uint64_t seed = std::uint64_t(s.seed);
   auto set = [&](int x, int y, double u, double v) {
     state[2 * (std::size_t(y) * W + x)] = float(u);
     state[2 * (std::size_t(y) * W + x) + 1] = float(v);
@@ -260,8 +252,7 @@ io::Image export_of(const io::Image& state) {
   return shown;
 }
 
-std::vector<std::pair<std::string, std::string>> frame_header(const job::Entry& e, const RdSettings& s,
-                                                              std::int64_t step) {
+std::vector<std::pair<std::string, std::string>> frame_header(const RdSettings& s, std::int64_t step) {
   const std::string params =
       s.model == RdModel::Linear ? concat("linear: dC/dt = a^2 lap C - b C + R, a^2 = ", format_double(s.diffusion),
                                           ", b = ", format_double(s.decay), ", R = ", format_double(s.source))
@@ -271,13 +262,13 @@ std::vector<std::pair<std::string, std::string>> frame_header(const job::Entry& 
                 "= ",
                 format_double(s.du), ", Dv = ", format_double(s.dv), ", s = ", format_double(s.scale),
                 ", alpha = ", format_double(s.alpha), ", beta = ", format_double(s.beta), " +- ",
-                format_double(s.beta_noise), " (seed ", e.integer("seed"), ")")
+                format_double(s.beta_noise), " (seed ", s.seed, ")")
           : concat("gray-scott: U' = Du lap U - U V^2 + F (1 - U), V' = Dv lap V + U V^2 - (F + k) V, Du = ",
                    format_double(s.du), ", Dv = ", format_double(s.dv), ", F = ", format_double(s.feed),
                    ", k = ", format_double(s.kill));
   return {{"kiln:model", params},
-          {"kiln:grid", concat(s.width, "x", s.height, ", h = ", format_double(s.spacing), ", ", e.text("boundary"),
-                               ", ", e.text("stencil"), " Laplacian")},
+          {"kiln:grid", concat(s.width, "x", s.height, ", h = ", format_double(s.spacing), ", ",
+                               rd_boundaries().word(s.periodic), ", ", rd_stencils().word(s.nine_point), " Laplacian")},
           {"kiln:solver",
            s.split ? concat("Strang splitting, dt = ", format_double(s.dt), ": reaction dt/2 (",
                             s.model == RdModel::Linear ? "exact" : "RK4", "), exact diffusion dt ",
@@ -346,14 +337,12 @@ CoefficientMap coefficient_map(const job::Entry& e, const char* key, const RdSet
 }
 
 // The steps that get a frame besides the last: multiples of `every`, and the `frames` list.
-std::set<std::int64_t> frames_before_last(const job::Entry& e, std::int64_t steps) {
+std::set<std::int64_t> frames_before_last(const RdSettings& s, std::int64_t steps) {
   std::set<std::int64_t> frame_steps;
-  const std::int64_t every = e.integer("every");
-  if (every > 0)
-    for (std::int64_t k = 0; k < steps; k += every) frame_steps.insert(k);
-  if (e.has("frames"))
-    for (double f : e.numbers("frames"))
-      if (std::int64_t(f) < steps) frame_steps.insert(std::int64_t(f));
+  if (s.every > 0)
+    for (std::int64_t k = 0; k < steps; k += s.every) frame_steps.insert(k);
+  for (double f : s.frames)
+    if (std::int64_t(f) < steps) frame_steps.insert(std::int64_t(f));
   return frame_steps;
 }
 
@@ -402,7 +391,7 @@ BakePlan prepare_rd(const job::Entry& e, const PlanInputs& in) {
   s = rd_settings(e);
   if (!e.setting("init").value.word) {
     const InputInfo init = in.input(e, "init");
-    if (e.setting("size").origin == "default") {
+    if (!e.given("size")) {
       s.width = init.shape.width;
       s.height = init.shape.height;
     }
@@ -428,7 +417,7 @@ BakePlan prepare_rd(const job::Entry& e, const PlanInputs& in) {
   if (e.has("anisotropy_map")) p.fields_used |= 1u << shader::FIELD_TENSOR;
   p.field_planes = e.has("anisotropy_map") ? shader::FIELD_PLANES_TENSOR : shader::FIELD_PLANES;
   p.frames = e.has("output") && job::holds(e.text("output"), job::kFramePlaceholder);
-  for (std::int64_t step : frames_before_last(e, s.steps)) p.frame_steps.push_back(step);
+  for (std::int64_t step : frames_before_last(s, s.steps)) p.frame_steps.push_back(step);
   if (s.split) {
     const int planes = s.model == RdModel::Linear ? 1 : 2;
     const double d[2] = {s.model == RdModel::Linear ? s.diffusion : s.du, s.dv};
@@ -475,7 +464,7 @@ TaskResult run_rd(gpu::Context& ctx, const job::Entry& e, const RdPlan& plan, co
     std::fill(f, f + plane * field_planes, 0.0f);
     const std::size_t row = std::size_t(stride4(s)) * 4;
     if (s.model == RdModel::Turing) {  // beta +- beta_noise, uniform, seeded
-      std::uint64_t seed = std::uint64_t(e.integer("seed")) ^ 0xB57A5EEDull;
+      std::uint64_t seed = std::uint64_t(s.seed) ^ 0xB57A5EEDull;
       for (int y = 0; y < s.height; ++y)
         for (std::size_t x = 0; x < row; ++x)
           f[shader::FIELD_BETA * plane + y * row + x] = float(s.beta + s.beta_noise * (2 * uniform(seed) - 1));
@@ -506,8 +495,7 @@ TaskResult run_rd(gpu::Context& ctx, const job::Entry& e, const RdPlan& plan, co
     }
     // The limit holds for the largest coefficients the maps hold.
     const double limit = rd_stability_limit(s);
-    if (!e.setting("substeps").value.text.empty() && !s.split)
-      s.substeps = std::max(1, int(std::ceil(s.dt / limit * (1 - 1e-12))));
+    if (s.substeps_key == 0 && !s.split) s.substeps = std::max(1, int(std::ceil(s.dt / limit * (1 - 1e-12))));
     if (!s.split && s.dt / s.substeps > limit * (1 + 1e-12))
       throw e.key_error("dt", concat("exceeds the explicit Euler stability limit ", format_double(limit),
                                      " for the largest coefficients of the maps; use dt <= ", format_double(limit),
@@ -567,7 +555,7 @@ TaskResult run_rd(gpu::Context& ctx, const job::Entry& e, const RdPlan& plan, co
     std::optional<io::Image> shown;
     if (e.has("export") && job::holds(e.text("export"), job::kFramePlaceholder)) shown = export_of(image);
     const std::size_t part = std::distance(frame_steps.begin(), frame_steps.find(step));
-    in.sink->write(part, image, frame_header(e, s, step), shown ? &*shown : nullptr);
+    in.sink->write(part, image, frame_header(s, step), shown ? &*shown : nullptr);
   };
   const auto quads = static_cast<std::uint32_t>(stride4(s));
   const auto rows = static_cast<std::uint32_t>(s.height);
@@ -633,7 +621,7 @@ TaskResult run_rd(gpu::Context& ctx, const job::Entry& e, const RdPlan& plan, co
   }
   result.image = frame_image(s, static_cast<float*>(cur->data()));
   if (e.has("export")) result.export_image = export_of(result.image);
-  result.header = frame_header(e, s, s.steps);
+  result.header = frame_header(s, s.steps);
   log.verbose(concat("bake.", e.name, ": ", s.steps, " steps of ", s.substeps, " substep(s), ",
                      format_double(double(s.width) * s.height * double(s.steps * s.substeps) / (result.gpu_ms * 1e3)),
                      " Mcell-steps/s on the device"));
@@ -708,6 +696,231 @@ std::string rd_limit_formula(const RdSettings& s) {
   return concat("2 / (", L, " max(Du, Dv) / h^2 + F + k)");
 }
 
+const job::SettingsKeys<RdSettings>& rd_keys() {
+  static const job::SettingsKeys<RdSettings> keys = [] {
+    using S = RdSettings;
+    job::SettingsKeys<S> k;
+    k.bind(&S::model, rd_models(),
+           {.name = "model",
+            .type = ValueType::Enum,
+            .help = "linear: dC/dt = a^2 lap C - b C + R; gray-scott: U' = Du lap U - U V^2 + F (1 - U), "
+                    "V' = Dv lap V + U V^2 - (F + k) V; turing: Turk's spots, U' = Du lap U + s (alpha - U V), "
+                    "V' = Dv lap V + s (U V - V - beta) with a seeded random beta field",
+            .default_text = "gray-scott"});
+    k.bind(
+        &S::preset,
+        {.name = "preset",
+         .type = ValueType::Enum,
+         .help =
+             "named Gray-Scott parameters (docs/CONVENTIONS.md gives each source): Rougier's bacteria, coral, "
+             "fingerprint, "
+             "spirals, unstable, worms, zebrafish; Sims' sims-coral, sims-mitosis; Pearson's pearson-theta; keys given "
+             "explicitly win",
+         .default_text = "none",
+         .choices = preset_names()});
+    k.bind(&S::width, &S::height,
+           {.name = "size",
+            .type = ValueType::Size,
+            .help = "grid size in cells, N or W,H (an init image sets it)",
+            .default_text = "256",
+            .min = 3,
+            .max = 4096,
+            .units = "cells"});
+    k.bind(&S::spacing, {.name = "spacing",
+                         .type = ValueType::Number,
+                         .help = "h, the distance between cells",
+                         .default_text = "1",
+                         .min = 1e-9,
+                         .max = 1e9,
+                         .units = "grid units"});
+    k.bind(&S::periodic, rd_boundaries(),
+           {.name = "boundary",
+            .type = ValueType::Enum,
+            .help = "periodic (the pattern tiles) or neumann (zero flux)",
+            .default_text = "periodic",
+            .choices = {"periodic", "neumann"}});
+    k.bind(&S::nine_point, rd_stencils(),
+           {.name = "stencil",
+            .type = ValueType::Enum,
+            .help = "Laplacian: 5-point ([0 1 0; 1 -4 1; 0 1 0] / h^2) or 9-point isotropic ([1 4 1; 4 -20 4; 1 4 1] / "
+                    "6h^2, 1.5x the stable "
+                    "step)",
+            .default_text = "5-point",
+            .choices = {"5-point", "9-point"}});
+    k.bind(&S::steps, {.name = "steps",
+                       .type = ValueType::Int,
+                       .help = "steps of dt to take",
+                       .default_text = "1000",
+                       .min = 1,
+                       .max = 1e9});
+    k.bind(&S::dt, {.name = "dt",
+                    .type = ValueType::Number,
+                    .help = "time per step; refused past the explicit Euler limit unless substeps allow it",
+                    .default_text = "1",
+                    .min = 1e-12,
+                    .max = 1e9,
+                    .units = "time units"});
+    k.bind(
+        &S::substeps_key,
+        {.name = "substeps",
+         .type = ValueType::WordOrInt,
+         .help =
+             "explicit Euler steps per step (each dt / substeps); auto: as few as keep each within the stability limit",
+         .default_text = "1",
+         .min = 1,
+         .max = 1e6,
+         .choices = {"auto"}},
+        substeps_of);
+    k.bind(
+        &S::split, rd_solvers(),
+        {.name = "solver",
+         .type = ValueType::Enum,
+         .help =
+             "euler: explicit Euler (dt within its limit); gaussian: each step diffuses exactly (discrete-Gaussian "
+             "convolution, 5-point Laplacian) between two half steps of the reaction (Strang splitting; exact for the "
+             "linear model, RK4 for Gray-Scott), so dt may go far past the explicit limit",
+         .default_text = "euler",
+         .choices = {"euler", "gaussian"}});
+    k.bind(&S::tensor_angle, &S::tensor_ratio,
+           {.name = "anisotropy",
+            .type = ValueType::Vector,
+            .help =
+                "angle,ratio: diffusion along the direction `angle` degrees from +x (right) towards +y (down the rows) "
+                "at the "
+                "model's rate, and across it at ratio times that rate (a constant tensor; 1 = isotropic)",
+            .default_text = "0,1",
+            .min = -3600,
+            .max = 3600,
+            .max_len = 2,
+            .pad = 1});
+    k.bind(&S::diffusion, {.name = "diffusion",
+                           .type = ValueType::Number,
+                           .help = "linear: a^2, the diffusion rate",
+                           .default_text = "1",
+                           .min = 0,
+                           .max = 1e9,
+                           .units = "grid units^2 per time"});
+    k.bind(&S::decay, {.name = "decay",
+                       .type = ValueType::Number,
+                       .help = "linear: b, the decay rate",
+                       .default_text = "0",
+                       .min = 0,
+                       .max = 1e9,
+                       .units = "per time unit"});
+    k.bind(&S::source, {.name = "source",
+                        .type = ValueType::Number,
+                        .help = "linear: R, a constant source",
+                        .default_text = "0",
+                        .min = -1e9,
+                        .max = 1e9});
+    k.bind(&S::du, {.name = "du",
+                    .type = ValueType::Number,
+                    .help = "gray-scott and turing: Du, U's diffusion rate (turing's default: Turk's 0.125)",
+                    .default_text = "0.16",
+                    .min = 0,
+                    .max = 1e9});
+    k.bind(&S::dv, {.name = "dv",
+                    .type = ValueType::Number,
+                    .help = "gray-scott and turing: Dv, V's diffusion rate (turing's default: Turk's 0.03125)",
+                    .default_text = "0.08",
+                    .min = 0,
+                    .max = 1e9});
+    k.bind(&S::feed, {.name = "feed",
+                      .type = ValueType::Number,
+                      .help = "gray-scott: F, the feed rate",
+                      .default_text = "0.035",
+                      .min = 0,
+                      .max = 1});
+    k.bind(&S::kill, {.name = "kill",
+                      .type = ValueType::Number,
+                      .help = "gray-scott: k, the kill rate",
+                      .default_text = "0.065",
+                      .min = 0,
+                      .max = 1});
+    k.bind(&S::scale, {.name = "scale",
+                       .type = ValueType::Number,
+                       .help = "turing: s, the reaction rate (smaller makes larger spots)",
+                       .default_text = "0.0125",
+                       .min = 1e-9,
+                       .max = 1e3});
+    k.bind(&S::alpha, {.name = "alpha",
+                       .type = ValueType::Number,
+                       .help = "turing: alpha",
+                       .default_text = "16",
+                       .min = -1e6,
+                       .max = 1e6});
+    k.bind(&S::beta, {.name = "beta",
+                      .type = ValueType::Number,
+                      .help = "turing: beta, the mean of the random field",
+                      .default_text = "12",
+                      .min = -1e6,
+                      .max = 1e6});
+    k.bind(&S::beta_noise, {.name = "beta_noise",
+                            .type = ValueType::Number,
+                            .help = "turing: beta varies uniformly by +- this per cell (seeded)",
+                            .default_text = "0.1",
+                            .min = 0,
+                            .max = 1e6});
+    k.add(image_input_keys(
+        {.name = "anisotropy_map",
+         .type = ValueType::Input,
+         .help = "the tensor per cell: angle (degrees) and ratio in the first two channels of an image or entry of the "
+                 "grid's "
+                 "size (A : grad grad C at each cell, 5-point with the corner cross term)"}));
+    k.add(image_input_keys({.name = "diffusion_map",
+                            .type = ValueType::Input,
+                            .help = "a factor on every diffusion rate per cell, from the first channel of an image or "
+                                    "entry of the grid's size "
+                                    "(diffusion then by div(m grad C), 5-point)"}));
+    k.add(image_input_keys({.name = "feed_map",
+                            .type = ValueType::Input,
+                            .help = "gray-scott: F per cell, from the first channel of an image or entry"}));
+    k.add(image_input_keys({.name = "kill_map",
+                            .type = ValueType::Input,
+                            .help = "gray-scott: k per cell, from the first channel of an image or entry"}));
+    k.add(image_input_keys({.name = "source_map",
+                            .type = ValueType::Input,
+                            .help = "linear: R per cell, from the first channel of an image or entry"}));
+    k.add(image_input_keys(
+        {.name = "init",
+         .type = ValueType::Input,
+         .help = "the initial state: square (Pearson's 20x20 of U = 1/2, V = 1/4 at 256^2, +-1 % noise), spots (seeded "
+                 "squares), "
+                 "noise (seeded uniform), or an image / entry with one channel per morphogen",
+         .default_text = "square",
+         .choices = {"square", "spots", "noise"}}));
+    k.bind(&S::seed, {.name = "seed",
+                      .type = ValueType::Int,
+                      .help = "seed of the procedural starts (SplitMix64)",
+                      .default_text = "1",
+                      .min = 0,
+                      .max = 1e15});
+    k.bind(&S::frames, {.name = "frames",
+                        .type = ValueType::Vector,
+                        .help = "also write frames at these steps (a list, e.g. [0, 100, 1000]; {frame} in the output)",
+                        .min = 0,
+                        .max = 1e9,
+                        .max_len = 4096,
+                        .pad = job::kUnpadded});
+    k.bind(
+        &S::every,
+        {.name = "every",
+         .type = ValueType::Int,
+         .help = "write a frame each N steps ({frame} in the output path: the step, zero-padded to 4 digits) and the "
+                 "last; 0: "
+                 "the last only",
+         .default_text = "0",
+         .min = 0,
+         .max = 1e9});
+    k.add(
+        job::export_keys("the state, V for gray-scott and turing, C for linear, scaled from [0, its "
+                         "maximum] to [0, 1]; with {frame} in its path, one per frame",
+                         8));
+    return k;
+  }();
+  return keys;
+}
+
 Baker rd_baker() {
   job::KindSchema schema;
   schema.kind = "rd";
@@ -715,210 +928,7 @@ Baker rd_baker() {
       "reaction-diffusion pattern sequences: a linear decaying diffusion, Gray-Scott and Turk's spots; explicit Euler "
       "or "
       "exact diffusion with a split reaction";
-  schema.keys = {
-      {.name = "model",
-       .type = ValueType::Enum,
-       .help = "linear: dC/dt = a^2 lap C - b C + R; gray-scott: U' = Du lap U - U V^2 + F (1 - U), "
-               "V' = Dv lap V + U V^2 - (F + k) V; turing: Turk's spots, U' = Du lap U + s (alpha - U V), "
-               "V' = Dv lap V + s (U V - V - beta) with a seeded random beta field",
-       .default_text = "gray-scott",
-       .choices = rd_models().words()},
-      {.name = "preset",
-       .type = ValueType::Enum,
-       .help =
-           "named Gray-Scott parameters (docs/CONVENTIONS.md gives each source): Rougier's bacteria, coral, "
-           "fingerprint, "
-           "spirals, unstable, worms, zebrafish; Sims' sims-coral, sims-mitosis; Pearson's pearson-theta; keys given "
-           "explicitly win",
-       .default_text = "none",
-       .choices = preset_names()},
-      {.name = "size",
-       .type = ValueType::Size,
-       .help = "grid size in cells, N or W,H (an init image sets it)",
-       .default_text = "256",
-       .min = 3,
-       .max = 4096,
-       .units = "cells"},
-      {.name = "spacing",
-       .type = ValueType::Number,
-       .help = "h, the distance between cells",
-       .default_text = "1",
-       .min = 1e-9,
-       .max = 1e9,
-       .units = "grid units"},
-      {.name = "boundary",
-       .type = ValueType::Enum,
-       .help = "periodic (the pattern tiles) or neumann (zero flux)",
-       .default_text = "periodic",
-       .choices = {"periodic", "neumann"}},
-      {.name = "stencil",
-       .type = ValueType::Enum,
-       .help = "Laplacian: 5-point ([0 1 0; 1 -4 1; 0 1 0] / h^2) or 9-point isotropic ([1 4 1; 4 -20 4; 1 4 1] / "
-               "6h^2, 1.5x the stable "
-               "step)",
-       .default_text = "5-point",
-       .choices = {"5-point", "9-point"}},
-      {.name = "steps",
-       .type = ValueType::Int,
-       .help = "steps of dt to take",
-       .default_text = "1000",
-       .min = 1,
-       .max = 1e9},
-      {.name = "dt",
-       .type = ValueType::Number,
-       .help = "time per step; refused past the explicit Euler limit unless substeps allow it",
-       .default_text = "1",
-       .min = 1e-12,
-       .max = 1e9,
-       .units = "time units"},
-      {.name = "substeps",
-       .type = ValueType::WordOrInt,
-       .help =
-           "explicit Euler steps per step (each dt / substeps); auto: as few as keep each within the stability limit",
-       .default_text = "1",
-       .min = 1,
-       .max = 1e6,
-       .choices = {"auto"}},
-      {.name = "solver",
-       .type = ValueType::Enum,
-       .help =
-           "euler: explicit Euler (dt within its limit); gaussian: each step diffuses exactly (discrete-Gaussian "
-           "convolution, 5-point Laplacian) between two half steps of the reaction (Strang splitting; exact for the "
-           "linear model, RK4 for Gray-Scott), so dt may go far past the explicit limit",
-       .default_text = "euler",
-       .choices = {"euler", "gaussian"}},
-      {.name = "anisotropy",
-       .type = ValueType::Vector,
-       .help = "angle,ratio: diffusion along the direction `angle` degrees from +x (right) towards +y (down the rows) "
-               "at the "
-               "model's rate, and across it at ratio times that rate (a constant tensor; 1 = isotropic)",
-       .default_text = "0,1",
-       .min = -3600,
-       .max = 3600,
-       .max_len = 2,
-       .pad = 1},
-      {.name = "diffusion",
-       .type = ValueType::Number,
-       .help = "linear: a^2, the diffusion rate",
-       .default_text = "1",
-       .min = 0,
-       .max = 1e9,
-       .units = "grid units^2 per time"},
-      {.name = "decay",
-       .type = ValueType::Number,
-       .help = "linear: b, the decay rate",
-       .default_text = "0",
-       .min = 0,
-       .max = 1e9,
-       .units = "per time unit"},
-      {.name = "source",
-       .type = ValueType::Number,
-       .help = "linear: R, a constant source",
-       .default_text = "0",
-       .min = -1e9,
-       .max = 1e9},
-      {.name = "du",
-       .type = ValueType::Number,
-       .help = "gray-scott and turing: Du, U's diffusion rate (turing's default: Turk's 0.125)",
-       .default_text = "0.16",
-       .min = 0,
-       .max = 1e9},
-      {.name = "dv",
-       .type = ValueType::Number,
-       .help = "gray-scott and turing: Dv, V's diffusion rate (turing's default: Turk's 0.03125)",
-       .default_text = "0.08",
-       .min = 0,
-       .max = 1e9},
-      {.name = "feed",
-       .type = ValueType::Number,
-       .help = "gray-scott: F, the feed rate",
-       .default_text = "0.035",
-       .min = 0,
-       .max = 1},
-      {.name = "kill",
-       .type = ValueType::Number,
-       .help = "gray-scott: k, the kill rate",
-       .default_text = "0.065",
-       .min = 0,
-       .max = 1},
-      {.name = "scale",
-       .type = ValueType::Number,
-       .help = "turing: s, the reaction rate (smaller makes larger spots)",
-       .default_text = "0.0125",
-       .min = 1e-9,
-       .max = 1e3},
-      {.name = "alpha",
-       .type = ValueType::Number,
-       .help = "turing: alpha",
-       .default_text = "16",
-       .min = -1e6,
-       .max = 1e6},
-      {.name = "beta",
-       .type = ValueType::Number,
-       .help = "turing: beta, the mean of the random field",
-       .default_text = "12",
-       .min = -1e6,
-       .max = 1e6},
-      {.name = "beta_noise",
-       .type = ValueType::Number,
-       .help = "turing: beta varies uniformly by +- this per cell (seeded)",
-       .default_text = "0.1",
-       .min = 0,
-       .max = 1e6},
-      {.name = "anisotropy_map",
-       .type = ValueType::Input,
-       .help = "the tensor per cell: angle (degrees) and ratio in the first two channels of an image or entry of the "
-               "grid's "
-               "size (A : grad grad C at each cell, 5-point with the corner cross term)"},
-      {.name = "diffusion_map",
-       .type = ValueType::Input,
-       .help =
-           "a factor on every diffusion rate per cell, from the first channel of an image or entry of the grid's size "
-           "(diffusion then by div(m grad C), 5-point)"},
-      {.name = "feed_map",
-       .type = ValueType::Input,
-       .help = "gray-scott: F per cell, from the first channel of an image or entry"},
-      {.name = "kill_map",
-       .type = ValueType::Input,
-       .help = "gray-scott: k per cell, from the first channel of an image or entry"},
-      {.name = "source_map",
-       .type = ValueType::Input,
-       .help = "linear: R per cell, from the first channel of an image or entry"},
-      {.name = "init",
-       .type = ValueType::Input,
-       .help = "the initial state: square (Pearson's 20x20 of U = 1/2, V = 1/4 at 256^2, +-1 % noise), spots (seeded "
-               "squares), "
-               "noise (seeded uniform), or an image / entry with one channel per morphogen",
-       .default_text = "square",
-       .choices = {"square", "spots", "noise"}},
-      {.name = "seed",
-       .type = ValueType::Int,
-       .help = "seed of the procedural starts (SplitMix64)",
-       .default_text = "1",
-       .min = 0,
-       .max = 1e15},
-      {.name = "frames",
-       .type = ValueType::Vector,
-       .help = "also write frames at these steps (a list, e.g. [0, 100, 1000]; {frame} in the output)",
-       .min = 0,
-       .max = 1e9,
-       .max_len = 4096,
-       .pad = job::kUnpadded},
-      {.name = "every",
-       .type = ValueType::Int,
-       .help = "write a frame each N steps ({frame} in the output path: the step, zero-padded to 4 digits) and the "
-               "last; 0: "
-               "the last only",
-       .default_text = "0",
-       .min = 0,
-       .max = 1e9},
-  };
-  schema.keys =
-      with_image_inputs(schema.keys, {"anisotropy_map", "diffusion_map", "feed_map", "kill_map", "source_map", "init"});
-  for (auto& k : job::export_keys("the state, V for gray-scott and turing, C for linear, scaled from [0, its "
-                                  "maximum] to [0, 1]; with {frame} in its path, one per frame",
-                                  8))
-    schema.keys.push_back(k);
+  schema.keys = rd_keys().defs();
   schema.validate = [](const job::Entry& e) {
     const RdSettings s = rd_settings(e);
     const double limit = rd_stability_limit(s);
@@ -970,17 +980,17 @@ Baker rd_baker() {
     require_export_bits(e);
     if (e.has("export") && job::holds(e.text("export"), job::kFramePlaceholder) && !frames)
       throw e.key_error("export", "holds {frame}, but the output path has none: frames are exported beside frames");
-    if (e.integer("every") > 0 && e.has("output") && !frames)
+    if (s.every > 0 && e.has("output") && !frames)
       throw e.key_error("every", "writes frames, but the output path has no {frame} to number them");
-    if (e.has("frames")) {
+    if (!s.frames.empty()) {
       if (e.has("output") && !frames)
         throw e.key_error("frames", "lists frames, but the output path has no {frame} to number them");
-      for (double f : e.numbers("frames")) {
+      for (double f : s.frames) {
         if (f != std::floor(f))
           throw e.key_error("frames", concat("lists step ", format_double(f), ", which is no whole step"));
-        if (f > double(e.integer("steps")))
-          throw e.key_error("frames", concat("lists step ", format_double(f),
-                                             ", past the last step (steps = ", e.integer("steps"), ")"));
+        if (f > double(s.steps))
+          throw e.key_error("frames",
+                            concat("lists step ", format_double(f), ", past the last step (steps = ", s.steps, ")"));
       }
     }
   };
@@ -989,8 +999,9 @@ Baker rd_baker() {
   b.schema.outputs = [](const job::Entry& e) {
     if (!e.has("output") || !job::holds(e.text("output"), job::kFramePlaceholder)) return job::OutputSet{{}};
     job::OutputSet frames;
-    const std::int64_t last = e.integer("steps");
-    for (std::int64_t step : frames_before_last(e, last))
+    const RdSettings s = rd_settings(e);
+    const std::int64_t last = s.steps;
+    for (std::int64_t step : frames_before_last(s, last))
       frames.push_back({{{job::kFramePlaceholder, frame_name(step)}}});
     frames.push_back({{{job::kFramePlaceholder, frame_name(last)}}});
     return frames;

@@ -39,7 +39,16 @@ struct RdSettings {
   double diffusion = 1, decay = 0, source = 0;                     // linear: a^2, b, R
   double du = 0.16, dv = 0.08, feed = 0.035, kill = 0.065;         // gray-scott (du, dv: turing too)
   double scale = 0.0125, alpha = 16, beta = 12, beta_noise = 0.1;  // turing (Turk 1991)
+  // Keys that the model above comes from, or that choose the run's start and frames:
+  std::string preset = "none";  // a named gray-scott regime, for what the entry leaves at its default
+  int substeps_key = 0;         // substeps as given; 0: auto
+  std::int64_t seed = 0;        // of init's random spots or noise
+  std::vector<double> frames;   // steps that get a frame besides the last
+  std::int64_t every = 0;       // a frame each N steps; 0: the last only
 };
+
+// The kind's keys, each bound to its member of the settings.
+const job::SettingsKeys<RdSettings>& rd_keys();
 
 // The largest stable explicit Euler step for the model and stencil (docs/CONVENTIONS.md), and the
 // formula it came from, for messages and docs.
