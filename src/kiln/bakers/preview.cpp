@@ -439,57 +439,63 @@ std::string vec_text(const Vec3& v) {
   return concat("(", format_double(v[0]), ", ", format_double(v[1]), ", ", format_double(v[2]), ")");
 }
 
-Vec3 vec_key(const job::Entry& e, std::string_view key) {
-  const auto& v = e.numbers(key);
-  return {v.at(0), v.at(1), v.at(2)};
+Vec3 vec_of(const std::vector<double>& v) { return {v.at(0), v.at(1), v.at(2)}; }
+
+const EnumTable<bool>& projections() {  // orthographic?
+  static const EnumTable<bool> table = {{"perspective", false}, {"orthographic", true}};
+  return table;
+}
+const EnumTable<bool>& reference_choices() {  // beside?
+  static const EnumTable<bool> table = {{"beside", true}, {"none", false}};
+  return table;
 }
 
-PreviewScene scene_of(const job::Entry& e) {
+PreviewScene scene_of(const PreviewSettings& k) {
   PreviewScene s;
-  s.object = preview_objects().value(e.text("object"));
-  s.radius = e.number("radius");
-  s.minor_radius = e.number("minor_radius");
-  s.tile_size = {e.numbers("tile_size")[0], e.numbers("tile_size")[1]};
-  s.width = int(e.numbers("size")[0]);
-  s.height = int(e.numbers("size")[1]);
-  s.samples_per_axis = int(std::lround(std::sqrt(e.number("samples"))));
-  s.material = preview_materials().value(e.text("material"));
-  s.tint = vec_key(e, "tint");
-  s.ior = e.number("ior");
-  s.schlick = fresnels().value(e.text("fresnel"));
-  s.thickness = glass_thicknesses().value(e.text("thickness"));
-  s.refine_steps = int(e.integer("refine"));
-  s.bump_scale = e.number("bump_scale");
-  s.uv_repeat = {e.numbers("uv_repeat")[0], e.numbers("uv_repeat")[1]};
-  s.env_rotate_degrees = environment_settings(e).rotate_degrees;
-  if (e.has("background")) s.background = vec_key(e, "background");
-  s.metallic = e.number("metallic");
-  s.roughness = e.number("roughness");
-  s.reference_samples = int(e.integer("reference_samples"));
+  s.object = k.object;
+  s.radius = k.radius;
+  s.minor_radius = k.minor_radius;
+  s.tile_size = k.tile_size;
+  s.width = k.width;
+  s.height = k.height;
+  s.samples_per_axis = int(std::lround(std::sqrt(double(k.samples))));
+  s.material = k.material;
+  s.tint = k.tint;
+  s.ior = k.ior;
+  s.schlick = k.schlick;
+  s.thickness = k.thickness;
+  s.refine_steps = k.refine_steps;
+  s.bump_scale = k.bump_scale;
+  s.uv_repeat = k.uv_repeat;
+  s.env_rotate_degrees = k.rotate_degrees;
+  s.background = k.background;
+  s.metallic = k.metallic;
+  s.roughness = k.roughness;
+  s.reference_samples = k.reference_samples;
 
   PreviewCamera& cam = s.camera;
-  cam.orthographic = e.text("projection") == "orthographic";
-  cam.fov_degrees = e.number("fov");
-  cam.up = vec_key(e, "up");
+  cam.orthographic = k.orthographic;
+  cam.fov_degrees = k.fov_degrees;
+  cam.up = vec_of(k.up);
   const auto [centre, radius] = bounding_sphere(s);
-  cam.target = e.has("target") ? vec_key(e, "target") : centre;
+  cam.target = k.target.empty() ? centre : vec_of(k.target);
   const double aspect = double(s.width) / s.height;
   // Framing: the object's sphere fills the shorter side of the view.
   const double fit = std::min(1.0, aspect);
-  if (e.has("camera")) {
-    cam.eye = vec_key(e, "camera");
+  if (!k.camera.empty()) {
+    cam.eye = vec_of(k.camera);
   } else {
     Vec3 dir = {0.35, 0.4, 1};
     dir = scaled(dir, 1 / length(dir));
     const double half = std::atan(std::tan(0.5 * cam.fov_degrees * kPi / 180) * fit);
     cam.eye = add_scaled(cam.target, dir, cam.orthographic ? 4 * radius : 1.05 * radius / std::sin(half));
   }
-  cam.ortho_height = e.has("ortho_height") ? e.number("ortho_height") : 2.1 * radius / fit;
+  cam.ortho_height = k.ortho_height.value_or(2.1 * radius / fit);
   return s;
 }
 
 // The derivative map (and the map of D itself, for exact normals) packed as D, D_u, D_v per texel.
-BumpTexels bump_texels(const job::Entry& e, const BakeInputs& in, bool exact) {
+BumpTexels bump_texels(const job::Entry& e, const PreviewSettings& settings, const BakeInputs& in, bool exact) {
   io::Image storage, height_storage;
   const InputImage map = input_image(e, "bump", in, storage);
   const io::Image& m = *map.image;
@@ -519,13 +525,13 @@ BumpTexels bump_texels(const job::Entry& e, const BakeInputs& in, bool exact) {
       throw Error(ExitCode::InvalidInput,
                   concat(hi.what, " is ", h->width, "x", h->height, " but the derivative map ", map.what, " is ",
                          m.width, "x", m.height, ": exact normals need D and its derivatives at the same texels"));
-    if (e.integer("channel") >= static_cast<long long>(h->channel_count()))
-      throw e.key_error(
-          "channel", concat("is ", e.integer("channel"), " but ", hi.what, " has ", h->channel_count(), " channel(s)"));
-    require_finite(*h, int(e.integer("channel")), hi.what, "a height map must be finite");
+    if (settings.channel >= int(h->channel_count()))
+      throw e.key_error("channel",
+                        concat("is ", settings.channel, " but ", hi.what, " has ", h->channel_count(), " channel(s)"));
+    require_finite(*h, settings.channel, hi.what, "a height map must be finite");
   }
-  const double scale = e.number("height_scale"), mid = e.number("mid_level");
-  const int hc = int(e.integer("channel"));
+  const double scale = settings.height_scale, mid = settings.mid_level;
+  const int hc = settings.channel;
   for (int y = 0; y < m.height; ++y)
     for (int x = 0; x < m.width; ++x) {
       float* d = &t.d_du_dv[(std::size_t(y) * m.width + x) * 3];
@@ -569,6 +575,7 @@ struct PreviewPlan {
   bool side_by_side = false;      // bump_method = both: Blinn left, exact right
   bool reference_beside = false;  // pbr: the split sum left, the brute force right
   int mips = 0;                   // pbr: the specular chain's levels
+  PreviewSettings settings;
 };
 
 // The levels of a chain whose face stacks, max(1, w >> m) wide, fill h rows; 0 if none fits.
@@ -586,7 +593,7 @@ int chain_levels(int w, int h) {
 InputInfo ibl_input(const job::Entry& e, const PlanInputs& in, std::string_view key, const char* map) {
   const InputInfo info = in.input(e, key);
   const job::Entry* p = info.producer;
-  if (!p || p->kind != "ibl" || p->text("map") != map)
+  if (!p || p->kind != "ibl" || p->text("map") != map)  // ibl's settings are its own
     throw e.key_error(key, concat("must name an entry of this job with kind = \"ibl\" and map = \"", map,
                                   "\" (the split sum's ", map, " map)"));
   if (std::string_view(map) != "brdf") {
@@ -595,11 +602,12 @@ InputInfo ibl_input(const job::Entry& e, const PlanInputs& in, std::string_view 
                                     ", but this preview's "
                                     "environment is ",
                                     e.text("input"), ": the split sum needs the same one"));
-    if (p->text("input_layout") != e.text("input_layout"))
+    const EnvironmentSettings baked = environment_settings(*p), shown = environment_settings(e);
+    if (baked.input_layout != shown.input_layout)
       throw e.key_error(key, concat("names bake.", p->name, ", which reads its input as input_layout = \"",
-                                    p->text("input_layout"), "\", but this preview reads it as \"",
-                                    e.text("input_layout"), "\": the split sum needs the same environment"));
-    if (p->number("rotate") != 0)
+                                    baked.input_layout, "\", but this preview reads it as \"", shown.input_layout,
+                                    "\": the split sum needs the same environment"));
+    if (baked.rotate_degrees != 0)
       throw e.key_error(key, concat("names bake.", p->name,
                                     ", which is rotated; leave it unturned and set rotate on "
                                     "the preview, which turns both"));
@@ -611,7 +619,8 @@ TaskResult run_preview(gpu::Context& ctx, const job::Entry& e, const PreviewPlan
                        const Log& log);
 
 BakePlan prepare_preview(const job::Entry& e, const PlanInputs& in) {
-  const PreviewScene scene = scene_of(e);
+  const PreviewSettings settings = preview_keys().read(e);
+  const PreviewScene scene = scene_of(settings);
   const InputInfo env = in.input(e, "input");
   const EnvLayout layout = environment_layout(e, env, in.log);
   int bump_width = 1, bump_height = 1;
@@ -622,14 +631,14 @@ BakePlan prepare_preview(const job::Entry& e, const PlanInputs& in) {
     // What the run would refuse of the maps' shapes, refused now.
     require_input_channels(e, "bump", bump, 2,
                            "a derivative map has two channels, dD/du and dD/dv (a kind = \"bump\" entry's output)");
-    if (e.text("bump_method") != "blinn" && e.has("height")) {
+    if (settings.bump_method != "blinn" && e.has("height")) {
       const InputInfo height = in.input(e, "height");
       require_input_size(e, "height", height, bump_width, bump_height,
                          concat("the derivative map ", bump.what, " is ", bump_width, "x", bump_height,
                                 ": exact normals need D and its derivatives at the same texels"));
-      if (height.shape.width > 0 && e.integer("channel") >= static_cast<long long>(height.shape.channels.size()))
+      if (height.shape.width > 0 && settings.channel >= int(height.shape.channels.size()))
         throw e
-            .key_error("channel", concat("is ", e.integer("channel"), ", but ", height.what, " has ",
+            .key_error("channel", concat("is ", settings.channel, ", but ", height.what, " has ",
                                          height.shape.channels.size(), " channel(s), counted from 0"))
             .with_code(ExitCode::InvalidInput);
     }
@@ -644,17 +653,17 @@ BakePlan prepare_preview(const job::Entry& e, const PlanInputs& in) {
     mips = chain_levels(spec.shape.width, spec.shape.height);
     if (mips < 2)
       throw e.key_error("ibl_specular",
-                        concat("names bake.", e.text("ibl_specular"),
+                        concat("names bake.", settings.ibl_specular,
                                ", a chain of one level: pbr "
                                "reads roughness r at level r (mips - 1), so it needs the chain's levels "
                                "(leave mips at its default)"));
   }
   PreviewPlan plan{plan_render(in.device, scene, layout, int(env.shape.channels.size()), bump_width, bump_height, ibl),
-                   e.text("bump_method") == "both" && e.has("bump"),
-                   scene.material == PreviewMaterial::Pbr && e.text("reference") == "beside", mips};
+                   settings.bump_method == "both" && e.has("bump"),
+                   scene.material == PreviewMaterial::Pbr && settings.reference_beside, mips, settings};
   BakePlan out;
   out.result = {(plan.side_by_side || plan.reference_beside ? 2 : 1) * scene.width, scene.height, {"R", "G", "B", "A"}};
-  if (e.flag("aovs"))
+  if (settings.aovs)
     for (const char* c : {"N.X", "N.Y", "N.Z", "Z", "F", "U", "V"}) out.result.channels.push_back(c);
   out.phases = plan.render.phases();
   bind_run(out, e, std::move(plan), run_preview);
@@ -667,20 +676,21 @@ TaskResult run_preview(gpu::Context& ctx, const job::Entry& e, const PreviewPlan
   PreviewScene& scene = render_plan.scene;
   const EnvSource env = read_environment(e, "input", in);
   require_finite(env.image(), -1, env.what, "an environment map must be finite");
-  const std::string& method = e.text("bump_method");
+  const PreviewSettings& settings = plan.settings;
+  const std::string& method = settings.bump_method;
   std::optional<BumpTexels> bump;
-  if (e.has("bump")) bump = bump_texels(e, in, method != "blinn");
+  if (e.has("bump")) bump = bump_texels(e, settings, in, method != "blinn");
 
   IblSet ibl;
   if (scene.material == PreviewMaterial::Pbr)
-    ibl = {&in.entries.at(e.text("ibl_specular"))->image, &in.entries.at(e.text("ibl_irradiance"))->image,
-           &in.entries.at(e.text("ibl_brdf"))->image, plan.mips};
+    ibl = {&in.entries.at(settings.ibl_specular)->image, &in.entries.at(settings.ibl_irradiance)->image,
+           &in.entries.at(settings.ibl_brdf)->image, plan.mips};
   TaskResult result;
   auto render = [&](BumpMethod m) {
     scene.bump = bump ? m : BumpMethod::None;
     PreviewRender r = run_render(ctx, render_plan, env.image(), bump ? &*bump : nullptr, false, &ibl);
     result.gpu_ms += r.gpu_ms;
-    if (!e.flag("aovs")) return std::move(r.colour);
+    if (!settings.aovs) return std::move(r.colour);
     io::Image both = r.colour;
     both.channels.insert(both.channels.end(), r.aovs.channels.begin(), r.aovs.channels.end());
     both.pixels.resize(std::size_t(both.width) * both.height * 11);
@@ -723,21 +733,21 @@ TaskResult run_preview(gpu::Context& ctx, const job::Entry& e, const PreviewPlan
               scene.samples_per_axis * scene.samples_per_axis, " samples per pixel")},
       {"kiln:environment", concat(render_plan.environment.describe(), " from ", e.text("input"), ", rotated ",
                                   format_double(scene.env_rotate_degrees), " degrees")},
-      {"kiln:channels", e.flag("aovs") ? "R G B (linear radiance), A (coverage), N.X N.Y N.Z (shading normal, world), "
-                                         "Z (distance along the ray, world units), F (Fresnel reflectance), U V"
-                                       : "R G B (linear radiance), A (coverage)"}};
+      {"kiln:channels", settings.aovs ? "R G B (linear radiance), A (coverage), N.X N.Y N.Z (shading normal, world), "
+                                        "Z (distance along the ray, world units), F (Fresnel reflectance), U V"
+                                      : "R G B (linear radiance), A (coverage)"}};
   if (plan.side_by_side) result.header.push_back({"kiln:layout", "left half Blinn's bump, right half exact normals"});
   if (plan.reference_beside)
-    result.header.push_back({"kiln:layout", concat("left half the split sum (IBL set ", e.text("ibl_specular"), ", ",
-                                                   e.text("ibl_irradiance"), ", ", e.text("ibl_brdf"),
+    result.header.push_back({"kiln:layout", concat("left half the split sum (IBL set ", settings.ibl_specular, ", ",
+                                                   settings.ibl_irradiance, ", ", settings.ibl_brdf,
                                                    "), right half the brute force (", scene.reference_samples,
                                                    " GGX and cosine samples per sample, the environment itself)")});
   if (e.has("export")) {
     io::DisplayOptions shown;
-    shown.exposure = e.number("exposure");
-    shown.tonemap = io::tonemaps().value(e.text("tonemap"));
+    shown.exposure = settings.exposure;
+    shown.tonemap = settings.tonemap;
     // The export shows colour (and coverage, if asked), not the AOVs: the first 3 or 4 channels.
-    const std::size_t nc = result.image.channel_count(), keep = e.flag("export_alpha") ? 4 : 3;
+    const std::size_t nc = result.image.channel_count(), keep = settings.export_alpha ? 4 : 3;
     const std::size_t texels = std::size_t(result.image.width) * result.image.height;
     io::Image rgba;
     rgba.width = result.image.width;
@@ -752,248 +762,275 @@ TaskResult run_preview(gpu::Context& ctx, const job::Entry& e, const PreviewPlan
 
 }  // namespace
 
+const job::SettingsKeys<PreviewSettings>& preview_keys() {
+  static const job::SettingsKeys<PreviewSettings> keys = [] {
+    using S = PreviewSettings;
+    job::SettingsKeys<S> k;
+    k.include(environment_keys());
+    k.bind(&S::object, preview_objects(),
+           {.name = "object",
+            .type = ValueType::Enum,
+            .help = "what to render: sphere (about the origin), torus (about the y axis), plane (a tile in y = 0, "
+                    "facing +y) or "
+                    "teapot "
+                    "(the Utah teapot's Bezier patches, 3.15 tall, standing on y = 0, spout towards +x)",
+            .default_text = "sphere"});
+    k.include(surface_keys("sphere radius; torus major radius"));  // shared with bump
+    k.bind(&S::tile_size, {.name = "tile_size",
+                           .type = ValueType::Vector,
+                           .help = "plane: width (x) and depth (z), L or Lx,Lz",
+                           .default_text = "2",
+                           .min = 1e-6,
+                           .max = 1e6,
+                           .max_len = 2,
+                           .pad = job::kRepeatLast,
+                           .units = "world units"});
+    k.bind(
+        &S::material, preview_materials(),
+        {.name = "material",
+         .type = ValueType::Enum,
+         .help =
+             "mirror (the environment in b = 2 (c . n) n - c), diffuse (irradiance from order-2 spherical harmonics), "
+             "glass (reflection and refraction by the Fresnel equations, two passes) or pbr (metallic-roughness, lit "
+             "by "
+             "a baked IBL set by the split sum)",
+         .default_text = "mirror"});
+    k.bind(&S::tint,
+           {.name = "tint",
+            .type = ValueType::Vector,
+            .help = "mirror tint, diffuse albedo, glass transmittance or pbr base colour: R,G,B (or one value for all)",
+            .default_text = "1",
+            .min = 0,
+            .max = 1e6,
+            .max_len = 3,
+            .pad = job::kRepeatLast});
+    k.bind(&S::ior, {.name = "ior",
+                     .type = ValueType::Number,
+                     .help = "glass: index of refraction (outside is 1)",
+                     .default_text = "1.5",
+                     .min = 0.01,
+                     .max = 100});
+    k.bind(&S::schlick, fresnels(),
+           {.name = "fresnel",
+            .type = ValueType::Enum,
+            .help = "glass: exact (the dielectric Fresnel equations, unpolarised) or schlick (his approximation)",
+            .default_text = "exact"});
+    k.bind(&S::thickness, glass_thicknesses(),
+           {.name = "thickness",
+            .type = ValueType::Enum,
+            .help = "glass: ray (the refracted ray is marched through the object as the first pass saw it and leaves "
+                    "through the "
+                    "surface it crosses) or thin (a thin shell: no bending, reflections between its faces summed)",
+            .default_text = "ray"});
+    k.bind(
+        &S::refine_steps,
+        {.name = "refine",
+         .type = ValueType::Int,
+         .help =
+             "glass, thickness ray: steps from the marched way out to the far surface's tangent plane, read from the "
+             "first "
+             "pass",
+         .default_text = "2",
+         .min = 0,
+         .max = 8});
+    k.bind(&S::width, &S::height,
+           {.name = "size",
+            .type = ValueType::Size,
+            .help = "image size: N or W,H",
+            .default_text = "512",
+            .min = 1,
+            .max = 16384,
+            .units = "pixels"});
+    k.bind(&S::samples, {.name = "samples",
+                         .type = ValueType::Int,
+                         .help = "samples per pixel on a regular grid, a square (1, 4, 9, ...)",
+                         .default_text = "4",
+                         .min = 1,
+                         .max = 64});
+    k.bind(&S::camera, {.name = "camera",
+                        .type = ValueType::Vector,
+                        .help = "eye position x,y,z; default: in front of the object, a little above and right, "
+                                "framing it",
+                        .min = -1e9,
+                        .max = 1e9,
+                        .max_len = 3,
+                        .pad = job::kUnpadded,
+                        .units = "world units"});
+    k.bind(&S::target, {.name = "target",
+                        .type = ValueType::Vector,
+                        .help = "the point looked at; default the object's centre",
+                        .min = -1e9,
+                        .max = 1e9,
+                        .max_len = 3,
+                        .pad = job::kUnpadded,
+                        .units = "world units"});
+    k.bind(&S::up, {.name = "up",
+                    .type = ValueType::Vector,
+                    .help = "the view's up direction",
+                    .default_text = "0,1,0",
+                    .min = -1e9,
+                    .max = 1e9,
+                    .max_len = 3,
+                    .pad = job::kUnpadded});
+    k.bind(&S::orthographic, projections(),
+           {.name = "projection",
+            .type = ValueType::Enum,
+            .help = "perspective or orthographic",
+            .default_text = "perspective",
+            .choices = {"perspective", "orthographic"}});
+    k.bind(&S::fov_degrees, {.name = "fov",
+                             .type = ValueType::Number,
+                             .help = "perspective: vertical field of view",
+                             .default_text = "35",
+                             .min = 0.001,
+                             .max = 179,
+                             .units = "degrees"});
+    k.bind(&S::ortho_height, {.name = "ortho_height",
+                              .type = ValueType::Number,
+                              .help = "orthographic: the view's height; default frames the object",
+                              .min = 1e-9,
+                              .max = 1e9,
+                              .units = "world units"});
+    k.bind(&S::background, {.name = "background",
+                            .type = ValueType::Vector,
+                            .help = "R,G,B shown where rays miss the object; default the environment",
+                            .min = -1e9,
+                            .max = 1e9,
+                            .max_len = 3,
+                            .pad = job::kRepeatLast});
+    k.add(image_input_keys(
+        {.name = "bump",
+         .type = ValueType::Input,
+         .help = "a derivative map (channels dD/du, dD/dv per unit texture coordinate: a kind = \"bump\" entry or a "
+                 "file) that "
+                 "bumps "
+                 "the surface over its (u, v)"}));
+    k.bind(
+        &S::bump_method,
+        {.name = "bump_method",
+         .type = ValueType::Enum,
+         .help =
+             "blinn (Blinn's normal through the surface gradient, from the derivative map alone), exact (the displaced "
+             "surface's normal, with the D n_u, D n_v terms: needs height) or both (side by side: Blinn left, exact "
+             "right)",
+         .default_text = "blinn",
+         .choices = {"blinn", "exact", "both"}});
+    k.add(image_input_keys({.name = "height",
+                            .type = ValueType::Input,
+                            .help = "exact normals: the map of D itself (the one the derivative map was taken of)"}));
+    k.bind(&S::bump_scale, {.name = "bump_scale",
+                            .type = ValueType::Number,
+                            .help = "multiplies D and its derivatives (exaggerates or flattens the bump)",
+                            .default_text = "1",
+                            .min = -1e6,
+                            .max = 1e6});
+    k.bind(&S::uv_repeat, {.name = "uv_repeat",
+                           .type = ValueType::Vector,
+                           .help = "repeats of the bump map over the surface's u and v",
+                           .default_text = "1",
+                           .min = 1e-6,
+                           .max = 1e6,
+                           .max_len = 2,
+                           .pad = job::kRepeatLast});
+    k.bind(&S::metallic,
+           {.name = "metallic",
+            .type = ValueType::Number,
+            .help = "pbr: 0 a dielectric (F0 = 0.04, diffuse colour tint), 1 a metal (F0 = tint, no diffuse)",
+            .default_text = "0",
+            .min = 0,
+            .max = 1});
+    k.bind(&S::roughness,
+           {.name = "roughness",
+            .type = ValueType::Number,
+            .help = "pbr: perceptual roughness r (alpha = r^2), read from the specular chain at level r (mips - 1)",
+            .default_text = "0.5",
+            .min = 0,
+            .max = 1});
+    k.bind(&S::ibl_specular,
+           {.name = "ibl_specular",
+            .type = ValueType::Input,
+            .help = "pbr: the name of an entry of this job (not a file) with kind = \"ibl\", map = \"specular\" (its "
+                    "full chain), baked from this preview's input path, unturned"});
+    k.bind(&S::ibl_irradiance,
+           {.name = "ibl_irradiance",
+            .type = ValueType::Input,
+            .help = "pbr: the name of an entry of this job (not a file) with kind = \"ibl\", map = \"irradiance\", "
+                    "baked from this preview's input path, unturned"});
+    k.bind(&S::ibl_brdf,
+           {.name = "ibl_brdf",
+            .type = ValueType::Input,
+            .help = "pbr: the name of an entry of this job (not a file) with kind = \"ibl\", map = \"brdf\""});
+    k.bind(
+        &S::reference_beside, reference_choices(),
+        {.name = "reference",
+         .type = ValueType::Enum,
+         .help = "pbr: beside (also render, to the right, the brute force: the environment itself integrated against "
+                 "the same BRDF per sample) or none",
+         .default_text = "beside",
+         .choices = {"beside", "none"}});
+    k.bind(&S::reference_samples,
+           {.name = "reference_samples",
+            .type = ValueType::Int,
+            .help = "pbr, reference beside: GGX and cosine samples per render sample (a fixed Hammersley set)",
+            .default_text = "1024",
+            .min = 16,
+            .max = 65536});
+    k.bind(&S::aovs, {.name = "aovs",
+                      .type = ValueType::Bool,
+                      .help = "add channels N.X N.Y N.Z (shading normal), Z (distance), F (Fresnel reflectance), U V",
+                      .default_text = "false"});
+    k.include(height_keys());
+    k.add(job::export_keys("the image tonemapped and sRGB-encoded", 8));
+    k.bind(&S::export_alpha, {.name = "export_alpha",
+                              .type = ValueType::Bool,
+                              .help = "keep the coverage as the export's alpha",
+                              .default_text = "false"});
+    k.bind(&S::exposure, {.name = "exposure",
+                          .type = ValueType::Number,
+                          .help = "export: scale by 2^exposure before tonemapping",
+                          .default_text = "0",
+                          .min = -64,
+                          .max = 64,
+                          .units = "stops"});
+    k.bind(&S::tonemap, io::tonemaps(),
+           {
+               .name = "tonemap",
+               .type = ValueType::Enum,
+               .help =
+                   "export: aces (Narkowicz's filmic fit), reinhard (v / (1 + v)) or clamp (values above 1 shown as 1)",
+               .default_text = "aces",
+           });
+    return k;
+  }();
+  return keys;
+}
+
 Baker preview_baker() {
   job::KindSchema schema;
   schema.kind = "preview";
   schema.summary =
       "preview renders: a sphere, torus, plane or the Utah teapot, mirror, diffuse, glass or pbr, in an environment "
       "map";
-  schema.keys = environment_keys().defs();
-  std::vector<KeyDef> own = {
-      {.name = "object",
-       .type = ValueType::Enum,
-       .help =
-           "what to render: sphere (about the origin), torus (about the y axis), plane (a tile in y = 0, facing +y) or "
-           "teapot "
-           "(the Utah teapot's Bezier patches, 3.15 tall, standing on y = 0, spout towards +x)",
-       .default_text = "sphere",
-       .choices = preview_objects().words()},
-      {.name = "tile_size",
-       .type = ValueType::Vector,
-       .help = "plane: width (x) and depth (z), L or Lx,Lz",
-       .default_text = "2",
-       .min = 1e-6,
-       .max = 1e6,
-       .max_len = 2,
-       .pad = job::kRepeatLast,
-       .units = "world units"},
-      {.name = "material",
-       .type = ValueType::Enum,
-       .help =
-           "mirror (the environment in b = 2 (c . n) n - c), diffuse (irradiance from order-2 spherical harmonics), "
-           "glass (reflection and refraction by the Fresnel equations, two passes) or pbr (metallic-roughness, lit by "
-           "a baked IBL set by the split sum)",
-       .default_text = "mirror",
-       .choices = preview_materials().words()},
-      {.name = "tint",
-       .type = ValueType::Vector,
-       .help = "mirror tint, diffuse albedo, glass transmittance or pbr base colour: R,G,B (or one value for all)",
-       .default_text = "1",
-       .min = 0,
-       .max = 1e6,
-       .max_len = 3,
-       .pad = job::kRepeatLast},
-      {.name = "ior",
-       .type = ValueType::Number,
-       .help = "glass: index of refraction (outside is 1)",
-       .default_text = "1.5",
-       .min = 0.01,
-       .max = 100},
-      {.name = "fresnel",
-       .type = ValueType::Enum,
-       .help = "glass: exact (the dielectric Fresnel equations, unpolarised) or schlick (his approximation)",
-       .default_text = "exact",
-       .choices = fresnels().words()},
-      {.name = "thickness",
-       .type = ValueType::Enum,
-       .help = "glass: ray (the refracted ray is marched through the object as the first pass saw it and leaves "
-               "through the "
-               "surface it crosses) or thin (a thin shell: no bending, reflections between its faces summed)",
-       .default_text = "ray",
-       .choices = glass_thicknesses().words()},
-      {.name = "refine",
-       .type = ValueType::Int,
-       .help = "glass, thickness ray: steps from the marched way out to the far surface's tangent plane, read from the "
-               "first "
-               "pass",
-       .default_text = "2",
-       .min = 0,
-       .max = 8},
-      {.name = "size",
-       .type = ValueType::Size,
-       .help = "image size: N or W,H",
-       .default_text = "512",
-       .min = 1,
-       .max = 16384,
-       .units = "pixels"},
-      {.name = "samples",
-       .type = ValueType::Int,
-       .help = "samples per pixel on a regular grid, a square (1, 4, 9, ...)",
-       .default_text = "4",
-       .min = 1,
-       .max = 64},
-      {.name = "camera",
-       .type = ValueType::Vector,
-       .help = "eye position x,y,z; default: in front of the object, a little above and right, "
-               "framing it",
-       .min = -1e9,
-       .max = 1e9,
-       .max_len = 3,
-       .pad = job::kUnpadded,
-       .units = "world units"},
-      {.name = "target",
-       .type = ValueType::Vector,
-       .help = "the point looked at; default the object's centre",
-       .min = -1e9,
-       .max = 1e9,
-       .max_len = 3,
-       .pad = job::kUnpadded,
-       .units = "world units"},
-      {.name = "up",
-       .type = ValueType::Vector,
-       .help = "the view's up direction",
-       .default_text = "0,1,0",
-       .min = -1e9,
-       .max = 1e9,
-       .max_len = 3,
-       .pad = job::kUnpadded},
-      {.name = "projection",
-       .type = ValueType::Enum,
-       .help = "perspective or orthographic",
-       .default_text = "perspective",
-       .choices = {"perspective", "orthographic"}},
-      {.name = "fov",
-       .type = ValueType::Number,
-       .help = "perspective: vertical field of view",
-       .default_text = "35",
-       .min = 0.001,
-       .max = 179,
-       .units = "degrees"},
-      {.name = "ortho_height",
-       .type = ValueType::Number,
-       .help = "orthographic: the view's height; default frames the object",
-       .min = 1e-9,
-       .max = 1e9,
-       .units = "world units"},
-      {.name = "background",
-       .type = ValueType::Vector,
-       .help = "R,G,B shown where rays miss the object; default the environment",
-       .min = -1e9,
-       .max = 1e9,
-       .max_len = 3,
-       .pad = job::kRepeatLast},
-      {.name = "bump",
-       .type = ValueType::Input,
-       .help = "a derivative map (channels dD/du, dD/dv per unit texture coordinate: a kind = \"bump\" entry or a "
-               "file) that "
-               "bumps "
-               "the surface over its (u, v)"},
-      {.name = "bump_method",
-       .type = ValueType::Enum,
-       .help =
-           "blinn (Blinn's normal through the surface gradient, from the derivative map alone), exact (the displaced "
-           "surface's normal, with the D n_u, D n_v terms: needs height) or both (side by side: Blinn left, exact "
-           "right)",
-       .default_text = "blinn",
-       .choices = {"blinn", "exact", "both"}},
-      {.name = "height",
-       .type = ValueType::Input,
-       .help = "exact normals: the map of D itself (the one the derivative map was taken of)"},
-      {.name = "bump_scale",
-       .type = ValueType::Number,
-       .help = "multiplies D and its derivatives (exaggerates or flattens the bump)",
-       .default_text = "1",
-       .min = -1e6,
-       .max = 1e6},
-      {.name = "uv_repeat",
-       .type = ValueType::Vector,
-       .help = "repeats of the bump map over the surface's u and v",
-       .default_text = "1",
-       .min = 1e-6,
-       .max = 1e6,
-       .max_len = 2,
-       .pad = job::kRepeatLast},
-      {.name = "metallic",
-       .type = ValueType::Number,
-       .help = "pbr: 0 a dielectric (F0 = 0.04, diffuse colour tint), 1 a metal (F0 = tint, no diffuse)",
-       .default_text = "0",
-       .min = 0,
-       .max = 1},
-      {.name = "roughness",
-       .type = ValueType::Number,
-       .help = "pbr: perceptual roughness r (alpha = r^2), read from the specular chain at level r (mips - 1)",
-       .default_text = "0.5",
-       .min = 0,
-       .max = 1},
-      {.name = "ibl_specular",
-       .type = ValueType::Input,
-       .help = "pbr: the name of an entry of this job (not a file) with kind = \"ibl\", map = \"specular\" (its "
-               "full chain), baked from this preview's input path, unturned"},
-      {.name = "ibl_irradiance",
-       .type = ValueType::Input,
-       .help = "pbr: the name of an entry of this job (not a file) with kind = \"ibl\", map = \"irradiance\", "
-               "baked from this preview's input path, unturned"},
-      {.name = "ibl_brdf",
-       .type = ValueType::Input,
-       .help = "pbr: the name of an entry of this job (not a file) with kind = \"ibl\", map = \"brdf\""},
-      {.name = "reference",
-       .type = ValueType::Enum,
-       .help = "pbr: beside (also render, to the right, the brute force: the environment itself integrated against "
-               "the same BRDF per sample) or none",
-       .default_text = "beside",
-       .choices = {"beside", "none"}},
-      {.name = "reference_samples",
-       .type = ValueType::Int,
-       .help = "pbr, reference beside: GGX and cosine samples per render sample (a fixed Hammersley set)",
-       .default_text = "1024",
-       .min = 16,
-       .max = 65536},
-      {.name = "aovs",
-       .type = ValueType::Bool,
-       .help = "add channels N.X N.Y N.Z (shading normal), Z (distance), F (Fresnel reflectance), U V",
-       .default_text = "false"},
-  };
-  insert_keys_after(own, "object", surface_keys("sphere radius; torus major radius").defs());  // shared with bump
-  for (auto& k : with_image_inputs(own, {"bump", "height"})) schema.keys.push_back(k);
-  const auto height = height_keys();
-  for (auto& k : height.defs()) schema.keys.push_back(k);
-  for (auto& k : job::export_keys("the image tonemapped and sRGB-encoded", 8)) schema.keys.push_back(k);
-  schema.keys.push_back({.name = "export_alpha",
-                         .type = ValueType::Bool,
-                         .help = "keep the coverage as the export's alpha",
-                         .default_text = "false"});
-  schema.keys.push_back({.name = "exposure",
-                         .type = ValueType::Number,
-                         .help = "export: scale by 2^exposure before tonemapping",
-                         .default_text = "0",
-                         .min = -64,
-                         .max = 64,
-                         .units = "stops"});
-  schema.keys.push_back(
-      {.name = "tonemap",
-       .type = ValueType::Enum,
-       .help = "export: aces (Narkowicz's filmic fit), reinhard (v / (1 + v)) or clamp (values above 1 shown as 1)",
-       .default_text = "aces",
-       .choices = io::tonemaps().words()});
+  schema.keys = preview_keys().defs();
 
   schema.validate = [](const job::Entry& e) {
     require_export_bits(e);
-    const long long n = e.integer("samples"), k = std::lround(std::sqrt(double(n)));
+    const PreviewSettings s = preview_keys().read(e);
+    const long long n = s.samples, k = std::lround(std::sqrt(double(n)));
     if (k * k != n) throw e.key_error("samples", concat("must be a square, K x K samples per pixel (got ", n, ")"));
-    if (e.text("bump_method") != "blinn" && !e.has("bump"))
-      throw e.key_error("bump_method", concat("is \"", e.text("bump_method"),
-                                              "\", but there is no bump = \"...\" (a derivative map)"));
-    if (e.text("bump_method") != "blinn" && !e.has("height"))
-      throw e.key_error("bump_method", concat("\"", e.text("bump_method"),
+    if (s.bump_method != "blinn" && !e.has("bump"))
+      throw e.key_error("bump_method",
+                        concat("is \"", s.bump_method, "\", but there is no bump = \"...\" (a derivative map)"));
+    if (s.bump_method != "blinn" && !e.has("height"))
+      throw e.key_error("bump_method", concat("\"", s.bump_method,
                                               "\" needs height = \"...\": exact normals need D "
                                               "itself (its D n_u, D n_v terms), not only its derivatives"));
-    for (const char* key : {"camera", "target", "up"})
-      if (e.has(key) && e.numbers(key).size() != 3)
-        throw e.key_error(key,
-                          concat("is a point or direction: three numbers x,y,z (got ", e.numbers(key).size(), ")"));
+    for (const auto& [key, v] : {std::pair{"camera", &s.camera}, {"target", &s.target}, {"up", &s.up}})
+      if (e.has(key) && v->size() != 3)
+        throw e.key_error(key, concat("is a point or direction: three numbers x,y,z (got ", v->size(), ")"));
     if (e.has("height") && !e.has("bump"))
       throw e.key_error("height", "needs bump = \"...\" too: the derivative map of the same D");
-    const bool pbr = e.text("material") == "pbr";
+    const bool pbr = s.material == PreviewMaterial::Pbr;
     std::string missing;
     for (const char* key : {"ibl_specular", "ibl_irradiance", "ibl_brdf"}) {
       if (pbr && !e.has(key)) missing += concat(missing.empty() ? "" : ", ", key);
@@ -1004,15 +1041,15 @@ Baker preview_baker() {
                                            ", each naming an entry of kind = \"ibl\" in the same job file (map = "
                                            "specular, irradiance, brdf; samples/showcase.toml has one); a one-shot "
                                            "command has no entries"));
-    if (pbr && e.text("reference") == "none" && e.given("reference_samples"))
+    if (pbr && !s.reference_beside && e.given("reference_samples"))
       throw e.key_error("reference_samples", "applies to reference = \"beside\" only");
     for (const char* key : {"metallic", "roughness", "reference", "reference_samples"})
       if (!pbr && e.given(key)) throw e.key_error(key, "applies to material = \"pbr\" only");
-    if (pbr && e.text("reference") == "beside" && e.text("bump_method") == "both")
+    if (pbr && s.reference_beside && s.bump_method == "both")
       throw e.key_error("bump_method", "= \"both\" and reference = \"beside\" both ask for the right half: choose one");
     // The view, from the keys alone (the object's centre is the default target): the key that
     // leaves it without a direction or an orientation, before any bake.
-    const PreviewCamera cam = scene_of(e).camera;
+    const PreviewCamera cam = scene_of(s).camera;
     const Vec3 f = sub(cam.target, cam.eye);
     if (!(length(f) > 0))
       throw e.key_error(e.given("camera") ? "camera" : "target", "puts the camera on its target: no view direction");

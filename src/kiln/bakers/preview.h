@@ -5,12 +5,15 @@
 // docs/CONVENTIONS.md has every formula.
 #include <array>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "compute/preview_shared.h"
 #include "kiln/bakers/baker.h"
+#include "kiln/bakers/bump.h"
 #include "kiln/bakers/envmap.h"
 #include "kiln/core/enum_table.h"
+#include "kiln/io/display.h"
 #include "kiln/io/image.h"
 
 namespace kiln::gpu {
@@ -145,6 +148,39 @@ PreviewRender render_preview(gpu::Context& ctx, const PreviewScene& scene, const
 // the texels of `latlong`, a lat-long laid out as `layout` (ibl.h's project_sh_latlong): the
 // environment itself where it is one, else its resampling.
 std::array<Vec3, 9> irradiance_coefficients(const io::Image& latlong, const EnvLayout& layout);
+
+// A preview entry's keys, each bound to its member (preview_keys); scene_of makes the scene of them.
+// The environment, the object's sizes and the height map's keys are the groups envmap and bump share.
+struct PreviewSettings : EnvironmentSettings, SurfaceSize, HeightSettings {
+  PreviewObject object = PreviewObject::Sphere;
+  std::array<double, 2> tile_size{2, 2};
+  PreviewMaterial material = PreviewMaterial::Mirror;
+  std::array<double, 3> tint{1, 1, 1};
+  double ior = 1.5;
+  bool schlick = false;
+  GlassThickness thickness = GlassThickness::ViewRay;
+  int refine_steps = 2;
+  int width = 512, height = 512;
+  int samples = 4;                     // per pixel, a square
+  std::vector<double> camera, target;  // points x,y,z (checked to be three); empty: framing the object
+  std::vector<double> up{0, 1, 0};
+  bool orthographic = false;  // projection
+  double fov_degrees = 35;
+  std::optional<double> ortho_height;               // default: frames the object
+  std::optional<std::array<double, 3>> background;  // default: the environment
+  std::string bump_method = "blinn";                // blinn, exact, both
+  double bump_scale = 1;
+  std::array<double, 2> uv_repeat{1, 1};
+  double metallic = 0, roughness = 0.5;
+  std::string ibl_specular, ibl_irradiance, ibl_brdf;  // pbr: the IBL set's entries
+  bool reference_beside = true;                        // reference = "beside"
+  int reference_samples = 1024;
+  bool aovs = false;
+  bool export_alpha = false;
+  double exposure = 0;  // stops
+  io::Tonemap tonemap = io::Tonemap::Aces;
+};
+const job::SettingsKeys<PreviewSettings>& preview_keys();
 
 Baker preview_baker();
 

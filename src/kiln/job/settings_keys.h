@@ -188,7 +188,9 @@ class SettingsKeys {
     return *this;
   }
 
-  // The settings of an entry whose keys the schema has checked.
+  // The settings of an entry whose keys the schema has checked: every key with a default sets its
+  // member, so S's own member defaults show only where a key without one is left out (and where
+  // code makes an S itself: tests, benchmarks); they are written to agree with the keys' defaults.
   S read(const Entry& e) const {
     S s{};
     for (const Reader& r : readers_) r(e, s);
