@@ -19,7 +19,8 @@ add_executable(kiln_unit_tests
   unit/test_openexr_images.cpp
   unit/test_output_log.cpp
   unit/test_spirv.cpp
-  unit/test_parallel.cpp)
+  unit/test_parallel.cpp
+  unit/test_settings_keys.cpp)
 # OpenEXR directly: the luminance-chroma file kiln's own writer never makes, and the reference reads of
 # the OpenEXR project's test images.
 target_link_libraries(kiln_unit_tests PRIVATE kiln_test_support GTest::gtest_main OpenEXR::OpenEXR)
