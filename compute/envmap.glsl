@@ -86,14 +86,7 @@ vec4 sample_latlong_openexr(vec3 d, ivec2 size) {
 
 // The direction through face coordinates (sc, tc) in [-1, 1]^2 (beyond it: the face's plane).
 vec3 cube_direction(int face, vec2 c) {
-  switch (face) {
-    case 0: return vec3(1.0, -c.y, -c.x);
-    case 1: return vec3(-1.0, -c.y, c.x);
-    case 2: return vec3(c.x, 1.0, c.y);
-    case 3: return vec3(c.x, -1.0, -c.y);
-    case 4: return vec3(c.x, -c.y, 1.0);
-    default: return vec3(-c.x, -c.y, -1.0);
-  }
+  switch (face) { KILN_CUBE_FACE_DIRECTIONS(vec3, c.x, c.y); }
 }
 
 // The face a direction hits, and (s, t) in [0, 1]^2 on it.

@@ -17,6 +17,18 @@ const int MAP_CUBE = 2;             // GL faces placed in a layout by a face tab
 const int MAP_CUBE_OPENEXR = 3;     // OpenEXR's CubeMap: one N x 6N image
 const int MAP_SPHERE = 4;           // OpenGL GL_SPHERE_MAP, viewed from +z
 
+// The GL cube face table (docs/CONVENTIONS.md, Environment maps), written once for the host and
+// the kernels: the cases of a switch on the face f (+X -X +Y -Y +Z -Z) that return the direction,
+// not normalised, through face coordinates (SC, TC) in [-1, 1]^2 (s rightwards, t down the rows),
+// built by VEC3(x, y, z). envmap.glsl's cube_direction and envmap.cpp's cube_face_direction expand it.
+#define KILN_CUBE_FACE_DIRECTIONS(VEC3, SC, TC) \
+  case 0: return VEC3(1.0, -(TC), -(SC));       \
+  case 1: return VEC3(-1.0, -(TC), (SC));       \
+  case 2: return VEC3((SC), 1.0, (TC));         \
+  case 3: return VEC3((SC), -1.0, -(TC));       \
+  case 4: return VEC3((SC), -(TC), 1.0);        \
+  default: return VEC3(-(SC), -(TC), -1.0)
+
 // Specialisation constants of envmap.comp.
 const int ENVMAP_SPEC_SRC_MAP = 0;
 const int ENVMAP_SPEC_DST_MAP = 1;

@@ -55,14 +55,8 @@ std::string EnvLayout::describe() const {
 }
 
 std::array<double, 3> cube_face_direction(int face, double sc, double tc) {
-  switch (face) {
-    case 0: return {1, -tc, -sc};
-    case 1: return {-1, -tc, sc};
-    case 2: return {sc, 1, tc};
-    case 3: return {sc, -1, -tc};
-    case 4: return {sc, -tc, 1};
-    default: return {-sc, -tc, -1};
-  }
+  const auto vec3 = [](double x, double y, double z) { return std::array<double, 3>{x, y, z}; };
+  switch (face) { KILN_CUBE_FACE_DIRECTIONS(vec3, sc, tc); }
 }
 
 EnvLayout cube_layout(CubeLayout layout, int n) {

@@ -51,8 +51,9 @@ struct EnvLayout {
 
 EnvLayout cube_layout(CubeLayout layout, int face);
 
-// The GL face table (docs/CONVENTIONS.md), as envmap.glsl's cube_direction: face f (+X -X +Y -Y
-// +Z -Z) and face coordinates (sc, tc) in [-1, 1]^2 -> a direction (not normalised).
+// The GL face table (docs/CONVENTIONS.md): face f (+X -X +Y -Y +Z -Z) and face coordinates
+// (sc, tc) in [-1, 1]^2 -> a direction (not normalised). compute/envmap_shared.h writes the table
+// once (KILN_CUBE_FACE_DIRECTIONS), for this and the kernels' cube_direction.
 std::array<double, 3> cube_face_direction(int face, double sc, double tc);
 EnvLayout latlong_layout(int width, int height, bool openexr);
 EnvLayout sphere_layout(int size);
