@@ -16,81 +16,71 @@
 
 namespace {
 
-// CLI11 reports an unknown flag as "arguments were not expected"; name it, and the nearest real one.
-std::string unknown_option_message(CLI::App& app, int argc, char** argv) {
-  CLI::App* cmd = &app;  // the innermost command given: `kiln cache prune`, not `kiln cache`
+// The commands given, outermost first: `kiln cache prune` is kiln, cache, prune. CLI11 leaves each
+// argument it could not place with the command it was given to (its remaining()).
+std::vector<CLI::App*> given_commands(CLI::App& app) {
+  std::vector<CLI::App*> given{&app};
+  while (!given.back()->get_subcommands().empty()) given.push_back(given.back()->get_subcommands().front());
+  return given;
+}
+
+std::string spelled(const std::vector<CLI::App*>& given, std::size_t count) {
   std::string name = "kiln";
-  while (!cmd->get_subcommands().empty()) {
-    cmd = cmd->get_subcommands().front();
-    name += " " + cmd->get_name();
-  }
-  const bool one_shot = cmd->get_parent() == &app && cmd->get_name() != "bake";
-  std::vector<std::string> names, shorts;
-  for (const CLI::Option* o : cmd->get_options()) {
-    for (const auto& n : o->get_lnames()) names.push_back("--" + n);
-    for (const auto& n : o->get_snames()) shorts.push_back("-" + n);
-  }
-  for (int i = 1; i < argc; ++i) {
-    std::string a = argv[i];
-    if (a.size() == 2 && a[0] == '-' && std::isalpha(static_cast<unsigned char>(a[1])) &&
-        std::find(shorts.begin(), shorts.end(), a) == shorts.end())
-      return kiln::concat(
-          "unknown option ", a, " for `", name, "`",
-          a == "-n" && one_shot ? " (a dry run is `kiln bake JOB -n`: one-shot commands have none)" : "");
-    if (a.rfind("--", 0) != 0) continue;
-    std::string flag = a.substr(0, a.find('='));
-    if (std::find(names.begin(), names.end(), flag) != names.end()) continue;
-    std::string near = kiln::nearest(flag, names);
-    return kiln::concat("unknown option ", flag, " for `", name, "`",
-                        near.empty() ? "" : kiln::concat(" (did you mean ", near, "?)"));
+  for (std::size_t i = 1; i < count; ++i) name += " " + given[i]->get_name();
+  return name;
+}
+
+// `kiln nosie`, `kiln cache frob`: the command a typo meant, rather than CLI11's "a subcommand is required".
+std::string unknown_command_message(const std::vector<CLI::App*>& given) {
+  CLI::App* cmd = given.back();
+  std::vector<std::string> names;
+  for (const CLI::App* sub : cmd->get_subcommands([](CLI::App*) { return true; })) names.push_back(sub->get_name());
+  const std::vector<std::string> strays = cmd->remaining();
+  const auto word =
+      std::find_if(strays.begin(), strays.end(), [](const std::string& s) { return !s.starts_with("-"); });
+  if (names.empty() || word == strays.end()) return "";
+  std::string list;
+  for (const auto& n : names) list += kiln::concat(list.empty() ? "" : ", ", n);
+  const bool top = given.size() == 1;
+  const std::string near = top && (*word == "version" || *word == "help") ? "--" + *word : kiln::nearest(*word, names);
+  return kiln::concat("unknown command '", *word, "'",
+                      top ? "" : kiln::concat(" for `", spelled(given, given.size()), "`"),
+                      near.empty() ? "" : kiln::concat(" (did you mean '", near, "'?)"),
+                      top ? "; the commands are " : "; its commands are ", list);
+}
+
+// CLI11 reports an unknown flag as "arguments were not expected"; name it, and the nearest real one.
+std::string unknown_option_message(const std::vector<CLI::App*>& given) {
+  for (std::size_t n = 0; n < given.size(); ++n) {
+    const CLI::App* cmd = given[n];
+    for (const std::string& stray : cmd->remaining()) {
+      const std::string flag = stray.substr(0, stray.find('='));
+      const bool is_short = stray.size() == 2 && stray[0] == '-' && std::isalpha(static_cast<unsigned char>(stray[1]));
+      if (!(is_short || flag.starts_with("--")) || cmd->get_option_no_throw(flag)) continue;
+      const std::string name = spelled(given, n + 1);
+      if (is_short)
+        return kiln::concat("unknown option ", stray, " for `", name, "`",
+                            stray == "-n" && n == 1 && cmd->get_name() != "bake"
+                                ? " (a dry run is `kiln bake JOB -n`: one-shot commands have none)"
+                                : "");
+      std::vector<std::string> names;
+      for (const CLI::Option* o : cmd->get_options())
+        for (const auto& l : o->get_lnames()) names.push_back("--" + l);
+      const std::string near = kiln::nearest(flag, names);
+      return kiln::concat("unknown option ", flag, " for `", name, "`",
+                          near.empty() ? "" : kiln::concat(" (did you mean ", near, "?)"));
+    }
   }
   return "";
 }
 
-// `kiln nosie`: the command a typo meant, rather than CLI11's "a subcommand is required".
-std::string unknown_command_message(CLI::App& app, int argc, char** argv) {
-  if (argc < 2 || argv[1][0] == '-') return "";
-  std::vector<std::string> names;
-  for (const CLI::App* cmd : app.get_subcommands([](CLI::App*) { return true; })) names.push_back(cmd->get_name());
-  const std::string word = argv[1];
-  if (std::find(names.begin(), names.end(), word) != names.end()) {
-    // `kiln cache frob`: a command of a command (its options may come first: `--cache DIR`)
-    CLI::App* cmd = app.get_subcommand(word);
-    std::vector<std::string> inner;
-    for (const CLI::App* sub : cmd->get_subcommands([](CLI::App*) { return true; })) inner.push_back(sub->get_name());
-    if (inner.empty()) return "";
-    for (int i = 2; i < argc; ++i) {
-      const std::string w = argv[i];
-      if (w.rfind("-", 0) == 0) {
-        const CLI::Option* o = cmd->get_option_no_throw(w.substr(0, w.find('=')));
-        if (o && o->get_expected_max() > 0 && w.find('=') == std::string::npos) ++i;  // its value
-        continue;
-      }
-      if (std::find(inner.begin(), inner.end(), w) != inner.end()) return "";
-      std::string list;
-      for (const auto& n : inner) list += kiln::concat(list.empty() ? "" : ", ", n);
-      const std::string near = kiln::nearest(w, inner);
-      return kiln::concat("unknown command '", w, "' for `kiln ", word, "`",
-                          near.empty() ? "" : kiln::concat(" (did you mean '", near, "'?)"), "; its commands are ",
-                          list);
-    }
-    return "";
-  }
-  std::string near = word == "version" || word == "help" ? "--" + word : kiln::nearest(word, names);
-  std::string list;
-  for (const auto& n : names) list += kiln::concat(list.empty() ? "" : ", ", n);
-  return kiln::concat("unknown command '", word, "'", near.empty() ? "" : kiln::concat(" (did you mean '", near, "'?)"),
-                      "; the commands are ", list);
-}
-
-// `kiln bump --fold false`: a boolean flag takes no separate value; say how to write one.
-std::string separate_bool_message(CLI::App& app, int argc, char** argv) {
-  auto selected = app.get_subcommands();
-  CLI::App* cmd = selected.empty() ? &app : selected.front();
+// `kiln bump --fold false`: a boolean flag takes no separate value; say how to write one. CLI11
+// keeps no order between a flag and the stray word after it, so the pair is read from argv.
+std::string separate_bool_message(const CLI::App& cmd, int argc, char** argv) {
   for (int i = 2; i < argc; ++i) {
     const std::string value = argv[i], flag = argv[i - 1];
     if (value != "true" && value != "false" && value != "yes" && value != "no") continue;
-    const CLI::Option* o = flag.rfind("--", 0) == 0 ? cmd->get_option_no_throw(flag) : nullptr;
+    const CLI::Option* o = flag.starts_with("--") ? cmd.get_option_no_throw(flag) : nullptr;
     if (o && o->get_expected_max() == 0)
       return kiln::concat(flag, " ", value, ": ", flag, " takes no separate value; write ", flag, ", --no-",
                           flag.substr(2), " or ", flag, "=", value);
@@ -99,18 +89,16 @@ std::string separate_bool_message(CLI::App& app, int argc, char** argv) {
 }
 
 // `--filter sobel --filter scharr`: CLI11 says "At Most 1 required but received 2"; name the option.
-std::string repeated_option_message(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i], flag = a.substr(0, a.find('='));
-    if (flag.rfind("--", 0) != 0 || flag == "--set") continue;
-    for (int j = i + 1; j < argc; ++j)
-      if (std::string(argv[j]).substr(0, std::string(argv[j]).find('=')) == flag)
-        return kiln::concat(flag, " is given more than once; give it once");
-  }
+std::string repeated_option_message(const std::vector<CLI::App*>& given) {
+  for (const CLI::App* cmd : given)
+    for (const CLI::Option* o : cmd->get_options())
+      if (o->get_multi_option_policy() == CLI::MultiOptionPolicy::Throw && o->count() > 1)
+        return kiln::concat(o->get_name(), " is given more than once; give it once");
   return "";
 }
 
 // Whether the command line asks for a JSON report: then every error is reported on stdout too.
+// Read before parsing: a command line CLI11 refuses still gets its JSON answer, and so does a signal.
 bool wants_json(int argc, char** argv) {
   for (int i = 1; i < argc; ++i)
     if (std::string(argv[i]) == "--json") return true;
@@ -126,7 +114,8 @@ int main(int argc, char** argv) {
   std::signal(SIGXFSZ, SIG_IGN);
   // Ctrl-C or a kill mid-write leaves no temporary behind.
   remove_temporaries_on_signals();
-  if (wants_json(argc, argv)) report_signals_as_json();
+  const bool json = wants_json(argc, argv);
+  if (json) report_signals_as_json();
   CLI::App app{
       "kiln bakes textures with Vulkan compute to OpenEXR, from TOML job files (kiln bake) or one\n"
       "entry at a time: a command per kind, with the kind's keys as flags (kiln KIND --help).",
@@ -151,34 +140,29 @@ int main(int argc, char** argv) {
   cli::add_cache_command(app, action);
   cli::add_verify_command(app, action);
   cli::add_shell_commands(app, action);
-  const bool json = wants_json(argc, argv);
   auto usage_error = [&](const std::string& message, const char* hint) {
     std::fprintf(stderr, "kiln: error: %s\n%s\n", message.c_str(), hint);
     if (json) std::fputs(error_json(Error(ExitCode::BadUsage, message)).c_str(), stdout);
     return static_cast<int>(ExitCode::BadUsage);
   };
-  if (const std::string unknown = unknown_command_message(app, argc, argv); !unknown.empty())
-    return usage_error(unknown, "Run `kiln --help` for the commands.");
   for (int i = 1; i < argc; ++i)  // CLI11 would take "-o=x.exr" as the file "=x.exr"
     if (argv[i][0] == '-' && std::isalpha(static_cast<unsigned char>(argv[i][1])) && argv[i][2] == '=')
       return usage_error(concat(argv[i], ": a short option takes its value after a space (-", argv[i][1], " VALUE)"),
                          "Run with --help for more information.");
   try {
     app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForVersion& e) {
-    return app.exit(e);
   } catch (const CLI::ParseError& e) {
+    const std::vector<CLI::App*> given = given_commands(app);
+    if (const std::string unknown = unknown_command_message(given); !unknown.empty())
+      return usage_error(unknown, "Run `kiln --help` for the commands.");
+    if (dynamic_cast<const CLI::Success*>(&e)) return app.exit(e);  // --help, --help-all, --version
     std::string message = e.what();
     if (dynamic_cast<const CLI::ExtrasError*>(&e)) {
-      if (std::string named = unknown_option_message(app, argc, argv); !named.empty()) message = named;
-      if (std::string flag = separate_bool_message(app, argc, argv); !flag.empty()) message = flag;
+      if (std::string named = unknown_option_message(given); !named.empty()) message = named;
+      if (std::string flag = separate_bool_message(*given.back(), argc, argv); !flag.empty()) message = flag;
     }
     if (dynamic_cast<const CLI::ArgumentMismatch*>(&e))
-      if (std::string twice = repeated_option_message(argc, argv); !twice.empty()) message = twice;
+      if (std::string twice = repeated_option_message(given); !twice.empty()) message = twice;
     return usage_error(message, "Run with --help for more information.");
   }
   // Every error said (a job's errors, all of them), each as a compiler says one: a job file's

@@ -1359,6 +1359,65 @@ TEST(Cli, AOneShotDryRunFlagSaysWhereDryRunsAre) {
   EXPECT_CONTAINS(r.err, "unknown option --warp-amplitude for `kiln noise` (did you mean --warp_amplitude?)");
 }
 
+// A usage error names the command the argument was given to, as CLI11 placed it: an option before
+// the command it belongs to is the outer command's, and a value an option took is no stray.
+TEST(Cli, UsageErrorsNameTheCommandTheArgumentWasGivenTo) {
+  fs::path d = scratch("usage_errors");
+  Outcome r = run_kiln({"cache", "--cache", "c", "prune", "--max-siz", "1"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "kiln: error: unknown option --max-siz for `kiln cache prune` (did you mean --max-size?)\n");
+  r = run_kiln({"cache", "--json", "stats", "--cache", "c"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "unknown option --json for `kiln cache`\n");
+  r = run_kiln({"--quiet", "noise", "-o", "n.exr"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "unknown option --quiet for `kiln`\n");
+  r = run_kiln({"bake", "job.toml", "-x"}, d);  // no one-shot's hint: bake has -n
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "unknown option -x for `kiln bake`\n");
+  r = run_kiln({"noise", "-qx", "-o", "n.exr"}, d);  // -q, then the unknown -x
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "unknown option -x for `kiln noise`\n");
+  r = run_kiln({"noise", "--output", "--xyz", "extra"}, d);  // --xyz is the output's name
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "The following argument was not expected: extra");
+  // A command that is none: the commands there are, and the nearest; --help does not hide it.
+  r = run_kiln({"frobnicate"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err,
+                  "kiln: error: unknown command 'frobnicate'; the commands are bake, plan, check, devices, noise,");
+  EXPECT_CONTAINS(r.err, "Run `kiln --help` for the commands.");
+  r = run_kiln({"nosie", "--help"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "unknown command 'nosie' (did you mean 'noise'?)");
+  r = run_kiln({"--json", "nosie"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.out, "\"error\": \"unknown command 'nosie' (did you mean 'noise'?)");
+  r = run_kiln({"cache", "--bogus", "frob"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "unknown command 'frob' for `kiln cache`; its commands are stats, prune\n");
+  r = run_kiln({"cache", "--cache", "c", "--max-size", "1", "prune"}, d);  // prune's option, given to cache
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "unknown option --max-size for `kiln cache`\n");
+  // A flag followed by a word: the word taken as the INPUT too; a repeated option by either name.
+  r = run_kiln({"bump", "--fold", "false", "h.exr", "-o", "b.exr"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "--fold false: --fold takes no separate value; write --fold, --no-fold or --fold=false");
+  r = run_kiln({"cache", "prune", "--json", "false", "--cache", "c"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "--json false: --json takes no separate value");
+  r = run_kiln({"noise", "-o", "a.exr", "-o", "b.exr"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "kiln: error: --output is given more than once; give it once\n");
+  r = run_kiln({"noise", "-o", "n.exr", "--cache", "a", "--cache", "b", "--size"}, d);  // --cache may repeat
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "kiln: error: --size: 1 required N|W,H missing\n");
+  r = run_kiln({"--version"}, d);
+  EXPECT_EQ(r.code, 0);
+  EXPECT_FALSE(r.out.empty());
+  EXPECT_TRUE(listing(d).empty());
+}
+
 // A --set over a job file may switch a feature off: --set N.warp_amplitude=0 on a warped entry,
 // --set N.basis=value on a cellular one, without the file's now inert keys being refused. The
 // file's own conflicting keys still are.
