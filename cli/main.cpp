@@ -107,7 +107,7 @@ bool wants_json(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int main(int argc, char** argv) try {
   using namespace kiln;
   // A file-size limit (ulimit -f) must fail the write (EFBIG: exit 2, nothing left behind), as a
   // full disk does, not kill the process midway through an output.
@@ -195,4 +195,9 @@ int main(int argc, char** argv) {
   } catch (const std::exception& e) {
     return failure(Error(ExitCode::DeviceFailure, e.what()), {}, false);
   }
+} catch (const std::exception& e) {  // setting up or reporting failed: an exit code still, not abort()
+  std::fprintf(stderr, "kiln: error: %s\n", e.what());
+  return static_cast<int>(kiln::ExitCode::DeviceFailure);
+} catch (...) {
+  return static_cast<int>(kiln::ExitCode::DeviceFailure);
 }
