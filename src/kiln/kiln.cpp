@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <cstdlib>
 #include <map>
 #include <set>
@@ -65,7 +66,7 @@ std::chrono::milliseconds parse_duration(const std::string& option, const std::s
     throw Error(ExitCode::BadUsage,
                 concat(option, option.back() == '=' ? "" : " ", text,
                        ": a time from 1 ms to an hour, as seconds (10, 2.5) or with a unit (500ms, 10s, 2min, 1h)"));
-  return std::chrono::milliseconds(static_cast<long long>(ms + 0.5));
+  return std::chrono::milliseconds(std::llround(ms));
 }
 
 // A folder name that is surely a URL mistyped ("http:/host", "http//host", "host:8080/kiln"): a

@@ -369,7 +369,7 @@ bool Remote::upload(const std::string& key, const std::string& name, const std::
     std::size_t sent = 0;
     return put("ac/" + key, message.size(), [&](char* to, std::size_t n) {
       const std::size_t k = std::min(n, message.size() - sent);
-      std::memcpy(to, message.data() + sent, k);
+      std::copy_n(message.data() + sent, k, to);
       sent += k;
       return k;
     });

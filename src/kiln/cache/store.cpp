@@ -32,7 +32,7 @@ constexpr const char* kEntryHeader = "kiln-cache 1";
 constexpr auto kOrphanAge = std::chrono::minutes(1);
 // Past this size the log's lines are summed into a few (lookups that land meanwhile may be lost:
 // the hit rate is approximate, as it is on NFS, where appends are not atomic across clients).
-constexpr std::uintmax_t kLogCompactBytes = 256 * 1024;
+constexpr std::uintmax_t kLogCompactBytes = std::uintmax_t{256} * 1024;
 constexpr const char* kLogWords[] = {"miss", "hit", "remote"};  // by Found
 
 Error io_error(const std::string& what, const fs::path& path) {

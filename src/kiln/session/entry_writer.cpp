@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 
 #include "kiln/core/formats.h"
 #include "kiln/core/hash.h"
@@ -70,7 +71,7 @@ OutputReport EntryWriter::announced(OutputReport written) const {
   // In place and whole: its record in the folder's log is what lets the next plan trust it.
   plan::record_output_or_warn(written.path, log_);
   log_.wrote(concat("wrote ", written.path, " (", human_bytes(double(written.bytes)), ", ",
-                    static_cast<long long>(written.encode_ms + 0.5), " ms to write)"));
+                    std::llround(written.encode_ms), " ms to write)"));
   return written;
 }
 
