@@ -50,12 +50,10 @@ bool holds(ValueType type) {
     return type == V::Int;
   else if constexpr (std::is_same_v<T, std::string>)
     return type == V::Enum || type == V::String || type == V::Input;
-  else if constexpr (std::is_same_v<T, std::vector<double>>)
+  else if constexpr (std::is_same_v<T, std::vector<double>> || IsArray<T>::value)
     return type == V::Vector || type == V::Size;
   else if constexpr (std::is_same_v<T, std::vector<std::string>>)
     return type == V::Words || type == V::Names;
-  else if constexpr (IsArray<T>::value)
-    return type == V::Vector || type == V::Size;
   else
     static_assert(!sizeof(T), "a settings member of a type no key holds");
 }
