@@ -1312,13 +1312,22 @@ TEST(Cli, OutputsDoNotDependOnTheirNameOrFolder) {
 // with what it did before the signal; the process still ends by the signal (130 to the shell).
 TEST(Cli, AnInterruptedBakeStillReportsInJson) {
   fs::path d = scratch("interrupted_json");
-  // A long simulation: it stops between its steps, within a moment of the signal.
-  Outcome r = run_kiln({"rd", "--size", "256", "--steps", "10000000", "-o", "big.exr", "--json"}, d,
-                       "timeout --preserve-status -s INT 3");  // time to start on a loaded machine
-  EXPECT_EQ(r.code, 130) << r.err;
+  // A long simulation: it stops between its steps, within a moment of the signal. SIGINT once
+  // its entry has started (not after a fixed time: a loaded machine, the validation layer on, may
+  // take seconds to get there; a signal before is answered by the signal handler's own report).
+  // The script becomes kiln (exec), so that the signal reaches it as a shell's Ctrl-C would: a
+  // job sh starts in the background ignores SIGINT. Its stderr goes to err.txt, which is watched.
+  std::ofstream(d / "int_when_started.sh")
+      << "(i=0; while ! grep -q '\"event\": \"start\"' err.txt 2>/dev/null && [ $i -lt 1200 ]; do sleep 0.05; "
+         "i=$((i + 1)); done; sleep 0.2; kill -INT $$) &\n"
+         "exec \"$@\" 2> err.txt\n";
+  Outcome r = run_kiln({"rd", "--size", "256", "--steps", "10000000", "-o", "big.exr", "--json", "--progress", "json"},
+                       d, "sh int_when_started.sh");
+  const std::string err = read_file(d / "err.txt");
+  EXPECT_EQ(r.code, 130) << err;
   EXPECT_CONTAINS(r.out, "\"status\": \"interrupted\"");
   EXPECT_CONTAINS(r.out, "\"interrupted\": true");
-  EXPECT_CONTAINS(r.err, "kiln: interrupted by SIGINT");
+  EXPECT_CONTAINS(err, "kiln: interrupted by SIGINT");
   EXPECT_FALSE(fs::exists(d / "big.exr"));
 }
 
