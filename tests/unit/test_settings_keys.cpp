@@ -93,9 +93,9 @@ TEST(SettingsKeys, DefaultsReachTheirMembers) {
   EXPECT_EQ(s.shade, Shade::Flat);
   EXPECT_EQ(s.per_axis[1], Shade::Flat);
   EXPECT_EQ(s.width, 4);
-  EXPECT_EQ(s.height, 4);  // a Size of one number is square
+  EXPECT_EQ(s.height, 4);                                // a Size of one number is square
   EXPECT_EQ(s.point, (std::array<double, 3>{0, 0, 0}));  // one number for all
-  EXPECT_FALSE(s.limit.has_value());  // optional keys not given stay empty
+  EXPECT_FALSE(s.limit.has_value());                     // optional keys not given stay empty
   EXPECT_FALSE(s.optional_shade.has_value());
   EXPECT_TRUE(s.list.empty());
 }
