@@ -284,6 +284,10 @@ HttpReply HttpClient::exchange(const HttpRequest& request,
   curl_easy_setopt(e, CURLOPT_XFERINFOFUNCTION, on_progress);
   curl_easy_setopt(e, CURLOPT_XFERINFODATA, &t);
   if (request.method == "HEAD") curl_easy_setopt(e, CURLOPT_NOBODY, 1L);
+  // bazel-remote stores blobs zstd-compressed by default: asked for zstd, it sends them as stored
+  // instead of decompressing each for us, and libcurl decodes them as they arrive (a stream cut
+  // short or corrupt is CURLE_BAD_CONTENT_ENCODING: broken, as a body cut short is).
+  if (request.method == "GET") curl_easy_setopt(e, CURLOPT_ACCEPT_ENCODING, "zstd");
   if (request.method == "PUT") {
     curl_easy_setopt(e, CURLOPT_UPLOAD, 1L);
     curl_easy_setopt(e, CURLOPT_INFILESIZE_LARGE, curl_off_t(request.body_bytes));

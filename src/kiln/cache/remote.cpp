@@ -272,13 +272,41 @@ bool Remote::holds(const Digest& file) {
   return false;
 }
 
-bool Remote::download(const std::string& key, const Digest& file, const fs::path& to) {
+bool Remote::download(const std::string& key, const Digest& file, const fs::path& to, const fs::path* also) {
   if (!reads()) return false;
-  Descriptor out(::open(to.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644));
-  if (out.get() < 0) throw Error(ExitCode::IoError, concat("cannot write ", to.string(), ": ", std::strerror(errno)));
+  // Each file's bytes are written in pieces of up to kWriteChunk: libcurl hands them over in 16 KiB
+  // or less (decoded zstd in smaller ones still), one write(2) each to two files otherwise.
+  constexpr std::size_t kWriteChunk = std::size_t(1) << 20;
+  struct Target {
+    const fs::path* path;
+    Descriptor fd;
+    int write_errno = 0;
+    void write_all(const char* data, std::size_t n) {
+      for (std::size_t done = 0; write_errno == 0 && done < n;) {
+        const ssize_t w = ::write(fd.get(), data + done, n - done);
+        if (w < 0 && errno == EINTR) continue;
+        if (w <= 0) write_errno = w < 0 ? errno : ENOSPC;
+        done += w > 0 ? std::size_t(w) : 0;
+      }
+    }
+  };
+  std::string pending;  // bytes received, not yet written
+  std::vector<Target> targets;
+  const auto flush = [&] {
+    for (Target& t : targets) t.write_all(pending.data(), pending.size());
+    pending.clear();
+  };
+  targets.reserve(2);
+  pending.reserve(2 * kWriteChunk);
+  for (const fs::path* p : {&to, also}) {
+    if (!p) continue;
+    Descriptor fd(::open(p->c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644));
+    if (fd.get() < 0) throw WriteFailure(*p, concat("cannot write ", p->string(), ": ", std::strerror(errno)));
+    targets.push_back({p, std::move(fd)});
+  }
   Sha256 sha;
   std::uint64_t bytes = 0;
-  int write_errno = 0, status = 0;
+  int status = 0;
   bool too_long = false;
   std::string broken;
   try {
@@ -290,12 +318,8 @@ bool Remote::download(const std::string& key, const Digest& file, const fs::path
             too_long = true;
             throw HttpFailure("longer than its digest says");
           }
-          for (std::size_t done = 0; write_errno == 0 && done < n;) {
-            const ssize_t w = ::write(out.get(), data + done, n - done);
-            if (w < 0 && errno == EINTR) continue;
-            if (w <= 0) write_errno = w < 0 ? errno : ENOSPC;
-            done += w > 0 ? std::size_t(w) : 0;
-          }
+          pending.append(data, n);
+          if (pending.size() >= kWriteChunk) flush();
         });
     status = reply.status;
     broken = reply.broken;
@@ -305,9 +329,12 @@ bool Remote::download(const std::string& key, const Digest& file, const fs::path
       return false;
     }
   }
-  if (::close(out.release()) != 0 && write_errno == 0) write_errno = errno;  // NFS reports write errors at close
-  if (write_errno != 0)
-    throw Error(ExitCode::IoError, concat("cannot write ", to.string(), ": ", std::strerror(write_errno)));
+  flush();
+  for (Target& t : targets) {
+    if (::close(t.fd.release()) != 0 && t.write_errno == 0) t.write_errno = errno;  // NFS reports them at close
+    if (t.write_errno != 0)
+      throw WriteFailure(*t.path, concat("cannot write ", t.path->string(), ": ", std::strerror(t.write_errno)));
+  }
   if (status == 404) return false;         // evicted since its entry was put
   if (status == 200 && !broken.empty()) {  // bazel-remote cuts a blob short whose stored copy fails its check
     mark_corrupt(key);

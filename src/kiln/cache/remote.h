@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "kiln/cache/http.h"
+#include "kiln/core/error.h"
 #include "kiln/core/log.h"
 
 namespace kiln::cache {
@@ -47,6 +48,14 @@ struct RemoteStatus {
   std::optional<std::uint64_t> files, bytes, max_bytes;
 };
 
+// A file a download could not write: which one it was decides whose failure it is (the cache
+// folder's, or the destination's).
+struct WriteFailure : Error {
+  WriteFailure(std::filesystem::path file, const std::string& what)
+      : Error(ExitCode::IoError, what), path(std::move(file)) {}
+  std::filesystem::path path;
+};
+
 class Remote {
  public:
   // options.stop: where set and true, a transfer stops within 0.1 s (Stopped).
@@ -60,9 +69,12 @@ class Remote {
   RemoteStatus status();
   // Whether the server holds a file (HEAD).
   bool holds(const Digest& file);
-  // Writes a file of entry `key` to `to` (a new file); false, with a warning where it is not a
-  // plain absence, where the server lacks it whole or its bytes do not hash to its name.
-  bool download(const std::string& key, const Digest& file, const std::filesystem::path& to);
+  // Writes a file of entry `key` to `to` (a new file), and to `also` where given (a second new
+  // file, written from the same bytes as they arrive); false, with a warning where it is not a
+  // plain absence, where the server lacks it whole or its bytes do not hash to its name. A file
+  // that cannot be written throws WriteFailure, naming it.
+  bool download(const std::string& key, const Digest& file, const std::filesystem::path& to,
+                const std::filesystem::path* also = nullptr);
   // Puts the files the server lacks (read from `sources`), then the entry; the last only once the
   // files are there. Whether the server has it all after.
   // `name` names the entry in messages (bake.NAME).

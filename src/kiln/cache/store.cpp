@@ -224,9 +224,8 @@ Found Store::fetch(const std::string& key, const std::vector<fs::path>& destinat
   } else if (remote_) {
     const std::vector<Digest> files = remote_entry(key);
     if (files.size() == destinations.size()) {  // else none there, or not an entry of this kiln's
-      const Pull pulled = pull(key, files);
-      if ((pulled == Pull::Kept && fetch_here(key, destinations)) ||
-          (pulled == Pull::CannotKeep && fetch_there(key, files, destinations)))
+      const Pull pulled = pull(key, files, destinations);
+      if (pulled == Pull::Kept || (pulled == Pull::CannotKeep && fetch_there(key, files, destinations)))
         found = Found::Remote;
     }
   }
@@ -234,28 +233,60 @@ Found Store::fetch(const std::string& key, const std::vector<fs::path>& destinat
   return found;
 }
 
-Store::Pull Store::pull(const std::string& key, const std::vector<Digest>& files) {
+Store::Pull Store::pull(const std::string& key, const std::vector<Digest>& files,
+                        const std::vector<fs::path>& destinations) {
   if (pull_broken_) return Pull::CannotKeep;
   std::uint64_t total = 0;
   for (const Digest& f : files) total += f.bytes;
   if (max_bytes_ > 0 && total > max_bytes_) return Pull::CannotKeep;  // it would push out all the rest
+  // The destinations first, outside the cache's failures: one that cannot be written is the bake's
+  // to say (bake_run), not a reason to stop keeping entries here.
+  std::vector<std::unique_ptr<TemporaryFile>> copies;
+  for (const fs::path& d : destinations) {
+    prepare_output_folder(d);
+    copies.push_back(std::make_unique<TemporaryFile>(d));
+  }
+  std::vector<std::size_t> held;  // files this folder held already (another entry's): copied from it
   try {
     std::uint64_t added = 0;
-    for (const Digest& f : files) {
-      const auto kept = keep_blob(f, [&](const fs::path& to) { return remote_->download(key, f, to); });
+    for (std::size_t i = 0; i < files.size(); ++i) {
+      bool downloaded = false;
+      const auto kept = keep_blob(files[i], [&](const fs::path& to) {
+        return downloaded = remote_->download(key, files[i], to, &copies[i]->path());
+      });
       if (!kept) return Pull::Failed;
       added += *kept;
+      if (!downloaded) held.push_back(i);
     }
     keep_entry(key, files, added);
-    return Pull::Kept;
   } catch (const Stopped&) {
     throw;
+  } catch (const WriteFailure& e) {
+    for (const auto& c : copies)
+      if (e.path == c->path()) throw;  // the destination's failure: the bake says it
+    return cannot_keep(e);
   } catch (const std::exception& e) {  // a full disk, a read-only folder: not tried again during this bake
-    if (pull_broken_.exchange(true)) return Pull::CannotKeep;  // said once, by the first lookup to meet it
-    log_.warn(concat("cache ", dir_.string(), ": cannot keep what ", remote_->shown(), " holds (", e.what(),
-                     "); its files go straight into place during this bake"));
-    return Pull::CannotKeep;
+    return cannot_keep(e);
   }
+  for (std::size_t i : held) {
+    Copied c;
+    try {
+      c = read_hashing(blob_path(files[i].sha256), &copies[i]->path());
+    } catch (const Unreadable&) {  // pruned under us by another kiln
+      return Pull::Failed;
+    }
+    if (c.sha256 != files[i].sha256 || c.bytes != files[i].bytes) return Pull::Failed;
+  }
+  for (auto& c : copies) c->commit();
+  ::utimensat(AT_FDCWD, entry_path(key).c_str(), nullptr, 0);  // its last use, for eviction
+  return Pull::Kept;
+}
+
+Store::Pull Store::cannot_keep(const std::exception& e) {
+  if (pull_broken_.exchange(true)) return Pull::CannotKeep;  // said once, by the first lookup to meet it
+  log_.warn(concat("cache ", dir_.string(), ": cannot keep what ", remote_->shown(), " holds (", e.what(),
+                   "); its files go straight into place during this bake"));
+  return Pull::CannotKeep;
 }
 
 bool Store::fetch_there(const std::string& key, const std::vector<Digest>& files,

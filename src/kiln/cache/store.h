@@ -92,7 +92,12 @@ class Store {
   // The remote's entry `files`, fetched into DIR; CannotKeep where DIR cannot hold it (read-only,
   // full, or the entry larger than the bound), whose files then go straight into place (fetch_there).
   enum class Pull { Kept, Failed, CannotKeep };
-  Pull pull(const std::string& key, const std::vector<Digest>& files);
+  // An entry of the server's, each file downloaded once into both this folder and its destination
+  // (one pass over its bytes, one hash): a remote hit writes each file twice, but reads it once.
+  // CannotKeep: this folder cannot take it (a full disk, a read-only folder), said once.
+  Pull pull(const std::string& key, const std::vector<Digest>& files,
+            const std::vector<std::filesystem::path>& destinations);
+  Pull cannot_keep(const std::exception& e);
   bool fetch_there(const std::string& key, const std::vector<Digest>& files,
                    const std::vector<std::filesystem::path>& destinations);
   // Puts `file` into cas/ through a temporary that `write` fills (false: nothing kept), or touches
