@@ -75,7 +75,13 @@ add_library(kiln_lib STATIC
   src/kiln/bakers/noise.cpp
   src/kiln/bakers/noise_reference.cpp
   src/kiln/bakers/bump.cpp
-  src/kiln/bakers/envmap.cpp
+  src/kiln/bakers/environment/layouts.cpp
+  src/kiln/bakers/environment/input.cpp
+  src/kiln/bakers/environment/keys.cpp
+  src/kiln/bakers/environment/resample.cpp
+  src/kiln/bakers/envmap/keys.cpp
+  src/kiln/bakers/envmap/plan.cpp
+  src/kiln/bakers/envmap/run.cpp
   src/kiln/bakers/rd.cpp
   src/kiln/bakers/ibl.cpp
   src/kiln/bakers/preview.cpp

@@ -1,5 +1,6 @@
 // The environment-map kernel's contract with the host (compute/envmap.comp, envmap.glsl;
-// src/kiln/bakers/envmap.cpp). The preview's shading samples environments with the same maps.
+// src/kiln/bakers/environment/resample.cpp). The preview's shading samples environments with the
+// same maps.
 #ifndef KILN_ENVMAP_SHARED_H
 #define KILN_ENVMAP_SHARED_H
 #include "shared.h"
@@ -20,7 +21,8 @@ const int MAP_SPHERE = 4;           // OpenGL GL_SPHERE_MAP, viewed from +z
 // The GL cube face table (docs/CONVENTIONS.md, Environment maps), written once for the host and
 // the kernels: the cases of a switch on the face f (+X -X +Y -Y +Z -Z) that return the direction,
 // not normalised, through face coordinates (SC, TC) in [-1, 1]^2 (s rightwards, t down the rows),
-// built by VEC3(x, y, z). envmap.glsl's cube_direction and envmap.cpp's cube_face_direction expand it.
+// built by VEC3(x, y, z). envmap.glsl's cube_direction and environment/layouts.cpp's cube_face_direction
+// expand it.
 #define KILN_CUBE_FACE_DIRECTIONS(VEC3, SC, TC) \
   case 0: return VEC3(1.0, -(TC), -(SC));       \
   case 1: return VEC3(-1.0, -(TC), (SC));       \

@@ -13,7 +13,7 @@
 #include <map>
 
 #include "gpu_environment.h"
-#include "kiln/bakers/envmap.h"
+#include "kiln/bakers/environment/environment.h"
 #include "kiln/core/text.h"
 #include "kiln/io/exr.h"
 #include "kiln/io/images.h"

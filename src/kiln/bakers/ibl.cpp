@@ -4,7 +4,7 @@
 #include <cmath>
 #include <optional>
 
-#include "kiln/bakers/envmap.h"
+#include "kiln/bakers/environment/environment.h"
 #include "kiln/core/parallel.h"
 #include "kiln/core/text.h"
 #include "kiln/gpu/context.h"

@@ -8,7 +8,7 @@
 
 #include "compute/ibl_shared.h"
 #include "kiln/bakers/baker.h"
-#include "kiln/bakers/envmap.h"
+#include "kiln/bakers/environment/environment.h"
 #include "kiln/core/enum_table.h"
 
 namespace kiln::bakers {

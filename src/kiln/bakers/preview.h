@@ -11,7 +11,7 @@
 #include "compute/preview_shared.h"
 #include "kiln/bakers/baker.h"
 #include "kiln/bakers/bump.h"
-#include "kiln/bakers/envmap.h"
+#include "kiln/bakers/environment/environment.h"
 #include "kiln/core/enum_table.h"
 #include "kiln/io/display.h"
 #include "kiln/io/image.h"

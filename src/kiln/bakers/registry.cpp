@@ -2,7 +2,7 @@
 
 #include "kiln/bakers/baker.h"
 #include "kiln/bakers/bump.h"
-#include "kiln/bakers/envmap.h"
+#include "kiln/bakers/envmap/envmap.h"
 #include "kiln/bakers/ibl.h"
 #include "kiln/bakers/noise.h"
 #include "kiln/bakers/preview.h"

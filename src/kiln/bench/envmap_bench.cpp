@@ -8,7 +8,7 @@
 #include <filesystem>
 #include <optional>
 
-#include "kiln/bakers/envmap.h"
+#include "kiln/bakers/environment/environment.h"
 #include "kiln/bench/bench.h"
 #include "kiln/core/parallel.h"
 #include "kiln/core/text.h"

@@ -9,7 +9,7 @@
 #include <cmath>
 #include <filesystem>
 
-#include "kiln/bakers/envmap.h"
+#include "kiln/bakers/environment/environment.h"
 #include "kiln/bakers/ibl.h"
 #include "kiln/bench/bench.h"
 #include "kiln/core/text.h"

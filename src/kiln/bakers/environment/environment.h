@@ -1,5 +1,7 @@
 #pragma once
-// Environment maps: lat-long, cube (five layouts) and sphere maps, each converted into any other
+// The environment service that envmap, ibl, preview and the benchmarks share: the maps
+// (lat-long, cube in five layouts, sphere) and their layouts, what an entry's environment input is
+// and its pixels, the keys of a kind that reads one, and the resampling of any map into any other
 // by compute/envmap.comp (contract: compute/envmap_shared.h). docs/CONVENTIONS.md draws every
 // convention.
 #include <array>
@@ -31,6 +33,8 @@ enum class EnvMapping {
 enum class CubeLayout { Faces, HCross, VCross, Strip, OpenExr };
 // Keys layout and input_layout: "faces", "hcross", "vcross", "strip", "openexr".
 const EnumTable<CubeLayout>& cube_layouts();
+// The word of a cube layout, as keys, headers and messages spell it.
+std::string layout_name(CubeLayout l);
 
 struct FacePlace {  // a face's N x N square in the image, in texels
   int x = 0, y = 0;
@@ -135,17 +139,5 @@ struct EnvironmentSettings {
 job::SettingsKeys<EnvironmentSettings> environment_keys();
 // An entry's environment settings, of any kind that reads one.
 EnvironmentSettings environment_settings(const job::Entry& e);
-
-struct EnvmapSettings : EnvironmentSettings {
-  std::string to = "cube";                 // cube, sphere, latlong
-  std::optional<CubeLayout> layout;        // the output cube's; default: output_cube_layout
-  std::optional<std::array<int, 2>> size;  // texels; default: the input's resolution
-  int samples = 0;                         // taps per texel, a square; 0: auto
-  bool mirror = false;                     // left-right, after the rotation
-};
-const job::SettingsKeys<EnvmapSettings>& envmap_keys();
-EnvmapSettings envmap_settings(const job::Entry& e);
-
-Baker envmap_baker();
 
 }  // namespace kiln::bakers
