@@ -72,8 +72,11 @@ add_library(kiln_lib STATIC
   src/kiln/job/graph.cpp
   src/kiln/bakers/baker.cpp
   src/kiln/bakers/registry.cpp
-  src/kiln/bakers/noise.cpp
-  src/kiln/bakers/noise_reference.cpp
+  src/kiln/bakers/noise/keys.cpp
+  src/kiln/bakers/noise/math.cpp
+  src/kiln/bakers/noise/plan.cpp
+  src/kiln/bakers/noise/run.cpp
+  src/kiln/bakers/noise/noise_reference.cpp
   src/kiln/bakers/bump.cpp
   src/kiln/bakers/environment/layouts.cpp
   src/kiln/bakers/environment/input.cpp

@@ -1,4 +1,5 @@
-// The noise kernel's contract with the host (compute/noise.comp, src/kiln/bakers/noise.cpp).
+// The noise kernels' contract with the host (compute/noise.comp, noise_field.comp;
+// src/kiln/bakers/noise/: math.cpp prepares the octaves and corner tables, run.cpp dispatches).
 #ifndef KILN_NOISE_SHARED_H
 #define KILN_NOISE_SHARED_H
 #include "shared.h"

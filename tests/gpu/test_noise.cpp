@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "gpu_environment.h"
-#include "kiln/bakers/noise.h"
+#include "kiln/bakers/noise/noise.h"
 #include "kiln/core/text.h"
 #include "perlin_reference.h"
 

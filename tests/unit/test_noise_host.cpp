@@ -5,7 +5,7 @@
 #include <cmath>
 #include <set>
 
-#include "kiln/bakers/noise.h"
+#include "kiln/bakers/noise/noise.h"
 
 using namespace kiln::bakers;
 

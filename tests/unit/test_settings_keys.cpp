@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "kiln/bakers/bump.h"
-#include "kiln/bakers/noise.h"
+#include "kiln/bakers/noise/noise.h"
 #include "kiln/job/job.h"
 #include "kiln/job/settings_keys.h"
 

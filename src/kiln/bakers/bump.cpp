@@ -4,7 +4,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "kiln/bakers/noise.h"
+#include "kiln/bakers/noise/noise.h"
 #include "kiln/core/parallel.h"
 #include "kiln/core/text.h"
 #include "kiln/gpu/context.h"

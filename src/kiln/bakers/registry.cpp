@@ -4,7 +4,7 @@
 #include "kiln/bakers/bump.h"
 #include "kiln/bakers/envmap/envmap.h"
 #include "kiln/bakers/ibl.h"
-#include "kiln/bakers/noise.h"
+#include "kiln/bakers/noise/noise.h"
 #include "kiln/bakers/preview.h"
 #include "kiln/bakers/rd.h"
 #include "kiln/core/text.h"

@@ -18,8 +18,8 @@
 #include <libnoise/noise.h>
 #endif
 
-#include "kiln/bakers/noise.h"
-#include "kiln/bakers/noise_reference.h"
+#include "kiln/bakers/noise/noise.h"
+#include "kiln/bakers/noise/noise_reference.h"
 #include "kiln/bench/native_peers.h"
 #include "kiln/core/text.h"
 #include "kiln/kiln.h"

@@ -1,4 +1,4 @@
-#include "kiln/bakers/noise_reference.h"
+#include "kiln/bakers/noise/noise_reference.h"
 
 #include <cmath>
 

@@ -1,7 +1,7 @@
 #pragma once
 // A double-precision CPU evaluation of the noise baker's definition, for `kiln bench noise` to
 // measure the kernel's error against. (The tests carry their own, independent reference.)
-#include "kiln/bakers/noise.h"
+#include "kiln/bakers/noise/noise.h"
 
 namespace kiln::bakers {
 
