@@ -77,7 +77,10 @@ add_library(kiln_lib STATIC
   src/kiln/bakers/noise/plan.cpp
   src/kiln/bakers/noise/run.cpp
   src/kiln/bakers/noise/noise_reference.cpp
-  src/kiln/bakers/bump.cpp
+  src/kiln/bakers/bump/keys.cpp
+  src/kiln/bakers/bump/math.cpp
+  src/kiln/bakers/bump/plan.cpp
+  src/kiln/bakers/bump/run.cpp
   src/kiln/bakers/environment/layouts.cpp
   src/kiln/bakers/environment/input.cpp
   src/kiln/bakers/environment/keys.cpp

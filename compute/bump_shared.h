@@ -1,5 +1,5 @@
 // The bump kernels' contract with the host (compute/bump.comp, bump_surface.comp,
-// spectral_row.comp; src/kiln/bakers/bump.cpp). The surfaces are also the preview's objects'.
+// spectral_row.comp; src/kiln/bakers/bump/). The surfaces are also the preview's objects'.
 #ifndef KILN_BUMP_SHARED_H
 #define KILN_BUMP_SHARED_H
 #include "shared.h"

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "kiln/bakers/bump.h"
+#include "kiln/bakers/bump/bump.h"
 #include "kiln/bakers/noise/noise.h"
 #include "kiln/job/job.h"
 #include "kiln/job/settings_keys.h"

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "kiln/bakers/bump.h"
+#include "kiln/bakers/bump/bump.h"
 #include "kiln/bakers/ibl.h"
 #include "kiln/bakers/teapot.h"
 #include "kiln/core/parallel.h"

@@ -10,7 +10,7 @@
 
 #include "compute/preview_shared.h"
 #include "kiln/bakers/baker.h"
-#include "kiln/bakers/bump.h"
+#include "kiln/bakers/bump/bump.h"
 #include "kiln/bakers/environment/environment.h"
 #include "kiln/core/enum_table.h"
 #include "kiln/io/display.h"

@@ -1,7 +1,7 @@
 #include <algorithm>
 
 #include "kiln/bakers/baker.h"
-#include "kiln/bakers/bump.h"
+#include "kiln/bakers/bump/bump.h"
 #include "kiln/bakers/envmap/envmap.h"
 #include "kiln/bakers/ibl.h"
 #include "kiln/bakers/noise/noise.h"

@@ -5,7 +5,7 @@
 #include <filesystem>
 #include <optional>
 
-#include "kiln/bakers/bump.h"
+#include "kiln/bakers/bump/bump.h"
 #include "kiln/bench/bench.h"
 #include "kiln/core/text.h"
 #include "kiln/io/exr.h"
