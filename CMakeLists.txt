@@ -89,7 +89,10 @@ add_library(kiln_lib STATIC
   src/kiln/bakers/envmap/plan.cpp
   src/kiln/bakers/envmap/run.cpp
   src/kiln/bakers/rd.cpp
-  src/kiln/bakers/ibl.cpp
+  src/kiln/bakers/ibl/keys.cpp
+  src/kiln/bakers/ibl/math.cpp
+  src/kiln/bakers/ibl/plan.cpp
+  src/kiln/bakers/ibl/run.cpp
   src/kiln/bakers/preview.cpp
   src/kiln/bakers/teapot.cpp
   src/kiln/plan/recipe.cpp

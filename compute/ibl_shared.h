@@ -1,5 +1,5 @@
 // The image-based-lighting kernels' contract with the host (compute/ibl_*.comp, ibl.glsl;
-// src/kiln/bakers/ibl.cpp). docs/CONVENTIONS.md (Image-based lighting) states each integral.
+// src/kiln/bakers/ibl/). docs/CONVENTIONS.md (Image-based lighting) states each integral.
 #ifndef KILN_IBL_SHARED_H
 #define KILN_IBL_SHARED_H
 #include "shared.h"

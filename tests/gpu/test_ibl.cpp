@@ -16,7 +16,7 @@
 #include <functional>
 
 #include "gpu_environment.h"
-#include "kiln/bakers/ibl.h"
+#include "kiln/bakers/ibl/ibl.h"
 #include "kiln/core/text.h"
 #include "kiln/io/exr.h"
 #include "support/test_support.h"

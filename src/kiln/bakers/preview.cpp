@@ -5,7 +5,7 @@
 #include <cstring>
 
 #include "kiln/bakers/bump/bump.h"
-#include "kiln/bakers/ibl.h"
+#include "kiln/bakers/ibl/ibl.h"
 #include "kiln/bakers/teapot.h"
 #include "kiln/core/parallel.h"
 #include "kiln/core/text.h"

@@ -3,7 +3,7 @@
 #include "kiln/bakers/baker.h"
 #include "kiln/bakers/bump/bump.h"
 #include "kiln/bakers/envmap/envmap.h"
-#include "kiln/bakers/ibl.h"
+#include "kiln/bakers/ibl/ibl.h"
 #include "kiln/bakers/noise/noise.h"
 #include "kiln/bakers/preview.h"
 #include "kiln/bakers/rd.h"

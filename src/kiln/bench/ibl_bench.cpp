@@ -10,7 +10,7 @@
 #include <filesystem>
 
 #include "kiln/bakers/environment/environment.h"
-#include "kiln/bakers/ibl.h"
+#include "kiln/bakers/ibl/ibl.h"
 #include "kiln/bench/bench.h"
 #include "kiln/core/text.h"
 #include "kiln/io/exr.h"
