@@ -88,7 +88,10 @@ add_library(kiln_lib STATIC
   src/kiln/bakers/envmap/keys.cpp
   src/kiln/bakers/envmap/plan.cpp
   src/kiln/bakers/envmap/run.cpp
-  src/kiln/bakers/rd.cpp
+  src/kiln/bakers/rd/keys.cpp
+  src/kiln/bakers/rd/math.cpp
+  src/kiln/bakers/rd/plan.cpp
+  src/kiln/bakers/rd/run.cpp
   src/kiln/bakers/ibl/keys.cpp
   src/kiln/bakers/ibl/math.cpp
   src/kiln/bakers/ibl/plan.cpp

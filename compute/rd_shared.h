@@ -1,5 +1,5 @@
 // The reaction-diffusion kernels' contract with the host (compute/rd.comp, rd_react.comp,
-// rd_diffuse.comp, rd.glsl; src/kiln/bakers/rd.cpp).
+// rd_diffuse.comp, rd.glsl; src/kiln/bakers/rd/).
 #ifndef KILN_RD_SHARED_H
 #define KILN_RD_SHARED_H
 #include "shared.h"

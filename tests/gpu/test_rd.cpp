@@ -9,7 +9,7 @@
 #include <functional>
 
 #include "gpu_environment.h"
-#include "kiln/bakers/rd.h"
+#include "kiln/bakers/rd/rd.h"
 #include "kiln/core/text.h"
 #include "kiln/io/exr.h"
 #include "support/test_support.h"

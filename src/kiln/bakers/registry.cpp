@@ -6,7 +6,7 @@
 #include "kiln/bakers/ibl/ibl.h"
 #include "kiln/bakers/noise/noise.h"
 #include "kiln/bakers/preview.h"
-#include "kiln/bakers/rd.h"
+#include "kiln/bakers/rd/rd.h"
 #include "kiln/core/text.h"
 
 namespace kiln::bakers {
