@@ -96,8 +96,11 @@ add_library(kiln_lib STATIC
   src/kiln/bakers/ibl/math.cpp
   src/kiln/bakers/ibl/plan.cpp
   src/kiln/bakers/ibl/run.cpp
-  src/kiln/bakers/preview.cpp
-  src/kiln/bakers/teapot.cpp
+  src/kiln/bakers/preview/keys.cpp
+  src/kiln/bakers/preview/math.cpp
+  src/kiln/bakers/preview/plan.cpp
+  src/kiln/bakers/preview/run.cpp
+  src/kiln/bakers/preview/teapot.cpp
   src/kiln/plan/recipe.cpp
   src/kiln/plan/planner.cpp
   src/kiln/plan/depfile.cpp

@@ -1,5 +1,5 @@
 // The preview kernels' contract with the host (compute/preview_geometry.comp, preview_shade.comp,
-// preview.glsl; src/kiln/bakers/preview.cpp).
+// preview.glsl; src/kiln/bakers/preview/).
 #ifndef KILN_PREVIEW_SHARED_H
 #define KILN_PREVIEW_SHARED_H
 #include "shared.h"

@@ -8,8 +8,8 @@
 #include <functional>
 
 #include "gpu_environment.h"
-#include "kiln/bakers/preview.h"
-#include "kiln/bakers/teapot.h"
+#include "kiln/bakers/preview/preview.h"
+#include "kiln/bakers/preview/teapot.h"
 #include "kiln/io/display.h"
 #include "support/test_support.h"
 
@@ -325,7 +325,7 @@ TEST(Preview, TeapotPointsAndNormalsMatchItsBezierPatches) {
     return c[i] * ((i ? i * std::pow(t, i - 1) : 0) * std::pow(1 - t, 3 - i) -
                    (3 - i ? (3 - i) * std::pow(1 - t, 2 - i) : 0) * std::pow(t, i));
   };
-  // The camera's rays in double, as preview.cpp builds them.
+  // The camera's rays in double, as src/kiln/bakers/preview/math.cpp's scene_params builds them.
   const Vec3 f = normalized({s.camera.target[0] - 4, s.camera.target[1] - 5, s.camera.target[2] - 9});
   const Vec3 right = normalized({f[1] * 0 - f[2] * 1, f[2] * 0 - f[0] * 0, f[0] * 1 - f[1] * 0});
   const Vec3 up = {right[1] * f[2] - right[2] * f[1], right[2] * f[0] - right[0] * f[2],

@@ -5,7 +5,7 @@
 #include "kiln/bakers/envmap/envmap.h"
 #include "kiln/bakers/ibl/ibl.h"
 #include "kiln/bakers/noise/noise.h"
-#include "kiln/bakers/preview.h"
+#include "kiln/bakers/preview/preview.h"
 #include "kiln/bakers/rd/rd.h"
 #include "kiln/core/text.h"
 

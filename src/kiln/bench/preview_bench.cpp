@@ -5,7 +5,7 @@
 #include <cmath>
 #include <functional>
 
-#include "kiln/bakers/preview.h"
+#include "kiln/bakers/preview/preview.h"
 #include "kiln/bench/bench.h"
 #include "kiln/core/text.h"
 #include "kiln/kiln.h"

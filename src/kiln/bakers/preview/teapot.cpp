@@ -1,7 +1,7 @@
 // The Utah teapot: Martin Newell's 1975 model as 32 bicubic Bezier patches (rim, body, handle,
 // spout, lid, bottom) over 306 control points, in the published coordinates (z up, base at z = 0),
 // as Frank Crow distributed it ("The Origins of the Teapot", IEEE CG&A 7(1), 1987).
-#include "kiln/bakers/teapot.h"
+#include "kiln/bakers/preview/teapot.h"
 
 namespace kiln::bakers {
 
