@@ -72,14 +72,35 @@ add_library(kiln_lib STATIC
   src/kiln/job/graph.cpp
   src/kiln/bakers/baker.cpp
   src/kiln/bakers/registry.cpp
-  src/kiln/bakers/noise.cpp
-  src/kiln/bakers/noise_reference.cpp
-  src/kiln/bakers/bump.cpp
-  src/kiln/bakers/envmap.cpp
-  src/kiln/bakers/rd.cpp
-  src/kiln/bakers/ibl.cpp
-  src/kiln/bakers/preview.cpp
-  src/kiln/bakers/teapot.cpp
+  src/kiln/bakers/noise/keys.cpp
+  src/kiln/bakers/noise/math.cpp
+  src/kiln/bakers/noise/plan.cpp
+  src/kiln/bakers/noise/run.cpp
+  src/kiln/bakers/noise/noise_reference.cpp
+  src/kiln/bakers/bump/keys.cpp
+  src/kiln/bakers/bump/math.cpp
+  src/kiln/bakers/bump/plan.cpp
+  src/kiln/bakers/bump/run.cpp
+  src/kiln/bakers/environment/layouts.cpp
+  src/kiln/bakers/environment/input.cpp
+  src/kiln/bakers/environment/keys.cpp
+  src/kiln/bakers/environment/resample.cpp
+  src/kiln/bakers/envmap/keys.cpp
+  src/kiln/bakers/envmap/plan.cpp
+  src/kiln/bakers/envmap/run.cpp
+  src/kiln/bakers/rd/keys.cpp
+  src/kiln/bakers/rd/math.cpp
+  src/kiln/bakers/rd/plan.cpp
+  src/kiln/bakers/rd/run.cpp
+  src/kiln/bakers/ibl/keys.cpp
+  src/kiln/bakers/ibl/math.cpp
+  src/kiln/bakers/ibl/plan.cpp
+  src/kiln/bakers/ibl/run.cpp
+  src/kiln/bakers/preview/keys.cpp
+  src/kiln/bakers/preview/math.cpp
+  src/kiln/bakers/preview/plan.cpp
+  src/kiln/bakers/preview/run.cpp
+  src/kiln/bakers/preview/teapot.cpp
   src/kiln/plan/recipe.cpp
   src/kiln/plan/planner.cpp
   src/kiln/plan/depfile.cpp

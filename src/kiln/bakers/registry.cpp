@@ -1,12 +1,12 @@
 #include <algorithm>
 
 #include "kiln/bakers/baker.h"
-#include "kiln/bakers/bump.h"
-#include "kiln/bakers/envmap.h"
-#include "kiln/bakers/ibl.h"
-#include "kiln/bakers/noise.h"
-#include "kiln/bakers/preview.h"
-#include "kiln/bakers/rd.h"
+#include "kiln/bakers/bump/bump.h"
+#include "kiln/bakers/envmap/envmap.h"
+#include "kiln/bakers/ibl/ibl.h"
+#include "kiln/bakers/noise/noise.h"
+#include "kiln/bakers/preview/preview.h"
+#include "kiln/bakers/rd/rd.h"
 #include "kiln/core/text.h"
 
 namespace kiln::bakers {
