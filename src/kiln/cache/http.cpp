@@ -264,6 +264,9 @@ HttpReply HttpClient::exchange(const HttpRequest& request,
   // A PUT's body goes at once: Expect: 100-continue would wait a second on servers that never say 100.
   headers.reset(curl_slist_append(nullptr, "Expect:"));
   curl_easy_setopt(e, CURLOPT_SHARE, shared_->share);
+  // The shared pool keeps a connection for each lookup running at once (libcurl's default keeps 5,
+  // and closes the rest, to be opened again by the next requests).
+  curl_easy_setopt(e, CURLOPT_MAXCONNECTS, 16L);
   curl_easy_setopt(e, CURLOPT_URL, target.c_str());
   curl_easy_setopt(e, CURLOPT_PROTOCOLS_STR, "http,https");
   curl_easy_setopt(e, CURLOPT_HTTP_VERSION, long(CURL_HTTP_VERSION_1_1));

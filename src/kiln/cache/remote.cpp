@@ -275,8 +275,9 @@ bool Remote::holds(const Digest& file) {
 bool Remote::download(const std::string& key, const Digest& file, const fs::path& to, const fs::path* also) {
   if (!reads()) return false;
   // Each file's bytes are written in pieces of up to kWriteChunk: libcurl hands them over in 16 KiB
-  // or less (decoded zstd in smaller ones still), one write(2) each to two files otherwise.
-  constexpr std::size_t kWriteChunk = std::size_t(1) << 20;
+  // or less (decoded zstd in smaller ones still), one write(2) each to two files otherwise; 256 KiB
+  // is few writes, and little memory to fault in per file.
+  constexpr std::size_t kWriteChunk = std::size_t(256) << 10;
   struct Target {
     const fs::path* path;
     Descriptor fd;
@@ -297,7 +298,7 @@ bool Remote::download(const std::string& key, const Digest& file, const fs::path
     pending.clear();
   };
   targets.reserve(2);
-  pending.reserve(2 * kWriteChunk);
+  pending.reserve(kWriteChunk + (std::size_t(64) << 10));  // a piece, and what one callback may add
   for (const fs::path* p : {&to, also}) {
     if (!p) continue;
     Descriptor fd(::open(p->c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644));
