@@ -92,7 +92,8 @@ std::string separate_bool_message(const CLI::App& cmd, int argc, char** argv) {
 std::string repeated_option_message(const std::vector<CLI::App*>& given) {
   for (const CLI::App* cmd : given)
     for (const CLI::Option* o : cmd->get_options())
-      if (o->get_multi_option_policy() == CLI::MultiOptionPolicy::Throw && o->count() > 1)
+      if (o->nonpositional() && o->get_items_expected_max() <= 1 &&  // not --set, nor the targets
+          o->get_multi_option_policy() == CLI::MultiOptionPolicy::Throw && o->count() > 1)
         return kiln::concat(o->get_name(), " is given more than once; give it once");
   return "";
 }

@@ -1421,6 +1421,14 @@ TEST(Cli, UsageErrorsNameTheCommandTheArgumentWasGivenTo) {
   r = run_kiln({"noise", "-o", "n.exr", "--cache", "a", "--cache", "b", "--size"}, d);  // --cache may repeat
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, "kiln: error: --size: 1 required N|W,H missing\n");
+  // Options that may be given many times (--set, the targets) are not blamed for another's
+  // missing value.
+  std::ofstream(d / "job.toml") << "[bake.a]\nkind = \"noise\"\noutput = \"a.exr\"\n";
+  r = run_kiln({"bake", "job.toml", "a", "a", "--set", "a.size=8", "--set", "a.octaves=2", "-j"}, d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "kiln: error: --threads: 1 required");
+  EXPECT_EQ(r.err.find("more than once"), std::string::npos) << r.err;
+  fs::remove(d / "job.toml");  // the folder is checked below for anything kiln wrote
   r = run_kiln({"--version"}, d);
   EXPECT_EQ(r.code, 0);
   EXPECT_FALSE(r.out.empty());

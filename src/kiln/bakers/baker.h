@@ -3,7 +3,7 @@
 // phases. prepare() works out the plan from the entry's keys and its inputs' shapes alone (the
 // result's shape, every device buffer, the bands, where each output file's pixels come from),
 // so that a session can check the whole job against the memory budget before anything runs;
-// run() executes the plan on the device.
+// the run it binds to that plan (BakePlan::run, bind_run) executes it on the device.
 #include <cstdint>
 #include <filesystem>
 #include <functional>

@@ -252,6 +252,9 @@ HttpReply HttpClient::exchange(const HttpRequest& request,
   std::unique_ptr<CURL, decltype(&curl_easy_cleanup)> easy(curl_easy_init(), &curl_easy_cleanup);
   std::unique_ptr<CURLM, decltype(&curl_multi_cleanup)> multi(curl_multi_init(), &curl_multi_cleanup);
   if (!easy || !multi) throw std::bad_alloc();
+  // The shared pool keeps a connection for each lookup running at once: a multi handle's default
+  // is 4 per handle added, which closes the others when 8 lookups run, to be opened again.
+  curl_multi_setopt(multi.get(), CURLMOPT_MAXCONNECTS, 16L);
   Transfer t;
   t.easy = easy.get();
   t.request = &request;
@@ -264,9 +267,6 @@ HttpReply HttpClient::exchange(const HttpRequest& request,
   // A PUT's body goes at once: Expect: 100-continue would wait a second on servers that never say 100.
   headers.reset(curl_slist_append(nullptr, "Expect:"));
   curl_easy_setopt(e, CURLOPT_SHARE, shared_->share);
-  // The shared pool keeps a connection for each lookup running at once (libcurl's default keeps 5,
-  // and closes the rest, to be opened again by the next requests).
-  curl_easy_setopt(e, CURLOPT_MAXCONNECTS, 16L);
   curl_easy_setopt(e, CURLOPT_URL, target.c_str());
   curl_easy_setopt(e, CURLOPT_PROTOCOLS_STR, "http,https");
   curl_easy_setopt(e, CURLOPT_HTTP_VERSION, long(CURL_HTTP_VERSION_1_1));
@@ -290,7 +290,9 @@ HttpReply HttpClient::exchange(const HttpRequest& request,
   // bazel-remote stores blobs zstd-compressed by default: asked for zstd, it sends them as stored
   // instead of decompressing each for us, and libcurl decodes them as they arrive (a stream cut
   // short or corrupt is CURLE_BAD_CONTENT_ENCODING: broken, as a body cut short is).
-  if (request.method == "GET") curl_easy_setopt(e, CURLOPT_ACCEPT_ENCODING, "zstd");
+  // A libcurl without zstd would ask for it all the same and then fail every reply: not asked there.
+  static const bool decodes_zstd = (curl_version_info(CURLVERSION_NOW)->features & CURL_VERSION_ZSTD) != 0;
+  if (request.method == "GET" && decodes_zstd) curl_easy_setopt(e, CURLOPT_ACCEPT_ENCODING, "zstd");
   if (request.method == "PUT") {
     curl_easy_setopt(e, CURLOPT_UPLOAD, 1L);
     curl_easy_setopt(e, CURLOPT_INFILESIZE_LARGE, curl_off_t(request.body_bytes));

@@ -336,6 +336,12 @@ bool Remote::download(const std::string& key, const Digest& file, const fs::path
     if (t.write_errno != 0)
       throw WriteFailure(*t.path, concat("cannot write ", t.path->string(), ": ", std::strerror(t.write_errno)));
   }
+  if (too_long) {  // the exchange was cut off by us, so it has no status: the server's copy is bad
+    mark_corrupt(key);
+    log_.warn(concat("cache ", shown(), ": cas/", file.sha256.substr(0, 12), "... came as more than ", file.bytes,
+                     " bytes (a corrupt copy on the server); baking it again"));
+    return false;
+  }
   if (status == 404) return false;         // evicted since its entry was put
   if (status == 200 && !broken.empty()) {  // bazel-remote cuts a blob short whose stored copy fails its check
     mark_corrupt(key);
@@ -347,12 +353,12 @@ bool Remote::download(const std::string& key, const Digest& file, const fs::path
     give_up(false, concat("GET cas/", file.sha256.substr(0, 12), "... answered ", status));
     return false;
   }
-  if (const std::string got = sha.hex(); too_long || got != file.sha256 || bytes != file.bytes) {
+  if (const std::string got = sha.hex(); got != file.sha256 || bytes != file.bytes) {
     mark_corrupt(key);
-    log_.warn(concat(
-        "cache ", shown(), ": cas/", file.sha256.substr(0, 12), "... came as ", too_long ? "more than " : "", bytes,
-        " bytes", too_long ? "" : concat(" hashing to ", got.substr(0, 12), "..."), ", not ", file.bytes, " to ",
-        file.sha256.substr(0, 12), "... (a corrupt copy on the server, or one cut short); baking it again"));
+    log_.warn(concat("cache ", shown(), ": cas/", file.sha256.substr(0, 12), "... came as ", bytes,
+                     " bytes hashing to ", got.substr(0, 12), "..., not ", file.bytes, " to ",
+                     file.sha256.substr(0, 12),
+                     "... (a corrupt copy on the server, or one cut short); baking it again"));
     return false;
   }
   return true;

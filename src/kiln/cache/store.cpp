@@ -269,13 +269,23 @@ Store::Pull Store::pull(const std::string& key, const std::vector<Digest>& files
     return cannot_keep(e);
   }
   for (std::size_t i : held) {
+    const fs::path blob = blob_path(files[i].sha256);
     Copied c;
     try {
-      c = read_hashing(blob_path(files[i].sha256), &copies[i]->path());
-    } catch (const Unreadable&) {  // pruned under us by another kiln
+      c = read_hashing(blob, &copies[i]->path());
+    } catch (const Unreadable& e) {  // pruned under us by another kiln, or unreadable
+      log_.warn(concat("cache ", dir_.string(), ": ", e.what(), "; baking it again"));
       return Pull::Failed;
     }
-    if (c.sha256 != files[i].sha256 || c.bytes != files[i].bytes) return Pull::Failed;
+    if (c.sha256 != files[i].sha256 || c.bytes != files[i].bytes) {  // as fetch_here says and does
+      log_.warn(concat("cache ", dir_.string(), ": ", blob.string(), " is corrupt (", c.bytes, " bytes hashing to ",
+                       c.sha256.substr(0, 12), "..., not ", files[i].bytes, " to ", files[i].sha256.substr(0, 12),
+                       "...); removed, and the entry is baked again"));
+      std::error_code ec;
+      fs::remove(blob, ec);
+      fs::remove(entry_path(key), ec);
+      return Pull::Failed;
+    }
   }
   for (auto& c : copies) c->commit();
   ::utimensat(AT_FDCWD, entry_path(key).c_str(), nullptr, 0);  // its last use, for eviction

@@ -8,7 +8,8 @@
 //   DIR/log             a line per lookup, "hit", "remote" (a hit from the remote level) or "miss",
 //                       for the hit rate; past 256 KiB it is summed into lines "hit N" and the like
 // Where a remote level is given (cache/remote.h), a lookup that misses here asks it, and what it
-// holds is fetched into DIR first; what is stored here is put there too.
+// holds is downloaded once into both DIR and the entry's destinations; what is stored here is put
+// there too.
 // Each file is written to a temporary beside it and renamed into place (core/temporary.h), so
 // readers see whole files or none. A file whose bytes do not hash to its name (a disk
 // error, a truncated copy) is a miss, and is removed; the entry is baked and stored again.

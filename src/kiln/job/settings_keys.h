@@ -119,7 +119,6 @@ class SettingsKeys {
     return *this;
   }
 
-  // A Words key of one word per component (e.g. a wrap mode per axis), each a word of `table`.
   // An optional Enum key: empty where not given.
   template <class T, class B>
   SettingsKeys& bind(std::optional<T> B::*member, const EnumTable<T>& table, KeyDef def) {
@@ -132,12 +131,14 @@ class SettingsKeys {
     return *this;
   }
 
+  // A Words key of one word per component (e.g. a wrap mode per axis), each a word of `table`.
   template <class T, std::size_t N, class B>
   SettingsKeys& bind(std::array<T, N> B::*member, const EnumTable<T>& table, KeyDef def) {
     static_assert(std::is_base_of_v<B, S>, "a member of the settings or of a base");
     detail::require_holds(def.type == ValueType::Words && def.max_len == int(N), def);
     def.choices = table.words();
     add(def, [member, &table, key = def.name](const Entry& e, S& s) {
+      if (!e.has(key)) return;
       const std::vector<std::string>& words = e.setting(key).value.words;  // padded to N by the parser
       for (std::size_t i = 0; i < N; ++i) (s.*member)[i] = table.value(words.at(i));
     });

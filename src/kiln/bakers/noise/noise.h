@@ -26,6 +26,9 @@ const EnumTable<int>& noise_bases();
 const EnumTable<int>& cellular_outputs();
 const EnumTable<int>& cellular_distances();
 
+// Perlin's published permutation (Perlin 2002, ImprovedNoise.java).
+const std::array<int, 256>& reference_permutation();
+
 struct NoiseSettings {
   int width = 512, height = 512;             // texels
   double frequency_x = 4, frequency_y = 4;   // lattice cells across the texture at octave 0
@@ -35,7 +38,7 @@ struct NoiseSettings {
   double gain = 0.5;        // amplitude ratio between octaves
   int fractal = shader::FRACTAL_FBM;
   bool tileable = false;
-  std::array<int, 256> permutation{};
+  std::array<int, 256> permutation = reference_permutation();
   bool derivatives = false;
   Normalize normalize = Normalize::None;
   int basis = shader::BASIS_PERLIN;
@@ -62,8 +65,6 @@ struct NoiseSettings {
 // the slice moved to its own hash plane (z + 101, z + 211 cells).
 NoiseSettings warp_component(const NoiseSettings& s, int component);
 
-// Perlin's published permutation (Perlin 2002, ImprovedNoise.java).
-const std::array<int, 256>& reference_permutation();
 // A seeded permutation: Fisher-Yates over 0..255 driven by SplitMix64(seed); see docs/CONVENTIONS.md.
 std::array<int, 256> seeded_permutation(std::uint64_t seed);
 

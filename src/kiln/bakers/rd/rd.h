@@ -41,8 +41,8 @@ struct RdSettings {
   double scale = 0.0125, alpha = 16, beta = 12, beta_noise = 0.1;  // turing (Turk 1991)
   // Keys that the model above comes from, or that choose the run's start and frames:
   std::string preset = "none";  // a named gray-scott regime, for what the entry leaves at its default
-  int substeps_key = 0;         // substeps as given; 0: auto
-  std::int64_t seed = 0;        // of init's random spots or noise
+  int substeps_key = 1;         // substeps as given; 0: auto
+  std::int64_t seed = 1;        // of init's random spots or noise
   std::vector<double> frames;   // steps that get a frame besides the last
   std::int64_t every = 0;       // a frame each N steps; 0: the last only
 };
