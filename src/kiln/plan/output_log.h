@@ -16,7 +16,7 @@
 #include "kiln/core/enum_table.h"
 
 namespace kiln {
-class Log;
+struct Log;
 }
 
 namespace kiln::plan {
